@@ -1,0 +1,38 @@
+//! A real-time scene engine for the classical lighting model and visualization pipeline.
+//!
+//! The pipeline, one module per stage:
+//!
+//! - [`scene`]: what a scene is made of, as ECS components and resources (transforms, meshes,
+//!   materials, cameras, lights);
+//! - [`systems`]: the CPU stages as bevy_ecs systems in one ordered schedule (propagate
+//!   transforms, world bounds, projection, frustum culling, light gathering);
+//! - [`lighting`]: the Phong illumination model, the one specification, in f32 and f64;
+//! - [`render`]: the wgpu side: adapters, the render graph, the shading passes, readback;
+//! - [`scenes`]: built-in scenes shared by the CLI, the tests and the docs.
+//!
+//! World space is f64 on the CPU. The GPU receives f32 positions relative to the camera
+//! ("camera-relative rendering"), so an object a million units from the origin keeps its
+//! sub-millimetre detail.
+
+pub mod error;
+pub mod lighting;
+pub mod render;
+pub mod scene;
+pub mod scenes;
+pub mod systems;
+
+pub use error::EngineError;
+
+/// The types most users need, in one import.
+pub mod prelude {
+    pub use crate::error::EngineError;
+    pub use crate::lighting::ShadingMode;
+    pub use crate::scene::{
+        AmbientLight, Camera, DirectionalLight, GlobalTransform, Material, MeshHandle,
+        MeshStore, PointLight, Projection, RenderTargetSize, ShadingOverride, SpotLight,
+        Transform,
+    };
+    pub use crate::systems::{PipelineSet, pipeline_schedule};
+    pub use bevy_ecs::prelude::*;
+    pub use glam::{DQuat, DVec3, Vec3};
+}

@@ -1,0 +1,269 @@
+//! The Phong illumination model: the one specification of how a surface point is lit.
+//!
+//! For a surface point P with unit normal N, unit vector to the viewer V, and for each light
+//! j a unit vector to the light L_j and its reflection R_j = 2 (N·L_j) N − L_j:
+//!
+//! ```text
+//! I = Ia·ka + Σ_j Ij · f_att(d_j) · f_dir,j · [ kd·max(N·L_j, 0) + ks·max(R_j·V, 0)^n ]
+//! ```
+//!
+//! with the specular term 0 wherever N·L_j ≤ 0. The same code is generated for f32 (what the
+//! GPU computes) and f64 (the reference), and `lighting.wgsl` mirrors it line for line; tests
+//! hold them to each other.
+//!
+//! Guards, the same in every copy, so that no finite input gives NaN or infinity:
+//! - a vector shorter than 1e-12 normalises to zero (a zero normal lights nothing but ambient;
+//!   a light exactly at the point, d = 0, has no direction and adds nothing);
+//! - the attenuation denominator is at least [`MIN_ATTENUATION_DENOMINATOR`];
+//! - `pow` is only called on a base in (0, 1], since WGSL leaves `pow(0, y)` undefined;
+//! - a spot light lights nothing behind its apex (−L·D ≤ 0) whatever its cone.
+
+/// The smallest attenuation denominator: keeps `f_att` finite at d = 0 when a0 = 0.
+pub const MIN_ATTENUATION_DENOMINATOR: f64 = 1e-6;
+
+/// Below this squared length a vector has no direction (see the module guards).
+pub const NORMALIZE_MIN_LENGTH_SQUARED: f64 = 1e-24;
+
+/// Light kinds as the GPU sees them; the WGSL receives the same numbers.
+pub const LIGHT_KIND_POINT: u32 = 0;
+pub const LIGHT_KIND_DIRECTIONAL: u32 = 1;
+pub const LIGHT_KIND_SPOT: u32 = 2;
+
+/// Where the illumination model is evaluated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub enum ShadingMode {
+    /// Per fragment: position and normal interpolated, the normal re-normalised.
+    #[default]
+    Phong,
+    /// Per vertex: the lit colours interpolated across the triangle.
+    Gouraud,
+    /// Per face: one colour per triangle, lit at its centroid with its geometric normal.
+    Flat,
+}
+
+impl ShadingMode {
+    pub const ALL: [ShadingMode; 3] = [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ShadingMode::Phong => "phong",
+            ShadingMode::Gouraud => "gouraud",
+            ShadingMode::Flat => "flat",
+        }
+    }
+}
+
+impl std::str::FromStr for ShadingMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        ShadingMode::ALL
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown shading mode {s:?}: expected phong, gouraud or flat"))
+    }
+}
+
+impl std::fmt::Display for ShadingMode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+macro_rules! lighting_model {
+    ($float:ident, $vec3:ident) => {
+        use glam::$vec3;
+
+        /// One light, ready to evaluate: `kind` is one of the `LIGHT_KIND_*` constants.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Light {
+            pub kind: u32,
+            /// World position (unused for directional lights).
+            pub position: $vec3,
+            /// Unit direction the light travels along (spot axis D; directional light).
+            pub direction: $vec3,
+            /// Ij: colour × intensity, linear RGB.
+            pub intensity: $vec3,
+            /// (a0, a1, a2).
+            pub attenuation: $vec3,
+            /// Distance past which the light adds nothing; `MAX` when unlimited.
+            pub range: $float,
+            /// cos θc of a spot light.
+            pub cos_cutoff: $float,
+            /// αc of a spot light.
+            pub exponent: $float,
+        }
+
+        /// A surface point and its material.
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct Surface {
+            pub position: $vec3,
+            /// Need not be unit length: it is normalised here (zero stays zero).
+            pub normal: $vec3,
+            /// Unit vector from the point to the viewer.
+            pub to_viewer: $vec3,
+            pub ka: $vec3,
+            pub kd: $vec3,
+            pub ks: $vec3,
+            pub shininess: $float,
+        }
+
+        /// `v / |v|`, or zero when `v` is too short to have a direction.
+        pub fn safe_normalize(v: $vec3) -> $vec3 {
+            let len2 = v.dot(v);
+            if len2 > super::NORMALIZE_MIN_LENGTH_SQUARED as $float {
+                v / len2.sqrt()
+            } else {
+                $vec3::ZERO
+            }
+        }
+
+        /// `f_att(d) = 1 / (a0 + a1·d + a2·d²)`, the denominator kept away from zero.
+        pub fn attenuation(coefficients: $vec3, d: $float) -> $float {
+            let denominator = coefficients.x + coefficients.y * d + coefficients.z * d * d;
+            1.0 / denominator.max(super::MIN_ATTENUATION_DENOMINATOR as $float)
+        }
+
+        /// `f_dir` of a spot light: `(−L·D)^αc` inside the cone, 0 outside or behind.
+        pub fn spot_factor(to_light: $vec3, axis: $vec3, cos_cutoff: $float, exponent: $float) -> $float {
+            let cos_angle = -to_light.dot(axis);
+            if cos_angle >= cos_cutoff && cos_angle > 0.0 {
+                cos_angle.min(1.0).powf(exponent)
+            } else {
+                0.0
+            }
+        }
+
+        /// One light's term `Ij · f_att · f_dir · [kd·max(N·L, 0) + ks·max(R·V, 0)^n]`.
+        pub fn light_contribution(light: &Light, surface: &Surface) -> $vec3 {
+            let n = safe_normalize(surface.normal);
+            let (to_light, f_att, f_dir) = if light.kind == super::LIGHT_KIND_DIRECTIONAL {
+                (safe_normalize(-light.direction), 1.0, 1.0)
+            } else {
+                let offset = light.position - surface.position;
+                let d = offset.length();
+                if d > light.range {
+                    return $vec3::ZERO;
+                }
+                let l = safe_normalize(offset);
+                let f_dir = if light.kind == super::LIGHT_KIND_SPOT {
+                    spot_factor(l, light.direction, light.cos_cutoff, light.exponent)
+                } else {
+                    1.0
+                };
+                (l, attenuation(light.attenuation, d), f_dir)
+            };
+            let n_dot_l = n.dot(to_light);
+            if n_dot_l <= 0.0 || f_dir <= 0.0 {
+                return $vec3::ZERO;
+            }
+            let reflected = 2.0 * n_dot_l * n - to_light;
+            let r_dot_v = reflected.dot(surface.to_viewer);
+            let specular = if r_dot_v > 0.0 {
+                r_dot_v.min(1.0).powf(surface.shininess)
+            } else {
+                0.0
+            };
+            light.intensity * (f_att * f_dir) * (surface.kd * n_dot_l + surface.ks * specular)
+        }
+
+        /// The whole model: ambient plus every light. Not clamped: the output stage clamps.
+        pub fn illuminate(ambient: $vec3, lights: &[Light], surface: &Surface) -> $vec3 {
+            let mut colour = ambient * surface.ka;
+            for light in lights {
+                colour += light_contribution(light, surface);
+            }
+            colour
+        }
+    };
+}
+
+/// The model in f32, as the GPU evaluates it.
+pub mod f32 {
+    lighting_model!(f32, Vec3);
+}
+
+/// The model in f64: the reference.
+pub mod f64 {
+    lighting_model!(f64, DVec3);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::f64::*;
+    use super::*;
+    use glam::DVec3;
+
+    fn surface() -> Surface {
+        Surface {
+            position: DVec3::ZERO,
+            normal: DVec3::Y,
+            to_viewer: DVec3::Y,
+            ka: DVec3::splat(0.2),
+            kd: DVec3::splat(0.5),
+            ks: DVec3::splat(0.5),
+            shininess: 16.0,
+        }
+    }
+
+    fn point(position: DVec3) -> Light {
+        Light {
+            kind: LIGHT_KIND_POINT,
+            position,
+            direction: DVec3::NEG_Y,
+            intensity: DVec3::ONE,
+            attenuation: DVec3::new(1.0, 0.0, 1.0),
+            range: f64::MAX,
+            cos_cutoff: 0.0,
+            exponent: 0.0,
+        }
+    }
+
+    #[test]
+    fn head_on_point_light_gives_diffuse_plus_full_specular_attenuated() {
+        let c = light_contribution(&point(DVec3::new(0.0, 2.0, 0.0)), &surface());
+        // f_att = 1 / (1 + 4); N·L = 1; R = N = V so (R·V)^n = 1.
+        assert!((c - DVec3::splat((0.5 + 0.5) / 5.0)).abs().max_element() < 1e-15);
+    }
+
+    #[test]
+    fn light_below_the_surface_adds_nothing_not_even_specular() {
+        let c = light_contribution(&point(DVec3::new(0.3, -1.0, 0.0)), &surface());
+        assert_eq!(c, DVec3::ZERO);
+    }
+
+    #[test]
+    fn spot_light_is_zero_outside_its_cone_and_cos_power_inside() {
+        let mut spot = point(DVec3::new(0.0, 1.0, 0.0));
+        spot.kind = LIGHT_KIND_SPOT;
+        spot.attenuation = DVec3::new(1.0, 0.0, 0.0);
+        spot.cos_cutoff = 30f64.to_radians().cos();
+        spot.exponent = 4.0;
+        // 20° off the axis: inside.
+        let mut s = surface();
+        s.ks = DVec3::ZERO;
+        s.position = DVec3::new(20f64.to_radians().tan(), 0.0, 0.0);
+        let inside = light_contribution(&spot, &s);
+        let cos = 20f64.to_radians().cos();
+        assert!((inside.x - cos.powi(4) * 0.5 * cos).abs() < 1e-12);
+        s.position = DVec3::new(40f64.to_radians().tan(), 0.0, 0.0);
+        assert_eq!(light_contribution(&spot, &s), DVec3::ZERO);
+    }
+
+    #[test]
+    fn degenerate_inputs_stay_finite() {
+        let mut s = surface();
+        s.normal = DVec3::ZERO;
+        s.shininess = 0.0;
+        let mut l = point(DVec3::ZERO); // the light exactly at the point
+        l.attenuation = DVec3::ZERO;
+        let c = illuminate(DVec3::splat(0.1), &[l], &s);
+        assert!(c.is_finite());
+        assert!((c - DVec3::splat(0.02)).abs().max_element() < 1e-15);
+    }
+
+    #[test]
+    fn shading_mode_parses_names_and_rejects_others() {
+        assert_eq!("Gouraud".parse::<ShadingMode>(), Ok(ShadingMode::Gouraud));
+        assert!("smooth".parse::<ShadingMode>().unwrap_err().contains("unknown shading mode"));
+    }
+}

@@ -1,0 +1,67 @@
+//! The GPU: choosing an adapter and opening a device.
+//!
+//! A hardware adapter is preferred; without one, Mesa's software rasterisers serve (llvmpipe
+//! through GL/EGL, lavapipe through Vulkan). `WGPU_BACKEND=vulkan|gl` restricts the choice.
+
+use crate::EngineError;
+
+/// An open device and what it runs on.
+pub struct GpuContext {
+    pub instance: wgpu::Instance,
+    pub adapter: wgpu::Adapter,
+    pub device: wgpu::Device,
+    pub queue: wgpu::Queue,
+    pub info: wgpu::AdapterInfo,
+}
+
+impl GpuContext {
+    /// Opens the best adapter for rendering without a window, and logs which one it is.
+    pub fn new_headless() -> Result<Self, EngineError> {
+        let descriptor = wgpu::InstanceDescriptor::new_without_display_handle_from_env();
+        let backends = descriptor.backends;
+        let instance = wgpu::Instance::new(descriptor);
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        // Hardware first, then software; among equals, the order wgpu found them in.
+        adapters.sort_by_key(|a| match a.get_info().device_type {
+            wgpu::DeviceType::DiscreteGpu => 0,
+            wgpu::DeviceType::IntegratedGpu => 1,
+            wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other => 2,
+            wgpu::DeviceType::Cpu => 3,
+        });
+        let adapter = adapters
+            .into_iter()
+            .next()
+            .ok_or_else(|| EngineError::NoAdapter { backends: format!("{backends:?}") })?;
+        Self::from_adapter(instance, adapter)
+    }
+
+    /// Opens a device on `adapter` with the adapter's own limits.
+    pub fn from_adapter(instance: wgpu::Instance, adapter: wgpu::Adapter) -> Result<Self, EngineError> {
+        let info = adapter.get_info();
+        tracing::info!(
+            adapter = %info.name,
+            backend = ?info.backend,
+            driver = %info.driver,
+            driver_info = %info.driver_info,
+            "using GPU adapter"
+        );
+        let descriptor = wgpu::DeviceDescriptor {
+            label: Some("engine device"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter.limits(),
+            ..Default::default()
+        };
+        let (device, queue) = pollster::block_on(adapter.request_device(&descriptor)).map_err(|e| {
+            EngineError::Device { adapter: info.name.clone(), reason: e.to_string() }
+        })?;
+        Ok(Self { instance, adapter, device, queue, info })
+    }
+
+    /// One line naming the adapter, backend and driver, for logs and reports.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} ({:?}, {} {})",
+            self.info.name, self.info.backend, self.info.driver, self.info.driver_info
+        )
+    }
+}

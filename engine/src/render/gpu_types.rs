@@ -1,0 +1,188 @@
+//! Every struct the GPU reads, `#[repr(C)]` and padded on purpose to WGSL's layout rules.
+//!
+//! `types.wgsl` declares the same structs; a test parses it with naga and compares each
+//! field's offset and each struct's size with these, so the two cannot drift apart.
+
+use bytemuck::{Pod, Zeroable};
+use glam::{DMat3, DMat4, DVec3};
+
+use crate::lighting;
+use crate::scene::Material;
+
+/// Per-frame camera data (group 0, binding 0).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct ViewRaw {
+    /// Clip space from camera-relative world space (world minus the camera's position).
+    pub clip_from_world: [[f32; 4]; 4],
+    /// Ia, the ambient intensity (w unused).
+    pub ambient: [f32; 4],
+    /// The camera's viewing direction; V = −forward under orthographic projection.
+    pub forward: [f32; 3],
+    /// 1 for orthographic projection, 0 for perspective.
+    pub orthographic: u32,
+    pub light_count: u32,
+    pub _pad: [u32; 3],
+}
+
+/// One light (an element of group 0, binding 1), camera-relative.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct LightRaw {
+    pub position: [f32; 3],
+    pub kind: u32,
+    pub direction: [f32; 3],
+    pub range: f32,
+    pub intensity: [f32; 3],
+    pub cos_cutoff: f32,
+    pub attenuation: [f32; 3],
+    pub exponent: f32,
+}
+
+impl LightRaw {
+    /// The GPU copy of `light`, its position taken relative to `origin` in f64 first.
+    pub fn from_light(light: &lighting::f64::Light, origin: DVec3) -> Self {
+        Self {
+            position: (light.position - origin).as_vec3().to_array(),
+            kind: light.kind,
+            direction: light.direction.as_vec3().to_array(),
+            range: light.range.min(f32::MAX as f64) as f32,
+            intensity: light.intensity.as_vec3().to_array(),
+            cos_cutoff: light.cos_cutoff as f32,
+            attenuation: light.attenuation.as_vec3().to_array(),
+            exponent: light.exponent as f32,
+        }
+    }
+}
+
+/// Per-object data (group 1, binding 0, dynamic offset).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct ObjectRaw {
+    /// Camera-relative world from local.
+    pub world_from_local: [[f32; 4]; 4],
+    /// The normal matrix, as three padded columns (WGSL `mat3x3<f32>`).
+    pub normal_from_local: [[f32; 4]; 3],
+    pub ka: [f32; 4],
+    /// kd in xyz, opacity in w.
+    pub kd_opacity: [f32; 4],
+    /// ks in xyz, shininess n in w.
+    pub ks_shininess: [f32; 4],
+}
+
+impl ObjectRaw {
+    pub fn new(world_from_local: DMat4, normal_matrix: DMat3, origin: DVec3, material: &Material) -> Self {
+        let relative = DMat4::from_translation(-origin) * world_from_local;
+        let column = |v: DVec3| {
+            let v = v.as_vec3();
+            [v.x, v.y, v.z, 0.0]
+        };
+        Self {
+            world_from_local: relative.as_mat4().to_cols_array_2d(),
+            normal_from_local: [
+                column(normal_matrix.x_axis),
+                column(normal_matrix.y_axis),
+                column(normal_matrix.z_axis),
+            ],
+            ka: material.ka.extend(0.0).to_array(),
+            kd_opacity: material.kd.extend(material.opacity).to_array(),
+            ks_shininess: material.ks.extend(material.shininess).to_array(),
+        }
+    }
+}
+
+/// A vertex of the smooth (Phong and Gouraud) paths.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct MeshVertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub uv: [f32; 2],
+}
+
+/// A vertex of the flat path: triangles are unshared, each vertex carrying its face's
+/// geometric normal and centroid, where the face is lit.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct FlatVertex {
+    pub position: [f32; 3],
+    pub face_normal: [f32; 3],
+    pub centroid: [f32; 3],
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    /// (WGSL struct name, Rust size, [(field, Rust offset)]).
+    type Layout = (&'static str, usize, Vec<(&'static str, usize)>);
+
+    fn rust_layouts() -> Vec<Layout> {
+        vec![
+            (
+                "View",
+                size_of::<ViewRaw>(),
+                vec![
+                    ("clip_from_world", offset_of!(ViewRaw, clip_from_world)),
+                    ("ambient", offset_of!(ViewRaw, ambient)),
+                    ("forward", offset_of!(ViewRaw, forward)),
+                    ("orthographic", offset_of!(ViewRaw, orthographic)),
+                    ("light_count", offset_of!(ViewRaw, light_count)),
+                ],
+            ),
+            (
+                "Light",
+                size_of::<LightRaw>(),
+                vec![
+                    ("position", offset_of!(LightRaw, position)),
+                    ("kind", offset_of!(LightRaw, kind)),
+                    ("direction", offset_of!(LightRaw, direction)),
+                    ("range", offset_of!(LightRaw, range)),
+                    ("intensity", offset_of!(LightRaw, intensity)),
+                    ("cos_cutoff", offset_of!(LightRaw, cos_cutoff)),
+                    ("attenuation", offset_of!(LightRaw, attenuation)),
+                    ("exponent", offset_of!(LightRaw, exponent)),
+                ],
+            ),
+            (
+                "Object",
+                size_of::<ObjectRaw>(),
+                vec![
+                    ("world_from_local", offset_of!(ObjectRaw, world_from_local)),
+                    ("normal_from_local", offset_of!(ObjectRaw, normal_from_local)),
+                    ("ka", offset_of!(ObjectRaw, ka)),
+                    ("kd_opacity", offset_of!(ObjectRaw, kd_opacity)),
+                    ("ks_shininess", offset_of!(ObjectRaw, ks_shininess)),
+                ],
+            ),
+        ]
+    }
+
+    #[test]
+    fn gpu_structs_match_the_wgsl_layout() {
+        let source = crate::render::shaders::opaque_source();
+        let module = naga::front::wgsl::parse_str(&source).expect("WGSL parses");
+        let mut layouter = naga::proc::Layouter::default();
+        layouter.update(module.to_ctx()).expect("layout computes");
+        for (name, size, fields) in rust_layouts() {
+            let (handle, ty) = module
+                .types
+                .iter()
+                .find(|(_, t)| t.name.as_deref() == Some(name))
+                .unwrap_or_else(|| panic!("struct {name} missing from the WGSL"));
+            let naga::TypeInner::Struct { members, span } = &ty.inner else {
+                panic!("{name} is not a struct in the WGSL");
+            };
+            assert_eq!(*span as usize, size, "size of {name}");
+            assert_eq!(layouter[handle].size as usize, size, "layout size of {name}");
+            for (field, offset) in fields {
+                let member = members
+                    .iter()
+                    .find(|m| m.name.as_deref() == Some(field))
+                    .unwrap_or_else(|| panic!("{name}.{field} missing from the WGSL"));
+                assert_eq!(member.offset as usize, offset, "offset of {name}.{field}");
+            }
+        }
+    }
+}

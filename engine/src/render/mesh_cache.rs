@@ -1,0 +1,85 @@
+//! GPU copies of the meshes in the [`MeshStore`], uploaded once each.
+
+use std::collections::HashMap;
+
+use wgpu::util::DeviceExt;
+
+use crate::render::gpu_types::{FlatVertex, MeshVertex};
+use crate::scene::{Mesh, MeshHandle, MeshStore};
+
+pub struct GpuMesh {
+    pub vertices: wgpu::Buffer,
+    pub indices: wgpu::Buffer,
+    pub index_count: u32,
+    /// Unshared triangles for the flat path.
+    pub flat_vertices: wgpu::Buffer,
+    pub flat_vertex_count: u32,
+}
+
+#[derive(Default)]
+pub struct GpuMeshes {
+    meshes: HashMap<MeshHandle, GpuMesh>,
+}
+
+impl GpuMeshes {
+    /// Uploads every mesh of the store not uploaded yet.
+    pub fn sync(&mut self, device: &wgpu::Device, store: &MeshStore) {
+        for index in 0..store.len() as u32 {
+            let handle = MeshHandle(index);
+            if !self.meshes.contains_key(&handle) {
+                let mesh = store.get(handle).expect("index within the store");
+                self.meshes.insert(handle, upload(device, mesh));
+            }
+        }
+    }
+
+    pub fn get(&self, handle: MeshHandle) -> Option<&GpuMesh> {
+        self.meshes.get(&handle)
+    }
+}
+
+/// The flat path's vertices: three per triangle, with the face's normal and centroid.
+pub fn flat_vertices(mesh: &Mesh) -> Vec<FlatVertex> {
+    let mut out = Vec::with_capacity(mesh.indices.len());
+    for tri in mesh.indices.chunks_exact(3) {
+        let [a, b, c] = [0, 1, 2].map(|k| mesh.positions[tri[k] as usize]);
+        let cross = (b - a).cross(c - a);
+        // Orient the geometric normal with the vertex normals, so that a mesh whose winding
+        // disagrees with its normals is still lit on the side its normals face.
+        let shading = mesh.normals[tri[0] as usize]
+            + mesh.normals[tri[1] as usize]
+            + mesh.normals[tri[2] as usize];
+        let face = if cross.dot(shading) < 0.0 { -cross } else { cross };
+        let face = face.normalize_or_zero();
+        let centroid = (a + b + c) / 3.0;
+        for p in [a, b, c] {
+            out.push(FlatVertex {
+                position: p.to_array(),
+                face_normal: face.to_array(),
+                centroid: centroid.to_array(),
+            });
+        }
+    }
+    out
+}
+
+fn upload(device: &wgpu::Device, mesh: &Mesh) -> GpuMesh {
+    let vertices: Vec<MeshVertex> = (0..mesh.positions.len())
+        .map(|i| MeshVertex {
+            position: mesh.positions[i].to_array(),
+            normal: mesh.normals[i].to_array(),
+            uv: mesh.uvs[i],
+        })
+        .collect();
+    let flat = flat_vertices(mesh);
+    let buffer = |label, contents: &[u8], usage| {
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+    };
+    GpuMesh {
+        vertices: buffer("mesh vertices", bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),
+        indices: buffer("mesh indices", bytemuck::cast_slice(&mesh.indices), wgpu::BufferUsages::INDEX),
+        index_count: mesh.indices.len() as u32,
+        flat_vertices: buffer("flat vertices", bytemuck::cast_slice(&flat), wgpu::BufferUsages::VERTEX),
+        flat_vertex_count: flat.len() as u32,
+    }
+}

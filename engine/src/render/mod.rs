@@ -1,0 +1,126 @@
+//! The GPU side: reads the World after the pipeline schedule ran and turns it into a picture.
+//!
+//! The frame, in order:
+//! 1. run the pipeline schedule (transforms, bounds, projection, culling, lights);
+//! 2. extract what the GPU needs from the World ([`frame::extract_frame`]);
+//! 3. upload meshes not yet on the GPU;
+//! 4. run the render graph: the opaque pass (depth + the three shading paths), then the
+//!    output node (readback for headless; the window's surface comes with the viewer).
+
+pub mod context;
+pub mod frame;
+pub mod gpu_types;
+pub mod graph;
+pub mod mesh_cache;
+pub mod passes;
+pub mod shaders;
+pub mod targets;
+
+use std::collections::HashSet;
+
+use bevy_ecs::prelude::*;
+use glam::UVec2;
+
+use crate::EngineError;
+use crate::scene::{MeshStore, RenderTargetSize};
+use crate::systems::pipeline_schedule;
+
+pub use context::GpuContext;
+pub use frame::FrameData;
+
+/// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameStats {
+    pub draws: usize,
+    pub culled: usize,
+    pub lights: usize,
+    pub triangles: usize,
+}
+
+/// Renders a World to an image, without a window.
+pub struct Renderer {
+    pub gpu: GpuContext,
+    graph: graph::RenderGraph,
+    meshes: mesh_cache::GpuMeshes,
+    targets: Option<targets::Targets>,
+    schedule: Schedule,
+    warned: HashSet<Entity>,
+    pub stats: FrameStats,
+}
+
+impl Renderer {
+    /// Opens the best adapter (see [`GpuContext::new_headless`]) and builds the pipelines.
+    pub fn new_headless() -> Result<Self, EngineError> {
+        Ok(Self::with_context(GpuContext::new_headless()?))
+    }
+
+    pub fn with_context(gpu: GpuContext) -> Self {
+        let mut graph = graph::RenderGraph::default();
+        graph
+            .add(passes::opaque::OpaquePass::new(&gpu.device))
+            .add(passes::readback::ReadbackNode)
+            .output(graph::Slot::CpuImage);
+        Self {
+            gpu,
+            graph,
+            meshes: Default::default(),
+            targets: None,
+            schedule: pipeline_schedule(),
+            warned: HashSet::new(),
+            stats: FrameStats::default(),
+        }
+    }
+
+    /// Checks a target size against the adapter's limits.
+    pub fn check_size(&self, size: UVec2) -> Result<(), EngineError> {
+        let max = self.gpu.device.limits().max_texture_dimension_2d;
+        if size.x == 0 || size.y == 0 || size.x > max || size.y > max {
+            return Err(EngineError::InvalidSize { width: size.x, height: size.y, max });
+        }
+        Ok(())
+    }
+
+    /// Runs the pipeline schedule on `world` and renders its active camera at `size`.
+    pub fn render(&mut self, world: &mut World, size: UVec2) -> Result<image::RgbaImage, EngineError> {
+        self.check_size(size)?;
+        world.insert_resource(RenderTargetSize(size));
+        self.schedule.run(world);
+        let frame = frame::extract_frame(world, &mut self.warned)?;
+        self.meshes.sync(&self.gpu.device, world.resource::<MeshStore>());
+        if self.targets.as_ref().is_none_or(|t| t.size != size) {
+            self.targets = Some(targets::Targets::new(&self.gpu.device, size));
+        }
+        let store = world.resource::<MeshStore>();
+        self.stats = FrameStats {
+            draws: frame.draws.len(),
+            culled: frame.culled,
+            lights: frame.lights.len(),
+            triangles: frame
+                .draws
+                .iter()
+                .filter_map(|d| store.get(d.mesh))
+                .map(|m| m.triangle_count())
+                .sum(),
+        };
+
+        let device = &self.gpu.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let mut context = frame::FrameContext {
+            device,
+            queue: &self.gpu.queue,
+            encoder: device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") }),
+            frame: &frame,
+            meshes: &self.meshes,
+            targets: self.targets.as_ref().expect("created above"),
+            image: None,
+        };
+        let result = self.graph.run(&mut context);
+        let frame::FrameContext { encoder, image, .. } = context;
+        self.gpu.queue.submit([encoder.finish()]);
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            return Err(EngineError::Gpu(error.to_string()));
+        }
+        result?;
+        image.ok_or_else(|| EngineError::Gpu("the render graph produced no image".into()))
+    }
+}

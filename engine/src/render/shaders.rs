@@ -1,0 +1,55 @@
+//! WGSL sources, composed from files beside the Rust that drives them, with the constants
+//! Rust owns injected at the top (so the shaders cannot disagree with the CPU on them).
+
+use crate::lighting;
+use crate::systems::MAX_LIGHTS;
+
+const TYPES: &str = include_str!("types.wgsl");
+const LIGHTING: &str = include_str!("../lighting/lighting.wgsl");
+const OPAQUE: &str = include_str!("passes/opaque.wgsl");
+
+/// The constants every shader sees.
+pub fn constants() -> String {
+    format!(
+        "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
+         const LIGHT_KIND_POINT: u32 = {}u;\n\
+         const LIGHT_KIND_DIRECTIONAL: u32 = {}u;\n\
+         const LIGHT_KIND_SPOT: u32 = {}u;\n\
+         const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
+         const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
+        lighting::LIGHT_KIND_POINT,
+        lighting::LIGHT_KIND_DIRECTIONAL,
+        lighting::LIGHT_KIND_SPOT,
+        lighting::MIN_ATTENUATION_DENOMINATOR,
+        lighting::NORMALIZE_MIN_LENGTH_SQUARED,
+    )
+}
+
+/// The opaque pass: every shading path's entry points in one module.
+pub fn opaque_source() -> String {
+    [constants().as_str(), TYPES, LIGHTING, OPAQUE].join("\n")
+}
+
+/// Every composed shader, by name, for validation.
+pub fn all_sources() -> Vec<(&'static str, String)> {
+    vec![("opaque", opaque_source())]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_shader_variant_passes_naga_validation() {
+        for (name, source) in all_sources() {
+            let module = naga::front::wgsl::parse_str(&source)
+                .unwrap_or_else(|e| panic!("{name}.wgsl does not parse:\n{}", e.emit_to_string(&source)));
+            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
+                .validate(&module)
+                .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(&source)));
+            for entry in ["vs_phong", "fs_phong", "vs_gouraud", "fs_gouraud", "vs_flat", "fs_flat"] {
+                assert!(module.entry_points.iter().any(|ep| ep.name == entry), "{name} lacks {entry}");
+            }
+        }
+    }
+}

@@ -1,0 +1,37 @@
+// Structs and bindings shared by every shading path. Mirrors render/gpu_types.rs; a test
+// compares the layouts. Constants (MAX_LIGHTS, LIGHT_KIND_*, ...) are injected by Rust.
+
+struct View {
+    clip_from_world: mat4x4<f32>,
+    ambient: vec4<f32>,
+    forward: vec3<f32>,
+    orthographic: u32,
+    light_count: u32,
+}
+
+struct Light {
+    position: vec3<f32>,
+    kind: u32,
+    direction: vec3<f32>,
+    range: f32,
+    intensity: vec3<f32>,
+    cos_cutoff: f32,
+    attenuation: vec3<f32>,
+    exponent: f32,
+}
+
+struct Lights {
+    items: array<Light, MAX_LIGHTS>,
+}
+
+struct Object {
+    world_from_local: mat4x4<f32>,
+    normal_from_local: mat3x3<f32>,
+    ka: vec4<f32>,
+    kd_opacity: vec4<f32>,
+    ks_shininess: vec4<f32>,
+}
+
+@group(0) @binding(0) var<uniform> view: View;
+@group(0) @binding(1) var<uniform> lights: Lights;
+@group(1) @binding(0) var<uniform> object: Object;

@@ -1,0 +1,291 @@
+//! Triangle meshes, the store that owns them, and the built-in primitives.
+
+use bevy_ecs::prelude::*;
+use glam::{DAffine3, DVec3, Vec3};
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    pub min: DVec3,
+    pub max: DVec3,
+}
+
+impl Aabb {
+    /// Contains nothing; culling drops it.
+    pub const EMPTY: Aabb = Aabb { min: DVec3::INFINITY, max: DVec3::NEG_INFINITY };
+
+    pub fn from_points(points: impl IntoIterator<Item = DVec3>) -> Self {
+        let mut aabb = Aabb { min: DVec3::INFINITY, max: DVec3::NEG_INFINITY };
+        for p in points {
+            aabb.min = aabb.min.min(p);
+            aabb.max = aabb.max.max(p);
+        }
+        aabb
+    }
+
+    pub fn center(&self) -> DVec3 {
+        0.5 * (self.min + self.max)
+    }
+
+    pub fn half_extents(&self) -> DVec3 {
+        0.5 * (self.max - self.min)
+    }
+
+    /// The tight axis-aligned box around this box after `affine` (Arvo's method: the centre
+    /// moves with the matrix, the half-extents with its absolute value).
+    pub fn transformed(&self, affine: &DAffine3) -> Aabb {
+        let center = affine.transform_point3(self.center());
+        let m = affine.matrix3;
+        let h = self.half_extents();
+        let half = DVec3::new(
+            m.x_axis.x.abs() * h.x + m.y_axis.x.abs() * h.y + m.z_axis.x.abs() * h.z,
+            m.x_axis.y.abs() * h.x + m.y_axis.y.abs() * h.y + m.z_axis.y.abs() * h.z,
+            m.x_axis.z.abs() * h.x + m.y_axis.z.abs() * h.y + m.z_axis.z.abs() * h.z,
+        );
+        Aabb { min: center - half, max: center + half }
+    }
+
+    /// The eight corners, in the order of the bits of their index (x = bit 0, y = 1, z = 2).
+    pub fn corners(&self) -> [DVec3; 8] {
+        std::array::from_fn(|i| {
+            DVec3::new(
+                if i & 1 == 0 { self.min.x } else { self.max.x },
+                if i & 2 == 0 { self.min.y } else { self.max.y },
+                if i & 4 == 0 { self.min.z } else { self.max.z },
+            )
+        })
+    }
+}
+
+/// Indexed triangles with per-vertex normals and texture coordinates, in local space.
+/// Triangles wind counter-clockwise seen from their front.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mesh {
+    pub positions: Vec<Vec3>,
+    pub normals: Vec<Vec3>,
+    pub uvs: Vec<[f32; 2]>,
+    pub indices: Vec<u32>,
+    pub bounds: Aabb,
+}
+
+impl Mesh {
+    /// Builds a mesh and its bounds, checking that the arrays agree and indices are in range.
+    pub fn new(
+        positions: Vec<Vec3>,
+        normals: Vec<Vec3>,
+        uvs: Vec<[f32; 2]>,
+        indices: Vec<u32>,
+    ) -> Result<Self, String> {
+        let n = positions.len();
+        if normals.len() != n || uvs.len() != n {
+            return Err(format!(
+                "mesh has {n} positions but {} normals and {} uvs",
+                normals.len(),
+                uvs.len()
+            ));
+        }
+        if indices.len() % 3 != 0 {
+            return Err(format!("mesh index count {} is not a multiple of 3", indices.len()));
+        }
+        if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
+            return Err(format!("mesh index {bad} is out of range for {n} vertices"));
+        }
+        if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
+            return Err(format!("mesh position {p} is not finite"));
+        }
+        let bounds = Aabb::from_points(positions.iter().map(|p| p.as_dvec3()));
+        Ok(Self { positions, normals, uvs, indices, bounds })
+    }
+
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len() / 3
+    }
+
+    /// A square in the XZ plane centred on the origin, facing +Y, split into
+    /// `subdivisions × subdivisions` quads.
+    pub fn plane(size: f32, subdivisions: u32) -> Self {
+        let s = subdivisions.max(1);
+        let mut positions = Vec::new();
+        let mut uvs = Vec::new();
+        for iz in 0..=s {
+            for ix in 0..=s {
+                let u = ix as f32 / s as f32;
+                let v = iz as f32 / s as f32;
+                positions.push(Vec3::new((u - 0.5) * size, 0.0, (v - 0.5) * size));
+                uvs.push([u, v]);
+            }
+        }
+        let normals = vec![Vec3::Y; positions.len()];
+        let row = s + 1;
+        let mut indices = Vec::new();
+        for iz in 0..s {
+            for ix in 0..s {
+                let i = iz * row + ix;
+                // Counter-clockwise seen from +Y.
+                indices.extend_from_slice(&[i, i + row, i + 1, i + 1, i + row, i + row + 1]);
+            }
+        }
+        Self::new(positions, normals, uvs, indices).expect("the plane is built consistent")
+    }
+
+    /// An axis-aligned cube of edge `size` centred on the origin, with a normal per face.
+    pub fn cube(size: f32) -> Self {
+        let h = 0.5 * size;
+        let mut positions = Vec::new();
+        let mut normals = Vec::new();
+        let mut uvs = Vec::new();
+        let mut indices = Vec::new();
+        for axis in 0..3 {
+            for sign in [1.0f32, -1.0] {
+                let mut n = Vec3::ZERO;
+                n[axis] = sign;
+                // Two tangents such that t1 × t2 = n, so the quad winds counter-clockwise.
+                let t1 = Vec3::from_array(std::array::from_fn(|i| {
+                    if i == (axis + 1) % 3 { 1.0 } else { 0.0 }
+                }));
+                let t2 = n.cross(t1);
+                let base = positions.len() as u32;
+                for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                    positions.push((n + t1 * a + t2 * b) * h);
+                    normals.push(n);
+                    uvs.push([(a + 1.0) * 0.5, (b + 1.0) * 0.5]);
+                }
+                indices.extend_from_slice(&[base, base + 1, base + 2, base, base + 2, base + 3]);
+            }
+        }
+        Self::new(positions, normals, uvs, indices).expect("the cube is built consistent")
+    }
+
+    /// A UV sphere of `radius` with `sectors` slices around Y and `stacks` bands from pole to
+    /// pole. Normals are the exact sphere normals at the vertices.
+    pub fn uv_sphere(radius: f32, sectors: u32, stacks: u32) -> Self {
+        let sectors = sectors.max(3);
+        let stacks = stacks.max(2);
+        let mut positions = Vec::new();
+        let mut normals = Vec::new();
+        let mut uvs = Vec::new();
+        for j in 0..=stacks {
+            let v = j as f64 / stacks as f64;
+            let polar = v * std::f64::consts::PI;
+            for i in 0..=sectors {
+                let u = i as f64 / sectors as f64;
+                let azimuth = u * std::f64::consts::TAU;
+                // Computed in f64 so the seam and poles land exactly.
+                let n = DVec3::new(
+                    polar.sin() * azimuth.cos(),
+                    polar.cos(),
+                    -polar.sin() * azimuth.sin(),
+                );
+                normals.push(n.as_vec3());
+                positions.push((n * radius as f64).as_vec3());
+                uvs.push([u as f32, v as f32]);
+            }
+        }
+        let row = sectors + 1;
+        let mut indices = Vec::new();
+        for j in 0..stacks {
+            for i in 0..sectors {
+                let a = j * row + i;
+                let b = a + row;
+                // Skip the triangles that collapse to a point at the poles.
+                if j != 0 {
+                    indices.extend_from_slice(&[a, b, a + 1]);
+                }
+                if j != stacks - 1 {
+                    indices.extend_from_slice(&[a + 1, b, b + 1]);
+                }
+            }
+        }
+        Self::new(positions, normals, uvs, indices).expect("the sphere is built consistent")
+    }
+}
+
+/// Which mesh in the [`MeshStore`] an entity draws.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[require(
+    crate::scene::Transform,
+    crate::scene::Material,
+    crate::scene::ViewVisibility,
+    crate::scene::WorldBounds
+)]
+pub struct MeshHandle(pub u32);
+
+/// Owns every mesh of the world; entities refer to them by [`MeshHandle`].
+#[derive(Resource, Default, Debug)]
+pub struct MeshStore {
+    meshes: Vec<Mesh>,
+}
+
+impl MeshStore {
+    pub fn add(&mut self, mesh: Mesh) -> MeshHandle {
+        self.meshes.push(mesh);
+        MeshHandle(self.meshes.len() as u32 - 1)
+    }
+
+    pub fn get(&self, handle: MeshHandle) -> Option<&Mesh> {
+        self.meshes.get(handle.0 as usize)
+    }
+
+    pub fn len(&self) -> usize {
+        self.meshes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.meshes.is_empty()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_outward_ccw(mesh: &Mesh) {
+        for tri in mesh.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| mesh.positions[tri[k] as usize]);
+            let face = (b - a).cross(c - a);
+            let n = mesh.normals[tri[0] as usize]
+                + mesh.normals[tri[1] as usize]
+                + mesh.normals[tri[2] as usize];
+            assert!(face.dot(n) > 0.0, "triangle {tri:?} winds against its normals");
+        }
+    }
+
+    #[test]
+    fn primitives_wind_counter_clockwise_towards_their_normals() {
+        assert_outward_ccw(&Mesh::plane(2.0, 3));
+        assert_outward_ccw(&Mesh::cube(1.0));
+        assert_outward_ccw(&Mesh::uv_sphere(1.0, 16, 8));
+    }
+
+    #[test]
+    fn uv_sphere_has_no_degenerate_triangles_and_expected_count() {
+        let m = Mesh::uv_sphere(1.0, 32, 16);
+        assert_eq!(m.triangle_count(), 2 * 32 * (16 - 1));
+        for tri in m.indices.chunks(3) {
+            let [a, b, c] = [0, 1, 2].map(|k| m.positions[tri[k] as usize]);
+            assert!((b - a).cross(c - a).length() > 1e-6);
+        }
+        assert!((m.bounds.max - DVec3::ONE).abs().max_element() < 1e-6);
+    }
+
+    #[test]
+    fn mesh_rejects_out_of_range_indices() {
+        let err = Mesh::new(vec![Vec3::ZERO; 3], vec![Vec3::Y; 3], vec![[0.0; 2]; 3], vec![0, 1, 3]);
+        assert!(err.unwrap_err().contains("out of range"));
+    }
+
+    #[test]
+    fn transformed_bounds_contain_transformed_corners() {
+        let aabb = Aabb { min: DVec3::new(-1.0, -2.0, -0.5), max: DVec3::new(2.0, 1.0, 0.5) };
+        let m = DAffine3::from_scale_rotation_translation(
+            DVec3::new(2.0, 0.5, 3.0),
+            glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, 1.1, -0.7),
+            DVec3::new(5.0, -1.0, 2.0),
+        );
+        let world = aabb.transformed(&m);
+        for c in aabb.corners() {
+            let p = m.transform_point3(c);
+            assert!(p.cmpge(world.min - 1e-9).all() && p.cmple(world.max + 1e-9).all());
+        }
+    }
+}

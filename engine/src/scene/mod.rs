@@ -1,0 +1,136 @@
+//! What a scene is made of: ECS components and resources, in meaningful CPU types.
+//!
+//! Positions, rotations and the world matrices are f64: the render side converts them to
+//! camera-relative f32 only at the last step, so large coordinates keep their precision.
+//! GPU layouts live apart, in [`crate::render::gpu_types`].
+
+mod camera;
+mod light;
+mod mesh;
+mod transform;
+
+pub use camera::{Camera, CameraView, Projection, RenderTargetSize};
+pub use light::{AmbientLight, Attenuation, DirectionalLight, PointLight, SpotLight};
+pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
+pub use transform::{GlobalTransform, Transform};
+
+use bevy_ecs::prelude::*;
+use glam::Vec3;
+
+use crate::lighting::ShadingMode;
+
+/// A Phong material: reflection coefficients in linear RGB, shininess and opacity.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Ambient reflection coefficient ka, each channel in [0, 1].
+    pub ka: Vec3,
+    /// Diffuse reflection coefficient kd, each channel in [0, 1].
+    pub kd: Vec3,
+    /// Specular reflection coefficient ks, each channel in [0, 1].
+    pub ks: Vec3,
+    /// Phong exponent n ≥ 0: larger is a smaller, sharper highlight.
+    pub shininess: f32,
+    /// 1 is opaque. Blending arrives with the transparent pass; until then it is carried
+    /// through to the output alpha.
+    pub opacity: f32,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Self::matte(Vec3::splat(0.8))
+    }
+}
+
+impl Material {
+    /// A rough surface: all diffuse, a faint broad sheen.
+    pub fn matte(colour: Vec3) -> Self {
+        Self {
+            ka: colour,
+            kd: colour,
+            ks: Vec3::splat(0.04),
+            shininess: 4.0,
+            opacity: 1.0,
+        }
+    }
+
+    /// Painted plastic: a clear white highlight of medium width.
+    pub fn glossy(colour: Vec3) -> Self {
+        Self {
+            ka: colour,
+            kd: colour * 0.8,
+            ks: Vec3::splat(0.5),
+            shininess: 64.0,
+            opacity: 1.0,
+        }
+    }
+
+    /// Polished metal-like: a small, very sharp highlight that Gouraud shading misses.
+    pub fn mirror_like(colour: Vec3) -> Self {
+        Self {
+            ka: colour * 0.5,
+            kd: colour * 0.3,
+            ks: Vec3::splat(0.9),
+            shininess: 1000.0,
+            opacity: 1.0,
+        }
+    }
+
+    /// Checks the ranges the lighting model assumes; the message names the bad field.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [("ka", self.ka), ("kd", self.kd), ("ks", self.ks)] {
+            if !v.is_finite() || v.min_element() < 0.0 || v.max_element() > 1.0 {
+                return Err(format!("material {name} = {v} must be finite and in [0, 1]"));
+            }
+        }
+        if !self.shininess.is_finite() || self.shininess < 0.0 {
+            return Err(format!("material shininess = {} must be finite and ≥ 0", self.shininess));
+        }
+        if !(0.0..=1.0).contains(&self.opacity) {
+            return Err(format!("material opacity = {} must be in [0, 1]", self.opacity));
+        }
+        Ok(())
+    }
+}
+
+/// Draws this object with its own shading mode instead of the camera's.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ShadingOverride(pub ShadingMode);
+
+/// A human-readable name, used in log messages and error reports.
+#[derive(Component, Clone, Debug, PartialEq, Eq)]
+pub struct Name(pub String);
+
+/// Set by frustum culling on every drawable entity: false when no camera sees it.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ViewVisibility(pub bool);
+
+/// The world-space bounds of a drawable entity, written by the bounds system.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct WorldBounds(pub Aabb);
+
+impl Default for WorldBounds {
+    fn default() -> Self {
+        Self(Aabb::EMPTY)
+    }
+}
+
+/// The colour the target is cleared to, linear RGB.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct ClearColour(pub Vec3);
+
+impl Default for ClearColour {
+    fn default() -> Self {
+        Self(Vec3::new(0.02, 0.02, 0.03))
+    }
+}
+
+/// A World with every resource the pipeline needs, ready for entities.
+pub fn new_world() -> World {
+    let mut world = World::new();
+    world.init_resource::<MeshStore>();
+    world.init_resource::<AmbientLight>();
+    world.init_resource::<ClearColour>();
+    world.init_resource::<RenderTargetSize>();
+    world.init_resource::<crate::systems::GatheredLights>();
+    world
+}

@@ -1,0 +1,122 @@
+//! Local and global transforms.
+
+use bevy_ecs::prelude::*;
+use glam::{DAffine3, DMat3, DQuat, DVec3};
+
+/// Position, rotation and scale of an entity relative to its parent (or the world).
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(GlobalTransform)]
+pub struct Transform {
+    pub translation: DVec3,
+    pub rotation: DQuat,
+    pub scale: DVec3,
+}
+
+impl Default for Transform {
+    fn default() -> Self {
+        Self::IDENTITY
+    }
+}
+
+impl Transform {
+    pub const IDENTITY: Self = Self {
+        translation: DVec3::ZERO,
+        rotation: DQuat::IDENTITY,
+        scale: DVec3::ONE,
+    };
+
+    pub fn from_xyz(x: f64, y: f64, z: f64) -> Self {
+        Self::from_translation(DVec3::new(x, y, z))
+    }
+
+    pub fn from_translation(translation: DVec3) -> Self {
+        Self { translation, ..Self::IDENTITY }
+    }
+
+    pub fn with_rotation(mut self, rotation: DQuat) -> Self {
+        self.rotation = rotation;
+        self
+    }
+
+    pub fn with_scale(mut self, scale: DVec3) -> Self {
+        self.scale = scale;
+        self
+    }
+
+    /// Turns the entity so that its local −Z axis points at `target` (cameras and lights look
+    /// down −Z), with `up` as close to local +Y as possible.
+    pub fn looking_at(mut self, target: DVec3, up: DVec3) -> Self {
+        let forward = (target - self.translation).normalize_or_zero();
+        if forward == DVec3::ZERO {
+            return self;
+        }
+        let up = if forward.cross(up).length_squared() < 1e-12 {
+            // Looking straight along `up`: any perpendicular will do.
+            forward.any_orthonormal_vector()
+        } else {
+            up
+        };
+        let right = forward.cross(up).normalize();
+        let true_up = right.cross(forward);
+        self.rotation = DQuat::from_mat3(&DMat3::from_cols(right, true_up, -forward));
+        self
+    }
+
+    /// The matrix that takes this entity's local coordinates to its parent's.
+    pub fn to_affine(&self) -> DAffine3 {
+        DAffine3::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
+    }
+
+    /// False when any component is NaN or infinite; such a transform is never propagated.
+    pub fn is_finite(&self) -> bool {
+        self.translation.is_finite() && self.rotation.is_finite() && self.scale.is_finite()
+    }
+}
+
+/// World matrix of an entity and the matrix that transforms its normals, written by transform
+/// propagation. Never set it by hand: set [`Transform`].
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct GlobalTransform {
+    /// world_from_local.
+    pub affine: DAffine3,
+    /// The inverse transpose of the linear part of `affine`: keeps normals perpendicular to
+    /// surfaces under non-uniform scale. Zero when the matrix is singular.
+    pub normal_matrix: DMat3,
+    /// False when this entity or an ancestor has a non-finite [`Transform`]: such entities are
+    /// not drawn (and a warning is logged once) until their transform is finite again.
+    pub valid: bool,
+}
+
+impl Default for GlobalTransform {
+    fn default() -> Self {
+        Self::from_affine(DAffine3::IDENTITY)
+    }
+}
+
+impl GlobalTransform {
+    pub fn from_affine(affine: DAffine3) -> Self {
+        let linear = affine.matrix3;
+        let det = linear.determinant();
+        // A nearly singular matrix still has a usable inverse transpose up to scale; only an
+        // exactly singular (or non-finite) one gives no normals at all.
+        let normal_matrix = if det != 0.0 && det.is_finite() {
+            linear.inverse().transpose()
+        } else {
+            DMat3::ZERO
+        };
+        Self { affine, normal_matrix, valid: true }
+    }
+
+    pub fn translation(&self) -> DVec3 {
+        self.affine.translation
+    }
+
+    /// The direction of local −Z in world space: where a camera or light points.
+    pub fn forward(&self) -> DVec3 {
+        (-self.affine.matrix3.z_axis).normalize_or_zero()
+    }
+
+    pub(crate) fn invalid() -> Self {
+        Self { valid: false, ..Self::default() }
+    }
+}

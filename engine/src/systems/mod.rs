@@ -1,0 +1,62 @@
+//! The CPU stages of the pipeline as bevy_ecs systems, in one schedule of ordered sets.
+//!
+//! The order departs from a literal reading of the pipeline in one place: the camera matrices
+//! (projection) are computed *before* frustum culling, because culling tests bounds against
+//! the planes of those very matrices; computing them twice would be the alternative.
+
+mod bounds;
+mod cull;
+mod lights;
+mod project;
+mod propagate;
+
+pub use bounds::bounds_compute_world;
+pub use cull::{Frustum, VisibleEntities, cull_frustum};
+pub use lights::{GatheredLights, MAX_LIGHTS, gather_lights, render_camera};
+pub use project::project_cameras;
+pub use propagate::propagate_transforms;
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::ScheduleLabel;
+
+/// The stages, in the order they run each frame.
+#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PipelineSet {
+    /// Local transforms → world matrices and normal matrices, changed subtrees only.
+    PropagateTransforms,
+    /// Mesh bounds → world-space bounds, for entities that moved.
+    WorldBounds,
+    /// Camera matrices: view, projection (reverse-Z), view-projection.
+    Projection,
+    /// Bounds against each camera's six frustum planes.
+    FrustumCull,
+    /// Light components → the buffer of lights the shaders read.
+    GatherLights,
+}
+
+/// The label of the schedule that [`pipeline_schedule`] builds.
+#[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
+pub struct PipelineSchedule;
+
+/// The schedule that prepares a World for rendering; run it once per frame.
+pub fn pipeline_schedule() -> Schedule {
+    let mut schedule = Schedule::new(PipelineSchedule);
+    schedule.configure_sets(
+        (
+            PipelineSet::PropagateTransforms,
+            PipelineSet::WorldBounds,
+            PipelineSet::Projection,
+            PipelineSet::FrustumCull,
+            PipelineSet::GatherLights,
+        )
+            .chain(),
+    );
+    schedule.add_systems((
+        propagate_transforms.in_set(PipelineSet::PropagateTransforms),
+        bounds_compute_world.in_set(PipelineSet::WorldBounds),
+        project_cameras.in_set(PipelineSet::Projection),
+        cull_frustum.in_set(PipelineSet::FrustumCull),
+        gather_lights.in_set(PipelineSet::GatherLights),
+    ));
+    schedule
+}

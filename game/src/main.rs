@@ -1,0 +1,125 @@
+//! `game`: the engine's command-line front end.
+//!
+//! - `game render [SCENE] --mode phong|gouraud|flat --size WxH --out FILE.png`: one frame,
+//!   headless, to a PNG.
+//! - `game scenes`: the built-in scenes `render` accepts.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand};
+use engine::lighting::ShadingMode;
+use engine::render::Renderer;
+use engine::scene::Camera;
+use engine::scenes;
+use glam::UVec2;
+
+#[derive(Parser)]
+#[command(name = "game", version, about = "The scene engine: render, view and measure scenes lit by the Phong model")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render one frame headless (no window) to a PNG file.
+    Render(RenderArgs),
+    /// List the built-in scenes.
+    Scenes,
+}
+
+#[derive(clap::Args)]
+struct RenderArgs {
+    /// A built-in scene name (see `game scenes`); the built-in default scene when absent.
+    scene: Option<String>,
+    /// Shading path for every object without its own override: phong, gouraud or flat.
+    /// Defaults to the scene camera's mode.
+    #[arg(long, value_parser = parse_mode)]
+    mode: Option<ShadingMode>,
+    /// Image size as WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    size: UVec2,
+    /// Where to write the PNG.
+    #[arg(long, default_value = "scene.png")]
+    out: PathBuf,
+}
+
+fn parse_mode(s: &str) -> Result<ShadingMode, String> {
+    s.parse()
+}
+
+fn parse_size(s: &str) -> Result<UVec2, String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("size {s:?} must look like WIDTHxHEIGHT, e.g. 1280x720"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().map_err(|e| format!("size {s:?}: {v:?} is not a whole number ({e})"));
+    Ok(UVec2::new(parse(w)?, parse(h)?))
+}
+
+fn render(args: RenderArgs) -> Result<()> {
+    let name = args.scene.as_deref().unwrap_or("default");
+    let Some(mut world) = scenes::build(name) else {
+        let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
+        bail!("unknown scene {name:?}: the built-in scenes are {}", names.join(", "));
+    };
+    if let Some(mode) = args.mode {
+        let mut cameras = world.query::<&mut Camera>();
+        for mut camera in cameras.iter_mut(&mut world) {
+            camera.shading = mode;
+        }
+    }
+    // Fail on a bad size before paying for the adapter, where we can tell without it.
+    if args.size.x == 0 || args.size.y == 0 {
+        bail!("render size {}x{} is not allowed: each side must be at least 1", args.size.x, args.size.y);
+    }
+    let started = Instant::now();
+    let mut renderer = Renderer::new_headless()?;
+    let ready = started.elapsed();
+    let image = renderer.render(&mut world, args.size)?;
+    let rendered = started.elapsed();
+    image
+        .save(&args.out)
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    let stats = renderer.stats;
+    tracing::info!(
+        scene = name,
+        adapter = %renderer.gpu.describe(),
+        draws = stats.draws,
+        culled = stats.culled,
+        lights = stats.lights,
+        triangles = stats.triangles,
+        device_ms = ready.as_secs_f64() * 1e3,
+        frame_ms = (rendered - ready).as_secs_f64() * 1e3,
+        "rendered {}", args.out.display()
+    );
+    Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| "info,wgpu_core=warn,wgpu_hal=warn,naga=warn".into()),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render(args),
+        Command::Scenes => {
+            for (name, what) in scenes::BUILT_IN {
+                println!("{name:10} {what}");
+            }
+            Ok(())
+        }
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
