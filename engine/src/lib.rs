@@ -16,6 +16,7 @@
 
 pub mod error;
 pub mod lighting;
+pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod scenes;
@@ -28,9 +29,8 @@ pub mod prelude {
     pub use crate::error::EngineError;
     pub use crate::lighting::ShadingMode;
     pub use crate::scene::{
-        AmbientLight, Camera, DirectionalLight, GlobalTransform, Material, MeshHandle,
-        MeshStore, PointLight, Projection, RenderTargetSize, ShadingOverride, SpotLight,
-        Transform,
+        AmbientLight, Camera, DirectionalLight, GlobalTransform, Material, MeshHandle, MeshStore,
+        PointLight, Projection, RenderTargetSize, ShadingOverride, SpotLight, Transform,
     };
     pub use crate::systems::{PipelineSet, pipeline_schedule};
     pub use bevy_ecs::prelude::*;

@@ -11,8 +11,14 @@ use crate::scene::{
 
 /// The names `game render` accepts, with what each shows.
 pub const BUILT_IN: &[(&str, &str)] = &[
-    ("default", "a floor, three spheres and a cube of different materials under a point, a directional and a spot light"),
-    ("highlight", "a large quad under a point light close above its centre: a highlight Gouraud misses"),
+    (
+        "default",
+        "a floor, three spheres and a cube of different materials under a point, a directional and a spot light",
+    ),
+    (
+        "highlight",
+        "a large quad under a point light close above its centre: a highlight Gouraud misses",
+    ),
 ];
 
 /// Builds a built-in scene by name.
@@ -27,7 +33,11 @@ pub fn build(name: &str) -> Option<World> {
 fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {
     (
         Camera {
-            projection: Projection::Perspective { fov_y: fov_degrees.to_radians(), near: 0.1, far: None },
+            projection: Projection::Perspective {
+                fov_y: fov_degrees.to_radians(),
+                near: 0.1,
+                far: None,
+            },
             shading: ShadingMode::Phong,
             active: true,
             order: 0,
@@ -43,9 +53,17 @@ pub fn default_scene() -> World {
     world.insert_resource(AmbientLight(Vec3::splat(0.08)));
     let (floor, sphere, cube) = {
         let mut store = world.resource_mut::<MeshStore>();
-        (store.add(Mesh::plane(12.0, 8)), store.add(Mesh::uv_sphere(0.8, 48, 24)), store.add(Mesh::cube(1.2)))
+        (
+            store.add(Mesh::plane(12.0, 8)),
+            store.add(Mesh::uv_sphere(0.8, 48, 24)),
+            store.add(Mesh::cube(1.2)),
+        )
     };
-    world.spawn((floor, Material::matte(Vec3::new(0.42, 0.42, 0.4)), Transform::IDENTITY));
+    world.spawn((
+        floor,
+        Material::matte(Vec3::new(0.42, 0.42, 0.4)),
+        Transform::IDENTITY,
+    ));
     world.spawn((
         sphere,
         Material::matte(Vec3::new(0.8, 0.25, 0.2)),
@@ -70,27 +88,42 @@ pub fn default_scene() -> World {
         PointLight {
             colour: Vec3::new(1.0, 0.95, 0.85),
             intensity: 4.0,
-            attenuation: Attenuation { a0: 1.0, a1: 0.2, a2: 0.25 },
+            attenuation: Attenuation {
+                a0: 1.0,
+                a1: 0.2,
+                a2: 0.25,
+            },
             range: None,
         },
         Transform::from_xyz(1.0, 3.0, 2.5),
     ));
     world.spawn((
-        DirectionalLight { colour: Vec3::new(0.75, 0.8, 1.0), intensity: 0.45 },
+        DirectionalLight {
+            colour: Vec3::new(0.75, 0.8, 1.0),
+            intensity: 0.45,
+        },
         Transform::IDENTITY.looking_at(DVec3::new(-0.4, -1.0, -0.6), DVec3::Y),
     ));
     world.spawn((
         SpotLight {
             colour: Vec3::new(1.0, 0.6, 0.3),
             intensity: 3.0,
-            attenuation: Attenuation { a0: 1.0, a1: 0.1, a2: 0.05 },
+            attenuation: Attenuation {
+                a0: 1.0,
+                a1: 0.1,
+                a2: 0.05,
+            },
             range: None,
             cone_half_angle: 22f32.to_radians(),
             exponent: 12.0,
         },
         Transform::from_xyz(-3.5, 4.5, 1.5).looking_at(DVec3::new(-2.2, 0.0, 0.0), DVec3::Y),
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 3.2, 7.5), DVec3::new(0.0, 0.6, 0.0), 50.0));
+    world.spawn(camera_at(
+        DVec3::new(0.0, 3.2, 7.5),
+        DVec3::new(0.0, 0.6, 0.0),
+        50.0,
+    ));
     world
 }
 
@@ -112,7 +145,13 @@ pub fn highlight_scene() -> World {
         },
         Transform::IDENTITY,
     ));
-    world.spawn((PointLight { intensity: 1.0, ..Default::default() }, Transform::from_xyz(0.0, 0.5, 0.0)));
+    world.spawn((
+        PointLight {
+            intensity: 1.0,
+            ..Default::default()
+        },
+        Transform::from_xyz(0.0, 0.5, 0.0),
+    ));
     world.spawn(camera_at(DVec3::new(0.0, 6.0, 0.001), DVec3::ZERO, 60.0));
     world
 }

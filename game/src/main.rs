@@ -16,7 +16,11 @@ use engine::scenes;
 use glam::UVec2;
 
 #[derive(Parser)]
-#[command(name = "game", version, about = "The scene engine: render, view and measure scenes lit by the Phong model")]
+#[command(
+    name = "game",
+    version,
+    about = "The scene engine: render, view and measure scenes lit by the Phong model"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -54,7 +58,11 @@ fn parse_size(s: &str) -> Result<UVec2, String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("size {s:?} must look like WIDTHxHEIGHT, e.g. 1280x720"))?;
-    let parse = |v: &str| v.trim().parse::<u32>().map_err(|e| format!("size {s:?}: {v:?} is not a whole number ({e})"));
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("size {s:?}: {v:?} is not a whole number ({e})"))
+    };
     Ok(UVec2::new(parse(w)?, parse(h)?))
 }
 
@@ -62,7 +70,10 @@ fn render(args: RenderArgs) -> Result<()> {
     let name = args.scene.as_deref().unwrap_or("default");
     let Some(mut world) = scenes::build(name) else {
         let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
-        bail!("unknown scene {name:?}: the built-in scenes are {}", names.join(", "));
+        bail!(
+            "unknown scene {name:?}: the built-in scenes are {}",
+            names.join(", ")
+        );
     };
     if let Some(mode) = args.mode {
         let mut cameras = world.query::<&mut Camera>();
@@ -72,7 +83,11 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     // Fail on a bad size before paying for the adapter, where we can tell without it.
     if args.size.x == 0 || args.size.y == 0 {
-        bail!("render size {}x{} is not allowed: each side must be at least 1", args.size.x, args.size.y);
+        bail!(
+            "render size {}x{} is not allowed: each side must be at least 1",
+            args.size.x,
+            args.size.y
+        );
     }
     let started = Instant::now();
     let mut renderer = Renderer::new_headless()?;

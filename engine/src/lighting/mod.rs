@@ -124,7 +124,12 @@ macro_rules! lighting_model {
         }
 
         /// `f_dir` of a spot light: `(−L·D)^αc` inside the cone, 0 outside or behind.
-        pub fn spot_factor(to_light: $vec3, axis: $vec3, cos_cutoff: $float, exponent: $float) -> $float {
+        pub fn spot_factor(
+            to_light: $vec3,
+            axis: $vec3,
+            cos_cutoff: $float,
+            exponent: $float,
+        ) -> $float {
             let cos_angle = -to_light.dot(axis);
             if cos_angle >= cos_cutoff && cos_angle > 0.0 {
                 cos_angle.min(1.0).powf(exponent)
@@ -264,6 +269,11 @@ mod tests {
     #[test]
     fn shading_mode_parses_names_and_rejects_others() {
         assert_eq!("Gouraud".parse::<ShadingMode>(), Ok(ShadingMode::Gouraud));
-        assert!("smooth".parse::<ShadingMode>().unwrap_err().contains("unknown shading mode"));
+        assert!(
+            "smooth"
+                .parse::<ShadingMode>()
+                .unwrap_err()
+                .contains("unknown shading mode")
+        );
     }
 }

@@ -31,12 +31,17 @@ impl GpuContext {
         let adapter = adapters
             .into_iter()
             .next()
-            .ok_or_else(|| EngineError::NoAdapter { backends: format!("{backends:?}") })?;
+            .ok_or_else(|| EngineError::NoAdapter {
+                backends: format!("{backends:?}"),
+            })?;
         Self::from_adapter(instance, adapter)
     }
 
     /// Opens a device on `adapter` with the adapter's own limits.
-    pub fn from_adapter(instance: wgpu::Instance, adapter: wgpu::Adapter) -> Result<Self, EngineError> {
+    pub fn from_adapter(
+        instance: wgpu::Instance,
+        adapter: wgpu::Adapter,
+    ) -> Result<Self, EngineError> {
         let info = adapter.get_info();
         tracing::info!(
             adapter = %info.name,
@@ -51,10 +56,20 @@ impl GpuContext {
             required_limits: adapter.limits(),
             ..Default::default()
         };
-        let (device, queue) = pollster::block_on(adapter.request_device(&descriptor)).map_err(|e| {
-            EngineError::Device { adapter: info.name.clone(), reason: e.to_string() }
-        })?;
-        Ok(Self { instance, adapter, device, queue, info })
+        let (device, queue) =
+            pollster::block_on(adapter.request_device(&descriptor)).map_err(|e| {
+                EngineError::Device {
+                    adapter: info.name.clone(),
+                    reason: e.to_string(),
+                }
+            })?;
+        Ok(Self {
+            instance,
+            adapter,
+            device,
+            queue,
+            info,
+        })
     }
 
     /// One line naming the adapter, backend and driver, for logs and reports.

@@ -43,11 +43,16 @@ pub struct FrameData {
 
 /// Reads the render camera's view of the World. Objects with an invalid material are skipped
 /// with a warning (once per entity, remembered in `warned`).
-pub fn extract_frame(world: &mut World, warned: &mut HashSet<Entity>) -> Result<FrameData, EngineError> {
+pub fn extract_frame(
+    world: &mut World,
+    warned: &mut HashSet<Entity>,
+) -> Result<FrameData, EngineError> {
     let mut cameras = world.query::<(Entity, &Camera)>();
     let camera_entity = render_camera(cameras.iter(world)).ok_or(EngineError::NoCamera)?;
     let camera = *world.get::<Camera>(camera_entity).expect("queried above");
-    let view = *world.get::<CameraView>(camera_entity).expect("Camera requires CameraView");
+    let view = *world
+        .get::<CameraView>(camera_entity)
+        .expect("Camera requires CameraView");
     camera
         .projection
         .validate()
@@ -69,7 +74,10 @@ pub fn extract_frame(world: &mut World, warned: &mut HashSet<Entity>) -> Result<
         m
     };
     let clip_from_relative = view.clip_from_view * rotation_only;
-    let forward = view.view_from_world.inverse().transform_vector3(glam::DVec3::NEG_Z);
+    let forward = view
+        .view_from_world
+        .inverse()
+        .transform_vector3(glam::DVec3::NEG_Z);
     let view_raw = ViewRaw {
         clip_from_world: clip_from_relative.as_mat4().to_cols_array_2d(),
         ambient: ambient.extend(0.0).to_array(),
@@ -101,7 +109,12 @@ pub fn extract_frame(world: &mut World, warned: &mut HashSet<Entity>) -> Result<
             entity,
             mesh: *mesh,
             mode: shading.map_or(camera.shading, |s| s.0),
-            object: ObjectRaw::new(DMat4::from(global.affine), global.normal_matrix, view.origin, material),
+            object: ObjectRaw::new(
+                DMat4::from(global.affine),
+                global.normal_matrix,
+                view.origin,
+                material,
+            ),
         });
     }
     draws.sort_by_key(|d| (d.mode, d.mesh, d.entity));

@@ -71,7 +71,12 @@ pub struct ObjectRaw {
 }
 
 impl ObjectRaw {
-    pub fn new(world_from_local: DMat4, normal_matrix: DMat3, origin: DVec3, material: &Material) -> Self {
+    pub fn new(
+        world_from_local: DMat4,
+        normal_matrix: DMat3,
+        origin: DVec3,
+        material: &Material,
+    ) -> Self {
         let relative = DMat4::from_translation(-origin) * world_from_local;
         let column = |v: DVec3| {
             let v = v.as_vec3();
@@ -150,7 +155,10 @@ mod tests {
                 size_of::<ObjectRaw>(),
                 vec![
                     ("world_from_local", offset_of!(ObjectRaw, world_from_local)),
-                    ("normal_from_local", offset_of!(ObjectRaw, normal_from_local)),
+                    (
+                        "normal_from_local",
+                        offset_of!(ObjectRaw, normal_from_local),
+                    ),
                     ("ka", offset_of!(ObjectRaw, ka)),
                     ("kd_opacity", offset_of!(ObjectRaw, kd_opacity)),
                     ("ks_shininess", offset_of!(ObjectRaw, ks_shininess)),
@@ -175,7 +183,10 @@ mod tests {
                 panic!("{name} is not a struct in the WGSL");
             };
             assert_eq!(*span as usize, size, "size of {name}");
-            assert_eq!(layouter[handle].size as usize, size, "layout size of {name}");
+            assert_eq!(
+                layouter[handle].size as usize, size,
+                "layout size of {name}"
+            );
             for (field, offset) in fields {
                 let member = members
                     .iter()

@@ -20,7 +20,7 @@ pub enum Slot {
 }
 
 /// One step of the frame.
-pub trait RenderNode {
+pub trait RenderNode: Send {
     fn name(&self) -> &'static str;
     fn reads(&self) -> &'static [Slot];
     fn writes(&self) -> &'static [Slot];
@@ -48,7 +48,11 @@ impl RenderGraph {
 
     /// Names of the nodes that will run, in order.
     pub fn schedule(&self) -> Result<Vec<&'static str>, EngineError> {
-        Ok(self.order()?.into_iter().map(|i| self.nodes[i].name()).collect())
+        Ok(self
+            .order()?
+            .into_iter()
+            .map(|i| self.nodes[i].name())
+            .collect())
     }
 
     /// Indices of the needed nodes in a valid order.
@@ -72,9 +76,10 @@ impl RenderGraph {
         let depends = |a: usize, b: usize| {
             let (na, nb) = (&self.nodes[a], &self.nodes[b]);
             a != b
-                && na.writes().iter().any(|s| {
-                    nb.reads().contains(s) || (a < b && nb.writes().contains(s))
-                })
+                && na
+                    .writes()
+                    .iter()
+                    .any(|s| nb.reads().contains(s) || (a < b && nb.writes().contains(s)))
         };
         let mut done = vec![false; n];
         let mut order = Vec::new();
@@ -83,7 +88,9 @@ impl RenderGraph {
                 needed[b] && !done[b] && (0..n).all(|a| !needed[a] || done[a] || !depends(a, b))
             });
             let Some(b) = next else {
-                return Err(EngineError::Gpu("render graph has a dependency cycle".into()));
+                return Err(EngineError::Gpu(
+                    "render graph has a dependency cycle".into(),
+                ));
             };
             done[b] = true;
             order.push(b);
@@ -132,7 +139,10 @@ mod tests {
         // overlay was added before opaque, so as a second writer of Color it would come
         // first; but it reads Color, which opaque writes, so it must follow.
         let order = graph.schedule();
-        assert!(order.is_err(), "overlay ↔ opaque is a genuine cycle: {order:?}");
+        assert!(
+            order.is_err(),
+            "overlay ↔ opaque is a genuine cycle: {order:?}"
+        );
     }
 
     #[test]
@@ -144,6 +154,9 @@ mod tests {
             .add(Fake("overlay", &[Slot::Color], &[Slot::Color]))
             .add(Fake("unused", &[], &[Slot::Depth]))
             .output(Slot::CpuImage);
-        assert_eq!(graph.schedule().unwrap(), vec!["opaque", "overlay", "readback"]);
+        assert_eq!(
+            graph.schedule().unwrap(),
+            vec!["opaque", "overlay", "readback"]
+        );
     }
 }

@@ -18,12 +18,18 @@ pub struct GpuMesh {
 
 #[derive(Default)]
 pub struct GpuMeshes {
+    /// The [`MeshStore::id`] the cached meshes came from.
+    store: Option<u64>,
     meshes: HashMap<MeshHandle, GpuMesh>,
 }
 
 impl GpuMeshes {
     /// Uploads every mesh of the store not uploaded yet.
     pub fn sync(&mut self, device: &wgpu::Device, store: &MeshStore) {
+        if self.store != Some(store.id()) {
+            self.meshes.clear();
+            self.store = Some(store.id());
+        }
         for index in 0..store.len() as u32 {
             let handle = MeshHandle(index);
             if !self.meshes.contains_key(&handle) {
@@ -49,7 +55,11 @@ pub fn flat_vertices(mesh: &Mesh) -> Vec<FlatVertex> {
         let shading = mesh.normals[tri[0] as usize]
             + mesh.normals[tri[1] as usize]
             + mesh.normals[tri[2] as usize];
-        let face = if cross.dot(shading) < 0.0 { -cross } else { cross };
+        let face = if cross.dot(shading) < 0.0 {
+            -cross
+        } else {
+            cross
+        };
         let face = face.normalize_or_zero();
         let centroid = (a + b + c) / 3.0;
         for p in [a, b, c] {
@@ -73,13 +83,29 @@ fn upload(device: &wgpu::Device, mesh: &Mesh) -> GpuMesh {
         .collect();
     let flat = flat_vertices(mesh);
     let buffer = |label, contents: &[u8], usage| {
-        device.create_buffer_init(&wgpu::util::BufferInitDescriptor { label: Some(label), contents, usage })
+        device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents,
+            usage,
+        })
     };
     GpuMesh {
-        vertices: buffer("mesh vertices", bytemuck::cast_slice(&vertices), wgpu::BufferUsages::VERTEX),
-        indices: buffer("mesh indices", bytemuck::cast_slice(&mesh.indices), wgpu::BufferUsages::INDEX),
+        vertices: buffer(
+            "mesh vertices",
+            bytemuck::cast_slice(&vertices),
+            wgpu::BufferUsages::VERTEX,
+        ),
+        indices: buffer(
+            "mesh indices",
+            bytemuck::cast_slice(&mesh.indices),
+            wgpu::BufferUsages::INDEX,
+        ),
         index_count: mesh.indices.len() as u32,
-        flat_vertices: buffer("flat vertices", bytemuck::cast_slice(&flat), wgpu::BufferUsages::VERTEX),
+        flat_vertices: buffer(
+            "flat vertices",
+            bytemuck::cast_slice(&flat),
+            wgpu::BufferUsages::VERTEX,
+        ),
         flat_vertex_count: flat.len() as u32,
     }
 }

@@ -23,7 +23,7 @@ use glam::UVec2;
 
 use crate::EngineError;
 use crate::scene::{MeshStore, RenderTargetSize};
-use crate::systems::pipeline_schedule;
+use crate::systems::{PipelineSchedule, pipeline_schedule};
 
 pub use context::GpuContext;
 pub use frame::FrameData;
@@ -37,13 +37,24 @@ pub struct FrameStats {
     pub triangles: usize,
 }
 
+/// Runs the pipeline schedule on `world`, adding it first if the world lacks it. The schedule
+/// lives in the World (its systems keep per-world change ticks), not in the renderer.
+pub fn run_pipeline(world: &mut World) {
+    if !world
+        .get_resource_or_init::<Schedules>()
+        .contains(PipelineSchedule)
+    {
+        world.add_schedule(pipeline_schedule());
+    }
+    world.run_schedule(PipelineSchedule);
+}
+
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
     graph: graph::RenderGraph,
     meshes: mesh_cache::GpuMeshes,
     targets: Option<targets::Targets>,
-    schedule: Schedule,
     warned: HashSet<Entity>,
     pub stats: FrameStats,
 }
@@ -65,7 +76,6 @@ impl Renderer {
             graph,
             meshes: Default::default(),
             targets: None,
-            schedule: pipeline_schedule(),
             warned: HashSet::new(),
             stats: FrameStats::default(),
         }
@@ -75,18 +85,27 @@ impl Renderer {
     pub fn check_size(&self, size: UVec2) -> Result<(), EngineError> {
         let max = self.gpu.device.limits().max_texture_dimension_2d;
         if size.x == 0 || size.y == 0 || size.x > max || size.y > max {
-            return Err(EngineError::InvalidSize { width: size.x, height: size.y, max });
+            return Err(EngineError::InvalidSize {
+                width: size.x,
+                height: size.y,
+                max,
+            });
         }
         Ok(())
     }
 
     /// Runs the pipeline schedule on `world` and renders its active camera at `size`.
-    pub fn render(&mut self, world: &mut World, size: UVec2) -> Result<image::RgbaImage, EngineError> {
+    pub fn render(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+    ) -> Result<image::RgbaImage, EngineError> {
         self.check_size(size)?;
         world.insert_resource(RenderTargetSize(size));
-        self.schedule.run(world);
+        run_pipeline(world);
         let frame = frame::extract_frame(world, &mut self.warned)?;
-        self.meshes.sync(&self.gpu.device, world.resource::<MeshStore>());
+        self.meshes
+            .sync(&self.gpu.device, world.resource::<MeshStore>());
         if self.targets.as_ref().is_none_or(|t| t.size != size) {
             self.targets = Some(targets::Targets::new(&self.gpu.device, size));
         }
@@ -108,7 +127,9 @@ impl Renderer {
         let mut context = frame::FrameContext {
             device,
             queue: &self.gpu.queue,
-            encoder: device.create_command_encoder(&wgpu::CommandEncoderDescriptor { label: Some("frame") }),
+            encoder: device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("frame"),
+            }),
             frame: &frame,
             meshes: &self.meshes,
             targets: self.targets.as_ref().expect("created above"),

@@ -42,13 +42,32 @@ mod tests {
     #[test]
     fn every_shader_variant_passes_naga_validation() {
         for (name, source) in all_sources() {
-            let module = naga::front::wgsl::parse_str(&source)
-                .unwrap_or_else(|e| panic!("{name}.wgsl does not parse:\n{}", e.emit_to_string(&source)));
-            naga::valid::Validator::new(naga::valid::ValidationFlags::all(), naga::valid::Capabilities::empty())
-                .validate(&module)
-                .unwrap_or_else(|e| panic!("{name}.wgsl does not validate:\n{}", e.emit_to_string(&source)));
-            for entry in ["vs_phong", "fs_phong", "vs_gouraud", "fs_gouraud", "vs_flat", "fs_flat"] {
-                assert!(module.entry_points.iter().any(|ep| ep.name == entry), "{name} lacks {entry}");
+            let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| {
+                panic!("{name}.wgsl does not parse:\n{}", e.emit_to_string(&source))
+            });
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::empty(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| {
+                panic!(
+                    "{name}.wgsl does not validate:\n{}",
+                    e.emit_to_string(&source)
+                )
+            });
+            for entry in [
+                "vs_phong",
+                "fs_phong",
+                "vs_gouraud",
+                "fs_gouraud",
+                "vs_flat",
+                "fs_flat",
+            ] {
+                assert!(
+                    module.entry_points.iter().any(|ep| ep.name == entry),
+                    "{name} lacks {entry}"
+                );
             }
         }
     }

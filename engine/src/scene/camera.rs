@@ -14,7 +14,11 @@ use crate::lighting::ShadingMode;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Projection {
     /// `fov_y` is the vertical field of view in radians; `far: None` is an infinite far plane.
-    Perspective { fov_y: f64, near: f64, far: Option<f64> },
+    Perspective {
+        fov_y: f64,
+        near: f64,
+        far: Option<f64>,
+    },
     /// `height` is the height of the view volume in world units.
     Orthographic { height: f64, near: f64, far: f64 },
 }
@@ -68,7 +72,9 @@ impl Projection {
                 }
                 if let Some(far) = far {
                     if !(far > near && far.is_finite()) {
-                        return Err(format!("camera far = {far} must be finite and > near = {near}"));
+                        return Err(format!(
+                            "camera far = {far} must be finite and > near = {near}"
+                        ));
                     }
                 }
             }
@@ -77,7 +83,9 @@ impl Projection {
                     return Err(format!("camera height = {height} must be finite and > 0"));
                 }
                 if !(far > near && near.is_finite() && far.is_finite()) {
-                    return Err(format!("camera near = {near}, far = {far}: need near < far, both finite"));
+                    return Err(format!(
+                        "camera near = {near}, far = {far}: need near < far, both finite"
+                    ));
                 }
             }
         }

@@ -16,7 +16,11 @@ pub struct Attenuation {
 
 impl Attenuation {
     /// No fall-off with distance.
-    pub const NONE: Self = Self { a0: 1.0, a1: 0.0, a2: 0.0 };
+    pub const NONE: Self = Self {
+        a0: 1.0,
+        a1: 0.0,
+        a2: 0.0,
+    };
 
     pub fn validate(&self) -> Result<(), String> {
         let c = [self.a0, self.a1, self.a2];
@@ -65,7 +69,10 @@ pub struct DirectionalLight {
 
 impl Default for DirectionalLight {
     fn default() -> Self {
-        Self { colour: Vec3::ONE, intensity: 1.0 }
+        Self {
+            colour: Vec3::ONE,
+            intensity: 1.0,
+        }
     }
 }
 

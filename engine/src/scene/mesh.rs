@@ -12,10 +12,16 @@ pub struct Aabb {
 
 impl Aabb {
     /// Contains nothing; culling drops it.
-    pub const EMPTY: Aabb = Aabb { min: DVec3::INFINITY, max: DVec3::NEG_INFINITY };
+    pub const EMPTY: Aabb = Aabb {
+        min: DVec3::INFINITY,
+        max: DVec3::NEG_INFINITY,
+    };
 
     pub fn from_points(points: impl IntoIterator<Item = DVec3>) -> Self {
-        let mut aabb = Aabb { min: DVec3::INFINITY, max: DVec3::NEG_INFINITY };
+        let mut aabb = Aabb {
+            min: DVec3::INFINITY,
+            max: DVec3::NEG_INFINITY,
+        };
         for p in points {
             aabb.min = aabb.min.min(p);
             aabb.max = aabb.max.max(p);
@@ -42,7 +48,10 @@ impl Aabb {
             m.x_axis.y.abs() * h.x + m.y_axis.y.abs() * h.y + m.z_axis.y.abs() * h.z,
             m.x_axis.z.abs() * h.x + m.y_axis.z.abs() * h.y + m.z_axis.z.abs() * h.z,
         );
-        Aabb { min: center - half, max: center + half }
+        Aabb {
+            min: center - half,
+            max: center + half,
+        }
     }
 
     /// The eight corners, in the order of the bits of their index (x = bit 0, y = 1, z = 2).
@@ -85,7 +94,10 @@ impl Mesh {
             ));
         }
         if indices.len() % 3 != 0 {
-            return Err(format!("mesh index count {} is not a multiple of 3", indices.len()));
+            return Err(format!(
+                "mesh index count {} is not a multiple of 3",
+                indices.len()
+            ));
         }
         if let Some(bad) = indices.iter().find(|&&i| i as usize >= n) {
             return Err(format!("mesh index {bad} is out of range for {n} vertices"));
@@ -94,7 +106,13 @@ impl Mesh {
             return Err(format!("mesh position {p} is not finite"));
         }
         let bounds = Aabb::from_points(positions.iter().map(|p| p.as_dvec3()));
-        Ok(Self { positions, normals, uvs, indices, bounds })
+        Ok(Self {
+            positions,
+            normals,
+            uvs,
+            indices,
+            bounds,
+        })
     }
 
     pub fn triangle_count(&self) -> usize {
@@ -211,12 +229,28 @@ impl Mesh {
 pub struct MeshHandle(pub u32);
 
 /// Owns every mesh of the world; entities refer to them by [`MeshHandle`].
-#[derive(Resource, Default, Debug)]
+#[derive(Resource, Debug)]
 pub struct MeshStore {
     meshes: Vec<Mesh>,
+    /// Unique per store, so a renderer shared between worlds never mixes their meshes up.
+    id: u64,
+}
+
+impl Default for MeshStore {
+    fn default() -> Self {
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        Self {
+            meshes: Vec::new(),
+            id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+        }
+    }
 }
 
 impl MeshStore {
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
     pub fn add(&mut self, mesh: Mesh) -> MeshHandle {
         self.meshes.push(mesh);
         MeshHandle(self.meshes.len() as u32 - 1)
@@ -246,7 +280,10 @@ mod tests {
             let n = mesh.normals[tri[0] as usize]
                 + mesh.normals[tri[1] as usize]
                 + mesh.normals[tri[2] as usize];
-            assert!(face.dot(n) > 0.0, "triangle {tri:?} winds against its normals");
+            assert!(
+                face.dot(n) > 0.0,
+                "triangle {tri:?} winds against its normals"
+            );
         }
     }
 
@@ -270,13 +307,21 @@ mod tests {
 
     #[test]
     fn mesh_rejects_out_of_range_indices() {
-        let err = Mesh::new(vec![Vec3::ZERO; 3], vec![Vec3::Y; 3], vec![[0.0; 2]; 3], vec![0, 1, 3]);
+        let err = Mesh::new(
+            vec![Vec3::ZERO; 3],
+            vec![Vec3::Y; 3],
+            vec![[0.0; 2]; 3],
+            vec![0, 1, 3],
+        );
         assert!(err.unwrap_err().contains("out of range"));
     }
 
     #[test]
     fn transformed_bounds_contain_transformed_corners() {
-        let aabb = Aabb { min: DVec3::new(-1.0, -2.0, -0.5), max: DVec3::new(2.0, 1.0, 0.5) };
+        let aabb = Aabb {
+            min: DVec3::new(-1.0, -2.0, -0.5),
+            max: DVec3::new(2.0, 1.0, 0.5),
+        };
         let m = DAffine3::from_scale_rotation_translation(
             DVec3::new(2.0, 0.5, 3.0),
             glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, 1.1, -0.7),

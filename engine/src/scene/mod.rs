@@ -79,14 +79,22 @@ impl Material {
     pub fn validate(&self) -> Result<(), String> {
         for (name, v) in [("ka", self.ka), ("kd", self.kd), ("ks", self.ks)] {
             if !v.is_finite() || v.min_element() < 0.0 || v.max_element() > 1.0 {
-                return Err(format!("material {name} = {v} must be finite and in [0, 1]"));
+                return Err(format!(
+                    "material {name} = {v} must be finite and in [0, 1]"
+                ));
             }
         }
         if !self.shininess.is_finite() || self.shininess < 0.0 {
-            return Err(format!("material shininess = {} must be finite and ≥ 0", self.shininess));
+            return Err(format!(
+                "material shininess = {} must be finite and ≥ 0",
+                self.shininess
+            ));
         }
         if !(0.0..=1.0).contains(&self.opacity) {
-            return Err(format!("material opacity = {} must be in [0, 1]", self.opacity));
+            return Err(format!(
+                "material opacity = {} must be in [0, 1]",
+                self.opacity
+            ));
         }
         Ok(())
     }

@@ -30,7 +30,10 @@ impl Transform {
     }
 
     pub fn from_translation(translation: DVec3) -> Self {
-        Self { translation, ..Self::IDENTITY }
+        Self {
+            translation,
+            ..Self::IDENTITY
+        }
     }
 
     pub fn with_rotation(mut self, rotation: DQuat) -> Self {
@@ -104,7 +107,11 @@ impl GlobalTransform {
         } else {
             DMat3::ZERO
         };
-        Self { affine, normal_matrix, valid: true }
+        Self {
+            affine,
+            normal_matrix,
+            valid: true,
+        }
     }
 
     pub fn translation(&self) -> DVec3 {
@@ -117,6 +124,9 @@ impl GlobalTransform {
     }
 
     pub(crate) fn invalid() -> Self {
-        Self { valid: false, ..Self::default() }
+        Self {
+            valid: false,
+            ..Self::default()
+        }
     }
 }

@@ -18,7 +18,11 @@ pub fn bounds_compute_world(
             Some(mesh) if global.valid => mesh.bounds.transformed(&global.affine),
             Some(_) => Aabb::EMPTY,
             None => {
-                tracing::warn!(?entity, handle = handle.0, "mesh handle not in the mesh store: not drawn");
+                tracing::warn!(
+                    ?entity,
+                    handle = handle.0,
+                    "mesh handle not in the mesh store: not drawn"
+                );
                 Aabb::EMPTY
             }
         };

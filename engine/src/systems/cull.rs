@@ -54,7 +54,13 @@ pub fn cull_frustum(
     let mut views: Vec<(Entity, Frustum, Vec<Entity>)> = cameras
         .iter()
         .filter(|(_, camera, _, _)| camera.active)
-        .map(|(e, _, view, _)| (e, Frustum::from_clip_from_world(&view.clip_from_world), Vec::new()))
+        .map(|(e, _, view, _)| {
+            (
+                e,
+                Frustum::from_clip_from_world(&view.clip_from_world),
+                Vec::new(),
+            )
+        })
         .collect();
     for (entity, bounds, global, mut visibility) in &mut drawables {
         let mut seen = false;
@@ -73,5 +79,133 @@ pub fn cull_frustum(
         if let Ok((_, _, _, mut visible)) = cameras.get_mut(camera) {
             visible.0 = list;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::clip::clip_polygon;
+    use crate::scene::Projection;
+
+    /// A small deterministic generator, so the 10 000 cases are the same every run.
+    struct SplitMix64(u64);
+
+    impl SplitMix64 {
+        fn next(&mut self) -> f64 {
+            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = self.0;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            (z ^ (z >> 31)) as f64 / u64::MAX as f64
+        }
+        fn range(&mut self, lo: f64, hi: f64) -> f64 {
+            lo + (hi - lo) * self.next()
+        }
+    }
+
+    /// Exact: the box meets the frustum iff one of its faces, clipped in homogeneous space,
+    /// keeps something, or the frustum lies inside the box (then a point of it does).
+    fn exact_intersects(clip_from_world: &DMat4, aabb: &Aabb, inside_point: DVec3) -> bool {
+        let c = aabb.corners();
+        let faces = [
+            [0, 1, 3, 2],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 3, 7, 6],
+            [0, 2, 6, 4],
+            [1, 3, 7, 5],
+        ];
+        let any_face = faces.iter().any(|face| {
+            let polygon: Vec<DVec4> = face
+                .iter()
+                .map(|&i| *clip_from_world * c[i].extend(1.0))
+                .collect();
+            !clip_polygon(&polygon).is_empty()
+        });
+        any_face || (inside_point.cmpge(aabb.min).all() && inside_point.cmple(aabb.max).all())
+    }
+
+    fn camera_matrix(far: Option<f64>) -> (DMat4, DVec3) {
+        let eye = DVec3::new(1.0, 2.0, 3.0);
+        let target = DVec3::new(4.0, 1.0, -6.0);
+        let t = crate::scene::Transform::from_translation(eye).looking_at(target, DVec3::Y);
+        let view = DMat4::from(t.to_affine().inverse());
+        let proj = Projection::Perspective {
+            fov_y: 1.0,
+            near: 0.5,
+            far,
+        }
+        .clip_from_view(16.0 / 9.0);
+        // A point just past the near plane on the axis is inside the frustum.
+        (proj * view, eye + (target - eye).normalize() * 0.6)
+    }
+
+    #[test]
+    fn culling_never_drops_a_visible_box_among_10000_random_ones() {
+        for far in [Some(40.0), None] {
+            let (m, inside) = camera_matrix(far);
+            let frustum = Frustum::from_clip_from_world(&m);
+            let mut rng = SplitMix64(7);
+            let (mut visible, mut kept_invisible) = (0, 0);
+            for _ in 0..10_000 {
+                let center = DVec3::new(
+                    rng.range(-40.0, 40.0),
+                    rng.range(-20.0, 20.0),
+                    rng.range(-60.0, 30.0),
+                );
+                let half = DVec3::new(
+                    rng.range(0.05, 4.0),
+                    rng.range(0.05, 4.0),
+                    rng.range(0.05, 4.0),
+                );
+                let aabb = Aabb {
+                    min: center - half,
+                    max: center + half,
+                };
+                let exact = exact_intersects(&m, &aabb, inside);
+                let kept = frustum.intersects_aabb(&aabb);
+                assert!(
+                    kept || !exact,
+                    "visible box {aabb:?} was culled (far {far:?})"
+                );
+                visible += exact as u32;
+                kept_invisible += (kept && !exact) as u32;
+            }
+            // The random boxes must exercise both outcomes, and the plane test should keep
+            // only a small share of invisible boxes (those near the frustum's edges).
+            assert!(visible > 500 && visible < 9_500, "visible = {visible}");
+            assert!(
+                kept_invisible < 1_000,
+                "kept {kept_invisible} invisible boxes"
+            );
+        }
+    }
+
+    #[test]
+    fn culling_drops_boxes_behind_the_camera_or_beyond_a_side_plane() {
+        let (m, _) = camera_matrix(None);
+        let frustum = Frustum::from_clip_from_world(&m);
+        let unit = |c: DVec3| Aabb {
+            min: c - 0.5,
+            max: c + 0.5,
+        };
+        let eye = DVec3::new(1.0, 2.0, 3.0);
+        let forward = (DVec3::new(4.0, 1.0, -6.0) - eye).normalize();
+        let right = forward.cross(DVec3::Y).normalize();
+        assert!(frustum.intersects_aabb(&unit(eye + forward * 10.0)));
+        assert!(
+            !frustum.intersects_aabb(&unit(eye - forward * 5.0)),
+            "behind the camera"
+        );
+        assert!(
+            !frustum.intersects_aabb(&unit(eye + forward * 10.0 + right * 40.0)),
+            "beyond the right plane"
+        );
+        assert!(
+            !frustum.intersects_aabb(&unit(eye + forward * 10.0 + DVec3::Y * 30.0)),
+            "above the top plane"
+        );
+        assert!(!frustum.intersects_aabb(&Aabb::EMPTY));
     }
 }

@@ -7,7 +7,9 @@ use glam::{DVec3, Vec3};
 
 use crate::lighting::{self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT};
 use crate::render::gpu_types::LightRaw;
-use crate::scene::{Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, PointLight, SpotLight};
+use crate::scene::{
+    Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, PointLight, SpotLight,
+};
 
 /// The most lights a frame evaluates; the shaders are built with the same number.
 pub const MAX_LIGHTS: usize = 256;
@@ -52,7 +54,10 @@ fn attenuation_vector(a: &Attenuation) -> Result<DVec3, String> {
     Ok(DVec3::new(a.a0 as f64, a.a1 as f64, a.a2 as f64))
 }
 
-fn point_light(light: &PointLight, global: &GlobalTransform) -> Result<lighting::f64::Light, String> {
+fn point_light(
+    light: &PointLight,
+    global: &GlobalTransform,
+) -> Result<lighting::f64::Light, String> {
     check_common(light.colour, light.intensity)?;
     Ok(lighting::f64::Light {
         kind: LIGHT_KIND_POINT,
@@ -66,7 +71,10 @@ fn point_light(light: &PointLight, global: &GlobalTransform) -> Result<lighting:
     })
 }
 
-fn directional_light(light: &DirectionalLight, global: &GlobalTransform) -> Result<lighting::f64::Light, String> {
+fn directional_light(
+    light: &DirectionalLight,
+    global: &GlobalTransform,
+) -> Result<lighting::f64::Light, String> {
     check_common(light.colour, light.intensity)?;
     let direction = global.forward();
     if direction == DVec3::ZERO {
@@ -91,7 +99,10 @@ fn spot_light(light: &SpotLight, global: &GlobalTransform) -> Result<lighting::f
         return Err(format!("cone half-angle {angle} rad must be in (0, π/2]"));
     }
     if !light.exponent.is_finite() || light.exponent < 0.0 {
-        return Err(format!("exponent {} must be finite and ≥ 0", light.exponent));
+        return Err(format!(
+            "exponent {} must be finite and ≥ 0",
+            light.exponent
+        ));
     }
     Ok(lighting::f64::Light {
         kind: LIGHT_KIND_SPOT,
@@ -118,8 +129,16 @@ pub fn gather_lights(
         .and_then(|e| cameras.get(e).ok())
         .map_or(DVec3::ZERO, |(_, _, view)| view.origin);
     let mut candidates: Vec<(Entity, bool, Result<lighting::f64::Light, String>)> = Vec::new();
-    candidates.extend(points.iter().map(|(e, l, g)| (e, g.valid, point_light(l, g))));
-    candidates.extend(directionals.iter().map(|(e, l, g)| (e, g.valid, directional_light(l, g))));
+    candidates.extend(
+        points
+            .iter()
+            .map(|(e, l, g)| (e, g.valid, point_light(l, g))),
+    );
+    candidates.extend(
+        directionals
+            .iter()
+            .map(|(e, l, g)| (e, g.valid, directional_light(l, g))),
+    );
     candidates.extend(spots.iter().map(|(e, l, g)| (e, g.valid, spot_light(l, g))));
 
     let mut lights = Vec::with_capacity(candidates.len().min(MAX_LIGHTS));
@@ -136,11 +155,18 @@ pub fn gather_lights(
     }
     if lights.len() > MAX_LIGHTS {
         if warned.insert(Entity::PLACEHOLDER) {
-            tracing::warn!(count = lights.len(), max = MAX_LIGHTS, "too many lights: the first {MAX_LIGHTS} are used");
+            tracing::warn!(
+                count = lights.len(),
+                max = MAX_LIGHTS,
+                "too many lights: the first {MAX_LIGHTS} are used"
+            );
         }
         lights.truncate(MAX_LIGHTS);
     }
-    out.raw = lights.iter().map(|l| LightRaw::from_light(l, origin)).collect();
+    out.raw = lights
+        .iter()
+        .map(|l| LightRaw::from_light(l, origin))
+        .collect();
     out.lights = lights;
     out.origin = origin;
 }

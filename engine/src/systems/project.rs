@@ -14,10 +14,15 @@ pub fn project_cameras(
     let aspect = size.0.x.max(1) as f64 / size.0.y.max(1) as f64;
     for (camera, global, mut view) in &mut cameras {
         let (_, rotation, origin) = global.affine.to_scale_rotation_translation();
-        let view_from_world = DMat4::from_quat(rotation.inverse()) * DMat4::from_translation(-origin);
+        let view_from_world =
+            DMat4::from_quat(rotation.inverse()) * DMat4::from_translation(-origin);
         let clip_from_view = camera.projection.clip_from_view(aspect);
         *view = CameraView {
-            origin: if origin.is_finite() { origin } else { DVec3::ZERO },
+            origin: if origin.is_finite() {
+                origin
+            } else {
+                DVec3::ZERO
+            },
             view_from_world,
             clip_from_view,
             clip_from_world: clip_from_view * view_from_world,
@@ -41,7 +46,11 @@ mod tests {
         let mut world = World::new();
         world.insert_resource(RenderTargetSize(glam::UVec2::new(width, height)));
         let e = world
-            .spawn((camera, transform, GlobalTransform::from_affine(transform.to_affine())))
+            .spawn((
+                camera,
+                transform,
+                GlobalTransform::from_affine(transform.to_affine()),
+            ))
             .id();
         let mut schedule = Schedule::default();
         schedule.add_systems(project_cameras);
@@ -52,7 +61,11 @@ mod tests {
     #[test]
     fn perspective_infinite_maps_near_to_one_and_far_towards_zero() {
         let camera = Camera {
-            projection: Projection::Perspective { fov_y: 1.0, near: 0.5, far: None },
+            projection: Projection::Perspective {
+                fov_y: 1.0,
+                near: 0.5,
+                far: None,
+            },
             ..Default::default()
         };
         let v = view_of(camera, Transform::IDENTITY, 100, 100);
@@ -68,7 +81,11 @@ mod tests {
     #[test]
     fn perspective_with_far_maps_far_to_zero() {
         let camera = Camera {
-            projection: Projection::Perspective { fov_y: 1.0, near: 0.1, far: Some(50.0) },
+            projection: Projection::Perspective {
+                fov_y: 1.0,
+                near: 0.1,
+                far: Some(50.0),
+            },
             ..Default::default()
         };
         let v = view_of(camera, Transform::IDENTITY, 100, 100);
@@ -91,21 +108,34 @@ mod tests {
         let v = view_of(camera, t, 200, 100);
         // At distance 10 the half-height is 10 and the half-width 20.
         let p = ndc(v.clip_from_world, DVec3::new(5.0, 5.0, 0.0));
-        assert!((p.x - 0.25).abs() < 1e-12 && (p.y - 0.5).abs() < 1e-12, "{p}");
+        assert!(
+            (p.x - 0.25).abs() < 1e-12 && (p.y - 0.5).abs() < 1e-12,
+            "{p}"
+        );
         assert!((p.z - 0.01).abs() < 1e-12);
     }
 
     #[test]
     fn orthographic_maps_box_to_ndc_with_reversed_depth() {
         let camera = Camera {
-            projection: Projection::Orthographic { height: 4.0, near: 1.0, far: 11.0 },
+            projection: Projection::Orthographic {
+                height: 4.0,
+                near: 1.0,
+                far: 11.0,
+            },
             ..Default::default()
         };
         let v = view_of(camera, Transform::IDENTITY, 100, 50);
         let near = ndc(v.clip_from_world, DVec3::new(4.0, 2.0, -1.0));
-        assert!((near - DVec3::new(1.0, 1.0, 1.0)).abs().max_element() < 1e-12, "{near}");
+        assert!(
+            (near - DVec3::new(1.0, 1.0, 1.0)).abs().max_element() < 1e-12,
+            "{near}"
+        );
         let far = ndc(v.clip_from_world, DVec3::new(-4.0, -2.0, -11.0));
-        assert!((far - DVec3::new(-1.0, -1.0, 0.0)).abs().max_element() < 1e-12, "{far}");
+        assert!(
+            (far - DVec3::new(-1.0, -1.0, 0.0)).abs().max_element() < 1e-12,
+            "{far}"
+        );
         let mid = ndc(v.clip_from_world, DVec3::new(0.0, 0.0, -6.0));
         assert!((mid.z - 0.5).abs() < 1e-12);
     }

@@ -15,10 +15,19 @@ use crate::scene::{GlobalTransform, Transform};
 const MAX_DEPTH: usize = 10_000;
 
 /// The nodes propagation reads and writes.
-type Nodes<'w, 's> = Query<'w, 's, (&'static Transform, &'static mut GlobalTransform, Option<&'static Children>)>;
+type Nodes<'w, 's> = Query<
+    'w,
+    's,
+    (
+        &'static Transform,
+        &'static mut GlobalTransform,
+        Option<&'static Children>,
+    ),
+>;
 
 /// Entities whose world matrix is out of date by their own doing.
-type Dirty<'w, 's> = Query<'w, 's, Entity, Or<(Changed<Transform>, Changed<ChildOf>, Added<GlobalTransform>)>>;
+type Dirty<'w, 's> =
+    Query<'w, 's, Entity, Or<(Changed<Transform>, Changed<ChildOf>, Added<GlobalTransform>)>>;
 
 pub fn propagate_transforms(
     mut params: ParamSet<(Dirty, Nodes)>,
@@ -98,10 +107,17 @@ mod tests {
     use bevy_ecs::change_detection::DetectChanges;
     use glam::{DQuat, DVec3};
 
+    /// Runs propagation with one schedule kept per world, so change detection sees only
+    /// what changed since its previous run (as in a real frame loop).
     fn run(world: &mut World) {
-        let mut schedule = Schedule::default();
-        schedule.add_systems(propagate_transforms);
-        schedule.run(world);
+        #[derive(Resource)]
+        struct TestSchedule(Schedule);
+        if !world.contains_resource::<TestSchedule>() {
+            let mut schedule = Schedule::default();
+            schedule.add_systems(propagate_transforms);
+            world.insert_resource(TestSchedule(schedule));
+        }
+        world.resource_scope(|world, mut schedule: Mut<TestSchedule>| schedule.0.run(world));
     }
 
     fn global(world: &World, e: Entity) -> DVec3 {
@@ -125,7 +141,9 @@ mod tests {
                 ChildOf(root),
             ))
             .id();
-        let leaf = world.spawn((Transform::from_xyz(1.0, 0.0, 0.0), ChildOf(mid))).id();
+        let leaf = world
+            .spawn((Transform::from_xyz(1.0, 0.0, 0.0), ChildOf(mid)))
+            .id();
         run(&mut world);
         assert_near(global(&world, root), DVec3::new(1.0, 0.0, 0.0));
         assert_near(global(&world, mid), DVec3::new(1.0, 2.0, 0.0));
@@ -138,8 +156,12 @@ mod tests {
         let mut world = World::new();
         let a = world.spawn(Transform::from_xyz(10.0, 0.0, 0.0)).id();
         let b = world.spawn(Transform::from_xyz(0.0, 20.0, 0.0)).id();
-        let child = world.spawn((Transform::from_xyz(0.0, 0.0, 1.0), ChildOf(a))).id();
-        let grandchild = world.spawn((Transform::from_xyz(0.0, 0.0, 1.0), ChildOf(child))).id();
+        let child = world
+            .spawn((Transform::from_xyz(0.0, 0.0, 1.0), ChildOf(a)))
+            .id();
+        let grandchild = world
+            .spawn((Transform::from_xyz(0.0, 0.0, 1.0), ChildOf(child)))
+            .id();
         run(&mut world);
         assert_near(global(&world, grandchild), DVec3::new(10.0, 0.0, 2.0));
 
@@ -166,14 +188,23 @@ mod tests {
 
         world.get_mut::<Transform>(moving).unwrap().translation.x = 3.0;
         run(&mut world);
-        let changed = |world: &World, e| world.entity(e).get_ref::<GlobalTransform>().unwrap().is_changed();
+        let changed = |world: &World, e: Entity| {
+            world
+                .entity(e)
+                .get_ref::<GlobalTransform>()
+                .unwrap()
+                .is_changed()
+        };
         assert!(changed(&world, moving) && changed(&world, moving_child));
         assert!(!changed(&world, root) && !changed(&world, still) && !changed(&world, still_child));
         assert_near(global(&world, moving_child), DVec3::new(3.0, 0.0, 0.0));
 
         world.clear_trackers();
         run(&mut world);
-        assert!(!changed(&world, moving), "an unchanged frame recomputed something");
+        assert!(
+            !changed(&world, moving),
+            "an unchanged frame recomputed something"
+        );
     }
 
     #[test]
@@ -205,7 +236,10 @@ mod tests {
         // A surface spanned by two tangents, and its normal.
         let (t1, t2) = (DVec3::new(1.0, 1.0, 0.0), DVec3::new(0.0, 1.0, 1.0));
         let n = t1.cross(t2);
-        let (wt1, wt2) = (g.affine.transform_vector3(t1), g.affine.transform_vector3(t2));
+        let (wt1, wt2) = (
+            g.affine.transform_vector3(t1),
+            g.affine.transform_vector3(t2),
+        );
         let wn = g.normal_matrix * n;
         assert!(wn.dot(wt1).abs() < 1e-12 && wn.dot(wt2).abs() < 1e-12);
         // The naive choice (the model matrix itself) would tilt the normal off the surface.

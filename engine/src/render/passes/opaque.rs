@@ -72,8 +72,10 @@ impl OpaquePass {
             bind_group_layouts: &[Some(&view_layout), Some(&object_layout)],
             immediate_size: 0,
         });
-        let mesh_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
-        let flat_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
+        let mesh_attributes =
+            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
+        let flat_attributes =
+            wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3];
         let mesh_layout = wgpu::VertexBufferLayout {
             array_stride: size_of::<MeshVertex>() as u64,
             step_mode: wgpu::VertexStepMode::Vertex,
@@ -123,8 +125,18 @@ impl OpaquePass {
                 cache: None,
             })
         };
-        let phong = pipeline("phong", "vs_phong", "fs_phong", &[Some(mesh_layout.clone())]);
-        let gouraud = pipeline("gouraud", "vs_gouraud", "fs_gouraud", &[Some(mesh_layout.clone())]);
+        let phong = pipeline(
+            "phong",
+            "vs_phong",
+            "fs_phong",
+            &[Some(mesh_layout.clone())],
+        );
+        let gouraud = pipeline(
+            "gouraud",
+            "vs_gouraud",
+            "fs_gouraud",
+            &[Some(mesh_layout.clone())],
+        );
         let flat = pipeline("flat", "vs_flat", "fs_flat", &[Some(flat_layout.clone())]);
 
         let view_buffer = uniform_buffer(device, "view", size_of::<ViewRaw>() as u64);
@@ -133,13 +145,20 @@ impl OpaquePass {
             label: Some("view bind group"),
             layout: &view_layout,
             entries: &[
-                wgpu::BindGroupEntry { binding: 0, resource: view_buffer.as_entire_binding() },
-                wgpu::BindGroupEntry { binding: 1, resource: light_buffer.as_entire_binding() },
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: view_buffer.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: light_buffer.as_entire_binding(),
+                },
             ],
         });
         let alignment = device.limits().min_uniform_buffer_offset_alignment as u64;
         let object_stride = (size_of::<ObjectRaw>() as u64).div_ceil(alignment) * alignment;
-        let (object_buffer, object_bind_group) = Self::object_storage(device, &object_layout, object_stride, 64);
+        let (object_buffer, object_bind_group) =
+            Self::object_storage(device, &object_layout, object_stride, 64);
         Self {
             phong,
             gouraud,
@@ -180,20 +199,29 @@ impl OpaquePass {
     /// Writes this frame's view, lights and per-object data into the uniform buffers.
     fn upload(&mut self, frame: &FrameContext) {
         let data = frame.frame;
-        frame.queue.write_buffer(&self.view_buffer, 0, bytemuck::bytes_of(&data.view));
+        frame
+            .queue
+            .write_buffer(&self.view_buffer, 0, bytemuck::bytes_of(&data.view));
         if !data.lights.is_empty() {
-            frame.queue.write_buffer(&self.light_buffer, 0, bytemuck::cast_slice(&data.lights));
+            frame
+                .queue
+                .write_buffer(&self.light_buffer, 0, bytemuck::cast_slice(&data.lights));
         }
         if data.draws.len() > self.object_capacity {
             let capacity = data.draws.len().next_power_of_two();
-            (self.object_buffer, self.object_bind_group) =
-                Self::object_storage(frame.device, &self.object_layout, self.object_stride, capacity);
+            (self.object_buffer, self.object_bind_group) = Self::object_storage(
+                frame.device,
+                &self.object_layout,
+                self.object_stride,
+                capacity,
+            );
             self.object_capacity = capacity;
         }
         let mut bytes = vec![0u8; self.object_stride as usize * data.draws.len()];
         for (i, draw) in data.draws.iter().enumerate() {
             let at = i * self.object_stride as usize;
-            bytes[at..at + size_of::<ObjectRaw>()].copy_from_slice(bytemuck::bytes_of(&draw.object));
+            bytes[at..at + size_of::<ObjectRaw>()]
+                .copy_from_slice(bytemuck::bytes_of(&draw.object));
         }
         if !bytes.is_empty() {
             frame.queue.write_buffer(&self.object_buffer, 0, &bytes);
@@ -217,26 +245,36 @@ impl RenderNode for OpaquePass {
     fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
         self.upload(frame);
         let clear = frame.frame.clear.as_dvec3();
-        let mut pass = frame.encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("opaque"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &frame.targets.color_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color { r: clear.x, g: clear.y, b: clear.z, a: 1.0 }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &frame.targets.depth_view,
-                depth_ops: Some(wgpu::Operations { load: wgpu::LoadOp::Clear(0.0), store: wgpu::StoreOp::Store }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let mut pass = frame
+            .encoder
+            .begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("opaque"),
+                color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                    view: &frame.targets.color_view,
+                    depth_slice: None,
+                    resolve_target: None,
+                    ops: wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(wgpu::Color {
+                            r: clear.x,
+                            g: clear.y,
+                            b: clear.z,
+                            a: 1.0,
+                        }),
+                        store: wgpu::StoreOp::Store,
+                    },
+                })],
+                depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                    view: &frame.targets.depth_view,
+                    depth_ops: Some(wgpu::Operations {
+                        load: wgpu::LoadOp::Clear(0.0),
+                        store: wgpu::StoreOp::Store,
+                    }),
+                    stencil_ops: None,
+                }),
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
         pass.set_bind_group(0, &self.view_bind_group, &[]);
         let mut current = None;
         for (i, draw) in frame.frame.draws.iter().enumerate() {
@@ -251,7 +289,11 @@ impl RenderNode for OpaquePass {
                 });
                 current = Some(draw.mode);
             }
-            pass.set_bind_group(1, &self.object_bind_group, &[(i as u64 * self.object_stride) as u32]);
+            pass.set_bind_group(
+                1,
+                &self.object_bind_group,
+                &[(i as u64 * self.object_stride) as u32],
+            );
             match draw.mode {
                 ShadingMode::Flat => {
                     if mesh.flat_vertex_count == 0 {

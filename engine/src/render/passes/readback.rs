@@ -24,7 +24,8 @@ impl RenderNode for ReadbackNode {
         let size = frame.targets.size;
         let unpadded = size.x * 4;
         // Rows of a texture-to-buffer copy are padded to 256 bytes.
-        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
         let buffer = frame.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: padded as u64 * size.y as u64,
@@ -46,7 +47,11 @@ impl RenderNode for ReadbackNode {
                     rows_per_image: Some(size.y),
                 },
             },
-            wgpu::Extent3d { width: size.x, height: size.y, depth_or_array_layers: 1 },
+            wgpu::Extent3d {
+                width: size.x,
+                height: size.y,
+                depth_or_array_layers: 1,
+            },
         );
         let encoder = std::mem::replace(
             &mut frame.encoder,
@@ -55,9 +60,11 @@ impl RenderNode for ReadbackNode {
         frame.queue.submit([encoder.finish()]);
 
         let (sender, receiver) = std::sync::mpsc::channel();
-        buffer.slice(..).map_async(wgpu::MapMode::Read, move |result| {
-            let _ = sender.send(result);
-        });
+        buffer
+            .slice(..)
+            .map_async(wgpu::MapMode::Read, move |result| {
+                let _ = sender.send(result);
+            });
         frame
             .device
             .poll(wgpu::PollType::wait_indefinitely())

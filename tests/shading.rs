@@ -1,0 +1,192 @@
+//! Behaviour of the shading paths and of the renderer on bad input, through the GPU.
+
+mod support;
+
+use engine::EngineError;
+use engine::lighting::ShadingMode;
+use engine::scene::{Camera, Material, Mesh, MeshStore, Projection, Transform, new_world};
+use glam::{DVec3, UVec2, Vec3};
+
+fn with_mode(mut world: bevy_ecs::world::World, mode: ShadingMode) -> bevy_ecs::world::World {
+    for mut camera in world.query::<&mut Camera>().iter_mut(&mut world) {
+        camera.shading = mode;
+    }
+    world
+}
+
+/// The mean linear value of the centre pixel; odd sizes put its centre on the optical axis.
+fn centre_luminance(image: &image::RgbaImage) -> f64 {
+    let p = image.get_pixel(image.width() / 2, image.height() / 2);
+    (0..3).map(|c| support::srgb_to_linear(p[c])).sum::<f64>() / 3.0
+}
+
+#[test]
+fn phong_shows_the_highlight_that_gouraud_misses() {
+    let phong = support::render(
+        &mut with_mode(engine::scenes::highlight_scene(), ShadingMode::Phong),
+        129,
+        129,
+    );
+    let gouraud = support::render(
+        &mut with_mode(engine::scenes::highlight_scene(), ShadingMode::Gouraud),
+        129,
+        129,
+    );
+    let (p, g) = (centre_luminance(&phong), centre_luminance(&gouraud));
+    // Phong at the centre: N = L = V, so ks·(R·V)^n = 0.9 and kd·(N·L) = 0.15, saturating.
+    assert!(
+        p > 0.9,
+        "phong centre is {p}, expected the highlight (> 0.9 linear)"
+    );
+    // Gouraud: the corners, 7 units away at a grazing angle, are nearly unlit.
+    assert!(
+        g < 0.05,
+        "gouraud centre is {g}, expected no highlight (< 0.05 linear)"
+    );
+}
+
+/// One unit cube in front of an orthographic camera, unlit apart from ambient light, so its
+/// pixels have an exact expected value.
+fn ortho_cube_world() -> (bevy_ecs::world::World, bevy_ecs::entity::Entity) {
+    let mut world = new_world();
+    world.insert_resource(engine::scene::AmbientLight(Vec3::ONE));
+    world.insert_resource(engine::scene::ClearColour(Vec3::ZERO));
+    let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(1.0));
+    let material = Material {
+        ka: Vec3::new(1.0, 0.0, 0.0),
+        kd: Vec3::ZERO,
+        ks: Vec3::ZERO,
+        shininess: 1.0,
+        opacity: 1.0,
+    };
+    let entity = world.spawn((cube, material, Transform::IDENTITY)).id();
+    world.spawn((
+        Camera {
+            projection: Projection::Orthographic {
+                height: 2.0,
+                near: 0.1,
+                far: 10.0,
+            },
+            ..Default::default()
+        },
+        Transform::from_xyz(0.0, 0.0, 5.0),
+    ));
+    (world, entity)
+}
+
+#[test]
+fn orthographic_cube_covers_exactly_its_projected_square() {
+    let (mut world, _) = ortho_cube_world();
+    let image = support::render(&mut world, 64, 64);
+    // Height 2 over 64 pixels: the unit cube spans pixels 16..48 in both directions.
+    for (x, y, p) in image.enumerate_pixels() {
+        let inside = (16..48).contains(&x) && (16..48).contains(&y);
+        let expected = if inside { [255, 0, 0] } else { [0, 0, 0] };
+        assert_eq!([p[0], p[1], p[2]], expected, "pixel ({x}, {y})");
+    }
+}
+
+#[test]
+fn nan_transform_skips_the_entity_and_renders_the_rest() {
+    let (mut world, cube) = ortho_cube_world();
+    let cube_mesh = *world.get::<engine::scene::MeshHandle>(cube).unwrap();
+    let bad = world
+        .spawn((
+            cube_mesh,
+            Material::default(),
+            Transform::from_xyz(f64::NAN, 0.0, 0.0),
+        ))
+        .id();
+    let image = support::render(&mut world, 64, 64);
+    assert_eq!(
+        image.get_pixel(32, 32).0,
+        [255, 0, 0, 255],
+        "the valid cube is still drawn"
+    );
+    let mut renderer = support::renderer();
+    renderer.render(&mut world, UVec2::new(64, 64)).unwrap();
+    assert_eq!(
+        renderer.stats.draws, 1,
+        "the NaN entity {bad} must not be drawn"
+    );
+}
+
+#[test]
+fn objects_outside_the_view_are_culled_and_counted() {
+    let (mut world, cube) = ortho_cube_world();
+    let mesh = *world.get::<engine::scene::MeshHandle>(cube).unwrap();
+    world.spawn((
+        mesh,
+        Material::default(),
+        Transform::from_xyz(50.0, 0.0, 0.0),
+    ));
+    world.spawn((
+        mesh,
+        Material::default(),
+        Transform::from_xyz(0.0, 0.0, 20.0),
+    )); // behind
+    let mut renderer = support::renderer();
+    renderer.render(&mut world, UVec2::new(32, 32)).unwrap();
+    assert_eq!((renderer.stats.draws, renderer.stats.culled), (1, 2));
+}
+
+#[test]
+fn object_override_beats_the_camera_mode() {
+    let render_with = |override_mode: Option<ShadingMode>| {
+        let mut world = with_mode(engine::scenes::highlight_scene(), ShadingMode::Phong);
+        if let Some(mode) = override_mode {
+            let quad = world
+                .query_filtered::<bevy_ecs::entity::Entity, bevy_ecs::query::With<engine::scene::MeshHandle>>()
+                .single(&world)
+                .unwrap();
+            world
+                .entity_mut(quad)
+                .insert(engine::scene::ShadingOverride(mode));
+        }
+        centre_luminance(&support::render(&mut world, 65, 65))
+    };
+    assert!(render_with(None) > 0.9);
+    assert!(render_with(Some(ShadingMode::Gouraud)) < 0.05);
+}
+
+#[test]
+fn bad_sizes_and_a_scene_without_camera_are_errors_not_panics() {
+    let mut renderer = support::renderer();
+    let mut world = engine::scenes::default_scene();
+    for size in [
+        UVec2::new(0, 0),
+        UVec2::new(64, 0),
+        UVec2::new(1_000_000, 16),
+    ] {
+        let err = renderer.render(&mut world, size).unwrap_err();
+        assert!(
+            matches!(err, EngineError::InvalidSize { .. }),
+            "{size}: {err}"
+        );
+    }
+    let mut empty = new_world();
+    let err = renderer.render(&mut empty, UVec2::new(16, 16)).unwrap_err();
+    assert!(matches!(err, EngineError::NoCamera), "{err}");
+}
+
+#[test]
+fn a_camera_far_from_the_origin_sees_the_same_picture() {
+    // Camera-relative rendering: the same cube and camera moved by 10^6 units must give the
+    // same picture (f32 world coordinates there are spaced 0.0625 apart).
+    let shifted = |offset: DVec3| {
+        let (mut world, cube) = ortho_cube_world();
+        world.get_mut::<Transform>(cube).unwrap().translation +=
+            offset + DVec3::new(0.01, 0.02, 0.0);
+        let mut cameras = world.query_filtered::<&mut Transform, bevy_ecs::query::With<Camera>>();
+        for mut t in cameras.iter_mut(&mut world) {
+            t.translation += offset;
+        }
+        support::render(&mut world, 64, 64)
+    };
+    let near = shifted(DVec3::ZERO);
+    let far = shifted(DVec3::splat(1e6));
+    assert!(
+        near.as_raw() == far.as_raw(),
+        "the picture changed 10^6 units from the origin"
+    );
+}
