@@ -16,6 +16,7 @@
 
 pub mod error;
 pub mod lighting;
+pub mod metrics;
 pub mod reference;
 pub mod render;
 pub mod scene;

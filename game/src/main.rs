@@ -48,6 +48,12 @@ struct RenderArgs {
     /// Where to write the PNG.
     #[arg(long, default_value = "scene.png")]
     out: PathBuf,
+    /// Render on the CPU with the f64 reference renderer instead of the GPU.
+    #[arg(long)]
+    reference: bool,
+    /// Also render the reference and log the GPU image's error against it.
+    #[arg(long, conflicts_with = "reference")]
+    compare: bool,
 }
 
 fn parse_mode(s: &str) -> Result<ShadingMode, String> {
@@ -90,6 +96,21 @@ fn render(args: RenderArgs) -> Result<()> {
         );
     }
     let started = Instant::now();
+    if args.reference {
+        let image = engine::reference::render_reference(&mut world, args.size)?.to_srgb8();
+        let elapsed = started.elapsed();
+        image
+            .save(&args.out)
+            .with_context(|| format!("cannot write {}", args.out.display()))?;
+        tracing::info!(
+            scene = name,
+            renderer = "f64 CPU reference",
+            frame_ms = elapsed.as_secs_f64() * 1e3,
+            "rendered {}",
+            args.out.display()
+        );
+        return Ok(());
+    }
     let mut renderer = Renderer::new_headless()?;
     let ready = started.elapsed();
     let image = renderer.render(&mut world, args.size)?;
@@ -97,6 +118,11 @@ fn render(args: RenderArgs) -> Result<()> {
     image
         .save(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
+    if args.compare {
+        let reference = engine::reference::render_reference(&mut world, args.size)?;
+        let comparison = engine::metrics::compare(&image, &reference);
+        tracing::info!("against the f64 reference: {comparison}");
+    }
     let stats = renderer.stats;
     tracing::info!(
         scene = name,

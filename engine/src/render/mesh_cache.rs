@@ -47,26 +47,14 @@ impl GpuMeshes {
 /// The flat path's vertices: three per triangle, with the face's normal and centroid.
 pub fn flat_vertices(mesh: &Mesh) -> Vec<FlatVertex> {
     let mut out = Vec::with_capacity(mesh.indices.len());
-    for tri in mesh.indices.chunks_exact(3) {
-        let [a, b, c] = [0, 1, 2].map(|k| mesh.positions[tri[k] as usize]);
-        let cross = (b - a).cross(c - a);
-        // Orient the geometric normal with the vertex normals, so that a mesh whose winding
-        // disagrees with its normals is still lit on the side its normals face.
-        let shading = mesh.normals[tri[0] as usize]
-            + mesh.normals[tri[1] as usize]
-            + mesh.normals[tri[2] as usize];
-        let face = if cross.dot(shading) < 0.0 {
-            -cross
-        } else {
-            cross
-        };
-        let face = face.normalize_or_zero();
-        let centroid = (a + b + c) / 3.0;
-        for p in [a, b, c] {
+    for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
+        let face_normal = mesh.face_normal(t).as_vec3().to_array();
+        let centroid = mesh.face_centroid(t).as_vec3().to_array();
+        for &i in tri {
             out.push(FlatVertex {
-                position: p.to_array(),
-                face_normal: face.to_array(),
-                centroid: centroid.to_array(),
+                position: mesh.positions[i as usize].to_array(),
+                face_normal,
+                centroid,
             });
         }
     }

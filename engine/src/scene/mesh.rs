@@ -119,6 +119,35 @@ impl Mesh {
         self.indices.len() / 3
     }
 
+    /// The unit geometric normal of triangle `t` (its index in the index list), oriented to
+    /// agree with the vertex normals, so a mesh whose winding disagrees with its normals is
+    /// still lit on the side its normals face. Zero for a zero-area triangle. The flat path,
+    /// on the GPU and in the reference, lights each face with it.
+    pub fn face_normal(&self, t: usize) -> DVec3 {
+        let tri = &self.indices[3 * t..3 * t + 3];
+        let [a, b, c] = [0, 1, 2].map(|k| self.positions[tri[k] as usize].as_dvec3());
+        let cross = (b - a).cross(c - a);
+        let shading: DVec3 = tri
+            .iter()
+            .map(|&i| self.normals[i as usize].as_dvec3())
+            .sum();
+        let face = if cross.dot(shading) < 0.0 {
+            -cross
+        } else {
+            cross
+        };
+        crate::lighting::f64::safe_normalize(face)
+    }
+
+    /// The centroid of triangle `t`, where the flat path lights it.
+    pub fn face_centroid(&self, t: usize) -> DVec3 {
+        let tri = &self.indices[3 * t..3 * t + 3];
+        tri.iter()
+            .map(|&i| self.positions[i as usize].as_dvec3())
+            .sum::<DVec3>()
+            / 3.0
+    }
+
     /// A square in the XZ plane centred on the origin, facing +Y, split into
     /// `subdivisions × subdivisions` quads.
     pub fn plane(size: f32, subdivisions: u32) -> Self {
