@@ -17,6 +17,7 @@
 pub mod error;
 pub mod lighting;
 pub mod metrics;
+pub mod random;
 pub mod reference;
 pub mod render;
 pub mod scene;

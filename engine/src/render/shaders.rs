@@ -25,9 +25,15 @@ pub fn constants() -> String {
     )
 }
 
+/// The constants, shared types and bindings, and the lighting function: what every shader
+/// that lights something starts with (the lighting probe test adds its own entry point).
+pub fn lighting_library() -> String {
+    [constants().as_str(), TYPES, LIGHTING].join("\n")
+}
+
 /// The opaque pass: every shading path's entry points in one module.
 pub fn opaque_source() -> String {
-    [constants().as_str(), TYPES, LIGHTING, OPAQUE].join("\n")
+    [lighting_library().as_str(), OPAQUE].join("\n")
 }
 
 /// Every composed shader, by name, for validation.

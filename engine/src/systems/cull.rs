@@ -85,24 +85,9 @@ pub fn cull_frustum(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::random::SplitMix64;
     use crate::reference::clip::clip_polygon;
     use crate::scene::Projection;
-
-    /// A small deterministic generator, so the 10 000 cases are the same every run.
-    struct SplitMix64(u64);
-
-    impl SplitMix64 {
-        fn next(&mut self) -> f64 {
-            self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = self.0;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            (z ^ (z >> 31)) as f64 / u64::MAX as f64
-        }
-        fn range(&mut self, lo: f64, hi: f64) -> f64 {
-            lo + (hi - lo) * self.next()
-        }
-    }
 
     /// Exact: the box meets the frustum iff one of its faces, clipped in homogeneous space,
     /// keeps something, or the frustum lies inside the box (then a point of it does).
