@@ -76,6 +76,16 @@ impl Masks {
         }
         Self { interior, edge }
     }
+
+    /// Pixels interior in both: for comparing against a reference of other coverage.
+    pub fn intersect(&self, other: &Masks) -> Masks {
+        let and = |a: &[bool], b: &[bool]| a.iter().zip(b).map(|(x, y)| *x && *y).collect();
+        let or = |a: &[bool], b: &[bool]| a.iter().zip(b).map(|(x, y)| *x || *y).collect();
+        Masks {
+            interior: and(&self.interior, &other.interior),
+            edge: or(&self.edge, &other.edge),
+        }
+    }
 }
 
 /// Error figures over one set of pixels.
@@ -186,6 +196,16 @@ fn stats(test: &[DVec3], reference: &[DVec3], mask: &[bool]) -> ErrorStats {
     s
 }
 
+/// Linear colours as an 8-bit sRGB image, rounded to nearest as the GPU's sRGB target does.
+pub fn encode_srgb8(colours: &[DVec3], width: u32, height: u32) -> image::RgbaImage {
+    let mut out = image::RgbaImage::new(width, height);
+    for (p, c) in out.pixels_mut().zip(colours) {
+        let e = |v: f64| (linear_to_srgb(v) * 255.0).round() as u8;
+        *p = image::Rgba([e(c.x), e(c.y), e(c.z), 255]);
+    }
+    out
+}
+
 /// The linear colours of an 8-bit sRGB image.
 pub fn decode_srgb8(image: &image::RgbaImage) -> Vec<DVec3> {
     image
@@ -201,23 +221,44 @@ pub fn decode_srgb8(image: &image::RgbaImage) -> Vec<DVec3> {
         .collect()
 }
 
-/// Compares an 8-bit sRGB test image (what the GPU wrote) with the reference.
+/// Compares an 8-bit sRGB test image (what the GPU wrote) with the reference, over the
+/// reference's own interior.
 pub fn compare(test: &image::RgbaImage, reference: &ReferenceImage) -> Comparison {
-    compare_linear(&decode_srgb8(test), test, reference)
+    compare_masked(test, reference, &Masks::from_reference(reference))
 }
 
-/// Compares linear test colours with the reference; `test_srgb8` feeds FLIP.
+/// Compares over the given masks (for example the interior that two references share).
+pub fn compare_masked(
+    test_srgb8: &image::RgbaImage,
+    reference: &ReferenceImage,
+    masks: &Masks,
+) -> Comparison {
+    compare_colours(&decode_srgb8(test_srgb8), test_srgb8, reference, masks)
+}
+
+/// Compares linear colours (a float render target's, see
+/// [`crate::render::Renderer::render_linear`]) with the reference, free of 8-bit rounding.
 pub fn compare_linear(
+    test: &[glam::Vec4],
+    reference: &ReferenceImage,
+    masks: &Masks,
+) -> Comparison {
+    let linear: Vec<DVec3> = test.iter().map(|c| c.truncate().as_dvec3()).collect();
+    let srgb8 = encode_srgb8(&linear, reference.width, reference.height);
+    compare_colours(&linear, &srgb8, reference, masks)
+}
+
+fn compare_colours(
     test: &[DVec3],
     test_srgb8: &image::RgbaImage,
     reference: &ReferenceImage,
+    masks: &Masks,
 ) -> Comparison {
     assert_eq!(
         (test_srgb8.width(), test_srgb8.height()),
         (reference.width, reference.height),
         "test and reference differ in size"
     );
-    let masks = Masks::from_reference(reference);
     let peak = |colours: &[DVec3]| {
         colours
             .iter()

@@ -19,13 +19,38 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         "highlight",
         "a large quad under a point light close above its centre: a highlight Gouraud misses",
     ),
+    ("sphere-point", "one glossy sphere under a point light"),
+    (
+        "sphere-directional",
+        "one glossy sphere under a directional light",
+    ),
+    (
+        "sphere-spot",
+        "one glossy sphere under a spot light whose cone edge crosses it",
+    ),
+    (
+        "plane-spot",
+        "a tessellated plane under a spot light: the cone's ellipse and its fall-off",
+    ),
 ];
+
+/// The kinds of light the single-light test scenes use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LightKind {
+    Point,
+    Directional,
+    Spot,
+}
 
 /// Builds a built-in scene by name.
 pub fn build(name: &str) -> Option<World> {
     match name {
         "default" => Some(default_scene()),
         "highlight" => Some(highlight_scene()),
+        "sphere-point" => Some(sphere_scene(LightKind::Point, 64, 64.0)),
+        "sphere-directional" => Some(sphere_scene(LightKind::Directional, 64, 64.0)),
+        "sphere-spot" => Some(sphere_scene(LightKind::Spot, 64, 64.0)),
+        "plane-spot" => Some(plane_spot_scene()),
         _ => None,
     }
 }
@@ -153,5 +178,98 @@ pub fn highlight_scene() -> World {
         Transform::from_xyz(0.0, 0.5, 0.0),
     ));
     world.spawn(camera_at(DVec3::new(0.0, 6.0, 0.001), DVec3::ZERO, 60.0));
+    world
+}
+
+/// The material of the single-sphere scenes: with their lights' intensities, ambient, diffuse
+/// and highlight together stay under 1, so nothing clamps and the highlight's peak is
+/// measurable.
+pub fn sphere_material(shininess: f32) -> Material {
+    Material {
+        ka: Vec3::new(0.3, 0.35, 0.6),
+        kd: Vec3::new(0.3, 0.35, 0.6),
+        ks: Vec3::splat(0.55),
+        shininess,
+        opacity: 1.0,
+    }
+}
+
+/// A unit sphere of `segments` sectors (and half as many stacks) at the origin, seen from
+/// (0, 0.5, 4), lit by one light of `kind` from the upper left front.
+pub fn sphere_scene(kind: LightKind, segments: u32, shininess: f32) -> World {
+    let mut world = new_world();
+    world.insert_resource(AmbientLight(Vec3::splat(0.05)));
+    let sphere = world.resource_mut::<MeshStore>().add(Mesh::uv_sphere(
+        1.0,
+        segments,
+        (segments / 2).max(2),
+    ));
+    world.spawn((sphere, sphere_material(shininess), Transform::IDENTITY));
+    let position = DVec3::new(-2.0, 2.5, 3.0);
+    match kind {
+        LightKind::Point => world.spawn((
+            PointLight {
+                intensity: 0.7,
+                attenuation: Attenuation {
+                    a0: 0.5,
+                    a1: 0.05,
+                    a2: 0.02,
+                },
+                ..Default::default()
+            },
+            Transform::from_translation(position),
+        )),
+        LightKind::Directional => world.spawn((
+            DirectionalLight {
+                colour: Vec3::ONE,
+                intensity: 0.75,
+            },
+            Transform::IDENTITY.looking_at(-position, DVec3::Y),
+        )),
+        LightKind::Spot => world.spawn((
+            SpotLight {
+                intensity: 0.7,
+                attenuation: Attenuation {
+                    a0: 0.5,
+                    a1: 0.05,
+                    a2: 0.02,
+                },
+                cone_half_angle: 12f32.to_radians(),
+                exponent: 4.0,
+                ..Default::default()
+            },
+            // Aimed off centre, so the cone's edge crosses the sphere.
+            Transform::from_translation(position).looking_at(DVec3::new(0.3, 0.2, 0.0), DVec3::Y),
+        )),
+    };
+    world.spawn(camera_at(DVec3::new(0.0, 0.5, 4.0), DVec3::ZERO, 40.0));
+    world
+}
+
+/// A 6 × 6 plane of 32 × 32 quads under a spot light, seen from above at an angle.
+pub fn plane_spot_scene() -> World {
+    let mut world = new_world();
+    world.insert_resource(AmbientLight(Vec3::splat(0.05)));
+    let plane = world.resource_mut::<MeshStore>().add(Mesh::plane(6.0, 32));
+    world.spawn((
+        plane,
+        Material::glossy(Vec3::new(0.7, 0.7, 0.65)),
+        Transform::IDENTITY,
+    ));
+    world.spawn((
+        SpotLight {
+            intensity: 1.5,
+            attenuation: Attenuation {
+                a0: 1.0,
+                a1: 0.0,
+                a2: 0.05,
+            },
+            cone_half_angle: 25f32.to_radians(),
+            exponent: 10.0,
+            ..Default::default()
+        },
+        Transform::from_xyz(-1.0, 3.0, 1.0).looking_at(DVec3::new(0.5, 0.0, -0.5), DVec3::Y),
+    ));
+    world.spawn(camera_at(DVec3::new(0.0, 4.0, 4.5), DVec3::ZERO, 50.0));
     world
 }

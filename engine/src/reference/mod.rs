@@ -16,6 +16,7 @@
 //! Rows are split into bands rendered on separate threads; every pixel sees the triangles in
 //! the same order whatever the band, so the result is the same for any number of threads.
 
+pub mod analytic;
 pub mod clip;
 pub mod raster;
 
@@ -57,12 +58,7 @@ pub const NO_OBJECT: u32 = u32::MAX;
 impl ReferenceImage {
     /// The picture as the GPU's Rgba8UnormSrgb target would hold it (rounded to nearest).
     pub fn to_srgb8(&self) -> image::RgbaImage {
-        let mut out = image::RgbaImage::new(self.width, self.height);
-        for (p, c) in out.pixels_mut().zip(&self.colour) {
-            let e = |v: f64| (crate::metrics::linear_to_srgb(v) * 255.0).round() as u8;
-            *p = image::Rgba([e(c.x), e(c.y), e(c.z), 255]);
-        }
-        out
+        crate::metrics::encode_srgb8(&self.colour, self.width, self.height)
     }
 
     pub fn index(&self, x: u32, y: u32) -> usize {

@@ -138,6 +138,6 @@ pub struct FrameContext<'a> {
     pub frame: &'a FrameData,
     pub meshes: &'a GpuMeshes,
     pub targets: &'a Targets,
-    /// Written by the readback node.
-    pub image: Option<image::RgbaImage>,
+    /// Written by the readback node: tightly packed rows in the target's format.
+    pub pixels: Option<Vec<u8>>,
 }

@@ -16,7 +16,7 @@ pub mod passes;
 pub mod shaders;
 pub mod targets;
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use bevy_ecs::prelude::*;
 use glam::UVec2;
@@ -27,6 +27,7 @@ use crate::systems::{PipelineSchedule, pipeline_schedule};
 
 pub use context::GpuContext;
 pub use frame::FrameData;
+pub use targets::OutputFormat;
 
 /// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -52,7 +53,8 @@ pub fn run_pipeline(world: &mut World) {
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
-    graph: graph::RenderGraph,
+    /// One graph per output format, built when first asked for (pipelines are per format).
+    graphs: HashMap<OutputFormat, graph::RenderGraph>,
     meshes: mesh_cache::GpuMeshes,
     targets: Option<targets::Targets>,
     warned: HashSet<Entity>,
@@ -66,19 +68,29 @@ impl Renderer {
     }
 
     pub fn with_context(gpu: GpuContext) -> Self {
-        let mut graph = graph::RenderGraph::default();
-        graph
-            .add(passes::opaque::OpaquePass::new(&gpu.device))
-            .add(passes::readback::ReadbackNode)
-            .output(graph::Slot::CpuImage);
-        Self {
+        let mut renderer = Self {
             gpu,
-            graph,
+            graphs: HashMap::new(),
             meshes: Default::default(),
             targets: None,
             warned: HashSet::new(),
             stats: FrameStats::default(),
-        }
+        };
+        renderer.graph(OutputFormat::Srgb8);
+        renderer
+    }
+
+    /// The headless frame: the opaque pass, then readback.
+    fn graph(&mut self, format: OutputFormat) -> &mut graph::RenderGraph {
+        let device = &self.gpu.device;
+        self.graphs.entry(format).or_insert_with(|| {
+            let mut graph = graph::RenderGraph::default();
+            graph
+                .add(passes::opaque::OpaquePass::new(device, format))
+                .add(passes::readback::ReadbackNode)
+                .output(graph::Slot::CpuImage);
+            graph
+        })
     }
 
     /// Checks a target size against the adapter's limits.
@@ -94,20 +106,50 @@ impl Renderer {
         Ok(())
     }
 
-    /// Runs the pipeline schedule on `world` and renders its active camera at `size`.
+    /// Runs the pipeline schedule on `world` and renders its active camera at `size`, as the
+    /// 8-bit sRGB picture a screen or PNG shows.
     pub fn render(
         &mut self,
         world: &mut World,
         size: UVec2,
     ) -> Result<image::RgbaImage, EngineError> {
+        let pixels = self.render_pixels(world, size, OutputFormat::Srgb8)?;
+        Ok(image::RgbaImage::from_raw(size.x, size.y, pixels)
+            .expect("readback has the target's size"))
+    }
+
+    /// Like [`Renderer::render`], but returns the linear colour as the shaders computed it
+    /// (f32, before 8-bit quantisation): what accuracy measurements compare.
+    pub fn render_linear(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+    ) -> Result<Vec<glam::Vec4>, EngineError> {
+        let pixels = self.render_pixels(world, size, OutputFormat::Linear32)?;
+        Ok(bytemuck::cast_slice::<u8, f32>(&pixels)
+            .chunks_exact(4)
+            .map(glam::Vec4::from_slice)
+            .collect())
+    }
+
+    fn render_pixels(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+        format: OutputFormat,
+    ) -> Result<Vec<u8>, EngineError> {
         self.check_size(size)?;
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let frame = frame::extract_frame(world, &mut self.warned)?;
         self.meshes
             .sync(&self.gpu.device, world.resource::<MeshStore>());
-        if self.targets.as_ref().is_none_or(|t| t.size != size) {
-            self.targets = Some(targets::Targets::new(&self.gpu.device, size));
+        if self
+            .targets
+            .as_ref()
+            .is_none_or(|t| t.size != size || t.format != format)
+        {
+            self.targets = Some(targets::Targets::new(&self.gpu.device, size, format));
         }
         let store = world.resource::<MeshStore>();
         self.stats = FrameStats {
@@ -122,6 +164,7 @@ impl Renderer {
                 .sum(),
         };
 
+        self.graph(format);
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut context = frame::FrameContext {
@@ -133,15 +176,21 @@ impl Renderer {
             frame: &frame,
             meshes: &self.meshes,
             targets: self.targets.as_ref().expect("created above"),
-            image: None,
+            pixels: None,
         };
-        let result = self.graph.run(&mut context);
-        let frame::FrameContext { encoder, image, .. } = context;
+        let result = self
+            .graphs
+            .get_mut(&format)
+            .expect("built above")
+            .run(&mut context);
+        let frame::FrameContext {
+            encoder, pixels, ..
+        } = context;
         self.gpu.queue.submit([encoder.finish()]);
         if let Some(error) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Gpu(error.to_string()));
         }
         result?;
-        image.ok_or_else(|| EngineError::Gpu("the render graph produced no image".into()))
+        pixels.ok_or_else(|| EngineError::Gpu("the render graph produced no image".into()))
     }
 }

@@ -2,19 +2,44 @@
 
 use glam::UVec2;
 
-pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+/// What the colour target holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum OutputFormat {
+    /// 8-bit sRGB-encoded, what a screen or PNG shows (`Rgba8UnormSrgb`).
+    Srgb8,
+    /// 32-bit float linear RGB (`Rgba32Float`): the lit colour as the shader computed it,
+    /// before 8-bit quantisation, for measuring the shading paths' own error.
+    Linear32,
+}
+
+impl OutputFormat {
+    pub fn texture_format(self) -> wgpu::TextureFormat {
+        match self {
+            OutputFormat::Srgb8 => wgpu::TextureFormat::Rgba8UnormSrgb,
+            OutputFormat::Linear32 => wgpu::TextureFormat::Rgba32Float,
+        }
+    }
+
+    pub fn bytes_per_pixel(self) -> u32 {
+        match self {
+            OutputFormat::Srgb8 => 4,
+            OutputFormat::Linear32 => 16,
+        }
+    }
+}
 /// Reverse-Z: cleared to 0 (infinitely far), nearer wins with `Greater`.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 pub struct Targets {
     pub size: UVec2,
+    pub format: OutputFormat,
     pub color: wgpu::Texture,
     pub color_view: wgpu::TextureView,
     pub depth_view: wgpu::TextureView,
 }
 
 impl Targets {
-    pub fn new(device: &wgpu::Device, size: UVec2) -> Self {
+    pub fn new(device: &wgpu::Device, size: UVec2, format: OutputFormat) -> Self {
         let extent = wgpu::Extent3d {
             width: size.x,
             height: size.y,
@@ -34,7 +59,7 @@ impl Targets {
         };
         let color = texture(
             "color target",
-            COLOR_FORMAT,
+            format.texture_format(),
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         );
         let depth = texture(
@@ -44,6 +69,7 @@ impl Targets {
         );
         Self {
             size,
+            format,
             color_view: color.create_view(&Default::default()),
             depth_view: depth.create_view(&Default::default()),
             color,

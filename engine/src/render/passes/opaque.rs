@@ -9,7 +9,7 @@ use crate::render::frame::FrameContext;
 use crate::render::gpu_types::{FlatVertex, LightRaw, MeshVertex, ObjectRaw, ViewRaw};
 use crate::render::graph::{RenderNode, Slot};
 use crate::render::shaders;
-use crate::render::targets::{COLOR_FORMAT, DEPTH_FORMAT};
+use crate::render::targets::{DEPTH_FORMAT, OutputFormat};
 use crate::systems::MAX_LIGHTS;
 
 pub struct OpaquePass {
@@ -50,7 +50,7 @@ fn uniform_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer
 }
 
 impl OpaquePass {
-    pub fn new(device: &wgpu::Device) -> Self {
+    pub fn new(device: &wgpu::Device, output: OutputFormat) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("opaque.wgsl"),
             source: wgpu::ShaderSource::Wgsl(shaders::opaque_source().into()),
@@ -101,7 +101,7 @@ impl OpaquePass {
                     entry_point: Some(fs),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
-                        format: COLOR_FORMAT,
+                        format: output.texture_format(),
                         blend: None,
                         write_mask: wgpu::ColorWrites::ALL,
                     })],

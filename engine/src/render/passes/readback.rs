@@ -1,4 +1,4 @@
-//! The headless output node: copies the colour target to the CPU as an sRGB RGBA image.
+//! The headless output node: copies the colour target to the CPU, rows unpadded.
 
 use crate::EngineError;
 use crate::render::frame::FrameContext;
@@ -22,7 +22,7 @@ impl RenderNode for ReadbackNode {
 
     fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
         let size = frame.targets.size;
-        let unpadded = size.x * 4;
+        let unpadded = size.x * frame.targets.format.bytes_per_pixel();
         // Rows of a texture-to-buffer copy are padded to 256 bytes.
         let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
             * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
@@ -83,7 +83,7 @@ impl RenderNode for ReadbackNode {
         }
         drop(data);
         buffer.unmap();
-        frame.image = image::RgbaImage::from_raw(size.x, size.y, pixels);
+        frame.pixels = Some(pixels);
         Ok(())
     }
 }
