@@ -36,6 +36,10 @@ pub enum EngineError {
     #[error("cannot write {path}: {reason}")]
     Write { path: PathBuf, reason: String },
 
+    /// The adapter lacks something this request needs.
+    #[error("not supported here: {0}")]
+    Unsupported(String),
+
     /// The GPU reported an error while rendering (validation, out of memory, lost device).
     #[error("GPU error: {0}")]
     Gpu(String),

@@ -50,9 +50,13 @@ impl GpuContext {
             driver_info = %info.driver_info,
             "using GPU adapter"
         );
+        // Adapter-specific format features lift WebGPU's downlevel limits where the driver can
+        // do more (GL llvmpipe renders to Rgba32Float only with it).
+        let required_features =
+            adapter.features() & wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
         let descriptor = wgpu::DeviceDescriptor {
             label: Some("engine device"),
-            required_features: wgpu::Features::empty(),
+            required_features,
             required_limits: adapter.limits(),
             ..Default::default()
         };
@@ -63,6 +67,11 @@ impl GpuContext {
                     reason: e.to_string(),
                 }
             })?;
+        // Frame errors are caught by error scopes and returned; anything else is logged
+        // rather than aborting the program.
+        device.on_uncaptured_error(std::sync::Arc::new(|error| {
+            tracing::error!("uncaptured GPU error: {error}");
+        }));
         Ok(Self {
             instance,
             adapter,
@@ -70,6 +79,14 @@ impl GpuContext {
             queue,
             info,
         })
+    }
+
+    /// Whether the device can render into `format`.
+    pub fn can_render_to(&self, format: wgpu::TextureFormat) -> bool {
+        self.adapter
+            .get_texture_format_features(format)
+            .allowed_usages
+            .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
     }
 
     /// One line naming the adapter, backend and driver, for logs and reports.

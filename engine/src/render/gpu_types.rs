@@ -169,7 +169,7 @@ mod tests {
 
     #[test]
     fn gpu_structs_match_the_wgsl_layout() {
-        let source = crate::render::shaders::opaque_source();
+        let source = crate::render::shaders::opaque_source(crate::render::OutputFormat::Srgb8);
         let module = naga::front::wgsl::parse_str(&source).expect("WGSL parses");
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).expect("layout computes");

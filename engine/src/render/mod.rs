@@ -139,6 +139,13 @@ impl Renderer {
         format: OutputFormat,
     ) -> Result<Vec<u8>, EngineError> {
         self.check_size(size)?;
+        if !self.gpu.can_render_to(format.texture_format()) {
+            return Err(EngineError::Unsupported(format!(
+                "{} cannot render to {:?}",
+                self.gpu.describe(),
+                format.texture_format()
+            )));
+        }
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let frame = frame::extract_frame(world, &mut self.warned)?;

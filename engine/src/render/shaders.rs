@@ -2,6 +2,7 @@
 //! Rust owns injected at the top (so the shaders cannot disagree with the CPU on them).
 
 use crate::lighting;
+use crate::render::targets::OutputFormat;
 use crate::systems::MAX_LIGHTS;
 
 const TYPES: &str = include_str!("types.wgsl");
@@ -31,14 +32,32 @@ pub fn lighting_library() -> String {
     [constants().as_str(), TYPES, LIGHTING].join("\n")
 }
 
-/// The opaque pass: every shading path's entry points in one module.
-pub fn opaque_source() -> String {
-    [lighting_library().as_str(), OPAQUE].join("\n")
+/// How a fragment's colour is written: as float colour to an sRGB target, or as the bits of
+/// the f32 colour to an Rgba32Uint target (renderable everywhere, unlike Rgba32Float on GL).
+fn output_variant(format: OutputFormat) -> &'static str {
+    match format {
+        OutputFormat::Srgb8 => {
+            "alias FragmentOutput = vec4<f32>;\n\
+             fn encode_output(c: vec4<f32>) -> FragmentOutput { return c; }\n"
+        }
+        OutputFormat::Linear32 => {
+            "alias FragmentOutput = vec4<u32>;\n\
+             fn encode_output(c: vec4<f32>) -> FragmentOutput { return bitcast<vec4<u32>>(c); }\n"
+        }
+    }
 }
 
-/// Every composed shader, by name, for validation.
-pub fn all_sources() -> Vec<(&'static str, String)> {
-    vec![("opaque", opaque_source())]
+/// The opaque pass: every shading path's entry points in one module, for one output format.
+pub fn opaque_source(format: OutputFormat) -> String {
+    [lighting_library().as_str(), output_variant(format), OPAQUE].join("\n")
+}
+
+/// Every composed shader variant, by name, for validation.
+pub fn all_sources() -> Vec<(String, String)> {
+    [OutputFormat::Srgb8, OutputFormat::Linear32]
+        .into_iter()
+        .map(|f| (format!("opaque ({f:?})"), opaque_source(f)))
+        .collect()
 }
 
 #[cfg(test)]

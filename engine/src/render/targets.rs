@@ -7,8 +7,8 @@ use glam::UVec2;
 pub enum OutputFormat {
     /// 8-bit sRGB-encoded, what a screen or PNG shows (`Rgba8UnormSrgb`).
     Srgb8,
-    /// 32-bit float linear RGB (`Rgba32Float`): the lit colour as the shader computed it,
-    /// before 8-bit quantisation, for measuring the shading paths' own error.
+    /// The linear colour as the shader computed it, its f32 bits stored in an `Rgba32Uint`
+    /// target, before any quantisation: for measuring the shading paths' own error.
     Linear32,
 }
 
@@ -16,7 +16,7 @@ impl OutputFormat {
     pub fn texture_format(self) -> wgpu::TextureFormat {
         match self {
             OutputFormat::Srgb8 => wgpu::TextureFormat::Rgba8UnormSrgb,
-            OutputFormat::Linear32 => wgpu::TextureFormat::Rgba32Float,
+            OutputFormat::Linear32 => wgpu::TextureFormat::Rgba32Uint,
         }
     }
 

@@ -13,6 +13,7 @@ use crate::render::targets::{DEPTH_FORMAT, OutputFormat};
 use crate::systems::MAX_LIGHTS;
 
 pub struct OpaquePass {
+    output: OutputFormat,
     phong: wgpu::RenderPipeline,
     gouraud: wgpu::RenderPipeline,
     flat: wgpu::RenderPipeline,
@@ -53,7 +54,7 @@ impl OpaquePass {
     pub fn new(device: &wgpu::Device, output: OutputFormat) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("opaque.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(shaders::opaque_source().into()),
+            source: wgpu::ShaderSource::Wgsl(shaders::opaque_source(output).into()),
         });
         let lights_size = MAX_LIGHTS * size_of::<LightRaw>();
         let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -160,6 +161,7 @@ impl OpaquePass {
         let (object_buffer, object_bind_group) =
             Self::object_storage(device, &object_layout, object_stride, 64);
         Self {
+            output,
             phong,
             gouraud,
             flat,
@@ -244,7 +246,16 @@ impl RenderNode for OpaquePass {
 
     fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
         self.upload(frame);
-        let clear = frame.frame.clear.as_dvec3();
+        let clear = match self.output {
+            OutputFormat::Srgb8 => frame.frame.clear.as_dvec3(),
+            // An integer target clears to the integers given: the clear colour's f32 bits.
+            OutputFormat::Linear32 => frame
+                .frame
+                .clear
+                .to_array()
+                .map(|c| c.to_bits() as f64)
+                .into(),
+        };
         let mut pass = frame
             .encoder
             .begin_render_pass(&wgpu::RenderPassDescriptor {

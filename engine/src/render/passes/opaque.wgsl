@@ -35,8 +35,9 @@ fn world_position_of(local: vec3<f32>) -> vec3<f32> {
     return (object.world_from_local * vec4<f32>(local, 1.0)).xyz;
 }
 
-fn output(colour: vec3<f32>) -> vec4<f32> {
-    return vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), object.kd_opacity.w);
+// FragmentOutput and encode_output come from the output variant (see render/shaders.rs).
+fn output(colour: vec3<f32>) -> FragmentOutput {
+    return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), object.kd_opacity.w));
 }
 
 // Phong: interpolate position and normal, light every fragment.
@@ -58,7 +59,7 @@ fn vs_phong(vertex: MeshVertex) -> PhongVarying {
 }
 
 @fragment
-fn fs_phong(in: PhongVarying) -> @location(0) vec4<f32> {
+fn fs_phong(in: PhongVarying) -> @location(0) FragmentOutput {
     // illuminate() re-normalises the interpolated normal.
     return output(illuminate(surface_at(in.world_position, in.world_normal)));
 }
@@ -80,7 +81,7 @@ fn vs_gouraud(vertex: MeshVertex) -> GouraudVarying {
 }
 
 @fragment
-fn fs_gouraud(in: GouraudVarying) -> @location(0) vec4<f32> {
+fn fs_gouraud(in: GouraudVarying) -> @location(0) FragmentOutput {
     return output(in.colour);
 }
 
@@ -102,6 +103,6 @@ fn vs_flat(vertex: FlatVertex) -> FlatVarying {
 }
 
 @fragment
-fn fs_flat(in: FlatVarying) -> @location(0) vec4<f32> {
+fn fs_flat(in: FlatVarying) -> @location(0) FragmentOutput {
     return output(in.colour);
 }
