@@ -87,6 +87,7 @@ fn render(args: RenderArgs) -> Result<()> {
             camera.shading = mode;
         }
     }
+    engine::scene::validate_scene(&mut world).with_context(|| format!("scene {name:?}"))?;
     // Fail on a bad size before paying for the adapter, where we can tell without it.
     if args.size.x == 0 || args.size.y == 0 {
         bail!(

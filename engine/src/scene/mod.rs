@@ -8,11 +8,13 @@ mod camera;
 mod light;
 mod mesh;
 mod transform;
+mod validate;
 
 pub use camera::{Camera, CameraView, Projection, RenderTargetSize};
 pub use light::{AmbientLight, Attenuation, DirectionalLight, PointLight, SpotLight};
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
 pub use transform::{GlobalTransform, Transform};
+pub use validate::validate_scene;
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;

@@ -54,7 +54,7 @@ fn attenuation_vector(a: &Attenuation) -> Result<DVec3, String> {
     Ok(DVec3::new(a.a0 as f64, a.a1 as f64, a.a2 as f64))
 }
 
-fn point_light(
+pub(crate) fn point_light(
     light: &PointLight,
     global: &GlobalTransform,
 ) -> Result<lighting::f64::Light, String> {
@@ -71,7 +71,7 @@ fn point_light(
     })
 }
 
-fn directional_light(
+pub(crate) fn directional_light(
     light: &DirectionalLight,
     global: &GlobalTransform,
 ) -> Result<lighting::f64::Light, String> {
@@ -92,7 +92,10 @@ fn directional_light(
     })
 }
 
-fn spot_light(light: &SpotLight, global: &GlobalTransform) -> Result<lighting::f64::Light, String> {
+pub(crate) fn spot_light(
+    light: &SpotLight,
+    global: &GlobalTransform,
+) -> Result<lighting::f64::Light, String> {
     check_common(light.colour, light.intensity)?;
     let angle = light.cone_half_angle;
     if !(angle > 0.0 && angle <= std::f32::consts::FRAC_PI_2) {

@@ -6,7 +6,7 @@
 
 mod bounds;
 mod cull;
-mod lights;
+pub(crate) mod lights;
 mod project;
 mod propagate;
 

@@ -246,15 +246,11 @@ impl RenderNode for OpaquePass {
 
     fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
         self.upload(frame);
+        let clear = frame.frame.clear.extend(1.0);
         let clear = match self.output {
-            OutputFormat::Srgb8 => frame.frame.clear.as_dvec3(),
+            OutputFormat::Srgb8 => clear.as_dvec4(),
             // An integer target clears to the integers given: the clear colour's f32 bits.
-            OutputFormat::Linear32 => frame
-                .frame
-                .clear
-                .to_array()
-                .map(|c| c.to_bits() as f64)
-                .into(),
+            OutputFormat::Linear32 => clear.to_array().map(|c| c.to_bits() as f64).into(),
         };
         let mut pass = frame
             .encoder
@@ -269,7 +265,7 @@ impl RenderNode for OpaquePass {
                             r: clear.x,
                             g: clear.y,
                             b: clear.z,
-                            a: 1.0,
+                            a: clear.w,
                         }),
                         store: wgpu::StoreOp::Store,
                     },
