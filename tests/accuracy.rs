@@ -70,6 +70,20 @@ fn gpu_matches_the_reference_in_the_same_mode_on_every_test_scene() {
 }
 
 #[test]
+fn the_reference_is_the_same_on_any_number_of_threads() {
+    let size = UVec2::new(97, 61); // bands of unequal height
+    let mut world = scenes::default_scene();
+    let one = engine::reference::render_reference_on(&mut world, size, 1).unwrap();
+    for threads in [2, 3, 7, 61, 200] {
+        let many = engine::reference::render_reference_on(&mut world, size, threads).unwrap();
+        assert!(
+            one.colour == many.colour && one.depth == many.depth,
+            "{threads} threads differ"
+        );
+    }
+}
+
+#[test]
 fn gpu_f32_lighting_matches_the_f64_reference_before_quantisation() {
     // From a float target the only difference left is f32 against f64 arithmetic (and the
     // GPU's interpolation of varyings in f32).

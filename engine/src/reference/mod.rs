@@ -106,8 +106,19 @@ impl ShadingContext {
     }
 }
 
-/// Runs the pipeline schedule on `world` and renders its active camera at `size` on the CPU.
+/// Runs the pipeline schedule on `world` and renders its active camera at `size` on the CPU,
+/// on as many threads as the machine has.
 pub fn render_reference(world: &mut World, size: UVec2) -> Result<ReferenceImage, EngineError> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    render_reference_on(world, size, threads)
+}
+
+/// [`render_reference`] on `threads` threads; the image does not depend on the number.
+pub fn render_reference_on(
+    world: &mut World,
+    size: UVec2,
+    threads: usize,
+) -> Result<ReferenceImage, EngineError> {
     if size.x == 0 || size.y == 0 || size.x > 16_384 || size.y > 16_384 {
         return Err(EngineError::InvalidSize {
             width: size.x,
@@ -180,7 +191,9 @@ pub fn render_reference(world: &mut World, size: UVec2) -> Result<ReferenceImage
 
     let store = world.resource::<MeshStore>();
     let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context, size);
-    Ok(raster::rasterize(&triangles, &context, size, clear))
+    Ok(raster::rasterize(
+        &triangles, &context, size, clear, threads,
+    ))
 }
 
 /// A vertex on its way through clipping: clip position plus what shading interpolates.

@@ -53,6 +53,7 @@ pub(crate) fn rasterize(
     context: &ShadingContext,
     size: UVec2,
     clear: DVec3,
+    threads: usize,
 ) -> ReferenceImage {
     let (width, height) = (size.x as usize, size.y as usize);
     let pixel_count = width * height;
@@ -69,9 +70,7 @@ pub(crate) fn rasterize(
         .map(|t| t.vertices.map(|v| to_screen(&v, size)))
         .collect();
 
-    let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(height.max(1));
+    let threads = threads.clamp(1, height.max(1));
     let rows_per_band = height.div_ceil(threads);
     let bands: Vec<(usize, &mut [DVec3], &mut [DVec3], &mut [f64], &mut [u32])> = image
         .colour
