@@ -60,6 +60,7 @@ fn plain(kd: f32, ks: f32, shininess: f32) -> Material {
         ks: Vec3::splat(ks),
         shininess,
         opacity: 1.0,
+        ..Material::BASE
     }
 }
 
@@ -387,6 +388,7 @@ fn red_share(red_at: f64, green_at: f64, far: Option<f64>) -> f64 {
         ks: Vec3::ZERO,
         shininess: 1.0,
         opacity: 1.0,
+        ..Material::BASE
     };
     let green = Material { ka: Vec3::Y, ..red };
     world.spawn((

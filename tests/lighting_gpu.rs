@@ -11,7 +11,9 @@
 mod support;
 
 use bytemuck::{Pod, Zeroable};
-use engine::lighting::{self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT};
+use engine::lighting::{
+    self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT, LIGHT_KIND_WARN,
+};
 use engine::random::SplitMix64;
 use engine::render::gpu_types::LightRaw;
 use glam::{DVec3, Vec3};
@@ -23,7 +25,9 @@ struct ProbeCase {
     light: LightRaw,
     position: [f32; 3],
     shininess: f32,
-    normal: [f32; 4],
+    normal: [f32; 3],
+    /// 1: Blinn–Phong.
+    blinn: u32,
     to_viewer: [f32; 4],
     ka: [f32; 4],
     kd: [f32; 4],
@@ -48,10 +52,14 @@ fn reference(c: &ProbeCase) -> DVec3 {
         range: c.light.range as f64,
         cos_cutoff: c.light.cos_cutoff as f64,
         exponent: c.light.exponent as f64,
+        right: d(c.light.right),
+        flaps_min: d(c.light.flaps_min),
+        flaps_max: d(c.light.flaps_max),
     };
     let surface = lighting::f64::Surface {
         position: d(c.position),
-        normal: d4(c.normal),
+        normal: d(c.normal),
+        blinn: c.blinn != 0,
         to_viewer: d4(c.to_viewer),
         ka: d4(c.ka),
         kd: d4(c.kd),
@@ -82,10 +90,30 @@ fn random_case(rng: &mut SplitMix64) -> ProbeCase {
     };
     let shininess =
         pick(rng, &[0.0, 1.0, 8.0, 64.0, 512.0, 4096.0, 10_000.0]) * rng.range(0.5, 1.0);
+    let direction = rng.unit_vector();
+    let right = direction.any_orthonormal_vector();
+    // Warn flaps: each bound present half the time, within the region the points occupy.
+    let bound = |rng: &mut SplitMix64, none: f64| {
+        if rng.next_f64() < 0.5 {
+            none
+        } else {
+            rng.range(-8.0, 8.0)
+        }
+    };
+    let flaps_min = DVec3::new(
+        bound(rng, -f64::MAX),
+        bound(rng, -f64::MAX),
+        bound(rng, -f64::MAX),
+    );
+    let flaps_max = flaps_min.max(DVec3::new(
+        bound(rng, f64::MAX),
+        bound(rng, f64::MAX),
+        bound(rng, f64::MAX),
+    ));
     let light = lighting::f64::Light {
         kind,
         position,
-        direction: rng.unit_vector(),
+        direction,
         intensity: DVec3::new(
             rng.range(0.0, 4.0),
             rng.range(0.0, 4.0),
@@ -101,14 +129,23 @@ fn random_case(rng: &mut SplitMix64) -> ProbeCase {
         } else {
             rng.range(1.0, 30.0)
         },
-        cos_cutoff: rng.range(0.0, 1.0),
+        cos_cutoff: if kind == LIGHT_KIND_WARN && rng.next_f64() < 0.5 {
+            -1.0
+        } else {
+            rng.range(0.0, 1.0)
+        },
         exponent: rng.range(0.0, 100.0),
+        right,
+        flaps_min,
+        flaps_max,
     };
+
     ProbeCase {
         light: LightRaw::from_light(&light, DVec3::ZERO),
         position: surface.as_vec3().to_array(),
         shininess: shininess as f32,
-        normal: v4(normal),
+        normal: normal.as_vec3().to_array(),
+        blinn: (rng.next_f64() < 0.3) as u32,
         to_viewer: v4(to_viewer),
         ka: v4(DVec3::splat(rng.next_f64())),
         kd: v4(DVec3::new(rng.next_f64(), rng.next_f64(), rng.next_f64())),
@@ -125,15 +162,16 @@ fn adversarial_cases() -> Vec<ProbeCase> {
             direction: DVec3::NEG_Y,
             intensity: DVec3::ONE,
             attenuation: DVec3::new(1.0, 0.0, 0.0),
-            range: f64::MAX,
             cos_cutoff: 0.0,
             exponent: 1.0,
+            ..Default::default()
         };
         ProbeCase {
             light: LightRaw::from_light(&light, DVec3::ZERO),
             position: [0.0; 3],
             shininess,
-            normal: v4(normal),
+            normal: normal.as_vec3().to_array(),
+            blinn: 0,
             to_viewer: v4(DVec3::new(0.0, 1.0, 0.0)),
             ka: [0.5; 4],
             kd: [0.5; 4],
@@ -201,6 +239,28 @@ fn adversarial_cases() -> Vec<ProbeCase> {
     c.light.range = 2.0;
     cases.push(c);
     cases.push(base(DVec3::new(0.0, 1e18, 0.0), DVec3::Y, 16.0));
+    // A Warn light whose flap passes exactly through the point, and its cone edge through it;
+    // Blinn–Phong with H exactly N and with L + V = 0.
+    for flap in [0.0f32, 1e-7, -1e-7] {
+        let mut c = base(DVec3::new(0.0, 1.0, 0.0), DVec3::Y, 16.0);
+        c.light.kind = LIGHT_KIND_WARN;
+        c.light.right = [1.0, 0.0, 0.0];
+        c.light.flaps_min = [flap, -f32::MAX, -f32::MAX];
+        c.light.flaps_max = [f32::MAX; 3];
+        cases.push(c);
+    }
+    let mut c = base(DVec3::new(1.0, 1.0, 0.0), DVec3::Y, 16.0);
+    c.light.kind = LIGHT_KIND_WARN;
+    c.light.right = [0.0, 0.0, 1.0];
+    c.light.cos_cutoff = std::f32::consts::FRAC_1_SQRT_2;
+    c.light.direction = [0.0, -1.0, 0.0];
+    cases.push(c);
+    let mut c = base(DVec3::new(0.0, 1.0, 0.0), DVec3::Y, 64.0);
+    c.blinn = 1;
+    cases.push(c);
+    c.to_viewer = v4(DVec3::NEG_Y);
+    c.light.position = DVec3::new(0.0, 1.0, 0.0).as_vec3().to_array();
+    cases.push(c); // L + V = 0: H undefined, must not be NaN
     // A directional light with a zero direction (never gathered, but must stay finite).
     let mut c = base(DVec3::ZERO, DVec3::Y, 16.0);
     c.light.kind = LIGHT_KIND_DIRECTIONAL;
@@ -299,6 +359,8 @@ fn perturbed(c: &ProbeCase, rng: &mut SplitMix64) -> ProbeCase {
     nudge(&mut p.light.direction);
     nudge(&mut p.position);
     nudge(&mut p.normal);
+    nudge(&mut p.light.flaps_min);
+    nudge(&mut p.light.flaps_max);
     nudge(&mut p.to_viewer);
     p.light.cos_cutoff *= 1.0 + (rng.range(-1.0, 1.0) * 2f64.powi(-18)) as f32;
     p.light.range *= 1.0 + (rng.range(-1.0, 1.0) * 2f64.powi(-18)) as f32;

@@ -4,7 +4,8 @@
 struct ProbeSurface {
     position: vec3<f32>,
     shininess: f32,
-    normal: vec4<f32>,
+    normal: vec3<f32>,
+    blinn: u32,
     to_viewer: vec4<f32>,
     ka: vec4<f32>,
     kd: vec4<f32>,
@@ -28,12 +29,13 @@ fn probe(@builtin(global_invocation_id) id: vec3<u32>) {
     let c = cases[i];
     let surface = Surface(
         c.surface.position,
-        c.surface.normal.xyz,
+        c.surface.normal,
         c.surface.to_viewer.xyz,
         c.surface.ka.xyz,
         c.surface.kd.xyz,
         c.surface.ks.xyz,
         c.surface.shininess,
+        c.surface.blinn != 0u,
     );
     results[i] = vec4<f32>(light_contribution(c.light, surface), 0.0);
 }

@@ -58,6 +58,7 @@ fn ortho_cube_world() -> (bevy_ecs::world::World, bevy_ecs::entity::Entity) {
         ks: Vec3::ZERO,
         shininess: 1.0,
         opacity: 1.0,
+        ..Material::BASE
     };
     let entity = world.spawn((cube, material, Transform::IDENTITY)).id();
     world.spawn((

@@ -167,6 +167,7 @@ pub fn highlight_scene() -> World {
             ks: Vec3::splat(0.9),
             shininess: 200.0,
             opacity: 1.0,
+            ..Material::BASE
         },
         Transform::IDENTITY,
     ));
@@ -191,6 +192,7 @@ pub fn sphere_material(shininess: f32) -> Material {
         ks: Vec3::splat(0.55),
         shininess,
         opacity: 1.0,
+        ..Material::BASE
     }
 }
 

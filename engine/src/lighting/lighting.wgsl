@@ -1,5 +1,6 @@
 // The Phong illumination model on the GPU: mirrors lighting/mod.rs line for line, guards
 // included (WGSL leaves pow(0, y) and normalize(0) undefined, so neither is ever called).
+// HAS_SPOT and HAS_WARN are false in variants built for scenes without such lights.
 
 struct Surface {
     position: vec3<f32>,
@@ -9,6 +10,13 @@ struct Surface {
     kd: vec3<f32>,
     ks: vec3<f32>,
     shininess: f32,
+    blinn: bool,
+}
+
+// Diffuse (with ambient, in illuminate) and specular parts: a texture multiplies the first.
+struct LightTerms {
+    diffuse: vec3<f32>,
+    specular: vec3<f32>,
 }
 
 fn safe_normalize(v: vec3<f32>) -> vec3<f32> {
@@ -24,7 +32,7 @@ fn attenuation(coefficients: vec3<f32>, d: f32) -> f32 {
     return 1.0 / max(denominator, MIN_ATTENUATION_DENOMINATOR);
 }
 
-fn spot_factor(to_light: vec3<f32>, axis: vec3<f32>, cos_cutoff: f32, exponent: f32) -> f32 {
+fn cone_factor(to_light: vec3<f32>, axis: vec3<f32>, cos_cutoff: f32, exponent: f32) -> f32 {
     let cos_angle = -dot(to_light, axis);
     if cos_angle >= cos_cutoff && cos_angle > 0.0 {
         return pow(min(cos_angle, 1.0), exponent);
@@ -32,7 +40,15 @@ fn spot_factor(to_light: vec3<f32>, axis: vec3<f32>, cos_cutoff: f32, exponent: 
     return 0.0;
 }
 
-fn light_contribution(light: Light, surface: Surface) -> vec3<f32> {
+fn inside_flaps(light: Light, point: vec3<f32>) -> bool {
+    let offset = point - light.position;
+    let up = cross(light.right, light.direction);
+    let local = vec3<f32>(dot(offset, light.right), dot(offset, up), dot(offset, light.direction));
+    return all(local >= light.flaps_min) && all(local <= light.flaps_max);
+}
+
+fn light_terms(light: Light, surface: Surface) -> LightTerms {
+    let none = LightTerms(vec3<f32>(0.0), vec3<f32>(0.0));
     let n = safe_normalize(surface.normal);
     var to_light: vec3<f32>;
     var f_att = 1.0;
@@ -43,32 +59,60 @@ fn light_contribution(light: Light, surface: Surface) -> vec3<f32> {
         let offset = light.position - surface.position;
         let d = length(offset);
         if d > light.range {
-            return vec3<f32>(0.0);
+            return none;
         }
         to_light = safe_normalize(offset);
-        if light.kind == LIGHT_KIND_SPOT {
-            f_dir = spot_factor(to_light, light.direction, light.cos_cutoff, light.exponent);
+        if HAS_SPOT && light.kind == LIGHT_KIND_SPOT {
+            f_dir = cone_factor(to_light, light.direction, light.cos_cutoff, light.exponent);
+        } else if HAS_WARN && light.kind == LIGHT_KIND_WARN {
+            if inside_flaps(light, surface.position) {
+                f_dir = cone_factor(to_light, light.direction, light.cos_cutoff, light.exponent);
+            } else {
+                f_dir = 0.0;
+            }
         }
         f_att = attenuation(light.attenuation, d);
     }
     let n_dot_l = dot(n, to_light);
     if n_dot_l <= 0.0 || f_dir <= 0.0 {
-        return vec3<f32>(0.0);
+        return none;
     }
-    let reflected = 2.0 * n_dot_l * n - to_light;
-    let r_dot_v = dot(reflected, surface.to_viewer);
+    var highlight: f32;
+    if surface.blinn {
+        highlight = dot(n, safe_normalize(to_light + surface.to_viewer));
+    } else {
+        highlight = dot(2.0 * n_dot_l * n - to_light, surface.to_viewer);
+    }
     var specular = 0.0;
-    if r_dot_v > 0.0 {
-        specular = pow(min(r_dot_v, 1.0), surface.shininess);
+    if highlight > 0.0 {
+        specular = pow(min(highlight, 1.0), surface.shininess);
     }
-    return light.intensity * (f_att * f_dir) * (surface.kd * n_dot_l + surface.ks * specular);
+    let strength = light.intensity * (f_att * f_dir);
+    return LightTerms(strength * surface.kd * n_dot_l, strength * surface.ks * specular);
 }
 
-// The whole model over this frame's lights. Not clamped: the output stage clamps.
-fn illuminate(surface: Surface) -> vec3<f32> {
-    var colour = view.ambient.xyz * surface.ka;
-    for (var i = 0u; i < min(view.light_count, MAX_LIGHTS); i += 1u) {
-        colour += light_contribution(lights.items[i], surface);
+fn light_contribution(light: Light, surface: Surface) -> vec3<f32> {
+    let terms = light_terms(light, surface);
+    return terms.diffuse + terms.specular;
+}
+
+// The whole model over the object's lights (or every light of the frame). Not clamped.
+fn illuminate_split(surface: Surface) -> LightTerms {
+    var terms = LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0));
+    let count = object.flags.x;
+    if count == ALL_LIGHTS {
+        for (var i = 0u; i < min(view.light_count, MAX_LIGHTS); i += 1u) {
+            let t = light_terms(lights.items[i], surface);
+            terms.diffuse += t.diffuse;
+            terms.specular += t.specular;
+        }
+    } else {
+        for (var k = 0u; k < min(count, MAX_LIGHTS_PER_OBJECT); k += 1u) {
+            let index = object.lights[k / 4u][k % 4u];
+            let t = light_terms(lights.items[min(index, MAX_LIGHTS - 1u)], surface);
+            terms.diffuse += t.diffuse;
+            terms.specular += t.specular;
+        }
     }
-    return colour;
+    return terms;
 }

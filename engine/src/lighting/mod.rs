@@ -7,7 +7,10 @@
 //! I = Ia·ka + Σ_j Ij · f_att(d_j) · f_dir,j · [ kd·max(N·L_j, 0) + ks·max(R_j·V, 0)^n ]
 //! ```
 //!
-//! with the specular term 0 wherever N·L_j ≤ 0. The same code is generated for f32 (what the
+//! with the specular term 0 wherever N·L_j ≤ 0. The Blinn–Phong variant replaces (R·V)^n by
+//! (N·H)^n with H = normalize(L + V). f_dir is 1 for point and directional lights, the
+//! cos^αc cone of a spot light, and for Warn's light (−L·D)^p inside its flaps and optional
+//! cone. The same code is generated for f32 (what the
 //! GPU computes) and f64 (the reference), and `lighting.wgsl` mirrors it line for line; tests
 //! hold them to each other.
 //!
@@ -28,6 +31,7 @@ pub const NORMALIZE_MIN_LENGTH_SQUARED: f64 = 1e-24;
 pub const LIGHT_KIND_POINT: u32 = 0;
 pub const LIGHT_KIND_DIRECTIONAL: u32 = 1;
 pub const LIGHT_KIND_SPOT: u32 = 2;
+pub const LIGHT_KIND_WARN: u32 = 3;
 
 /// Where the illumination model is evaluated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
@@ -79,7 +83,8 @@ macro_rules! lighting_model {
             pub kind: u32,
             /// World position (unused for directional lights).
             pub position: $vec3,
-            /// Unit direction the light travels along (spot axis D; directional light).
+            /// Unit direction the light travels along: the spot or Warn axis D, or the
+            /// direction of a directional light.
             pub direction: $vec3,
             /// Ij: colour × intensity, linear RGB.
             pub intensity: $vec3,
@@ -87,10 +92,36 @@ macro_rules! lighting_model {
             pub attenuation: $vec3,
             /// Distance past which the light adds nothing; `MAX` when unlimited.
             pub range: $float,
-            /// cos θc of a spot light.
+            /// cos θc of a spot light's cone, or of a Warn light's optional cone (−1: none).
             pub cos_cutoff: $float,
-            /// αc of a spot light.
+            /// αc of a spot light, p of a Warn light.
             pub exponent: $float,
+            /// A Warn light's light-space x axis (unit, perpendicular to `direction`); its y
+            /// axis is `right × direction` and its z axis `direction`.
+            pub right: $vec3,
+            /// A Warn light's flaps: bounds on the light-space x, y, z of the lit point
+            /// (`−MAX` / `MAX` where a bound is absent).
+            pub flaps_min: $vec3,
+            pub flaps_max: $vec3,
+        }
+
+        impl Default for Light {
+            /// A white point light at the origin with no fall-off, no range, no cone, no flaps.
+            fn default() -> Self {
+                Self {
+                    kind: super::LIGHT_KIND_POINT,
+                    position: $vec3::ZERO,
+                    direction: $vec3::NEG_Z,
+                    intensity: $vec3::ONE,
+                    attenuation: $vec3::X,
+                    range: $float::MAX,
+                    cos_cutoff: -1.0,
+                    exponent: 0.0,
+                    right: $vec3::X,
+                    flaps_min: $vec3::splat(-$float::MAX),
+                    flaps_max: $vec3::splat($float::MAX),
+                }
+            }
         }
 
         /// A surface point and its material.
@@ -105,6 +136,8 @@ macro_rules! lighting_model {
             pub kd: $vec3,
             pub ks: $vec3,
             pub shininess: $float,
+            /// Blinn–Phong (N·H)^n instead of Phong (R·V)^n.
+            pub blinn: bool,
         }
 
         /// `v / |v|`, or zero when `v` is too short to have a direction.
@@ -123,8 +156,9 @@ macro_rules! lighting_model {
             1.0 / denominator.max(super::MIN_ATTENUATION_DENOMINATOR as $float)
         }
 
-        /// `f_dir` of a spot light: `(−L·D)^αc` inside the cone, 0 outside or behind.
-        pub fn spot_factor(
+        /// `(−L·D)^exponent` where −L·D ≥ `cos_cutoff` and the point is in front of the light;
+        /// 0 elsewhere. The spot light's f_dir, and the first factor of a Warn light's.
+        pub fn cone_factor(
             to_light: $vec3,
             axis: $vec3,
             cos_cutoff: $float,
@@ -138,8 +172,21 @@ macro_rules! lighting_model {
             }
         }
 
-        /// One light's term `Ij · f_att · f_dir · [kd·max(N·L, 0) + ks·max(R·V, 0)^n]`.
-        pub fn light_contribution(light: &Light, surface: &Surface) -> $vec3 {
+        /// Whether `point` lies within a Warn light's flaps (its light-space box).
+        pub fn inside_flaps(light: &Light, point: $vec3) -> bool {
+            let offset = point - light.position;
+            let up = light.right.cross(light.direction);
+            let local = $vec3::new(
+                offset.dot(light.right),
+                offset.dot(up),
+                offset.dot(light.direction),
+            );
+            local.cmpge(light.flaps_min).all() && local.cmple(light.flaps_max).all()
+        }
+
+        /// One light's term `Ij · f_att · f_dir · [kd·max(N·L, 0) + ks·spec^n]`, as its diffuse
+        /// and specular parts (a texture multiplies only the first).
+        pub fn light_terms(light: &Light, surface: &Surface) -> ($vec3, $vec3) {
             let n = safe_normalize(surface.normal);
             let (to_light, f_att, f_dir) = if light.kind == super::LIGHT_KIND_DIRECTIONAL {
                 (safe_normalize(-light.direction), 1.0, 1.0)
@@ -147,11 +194,17 @@ macro_rules! lighting_model {
                 let offset = light.position - surface.position;
                 let d = offset.length();
                 if d > light.range {
-                    return $vec3::ZERO;
+                    return ($vec3::ZERO, $vec3::ZERO);
                 }
                 let l = safe_normalize(offset);
                 let f_dir = if light.kind == super::LIGHT_KIND_SPOT {
-                    spot_factor(l, light.direction, light.cos_cutoff, light.exponent)
+                    cone_factor(l, light.direction, light.cos_cutoff, light.exponent)
+                } else if light.kind == super::LIGHT_KIND_WARN {
+                    if inside_flaps(light, surface.position) {
+                        cone_factor(l, light.direction, light.cos_cutoff, light.exponent)
+                    } else {
+                        0.0
+                    }
                 } else {
                     1.0
                 };
@@ -159,25 +212,52 @@ macro_rules! lighting_model {
             };
             let n_dot_l = n.dot(to_light);
             if n_dot_l <= 0.0 || f_dir <= 0.0 {
-                return $vec3::ZERO;
+                return ($vec3::ZERO, $vec3::ZERO);
             }
-            let reflected = 2.0 * n_dot_l * n - to_light;
-            let r_dot_v = reflected.dot(surface.to_viewer);
-            let specular = if r_dot_v > 0.0 {
-                r_dot_v.min(1.0).powf(surface.shininess)
+            let highlight = if surface.blinn {
+                n.dot(safe_normalize(to_light + surface.to_viewer))
+            } else {
+                (2.0 * n_dot_l * n - to_light).dot(surface.to_viewer)
+            };
+            let specular = if highlight > 0.0 {
+                highlight.min(1.0).powf(surface.shininess)
             } else {
                 0.0
             };
-            light.intensity * (f_att * f_dir) * (surface.kd * n_dot_l + surface.ks * specular)
+            let strength = light.intensity * (f_att * f_dir);
+            (
+                strength * surface.kd * n_dot_l,
+                strength * surface.ks * specular,
+            )
+        }
+
+        /// One light's whole term.
+        pub fn light_contribution(light: &Light, surface: &Surface) -> $vec3 {
+            let (diffuse, specular) = light_terms(light, surface);
+            diffuse + specular
+        }
+
+        /// The whole model as (ambient + diffuse, specular): a texture's colour multiplies the
+        /// first part (it modulates ka and kd), not the highlight. Not clamped.
+        pub fn illuminate_split(
+            ambient: $vec3,
+            lights: &[Light],
+            surface: &Surface,
+        ) -> ($vec3, $vec3) {
+            let mut diffuse = ambient * surface.ka;
+            let mut specular = $vec3::ZERO;
+            for light in lights {
+                let (d, s) = light_terms(light, surface);
+                diffuse += d;
+                specular += s;
+            }
+            (diffuse, specular)
         }
 
         /// The whole model: ambient plus every light. Not clamped: the output stage clamps.
         pub fn illuminate(ambient: $vec3, lights: &[Light], surface: &Surface) -> $vec3 {
-            let mut colour = ambient * surface.ka;
-            for light in lights {
-                colour += light_contribution(light, surface);
-            }
-            colour
+            let (diffuse, specular) = illuminate_split(ambient, lights, surface);
+            diffuse + specular
         }
     };
 }
@@ -207,6 +287,7 @@ mod tests {
             kd: DVec3::splat(0.5),
             ks: DVec3::splat(0.5),
             shininess: 16.0,
+            blinn: false,
         }
     }
 
@@ -217,9 +298,7 @@ mod tests {
             direction: DVec3::NEG_Y,
             intensity: DVec3::ONE,
             attenuation: DVec3::new(1.0, 0.0, 1.0),
-            range: f64::MAX,
-            cos_cutoff: 0.0,
-            exponent: 0.0,
+            ..Default::default()
         }
     }
 
@@ -252,6 +331,61 @@ mod tests {
         assert!((inside.x - cos.powi(4) * 0.5 * cos).abs() < 1e-12);
         s.position = DVec3::new(40f64.to_radians().tan(), 0.0, 0.0);
         assert_eq!(light_contribution(&spot, &s), DVec3::ZERO);
+    }
+
+    #[test]
+    fn warn_light_is_cos_power_inside_its_flaps_and_zero_outside() {
+        // Straight down from (0, 2, 0); light-space x = world x, y = right × D = world −z.
+        let warn = Light {
+            kind: LIGHT_KIND_WARN,
+            position: DVec3::new(0.0, 2.0, 0.0),
+            direction: DVec3::NEG_Y,
+            attenuation: DVec3::X,
+            exponent: 3.0,
+            right: DVec3::X,
+            flaps_min: DVec3::new(-0.5, -f64::MAX, -f64::MAX),
+            flaps_max: DVec3::new(1.0, f64::MAX, f64::MAX),
+            ..Default::default()
+        };
+        let mut s = surface();
+        s.ks = DVec3::ZERO;
+        s.position = DVec3::new(0.8, 0.0, 0.0);
+        let l = (warn.position - s.position).normalize();
+        let expected = (-l.dot(warn.direction)).powi(3) * 0.5 * l.y;
+        assert!((light_contribution(&warn, &s).x - expected).abs() < 1e-12);
+        s.position = DVec3::new(-0.6, 0.0, 0.0); // beyond the x_min flap
+        assert_eq!(light_contribution(&warn, &s), DVec3::ZERO);
+        s.position = DVec3::new(1.2, 0.0, 0.0); // beyond the x_max flap
+        assert_eq!(light_contribution(&warn, &s), DVec3::ZERO);
+        // An optional cone: 10° limits the lit area even inside the flaps.
+        let coned = Light {
+            cos_cutoff: 10f64.to_radians().cos(),
+            ..warn
+        };
+        s.position = DVec3::new(0.8, 0.0, 0.0); // 21.8° off the axis
+        assert_eq!(light_contribution(&coned, &s), DVec3::ZERO);
+    }
+
+    #[test]
+    fn blinn_phong_uses_the_half_vector() {
+        let mut s = surface();
+        s.kd = DVec3::ZERO;
+        s.to_viewer = DVec3::new(1.0, 1.0, 0.0).normalize();
+        let light = point(DVec3::new(-2.0, 2.0, 0.0));
+        // L = (−1, 1, 0)/√2: R = (1, 1, 0)/√2 = V, so Phong's highlight is full; H = N too.
+        let phong = light_contribution(&light, &s);
+        s.blinn = true;
+        let blinn = light_contribution(&light, &s);
+        assert!((phong - blinn).abs().max_element() < 1e-12);
+        // Move the viewer to the normal: R·V = cos 45°, N·H = cos 22.5°.
+        s.to_viewer = DVec3::Y;
+        let blinn = light_contribution(&light, &s).x;
+        s.blinn = false;
+        let phong = light_contribution(&light, &s).x;
+        let f_att = 1.0 / (1.0 + 8.0);
+        let n_dot_l = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((blinn - f_att * 0.5 * (22.5f64.to_radians().cos()).powf(16.0)).abs() < 1e-12);
+        assert!((phong - f_att * 0.5 * n_dot_l.powf(16.0)).abs() < 1e-12);
     }
 
     #[test]

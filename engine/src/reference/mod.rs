@@ -11,7 +11,8 @@
 //! 4. rasterisation at pixel centres with the top-left fill rule and a reverse-Z depth buffer
 //!    ([`raster`]), with perspective-correct interpolation;
 //! 5. flat, Gouraud or Phong shading through [`crate::lighting::f64`], the same model the WGSL
-//!    mirrors.
+//!    mirrors, with the same light lists, face culling, two-sided lighting, trilinear texture
+//!    sampling and back-to-front blending of transparent objects as the GPU.
 //!
 //! Rows are split into bands rendered on separate threads; every pixel sees the triangles in
 //! the same order whatever the band, so the result is the same for any number of threads.
@@ -25,12 +26,13 @@ use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
 
 use crate::EngineError;
 use crate::lighting::{self, ShadingMode};
+use crate::render::pipelines::Cull;
 use crate::render::run_pipeline;
 use crate::scene::{
     AmbientLight, Camera, CameraView, ClearColour, GlobalTransform, Material, MeshHandle,
-    MeshStore, RenderTargetSize, ShadingOverride,
+    MeshStore, RenderTargetSize, ShadingOverride, SpecularModel, TextureStore, WorldBounds,
 };
-use crate::systems::{GatheredLights, VisibleEntities, render_camera};
+use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
 
 /// A rendered frame in linear f64, with what covered each pixel.
 #[derive(Clone, Debug)]
@@ -68,11 +70,16 @@ impl ReferenceImage {
 
 /// One object to draw, in f64.
 struct RefDraw {
+    entity: Entity,
     mesh: MeshHandle,
     mode: ShadingMode,
     world_from_local: DMat4,
     normal_matrix: DMat3,
     material: Material,
+    /// The lights this object evaluates (its light list, as on the GPU).
+    lights: Vec<lighting::f64::Light>,
+    view_depth: f64,
+    cull: Cull,
 }
 
 /// What shading needs about the camera and the lights.
@@ -92,7 +99,14 @@ impl ShadingContext {
         }
     }
 
-    pub fn shade(&self, p: DVec3, n: DVec3, m: &Material) -> DVec3 {
+    /// (ambient + diffuse, specular) at `p` with normal `n`, over `lights`.
+    pub fn shade_split(
+        &self,
+        p: DVec3,
+        n: DVec3,
+        m: &Material,
+        lights: &[lighting::f64::Light],
+    ) -> (DVec3, DVec3) {
         let surface = lighting::f64::Surface {
             position: p,
             normal: n,
@@ -101,8 +115,15 @@ impl ShadingContext {
             kd: m.kd.as_dvec3(),
             ks: m.ks.as_dvec3(),
             shininess: m.shininess as f64,
+            blinn: m.specular == SpecularModel::BlinnPhong,
         };
-        lighting::f64::illuminate(self.ambient, &self.lights, &surface)
+        lighting::f64::illuminate_split(self.ambient, lights, &surface)
+    }
+
+    /// The whole lit colour at `p` over every light of the frame, untextured.
+    pub fn shade(&self, p: DVec3, n: DVec3, m: &Material) -> DVec3 {
+        let (d, s) = self.shade_split(p, n, m, &self.lights);
+        d + s
     }
 }
 
@@ -161,38 +182,71 @@ pub fn render_reference_on(
         &MeshHandle,
         &GlobalTransform,
         &Material,
+        &WorldBounds,
+        &ObjectLights,
         Option<&ShadingOverride>,
     )>();
-    let mut draws: Vec<(ShadingMode, MeshHandle, Entity, RefDraw)> = Vec::new();
+    let (mut opaque, mut transparent) = (Vec::new(), Vec::new());
     for entity in visible {
-        let Ok((mesh, global, material, shading)) = objects.get(world, entity) else {
+        let Ok((mesh, global, material, bounds, object_lights, shading)) =
+            objects.get(world, entity)
+        else {
             continue;
         };
         if material.validate().is_err() {
             continue; // the GPU path skips it too (and warns)
         }
-        let mode = shading.map_or(camera.shading, |s| s.0);
-        draws.push((
-            mode,
-            *mesh,
+        let lights = match &object_lights.0 {
+            Some(list) => list.iter().map(|&i| context.lights[i as usize]).collect(),
+            None => context.lights.clone(),
+        };
+        let draw = RefDraw {
             entity,
-            RefDraw {
-                mesh: *mesh,
-                mode,
-                world_from_local: DMat4::from(global.affine),
-                normal_matrix: global.normal_matrix,
-                material: *material,
+            mesh: *mesh,
+            mode: shading.map_or(camera.shading, |s| s.0),
+            world_from_local: DMat4::from(global.affine),
+            normal_matrix: global.normal_matrix,
+            material: *material,
+            lights,
+            view_depth: -view.view_from_world.transform_point3(bounds.0.center()).z,
+            cull: if material.two_sided {
+                Cull::None
+            } else {
+                Cull::Back
             },
-        ));
+        };
+        match (material.is_transparent(), material.two_sided) {
+            (false, _) => opaque.push(draw),
+            (true, false) => transparent.push(draw),
+            (true, true) => {
+                transparent.push(RefDraw {
+                    cull: Cull::Front,
+                    lights: draw.lights.clone(),
+                    ..draw
+                });
+                transparent.push(RefDraw {
+                    cull: Cull::Back,
+                    ..draw
+                });
+            }
+        }
     }
-    // The GPU's draw order, so equal depths resolve the same way.
-    draws.sort_by_key(|(mode, mesh, entity, _)| (*mode, *mesh, *entity));
-    let draws: Vec<RefDraw> = draws.into_iter().map(|(_, _, _, d)| d).collect();
+    // The GPU's draw orders (see render::frame), so equal depths resolve the same way.
+    opaque.sort_by_key(|d| (d.mode, d.mesh, d.entity));
+    transparent.sort_by(|a, b| {
+        b.view_depth
+            .total_cmp(&a.view_depth)
+            .then(a.entity.cmp(&b.entity))
+            .then(b.cull.cmp(&a.cull))
+    });
+    let blended = !transparent.is_empty();
+    let draws: Vec<RefDraw> = opaque.into_iter().chain(transparent).collect();
 
     let store = world.resource::<MeshStore>();
-    let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context, size);
+    let textures = world.resource::<TextureStore>();
+    let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context);
     Ok(raster::rasterize(
-        &triangles, &context, size, clear, threads,
+        &triangles, textures, size, clear, threads, blended,
     ))
 }
 
@@ -202,8 +256,10 @@ pub(crate) struct RefVertex {
     pub clip: DVec4,
     pub world: DVec3,
     pub normal: DVec3,
-    /// The lit colour, for Gouraud.
-    pub colour: DVec3,
+    pub uv: glam::DVec2,
+    /// Gouraud's lit terms at the vertex, for its front and its back side.
+    pub front: (DVec3, DVec3),
+    pub back: (DVec3, DVec3),
 }
 
 impl clip::ClipVertex for RefVertex {
@@ -211,11 +267,20 @@ impl clip::ClipVertex for RefVertex {
         self.clip
     }
     fn lerp(&self, other: &Self, t: f64) -> Self {
+        let mix = |a: DVec3, b: DVec3| a + (b - a) * t;
         Self {
             clip: self.clip + (other.clip - self.clip) * t,
-            world: self.world + (other.world - self.world) * t,
-            normal: self.normal + (other.normal - self.normal) * t,
-            colour: self.colour + (other.colour - self.colour) * t,
+            world: mix(self.world, other.world),
+            normal: mix(self.normal, other.normal),
+            uv: self.uv + (other.uv - self.uv) * t,
+            front: (
+                mix(self.front.0, other.front.0),
+                mix(self.front.1, other.front.1),
+            ),
+            back: (
+                mix(self.back.0, other.back.0),
+                mix(self.back.1, other.back.1),
+            ),
         }
     }
 }
@@ -223,12 +288,15 @@ impl clip::ClipVertex for RefVertex {
 /// How a clipped triangle is coloured.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum TriangleShading {
-    /// Per pixel, from the interpolated position and normal.
-    Phong(Material),
-    /// Interpolated vertex colours.
+    /// Per pixel, from the interpolated position and normal, over the draw's lights.
+    Phong { draw: usize },
+    /// Interpolated vertex terms.
     Gouraud,
-    /// One colour for the whole face.
-    Flat(DVec3),
+    /// One pair of terms for the whole face (front side, back side).
+    Flat {
+        front: (DVec3, DVec3),
+        back: (DVec3, DVec3),
+    },
 }
 
 /// A triangle after clipping, ready to rasterise.
@@ -236,53 +304,75 @@ pub(crate) enum TriangleShading {
 pub(crate) struct ClippedTriangle {
     pub vertices: [RefVertex; 3],
     pub shading: TriangleShading,
+    /// Which side faces the camera (counter-clockwise on screen: the front).
+    pub front_facing: bool,
+    pub material: Material,
     pub object: u32,
 }
 
-fn setup_triangles(
+/// Per draw, what the rasteriser needs to shade Phong fragments.
+pub(crate) struct DrawShading<'a> {
+    pub context: &'a ShadingContext,
+    pub lights: Vec<Vec<lighting::f64::Light>>,
+}
+
+fn setup_triangles<'a>(
     draws: &[RefDraw],
     store: &MeshStore,
     clip_from_world: &DMat4,
-    context: &ShadingContext,
-    _size: UVec2,
-) -> Vec<ClippedTriangle> {
+    context: &'a ShadingContext,
+) -> (Vec<ClippedTriangle>, DrawShading<'a>) {
     let mut out = Vec::new();
     let mut next_surface = 0u32;
-    for draw in draws {
+    for (index, draw) in draws.iter().enumerate() {
         let Some(mesh) = store.get(draw.mesh) else {
             continue;
         };
         let components = surface_components(mesh);
         let surfaces = components.iter().copied().max().map_or(0, |m| m + 1);
+        let m = &draw.material;
+        let sides = |p: DVec3, n: DVec3| {
+            let front = context.shade_split(p, n, m, &draw.lights);
+            let back = if m.two_sided {
+                context.shade_split(p, -n, m, &draw.lights)
+            } else {
+                front
+            };
+            (front, back)
+        };
         let vertices: Vec<RefVertex> = (0..mesh.positions.len())
             .map(|i| {
                 let world = draw
                     .world_from_local
                     .transform_point3(mesh.positions[i].as_dvec3());
                 let normal = draw.normal_matrix * mesh.normals[i].as_dvec3();
-                let colour = if draw.mode == ShadingMode::Gouraud {
-                    context.shade(world, normal, &draw.material)
+                let (front, back) = if draw.mode == ShadingMode::Gouraud {
+                    sides(world, normal)
                 } else {
-                    DVec3::ZERO
+                    Default::default()
                 };
+                let uv = glam::DVec2::new(mesh.uvs[i][0] as f64, mesh.uvs[i][1] as f64);
                 RefVertex {
                     clip: *clip_from_world * world.extend(1.0),
                     world,
                     normal,
-                    colour,
+                    uv,
+                    front,
+                    back,
                 }
             })
             .collect();
         for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
             let shading = match draw.mode {
-                ShadingMode::Phong => TriangleShading::Phong(draw.material),
+                ShadingMode::Phong => TriangleShading::Phong { draw: index },
                 ShadingMode::Gouraud => TriangleShading::Gouraud,
                 ShadingMode::Flat => {
                     let centroid = draw
                         .world_from_local
                         .transform_point3(mesh.face_centroid(t));
                     let normal = draw.normal_matrix * mesh.face_normal(t);
-                    TriangleShading::Flat(context.shade(centroid, normal, &draw.material))
+                    let (front, back) = sides(centroid, normal);
+                    TriangleShading::Flat { front, back }
                 }
             };
             let surface = match draw.mode {
@@ -291,20 +381,45 @@ fn setup_triangles(
             };
             let polygon = [0, 1, 2].map(|k| vertices[tri[k] as usize]);
             let clipped = clip::clip_polygon(&polygon);
+            if clipped.len() < 3 {
+                continue;
+            }
+            let front_facing = ndc_area(&clipped) > 0.0;
+            let keep = match draw.cull {
+                Cull::None => true,
+                Cull::Back => front_facing,
+                Cull::Front => !front_facing,
+            };
+            if !keep {
+                continue;
+            }
             // Fan-triangulate the convex polygon that clipping left.
-            for k in 1..clipped.len().saturating_sub(1) {
+            for k in 1..clipped.len() - 1 {
                 out.push(ClippedTriangle {
                     vertices: [clipped[0], clipped[k], clipped[k + 1]],
                     shading,
+                    front_facing,
+                    material: draw.material,
                     object: surface,
                 });
             }
         }
         next_surface += surfaces + mesh.triangle_count() as u32;
     }
-    out
+    let lights = draws.iter().map(|d| d.lights.clone()).collect();
+    (out, DrawShading { context, lights })
 }
 
+/// Twice the signed area of a polygon in NDC (y up): positive when counter-clockwise.
+fn ndc_area(polygon: &[RefVertex]) -> f64 {
+    let p: Vec<glam::DVec2> = polygon
+        .iter()
+        .map(|v| v.clip.truncate().truncate() / v.clip.w)
+        .collect();
+    (0..p.len())
+        .map(|i| p[i].perp_dot(p[(i + 1) % p.len()]))
+        .sum()
+}
 /// For each triangle, the connected component (triangles sharing a vertex index) it is in,
 /// numbered from 0.
 fn surface_components(mesh: &crate::scene::Mesh) -> Vec<u32> {

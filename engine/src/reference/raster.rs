@@ -1,15 +1,21 @@
 //! Rasterisation: pixel centres, the top-left fill rule, reverse-Z depth, perspective-correct
-//! interpolation.
+//! interpolation, texture sampling and blending.
 //!
 //! Fill rule: a pixel centre exactly on an edge belongs to the triangle only if the edge is a
 //! top edge (horizontal, the triangle below it) or a left edge — the rule of Direct3D and
 //! Vulkan, so two triangles sharing an edge never both cover a pixel and never leave a gap.
 //! The GPU snaps vertices to 1/256 pixel first; the reference does not, so coverage can
 //! differ at silhouettes, which the metrics count apart.
+//!
+//! Textures are sampled trilinearly at a level of detail from the exact screen-space
+//! derivatives of the texture coordinates (one pixel right and one down, on the triangle's
+//! plane), as a GPU's sampler does from its 2×2 quads.
 
-use glam::{DVec3, UVec2};
+use glam::{DVec2, DVec3, UVec2};
 
-use super::{ClippedTriangle, NO_OBJECT, ReferenceImage, ShadingContext, TriangleShading};
+use super::{ClippedTriangle, DrawShading, NO_OBJECT, ReferenceImage, TriangleShading};
+use crate::metrics::{linear_to_srgb, srgb_to_linear};
+use crate::scene::TextureStore;
 
 /// A vertex in screen space: pixel position, depth, 1/w, and the attributes divided by w.
 #[derive(Clone, Copy, Debug)]
@@ -18,9 +24,7 @@ struct ScreenVertex {
     y: f64,
     depth: f64,
     inv_w: f64,
-    world_over_w: DVec3,
-    normal_over_w: DVec3,
-    colour_over_w: DVec3,
+    vertex: super::RefVertex,
 }
 
 fn to_screen(v: &super::RefVertex, size: UVec2) -> ScreenVertex {
@@ -30,9 +34,7 @@ fn to_screen(v: &super::RefVertex, size: UVec2) -> ScreenVertex {
         y: (1.0 - v.clip.y * inv_w) * 0.5 * size.y as f64,
         depth: v.clip.z * inv_w,
         inv_w,
-        world_over_w: v.world * inv_w,
-        normal_over_w: v.normal * inv_w,
-        colour_over_w: v.colour * inv_w,
+        vertex: *v,
     }
 }
 
@@ -49,11 +51,12 @@ fn owns_edge(a: &ScreenVertex, b: &ScreenVertex) -> bool {
 }
 
 pub(crate) fn rasterize(
-    triangles: &[ClippedTriangle],
-    context: &ShadingContext,
+    (triangles, shading): &(Vec<ClippedTriangle>, DrawShading<'_>),
+    textures: &TextureStore,
     size: UVec2,
     clear: DVec3,
     threads: usize,
+    blended: bool,
 ) -> ReferenceImage {
     let (width, height) = (size.x as usize, size.y as usize);
     let pixel_count = width * height;
@@ -72,12 +75,13 @@ pub(crate) fn rasterize(
 
     let threads = threads.clamp(1, height.max(1));
     let rows_per_band = height.div_ceil(threads);
-    let bands: Vec<(usize, &mut [DVec3], &mut [DVec3], &mut [f64], &mut [u32])> = image
+    let band_len = rows_per_band * width;
+    let bands: Vec<_> = image
         .colour
-        .chunks_mut(rows_per_band * width)
-        .zip(image.unclamped.chunks_mut(rows_per_band * width))
-        .zip(image.depth.chunks_mut(rows_per_band * width))
-        .zip(image.object.chunks_mut(rows_per_band * width))
+        .chunks_mut(band_len)
+        .zip(image.unclamped.chunks_mut(band_len))
+        .zip(image.depth.chunks_mut(band_len))
+        .zip(image.object.chunks_mut(band_len))
         .enumerate()
         .map(|(i, (((c, u), d), o))| (i * rows_per_band, c, u, d, o))
         .collect();
@@ -86,7 +90,7 @@ pub(crate) fn rasterize(
             let screen = &screen;
             scope.spawn(move || {
                 let rows = colour.len() / width;
-                let band = Band {
+                let mut band = Band {
                     first_row,
                     rows,
                     width,
@@ -94,8 +98,11 @@ pub(crate) fn rasterize(
                     unclamped,
                     depth,
                     object,
+                    blended,
                 };
-                band.draw(triangles, screen, context);
+                for (triangle, vertices) in triangles.iter().zip(screen) {
+                    band.draw_triangle(triangle, vertices, shading, textures);
+                }
             });
         }
     });
@@ -111,25 +118,50 @@ struct Band<'a> {
     unclamped: &'a mut [DVec3],
     depth: &'a mut [f64],
     object: &'a mut [u32],
+    /// The frame has transparent objects: the target holds 8-bit sRGB between draws.
+    blended: bool,
+}
+
+/// Perspective-correct barycentric weights at a point (extrapolated outside the triangle).
+fn weights(
+    a: &ScreenVertex,
+    b: &ScreenVertex,
+    c: &ScreenVertex,
+    area: f64,
+    px: f64,
+    py: f64,
+) -> [f64; 3] {
+    let l = [
+        edge(b, c, px, py) / area,
+        edge(c, a, px, py) / area,
+        edge(a, b, px, py) / area,
+    ];
+    let inv_w = l[0] * a.inv_w + l[1] * b.inv_w + l[2] * c.inv_w;
+    [
+        l[0] * a.inv_w / inv_w,
+        l[1] * b.inv_w / inv_w,
+        l[2] * c.inv_w / inv_w,
+    ]
+}
+
+fn mix<T: std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>>(w: [f64; 3], f: [T; 3]) -> T {
+    let [f0, f1, f2] = f;
+    f0 * w[0] + f1 * w[1] + f2 * w[2]
+}
+
+/// The value an 8-bit sRGB target stores for a linear colour, back in linear.
+fn quantise(c: DVec3) -> DVec3 {
+    let q = |v: f64| srgb_to_linear((linear_to_srgb(v) * 255.0).round() / 255.0);
+    DVec3::new(q(c.x), q(c.y), q(c.z))
 }
 
 impl Band<'_> {
-    fn draw(
-        mut self,
-        triangles: &[ClippedTriangle],
-        screen: &[[ScreenVertex; 3]],
-        context: &ShadingContext,
-    ) {
-        for (triangle, vertices) in triangles.iter().zip(screen) {
-            self.draw_triangle(triangle, vertices, context);
-        }
-    }
-
     fn draw_triangle(
         &mut self,
         triangle: &ClippedTriangle,
         v: &[ScreenVertex; 3],
-        context: &ShadingContext,
+        shading: &DrawShading<'_>,
+        textures: &TextureStore,
     ) {
         let [mut a, mut b, c] = *v;
         let mut area = edge(&a, &b, c.x, c.y);
@@ -140,13 +172,18 @@ impl Band<'_> {
             std::mem::swap(&mut a, &mut b);
             area = -area;
         }
+        let material = &triangle.material;
+        let transparent = material.is_transparent();
+        let texture = material.texture.and_then(|h| textures.get(h));
         let min_x = a.x.min(b.x).min(c.x).floor().max(0.0) as usize;
         let max_x = (a.x.max(b.x).max(c.x).ceil() as usize).min(self.width);
-        let band_top = self.first_row as f64;
-        let min_y = (a.y.min(b.y).min(c.y).floor().max(band_top) as usize).max(self.first_row);
+        let min_y =
+            (a.y.min(b.y).min(c.y).floor().max(self.first_row as f64) as usize).max(self.first_row);
         let max_y =
             (a.y.max(b.y).max(c.y).ceil().max(0.0) as usize).min(self.first_row + self.rows);
         let (own_bc, own_ca, own_ab) = (owns_edge(&b, &c), owns_edge(&c, &a), owns_edge(&a, &b));
+        let vx = [a.vertex, b.vertex, c.vertex];
+        let front = triangle.front_facing;
         for y in min_y..max_y {
             let py = y as f64 + 0.5;
             for x in min_x..max_x {
@@ -164,23 +201,61 @@ impl Band<'_> {
                 if depth <= self.depth[i] {
                     continue; // reverse-Z: greater is nearer; ties keep the first drawn
                 }
-                // Perspective-correct: interpolate attribute/w and 1/w, then divide.
-                let inv_w = l0 * a.inv_w + l1 * b.inv_w + l2 * c.inv_w;
-                let lerp =
-                    |f: fn(&ScreenVertex) -> DVec3| (f(&a) * l0 + f(&b) * l1 + f(&c) * l2) / inv_w;
-                let lit = match triangle.shading {
-                    TriangleShading::Phong(material) => {
-                        let world = lerp(|v| v.world_over_w);
-                        let normal = lerp(|v| v.normal_over_w);
-                        context.shade(world, normal, &material)
+                let w = weights(&a, &b, &c, area, px, py);
+                let (diffuse, specular) = match triangle.shading {
+                    TriangleShading::Phong { draw } => {
+                        let world = mix(w, vx.map(|v| v.world));
+                        let normal = mix(w, vx.map(|v| v.normal));
+                        let normal = if front { normal } else { -normal };
+                        shading
+                            .context
+                            .shade_split(world, normal, material, &shading.lights[draw])
                     }
-                    TriangleShading::Gouraud => lerp(|v| v.colour_over_w),
-                    TriangleShading::Flat(colour) => colour,
+                    TriangleShading::Gouraud => {
+                        let side = |v: &super::RefVertex| if front { v.front } else { v.back };
+                        (
+                            mix(w, vx.map(|v| side(&v).0)),
+                            mix(w, vx.map(|v| side(&v).1)),
+                        )
+                    }
+                    TriangleShading::Flat { front: f, back: k } => {
+                        if front {
+                            f
+                        } else {
+                            k
+                        }
+                    }
                 };
-                self.depth[i] = depth;
+                let texel = match texture {
+                    Some(texture) => {
+                        let uv = mix(w, vx.map(|v| v.uv));
+                        let dx =
+                            mix(weights(&a, &b, &c, area, px + 1.0, py), vx.map(|v| v.uv)) - uv;
+                        let dy =
+                            mix(weights(&a, &b, &c, area, px, py + 1.0), vx.map(|v| v.uv)) - uv;
+                        let extent = DVec2::new(texture.width() as f64, texture.height() as f64);
+                        let rho = (dx * extent).length().max((dy * extent).length());
+                        texture.sample(uv, rho.log2()).truncate()
+                    }
+                    None => DVec3::ONE,
+                };
+                let lit = diffuse * texel + specular;
+                let shown = lit.clamp(DVec3::ZERO, DVec3::ONE);
+                if transparent {
+                    let alpha = material.opacity as f64;
+                    let below = if self.blended {
+                        quantise(self.colour[i])
+                    } else {
+                        self.colour[i]
+                    };
+                    self.colour[i] = shown * alpha + below * (1.0 - alpha);
+                    self.unclamped[i] = self.colour[i];
+                } else {
+                    self.depth[i] = depth;
+                    self.unclamped[i] = lit;
+                    self.colour[i] = shown;
+                }
                 self.object[i] = triangle.object;
-                self.unclamped[i] = lit;
-                self.colour[i] = lit.clamp(DVec3::ZERO, DVec3::ONE);
             }
         }
     }

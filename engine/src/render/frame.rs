@@ -8,22 +8,30 @@ use glam::{DMat4, UVec2, Vec3};
 
 use crate::EngineError;
 use crate::lighting::ShadingMode;
+use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{LightRaw, ObjectRaw, ViewRaw};
 use crate::render::mesh_cache::GpuMeshes;
+use crate::render::pipelines::{Cull, ShadingPipelines};
+use crate::render::shaders::LightKinds;
 use crate::render::targets::Targets;
 use crate::scene::{
     AmbientLight, Camera, CameraView, ClearColour, GlobalTransform, Material, MeshHandle,
-    RenderTargetSize, ShadingOverride,
+    RenderTargetSize, ShadingOverride, TextureHandle, WorldBounds,
 };
-use crate::systems::{GatheredLights, VisibleEntities, render_camera};
+use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
 
-/// One object to draw.
+/// One draw of an object.
 #[derive(Clone, Copy, Debug)]
 pub struct Draw {
     pub entity: Entity,
     pub mesh: MeshHandle,
     pub mode: ShadingMode,
-    pub object: ObjectRaw,
+    /// Index into [`FrameData::objects`].
+    pub object: usize,
+    pub texture: Option<TextureHandle>,
+    pub cull: Cull,
+    /// Distance along the view axis to the object's bounds centre (transparent ordering).
+    pub view_depth: f64,
 }
 
 /// Everything the render graph reads about the scene for one frame.
@@ -33,12 +41,20 @@ pub struct FrameData {
     pub camera: Entity,
     pub view: ViewRaw,
     pub lights: Vec<LightRaw>,
+    /// The kinds of light present: selects the shader variant.
+    pub kinds: LightKinds,
+    /// Per-object uniform data, one entry per visible object.
+    pub objects: Vec<ObjectRaw>,
     /// Sorted by mode, then mesh, then entity: few pipeline switches, a stable order.
-    pub draws: Vec<Draw>,
+    pub opaque: Vec<Draw>,
+    /// Back to front by view depth; a two-sided object twice, back faces first.
+    pub transparent: Vec<Draw>,
     /// Linear RGB.
     pub clear: Vec3,
     /// Entities the render camera's frustum culled.
     pub culled: usize,
+    /// Lights evaluated, summed over the drawn objects.
+    pub lights_evaluated: usize,
 }
 
 /// Reads the render camera's view of the World. Objects with an invalid material are skipped
@@ -77,26 +93,33 @@ pub fn extract_frame(
     let forward = view
         .view_from_world
         .inverse()
-        .transform_vector3(glam::DVec3::NEG_Z);
+        .transform_vector3(glam::DVec3::NEG_Z)
+        .normalize_or_zero();
     let view_raw = ViewRaw {
         clip_from_world: clip_from_relative.as_mat4().to_cols_array_2d(),
         ambient: ambient.extend(0.0).to_array(),
-        forward: forward.normalize_or_zero().as_vec3().to_array(),
+        forward: forward.as_vec3().to_array(),
         orthographic: camera.projection.is_orthographic() as u32,
         light_count: lights.len() as u32,
         _pad: [0; 3],
     };
 
-    let mut objects = world.query::<(
+    let mut objects_query = world.query::<(
         &MeshHandle,
         &GlobalTransform,
         &Material,
+        &WorldBounds,
+        &ObjectLights,
         Option<&ShadingOverride>,
     )>();
-    let total = objects.iter(world).count();
-    let mut draws = Vec::with_capacity(visible.len());
+    let total = objects_query.iter(world).count();
+    let mut objects = Vec::with_capacity(visible.len());
+    let (mut opaque, mut transparent) = (Vec::new(), Vec::new());
+    let mut lights_evaluated = 0;
     for entity in visible {
-        let Ok((mesh, global, material, shading)) = objects.get(world, entity) else {
+        let Ok((mesh, global, material, bounds, object_lights, shading)) =
+            objects_query.get(world, entity)
+        else {
             continue;
         };
         if let Err(reason) = material.validate() {
@@ -105,27 +128,66 @@ pub fn extract_frame(
             }
             continue;
         }
-        draws.push(Draw {
+        let light_list = object_lights.0.as_deref();
+        lights_evaluated += light_list.map_or(lights.len(), |l| l.len());
+        let object = objects.len();
+        objects.push(ObjectRaw::new(
+            DMat4::from(global.affine),
+            global.normal_matrix,
+            view.origin,
+            material,
+            light_list,
+        ));
+        let draw = Draw {
             entity,
             mesh: *mesh,
             mode: shading.map_or(camera.shading, |s| s.0),
-            object: ObjectRaw::new(
-                DMat4::from(global.affine),
-                global.normal_matrix,
-                view.origin,
-                material,
-            ),
-        });
+            object,
+            texture: material.texture,
+            cull: if material.two_sided {
+                Cull::None
+            } else {
+                Cull::Back
+            },
+            view_depth: -view.view_from_world.transform_point3(bounds.0.center()).z,
+        };
+        if material.is_transparent() {
+            if material.two_sided {
+                transparent.push(Draw {
+                    cull: Cull::Front,
+                    ..draw
+                });
+                transparent.push(Draw {
+                    cull: Cull::Back,
+                    ..draw
+                });
+            } else {
+                transparent.push(draw);
+            }
+        } else {
+            opaque.push(draw);
+        }
     }
-    draws.sort_by_key(|d| (d.mode, d.mesh, d.entity));
+    opaque.sort_by_key(|d| (d.mode, d.mesh, d.entity));
+    // Farthest first; a two-sided object's back faces (Front culled) before its front faces.
+    transparent.sort_by(|a, b| {
+        b.view_depth
+            .total_cmp(&a.view_depth)
+            .then(a.entity.cmp(&b.entity))
+            .then(b.cull.cmp(&a.cull))
+    });
     Ok(FrameData {
         size,
         camera: camera_entity,
         view: view_raw,
+        kinds: LightKinds::of(&lights),
         lights,
-        culled: total.saturating_sub(draws.len()),
-        draws,
+        culled: total.saturating_sub(objects.len()),
+        objects,
+        opaque,
+        transparent,
         clear,
+        lights_evaluated,
     })
 }
 
@@ -138,6 +200,8 @@ pub struct FrameContext<'a> {
     pub frame: &'a FrameData,
     pub meshes: &'a GpuMeshes,
     pub targets: &'a Targets,
+    pub bindings: &'a FrameBindings,
+    pub pipelines: &'a mut ShadingPipelines,
     /// Written by the readback node: tightly packed rows in the target's format.
     pub pixels: Option<Vec<u8>>,
 }

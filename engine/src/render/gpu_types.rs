@@ -7,7 +7,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3};
 
 use crate::lighting;
-use crate::scene::Material;
+use crate::scene::{Material, SpecularModel};
+use crate::systems::MAX_LIGHTS_PER_OBJECT;
 
 /// Per-frame camera data (group 0, binding 0).
 #[repr(C)]
@@ -37,6 +38,12 @@ pub struct LightRaw {
     pub cos_cutoff: f32,
     pub attenuation: [f32; 3],
     pub exponent: f32,
+    pub right: [f32; 3],
+    pub _pad0: f32,
+    pub flaps_min: [f32; 3],
+    pub _pad1: f32,
+    pub flaps_max: [f32; 3],
+    pub _pad2: f32,
 }
 
 impl LightRaw {
@@ -51,6 +58,27 @@ impl LightRaw {
             cos_cutoff: light.cos_cutoff as f32,
             attenuation: light.attenuation.as_vec3().to_array(),
             exponent: light.exponent as f32,
+            right: light.right.as_vec3().to_array(),
+            _pad0: 0.0,
+            // Flaps are relative to the light, so they need no camera offset.
+            flaps_min: light
+                .flaps_min
+                .clamp(
+                    DVec3::splat(-(f32::MAX as f64)),
+                    DVec3::splat(f32::MAX as f64),
+                )
+                .as_vec3()
+                .to_array(),
+            _pad1: 0.0,
+            flaps_max: light
+                .flaps_max
+                .clamp(
+                    DVec3::splat(-(f32::MAX as f64)),
+                    DVec3::splat(f32::MAX as f64),
+                )
+                .as_vec3()
+                .to_array(),
+            _pad2: 0.0,
         }
     }
 }
@@ -68,14 +96,29 @@ pub struct ObjectRaw {
     pub kd_opacity: [f32; 4],
     /// ks in xyz, shininess n in w.
     pub ks_shininess: [f32; 4],
+    /// x: how many of `lights` to evaluate, or [`ALL_LIGHTS`]; y: `MATERIAL_*` bits.
+    pub flags: [u32; 4],
+    /// The object's light indices, four to an element.
+    pub lights: [[u32; 4]; LIGHT_INDEX_VECTORS],
 }
 
+/// `ObjectRaw::flags.x` meaning "evaluate every light of the frame" (light culling off).
+pub const ALL_LIGHTS: u32 = u32::MAX;
+/// Room for [`MAX_LIGHTS_PER_OBJECT`] indices, four per `vec4<u32>`.
+pub const LIGHT_INDEX_VECTORS: usize = MAX_LIGHTS_PER_OBJECT / 4;
+/// Material flag: Blinn–Phong highlight.
+pub const MATERIAL_BLINN: u32 = 1;
+/// Material flag: lit on both sides.
+pub const MATERIAL_TWO_SIDED: u32 = 2;
+
 impl ObjectRaw {
+    /// `lights`: the object's light indices, or `None` for all of them.
     pub fn new(
         world_from_local: DMat4,
         normal_matrix: DMat3,
         origin: DVec3,
         material: &Material,
+        lights: Option<&[u16]>,
     ) -> Self {
         let relative = DMat4::from_translation(-origin) * world_from_local;
         let column = |v: DVec3| {
@@ -92,6 +135,25 @@ impl ObjectRaw {
             ka: material.ka.extend(0.0).to_array(),
             kd_opacity: material.kd.extend(material.opacity).to_array(),
             ks_shininess: material.ks.extend(material.shininess).to_array(),
+            flags: [
+                lights.map_or(ALL_LIGHTS, |l| l.len().min(MAX_LIGHTS_PER_OBJECT) as u32),
+                (material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN
+                    | material.two_sided as u32 * MATERIAL_TWO_SIDED,
+                0,
+                0,
+            ],
+            lights: {
+                let mut packed = [[0u32; 4]; LIGHT_INDEX_VECTORS];
+                for (k, &index) in lights
+                    .unwrap_or(&[])
+                    .iter()
+                    .take(MAX_LIGHTS_PER_OBJECT)
+                    .enumerate()
+                {
+                    packed[k / 4][k % 4] = index as u32;
+                }
+                packed
+            },
         }
     }
 }
@@ -113,6 +175,7 @@ pub struct FlatVertex {
     pub position: [f32; 3],
     pub face_normal: [f32; 3],
     pub centroid: [f32; 3],
+    pub uv: [f32; 2],
 }
 
 #[cfg(test)]
@@ -148,6 +211,9 @@ mod tests {
                     ("cos_cutoff", offset_of!(LightRaw, cos_cutoff)),
                     ("attenuation", offset_of!(LightRaw, attenuation)),
                     ("exponent", offset_of!(LightRaw, exponent)),
+                    ("right", offset_of!(LightRaw, right)),
+                    ("flaps_min", offset_of!(LightRaw, flaps_min)),
+                    ("flaps_max", offset_of!(LightRaw, flaps_max)),
                 ],
             ),
             (
@@ -162,6 +228,8 @@ mod tests {
                     ("ka", offset_of!(ObjectRaw, ka)),
                     ("kd_opacity", offset_of!(ObjectRaw, kd_opacity)),
                     ("ks_shininess", offset_of!(ObjectRaw, ks_shininess)),
+                    ("flags", offset_of!(ObjectRaw, flags)),
+                    ("lights", offset_of!(ObjectRaw, lights)),
                 ],
             ),
         ]
@@ -169,7 +237,10 @@ mod tests {
 
     #[test]
     fn gpu_structs_match_the_wgsl_layout() {
-        let source = crate::render::shaders::opaque_source(crate::render::OutputFormat::Srgb8);
+        let source = crate::render::shaders::opaque_source(
+            crate::render::OutputFormat::Srgb8,
+            crate::render::shaders::LightKinds::ALL,
+        );
         let module = naga::front::wgsl::parse_str(&source).expect("WGSL parses");
         let mut layouter = naga::proc::Layouter::default();
         layouter.update(module.to_ctx()).expect("layout computes");

@@ -55,6 +55,7 @@ pub fn flat_vertices(mesh: &Mesh) -> Vec<FlatVertex> {
                 position: mesh.positions[i as usize].to_array(),
                 face_normal,
                 centroid,
+                uv: mesh.uvs[i as usize],
             });
         }
     }

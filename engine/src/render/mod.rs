@@ -4,25 +4,29 @@
 //! 1. run the pipeline schedule (transforms, bounds, projection, culling, lights);
 //! 2. extract what the GPU needs from the World ([`frame::extract_frame`]);
 //! 3. upload meshes not yet on the GPU;
-//! 4. run the render graph: the opaque pass (depth + the three shading paths), then the
-//!    output node (readback for headless; the window's surface comes with the viewer).
+//! 4. upload this frame's uniforms (view, lights, objects) and new textures;
+//! 5. run the render graph: the opaque pass (depth + the three shading paths), the
+//!    transparent pass (back to front, blended), then the output node (readback for
+//!    headless; the window's surface comes with the viewer).
 
+pub mod bindings;
 pub mod context;
 pub mod frame;
 pub mod gpu_types;
 pub mod graph;
 pub mod mesh_cache;
 pub mod passes;
+pub mod pipelines;
 pub mod shaders;
 pub mod targets;
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
 
 use bevy_ecs::prelude::*;
 use glam::UVec2;
 
 use crate::EngineError;
-use crate::scene::{MeshStore, RenderTargetSize};
+use crate::scene::{MeshStore, RenderTargetSize, TextureStore};
 use crate::systems::{PipelineSchedule, pipeline_schedule};
 
 pub use context::GpuContext;
@@ -32,9 +36,14 @@ pub use targets::OutputFormat;
 /// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FrameStats {
+    /// Draw calls (a two-sided transparent object takes two).
     pub draws: usize,
+    /// Drawable entities the frustum culled.
     pub culled: usize,
+    /// Lights in the frame.
     pub lights: usize,
+    /// Lights evaluated, summed over the objects drawn (what light culling saves).
+    pub lights_evaluated: usize,
     pub triangles: usize,
 }
 
@@ -53,8 +62,9 @@ pub fn run_pipeline(world: &mut World) {
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
-    /// One graph per output format, built when first asked for (pipelines are per format).
-    graphs: HashMap<OutputFormat, graph::RenderGraph>,
+    graph: graph::RenderGraph,
+    bindings: bindings::FrameBindings,
+    pipelines: pipelines::ShadingPipelines,
     meshes: mesh_cache::GpuMeshes,
     targets: Option<targets::Targets>,
     warned: HashSet<Entity>,
@@ -62,35 +72,34 @@ pub struct Renderer {
 }
 
 impl Renderer {
-    /// Opens the best adapter (see [`GpuContext::new_headless`]) and builds the pipelines.
+    /// Opens the best adapter (see [`GpuContext::new_headless`]).
     pub fn new_headless() -> Result<Self, EngineError> {
         Ok(Self::with_context(GpuContext::new_headless()?))
     }
 
+    /// The headless frame: the opaque pass, the transparent pass, then readback.
     pub fn with_context(gpu: GpuContext) -> Self {
-        let mut renderer = Self {
+        let mut graph = graph::RenderGraph::default();
+        graph
+            .add(passes::opaque::OpaquePass)
+            .add(passes::transparent::TransparentPass)
+            .add(passes::readback::ReadbackNode)
+            .output(graph::Slot::CpuImage);
+        Self {
+            bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue),
             gpu,
-            graphs: HashMap::new(),
+            graph,
+            pipelines: Default::default(),
             meshes: Default::default(),
             targets: None,
             warned: HashSet::new(),
             stats: FrameStats::default(),
-        };
-        renderer.graph(OutputFormat::Srgb8);
-        renderer
+        }
     }
 
-    /// The headless frame: the opaque pass, then readback.
-    fn graph(&mut self, format: OutputFormat) -> &mut graph::RenderGraph {
-        let device = &self.gpu.device;
-        self.graphs.entry(format).or_insert_with(|| {
-            let mut graph = graph::RenderGraph::default();
-            graph
-                .add(passes::opaque::OpaquePass::new(device, format))
-                .add(passes::readback::ReadbackNode)
-                .output(graph::Slot::CpuImage);
-            graph
-        })
+    /// How many pipeline variants the scenes rendered so far needed.
+    pub fn pipelines_compiled(&self) -> usize {
+        self.pipelines.compiled()
     }
 
     /// Checks a target size against the adapter's limits.
@@ -119,7 +128,8 @@ impl Renderer {
     }
 
     /// Like [`Renderer::render`], but returns the linear colour as the shaders computed it
-    /// (f32, before 8-bit quantisation): what accuracy measurements compare.
+    /// (f32, before 8-bit quantisation): what accuracy measurements compare. Transparent
+    /// objects cannot be shown this way (an integer target does not blend): an error.
     pub fn render_linear(
         &mut self,
         world: &mut World,
@@ -149,31 +159,38 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let frame = frame::extract_frame(world, &mut self.warned)?;
-        self.meshes
-            .sync(&self.gpu.device, world.resource::<MeshStore>());
+        let device = &self.gpu.device;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        self.meshes.sync(device, world.resource::<MeshStore>());
+        self.bindings.upload(
+            device,
+            &self.gpu.queue,
+            &frame,
+            world.resource::<TextureStore>(),
+        );
         if self
             .targets
             .as_ref()
             .is_none_or(|t| t.size != size || t.format != format)
         {
-            self.targets = Some(targets::Targets::new(&self.gpu.device, size, format));
+            self.targets = Some(targets::Targets::new(device, size, format));
         }
         let store = world.resource::<MeshStore>();
-        self.stats = FrameStats {
-            draws: frame.draws.len(),
-            culled: frame.culled,
-            lights: frame.lights.len(),
-            triangles: frame
-                .draws
+        let triangles = |draws: &[frame::Draw]| -> usize {
+            draws
                 .iter()
                 .filter_map(|d| store.get(d.mesh))
                 .map(|m| m.triangle_count())
-                .sum(),
+                .sum()
+        };
+        self.stats = FrameStats {
+            draws: frame.opaque.len() + frame.transparent.len(),
+            culled: frame.culled,
+            lights: frame.lights.len(),
+            lights_evaluated: frame.lights_evaluated,
+            triangles: triangles(&frame.opaque) + triangles(&frame.transparent),
         };
 
-        self.graph(format);
-        let device = &self.gpu.device;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         let mut context = frame::FrameContext {
             device,
             queue: &self.gpu.queue,
@@ -183,13 +200,11 @@ impl Renderer {
             frame: &frame,
             meshes: &self.meshes,
             targets: self.targets.as_ref().expect("created above"),
+            bindings: &self.bindings,
+            pipelines: &mut self.pipelines,
             pixels: None,
         };
-        let result = self
-            .graphs
-            .get_mut(&format)
-            .expect("built above")
-            .run(&mut context);
+        let result = self.graph.run(&mut context);
         let frame::FrameContext {
             encoder, pixels, ..
         } = context;

@@ -3,24 +3,61 @@
 
 use crate::lighting;
 use crate::render::targets::OutputFormat;
-use crate::systems::MAX_LIGHTS;
+use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 const TYPES: &str = include_str!("types.wgsl");
 const LIGHTING: &str = include_str!("../lighting/lighting.wgsl");
 const OPAQUE: &str = include_str!("passes/opaque.wgsl");
 
-/// The constants every shader sees.
-pub fn constants() -> String {
+/// Which kinds of light a shader variant handles. Point and directional lights are always
+/// compiled in; spot and Warn code is left out of variants for scenes without them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct LightKinds {
+    pub spot: bool,
+    pub warn: bool,
+}
+
+impl LightKinds {
+    pub const ALL: Self = Self {
+        spot: true,
+        warn: true,
+    };
+
+    /// The kinds present among `lights`.
+    pub fn of(lights: &[crate::render::gpu_types::LightRaw]) -> Self {
+        Self {
+            spot: lights.iter().any(|l| l.kind == lighting::LIGHT_KIND_SPOT),
+            warn: lights.iter().any(|l| l.kind == lighting::LIGHT_KIND_WARN),
+        }
+    }
+}
+
+/// The constants every shader sees, for one light-kind variant.
+pub fn constants(kinds: LightKinds) -> String {
+    use crate::render::gpu_types::{
+        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_BLINN, MATERIAL_TWO_SIDED,
+    };
     format!(
         "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
+         const MAX_LIGHTS_PER_OBJECT: u32 = {MAX_LIGHTS_PER_OBJECT}u;\n\
+         const LIGHT_INDEX_VECTORS: u32 = {LIGHT_INDEX_VECTORS}u;\n\
+         const ALL_LIGHTS: u32 = {ALL_LIGHTS}u;\n\
+         const MATERIAL_BLINN: u32 = {MATERIAL_BLINN}u;\n\
+         const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
          const LIGHT_KIND_POINT: u32 = {}u;\n\
          const LIGHT_KIND_DIRECTIONAL: u32 = {}u;\n\
          const LIGHT_KIND_SPOT: u32 = {}u;\n\
+         const LIGHT_KIND_WARN: u32 = {}u;\n\
+         const HAS_SPOT: bool = {};\n\
+         const HAS_WARN: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
         lighting::LIGHT_KIND_POINT,
         lighting::LIGHT_KIND_DIRECTIONAL,
         lighting::LIGHT_KIND_SPOT,
+        lighting::LIGHT_KIND_WARN,
+        kinds.spot,
+        kinds.warn,
         lighting::MIN_ATTENUATION_DENOMINATOR,
         lighting::NORMALIZE_MIN_LENGTH_SQUARED,
     )
@@ -28,8 +65,13 @@ pub fn constants() -> String {
 
 /// The constants, shared types and bindings, and the lighting function: what every shader
 /// that lights something starts with (the lighting probe test adds its own entry point).
+pub fn lighting_library_for(kinds: LightKinds) -> String {
+    [constants(kinds).as_str(), TYPES, LIGHTING].join("\n")
+}
+
+/// [`lighting_library_for`] with every kind of light compiled in.
 pub fn lighting_library() -> String {
-    [constants().as_str(), TYPES, LIGHTING].join("\n")
+    lighting_library_for(LightKinds::ALL)
 }
 
 /// How a fragment's colour is written: as float colour to an sRGB target, or as the bits of
@@ -47,17 +89,32 @@ fn output_variant(format: OutputFormat) -> &'static str {
     }
 }
 
-/// The opaque pass: every shading path's entry points in one module, for one output format.
-pub fn opaque_source(format: OutputFormat) -> String {
-    [lighting_library().as_str(), output_variant(format), OPAQUE].join("\n")
+/// The shading passes: every shading path's entry points in one module, for one output
+/// format and one light-kind variant.
+pub fn opaque_source(format: OutputFormat, kinds: LightKinds) -> String {
+    [
+        lighting_library_for(kinds).as_str(),
+        output_variant(format),
+        OPAQUE,
+    ]
+    .join("\n")
 }
 
 /// Every composed shader variant, by name, for validation.
 pub fn all_sources() -> Vec<(String, String)> {
-    [OutputFormat::Srgb8, OutputFormat::Linear32]
-        .into_iter()
-        .map(|f| (format!("opaque ({f:?})"), opaque_source(f)))
-        .collect()
+    let mut out = Vec::new();
+    for format in [OutputFormat::Srgb8, OutputFormat::Linear32] {
+        for spot in [false, true] {
+            for warn in [false, true] {
+                let kinds = LightKinds { spot, warn };
+                out.push((
+                    format!("opaque ({format:?}, {kinds:?})"),
+                    opaque_source(format, kinds),
+                ));
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 // Structs and bindings shared by every shading path. Mirrors render/gpu_types.rs; a test
-// compares the layouts. Constants (MAX_LIGHTS, LIGHT_KIND_*, ...) are injected by Rust.
+// compares the layouts. Constants (MAX_LIGHTS, LIGHT_KIND_*, HAS_*, ...) are injected by Rust.
 
 struct View {
     clip_from_world: mat4x4<f32>,
@@ -18,6 +18,9 @@ struct Light {
     cos_cutoff: f32,
     attenuation: vec3<f32>,
     exponent: f32,
+    right: vec3<f32>,
+    flaps_min: vec3<f32>,
+    flaps_max: vec3<f32>,
 }
 
 struct Lights {
@@ -30,8 +33,14 @@ struct Object {
     ka: vec4<f32>,
     kd_opacity: vec4<f32>,
     ks_shininess: vec4<f32>,
+    // x: how many of `lights` to evaluate (ALL_LIGHTS: every light of the frame);
+    // y: MATERIAL_* flag bits.
+    flags: vec4<u32>,
+    lights: array<vec4<u32>, LIGHT_INDEX_VECTORS>,
 }
 
 @group(0) @binding(0) var<uniform> view: View;
 @group(0) @binding(1) var<uniform> lights: Lights;
 @group(1) @binding(0) var<uniform> object: Object;
+@group(2) @binding(0) var material_texture: texture_2d<f32>;
+@group(2) @binding(1) var material_sampler: sampler;

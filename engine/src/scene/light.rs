@@ -113,3 +113,61 @@ impl Default for AmbientLight {
         Self(Vec3::splat(0.1))
     }
 }
+
+/// Bounds on the light-space x, y and z of the points a [`WarnLight`] reaches, like the barn
+/// doors of a studio light. Light space: origin at the light, z along its direction, x its
+/// entity's local +X, y = x × z. Each bound is optional.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Flaps {
+    pub min: [Option<f32>; 3],
+    pub max: [Option<f32>; 3],
+}
+
+impl Flaps {
+    pub fn validate(&self) -> Result<(), String> {
+        for axis in 0..3 {
+            let name = ["x", "y", "z"][axis];
+            for bound in [self.min[axis], self.max[axis]].into_iter().flatten() {
+                if !bound.is_finite() {
+                    return Err(format!("flap bound on {name} = {bound} must be finite"));
+                }
+            }
+            if let (Some(lo), Some(hi)) = (self.min[axis], self.max[axis]) {
+                if lo >= hi {
+                    return Err(format!("flaps on {name}: min {lo} must be below max {hi}"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Warn's directed light: a point light aimed down the entity's local −Z whose intensity falls
+/// off as `(−L·D)^p` with the concentration p, limited by optional flaps and an optional cone.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[require(crate::scene::Transform)]
+pub struct WarnLight {
+    pub colour: Vec3,
+    pub intensity: f32,
+    pub attenuation: Attenuation,
+    pub range: Option<f32>,
+    /// p ≥ 0: larger is a tighter beam.
+    pub concentration: f32,
+    pub flaps: Flaps,
+    /// A cone of this half-angle (radians, in (0, π/2]) further limits the light.
+    pub cone_half_angle: Option<f32>,
+}
+
+impl Default for WarnLight {
+    fn default() -> Self {
+        Self {
+            colour: Vec3::ONE,
+            intensity: 1.0,
+            attenuation: Attenuation::NONE,
+            range: None,
+            concentration: 4.0,
+            flaps: Flaps::default(),
+            cone_half_angle: None,
+        }
+    }
+}

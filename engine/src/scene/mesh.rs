@@ -253,7 +253,8 @@ impl Mesh {
     crate::scene::Transform,
     crate::scene::Material,
     crate::scene::ViewVisibility,
-    crate::scene::WorldBounds
+    crate::scene::WorldBounds,
+    crate::systems::ObjectLights
 )]
 pub struct MeshHandle(pub u32);
 

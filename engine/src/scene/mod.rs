@@ -7,12 +7,16 @@
 mod camera;
 mod light;
 mod mesh;
+mod texture;
 mod transform;
 mod validate;
 
 pub use camera::{Camera, CameraView, Projection, RenderTargetSize};
-pub use light::{AmbientLight, Attenuation, DirectionalLight, PointLight, SpotLight};
+pub use light::{
+    AmbientLight, Attenuation, DirectionalLight, Flaps, PointLight, SpotLight, WarnLight,
+};
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
+pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};
 pub use transform::{GlobalTransform, Transform};
 pub use validate::validate_scene;
 
@@ -32,9 +36,26 @@ pub struct Material {
     pub ks: Vec3,
     /// Phong exponent n ≥ 0: larger is a smaller, sharper highlight.
     pub shininess: f32,
-    /// 1 is opaque. Blending arrives with the transparent pass; until then it is carried
-    /// through to the output alpha.
+    /// 1 is opaque; below 1 the object is drawn in the transparent pass, blended over what is
+    /// behind it.
     pub opacity: f32,
+    /// Phong (R·V)^n, or Blinn–Phong (N·H)^n.
+    pub specular: SpecularModel,
+    /// Lit on both sides (back faces with the flipped normal); when false, back faces are
+    /// culled.
+    pub two_sided: bool,
+    /// A colour texture (sRGB-encoded) whose linear value multiplies kd and ka.
+    pub texture: Option<TextureHandle>,
+}
+
+/// Which highlight term a material uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum SpecularModel {
+    /// (R·V)^n, with R the reflection of L about N: the classical model.
+    #[default]
+    Phong,
+    /// (N·H)^n, with H = normalize(L + V).
+    BlinnPhong,
 }
 
 impl Default for Material {
@@ -44,14 +65,26 @@ impl Default for Material {
 }
 
 impl Material {
-    /// A rough surface: all diffuse, a faint broad sheen.
+    /// The fields every preset shares: opaque, Phong highlight, two-sided, untextured.
+    pub const BASE: Self = Self {
+        ka: Vec3::ZERO,
+        kd: Vec3::ZERO,
+        ks: Vec3::ZERO,
+        shininess: 1.0,
+        opacity: 1.0,
+        specular: SpecularModel::Phong,
+        two_sided: true,
+        texture: None,
+    };
+
+    /// A rough surface (chalk, unglazed clay): all diffuse, a faint broad sheen.
     pub fn matte(colour: Vec3) -> Self {
         Self {
             ka: colour,
             kd: colour,
             ks: Vec3::splat(0.04),
             shininess: 4.0,
-            opacity: 1.0,
+            ..Self::BASE
         }
     }
 
@@ -62,7 +95,7 @@ impl Material {
             kd: colour * 0.8,
             ks: Vec3::splat(0.5),
             shininess: 64.0,
-            opacity: 1.0,
+            ..Self::BASE
         }
     }
 
@@ -73,8 +106,25 @@ impl Material {
             kd: colour * 0.3,
             ks: Vec3::splat(0.9),
             shininess: 1000.0,
-            opacity: 1.0,
+            ..Self::BASE
         }
+    }
+
+    /// Glass or clear plastic: see-through, with a sharp highlight.
+    pub fn transparent(colour: Vec3, opacity: f32) -> Self {
+        Self {
+            ka: colour * 0.3,
+            kd: colour * 0.4,
+            ks: Vec3::splat(0.8),
+            shininess: 200.0,
+            opacity,
+            ..Self::BASE
+        }
+    }
+
+    /// Whether it is drawn in the transparent pass.
+    pub fn is_transparent(&self) -> bool {
+        self.opacity < 1.0
     }
 
     /// Checks the ranges the lighting model assumes; the message names the bad field.
@@ -138,9 +188,11 @@ impl Default for ClearColour {
 pub fn new_world() -> World {
     let mut world = World::new();
     world.init_resource::<MeshStore>();
+    world.init_resource::<TextureStore>();
     world.init_resource::<AmbientLight>();
     world.init_resource::<ClearColour>();
     world.init_resource::<RenderTargetSize>();
     world.init_resource::<crate::systems::GatheredLights>();
+    world.init_resource::<crate::systems::LightCulling>();
     world
 }

@@ -5,9 +5,10 @@ use bevy_ecs::prelude::*;
 
 use super::{
     Camera, DirectionalLight, GlobalTransform, Material, Name, PointLight, SpotLight, Transform,
+    WarnLight,
 };
 use crate::EngineError;
-use crate::systems::lights::{directional_light, point_light, spot_light};
+use crate::systems::lights::{directional_light, point_light, spot_light, warn_light};
 
 fn label(world: &World, entity: Entity) -> String {
     match world.get::<Name>(entity) {
@@ -63,6 +64,12 @@ pub fn validate_scene(world: &mut World) -> Result<(), EngineError> {
     for (e, l, t) in spots.iter(world) {
         if let Err(reason) = spot_light(l, &global(t)) {
             problems.push(format!("{}: spot light: {reason}", label(world, e)));
+        }
+    }
+    let mut warns = world.query::<(Entity, &WarnLight, Option<&Transform>)>();
+    for (e, l, t) in warns.iter(world) {
+        if let Err(reason) = warn_light(l, &global(t)) {
+            problems.push(format!("{}: Warn light: {reason}", label(world, e)));
         }
     }
     if problems.is_empty() {

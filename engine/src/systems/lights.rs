@@ -5,23 +5,54 @@ use std::collections::HashSet;
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Vec3};
 
-use crate::lighting::{self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT};
+use crate::lighting::{
+    self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT, LIGHT_KIND_WARN,
+};
 use crate::render::gpu_types::LightRaw;
 use crate::scene::{
-    Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, PointLight, SpotLight,
+    Aabb, Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, PointLight,
+    SpotLight, WarnLight, WorldBounds,
 };
+use crate::systems::VisibleEntities;
 
 /// The most lights a frame evaluates; the shaders are built with the same number.
 pub const MAX_LIGHTS: usize = 256;
 
+/// The most lights one object evaluates; beyond it the strongest at the object are kept
+/// (and a warning is logged once per object). Directional lights count too.
+pub const MAX_LIGHTS_PER_OBJECT: usize = 32;
+
+/// Below this, `Ij · f_att(d)` (largest channel) cannot show: times kd + ks ≤ 2 it stays under
+/// 1/2048 linear, half of the smallest 8-bit sRGB step (1/255/12.92 ≈ 3e-4, at black).
+/// Where a light has no range, the distance at which it falls under this is its influence
+/// radius, and objects past it do not evaluate it.
+pub const INFLUENCE_THRESHOLD: f64 = 1.0 / 4096.0;
+
 /// The lights of this frame: in f64 world space for the reference, and camera-relative f32 for
-/// the GPU, relative to `origin`, the render camera's position.
+/// the GPU, relative to `origin`, the render camera's position. `influence[i]` is how far
+/// `lights[i]` reaches, for culling.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct GatheredLights {
     pub origin: DVec3,
     pub lights: Vec<lighting::f64::Light>,
     pub raw: Vec<LightRaw>,
+    pub influence: Vec<f64>,
 }
+
+/// Whether objects evaluate only the lights that reach them (the default) or every light.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LightCulling(pub bool);
+
+impl Default for LightCulling {
+    fn default() -> Self {
+        Self(true)
+    }
+}
+
+/// The lights an object evaluates this frame: indices into [`GatheredLights::lights`], or
+/// `None` for all of them (light culling off).
+#[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
+pub struct ObjectLights(pub Option<Vec<u16>>);
 
 /// The camera the renderer draws: the active one with the lowest order (then the oldest).
 pub fn render_camera<'a>(cameras: impl Iterator<Item = (Entity, &'a Camera)>) -> Option<Entity> {
@@ -54,6 +85,26 @@ fn attenuation_vector(a: &Attenuation) -> Result<DVec3, String> {
     Ok(DVec3::new(a.a0 as f64, a.a1 as f64, a.a2 as f64))
 }
 
+/// The distance past which a light with attenuation `a` and intensity `intensity` cannot
+/// show (see [`INFLUENCE_THRESHOLD`]): the root of a0 + a1·d + a2·d² = 2·Imax / threshold.
+/// Infinite when the light does not fall off; zero when it never shows at all.
+pub fn influence_radius(a: DVec3, intensity: DVec3) -> f64 {
+    let k = intensity.max_element() / INFLUENCE_THRESHOLD;
+    let (a0, a1, a2) = (a.x, a.y, a.z);
+    if a0 >= k {
+        return 0.0;
+    }
+    if a2 > 0.0 {
+        // The larger root, in the form that does not cancel.
+        let disc = a1 * a1 + 4.0 * a2 * (k - a0);
+        2.0 * (k - a0) / (a1 + disc.sqrt())
+    } else if a1 > 0.0 {
+        (k - a0) / a1
+    } else {
+        f64::INFINITY
+    }
+}
+
 pub(crate) fn point_light(
     light: &PointLight,
     global: &GlobalTransform,
@@ -66,8 +117,7 @@ pub(crate) fn point_light(
         intensity: (light.colour * light.intensity).as_dvec3(),
         attenuation: attenuation_vector(&light.attenuation)?,
         range: check_range(light.range)?,
-        cos_cutoff: -1.0,
-        exponent: 0.0,
+        ..Default::default()
     })
 }
 
@@ -76,20 +126,37 @@ pub(crate) fn directional_light(
     global: &GlobalTransform,
 ) -> Result<lighting::f64::Light, String> {
     check_common(light.colour, light.intensity)?;
-    let direction = global.forward();
-    if direction == DVec3::ZERO {
-        return Err("direction is undefined (its entity's rotation or scale is degenerate)".into());
-    }
     Ok(lighting::f64::Light {
         kind: LIGHT_KIND_DIRECTIONAL,
-        position: DVec3::ZERO,
-        direction,
+        direction: aim(global)?,
         intensity: (light.colour * light.intensity).as_dvec3(),
-        attenuation: DVec3::X,
-        range: f64::MAX,
-        cos_cutoff: -1.0,
-        exponent: 0.0,
+        ..Default::default()
     })
+}
+
+fn aim(global: &GlobalTransform) -> Result<DVec3, String> {
+    match global.forward() {
+        DVec3::ZERO => {
+            Err("direction is undefined (its entity's rotation or scale is degenerate)".into())
+        }
+        d => Ok(d),
+    }
+}
+
+fn check_cone(angle: f32) -> Result<f64, String> {
+    if angle > 0.0 && angle <= std::f32::consts::FRAC_PI_2 {
+        Ok((angle as f64).cos())
+    } else {
+        Err(format!("cone half-angle {angle} rad must be in (0, π/2]"))
+    }
+}
+
+fn check_exponent(name: &str, value: f32) -> Result<f64, String> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value as f64)
+    } else {
+        Err(format!("{name} {value} must be finite and ≥ 0"))
+    }
 }
 
 pub(crate) fn spot_light(
@@ -97,34 +164,67 @@ pub(crate) fn spot_light(
     global: &GlobalTransform,
 ) -> Result<lighting::f64::Light, String> {
     check_common(light.colour, light.intensity)?;
-    let angle = light.cone_half_angle;
-    if !(angle > 0.0 && angle <= std::f32::consts::FRAC_PI_2) {
-        return Err(format!("cone half-angle {angle} rad must be in (0, π/2]"));
-    }
-    if !light.exponent.is_finite() || light.exponent < 0.0 {
-        return Err(format!(
-            "exponent {} must be finite and ≥ 0",
-            light.exponent
-        ));
-    }
     Ok(lighting::f64::Light {
         kind: LIGHT_KIND_SPOT,
         position: global.translation(),
-        direction: global.forward(),
+        direction: aim(global)?,
         intensity: (light.colour * light.intensity).as_dvec3(),
         attenuation: attenuation_vector(&light.attenuation)?,
         range: check_range(light.range)?,
-        cos_cutoff: (angle as f64).cos(),
-        exponent: light.exponent as f64,
+        cos_cutoff: check_cone(light.cone_half_angle)?,
+        exponent: check_exponent("exponent", light.exponent)?,
+        ..Default::default()
     })
 }
 
+pub(crate) fn warn_light(
+    light: &WarnLight,
+    global: &GlobalTransform,
+) -> Result<lighting::f64::Light, String> {
+    check_common(light.colour, light.intensity)?;
+    light.flaps.validate()?;
+    let direction = aim(global)?;
+    // Light-space x: the entity's local +X, made exactly perpendicular to the direction.
+    let x = global.affine.matrix3.x_axis;
+    let right = (x - direction * x.dot(direction)).normalize_or_zero();
+    if right == DVec3::ZERO {
+        return Err("light-space x axis is undefined (degenerate rotation or scale)".into());
+    }
+    let bound = |b: Option<f32>, none: f64| b.map_or(none, |v| v as f64);
+    let flaps = &light.flaps;
+    Ok(lighting::f64::Light {
+        kind: LIGHT_KIND_WARN,
+        position: global.translation(),
+        direction,
+        intensity: (light.colour * light.intensity).as_dvec3(),
+        attenuation: attenuation_vector(&light.attenuation)?,
+        range: check_range(light.range)?,
+        cos_cutoff: light.cone_half_angle.map_or(Ok(-1.0), check_cone)?,
+        exponent: check_exponent("concentration", light.concentration)?,
+        right,
+        flaps_min: DVec3::from_array(std::array::from_fn(|i| bound(flaps.min[i], -f64::MAX))),
+        flaps_max: DVec3::from_array(std::array::from_fn(|i| bound(flaps.max[i], f64::MAX))),
+    })
+}
+
+/// How far a light reaches: its range, or its influence radius, whichever is shorter.
+fn reach(light: &lighting::f64::Light) -> f64 {
+    if light.kind == LIGHT_KIND_DIRECTIONAL {
+        return f64::INFINITY;
+    }
+    light
+        .range
+        .min(influence_radius(light.attenuation, light.intensity))
+}
+
 /// Collects every valid light; an invalid one is skipped with a warning naming it (once).
+#[expect(clippy::too_many_arguments, reason = "one query per kind of light")]
 pub fn gather_lights(
     cameras: Query<(Entity, &Camera, &CameraView)>,
     points: Query<(Entity, &PointLight, &GlobalTransform)>,
     directionals: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
     spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
+    warns: Query<(Entity, &WarnLight, &GlobalTransform)>,
     mut out: ResMut<GatheredLights>,
     mut warned: Local<HashSet<Entity>>,
 ) {
@@ -143,6 +243,7 @@ pub fn gather_lights(
             .map(|(e, l, g)| (e, g.valid, directional_light(l, g))),
     );
     candidates.extend(spots.iter().map(|(e, l, g)| (e, g.valid, spot_light(l, g))));
+    candidates.extend(warns.iter().map(|(e, l, g)| (e, g.valid, warn_light(l, g))));
 
     let mut lights = Vec::with_capacity(candidates.len().min(MAX_LIGHTS));
     for (entity, valid, light) in candidates {
@@ -170,6 +271,173 @@ pub fn gather_lights(
         .iter()
         .map(|l| LightRaw::from_light(l, origin))
         .collect();
+    out.influence = lights.iter().map(reach).collect();
     out.lights = lights;
     out.origin = origin;
+}
+
+/// Whether `light` (reaching `reach`) can light anything inside `bounds`. Conservative: it
+/// tests the box's bounding sphere against the light's cone and flaps.
+pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) -> bool {
+    if light.kind == LIGHT_KIND_DIRECTIONAL {
+        return true;
+    }
+    // Distance from the light to the box.
+    let nearest = light.position.clamp(bounds.min, bounds.max);
+    if nearest.distance_squared(light.position) > reach * reach {
+        return false;
+    }
+    if light.kind == LIGHT_KIND_POINT {
+        return true;
+    }
+    let center = bounds.center();
+    let radius = bounds.half_extents().length();
+    let v = center - light.position;
+    let along = v.dot(light.direction);
+    let across = (v - light.direction * along).length();
+    // Spots are lit only in front of the apex, Warn lights too (f_dir = 0 behind): the cone
+    // is at most a half-space.
+    let cos_cutoff = light.cos_cutoff.max(0.0);
+    let sin_cutoff = (1.0 - cos_cutoff * cos_cutoff).sqrt();
+    // Signed distance from the sphere's centre to the cone's surface.
+    if across * cos_cutoff - along * sin_cutoff > radius {
+        return false;
+    }
+    if light.kind == LIGHT_KIND_WARN {
+        let up = light.right.cross(light.direction);
+        let local = DVec3::new(v.dot(light.right), v.dot(up), along);
+        if (local + radius).cmplt(light.flaps_min).any()
+            || (local - radius).cmpgt(light.flaps_max).any()
+        {
+            return false;
+        }
+    }
+    true
+}
+
+/// Gives each object the camera sees the list of lights that reach its bounds, strongest
+/// first when more than [`MAX_LIGHTS_PER_OBJECT`] do.
+pub fn lights_assign_to_objects(
+    settings: Option<Res<LightCulling>>,
+    gathered: Res<GatheredLights>,
+    cameras: Query<(Entity, &Camera, &VisibleEntities)>,
+    mut objects: Query<(&WorldBounds, &mut ObjectLights)>,
+    mut warned: Local<HashSet<Entity>>,
+) {
+    let culling = settings.is_none_or(|s| s.0);
+    let Some(camera) = render_camera(cameras.iter().map(|(e, c, _)| (e, c))) else {
+        return;
+    };
+    let (_, _, visible) = cameras.get(camera).expect("found above");
+    for &entity in &visible.0 {
+        let Ok((bounds, mut assigned)) = objects.get_mut(entity) else {
+            continue;
+        };
+        if !culling {
+            assigned.0 = None;
+            continue;
+        }
+        let mut reaching: Vec<(f64, u16)> = gathered
+            .lights
+            .iter()
+            .zip(&gathered.influence)
+            .enumerate()
+            .filter(|(_, (light, reach))| light_reaches(light, **reach, &bounds.0))
+            .map(|(i, (light, _))| (strength_at(light, &bounds.0), i as u16))
+            .collect();
+        if reaching.len() > MAX_LIGHTS_PER_OBJECT {
+            if warned.insert(entity) {
+                tracing::warn!(
+                    ?entity,
+                    reaching = reaching.len(),
+                    max = MAX_LIGHTS_PER_OBJECT,
+                    "more lights reach this object than it can evaluate: the strongest are kept"
+                );
+            }
+            reaching.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            reaching.truncate(MAX_LIGHTS_PER_OBJECT);
+            reaching.sort_by_key(|r| r.1);
+        }
+        assigned.0 = Some(reaching.into_iter().map(|(_, i)| i).collect());
+    }
+}
+
+/// The most a light can give a point of `bounds`: its intensity attenuated to the box.
+fn strength_at(light: &lighting::f64::Light, bounds: &Aabb) -> f64 {
+    if light.kind == LIGHT_KIND_DIRECTIONAL {
+        return light.intensity.max_element();
+    }
+    let d = light
+        .position
+        .clamp(bounds.min, bounds.max)
+        .distance(light.position);
+    light.intensity.max_element() * lighting::f64::attenuation(light.attenuation, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn influence_radius_solves_the_attenuation_for_the_threshold() {
+        let intensity = DVec3::new(2.0, 1.0, 0.5);
+        for a in [
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, 2.0, 0.0),
+            DVec3::new(0.5, 0.1, 0.02),
+        ] {
+            let r = influence_radius(a, intensity);
+            let f = 2.0 * lighting::f64::attenuation(a, r);
+            assert!(
+                (f - INFLUENCE_THRESHOLD).abs() < 1e-12,
+                "{a}: at r = {r}, Imax·f_att = {f}"
+            );
+        }
+        assert_eq!(influence_radius(DVec3::X, intensity), f64::INFINITY);
+        assert_eq!(influence_radius(DVec3::new(1e9, 0.0, 1.0), intensity), 0.0);
+    }
+
+    #[test]
+    fn light_reach_test_respects_distance_cone_and_flaps() {
+        let bounds = |c: DVec3| Aabb {
+            min: c - 0.5,
+            max: c + 0.5,
+        };
+        let spot = lighting::f64::Light {
+            kind: LIGHT_KIND_SPOT,
+            position: DVec3::new(0.0, 5.0, 0.0),
+            direction: DVec3::NEG_Y,
+            cos_cutoff: 20f64.to_radians().cos(),
+            ..Default::default()
+        };
+        assert!(light_reaches(&spot, 10.0, &bounds(DVec3::ZERO)));
+        assert!(
+            !light_reaches(&spot, 4.0, &bounds(DVec3::ZERO)),
+            "beyond the reach"
+        );
+        assert!(
+            !light_reaches(&spot, 10.0, &bounds(DVec3::new(4.0, 0.0, 0.0))),
+            "outside the cone"
+        );
+        assert!(
+            !light_reaches(&spot, 10.0, &bounds(DVec3::new(0.0, 8.0, 0.0))),
+            "behind the apex"
+        );
+        let warn = lighting::f64::Light {
+            kind: LIGHT_KIND_WARN,
+            cos_cutoff: -1.0,
+            right: DVec3::X,
+            flaps_max: DVec3::new(1.0, f64::MAX, f64::MAX),
+            ..spot
+        };
+        assert!(light_reaches(
+            &warn,
+            10.0,
+            &bounds(DVec3::new(0.5, 0.0, 0.0))
+        ));
+        assert!(
+            !light_reaches(&warn, 10.0, &bounds(DVec3::new(3.0, 0.0, 0.0))),
+            "past the x flap"
+        );
+    }
 }

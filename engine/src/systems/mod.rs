@@ -12,7 +12,11 @@ mod propagate;
 
 pub use bounds::bounds_compute_world;
 pub use cull::{Frustum, VisibleEntities, cull_frustum};
-pub use lights::{GatheredLights, MAX_LIGHTS, gather_lights, render_camera};
+pub use lights::{
+    GatheredLights, INFLUENCE_THRESHOLD, LightCulling, MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT,
+    ObjectLights, gather_lights, influence_radius, light_reaches, lights_assign_to_objects,
+    render_camera,
+};
 pub use project::project_cameras;
 pub use propagate::propagate_transforms;
 
@@ -30,7 +34,8 @@ pub enum PipelineSet {
     Projection,
     /// Bounds against each camera's six frustum planes.
     FrustumCull,
-    /// Light components → the buffer of lights the shaders read.
+    /// Light components → the buffer of lights the shaders read, and per visible object the
+    /// lights that reach it.
     GatherLights,
 }
 
@@ -56,7 +61,9 @@ pub fn pipeline_schedule() -> Schedule {
         bounds_compute_world.in_set(PipelineSet::WorldBounds),
         project_cameras.in_set(PipelineSet::Projection),
         cull_frustum.in_set(PipelineSet::FrustumCull),
-        gather_lights.in_set(PipelineSet::GatherLights),
+        (gather_lights, lights_assign_to_objects)
+            .chain()
+            .in_set(PipelineSet::GatherLights),
     ));
     schedule
 }

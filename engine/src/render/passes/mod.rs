@@ -2,3 +2,67 @@
 
 pub mod opaque;
 pub mod readback;
+pub mod transparent;
+
+use crate::lighting::ShadingMode;
+use crate::render::bindings::FrameBindings;
+use crate::render::frame::{Draw, FrameData};
+use crate::render::mesh_cache::GpuMeshes;
+use crate::render::pipelines::{PipelineKey, ShadingPipelines};
+use crate::render::targets::OutputFormat;
+
+/// What recording draws reads, borrowed apart from the encoder the pass records into.
+pub(crate) struct DrawInputs<'a> {
+    pub device: &'a wgpu::Device,
+    pub frame: &'a FrameData,
+    pub meshes: &'a GpuMeshes,
+    pub bindings: &'a FrameBindings,
+    pub format: OutputFormat,
+}
+
+/// Records `draws` into `pass` with the frame's bindings, switching pipelines as needed.
+pub(crate) fn record_draws(
+    pass: &mut wgpu::RenderPass<'_>,
+    pipelines: &mut ShadingPipelines,
+    inputs: &DrawInputs<'_>,
+    draws: &[Draw],
+    transparent: bool,
+) {
+    let bindings = inputs.bindings;
+    pass.set_bind_group(0, &bindings.view_bind_group, &[]);
+    let mut current: Option<PipelineKey> = None;
+    for draw in draws {
+        let Some(mesh) = inputs.meshes.get(draw.mesh) else {
+            continue;
+        };
+        let key = PipelineKey {
+            mode: draw.mode,
+            output: inputs.format,
+            kinds: inputs.frame.kinds,
+            cull: draw.cull,
+            transparent,
+        };
+        if current != Some(key) {
+            pass.set_pipeline(pipelines.get(inputs.device, bindings, key));
+            current = Some(key);
+        }
+        let offset = (draw.object as u64 * bindings.object_stride) as u32;
+        pass.set_bind_group(1, &bindings.object_bind_group, &[offset]);
+        pass.set_bind_group(2, bindings.texture(draw.texture), &[]);
+        match draw.mode {
+            ShadingMode::Flat => {
+                if mesh.flat_vertex_count > 0 {
+                    pass.set_vertex_buffer(0, mesh.flat_vertices.slice(..));
+                    pass.draw(0..mesh.flat_vertex_count, 0..1);
+                }
+            }
+            ShadingMode::Phong | ShadingMode::Gouraud => {
+                if mesh.index_count > 0 {
+                    pass.set_vertex_buffer(0, mesh.vertices.slice(..));
+                    pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
+                    pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+                }
+            }
+        }
+    }
+}

@@ -1,4 +1,6 @@
-// The three shading paths. Positions are camera-relative: the camera sits at the origin.
+// The three shading paths, for the opaque and the transparent pass alike. Positions are
+// camera-relative: the camera sits at the origin. Every path splits the lit colour into
+// (ambient + diffuse) and specular, so the material texture multiplies ka and kd only.
 
 struct MeshVertex {
     @location(0) position: vec3<f32>,
@@ -10,6 +12,7 @@ struct FlatVertex {
     @location(0) position: vec3<f32>,
     @location(1) face_normal: vec3<f32>,
     @location(2) centroid: vec3<f32>,
+    @location(3) uv: vec2<f32>,
 }
 
 fn to_viewer(world_position: vec3<f32>) -> vec3<f32> {
@@ -17,6 +20,10 @@ fn to_viewer(world_position: vec3<f32>) -> vec3<f32> {
         return -view.forward;
     }
     return safe_normalize(-world_position);
+}
+
+fn has_flag(flag: u32) -> bool {
+    return (object.flags.y & flag) != 0u;
 }
 
 fn surface_at(world_position: vec3<f32>, world_normal: vec3<f32>) -> Surface {
@@ -28,6 +35,7 @@ fn surface_at(world_position: vec3<f32>, world_normal: vec3<f32>) -> Surface {
         object.kd_opacity.xyz,
         object.ks_shininess.xyz,
         object.ks_shininess.w,
+        has_flag(MATERIAL_BLINN),
     );
 }
 
@@ -35,9 +43,29 @@ fn world_position_of(local: vec3<f32>) -> vec3<f32> {
     return (object.world_from_local * vec4<f32>(local, 1.0)).xyz;
 }
 
+// Both sides' lighting at a vertex: the back side (normal flipped) only for two-sided
+// materials; one-sided ones never show their back faces (they are culled).
+struct SidedTerms {
+    front: LightTerms,
+    back: LightTerms,
+}
+
+fn light_both_sides(world_position: vec3<f32>, world_normal: vec3<f32>) -> SidedTerms {
+    let front = illuminate_split(surface_at(world_position, world_normal));
+    var back = front;
+    if has_flag(MATERIAL_TWO_SIDED) {
+        back = illuminate_split(surface_at(world_position, -world_normal));
+    }
+    return SidedTerms(front, back);
+}
+
 // FragmentOutput and encode_output come from the output variant (see render/shaders.rs).
-fn output(colour: vec3<f32>) -> FragmentOutput {
-    return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), object.kd_opacity.w));
+fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
+    // Sampled unconditionally (uniform control flow); untextured materials bind white.
+    let texel = textureSample(material_texture, material_sampler, uv);
+    let colour = terms.diffuse * texel.rgb + terms.specular;
+    let alpha = object.kd_opacity.w;
+    return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), alpha));
 }
 
 // Phong: interpolate position and normal, light every fragment.
@@ -46,6 +74,7 @@ struct PhongVarying {
     @builtin(position) clip: vec4<f32>,
     @location(0) world_position: vec3<f32>,
     @location(1) world_normal: vec3<f32>,
+    @location(2) uv: vec2<f32>,
 }
 
 @vertex
@@ -55,54 +84,77 @@ fn vs_phong(vertex: MeshVertex) -> PhongVarying {
     out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
     out.world_position = world;
     out.world_normal = object.normal_from_local * vertex.normal;
+    out.uv = vertex.uv;
     return out;
 }
 
 @fragment
-fn fs_phong(in: PhongVarying) -> @location(0) FragmentOutput {
-    // illuminate() re-normalises the interpolated normal.
-    return output(illuminate(surface_at(in.world_position, in.world_normal)));
+fn fs_phong(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    // illuminate_split() re-normalises the interpolated normal.
+    let normal = select(-in.world_normal, in.world_normal, front);
+    return output(illuminate_split(surface_at(in.world_position, normal)), in.uv);
 }
 
-// Gouraud: light every vertex, interpolate the colours.
+// Gouraud: light every vertex (both sides when two-sided), interpolate the colours.
 
 struct GouraudVarying {
     @builtin(position) clip: vec4<f32>,
-    @location(0) colour: vec3<f32>,
+    @location(0) front_diffuse: vec3<f32>,
+    @location(1) front_specular: vec3<f32>,
+    @location(2) back_diffuse: vec3<f32>,
+    @location(3) back_specular: vec3<f32>,
+    @location(4) uv: vec2<f32>,
 }
 
 @vertex
 fn vs_gouraud(vertex: MeshVertex) -> GouraudVarying {
     let world = world_position_of(vertex.position);
+    let lit = light_both_sides(world, object.normal_from_local * vertex.normal);
     var out: GouraudVarying;
     out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
-    out.colour = illuminate(surface_at(world, object.normal_from_local * vertex.normal));
+    out.front_diffuse = lit.front.diffuse;
+    out.front_specular = lit.front.specular;
+    out.back_diffuse = lit.back.diffuse;
+    out.back_specular = lit.back.specular;
+    out.uv = vertex.uv;
     return out;
 }
 
 @fragment
-fn fs_gouraud(in: GouraudVarying) -> @location(0) FragmentOutput {
-    return output(in.colour);
+fn fs_gouraud(in: GouraudVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    let diffuse = select(in.back_diffuse, in.front_diffuse, front);
+    let specular = select(in.back_specular, in.front_specular, front);
+    return output(LightTerms(diffuse, specular), in.uv);
 }
 
 // Flat: one colour per face, lit at its centroid with its geometric normal.
 
 struct FlatVarying {
     @builtin(position) clip: vec4<f32>,
-    @location(0) @interpolate(flat) colour: vec3<f32>,
+    @location(0) @interpolate(flat) front_diffuse: vec3<f32>,
+    @location(1) @interpolate(flat) front_specular: vec3<f32>,
+    @location(2) @interpolate(flat) back_diffuse: vec3<f32>,
+    @location(3) @interpolate(flat) back_specular: vec3<f32>,
+    @location(4) uv: vec2<f32>,
 }
 
 @vertex
 fn vs_flat(vertex: FlatVertex) -> FlatVarying {
     let world = world_position_of(vertex.position);
-    let centroid = world_position_of(vertex.centroid);
+    let lit = light_both_sides(world_position_of(vertex.centroid), object.normal_from_local * vertex.face_normal);
     var out: FlatVarying;
     out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
-    out.colour = illuminate(surface_at(centroid, object.normal_from_local * vertex.face_normal));
+    out.front_diffuse = lit.front.diffuse;
+    out.front_specular = lit.front.specular;
+    out.back_diffuse = lit.back.diffuse;
+    out.back_specular = lit.back.specular;
+    out.uv = vertex.uv;
     return out;
 }
 
 @fragment
-fn fs_flat(in: FlatVarying) -> @location(0) FragmentOutput {
-    return output(in.colour);
+fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    let diffuse = select(in.back_diffuse, in.front_diffuse, front);
+    let specular = select(in.back_specular, in.front_specular, front);
+    return output(LightTerms(diffuse, specular), in.uv);
 }

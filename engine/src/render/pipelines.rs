@@ -1,0 +1,153 @@
+//! The shading pipelines, built when first needed: one per shading mode, output format,
+//! light-kind variant, face culling and blending. A scene compiles only the variants it uses.
+
+use std::collections::HashMap;
+use std::mem::size_of;
+
+use crate::lighting::ShadingMode;
+use crate::render::bindings::FrameBindings;
+use crate::render::gpu_types::{FlatVertex, MeshVertex};
+use crate::render::shaders::{self, LightKinds};
+use crate::render::targets::{DEPTH_FORMAT, OutputFormat};
+
+/// Which faces a draw discards.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Cull {
+    /// Two-sided opaque: both faces, each lit on its own side.
+    None,
+    /// One-sided: back faces are culled.
+    Back,
+    /// The first half of a two-sided transparent object: its back faces, drawn before its
+    /// front faces so that they blend in the right order.
+    Front,
+}
+
+/// Everything that selects a pipeline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct PipelineKey {
+    pub mode: ShadingMode,
+    pub output: OutputFormat,
+    pub kinds: LightKinds,
+    pub cull: Cull,
+    /// Alpha-blended, depth-tested without depth writes.
+    pub transparent: bool,
+}
+
+#[derive(Default)]
+pub struct ShadingPipelines {
+    modules: HashMap<(OutputFormat, LightKinds), wgpu::ShaderModule>,
+    pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+}
+
+impl ShadingPipelines {
+    /// How many pipelines have been compiled so far (the variants a scene needed).
+    pub fn compiled(&self) -> usize {
+        self.pipelines.len()
+    }
+
+    pub fn get(
+        &mut self,
+        device: &wgpu::Device,
+        bindings: &FrameBindings,
+        key: PipelineKey,
+    ) -> &wgpu::RenderPipeline {
+        if !self.pipelines.contains_key(&key) {
+            let module = self
+                .modules
+                .entry((key.output, key.kinds))
+                .or_insert_with(|| {
+                    device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                        label: Some("opaque.wgsl"),
+                        source: wgpu::ShaderSource::Wgsl(
+                            shaders::opaque_source(key.output, key.kinds).into(),
+                        ),
+                    })
+                });
+            let pipeline = build(device, bindings, module, key);
+            self.pipelines.insert(key, pipeline);
+        }
+        &self.pipelines[&key]
+    }
+}
+
+fn build(
+    device: &wgpu::Device,
+    bindings: &FrameBindings,
+    module: &wgpu::ShaderModule,
+    key: PipelineKey,
+) -> wgpu::RenderPipeline {
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("shading layout"),
+        bind_group_layouts: &[
+            Some(&bindings.view_layout),
+            Some(&bindings.object_layout),
+            Some(&bindings.texture_layout),
+        ],
+        immediate_size: 0,
+    });
+    let mesh_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
+    let flat_attributes =
+        wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
+    let (vs, fs, buffer) = match key.mode {
+        ShadingMode::Phong => (
+            "vs_phong",
+            "fs_phong",
+            (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
+        ShadingMode::Gouraud => (
+            "vs_gouraud",
+            "fs_gouraud",
+            (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
+        ShadingMode::Flat => (
+            "vs_flat",
+            "fs_flat",
+            (size_of::<FlatVertex>(), &flat_attributes[..]),
+        ),
+    };
+    let blend = key.transparent.then_some(wgpu::BlendState::ALPHA_BLENDING);
+    device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        label: Some(vs),
+        layout: Some(&layout),
+        vertex: wgpu::VertexState {
+            module,
+            entry_point: Some(vs),
+            compilation_options: Default::default(),
+            buffers: &[Some(wgpu::VertexBufferLayout {
+                array_stride: buffer.0 as u64,
+                step_mode: wgpu::VertexStepMode::Vertex,
+                attributes: buffer.1,
+            })],
+        },
+        fragment: Some(wgpu::FragmentState {
+            module,
+            entry_point: Some(fs),
+            compilation_options: Default::default(),
+            targets: &[Some(wgpu::ColorTargetState {
+                format: key.output.texture_format(),
+                blend,
+                write_mask: wgpu::ColorWrites::ALL,
+            })],
+        }),
+        primitive: wgpu::PrimitiveState {
+            topology: wgpu::PrimitiveTopology::TriangleList,
+            front_face: wgpu::FrontFace::Ccw,
+            cull_mode: match key.cull {
+                Cull::None => None,
+                Cull::Back => Some(wgpu::Face::Back),
+                Cull::Front => Some(wgpu::Face::Front),
+            },
+            ..Default::default()
+        },
+        depth_stencil: Some(wgpu::DepthStencilState {
+            format: DEPTH_FORMAT,
+            depth_write_enabled: Some(!key.transparent),
+            depth_compare: Some(wgpu::CompareFunction::Greater),
+            stencil: Default::default(),
+            bias: Default::default(),
+        }),
+        multisample: Default::default(),
+        multiview_mask: None,
+        cache: None,
+    })
+}
