@@ -45,6 +45,8 @@ pub struct FrameStats {
     /// Lights evaluated, summed over the objects drawn (what light culling saves).
     pub lights_evaluated: usize,
     pub triangles: usize,
+    /// The light kinds the shader variant was built for (spot and Warn code only if present).
+    pub light_kinds: shaders::LightKinds,
 }
 
 /// Runs the pipeline schedule on `world`, adding it first if the world lacks it. The schedule
@@ -189,6 +191,7 @@ impl Renderer {
             lights: frame.lights.len(),
             lights_evaluated: frame.lights_evaluated,
             triangles: triangles(&frame.opaque) + triangles(&frame.transparent),
+            light_kinds: frame.kinds,
         };
 
         let mut context = frame::FrameContext {
