@@ -479,36 +479,9 @@ fn blinn_phong_and_phong_differ_and_each_matches_the_reference() {
     );
 }
 
-/// A 16 × 16 grid of spheres under 256 small point lights, one above each sphere.
 fn many_lights(culling: bool) -> World {
-    let mut w = world(0.05);
+    let mut w = engine::scenes::many_lights_scene(16);
     w.insert_resource(LightCulling(culling));
-    let sphere = add_mesh(&mut w, Mesh::uv_sphere(0.4, 16, 8));
-    for i in 0..256 {
-        let (x, z) = ((i % 16) as f64 - 7.5, (i / 16) as f64 - 7.5);
-        w.spawn((
-            sphere,
-            Material::glossy(Vec3::new(0.6, 0.5, 0.4)),
-            Transform::from_xyz(x, 0.0, z),
-        ));
-        w.spawn((
-            PointLight {
-                intensity: 0.8,
-                range: Some(1.2),
-                attenuation: Attenuation {
-                    a0: 1.0,
-                    a1: 0.0,
-                    a2: 1.0,
-                },
-                ..Default::default()
-            },
-            Transform::from_xyz(x + 0.3, 0.8, z + 0.2),
-        ));
-    }
-    w.spawn((
-        Camera::default(),
-        Transform::from_xyz(0.0, 14.0, 12.0).looking_at(DVec3::ZERO, DVec3::Y),
-    ));
     w
 }
 

@@ -19,6 +19,10 @@ pub const BUILT_IN: &[(&str, &str)] = &[
         "highlight",
         "a large quad under a point light close above its centre: a highlight Gouraud misses",
     ),
+    (
+        "many-lights",
+        "a 16 × 16 grid of spheres under 256 small point lights, one above each",
+    ),
     ("sphere-point", "one glossy sphere under a point light"),
     (
         "sphere-directional",
@@ -47,6 +51,7 @@ pub fn build(name: &str) -> Option<World> {
     match name {
         "default" => Some(default_scene()),
         "highlight" => Some(highlight_scene()),
+        "many-lights" => Some(many_lights_scene(16)),
         "sphere-point" => Some(sphere_scene(LightKind::Point, 64, 64.0)),
         "sphere-directional" => Some(sphere_scene(LightKind::Directional, 64, 64.0)),
         "sphere-spot" => Some(sphere_scene(LightKind::Spot, 64, 64.0)),
@@ -273,5 +278,44 @@ pub fn plane_spot_scene() -> World {
         Transform::from_xyz(-1.0, 3.0, 1.0).looking_at(DVec3::new(0.5, 0.0, -0.5), DVec3::Y),
     ));
     world.spawn(camera_at(DVec3::new(0.0, 4.0, 4.5), DVec3::ZERO, 50.0));
+    world
+}
+
+/// A `side × side` grid of small spheres, each with its own short-range point light above it:
+/// `side²` lights, of which only a handful reach any one sphere.
+pub fn many_lights_scene(side: usize) -> World {
+    let mut world = new_world();
+    world.insert_resource(AmbientLight(Vec3::splat(0.05)));
+    let sphere = world
+        .resource_mut::<MeshStore>()
+        .add(Mesh::uv_sphere(0.4, 16, 8));
+    let half = (side as f64 - 1.0) / 2.0;
+    for i in 0..side * side {
+        let (x, z) = ((i % side) as f64 - half, (i / side) as f64 - half);
+        world.spawn((
+            sphere,
+            Material::glossy(Vec3::new(0.6, 0.5, 0.4)),
+            Transform::from_xyz(x, 0.0, z),
+        ));
+        world.spawn((
+            PointLight {
+                intensity: 0.8,
+                range: Some(1.2),
+                attenuation: Attenuation {
+                    a0: 1.0,
+                    a1: 0.0,
+                    a2: 1.0,
+                },
+                ..Default::default()
+            },
+            Transform::from_xyz(x + 0.3, 0.8, z + 0.2),
+        ));
+    }
+    let height = side as f64 * 0.9;
+    world.spawn(camera_at(
+        DVec3::new(0.0, height, height * 0.85),
+        DVec3::ZERO,
+        60.0,
+    ));
     world
 }

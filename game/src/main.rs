@@ -13,6 +13,8 @@ use engine::lighting::ShadingMode;
 use engine::render::Renderer;
 use engine::scene::Camera;
 use engine::scenes;
+
+mod bench;
 use glam::UVec2;
 
 #[derive(Parser)]
@@ -32,6 +34,15 @@ enum Command {
     Render(RenderArgs),
     /// List the built-in scenes.
     Scenes,
+    /// Measure frame times headless and write DIR/report.md and DIR/report.json.
+    Bench {
+        /// A small, fast matrix (CI runs it); the full one otherwise.
+        #[arg(long)]
+        quick: bool,
+        /// Where the report goes.
+        #[arg(long, default_value = "target/bench")]
+        out: PathBuf,
+    },
 }
 
 #[derive(clap::Args)]
@@ -151,6 +162,15 @@ fn main() -> std::process::ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render(args),
+        Command::Bench { quick, out } => bench::run(quick, &out).map(|report| {
+            for c in &report.cells {
+                println!(
+                    "{:20} {:26} {}x{}: median {:.2} ms, p90 {:.2} ms, systems {:.3} ms, {} lights evaluated",
+                    c.scenario, c.variant, c.width, c.height, c.median_ms, c.p90_ms, c.systems_median_ms, c.lights_evaluated
+                );
+            }
+            println!("report: {}", out.join("report.md").display());
+        }),
         Command::Scenes => {
             for (name, what) in scenes::BUILT_IN {
                 println!("{name:10} {what}");

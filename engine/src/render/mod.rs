@@ -49,6 +49,17 @@ pub struct FrameStats {
     pub light_kinds: shaders::LightKinds,
 }
 
+/// Where a frame's time went (wall clock).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameTiming {
+    /// The ECS systems of the pipeline schedule.
+    pub systems: std::time::Duration,
+    /// Systems, extraction, uploads and command recording: everything before the submit.
+    pub cpu: std::time::Duration,
+    /// The whole frame, from the schedule to the GPU going idle.
+    pub total: std::time::Duration,
+}
+
 /// Runs the pipeline schedule on `world`, adding it first if the world lacks it. The schedule
 /// lives in the World (its systems keep per-world change ticks), not in the renderer.
 pub fn run_pipeline(world: &mut World) {
@@ -64,7 +75,10 @@ pub fn run_pipeline(world: &mut World) {
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
+    /// The frame read back to the CPU.
     graph: graph::RenderGraph,
+    /// The same frame left on the GPU (for timing): the graph drops the readback node.
+    offscreen: graph::RenderGraph,
     bindings: bindings::FrameBindings,
     pipelines: pipelines::ShadingPipelines,
     meshes: mesh_cache::GpuMeshes,
@@ -81,16 +95,20 @@ impl Renderer {
 
     /// The headless frame: the opaque pass, the transparent pass, then readback.
     pub fn with_context(gpu: GpuContext) -> Self {
-        let mut graph = graph::RenderGraph::default();
-        graph
-            .add(passes::opaque::OpaquePass)
-            .add(passes::transparent::TransparentPass)
-            .add(passes::readback::ReadbackNode)
-            .output(graph::Slot::CpuImage);
+        let frame_graph = |output| {
+            let mut graph = graph::RenderGraph::default();
+            graph
+                .add(passes::opaque::OpaquePass)
+                .add(passes::transparent::TransparentPass)
+                .add(passes::readback::ReadbackNode)
+                .output(output);
+            graph
+        };
         Self {
+            graph: frame_graph(graph::Slot::CpuImage),
+            offscreen: frame_graph(graph::Slot::Color),
             bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue),
             gpu,
-            graph,
             pipelines: Default::default(),
             meshes: Default::default(),
             targets: None,
@@ -144,12 +162,34 @@ impl Renderer {
             .collect())
     }
 
+    /// Renders a frame and leaves it on the GPU, waiting until the GPU is done: for timing.
+    /// The returned figures split the frame into its CPU and GPU parts.
+    pub fn render_timed(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+    ) -> Result<FrameTiming, EngineError> {
+        let (_, timing) = self.render_with(world, size, OutputFormat::Srgb8, false)?;
+        Ok(timing)
+    }
+
     fn render_pixels(
         &mut self,
         world: &mut World,
         size: UVec2,
         format: OutputFormat,
     ) -> Result<Vec<u8>, EngineError> {
+        let (pixels, _) = self.render_with(world, size, format, true)?;
+        pixels.ok_or_else(|| EngineError::Gpu("the render graph produced no image".into()))
+    }
+
+    fn render_with(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+        format: OutputFormat,
+        read_back: bool,
+    ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
         self.check_size(size)?;
         if !self.gpu.can_render_to(format.texture_format()) {
             return Err(EngineError::Unsupported(format!(
@@ -158,8 +198,10 @@ impl Renderer {
                 format.texture_format()
             )));
         }
+        let started = std::time::Instant::now();
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
+        let systems = started.elapsed();
         let frame = frame::extract_frame(world, &mut self.warned)?;
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
@@ -207,15 +249,30 @@ impl Renderer {
             pipelines: &mut self.pipelines,
             pixels: None,
         };
-        let result = self.graph.run(&mut context);
+        let graph = if read_back {
+            &mut self.graph
+        } else {
+            &mut self.offscreen
+        };
+        let result = graph.run(&mut context);
         let frame::FrameContext {
             encoder, pixels, ..
         } = context;
+        let recorded = started.elapsed();
         self.gpu.queue.submit([encoder.finish()]);
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
+        let finished = started.elapsed();
         if let Some(error) = pollster::block_on(scope.pop()) {
             return Err(EngineError::Gpu(error.to_string()));
         }
         result?;
-        pixels.ok_or_else(|| EngineError::Gpu("the render graph produced no image".into()))
+        let timing = FrameTiming {
+            systems,
+            cpu: recorded,
+            total: finished,
+        };
+        Ok((pixels, timing))
     }
 }
