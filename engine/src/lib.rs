@@ -14,6 +14,7 @@
 //! ("camera-relative rendering"), so an object a million units from the origin keeps its
 //! sub-millimetre detail.
 
+pub mod assets;
 pub mod error;
 pub mod lighting;
 pub mod metrics;

@@ -1,7 +1,7 @@
 //! Built-in scenes, shared by the CLI, the tests and the docs: one scene library feeds them all.
 
 use bevy_ecs::prelude::*;
-use glam::{DQuat, DVec3, Vec3};
+use glam::{DVec3, Vec3};
 
 use crate::lighting::ShadingMode;
 use crate::scene::{
@@ -76,85 +76,18 @@ fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Trans
     )
 }
 
+/// The default scene's file, embedded in the binary.
+pub const DEFAULT_SCENE_RON: &str = include_str!("../../assets/scenes/default.ron");
+
 /// The default scene: a floor, a matte, a glossy and a mirror-like sphere and a cube, lit by
-/// a point, a directional and a spot light over a little ambient light.
+/// a point, a directional and a spot light over a little ambient light. Read from
+/// `assets/scenes/default.ron`, embedded at build time.
 pub fn default_scene() -> World {
-    let mut world = new_world();
-    world.insert_resource(AmbientLight(Vec3::splat(0.08)));
-    let (floor, sphere, cube) = {
-        let mut store = world.resource_mut::<MeshStore>();
-        (
-            store.add(Mesh::plane(12.0, 8)),
-            store.add(Mesh::uv_sphere(0.8, 48, 24)),
-            store.add(Mesh::cube(1.2)),
-        )
-    };
-    world.spawn((
-        floor,
-        Material::matte(Vec3::new(0.42, 0.42, 0.4)),
-        Transform::IDENTITY,
-    ));
-    world.spawn((
-        sphere,
-        Material::matte(Vec3::new(0.8, 0.25, 0.2)),
-        Transform::from_xyz(-2.2, 0.8, 0.0),
-    ));
-    world.spawn((
-        sphere,
-        Material::glossy(Vec3::new(0.2, 0.45, 0.85)),
-        Transform::from_xyz(0.0, 0.8, 0.6),
-    ));
-    world.spawn((
-        sphere,
-        Material::mirror_like(Vec3::new(0.9, 0.8, 0.45)),
-        Transform::from_xyz(2.2, 0.8, 0.0),
-    ));
-    world.spawn((
-        cube,
-        Material::glossy(Vec3::new(0.3, 0.7, 0.35)),
-        Transform::from_xyz(0.4, 0.6, -2.2).with_rotation(DQuat::from_rotation_y(0.6)),
-    ));
-    world.spawn((
-        PointLight {
-            colour: Vec3::new(1.0, 0.95, 0.85),
-            intensity: 4.0,
-            attenuation: Attenuation {
-                a0: 1.0,
-                a1: 0.2,
-                a2: 0.25,
-            },
-            range: None,
-        },
-        Transform::from_xyz(1.0, 3.0, 2.5),
-    ));
-    world.spawn((
-        DirectionalLight {
-            colour: Vec3::new(0.75, 0.8, 1.0),
-            intensity: 0.45,
-        },
-        Transform::IDENTITY.looking_at(DVec3::new(-0.4, -1.0, -0.6), DVec3::Y),
-    ));
-    world.spawn((
-        SpotLight {
-            colour: Vec3::new(1.0, 0.6, 0.3),
-            intensity: 3.0,
-            attenuation: Attenuation {
-                a0: 1.0,
-                a1: 0.1,
-                a2: 0.05,
-            },
-            range: None,
-            cone_half_angle: 22f32.to_radians(),
-            exponent: 12.0,
-        },
-        Transform::from_xyz(-3.5, 4.5, 1.5).looking_at(DVec3::new(-2.2, 0.0, 0.0), DVec3::Y),
-    ));
-    world.spawn(camera_at(
-        DVec3::new(0.0, 3.2, 7.5),
-        DVec3::new(0.0, 0.6, 0.0),
-        50.0,
-    ));
-    world
+    crate::assets::scene_file::load_str(
+        DEFAULT_SCENE_RON,
+        std::path::Path::new("assets/scenes/default.ron"),
+    )
+    .expect("the embedded default scene is valid (a test checks it)")
 }
 
 /// A 10 × 10 quad of two triangles, a point light 0.5 above its centre, shininess 200, seen
@@ -314,6 +247,68 @@ pub fn many_lights_scene(side: usize) -> World {
     let height = side as f64 * 0.9;
     world.spawn(camera_at(
         DVec3::new(0.0, height, height * 0.85),
+        DVec3::ZERO,
+        60.0,
+    ));
+    world
+}
+
+/// The benchmark's standard scene "spheres": an `n × n` grid of UV spheres (32 × 16, radius
+/// 0.4, spacing 1) centred on the origin at y = 0, a 40 × 40 ground at y = −0.5, one
+/// directional light and `k` point lights (range 10) evenly on a circle of radius n/2 at height
+/// 2; the camera at (0, 0.8·n, 1.2·n) looking at the origin with a 60° vertical field of view.
+/// `assets/scenes/spheres.ron` is this scene at n = 10, k = 8.
+pub fn spheres_scene(n: usize, k: usize) -> World {
+    let mut world = new_world();
+    world.insert_resource(AmbientLight(Vec3::splat(0.05)));
+    let (ground, ball) = {
+        let mut store = world.resource_mut::<MeshStore>();
+        (
+            store.add(Mesh::plane(40.0, 1)),
+            store.add(Mesh::uv_sphere(0.4, 32, 16)),
+        )
+    };
+    world.spawn((
+        ground,
+        Material::matte(Vec3::splat(0.4)),
+        Transform::from_xyz(0.0, -0.5, 0.0),
+    ));
+    let half = (n as f64 - 1.0) / 2.0;
+    for i in 0..n * n {
+        let (x, z) = ((i % n) as f64 - half, (i / n) as f64 - half);
+        world.spawn((
+            ball,
+            Material::glossy(Vec3::new(0.7, 0.3, 0.2)),
+            Transform::from_xyz(x, 0.0, z),
+        ));
+    }
+    world.spawn((
+        DirectionalLight {
+            colour: Vec3::ONE,
+            intensity: 0.5,
+        },
+        Transform::IDENTITY.looking_at(DVec3::new(-0.3, -1.0, -0.5), DVec3::Y),
+    ));
+    let radius = n as f64 / 2.0;
+    for m in 0..k {
+        let angle = std::f64::consts::TAU * m as f64 / k as f64;
+        world.spawn((
+            PointLight {
+                intensity: 1.0,
+                attenuation: Attenuation {
+                    a0: 1.0,
+                    a1: 0.2,
+                    a2: 0.1,
+                },
+                range: Some(10.0),
+                ..Default::default()
+            },
+            Transform::from_xyz(radius * angle.cos(), 2.0, radius * angle.sin()),
+        ));
+    }
+    let n = n as f64;
+    world.spawn(camera_at(
+        DVec3::new(0.0, 0.8 * n, 1.2 * n),
         DVec3::ZERO,
         60.0,
     ));

@@ -34,6 +34,12 @@ enum Command {
     Render(RenderArgs),
     /// List the built-in scenes.
     Scenes,
+    /// Load scene files or glTF models and report what they hold, or the first error.
+    Check {
+        /// The files to check.
+        #[arg(required = true)]
+        files: Vec<String>,
+    },
     /// Measure frame times headless and write DIR/report.md and DIR/report.json.
     Bench {
         /// A small, fast matrix (CI runs it); the full one otherwise.
@@ -47,7 +53,8 @@ enum Command {
 
 #[derive(clap::Args)]
 struct RenderArgs {
-    /// A built-in scene name (see `game scenes`); the built-in default scene when absent.
+    /// A scene file (.ron), a glTF model (.gltf, .glb) or a built-in scene name (see
+    /// `game scenes`); the built-in default scene when absent.
     scene: Option<String>,
     /// Shading path for every object without its own override: phong, gouraud or flat.
     /// Defaults to the scene camera's mode.
@@ -83,15 +90,29 @@ fn parse_size(s: &str) -> Result<UVec2, String> {
     Ok(UVec2::new(parse(w)?, parse(h)?))
 }
 
+/// Loads a scene: a file by its extension, or a built-in scene by name.
+fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
+    let path = std::path::Path::new(name);
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("ron") => Ok(engine::assets::scene_file::load(path)?),
+        Some("gltf" | "glb") => Ok(engine::assets::gltf::load_world(path)?),
+        _ => scenes::build(name).with_context(|| {
+            let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
+            format!(
+                "unknown scene {name:?}: give a .ron scene file, a .gltf or .glb model, or a built-in scene ({})",
+                names.join(", ")
+            )
+        }),
+    }
+}
+
 fn render(args: RenderArgs) -> Result<()> {
     let name = args.scene.as_deref().unwrap_or("default");
-    let Some(mut world) = scenes::build(name) else {
-        let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
-        bail!(
-            "unknown scene {name:?}: the built-in scenes are {}",
-            names.join(", ")
-        );
-    };
+    let mut world = load_scene(name)?;
     if let Some(mode) = args.mode {
         let mut cameras = world.query::<&mut Camera>();
         for mut camera in cameras.iter_mut(&mut world) {
@@ -150,6 +171,33 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+fn check(files: &[String]) -> Result<()> {
+    let mut failed = 0;
+    for file in files {
+        match load_scene(file).and_then(|mut world| {
+            engine::scene::validate_scene(&mut world)?;
+            Ok(world)
+        }) {
+            Ok(mut world) => {
+                let meshes = world.resource::<engine::scene::MeshStore>().len();
+                let entities = world
+                    .query::<bevy_ecs::entity::Entity>()
+                    .iter(&world)
+                    .count();
+                println!("ok    {file}: {entities} entities, {meshes} meshes");
+            }
+            Err(error) => {
+                println!("error {error:#}");
+                failed += 1;
+            }
+        }
+    }
+    if failed > 0 {
+        bail!("{failed} of {} files failed to load", files.len());
+    }
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -171,6 +219,7 @@ fn main() -> std::process::ExitCode {
             }
             println!("report: {}", out.join("report.md").display());
         }),
+        Command::Check { files } => check(&files),
         Command::Scenes => {
             for (name, what) in scenes::BUILT_IN {
                 println!("{name:10} {what}");

@@ -226,7 +226,7 @@ impl Band<'_> {
                         }
                     }
                 };
-                let texel = match texture {
+                let texel4 = match texture {
                     Some(texture) => {
                         let uv = mix(w, vx.map(|v| v.uv));
                         let dx =
@@ -235,14 +235,21 @@ impl Band<'_> {
                             mix(weights(&a, &b, &c, area, px, py + 1.0), vx.map(|v| v.uv)) - uv;
                         let extent = DVec2::new(texture.width() as f64, texture.height() as f64);
                         let rho = (dx * extent).length().max((dy * extent).length());
-                        texture.sample(uv, rho.log2()).truncate()
+                        texture.sample(uv, rho.log2())
                     }
-                    None => DVec3::ONE,
+                    None => glam::DVec4::ONE,
                 };
+                let texel = texel4.truncate();
+                let alpha = material.opacity as f64 * texel4.w;
+                if material
+                    .alpha_cutoff
+                    .is_some_and(|cutoff| alpha < cutoff as f64)
+                {
+                    continue; // alpha-tested away, as the GPU discards it
+                }
                 let lit = diffuse * texel + specular;
                 let shown = lit.clamp(DVec3::ZERO, DVec3::ONE);
                 if transparent {
-                    let alpha = material.opacity as f64;
                     let below = if self.blended {
                         quantise(self.colour[i])
                     } else {

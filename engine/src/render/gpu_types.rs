@@ -96,7 +96,8 @@ pub struct ObjectRaw {
     pub kd_opacity: [f32; 4],
     /// ks in xyz, shininess n in w.
     pub ks_shininess: [f32; 4],
-    /// x: how many of `lights` to evaluate, or [`ALL_LIGHTS`]; y: `MATERIAL_*` bits.
+    /// x: how many of `lights` to evaluate, or [`ALL_LIGHTS`]; y: `MATERIAL_*` bits; z: the
+    /// alpha cutoff's f32 bits.
     pub flags: [u32; 4],
     /// The object's light indices, four to an element.
     pub lights: [[u32; 4]; LIGHT_INDEX_VECTORS],
@@ -110,6 +111,8 @@ pub const LIGHT_INDEX_VECTORS: usize = MAX_LIGHTS_PER_OBJECT / 4;
 pub const MATERIAL_BLINN: u32 = 1;
 /// Material flag: lit on both sides.
 pub const MATERIAL_TWO_SIDED: u32 = 2;
+/// Material flag: alpha-tested against the cutoff in `flags.z` (f32 bits).
+pub const MATERIAL_ALPHA_MASK: u32 = 4;
 
 impl ObjectRaw {
     /// `lights`: the object's light indices, or `None` for all of them.
@@ -138,8 +141,9 @@ impl ObjectRaw {
             flags: [
                 lights.map_or(ALL_LIGHTS, |l| l.len().min(MAX_LIGHTS_PER_OBJECT) as u32),
                 (material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN
-                    | material.two_sided as u32 * MATERIAL_TWO_SIDED,
-                0,
+                    | material.two_sided as u32 * MATERIAL_TWO_SIDED
+                    | material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK,
+                material.alpha_cutoff.unwrap_or(0.0).to_bits(),
                 0,
             ],
             lights: {

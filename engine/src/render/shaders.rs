@@ -35,7 +35,7 @@ impl LightKinds {
 /// The constants every shader sees, for one light-kind variant.
 pub fn constants(kinds: LightKinds) -> String {
     use crate::render::gpu_types::{
-        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_BLINN, MATERIAL_TWO_SIDED,
+        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_TWO_SIDED,
     };
     format!(
         "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
@@ -44,6 +44,7 @@ pub fn constants(kinds: LightKinds) -> String {
          const ALL_LIGHTS: u32 = {ALL_LIGHTS}u;\n\
          const MATERIAL_BLINN: u32 = {MATERIAL_BLINN}u;\n\
          const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
+         const MATERIAL_ALPHA_MASK: u32 = {MATERIAL_ALPHA_MASK}u;\n\
          const LIGHT_KIND_POINT: u32 = {}u;\n\
          const LIGHT_KIND_DIRECTIONAL: u32 = {}u;\n\
          const LIGHT_KIND_SPOT: u32 = {}u;\n\

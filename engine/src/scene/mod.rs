@@ -44,8 +44,11 @@ pub struct Material {
     /// Lit on both sides (back faces with the flipped normal); when false, back faces are
     /// culled.
     pub two_sided: bool,
-    /// A colour texture (sRGB-encoded) whose linear value multiplies kd and ka.
+    /// A colour texture (sRGB-encoded) whose linear value multiplies kd and ka; its alpha
+    /// multiplies the opacity.
     pub texture: Option<TextureHandle>,
+    /// Alpha testing (glTF's MASK): fragments whose alpha is below this are not drawn.
+    pub alpha_cutoff: Option<f32>,
 }
 
 /// Which highlight term a material uses.
@@ -65,7 +68,8 @@ impl Default for Material {
 }
 
 impl Material {
-    /// The fields every preset shares: opaque, Phong highlight, two-sided, untextured.
+    /// The fields every preset shares: opaque, Phong highlight, one-sided (back faces culled),
+    /// untextured.
     pub const BASE: Self = Self {
         ka: Vec3::ZERO,
         kd: Vec3::ZERO,
@@ -73,8 +77,9 @@ impl Material {
         shininess: 1.0,
         opacity: 1.0,
         specular: SpecularModel::Phong,
-        two_sided: true,
+        two_sided: false,
         texture: None,
+        alpha_cutoff: None,
     };
 
     /// A rough surface (chalk, unglazed clay): all diffuse, a faint broad sheen.

@@ -64,7 +64,10 @@ fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
     // Sampled unconditionally (uniform control flow); untextured materials bind white.
     let texel = textureSample(material_texture, material_sampler, uv);
     let colour = terms.diffuse * texel.rgb + terms.specular;
-    let alpha = object.kd_opacity.w;
+    let alpha = object.kd_opacity.w * texel.a;
+    if has_flag(MATERIAL_ALPHA_MASK) && alpha < bitcast<f32>(object.flags.z) {
+        discard;
+    }
     return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), alpha));
 }
 
