@@ -94,8 +94,15 @@ impl Source {
     }
 
     fn from_bytes(bytes: &[u8], file: &Path) -> Result<Self, AssetError> {
-        let gltf =
-            gltf::Gltf::from_slice(bytes).map_err(|e| invalid(file, "document", e.to_string()))?;
+        let mut gltf = gltf::Gltf::from_slice_without_validation(bytes)
+            .map_err(|e| invalid(file, "document", e.to_string()))?;
+        // The gltf crate's own validation indexes accessors before checking them; check the
+        // references it would trip on first, then let it validate the rest.
+        let root = gltf.document.clone().into_json();
+        check_primitive_references(&root)
+            .map_err(|(place, message)| invalid(file, place, message))?;
+        gltf.document = gltf::Document::from_json(root)
+            .map_err(|e| invalid(file, "document", e.to_string()))?;
         let base = file.parent().unwrap_or(Path::new("."));
         let mut buffers = Vec::new();
         for buffer in gltf.document.buffers() {
@@ -138,7 +145,18 @@ impl Source {
                             ),
                         ));
                     }
-                    read_file(&path)?
+                    let data = read_file(&path)?;
+                    if data.starts_with(b"version https://git-lfs") {
+                        return Err(invalid(
+                            file,
+                            &place,
+                            format!(
+                                "{} is a Git LFS pointer, not the buffer's data",
+                                path.display()
+                            ),
+                        ));
+                    }
+                    data
                 }
             };
             if data.len() < declared {
@@ -327,6 +345,26 @@ impl Source {
         Mesh::new(positions, normals, uvs, indices)
             .map_err(|e| invalid(&self.file, format!("meshes[{}]", mesh.index()), e))
     }
+}
+
+/// Every accessor a mesh primitive names exists (the gltf crate's validator would panic).
+fn check_primitive_references(root: &gltf::json::Root) -> Result<(), (String, String)> {
+    let count = root.accessors.len();
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            let place = format!("meshes[{m}].primitives[{p}]");
+            let attributes = primitive.attributes.values().map(|a| a.value());
+            for index in attributes.chain(primitive.indices.iter().map(|i| i.value())) {
+                if index >= count {
+                    return Err((
+                        place,
+                        format!("refers to accessor {index}, but the file has {count}"),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Area-weighted vertex normals, for meshes that come without.

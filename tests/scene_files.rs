@@ -1,0 +1,373 @@
+//! Scene files and glTF import: every shipped scene loads and renders; every kind of bad file
+//! is a clear error naming the file and the place; arbitrary bytes never panic.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+
+use engine::assets::{AssetError, gltf, scene_file};
+use engine::scene::{Camera, DirectionalLight, PointLight, Projection, SpotLight};
+use glam::UVec2;
+use proptest::prelude::*;
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("scene_files");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn max_level_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {
+    a.pixels()
+        .zip(b.pixels())
+        .map(|(p, q)| (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap())
+        .max()
+        .unwrap()
+}
+
+#[test]
+fn every_shipped_scene_loads_and_renders_something() {
+    let dir = repo("assets/scenes");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "ron") {
+            let mut world = scene_file::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            let image = support::render(&mut world, 96, 64);
+            let lit = image
+                .pixels()
+                .filter(|p| p[0] > 40 || p[1] > 40 || p[2] > 40)
+                .count();
+            assert!(
+                lit > 200,
+                "{}: almost nothing visible ({lit} px)",
+                path.display()
+            );
+            count += 1;
+        }
+    }
+    assert!(count >= 5, "only {count} scenes in assets/scenes");
+}
+
+#[test]
+fn the_embedded_default_scene_is_the_file_in_assets() {
+    let on_disk = std::fs::read_to_string(repo("assets/scenes/default.ron")).unwrap();
+    assert_eq!(on_disk, engine::scenes::DEFAULT_SCENE_RON);
+}
+
+#[test]
+fn a_gltf_model_and_the_same_scene_written_by_hand_give_the_same_image() {
+    let size = (200, 150);
+    let model = support::render(
+        &mut scene_file::load(&repo("assets/scenes/hierarchy_model.ron")).unwrap(),
+        size.0,
+        size.1,
+    );
+    let by_hand = support::render(
+        &mut scene_file::load(&repo("assets/scenes/hierarchy_by_hand.ron")).unwrap(),
+        size.0,
+        size.1,
+    );
+    let lit = model.pixels().filter(|p| p[0] > 60).count();
+    assert!(lit > 1000, "the model is hardly visible");
+    let worst = max_level_difference(&model, &by_hand);
+    // f32 quaternions and matrices from the file against f64 Euler angles in the scene format
+    // can differ in the last bit; nothing more.
+    assert!(
+        worst <= 1,
+        "the model and its hand-written twin differ by {worst} levels"
+    );
+}
+
+#[test]
+fn the_spheres_scene_file_matches_the_benchmark_recipe() {
+    let file = support::render(
+        &mut scene_file::load(&repo("assets/scenes/spheres.ron")).unwrap(),
+        160,
+        90,
+    );
+    let code = support::render(&mut engine::scenes::spheres_scene(10, 8), 160, 90);
+    assert!(max_level_difference(&file, &code) <= 1);
+}
+
+/// Loads `text` as `NAME.ron` in a scratch folder and returns the error message.
+fn error_of(name: &str, text: &str) -> String {
+    let path = scratch(&format!("{name}.ron"));
+    std::fs::write(&path, text).unwrap();
+    match scene_file::load(&path) {
+        Ok(_) => panic!("{name}: loaded without error"),
+        Err(e) => e.to_string(),
+    }
+}
+
+/// Fails unless `message` names the file, the line, and says `what`.
+fn assert_names(message: &str, name: &str, line: usize, what: &str) {
+    let file_and_line = format!("{name}.ron:{line}:");
+    assert!(
+        message.contains(&file_and_line),
+        "{message:?} does not point at {file_and_line}"
+    );
+    assert!(message.contains(what), "{message:?} does not say {what:?}");
+}
+
+const CAMERA: &str =
+    r#"(name: "camera", camera: Some((projection: Perspective(fov_y_degrees: 50, near: 0.1))))"#;
+
+#[test]
+fn bad_values_are_errors_at_their_line_and_column() {
+    let cases = [
+        (
+            "unknown_field",
+            "(\n  entities: [],\n  ambeint: (0.1, 0.1, 0.1),\n)",
+            3,
+            "did you mean `ambient`",
+        ),
+        (
+            "type_error",
+            "(\n  entities: [\n    (name: 5),\n  ],\n)",
+            3,
+            "Expected",
+        ),
+        (
+            "nan",
+            "(\n  ambient: (0.1, NaN, 0.1),\n  entities: [],\n)",
+            2,
+            "NaN must be a finite number",
+        ),
+        (
+            "negative_shininess",
+            "(\n  materials: { \"m\": Phong(ka: (0,0,0), kd: (0,0,0), ks: (0,0,0),\n    shininess: -2) },\n  entities: [],\n)",
+            3,
+            "must be a finite number ≥ 0",
+        ),
+        (
+            "opacity",
+            "(\n  materials: { \"m\": Transparent(colour: (1, 1, 1), opacity: 1.5) },\n  entities: [],\n)",
+            2,
+            "must be a number in [0, 1]",
+        ),
+        (
+            "zero_attenuation",
+            "(\n  entities: [\n    (name: \"l\", light: Some(Point(attenuation: (0, 0, 0)))),\n  ],\n)",
+            3,
+            "a0 = a1 = a2 = 0",
+        ),
+        (
+            "cone",
+            "(\n  entities: [\n    (name: \"s\", light: Some(Spot(cone_degrees: 120))),\n  ],\n)",
+            3,
+            "not a cone half-angle",
+        ),
+        (
+            "unknown_variant",
+            "(\n  meshes: { \"m\": Sphear(radius: 1, sectors: 8, stacks: 4) },\n  entities: [],\n)",
+            2,
+            "did you mean `Sphere`",
+        ),
+    ];
+    for (name, text, line, what) in cases {
+        assert_names(&error_of(name, text), name, line, what);
+    }
+}
+
+#[test]
+fn broken_references_are_errors_where_the_name_is_written() {
+    let missing_parent = format!(
+        "(\n  entities: [\n    {CAMERA},\n    (name: \"child\", parent: Some(\"nobody\")),\n  ],\n)"
+    );
+    assert_names(
+        &error_of("missing_parent", &missing_parent),
+        "missing_parent",
+        4,
+        "no entity named \"nobody\"",
+    );
+    let cycle = "(\n  entities: [\n    (name: \"a\", parent: Some(\"b\")),\n    (name: \"b\", parent: Some(\"a\")),\n  ],\n)";
+    assert_names(&error_of("cycle", cycle), "cycle", 4, "a → b → a");
+    let typo = format!(
+        "(\n  materials: {{ \"gloss\": Glossy((1, 0, 0)) }},\n  meshes: {{ \"c\": Cube(size: 1) }},\n  entities: [\n    (name: \"box\", mesh: Some(\"c\"), material: Some(\"glos\")),\n    {CAMERA},\n  ],\n)"
+    );
+    assert_names(
+        &error_of("material_typo", &typo),
+        "material_typo",
+        5,
+        "did you mean \"gloss\"",
+    );
+    let missing_gltf =
+        "(\n  entities: [\n    (name: \"m\", model: Some((path: \"no/such/model.glb\"))),\n  ],\n)";
+    assert_names(
+        &error_of("missing_gltf", missing_gltf),
+        "missing_gltf",
+        3,
+        "does not exist",
+    );
+    let missing_texture =
+        "(\n  textures: {\n    \"t\": (path: \"no_such.png\"),\n  },\n  entities: [],\n)";
+    assert_names(
+        &error_of("missing_texture", missing_texture),
+        "missing_texture",
+        3,
+        "does not exist",
+    );
+}
+
+fn gltf_json(path: &str) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(repo(path)).unwrap()).unwrap()
+}
+
+/// Writes a modified copy of a shipped glTF (and the files it refers to) and imports it.
+fn import_modified(
+    name: &str,
+    modify: impl FnOnce(&mut serde_json::Value),
+) -> Result<gltf::ImportReport, AssetError> {
+    let mut json = gltf_json("assets/models/textured_box.gltf");
+    modify(&mut json);
+    let path = scratch(&format!("{name}.gltf"));
+    for file in ["textured_box.bin", "checker.png"] {
+        std::fs::copy(repo(&format!("assets/models/{file}")), scratch(file)).unwrap();
+    }
+    std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+    let mut world = engine::scene::new_world();
+    gltf::import_into(&mut world, &path, None, None)
+}
+
+#[test]
+fn broken_gltf_files_are_clear_errors() {
+    let expect = |name: &str, result: Result<gltf::ImportReport, AssetError>, what: &str| {
+        let message = result.expect_err(name).to_string();
+        assert!(
+            message.contains(&format!("{name}.gltf")) && message.contains(what),
+            "{name}: {message}"
+        );
+    };
+    // Indices out of range: point the index accessor at the position data (floats as u16).
+    expect(
+        "indices_out_of_range",
+        import_modified("indices_out_of_range", |j| {
+            j["accessors"][3]["bufferView"] = 0.into()
+        }),
+        "out of range",
+    );
+    // A wrong accessor type: positions declared as VEC2.
+    expect(
+        "wrong_accessor_type",
+        import_modified("wrong_accessor_type", |j| {
+            j["accessors"][0]["type"] = "VEC2".into()
+        }),
+        "expected Vec3",
+    );
+    // A missing buffer file.
+    expect(
+        "missing_buffer",
+        import_modified("missing_buffer", |j| {
+            j["buffers"][0]["uri"] = "gone.bin".into()
+        }),
+        "gone.bin",
+    );
+    // A huge declared buffer: refused before anything of that size is allocated.
+    expect(
+        "huge_buffer",
+        import_modified("huge_buffer", |j| {
+            j["buffers"][0]["byteLength"] = 1_000_000_000_000u64.into()
+        }),
+        "declares 1000000000000 bytes",
+    );
+    // An accessor that runs past its view.
+    expect(
+        "overrun",
+        import_modified("overrun", |j| j["accessors"][0]["count"] = 10_000.into()),
+        "overrun",
+    );
+}
+
+#[test]
+fn a_missing_texture_is_a_visible_placeholder_with_a_warning() {
+    let report = import_modified("missing_texture", |j| {
+        j["images"][0]["uri"] = "no_such.png".into()
+    })
+    .expect("still imports");
+    assert!(
+        report
+            .warnings
+            .iter()
+            .any(|w| w.contains("magenta checker")),
+        "{:?}",
+        report.warnings
+    );
+}
+
+#[test]
+fn a_truncated_glb_is_an_error_not_a_panic() {
+    let bytes = std::fs::read(repo("assets/models/hierarchy.glb")).unwrap();
+    for cut in [0, 11, 20, 100, bytes.len() / 2, bytes.len() - 1] {
+        let result = gltf::check_bytes(&bytes[..cut], Path::new("hierarchy.glb"));
+        assert!(result.is_err(), "a glb cut at {cut} bytes was accepted");
+    }
+    gltf::check_bytes(&bytes, Path::new("hierarchy.glb")).expect("the whole file is fine");
+}
+
+#[test]
+fn lights_and_cameras_come_in_from_khr_lights_punctual() {
+    let mut world = gltf::load_world(&repo("assets/models/lights_camera.gltf")).unwrap();
+    let points: Vec<PointLight> = world.query::<&PointLight>().iter(&world).copied().collect();
+    let spots: Vec<SpotLight> = world.query::<&SpotLight>().iter(&world).copied().collect();
+    let suns = world.query::<&DirectionalLight>().iter(&world).count();
+    assert_eq!((points.len(), spots.len(), suns), (1, 1, 1));
+    // Candela with glTF's inverse-square fall-off; the outer cone angle; an exponent fitted.
+    assert_eq!(points[0].intensity, 6.0);
+    assert_eq!(
+        (points[0].attenuation.a0, points[0].attenuation.a2),
+        (0.0, 1.0)
+    );
+    assert!((spots[0].cone_half_angle - 0.5).abs() < 1e-6 && spots[0].exponent > 1.0);
+    assert_eq!(spots[0].range, Some(20.0));
+    let cameras: Vec<Camera> = world.query::<&Camera>().iter(&world).copied().collect();
+    assert_eq!(cameras.len(), 1, "the file's camera, and none added");
+    assert!(matches!(
+        cameras[0].projection,
+        Projection::Perspective { far: None, .. }
+    ));
+    let image = support::renderer()
+        .render(&mut world, UVec2::new(64, 48))
+        .unwrap();
+    assert!(
+        image.pixels().any(|p| p[0] > 100),
+        "the imported scene is dark"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
+
+    #[test]
+    fn arbitrary_bytes_never_panic_the_scene_parser(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
+        let text = String::from_utf8_lossy(&bytes);
+        let _ = scene_file::parse(&text, Path::new("fuzz.ron"));
+    }
+
+    #[test]
+    fn arbitrary_bytes_never_panic_the_gltf_importer(bytes in proptest::collection::vec(any::<u8>(), 0..512)) {
+        let _ = gltf::check_bytes(&bytes, Path::new("fuzz.glb"));
+    }
+
+    #[test]
+    fn corrupted_glb_files_never_panic_the_importer(flips in proptest::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..8)) {
+        let mut bytes = std::fs::read(repo("assets/models/hierarchy.glb")).unwrap();
+        for (index, value) in flips {
+            let i = index.index(bytes.len());
+            bytes[i] = value;
+        }
+        let _ = gltf::check_bytes(&bytes, Path::new("corrupt.glb"));
+    }
+
+    #[test]
+    fn corrupted_scene_files_never_panic_the_loader(cut in 0usize..2000, junk in "[ -~]{0,8}") {
+        let text = engine::scenes::DEFAULT_SCENE_RON;
+        let cut = cut.min(text.len());
+        let cut = (0..=cut).rev().find(|&c| text.is_char_boundary(c)).unwrap_or(0);
+        let broken = format!("{}{junk}{}", &text[..cut], &text[cut..]);
+        let _ = scene_file::load_str(&broken, Path::new("broken.ron"));
+    }
+}
