@@ -16,6 +16,7 @@
 
 pub mod assets;
 pub mod error;
+pub mod inspect;
 pub mod lighting;
 pub mod metrics;
 pub mod random;

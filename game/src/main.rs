@@ -15,6 +15,7 @@ use engine::scene::Camera;
 use engine::scenes;
 
 mod bench;
+mod viewer;
 use glam::UVec2;
 
 #[derive(Parser)]
@@ -24,12 +25,15 @@ use glam::UVec2;
     about = "The scene engine: render, view and measure scenes lit by the Phong model"
 )]
 struct Cli {
+    /// What to do; without one, the viewer opens on the built-in default scene.
     #[command(subcommand)]
-    command: Command,
+    command: Option<Command>,
 }
 
 #[derive(Subcommand)]
 enum Command {
+    /// Walk through a scene in a window (the default command).
+    View(ViewArgs),
     /// Render one frame headless (no window) to a PNG file.
     Render(RenderArgs),
     /// List the built-in scenes.
@@ -49,6 +53,21 @@ enum Command {
         #[arg(long, default_value = "target/bench")]
         out: PathBuf,
     },
+}
+
+#[derive(clap::Args, Default)]
+struct ViewArgs {
+    /// A scene file (.ron), a glTF model (.gltf, .glb) or a built-in scene name.
+    scene: Option<String>,
+    /// Present as fast as possible instead of waiting for the display (vsync).
+    #[arg(long)]
+    no_vsync: bool,
+    /// Play an input script (frame-numbered keys, drags, clicks, screenshots) and exit.
+    #[arg(long)]
+    script: Option<PathBuf>,
+    /// The window's size as WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = parse_size)]
+    size: UVec2,
 }
 
 #[derive(clap::Args)]
@@ -91,7 +110,7 @@ fn parse_size(s: &str) -> Result<UVec2, String> {
 }
 
 /// Loads a scene: a file by its extension, or a built-in scene by name.
-fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
+pub(crate) fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
     let path = std::path::Path::new(name);
     let extension = path
         .extension()
@@ -208,7 +227,17 @@ fn main() -> std::process::ExitCode {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
-    let result = match cli.command {
+    let command = cli.command.unwrap_or(Command::View(ViewArgs {
+        size: UVec2::new(1280, 720),
+        ..Default::default()
+    }));
+    let result = match command {
+        Command::View(args) => viewer::run(viewer::ViewerOptions {
+            scene: args.scene,
+            vsync: !args.no_vsync,
+            script: args.script,
+            size: args.size,
+        }),
         Command::Render(args) => render(args),
         Command::Bench { quick, out } => bench::run(quick, &out).map(|report| {
             for c in &report.cells {

@@ -530,6 +530,35 @@ pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
         })
 }
 
+/// The files a scene file refers to (textures, glTF meshes and models), resolved against its
+/// folder: what a viewer watches for changes besides the scene file itself.
+pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
+    let source = std::fs::read_to_string(path).map_err(|e| AssetError::Read {
+        file: path.into(),
+        reason: e.to_string(),
+    })?;
+    let scene = parse(&source, path)?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let mut files: Vec<PathBuf> = scene
+        .textures
+        .values()
+        .map(|t| base.join(&t.path))
+        .collect();
+    for mesh in scene.meshes.values() {
+        if let MeshDef::Gltf { path, .. } = mesh {
+            files.push(base.join(path));
+        }
+    }
+    files.extend(
+        scene
+            .entities
+            .iter()
+            .filter_map(|e| e.model.as_ref())
+            .map(|m| base.join(&m.path)),
+    );
+    Ok(files)
+}
+
 /// Reads a scene file into a new World.
 pub fn load(path: &Path) -> Result<World, AssetError> {
     let source = std::fs::read_to_string(path).map_err(|e| AssetError::Read {

@@ -184,17 +184,36 @@ macro_rules! lighting_model {
             local.cmpge(light.flaps_min).all() && local.cmple(light.flaps_max).all()
         }
 
-        /// One light's term `Ij · f_att · f_dir · [kd·max(N·L, 0) + ks·spec^n]`, as its diffuse
-        /// and specular parts (a texture multiplies only the first).
-        pub fn light_terms(light: &Light, surface: &Surface) -> ($vec3, $vec3) {
+        /// Every factor of one light's term at a surface point, as the lighting inspector
+        /// shows them; [`light_terms`] is built on it.
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct Breakdown {
+            /// L, the unit vector to the light (zero when it has no direction).
+            pub to_light: $vec3,
+            /// R, L reflected about N (for Blinn–Phong, H = normalize(L + V) instead).
+            pub reflected: $vec3,
+            pub f_att: $float,
+            pub f_dir: $float,
+            pub n_dot_l: $float,
+            /// R·V (or N·H), before the exponent.
+            pub highlight: $float,
+            /// Ij·f_att·f_dir·kd·max(N·L, 0).
+            pub diffuse: $vec3,
+            /// Ij·f_att·f_dir·ks·highlight^n, 0 where N·L ≤ 0.
+            pub specular: $vec3,
+        }
+
+        /// One light's term `Ij · f_att · f_dir · [kd·max(N·L, 0) + ks·spec^n]`, factor by factor.
+        pub fn light_breakdown(light: &Light, surface: &Surface) -> Breakdown {
             let n = safe_normalize(surface.normal);
+            let mut out = Breakdown::default();
             let (to_light, f_att, f_dir) = if light.kind == super::LIGHT_KIND_DIRECTIONAL {
                 (safe_normalize(-light.direction), 1.0, 1.0)
             } else {
                 let offset = light.position - surface.position;
                 let d = offset.length();
                 if d > light.range {
-                    return ($vec3::ZERO, $vec3::ZERO);
+                    return out;
                 }
                 let l = safe_normalize(offset);
                 let f_dir = if light.kind == super::LIGHT_KIND_SPOT {
@@ -211,24 +230,40 @@ macro_rules! lighting_model {
                 (l, attenuation(light.attenuation, d), f_dir)
             };
             let n_dot_l = n.dot(to_light);
+            out.to_light = to_light;
+            out.f_att = f_att;
+            out.f_dir = f_dir;
+            out.n_dot_l = n_dot_l;
             if n_dot_l <= 0.0 || f_dir <= 0.0 {
-                return ($vec3::ZERO, $vec3::ZERO);
+                return out;
             }
-            let highlight = if surface.blinn {
-                n.dot(safe_normalize(to_light + surface.to_viewer))
+            out.reflected = if surface.blinn {
+                safe_normalize(to_light + surface.to_viewer)
             } else {
-                (2.0 * n_dot_l * n - to_light).dot(surface.to_viewer)
+                2.0 * n_dot_l * n - to_light
             };
+            let highlight = if surface.blinn {
+                n.dot(out.reflected)
+            } else {
+                out.reflected.dot(surface.to_viewer)
+            };
+            out.highlight = highlight;
             let specular = if highlight > 0.0 {
                 highlight.min(1.0).powf(surface.shininess)
             } else {
                 0.0
             };
             let strength = light.intensity * (f_att * f_dir);
-            (
-                strength * surface.kd * n_dot_l,
-                strength * surface.ks * specular,
-            )
+            out.diffuse = strength * surface.kd * n_dot_l;
+            out.specular = strength * surface.ks * specular;
+            out
+        }
+
+        /// One light's term as its diffuse and specular parts (a texture multiplies only the
+        /// first).
+        pub fn light_terms(light: &Light, surface: &Surface) -> ($vec3, $vec3) {
+            let b = light_breakdown(light, surface);
+            (b.diffuse, b.specular)
         }
 
         /// One light's whole term.

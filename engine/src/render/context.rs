@@ -37,6 +37,29 @@ impl GpuContext {
         Self::from_adapter(instance, adapter)
     }
 
+    /// Opens the best adapter that can present to `surface` (a window's), and logs it.
+    pub fn for_surface(
+        instance: wgpu::Instance,
+        surface: &wgpu::Surface<'_>,
+    ) -> Result<Self, EngineError> {
+        let backends = wgpu::Backends::from_env().unwrap_or_default();
+        let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
+        adapters.retain(|a| a.is_surface_supported(surface));
+        adapters.sort_by_key(|a| match a.get_info().device_type {
+            wgpu::DeviceType::DiscreteGpu => 0,
+            wgpu::DeviceType::IntegratedGpu => 1,
+            wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other => 2,
+            wgpu::DeviceType::Cpu => 3,
+        });
+        let adapter = adapters
+            .into_iter()
+            .next()
+            .ok_or_else(|| EngineError::NoAdapter {
+                backends: format!("{backends:?} (able to present to the window)"),
+            })?;
+        Self::from_adapter(instance, adapter)
+    }
+
     /// Opens a device on `adapter` with the adapter's own limits.
     pub fn from_adapter(
         instance: wgpu::Instance,

@@ -117,6 +117,12 @@ impl Renderer {
         }
     }
 
+    /// The colour target of the last frame (Rgba8UnormSrgb after [`Renderer::render_timed`]),
+    /// for a window to present.
+    pub fn color_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.color)
+    }
+
     /// How many pipeline variants the scenes rendered so far needed.
     pub fn pipelines_compiled(&self) -> usize {
         self.pipelines.compiled()

@@ -171,3 +171,7 @@ impl Default for WarnLight {
         }
     }
 }
+
+/// A light with this component is switched off: gathered by nothing, evaluated by nothing.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct LightDisabled;

@@ -13,7 +13,8 @@ mod validate;
 
 pub use camera::{Camera, CameraView, Projection, RenderTargetSize};
 pub use light::{
-    AmbientLight, Attenuation, DirectionalLight, Flaps, PointLight, SpotLight, WarnLight,
+    AmbientLight, Attenuation, DirectionalLight, Flaps, LightDisabled, PointLight, SpotLight,
+    WarnLight,
 };
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
 pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};

@@ -10,8 +10,8 @@ use crate::lighting::{
 };
 use crate::render::gpu_types::LightRaw;
 use crate::scene::{
-    Aabb, Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, PointLight,
-    SpotLight, WarnLight, WorldBounds,
+    Aabb, Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, LightDisabled,
+    PointLight, SpotLight, WarnLight, WorldBounds,
 };
 use crate::systems::VisibleEntities;
 
@@ -221,10 +221,10 @@ fn reach(light: &lighting::f64::Light) -> f64 {
 #[expect(clippy::too_many_arguments, reason = "one query per kind of light")]
 pub fn gather_lights(
     cameras: Query<(Entity, &Camera, &CameraView)>,
-    points: Query<(Entity, &PointLight, &GlobalTransform)>,
-    directionals: Query<(Entity, &DirectionalLight, &GlobalTransform)>,
-    spots: Query<(Entity, &SpotLight, &GlobalTransform)>,
-    warns: Query<(Entity, &WarnLight, &GlobalTransform)>,
+    points: Query<(Entity, &PointLight, &GlobalTransform), Without<LightDisabled>>,
+    directionals: Query<(Entity, &DirectionalLight, &GlobalTransform), Without<LightDisabled>>,
+    spots: Query<(Entity, &SpotLight, &GlobalTransform), Without<LightDisabled>>,
+    warns: Query<(Entity, &WarnLight, &GlobalTransform), Without<LightDisabled>>,
     mut out: ResMut<GatheredLights>,
     mut warned: Local<HashSet<Entity>>,
 ) {

@@ -1,0 +1,204 @@
+//! The lighting inspector: the illumination equation at the surface point under a pixel.
+//!
+//! A ray through the pixel centre is cast in f64 against the triangles of every object the
+//! camera sees; at the nearest hit the normal is interpolated as Phong shading does, and each
+//! of the object's lights is broken down factor by factor with the engine's lighting model.
+
+use bevy_ecs::prelude::*;
+use glam::{DMat4, DVec3, DVec4, UVec2};
+
+use crate::lighting::f64::{Breakdown, Light, Surface, light_breakdown, safe_normalize};
+use crate::scene::{
+    AmbientLight, Camera, CameraView, GlobalTransform, Material, MeshHandle, MeshStore, Name,
+    SpecularModel,
+};
+use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
+
+/// One light's part in the colour at the inspected point.
+#[derive(Clone, Debug)]
+pub struct LightTerm {
+    pub light: Light,
+    pub breakdown: Breakdown,
+    /// This light's share of the whole (unclamped) colour, by luminance.
+    pub share: f64,
+}
+
+/// The illumination equation at one surface point.
+#[derive(Clone, Debug)]
+pub struct Inspection {
+    pub entity: Entity,
+    pub name: Option<String>,
+    pub position: DVec3,
+    /// N, unit.
+    pub normal: DVec3,
+    /// V, unit.
+    pub to_viewer: DVec3,
+    pub material: Material,
+    /// ka·Ia.
+    pub ambient: DVec3,
+    pub lights: Vec<LightTerm>,
+    /// The sum, before clamping (and before any texture).
+    pub total: DVec3,
+}
+
+fn luminance(c: DVec3) -> f64 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+/// Möller–Trumbore: the distance along the ray and the barycentrics (u, v) of the hit.
+fn intersect(origin: DVec3, dir: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<(f64, f64, f64)> {
+    let (e1, e2) = (b - a, c - a);
+    let p = dir.cross(e2);
+    let det = e1.dot(p);
+    if det.abs() < 1e-18 {
+        return None;
+    }
+    let inv = 1.0 / det;
+    let s = origin - a;
+    let u = s.dot(p) * inv;
+    if !(0.0..=1.0).contains(&u) {
+        return None;
+    }
+    let q = s.cross(e1);
+    let v = dir.dot(q) * inv;
+    if v < 0.0 || u + v > 1.0 {
+        return None;
+    }
+    let t = e2.dot(q) * inv;
+    (t > 0.0).then_some((t, u, v))
+}
+
+/// Inspects pixel (`x`, `y`) of a `size` image of the World as last prepared by the pipeline
+/// schedule (render a frame first). `None` when the pixel shows no object.
+pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<Inspection> {
+    let mut cameras = world.query::<(Entity, &Camera)>();
+    let camera = render_camera(cameras.iter(world))?;
+    let view = *world.get::<CameraView>(camera)?;
+    let visible = world.get::<VisibleEntities>(camera)?.0.clone();
+    let projection = world.get::<Camera>(camera)?.projection;
+    let world_from_clip: DMat4 = view.clip_from_world.inverse();
+    let ndc = (
+        (x as f64 + 0.5) / size.x as f64 * 2.0 - 1.0,
+        1.0 - (y as f64 + 0.5) / size.y as f64 * 2.0,
+    );
+    let unproject = |depth: f64| {
+        let p = world_from_clip * DVec4::new(ndc.0, ndc.1, depth, 1.0);
+        p.truncate() / p.w
+    };
+    let origin = unproject(1.0);
+    let dir = (unproject(0.5) - origin).normalize();
+
+    let mut objects = world.query::<(&MeshHandle, &GlobalTransform)>();
+    let store = world.resource::<MeshStore>();
+    let mut best: Option<(f64, Entity, DVec3, DVec3)> = None;
+    for &entity in &visible {
+        let Ok((handle, global)) = objects.get(world, entity) else {
+            continue;
+        };
+        let Some(mesh) = store.get(*handle) else {
+            continue;
+        };
+        let m = DMat4::from(global.affine);
+        for tri in mesh.indices.chunks_exact(3) {
+            let [a, b, c] =
+                [0, 1, 2].map(|k| m.transform_point3(mesh.positions[tri[k] as usize].as_dvec3()));
+            if let Some((t, u, v)) = intersect(origin, dir, a, b, c) {
+                if best.is_none_or(|(bt, ..)| t < bt) {
+                    let [na, nb, nc] = [0, 1, 2].map(|k| mesh.normals[tri[k] as usize].as_dvec3());
+                    let local_normal = na * (1.0 - u - v) + nb * u + nc * v;
+                    best = Some((
+                        t,
+                        entity,
+                        origin + dir * t,
+                        global.normal_matrix * local_normal,
+                    ));
+                }
+            }
+        }
+    }
+    let (_, entity, position, normal) = best?;
+    let material = *world.get::<Material>(entity)?;
+    let mut normal = safe_normalize(normal);
+    let to_viewer = if projection.is_orthographic() {
+        -dir
+    } else {
+        safe_normalize(view.origin - position)
+    };
+    if material.two_sided && normal.dot(to_viewer) < 0.0 {
+        normal = -normal; // the back face, lit with the flipped normal
+    }
+    let gathered = world.resource::<GatheredLights>();
+    let lights: Vec<Light> = match world.get::<ObjectLights>(entity).and_then(|l| l.0.clone()) {
+        Some(list) => list
+            .iter()
+            .filter_map(|&i| gathered.lights.get(i as usize).copied())
+            .collect(),
+        None => gathered.lights.clone(),
+    };
+    let ambient = world.resource::<AmbientLight>().0.as_dvec3() * material.ka.as_dvec3();
+    let surface = Surface {
+        position,
+        normal,
+        to_viewer,
+        ka: material.ka.as_dvec3(),
+        kd: material.kd.as_dvec3(),
+        ks: material.ks.as_dvec3(),
+        shininess: material.shininess as f64,
+        blinn: material.specular == SpecularModel::BlinnPhong,
+    };
+    let mut terms: Vec<LightTerm> = lights
+        .iter()
+        .map(|light| LightTerm {
+            light: *light,
+            breakdown: light_breakdown(light, &surface),
+            share: 0.0,
+        })
+        .collect();
+    let total = ambient
+        + terms
+            .iter()
+            .map(|t| t.breakdown.diffuse + t.breakdown.specular)
+            .sum::<DVec3>();
+    let whole = luminance(total).max(1e-12);
+    for t in &mut terms {
+        t.share = luminance(t.breakdown.diffuse + t.breakdown.specular) / whole;
+    }
+    Some(Inspection {
+        entity,
+        name: world.get::<Name>(entity).map(|n| n.0.clone()),
+        position,
+        normal,
+        to_viewer,
+        material,
+        ambient,
+        lights: terms,
+        total,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_inspector_reproduces_the_reference_colour_at_the_centre_pixel() {
+        let mut world = crate::scenes::sphere_scene(crate::scenes::LightKind::Point, 64, 64.0);
+        let size = UVec2::new(81, 61);
+        let reference = crate::reference::render_reference(&mut world, size).unwrap();
+        let i = inspect_pixel(&mut world, size, 40, 30).expect("the sphere is at the centre");
+        let r = reference.unclamped[reference.index(40, 30)];
+        assert!(
+            (i.total - r).abs().max_element() < 1e-9,
+            "inspector {} vs reference {r}",
+            i.total
+        );
+        assert!((i.normal.length() - 1.0).abs() < 1e-12);
+        let shares: f64 = i.lights.iter().map(|t| t.share).sum::<f64>()
+            + luminance(i.ambient) / luminance(i.total);
+        assert!((shares - 1.0).abs() < 1e-9);
+        assert!(
+            inspect_pixel(&mut world, size, 0, 0).is_none(),
+            "the corner shows no object"
+        );
+    }
+}

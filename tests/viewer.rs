@@ -1,0 +1,219 @@
+//! The viewer as a person uses it: a real window under Xvfb, driven by an input script, its
+//! screenshots checked. Needs `xvfb-run` (Debian's xvfb), so it is ignored by a plain
+//! `cargo test` and run by CI with `--ignored` (see .ci/run).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn dir() -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("viewer");
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs `game view ARGS` under Xvfb with `script` and returns its stderr.
+fn view(script: &str, args: &[&str]) -> String {
+    let script_path = dir().join("script.txt");
+    std::fs::write(&script_path, script).unwrap();
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            env!("CARGO_BIN_EXE_game"),
+            "view",
+            "--script",
+        ])
+        .arg(&script_path)
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "the viewer failed:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    stderr
+}
+
+fn shot(name: &str) -> image::RgbaImage {
+    image::open(dir().join(name))
+        .unwrap_or_else(|e| panic!("screenshot {name}: {e}"))
+        .to_rgba8()
+}
+
+/// Pixels that are neither black nor the default scene's clear colour.
+fn scene_pixels(image: &image::RgbaImage) -> usize {
+    image
+        .pixels()
+        .filter(|p| p[0].max(p[1]).max(p[2]) > 60)
+        .count()
+}
+
+/// The brightest pixel (sum of channels) inside a box.
+fn brightest(image: &image::RgbaImage, x0: u32, y0: u32, x1: u32, y1: u32) -> u32 {
+    (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            let p = image.get_pixel(x, y);
+            p[0] as u32 + p[1] as u32 + p[2] as u32
+        })
+        .max()
+        .unwrap()
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn walking_switching_modes_and_inspecting_in_a_real_window() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let script = format!(
+        "0 screenshot {}\n1 key W down\n40 key W up\n41 screenshot {}\n42 key 2 press\n43 screenshot {}\n44 key 1 press\n45 click 640 400\n46 screenshot {}\n47 quit\n",
+        p("start.png"),
+        p("walked.png"),
+        p("gouraud.png"),
+        p("inspect.png")
+    );
+    let log = view(&script, &[]);
+    let (start, walked, gouraud, inspect) = (
+        shot("start.png"),
+        shot("walked.png"),
+        shot("gouraud.png"),
+        shot("inspect.png"),
+    );
+    assert_eq!(start.dimensions(), (1280, 720));
+    // The scene shows: not black, not only the clear colour.
+    assert!(
+        scene_pixels(&start) > 100_000,
+        "the first frame shows little ({} px)",
+        scene_pixels(&start)
+    );
+    // Walking forward brings the spheres closer: the centre of the view changes and the
+    // objects cover more of it.
+    let changed = start
+        .pixels()
+        .zip(walked.pixels())
+        .filter(|(a, b)| a.0 != b.0)
+        .count();
+    assert!(
+        changed > 200_000,
+        "walking forward changed only {changed} pixels"
+    );
+    // The glossy sphere's highlight sits near the centre: Phong keeps it, Gouraud dulls it.
+    let (phong_peak, gouraud_peak) = (
+        brightest(&walked, 540, 250, 740, 450),
+        brightest(&gouraud, 540, 250, 740, 450),
+    );
+    assert!(
+        phong_peak > gouraud_peak + 30,
+        "switching to Gouraud did not change the highlight ({phong_peak} vs {gouraud_peak})"
+    );
+    // The inspector's panel and vectors appear.
+    let different = walked
+        .pixels()
+        .zip(inspect.pixels())
+        .filter(|(a, b)| a.0 != b.0)
+        .count();
+    assert!(
+        different > 2_000,
+        "clicking showed no inspector ({different} px changed)"
+    );
+    assert!(log.contains("screenshot saved"), "{log}");
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_scene_broken_while_viewing_is_reported_and_the_last_good_scene_kept() {
+    let scene = dir().join("reload.ron");
+    let good_text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"),
+    )
+    .unwrap();
+    std::fs::write(&scene, &good_text).unwrap();
+    let (good, after) = (dir().join("good.png"), dir().join("after.png"));
+    let _ = std::fs::remove_file(&good);
+    let _ = std::fs::remove_file(&after);
+    let script = format!(
+        "0 screenshot {}\n240 screenshot {}\n241 quit\n",
+        good.display(),
+        after.display()
+    );
+    let script_path = dir().join("reload_script.txt");
+    std::fs::write(&script_path, &script).unwrap();
+    let child = Command::new("xvfb-run")
+        .args([
+            "-a",
+            env!("CARGO_BIN_EXE_game"),
+            "view",
+            scene.to_str().unwrap(),
+            "--size",
+            "320x240",
+            "--script",
+        ])
+        .arg(&script_path)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the first frame is on disk, break the file under the running viewer.
+    let started = std::time::Instant::now();
+    while !good.exists() && started.elapsed().as_secs() < 60 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    assert!(good.exists(), "the viewer never drew its first frame");
+    std::thread::sleep(std::time::Duration::from_millis(1100)); // a new modification time
+    std::fs::write(&scene, good_text.replace("entities: [", "entities: [ oops")).unwrap();
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("reload failed, keeping the last good scene")
+            && stderr.contains("reload.ron:"),
+        "{stderr}"
+    );
+    let after = image::open(&after)
+        .expect("the viewer went on after the bad reload")
+        .to_rgba8();
+    assert!(
+        scene_pixels(&after) > 10_000,
+        "the last good scene is not shown"
+    );
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_scene_that_does_not_load_is_a_clear_error() {
+    let scene = dir().join("broken.ron");
+    std::fs::write(&scene, "(entities: [ oops ])").unwrap();
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            env!("CARGO_BIN_EXE_game"),
+            "view",
+            scene.to_str().unwrap(),
+        ])
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success()
+            && stderr.contains("broken.ron:1:")
+            && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn without_a_display_the_viewer_points_to_game_render() {
+    let output = Command::new(env!("CARGO_BIN_EXE_game"))
+        .arg("view")
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success() && stderr.contains("game render"),
+        "{stderr}"
+    );
+}
