@@ -19,6 +19,7 @@ pub mod error;
 pub mod inspect;
 pub mod lighting;
 pub mod metrics;
+pub mod palette;
 pub mod random;
 pub mod reference;
 pub mod render;

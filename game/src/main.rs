@@ -15,6 +15,7 @@ use engine::scene::Camera;
 use engine::scenes;
 
 mod bench;
+mod demo;
 mod viewer;
 use glam::UVec2;
 
@@ -34,6 +35,8 @@ struct Cli {
 enum Command {
     /// Walk through a scene in a window (the default command).
     View(ViewArgs),
+    /// Play a demo timeline in the window, or render its frames headless.
+    Demo(demo::DemoArgs),
     /// Render one frame headless (no window) to a PNG file.
     Render(RenderArgs),
     /// List the built-in scenes.
@@ -97,7 +100,7 @@ fn parse_mode(s: &str) -> Result<ShadingMode, String> {
     s.parse()
 }
 
-fn parse_size(s: &str) -> Result<UVec2, String> {
+pub(crate) fn parse_size(s: &str) -> Result<UVec2, String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("size {s:?} must look like WIDTHxHEIGHT, e.g. 1280x720"))?;
@@ -232,8 +235,10 @@ fn main() -> std::process::ExitCode {
         ..Default::default()
     }));
     let result = match command {
+        Command::Demo(args) => demo::run(args),
         Command::View(args) => viewer::run(viewer::ViewerOptions {
             scene: args.scene,
+            demo: None,
             vsync: !args.no_vsync,
             script: args.script,
             size: args.size,

@@ -5,6 +5,7 @@
 
 pub mod gltf;
 pub mod scene_file;
+pub mod timeline;
 
 use std::path::PathBuf;
 

@@ -483,7 +483,7 @@ fn line_column(source: &str, offset: usize) -> (usize, usize) {
 
 /// Where `"name"` first appears after `key:` in the source (for reference errors), as
 /// "line:column"; the start of the file when it cannot be found.
-fn place_of(source: &str, key: &str, name: &str) -> String {
+pub(crate) fn place_of(source: &str, key: &str, name: &str) -> String {
     let quoted = format!("\"{name}\"");
     let mut search = 0;
     while let Some(found) = source[search..].find(&quoted) {

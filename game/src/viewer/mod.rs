@@ -38,6 +38,8 @@ use script::{Action, KeyState, Script};
 
 pub struct ViewerOptions {
     pub scene: Option<String>,
+    /// A demo timeline to play (Space pauses, Left/Right scrub) instead of a still scene.
+    pub demo: Option<PathBuf>,
     pub vsync: bool,
     pub script: Option<PathBuf>,
     pub size: UVec2,
@@ -57,11 +59,20 @@ pub fn run(options: ViewerOptions) -> Result<()> {
         .context("cannot open a window: no display; render headless with `game render` instead")?;
     event_loop.set_control_flow(ControlFlow::Poll);
     let script = options.script.as_deref().map(Script::load).transpose()?;
-    let world = load(options.scene.as_deref())?;
+    let (world, timeline) = match &options.demo {
+        Some(demo) => {
+            let (world, timeline) = engine::assets::timeline::load(demo)?;
+            (world, Some(timeline))
+        }
+        None => (load(options.scene.as_deref())?, None),
+    };
     let mut app = App {
         options,
         script,
         world,
+        timeline,
+        demo_time: 0.0,
+        paused: false,
         state: None,
         error: None,
         started: Instant::now(),
@@ -116,6 +127,8 @@ struct State {
     watched: Vec<(PathBuf, Option<SystemTime>)>,
     reload_error: Option<String>,
     screenshots: u32,
+    /// Space was pressed: the demo pauses or resumes.
+    toggle_pause: bool,
     /// Wall time between presented frames, per shading mode, for the summary at exit.
     per_mode: std::collections::BTreeMap<String, (u32, Duration)>,
 }
@@ -124,6 +137,10 @@ struct App {
     options: ViewerOptions,
     script: Option<Script>,
     world: World,
+    timeline: Option<engine::assets::timeline::Timeline>,
+    /// Seconds into the demo.
+    demo_time: f64,
+    paused: bool,
     state: Option<State>,
     error: Option<anyhow::Error>,
     started: Instant,
@@ -221,7 +238,14 @@ impl App {
         let renderer = Renderer::with_context(gpu);
         let camera = self.fly_camera();
         let mode = render_camera_mode(&mut self.world);
-        let watched = watch_list(self.options.scene.as_deref());
+        let watched = watch_list(
+            self.options
+                .demo
+                .as_ref()
+                .map(|d| d.to_string_lossy().into_owned())
+                .as_deref()
+                .or(self.options.scene.as_deref()),
+        );
         self.state = Some(State {
             window,
             surface,
@@ -246,6 +270,7 @@ impl App {
             reload_error: None,
             screenshots: 0,
             per_mode: Default::default(),
+            toggle_pause: false,
         });
         tracing::info!(
             "viewer open in {:.0} ms",
@@ -274,6 +299,11 @@ impl App {
         let (_, rotation, position) = global.affine.to_scale_rotation_translation();
         FlyCamera::from_transform(position, rotation, extent)
     }
+}
+
+/// Whether the demo drives the camera (then the fly camera follows it).
+fn timeline_has_camera(_world: &mut World, timeline: &engine::assets::timeline::Timeline) -> bool {
+    timeline.drives_camera()
 }
 
 fn render_camera_mode(world: &mut World) -> ShadingMode {
@@ -316,6 +346,18 @@ fn light_entities(world: &mut World) -> Vec<Entity> {
 impl State {
     fn size(&self) -> UVec2 {
         UVec2::new(self.config.width, self.config.height)
+    }
+
+    /// Puts the fly camera where the scene's camera is (a demo's camera path moved it).
+    fn follow_camera(&mut self, world: &mut World) {
+        let mut cameras = world.query::<(Entity, &Camera)>();
+        if let Some(camera) = engine::systems::render_camera(cameras.iter(world)) {
+            if let Some(t) = world.get::<Transform>(camera) {
+                let speed = self.camera.speed;
+                self.camera = FlyCamera::from_transform(t.translation, t.rotation, 1.0);
+                self.camera.speed = speed;
+            }
+        }
     }
 
     fn resize(&mut self, width: u32, height: u32) {
@@ -380,6 +422,7 @@ impl State {
                 }
             }
             KeyCode::KeyR => *reload = true,
+            KeyCode::Space => self.toggle_pause = true,
             KeyCode::Escape => *quit = true,
             _ => {}
         }
@@ -878,6 +921,26 @@ impl App {
                 *quit = true;
             }
         }
+        if let Some(timeline) = &self.timeline {
+            let held = &state.input.held;
+            let scrub = (held.contains(&KeyCode::ArrowRight) as i32
+                - held.contains(&KeyCode::ArrowLeft) as i32) as f64;
+            if std::mem::take(&mut state.toggle_pause) {
+                self.paused = !self.paused;
+            }
+            let step = if scrub != 0.0 {
+                scrub * 2.0 * dt
+            } else if self.paused {
+                0.0
+            } else {
+                dt
+            };
+            self.demo_time = (self.demo_time + step).rem_euclid(timeline.duration);
+            timeline.apply(&mut self.world, self.demo_time);
+            if timeline_has_camera(&mut self.world, timeline) {
+                state.follow_camera(&mut self.world);
+            }
+        }
         // Hot reload: poll the files twice a second.
         if state.frame % 30 == 0 && state.watched.iter().any(|(f, t)| modified(f) != *t) {
             *reload = true;
@@ -892,10 +955,24 @@ impl App {
     /// Reloads the scene; a broken file keeps the last good scene and shows its error.
     fn reload(&mut self) {
         let state = self.state.as_mut().expect("a window exists");
-        state.watched = watch_list(self.options.scene.as_deref());
-        match load(self.options.scene.as_deref()) {
-            Ok(world) => {
+        let demo = self
+            .options
+            .demo
+            .as_ref()
+            .map(|d| d.to_string_lossy().into_owned());
+        state.watched = watch_list(demo.as_deref().or(self.options.scene.as_deref()));
+        let loaded = match &self.options.demo {
+            Some(path) => engine::assets::timeline::load(path)
+                .map(|(w, t)| (w, Some(t)))
+                .map_err(anyhow::Error::from),
+            None => load(self.options.scene.as_deref()).map(|w| (w, None)),
+        };
+        match loaded {
+            Ok((world, timeline)) => {
                 self.world = world;
+                if timeline.is_some() {
+                    self.timeline = timeline;
+                }
                 set_mode(&mut self.world, state.mode);
                 apply_blinn(&mut self.world, state.blinn);
                 state.solo = None;

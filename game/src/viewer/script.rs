@@ -58,6 +58,7 @@ pub fn key_code(name: &str) -> Option<KeyCode> {
         "F1" => F1,
         "F12" => F12,
         "ESCAPE" => Escape,
+        "SPACE" => Space,
         _ => return None,
     })
 }

@@ -1,0 +1,512 @@
+//! Demo timelines: a scene that moves. A demo file (RON, beside its scene file) names the
+//! scene, a duration and frame rate, a camera path (Catmull–Rom through keyed positions and
+//! look-at points), keyframed tracks for entity transforms, light and material parameters,
+//! steps of the shading mode, and optionally a colour-harmony palette whose base hue sweeps.
+//! Documented in docs/SCENE_FORMAT.md ("Demos").
+
+use std::path::Path;
+
+use bevy_ecs::prelude::*;
+use glam::{DVec3, Vec3};
+use serde::de::Error as _;
+use serde::{Deserialize, Deserializer};
+
+use super::scene_file::{Finite, Positive, ShadingDef, Vector};
+use super::{AssetError, did_you_mean};
+use crate::lighting::ShadingMode;
+use crate::palette::{Scheme, palette};
+use crate::scene::{
+    Camera, DirectionalLight, Material, Name, PointLight, SpotLight, Transform, WarnLight,
+};
+
+/// A keyed value: a number or three.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum Value {
+    Scalar(f64),
+    Vector((f64, f64, f64)),
+}
+
+impl Value {
+    fn vector(self) -> DVec3 {
+        match self {
+            Value::Scalar(s) => DVec3::splat(s),
+            Value::Vector((x, y, z)) => DVec3::new(x, y, z),
+        }
+    }
+}
+
+/// Keyframes `(time, value)`, in order of time: out-of-order keys are refused where written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Keys<T>(pub Vec<(f64, T)>);
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Keys<T> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let keys = Vec::<(Finite, T)>::deserialize(d)?;
+        if keys.is_empty() {
+            return Err(D::Error::custom("a track needs at least one keyframe"));
+        }
+        for pair in keys.windows(2) {
+            if pair[1].0.0 <= pair[0].0.0 {
+                return Err(D::Error::custom(format!(
+                    "keyframes out of order: time {} comes after {}",
+                    pair[1].0.0, pair[0].0.0
+                )));
+            }
+        }
+        Ok(Self(keys.into_iter().map(|(t, v)| (t.0, v)).collect()))
+    }
+}
+
+/// What a track animates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+pub enum Property {
+    Translation,
+    /// Euler angles in degrees, as in the scene format.
+    Rotation,
+    Scale,
+    /// A light's colour.
+    Colour,
+    Intensity,
+    /// A light's (a0, a1, a2).
+    Attenuation,
+    /// A spot's cone half-angle, or a Warn light's cone, in degrees.
+    ConeDegrees,
+    /// A spot's exponent αc.
+    Exponent,
+    /// A Warn light's concentration p.
+    Concentration,
+    /// A Warn light's flap bounds, as (x, y, z).
+    FlapsMin,
+    FlapsMax,
+    Kd,
+    Ks,
+    Shininess,
+    Opacity,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackDef {
+    pub entity: String,
+    pub property: Property,
+    pub keys: Keys<Value>,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraKey {
+    pub position: Vector,
+    pub look_at: Vector,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaletteDef {
+    pub scheme: Scheme,
+    /// The base hue in degrees over time.
+    pub base_hue: Keys<f64>,
+    /// Entities whose materials take the palette's colours in turn (kd, and ka alike).
+    pub entities: Vec<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DemoFile {
+    /// The scene file, relative to the demo file.
+    pub scene: String,
+    pub duration: Positive,
+    #[serde(default = "thirty")]
+    pub fps: u32,
+    #[serde(default)]
+    pub camera: Option<Keys<CameraKey>>,
+    #[serde(default)]
+    pub tracks: Vec<TrackDef>,
+    #[serde(default)]
+    pub shading: Option<Keys<ShadingDef>>,
+    #[serde(default)]
+    pub palette: Option<PaletteDef>,
+}
+
+fn thirty() -> u32 {
+    30
+}
+
+struct Track {
+    entity: Entity,
+    property: Property,
+    keys: Vec<(f64, Value)>,
+}
+
+/// A loaded demo: its timeline bound to the entities of its World.
+pub struct Timeline {
+    pub duration: f64,
+    pub fps: u32,
+    camera: Option<Vec<(f64, DVec3, DVec3)>>,
+    tracks: Vec<Track>,
+    shading: Option<Vec<(f64, ShadingMode)>>,
+    palette: Option<(Scheme, Vec<(f64, f64)>, Vec<Entity>)>,
+}
+
+/// Linear interpolation of keyed values at `t`, held constant outside the keys.
+fn sample<T: Copy>(keys: &[(f64, T)], t: f64, lerp: impl Fn(T, T, f64) -> T) -> T {
+    let i = keys.partition_point(|(k, _)| *k <= t);
+    if i == 0 {
+        return keys[0].1;
+    }
+    if i == keys.len() {
+        return keys[i - 1].1;
+    }
+    let (t0, a) = keys[i - 1];
+    let (t1, b) = keys[i];
+    lerp(a, b, (t - t0) / (t1 - t0))
+}
+
+/// Catmull–Rom through keyed points (uniform within each segment, ends held).
+fn catmull_rom(keys: &[(f64, DVec3)], t: f64) -> DVec3 {
+    let i = keys.partition_point(|(k, _)| *k <= t);
+    if i == 0 {
+        return keys[0].1;
+    }
+    if i == keys.len() {
+        return keys[i - 1].1;
+    }
+    let p = |j: isize| keys[j.clamp(0, keys.len() as isize - 1) as usize].1;
+    let j = i as isize - 1;
+    let (p0, p1, p2, p3) = (p(j - 1), p(j), p(j + 1), p(j + 2));
+    let u = (t - keys[i - 1].0) / (keys[i].0 - keys[i - 1].0);
+    let (u2, u3) = (u * u, u * u * u);
+    0.5 * (2.0 * p1
+        + (p2 - p0) * u
+        + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * u2
+        + (3.0 * p1 - p0 - 3.0 * p2 + p3) * u3)
+}
+
+impl Timeline {
+    /// Whether a camera path moves the camera.
+    pub fn drives_camera(&self) -> bool {
+        self.camera.is_some()
+    }
+
+    /// How many frames the demo has.
+    pub fn frame_count(&self) -> u32 {
+        (self.duration * self.fps as f64).round().max(1.0) as u32
+    }
+
+    /// Sets everything the timeline animates to its value at `t` seconds.
+    pub fn apply(&self, world: &mut World, t: f64) {
+        for track in &self.tracks {
+            let v = sample(&track.keys, t, |a, b, u| match (a, b) {
+                (Value::Scalar(a), Value::Scalar(b)) => Value::Scalar(a + (b - a) * u),
+                (a, b) => Value::Vector({
+                    let v = a.vector().lerp(b.vector(), u);
+                    (v.x, v.y, v.z)
+                }),
+            });
+            apply_value(world, track.entity, track.property, v);
+        }
+        if let Some(steps) = &self.shading {
+            let mode = sample(steps, t, |a, _, _| a);
+            for mut camera in world.query::<&mut Camera>().iter_mut(world) {
+                camera.shading = mode;
+            }
+        }
+        if let Some(keys) = &self.camera {
+            let positions: Vec<(f64, DVec3)> = keys.iter().map(|(t, p, _)| (*t, *p)).collect();
+            let targets: Vec<(f64, DVec3)> = keys.iter().map(|(t, _, l)| (*t, *l)).collect();
+            let (position, target) = (catmull_rom(&positions, t), catmull_rom(&targets, t));
+            let camera =
+                crate::systems::render_camera(world.query::<(Entity, &Camera)>().iter(world));
+            if let Some(camera) = camera {
+                if let Some(mut transform) = world.get_mut::<Transform>(camera) {
+                    *transform = Transform::from_translation(position).looking_at(target, DVec3::Y);
+                }
+            }
+        }
+        if let Some((scheme, hues, entities)) = &self.palette {
+            let hue = sample(hues, t, |a, b, u| a + (b - a) * u);
+            let colours = palette(hue as f32, *scheme);
+            for (i, &e) in entities.iter().enumerate() {
+                if let Some(mut m) = world.get_mut::<Material>(e) {
+                    let c = colours[i % colours.len()];
+                    m.kd = c;
+                    m.ka = c;
+                }
+            }
+        }
+    }
+}
+
+fn apply_value(world: &mut World, e: Entity, property: Property, v: Value) {
+    let v3 = v.vector();
+    let s = match v {
+        Value::Scalar(s) => s,
+        Value::Vector(_) => v3.x,
+    };
+    let f = v3.as_vec3();
+    let mut entity = world.entity_mut(e);
+    match property {
+        Property::Translation => entity.get_mut::<Transform>().expect("checked").translation = v3,
+        Property::Rotation => {
+            let r = v3 * std::f64::consts::PI / 180.0;
+            entity.get_mut::<Transform>().expect("checked").rotation =
+                glam::DQuat::from_euler(glam::EulerRot::ZYX, r.z, r.y, r.x);
+        }
+        Property::Scale => entity.get_mut::<Transform>().expect("checked").scale = v3,
+        Property::Colour | Property::Intensity | Property::Attenuation => {
+            let set = |colour: &mut Vec3,
+                       intensity: &mut f32,
+                       attenuation: Option<&mut crate::scene::Attenuation>| {
+                match property {
+                    Property::Colour => *colour = f,
+                    Property::Intensity => *intensity = s as f32,
+                    _ => {
+                        if let Some(a) = attenuation {
+                            *a = crate::scene::Attenuation {
+                                a0: f.x,
+                                a1: f.y,
+                                a2: f.z,
+                            };
+                        }
+                    }
+                }
+            };
+            if let Some(mut l) = entity.get_mut::<PointLight>() {
+                let l = &mut *l;
+                set(&mut l.colour, &mut l.intensity, Some(&mut l.attenuation));
+            } else if let Some(mut l) = entity.get_mut::<SpotLight>() {
+                let l = &mut *l;
+                set(&mut l.colour, &mut l.intensity, Some(&mut l.attenuation));
+            } else if let Some(mut l) = entity.get_mut::<WarnLight>() {
+                let l = &mut *l;
+                set(&mut l.colour, &mut l.intensity, Some(&mut l.attenuation));
+            } else if let Some(mut l) = entity.get_mut::<DirectionalLight>() {
+                let l = &mut *l;
+                set(&mut l.colour, &mut l.intensity, None);
+            }
+        }
+        Property::ConeDegrees => {
+            let angle = (s as f32).clamp(0.01, 90.0).to_radians();
+            if let Some(mut l) = entity.get_mut::<SpotLight>() {
+                l.cone_half_angle = angle;
+            } else if let Some(mut l) = entity.get_mut::<WarnLight>() {
+                l.cone_half_angle = Some(angle);
+            }
+        }
+        Property::Exponent => {
+            entity.get_mut::<SpotLight>().expect("checked").exponent = s.max(0.0) as f32
+        }
+        Property::Concentration => {
+            entity
+                .get_mut::<WarnLight>()
+                .expect("checked")
+                .concentration = s.max(0.0) as f32
+        }
+        Property::FlapsMin => {
+            entity.get_mut::<WarnLight>().expect("checked").flaps.min = f.to_array().map(Some)
+        }
+        Property::FlapsMax => {
+            entity.get_mut::<WarnLight>().expect("checked").flaps.max = f.to_array().map(Some)
+        }
+        Property::Kd => {
+            entity.get_mut::<Material>().expect("checked").kd = f.clamp(Vec3::ZERO, Vec3::ONE)
+        }
+        Property::Ks => {
+            entity.get_mut::<Material>().expect("checked").ks = f.clamp(Vec3::ZERO, Vec3::ONE)
+        }
+        Property::Shininess => {
+            entity.get_mut::<Material>().expect("checked").shininess = s.max(0.0) as f32
+        }
+        Property::Opacity => {
+            entity.get_mut::<Material>().expect("checked").opacity = s.clamp(0.0, 1.0) as f32
+        }
+    }
+}
+
+/// Whether `entity` has what `property` animates; the name of what it needs otherwise.
+fn check_property(world: &World, entity: Entity, property: Property) -> Result<(), &'static str> {
+    let e = world.entity(entity);
+    let light = e.contains::<PointLight>()
+        || e.contains::<SpotLight>()
+        || e.contains::<WarnLight>()
+        || e.contains::<DirectionalLight>();
+    let ok = match property {
+        Property::Translation | Property::Rotation | Property::Scale => e.contains::<Transform>(),
+        Property::Colour | Property::Intensity => light,
+        Property::Attenuation => {
+            e.contains::<PointLight>() || e.contains::<SpotLight>() || e.contains::<WarnLight>()
+        }
+        Property::ConeDegrees => e.contains::<SpotLight>() || e.contains::<WarnLight>(),
+        Property::Exponent => e.contains::<SpotLight>(),
+        Property::Concentration | Property::FlapsMin | Property::FlapsMax => {
+            e.contains::<WarnLight>()
+        }
+        Property::Kd | Property::Ks | Property::Shininess | Property::Opacity => {
+            e.contains::<Material>()
+        }
+    };
+    let needs = match property {
+        Property::Translation | Property::Rotation | Property::Scale => "a transform",
+        Property::Colour | Property::Intensity => "a light",
+        Property::Attenuation => "a point, spot or Warn light",
+        Property::ConeDegrees => "a spot or Warn light",
+        Property::Exponent => "a spot light",
+        Property::Concentration | Property::FlapsMin | Property::FlapsMax => "a Warn light",
+        Property::Kd | Property::Ks | Property::Shininess | Property::Opacity => "a material",
+    };
+    if ok { Ok(()) } else { Err(needs) }
+}
+
+/// Loads a demo file: its scene as a World and the timeline bound to it.
+pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
+    let source = std::fs::read_to_string(path).map_err(|e| AssetError::Read {
+        file: path.into(),
+        reason: e.to_string(),
+    })?;
+    let demo: DemoFile = ron::Options::default().from_str(&source).map_err(|e| {
+        let mut message = e.code.to_string();
+        if let ron::Error::NoSuchStructField {
+            expected, found, ..
+        }
+        | ron::Error::NoSuchEnumVariant {
+            expected, found, ..
+        } = &e.code
+        {
+            if let Some(hint) = did_you_mean(found, expected.iter().copied()) {
+                message += &format!(" (did you mean `{hint}`?)");
+            }
+        }
+        AssetError::invalid(
+            path,
+            format!("{}:{}", e.span.start.line, e.span.start.col),
+            message,
+        )
+    })?;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let scene_path = base.join(&demo.scene);
+    if !scene_path.is_file() {
+        return Err(AssetError::invalid(
+            path,
+            super::scene_file::place_of(&source, "scene", &demo.scene),
+            format!("scene file {} does not exist", scene_path.display()),
+        ));
+    }
+    let mut world = super::scene_file::load(&scene_path)?;
+    let names: Vec<(String, Entity)> = world
+        .query::<(Entity, &Name)>()
+        .iter(&world)
+        .map(|(e, n)| (n.0.clone(), e))
+        .collect();
+    let find = |name: &str| -> Result<Entity, AssetError> {
+        names
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, e)| *e)
+            .ok_or_else(|| {
+                let hint = did_you_mean(name, names.iter().map(|(n, _)| n.as_str()))
+                    .map_or(String::new(), |h| format!(" (did you mean \"{h}\"?)"));
+                AssetError::invalid(
+                    path,
+                    super::scene_file::place_of(&source, "entity", name),
+                    format!("the scene has no entity named \"{name}\"{hint}"),
+                )
+            })
+    };
+    let mut tracks = Vec::new();
+    for track in &demo.tracks {
+        let entity = find(&track.entity)?;
+        check_property(&world, entity, track.property).map_err(|needs| {
+            AssetError::invalid(
+                path,
+                super::scene_file::place_of(&source, "entity", &track.entity),
+                format!(
+                    "a {:?} track needs {needs}, which \"{}\" does not have",
+                    track.property, track.entity
+                ),
+            )
+        })?;
+        tracks.push(Track {
+            entity,
+            property: track.property,
+            keys: track.keys.0.clone(),
+        });
+    }
+    let palette = match &demo.palette {
+        Some(p) => {
+            let entities = p
+                .entities
+                .iter()
+                .map(|n| find(n))
+                .collect::<Result<Vec<_>, _>>()?;
+            for (name, &e) in p.entities.iter().zip(&entities) {
+                if !world.entity(e).contains::<Material>() {
+                    return Err(AssetError::invalid(
+                        path,
+                        super::scene_file::place_of(&source, "entities", name),
+                        format!("palette entity \"{name}\" has no material"),
+                    ));
+                }
+            }
+            Some((p.scheme, p.base_hue.0.clone(), entities))
+        }
+        None => None,
+    };
+    let timeline = Timeline {
+        duration: demo.duration.0,
+        fps: demo.fps.clamp(1, 240),
+        camera: demo.camera.map(|keys| {
+            keys.0
+                .iter()
+                .map(|(t, k)| {
+                    (
+                        *t,
+                        DVec3::new(k.position.0.0, k.position.1.0, k.position.2.0),
+                        DVec3::new(k.look_at.0.0, k.look_at.1.0, k.look_at.2.0),
+                    )
+                })
+                .collect()
+        }),
+        tracks,
+        shading: demo.shading.map(|keys| {
+            keys.0
+                .iter()
+                .map(|(t, s)| (*t, ShadingMode::from(*s)))
+                .collect()
+        }),
+        palette,
+    };
+    timeline.apply(&mut world, 0.0);
+    Ok((world, timeline))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sampling_interpolates_and_holds_the_ends() {
+        let keys = [(0.0, 1.0), (2.0, 3.0)];
+        let lerp = |a: f64, b: f64, u: f64| a + (b - a) * u;
+        assert_eq!(sample(&keys, -1.0, lerp), 1.0);
+        assert_eq!(sample(&keys, 1.0, lerp), 2.0);
+        assert_eq!(sample(&keys, 5.0, lerp), 3.0);
+    }
+
+    #[test]
+    fn catmull_rom_passes_through_its_keys() {
+        let keys = [
+            (0.0, DVec3::ZERO),
+            (1.0, DVec3::X),
+            (2.0, DVec3::new(1.0, 1.0, 0.0)),
+            (3.0, DVec3::Y),
+        ];
+        for (t, p) in keys {
+            assert!((catmull_rom(&keys, t) - p).length() < 1e-12);
+        }
+        let mid = catmull_rom(&keys, 1.5);
+        assert!(
+            mid.x > 1.0,
+            "the curve should bulge outward, smoothly: {mid}"
+        );
+    }
+}

@@ -1,0 +1,151 @@
+//! `game demo DEMO`: play a demo timeline in the window, or render its frames headless to PNG
+//! files (and an animated GIF) with a progress bar.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use engine::assets::timeline;
+use engine::render::Renderer;
+use glam::UVec2;
+
+/// A frame range `A..B` (B excluded) of a demo.
+pub fn parse_frames(s: &str) -> Result<std::ops::Range<u32>, String> {
+    let (a, b) = s
+        .split_once("..")
+        .ok_or_else(|| format!("frames {s:?} must look like A..B, e.g. 0..30"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|e| format!("frames {s:?}: {v:?}: {e}"))
+    };
+    let (a, b) = (parse(a)?, parse(b)?);
+    if a >= b {
+        return Err(format!("frames {s:?}: the range is empty"));
+    }
+    Ok(a..b)
+}
+
+/// Renders frames `frames` (all when `None`) of `demo` to `out/frame_NNNNN.png`, and to `gif`.
+pub fn render_headless(
+    demo: &Path,
+    out: Option<&Path>,
+    frames: Option<std::ops::Range<u32>>,
+    gif: Option<&Path>,
+    size: UVec2,
+) -> Result<()> {
+    let (mut world, timeline) = timeline::load(demo)?;
+    let count = timeline.frame_count();
+    let frames = frames.unwrap_or(0..count);
+    if frames.end > count {
+        bail!(
+            "{}: frames {}..{} asked for, but the demo has {count} ({} s at {} fps)",
+            demo.display(),
+            frames.start,
+            frames.end,
+            timeline.duration,
+            timeline.fps
+        );
+    }
+    if let Some(out) = out {
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    }
+    let mut renderer = Renderer::new_headless()?;
+    let bar = indicatif::ProgressBar::new(frames.len() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:40}] {pos}/{len} frames, {per_sec}, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_message(demo.display().to_string());
+    let mut gif_frames = Vec::new();
+    let started = std::time::Instant::now();
+    for frame in frames.clone() {
+        timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
+        let image = renderer.render(&mut world, size)?;
+        if let Some(out) = out {
+            let path = out.join(format!("frame_{frame:05}.png"));
+            image
+                .save(&path)
+                .with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        if gif.is_some() {
+            gif_frames.push(image);
+        }
+        bar.inc(1);
+    }
+    bar.finish();
+    let seconds = started.elapsed().as_secs_f64();
+    tracing::info!(
+        frames = frames.len(),
+        fps = frames.len() as f64 / seconds,
+        adapter = %renderer.gpu.describe(),
+        "rendered {} at {}x{}",
+        demo.display(),
+        size.x,
+        size.y
+    );
+    if let Some(gif) = gif {
+        let file = std::fs::File::create(gif)
+            .with_context(|| format!("cannot write {}", gif.display()))?;
+        let mut encoder =
+            image::codecs::gif::GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+        encoder
+            .set_repeat(image::codecs::gif::Repeat::Infinite)
+            .context("writing the GIF")?;
+        let delay = image::Delay::from_numer_denom_ms(1000, timeline.fps);
+        for image in gif_frames {
+            encoder
+                .encode_frame(image::Frame::from_parts(image, 0, 0, delay))
+                .with_context(|| format!("writing {}", gif.display()))?;
+        }
+    }
+    Ok(())
+}
+
+#[derive(clap::Args)]
+pub struct DemoArgs {
+    /// A demo file (.ron), e.g. assets/demos/light_kinds.ron.
+    pub demo: PathBuf,
+    /// Render the frames to files instead of playing them in a window.
+    #[arg(long)]
+    pub headless: bool,
+    /// Where headless frames go (frame_NNNNN.png).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Only frames A..B (B excluded), so that a long demo can be split across machines.
+    #[arg(long, value_parser = parse_frames)]
+    pub frames: Option<std::ops::Range<u32>>,
+    /// Also write the frames as an animated GIF.
+    #[arg(long)]
+    pub gif: Option<PathBuf>,
+    /// Frame size as WIDTHxHEIGHT.
+    #[arg(long, default_value = "1280x720", value_parser = crate::parse_size)]
+    pub size: UVec2,
+    /// Play an input script in the window (see `game view --script`).
+    #[arg(long)]
+    pub script: Option<PathBuf>,
+}
+
+pub fn run(args: DemoArgs) -> Result<()> {
+    if args.headless || args.out.is_some() || args.gif.is_some() {
+        if args.out.is_none() && args.gif.is_none() {
+            bail!("--headless needs --out DIR (and/or --gif FILE)");
+        }
+        return render_headless(
+            &args.demo,
+            args.out.as_deref(),
+            args.frames,
+            args.gif.as_deref(),
+            args.size,
+        );
+    }
+    crate::viewer::run(crate::viewer::ViewerOptions {
+        scene: None,
+        demo: Some(args.demo),
+        vsync: true,
+        script: args.script,
+        size: args.size,
+    })
+}

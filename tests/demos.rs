@@ -1,0 +1,201 @@
+//! The demos: each plays headless to the same pictures as its goldens at a few frames; the
+//! command line renders ranges, GIFs and identical files twice; bad timelines are errors at
+//! their line and column.
+
+mod support;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use engine::assets::timeline;
+use glam::UVec2;
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
+        .join("demos")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const DEMOS: [&str; 8] = [
+    "light_kinds",
+    "attenuation",
+    "spot_cone",
+    "warn_flaps",
+    "shininess",
+    "tessellation",
+    "transparency",
+    "harmony",
+];
+
+#[test]
+fn every_demo_matches_its_goldens_at_three_moments() {
+    for name in DEMOS {
+        let (mut world, timeline) = timeline::load(&repo(&format!("assets/demos/{name}.ron")))
+            .unwrap_or_else(|e| panic!("{e}"));
+        for (k, fraction) in [0.1, 0.5, 0.9].into_iter().enumerate() {
+            timeline.apply(&mut world, timeline.duration * fraction);
+            let image = support::renderer()
+                .render(&mut world, UVec2::new(160, 90))
+                .unwrap();
+            support::assert_golden(&format!("demo_{name}_{k}"), &image, support::LIT);
+        }
+    }
+}
+
+#[test]
+fn a_demo_changes_over_time() {
+    for name in DEMOS {
+        let (mut world, timeline) =
+            timeline::load(&repo(&format!("assets/demos/{name}.ron"))).unwrap();
+        timeline.apply(&mut world, 0.1 * timeline.duration);
+        let early = support::renderer()
+            .render(&mut world, UVec2::new(96, 54))
+            .unwrap();
+        timeline.apply(&mut world, 0.9 * timeline.duration);
+        let late = support::renderer()
+            .render(&mut world, UVec2::new(96, 54))
+            .unwrap();
+        let changed = early
+            .pixels()
+            .zip(late.pixels())
+            .filter(|(a, b)| a.0 != b.0)
+            .count();
+        assert!(
+            changed > 200,
+            "{name}: nothing moves ({changed} pixels changed)"
+        );
+    }
+}
+
+fn game(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_game"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .unwrap()
+}
+
+#[test]
+fn headless_frames_are_the_same_files_twice_and_ranges_split_the_work() {
+    let demo = repo("assets/demos/spot_cone.ron");
+    let (a, b) = (scratch("twice_a"), scratch("twice_b"));
+    for dir in [&a, &b] {
+        let out = game(&[
+            "demo",
+            demo.to_str().unwrap(),
+            "--headless",
+            "--out",
+            dir.to_str().unwrap(),
+            "--frames",
+            "10..14",
+            "--size",
+            "64x36",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    for frame in 10..14 {
+        let name = format!("frame_{frame:05}.png");
+        let (x, y) = (
+            std::fs::read(a.join(&name)).unwrap(),
+            std::fs::read(b.join(&name)).unwrap(),
+        );
+        assert!(x == y, "{name} differs between two runs");
+    }
+    assert!(
+        !a.join("frame_00009.png").exists() && !a.join("frame_00014.png").exists(),
+        "frames outside the range were written"
+    );
+    let gif = scratch("gif").join("demo.gif");
+    let out = game(&[
+        "demo",
+        demo.to_str().unwrap(),
+        "--gif",
+        gif.to_str().unwrap(),
+        "--frames",
+        "0..5",
+        "--size",
+        "48x27",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let decoder = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
+        std::fs::File::open(&gif).unwrap(),
+    ))
+    .unwrap();
+    let frames = image::AnimationDecoder::into_frames(decoder)
+        .collect_frames()
+        .unwrap();
+    assert_eq!(frames.len(), 5);
+    let past_the_end = game(&[
+        "demo",
+        demo.to_str().unwrap(),
+        "--headless",
+        "--out",
+        a.to_str().unwrap(),
+        "--frames",
+        "170..190",
+    ]);
+    let stderr = String::from_utf8_lossy(&past_the_end.stderr);
+    assert!(
+        !past_the_end.status.success() && stderr.contains("the demo has 180"),
+        "{stderr}"
+    );
+}
+
+/// Writes a demo beside a copy of the stage scene and returns the load error.
+fn demo_error(name: &str, body: &str) -> String {
+    let dir = scratch(name);
+    std::fs::copy(
+        repo("assets/demos/stage.scene.ron"),
+        dir.join("stage.scene.ron"),
+    )
+    .unwrap();
+    let path = dir.join(format!("{name}.ron"));
+    std::fs::write(&path, body).unwrap();
+    match timeline::load(&path) {
+        Ok(_) => panic!("{name}: loaded"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_timelines_are_errors_at_their_line_and_column() {
+    let out_of_order = "(\n  scene: \"stage.scene.ron\",\n  duration: 4,\n  tracks: [\n    (entity: \"point\", property: Intensity, keys: [(0, 1), (2, 0), (1, 3)]),\n  ],\n)";
+    let e = demo_error("out_of_order", out_of_order);
+    assert!(
+        e.contains("out_of_order.ron:5:") && e.contains("keyframes out of order"),
+        "{e}"
+    );
+    let unknown = "(\n  scene: \"stage.scene.ron\",\n  duration: 4,\n  tracks: [\n    (entity: \"pont\", property: Intensity, keys: [(0, 1)]),\n  ],\n)";
+    let e = demo_error("unknown_entity", unknown);
+    assert!(
+        e.contains("unknown_entity.ron:5:") && e.contains("did you mean \"point\""),
+        "{e}"
+    );
+    let lacking = "(\n  scene: \"stage.scene.ron\",\n  duration: 4,\n  tracks: [\n    (entity: \"point\", property: Exponent, keys: [(0, 1)]),\n  ],\n)";
+    let e = demo_error("lacking", lacking);
+    assert!(
+        e.contains("lacking.ron:5:") && e.contains("needs a spot light"),
+        "{e}"
+    );
+    let typo = "(\n  scene: \"stage.scene.ron\",\n  duraton: 4,\n)";
+    let e = demo_error("typo", typo);
+    assert!(
+        e.contains("typo.ron:3:") && e.contains("did you mean `duration`"),
+        "{e}"
+    );
+}
