@@ -32,6 +32,7 @@ pub fn render_headless(
     frames: Option<std::ops::Range<u32>>,
     gif: Option<&Path>,
     size: UVec2,
+    mode: Option<engine::lighting::ShadingMode>,
 ) -> Result<()> {
     let (mut world, timeline) = timeline::load(demo)?;
     let count = timeline.frame_count();
@@ -63,6 +64,14 @@ pub fn render_headless(
     let started = std::time::Instant::now();
     for frame in frames.clone() {
         timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
+        if let Some(mode) = mode {
+            for mut camera in world
+                .query::<&mut engine::scene::Camera>()
+                .iter_mut(&mut world)
+            {
+                camera.shading = mode;
+            }
+        }
         let image = renderer.render(&mut world, size)?;
         if let Some(out) = out {
             let path = out.join(format!("frame_{frame:05}.png"));
@@ -123,6 +132,9 @@ pub struct DemoArgs {
     /// Frame size as WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = crate::parse_size)]
     pub size: UVec2,
+    /// Shading path for cameras (objects with their own keep it), overriding the demo's.
+    #[arg(long, value_parser = crate::parse_mode)]
+    pub mode: Option<engine::lighting::ShadingMode>,
     /// Play an input script in the window (see `game view --script`).
     #[arg(long)]
     pub script: Option<PathBuf>,
@@ -139,6 +151,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             args.frames,
             args.gif.as_deref(),
             args.size,
+            args.mode,
         );
     }
     crate::viewer::run(crate::viewer::ViewerOptions {

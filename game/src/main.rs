@@ -96,7 +96,7 @@ struct RenderArgs {
     compare: bool,
 }
 
-fn parse_mode(s: &str) -> Result<ShadingMode, String> {
+pub(crate) fn parse_mode(s: &str) -> Result<ShadingMode, String> {
     s.parse()
 }
 
