@@ -120,7 +120,7 @@ fn unwritable_output_path_is_an_error() {
 fn unknown_scene_is_an_error_listing_the_built_in_ones() {
     assert_clear_error(
         &game(&["render", "no-such-scene"], &[]),
-        "the built-in scenes are default",
+        "or a built-in scene (default, highlight",
     );
 }
 

@@ -102,17 +102,17 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
         for tri in mesh.indices.chunks_exact(3) {
             let [a, b, c] =
                 [0, 1, 2].map(|k| m.transform_point3(mesh.positions[tri[k] as usize].as_dvec3()));
-            if let Some((t, u, v)) = intersect(origin, dir, a, b, c) {
-                if best.is_none_or(|(bt, ..)| t < bt) {
-                    let [na, nb, nc] = [0, 1, 2].map(|k| mesh.normals[tri[k] as usize].as_dvec3());
-                    let local_normal = na * (1.0 - u - v) + nb * u + nc * v;
-                    best = Some((
-                        t,
-                        entity,
-                        origin + dir * t,
-                        global.normal_matrix * local_normal,
-                    ));
-                }
+            if let Some((t, u, v)) = intersect(origin, dir, a, b, c)
+                && best.is_none_or(|(bt, ..)| t < bt)
+            {
+                let [na, nb, nc] = [0, 1, 2].map(|k| mesh.normals[tri[k] as usize].as_dvec3());
+                let local_normal = na * (1.0 - u - v) + nb * u + nc * v;
+                best = Some((
+                    t,
+                    entity,
+                    origin + dir * t,
+                    global.normal_matrix * local_normal,
+                ));
             }
         }
     }

@@ -74,12 +74,14 @@ fn percent_decode(uri: &str) -> String {
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
     while i < bytes.len() {
-        if bytes[i] == b'%' && i + 2 < bytes.len() + 0 && i + 2 <= bytes.len() - 1 {
-            if let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16) {
-                out.push(v);
-                i += 3;
-                continue;
-            }
+        if bytes[i] == b'%'
+            && i + 2 < bytes.len()
+            && i + 2 < bytes.len()
+            && let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16)
+        {
+            out.push(v);
+            i += 3;
+            continue;
         }
         out.push(bytes[i]);
         i += 1;
@@ -210,11 +212,7 @@ impl Source {
         let stride = view.stride().unwrap_or(element);
         let end = accessor
             .offset()
-            .checked_add(
-                stride
-                    .checked_mul(accessor.count() - 1)
-                    .unwrap_or(usize::MAX),
-            )
+            .checked_add(stride.saturating_mul(accessor.count() - 1))
             .and_then(|v| v.checked_add(element));
         if end.is_none_or(|end| end > view.length()) {
             return Err(invalid(
@@ -757,10 +755,9 @@ impl Importer<'_> {
                 "{name}: emission is not part of the Phong model and was dropped"
             ));
         }
-        let texture = match pbr.base_color_texture() {
-            Some(info) => Some(self.texture(world, &info.texture(), &name)),
-            None => None,
-        };
+        let texture = pbr
+            .base_color_texture()
+            .map(|info| self.texture(world, &info.texture(), &name));
         let (opacity, alpha_cutoff) = match material.alpha_mode() {
             gltf::material::AlphaMode::Opaque => (1.0, None),
             gltf::material::AlphaMode::Blend => (alpha.clamp(0.0, 1.0), None),

@@ -513,18 +513,16 @@ pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
             if let ron::Error::NoSuchStructField {
                 expected, found, ..
             } = &e.code
+                && let Some(hint) = did_you_mean(found, expected.iter().copied())
             {
-                if let Some(hint) = did_you_mean(found, expected.iter().copied()) {
-                    message += &format!(" (did you mean `{hint}`?)");
-                }
+                message += &format!(" (did you mean `{hint}`?)");
             }
             if let ron::Error::NoSuchEnumVariant {
                 expected, found, ..
             } = &e.code
+                && let Some(hint) = did_you_mean(found, expected.iter().copied())
             {
-                if let Some(hint) = did_you_mean(found, expected.iter().copied()) {
-                    message += &format!(" (did you mean `{hint}`?)");
-                }
+                message += &format!(" (did you mean `{hint}`?)");
             }
             AssetError::invalid(file, place, message)
         })
@@ -696,14 +694,14 @@ impl Builder<'_> {
                     None => Material::default(),
                 };
                 entity.insert((handle, material));
-            } else if let Some(m) = &def.material {
-                if def.model.is_none() {
-                    return Err(self.error(
-                        "material",
-                        m,
-                        format!("entity \"{}\" has a material but no mesh", def.name),
-                    ));
-                }
+            } else if let Some(m) = &def.material
+                && def.model.is_none()
+            {
+                return Err(self.error(
+                    "material",
+                    m,
+                    format!("entity \"{}\" has a material but no mesh", def.name),
+                ));
             }
             if let Some(shading) = def.shading {
                 entity.insert(ShadingOverride(shading.into()));

@@ -217,10 +217,10 @@ impl Timeline {
             let (position, target) = (catmull_rom(&positions, t), catmull_rom(&targets, t));
             let camera =
                 crate::systems::render_camera(world.query::<(Entity, &Camera)>().iter(world));
-            if let Some(camera) = camera {
-                if let Some(mut transform) = world.get_mut::<Transform>(camera) {
-                    *transform = Transform::from_translation(position).looking_at(target, DVec3::Y);
-                }
+            if let Some(camera) = camera
+                && let Some(mut transform) = world.get_mut::<Transform>(camera)
+            {
+                *transform = Transform::from_translation(position).looking_at(target, DVec3::Y);
             }
         }
         if let Some((scheme, hues, entities)) = &self.palette {
@@ -371,10 +371,9 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
         | ron::Error::NoSuchEnumVariant {
             expected, found, ..
         } = &e.code
+            && let Some(hint) = did_you_mean(found, expected.iter().copied())
         {
-            if let Some(hint) = did_you_mean(found, expected.iter().copied()) {
-                message += &format!(" (did you mean `{hint}`?)");
-            }
+            message += &format!(" (did you mean `{hint}`?)");
         }
         AssetError::invalid(
             path,

@@ -7,8 +7,8 @@ use glam::{DMat4, DVec3, DVec4, UVec2};
 use super::{NO_OBJECT, ReferenceImage, ShadingContext};
 use crate::EngineError;
 use crate::render::run_pipeline;
-use crate::scene::{AmbientLight, Camera, CameraView, ClearColour, Material, RenderTargetSize};
-use crate::systems::{GatheredLights, render_camera};
+use crate::scene::{Camera, CameraView, ClearColour, Material, RenderTargetSize};
+use crate::systems::render_camera;
 
 /// A surface with a closed-form ray intersection.
 #[derive(Clone, Copy, Debug)]
@@ -57,17 +57,7 @@ pub fn render_analytic(
     let view = *world
         .get::<CameraView>(camera_entity)
         .expect("Camera requires CameraView");
-    let forward = view
-        .view_from_world
-        .inverse()
-        .transform_vector3(DVec3::NEG_Z)
-        .normalize_or_zero();
-    let context = ShadingContext {
-        eye: view.origin,
-        orthographic_forward: camera.projection.is_orthographic().then_some(forward),
-        ambient: world.resource::<AmbientLight>().0.as_dvec3(),
-        lights: world.resource::<GatheredLights>().lights.clone(),
-    };
+    let context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     let world_from_clip: DMat4 = view.clip_from_world.inverse();
     let unproject = |x: f64, y: f64, depth: f64| {

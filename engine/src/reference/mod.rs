@@ -92,6 +92,22 @@ pub(crate) struct ShadingContext {
 }
 
 impl ShadingContext {
+    /// The context of `camera` (after the pipeline schedule ran): its position and viewing
+    /// direction, the ambient light and the gathered lights.
+    pub(crate) fn for_camera(world: &World, camera: &Camera, view: &CameraView) -> Self {
+        let forward = view
+            .view_from_world
+            .inverse()
+            .transform_vector3(DVec3::NEG_Z)
+            .normalize_or_zero();
+        Self {
+            eye: view.origin,
+            orthographic_forward: camera.projection.is_orthographic().then_some(forward),
+            ambient: world.resource::<AmbientLight>().0.as_dvec3(),
+            lights: world.resource::<GatheredLights>().lights.clone(),
+        }
+    }
+
     pub fn to_viewer(&self, p: DVec3) -> DVec3 {
         match self.orthographic_forward {
             Some(forward) => -forward,
@@ -165,17 +181,7 @@ pub fn render_reference_on(
         .expect("Camera requires it")
         .0
         .clone();
-    let forward = view
-        .view_from_world
-        .inverse()
-        .transform_vector3(DVec3::NEG_Z)
-        .normalize_or_zero();
-    let context = ShadingContext {
-        eye: view.origin,
-        orthographic_forward: camera.projection.is_orthographic().then_some(forward),
-        ambient: world.resource::<AmbientLight>().0.as_dvec3(),
-        lights: world.resource::<GatheredLights>().lights.clone(),
-    };
+    let context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
 
     let mut objects = world.query::<(

@@ -5,6 +5,16 @@
 
 use crate::EngineError;
 
+/// Hardware first, then software; among equals, the order wgpu found them in.
+fn sort_hardware_first(adapters: &mut [wgpu::Adapter]) {
+    adapters.sort_by_key(|a| match a.get_info().device_type {
+        wgpu::DeviceType::DiscreteGpu => 0,
+        wgpu::DeviceType::IntegratedGpu => 1,
+        wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other => 2,
+        wgpu::DeviceType::Cpu => 3,
+    });
+}
+
 /// An open device and what it runs on.
 pub struct GpuContext {
     pub instance: wgpu::Instance,
@@ -21,13 +31,7 @@ impl GpuContext {
         let backends = descriptor.backends;
         let instance = wgpu::Instance::new(descriptor);
         let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
-        // Hardware first, then software; among equals, the order wgpu found them in.
-        adapters.sort_by_key(|a| match a.get_info().device_type {
-            wgpu::DeviceType::DiscreteGpu => 0,
-            wgpu::DeviceType::IntegratedGpu => 1,
-            wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other => 2,
-            wgpu::DeviceType::Cpu => 3,
-        });
+        sort_hardware_first(&mut adapters);
         let adapter = adapters
             .into_iter()
             .next()
@@ -45,12 +49,7 @@ impl GpuContext {
         let backends = wgpu::Backends::from_env().unwrap_or_default();
         let mut adapters = pollster::block_on(instance.enumerate_adapters(backends));
         adapters.retain(|a| a.is_surface_supported(surface));
-        adapters.sort_by_key(|a| match a.get_info().device_type {
-            wgpu::DeviceType::DiscreteGpu => 0,
-            wgpu::DeviceType::IntegratedGpu => 1,
-            wgpu::DeviceType::VirtualGpu | wgpu::DeviceType::Other => 2,
-            wgpu::DeviceType::Cpu => 3,
-        });
+        sort_hardware_first(&mut adapters);
         let adapter = adapters
             .into_iter()
             .next()

@@ -140,9 +140,9 @@ impl ObjectRaw {
             ks_shininess: material.ks.extend(material.shininess).to_array(),
             flags: [
                 lights.map_or(ALL_LIGHTS, |l| l.len().min(MAX_LIGHTS_PER_OBJECT) as u32),
-                (material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN
-                    | material.two_sided as u32 * MATERIAL_TWO_SIDED
-                    | material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK,
+                ((material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN)
+                    | (material.two_sided as u32 * MATERIAL_TWO_SIDED)
+                    | (material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK),
                 material.alpha_cutoff.unwrap_or(0.0).to_bits(),
                 0,
             ],

@@ -32,10 +32,10 @@ impl GpuMeshes {
         }
         for index in 0..store.len() as u32 {
             let handle = MeshHandle(index);
-            if !self.meshes.contains_key(&handle) {
+            self.meshes.entry(handle).or_insert_with(|| {
                 let mesh = store.get(handle).expect("index within the store");
-                self.meshes.insert(handle, upload(device, mesh));
-            }
+                upload(device, mesh)
+            });
         }
     }
 

@@ -70,12 +70,12 @@ impl Projection {
                 if !(near > 0.0 && near.is_finite()) {
                     return Err(format!("camera near = {near} must be finite and > 0"));
                 }
-                if let Some(far) = far {
-                    if !(far > near && far.is_finite()) {
-                        return Err(format!(
-                            "camera far = {far} must be finite and > near = {near}"
-                        ));
-                    }
+                if let Some(far) = far
+                    && !(far > near && far.is_finite())
+                {
+                    return Err(format!(
+                        "camera far = {far} must be finite and > near = {near}"
+                    ));
                 }
             }
             Projection::Orthographic { height, near, far } => {

@@ -132,10 +132,10 @@ impl Flaps {
                     return Err(format!("flap bound on {name} = {bound} must be finite"));
                 }
             }
-            if let (Some(lo), Some(hi)) = (self.min[axis], self.max[axis]) {
-                if lo >= hi {
-                    return Err(format!("flaps on {name}: min {lo} must be below max {hi}"));
-                }
+            if let (Some(lo), Some(hi)) = (self.min[axis], self.max[axis])
+                && lo >= hi
+            {
+                return Err(format!("flaps on {name}: min {lo} must be below max {hi}"));
             }
         }
         Ok(())

@@ -93,7 +93,7 @@ impl Mesh {
                 uvs.len()
             ));
         }
-        if indices.len() % 3 != 0 {
+        if !indices.len().is_multiple_of(3) {
             return Err(format!(
                 "mesh index count {} is not a multiple of 3",
                 indices.len()

@@ -87,7 +87,7 @@ impl Texture {
         let cell = (texels / squares.max(1)).max(1);
         let data = (0..texels * texels)
             .map(|i| {
-                if ((i % texels) / cell + (i / texels) / cell) % 2 == 0 {
+                if ((i % texels) / cell + (i / texels) / cell).is_multiple_of(2) {
                     a
                 } else {
                     b

@@ -218,7 +218,6 @@ fn reach(light: &lighting::f64::Light) -> f64 {
 }
 
 /// Collects every valid light; an invalid one is skipped with a warning naming it (once).
-#[expect(clippy::too_many_arguments, reason = "one query per kind of light")]
 pub fn gather_lights(
     cameras: Query<(Entity, &Camera, &CameraView)>,
     points: Query<(Entity, &PointLight, &GlobalTransform), Without<LightDisabled>>,

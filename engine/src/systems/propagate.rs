@@ -92,10 +92,10 @@ pub fn propagate_transforms(
                 GlobalTransform::from_affine(parent.affine * transform.to_affine())
             };
             *global = new;
-            if depth < MAX_DEPTH {
-                if let Some(children) = children {
-                    stack.extend(children.iter().map(|c| (c, new, depth + 1)));
-                }
+            if depth < MAX_DEPTH
+                && let Some(children) = children
+            {
+                stack.extend(children.iter().map(|c| (c, new, depth + 1)));
             }
         }
     }

@@ -351,12 +351,12 @@ impl State {
     /// Puts the fly camera where the scene's camera is (a demo's camera path moved it).
     fn follow_camera(&mut self, world: &mut World) {
         let mut cameras = world.query::<(Entity, &Camera)>();
-        if let Some(camera) = engine::systems::render_camera(cameras.iter(world)) {
-            if let Some(t) = world.get::<Transform>(camera) {
-                let speed = self.camera.speed;
-                self.camera = FlyCamera::from_transform(t.translation, t.rotation, 1.0);
-                self.camera.speed = speed;
-            }
+        if let Some(camera) = engine::systems::render_camera(cameras.iter(world))
+            && let Some(t) = world.get::<Transform>(camera)
+        {
+            let speed = self.camera.speed;
+            self.camera = FlyCamera::from_transform(t.translation, t.rotation, 1.0);
+            self.camera.speed = speed;
         }
     }
 
@@ -783,11 +783,11 @@ fn apply_solo(world: &mut World, solo: Option<usize>) {
 
 impl ApplicationHandler for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
-        if self.state.is_none() {
-            if let Err(e) = self.start(event_loop) {
-                self.error = Some(e);
-                event_loop.exit();
-            }
+        if self.state.is_none()
+            && let Err(e) = self.start(event_loop)
+        {
+            self.error = Some(e);
+            event_loop.exit();
         }
     }
 
@@ -804,16 +804,16 @@ impl ApplicationHandler for App {
                 state.resize(size.width, size.height);
             }
             WindowEvent::KeyboardInput { event, .. } if self.script.is_none() => {
-                if let PhysicalKey::Code(code) = event.physical_key {
-                    if !event.repeat {
-                        state.key(
-                            &mut self.world,
-                            code,
-                            event.state == ElementState::Pressed,
-                            &mut reload,
-                            &mut quit,
-                        );
-                    }
+                if let PhysicalKey::Code(code) = event.physical_key
+                    && !event.repeat
+                {
+                    state.key(
+                        &mut self.world,
+                        code,
+                        event.state == ElementState::Pressed,
+                        &mut reload,
+                        &mut quit,
+                    );
                 }
             }
             WindowEvent::CursorMoved { position, .. } => {
@@ -832,10 +832,10 @@ impl ApplicationHandler for App {
             } if self.script.is_none() => match button_state {
                 ElementState::Pressed => state.press = Some((state.cursor, 0.0)),
                 ElementState::Released => {
-                    if let Some((at, moved)) = state.press.take() {
-                        if moved < 4.0 {
-                            state.click(&mut self.world, at.0 as u32, at.1 as u32);
-                        }
+                    if let Some((at, moved)) = state.press.take()
+                        && moved < 4.0
+                    {
+                        state.click(&mut self.world, at.0 as u32, at.1 as u32);
                     }
                 }
             },
@@ -942,7 +942,7 @@ impl App {
             }
         }
         // Hot reload: poll the files twice a second.
-        if state.frame % 30 == 0 && state.watched.iter().any(|(f, t)| modified(f) != *t) {
+        if state.frame.is_multiple_of(30) && state.watched.iter().any(|(f, t)| modified(f) != *t) {
             *reload = true;
         }
         state.frame(&mut self.world, dt)?;
