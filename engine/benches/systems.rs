@@ -1,0 +1,97 @@
+//! The CPU stages per frame: transform propagation, world bounds, projection and culling, and
+//! light gathering with 64 lights, for 1 000, 10 000 and 100 000 entities in a two-level
+//! hierarchy (a parent per 10 children), all moving or all static.
+//!
+//! `cargo bench -p engine --bench systems` measures; `-- --test` runs each case once (CI's
+//! smoke mode).
+
+use bevy_ecs::prelude::*;
+use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use engine::render::run_pipeline;
+use engine::scene::{
+    Camera, Material, Mesh, MeshStore, PointLight, RenderTargetSize, Transform, new_world,
+};
+use glam::{DVec3, UVec2};
+
+fn world_of(entities: usize) -> World {
+    let mut world = new_world();
+    world.insert_resource(RenderTargetSize(UVec2::new(1280, 720)));
+    let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(0.5));
+    let side = (entities as f64).sqrt().ceil();
+    let mut parent = None;
+    for i in 0..entities {
+        let (x, z) = (
+            (i as f64 % side) - side / 2.0,
+            (i as f64 / side).floor() - side / 2.0,
+        );
+        if i % 10 == 0 {
+            parent = Some(
+                world
+                    .spawn((cube, Material::default(), Transform::from_xyz(x, 0.0, z)))
+                    .id(),
+            );
+        } else {
+            let p = parent.expect("the first entity is a parent");
+            world.spawn((
+                cube,
+                Material::default(),
+                Transform::from_xyz(0.1 * (i % 10) as f64, 0.5, 0.0),
+                ChildOf(p),
+            ));
+        }
+    }
+    for k in 0..64 {
+        let a = k as f64 / 64.0 * std::f64::consts::TAU;
+        world.spawn((
+            PointLight {
+                range: Some(10.0),
+                ..Default::default()
+            },
+            Transform::from_xyz(a.cos() * side / 2.0, 2.0, a.sin() * side / 2.0),
+        ));
+    }
+    world.spawn((
+        Camera::default(),
+        Transform::from_xyz(0.0, side * 0.8, side * 1.2).looking_at(DVec3::ZERO, DVec3::Y),
+    ));
+    run_pipeline(&mut world);
+    world
+}
+
+fn systems(c: &mut Criterion) {
+    let mut group = c.benchmark_group("pipeline systems per frame");
+    group.sample_size(20);
+    for entities in [1_000, 10_000, 100_000] {
+        group.throughput(Throughput::Elements(entities as u64));
+        let mut world = world_of(entities);
+        group.bench_with_input(BenchmarkId::new("static", entities), &entities, |b, _| {
+            b.iter(|| run_pipeline(&mut world));
+        });
+        let roots: Vec<Entity> = world
+            .query_filtered::<Entity, (
+                With<Transform>,
+                Without<ChildOf>,
+                Without<Camera>,
+                Without<PointLight>,
+            )>()
+            .iter(&world)
+            .collect();
+        let mut t = 0.0;
+        group.bench_with_input(BenchmarkId::new("moving", entities), &entities, |b, _| {
+            b.iter(|| {
+                t += 0.1;
+                // Every parent bobs up and down (staying in view), so every entity's world
+                // matrix changes each frame.
+                for &e in &roots {
+                    world.get_mut::<Transform>(e).expect("a root").translation.y =
+                        0.25 * f64::sin(t);
+                }
+                run_pipeline(&mut world);
+            });
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, systems);
+criterion_main!(benches);
