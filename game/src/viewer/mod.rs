@@ -712,11 +712,18 @@ impl State {
             ));
         }
         lines.push((format!("I = {}", v3(i.total)), overlay::WHITE));
-        let top = self
-            .canvas
-            .height
-            .saturating_sub(lines.len() as u32 * overlay::LINE_HEIGHT + 20);
-        self.canvas.text_block(8, top.min(200), &lines);
+        // Keep the panel clear of the inspected point: above it if there is room below the
+        // stats, else below it, else at the bottom.
+        let panel = lines.len() as u32 * overlay::LINE_HEIGHT + 8;
+        let height = self.canvas.height;
+        let top = if y >= 130 + panel + 24 {
+            y - panel - 24
+        } else if y + 24 + panel <= height {
+            y + 24
+        } else {
+            height.saturating_sub(panel)
+        };
+        self.canvas.text_block(8, top, &lines);
         // N, V, and per light L and R, as short lines from the point.
         let Some(project) = projector(world, self.size()) else {
             return;
