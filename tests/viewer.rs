@@ -217,3 +217,55 @@ fn without_a_display_the_viewer_points_to_game_render() {
         "{stderr}"
     );
 }
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_demo_plays_in_the_window_and_space_pauses_it() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let script = format!(
+        "0 screenshot {}\n40 screenshot {}\n41 key Space press\n42 screenshot {}\n60 screenshot {}\n61 quit\n",
+        p("demo_a.png"),
+        p("demo_b.png"),
+        p("demo_paused_1.png"),
+        p("demo_paused_2.png")
+    );
+    let script_path = d.join("demo_script.txt");
+    std::fs::write(&script_path, &script).unwrap();
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demos/spot_cone.ron");
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            env!("CARGO_BIN_EXE_game"),
+            "demo",
+            demo.to_str().unwrap(),
+            "--size",
+            "320x180",
+            "--script",
+        ])
+        .arg(&script_path)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let changed = |a: &str, b: &str| {
+        shot(a)
+            .pixels()
+            .zip(shot(b).pixels())
+            .filter(|(x, y)| x.0 != y.0)
+            .count()
+    };
+    assert!(
+        changed("demo_a.png", "demo_b.png") > 500,
+        "the demo did not move"
+    );
+    // Paused: the scene stands still (only the overlay's frame-time text may change).
+    assert!(
+        changed("demo_paused_1.png", "demo_paused_2.png") < 400,
+        "the paused demo moved"
+    );
+}
