@@ -47,10 +47,24 @@ impl Frustum {
 }
 
 /// Marks every drawable entity visible or not, and lists each active camera's visible ones.
+///
+/// Skipped when nothing it depends on changed (no camera, view or bounds, no drawable added or
+/// removed): an unchanged frame costs a pass over the change ticks only.
 pub fn cull_frustum(
-    mut cameras: Query<(Entity, &Camera, &CameraView, &mut VisibleEntities)>,
+    mut cameras: Query<(Entity, Ref<Camera>, Ref<CameraView>, &mut VisibleEntities)>,
     mut drawables: Query<(Entity, &WorldBounds, &GlobalTransform, &mut ViewVisibility)>,
+    moved: Query<(), Or<(Changed<WorldBounds>, Changed<GlobalTransform>)>>,
+    mut removed: RemovedComponents<WorldBounds>,
+    mut ran_once: Local<bool>,
 ) {
+    let views_changed = cameras
+        .iter()
+        .any(|(_, camera, view, _)| camera.is_changed() || view.is_changed());
+    let removed_any = removed.read().count() > 0;
+    if *ran_once && !views_changed && !removed_any && moved.is_empty() {
+        return;
+    }
+    *ran_once = true;
     let mut views: Vec<(Entity, Frustum, Vec<Entity>)> = cameras
         .iter()
         .filter(|(_, camera, _, _)| camera.active)

@@ -266,13 +266,17 @@ pub fn gather_lights(
         }
         lights.truncate(MAX_LIGHTS);
     }
-    out.raw = lights
-        .iter()
-        .map(|l| LightRaw::from_light(l, origin))
-        .collect();
-    out.influence = lights.iter().map(reach).collect();
-    out.lights = lights;
-    out.origin = origin;
+    // Written only when something differs, so that light assignment can tell an unchanged
+    // frame.
+    if out.lights != lights || out.origin != origin {
+        out.raw = lights
+            .iter()
+            .map(|l| LightRaw::from_light(l, origin))
+            .collect();
+        out.influence = lights.iter().map(reach).collect();
+        out.lights = lights;
+        out.origin = origin;
+    }
 }
 
 /// Whether `light` (reaching `reach`) can light anything inside `bounds`. Conservative: it
@@ -316,13 +320,29 @@ pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) ->
 
 /// Gives each object the camera sees the list of lights that reach its bounds, strongest
 /// first when more than [`MAX_LIGHTS_PER_OBJECT`] do.
+///
+/// Skipped when the lights, the visible set, the objects' bounds and the setting are all
+/// unchanged since the last frame.
 pub fn lights_assign_to_objects(
     settings: Option<Res<LightCulling>>,
     gathered: Res<GatheredLights>,
-    cameras: Query<(Entity, &Camera, &VisibleEntities)>,
+    cameras: Query<(Entity, &Camera, Ref<VisibleEntities>)>,
     mut objects: Query<(&WorldBounds, &mut ObjectLights)>,
+    moved: Query<(), Changed<WorldBounds>>,
     mut warned: Local<HashSet<Entity>>,
+    mut ran_once: Local<bool>,
 ) {
+    let setting_changed = settings.as_ref().is_some_and(|s| s.is_changed());
+    let visible_changed = cameras.iter().any(|(_, _, v)| v.is_changed());
+    if *ran_once
+        && !setting_changed
+        && !visible_changed
+        && !gathered.is_changed()
+        && moved.is_empty()
+    {
+        return;
+    }
+    *ran_once = true;
     let culling = settings.is_none_or(|s| s.0);
     let Some(camera) = render_camera(cameras.iter().map(|(e, c, _)| (e, c))) else {
         return;

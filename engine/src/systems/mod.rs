@@ -67,3 +67,47 @@ pub fn pipeline_schedule() -> Schedule {
     ));
     schedule
 }
+
+#[cfg(test)]
+mod tests {
+    use bevy_ecs::prelude::*;
+
+    use crate::render::run_pipeline;
+    use crate::scene::{Camera, MeshHandle, Transform};
+    use crate::systems::{ObjectLights, VisibleEntities};
+
+    #[test]
+    fn an_unchanged_frame_recomputes_no_visibility_and_no_light_lists() {
+        let mut world = crate::scenes::default_scene();
+        run_pipeline(&mut world);
+        world.clear_trackers();
+        run_pipeline(&mut world);
+        let mut cameras = world.query_filtered::<Ref<VisibleEntities>, With<Camera>>();
+        assert!(
+            cameras.iter(&world).all(|v| !v.is_changed()),
+            "culling ran on an unchanged frame"
+        );
+        let mut lists = world.query::<Ref<ObjectLights>>();
+        assert!(
+            lists.iter(&world).all(|l| !l.is_changed()),
+            "light lists were reassigned on an unchanged frame"
+        );
+
+        // Moving an object far away is noticed the next frame: it leaves the visible set.
+        let mut objects = world.query_filtered::<Entity, With<MeshHandle>>();
+        let object = objects.iter(&world).next().unwrap();
+        world.get_mut::<Transform>(object).unwrap().translation.x = 1e4;
+        world.clear_trackers();
+        run_pipeline(&mut world);
+        let visible = world
+            .query_filtered::<&VisibleEntities, With<Camera>>()
+            .single(&world)
+            .unwrap()
+            .0
+            .clone();
+        assert!(
+            !visible.contains(&object),
+            "the moved object is still listed as visible"
+        );
+    }
+}

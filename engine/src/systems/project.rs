@@ -17,7 +17,8 @@ pub fn project_cameras(
         let view_from_world =
             DMat4::from_quat(rotation.inverse()) * DMat4::from_translation(-origin);
         let clip_from_view = camera.projection.clip_from_view(aspect);
-        *view = CameraView {
+        // Written only when it differs, so that culling can tell an unchanged view.
+        view.set_if_neq(CameraView {
             origin: if origin.is_finite() {
                 origin
             } else {
@@ -26,7 +27,7 @@ pub fn project_cameras(
             view_from_world,
             clip_from_view,
             clip_from_world: clip_from_view * view_from_world,
-        };
+        });
     }
 }
 
