@@ -240,7 +240,7 @@ fn a_demo_plays_in_the_window_and_space_pauses_it() {
             "demo",
             demo.to_str().unwrap(),
             "--size",
-            "320x180",
+            "640x360",
             "--script",
         ])
         .arg(&script_path)
@@ -252,20 +252,18 @@ fn a_demo_plays_in_the_window_and_space_pauses_it() {
         "{}",
         String::from_utf8_lossy(&output.stderr)
     );
+    // Compare below the overlay's statistics panel (its frame-time digits change every frame).
     let changed = |a: &str, b: &str| {
-        shot(a)
-            .pixels()
-            .zip(shot(b).pixels())
-            .filter(|(x, y)| x.0 != y.0)
+        let (a, b) = (shot(a), shot(b));
+        a.enumerate_pixels()
+            .filter(|(x, y, p)| *y >= 140 && p.0 != b.get_pixel(*x, *y).0)
             .count()
     };
     assert!(
         changed("demo_a.png", "demo_b.png") > 500,
         "the demo did not move"
     );
-    // Paused: the scene stands still (only the overlay's frame-time text may change).
-    assert!(
-        changed("demo_paused_1.png", "demo_paused_2.png") < 400,
-        "the paused demo moved"
-    );
+    // Paused: the scene stands still.
+    let moved = changed("demo_paused_1.png", "demo_paused_2.png");
+    assert!(moved == 0, "the paused demo moved ({moved} pixels changed)");
 }
