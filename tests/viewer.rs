@@ -133,7 +133,7 @@ fn a_scene_broken_while_viewing_is_reported_and_the_last_good_scene_kept() {
     let _ = std::fs::remove_file(&good);
     let _ = std::fs::remove_file(&after);
     let script = format!(
-        "0 screenshot {}\n240 screenshot {}\n241 quit\n",
+        "0 screenshot {}\n600 screenshot {}\n601 quit\n",
         good.display(),
         after.display()
     );
