@@ -9,10 +9,9 @@ use glam::{DMat4, DVec3, DVec4, UVec2};
 
 use crate::lighting::f64::{Breakdown, Light, Surface, light_breakdown, safe_normalize};
 use crate::scene::{
-    AmbientLight, Camera, CameraView, GlobalTransform, Material, MeshHandle, MeshStore, Name,
-    SpecularModel,
+    AmbientLight, GlobalTransform, Material, MeshHandle, MeshStore, Name, SpecularModel,
 };
-use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
+use crate::systems::{GatheredLights, ObjectLights};
 
 /// One light's part in the colour at the inspected point.
 #[derive(Clone, Debug)]
@@ -71,11 +70,13 @@ fn intersect(origin: DVec3, dir: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<
 /// Inspects pixel (`x`, `y`) of a `size` image of the World as last prepared by the pipeline
 /// schedule (render a frame first). `None` when the pixel shows no object.
 pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<Inspection> {
-    let mut cameras = world.query::<(Entity, &Camera)>();
-    let camera = render_camera(cameras.iter(world))?;
-    let view = *world.get::<CameraView>(camera)?;
-    let visible = world.get::<VisibleEntities>(camera)?.0.clone();
-    let projection = world.get::<Camera>(camera)?.projection;
+    let crate::render::frame::RenderView {
+        camera,
+        view,
+        visible,
+        ..
+    } = crate::render::frame::render_view(world).ok()?;
+    let projection = camera.projection;
     let world_from_clip: DMat4 = view.clip_from_world.inverse();
     let ndc = (
         (x as f64 + 0.5) / size.x as f64 * 2.0 - 1.0,

@@ -74,12 +74,13 @@ fn percent_decode(uri: &str) -> String {
     let mut out = Vec::with_capacity(bytes.len());
     let mut i = 0;
     while i < bytes.len() {
+        let hex = |b: u8| (b as char).to_digit(16);
+        // Byte-wise, so a '%' before a multi-byte character cannot split it.
         if bytes[i] == b'%'
             && i + 2 < bytes.len()
-            && i + 2 < bytes.len()
-            && let Ok(v) = u8::from_str_radix(&uri[i + 1..i + 3], 16)
+            && let (Some(hi), Some(lo)) = (hex(bytes[i + 1]), hex(bytes[i + 2]))
         {
-            out.push(v);
+            out.push((hi * 16 + lo) as u8);
             i += 3;
             continue;
         }
@@ -898,5 +899,10 @@ mod tests {
         assert_eq!(percent_decode("a%20b.bin"), "a b.bin");
         assert_eq!(percent_decode("plain.bin"), "plain.bin");
         assert_eq!(percent_decode("bad%2"), "bad%2");
+        assert_eq!(
+            percent_decode("%é%zz"),
+            "%é%zz",
+            "no panic on a multi-byte character"
+        );
     }
 }

@@ -4,11 +4,10 @@
 
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
-use super::{NO_OBJECT, ReferenceImage, ShadingContext};
+use super::{ReferenceImage, ShadingContext};
 use crate::EngineError;
 use crate::render::run_pipeline;
-use crate::scene::{Camera, CameraView, ClearColour, Material, RenderTargetSize};
-use crate::systems::render_camera;
+use crate::scene::{ClearColour, Material, RenderTargetSize};
 
 /// A surface with a closed-form ray intersection.
 #[derive(Clone, Copy, Debug)]
@@ -51,12 +50,8 @@ pub fn render_analytic(
 ) -> Result<ReferenceImage, EngineError> {
     world.insert_resource(RenderTargetSize(size));
     run_pipeline(world);
-    let mut cameras = world.query::<(bevy_ecs::entity::Entity, &Camera)>();
-    let camera_entity = render_camera(cameras.iter(world)).ok_or(EngineError::NoCamera)?;
-    let camera = *world.get::<Camera>(camera_entity).expect("queried above");
-    let view = *world
-        .get::<CameraView>(camera_entity)
-        .expect("Camera requires CameraView");
+    let crate::render::frame::RenderView { camera, view, .. } =
+        crate::render::frame::render_view(world)?;
     let context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     let world_from_clip: DMat4 = view.clip_from_world.inverse();
@@ -64,15 +59,7 @@ pub fn render_analytic(
         let p = world_from_clip * DVec4::new(x, y, depth, 1.0);
         p.truncate() / p.w
     };
-    let n = (size.x * size.y) as usize;
-    let mut image = ReferenceImage {
-        width: size.x,
-        height: size.y,
-        colour: vec![clear; n],
-        unclamped: vec![clear; n],
-        depth: vec![0.0; n],
-        object: vec![NO_OBJECT; n],
-    };
+    let mut image = ReferenceImage::blank(size, clear);
     for y in 0..size.y {
         for x in 0..size.x {
             let ndc_x = (x as f64 + 0.5) / size.x as f64 * 2.0 - 1.0;

@@ -32,7 +32,7 @@ use crate::scene::{
     AmbientLight, Camera, CameraView, ClearColour, GlobalTransform, Material, MeshHandle,
     MeshStore, RenderTargetSize, ShadingOverride, SpecularModel, TextureStore, WorldBounds,
 };
-use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
+use crate::systems::{GatheredLights, ObjectLights};
 
 /// A rendered frame in linear f64, with what covered each pixel.
 #[derive(Clone, Debug)]
@@ -61,6 +61,19 @@ impl ReferenceImage {
     /// The picture as the GPU's Rgba8UnormSrgb target would hold it (rounded to nearest).
     pub fn to_srgb8(&self) -> image::RgbaImage {
         crate::metrics::encode_srgb8(&self.colour, self.width, self.height)
+    }
+
+    /// A `size` image showing only `clear`, nothing drawn yet.
+    pub fn blank(size: UVec2, clear: DVec3) -> Self {
+        let n = (size.x * size.y) as usize;
+        Self {
+            width: size.x,
+            height: size.y,
+            colour: vec![clear; n],
+            unclamped: vec![clear; n],
+            depth: vec![0.0; n],
+            object: vec![NO_OBJECT; n],
+        }
     }
 
     pub fn index(&self, x: u32, y: u32) -> usize {
@@ -166,21 +179,12 @@ pub fn render_reference_on(
     world.insert_resource(RenderTargetSize(size));
     run_pipeline(world);
 
-    let mut cameras = world.query::<(Entity, &Camera)>();
-    let camera_entity = render_camera(cameras.iter(world)).ok_or(EngineError::NoCamera)?;
-    let camera = *world.get::<Camera>(camera_entity).expect("queried above");
-    camera
-        .projection
-        .validate()
-        .map_err(|e| EngineError::InvalidScene(format!("camera {camera_entity}: {e}")))?;
-    let view = *world
-        .get::<CameraView>(camera_entity)
-        .expect("Camera requires CameraView");
-    let visible = world
-        .get::<VisibleEntities>(camera_entity)
-        .expect("Camera requires it")
-        .0
-        .clone();
+    let crate::render::frame::RenderView {
+        camera,
+        view,
+        visible,
+        ..
+    } = crate::render::frame::render_view(world)?;
     let context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
 
@@ -240,10 +244,10 @@ pub fn render_reference_on(
     // The GPU's draw orders (see render::frame), so equal depths resolve the same way.
     opaque.sort_by_key(|d| (d.mode, d.mesh, d.entity));
     transparent.sort_by(|a, b| {
-        b.view_depth
-            .total_cmp(&a.view_depth)
-            .then(a.entity.cmp(&b.entity))
-            .then(b.cull.cmp(&a.cull))
+        crate::render::pipelines::back_to_front(
+            (a.view_depth, a.entity, a.cull),
+            (b.view_depth, b.entity, b.cull),
+        )
     });
     let blended = !transparent.is_empty();
     let draws: Vec<RefDraw> = opaque.into_iter().chain(transparent).collect();

@@ -13,7 +13,7 @@
 
 use glam::{DVec2, DVec3, UVec2};
 
-use super::{ClippedTriangle, DrawShading, NO_OBJECT, ReferenceImage, TriangleShading};
+use super::{ClippedTriangle, DrawShading, ReferenceImage, TriangleShading};
 use crate::metrics::{linear_to_srgb, srgb_to_linear};
 use crate::scene::TextureStore;
 
@@ -59,15 +59,7 @@ pub(crate) fn rasterize(
     blended: bool,
 ) -> ReferenceImage {
     let (width, height) = (size.x as usize, size.y as usize);
-    let pixel_count = width * height;
-    let mut image = ReferenceImage {
-        width: size.x,
-        height: size.y,
-        colour: vec![clear; pixel_count],
-        unclamped: vec![clear; pixel_count],
-        depth: vec![0.0; pixel_count],
-        object: vec![NO_OBJECT; pixel_count],
-    };
+    let mut image = ReferenceImage::blank(size, clear);
     let screen: Vec<[ScreenVertex; 3]> = triangles
         .iter()
         .map(|t| t.vertices.map(|v| to_screen(&v, size)))

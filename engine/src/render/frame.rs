@@ -11,7 +11,7 @@ use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{LightRaw, ObjectRaw, ViewRaw};
 use crate::render::mesh_cache::GpuMeshes;
-use crate::render::pipelines::{Cull, ShadingPipelines};
+use crate::render::pipelines::{Cull, ShadingPipelines, back_to_front};
 use crate::render::shaders::LightKinds;
 use crate::render::targets::Targets;
 use crate::scene::{
@@ -57,27 +57,54 @@ pub struct FrameData {
     pub lights_evaluated: usize,
 }
 
+/// The camera the renderer draws this frame, as the pipeline schedule left it.
+#[derive(Clone, Debug)]
+pub struct RenderView {
+    pub entity: Entity,
+    pub camera: Camera,
+    pub view: CameraView,
+    /// What culling kept, in a stable order.
+    pub visible: Vec<Entity>,
+}
+
+/// The render camera (the active one with the lowest order) after the pipeline schedule ran;
+/// an error when there is none or its projection is unusable.
+pub fn render_view(world: &mut World) -> Result<RenderView, EngineError> {
+    let mut cameras = world.query::<(Entity, &Camera)>();
+    let entity = render_camera(cameras.iter(world)).ok_or(EngineError::NoCamera)?;
+    let camera = *world.get::<Camera>(entity).expect("queried above");
+    camera
+        .projection
+        .validate()
+        .map_err(|e| EngineError::InvalidScene(format!("camera {entity}: {e}")))?;
+    let view = *world
+        .get::<CameraView>(entity)
+        .expect("Camera requires CameraView");
+    let visible = world
+        .get::<VisibleEntities>(entity)
+        .expect("Camera requires VisibleEntities")
+        .0
+        .clone();
+    Ok(RenderView {
+        entity,
+        camera,
+        view,
+        visible,
+    })
+}
+
 /// Reads the render camera's view of the World. Objects with an invalid material are skipped
 /// with a warning (once per entity, remembered in `warned`).
 pub fn extract_frame(
     world: &mut World,
     warned: &mut HashSet<Entity>,
 ) -> Result<FrameData, EngineError> {
-    let mut cameras = world.query::<(Entity, &Camera)>();
-    let camera_entity = render_camera(cameras.iter(world)).ok_or(EngineError::NoCamera)?;
-    let camera = *world.get::<Camera>(camera_entity).expect("queried above");
-    let view = *world
-        .get::<CameraView>(camera_entity)
-        .expect("Camera requires CameraView");
-    camera
-        .projection
-        .validate()
-        .map_err(|e| EngineError::InvalidScene(format!("camera {camera_entity}: {e}")))?;
-    let visible = world
-        .get::<VisibleEntities>(camera_entity)
-        .expect("Camera requires VisibleEntities")
-        .0
-        .clone();
+    let RenderView {
+        entity: camera_entity,
+        camera,
+        view,
+        visible,
+    } = render_view(world)?;
     let size = world.resource::<RenderTargetSize>().0;
     let ambient = world.resource::<AmbientLight>().0;
     let clear = world.resource::<ClearColour>().0;
@@ -171,10 +198,10 @@ pub fn extract_frame(
     opaque.sort_by_key(|d| (d.mode, d.mesh, d.entity));
     // Farthest first; a two-sided object's back faces (Front culled) before its front faces.
     transparent.sort_by(|a, b| {
-        b.view_depth
-            .total_cmp(&a.view_depth)
-            .then(a.entity.cmp(&b.entity))
-            .then(b.cull.cmp(&a.cull))
+        back_to_front(
+            (a.view_depth, a.entity, a.cull),
+            (b.view_depth, b.entity, b.cull),
+        )
     });
     Ok(FrameData {
         size,

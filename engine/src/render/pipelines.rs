@@ -22,6 +22,16 @@ pub enum Cull {
     Front,
 }
 
+/// The transparent draw order, shared by the GPU and the reference: farthest first (by the
+/// view depth of the bounds' centre), then by entity; a two-sided object's back faces
+/// (`Cull::Front`) before its front faces.
+pub fn back_to_front(
+    a: (f64, bevy_ecs::entity::Entity, Cull),
+    b: (f64, bevy_ecs::entity::Entity, Cull),
+) -> std::cmp::Ordering {
+    b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(b.2.cmp(&a.2))
+}
+
 /// Everything that selects a pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct PipelineKey {

@@ -301,11 +301,6 @@ impl App {
     }
 }
 
-/// Whether the demo drives the camera (then the fly camera follows it).
-fn timeline_has_camera(_world: &mut World, timeline: &engine::assets::timeline::Timeline) -> bool {
-    timeline.drives_camera()
-}
-
 fn render_camera_mode(world: &mut World) -> ShadingMode {
     let mut q = world.query::<&Camera>();
     q.iter(world)
@@ -417,7 +412,7 @@ impl State {
             KeyCode::F12 => {
                 self.screenshots += 1;
                 let path = PathBuf::from(format!("screenshot-{:03}.png", self.screenshots));
-                if let Err(e) = self.screenshot(world, &path) {
+                if let Err(e) = self.screenshot(&path) {
                     tracing::error!("screenshot failed: {e:#}");
                 }
             }
@@ -507,7 +502,7 @@ impl State {
     }
 
     /// The window's picture (frame and overlay) to a PNG, composed off-screen.
-    fn screenshot(&mut self, _world: &mut World, path: &Path) -> Result<()> {
+    fn screenshot(&mut self, path: &Path) -> Result<()> {
         let gpu = &self.renderer.gpu;
         let size = self.size();
         let format = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -944,7 +939,7 @@ impl App {
             };
             self.demo_time = (self.demo_time + step).rem_euclid(timeline.duration);
             timeline.apply(&mut self.world, self.demo_time);
-            if timeline_has_camera(&mut self.world, timeline) {
+            if timeline.drives_camera() {
                 state.follow_camera(&mut self.world);
             }
         }
@@ -954,7 +949,7 @@ impl App {
         }
         state.frame(&mut self.world, dt)?;
         for path in screenshots {
-            state.screenshot(&mut self.world, &path)?;
+            state.screenshot(&path)?;
         }
         Ok(())
     }

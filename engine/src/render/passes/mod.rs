@@ -11,6 +11,40 @@ use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::targets::OutputFormat;
 
+/// Begins a pass over the frame's colour and depth targets with the given load operations
+/// (clear for the opaque pass, load for the passes after it); both are stored.
+pub(crate) fn begin_scene_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    targets: &crate::render::targets::Targets,
+    colour: wgpu::LoadOp<wgpu::Color>,
+    depth: wgpu::LoadOp<f32>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: &targets.color_view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: colour,
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: &targets.depth_view,
+            depth_ops: Some(wgpu::Operations {
+                load: depth,
+                store: wgpu::StoreOp::Store,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
 /// What recording draws reads, borrowed apart from the encoder the pass records into.
 pub(crate) struct DrawInputs<'a> {
     pub device: &'a wgpu::Device,

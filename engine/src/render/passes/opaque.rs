@@ -39,34 +39,18 @@ impl RenderNode for OpaquePass {
             pipelines,
             ..
         } = frame;
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("opaque"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &targets.color_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: clear.x,
-                        g: clear.y,
-                        b: clear.z,
-                        a: clear.w,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &targets.depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(0.0),
-                    store: wgpu::StoreOp::Store,
-                }),
-                stencil_ops: None,
+        let mut pass = super::begin_scene_pass(
+            encoder,
+            "opaque",
+            targets,
+            wgpu::LoadOp::Clear(wgpu::Color {
+                r: clear.x,
+                g: clear.y,
+                b: clear.z,
+                a: clear.w,
             }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+            wgpu::LoadOp::Clear(0.0),
+        );
         let inputs = super::DrawInputs {
             device,
             frame: data,
