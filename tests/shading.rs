@@ -191,3 +191,79 @@ fn a_camera_far_from_the_origin_sees_the_same_picture() {
         "the picture changed 10^6 units from the origin"
     );
 }
+
+#[test]
+fn instanced_drawing_merges_shared_meshes_and_draws_the_same_picture() {
+    use engine::scene::{MeshHandle, ShadingOverride};
+    let size = UVec2::new(192, 108);
+    let mut world = engine::scenes::spheres_scene(10, 8);
+    // Every third sphere Gouraud-shaded: two batches of spheres instead of one.
+    let spheres: Vec<_> = world
+        .query::<(bevy_ecs::entity::Entity, &MeshHandle)>()
+        .iter(&world)
+        .filter(|(_, mesh)| mesh.0 == 1)
+        .map(|(entity, _)| entity)
+        .collect();
+    for entity in spheres.iter().step_by(3) {
+        world
+            .entity_mut(*entity)
+            .insert(ShadingOverride(ShadingMode::Gouraud));
+    }
+    let mut renderer = support::renderer();
+    renderer.instancing = false;
+    let separate = renderer.render(&mut world, size).expect("renders");
+    let separate_stats = renderer.stats;
+    renderer.instancing = true;
+    let instanced = renderer.render(&mut world, size).expect("renders");
+    let stats = renderer.stats;
+    drop(renderer);
+
+    assert_eq!(
+        separate_stats.objects, 101,
+        "ground and 100 spheres, all in view"
+    );
+    assert_eq!(separate_stats.draws, separate_stats.objects);
+    assert_eq!(stats.objects, separate_stats.objects);
+    assert_eq!(
+        stats.draws, 3,
+        "ground, Phong spheres, Gouraud spheres: {stats:?}"
+    );
+    let differing = separate
+        .pixels()
+        .zip(instanced.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differing, 0, "instancing changed {differing} pixels");
+}
+
+#[test]
+fn only_what_changed_is_uploaded() {
+    use engine::render::gpu_types::ObjectRaw;
+    let size = UVec2::new(64, 36);
+    let mut world = engine::scenes::spheres_scene(4, 2);
+    let mut renderer = support::renderer();
+    renderer.render(&mut world, size).expect("renders");
+    assert!(renderer.stats.uploaded_bytes > 0);
+    renderer.render(&mut world, size).expect("renders");
+    assert_eq!(
+        renderer.stats.uploaded_bytes, 0,
+        "an unchanged frame uploads nothing"
+    );
+    let sphere = world
+        .query::<(bevy_ecs::entity::Entity, &engine::scene::MeshHandle)>()
+        .iter(&world)
+        .find(|(_, mesh)| mesh.0 == 1)
+        .map(|(entity, _)| entity)
+        .expect("a sphere");
+    world
+        .get_mut::<Transform>(sphere)
+        .expect("has one")
+        .translation
+        .y += 0.01;
+    renderer.render(&mut world, size).expect("renders");
+    assert_eq!(
+        renderer.stats.uploaded_bytes,
+        std::mem::size_of::<ObjectRaw>(),
+        "one moved object uploads its own data only"
+    );
+}

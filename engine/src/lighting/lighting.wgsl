@@ -99,7 +99,7 @@ fn light_contribution(light: Light, surface: Surface) -> vec3<f32> {
 // The whole model over the object's lights (or every light of the frame). Not clamped.
 fn illuminate_split(surface: Surface) -> LightTerms {
     var terms = LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0));
-    let count = object.flags.x;
+    let count = objects[object_index].flags.x;
     if count == ALL_LIGHTS {
         for (var i = 0u; i < min(view.light_count, MAX_LIGHTS); i += 1u) {
             let t = light_terms(lights.items[i], surface);
@@ -108,7 +108,7 @@ fn illuminate_split(surface: Surface) -> LightTerms {
         }
     } else {
         for (var k = 0u; k < min(count, MAX_LIGHTS_PER_OBJECT); k += 1u) {
-            let index = object.lights[k / 4u][k % 4u];
+            let index = objects[object_index].lights[k / 4u][k % 4u];
             let t = light_terms(lights.items[min(index, MAX_LIGHTS - 1u)], surface);
             terms.diffuse += t.diffuse;
             terms.specular += t.specular;

@@ -1,6 +1,6 @@
-//! The buffers and bind groups a frame's draws read: the view and lights (group 0), per-object
-//! data at dynamic offsets (group 1), the material texture (group 2). Written once per frame,
-//! read by every shading pass.
+//! The buffers and bind groups a frame's draws read: the view and lights (group 0), every drawn
+//! object's data in one storage buffer in draw order (group 1; an instanced draw reads a run of
+//! it by instance index), the material texture (group 2). Only what changed is uploaded.
 
 use std::collections::HashMap;
 use std::mem::size_of;
@@ -20,19 +20,22 @@ pub struct FrameBindings {
     object_buffer: wgpu::Buffer,
     pub object_bind_group: wgpu::BindGroup,
     object_capacity: usize,
-    pub object_stride: u64,
-    /// Bytes of object data last uploaded: unchanged objects are not uploaded again.
-    uploaded_objects: Vec<u8>,
+    /// What the GPU buffers hold now: unchanged data is not uploaded again.
+    uploaded_view: Option<ViewRaw>,
+    uploaded_lights: Vec<LightRaw>,
+    uploaded_objects: Vec<ObjectRaw>,
+    /// Bytes written by the last [`FrameBindings::upload`] (view, lights and objects).
+    pub uploaded_bytes: usize,
     textures: GpuTextures,
 }
 
-fn uniform_entry(binding: u32, dynamic: bool, size: usize) -> wgpu::BindGroupLayoutEntry {
+fn uniform_entry(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
         ty: wgpu::BindingType::Buffer {
             ty: wgpu::BufferBindingType::Uniform,
-            has_dynamic_offset: dynamic,
+            has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(size as u64),
         },
         count: None,
@@ -54,13 +57,22 @@ impl FrameBindings {
         let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("view layout"),
             entries: &[
-                uniform_entry(0, false, size_of::<ViewRaw>()),
-                uniform_entry(1, false, lights_size),
+                uniform_entry(0, size_of::<ViewRaw>()),
+                uniform_entry(1, lights_size),
             ],
         });
         let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("object layout"),
-            entries: &[uniform_entry(0, true, size_of::<ObjectRaw>())],
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Storage { read_only: true },
+                    has_dynamic_offset: false,
+                    min_binding_size: wgpu::BufferSize::new(size_of::<ObjectRaw>() as u64),
+                },
+                count: None,
+            }],
         });
         let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("texture layout"),
@@ -99,11 +111,8 @@ impl FrameBindings {
                 },
             ],
         });
-        let alignment = device.limits().min_uniform_buffer_offset_alignment as u64;
-        let object_stride = (size_of::<ObjectRaw>() as u64).div_ceil(alignment) * alignment;
         let capacity = 64;
-        let (object_buffer, object_bind_group) =
-            object_storage(device, &object_layout, object_stride, capacity);
+        let (object_buffer, object_bind_group) = object_storage(device, &object_layout, capacity);
         let textures = GpuTextures::new(device, queue, &texture_layout);
         Self {
             view_layout,
@@ -115,13 +124,16 @@ impl FrameBindings {
             object_buffer,
             object_bind_group,
             object_capacity: capacity,
-            object_stride,
+            uploaded_view: None,
+            uploaded_lights: Vec::new(),
             uploaded_objects: Vec::new(),
+            uploaded_bytes: 0,
             textures,
         }
     }
 
-    /// Writes this frame's view, lights and objects, and uploads textures not yet on the GPU.
+    /// Writes this frame's view, lights and objects where they differ from what the GPU holds,
+    /// and uploads textures not yet on the GPU.
     pub fn upload(
         &mut self,
         device: &wgpu::Device,
@@ -129,27 +141,33 @@ impl FrameBindings {
         frame: &FrameData,
         store: &TextureStore,
     ) {
-        queue.write_buffer(&self.view_buffer, 0, bytemuck::bytes_of(&frame.view));
-        if !frame.lights.is_empty() {
-            queue.write_buffer(&self.light_buffer, 0, bytemuck::cast_slice(&frame.lights));
+        self.uploaded_bytes = 0;
+        if self.uploaded_view != Some(frame.view) {
+            queue.write_buffer(&self.view_buffer, 0, bytemuck::bytes_of(&frame.view));
+            self.uploaded_view = Some(frame.view);
+            self.uploaded_bytes += size_of::<ViewRaw>();
+        }
+        if self.uploaded_lights != frame.lights {
+            if !frame.lights.is_empty() {
+                queue.write_buffer(&self.light_buffer, 0, bytemuck::cast_slice(&frame.lights));
+                self.uploaded_bytes += size_of_val(frame.lights.as_slice());
+            }
+            self.uploaded_lights.clone_from(&frame.lights);
         }
         if frame.objects.len() > self.object_capacity {
             let capacity = frame.objects.len().next_power_of_two();
             (self.object_buffer, self.object_bind_group) =
-                object_storage(device, &self.object_layout, self.object_stride, capacity);
+                object_storage(device, &self.object_layout, capacity);
             self.object_capacity = capacity;
             self.uploaded_objects.clear();
         }
-        let stride = self.object_stride as usize;
-        let mut bytes = vec![0u8; stride * frame.objects.len()];
-        for (i, object) in frame.objects.iter().enumerate() {
-            bytes[i * stride..i * stride + size_of::<ObjectRaw>()]
-                .copy_from_slice(bytemuck::bytes_of(object));
+        for run in changed_runs(&self.uploaded_objects, &frame.objects) {
+            let offset = (run.start * size_of::<ObjectRaw>()) as u64;
+            let bytes = bytemuck::cast_slice(&frame.objects[run]);
+            queue.write_buffer(&self.object_buffer, offset, bytes);
+            self.uploaded_bytes += bytes.len();
         }
-        if bytes != self.uploaded_objects && !bytes.is_empty() {
-            queue.write_buffer(&self.object_buffer, 0, &bytes);
-            self.uploaded_objects = bytes;
-        }
+        self.uploaded_objects.clone_from(&frame.objects);
         self.textures
             .sync(device, queue, &self.texture_layout, store);
     }
@@ -162,23 +180,40 @@ impl FrameBindings {
     }
 }
 
+/// The index ranges where `new` differs from `old` (everything past `old`'s end counts as
+/// changed), merged across gaps of a few unchanged objects: fewer, larger writes.
+fn changed_runs<T: PartialEq>(old: &[T], new: &[T]) -> Vec<std::ops::Range<usize>> {
+    const MERGE_GAP: usize = 4;
+    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for (i, item) in new.iter().enumerate() {
+        if old.get(i) == Some(item) {
+            continue;
+        }
+        match runs.last_mut() {
+            Some(last) if i - last.end <= MERGE_GAP => last.end = i + 1,
+            _ => runs.push(i..i + 1),
+        }
+    }
+    runs
+}
+
 fn object_storage(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
-    stride: u64,
     capacity: usize,
 ) -> (wgpu::Buffer, wgpu::BindGroup) {
-    let buffer = uniform_buffer(device, "objects", stride * capacity as u64);
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("objects"),
+        size: (size_of::<ObjectRaw>() * capacity) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    });
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("object bind group"),
         layout,
         entries: &[wgpu::BindGroupEntry {
             binding: 0,
-            resource: wgpu::BindingResource::Buffer(wgpu::BufferBinding {
-                buffer: &buffer,
-                offset: 0,
-                size: wgpu::BufferSize::new(size_of::<ObjectRaw>() as u64),
-            }),
+            resource: buffer.as_entire_binding(),
         }],
     });
     (buffer, bind_group)
@@ -305,4 +340,25 @@ fn upload_texture(
             },
         ],
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::changed_runs;
+
+    #[test]
+    fn only_changed_objects_are_uploaded() {
+        assert_eq!(changed_runs(&[1, 2, 3], &[1, 2, 3]), vec![]);
+        assert_eq!(changed_runs::<u8>(&[], &[1, 2]), vec![0..2]);
+        assert_eq!(changed_runs(&[1, 2], &[1, 2, 3]), vec![2..3]);
+        // Close changes merge; far ones stay apart.
+        let old: Vec<u32> = (0..20).collect();
+        let mut new = old.clone();
+        new[1] = 99;
+        new[3] = 99;
+        new[18] = 99;
+        assert_eq!(changed_runs(&old, &new), vec![1..4, 18..19]);
+        // A shorter frame uploads nothing for the objects it dropped.
+        assert_eq!(changed_runs(&[1, 2, 3], &[1]), vec![]);
+    }
 }

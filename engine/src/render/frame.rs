@@ -20,18 +20,61 @@ use crate::scene::{
 };
 use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
 
-/// One draw of an object.
+/// One object to draw (drawing merges runs of them into instanced [`Batch`]es).
 #[derive(Clone, Copy, Debug)]
 pub struct Draw {
     pub entity: Entity,
     pub mesh: MeshHandle,
     pub mode: ShadingMode,
     /// Index into [`FrameData::objects`].
-    pub object: usize,
+    pub object: u32,
     pub texture: Option<TextureHandle>,
     pub cull: Cull,
     /// Distance along the view axis to the object's bounds centre (transparent ordering).
     pub view_depth: f64,
+}
+
+impl Draw {
+    /// What must be equal for two draws to share one instanced draw call.
+    fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, MeshHandle) {
+        (self.mode, self.cull, self.texture, self.mesh)
+    }
+}
+
+/// One draw call: `instances` are consecutive indices into [`FrameData::objects`], all with
+/// the same mesh, shading mode, texture and face culling.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Batch {
+    pub mesh: MeshHandle,
+    pub mode: ShadingMode,
+    pub texture: Option<TextureHandle>,
+    pub cull: Cull,
+    pub instances: std::ops::Range<u32>,
+}
+
+/// Merges runs of draws that share their state and have consecutive objects into instanced
+/// batches, keeping the draws' order (within an instanced draw, instances are drawn in
+/// order, so blending order survives). `instancing: false` gives one batch per draw.
+pub fn batches(draws: &[Draw], instancing: bool) -> Vec<Batch> {
+    let mut out: Vec<Batch> = Vec::new();
+    for draw in draws {
+        if let Some(last) = out.last_mut()
+            && instancing
+            && (last.mode, last.cull, last.texture, last.mesh) == draw.state()
+            && last.instances.end == draw.object
+        {
+            last.instances.end += 1;
+            continue;
+        }
+        out.push(Batch {
+            mesh: draw.mesh,
+            mode: draw.mode,
+            texture: draw.texture,
+            cull: draw.cull,
+            instances: draw.object..draw.object + 1,
+        });
+    }
+    out
 }
 
 /// Everything the render graph reads about the scene for one frame.
@@ -43,9 +86,11 @@ pub struct FrameData {
     pub lights: Vec<LightRaw>,
     /// The kinds of light present: selects the shader variant.
     pub kinds: LightKinds,
-    /// Per-object uniform data, one entry per visible object.
+    /// Per-object data, one entry per visible object, in draw order: the opaque draws' objects
+    /// first, so that draws sharing a state have consecutive objects.
     pub objects: Vec<ObjectRaw>,
-    /// Sorted by mode, then mesh, then entity: few pipeline switches, a stable order.
+    /// Sorted by mode, culling, texture, mesh, then entity: few pipeline switches, long runs to
+    /// instance, a stable order.
     pub opaque: Vec<Draw>,
     /// Back to front by view depth; a two-sided object twice, back faces first.
     pub transparent: Vec<Draw>,
@@ -140,7 +185,8 @@ pub fn extract_frame(
         Option<&ShadingOverride>,
     )>();
     let total = objects_query.iter(world).count();
-    let mut objects = Vec::with_capacity(visible.len());
+    // Objects in the order culling kept them, renumbered into draw order below.
+    let mut unordered = Vec::with_capacity(visible.len());
     let (mut opaque, mut transparent) = (Vec::new(), Vec::new());
     let mut lights_evaluated = 0;
     for entity in visible {
@@ -157,8 +203,8 @@ pub fn extract_frame(
         }
         let light_list = object_lights.0.as_deref();
         lights_evaluated += light_list.map_or(lights.len(), |l| l.len());
-        let object = objects.len();
-        objects.push(ObjectRaw::new(
+        let object = unordered.len() as u32;
+        unordered.push(ObjectRaw::new(
             DMat4::from(global.affine),
             global.normal_matrix,
             view.origin,
@@ -195,7 +241,7 @@ pub fn extract_frame(
             opaque.push(draw);
         }
     }
-    opaque.sort_by_key(|d| (d.mode, d.mesh, d.entity));
+    opaque.sort_by_key(|d| (d.state(), d.entity));
     // Farthest first; a two-sided object's back faces (Front culled) before its front faces.
     transparent.sort_by(|a, b| {
         back_to_front(
@@ -203,6 +249,17 @@ pub fn extract_frame(
             (b.view_depth, b.entity, b.cull),
         )
     });
+    // Renumber the objects in draw order; a two-sided transparent object's two draws share one.
+    let mut renumbered = vec![u32::MAX; unordered.len()];
+    let mut objects = Vec::with_capacity(unordered.len());
+    for draw in opaque.iter_mut().chain(transparent.iter_mut()) {
+        let old = draw.object as usize;
+        if renumbered[old] == u32::MAX {
+            renumbered[old] = objects.len() as u32;
+            objects.push(unordered[old]);
+        }
+        draw.object = renumbered[old];
+    }
     Ok(FrameData {
         size,
         camera: camera_entity,
@@ -229,6 +286,10 @@ pub struct FrameContext<'a> {
     pub targets: &'a Targets,
     pub bindings: &'a FrameBindings,
     pub pipelines: &'a mut ShadingPipelines,
+    /// Merge draws that share a state into instanced draw calls.
+    pub instancing: bool,
+    /// Draw calls recorded so far, counted by the passes.
+    pub draw_calls: usize,
     /// Written by the readback node: tightly packed rows in the target's format.
     pub pixels: Option<Vec<u8>>,
 }

@@ -36,8 +36,13 @@ pub use targets::OutputFormat;
 /// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FrameStats {
-    /// Draw calls (a two-sided transparent object takes two).
+    /// Draw calls: one per instanced batch (one per object with instancing off; a two-sided
+    /// transparent object takes two).
     pub draws: usize,
+    /// Objects drawn.
+    pub objects: usize,
+    /// Bytes of view, light and object data uploaded (unchanged data is not).
+    pub uploaded_bytes: usize,
     /// Drawable entities the frustum culled.
     pub culled: usize,
     /// Lights in the frame.
@@ -85,6 +90,9 @@ pub struct Renderer {
     targets: Option<targets::Targets>,
     warned: HashSet<Entity>,
     pub stats: FrameStats,
+    /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
+    /// (on by default; off draws each object with its own call, for comparison).
+    pub instancing: bool,
 }
 
 impl Renderer {
@@ -114,6 +122,7 @@ impl Renderer {
             targets: None,
             warned: HashSet::new(),
             stats: FrameStats::default(),
+            instancing: true,
         }
     }
 
@@ -234,7 +243,9 @@ impl Renderer {
                 .sum()
         };
         self.stats = FrameStats {
-            draws: frame.opaque.len() + frame.transparent.len(),
+            draws: 0,
+            objects: frame.objects.len(),
+            uploaded_bytes: self.bindings.uploaded_bytes,
             culled: frame.culled,
             lights: frame.lights.len(),
             lights_evaluated: frame.lights_evaluated,
@@ -253,6 +264,8 @@ impl Renderer {
             targets: self.targets.as_ref().expect("created above"),
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
+            instancing: self.instancing,
+            draw_calls: 0,
             pixels: None,
         };
         let graph = if read_back {
@@ -262,8 +275,12 @@ impl Renderer {
         };
         let result = graph.run(&mut context);
         let frame::FrameContext {
-            encoder, pixels, ..
+            encoder,
+            pixels,
+            draw_calls,
+            ..
         } = context;
+        self.stats.draws = draw_calls;
         let recorded = started.elapsed();
         self.gpu.queue.submit([encoder.finish()]);
         device

@@ -41,6 +41,10 @@ struct Object {
 
 @group(0) @binding(0) var<uniform> view: View;
 @group(0) @binding(1) var<uniform> lights: Lights;
-@group(1) @binding(0) var<uniform> object: Object;
+// Every drawn object of the frame, in draw order: an instanced draw covers a run of them.
+@group(1) @binding(0) var<storage, read> objects: array<Object>;
+// Which of `objects` is being shaded. Every entry point sets it first: the vertex stage from
+// its instance index, the fragment stage from the flat varying the vertex stage passed on.
+var<private> object_index: u32;
 @group(2) @binding(0) var material_texture: texture_2d<f32>;
 @group(2) @binding(1) var material_sampler: sampler;

@@ -6,7 +6,7 @@ pub mod transparent;
 
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
-use crate::render::frame::{Draw, FrameData};
+use crate::render::frame::{Draw, FrameData, batches};
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::targets::OutputFormat;
@@ -52,51 +52,58 @@ pub(crate) struct DrawInputs<'a> {
     pub meshes: &'a GpuMeshes,
     pub bindings: &'a FrameBindings,
     pub format: OutputFormat,
+    /// Merge draws that share a state into instanced draw calls.
+    pub instancing: bool,
 }
 
-/// Records `draws` into `pass` with the frame's bindings, switching pipelines as needed.
+/// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
+/// unless `instancing` is off, switching pipelines as needed. Returns the draw calls made.
 pub(crate) fn record_draws(
     pass: &mut wgpu::RenderPass<'_>,
     pipelines: &mut ShadingPipelines,
     inputs: &DrawInputs<'_>,
     draws: &[Draw],
     transparent: bool,
-) {
+) -> usize {
     let bindings = inputs.bindings;
     pass.set_bind_group(0, &bindings.view_bind_group, &[]);
+    pass.set_bind_group(1, &bindings.object_bind_group, &[]);
     let mut current: Option<PipelineKey> = None;
-    for draw in draws {
-        let Some(mesh) = inputs.meshes.get(draw.mesh) else {
+    let mut calls = 0;
+    for batch in batches(draws, inputs.instancing) {
+        let Some(mesh) = inputs.meshes.get(batch.mesh) else {
             continue;
         };
         let key = PipelineKey {
-            mode: draw.mode,
+            mode: batch.mode,
             output: inputs.format,
             kinds: inputs.frame.kinds,
-            cull: draw.cull,
+            cull: batch.cull,
             transparent,
         };
         if current != Some(key) {
             pass.set_pipeline(pipelines.get(inputs.device, bindings, key));
             current = Some(key);
         }
-        let offset = (draw.object as u64 * bindings.object_stride) as u32;
-        pass.set_bind_group(1, &bindings.object_bind_group, &[offset]);
-        pass.set_bind_group(2, bindings.texture(draw.texture), &[]);
-        match draw.mode {
+        pass.set_bind_group(2, bindings.texture(batch.texture), &[]);
+        let instances = batch.instances.clone();
+        match batch.mode {
             ShadingMode::Flat => {
                 if mesh.flat_vertex_count > 0 {
                     pass.set_vertex_buffer(0, mesh.flat_vertices.slice(..));
-                    pass.draw(0..mesh.flat_vertex_count, 0..1);
+                    pass.draw(0..mesh.flat_vertex_count, instances);
+                    calls += 1;
                 }
             }
             ShadingMode::Phong | ShadingMode::Gouraud => {
                 if mesh.index_count > 0 {
                     pass.set_vertex_buffer(0, mesh.vertices.slice(..));
                     pass.set_index_buffer(mesh.indices.slice(..), wgpu::IndexFormat::Uint32);
-                    pass.draw_indexed(0..mesh.index_count, 0, 0..1);
+                    pass.draw_indexed(0..mesh.index_count, 0, instances);
+                    calls += 1;
                 }
             }
         }
     }
+    calls
 }

@@ -37,6 +37,8 @@ impl RenderNode for OpaquePass {
             targets,
             bindings,
             pipelines,
+            instancing,
+            draw_calls,
             ..
         } = frame;
         let mut pass = super::begin_scene_pass(
@@ -57,8 +59,9 @@ impl RenderNode for OpaquePass {
             meshes,
             bindings,
             format: targets.format,
+            instancing: *instancing,
         };
-        super::record_draws(&mut pass, pipelines, &inputs, &data.opaque, false);
+        *draw_calls += super::record_draws(&mut pass, pipelines, &inputs, &data.opaque, false);
         Ok(())
     }
 }

@@ -23,7 +23,7 @@ fn to_viewer(world_position: vec3<f32>) -> vec3<f32> {
 }
 
 fn has_flag(flag: u32) -> bool {
-    return (object.flags.y & flag) != 0u;
+    return (objects[object_index].flags.y & flag) != 0u;
 }
 
 fn surface_at(world_position: vec3<f32>, world_normal: vec3<f32>) -> Surface {
@@ -31,16 +31,16 @@ fn surface_at(world_position: vec3<f32>, world_normal: vec3<f32>) -> Surface {
         world_position,
         world_normal,
         to_viewer(world_position),
-        object.ka.xyz,
-        object.kd_opacity.xyz,
-        object.ks_shininess.xyz,
-        object.ks_shininess.w,
+        objects[object_index].ka.xyz,
+        objects[object_index].kd_opacity.xyz,
+        objects[object_index].ks_shininess.xyz,
+        objects[object_index].ks_shininess.w,
         has_flag(MATERIAL_BLINN),
     );
 }
 
 fn world_position_of(local: vec3<f32>) -> vec3<f32> {
-    return (object.world_from_local * vec4<f32>(local, 1.0)).xyz;
+    return (objects[object_index].world_from_local * vec4<f32>(local, 1.0)).xyz;
 }
 
 // Both sides' lighting at a vertex: the back side (normal flipped) only for two-sided
@@ -64,8 +64,8 @@ fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
     // Sampled unconditionally (uniform control flow); untextured materials bind white.
     let texel = textureSample(material_texture, material_sampler, uv);
     let colour = terms.diffuse * texel.rgb + terms.specular;
-    let alpha = object.kd_opacity.w * texel.a;
-    if has_flag(MATERIAL_ALPHA_MASK) && alpha < bitcast<f32>(object.flags.z) {
+    let alpha = objects[object_index].kd_opacity.w * texel.a;
+    if has_flag(MATERIAL_ALPHA_MASK) && alpha < bitcast<f32>(objects[object_index].flags.z) {
         discard;
     }
     return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), alpha));
@@ -78,21 +78,25 @@ struct PhongVarying {
     @location(0) world_position: vec3<f32>,
     @location(1) world_normal: vec3<f32>,
     @location(2) uv: vec2<f32>,
+    @location(5) @interpolate(flat) object: u32,
 }
 
 @vertex
-fn vs_phong(vertex: MeshVertex) -> PhongVarying {
+fn vs_phong(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> PhongVarying {
+    object_index = instance;
     let world = world_position_of(vertex.position);
     var out: PhongVarying;
+    out.object = instance;
     out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
     out.world_position = world;
-    out.world_normal = object.normal_from_local * vertex.normal;
+    out.world_normal = objects[object_index].normal_from_local * vertex.normal;
     out.uv = vertex.uv;
     return out;
 }
 
 @fragment
 fn fs_phong(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    object_index = in.object;
     // illuminate_split() re-normalises the interpolated normal.
     let normal = select(-in.world_normal, in.world_normal, front);
     return output(illuminate_split(surface_at(in.world_position, normal)), in.uv);
@@ -107,13 +111,16 @@ struct GouraudVarying {
     @location(2) back_diffuse: vec3<f32>,
     @location(3) back_specular: vec3<f32>,
     @location(4) uv: vec2<f32>,
+    @location(5) @interpolate(flat) object: u32,
 }
 
 @vertex
-fn vs_gouraud(vertex: MeshVertex) -> GouraudVarying {
+fn vs_gouraud(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> GouraudVarying {
+    object_index = instance;
     let world = world_position_of(vertex.position);
-    let lit = light_both_sides(world, object.normal_from_local * vertex.normal);
+    let lit = light_both_sides(world, objects[object_index].normal_from_local * vertex.normal);
     var out: GouraudVarying;
+    out.object = instance;
     out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
     out.front_diffuse = lit.front.diffuse;
     out.front_specular = lit.front.specular;
@@ -125,6 +132,7 @@ fn vs_gouraud(vertex: MeshVertex) -> GouraudVarying {
 
 @fragment
 fn fs_gouraud(in: GouraudVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    object_index = in.object;
     let diffuse = select(in.back_diffuse, in.front_diffuse, front);
     let specular = select(in.back_specular, in.front_specular, front);
     return output(LightTerms(diffuse, specular), in.uv);
@@ -139,13 +147,16 @@ struct FlatVarying {
     @location(2) @interpolate(flat) back_diffuse: vec3<f32>,
     @location(3) @interpolate(flat) back_specular: vec3<f32>,
     @location(4) uv: vec2<f32>,
+    @location(5) @interpolate(flat) object: u32,
 }
 
 @vertex
-fn vs_flat(vertex: FlatVertex) -> FlatVarying {
+fn vs_flat(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatVarying {
+    object_index = instance;
     let world = world_position_of(vertex.position);
-    let lit = light_both_sides(world_position_of(vertex.centroid), object.normal_from_local * vertex.face_normal);
+    let lit = light_both_sides(world_position_of(vertex.centroid), objects[object_index].normal_from_local * vertex.face_normal);
     var out: FlatVarying;
+    out.object = instance;
     out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
     out.front_diffuse = lit.front.diffuse;
     out.front_specular = lit.front.specular;
@@ -157,6 +168,7 @@ fn vs_flat(vertex: FlatVertex) -> FlatVarying {
 
 @fragment
 fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    object_index = in.object;
     let diffuse = select(in.back_diffuse, in.front_diffuse, front);
     let specular = select(in.back_specular, in.front_specular, front);
     return output(LightTerms(diffuse, specular), in.uv);

@@ -32,6 +32,8 @@ impl RenderNode for TransparentPass {
             targets,
             bindings,
             pipelines,
+            instancing,
+            draw_calls,
             ..
         } = frame;
         if data.transparent.is_empty() {
@@ -57,8 +59,9 @@ impl RenderNode for TransparentPass {
             meshes,
             bindings,
             format: targets.format,
+            instancing: *instancing,
         };
-        super::record_draws(&mut pass, pipelines, &inputs, &data.transparent, true);
+        *draw_calls += super::record_draws(&mut pass, pipelines, &inputs, &data.transparent, true);
         Ok(())
     }
 }
