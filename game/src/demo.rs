@@ -32,7 +32,7 @@ pub fn render_headless(
     frames: Option<std::ops::Range<u32>>,
     gif: Option<&Path>,
     size: UVec2,
-    mode: Option<engine::lighting::ShadingMode>,
+    mode: Option<crate::ModeArg>,
 ) -> Result<()> {
     let (mut world, timeline) = timeline::load(demo)?;
     let count = timeline.frame_count();
@@ -65,12 +65,7 @@ pub fn render_headless(
     for frame in frames.clone() {
         timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
         if let Some(mode) = mode {
-            for mut camera in world
-                .query::<&mut engine::scene::Camera>()
-                .iter_mut(&mut world)
-            {
-                camera.shading = mode;
-            }
+            mode.apply(&mut world);
         }
         let image = renderer.render(&mut world, size)?;
         if let Some(out) = out {
@@ -134,7 +129,7 @@ pub struct DemoArgs {
     pub size: UVec2,
     /// Shading path for cameras (objects with their own keep it), overriding the demo's.
     #[arg(long, value_parser = crate::parse_mode)]
-    pub mode: Option<engine::lighting::ShadingMode>,
+    pub mode: Option<crate::ModeArg>,
     /// Play an input script in the window (see `game view --script`).
     #[arg(long)]
     pub script: Option<PathBuf>,

@@ -78,10 +78,11 @@ struct RenderArgs {
     /// A scene file (.ron), a glTF model (.gltf, .glb) or a built-in scene name (see
     /// `game scenes`); the built-in default scene when absent.
     scene: Option<String>,
-    /// Shading path for every object without its own override: phong, gouraud or flat.
-    /// Defaults to the scene camera's mode.
+    /// Shading path for every object without its own override: phong, gouraud, flat, or auto
+    /// (per object, the cheapest path predicted within 2/255 of Phong). Defaults to the scene
+    /// camera's mode.
     #[arg(long, value_parser = parse_mode)]
-    mode: Option<ShadingMode>,
+    mode: Option<ModeArg>,
     /// Image size as WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     size: UVec2,
@@ -96,8 +97,42 @@ struct RenderArgs {
     compare: bool,
 }
 
-pub(crate) fn parse_mode(s: &str) -> Result<ShadingMode, String> {
+/// A `--mode` argument: one shading path for every object, or the automatic choice.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum ModeArg {
+    Fixed(ShadingMode),
+    /// Per object, the cheapest path within the default error budget
+    /// ([`engine::render::auto::AutoShading`]).
+    Auto,
+}
+
+impl ModeArg {
+    /// Sets every camera's mode, or turns the auto mode on (the cameras then shade with Phong
+    /// where nothing else is chosen, which is also what the reference renders).
+    pub(crate) fn apply(self, world: &mut bevy_ecs::world::World) {
+        let mode = match self {
+            ModeArg::Fixed(mode) => {
+                world.remove_resource::<engine::render::auto::AutoShading>();
+                mode
+            }
+            ModeArg::Auto => {
+                world.insert_resource(engine::render::auto::AutoShading::default());
+                ShadingMode::Phong
+            }
+        };
+        for mut camera in world.query::<&mut Camera>().iter_mut(world) {
+            camera.shading = mode;
+        }
+    }
+}
+
+pub(crate) fn parse_mode(s: &str) -> Result<ModeArg, String> {
+    if s.eq_ignore_ascii_case("auto") {
+        return Ok(ModeArg::Auto);
+    }
     s.parse()
+        .map(ModeArg::Fixed)
+        .map_err(|e| format!("{e}, or auto"))
 }
 
 pub(crate) fn parse_size(s: &str) -> Result<UVec2, String> {
@@ -136,10 +171,7 @@ fn render(args: RenderArgs) -> Result<()> {
     let name = args.scene.as_deref().unwrap_or("default");
     let mut world = load_scene(name)?;
     if let Some(mode) = args.mode {
-        let mut cameras = world.query::<&mut Camera>();
-        for mut camera in cameras.iter_mut(&mut world) {
-            camera.shading = mode;
-        }
+        mode.apply(&mut world);
     }
     engine::scene::validate_scene(&mut world).with_context(|| format!("scene {name:?}"))?;
     // Fail on a bad size before paying for the adapter, where we can tell without it.
@@ -179,6 +211,15 @@ fn render(args: RenderArgs) -> Result<()> {
         tracing::info!("against the f64 reference: {comparison}");
     }
     let stats = renderer.stats;
+    if let Some(auto) = stats.auto {
+        tracing::info!(
+            phong = auto.objects[0],
+            gouraud = auto.objects[1],
+            flat = auto.objects[2],
+            max_predicted_error = auto.max_predicted_error,
+            "auto shading chose"
+        );
+    }
     tracing::info!(
         scene = name,
         adapter = %renderer.gpu.describe(),
@@ -244,15 +285,25 @@ fn main() -> std::process::ExitCode {
             size: args.size,
         }),
         Command::Render(args) => render(args),
-        Command::Bench { quick, out } => bench::run(quick, &out).map(|report| {
-            for c in &report.cells {
+        Command::Bench { quick, out } => {
+            let (matrix, command) = if quick {
+                (bench::Matrix::quick(), "game bench --quick")
+            } else {
+                (
+                    bench::Matrix::full(),
+                    "cargo run --release -p game -- bench",
+                )
+            };
+            bench::run(&matrix, command, &out).map(|report| {
                 println!(
-                    "{:20} {:26} {}x{}: median {:.2} ms, p90 {:.2} ms, systems {:.3} ms, {} lights evaluated",
-                    c.scenario, c.variant, c.width, c.height, c.median_ms, c.p90_ms, c.systems_median_ms, c.lights_evaluated
+                    "{} cells on {} ({}); report: {}",
+                    report.cells.len(),
+                    report.adapter,
+                    report.backend,
+                    out.join("report.md").display()
                 );
-            }
-            println!("report: {}", out.join("report.md").display());
-        }),
+            })
+        }
         Command::Check { files } => check(&files),
         Command::Scenes => {
             for (name, what) in scenes::BUILT_IN {

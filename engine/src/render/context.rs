@@ -73,9 +73,11 @@ impl GpuContext {
             "using GPU adapter"
         );
         // Adapter-specific format features lift WebGPU's downlevel limits where the driver can
-        // do more (GL llvmpipe renders to Rgba32Float only with it).
-        let required_features =
-            adapter.features() & wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES;
+        // do more (GL llvmpipe renders to Rgba32Float only with it); timestamp queries time
+        // the passes on the GPU, where the adapter has them.
+        let required_features = adapter.features()
+            & (wgpu::Features::TEXTURE_ADAPTER_SPECIFIC_FORMAT_FEATURES
+                | wgpu::Features::TIMESTAMP_QUERY);
         let descriptor = wgpu::DeviceDescriptor {
             label: Some("engine device"),
             required_features,

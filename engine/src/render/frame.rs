@@ -8,6 +8,7 @@ use glam::{DMat4, UVec2, Vec3};
 
 use crate::EngineError;
 use crate::lighting::ShadingMode;
+use crate::render::auto::{self, AutoChooser, AutoShading};
 use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{LightRaw, ObjectRaw, ViewRaw};
 use crate::render::mesh_cache::GpuMeshes;
@@ -16,7 +17,7 @@ use crate::render::shaders::LightKinds;
 use crate::render::targets::Targets;
 use crate::scene::{
     AmbientLight, Camera, CameraView, ClearColour, GlobalTransform, Material, MeshHandle,
-    RenderTargetSize, ShadingOverride, TextureHandle, WorldBounds,
+    MeshStore, RenderTargetSize, ShadingOverride, TextureHandle, WorldBounds,
 };
 use crate::systems::{GatheredLights, ObjectLights, VisibleEntities, render_camera};
 
@@ -100,6 +101,16 @@ pub struct FrameData {
     pub culled: usize,
     /// Lights evaluated, summed over the drawn objects.
     pub lights_evaluated: usize,
+    /// With [`AutoShading`]: how many objects it drew with Phong, Gouraud and flat
+    /// (indexed by [`auto::mode_index`]), and the largest error it predicted.
+    pub auto: Option<AutoSummary>,
+}
+
+/// What the auto mode chose this frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct AutoSummary {
+    pub objects: [usize; 3],
+    pub max_predicted_error: f64,
 }
 
 /// The camera the renderer draws this frame, as the pipeline schedule left it.
@@ -139,10 +150,12 @@ pub fn render_view(world: &mut World) -> Result<RenderView, EngineError> {
 }
 
 /// Reads the render camera's view of the World. Objects with an invalid material are skipped
-/// with a warning (once per entity, remembered in `warned`).
+/// with a warning (once per entity, remembered in `warned`). With the [`AutoShading`] setting
+/// and a calibrated `chooser`, objects without an override get the path it chooses.
 pub fn extract_frame(
     world: &mut World,
     warned: &mut HashSet<Entity>,
+    mut chooser: Option<&mut AutoChooser>,
 ) -> Result<FrameData, EngineError> {
     let RenderView {
         entity: camera_entity,
@@ -154,6 +167,9 @@ pub fn extract_frame(
     let ambient = world.resource::<AmbientLight>().0;
     let clear = world.resource::<ClearColour>().0;
     let lights = world.resource::<GatheredLights>().raw.clone();
+    let auto_budget = world.get_resource::<AutoShading>().map(|a| a.budget);
+    let costs = chooser.as_ref().and_then(|c| c.costs);
+    let mut auto_summary = auto_budget.map(|_| AutoSummary::default());
 
     // Camera-relative: the view keeps only the camera's rotation.
     let rotation_only = {
@@ -185,6 +201,11 @@ pub fn extract_frame(
         Option<&ShadingOverride>,
     )>();
     let total = objects_query.iter(world).count();
+    let world: &World = world;
+    let (store, gathered) = (
+        world.resource::<MeshStore>(),
+        world.resource::<GatheredLights>(),
+    );
     // Objects in the order culling kept them, renumbered into draw order below.
     let mut unordered = Vec::with_capacity(visible.len());
     let (mut opaque, mut transparent) = (Vec::new(), Vec::new());
@@ -211,10 +232,56 @@ pub fn extract_frame(
             material,
             light_list,
         ));
+        let mode = match (shading, auto_budget, costs, chooser.as_deref_mut()) {
+            (Some(shading), ..) => shading.0,
+            (None, Some(budget), Some(costs), Some(chooser)) => {
+                let Some(shape) = chooser.shape(store, *mesh) else {
+                    continue;
+                };
+                let object_lights: Vec<_> = match light_list {
+                    Some(list) => list
+                        .iter()
+                        .filter_map(|&i| gathered.lights.get(i as usize).copied())
+                        .collect(),
+                    None => gathered.lights.clone(),
+                };
+                let (centre, radius) = (bounds.0.center(), bounds.0.half_extents().length());
+                let linear = global.affine.matrix3;
+                let situation = auto::ObjectSituation {
+                    shape: &shape,
+                    scale: linear
+                        .x_axis
+                        .length()
+                        .max(linear.y_axis.length())
+                        .max(linear.z_axis.length()),
+                    centre,
+                    radius,
+                    mean_normal: (global.normal_matrix * shape.mean_normal).normalize_or_zero(),
+                    material,
+                    eye: view.origin,
+                    lights: &object_lights,
+                    pixels: auto::projected_pixels(
+                        centre,
+                        radius,
+                        &view.view_from_world,
+                        &view.clip_from_view,
+                        size,
+                    ),
+                };
+                let choice = AutoChooser::choose(&costs, &situation, budget);
+                if let Some(summary) = auto_summary.as_mut() {
+                    summary.objects[auto::mode_index(choice.mode)] += 1;
+                    summary.max_predicted_error =
+                        summary.max_predicted_error.max(choice.predicted_error);
+                }
+                choice.mode
+            }
+            _ => camera.shading,
+        };
         let draw = Draw {
             entity,
             mesh: *mesh,
-            mode: shading.map_or(camera.shading, |s| s.0),
+            mode,
             object,
             texture: material.texture,
             cull: if material.two_sided {
@@ -272,6 +339,7 @@ pub fn extract_frame(
         transparent,
         clear,
         lights_evaluated,
+        auto: auto_summary,
     })
 }
 
@@ -288,8 +356,15 @@ pub struct FrameContext<'a> {
     pub pipelines: &'a mut ShadingPipelines,
     /// Merge draws that share a state into instanced draw calls.
     pub instancing: bool,
+    /// Draw the benchmark's floor (unlit) instead of the shading paths.
+    pub floor: bool,
     /// Draw calls recorded so far, counted by the passes.
     pub draw_calls: usize,
+    /// Where the scene passes write their start and end times (two queries each, the opaque
+    /// pass first), when the frame is timed on a GPU with timestamp queries.
+    pub timestamps: Option<&'a wgpu::QuerySet>,
+    /// Scene passes that began, so far (how many timestamp pairs were written).
+    pub timed_passes: u32,
     /// Written by the readback node: tightly packed rows in the target's format.
     pub pixels: Option<Vec<u8>>,
 }

@@ -9,6 +9,7 @@
 //!    transparent pass (back to front, blended), then the output node (readback for
 //!    headless; the window's surface comes with the viewer).
 
+pub mod auto;
 pub mod bindings;
 pub mod context;
 pub mod frame;
@@ -34,7 +35,7 @@ pub use frame::FrameData;
 pub use targets::OutputFormat;
 
 /// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameStats {
     /// Draw calls: one per instanced batch (one per object with instancing off; a two-sided
     /// transparent object takes two).
@@ -52,11 +53,16 @@ pub struct FrameStats {
     pub triangles: usize,
     /// The light kinds the shader variant was built for (spot and Warn code only if present).
     pub light_kinds: shaders::LightKinds,
+    /// What the auto mode chose, when it was on.
+    pub auto: Option<frame::AutoSummary>,
 }
 
-/// Where a frame's time went (wall clock).
+/// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FrameTiming {
+    /// The scene passes on the GPU, from timestamp queries (None where the adapter has none,
+    /// and for frames read back to the CPU).
+    pub gpu: Option<std::time::Duration>,
     /// The ECS systems of the pipeline schedule.
     pub systems: std::time::Duration,
     /// Systems, extraction, uploads and command recording: everything before the submit.
@@ -93,6 +99,84 @@ pub struct Renderer {
     /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
     /// (on by default; off draws each object with its own call, for comparison).
     pub instancing: bool,
+    /// Draws every object unlit in a constant colour: the benchmark's floor, the cost of the
+    /// same geometry without lighting. Off by default.
+    pub floor: bool,
+    /// The auto mode's measured costs and mesh shapes (measured when first needed).
+    pub auto: auto::AutoChooser,
+    timestamps: Option<Timestamps>,
+}
+
+/// Timestamp queries for the scene passes (two per pass) and the buffers that read them back.
+struct Timestamps {
+    set: wgpu::QuerySet,
+    resolved: wgpu::Buffer,
+    readback: wgpu::Buffer,
+    /// Nanoseconds per timestamp tick.
+    period: f64,
+}
+
+impl Timestamps {
+    const COUNT: u32 = 4;
+
+    fn new(gpu: &GpuContext) -> Option<Self> {
+        if !gpu
+            .device
+            .features()
+            .contains(wgpu::Features::TIMESTAMP_QUERY)
+        {
+            return None;
+        }
+        let size = Self::COUNT as u64 * 8;
+        let buffer = |label, usage| {
+            gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        Some(Self {
+            set: gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
+                label: Some("pass timestamps"),
+                ty: wgpu::QueryType::Timestamp,
+                count: Self::COUNT,
+            }),
+            resolved: buffer(
+                "resolved timestamps",
+                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
+            ),
+            readback: buffer(
+                "timestamp readback",
+                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+            ),
+            period: gpu.queue.get_timestamp_period() as f64,
+        })
+    }
+
+    /// The summed duration of the first `passes` passes, once the GPU has finished them.
+    fn read(&self, device: &wgpu::Device, passes: u32) -> Result<std::time::Duration, EngineError> {
+        let slice = self.readback.slice(..);
+        slice.map_async(wgpu::MapMode::Read, |_| {});
+        device
+            .poll(wgpu::PollType::wait_indefinitely())
+            .map_err(|e| EngineError::Gpu(format!("reading timestamps: {e}")))?;
+        let ticks: Vec<u64> = {
+            let data = slice
+                .get_mapped_range()
+                .map_err(|e| EngineError::Gpu(format!("reading timestamps: {e}")))?;
+            bytemuck::cast_slice(&data).to_vec()
+        };
+        self.readback.unmap();
+        let total: u64 = ticks
+            .chunks_exact(2)
+            .take(passes as usize)
+            .map(|pair| pair[1].saturating_sub(pair[0]))
+            .sum();
+        Ok(std::time::Duration::from_nanos(
+            (total as f64 * self.period) as u64,
+        ))
+    }
 }
 
 impl Renderer {
@@ -113,6 +197,7 @@ impl Renderer {
             graph
         };
         Self {
+            timestamps: Timestamps::new(&gpu),
             graph: frame_graph(graph::Slot::CpuImage),
             offscreen: frame_graph(graph::Slot::Color),
             bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue),
@@ -123,6 +208,8 @@ impl Renderer {
             warned: HashSet::new(),
             stats: FrameStats::default(),
             instancing: true,
+            floor: false,
+            auto: Default::default(),
         }
     }
 
@@ -217,7 +304,18 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let systems = started.elapsed();
-        let frame = frame::extract_frame(world, &mut self.warned)?;
+        if world.contains_resource::<auto::AutoShading>() && self.auto.costs.is_none() {
+            let started = std::time::Instant::now();
+            let costs = auto::ShadingCosts::measure(self)?;
+            self.auto.calibration = started.elapsed();
+            tracing::info!(
+                ?costs,
+                seconds = self.auto.calibration.as_secs_f64(),
+                "auto shading: measured the cost of each path on this adapter"
+            );
+            self.auto.costs = Some(costs);
+        }
+        let frame = frame::extract_frame(world, &mut self.warned, Some(&mut self.auto))?;
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.meshes.sync(device, world.resource::<MeshStore>());
@@ -251,6 +349,7 @@ impl Renderer {
             lights_evaluated: frame.lights_evaluated,
             triangles: triangles(&frame.opaque) + triangles(&frame.transparent),
             light_kinds: frame.kinds,
+            auto: frame.auto,
         };
 
         let mut context = frame::FrameContext {
@@ -265,7 +364,15 @@ impl Renderer {
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
             instancing: self.instancing,
+            floor: self.floor,
             draw_calls: 0,
+            // Timed frames only: reading the timestamps back costs a second wait.
+            timestamps: self
+                .timestamps
+                .as_ref()
+                .filter(|_| !read_back)
+                .map(|t| &t.set),
+            timed_passes: 0,
             pixels: None,
         };
         let graph = if read_back {
@@ -275,12 +382,21 @@ impl Renderer {
         };
         let result = graph.run(&mut context);
         let frame::FrameContext {
-            encoder,
+            mut encoder,
             pixels,
             draw_calls,
+            timed_passes,
             ..
         } = context;
         self.stats.draws = draw_calls;
+        let timestamps = self
+            .timestamps
+            .as_ref()
+            .filter(|_| !read_back && timed_passes > 0);
+        if let Some(t) = timestamps {
+            encoder.resolve_query_set(&t.set, 0..2 * timed_passes, &t.resolved, 0);
+            encoder.copy_buffer_to_buffer(&t.resolved, 0, &t.readback, 0, t.resolved.size());
+        }
         let recorded = started.elapsed();
         self.gpu.queue.submit([encoder.finish()]);
         device
@@ -291,7 +407,12 @@ impl Renderer {
             return Err(EngineError::Gpu(error.to_string()));
         }
         result?;
+        let gpu = match timestamps {
+            Some(t) => Some(t.read(device, timed_passes)?),
+            None => None,
+        };
         let timing = FrameTiming {
+            gpu,
             systems,
             cpu: recorded,
             total: finished,

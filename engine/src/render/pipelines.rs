@@ -41,6 +41,9 @@ pub struct PipelineKey {
     pub cull: Cull,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
+    /// The benchmark's floor: the smooth paths' geometry with a constant colour, unlit
+    /// (`mode` is then ignored).
+    pub floor: bool,
 }
 
 #[derive(Default)]
@@ -99,6 +102,11 @@ fn build(
     let flat_attributes =
         wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
     let (vs, fs, buffer) = match key.mode {
+        _ if key.floor => (
+            "vs_floor",
+            "fs_floor",
+            (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
         ShadingMode::Phong => (
             "vs_phong",
             "fs_phong",

@@ -146,6 +146,8 @@ mod tests {
                 "fs_gouraud",
                 "vs_flat",
                 "fs_flat",
+                "vs_floor",
+                "fs_floor",
             ] {
                 assert!(
                     module.entry_points.iter().any(|ep| ep.name == entry),

@@ -12,13 +12,15 @@ use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::targets::OutputFormat;
 
 /// Begins a pass over the frame's colour and depth targets with the given load operations
-/// (clear for the opaque pass, load for the passes after it); both are stored.
+/// (clear for the opaque pass, load for the passes after it); both are stored. With
+/// `timestamps`, the pass writes its start and end time at `(set, first)` and `first + 1`.
 pub(crate) fn begin_scene_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
     targets: &crate::render::targets::Targets,
     colour: wgpu::LoadOp<wgpu::Color>,
     depth: wgpu::LoadOp<f32>,
+    timestamps: Option<(&'e wgpu::QuerySet, u32)>,
 ) -> wgpu::RenderPass<'e> {
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
@@ -39,7 +41,11 @@ pub(crate) fn begin_scene_pass<'e>(
             }),
             stencil_ops: None,
         }),
-        timestamp_writes: None,
+        timestamp_writes: timestamps.map(|(query_set, first)| wgpu::RenderPassTimestampWrites {
+            query_set,
+            beginning_of_pass_write_index: Some(first),
+            end_of_pass_write_index: Some(first + 1),
+        }),
         occlusion_query_set: None,
         multiview_mask: None,
     })
@@ -54,6 +60,8 @@ pub(crate) struct DrawInputs<'a> {
     pub format: OutputFormat,
     /// Merge draws that share a state into instanced draw calls.
     pub instancing: bool,
+    /// Draw the floor (unlit, constant colour) instead of the shading paths.
+    pub floor: bool,
 }
 
 /// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
@@ -74,12 +82,19 @@ pub(crate) fn record_draws(
         let Some(mesh) = inputs.meshes.get(batch.mesh) else {
             continue;
         };
+        // The floor draws every mode's geometry with the smooth paths' vertices.
+        let mode = if inputs.floor {
+            ShadingMode::Phong
+        } else {
+            batch.mode
+        };
         let key = PipelineKey {
-            mode: batch.mode,
+            mode,
             output: inputs.format,
             kinds: inputs.frame.kinds,
             cull: batch.cull,
             transparent,
+            floor: inputs.floor,
         };
         if current != Some(key) {
             pass.set_pipeline(pipelines.get(inputs.device, bindings, key));
@@ -87,7 +102,7 @@ pub(crate) fn record_draws(
         }
         pass.set_bind_group(2, bindings.texture(batch.texture), &[]);
         let instances = batch.instances.clone();
-        match batch.mode {
+        match mode {
             ShadingMode::Flat => {
                 if mesh.flat_vertex_count > 0 {
                     pass.set_vertex_buffer(0, mesh.flat_vertices.slice(..));

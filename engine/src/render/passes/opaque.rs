@@ -38,7 +38,10 @@ impl RenderNode for OpaquePass {
             bindings,
             pipelines,
             instancing,
+            floor,
             draw_calls,
+            timestamps,
+            timed_passes,
             ..
         } = frame;
         let mut pass = super::begin_scene_pass(
@@ -52,7 +55,9 @@ impl RenderNode for OpaquePass {
                 a: clear.w,
             }),
             wgpu::LoadOp::Clear(0.0),
+            (*timestamps).map(|set| (set, 0)),
         );
+        *timed_passes += 1;
         let inputs = super::DrawInputs {
             device,
             frame: data,
@@ -60,6 +65,7 @@ impl RenderNode for OpaquePass {
             bindings,
             format: targets.format,
             instancing: *instancing,
+            floor: *floor,
         };
         *draw_calls += super::record_draws(&mut pass, pipelines, &inputs, &data.opaque, false);
         Ok(())

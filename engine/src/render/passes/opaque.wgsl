@@ -173,3 +173,17 @@ fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) 
     let specular = select(in.back_specular, in.front_specular, front);
     return output(LightTerms(diffuse, specular), in.uv);
 }
+
+// The floor: the same geometry with a constant colour and no lighting, so that the benchmark can
+// tell the cost of lighting from the cost of transforming and rasterising.
+
+@vertex
+fn vs_floor(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> @builtin(position) vec4<f32> {
+    object_index = instance;
+    return view.clip_from_world * vec4<f32>(world_position_of(vertex.position), 1.0);
+}
+
+@fragment
+fn fs_floor() -> @location(0) FragmentOutput {
+    return encode_output(vec4<f32>(0.5, 0.5, 0.5, 1.0));
+}

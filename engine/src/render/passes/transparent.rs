@@ -33,7 +33,10 @@ impl RenderNode for TransparentPass {
             bindings,
             pipelines,
             instancing,
+            floor,
             draw_calls,
+            timestamps,
+            timed_passes,
             ..
         } = frame;
         if data.transparent.is_empty() {
@@ -52,7 +55,9 @@ impl RenderNode for TransparentPass {
             targets,
             wgpu::LoadOp::Load,
             wgpu::LoadOp::Load,
+            (*timestamps).map(|set| (set, 2)),
         );
+        *timed_passes += 1;
         let inputs = super::DrawInputs {
             device,
             frame: data,
@@ -60,6 +65,7 @@ impl RenderNode for TransparentPass {
             bindings,
             format: targets.format,
             instancing: *instancing,
+            floor: *floor,
         };
         *draw_calls += super::record_draws(&mut pass, pipelines, &inputs, &data.transparent, true);
         Ok(())

@@ -1,0 +1,418 @@
+//! `game bench`: the engine measuring itself, headless: how fast each shading path is, how
+//! wrong it is against the f64 reference, and what lighting costs above the floor (the same
+//! geometry unlit).
+//!
+//! Frame time is GPU time from timestamp queries around the scene passes where the adapter has
+//! them, else wall time around submit and wait; wall time is recorded in every case. Median
+//! and 90th percentile over the measured frames after warm-up; the ECS systems' CPU time apart.
+
+mod plot;
+mod report;
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::{Context, Result};
+use bevy_ecs::world::World;
+use engine::lighting::ShadingMode;
+use engine::metrics::{Masks, compare_linear};
+use engine::render::Renderer;
+use engine::render::auto::{AutoShading, ShadingCosts};
+use engine::render::frame::AutoSummary;
+use engine::scenes::{self, LightKind};
+use engine::systems::LightCulling;
+use glam::UVec2;
+use serde::Serialize;
+
+use crate::ModeArg;
+
+/// What a cell draws with: one of the shading paths, the automatic choice, or the floor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BenchMode {
+    /// The same geometry unlit, in a constant colour: the cost of transforming and rasterising.
+    Floor,
+    Flat,
+    Gouraud,
+    Phong,
+    Auto,
+}
+
+impl BenchMode {
+    pub const ALL: [BenchMode; 5] = [
+        BenchMode::Floor,
+        BenchMode::Flat,
+        BenchMode::Gouraud,
+        BenchMode::Phong,
+        BenchMode::Auto,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BenchMode::Floor => "floor",
+            BenchMode::Flat => "flat",
+            BenchMode::Gouraud => "gouraud",
+            BenchMode::Phong => "phong",
+            BenchMode::Auto => "auto",
+        }
+    }
+
+    fn apply(self, renderer: &mut Renderer, world: &mut World) {
+        renderer.floor = self == BenchMode::Floor;
+        let mode = match self {
+            BenchMode::Floor | BenchMode::Phong => ModeArg::Fixed(ShadingMode::Phong),
+            BenchMode::Gouraud => ModeArg::Fixed(ShadingMode::Gouraud),
+            BenchMode::Flat => ModeArg::Fixed(ShadingMode::Flat),
+            BenchMode::Auto => ModeArg::Auto,
+        };
+        mode.apply(world);
+    }
+}
+
+/// Median and 90th percentile of a set of frame times, in milliseconds.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Percentiles {
+    pub median_ms: f64,
+    pub p90_ms: f64,
+}
+
+impl Percentiles {
+    fn of(mut times: Vec<Duration>) -> Self {
+        times.sort();
+        let at =
+            |p: f64| times[((times.len() - 1) as f64 * p).round() as usize].as_secs_f64() * 1e3;
+        Self {
+            median_ms: at(0.5),
+            p90_ms: at(0.9),
+        }
+    }
+}
+
+/// Error against the f64 reference (Phong, per pixel), over interior pixels.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ErrorFigures {
+    /// Linear colour, 0–1.
+    pub interior_rmse: f64,
+    pub interior_max: f64,
+    /// The largest difference in 8-bit sRGB levels.
+    pub interior_max_levels: f64,
+    /// Brightest interior luminance over the reference's: below 1, a highlight was lost.
+    pub peak_ratio: f64,
+    /// Mean FLIP (perceptual, 0 = identical) over interior pixels.
+    pub flip: f64,
+    pub interior_pixels: usize,
+}
+
+/// One measured configuration.
+#[derive(Clone, Debug, Serialize)]
+pub struct Cell {
+    /// "spheres", "tessellation", "instancing" or "lights".
+    pub group: &'static str,
+    pub scene: String,
+    pub n: Option<usize>,
+    pub k: Option<usize>,
+    pub segments: Option<u32>,
+    pub shininess: Option<f32>,
+    pub mode: BenchMode,
+    /// What else differs from the defaults (instancing off, light culling off).
+    pub variant: String,
+    pub width: u32,
+    pub height: u32,
+    pub frames: usize,
+    /// From timestamp queries, where the adapter has them.
+    pub gpu: Option<Percentiles>,
+    pub wall: Percentiles,
+    pub systems_median_ms: f64,
+    pub draws: usize,
+    pub objects: usize,
+    pub triangles: usize,
+    pub lights: usize,
+    pub lights_evaluated: usize,
+    /// Frame time over the floor's, same scene and adapter.
+    pub floor_ratio: Option<f64>,
+    pub error: Option<ErrorFigures>,
+    pub auto: Option<AutoSummary>,
+}
+
+impl Cell {
+    /// The headline frame time: GPU time where measured, else wall time.
+    pub fn frame(&self) -> Percentiles {
+        self.gpu.unwrap_or(self.wall)
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct Report {
+    pub adapter: String,
+    pub backend: String,
+    pub driver: String,
+    /// Where the frame times come from.
+    pub timing: String,
+    pub command: String,
+    pub width: u32,
+    pub height: u32,
+    pub warmup: usize,
+    pub frames: usize,
+    /// The auto mode's error budget (linear, per channel) and the costs it used.
+    pub auto_budget: f64,
+    pub auto_costs: Option<ShadingCosts>,
+    pub auto_calibration_s: f64,
+    pub cells: Vec<Cell>,
+}
+
+/// The matrix `game bench` runs.
+pub struct Matrix {
+    pub size: UVec2,
+    pub warmup: usize,
+    pub frames: usize,
+    pub grid: Vec<usize>,
+    pub point_lights: Vec<usize>,
+    pub segments: Vec<u32>,
+    pub shininess: Vec<f32>,
+}
+
+impl Matrix {
+    pub fn full() -> Self {
+        Self {
+            size: UVec2::new(1280, 720),
+            warmup: 3,
+            frames: 30,
+            grid: vec![10, 20, 40],
+            point_lights: vec![1, 8, 64],
+            segments: vec![8, 16, 32, 64, 128, 256, 512],
+            shininess: vec![8.0, 64.0, 512.0, 4096.0],
+        }
+    }
+
+    /// Every kind of cell, small and few: seconds, for CI.
+    pub fn quick() -> Self {
+        Self {
+            size: UVec2::new(320, 180),
+            warmup: 1,
+            frames: 5,
+            grid: vec![10],
+            point_lights: vec![1, 8],
+            segments: vec![8, 64],
+            shininess: vec![8.0, 512.0],
+        }
+    }
+
+    fn scene_count(&self) -> usize {
+        self.grid.len() * self.point_lights.len()
+            + self.segments.len() * self.shininess.len()
+            + self.grid.len()
+            + 2
+    }
+}
+
+/// A scene of the matrix and how to label its cells.
+struct Scene {
+    group: &'static str,
+    label: String,
+    n: Option<usize>,
+    k: Option<usize>,
+    segments: Option<u32>,
+    shininess: Option<f32>,
+    world: World,
+}
+
+struct Bench<'a> {
+    renderer: &'a mut Renderer,
+    matrix: &'a Matrix,
+    bar: indicatif::ProgressBar,
+}
+
+impl Bench<'_> {
+    /// Renders `world` `warmup + frames` times with `mode` and summarises the measured frames.
+    fn time(&mut self, scene: &mut Scene, mode: BenchMode, variant: &str) -> Result<Cell> {
+        let (size, world) = (self.matrix.size, &mut scene.world);
+        mode.apply(self.renderer, world);
+        for _ in 0..self.matrix.warmup {
+            self.renderer.render_timed(world, size)?;
+        }
+        let (mut gpu, mut wall, mut systems) = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..self.matrix.frames {
+            let t = self.renderer.render_timed(world, size)?;
+            gpu.extend(t.gpu);
+            wall.push(t.total);
+            systems.push(t.systems);
+        }
+        let stats = self.renderer.stats;
+        self.renderer.floor = false;
+        Ok(Cell {
+            group: scene.group,
+            scene: scene.label.clone(),
+            n: scene.n,
+            k: scene.k,
+            segments: scene.segments,
+            shininess: scene.shininess,
+            mode,
+            variant: variant.into(),
+            width: size.x,
+            height: size.y,
+            frames: self.matrix.frames,
+            gpu: (gpu.len() == wall.len()).then(|| Percentiles::of(gpu)),
+            wall: Percentiles::of(wall),
+            systems_median_ms: Percentiles::of(systems).median_ms,
+            draws: stats.draws,
+            objects: stats.objects,
+            triangles: stats.triangles,
+            lights: stats.lights,
+            lights_evaluated: stats.lights_evaluated,
+            floor_ratio: None,
+            error: None,
+            auto: stats.auto,
+        })
+    }
+
+    /// Every mode on `scene`, each with its error against the f64 Phong reference and its
+    /// ratio to the floor.
+    fn modes(&mut self, mut scene: Scene) -> Result<Vec<Cell>> {
+        self.bar.set_message(scene.label.clone());
+        let size = self.matrix.size;
+        BenchMode::Phong.apply(self.renderer, &mut scene.world);
+        let reference = engine::reference::render_reference(&mut scene.world, size)
+            .with_context(|| format!("{}: the reference", scene.label))?;
+        let masks = Masks::from_reference(&reference);
+        let mut cells = Vec::new();
+        for mode in BenchMode::ALL {
+            let mut cell = self.time(&mut scene, mode, "")?;
+            if mode != BenchMode::Floor {
+                let linear = self.renderer.render_linear(&mut scene.world, size)?;
+                let c = compare_linear(&linear, &reference, &masks);
+                cell.error = Some(ErrorFigures {
+                    interior_rmse: c.interior.rmse_linear,
+                    interior_max: c.interior.max_linear,
+                    interior_max_levels: c.interior.max_srgb_levels,
+                    peak_ratio: c.peak_ratio,
+                    flip: c.flip_interior,
+                    interior_pixels: c.interior.pixels,
+                });
+            }
+            cells.push(cell);
+        }
+        let floor = cells[0].frame().median_ms;
+        for cell in &mut cells {
+            cell.floor_ratio = Some(cell.frame().median_ms / floor);
+        }
+        self.bar.inc(1);
+        Ok(cells)
+    }
+}
+
+fn spheres(n: usize, k: usize) -> Scene {
+    Scene {
+        group: "spheres",
+        label: format!("spheres N={n} K={k}"),
+        n: Some(n),
+        k: Some(k),
+        segments: None,
+        shininess: None,
+        world: scenes::spheres_scene(n, k),
+    }
+}
+
+/// Runs `matrix` and writes `out/report.md`, `out/report.json` and the plots.
+pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let mut renderer = Renderer::new_headless()?;
+    let info = renderer.gpu.info.clone();
+    let timestamps = renderer
+        .gpu
+        .device
+        .features()
+        .contains(wgpu::Features::TIMESTAMP_QUERY);
+    let bar = indicatif::ProgressBar::new(matrix.scene_count() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg:24} [{bar:40}] {pos}/{len} scenes, {eta} left",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let mut bench = Bench {
+        renderer: &mut renderer,
+        matrix,
+        bar,
+    };
+    let mut cells = Vec::new();
+    for &n in &matrix.grid {
+        for &k in &matrix.point_lights {
+            cells.extend(bench.modes(spheres(n, k))?);
+        }
+    }
+    for &segments in &matrix.segments {
+        for &shininess in &matrix.shininess {
+            cells.extend(bench.modes(Scene {
+                group: "tessellation",
+                label: format!("sphere {segments}×{} n={shininess}", segments / 2),
+                n: None,
+                k: None,
+                segments: Some(segments),
+                shininess: Some(shininess),
+                world: scenes::sphere_scene(LightKind::Point, segments, shininess),
+            })?);
+        }
+    }
+    // Draw calls with and without instancing, Phong, K = 8.
+    for &n in &matrix.grid {
+        let mut scene = spheres(n, 8);
+        scene.group = "instancing";
+        for instancing in [true, false] {
+            bench.renderer.instancing = instancing;
+            let variant = if instancing {
+                "instanced"
+            } else {
+                "one draw per object"
+            };
+            cells.push(bench.time(&mut scene, BenchMode::Phong, variant)?);
+        }
+        bench.renderer.instancing = true;
+        bench.bar.inc(1);
+    }
+    // Light culling: 256 small point lights over 256 spheres.
+    for culling in [true, false] {
+        let mut scene = Scene {
+            group: "lights",
+            label: "256 point lights".into(),
+            n: None,
+            k: Some(256),
+            segments: None,
+            shininess: None,
+            world: scenes::many_lights_scene(16),
+        };
+        scene.world.insert_resource(LightCulling(culling));
+        let variant = if culling {
+            "per-object light lists"
+        } else {
+            "every light per object"
+        };
+        cells.push(bench.time(&mut scene, BenchMode::Phong, variant)?);
+        bench.bar.inc(1);
+    }
+    bench.bar.finish_and_clear();
+    let report = Report {
+        adapter: info.name,
+        backend: format!("{:?}", info.backend),
+        driver: format!("{} {}", info.driver, info.driver_info)
+            .trim()
+            .to_string(),
+        timing: if timestamps {
+            "GPU time of the scene passes from timestamp queries (wall time around submit and wait also given)".into()
+        } else {
+            "wall time from the ECS schedule to the GPU going idle (the adapter has no timestamp queries)".into()
+        },
+        command: command.into(),
+        width: matrix.size.x,
+        height: matrix.size.y,
+        warmup: matrix.warmup,
+        frames: matrix.frames,
+        auto_budget: AutoShading::default().budget,
+        auto_costs: renderer.auto.costs,
+        auto_calibration_s: renderer.auto.calibration.as_secs_f64(),
+        cells,
+    };
+    report::write(&report, out)?;
+    plot::write_all(&report, out)?;
+    Ok(report)
+}

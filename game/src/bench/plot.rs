@@ -1,0 +1,129 @@
+//! SVG plots of frame time against error, one point per cell, one colour per mode. SVG text
+//! needs no fonts on this machine (plotters' bitmap backend would).
+
+use std::path::Path;
+
+use anyhow::{Result, anyhow};
+use plotters::prelude::*;
+
+use super::{BenchMode, Report};
+
+/// Errors below this are drawn at it (the log axis has no zero).
+const ERROR_FLOOR: f64 = 1e-6;
+
+fn colour(mode: BenchMode) -> RGBColor {
+    match mode {
+        BenchMode::Flat => RGBColor(214, 96, 77),
+        BenchMode::Gouraud => RGBColor(230, 171, 2),
+        BenchMode::Phong => RGBColor(33, 102, 172),
+        BenchMode::Auto => RGBColor(27, 158, 119),
+        BenchMode::Floor => RGBColor(120, 120, 120),
+    }
+}
+
+pub fn write_all(report: &Report, out: &Path) -> Result<()> {
+    for (group, title) in [
+        ("spheres", "Spheres N×N, K point lights"),
+        (
+            "tessellation",
+            "One sphere, 8×4 to 512×256 segments, n = 8…4096",
+        ),
+    ] {
+        let path = out.join(format!("speed_vs_error_{group}.svg"));
+        speed_against_error(report, group, title, &path)
+            .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// (interior max error, median frame ms) per mode for the cells of `group`.
+fn points(report: &Report, group: &str, mode: BenchMode) -> Vec<(f64, f64)> {
+    report
+        .cells
+        .iter()
+        .filter(|c| c.group == group && c.mode == mode)
+        .filter_map(|c| {
+            let error = c.error?.interior_max.max(ERROR_FLOOR);
+            Some((error, c.frame().median_ms.max(1e-3)))
+        })
+        .collect()
+}
+
+fn speed_against_error(
+    report: &Report,
+    group: &str,
+    title: &str,
+    path: &Path,
+) -> Result<(), Box<dyn std::error::Error>> {
+    let modes = [
+        BenchMode::Flat,
+        BenchMode::Gouraud,
+        BenchMode::Phong,
+        BenchMode::Auto,
+    ];
+    let all: Vec<(f64, f64)> = modes
+        .iter()
+        .flat_map(|&m| points(report, group, m))
+        .collect();
+    if all.is_empty() {
+        return Ok(());
+    }
+    let (mut y0, mut y1) = (f64::MAX, 0.0f64);
+    for &(_, y) in &all {
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    let (x0, x1) = (ERROR_FLOOR / 2.0, 1.0);
+    let (y0, y1) = (y0 / 1.5, y1 * 1.5);
+
+    let root = SVGBackend::new(path, (960, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let caption = format!(
+        "{title}: frame time against error ({}, {})",
+        report.adapter, report.backend
+    );
+    let mut chart = ChartBuilder::on(&root)
+        .caption(caption, ("sans-serif", 18))
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("interior max error against the f64 Phong reference (linear, 0–1)")
+        .y_desc(if report.cells.iter().any(|c| c.gpu.is_some()) {
+            "median GPU frame time (ms)"
+        } else {
+            "median frame time (ms)"
+        })
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .y_label_formatter(&|v| format!("{v:.1}"))
+        .draw()?;
+    let budget = report.auto_budget;
+    chart
+        .draw_series(LineSeries::new(
+            [(budget, y0), (budget, y1)],
+            BLACK.mix(0.5).stroke_width(1),
+        ))?
+        .label(format!("auto budget {:.0}/255", budget * 255.0))
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.mix(0.5)));
+    for mode in modes {
+        let c = colour(mode);
+        chart
+            .draw_series(
+                points(report, group, mode)
+                    .into_iter()
+                    .map(move |p| Circle::new(p, 4, c.filled())),
+            )?
+            .label(mode.name())
+            .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

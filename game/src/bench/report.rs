@@ -1,0 +1,183 @@
+//! The benchmark's report: every figure in report.json, tables in report.md.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::{BenchMode, Cell, Report};
+
+fn write_file(path: &Path, contents: &str) -> Result<()> {
+    std::fs::write(path, contents).with_context(|| format!("cannot write {}", path.display()))
+}
+
+pub fn write(report: &Report, out: &Path) -> Result<()> {
+    let json = serde_json::to_string_pretty(report).context("serialising the report")?;
+    write_file(&out.join("report.json"), &json)?;
+    write_file(&out.join("report.md"), &markdown(report))
+}
+
+fn error_columns(cell: &Cell) -> String {
+    match cell.error {
+        Some(e) => format!(
+            "{:.2e} | {:.2e} | {:.1} | {:.3} | {:.4}",
+            e.interior_rmse, e.interior_max, e.interior_max_levels, e.peak_ratio, e.flip
+        ),
+        None => "– | – | – | – | –".into(),
+    }
+}
+
+fn auto_column(cell: &Cell, budget: f64) -> String {
+    match (cell.mode, cell.auto) {
+        (BenchMode::Auto, Some(a)) => {
+            let within = cell.error.is_some_and(|e| e.interior_max <= budget);
+            format!(
+                "P {} / G {} / F {}{}",
+                a.objects[0],
+                a.objects[1],
+                a.objects[2],
+                if within { "" } else { " **over budget**" }
+            )
+        }
+        _ => String::new(),
+    }
+}
+
+fn frame_columns(cell: &Cell) -> String {
+    let frame = cell.frame();
+    format!(
+        "{:.2} | {:.2} | {} | {:.2} | {:.3}",
+        frame.median_ms,
+        frame.p90_ms,
+        cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}")),
+        cell.wall.median_ms,
+        cell.systems_median_ms
+    )
+}
+
+pub fn markdown(report: &Report) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Benchmark report\n\n\
+         Adapter: **{}** ({}, {}). {}×{}, {} frames measured after {} of warm-up.\n\n\
+         Frame time: {}. \"× floor\" is the frame time over the floor's (the same geometry \
+         unlit, constant colour). Errors are against the f64 reference renderer's per-pixel \
+         Phong, over interior pixels (silhouettes excluded), in linear colour 0–1 (RMSE, max), \
+         8-bit sRGB levels (max lv), the brightest interior luminance over the reference's \
+         (peak) and mean FLIP. The auto mode's budget is an interior max of {:.4} \
+         ({:.0}/255).\n\n\
+         Reproduce: `{}`\n",
+        report.adapter,
+        report.backend,
+        report.driver,
+        report.width,
+        report.height,
+        report.frames,
+        report.warmup,
+        report.timing,
+        report.auto_budget,
+        report.auto_budget * 255.0,
+        report.command
+    );
+    let header = "| median ms | p90 ms | × floor | wall ms | systems ms | draws | triangles | lights evaluated | RMSE | max | max lv | peak | FLIP | auto chose |";
+    let rule = "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
+    let _ = writeln!(
+        md,
+        "## The spheres scene (N×N spheres, K point lights)\n\n![frame time against error](speed_vs_error_spheres.svg)\n\n\
+         | N | K | mode {header}\n|---|---|---{rule}"
+    );
+    for c in report.cells.iter().filter(|c| c.group == "spheres") {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            c.n.unwrap_or(0),
+            c.k.unwrap_or(0),
+            c.mode.name(),
+            frame_columns(c),
+            c.draws,
+            c.triangles,
+            c.lights_evaluated,
+            error_columns(c),
+            auto_column(c, report.auto_budget)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Tessellation sweep (one sphere under a near point light)\n\n![frame time against error](speed_vs_error_tessellation.svg)\n\n\
+         | segments | n | mode {header}\n|---|---|---{rule}"
+    );
+    for c in report.cells.iter().filter(|c| c.group == "tessellation") {
+        let segments = c.segments.unwrap_or(0);
+        let _ = writeln!(
+            md,
+            "| {}×{} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            segments,
+            segments / 2,
+            c.shininess.unwrap_or(0.0),
+            c.mode.name(),
+            frame_columns(c),
+            c.draws,
+            c.triangles,
+            c.lights_evaluated,
+            error_columns(c),
+            auto_column(c, report.auto_budget)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Instanced drawing (spheres, K = 8, Phong)\n\n\
+         | N | variant | draws | objects | median ms | p90 ms | wall ms | systems ms |\n|---|---|---|---|---|---|---|---|"
+    );
+    for c in report.cells.iter().filter(|c| c.group == "instancing") {
+        let frame = c.frame();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} |",
+            c.n.unwrap_or(0),
+            c.variant,
+            c.draws,
+            c.objects,
+            frame.median_ms,
+            frame.p90_ms,
+            c.wall.median_ms,
+            c.systems_median_ms
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Light culling (256 point lights over 256 spheres, Phong)\n\n\
+         | variant | lights | lights evaluated | median ms | p90 ms | wall ms |\n|---|---|---|---|---|---|"
+    );
+    for c in report.cells.iter().filter(|c| c.group == "lights") {
+        let frame = c.frame();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} |",
+            c.variant,
+            c.lights,
+            c.lights_evaluated,
+            frame.median_ms,
+            frame.p90_ms,
+            c.wall.median_ms
+        );
+    }
+    if let Some(costs) = report.auto_costs {
+        let _ = writeln!(
+            md,
+            "\n## What the auto mode measured on this adapter ({:.2} s)\n\n\
+             The lighting stage (Phong's fragments, Gouraud's and flat's vertices) per light \
+             evaluation plus one; the other stage per vertex or fragment.\n\n\
+             | path | ns per vertex | ns per fragment |\n|---|---|---|",
+            report.auto_calibration_s
+        );
+        for (i, name) in ["phong", "gouraud", "flat"].iter().enumerate() {
+            let _ = writeln!(
+                md,
+                "| {name} | {:.1} | {:.2} |",
+                costs.vertex_ns[i], costs.fragment_ns[i]
+            );
+        }
+    }
+    md
+}
