@@ -37,7 +37,7 @@ fn assert_clear_error(output: &Output, needle: &str) {
 
 #[test]
 fn render_writes_a_png_of_the_requested_size_in_each_mode() {
-    for mode in ["phong", "gouraud", "flat"] {
+    for mode in ["phong", "gouraud", "flat", "auto"] {
         let path = out_dir().join(format!("default_{mode}.png"));
         let _ = std::fs::remove_file(&path);
         let output = game(
@@ -64,6 +64,78 @@ fn render_writes_a_png_of_the_requested_size_in_each_mode() {
         );
         let image = image::open(&path).expect("a readable PNG");
         assert_eq!((image.width(), image.height()), (96, 54));
+        if mode == "auto" {
+            assert!(
+                stderr.contains("auto shading chose"),
+                "auto's choice is not logged:\n{stderr}"
+            );
+        }
+    }
+}
+
+#[test]
+fn bench_quick_writes_tables_figures_and_plots() {
+    let dir = out_dir().join("bench");
+    let _ = std::fs::remove_dir_all(&dir);
+    let output = game(&["bench", "--quick", "--out", dir.to_str().unwrap()], &[]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let markdown = std::fs::read_to_string(dir.join("report.md")).expect("report.md");
+    for heading in [
+        "## The spheres scene",
+        "## Tessellation sweep",
+        "## Instanced drawing",
+    ] {
+        assert!(markdown.contains(heading), "report.md lacks {heading:?}");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap())
+            .expect("report.json parses");
+    assert!(report["adapter"].as_str().is_some_and(|a| !a.is_empty()));
+    let cells = report["cells"].as_array().expect("cells");
+    // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each; 2 instancing, 2 light cells.
+    assert_eq!(cells.len(), 6 * 5 + 2 + 2);
+    for cell in cells
+        .iter()
+        .filter(|c| c["mode"] != "floor" && c["group"] != "instancing" && c["group"] != "lights")
+    {
+        let error = &cell["error"];
+        assert!(
+            error["interior_max"].as_f64().is_some(),
+            "no error figures: {cell}"
+        );
+        assert!(
+            cell["floor_ratio"].as_f64().is_some_and(|r| r > 0.0),
+            "no floor ratio: {cell}"
+        );
+    }
+    // Phong is the reference's own model: its error is f32 rounding, far below one level.
+    for cell in cells
+        .iter()
+        .filter(|c| c["mode"] == "phong" && c["error"].is_object())
+    {
+        let max = cell["error"]["interior_max"].as_f64().unwrap();
+        assert!(max < 1e-3, "Phong strays {max} from the reference: {cell}");
+    }
+    let instanced: Vec<u64> = cells
+        .iter()
+        .filter(|c| c["group"] == "instancing")
+        .map(|c| c["draws"].as_u64().unwrap())
+        .collect();
+    assert_eq!(
+        instanced,
+        vec![2, 101],
+        "draw calls with and without instancing"
+    );
+    for plot in [
+        "speed_vs_error_spheres.svg",
+        "speed_vs_error_tessellation.svg",
+    ] {
+        let svg = std::fs::read_to_string(dir.join(plot)).expect("a plot");
+        assert!(
+            svg.starts_with("<svg") && svg.contains("phong"),
+            "{plot} is not a plot"
+        );
     }
 }
 

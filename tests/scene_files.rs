@@ -162,6 +162,12 @@ fn bad_values_are_errors_at_their_line_and_column() {
             "not a cone half-angle",
         ),
         (
+            "auto_budget",
+            "(\n  settings: (\n    auto_shading: Some(2.5)),\n  entities: [],\n)",
+            3,
+            "must be a number in [0, 1]",
+        ),
+        (
             "unknown_variant",
             "(\n  meshes: { \"m\": Sphear(radius: 1, sectors: 8, stacks: 4) },\n  entities: [],\n)",
             2,
@@ -370,4 +376,14 @@ proptest! {
         let broken = format!("{}{junk}{}", &text[..cut], &text[cut..]);
         let _ = scene_file::load_str(&broken, Path::new("broken.ron"));
     }
+}
+
+#[test]
+fn the_auto_shading_setting_turns_the_auto_mode_on() {
+    let text = "(\n  settings: (auto_shading: Some(0.01)),\n  entities: [],\n)";
+    let mut world = scene_file::load_str(text, Path::new("auto.ron")).expect("loads");
+    let auto = world.remove_resource::<engine::render::auto::AutoShading>();
+    assert_eq!(auto.map(|a| (a.budget * 1e6).round()), Some(1e4));
+    let world = scene_file::load_str("(entities: [])", Path::new("plain.ron")).expect("loads");
+    assert!(!world.contains_resource::<engine::render::auto::AutoShading>());
 }

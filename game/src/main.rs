@@ -107,6 +107,13 @@ pub(crate) enum ModeArg {
 }
 
 impl ModeArg {
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            ModeArg::Fixed(mode) => mode.name(),
+            ModeArg::Auto => "auto",
+        }
+    }
+
     /// Sets every camera's mode, or turns the auto mode on (the cameras then shade with Phong
     /// where nothing else is chosen, which is also what the reference renders).
     pub(crate) fn apply(self, world: &mut bevy_ecs::world::World) {

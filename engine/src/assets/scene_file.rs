@@ -134,6 +134,11 @@ pub struct Settings {
     /// Objects evaluate only the lights that reach them.
     #[serde(default = "yes")]
     pub light_culling: bool,
+    /// When set, objects without their own shading get the cheapest path whose predicted
+    /// interior error against Phong is within this budget (linear colour, 0–1); cameras'
+    /// modes are then not used for them.
+    #[serde(default)]
+    pub auto_shading: Option<Unit>,
 }
 
 impl Default for Settings {
@@ -143,6 +148,7 @@ impl Default for Settings {
             specular: None,
             clear_colour: default_clear(),
             light_culling: true,
+            auto_shading: None,
         }
     }
 }
@@ -619,6 +625,11 @@ impl Builder<'_> {
         world.insert_resource(AmbientLight(light_colour(scene.ambient)));
         world.insert_resource(ClearColour(coefficients(scene.settings.clear_colour)));
         world.insert_resource(LightCulling(scene.settings.light_culling));
+        if let Some(Unit(budget)) = scene.settings.auto_shading {
+            world.insert_resource(crate::render::auto::AutoShading {
+                budget: budget as f64,
+            });
+        }
 
         let mut textures = HashMap::new();
         for (name, def) in &scene.textures {

@@ -30,9 +30,10 @@ use glam::{DMat4, DVec3, UVec2};
 
 use crate::lighting::{self, ShadingMode};
 use crate::scene::{
-    Attenuation, Camera, Material, Mesh, MeshHandle, MeshStore, PointLight, Projection,
-    SpecularModel, Transform, new_world,
+    Attenuation, Camera, CameraView, GlobalTransform, Material, Mesh, MeshHandle, MeshStore,
+    PointLight, Projection, RenderTargetSize, SpecularModel, Transform, WorldBounds, new_world,
 };
+use crate::systems::{GatheredLights, ObjectLights};
 
 /// Render setting: when this resource is in the World, objects without a
 /// [`crate::scene::ShadingOverride`] are drawn with the cheapest shading path whose predicted
@@ -115,9 +116,9 @@ impl MeshShape {
 }
 
 /// One object as the predictor sees it, in world space.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct ObjectSituation<'a> {
-    pub shape: &'a MeshShape,
+    pub shape: MeshShape,
     /// The largest scale of the object's transform.
     pub scale: f64,
     /// The object's bounding sphere.
@@ -129,9 +130,101 @@ pub struct ObjectSituation<'a> {
     /// The eye, in world space.
     pub eye: DVec3,
     /// The lights that reach the object.
-    pub lights: &'a [lighting::f64::Light],
+    pub lights: Vec<lighting::f64::Light>,
     /// How many pixels the object covers, about.
     pub pixels: f64,
+}
+
+impl<'a> ObjectSituation<'a> {
+    /// An object as the pipeline schedule left it: `light_list` from its [`ObjectLights`]
+    /// (None: every light), seen by the render camera's `view` at `size`.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "each is one fact about the object"
+    )]
+    pub fn new(
+        shape: MeshShape,
+        material: &'a Material,
+        global: &GlobalTransform,
+        bounds: &WorldBounds,
+        light_list: Option<&[u16]>,
+        gathered: &GatheredLights,
+        view: &CameraView,
+        size: UVec2,
+    ) -> Self {
+        let lights = match light_list {
+            Some(list) => list
+                .iter()
+                .filter_map(|&i| gathered.lights.get(i as usize).copied())
+                .collect(),
+            None => gathered.lights.clone(),
+        };
+        let (centre, radius) = (bounds.0.center(), bounds.0.half_extents().length());
+        let linear = global.affine.matrix3;
+        Self {
+            shape,
+            scale: linear
+                .x_axis
+                .length()
+                .max(linear.y_axis.length())
+                .max(linear.z_axis.length()),
+            centre,
+            radius,
+            mean_normal: (global.normal_matrix * shape.mean_normal).normalize_or_zero(),
+            material,
+            eye: view.origin,
+            lights,
+            pixels: projected_pixels(
+                centre,
+                radius,
+                &view.view_from_world,
+                &view.clip_from_view,
+                size,
+            ),
+        }
+    }
+}
+
+/// The predicted error of each path (indexed by [`mode_index`]) for every object the render
+/// camera sees, as the last run of the pipeline schedule left the World.
+pub fn predictions(world: &mut World) -> Result<Vec<(Entity, [f64; 3])>, crate::EngineError> {
+    let view = super::frame::render_view(world)?;
+    let size = world.resource::<RenderTargetSize>().0;
+    let mut objects = world.query::<(
+        &MeshHandle,
+        &GlobalTransform,
+        &Material,
+        &WorldBounds,
+        &ObjectLights,
+    )>();
+    let (store, gathered) = (
+        world.resource::<MeshStore>(),
+        world.resource::<GatheredLights>(),
+    );
+    let mut out = Vec::new();
+    for entity in view.visible {
+        let Ok((mesh, global, material, bounds, lights)) = objects.get(world, entity) else {
+            continue;
+        };
+        let Some(mesh) = store.get(*mesh) else {
+            continue;
+        };
+        let situation = ObjectSituation::new(
+            MeshShape::of(mesh),
+            material,
+            global,
+            bounds,
+            lights.0.as_deref(),
+            gathered,
+            &view.view,
+            size,
+        );
+        out.push((
+            entity,
+            ShadingMode::ALL.map(|m| predict_error(m, &situation)),
+        ));
+    }
+    Ok(out)
 }
 
 /// The largest value over a colour's channels.
@@ -154,7 +247,7 @@ pub fn predict_error(mode: ShadingMode, object: &ObjectSituation<'_>) -> f64 {
     let blinn = material.specular == SpecularModel::BlinnPhong;
     let n = material.shininess as f64;
     let mut error = 0.0;
-    for light in object.lights {
+    for light in &object.lights {
         let directional = light.kind == lighting::LIGHT_KIND_DIRECTIONAL;
         let (to_light, light_distance, strength) = if directional {
             (-light.direction, f64::INFINITY, 1.0)
@@ -475,19 +568,19 @@ mod tests {
     use super::*;
 
     fn situation<'a>(
-        shape: &'a MeshShape,
+        shape: &MeshShape,
         material: &'a Material,
-        lights: &'a [lighting::f64::Light],
+        lights: &[lighting::f64::Light],
     ) -> ObjectSituation<'a> {
         ObjectSituation {
-            shape,
+            shape: *shape,
             scale: 1.0,
             centre: DVec3::ZERO,
             radius: 1.0,
             mean_normal: shape.mean_normal,
             material,
             eye: DVec3::new(0.0, 0.0, 5.0),
-            lights,
+            lights: lights.to_vec(),
             pixels: 10_000.0,
         }
     }
@@ -585,7 +678,7 @@ mod tests {
         // A point light close above the plane: only Phong is within budget.
         let near = [point_light(DVec3::new(0.0, 0.2, 0.0))];
         let object = ObjectSituation {
-            lights: &near,
+            lights: near.to_vec(),
             ..object
         };
         assert_eq!(

@@ -238,36 +238,9 @@ pub fn extract_frame(
                 let Some(shape) = chooser.shape(store, *mesh) else {
                     continue;
                 };
-                let object_lights: Vec<_> = match light_list {
-                    Some(list) => list
-                        .iter()
-                        .filter_map(|&i| gathered.lights.get(i as usize).copied())
-                        .collect(),
-                    None => gathered.lights.clone(),
-                };
-                let (centre, radius) = (bounds.0.center(), bounds.0.half_extents().length());
-                let linear = global.affine.matrix3;
-                let situation = auto::ObjectSituation {
-                    shape: &shape,
-                    scale: linear
-                        .x_axis
-                        .length()
-                        .max(linear.y_axis.length())
-                        .max(linear.z_axis.length()),
-                    centre,
-                    radius,
-                    mean_normal: (global.normal_matrix * shape.mean_normal).normalize_or_zero(),
-                    material,
-                    eye: view.origin,
-                    lights: &object_lights,
-                    pixels: auto::projected_pixels(
-                        centre,
-                        radius,
-                        &view.view_from_world,
-                        &view.clip_from_view,
-                        size,
-                    ),
-                };
+                let situation = auto::ObjectSituation::new(
+                    shape, material, global, bounds, light_list, gathered, &view, size,
+                );
                 let choice = AutoChooser::choose(&costs, &situation, budget);
                 if let Some(summary) = auto_summary.as_mut() {
                     summary.objects[auto::mode_index(choice.mode)] += 1;

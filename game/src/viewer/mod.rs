@@ -1,10 +1,12 @@
 //! `game view`: walk through a scene in a window.
 //!
 //! Keys: W/A/S/D or the arrows move, Q/E down and up, Shift faster, the wheel sets the speed,
-//! drag with the left button to look; 1/2/3 Phong/Gouraud/flat, B Blinn–Phong, L cycles the
+//! drag with the left button to look; 1/2/3/4 Phong/Gouraud/flat/auto, B Blinn–Phong, L cycles the
 //! lights (all, then each alone), C the comparison view (split Phong | Gouraud, then a heat map
 //! of |Phong − Gouraud|), F12 a screenshot, R reloads the scene, F1 the help, Esc quits. Click
 //! a pixel to see the illumination equation there.
+
+use crate::ModeArg;
 
 mod controls;
 mod overlay;
@@ -111,7 +113,7 @@ struct State {
     canvas: Canvas,
     camera: FlyCamera,
     input: Input,
-    mode: ShadingMode,
+    mode: ModeArg,
     blinn: bool,
     /// None: all lights; Some(i): only light i.
     solo: Option<usize>,
@@ -301,17 +303,21 @@ impl App {
     }
 }
 
-fn render_camera_mode(world: &mut World) -> ShadingMode {
+/// The scene's own mode: auto when its settings turn it on, else the active camera's.
+fn render_camera_mode(world: &mut World) -> ModeArg {
+    if world.contains_resource::<engine::render::auto::AutoShading>() {
+        return ModeArg::Auto;
+    }
     let mut q = world.query::<&Camera>();
-    q.iter(world)
-        .find(|c| c.active)
-        .map_or(ShadingMode::Phong, |c| c.shading)
+    ModeArg::Fixed(
+        q.iter(world)
+            .find(|c| c.active)
+            .map_or(ShadingMode::Phong, |c| c.shading),
+    )
 }
 
-fn set_mode(world: &mut World, mode: ShadingMode) {
-    for mut c in world.query::<&mut Camera>().iter_mut(world) {
-        c.shading = mode;
-    }
+fn set_mode(world: &mut World, mode: ModeArg) {
+    mode.apply(world);
 }
 
 fn light_entities(world: &mut World) -> Vec<Entity> {
@@ -385,9 +391,10 @@ impl State {
             return;
         }
         match code {
-            KeyCode::Digit1 => self.mode = ShadingMode::Phong,
-            KeyCode::Digit2 => self.mode = ShadingMode::Gouraud,
-            KeyCode::Digit3 => self.mode = ShadingMode::Flat,
+            KeyCode::Digit1 => self.mode = ModeArg::Fixed(ShadingMode::Phong),
+            KeyCode::Digit2 => self.mode = ModeArg::Fixed(ShadingMode::Gouraud),
+            KeyCode::Digit3 => self.mode = ModeArg::Fixed(ShadingMode::Flat),
+            KeyCode::Digit4 => self.mode = ModeArg::Auto,
             KeyCode::KeyB => {
                 self.blinn = !self.blinn;
                 apply_blinn(world, self.blinn);
@@ -441,7 +448,10 @@ impl State {
         let size = self.size();
         let (first, second) = match self.compare {
             Compare::Off => (self.mode, None),
-            _ => (ShadingMode::Phong, Some(ShadingMode::Gouraud)),
+            _ => (
+                ModeArg::Fixed(ShadingMode::Phong),
+                Some(ModeArg::Fixed(ShadingMode::Gouraud)),
+            ),
         };
         if let Some(second) = second {
             set_mode(world, second);
@@ -590,7 +600,13 @@ impl State {
         let mean = self.frame_times.iter().sum::<Duration>().as_secs_f64()
             / self.frame_times.len().max(1) as f64;
         let mode = match self.compare {
-            Compare::Off => self.mode.name().to_string(),
+            Compare::Off => match (self.mode, stats.auto) {
+                (ModeArg::Auto, Some(a)) => format!(
+                    "auto: {} phong, {} gouraud, {} flat",
+                    a.objects[0], a.objects[1], a.objects[2]
+                ),
+                (mode, _) => mode.name().to_string(),
+            },
             Compare::Split => "split: phong | gouraud".into(),
             Compare::HeatMap => "heat map |phong - gouraud| x8".into(),
         };
@@ -615,7 +631,10 @@ impl State {
                 overlay::WHITE,
             ),
             (
-                format!("objects {} drawn, {} culled", stats.draws, stats.culled),
+                format!(
+                    "objects {} drawn in {} draw calls, {} culled",
+                    stats.objects, stats.draws, stats.culled
+                ),
                 overlay::GREY,
             ),
             (
@@ -638,7 +657,8 @@ impl State {
             let help = [
                 "W A S D / arrows  move      Q E  down, up",
                 "Shift  faster     wheel  speed   drag  look",
-                "1 2 3  phong, gouraud, flat   B  blinn-phong",
+                "1 2 3 4  phong, gouraud, flat, auto",
+                "B  blinn-phong",
                 "L  lights: all, each alone    C  compare",
                 "click  inspect a pixel        F12  screenshot",
                 "R  reload                     Esc  quit",

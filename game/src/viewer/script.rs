@@ -50,6 +50,7 @@ pub fn key_code(name: &str) -> Option<KeyCode> {
         "1" => Digit1,
         "2" => Digit2,
         "3" => Digit3,
+        "4" => Digit4,
         "UP" => ArrowUp,
         "DOWN" => ArrowDown,
         "LEFT" => ArrowLeft,
