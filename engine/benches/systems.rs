@@ -2,6 +2,8 @@
 //! light gathering with 64 lights, for 1 000, 10 000 and 100 000 entities in a two-level
 //! hierarchy (a parent per 10 children), all moving or all static.
 //!
+//! A second group times each stage apart (all entities moving), for ns per entity per stage.
+//!
 //! `cargo bench -p engine --bench systems` measures; `-- --test` runs each case once (CI's
 //! smoke mode).
 
@@ -67,15 +69,7 @@ fn systems(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("static", entities), &entities, |b, _| {
             b.iter(|| run_pipeline(&mut world));
         });
-        let roots: Vec<Entity> = world
-            .query_filtered::<Entity, (
-                With<Transform>,
-                Without<ChildOf>,
-                Without<Camera>,
-                Without<PointLight>,
-            )>()
-            .iter(&world)
-            .collect();
+        let roots = roots_of(&mut world);
         let mut t = 0.0;
         group.bench_with_input(BenchmarkId::new("moving", entities), &entities, |b, _| {
             b.iter(|| {
@@ -93,5 +87,71 @@ fn systems(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, systems);
+/// Each stage apart, all entities moving: the schedule's systems run one by one, each in its
+/// own schedule (as in the pipeline, in order), and only the named stage's time is counted.
+fn stages(c: &mut Criterion) {
+    use engine::systems::*;
+    let mut group = c.benchmark_group("moving entities, per stage");
+    group.sample_size(10);
+    for entities in [10_000, 100_000] {
+        group.throughput(Throughput::Elements(entities as u64));
+        let mut world = world_of(entities);
+        // A schedule holding one system.
+        macro_rules! alone {
+            ($system:expr) => {{
+                let mut schedule = Schedule::default();
+                schedule.add_systems($system);
+                schedule
+            }};
+        }
+        let mut stages = [
+            ("propagate", alone!(propagate_transforms)),
+            ("bounds", alone!(bounds_compute_world)),
+            ("project", alone!(project_cameras)),
+            ("cull", alone!(cull_frustum)),
+            ("gather lights", alone!(gather_lights)),
+            ("assign lights", alone!(lights_assign_to_objects)),
+        ];
+        let roots = roots_of(&mut world);
+        for measured in 0..stages.len() {
+            let name = stages[measured].0;
+            let mut t = 0.0;
+            group.bench_with_input(BenchmarkId::new(name, entities), &entities, |b, _| {
+                b.iter_custom(|iterations| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iterations {
+                        t += 0.1;
+                        for &e in &roots {
+                            world.get_mut::<Transform>(e).expect("a root").translation.y =
+                                0.25 * f64::sin(t);
+                        }
+                        for (k, (_, schedule)) in stages.iter_mut().enumerate() {
+                            let started = std::time::Instant::now();
+                            schedule.run(&mut world);
+                            if k == measured {
+                                total += started.elapsed();
+                            }
+                        }
+                    }
+                    total
+                });
+            });
+        }
+    }
+    group.finish();
+}
+
+fn roots_of(world: &mut World) -> Vec<Entity> {
+    world
+        .query_filtered::<Entity, (
+            With<Transform>,
+            Without<ChildOf>,
+            Without<Camera>,
+            Without<PointLight>,
+        )>()
+        .iter(world)
+        .collect()
+}
+
+criterion_group!(benches, systems, stages);
 criterion_main!(benches);

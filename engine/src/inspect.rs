@@ -112,7 +112,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
                     t,
                     entity,
                     origin + dir * t,
-                    global.normal_matrix * local_normal,
+                    global.normal_matrix() * local_normal,
                 ));
             }
         }

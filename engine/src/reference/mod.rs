@@ -215,7 +215,7 @@ pub fn render_reference_on(
             mesh: *mesh,
             mode: shading.map_or(camera.shading, |s| s.0),
             world_from_local: DMat4::from(global.affine),
-            normal_matrix: global.normal_matrix,
+            normal_matrix: global.normal_matrix(),
             material: *material,
             lights,
             view_depth: -view.view_from_world.transform_point3(bounds.0.center()).z,

@@ -170,7 +170,7 @@ impl<'a> ObjectSituation<'a> {
                 .max(linear.z_axis.length()),
             centre,
             radius,
-            mean_normal: (global.normal_matrix * shape.mean_normal).normalize_or_zero(),
+            mean_normal: (global.normal_matrix() * shape.mean_normal).normalize_or_zero(),
             material,
             eye: view.origin,
             lights,

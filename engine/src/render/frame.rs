@@ -227,7 +227,7 @@ pub fn extract_frame(
         let object = unordered.len() as u32;
         unordered.push(ObjectRaw::new(
             DMat4::from(global.affine),
-            global.normal_matrix,
+            global.normal_matrix(),
             view.origin,
             material,
             light_list,

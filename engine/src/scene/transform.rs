@@ -76,15 +76,13 @@ impl Transform {
     }
 }
 
-/// World matrix of an entity and the matrix that transforms its normals, written by transform
-/// propagation. Never set it by hand: set [`Transform`].
+/// World matrix of an entity, written by transform propagation. Never set it by hand: set
+/// [`Transform`]. Kept small (no normal matrix): every per-entity stage streams it, and only
+/// the objects drawn need their normal matrix ([`GlobalTransform::normal_matrix`]).
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct GlobalTransform {
     /// world_from_local.
     pub affine: DAffine3,
-    /// The inverse transpose of the linear part of `affine`: keeps normals perpendicular to
-    /// surfaces under non-uniform scale. Zero when the matrix is singular.
-    pub normal_matrix: DMat3,
     /// False when this entity or an ancestor has a non-finite [`Transform`]: such entities are
     /// not drawn (and a warning is logged once) until their transform is finite again.
     pub valid: bool,
@@ -98,19 +96,30 @@ impl Default for GlobalTransform {
 
 impl GlobalTransform {
     pub fn from_affine(affine: DAffine3) -> Self {
-        let linear = affine.matrix3;
-        let det = linear.determinant();
-        // A nearly singular matrix still has a usable inverse transpose up to scale; only an
-        // exactly singular (or non-finite) one gives no normals at all.
-        let normal_matrix = if det != 0.0 && det.is_finite() {
-            linear.inverse().transpose()
-        } else {
-            DMat3::ZERO
-        };
         Self {
             affine,
-            normal_matrix,
             valid: true,
+        }
+    }
+
+    /// The inverse transpose of the linear part of `affine`: keeps normals perpendicular to
+    /// surfaces under non-uniform scale. Zero when the matrix is singular.
+    pub fn normal_matrix(&self) -> DMat3 {
+        let m = self.affine.matrix3;
+        // The inverse transpose is the cofactor matrix over the determinant: columns
+        // y × z, z × x, x × y.
+        let cofactors = DMat3::from_cols(
+            m.y_axis.cross(m.z_axis),
+            m.z_axis.cross(m.x_axis),
+            m.x_axis.cross(m.y_axis),
+        );
+        let det = m.x_axis.dot(cofactors.x_axis);
+        // A nearly singular matrix still has a usable inverse transpose up to scale; only an
+        // exactly singular (or non-finite) one gives no normals at all.
+        if det != 0.0 && det.is_finite() {
+            cofactors * (1.0 / det)
+        } else {
+            DMat3::ZERO
         }
     }
 

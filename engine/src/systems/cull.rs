@@ -52,7 +52,7 @@ impl Frustum {
 /// removed): an unchanged frame costs a pass over the change ticks only.
 pub fn cull_frustum(
     mut cameras: Query<(Entity, Ref<Camera>, Ref<CameraView>, &mut VisibleEntities)>,
-    mut drawables: Query<(Entity, &WorldBounds, &GlobalTransform, &mut ViewVisibility)>,
+    mut drawables: Query<(Entity, &WorldBounds, &mut ViewVisibility)>,
     moved: Query<(), Or<(Changed<WorldBounds>, Changed<GlobalTransform>)>>,
     mut removed: RemovedComponents<WorldBounds>,
     mut ran_once: Local<bool>,
@@ -76,10 +76,12 @@ pub fn cull_frustum(
             )
         })
         .collect();
-    for (entity, bounds, global, mut visibility) in &mut drawables {
+    // An invalid transform leaves empty bounds (see bounds_compute_world), which meet no
+    // frustum: the GlobalTransform need not be read here.
+    for (entity, bounds, mut visibility) in &mut drawables {
         let mut seen = false;
         for (_, frustum, list) in &mut views {
-            if global.valid && frustum.intersects_aabb(&bounds.0) {
+            if frustum.intersects_aabb(&bounds.0) {
                 list.push(entity);
                 seen = true;
             }

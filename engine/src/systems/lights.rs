@@ -11,9 +11,8 @@ use crate::lighting::{
 use crate::render::gpu_types::LightRaw;
 use crate::scene::{
     Aabb, Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, LightDisabled,
-    PointLight, SpotLight, WarnLight, WorldBounds,
+    PointLight, SpotLight, ViewVisibility, WarnLight, WorldBounds,
 };
-use crate::systems::VisibleEntities;
 
 /// The most lights a frame evaluates; the shaders are built with the same number.
 pub const MAX_LIGHTS: usize = 256;
@@ -318,52 +317,177 @@ pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) ->
     true
 }
 
-/// Gives each object the camera sees the list of lights that reach its bounds, strongest
-/// first when more than [`MAX_LIGHTS_PER_OBJECT`] do.
+/// Lights bucketed by a uniform grid over their reach, so that an object tests only the lights
+/// whose reach overlaps the cells its bounds touch instead of every light. Lights without a
+/// finite reach (directional ones, unlimited ranges), or reaching over too many cells, are
+/// tested by every object.
+#[derive(Debug, Default)]
+pub struct LightGrid {
+    origin: DVec3,
+    /// The far corner of the last cell.
+    end: DVec3,
+    cell: f64,
+    dims: [usize; 3],
+    cells: Vec<Vec<u16>>,
+    everywhere: Vec<u16>,
+}
+
+impl LightGrid {
+    /// The most cells on a side, and in all, that the grid may have.
+    const MAX_SIDE: usize = 64;
+    const MAX_CELLS: usize = 1 << 16;
+
+    pub fn new(lights: &[lighting::f64::Light], reach: &[f64]) -> Self {
+        let mut grid = Self::default();
+        let finite: Vec<usize> = (0..lights.len())
+            .filter(|&i| reach[i].is_finite() && lights[i].kind != LIGHT_KIND_DIRECTIONAL)
+            .collect();
+        grid.everywhere = (0..lights.len())
+            .filter(|i| !finite.contains(i))
+            .map(|i| i as u16)
+            .collect();
+        if finite.is_empty() {
+            return grid;
+        }
+        let (mut min, mut max) = (DVec3::splat(f64::MAX), DVec3::splat(f64::MIN));
+        for &i in &finite {
+            min = min.min(lights[i].position - reach[i]);
+            max = max.max(lights[i].position + reach[i]);
+        }
+        // Cells about as wide as a typical reach (so that a light covers a few per axis), but
+        // no more than MAX_SIDE per axis.
+        let mut reaches: Vec<f64> = finite.iter().map(|&i| reach[i]).collect();
+        reaches.sort_by(f64::total_cmp);
+        let extent = (max - min).max_element();
+        let cell = reaches[reaches.len() / 2]
+            .max(extent / Self::MAX_SIDE as f64)
+            .max(1e-6);
+        let dims = ((max - min) / cell).ceil().as_uvec3().max(glam::UVec3::ONE);
+        let dims = [dims.x as usize, dims.y as usize, dims.z as usize];
+        if dims.iter().product::<usize>() > Self::MAX_CELLS {
+            grid.everywhere.extend(finite.iter().map(|&i| i as u16));
+            grid.everywhere.sort();
+            return grid;
+        }
+        grid.origin = min;
+        grid.end = min + DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64) * cell;
+        grid.cell = cell;
+        grid.dims = dims;
+        grid.cells = vec![Vec::new(); dims.iter().product()];
+        for &i in &finite {
+            let (lo, hi) =
+                grid.cell_range(lights[i].position - reach[i], lights[i].position + reach[i]);
+            for z in lo[2]..=hi[2] {
+                for y in lo[1]..=hi[1] {
+                    for x in lo[0]..=hi[0] {
+                        let index = grid.index(x, y, z);
+                        grid.cells[index].push(i as u16);
+                    }
+                }
+            }
+        }
+        grid
+    }
+
+    fn index(&self, x: usize, y: usize, z: usize) -> usize {
+        (z * self.dims[1] + y) * self.dims[0] + x
+    }
+
+    /// The cells a box touches, clamped to the grid.
+    fn cell_range(&self, min: DVec3, max: DVec3) -> ([usize; 3], [usize; 3]) {
+        let inverse = 1.0 / self.cell;
+        // Clamped at 0 first, so that truncation is the floor.
+        let to_cell = |p: DVec3, axis: usize| {
+            (((p[axis] - self.origin[axis]) * inverse).max(0.0) as usize).min(self.dims[axis] - 1)
+        };
+        (
+            [0, 1, 2].map(|a| to_cell(min, a)),
+            [0, 1, 2].map(|a| to_cell(max, a)),
+        )
+    }
+
+    /// The lights that may reach `bounds`, ascending and without repeats, into `out`.
+    pub fn candidates(&self, bounds: &Aabb, out: &mut Vec<u16>) {
+        out.clear();
+        out.extend_from_slice(&self.everywhere);
+        if self.cells.is_empty() || !bounds.min.cmple(bounds.max).all() {
+            return;
+        }
+        if bounds.max.cmplt(self.origin).any() || bounds.min.cmpgt(self.end).any() {
+            return; // outside every finite light's reach
+        }
+        let (lo, hi) = self.cell_range(bounds.min, bounds.max);
+        let single = lo == hi;
+        for z in lo[2]..=hi[2] {
+            for y in lo[1]..=hi[1] {
+                for x in lo[0]..=hi[0] {
+                    out.extend_from_slice(&self.cells[self.index(x, y, z)]);
+                }
+            }
+        }
+        if !single || !self.everywhere.is_empty() {
+            out.sort_unstable();
+            out.dedup();
+        }
+    }
+}
+
+/// Gives each visible object the list of lights that reach its bounds, strongest first when
+/// more than [`MAX_LIGHTS_PER_OBJECT`] do. The lists depend on world-space bounds and lights
+/// only, so an object's list is rebuilt only when the lights or the setting changed, it moved,
+/// or it just became visible (invisible objects keep a stale list until then).
 ///
-/// Skipped when the lights, the visible set, the objects' bounds and the setting are all
-/// unchanged since the last frame.
+/// Skipped when none of those happened to any object: an unchanged frame costs a pass over
+/// the change ticks.
+#[allow(clippy::too_many_arguments, reason = "a system's parameters")]
 pub fn lights_assign_to_objects(
     settings: Option<Res<LightCulling>>,
     gathered: Res<GatheredLights>,
-    cameras: Query<(Entity, &Camera, Ref<VisibleEntities>)>,
-    mut objects: Query<(&WorldBounds, &mut ObjectLights)>,
-    moved: Query<(), Changed<WorldBounds>>,
+    mut objects: Query<(
+        Entity,
+        Ref<WorldBounds>,
+        Ref<ViewVisibility>,
+        &mut ObjectLights,
+    )>,
+    changed: Query<(), Or<(Changed<WorldBounds>, Changed<ViewVisibility>)>>,
     mut warned: Local<HashSet<Entity>>,
-    mut ran_once: Local<bool>,
+    mut last_lights: Local<Option<Vec<lighting::f64::Light>>>,
+    mut grid: Local<LightGrid>,
+    mut scratch: Local<(Vec<u16>, Vec<(f64, u16)>)>,
 ) {
     let setting_changed = settings.as_ref().is_some_and(|s| s.is_changed());
-    let visible_changed = cameras.iter().any(|(_, _, v)| v.is_changed());
-    if *ran_once
-        && !setting_changed
-        && !visible_changed
-        && !gathered.is_changed()
-        && moved.is_empty()
-    {
+    let lights_changed = last_lights.as_ref() != Some(&gathered.lights);
+    if !setting_changed && !lights_changed && changed.is_empty() {
         return;
     }
-    *ran_once = true;
+    if lights_changed {
+        *grid = LightGrid::new(&gathered.lights, &gathered.influence);
+        *last_lights = Some(gathered.lights.clone());
+    }
+    let everything = setting_changed || lights_changed;
     let culling = settings.is_none_or(|s| s.0);
-    let Some(camera) = render_camera(cameras.iter().map(|(e, c, _)| (e, c))) else {
-        return;
-    };
-    let (_, _, visible) = cameras.get(camera).expect("found above");
-    for &entity in &visible.0 {
-        let Ok((bounds, mut assigned)) = objects.get_mut(entity) else {
-            continue;
-        };
-        if !culling {
-            assigned.0 = None;
+    let (candidates, reaching) = &mut *scratch;
+    for (entity, bounds, visibility, mut assigned) in &mut objects {
+        if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
             continue;
         }
-        let mut reaching: Vec<(f64, u16)> = gathered
-            .lights
-            .iter()
-            .zip(&gathered.influence)
-            .enumerate()
-            .filter(|(_, (light, reach))| light_reaches(light, **reach, &bounds.0))
-            .map(|(i, (light, _))| (strength_at(light, &bounds.0), i as u16))
-            .collect();
+        if !culling {
+            if assigned.0.is_some() {
+                assigned.0 = None;
+            }
+            continue;
+        }
+        grid.candidates(&bounds.0, candidates);
+        reaching.clear();
+        reaching.extend(
+            candidates
+                .iter()
+                .map(|&i| (i, &gathered.lights[i as usize]))
+                .filter(|(i, light)| {
+                    light_reaches(light, gathered.influence[*i as usize], &bounds.0)
+                })
+                .map(|(i, light)| (strength_at(light, &bounds.0), i)),
+        );
         if reaching.len() > MAX_LIGHTS_PER_OBJECT {
             if warned.insert(entity) {
                 tracing::warn!(
@@ -377,7 +501,22 @@ pub fn lights_assign_to_objects(
             reaching.truncate(MAX_LIGHTS_PER_OBJECT);
             reaching.sort_by_key(|r| r.1);
         }
-        assigned.0 = Some(reaching.into_iter().map(|(_, i)| i).collect());
+        let list = reaching.iter().map(|&(_, i)| i);
+        // Written only when different, so that unchanged lists do not look changed.
+        let same = assigned
+            .bypass_change_detection()
+            .0
+            .as_ref()
+            .is_some_and(|existing| existing.iter().copied().eq(list.clone()));
+        if !same {
+            match &mut assigned.0 {
+                Some(existing) => {
+                    existing.clear();
+                    existing.extend(list);
+                }
+                none => *none = Some(list.collect()),
+            }
+        }
     }
 }
 
@@ -396,6 +535,68 @@ fn strength_at(light: &lighting::f64::Light, bounds: &Aabb) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_light_grid_never_misses_a_light_that_reaches_a_box() {
+        let mut random = crate::random::SplitMix64(7);
+        let mut lights = Vec::new();
+        for i in 0..80 {
+            let position = DVec3::new(
+                random.range(-50.0, 50.0),
+                random.range(-5.0, 5.0),
+                random.range(-50.0, 50.0),
+            );
+            lights.push(lighting::f64::Light {
+                kind: match i % 10 {
+                    0 => LIGHT_KIND_DIRECTIONAL,
+                    1 | 2 => LIGHT_KIND_SPOT,
+                    _ => LIGHT_KIND_POINT,
+                },
+                position,
+                direction: DVec3::NEG_Y,
+                cos_cutoff: 0.7,
+                attenuation: DVec3::new(1.0, 0.0, 0.5),
+                // Some unlimited, some short, some long.
+                range: [f64::MAX, 2.0, 8.0, 30.0][i % 4],
+                ..Default::default()
+            });
+        }
+        let reach: Vec<f64> = lights.iter().map(reach).collect();
+        let grid = LightGrid::new(&lights, &reach);
+        let mut candidates = Vec::new();
+        for _ in 0..2000 {
+            let centre = DVec3::new(
+                random.range(-70.0, 70.0),
+                random.range(-10.0, 10.0),
+                random.range(-70.0, 70.0),
+            );
+            let half = DVec3::splat(random.range(0.01, 6.0));
+            let bounds = Aabb {
+                min: centre - half,
+                max: centre + half,
+            };
+            grid.candidates(&bounds, &mut candidates);
+            assert!(
+                candidates.windows(2).all(|w| w[0] < w[1]),
+                "ascending, no repeats"
+            );
+            for (i, light) in lights.iter().enumerate() {
+                if light_reaches(light, reach[i], &bounds) {
+                    assert!(
+                        candidates.contains(&(i as u16)),
+                        "light {i} reaches {bounds:?} but the grid left it out"
+                    );
+                }
+            }
+        }
+        // The grid does prune: a box far from every finite light gets the unlimited ones only.
+        let far = Aabb {
+            min: DVec3::splat(500.0),
+            max: DVec3::splat(501.0),
+        };
+        grid.candidates(&far, &mut candidates);
+        assert!(candidates.len() < lights.len() / 2, "{candidates:?}");
+    }
 
     #[test]
     fn influence_radius_solves_the_attenuation_for_the_threshold() {

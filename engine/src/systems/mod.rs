@@ -110,4 +110,39 @@ mod tests {
             "the moved object is still listed as visible"
         );
     }
+
+    #[test]
+    fn moving_one_object_rebuilds_its_light_list_only_and_moving_the_camera_none() {
+        let mut world = crate::scenes::spheres_scene(20, 8);
+        run_pipeline(&mut world);
+        let mut spheres = world.query_filtered::<(Entity, &Transform), With<MeshHandle>>();
+        // The corner sphere at (−9.5, 0, −9.5), out of reach of the light at (7.07, 2, 7.07)
+        // (range 10), moves next to that light.
+        let moved = spheres
+            .iter(&world)
+            .find(|(_, t)| t.translation == glam::DVec3::new(-9.5, 0.0, -9.5))
+            .map(|(e, _)| e)
+            .expect("the corner sphere");
+        world.get_mut::<Transform>(moved).unwrap().translation = glam::DVec3::new(7.0, 1.0, 7.0);
+        world.clear_trackers();
+        run_pipeline(&mut world);
+        let changed: Vec<Entity> = world
+            .query::<(Entity, Ref<ObjectLights>)>()
+            .iter(&world)
+            .filter(|(_, l)| l.is_changed())
+            .map(|(e, _)| e)
+            .collect();
+        assert_eq!(
+            changed,
+            vec![moved],
+            "only the moved sphere's lights differ"
+        );
+        // The camera moving a little changes no object's lights (they are world-space).
+        let mut cameras = world.query_filtered::<&mut Transform, With<Camera>>();
+        cameras.single_mut(&mut world).unwrap().translation.x += 0.5;
+        world.clear_trackers();
+        run_pipeline(&mut world);
+        let mut lists = world.query::<Ref<ObjectLights>>();
+        assert!(lists.iter(&world).all(|l| !l.is_changed()));
+    }
 }

@@ -66,13 +66,19 @@ pub fn propagate_transforms(
 
     let mut stack = Vec::new();
     for root in roots {
+        // The parent's world matrix, and whether it is valid.
         let parent_global = parents
             .get(root)
             .ok()
-            .and_then(|c| nodes.get(c.parent()).ok().map(|(_, g, _)| *g))
-            .unwrap_or_default();
+            .and_then(|c| {
+                nodes
+                    .get(c.parent())
+                    .ok()
+                    .map(|(_, g, _)| (g.affine, g.valid))
+            })
+            .unwrap_or((glam::DAffine3::IDENTITY, true));
         stack.push((root, parent_global, 0usize));
-        while let Some((entity, parent, depth)) = stack.pop() {
+        while let Some((entity, (parent_affine, parent_valid), depth)) = stack.pop() {
             let Ok((transform, mut global, children)) = nodes.get_mut(entity) else {
                 continue;
             };
@@ -85,17 +91,20 @@ pub fn propagate_transforms(
                     );
                 }
                 GlobalTransform::invalid()
-            } else if !parent.valid {
+            } else if !parent_valid {
                 GlobalTransform::invalid()
             } else {
-                warned.remove(&entity);
-                GlobalTransform::from_affine(parent.affine * transform.to_affine())
+                if !warned.is_empty() {
+                    warned.remove(&entity);
+                }
+                GlobalTransform::from_affine(parent_affine * transform.to_affine())
             };
+            let passed_down = (new.affine, new.valid);
             *global = new;
             if depth < MAX_DEPTH
                 && let Some(children) = children
             {
-                stack.extend(children.iter().map(|c| (c, new, depth + 1)));
+                stack.extend(children.iter().map(|c| (c, passed_down, depth + 1)));
             }
         }
     }
@@ -240,7 +249,7 @@ mod tests {
             g.affine.transform_vector3(t1),
             g.affine.transform_vector3(t2),
         );
-        let wn = g.normal_matrix * n;
+        let wn = g.normal_matrix() * n;
         assert!(wn.dot(wt1).abs() < 1e-12 && wn.dot(wt2).abs() < 1e-12);
         // The naive choice (the model matrix itself) would tilt the normal off the surface.
         let naive = g.affine.transform_vector3(n);
