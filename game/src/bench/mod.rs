@@ -123,6 +123,8 @@ pub struct Cell {
     pub gpu: Option<Percentiles>,
     pub wall: Percentiles,
     pub systems_median_ms: f64,
+    /// CPU time after the systems until the submit: extraction, uploads, recording draws.
+    pub record_median_ms: f64,
     pub draws: usize,
     pub objects: usize,
     pub triangles: usize,
@@ -201,8 +203,42 @@ impl Matrix {
         self.grid.len() * self.point_lights.len()
             + self.segments.len() * self.shininess.len()
             + self.grid.len()
-            + 2
+            + 1
     }
+}
+
+/// How one cell of a scene is drawn.
+#[derive(Clone, Copy, Debug)]
+struct Config {
+    mode: BenchMode,
+    variant: &'static str,
+    instancing: bool,
+    light_culling: bool,
+}
+
+impl Config {
+    fn mode(mode: BenchMode) -> Self {
+        Self {
+            mode,
+            variant: "",
+            instancing: true,
+            light_culling: true,
+        }
+    }
+
+    fn variant(self, variant: &'static str) -> Self {
+        Self { variant, ..self }
+    }
+}
+
+/// One configuration's measured frames.
+#[derive(Default)]
+struct Samples {
+    gpu: Vec<Duration>,
+    wall: Vec<Duration>,
+    systems: Vec<Duration>,
+    cpu: Vec<Duration>,
+    stats: engine::render::FrameStats,
 }
 
 /// A scene of the matrix and how to label its cells.
@@ -223,46 +259,73 @@ struct Bench<'a> {
 }
 
 impl Bench<'_> {
-    /// Renders `world` `warmup + frames` times with `mode` and summarises the measured frames.
-    fn time(&mut self, scene: &mut Scene, mode: BenchMode, variant: &str) -> Result<Cell> {
+    /// Renders `world` with each configuration, `warmup` frames each, then `frames` rounds
+    /// of one frame per configuration in turn, and summarises each configuration's frames.
+    /// Interleaving spreads the machine's drift (other load, clocks) over every
+    /// configuration alike, so their ratios hold even when absolute times wander.
+    fn time(&mut self, scene: &mut Scene, configs: &[Config]) -> Result<Vec<Cell>> {
         let (size, world) = (self.matrix.size, &mut scene.world);
-        mode.apply(self.renderer, world);
-        for _ in 0..self.matrix.warmup {
-            self.renderer.render_timed(world, size)?;
+        let renderer = &mut *self.renderer;
+        let apply = |renderer: &mut Renderer, world: &mut World, config: &Config| {
+            config.mode.apply(renderer, world);
+            renderer.instancing = config.instancing;
+            if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
+                world.insert_resource(LightCulling(config.light_culling));
+            }
+        };
+        for config in configs {
+            apply(renderer, world, config);
+            for _ in 0..self.matrix.warmup {
+                renderer.render_timed(world, size)?;
+            }
         }
-        let (mut gpu, mut wall, mut systems) = (Vec::new(), Vec::new(), Vec::new());
+        let mut samples: Vec<Samples> = configs.iter().map(|_| Samples::default()).collect();
         for _ in 0..self.matrix.frames {
-            let t = self.renderer.render_timed(world, size)?;
-            gpu.extend(t.gpu);
-            wall.push(t.total);
-            systems.push(t.systems);
+            for (config, samples) in configs.iter().zip(&mut samples) {
+                apply(renderer, world, config);
+                let t = renderer.render_timed(world, size)?;
+                samples.gpu.extend(t.gpu);
+                samples.wall.push(t.total);
+                samples.systems.push(t.systems);
+                samples.cpu.push(t.cpu.saturating_sub(t.systems));
+                samples.stats = renderer.stats;
+            }
         }
-        let stats = self.renderer.stats;
-        self.renderer.floor = false;
-        Ok(Cell {
-            group: scene.group,
-            scene: scene.label.clone(),
-            n: scene.n,
-            k: scene.k,
-            segments: scene.segments,
-            shininess: scene.shininess,
-            mode,
-            variant: variant.into(),
-            width: size.x,
-            height: size.y,
-            frames: self.matrix.frames,
-            gpu: (gpu.len() == wall.len()).then(|| Percentiles::of(gpu)),
-            wall: Percentiles::of(wall),
-            systems_median_ms: Percentiles::of(systems).median_ms,
-            draws: stats.draws,
-            objects: stats.objects,
-            triangles: stats.triangles,
-            lights: stats.lights,
-            lights_evaluated: stats.lights_evaluated,
-            floor_ratio: None,
-            error: None,
-            auto: stats.auto,
-        })
+        renderer.floor = false;
+        renderer.instancing = true;
+        Ok(configs
+            .iter()
+            .zip(samples)
+            .map(|(config, samples)| {
+                let stats = samples.stats;
+                Cell {
+                    group: scene.group,
+                    scene: scene.label.clone(),
+                    n: scene.n,
+                    k: scene.k,
+                    segments: scene.segments,
+                    shininess: scene.shininess,
+                    mode: config.mode,
+                    variant: config.variant.into(),
+                    width: size.x,
+                    height: size.y,
+                    frames: self.matrix.frames,
+                    gpu: (samples.gpu.len() == samples.wall.len())
+                        .then(|| Percentiles::of(samples.gpu)),
+                    wall: Percentiles::of(samples.wall),
+                    systems_median_ms: Percentiles::of(samples.systems).median_ms,
+                    record_median_ms: Percentiles::of(samples.cpu).median_ms,
+                    draws: stats.draws,
+                    objects: stats.objects,
+                    triangles: stats.triangles,
+                    lights: stats.lights,
+                    lights_evaluated: stats.lights_evaluated,
+                    floor_ratio: None,
+                    error: None,
+                    auto: stats.auto,
+                }
+            })
+            .collect())
     }
 
     /// Every mode on `scene`, each with its error against the f64 Phong reference and its
@@ -274,10 +337,11 @@ impl Bench<'_> {
         let reference = engine::reference::render_reference(&mut scene.world, size)
             .with_context(|| format!("{}: the reference", scene.label))?;
         let masks = Masks::from_reference(&reference);
-        let mut cells = Vec::new();
-        for mode in BenchMode::ALL {
-            let mut cell = self.time(&mut scene, mode, "")?;
-            if mode != BenchMode::Floor {
+        let configs = BenchMode::ALL.map(Config::mode);
+        let mut cells = self.time(&mut scene, &configs)?;
+        for cell in &mut cells {
+            if cell.mode != BenchMode::Floor {
+                cell.mode.apply(self.renderer, &mut scene.world);
                 let linear = self.renderer.render_linear(&mut scene.world, size)?;
                 let c = compare_linear(&linear, &reference, &masks);
                 cell.error = Some(ErrorFigures {
@@ -289,7 +353,6 @@ impl Bench<'_> {
                     interior_pixels: c.interior.pixels,
                 });
             }
-            cells.push(cell);
         }
         let floor = cells[0].frame().median_ms;
         for cell in &mut cells {
@@ -358,38 +421,35 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
     for &n in &matrix.grid {
         let mut scene = spheres(n, 8);
         scene.group = "instancing";
-        for instancing in [true, false] {
-            bench.renderer.instancing = instancing;
-            let variant = if instancing {
-                "instanced"
-            } else {
-                "one draw per object"
-            };
-            cells.push(bench.time(&mut scene, BenchMode::Phong, variant)?);
-        }
-        bench.renderer.instancing = true;
+        let configs = [
+            Config::mode(BenchMode::Phong).variant("instanced"),
+            Config {
+                instancing: false,
+                ..Config::mode(BenchMode::Phong).variant("one draw per object")
+            },
+        ];
+        cells.extend(bench.time(&mut scene, &configs)?);
         bench.bar.inc(1);
     }
     // Light culling: 256 small point lights over 256 spheres.
-    for culling in [true, false] {
-        let mut scene = Scene {
-            group: "lights",
-            label: "256 point lights".into(),
-            n: None,
-            k: Some(256),
-            segments: None,
-            shininess: None,
-            world: scenes::many_lights_scene(16),
-        };
-        scene.world.insert_resource(LightCulling(culling));
-        let variant = if culling {
-            "per-object light lists"
-        } else {
-            "every light per object"
-        };
-        cells.push(bench.time(&mut scene, BenchMode::Phong, variant)?);
-        bench.bar.inc(1);
-    }
+    let mut scene = Scene {
+        group: "lights",
+        label: "256 point lights".into(),
+        n: None,
+        k: Some(256),
+        segments: None,
+        shininess: None,
+        world: scenes::many_lights_scene(16),
+    };
+    let configs = [
+        Config::mode(BenchMode::Phong).variant("per-object light lists"),
+        Config {
+            light_culling: false,
+            ..Config::mode(BenchMode::Phong).variant("every light per object")
+        },
+    ];
+    cells.extend(bench.time(&mut scene, &configs)?);
+    bench.bar.inc(1);
     bench.bar.finish_and_clear();
     let report = Report {
         adapter: info.name,

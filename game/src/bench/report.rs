@@ -127,13 +127,15 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         md,
         "\n## Instanced drawing (spheres, K = 8, Phong)\n\n\
-         | N | variant | draws | objects | median ms | p90 ms | wall ms | systems ms |\n|---|---|---|---|---|---|---|---|"
+         The GPU time barely moves on llvmpipe; what instancing saves is CPU time recording \
+         draws (\"record ms\": extraction, uploads and command recording after the systems).\n\n\
+         | N | variant | draws | objects | median ms | p90 ms | wall ms | record ms | systems ms |\n|---|---|---|---|---|---|---|---|---|"
     );
     for c in report.cells.iter().filter(|c| c.group == "instancing") {
         let frame = c.frame();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} |",
+            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} |",
             c.n.unwrap_or(0),
             c.variant,
             c.draws,
@@ -141,6 +143,7 @@ pub fn markdown(report: &Report) -> String {
             frame.median_ms,
             frame.p90_ms,
             c.wall.median_ms,
+            c.record_median_ms,
             c.systems_median_ms
         );
     }
