@@ -79,6 +79,7 @@ pub fn run_pipeline(world: &mut World) {
         .contains(PipelineSchedule)
     {
         world.add_schedule(pipeline_schedule());
+        world.init_resource::<crate::systems::FrameChanges>();
     }
     world.run_schedule(PipelineSchedule);
 }

@@ -200,5 +200,6 @@ pub fn new_world() -> World {
     world.init_resource::<RenderTargetSize>();
     world.init_resource::<crate::systems::GatheredLights>();
     world.init_resource::<crate::systems::LightCulling>();
+    world.init_resource::<crate::systems::FrameChanges>();
     world
 }

@@ -3,17 +3,43 @@
 use bevy_ecs::prelude::*;
 
 use crate::scene::{Aabb, GlobalTransform, MeshHandle, MeshStore, WorldBounds};
+use crate::systems::FrameChanges;
 
-/// Recomputes the world bounds of entities that moved or changed mesh. An entity whose mesh
-/// handle is not in the store, or whose transform is invalid, gets empty bounds and is culled.
+/// The components bounds are computed from and written to.
+type BoundsItem<'a> = (
+    Entity,
+    &'a MeshHandle,
+    &'a GlobalTransform,
+    Mut<'a, WorldBounds>,
+);
+
+/// Recomputes the world bounds of entities that moved or changed mesh, and counts them in
+/// [`FrameChanges`]. An entity whose mesh handle is not in the store, or whose transform is
+/// invalid, gets empty bounds and is culled.
 pub fn bounds_compute_world(
     store: Res<MeshStore>,
-    mut query: Query<
-        (Entity, &MeshHandle, &GlobalTransform, &mut WorldBounds),
-        Or<(Changed<GlobalTransform>, Changed<MeshHandle>)>,
-    >,
+    mut changes: ResMut<FrameChanges>,
+    mut queries: ParamSet<(
+        Query<
+            (Entity, &MeshHandle, &GlobalTransform, &mut WorldBounds),
+            Or<(Changed<GlobalTransform>, Changed<MeshHandle>)>,
+        >,
+        Query<(Entity, &MeshHandle, &GlobalTransform, &mut WorldBounds), Changed<MeshHandle>>,
+    )>,
 ) {
-    for (entity, handle, global, mut bounds) in &mut query {
+    // When propagation moved nothing, only a changed mesh can change bounds: one column of
+    // change ticks to scan instead of two.
+    changes.bounds_updated = if changes.propagated {
+        update(&store, queries.p0().iter_mut())
+    } else {
+        update(&store, queries.p1().iter_mut())
+    };
+}
+
+fn update<'a>(store: &MeshStore, items: impl Iterator<Item = BoundsItem<'a>>) -> usize {
+    let mut updated = 0;
+    for (entity, handle, global, mut bounds) in items {
+        updated += 1;
         bounds.0 = match store.get(*handle) {
             Some(mesh) if global.valid => mesh.bounds.transformed(&global.affine),
             Some(_) => Aabb::EMPTY,
@@ -27,4 +53,5 @@ pub fn bounds_compute_world(
             }
         };
     }
+    updated
 }

@@ -3,7 +3,8 @@
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
 
-use crate::scene::{Aabb, Camera, CameraView, GlobalTransform, ViewVisibility, WorldBounds};
+use crate::scene::{Aabb, Camera, CameraView, ViewVisibility, WorldBounds};
+use crate::systems::FrameChanges;
 
 /// The entities a camera may see this frame, in a stable order.
 #[derive(Component, Clone, Debug, Default, PartialEq)]
@@ -48,12 +49,12 @@ impl Frustum {
 
 /// Marks every drawable entity visible or not, and lists each active camera's visible ones.
 ///
-/// Skipped when nothing it depends on changed (no camera, view or bounds, no drawable added or
-/// removed): an unchanged frame costs a pass over the change ticks only.
+/// Skipped when nothing it depends on changed (no camera or view changed, no bounds were
+/// recomputed, no drawable removed): an unchanged frame does not visit the entities.
 pub fn cull_frustum(
     mut cameras: Query<(Entity, Ref<Camera>, Ref<CameraView>, &mut VisibleEntities)>,
     mut drawables: Query<(Entity, &WorldBounds, &mut ViewVisibility)>,
-    moved: Query<(), Or<(Changed<WorldBounds>, Changed<GlobalTransform>)>>,
+    mut changes: ResMut<FrameChanges>,
     mut removed: RemovedComponents<WorldBounds>,
     mut ran_once: Local<bool>,
 ) {
@@ -61,7 +62,8 @@ pub fn cull_frustum(
         .iter()
         .any(|(_, camera, view, _)| camera.is_changed() || view.is_changed());
     let removed_any = removed.read().count() > 0;
-    if *ran_once && !views_changed && !removed_any && moved.is_empty() {
+    changes.culled = !*ran_once || views_changed || removed_any || changes.bounds_updated > 0;
+    if !changes.culled {
         return;
     }
     *ran_once = true;

@@ -13,6 +13,7 @@ use crate::scene::{
     Aabb, Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, LightDisabled,
     PointLight, SpotLight, ViewVisibility, WarnLight, WorldBounds,
 };
+use crate::systems::FrameChanges;
 
 /// The most lights a frame evaluates; the shaders are built with the same number.
 pub const MAX_LIGHTS: usize = 256;
@@ -449,7 +450,7 @@ pub fn lights_assign_to_objects(
         Ref<ViewVisibility>,
         &mut ObjectLights,
     )>,
-    changed: Query<(), Or<(Changed<WorldBounds>, Changed<ViewVisibility>)>>,
+    changes: Option<Res<FrameChanges>>,
     mut warned: Local<HashSet<Entity>>,
     mut last_lights: Local<Option<Vec<lighting::f64::Light>>>,
     mut grid: Local<LightGrid>,
@@ -457,7 +458,9 @@ pub fn lights_assign_to_objects(
 ) {
     let setting_changed = settings.as_ref().is_some_and(|s| s.is_changed());
     let lights_changed = last_lights.as_ref() != Some(&gathered.lights);
-    if !setting_changed && !lights_changed && changed.is_empty() {
+    // Bounds and visibility change only when the earlier stages say so.
+    let objects_changed = changes.is_none_or(|c| c.bounds_updated > 0 || c.culled);
+    if !setting_changed && !lights_changed && !objects_changed {
         return;
     }
     if lights_changed {

@@ -43,6 +43,18 @@ pub enum PipelineSet {
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct PipelineSchedule;
 
+/// What this frame's stages changed, written by each stage for the later ones: on a frame
+/// where nothing moved, culling and light assignment skip their passes over the entities.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameChanges {
+    /// Whether propagation recomputed any world matrix this frame.
+    pub propagated: bool,
+    /// Entities whose world bounds were recomputed this frame.
+    pub bounds_updated: usize,
+    /// Whether culling ran this frame (visibility may have changed).
+    pub culled: bool,
+}
+
 /// The schedule that prepares a World for rendering; run it once per frame.
 pub fn pipeline_schedule() -> Schedule {
     let mut schedule = Schedule::new(PipelineSchedule);

@@ -10,6 +10,7 @@ use std::collections::HashSet;
 use bevy_ecs::prelude::*;
 
 use crate::scene::{GlobalTransform, Transform};
+use crate::systems::FrameChanges;
 
 /// Longest parent chain followed before giving up: a guard against a corrupt hierarchy.
 const MAX_DEPTH: usize = 10_000;
@@ -25,19 +26,23 @@ type Nodes<'w, 's> = Query<
     ),
 >;
 
-/// Entities whose world matrix is out of date by their own doing.
-type Dirty<'w, 's> =
-    Query<'w, 's, Entity, Or<(Changed<Transform>, Changed<ChildOf>, Added<GlobalTransform>)>>;
+/// Entities whose world matrix is out of date by their own doing. A new entity counts: its
+/// `Transform` is new, which is a change (and `Transform` brings its `GlobalTransform`).
+type Dirty<'w, 's> = Query<'w, 's, Entity, Or<(Changed<Transform>, Changed<ChildOf>)>>;
 
 pub fn propagate_transforms(
     mut params: ParamSet<(Dirty, Nodes)>,
     mut orphaned: RemovedComponents<ChildOf>,
     parents: Query<&ChildOf>,
     mut warned: Local<HashSet<Entity>>,
+    mut changes: Option<ResMut<FrameChanges>>,
 ) {
     let mut dirty: HashSet<Entity> = params.p0().iter().collect();
     let mut nodes = params.p1();
     dirty.extend(orphaned.read().filter(|e| nodes.contains(*e)));
+    if let Some(changes) = changes.as_mut() {
+        changes.propagated = !dirty.is_empty();
+    }
     if dirty.is_empty() {
         return;
     }
