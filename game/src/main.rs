@@ -1,7 +1,8 @@
 //! `game`: the engine's command-line front end.
 //!
-//! - `game render [SCENE] --mode phong|gouraud|flat --size WxH --out FILE.png`: one frame,
+//! - `game render [SCENE] --mode phong|gouraud|flat|auto --size WxH --out FILE.png`: one frame,
 //!   headless, to a PNG.
+//! - `game bench [--quick] [--out DIR]`: the speed-against-error matrix (see `bench`).
 //! - `game scenes`: the built-in scenes `render` accepts.
 
 use std::path::PathBuf;
@@ -55,6 +56,9 @@ enum Command {
         /// Where the report goes.
         #[arg(long, default_value = "target/bench")]
         out: PathBuf,
+        /// Measure nothing: redraw report.md and the plots from OUT/report.json.
+        #[arg(long, conflicts_with = "quick")]
+        replot: bool,
     },
 }
 
@@ -292,7 +296,12 @@ fn main() -> std::process::ExitCode {
             size: args.size,
         }),
         Command::Render(args) => render(args),
-        Command::Bench { quick, out } => {
+        Command::Bench {
+            replot: true, out, ..
+        } => bench::replot(&out).map(|report| {
+            println!("{} cells redrawn in {}", report.cells.len(), out.display());
+        }),
+        Command::Bench { quick, out, .. } => {
             let (matrix, command) = if quick {
                 (bench::Matrix::quick(), "game bench --quick")
             } else {

@@ -176,7 +176,7 @@ impl<'a> ObjectSituation<'a> {
             lights,
             pixels: projected_pixels(
                 centre,
-                radius,
+                area_radius(&bounds.0),
                 &view.view_from_world,
                 &view.clip_from_view,
                 size,
@@ -358,7 +358,7 @@ fn cone_error(
 /// [`mode_index`]: nanoseconds per vertex and per fragment. The stage that lights (Phong's
 /// fragments, Gouraud's and flat's vertices) is counted per light evaluation plus one (the
 /// work that does not depend on the lights); the other stage per vertex or fragment.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShadingCosts {
     pub vertex_ns: [f64; 3],
     pub fragment_ns: [f64; 3],
@@ -505,7 +505,16 @@ pub struct Choice {
     pub predicted_error: f64,
 }
 
-/// How many pixels a bounding sphere covers, about, given the camera's projection.
+/// The radius of a disc about as large as what a box's contents show: the root mean square of
+/// its two largest half extents (a sphere's own radius for a sphere's box; the bounding sphere
+/// of the box, √3 larger, would triple a sphere's pixels and favour the per-vertex paths).
+fn area_radius(bounds: &crate::scene::Aabb) -> f64 {
+    let mut h = bounds.half_extents().abs().to_array();
+    h.sort_by(f64::total_cmp);
+    ((h[1] * h[1] + h[2] * h[2]) / 2.0).sqrt()
+}
+
+/// How many pixels a disc of `radius` at `centre`, facing the camera, covers, about.
 pub fn projected_pixels(
     centre: DVec3,
     radius: f64,
@@ -590,6 +599,36 @@ mod tests {
             position,
             ..Default::default()
         }
+    }
+
+    #[test]
+    fn a_sphere_covers_about_its_disc_in_pixels() {
+        // A unit sphere 4 units ahead, 60° vertical field of view, 720 pixels high: its
+        // silhouette is a disc of radius f·r/√(d² − r²) with f = 360 / tan 30°.
+        let camera = Projection::Perspective {
+            fov_y: 60f64.to_radians(),
+            near: 0.1,
+            far: None,
+        };
+        let clip_from_view = camera.clip_from_view(16.0 / 9.0);
+        let view_from_world = DMat4::IDENTITY;
+        let bounds = crate::scene::Aabb {
+            min: DVec3::new(-1.0, -1.0, -5.0),
+            max: DVec3::new(1.0, 1.0, -3.0),
+        };
+        let pixels = projected_pixels(
+            bounds.center(),
+            area_radius(&bounds),
+            &view_from_world,
+            &clip_from_view,
+            UVec2::new(1280, 720),
+        );
+        let f = 360.0 / 30f64.to_radians().tan();
+        let silhouette = std::f64::consts::PI * (f / 15f64.sqrt()).powi(2);
+        assert!(
+            (pixels / silhouette - 1.0).abs() < 0.1,
+            "{pixels} pixels for a silhouette of {silhouette}"
+        );
     }
 
     #[test]

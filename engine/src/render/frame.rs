@@ -107,7 +107,7 @@ pub struct FrameData {
 }
 
 /// What the auto mode chose this frame.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct AutoSummary {
     pub objects: [usize; 3],
     pub max_predicted_error: f64,

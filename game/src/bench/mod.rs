@@ -22,12 +22,12 @@ use engine::render::frame::AutoSummary;
 use engine::scenes::{self, LightKind};
 use engine::systems::LightCulling;
 use glam::UVec2;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::ModeArg;
 
 /// What a cell draws with: one of the shading paths, the automatic choice, or the floor.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BenchMode {
     /// The same geometry unlit, in a constant colour: the cost of transforming and rasterising.
@@ -70,7 +70,7 @@ impl BenchMode {
 }
 
 /// Median and 90th percentile of a set of frame times, in milliseconds.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct Percentiles {
     pub median_ms: f64,
     pub p90_ms: f64,
@@ -89,7 +89,7 @@ impl Percentiles {
 }
 
 /// Error against the f64 reference (Phong, per pixel), over interior pixels.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct ErrorFigures {
     /// Linear colour, 0–1.
     pub interior_rmse: f64,
@@ -104,10 +104,10 @@ pub struct ErrorFigures {
 }
 
 /// One measured configuration.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Cell {
     /// "spheres", "tessellation", "instancing" or "lights".
-    pub group: &'static str,
+    pub group: String,
     pub scene: String,
     pub n: Option<usize>,
     pub k: Option<usize>,
@@ -143,7 +143,7 @@ impl Cell {
     }
 }
 
-#[derive(Debug, Serialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct Report {
     pub adapter: String,
     pub backend: String,
@@ -299,7 +299,7 @@ impl Bench<'_> {
             .map(|(config, samples)| {
                 let stats = samples.stats;
                 Cell {
-                    group: scene.group,
+                    group: scene.group.into(),
                     scene: scene.label.clone(),
                     n: scene.n,
                     k: scene.k,
@@ -373,6 +373,19 @@ fn spheres(n: usize, k: usize) -> Scene {
         shininess: None,
         world: scenes::spheres_scene(n, k),
     }
+}
+
+/// Rewrites `dir/report.md` and the plots from `dir/report.json` (after a change to how they
+/// are drawn, without measuring again).
+pub fn replot(dir: &Path) -> Result<Report> {
+    let path = dir.join("report.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    let report: Report = serde_json::from_str(&text)
+        .with_context(|| format!("{}: not a benchmark report", path.display()))?;
+    report::write(&report, dir)?;
+    plot::write_all(&report, dir)?;
+    Ok(report)
 }
 
 /// Runs `matrix` and writes `out/report.md`, `out/report.json` and the plots.

@@ -74,7 +74,8 @@ fn speed_against_error(
         y1 = y1.max(y);
     }
     let (x0, x1) = (ERROR_FLOOR / 2.0, 1.0);
-    let (y0, y1) = (y0 / 1.5, y1 * 1.5);
+    // From a power of ten, so that the log axis has a labelled tick at its foot.
+    let (y0, y1) = (10f64.powf((y0 / 1.2).log10().floor()), y1 * 1.5);
 
     let root = SVGBackend::new(path, (960, 600)).into_drawing_area();
     root.fill(&WHITE)?;
@@ -97,16 +98,26 @@ fn speed_against_error(
             "median frame time (ms)"
         })
         .x_label_formatter(&|v| format!("{v:.0e}"))
-        .y_label_formatter(&|v| format!("{v:.1}"))
+        .y_label_formatter(&|v| {
+            if *v >= 10.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.1}")
+            }
+        })
+        .y_labels(10)
+        .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
     let budget = report.auto_budget;
     chart
         .draw_series(LineSeries::new(
             [(budget, y0), (budget, y1)],
-            BLACK.mix(0.5).stroke_width(1),
+            RGBColor(200, 30, 30).stroke_width(2),
         ))?
-        .label(format!("auto budget {:.0}/255", budget * 255.0))
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 16, y)], BLACK.mix(0.5)));
+        .label(format!("auto's budget, {:.0}/255", budget * 255.0))
+        .legend(|(x, y)| {
+            PathElement::new([(x, y), (x + 16, y)], RGBColor(200, 30, 30).stroke_width(2))
+        });
     for mode in modes {
         let c = colour(mode);
         chart

@@ -55,6 +55,20 @@ fn frame_columns(cell: &Cell) -> String {
     )
 }
 
+/// A matrix row from the mode on: timing, counts, error, and what auto chose.
+fn mode_columns(cell: &Cell, budget: f64) -> String {
+    format!(
+        "{} | {} | {} | {} | {} | {} | {}",
+        cell.mode.name(),
+        frame_columns(cell),
+        cell.draws,
+        cell.triangles,
+        cell.lights_evaluated,
+        error_columns(cell),
+        auto_column(cell, budget)
+    )
+}
+
 pub fn markdown(report: &Report) -> String {
     let mut md = String::new();
     let _ = writeln!(
@@ -90,16 +104,10 @@ pub fn markdown(report: &Report) -> String {
     for c in report.cells.iter().filter(|c| c.group == "spheres") {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} |",
             c.n.unwrap_or(0),
             c.k.unwrap_or(0),
-            c.mode.name(),
-            frame_columns(c),
-            c.draws,
-            c.triangles,
-            c.lights_evaluated,
-            error_columns(c),
-            auto_column(c, report.auto_budget)
+            mode_columns(c, report.auto_budget)
         );
     }
     let _ = writeln!(
@@ -111,17 +119,11 @@ pub fn markdown(report: &Report) -> String {
         let segments = c.segments.unwrap_or(0);
         let _ = writeln!(
             md,
-            "| {}×{} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {}×{} | {} | {} |",
             segments,
             segments / 2,
             c.shininess.unwrap_or(0.0),
-            c.mode.name(),
-            frame_columns(c),
-            c.draws,
-            c.triangles,
-            c.lights_evaluated,
-            error_columns(c),
-            auto_column(c, report.auto_budget)
+            mode_columns(c, report.auto_budget)
         );
     }
     let _ = writeln!(
