@@ -13,18 +13,32 @@ type BoundsItem<'a> = (
     Mut<'a, WorldBounds>,
 );
 
+/// Drawables whose bounds may need recomputing, by filter `F`.
+type Drawables<'w, 's, F> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static MeshHandle,
+        &'static GlobalTransform,
+        &'static mut WorldBounds,
+    ),
+    F,
+>;
+
 /// Recomputes the world bounds of entities that moved or changed mesh, and counts them in
 /// [`FrameChanges`]. An entity whose mesh handle is not in the store, or whose transform is
 /// invalid, gets empty bounds and is culled.
+#[allow(
+    clippy::type_complexity,
+    reason = "a system's parameters: the two filters it picks from"
+)]
 pub fn bounds_compute_world(
     store: Res<MeshStore>,
     mut changes: ResMut<FrameChanges>,
     mut queries: ParamSet<(
-        Query<
-            (Entity, &MeshHandle, &GlobalTransform, &mut WorldBounds),
-            Or<(Changed<GlobalTransform>, Changed<MeshHandle>)>,
-        >,
-        Query<(Entity, &MeshHandle, &GlobalTransform, &mut WorldBounds), Changed<MeshHandle>>,
+        Drawables<Or<(Changed<GlobalTransform>, Changed<MeshHandle>)>>,
+        Drawables<Changed<MeshHandle>>,
     )>,
 ) {
     // When propagation moved nothing, only a changed mesh can change bounds: one column of

@@ -433,6 +433,14 @@ impl LightGrid {
     }
 }
 
+/// Buffers light assignment reuses from object to object.
+#[derive(Default)]
+pub struct AssignScratch {
+    candidates: Vec<u16>,
+    /// (strength at the object, light index) of the lights that reach it.
+    reaching: Vec<(f64, u16)>,
+}
+
 /// Gives each visible object the list of lights that reach its bounds, strongest first when
 /// more than [`MAX_LIGHTS_PER_OBJECT`] do. The lists depend on world-space bounds and lights
 /// only, so an object's list is rebuilt only when the lights or the setting changed, it moved,
@@ -454,7 +462,7 @@ pub fn lights_assign_to_objects(
     mut warned: Local<HashSet<Entity>>,
     mut last_lights: Local<Option<Vec<lighting::f64::Light>>>,
     mut grid: Local<LightGrid>,
-    mut scratch: Local<(Vec<u16>, Vec<(f64, u16)>)>,
+    mut scratch: Local<AssignScratch>,
 ) {
     let setting_changed = settings.as_ref().is_some_and(|s| s.is_changed());
     let lights_changed = last_lights.as_ref() != Some(&gathered.lights);
@@ -469,7 +477,10 @@ pub fn lights_assign_to_objects(
     }
     let everything = setting_changed || lights_changed;
     let culling = settings.is_none_or(|s| s.0);
-    let (candidates, reaching) = &mut *scratch;
+    let AssignScratch {
+        candidates,
+        reaching,
+    } = &mut *scratch;
     for (entity, bounds, visibility, mut assigned) in &mut objects {
         if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
             continue;
