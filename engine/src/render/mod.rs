@@ -118,7 +118,7 @@ struct Timestamps {
 }
 
 impl Timestamps {
-    const COUNT: u32 = 4;
+    const COUNT: u32 = 2 * passes::MAX_TIMED_PASSES;
 
     fn new(gpu: &GpuContext) -> Option<Self> {
         if !gpu

@@ -6,7 +6,7 @@ pub mod transparent;
 
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
-use crate::render::frame::{Draw, FrameData, batches};
+use crate::render::frame::{Draw, FrameContext, FrameData, batches};
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::targets::OutputFormat;
@@ -14,7 +14,7 @@ use crate::render::targets::OutputFormat;
 /// Begins a pass over the frame's colour and depth targets with the given load operations
 /// (clear for the opaque pass, load for the passes after it); both are stored. With
 /// `timestamps`, the pass writes its start and end time at `(set, first)` and `first + 1`.
-pub(crate) fn begin_scene_pass<'e>(
+fn begin_scene_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
     targets: &crate::render::targets::Targets,
@@ -49,6 +49,54 @@ pub(crate) fn begin_scene_pass<'e>(
         occlusion_query_set: None,
         multiview_mask: None,
     })
+}
+
+/// The scene passes a frame can time: each writes two timestamps.
+pub(crate) const MAX_TIMED_PASSES: u32 = 2;
+
+/// Begins a scene pass over the frame's targets with the given load operations, and records
+/// `draws` into it (blended when `transparent`). Counts the pass, for its timestamps, and its
+/// draw calls in `frame`.
+pub(crate) fn run_scene_pass(
+    frame: &mut FrameContext<'_>,
+    label: &str,
+    colour: wgpu::LoadOp<wgpu::Color>,
+    depth: wgpu::LoadOp<f32>,
+    draws: fn(&FrameData) -> &[Draw],
+    transparent: bool,
+) {
+    let FrameContext {
+        device,
+        encoder,
+        frame: data,
+        meshes,
+        targets,
+        bindings,
+        pipelines,
+        instancing,
+        floor,
+        draw_calls,
+        timestamps,
+        timed_passes,
+        ..
+    } = frame;
+    let timestamps = timestamps
+        .filter(|_| *timed_passes < MAX_TIMED_PASSES)
+        .map(|set| (set, 2 * *timed_passes));
+    if timestamps.is_some() {
+        *timed_passes += 1;
+    }
+    let mut pass = begin_scene_pass(encoder, label, targets, colour, depth, timestamps);
+    let inputs = DrawInputs {
+        device,
+        frame: data,
+        meshes,
+        bindings,
+        format: targets.format,
+        instancing: *instancing,
+        floor: *floor,
+    };
+    *draw_calls += record_draws(&mut pass, pipelines, &inputs, draws(data), transparent);
 }
 
 /// What recording draws reads, borrowed apart from the encoder the pass records into.

@@ -29,25 +29,9 @@ impl RenderNode for OpaquePass {
             // An integer target clears to the integers given: the clear colour's f32 bits.
             OutputFormat::Linear32 => clear.to_array().map(|c| c.to_bits() as f64).into(),
         };
-        let FrameContext {
-            device,
-            encoder,
-            frame: data,
-            meshes,
-            targets,
-            bindings,
-            pipelines,
-            instancing,
-            floor,
-            draw_calls,
-            timestamps,
-            timed_passes,
-            ..
-        } = frame;
-        let mut pass = super::begin_scene_pass(
-            encoder,
+        super::run_scene_pass(
+            frame,
             "opaque",
-            targets,
             wgpu::LoadOp::Clear(wgpu::Color {
                 r: clear.x,
                 g: clear.y,
@@ -55,19 +39,9 @@ impl RenderNode for OpaquePass {
                 a: clear.w,
             }),
             wgpu::LoadOp::Clear(0.0),
-            (*timestamps).map(|set| (set, 0)),
+            |data| &data.opaque,
+            false,
         );
-        *timed_passes += 1;
-        let inputs = super::DrawInputs {
-            device,
-            frame: data,
-            meshes,
-            bindings,
-            format: targets.format,
-            instancing: *instancing,
-            floor: *floor,
-        };
-        *draw_calls += super::record_draws(&mut pass, pipelines, &inputs, &data.opaque, false);
         Ok(())
     }
 }

@@ -24,50 +24,24 @@ impl RenderNode for TransparentPass {
     }
 
     fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
-        let FrameContext {
-            device,
-            encoder,
-            frame: data,
-            meshes,
-            targets,
-            bindings,
-            pipelines,
-            instancing,
-            floor,
-            draw_calls,
-            timestamps,
-            timed_passes,
-            ..
-        } = frame;
-        if data.transparent.is_empty() {
+        if frame.frame.transparent.is_empty() {
             return Ok(());
         }
-        if targets.format == OutputFormat::Linear32 {
+        if frame.targets.format == OutputFormat::Linear32 {
             // Integer targets cannot blend.
             return Err(EngineError::Unsupported(
                 "the linear measurement target cannot show transparent objects; render to sRGB"
                     .into(),
             ));
         }
-        let mut pass = super::begin_scene_pass(
-            encoder,
+        super::run_scene_pass(
+            frame,
             "transparent",
-            targets,
             wgpu::LoadOp::Load,
             wgpu::LoadOp::Load,
-            (*timestamps).map(|set| (set, 2)),
+            |data| &data.transparent,
+            true,
         );
-        *timed_passes += 1;
-        let inputs = super::DrawInputs {
-            device,
-            frame: data,
-            meshes,
-            bindings,
-            format: targets.format,
-            instancing: *instancing,
-            floor: *floor,
-        };
-        *draw_calls += super::record_draws(&mut pass, pipelines, &inputs, &data.transparent, true);
         Ok(())
     }
 }
