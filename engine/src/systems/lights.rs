@@ -437,8 +437,8 @@ impl LightGrid {
 #[derive(Default)]
 pub struct AssignScratch {
     candidates: Vec<u16>,
-    /// (strength at the object, light index) of the lights that reach it.
-    reaching: Vec<(f64, u16)>,
+    /// The lights that reach it, ascending.
+    reaching: Vec<u16>,
 }
 
 /// Gives each visible object the list of lights that reach its bounds, strongest first when
@@ -493,15 +493,13 @@ pub fn lights_assign_to_objects(
         }
         grid.candidates(&bounds.0, candidates);
         reaching.clear();
-        reaching.extend(
-            candidates
-                .iter()
-                .map(|&i| (i, &gathered.lights[i as usize]))
-                .filter(|(i, light)| {
-                    light_reaches(light, gathered.influence[*i as usize], &bounds.0)
-                })
-                .map(|(i, light)| (strength_at(light, &bounds.0), i)),
-        );
+        reaching.extend(candidates.iter().copied().filter(|&i| {
+            light_reaches(
+                &gathered.lights[i as usize],
+                gathered.influence[i as usize],
+                &bounds.0,
+            )
+        }));
         if reaching.len() > MAX_LIGHTS_PER_OBJECT {
             if warned.insert(entity) {
                 tracing::warn!(
@@ -511,11 +509,13 @@ pub fn lights_assign_to_objects(
                     "more lights reach this object than it can evaluate: the strongest are kept"
                 );
             }
-            reaching.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+            // Strengths only matter here, where some lights must be dropped.
+            let strength = |i: u16| strength_at(&gathered.lights[i as usize], &bounds.0);
+            reaching.sort_by(|&a, &b| strength(b).total_cmp(&strength(a)).then(a.cmp(&b)));
             reaching.truncate(MAX_LIGHTS_PER_OBJECT);
-            reaching.sort_by_key(|r| r.1);
+            reaching.sort_unstable();
         }
-        let list = reaching.iter().map(|&(_, i)| i);
+        let list = reaching.iter().copied();
         // Written only when different, so that unchanged lists do not look changed.
         let same = assigned
             .bypass_change_detection()
