@@ -100,6 +100,8 @@ fn stages(c: &mut Criterion) {
         macro_rules! alone {
             ($system:expr) => {{
                 let mut schedule = Schedule::default();
+                // As in the pipeline: the stage's own loops are what run in parallel.
+                schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
                 schedule.add_systems($system);
                 schedule
             }};

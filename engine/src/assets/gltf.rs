@@ -457,7 +457,7 @@ pub fn load_world(file: &Path) -> Result<World, AssetError> {
         let (min, max) = bounds
             .iter(&world)
             .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), b| {
-                (lo.min(b.0.min), hi.max(b.0.max))
+                (lo.min(b.aabb().min), hi.max(b.aabb().max))
             });
         let (center, radius) = if min.is_finite() {
             ((min + max) / 2.0, ((max - min).length() / 2.0).max(1e-3))

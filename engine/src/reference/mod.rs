@@ -218,7 +218,10 @@ pub fn render_reference_on(
             normal_matrix: global.normal_matrix(),
             material: *material,
             lights,
-            view_depth: -view.view_from_world.transform_point3(bounds.0.center()).z,
+            view_depth: -view
+                .view_from_world
+                .transform_point3(bounds.aabb().center())
+                .z,
             cull: if material.two_sided {
                 Cull::None
             } else {

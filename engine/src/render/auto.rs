@@ -159,7 +159,10 @@ impl<'a> ObjectSituation<'a> {
                 .collect(),
             None => gathered.lights.clone(),
         };
-        let (centre, radius) = (bounds.0.center(), bounds.0.half_extents().length());
+        let (centre, radius) = (
+            bounds.aabb().center(),
+            bounds.aabb().half_extents().length(),
+        );
         let linear = global.affine.matrix3;
         Self {
             shape,
@@ -176,7 +179,7 @@ impl<'a> ObjectSituation<'a> {
             lights,
             pixels: projected_pixels(
                 centre,
-                area_radius(&bounds.0),
+                area_radius(&bounds.aabb()),
                 &view.view_from_world,
                 &view.clip_from_view,
                 size,

@@ -262,7 +262,10 @@ pub fn extract_frame(
             } else {
                 Cull::Back
             },
-            view_depth: -view.view_from_world.transform_point3(bounds.0.center()).z,
+            view_depth: -view
+                .view_from_world
+                .transform_point3(bounds.aabb().center())
+                .z,
         };
         if material.is_transparent() {
             if material.two_sided {

@@ -29,16 +29,19 @@ impl Aabb {
         aabb
     }
 
+    #[inline]
     pub fn center(&self) -> DVec3 {
         0.5 * (self.min + self.max)
     }
 
+    #[inline]
     pub fn half_extents(&self) -> DVec3 {
         0.5 * (self.max - self.min)
     }
 
     /// The tight axis-aligned box around this box after `affine` (Arvo's method: the centre
     /// moves with the matrix, the half-extents with its absolute value).
+    #[inline]
     pub fn transformed(&self, affine: &DAffine3) -> Aabb {
         let center = affine.transform_point3(self.center());
         let m = affine.matrix3;

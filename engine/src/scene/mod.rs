@@ -170,13 +170,55 @@ pub struct Name(pub String);
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ViewVisibility(pub bool);
 
-/// The world-space bounds of a drawable entity, written by the bounds system.
+/// The world-space bounds of a drawable entity, written with its world matrix.
+///
+/// Kept in f32, rounded outward so that they contain the f64 box they come from: bounds are
+/// only ever used conservatively (culling, which lights reach an object) or as an estimate
+/// (sorting, auto shading), and each per-entity stage after propagation reads them, so half
+/// the bytes is half of those stages' memory traffic, which is what bounds their speed.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
-pub struct WorldBounds(pub Aabb);
+pub struct WorldBounds {
+    min: Vec3,
+    max: Vec3,
+}
+
+impl WorldBounds {
+    /// Bounds that contain nothing (and meet no frustum).
+    pub const EMPTY: Self = Self {
+        min: Vec3::INFINITY,
+        max: Vec3::NEG_INFINITY,
+    };
+
+    /// The smallest f32 box that contains `aabb` (NaN stays NaN, and meets nothing).
+    #[inline]
+    pub fn new(aabb: &Aabb) -> Self {
+        let down = |v: f64| {
+            let f = v as f32;
+            if f64::from(f) > v { f.next_down() } else { f }
+        };
+        let up = |v: f64| {
+            let f = v as f32;
+            if f64::from(f) < v { f.next_up() } else { f }
+        };
+        Self {
+            min: Vec3::new(down(aabb.min.x), down(aabb.min.y), down(aabb.min.z)),
+            max: Vec3::new(up(aabb.max.x), up(aabb.max.y), up(aabb.max.z)),
+        }
+    }
+
+    /// The box, exactly (every f32 is an f64).
+    #[inline]
+    pub fn aabb(&self) -> Aabb {
+        Aabb {
+            min: self.min.as_dvec3(),
+            max: self.max.as_dvec3(),
+        }
+    }
+}
 
 impl Default for WorldBounds {
     fn default() -> Self {
-        Self(Aabb::EMPTY)
+        Self::EMPTY
     }
 }
 
@@ -202,4 +244,43 @@ pub fn new_world() -> World {
     world.init_resource::<crate::systems::LightCulling>();
     world.init_resource::<crate::systems::FrameChanges>();
     world
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    /// Outward rounding: the f32 box contains the f64 one and is the smallest that does (one
+    /// step of f32 less on any side would cut into it), for values small, large and exact.
+    #[test]
+    fn world_bounds_in_f32_contain_the_f64_box_and_no_more() {
+        let mut random = crate::random::SplitMix64(3);
+        for _ in 0..10_000 {
+            let scale = 10f64.powf(random.range(-8.0, 12.0));
+            let a = DVec3::new(random.range(-1.0, 1.0), random.range(-1.0, 1.0), 0.25) * scale;
+            let b = a + DVec3::new(random.next_f64(), random.next_f64(), 0.0) * scale;
+            let aabb = Aabb { min: a, max: b };
+            let f32_box = WorldBounds::new(&aabb).aabb();
+            assert!(f32_box.min.cmple(aabb.min).all() && f32_box.max.cmpge(aabb.max).all());
+            for axis in 0..3 {
+                let (lo, hi) = (f32_box.min[axis] as f32, f32_box.max[axis] as f32);
+                assert!(
+                    f64::from(lo.next_up()) > aabb.min[axis],
+                    "min not tight: {aabb:?}"
+                );
+                assert!(
+                    f64::from(hi.next_down()) < aabb.max[axis],
+                    "max not tight: {aabb:?}"
+                );
+            }
+        }
+        // Beyond f32's range the box grows to infinity (still containing); empty stays empty.
+        let huge = Aabb {
+            min: DVec3::splat(-1e300),
+            max: DVec3::splat(1e300),
+        };
+        assert_eq!(WorldBounds::new(&huge).aabb().max, DVec3::INFINITY);
+        assert_eq!(WorldBounds::new(&Aabb::EMPTY), WorldBounds::EMPTY);
+    }
 }

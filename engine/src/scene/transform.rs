@@ -66,11 +66,13 @@ impl Transform {
     }
 
     /// The matrix that takes this entity's local coordinates to its parent's.
+    #[inline]
     pub fn to_affine(&self) -> DAffine3 {
         DAffine3::from_scale_rotation_translation(self.scale, self.rotation, self.translation)
     }
 
     /// False when any component is NaN or infinite; such a transform is never propagated.
+    #[inline]
     pub fn is_finite(&self) -> bool {
         self.translation.is_finite() && self.rotation.is_finite() && self.scale.is_finite()
     }
@@ -95,6 +97,7 @@ impl Default for GlobalTransform {
 }
 
 impl GlobalTransform {
+    #[inline]
     pub fn from_affine(affine: DAffine3) -> Self {
         Self {
             affine,
@@ -132,6 +135,7 @@ impl GlobalTransform {
         (-self.affine.matrix3.z_axis).normalize_or_zero()
     }
 
+    #[inline]
     pub(crate) fn invalid() -> Self {
         Self {
             valid: false,

@@ -1,71 +1,98 @@
 //! World-space bounds of drawable entities.
+//!
+//! Bounds are written by transform propagation as it writes each world matrix: on the
+//! machines we measured, these stages are bound by memory bandwidth, and reading every moved
+//! entity's world matrix back in a second pass cost more than computing its bounds. This stage
+//! handles the rest: entities whose mesh changed (or was added) while they stood still.
+
+use std::collections::HashSet;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use bevy_ecs::prelude::*;
 
-use crate::scene::{Aabb, GlobalTransform, MeshHandle, MeshStore, WorldBounds};
+use crate::scene::{GlobalTransform, MeshHandle, MeshStore, WorldBounds};
 use crate::systems::FrameChanges;
 
-/// The components bounds are computed from and written to.
-type BoundsItem<'a> = (
-    Entity,
-    &'a MeshHandle,
-    &'a GlobalTransform,
-    Mut<'a, WorldBounds>,
-);
-
-/// Drawables whose bounds may need recomputing, by filter `F`.
-type Drawables<'w, 's, F> = Query<
-    'w,
-    's,
-    (
-        Entity,
-        &'static MeshHandle,
-        &'static GlobalTransform,
-        &'static mut WorldBounds,
-    ),
-    F,
->;
-
-/// Recomputes the world bounds of entities that moved or changed mesh, and counts them in
-/// [`FrameChanges`]. An entity whose mesh handle is not in the store, or whose transform is
-/// invalid, gets empty bounds and is culled.
-#[allow(
-    clippy::type_complexity,
-    reason = "a system's parameters: the two filters it picks from"
-)]
-pub fn bounds_compute_world(
-    store: Res<MeshStore>,
-    mut changes: ResMut<FrameChanges>,
-    mut queries: ParamSet<(
-        Drawables<Or<(Changed<GlobalTransform>, Changed<MeshHandle>)>>,
-        Drawables<Changed<MeshHandle>>,
-    )>,
-) {
-    // When propagation moved nothing, only a changed mesh can change bounds: one column of
-    // change ticks to scan instead of two.
-    changes.bounds_updated = if changes.propagated {
-        update(&store, queries.p0().iter_mut())
-    } else {
-        update(&store, queries.p1().iter_mut())
-    };
+/// Writes world bounds from world matrices, from any thread, and remembers what it did.
+pub(crate) struct BoundsWriter<'a> {
+    store: &'a MeshStore,
+    wrote: AtomicBool,
+    /// Entities whose mesh handle is not in the store (rare: a lock is fine).
+    missing: Mutex<Vec<(Entity, u32)>>,
 }
 
-fn update<'a>(store: &MeshStore, items: impl Iterator<Item = BoundsItem<'a>>) -> usize {
-    let mut updated = 0;
-    for (entity, handle, global, mut bounds) in items {
-        updated += 1;
-        bounds.0 = match store.get(*handle) {
-            Some(mesh) if global.valid => mesh.bounds.transformed(&global.affine),
-            Some(_) => Aabb::EMPTY,
+impl<'a> BoundsWriter<'a> {
+    pub(crate) fn new(store: &'a MeshStore) -> Self {
+        Self {
+            store,
+            wrote: AtomicBool::new(false),
+            missing: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The bounds of `handle`'s mesh under `global`; empty where the transform is invalid or
+    /// the handle is not in the store (such entities are culled).
+    #[inline]
+    pub(crate) fn write(
+        &self,
+        entity: Entity,
+        handle: MeshHandle,
+        global: &GlobalTransform,
+        bounds: &mut WorldBounds,
+    ) {
+        // Read first: the flag's cache line stays shared by the threads once written.
+        if !self.wrote.load(Ordering::Relaxed) {
+            self.wrote.store(true, Ordering::Relaxed);
+        }
+        *bounds = match self.store.get(handle) {
+            Some(mesh) if global.valid => {
+                WorldBounds::new(&mesh.bounds.transformed(&global.affine))
+            }
+            Some(_) => WorldBounds::EMPTY,
             None => {
-                tracing::warn!(
-                    ?entity,
-                    handle = handle.0,
-                    "mesh handle not in the mesh store: not drawn"
-                );
-                Aabb::EMPTY
+                self.missing
+                    .lock()
+                    .expect("no panics while held")
+                    .push((entity, handle.0));
+                WorldBounds::EMPTY
             }
         };
     }
-    updated
+
+    /// Whether any bounds were written; warns (once per entity in `warned`) about handles not
+    /// in the store.
+    pub(crate) fn finish(self, warned: &mut HashSet<Entity>) -> bool {
+        let mut missing = self.missing.into_inner().expect("no panics while held");
+        missing.sort();
+        for (entity, handle) in missing {
+            if warned.insert(entity) {
+                tracing::warn!(
+                    ?entity,
+                    handle,
+                    "mesh handle not in the mesh store: not drawn"
+                );
+            }
+        }
+        self.wrote.into_inner()
+    }
+}
+
+/// Recomputes the world bounds of entities whose mesh changed (propagation did those that
+/// moved), and notes in [`FrameChanges`] whether any bounds changed this frame.
+pub fn bounds_compute_world(
+    store: Res<MeshStore>,
+    mut changes: ResMut<FrameChanges>,
+    mut changed_meshes: Query<
+        (Entity, &MeshHandle, &GlobalTransform, &mut WorldBounds),
+        Changed<MeshHandle>,
+    >,
+    mut warned: Local<HashSet<Entity>>,
+) {
+    let writer = BoundsWriter::new(&store);
+    for (entity, handle, global, mut bounds) in &mut changed_meshes {
+        writer.write(entity, *handle, global, &mut bounds);
+    }
+    let wrote = writer.finish(&mut warned);
+    changes.bounds_changed |= wrote;
 }

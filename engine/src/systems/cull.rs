@@ -1,5 +1,7 @@
 //! Frustum culling: each camera keeps the entities whose world bounds touch its frustum.
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
 
@@ -34,6 +36,7 @@ impl Frustum {
 
     /// False only when the box lies wholly outside one plane: conservative, it never drops a
     /// box that touches the frustum (it may keep some near the frustum's corners).
+    #[inline]
     pub fn intersects_aabb(&self, aabb: &Aabb) -> bool {
         if !(aabb.min.cmple(aabb.max).all()) {
             return false; // empty or NaN bounds
@@ -49,6 +52,10 @@ impl Frustum {
 
 /// Marks every drawable entity visible or not, and lists each active camera's visible ones.
 ///
+/// The test against the frusta runs in parallel; the lists are then collected in the order of
+/// the query, so they come out the same on every run (and are left alone when no entity's
+/// visibility changed).
+///
 /// Skipped when nothing it depends on changed (no camera or view changed, no bounds were
 /// recomputed, no drawable removed): an unchanged frame does not visit the entities.
 pub fn cull_frustum(
@@ -56,44 +63,68 @@ pub fn cull_frustum(
     mut drawables: Query<(Entity, &WorldBounds, &mut ViewVisibility)>,
     mut changes: ResMut<FrameChanges>,
     mut removed: RemovedComponents<WorldBounds>,
+    mut removed_visibility: RemovedComponents<ViewVisibility>,
     mut ran_once: Local<bool>,
+    mut listed_for: Local<Vec<Entity>>,
 ) {
     let views_changed = cameras
         .iter()
         .any(|(_, camera, view, _)| camera.is_changed() || view.is_changed());
-    let removed_any = removed.read().count() > 0;
-    changes.culled = !*ran_once || views_changed || removed_any || changes.bounds_updated > 0;
+    let removed_any = removed.read().count() + removed_visibility.read().count() > 0;
+    changes.culled = !*ran_once || views_changed || removed_any || changes.bounds_changed;
     if !changes.culled {
         return;
     }
     *ran_once = true;
-    let mut views: Vec<(Entity, Frustum, Vec<Entity>)> = cameras
+    let views: Vec<(Entity, Frustum)> = cameras
         .iter()
         .filter(|(_, camera, _, _)| camera.active)
-        .map(|(e, _, view, _)| {
-            (
-                e,
-                Frustum::from_clip_from_world(&view.clip_from_world),
-                Vec::new(),
-            )
-        })
+        .map(|(e, _, view, _)| (e, Frustum::from_clip_from_world(&view.clip_from_world)))
         .collect();
     // An invalid transform leaves empty bounds (see bounds_compute_world), which meet no
     // frustum: the GlobalTransform need not be read here.
-    for (entity, bounds, mut visibility) in &mut drawables {
-        let mut seen = false;
-        for (_, frustum, list) in &mut views {
-            if frustum.intersects_aabb(&bounds.0) {
-                list.push(entity);
-                seen = true;
+    super::compute_pool();
+    let flipped = AtomicBool::new(false);
+    drawables
+        .par_iter_mut()
+        .batching_strategy(super::batching())
+        .for_each(|(_, bounds, mut visibility)| {
+            let bounds = bounds.aabb();
+            let seen = views.iter().any(|(_, f)| f.intersects_aabb(&bounds));
+            if visibility.set_if_neq(ViewVisibility(seen)) && !flipped.load(Ordering::Relaxed) {
+                flipped.store(true, Ordering::Relaxed);
+            }
+        });
+    // With one camera its list is the visible entities: when none came or went (and none
+    // was removed), the list it has is still right.
+    let active: Vec<Entity> = views.iter().map(|(e, _)| *e).collect();
+    if active.len() == 1 && *listed_for == active && !flipped.into_inner() && !removed_any {
+        return;
+    }
+    *listed_for = active;
+    let mut lists: Vec<Vec<Entity>> = cameras
+        .iter()
+        .filter(|(_, camera, _, _)| camera.active)
+        .map(|(.., previous)| Vec::with_capacity(previous.0.len()))
+        .collect();
+    for (entity, bounds, visibility) in &drawables {
+        if !visibility.0 {
+            continue;
+        }
+        if let [list] = lists.as_mut_slice() {
+            list.push(entity); // the one view saw it
+        } else {
+            for ((_, frustum), list) in views.iter().zip(&mut lists) {
+                if frustum.intersects_aabb(&bounds.aabb()) {
+                    list.push(entity);
+                }
             }
         }
-        visibility.set_if_neq(ViewVisibility(seen));
     }
     for (_, _, _, mut visible) in &mut cameras {
         visible.0.clear();
     }
-    for (camera, _, list) in views {
+    for ((camera, _), list) in views.into_iter().zip(lists) {
         if let Ok((_, _, _, mut visible)) = cameras.get_mut(camera) {
             visible.0 = list;
         }
@@ -183,6 +214,76 @@ mod tests {
                 "kept {kept_invisible} invisible boxes"
             );
         }
+    }
+
+    /// The lists after each change equal a brute-force cull of every object by every camera,
+    /// in the query's order: with one camera (whose list is kept while nothing flips) and with
+    /// two, objects leaving and coming back into view.
+    #[test]
+    fn each_camera_lists_exactly_the_objects_in_its_frustum() {
+        use crate::render::run_pipeline;
+        use crate::scene::{Mesh, MeshHandle, MeshStore, Transform, new_world};
+        let mut world = new_world();
+        let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(1.0));
+        let objects: Vec<Entity> = (0..200)
+            .map(|i| {
+                let angle = i as f64 / 200.0 * std::f64::consts::TAU;
+                let at = DVec3::new(angle.cos(), 0.0, angle.sin()) * 20.0;
+                world.spawn((cube, Transform::from_translation(at))).id()
+            })
+            .collect();
+        let camera = |world: &mut World, towards: DVec3| {
+            world
+                .spawn((
+                    Camera::default(),
+                    Transform::IDENTITY.looking_at(towards, DVec3::Y),
+                ))
+                .id()
+        };
+        let east = camera(&mut world, DVec3::X);
+        let expect = |world: &mut World, round: &str| {
+            run_pipeline(world);
+            let mut cameras = world.query::<(Entity, &Camera, &CameraView, &VisibleEntities)>();
+            let mut drawables = world.query_filtered::<(Entity, &WorldBounds), With<MeshHandle>>();
+            for (camera, settings, view, visible) in cameras.iter(world) {
+                let frustum = Frustum::from_clip_from_world(&view.clip_from_world);
+                let expected: Vec<Entity> = drawables
+                    .iter(world)
+                    .filter(|(_, b)| settings.active && frustum.intersects_aabb(&b.aabb()))
+                    .map(|(e, _)| e)
+                    .collect();
+                assert!(
+                    !settings.active || !expected.is_empty(),
+                    "{round}: sees nothing"
+                );
+                assert_eq!(visible.0, expected, "{round}: camera {camera:?}");
+            }
+        };
+        expect(&mut world, "one camera");
+        // Nothing flips: the kept list must still be right.
+        world
+            .get_mut::<Transform>(objects[0])
+            .unwrap()
+            .translation
+            .y += 0.01;
+        expect(&mut world, "a small move");
+        // One leaves the view, then comes back.
+        let first = world.get::<Transform>(objects[0]).unwrap().translation;
+        world.get_mut::<Transform>(objects[0]).unwrap().translation = -first;
+        expect(&mut world, "left the view");
+        world.get_mut::<Transform>(objects[0]).unwrap().translation = first;
+        expect(&mut world, "came back");
+        let west = camera(&mut world, DVec3::NEG_X);
+        expect(&mut world, "two cameras");
+        world.get_mut::<Transform>(objects[0]).unwrap().translation = -first;
+        expect(&mut world, "two cameras, one object across");
+        world.get_mut::<Camera>(east).unwrap().active = false;
+        expect(&mut world, "one of two active");
+        world.entity_mut(west).despawn();
+        world.get_mut::<Camera>(east).unwrap().active = true;
+        expect(&mut world, "back to one");
+        world.entity_mut(objects[0]).despawn();
+        expect(&mut world, "an object despawned");
     }
 
     #[test]

@@ -1,9 +1,10 @@
 //! Light gathering: light components → the lights the shaders read, relative to the camera.
 
 use std::collections::HashSet;
+use std::sync::Mutex;
 
 use bevy_ecs::prelude::*;
-use glam::{DVec3, Vec3};
+use glam::{DVec3, UVec3, Vec3};
 
 use crate::lighting::{
     self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT, LIGHT_KIND_WARN,
@@ -281,6 +282,7 @@ pub fn gather_lights(
 
 /// Whether `light` (reaching `reach`) can light anything inside `bounds`. Conservative: it
 /// tests the box's bounding sphere against the light's cone and flaps.
+#[inline]
 pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) -> bool {
     if light.kind == LIGHT_KIND_DIRECTIONAL {
         return true;
@@ -327,9 +329,13 @@ pub struct LightGrid {
     origin: DVec3,
     /// The far corner of the last cell.
     end: DVec3,
-    cell: f64,
-    dims: [usize; 3],
-    cells: Vec<Vec<u16>>,
+    /// 1 / the cell's width.
+    inverse_cell: f64,
+    dims: UVec3,
+    /// Cell `c`'s lights are `cell_lights[cell_start[c]..cell_start[c + 1]]`: one array for
+    /// all cells, so that neighbouring cells are neighbours in memory.
+    cell_start: Vec<u32>,
+    cell_lights: Vec<u16>,
     everywhere: Vec<u16>,
 }
 
@@ -363,79 +369,89 @@ impl LightGrid {
         let cell = reaches[reaches.len() / 2]
             .max(extent / Self::MAX_SIDE as f64)
             .max(1e-6);
-        let dims = ((max - min) / cell).ceil().as_uvec3().max(glam::UVec3::ONE);
-        let dims = [dims.x as usize, dims.y as usize, dims.z as usize];
-        if dims.iter().product::<usize>() > Self::MAX_CELLS {
+        let dims = ((max - min) / cell).ceil().as_uvec3().max(UVec3::ONE);
+        if dims.as_u64vec3().element_product() > Self::MAX_CELLS as u64 {
             grid.everywhere.extend(finite.iter().map(|&i| i as u16));
             grid.everywhere.sort();
             return grid;
         }
         grid.origin = min;
-        grid.end = min + DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64) * cell;
-        grid.cell = cell;
+        grid.end = min + dims.as_dvec3() * cell;
+        grid.inverse_cell = 1.0 / cell;
         grid.dims = dims;
-        grid.cells = vec![Vec::new(); dims.iter().product()];
+        let mut cells = vec![Vec::new(); dims.element_product() as usize];
         for &i in &finite {
             let (lo, hi) =
                 grid.cell_range(lights[i].position - reach[i], lights[i].position + reach[i]);
-            for z in lo[2]..=hi[2] {
-                for y in lo[1]..=hi[1] {
-                    for x in lo[0]..=hi[0] {
-                        let index = grid.index(x, y, z);
-                        grid.cells[index].push(i as u16);
-                    }
-                }
-            }
+            grid.for_each_cell(lo, hi, |c| cells[c].push(i as u16));
         }
+        grid.cell_start = std::iter::once(0)
+            .chain(cells.iter().scan(0, |end, lights| {
+                *end += lights.len() as u32;
+                Some(*end)
+            }))
+            .collect();
+        grid.cell_lights = cells.concat();
         grid
     }
 
-    fn index(&self, x: usize, y: usize, z: usize) -> usize {
-        (z * self.dims[1] + y) * self.dims[0] + x
+    /// Calls `f` with the index of each cell from `lo` to `hi` (inclusive), x fastest.
+    #[inline]
+    fn for_each_cell(&self, lo: UVec3, hi: UVec3, mut f: impl FnMut(usize)) {
+        for z in lo.z..=hi.z {
+            for y in lo.y..=hi.y {
+                let row = ((z * self.dims.y + y) * self.dims.x) as usize;
+                for x in lo.x..=hi.x {
+                    f(row + x as usize);
+                }
+            }
+        }
     }
 
-    /// The cells a box touches, clamped to the grid.
-    fn cell_range(&self, min: DVec3, max: DVec3) -> ([usize; 3], [usize; 3]) {
-        let inverse = 1.0 / self.cell;
+    /// The cells a box touches, clamped to the grid. `min` and `max` must not be NaN.
+    #[inline]
+    fn cell_range(&self, min: DVec3, max: DVec3) -> (UVec3, UVec3) {
+        let last = (self.dims - 1).as_dvec3();
         // Clamped at 0 first, so that truncation is the floor.
-        let to_cell = |p: DVec3, axis: usize| {
-            (((p[axis] - self.origin[axis]) * inverse).max(0.0) as usize).min(self.dims[axis] - 1)
+        let to_cell = |p: DVec3| {
+            ((p - self.origin) * self.inverse_cell)
+                .clamp(DVec3::ZERO, last)
+                .as_uvec3()
         };
-        (
-            [0, 1, 2].map(|a| to_cell(min, a)),
-            [0, 1, 2].map(|a| to_cell(max, a)),
-        )
+        (to_cell(min), to_cell(max))
     }
 
     /// The lights that may reach `bounds`, ascending and without repeats, into `out`.
+    #[inline]
     pub fn candidates(&self, bounds: &Aabb, out: &mut Vec<u16>) {
         out.clear();
         out.extend_from_slice(&self.everywhere);
-        if self.cells.is_empty() || !bounds.min.cmple(bounds.max).all() {
+        if self.cell_lights.is_empty() || !bounds.min.cmple(bounds.max).all() {
             return;
         }
         if bounds.max.cmplt(self.origin).any() || bounds.min.cmpgt(self.end).any() {
             return; // outside every finite light's reach
         }
         let (lo, hi) = self.cell_range(bounds.min, bounds.max);
-        let single = lo == hi;
-        for z in lo[2]..=hi[2] {
-            for y in lo[1]..=hi[1] {
-                for x in lo[0]..=hi[0] {
-                    out.extend_from_slice(&self.cells[self.index(x, y, z)]);
-                }
-            }
-        }
-        if !single || !self.everywhere.is_empty() {
+        let before = out.len();
+        let mut cells_with_lights = 0;
+        self.for_each_cell(lo, hi, |c| {
+            let lights =
+                &self.cell_lights[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+            cells_with_lights += !lights.is_empty() as u32;
+            out.extend_from_slice(lights);
+        });
+        // One cell's list is ascending already; so are the lights everywhere.
+        if cells_with_lights > 1 || (before > 0 && out.len() > before) {
             out.sort_unstable();
             out.dedup();
         }
     }
 }
 
-/// Buffers light assignment reuses from object to object.
+/// Buffers light assignment reuses from object to object (one per batch of objects).
 #[derive(Default)]
-pub struct AssignScratch {
+struct AssignScratch {
     candidates: Vec<u16>,
     /// The lights that reach it, ascending.
     reaching: Vec<u16>,
@@ -462,12 +478,11 @@ pub fn lights_assign_to_objects(
     mut warned: Local<HashSet<Entity>>,
     mut last_lights: Local<Option<Vec<lighting::f64::Light>>>,
     mut grid: Local<LightGrid>,
-    mut scratch: Local<AssignScratch>,
 ) {
     let setting_changed = settings.as_ref().is_some_and(|s| s.is_changed());
     let lights_changed = last_lights.as_ref() != Some(&gathered.lights);
     // Bounds and visibility change only when the earlier stages say so.
-    let objects_changed = changes.is_none_or(|c| c.bounds_updated > 0 || c.culled);
+    let objects_changed = changes.is_none_or(|c| c.bounds_changed || c.culled);
     if !setting_changed && !lights_changed && !objects_changed {
         return;
     }
@@ -477,59 +492,76 @@ pub fn lights_assign_to_objects(
     }
     let everything = setting_changed || lights_changed;
     let culling = settings.is_none_or(|s| s.0);
-    let AssignScratch {
-        candidates,
-        reaching,
-    } = &mut *scratch;
-    for (entity, bounds, visibility, mut assigned) in &mut objects {
-        if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
-            continue;
-        }
-        if !culling {
-            if assigned.0.is_some() {
-                assigned.0 = None;
+    // Objects with more lights than they can take, noted for a warning (rare: a lock is fine).
+    let crowded = Mutex::new(Vec::new());
+    let grid = &*grid;
+    super::compute_pool();
+    objects
+        .par_iter_mut()
+        .batching_strategy(super::batching())
+        .for_each_init(AssignScratch::default, |scratch, item| {
+            let (entity, bounds, visibility, mut assigned) = item;
+            if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
+                return;
             }
-            continue;
-        }
-        grid.candidates(&bounds.0, candidates);
-        reaching.clear();
-        reaching.extend(candidates.iter().copied().filter(|&i| {
-            light_reaches(
-                &gathered.lights[i as usize],
-                gathered.influence[i as usize],
-                &bounds.0,
-            )
-        }));
-        if reaching.len() > MAX_LIGHTS_PER_OBJECT {
-            if warned.insert(entity) {
-                tracing::warn!(
-                    ?entity,
-                    reaching = reaching.len(),
-                    max = MAX_LIGHTS_PER_OBJECT,
-                    "more lights reach this object than it can evaluate: the strongest are kept"
-                );
-            }
-            // Strengths only matter here, where some lights must be dropped.
-            let strength = |i: u16| strength_at(&gathered.lights[i as usize], &bounds.0);
-            reaching.sort_by(|&a, &b| strength(b).total_cmp(&strength(a)).then(a.cmp(&b)));
-            reaching.truncate(MAX_LIGHTS_PER_OBJECT);
-            reaching.sort_unstable();
-        }
-        let list = reaching.iter().copied();
-        // Written only when different, so that unchanged lists do not look changed.
-        let same = assigned
-            .bypass_change_detection()
-            .0
-            .as_ref()
-            .is_some_and(|existing| existing.iter().copied().eq(list.clone()));
-        if !same {
-            match &mut assigned.0 {
-                Some(existing) => {
-                    existing.clear();
-                    existing.extend(list);
+            if !culling {
+                if assigned.0.is_some() {
+                    assigned.0 = None;
                 }
-                none => *none = Some(list.collect()),
+                return;
             }
+            let AssignScratch {
+                candidates,
+                reaching,
+            } = scratch;
+            let bounds = bounds.aabb();
+            grid.candidates(&bounds, candidates);
+            reaching.clear();
+            reaching.extend(candidates.iter().copied().filter(|&i| {
+                light_reaches(
+                    &gathered.lights[i as usize],
+                    gathered.influence[i as usize],
+                    &bounds,
+                )
+            }));
+            if reaching.len() > MAX_LIGHTS_PER_OBJECT {
+                crowded
+                    .lock()
+                    .expect("no panics while held")
+                    .push((entity, reaching.len()));
+                // Strengths only matter here, where some lights must be dropped.
+                let strength = |i: u16| strength_at(&gathered.lights[i as usize], &bounds);
+                reaching.sort_by(|&a, &b| strength(b).total_cmp(&strength(a)).then(a.cmp(&b)));
+                reaching.truncate(MAX_LIGHTS_PER_OBJECT);
+                reaching.sort_unstable();
+            }
+            let list = reaching.iter().copied();
+            // Written only when different, so that unchanged lists do not look changed.
+            let same = assigned
+                .bypass_change_detection()
+                .0
+                .as_ref()
+                .is_some_and(|existing| existing.iter().copied().eq(list.clone()));
+            if !same {
+                match &mut assigned.0 {
+                    Some(existing) => {
+                        existing.clear();
+                        existing.extend(list);
+                    }
+                    none => *none = Some(list.collect()),
+                }
+            }
+        });
+    let mut crowded = crowded.into_inner().expect("no panics while held");
+    crowded.sort();
+    for (entity, reaching) in crowded {
+        if warned.insert(entity) {
+            tracing::warn!(
+                ?entity,
+                reaching,
+                max = MAX_LIGHTS_PER_OBJECT,
+                "more lights reach this object than it can evaluate: the strongest are kept"
+            );
         }
     }
 }

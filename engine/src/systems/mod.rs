@@ -20,15 +20,18 @@ pub use lights::{
 pub use project::project_cameras;
 pub use propagate::propagate_transforms;
 
+use bevy_ecs::batching::BatchingStrategy;
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::ScheduleLabel;
+use bevy_tasks::{ComputeTaskPool, TaskPoolBuilder};
 
 /// The stages, in the order they run each frame.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PipelineSet {
-    /// Local transforms → world matrices and normal matrices, changed subtrees only.
+    /// Local transforms → world matrices, changed subtrees only; the world bounds of the
+    /// drawables that moved with them.
     PropagateTransforms,
-    /// Mesh bounds → world-space bounds, for entities that moved.
+    /// Mesh bounds → world-space bounds, for drawables whose mesh changed.
     WorldBounds,
     /// Camera matrices: view, projection (reverse-Z), view-projection.
     Projection,
@@ -47,17 +50,49 @@ pub struct PipelineSchedule;
 /// where nothing moved, culling and light assignment skip their passes over the entities.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct FrameChanges {
-    /// Whether propagation recomputed any world matrix this frame.
-    pub propagated: bool,
-    /// Entities whose world bounds were recomputed this frame.
-    pub bounds_updated: usize,
+    /// Whether any entity's world bounds were recomputed this frame (by propagation, or for
+    /// a changed mesh).
+    pub bounds_changed: bool,
     /// Whether culling ran this frame (visibility may have changed).
     pub culled: bool,
 }
 
+/// The thread pool the stages' parallel loops run on, started on first use: one thread per
+/// core (the thread that waits on a loop runs tasks too), or `ENGINE_THREADS` of them (1 runs
+/// every stage on the calling thread, as for measuring what the threads bring).
+pub(crate) fn compute_pool() -> &'static ComputeTaskPool {
+    ComputeTaskPool::get_or_init(|| {
+        let threads = std::env::var("ENGINE_THREADS")
+            .ok()
+            .and_then(|n| n.parse().ok())
+            .filter(|&n: &usize| n > 0)
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        TaskPoolBuilder::new()
+            .num_threads(threads)
+            .thread_name("engine compute".into())
+            .build()
+    })
+}
+
+/// Loops over fewer items than this run on the calling thread: below it, handing batches to
+/// the pool costs more than it saves.
+pub(crate) const PARALLEL_MIN_ITEMS: usize = 4096;
+
+/// How the stages' parallel queries split their work: a few batches per thread, so that a
+/// thread slowed by something else does not hold up the rest, and never tiny ones.
+pub(crate) fn batching() -> BatchingStrategy {
+    BatchingStrategy::new()
+        .batches_per_thread(4)
+        .min_batch_size(PARALLEL_MIN_ITEMS / 4)
+}
+
 /// The schedule that prepares a World for rendering; run it once per frame.
+///
+/// The stages run one after another (each needs the previous one's output) on the calling
+/// thread; within a stage, the loops over entities run in parallel on [`compute_pool`].
 pub fn pipeline_schedule() -> Schedule {
     let mut schedule = Schedule::new(PipelineSchedule);
+    schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
     schedule.configure_sets(
         (
             PipelineSet::PropagateTransforms,

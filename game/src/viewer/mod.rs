@@ -175,7 +175,7 @@ fn scene_extent(world: &mut World) -> f64 {
     let (lo, hi) = q
         .iter(world)
         .fold((DVec3::INFINITY, DVec3::NEG_INFINITY), |(lo, hi), b| {
-            (lo.min(b.0.min), hi.max(b.0.max))
+            (lo.min(b.aabb().min), hi.max(b.aabb().max))
         });
     if lo.is_finite() {
         (hi - lo).length()
