@@ -33,7 +33,7 @@ impl<'a> BoundsWriter<'a> {
 
     /// The bounds of `handle`'s mesh under `global`; empty where the transform is invalid or
     /// the handle is not in the store (such entities are culled).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn write(
         &self,
         entity: Entity,

@@ -83,18 +83,18 @@ pub fn cull_frustum(
         .collect();
     // An invalid transform leaves empty bounds (see bounds_compute_world), which meet no
     // frustum: the GlobalTransform need not be read here.
-    super::compute_pool();
     let flipped = AtomicBool::new(false);
-    drawables
-        .par_iter_mut()
-        .batching_strategy(super::batching())
-        .for_each(|(_, bounds, mut visibility)| {
+    super::for_each_item(
+        &mut drawables,
+        || (),
+        |_, (_, bounds, mut visibility)| {
             let bounds = bounds.aabb();
             let seen = views.iter().any(|(_, f)| f.intersects_aabb(&bounds));
             if visibility.set_if_neq(ViewVisibility(seen)) && !flipped.load(Ordering::Relaxed) {
                 flipped.store(true, Ordering::Relaxed);
             }
-        });
+        },
+    );
     // With one camera its list is the visible entities: when none came or went (and none
     // was removed), the list it has is still right.
     let active: Vec<Entity> = views.iter().map(|(e, _)| *e).collect();

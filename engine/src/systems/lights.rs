@@ -495,11 +495,10 @@ pub fn lights_assign_to_objects(
     // Objects with more lights than they can take, noted for a warning (rare: a lock is fine).
     let crowded = Mutex::new(Vec::new());
     let grid = &*grid;
-    super::compute_pool();
-    objects
-        .par_iter_mut()
-        .batching_strategy(super::batching())
-        .for_each_init(AssignScratch::default, |scratch, item| {
+    super::for_each_item(
+        &mut objects,
+        AssignScratch::default,
+        |scratch: &mut AssignScratch, item| {
             let (entity, bounds, visibility, mut assigned) = item;
             if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
                 return;
@@ -551,7 +550,8 @@ pub fn lights_assign_to_objects(
                     none => *none = Some(list.collect()),
                 }
             }
-        });
+        },
+    );
     let mut crowded = crowded.into_inner().expect("no panics while held");
     crowded.sort();
     for (entity, reaching) in crowded {

@@ -22,6 +22,7 @@ pub use propagate::propagate_transforms;
 
 use bevy_ecs::batching::BatchingStrategy;
 use bevy_ecs::prelude::*;
+use bevy_ecs::query::{IterQueryData, QueryFilter};
 use bevy_ecs::schedule::ScheduleLabel;
 use bevy_tasks::{ComputeTaskPool, TaskPoolBuilder};
 
@@ -80,10 +81,33 @@ pub(crate) const PARALLEL_MIN_ITEMS: usize = 4096;
 
 /// How the stages' parallel queries split their work: a few batches per thread, so that a
 /// thread slowed by something else does not hold up the rest, and never tiny ones.
-pub(crate) fn batching() -> BatchingStrategy {
+fn batching() -> BatchingStrategy {
     BatchingStrategy::new()
         .batches_per_thread(4)
         .min_batch_size(PARALLEL_MIN_ITEMS / 4)
+}
+
+/// Runs `f` on every item of `query`: in parallel on [`compute_pool`] when there are enough
+/// items to pay for handing out batches, on the calling thread otherwise. `init` makes the
+/// scratch state of each batch.
+pub(crate) fn for_each_item<'s, D: IterQueryData, F: QueryFilter, T>(
+    query: &mut Query<'_, 's, D, F>,
+    init: impl Fn() -> T + Send + Sync + Clone,
+    f: impl for<'a> Fn(&mut T, D::Item<'a, 's>) + Send + Sync + Clone,
+) {
+    // An upper bound: the rows of the matched tables.
+    let items = query.iter().size_hint().1.unwrap_or(usize::MAX);
+    if items < PARALLEL_MIN_ITEMS || compute_pool().thread_num() < 2 {
+        let mut state = init();
+        for item in query.iter_mut() {
+            f(&mut state, item);
+        }
+    } else {
+        query
+            .par_iter_mut()
+            .batching_strategy(batching())
+            .for_each_init(init, f);
+    }
 }
 
 /// The schedule that prepares a World for rendering; run it once per frame.

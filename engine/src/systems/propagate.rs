@@ -23,7 +23,7 @@ use bevy_ecs::prelude::*;
 
 use crate::scene::{GlobalTransform, MeshHandle, MeshStore, Transform, WorldBounds};
 use crate::systems::bounds::BoundsWriter;
-use crate::systems::{FrameChanges, PARALLEL_MIN_ITEMS, batching, compute_pool};
+use crate::systems::{FrameChanges, PARALLEL_MIN_ITEMS, compute_pool, for_each_item};
 
 /// Longest parent chain followed before giving up: a guard against a corrupt hierarchy.
 const MAX_DEPTH: usize = 10_000;
@@ -31,6 +31,10 @@ const MAX_DEPTH: usize = 10_000;
 /// At most this many moved roots, their children are visited one by one; above it, pass 2
 /// goes over all children in memory order instead.
 const FEW_ROOTS: usize = 64;
+
+/// From this many subtrees on, pass 3 walks them in parallel (below, starting the threads
+/// costs more than walking a few small subtrees, the usual case).
+const PARALLEL_STARTS: usize = 16;
 
 /// What a drawable adds to a node: its world bounds follow its world matrix.
 type Drawable = Option<(&'static MeshHandle, &'static mut WorldBounds)>;
@@ -152,15 +156,15 @@ pub fn propagate_transforms(
         }
     };
     if moved_roots.len() >= PARALLEL_MIN_ITEMS {
-        compute_pool();
-        roots
-            .par_iter_mut()
-            .batching_strategy(batching())
-            .for_each(|item| {
+        for_each_item(
+            &mut roots,
+            || (),
+            |_, item| {
                 if is_moved(item.0, &item.1) {
                     update_root(item);
                 }
-            });
+            },
+        );
     } else {
         for &root in &moved_roots {
             if let Ok(item) = roots.get_mut(root) {
@@ -197,29 +201,26 @@ pub fn propagate_transforms(
                 }
             }
         } else {
-            compute_pool();
-            children
-                .par_iter_mut()
-                .batching_strategy(batching())
-                .for_each_init(
-                    || None,
-                    |last: &mut Option<(Entity, Option<GlobalTransform>)>, item| {
-                        // Consecutive children mostly share a parent: look it up once.
-                        let parent = item.3.parent();
-                        if last.is_none_or(|(e, _)| e != parent) {
-                            let moved = root_globals
-                                .get(parent)
-                                .ok()
-                                .filter(|(g, _)| g.is_changed())
-                                .map(|(g, _)| *g);
-                            *last = Some((parent, moved));
-                        }
-                        // A parent that is not a root, or did not move, is pass 3's.
-                        if let Some((_, Some(parent))) = last {
-                            update_child(item, parent);
-                        }
-                    },
-                );
+            for_each_item(
+                &mut children,
+                || None,
+                |last: &mut Option<(Entity, Option<GlobalTransform>)>, item| {
+                    // Consecutive children mostly share a parent: look it up once.
+                    let parent = item.3.parent();
+                    if last.is_none_or(|(e, _)| e != parent) {
+                        let moved = root_globals
+                            .get(parent)
+                            .ok()
+                            .filter(|(g, _)| g.is_changed())
+                            .map(|(g, _)| *g);
+                        *last = Some((parent, moved));
+                    }
+                    // A parent that is not a root, or did not move, is pass 3's.
+                    if let Some((_, Some(parent))) = last {
+                        update_child(item, parent);
+                    }
+                },
+            );
         }
     }
 
@@ -243,7 +244,8 @@ pub fn propagate_transforms(
     let starts = SubtreeStarts::new(starts, &nodes);
 
     let pool = compute_pool();
-    let walked_invalid: Vec<Entity> = if pool.thread_num() > 1 && starts.0.len() >= 2 {
+    let walked_invalid: Vec<Entity> = if pool.thread_num() > 1 && starts.0.len() >= PARALLEL_STARTS
+    {
         let chunk = starts.0.len().div_ceil(pool.thread_num() * 4);
         let nodes = &nodes;
         let bounds = &bounds;
@@ -294,7 +296,7 @@ pub fn propagate_transforms(
 }
 
 /// `parent`'s world matrix (none for a root) times `local`; invalid when either is.
-#[inline]
+#[inline(always)]
 fn compose(parent: Option<&GlobalTransform>, local: &Transform) -> GlobalTransform {
     if !local.is_finite() || parent.is_some_and(|p| !p.valid) {
         return GlobalTransform::invalid();
