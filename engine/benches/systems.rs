@@ -3,9 +3,10 @@
 //! hierarchy (a parent per 10 children), all moving or all static.
 //!
 //! A second group times each stage apart (all entities moving), for ns per entity per stage.
+//! Propagation writes the bounds of what it moves, so the bounds stage times mesh changes only.
 //!
 //! `cargo bench -p engine --bench systems` measures; `-- --test` runs each case once (CI's
-//! smoke mode).
+//! smoke mode). `ENGINE_THREADS=1` runs the stages' loops on one thread.
 
 use bevy_ecs::prelude::*;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -72,15 +73,22 @@ fn systems(c: &mut Criterion) {
         let roots = roots_of(&mut world);
         let mut t = 0.0;
         group.bench_with_input(BenchmarkId::new("moving", entities), &entities, |b, _| {
-            b.iter(|| {
-                t += 0.1;
-                // Every parent bobs up and down (staying in view), so every entity's world
-                // matrix changes each frame.
-                for &e in &roots {
-                    world.get_mut::<Transform>(e).expect("a root").translation.y =
-                        0.25 * f64::sin(t);
+            // Only the systems are timed, not the moving (the game's part of the frame).
+            b.iter_custom(|iterations| {
+                let mut total = std::time::Duration::ZERO;
+                for _ in 0..iterations {
+                    t += 0.1;
+                    // Every parent bobs up and down (staying in view), so every entity's world
+                    // matrix changes each frame.
+                    for &e in &roots {
+                        world.get_mut::<Transform>(e).expect("a root").translation.y =
+                            0.25 * f64::sin(t);
+                    }
+                    let started = std::time::Instant::now();
+                    run_pipeline(&mut world);
+                    total += started.elapsed();
                 }
-                run_pipeline(&mut world);
+                total
             });
         });
     }

@@ -90,9 +90,12 @@ pub fn bounds_compute_world(
     mut warned: Local<HashSet<Entity>>,
 ) {
     let writer = BoundsWriter::new(&store);
-    for (entity, handle, global, mut bounds) in &mut changed_meshes {
-        writer.write(entity, *handle, global, &mut bounds);
-    }
+    // `for_each` scans table by table (much faster than `next` when nothing matches).
+    changed_meshes
+        .iter_mut()
+        .for_each(|(entity, handle, global, mut bounds)| {
+            writer.write(entity, *handle, global, &mut bounds);
+        });
     let wrote = writer.finish(&mut warned);
     changes.bounds_changed |= wrote;
 }

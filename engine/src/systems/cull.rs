@@ -107,9 +107,9 @@ pub fn cull_frustum(
         .filter(|(_, camera, _, _)| camera.active)
         .map(|(.., previous)| Vec::with_capacity(previous.0.len()))
         .collect();
-    for (entity, bounds, visibility) in &drawables {
+    drawables.iter().for_each(|(entity, bounds, visibility)| {
         if !visibility.0 {
-            continue;
+            return;
         }
         if let [list] = lists.as_mut_slice() {
             list.push(entity); // the one view saw it
@@ -120,7 +120,7 @@ pub fn cull_frustum(
                 }
             }
         }
-    }
+    });
     for (_, _, _, mut visible) in &mut cameras {
         visible.0.clear();
     }

@@ -99,9 +99,8 @@ pub(crate) fn for_each_item<'s, D: IterQueryData, F: QueryFilter, T>(
     let items = query.iter().size_hint().1.unwrap_or(usize::MAX);
     if items < PARALLEL_MIN_ITEMS || compute_pool().thread_num() < 2 {
         let mut state = init();
-        for item in query.iter_mut() {
-            f(&mut state, item);
-        }
+        // `for_each`, not a `for` loop: bevy runs it table by table, `next` item by item.
+        query.iter_mut().for_each(|item| f(&mut state, item));
     } else {
         query
             .par_iter_mut()

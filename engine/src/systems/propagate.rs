@@ -140,7 +140,10 @@ pub fn propagate_transforms(
     let is_moved = |e: Entity, t: &Ref<Transform>| {
         t.is_changed() || (!orphans.is_empty() && orphans.contains(&e))
     };
-    let mut moved_roots: Vec<Entity> = changed_roots.iter().collect();
+    // Scans go by `for_each`, which bevy runs table by table; `next` is several times slower
+    // per entity, and on an unchanged frame these scans are all the work there is.
+    let mut moved_roots: Vec<Entity> = Vec::new();
+    changed_roots.iter().for_each(|e| moved_roots.push(e));
     if !orphans.is_empty() {
         moved_roots.extend(orphans.iter().filter(|&&e| roots.contains(e)));
         moved_roots.sort();
@@ -228,12 +231,15 @@ pub fn propagate_transforms(
     // transform or parent changed (where that parent's matrix did not: pass 2 has those).
     let mut starts: Vec<Entity> = Vec::new();
     if !moved_roots.is_empty() {
-        for children in &queries.p2() {
-            starts.extend(children.iter());
-        }
+        queries
+            .p2()
+            .iter()
+            .for_each(|children| starts.extend(children));
     }
     let mut nodes = queries.p3();
-    starts.extend(own_changed.iter().filter(|&e| {
+    let mut changed_children = Vec::new();
+    own_changed.iter().for_each(|e| changed_children.push(e));
+    starts.extend(changed_children.into_iter().filter(|&e| {
         let parent = nodes
             .get(e)
             .ok()
