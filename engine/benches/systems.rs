@@ -78,12 +78,7 @@ fn systems(c: &mut Criterion) {
                 let mut total = std::time::Duration::ZERO;
                 for _ in 0..iterations {
                     t += 0.1;
-                    // Every parent bobs up and down (staying in view), so every entity's world
-                    // matrix changes each frame.
-                    for &e in &roots {
-                        world.get_mut::<Transform>(e).expect("a root").translation.y =
-                            0.25 * f64::sin(t);
-                    }
+                    bob(&mut world, &roots, t);
                     let started = std::time::Instant::now();
                     run_pipeline(&mut world);
                     total += started.elapsed();
@@ -131,10 +126,7 @@ fn stages(c: &mut Criterion) {
                     let mut total = std::time::Duration::ZERO;
                     for _ in 0..iterations {
                         t += 0.1;
-                        for &e in &roots {
-                            world.get_mut::<Transform>(e).expect("a root").translation.y =
-                                0.25 * f64::sin(t);
-                        }
+                        bob(&mut world, &roots, t);
                         for (k, (_, schedule)) in stages.iter_mut().enumerate() {
                             let started = std::time::Instant::now();
                             schedule.run(&mut world);
@@ -149,6 +141,13 @@ fn stages(c: &mut Criterion) {
         }
     }
     group.finish();
+}
+
+/// Every parent bobs up and down (staying in view), so every entity's world matrix changes.
+fn bob(world: &mut World, roots: &[Entity], t: f64) {
+    for &e in roots {
+        world.get_mut::<Transform>(e).expect("a root").translation.y = 0.25 * f64::sin(t);
+    }
 }
 
 fn roots_of(world: &mut World) -> Vec<Entity> {
