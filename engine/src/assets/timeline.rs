@@ -145,8 +145,11 @@ pub struct Timeline {
     camera: Option<Vec<(f64, DVec3, DVec3)>>,
     tracks: Vec<Track>,
     shading: Option<Vec<(f64, ShadingMode)>>,
-    palette: Option<(Scheme, Vec<(f64, f64)>, Vec<Entity>)>,
+    palette: Option<BoundPalette>,
 }
+
+/// A palette bound to the World: its scheme, its keyed base hue, and the entities it colours.
+type BoundPalette = (Scheme, Vec<(f64, f64)>, Vec<Entity>);
 
 /// Linear interpolation of keyed values at `t`, held constant outside the keys.
 fn sample<T: Copy>(keys: &[(f64, T)], t: f64, lerp: impl Fn(T, T, f64) -> T) -> T {
