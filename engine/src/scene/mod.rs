@@ -192,23 +192,20 @@ impl WorldBounds {
     /// The smallest f32 box that contains `aabb` (NaN stays NaN, and meets nothing).
     #[inline]
     pub fn new(aabb: &Aabb) -> Self {
-        // Which way rounding to nearest went is a coin toss per coordinate: choosing the step
-        // without a branch measured 6× faster than a mispredicted branch.
-        let select = |condition: bool, a: f32, b: f32| {
-            let mask = u32::from(condition).wrapping_neg();
-            f32::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
-        };
-        let down = |v: f64| {
-            let f = v as f32;
-            select(f64::from(f) > v, f.next_down(), f)
-        };
-        let up = |v: f64| {
-            let f = v as f32;
-            select(f64::from(f) < v, f.next_up(), f)
-        };
+        // Rounding up is rounding down of the negation, so all six go the same way, without a
+        // branch (which way rounding to nearest went is a coin toss per coordinate).
+        let v = [
+            aabb.min.x,
+            aabb.min.y,
+            aabb.min.z,
+            -aabb.max.x,
+            -aabb.max.y,
+            -aabb.max.z,
+        ];
+        let r = v.map(f32_at_or_below);
         Self {
-            min: Vec3::new(down(aabb.min.x), down(aabb.min.y), down(aabb.min.z)),
-            max: Vec3::new(up(aabb.max.x), up(aabb.max.y), up(aabb.max.z)),
+            min: Vec3::new(r[0], r[1], r[2]),
+            max: Vec3::new(-r[3], -r[4], -r[5]),
         }
     }
 
@@ -220,6 +217,19 @@ impl WorldBounds {
             max: self.max.as_dvec3(),
         }
     }
+}
+
+/// The largest f32 not above `v` (NaN stays NaN), without a branch.
+#[inline(always)]
+fn f32_at_or_below(v: f64) -> f32 {
+    let nearest = v as f32;
+    let bits = nearest.to_bits() as i32;
+    // One step toward -inf: a positive float's bits go down, a negative one's (-0 included)
+    // up. +0 never needs the step: only a negative `v` rounds to above itself, and it rounds
+    // to -0 at most.
+    let step_down = bits - ((bits >> 31) | 1);
+    let above = i32::from(f64::from(nearest) > v).wrapping_neg();
+    f32::from_bits(((step_down & above) | (bits & !above)) as u32)
 }
 
 impl Default for WorldBounds {
@@ -288,5 +298,53 @@ mod tests {
         };
         assert_eq!(WorldBounds::new(&huge).aabb().max, DVec3::INFINITY);
         assert_eq!(WorldBounds::new(&Aabb::EMPTY), WorldBounds::EMPTY);
+    }
+
+    /// The branchless rounding agrees bit for bit with rounding to nearest and stepping by
+    /// `f32::next_down`, on random bit patterns (every exponent, NaN and infinities among
+    /// them) and on the edges: zeros, subnormals, f32's limits and just past them.
+    #[test]
+    fn rounding_down_to_f32_matches_next_down() {
+        let reference = |v: f64| {
+            let nearest = v as f32;
+            if f64::from(nearest) > v {
+                nearest.next_down()
+            } else {
+                nearest
+            }
+        };
+        let tiny = f64::from(f32::from_bits(1));
+        let edges = [
+            0.0,
+            -0.0,
+            tiny,
+            -tiny,
+            tiny / 2.0,
+            -tiny / 2.0,
+            tiny / 3.0,
+            -tiny / 3.0,
+            f64::from(f32::MIN_POSITIVE) * 0.75,
+            f64::from(f32::MAX),
+            f64::from(f32::MAX) * (1.0 + 1e-9),
+            -f64::from(f32::MAX) * (1.0 + 1e-9),
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1.0 + 1e-12,
+            -1.0 - 1e-12,
+        ];
+        let mut random = crate::random::SplitMix64(11);
+        let values = edges
+            .into_iter()
+            .chain((0..200_000).map(|_| f64::from_bits(random.next_u64())));
+        for v in values {
+            let (got, want) = (f32_at_or_below(v), reference(v));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "{v:e}: {got:e}, want {want:e}"
+            );
+        }
     }
 }
