@@ -209,6 +209,20 @@ impl WorldBounds {
         }
     }
 
+    /// The box from its corners, as they are.
+    #[inline]
+    pub fn from_f32(min: Vec3, max: Vec3) -> Self {
+        Self { min, max }
+    }
+
+    /// Whether `inner` is a box (not empty, not NaN) that lies within this one.
+    #[inline]
+    pub fn contains(&self, inner: &WorldBounds) -> bool {
+        inner.min.cmple(inner.max).all()
+            && inner.min.cmpge(self.min).all()
+            && inner.max.cmple(self.max).all()
+    }
+
     /// The box, exactly (every f32 is an f64).
     #[inline]
     pub fn aabb(&self) -> Aabb {

@@ -53,7 +53,15 @@ impl Default for LightCulling {
 /// The lights an object evaluates this frame: indices into [`GatheredLights::lights`], or
 /// `None` for all of them (light culling off).
 #[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
+#[require(LightFreeRegion)]
 pub struct ObjectLights(pub Option<Vec<u16>>);
+
+/// A box around an object's bounds in which no light of the [`LightGrid`] can reach it: while
+/// its bounds stay inside (and the lights do not change), its light list stands, and light
+/// assignment skips it without looking at the grid. Most objects are far from every light's
+/// reach, and most moves are small. Empty (nothing fits) until assignment finds one.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightFreeRegion(pub(crate) WorldBounds);
 
 /// The camera the renderer draws: the active one with the lowest order (then the oldest).
 pub fn render_camera<'a>(cameras: impl Iterator<Item = (Entity, &'a Camera)>) -> Option<Entity> {
@@ -337,6 +345,21 @@ pub struct LightGrid {
     cell_start: Vec<u32>,
     cell_lights: Vec<u16>,
     everywhere: Vec<u16>,
+    /// Whether every light in `everywhere` reaches every box (directional lights, points of
+    /// unlimited range): then an object in empty cells has the same list wherever it is.
+    everywhere_reaches_all: bool,
+    /// Each light's reach as a sphere, by light index: the first (and for most lights the
+    /// only) part of [`light_reaches`], kept small and together.
+    spheres: Vec<ReachSphere>,
+}
+
+/// A light's reach as a sphere (infinite for directional lights and unlimited ranges), and
+/// whether a cone test follows (spots, Warn lights).
+#[derive(Clone, Copy, Debug, Default)]
+struct ReachSphere {
+    center: DVec3,
+    radius_squared: f64,
+    cone: bool,
 }
 
 impl LightGrid {
@@ -346,13 +369,37 @@ impl LightGrid {
 
     pub fn new(lights: &[lighting::f64::Light], reach: &[f64]) -> Self {
         let mut grid = Self::default();
+        // A reach whose square overflows passes light_reaches' distance test for every finite
+        // box (no range and no falloff give f64::MAX): such lights are unlimited.
         let finite: Vec<usize> = (0..lights.len())
-            .filter(|&i| reach[i].is_finite() && lights[i].kind != LIGHT_KIND_DIRECTIONAL)
+            .filter(|&i| {
+                (reach[i] * reach[i]).is_finite() && lights[i].kind != LIGHT_KIND_DIRECTIONAL
+            })
             .collect();
         grid.everywhere = (0..lights.len())
             .filter(|i| !finite.contains(i))
             .map(|i| i as u16)
             .collect();
+        grid.spheres = lights
+            .iter()
+            .zip(reach)
+            .map(|(light, &reach)| match light.kind {
+                LIGHT_KIND_DIRECTIONAL => ReachSphere {
+                    center: DVec3::ZERO,
+                    radius_squared: f64::INFINITY,
+                    cone: false,
+                },
+                kind => ReachSphere {
+                    center: light.position,
+                    radius_squared: reach * reach,
+                    cone: kind != LIGHT_KIND_POINT,
+                },
+            })
+            .collect();
+        grid.everywhere_reaches_all = grid.everywhere.iter().all(|&i| {
+            let kind = lights[i as usize].kind;
+            kind == LIGHT_KIND_DIRECTIONAL || kind == LIGHT_KIND_POINT
+        });
         if finite.is_empty() {
             return grid;
         }
@@ -370,9 +417,11 @@ impl LightGrid {
             .max(extent / Self::MAX_SIDE as f64)
             .max(1e-6);
         let dims = ((max - min) / cell).ceil().as_uvec3().max(UVec3::ONE);
-        if dims.as_u64vec3().element_product() > Self::MAX_CELLS as u64 {
+        // Too many cells, or lights so far apart that the extent overflows.
+        if !extent.is_finite() || dims.as_u64vec3().element_product() > Self::MAX_CELLS as u64 {
             grid.everywhere.extend(finite.iter().map(|&i| i as u16));
             grid.everywhere.sort();
+            grid.everywhere_reaches_all = false; // finite reaches among them
             return grid;
         }
         grid.origin = min;
@@ -408,36 +457,119 @@ impl LightGrid {
         }
     }
 
+    /// The cell along `axis` that coordinate `v` falls in, clamped to the grid. Never
+    /// decreasing in `v` (each step rounds monotonically), which [`Self::free_region`] relies
+    /// on. `v` must not be NaN.
+    #[inline]
+    fn cell_on_axis(&self, v: f64, axis: usize) -> u32 {
+        let c = (v - self.origin[axis]) * self.inverse_cell;
+        // Clamped at 0 first, so that truncation is the floor (plain comparisons: no NaN).
+        let c = if c > 0.0 { c } else { 0.0 };
+        (c as u32).min(self.dims[axis] - 1)
+    }
+
     /// The cells a box touches, clamped to the grid. `min` and `max` must not be NaN.
     #[inline]
     fn cell_range(&self, min: DVec3, max: DVec3) -> (UVec3, UVec3) {
-        let last = (self.dims - 1).as_dvec3();
-        // Clamped at 0 first, so that truncation is the floor.
         let to_cell = |p: DVec3| {
-            ((p - self.origin) * self.inverse_cell)
-                .clamp(DVec3::ZERO, last)
-                .as_uvec3()
+            UVec3::new(
+                self.cell_on_axis(p.x, 0),
+                self.cell_on_axis(p.y, 1),
+                self.cell_on_axis(p.z, 2),
+            )
         };
         (to_cell(min), to_cell(max))
     }
 
-    /// The lights that may reach `bounds`, ascending and without repeats, into `out`.
+    /// An f32 box every point of which falls in the cells from `lo` to `hi`: a box inside it
+    /// touches no other cells. Cells at the grid's edge extend to infinity (coordinates
+    /// beyond are clamped to them). None if the rounding does not settle (it always should).
+    fn free_region(&self, lo: UVec3, hi: UVec3) -> Option<WorldBounds> {
+        let (mut min, mut max) = (Vec3::NEG_INFINITY, Vec3::INFINITY);
+        let cell = 1.0 / self.inverse_cell;
+        for axis in 0..3 {
+            if lo[axis] > 0 {
+                // Near the cell's lower face; then up to where the cell index is `lo`.
+                let mut v = (self.origin[axis] + f64::from(lo[axis]) * cell) as f32;
+                let mut steps = 0;
+                while self.cell_on_axis(f64::from(v), axis) < lo[axis] {
+                    v = v.next_up();
+                    steps += 1;
+                    if steps > 64 || !v.is_finite() {
+                        return None;
+                    }
+                }
+                min[axis] = v;
+            }
+            if hi[axis] < self.dims[axis] - 1 {
+                let mut v = (self.origin[axis] + f64::from(hi[axis] + 1) * cell) as f32;
+                let mut steps = 0;
+                while self.cell_on_axis(f64::from(v), axis) > hi[axis] {
+                    v = v.next_down();
+                    steps += 1;
+                    if steps > 64 || !v.is_finite() {
+                        return None;
+                    }
+                }
+                max[axis] = v;
+            }
+        }
+        Some(WorldBounds::from_f32(min, max))
+    }
+
+    /// [`light_reaches`] for light `i` of `lights` (the lights this grid was built from),
+    /// its sphere test done here.
     #[inline]
-    pub fn candidates(&self, bounds: &Aabb, out: &mut Vec<u16>) {
+    pub fn reaches(
+        &self,
+        i: u16,
+        lights: &[lighting::f64::Light],
+        reach: &[f64],
+        bounds: &Aabb,
+    ) -> bool {
+        let sphere = &self.spheres[i as usize];
+        let nearest = sphere.center.clamp(bounds.min, bounds.max);
+        // As light_reaches compares (NaN passes), so that both agree to the bit.
+        if nearest.distance_squared(sphere.center) > sphere.radius_squared {
+            return false;
+        }
+        !sphere.cone || light_reaches(&lights[i as usize], reach[i as usize], bounds)
+    }
+
+    /// The lights that may reach `bounds`, ascending and without repeats, into `out`.
+    ///
+    /// Returns the cells it looked in when none of them holds a light and the lights
+    /// everywhere reach every box: as long as the bounds stay within those cells, the lights
+    /// that reach them are exactly the ones everywhere.
+    #[inline]
+    pub fn candidates(&self, bounds: &Aabb, out: &mut Vec<u16>) -> Option<(UVec3, UVec3)> {
         out.clear();
         out.extend_from_slice(&self.everywhere);
         if self.cell_lights.is_empty() || !bounds.min.cmple(bounds.max).all() {
-            return;
+            return None;
         }
         if bounds.max.cmplt(self.origin).any() || bounds.min.cmpgt(self.end).any() {
-            return; // outside every finite light's reach
+            return None; // outside every finite light's reach
         }
         let (lo, hi) = self.cell_range(bounds.min, bounds.max);
+        let cell = |c: usize| {
+            &self.cell_lights[self.cell_start[c] as usize..self.cell_start[c + 1] as usize]
+        };
+        if lo == hi {
+            // The usual case, a box within one cell: its list is ascending already.
+            let lights = cell(((lo.z * self.dims.y + lo.y) * self.dims.x + lo.x) as usize);
+            if lights.is_empty() {
+                return self.everywhere_reaches_all.then_some((lo, hi));
+            }
+            if out.is_empty() {
+                out.extend_from_slice(lights);
+                return None;
+            }
+        }
         let before = out.len();
         let mut cells_with_lights = 0;
         self.for_each_cell(lo, hi, |c| {
-            let lights =
-                &self.cell_lights[self.cell_start[c] as usize..self.cell_start[c + 1] as usize];
+            let lights = cell(c);
             cells_with_lights += !lights.is_empty() as u32;
             out.extend_from_slice(lights);
         });
@@ -446,6 +578,7 @@ impl LightGrid {
             out.sort_unstable();
             out.dedup();
         }
+        (cells_with_lights == 0 && self.everywhere_reaches_all).then_some((lo, hi))
     }
 }
 
@@ -456,6 +589,19 @@ struct AssignScratch {
     /// The lights that reach it, ascending.
     reaching: Vec<u16>,
 }
+
+/// What light assignment reads and writes of each object.
+type Objects<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        Ref<'static, WorldBounds>,
+        Ref<'static, ViewVisibility>,
+        &'static mut ObjectLights,
+        &'static mut LightFreeRegion,
+    ),
+>;
 
 /// Gives each visible object the list of lights that reach its bounds, strongest first when
 /// more than [`MAX_LIGHTS_PER_OBJECT`] do. The lists depend on world-space bounds and lights
@@ -468,12 +614,7 @@ struct AssignScratch {
 pub fn lights_assign_to_objects(
     settings: Option<Res<LightCulling>>,
     gathered: Res<GatheredLights>,
-    mut objects: Query<(
-        Entity,
-        Ref<WorldBounds>,
-        Ref<ViewVisibility>,
-        &mut ObjectLights,
-    )>,
+    mut objects: Objects,
     changes: Option<Res<FrameChanges>>,
     mut warned: Local<HashSet<Entity>>,
     mut last_lights: Local<Option<Vec<lighting::f64::Light>>>,
@@ -499,7 +640,7 @@ pub fn lights_assign_to_objects(
         &mut objects,
         AssignScratch::default,
         |scratch: &mut AssignScratch, item| {
-            let (entity, bounds, visibility, mut assigned) = item;
+            let (entity, bounds, visibility, mut assigned, mut free) = item;
             if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
                 return;
             }
@@ -509,20 +650,28 @@ pub fn lights_assign_to_objects(
                 }
                 return;
             }
+            // Still where no light of the grid reaches, under the same lights (an object
+            // that was out of view may have missed a change of them): the list stands.
+            if !everything && !visibility.is_changed() && free.0.contains(&bounds) {
+                return;
+            }
             let AssignScratch {
                 candidates,
                 reaching,
             } = scratch;
             let bounds = bounds.aabb();
-            grid.candidates(&bounds, candidates);
+            let empty_cells = grid.candidates(&bounds, candidates);
+            // The region is internal bookkeeping: setting it is not a change to report.
+            free.bypass_change_detection().0 = empty_cells
+                .and_then(|(lo, hi)| grid.free_region(lo, hi))
+                .unwrap_or(WorldBounds::EMPTY);
             reaching.clear();
-            reaching.extend(candidates.iter().copied().filter(|&i| {
-                light_reaches(
-                    &gathered.lights[i as usize],
-                    gathered.influence[i as usize],
-                    &bounds,
-                )
-            }));
+            reaching.extend(
+                candidates
+                    .iter()
+                    .copied()
+                    .filter(|&i| grid.reaches(i, &gathered.lights, &gathered.influence, &bounds)),
+            );
             if reaching.len() > MAX_LIGHTS_PER_OBJECT {
                 crowded
                     .lock()
@@ -642,6 +791,88 @@ mod tests {
         };
         grid.candidates(&far, &mut candidates);
         assert!(candidates.len() < lights.len() / 2, "{candidates:?}");
+    }
+
+    /// A box inside the free region of the empty cells another box fell in falls in empty
+    /// cells too, right up to the region's faces (and beyond the grid's edges, where the
+    /// region is unbounded); and the region holds the box it came from.
+    #[test]
+    fn a_box_inside_a_free_region_meets_no_light_of_the_grid() {
+        let mut random = crate::random::SplitMix64(5);
+        let lights: Vec<lighting::f64::Light> = (0..30)
+            .map(|i| lighting::f64::Light {
+                kind: if i == 0 {
+                    LIGHT_KIND_DIRECTIONAL
+                } else {
+                    LIGHT_KIND_POINT
+                },
+                position: DVec3::new(
+                    random.range(-1e3, 1e3),
+                    random.range(-20.0, 20.0),
+                    random.range(-1e3, 1e3),
+                ),
+                attenuation: DVec3::new(1.0, 0.0, 0.5),
+                range: random.range(3.0, 40.0),
+                ..Default::default()
+            })
+            .collect();
+        let reach: Vec<f64> = lights.iter().map(reach).collect();
+        let grid = LightGrid::new(&lights, &reach);
+        let mut candidates = Vec::new();
+        let (mut regions, mut unbounded) = (0, 0);
+        for _ in 0..3000 {
+            let centre = DVec3::new(
+                random.range(-1.2e3, 1.2e3),
+                random.range(-40.0, 40.0),
+                random.range(-1.2e3, 1.2e3),
+            );
+            let bounds = Aabb {
+                min: centre - random.range(0.0, 5.0),
+                max: centre + random.range(0.0, 5.0),
+            };
+            let Some((lo, hi)) = grid.candidates(&bounds, &mut candidates) else {
+                continue;
+            };
+            assert_eq!(candidates, grid.everywhere, "only the lights everywhere");
+            let region = grid.free_region(lo, hi).expect("the rounding settles");
+            assert!(region.contains(&WorldBounds::new(&bounds)));
+            regions += 1;
+            let (min, max) = (region.aabb().min, region.aabb().max);
+            unbounded += (min.is_finite() && max.is_finite()) as usize ^ 1;
+            // Boxes within the region, some on its faces (clamped where it is unbounded).
+            for k in 0..20 {
+                let mut pick = |lo: f64, hi: f64| {
+                    let (lo, hi) = (lo.max(-1e7), hi.min(1e7));
+                    match k {
+                        0 => (lo, lo),
+                        1 => (hi, hi),
+                        2 => (lo, hi),
+                        _ => {
+                            let (a, b) = (random.range(lo, hi), random.range(lo, hi));
+                            (a.min(b), a.max(b))
+                        }
+                    }
+                };
+                let (x, y, z) = (pick(min.x, max.x), pick(min.y, max.y), pick(min.z, max.z));
+                let inner = Aabb {
+                    min: DVec3::new(x.0, y.0, z.0),
+                    max: DVec3::new(x.1, y.1, z.1),
+                };
+                let inner = WorldBounds::new(&inner);
+                if !region.contains(&inner) {
+                    continue; // rounded out of it
+                }
+                grid.candidates(&inner.aabb(), &mut candidates);
+                assert_eq!(
+                    candidates, grid.everywhere,
+                    "{inner:?} in {region:?} met a light"
+                );
+            }
+        }
+        assert!(
+            regions > 500 && unbounded > 0,
+            "{regions} regions, {unbounded} unbounded"
+        );
     }
 
     #[test]

@@ -181,6 +181,131 @@ mod tests {
         );
     }
 
+    /// Every visible object's list equals a brute-force test of every light against its
+    /// bounds, frame after frame, while objects drift (within and across the light grid's
+    /// cells, where the light-free regions let assignment skip them) or jump, lights move, change
+    /// range, come and go, and objects leave the view and come back.
+    #[test]
+    fn light_lists_match_a_brute_force_assignment_through_moves_and_light_changes() {
+        use crate::scene::{
+            Attenuation, DirectionalLight, Material, Mesh, MeshStore, PointLight, SpotLight,
+            WorldBounds,
+        };
+        use crate::systems::{GatheredLights, light_reaches};
+        use glam::DVec3;
+
+        let mut random = crate::random::SplitMix64(21);
+        let mut world = crate::scene::new_world();
+        let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(0.5));
+        let objects: Vec<Entity> = (0..600)
+            .map(|_| {
+                let (x, z) = (random.range(-40.0, 40.0), random.range(-40.0, 40.0));
+                world
+                    .spawn((cube, Material::default(), Transform::from_xyz(x, 0.0, z)))
+                    .id()
+            })
+            .collect();
+        let mut lights: Vec<Entity> = (0..12)
+            .map(|_| {
+                let (x, z) = (random.range(-40.0, 40.0), random.range(-40.0, 40.0));
+                let light = PointLight {
+                    range: Some(random.range(2.0, 9.0) as f32),
+                    ..Default::default()
+                };
+                world.spawn((light, Transform::from_xyz(x, 1.0, z))).id()
+            })
+            .collect();
+        world.spawn((DirectionalLight::default(), Transform::IDENTITY));
+        let spot = SpotLight {
+            range: Some(15.0),
+            ..Default::default()
+        };
+        let spot = world
+            .spawn((
+                spot,
+                Transform::from_xyz(10.0, 5.0, 0.0).looking_at(DVec3::ZERO, DVec3::Y),
+            ))
+            .id();
+        let camera = world
+            .spawn((
+                Camera::default(),
+                Transform::from_xyz(0.0, 90.0, 1.0).looking_at(DVec3::ZERO, DVec3::Y),
+            ))
+            .id();
+        let mut skipped_checks = 0;
+        for frame in 0..60 {
+            for &object in &objects {
+                let mut t = world.get_mut::<Transform>(object).unwrap();
+                if random.next_f64() < 0.03 {
+                    t.translation.x = random.range(-40.0, 40.0); // a jump
+                } else {
+                    t.translation.x += random.range(-0.4, 0.4);
+                    t.translation.z += random.range(-0.4, 0.4);
+                }
+            }
+            match frame % 10 {
+                3 => {
+                    let light = lights[frame % lights.len()];
+                    world.get_mut::<Transform>(light).unwrap().translation.x += 3.0;
+                }
+                5 => {
+                    let light = lights[(frame + 1) % lights.len()];
+                    world.get_mut::<PointLight>(light).unwrap().range = Some(12.0);
+                }
+                7 if frame < 40 => {
+                    let light = lights.remove(0);
+                    world.despawn(light);
+                    let light = PointLight {
+                        range: Some(6.0),
+                        ..Default::default()
+                    };
+                    let at = Transform::from_xyz(random.range(-30.0, 30.0), 1.0, 0.0);
+                    lights.push(world.spawn((light, at)).id());
+                }
+                _ => {}
+            }
+            // For a few frames the camera looks away: objects leave the view, and come back
+            // after the lights changed (one replaced, so their indices moved).
+            let look = if (25..29).contains(&frame) { 1e4 } else { 0.0 };
+            *world.get_mut::<Transform>(camera).unwrap() = Transform::from_xyz(look, 90.0, 1.0)
+                .looking_at(DVec3::new(look, 0.0, 0.0), DVec3::Y);
+            if frame == 45 {
+                // A spot reaching everywhere (no range, no falloff): whether it lights an
+                // object depends on where the object is, in every cell.
+                let mut spot = world.get_mut::<SpotLight>(spot).unwrap();
+                spot.range = None;
+                spot.attenuation = Attenuation {
+                    a0: 1.0,
+                    a1: 0.0,
+                    a2: 0.0,
+                };
+            }
+            run_pipeline(&mut world);
+
+            let gathered = world.resource::<GatheredLights>().clone();
+            let mut query =
+                world.query::<(&WorldBounds, &crate::scene::ViewVisibility, &ObjectLights)>();
+            for (bounds, visible, list) in query.iter(&world) {
+                if !visible.0 {
+                    skipped_checks += 1;
+                    continue; // keeps a stale list until seen again
+                }
+                let expected: Vec<u16> = (0..gathered.lights.len())
+                    .filter(|&i| {
+                        light_reaches(&gathered.lights[i], gathered.influence[i], &bounds.aabb())
+                    })
+                    .map(|i| i as u16)
+                    .collect();
+                assert_eq!(
+                    list.0.as_ref(),
+                    Some(&expected),
+                    "frame {frame}: {bounds:?}"
+                );
+            }
+        }
+        assert!(skipped_checks > 1000, "the camera never looked away");
+    }
+
     #[test]
     fn moving_one_object_rebuilds_its_light_list_only_and_moving_the_camera_none() {
         let mut world = crate::scenes::spheres_scene(20, 8);
