@@ -15,7 +15,11 @@ pub struct VisibleEntities(pub Vec<Entity>);
 /// Six planes `n·p + d ≥ 0` bounding what a camera sees, in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frustum {
+    /// The ones that can exclude something first: `planes[..bounding]`.
     pub planes: [DVec4; 6],
+    /// How many planes the test needs: an infinite far plane, (0, 0, 0, d ≥ 0), holds
+    /// everything and is left out.
+    pub bounding: usize,
 }
 
 impl Frustum {
@@ -31,7 +35,17 @@ impl Frustum {
             rows[3] - rows[2], // near (reverse-Z: z ≤ w)
             rows[2],           // far (z ≥ 0)
         ];
-        Self { planes }
+        let holds_everything = |p: &DVec4| p.truncate() == DVec3::ZERO && p.w >= 0.0;
+        let mut frustum = Self {
+            planes,
+            bounding: 0,
+        };
+        for plane in planes.iter().filter(|p| !holds_everything(p)) {
+            frustum.planes[frustum.bounding] = *plane;
+            frustum.bounding += 1;
+        }
+        frustum.planes[frustum.bounding..].fill(DVec4::new(0.0, 0.0, 0.0, 1.0));
+        frustum
     }
 
     /// False only when the box lies wholly outside one plane: conservative, it never drops a
@@ -41,7 +55,7 @@ impl Frustum {
         if !(aabb.min.cmple(aabb.max).all()) {
             return false; // empty or NaN bounds
         }
-        self.planes.iter().all(|plane| {
+        self.planes[..self.bounding].iter().all(|plane| {
             let n = plane.truncate();
             // The corner farthest along the plane normal.
             let p = DVec3::select(n.cmpge(DVec3::ZERO), aabb.max, aabb.min);
