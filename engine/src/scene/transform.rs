@@ -74,7 +74,13 @@ impl Transform {
     /// False when any component is NaN or infinite; such a transform is never propagated.
     #[inline]
     pub fn is_finite(&self) -> bool {
-        self.translation.is_finite() && self.rotation.is_finite() && self.scale.is_finite()
+        // x − x is 0 for a finite x and NaN for NaN or ±∞, and a NaN anywhere makes the sum
+        // NaN: one comparison and no branch for all ten numbers (propagation asks this of
+        // every entity it visits).
+        let (t, r, s) = (self.translation, self.rotation, self.scale);
+        let zero = |v: DVec3| (v - v).element_sum();
+        let q = r - r;
+        zero(t) + zero(s) + ((q.x + q.y) + (q.z + q.w)) == 0.0
     }
 }
 
@@ -140,6 +146,40 @@ impl GlobalTransform {
         Self {
             valid: false,
             ..Self::default()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Any one of the ten numbers NaN or infinite makes the transform not finite; the
+    /// largest, smallest and signed-zero finite values do not.
+    #[test]
+    fn a_transform_is_finite_only_when_all_ten_numbers_are() {
+        let set = |t: &mut Transform, k: usize, value: f64| match k {
+            0..3 => t.translation[k] = value,
+            3 => t.rotation.x = value,
+            4 => t.rotation.y = value,
+            5 => t.rotation.z = value,
+            6 => t.rotation.w = value,
+            _ => t.scale[k - 7] = value,
+        };
+        for k in 0..10 {
+            for (value, finite) in [
+                (f64::NAN, false),
+                (f64::INFINITY, false),
+                (f64::NEG_INFINITY, false),
+                (f64::MAX, true),
+                (f64::MIN, true),
+                (f64::MIN_POSITIVE / 4.0, true),
+                (-0.0, true),
+            ] {
+                let mut t = Transform::from_xyz(1.0, -2.0, 3.0);
+                set(&mut t, k, value);
+                assert_eq!(t.is_finite(), finite, "number {k} = {value}");
+            }
         }
     }
 }

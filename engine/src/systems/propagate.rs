@@ -207,6 +207,7 @@ pub fn propagate_transforms(
             for_each_item(
                 &mut children,
                 || None,
+                #[inline(always)]
                 |last: &mut Option<(Entity, Option<GlobalTransform>)>, item| {
                     // Consecutive children mostly share a parent: look it up once.
                     let parent = item.3.parent();
