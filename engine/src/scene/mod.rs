@@ -209,6 +209,26 @@ impl WorldBounds {
         }
     }
 
+    /// The largest f32 box inside `aabb` (empty if there is none).
+    #[inline]
+    pub fn within(aabb: &Aabb) -> Self {
+        let min = aabb.min.to_array().map(|v| -f32_at_or_below(-v));
+        let max = aabb.max.to_array().map(f32_at_or_below);
+        Self {
+            min: Vec3::from_array(min),
+            max: Vec3::from_array(max),
+        }
+    }
+
+    /// The box both boxes cover (empty where they do not meet).
+    #[inline]
+    pub fn intersection(&self, other: &WorldBounds) -> Self {
+        Self {
+            min: self.min.max(other.min),
+            max: self.max.min(other.max),
+        }
+    }
+
     /// The box from its corners, as they are.
     #[inline]
     pub fn from_f32(min: Vec3, max: Vec3) -> Self {

@@ -73,6 +73,7 @@ impl Transform {
 
     /// False when any component is NaN or infinite; such a transform is never propagated.
     #[inline]
+    #[allow(clippy::eq_op, reason = "x − x is the test: 0, or NaN for NaN and ±∞")]
     pub fn is_finite(&self) -> bool {
         // x − x is 0 for a finite x and NaN for NaN or ±∞, and a NaN anywhere makes the sum
         // NaN: one comparison and no branch for all ten numbers (propagation asks this of

@@ -53,15 +53,17 @@ impl Default for LightCulling {
 /// The lights an object evaluates this frame: indices into [`GatheredLights::lights`], or
 /// `None` for all of them (light culling off).
 #[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
-#[require(LightFreeRegion)]
+#[require(LightListRegion)]
 pub struct ObjectLights(pub Option<Vec<u16>>);
 
-/// A box around an object's bounds in which no light of the [`LightGrid`] can reach it: while
-/// its bounds stay inside (and the lights do not change), its light list stands, and light
-/// assignment skips it without looking at the grid. Most objects are far from every light's
-/// reach, and most moves are small. Empty (nothing fits) until assignment finds one.
+/// A box around an object's bounds that lies wholly inside or wholly outside the reach of
+/// each light that might reach it: while its bounds stay inside (and the lights do not
+/// change), its light list stands, and light assignment skips it without looking at the
+/// grid. Most objects move a little per frame, well within (or away from) each light's reach.
+/// Empty (nothing fits) until assignment finds one, and where none exists (bounds across
+/// the edge of a light's reach, a spot's cone, more lights than an object takes).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct LightFreeRegion(pub(crate) WorldBounds);
+pub struct LightListRegion(pub(crate) WorldBounds);
 
 /// The camera the renderer draws: the active one with the lowest order (then the oldest).
 pub fn render_camera<'a>(cameras: impl Iterator<Item = (Entity, &'a Camera)>) -> Option<Entity> {
@@ -345,9 +347,6 @@ pub struct LightGrid {
     cell_start: Vec<u32>,
     cell_lights: Vec<u16>,
     everywhere: Vec<u16>,
-    /// Whether every light in `everywhere` reaches every box (directional lights, points of
-    /// unlimited range): then an object in empty cells has the same list wherever it is.
-    everywhere_reaches_all: bool,
     /// Each light's reach as a sphere, by light index: the first (and for most lights the
     /// only) part of [`light_reaches`], kept small and together.
     spheres: Vec<ReachSphere>,
@@ -358,6 +357,7 @@ pub struct LightGrid {
 #[derive(Clone, Copy, Debug, Default)]
 struct ReachSphere {
     center: DVec3,
+    radius: f64,
     radius_squared: f64,
     cone: bool,
 }
@@ -386,20 +386,18 @@ impl LightGrid {
             .map(|(light, &reach)| match light.kind {
                 LIGHT_KIND_DIRECTIONAL => ReachSphere {
                     center: DVec3::ZERO,
+                    radius: f64::INFINITY,
                     radius_squared: f64::INFINITY,
                     cone: false,
                 },
                 kind => ReachSphere {
                     center: light.position,
+                    radius: reach,
                     radius_squared: reach * reach,
                     cone: kind != LIGHT_KIND_POINT,
                 },
             })
             .collect();
-        grid.everywhere_reaches_all = grid.everywhere.iter().all(|&i| {
-            let kind = lights[i as usize].kind;
-            kind == LIGHT_KIND_DIRECTIONAL || kind == LIGHT_KIND_POINT
-        });
         if finite.is_empty() {
             return grid;
         }
@@ -421,7 +419,6 @@ impl LightGrid {
         if !extent.is_finite() || dims.as_u64vec3().element_product() > Self::MAX_CELLS as u64 {
             grid.everywhere.extend(finite.iter().map(|&i| i as u16));
             grid.everywhere.sort();
-            grid.everywhere_reaches_all = false; // finite reaches among them
             return grid;
         }
         grid.origin = min;
@@ -458,7 +455,7 @@ impl LightGrid {
     }
 
     /// The cell along `axis` that coordinate `v` falls in, clamped to the grid. Never
-    /// decreasing in `v` (each step rounds monotonically), which [`Self::free_region`] relies
+    /// decreasing in `v` (each step rounds monotonically), which [`Self::cells_region`] relies
     /// on. `v` must not be NaN.
     #[inline]
     fn cell_on_axis(&self, v: f64, axis: usize) -> u32 {
@@ -484,7 +481,7 @@ impl LightGrid {
     /// An f32 box every point of which falls in the cells from `lo` to `hi`: a box inside it
     /// touches no other cells. Cells at the grid's edge extend to infinity (coordinates
     /// beyond are clamped to them). None if the rounding does not settle (it always should).
-    fn free_region(&self, lo: UVec3, hi: UVec3) -> Option<WorldBounds> {
+    fn cells_region(&self, lo: UVec3, hi: UVec3) -> Option<WorldBounds> {
         let (mut min, mut max) = (Vec3::NEG_INFINITY, Vec3::INFINITY);
         let cell = 1.0 / self.inverse_cell;
         for axis in 0..3 {
@@ -536,11 +533,8 @@ impl LightGrid {
         !sphere.cone || light_reaches(&lights[i as usize], reach[i as usize], bounds)
     }
 
-    /// The lights that may reach `bounds`, ascending and without repeats, into `out`.
-    ///
-    /// Returns the cells it looked in when none of them holds a light and the lights
-    /// everywhere reach every box: as long as the bounds stay within those cells, the lights
-    /// that reach them are exactly the ones everywhere.
+    /// The lights that may reach `bounds`, ascending and without repeats, into `out`, and
+    /// the cells it looked in (none when the bounds are empty or beyond the grid).
     #[inline]
     pub fn candidates(&self, bounds: &Aabb, out: &mut Vec<u16>) -> Option<(UVec3, UVec3)> {
         out.clear();
@@ -558,12 +552,9 @@ impl LightGrid {
         if lo == hi {
             // The usual case, a box within one cell: its list is ascending already.
             let lights = cell(((lo.z * self.dims.y + lo.y) * self.dims.x + lo.x) as usize);
-            if lights.is_empty() {
-                return self.everywhere_reaches_all.then_some((lo, hi));
-            }
-            if out.is_empty() {
+            if out.is_empty() || lights.is_empty() {
                 out.extend_from_slice(lights);
-                return None;
+                return Some((lo, hi));
             }
         }
         let before = out.len();
@@ -578,7 +569,61 @@ impl LightGrid {
             out.sort_unstable();
             out.dedup();
         }
-        (cells_with_lights == 0 && self.everywhere_reaches_all).then_some((lo, hi))
+        Some((lo, hi))
+    }
+
+    /// A box around `bounds` wholly inside or wholly outside the reach of every light in
+    /// `candidates` (what [`Self::candidates`] gave for `bounds`, from `cells`) and within
+    /// those cells: any box inside it is reached by the same lights as `bounds`. None when
+    /// `bounds` lie across a reach's surface, or a candidate has a cone.
+    pub fn list_region(
+        &self,
+        cells: (UVec3, UVec3),
+        candidates: &[u16],
+        bounds: &Aabb,
+    ) -> Option<WorldBounds> {
+        // How far every side of the box may move before it could cross a reach's surface:
+        // the distance from a point to a box changes by at most √3 times that.
+        let mut clearance = f64::INFINITY;
+        // What the distances' rounding scales with.
+        let mut scale = bounds.min.abs().max(bounds.max.abs()).max_element();
+        for &i in candidates {
+            let sphere = &self.spheres[i as usize];
+            if sphere.cone {
+                return None;
+            }
+            if sphere.radius_squared == f64::INFINITY {
+                continue; // reaches everything
+            }
+            let nearest = sphere
+                .center
+                .clamp(bounds.min, bounds.max)
+                .distance(sphere.center);
+            let farthest = (sphere.center - bounds.min)
+                .abs()
+                .max((sphere.center - bounds.max).abs())
+                .length();
+            let margin = if farthest < sphere.radius {
+                sphere.radius - farthest
+            } else if nearest > sphere.radius {
+                nearest - sphere.radius
+            } else {
+                return None; // across the surface
+            };
+            clearance = clearance.min(margin);
+            scale = scale.max(sphere.center.abs().max_element() + sphere.radius);
+        }
+        // Kept well clear of the surfaces, where light_reaches' rounding could tip a test.
+        let grow = (clearance - 1e-12 * scale) / 3f64.sqrt() * (1.0 - 1e-9);
+        if grow.is_nan() || grow <= 0.0 {
+            return None;
+        }
+        let cells = self.cells_region(cells.0, cells.1)?;
+        let grown = Aabb {
+            min: bounds.min - grow,
+            max: bounds.max + grow,
+        };
+        Some(WorldBounds::within(&grown).intersection(&cells))
     }
 }
 
@@ -599,7 +644,7 @@ type Objects<'w, 's> = Query<
         Ref<'static, WorldBounds>,
         Ref<'static, ViewVisibility>,
         &'static mut ObjectLights,
-        &'static mut LightFreeRegion,
+        &'static mut LightListRegion,
     ),
 >;
 
@@ -640,7 +685,7 @@ pub fn lights_assign_to_objects(
         &mut objects,
         AssignScratch::default,
         |scratch: &mut AssignScratch, item| {
-            let (entity, bounds, visibility, mut assigned, mut free) = item;
+            let (entity, bounds, visibility, mut assigned, mut region) = item;
             if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
                 return;
             }
@@ -650,9 +695,9 @@ pub fn lights_assign_to_objects(
                 }
                 return;
             }
-            // Still where no light of the grid reaches, under the same lights (an object
-            // that was out of view may have missed a change of them): the list stands.
-            if !everything && !visibility.is_changed() && free.0.contains(&bounds) {
+            // Still in its region, under the same lights (an object that was out of view may
+            // have missed a change of them): the list stands.
+            if !everything && !visibility.is_changed() && region.0.contains(&bounds) {
                 return;
             }
             let AssignScratch {
@@ -660,11 +705,7 @@ pub fn lights_assign_to_objects(
                 reaching,
             } = scratch;
             let bounds = bounds.aabb();
-            let empty_cells = grid.candidates(&bounds, candidates);
-            // The region is internal bookkeeping: setting it is not a change to report.
-            free.bypass_change_detection().0 = empty_cells
-                .and_then(|(lo, hi)| grid.free_region(lo, hi))
-                .unwrap_or(WorldBounds::EMPTY);
+            let cells = grid.candidates(&bounds, candidates);
             reaching.clear();
             reaching.extend(
                 candidates
@@ -672,6 +713,12 @@ pub fn lights_assign_to_objects(
                     .copied()
                     .filter(|&i| grid.reaches(i, &gathered.lights, &gathered.influence, &bounds)),
             );
+            // The region is internal bookkeeping: setting it is not a change to report. A
+            // crowded object's list depends on the lights' strengths: it gets none.
+            region.bypass_change_detection().0 = cells
+                .filter(|_| reaching.len() <= MAX_LIGHTS_PER_OBJECT)
+                .and_then(|cells| grid.list_region(cells, candidates, &bounds))
+                .unwrap_or(WorldBounds::EMPTY);
             if reaching.len() > MAX_LIGHTS_PER_OBJECT {
                 crowded
                     .lock()
@@ -793,34 +840,42 @@ mod tests {
         assert!(candidates.len() < lights.len() / 2, "{candidates:?}");
     }
 
-    /// A box inside the free region of the empty cells another box fell in falls in empty
-    /// cells too, right up to the region's faces (and beyond the grid's edges, where the
-    /// region is unbounded); and the region holds the box it came from.
+    /// Any box inside the list region of another is reached by the same lights, right up to
+    /// the region's faces (and beyond the grid's edges, where the region may be unbounded);
+    /// the region holds the box it came from; no region comes from a box across a reach's
+    /// surface or from a cone among the candidates.
     #[test]
-    fn a_box_inside_a_free_region_meets_no_light_of_the_grid() {
+    fn a_box_inside_its_list_region_is_reached_by_the_same_lights() {
         let mut random = crate::random::SplitMix64(5);
-        let lights: Vec<lighting::f64::Light> = (0..30)
+        let lights: Vec<lighting::f64::Light> = (0..40)
             .map(|i| lighting::f64::Light {
-                kind: if i == 0 {
-                    LIGHT_KIND_DIRECTIONAL
-                } else {
-                    LIGHT_KIND_POINT
+                kind: match i {
+                    0 => LIGHT_KIND_DIRECTIONAL,
+                    1..4 => LIGHT_KIND_SPOT,
+                    _ => LIGHT_KIND_POINT,
                 },
                 position: DVec3::new(
                     random.range(-1e3, 1e3),
                     random.range(-20.0, 20.0),
                     random.range(-1e3, 1e3),
                 ),
+                direction: DVec3::NEG_Y,
+                cos_cutoff: 0.8,
                 attenuation: DVec3::new(1.0, 0.0, 0.5),
-                range: random.range(3.0, 40.0),
+                range: random.range(3.0, 60.0),
                 ..Default::default()
             })
             .collect();
         let reach: Vec<f64> = lights.iter().map(reach).collect();
         let grid = LightGrid::new(&lights, &reach);
+        let reached_by = |bounds: &Aabb| -> Vec<usize> {
+            (0..lights.len())
+                .filter(|&i| light_reaches(&lights[i], reach[i], bounds))
+                .collect()
+        };
         let mut candidates = Vec::new();
-        let (mut regions, mut unbounded) = (0, 0);
-        for _ in 0..3000 {
+        let (mut regions, mut lit_regions, mut unbounded, mut refused) = (0, 0, 0, 0);
+        for _ in 0..4000 {
             let centre = DVec3::new(
                 random.range(-1.2e3, 1.2e3),
                 random.range(-40.0, 40.0),
@@ -830,13 +885,24 @@ mod tests {
                 min: centre - random.range(0.0, 5.0),
                 max: centre + random.range(0.0, 5.0),
             };
-            let Some((lo, hi)) = grid.candidates(&bounds, &mut candidates) else {
+            let bounds = WorldBounds::new(&bounds).aabb();
+            let Some(cells) = grid.candidates(&bounds, &mut candidates) else {
                 continue;
             };
-            assert_eq!(candidates, grid.everywhere, "only the lights everywhere");
-            let region = grid.free_region(lo, hi).expect("the rounding settles");
+            let expected = reached_by(&bounds);
+            let Some(region) = grid.list_region(cells, &candidates, &bounds) else {
+                refused += 1;
+                continue;
+            };
             assert!(region.contains(&WorldBounds::new(&bounds)));
+            assert!(
+                !candidates
+                    .iter()
+                    .any(|&i| lights[i as usize].kind == LIGHT_KIND_SPOT),
+                "a region despite a cone"
+            );
             regions += 1;
+            lit_regions += (expected.len() > 1) as usize;
             let (min, max) = (region.aabb().min, region.aabb().max);
             unbounded += (min.is_finite() && max.is_finite()) as usize ^ 1;
             // Boxes within the region, some on its faces (clamped where it is unbounded).
@@ -854,24 +920,23 @@ mod tests {
                     }
                 };
                 let (x, y, z) = (pick(min.x, max.x), pick(min.y, max.y), pick(min.z, max.z));
-                let inner = Aabb {
+                let inner = WorldBounds::new(&Aabb {
                     min: DVec3::new(x.0, y.0, z.0),
                     max: DVec3::new(x.1, y.1, z.1),
-                };
-                let inner = WorldBounds::new(&inner);
+                });
                 if !region.contains(&inner) {
                     continue; // rounded out of it
                 }
-                grid.candidates(&inner.aabb(), &mut candidates);
                 assert_eq!(
-                    candidates, grid.everywhere,
-                    "{inner:?} in {region:?} met a light"
+                    reached_by(&inner.aabb()),
+                    expected,
+                    "{inner:?} in {region:?} of {bounds:?}"
                 );
             }
         }
         assert!(
-            regions > 500 && unbounded > 0,
-            "{regions} regions, {unbounded} unbounded"
+            regions > 500 && lit_regions > 20 && unbounded > 0 && refused > 20,
+            "{regions} regions, {lit_regions} lit, {unbounded} unbounded, {refused} refused"
         );
     }
 

@@ -183,7 +183,7 @@ mod tests {
 
     /// Every visible object's list equals a brute-force test of every light against its
     /// bounds, frame after frame, while objects drift (within and across the light grid's
-    /// cells, where the light-free regions let assignment skip them) or jump, lights move, change
+    /// cells, where their list regions let assignment skip them) or jump, lights move, change
     /// range, come and go, and objects leave the view and come back.
     #[test]
     fn light_lists_match_a_brute_force_assignment_through_moves_and_light_changes() {
