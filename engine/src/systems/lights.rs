@@ -627,6 +627,77 @@ impl LightGrid {
     }
 }
 
+/// What assigning lights to objects shares between them in a frame.
+struct Assignment<'a> {
+    grid: &'a LightGrid,
+    gathered: &'a GatheredLights,
+    /// Objects with more lights than they can take, noted for a warning (rare: a lock is
+    /// fine).
+    crowded: Mutex<Vec<(Entity, usize)>>,
+}
+
+impl Assignment<'_> {
+    /// Rebuilds an object's list, and its region, from the grid. Kept out of the loop over
+    /// objects, which mostly skips it.
+    #[inline(never)]
+    fn reassign(
+        &self,
+        scratch: &mut AssignScratch,
+        entity: Entity,
+        bounds: &WorldBounds,
+        mut assigned: Mut<ObjectLights>,
+        mut region: Mut<LightListRegion>,
+    ) {
+        let (grid, gathered) = (self.grid, self.gathered);
+        let AssignScratch {
+            candidates,
+            reaching,
+        } = scratch;
+        let bounds = bounds.aabb();
+        let cells = grid.candidates(&bounds, candidates);
+        reaching.clear();
+        reaching.extend(
+            candidates
+                .iter()
+                .copied()
+                .filter(|&i| grid.reaches(i, &gathered.lights, &gathered.influence, &bounds)),
+        );
+        // The region is internal bookkeeping: setting it is not a change to report. A
+        // crowded object's list depends on the lights' strengths: it gets none.
+        region.bypass_change_detection().0 = cells
+            .filter(|_| reaching.len() <= MAX_LIGHTS_PER_OBJECT)
+            .and_then(|cells| grid.list_region(cells, candidates, &bounds))
+            .unwrap_or(WorldBounds::EMPTY);
+        if reaching.len() > MAX_LIGHTS_PER_OBJECT {
+            self.crowded
+                .lock()
+                .expect("no panics while held")
+                .push((entity, reaching.len()));
+            // Strengths only matter here, where some lights must be dropped.
+            let strength = |i: u16| strength_at(&gathered.lights[i as usize], &bounds);
+            reaching.sort_by(|&a, &b| strength(b).total_cmp(&strength(a)).then(a.cmp(&b)));
+            reaching.truncate(MAX_LIGHTS_PER_OBJECT);
+            reaching.sort_unstable();
+        }
+        let list = reaching.iter().copied();
+        // Written only when different, so that unchanged lists do not look changed.
+        let same = assigned
+            .bypass_change_detection()
+            .0
+            .as_ref()
+            .is_some_and(|existing| existing.iter().copied().eq(list.clone()));
+        if !same {
+            match &mut assigned.0 {
+                Some(existing) => {
+                    existing.clear();
+                    existing.extend(list);
+                }
+                none => *none = Some(list.collect()),
+            }
+        }
+    }
+}
+
 /// Buffers light assignment reuses from object to object (one per batch of objects).
 #[derive(Default)]
 struct AssignScratch {
@@ -678,14 +749,18 @@ pub fn lights_assign_to_objects(
     }
     let everything = setting_changed || lights_changed;
     let culling = settings.is_none_or(|s| s.0);
-    // Objects with more lights than they can take, noted for a warning (rare: a lock is fine).
-    let crowded = Mutex::new(Vec::new());
-    let grid = &*grid;
+    let assignment = Assignment {
+        grid: &grid,
+        gathered: &gathered,
+        crowded: Mutex::new(Vec::new()),
+    };
     super::for_each_item(
         &mut objects,
         AssignScratch::default,
+        // Inlined into the loop: most objects end here, still in their region.
+        #[inline(always)]
         |scratch: &mut AssignScratch, item| {
-            let (entity, bounds, visibility, mut assigned, mut region) = item;
+            let (entity, bounds, visibility, mut assigned, region) = item;
             if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
                 return;
             }
@@ -700,54 +775,10 @@ pub fn lights_assign_to_objects(
             if !everything && !visibility.is_changed() && region.0.contains(&bounds) {
                 return;
             }
-            let AssignScratch {
-                candidates,
-                reaching,
-            } = scratch;
-            let bounds = bounds.aabb();
-            let cells = grid.candidates(&bounds, candidates);
-            reaching.clear();
-            reaching.extend(
-                candidates
-                    .iter()
-                    .copied()
-                    .filter(|&i| grid.reaches(i, &gathered.lights, &gathered.influence, &bounds)),
-            );
-            // The region is internal bookkeeping: setting it is not a change to report. A
-            // crowded object's list depends on the lights' strengths: it gets none.
-            region.bypass_change_detection().0 = cells
-                .filter(|_| reaching.len() <= MAX_LIGHTS_PER_OBJECT)
-                .and_then(|cells| grid.list_region(cells, candidates, &bounds))
-                .unwrap_or(WorldBounds::EMPTY);
-            if reaching.len() > MAX_LIGHTS_PER_OBJECT {
-                crowded
-                    .lock()
-                    .expect("no panics while held")
-                    .push((entity, reaching.len()));
-                // Strengths only matter here, where some lights must be dropped.
-                let strength = |i: u16| strength_at(&gathered.lights[i as usize], &bounds);
-                reaching.sort_by(|&a, &b| strength(b).total_cmp(&strength(a)).then(a.cmp(&b)));
-                reaching.truncate(MAX_LIGHTS_PER_OBJECT);
-                reaching.sort_unstable();
-            }
-            let list = reaching.iter().copied();
-            // Written only when different, so that unchanged lists do not look changed.
-            let same = assigned
-                .bypass_change_detection()
-                .0
-                .as_ref()
-                .is_some_and(|existing| existing.iter().copied().eq(list.clone()));
-            if !same {
-                match &mut assigned.0 {
-                    Some(existing) => {
-                        existing.clear();
-                        existing.extend(list);
-                    }
-                    none => *none = Some(list.collect()),
-                }
-            }
+            assignment.reassign(scratch, entity, &bounds, assigned, region);
         },
     );
+    let crowded = assignment.crowded;
     let mut crowded = crowded.into_inner().expect("no panics while held");
     crowded.sort();
     for (entity, reaching) in crowded {
