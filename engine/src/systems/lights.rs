@@ -721,8 +721,9 @@ type Objects<'w, 's> = Query<
 
 /// Gives each visible object the list of lights that reach its bounds, strongest first when
 /// more than [`MAX_LIGHTS_PER_OBJECT`] do. The lists depend on world-space bounds and lights
-/// only, so an object's list is rebuilt only when the lights or the setting changed, it moved,
-/// or it just became visible (invisible objects keep a stale list until then).
+/// only, so an object's list is rebuilt only when the lights or the setting changed, it moved
+/// out of its [`LightListRegion`], or it just became visible (invisible objects keep a stale
+/// list until then).
 ///
 /// Skipped when none of those happened to any object: an unchanged frame costs a pass over
 /// the change ticks.
