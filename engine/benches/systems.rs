@@ -2,7 +2,9 @@
 //! light gathering with 64 lights, for 1 000, 10 000 and 100 000 entities in a two-level
 //! hierarchy (a parent per 10 children), all moving or all static.
 //!
-//! A second group times each stage apart (all entities moving), for ns per entity per stage.
+//! A second group runs Bevy's own transform propagation on the same hierarchy, the reference
+//! the targets are set against; a third times each stage apart (all entities moving), for ns
+//! per entity per stage.
 //! Propagation writes the bounds of what it moves, so the bounds stage times mesh changes only.
 //!
 //! `cargo bench -p engine --bench systems` measures; `-- --test` runs each case once (CI's
@@ -162,5 +164,86 @@ fn roots_of(world: &mut World) -> Vec<Entity> {
         .collect()
 }
 
-criterion_group!(benches, systems, stages);
+/// The reference the issue measures against: Bevy's own transform propagation (bevy_transform
+/// 0.20, its three systems in the order its plugin runs them, on the same thread pool) over
+/// the same hierarchy and the same motion, in f32. It does less than the pipeline above (no
+/// bounds, no culling, no lights), so the pipeline taking less time is the comparison that
+/// counts; both run in the same minutes, as this machine's speed drifts.
+fn bevy_reference(c: &mut Criterion) {
+    use bevy_transform::components::{GlobalTransform, Transform};
+    use bevy_transform::systems::{
+        StaticTransformOptimizations, mark_dirty_trees, propagate_parent_transforms,
+        sync_simple_transforms,
+    };
+    let mut group = c.benchmark_group("bevy_transform 0.20 propagation, moving");
+    group.sample_size(20);
+    for entities in [10_000, 100_000] {
+        group.throughput(Throughput::Elements(entities as u64));
+        let mut world = World::new();
+        world.init_resource::<StaticTransformOptimizations>();
+        let side = (entities as f32).sqrt().ceil();
+        let mut roots = Vec::new();
+        for i in 0..entities {
+            let (x, z) = (
+                (i as f32 % side) - side / 2.0,
+                (i as f32 / side).floor() - side / 2.0,
+            );
+            if i % 10 == 0 {
+                let root =
+                    world.spawn((Transform::from_xyz(x, 0.0, z), GlobalTransform::default()));
+                roots.push(root.id());
+            } else {
+                let parent = *roots.last().expect("the first entity is a parent");
+                world.spawn((
+                    Transform::from_xyz(0.1 * (i % 10) as f32, 0.5, 0.0),
+                    GlobalTransform::default(),
+                    ChildOf(parent),
+                ));
+            }
+        }
+        // Bevy's parallel propagation runs on the ComputeTaskPool: the engine's, as above.
+        engine::render::run_pipeline(&mut engine::scene::new_world());
+        let mut schedule = Schedule::default();
+        schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+        schedule.add_systems(
+            (
+                mark_dirty_trees,
+                propagate_parent_transforms,
+                sync_simple_transforms,
+            )
+                .chain(),
+        );
+        schedule.run(&mut world);
+        let children = world
+            .query::<&GlobalTransform>()
+            .iter(&world)
+            .filter(|g| g.translation().y == 0.5)
+            .count();
+        assert_eq!(children, entities - roots.len(), "Bevy propagated the children");
+        let mut t = 0.0f32;
+        group.bench_with_input(
+            BenchmarkId::new("propagation", entities),
+            &entities,
+            |b, _| {
+                b.iter_custom(|iterations| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iterations {
+                        t += 0.1;
+                        for &e in &roots {
+                            world.get_mut::<Transform>(e).expect("a root").translation.y =
+                                0.25 * t.sin();
+                        }
+                        let started = std::time::Instant::now();
+                        schedule.run(&mut world);
+                        total += started.elapsed();
+                    }
+                    total
+                });
+            },
+        );
+    }
+    group.finish();
+}
+
+criterion_group!(benches, systems, bevy_reference, stages);
 criterion_main!(benches);
