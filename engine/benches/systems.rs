@@ -219,7 +219,11 @@ fn bevy_reference(c: &mut Criterion) {
             .iter(&world)
             .filter(|g| g.translation().y == 0.5)
             .count();
-        assert_eq!(children, entities - roots.len(), "Bevy propagated the children");
+        assert_eq!(
+            children,
+            entities - roots.len(),
+            "Bevy propagated the children"
+        );
         let mut t = 0.0f32;
         group.bench_with_input(
             BenchmarkId::new("propagation", entities),
