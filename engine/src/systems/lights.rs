@@ -779,8 +779,10 @@ pub fn lights_assign_to_objects(
             assignment.reassign(scratch, entity, &bounds, assigned, region);
         },
     );
-    let crowded = assignment.crowded;
-    let mut crowded = crowded.into_inner().expect("no panics while held");
+    let mut crowded = assignment
+        .crowded
+        .into_inner()
+        .expect("no panics while held");
     crowded.sort();
     for (entity, reaching) in crowded {
         if warned.insert(entity) {
