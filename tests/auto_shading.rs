@@ -7,16 +7,17 @@ mod support;
 use bevy_ecs::world::World;
 use engine::lighting::ShadingMode;
 use engine::metrics::{Masks, compare_linear};
-use engine::render::auto::{self, AutoShading};
 use engine::scene::Camera;
+use engine::scene::Shading;
 use engine::scenes::{self, LightKind};
+use engine::systems::auto_shading;
 use glam::UVec2;
 
 const SIZE: UVec2 = UVec2::new(240, 180);
 
 fn set_mode(world: &mut World, mode: ShadingMode) {
     for mut camera in world.query::<&mut Camera>().iter_mut(world) {
-        camera.shading = mode;
+        camera.shading = mode.into();
     }
 }
 
@@ -68,11 +69,11 @@ fn predicted_error_bounds_the_measured_error() {
     for (name, mut world) in scenes() {
         set_mode(&mut world, ShadingMode::Phong);
         let reference = engine::reference::render_reference(&mut world, SIZE).expect("reference");
-        let predicted = auto::predictions(&mut world).expect("predictions");
+        let predicted = auto_shading::predictions(&mut world).expect("predictions");
         for mode in [ShadingMode::Gouraud, ShadingMode::Flat] {
             let bound = predicted
                 .iter()
-                .map(|(_, p)| p[auto::mode_index(mode)])
+                .map(|(_, p)| p[mode.index()])
                 .fold(0.0, f64::max);
             let error = measured(&mut world, mode, &reference);
             eprintln!("{name:28} {mode:8} measured {error:.2e} predicted {bound:.2e}");
@@ -143,7 +144,7 @@ fn mixed_scene() -> World {
 
 #[test]
 fn auto_stays_within_its_budget_and_takes_the_cheaper_path_where_it_is_exact() {
-    let budget = AutoShading::default().budget;
+    let budget = Shading::DEFAULT_AUTO_BUDGET;
     let mut cases = vec![("mixed".to_string(), mixed_scene())];
     cases.extend(scenes().into_iter().filter(|(name, _)| {
         name.starts_with("spheres") || name.starts_with("sphere 256") || name == "plane-spot"
@@ -151,8 +152,16 @@ fn auto_stays_within_its_budget_and_takes_the_cheaper_path_where_it_is_exact() {
     for (name, mut world) in cases {
         set_mode(&mut world, ShadingMode::Phong);
         let reference = engine::reference::render_reference(&mut world, SIZE).expect("reference");
-        world.insert_resource(AutoShading::default());
+        for mut camera in world
+            .query::<&mut engine::scene::Camera>()
+            .iter_mut(&mut world)
+        {
+            camera.shading = Shading::AUTO;
+        }
         let mut renderer = support::renderer();
+        renderer
+            .calibrate_auto_shading(&mut world)
+            .expect("calibrates");
         let linear = renderer.render_linear(&mut world, SIZE).expect("renders");
         let chose = renderer.stats.auto.expect("auto was on");
         drop(renderer);

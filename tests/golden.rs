@@ -8,7 +8,7 @@ use engine::scene::Camera;
 fn render_default(mode: ShadingMode) -> image::RgbaImage {
     let mut world = engine::scenes::default_scene();
     for mut camera in world.query::<&mut Camera>().iter_mut(&mut world) {
-        camera.shading = mode;
+        camera.shading = mode.into();
     }
     support::render(&mut world, 320, 180)
 }

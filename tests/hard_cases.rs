@@ -38,7 +38,7 @@ fn look(world: &mut World, from: DVec3, at: DVec3, projection: Projection, mode:
     world.spawn((
         Camera {
             projection,
-            shading: mode,
+            shading: mode.into(),
             ..Default::default()
         },
         Transform::from_translation(from).looking_at(at, DVec3::Y),

@@ -11,9 +11,8 @@
 mod support;
 
 use bytemuck::{Pod, Zeroable};
-use engine::lighting::{
-    self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT, LIGHT_KIND_WARN,
-};
+use engine::lighting;
+use engine::lighting::LightKind;
 use engine::random::SplitMix64;
 use engine::render::gpu_types::LightRaw;
 use glam::{DVec3, Vec3};
@@ -44,7 +43,7 @@ fn reference(c: &ProbeCase) -> DVec3 {
     let d = |a: [f32; 3]| Vec3::from_array(a).as_dvec3();
     let d4 = |a: [f32; 4]| Vec3::new(a[0], a[1], a[2]).as_dvec3();
     let light = lighting::f64::Light {
-        kind: c.light.kind,
+        kind: LightKind::from_code(c.light.kind).expect("a light kind"),
         position: d(c.light.position),
         direction: d(c.light.direction),
         intensity: d(c.light.intensity),
@@ -71,7 +70,7 @@ fn reference(c: &ProbeCase) -> DVec3 {
 
 fn random_case(rng: &mut SplitMix64) -> ProbeCase {
     let kind =
-        [LIGHT_KIND_POINT, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_SPOT][(rng.next_u64() % 3) as usize];
+        [LightKind::Point, LightKind::Directional, LightKind::Spot][(rng.next_u64() % 3) as usize];
     let position = DVec3::new(
         rng.range(-10.0, 10.0),
         rng.range(-10.0, 10.0),
@@ -129,7 +128,7 @@ fn random_case(rng: &mut SplitMix64) -> ProbeCase {
         } else {
             rng.range(1.0, 30.0)
         },
-        cos_cutoff: if kind == LIGHT_KIND_WARN && rng.next_f64() < 0.5 {
+        cos_cutoff: if kind == LightKind::Warn && rng.next_f64() < 0.5 {
             -1.0
         } else {
             rng.range(0.0, 1.0)
@@ -157,7 +156,7 @@ fn random_case(rng: &mut SplitMix64) -> ProbeCase {
 fn adversarial_cases() -> Vec<ProbeCase> {
     let base = |light_position: DVec3, normal: DVec3, shininess: f32| {
         let light = lighting::f64::Light {
-            kind: LIGHT_KIND_POINT,
+            kind: LightKind::Point,
             position: light_position,
             direction: DVec3::NEG_Y,
             intensity: DVec3::ONE,
@@ -225,7 +224,7 @@ fn adversarial_cases() -> Vec<ProbeCase> {
     // A spot light whose cone edge passes exactly through the point, exponent 0 and large.
     for exponent in [0.0f32, 1.0, 500.0] {
         let mut c = base(DVec3::new(0.0, 1.0, 0.0), DVec3::Y, 16.0);
-        c.light.kind = LIGHT_KIND_SPOT;
+        c.light.kind = LightKind::Spot.code();
         c.light.direction = DVec3::new(1.0, -1.0, 0.0).normalize().as_vec3().to_array();
         c.light.cos_cutoff = std::f32::consts::FRAC_1_SQRT_2; // 45°: the point sits on the edge
         c.light.exponent = exponent;
@@ -243,14 +242,14 @@ fn adversarial_cases() -> Vec<ProbeCase> {
     // Blinn–Phong with H exactly N and with L + V = 0.
     for flap in [0.0f32, 1e-7, -1e-7] {
         let mut c = base(DVec3::new(0.0, 1.0, 0.0), DVec3::Y, 16.0);
-        c.light.kind = LIGHT_KIND_WARN;
+        c.light.kind = LightKind::Warn.code();
         c.light.right = [1.0, 0.0, 0.0];
         c.light.flaps_min = [flap, -f32::MAX, -f32::MAX];
         c.light.flaps_max = [f32::MAX; 3];
         cases.push(c);
     }
     let mut c = base(DVec3::new(1.0, 1.0, 0.0), DVec3::Y, 16.0);
-    c.light.kind = LIGHT_KIND_WARN;
+    c.light.kind = LightKind::Warn.code();
     c.light.right = [0.0, 0.0, 1.0];
     c.light.cos_cutoff = std::f32::consts::FRAC_1_SQRT_2;
     c.light.direction = [0.0, -1.0, 0.0];
@@ -263,7 +262,7 @@ fn adversarial_cases() -> Vec<ProbeCase> {
     cases.push(c); // L + V = 0: H undefined, must not be NaN
     // A directional light with a zero direction (never gathered, but must stay finite).
     let mut c = base(DVec3::ZERO, DVec3::Y, 16.0);
-    c.light.kind = LIGHT_KIND_DIRECTIONAL;
+    c.light.kind = LightKind::Directional.code();
     c.light.direction = [0.0; 3];
     cases.push(c);
     cases

@@ -5,8 +5,9 @@
 mod support;
 
 use bevy_ecs::prelude::*;
+use engine::color::srgb_to_linear;
 use engine::lighting::ShadingMode;
-use engine::metrics::{Masks, compare, compare_linear, srgb_to_linear};
+use engine::metrics::{Masks, compare, compare_linear};
 use engine::reference::render_reference;
 use engine::render::shaders::LightKinds;
 use engine::scene::{
@@ -14,7 +15,8 @@ use engine::scene::{
     Mesh, MeshHandle, MeshStore, PointLight, Projection, SpecularModel, SpotLight, Texture,
     TextureStore, Transform, WarnLight, new_world,
 };
-use engine::systems::{LightCulling, MAX_LIGHTS_PER_OBJECT, ObjectLights};
+use engine::scene::{LightCulling, ObjectLights};
+use engine::systems::MAX_LIGHTS_PER_OBJECT;
 use glam::{DQuat, DVec3, UVec2, Vec3, Vec4};
 
 fn world(ambient: f32) -> World {
@@ -38,7 +40,7 @@ fn top_down(world: &mut World, extent: f64, mode: ShadingMode) {
                 near: 1.0,
                 far: 20.0,
             },
-            shading: mode,
+            shading: mode.into(),
             ..Default::default()
         },
         Transform::from_xyz(0.0, 10.0, 0.0).looking_at(DVec3::ZERO, DVec3::NEG_Z),
@@ -269,7 +271,7 @@ fn transparent_quads_blend_back_to_front_whatever_the_spawn_order() {
         let p = a.get_pixel(x, y);
         Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) / 255.0
     };
-    let level = |v: f32| (engine::metrics::linear_to_srgb(v as f64) * 255.0).round() as f32 / 255.0;
+    let level = |v: f32| (engine::color::linear_to_srgb(v as f64) * 255.0).round() as f32 / 255.0;
     // Pixel columns: x = −1.5..0.5 red, −0.5..1.5 blue; 16 px per unit, the centre at 32.
     let blue_over_white = Vec3::new(0.5, 0.5, 1.0);
     let red_over_that = Vec3::X * 0.5 + blue_over_white * 0.5; // (0.75, 0.25, 0.5)
@@ -547,7 +549,7 @@ fn beyond_the_per_object_maximum_the_strongest_lights_are_kept() {
         .clone()
         .expect("culling is on");
     assert_eq!(list.len(), MAX_LIGHTS_PER_OBJECT);
-    let gathered = w.resource::<engine::systems::GatheredLights>();
+    let gathered = w.resource::<engine::scene::GatheredLights>();
     let farthest_kept = list
         .iter()
         .map(|&i| gathered.lights[i as usize].position.x)

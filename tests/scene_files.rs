@@ -380,10 +380,21 @@ proptest! {
 
 #[test]
 fn the_auto_shading_setting_turns_the_auto_mode_on() {
-    let text = "(\n  settings: (auto_shading: Some(0.01)),\n  entities: [],\n)";
-    let mut world = scene_file::load_str(text, Path::new("auto.ron")).expect("loads");
-    let auto = world.remove_resource::<engine::render::auto::AutoShading>();
-    assert_eq!(auto.map(|a| (a.budget * 1e6).round()), Some(1e4));
-    let world = scene_file::load_str("(entities: [])", Path::new("plain.ron")).expect("loads");
-    assert!(!world.contains_resource::<engine::render::auto::AutoShading>());
+    let shading = |settings: &str| {
+        let text = format!(
+            "(\n  settings: ({settings}),\n  entities: [(name: \"camera\", camera: \
+             Some((projection: Perspective(fov_y_degrees: 50, near: 0.1))))],\n)"
+        );
+        let mut world = scene_file::load_str(&text, Path::new("auto.ron")).expect("loads");
+        let mut cameras = world.query::<&Camera>();
+        cameras.single(&world).expect("one camera").shading
+    };
+    match shading("auto_shading: Some(0.01)") {
+        engine::scene::Shading::Auto { budget } => assert_eq!((budget * 1e6).round(), 1e4),
+        other => panic!("the setting did not reach the camera: {other:?}"),
+    }
+    assert_eq!(
+        shading("shading: Gouraud"),
+        engine::scene::Shading::Fixed(engine::lighting::ShadingMode::Gouraud)
+    );
 }

@@ -9,7 +9,7 @@ use glam::{DVec3, UVec2, Vec3};
 
 fn with_mode(mut world: bevy_ecs::world::World, mode: ShadingMode) -> bevy_ecs::world::World {
     for mut camera in world.query::<&mut Camera>().iter_mut(&mut world) {
-        camera.shading = mode;
+        camera.shading = mode.into();
     }
     world
 }

@@ -43,4 +43,12 @@ pub enum EngineError {
     /// The GPU reported an error while rendering (validation, out of memory, lost device).
     #[error("GPU error: {0}")]
     Gpu(String),
+
+    /// A camera or object asks for auto shading, but the costs it chooses by were not
+    /// measured on this adapter yet.
+    #[error(
+        "{objects} object(s) use auto shading, whose costs are not measured yet: call \
+         `Renderer::calibrate_auto_shading(&mut world)` before rendering"
+    )]
+    AutoShadingNotCalibrated { objects: usize },
 }

@@ -1,17 +1,16 @@
 //! The lighting inspector: the illumination equation at the surface point under a pixel.
 //!
-//! A ray through the pixel centre is cast in f64 against the triangles of every object the
-//! camera sees; at the nearest hit the normal is interpolated as Phong shading does, and each
+//! A ray through the pixel centre is cast in f64 against the triangles of every item of the
+//! frame's draw list; at the nearest hit the normal is interpolated as Phong shading does, and each
 //! of the object's lights is broken down factor by factor with the engine's lighting model.
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
-use crate::lighting::f64::{Breakdown, Light, Surface, light_breakdown, safe_normalize};
-use crate::scene::{
-    AmbientLight, GlobalTransform, Material, MeshHandle, MeshStore, Name, SpecularModel,
-};
-use crate::systems::{GatheredLights, ObjectLights};
+use crate::color::luminance;
+use crate::lighting::f64::{Breakdown, Light, light_breakdown, safe_normalize};
+use crate::scene::{AmbientLight, DrawItem, DrawList, GatheredLights, Material, MeshStore, Name};
+use crate::systems::{RenderView, render_view};
 
 /// One light's part in the colour at the inspected point.
 #[derive(Clone, Debug)]
@@ -40,10 +39,6 @@ pub struct Inspection {
     pub total: DVec3,
 }
 
-fn luminance(c: DVec3) -> f64 {
-    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
-}
-
 /// Möller–Trumbore: the distance along the ray and the barycentrics (u, v) of the hit.
 fn intersect(origin: DVec3, dir: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<(f64, f64, f64)> {
     let (e1, e2) = (b - a, c - a);
@@ -70,12 +65,7 @@ fn intersect(origin: DVec3, dir: DVec3, a: DVec3, b: DVec3, c: DVec3) -> Option<
 /// Inspects pixel (`x`, `y`) of a `size` image of the World as last prepared by the pipeline
 /// schedule (render a frame first). `None` when the pixel shows no object.
 pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<Inspection> {
-    let crate::render::frame::RenderView {
-        camera,
-        view,
-        visible,
-        ..
-    } = crate::render::frame::render_view(world).ok()?;
+    let RenderView { camera, view, .. } = render_view(world).ok()?;
     let projection = camera.projection;
     let world_from_clip: DMat4 = view.clip_from_world.inverse();
     let ndc = (
@@ -89,17 +79,15 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
     let origin = unproject(1.0);
     let dir = (unproject(0.5) - origin).normalize();
 
-    let mut objects = world.query::<(&MeshHandle, &GlobalTransform)>();
-    let store = world.resource::<MeshStore>();
-    let mut best: Option<(f64, Entity, DVec3, DVec3)> = None;
-    for &entity in &visible {
-        let Ok((handle, global)) = objects.get(world, entity) else {
+    // What the frame draws: the draw list's items (a two-sided transparent object's two
+    // items hit alike; the first wins).
+    let (store, list) = (world.resource::<MeshStore>(), world.resource::<DrawList>());
+    let mut best: Option<(f64, &DrawItem, DVec3, DVec3)> = None;
+    for item in &list.items {
+        let Some(mesh) = store.get(item.mesh) else {
             continue;
         };
-        let Some(mesh) = store.get(*handle) else {
-            continue;
-        };
-        let m = DMat4::from(global.affine);
+        let m = DMat4::from(item.world_from_local);
         for tri in mesh.indices.chunks_exact(3) {
             let [a, b, c] =
                 [0, 1, 2].map(|k| m.transform_point3(mesh.positions[tri[k] as usize].as_dvec3()));
@@ -108,17 +96,12 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
             {
                 let [na, nb, nc] = [0, 1, 2].map(|k| mesh.normals[tri[k] as usize].as_dvec3());
                 let local_normal = na * (1.0 - u - v) + nb * u + nc * v;
-                best = Some((
-                    t,
-                    entity,
-                    origin + dir * t,
-                    global.normal_matrix() * local_normal,
-                ));
+                best = Some((t, item, origin + dir * t, item.normal_matrix * local_normal));
             }
         }
     }
-    let (_, entity, position, normal) = best?;
-    let material = *world.get::<Material>(entity)?;
+    let (_, item, position, normal) = best?;
+    let (entity, material) = (item.entity, item.material);
     let mut normal = safe_normalize(normal);
     let to_viewer = if projection.is_orthographic() {
         -dir
@@ -129,24 +112,9 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
         normal = -normal; // the back face, lit with the flipped normal
     }
     let gathered = world.resource::<GatheredLights>();
-    let lights: Vec<Light> = match world.get::<ObjectLights>(entity).and_then(|l| l.0.clone()) {
-        Some(list) => list
-            .iter()
-            .filter_map(|&i| gathered.lights.get(i as usize).copied())
-            .collect(),
-        None => gathered.lights.clone(),
-    };
+    let lights: Vec<Light> = gathered.resolve(list.lights_of(item)).copied().collect();
     let ambient = world.resource::<AmbientLight>().0.as_dvec3() * material.ka.as_dvec3();
-    let surface = Surface {
-        position,
-        normal,
-        to_viewer,
-        ka: material.ka.as_dvec3(),
-        kd: material.kd.as_dvec3(),
-        ks: material.ks.as_dvec3(),
-        shininess: material.shininess as f64,
-        blinn: material.specular == SpecularModel::BlinnPhong,
-    };
+    let surface = material.surface_at(position, normal, to_viewer);
     let mut terms: Vec<LightTerm> = lights
         .iter()
         .map(|light| LightTerm {

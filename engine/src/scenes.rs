@@ -6,7 +6,7 @@ use glam::{DVec3, Vec3};
 use crate::lighting::ShadingMode;
 use crate::scene::{
     AmbientLight, Attenuation, Camera, DirectionalLight, Material, Mesh, MeshStore, PointLight,
-    Projection, SpotLight, Transform, new_world,
+    Projection, Shading, SpotLight, Transform, new_world,
 };
 
 /// The names `game render` accepts, with what each shows.
@@ -68,7 +68,7 @@ fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Trans
                 near: 0.1,
                 far: None,
             },
-            shading: ShadingMode::Phong,
+            shading: Shading::Fixed(ShadingMode::Phong),
             active: true,
             order: 0,
         },

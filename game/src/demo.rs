@@ -32,7 +32,7 @@ pub fn render_headless(
     frames: Option<std::ops::Range<u32>>,
     gif: Option<&Path>,
     size: UVec2,
-    mode: Option<crate::ModeArg>,
+    mode: Option<engine::scene::Shading>,
 ) -> Result<()> {
     let (mut world, timeline) = timeline::load(demo)?;
     let count = timeline.frame_count();
@@ -64,9 +64,10 @@ pub fn render_headless(
     let started = std::time::Instant::now();
     for frame in frames.clone() {
         timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
-        if let Some(mode) = mode {
-            mode.apply(&mut world);
+        if let Some(shading) = mode {
+            crate::apply_shading(&mut world, shading);
         }
+        crate::calibrate_if_auto(&mut renderer, &mut world)?;
         let image = renderer.render(&mut world, size)?;
         if let Some(out) = out {
             let path = out.join(format!("frame_{frame:05}.png"));
@@ -128,8 +129,8 @@ pub struct DemoArgs {
     #[arg(long, default_value = "1280x720", value_parser = crate::parse_size)]
     pub size: UVec2,
     /// Shading path for cameras (objects with their own keep it), overriding the demo's.
-    #[arg(long, value_parser = crate::parse_mode)]
-    pub mode: Option<crate::ModeArg>,
+    #[arg(long, value_parser = crate::parse_shading)]
+    pub mode: Option<engine::scene::Shading>,
     /// Play an input script in the window (see `game view --script`).
     #[arg(long)]
     pub script: Option<PathBuf>,

@@ -10,9 +10,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
-use engine::lighting::ShadingMode;
 use engine::render::Renderer;
-use engine::scene::Camera;
+use engine::scene::{Camera, Shading};
 use engine::scenes;
 
 mod bench;
@@ -85,8 +84,8 @@ struct RenderArgs {
     /// Shading path for every object without its own override: phong, gouraud, flat, or auto
     /// (per object, the cheapest path predicted within 2/255 of Phong). Defaults to the scene
     /// camera's mode.
-    #[arg(long, value_parser = parse_mode)]
-    mode: Option<ModeArg>,
+    #[arg(long, value_parser = parse_shading)]
+    mode: Option<Shading>,
     /// Image size as WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     size: UVec2,
@@ -101,49 +100,35 @@ struct RenderArgs {
     compare: bool,
 }
 
-/// A `--mode` argument: one shading path for every object, or the automatic choice.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum ModeArg {
-    Fixed(ShadingMode),
-    /// Per object, the cheapest path within the default error budget
-    /// ([`engine::render::auto::AutoShading`]).
-    Auto,
-}
-
-impl ModeArg {
-    pub(crate) fn name(self) -> &'static str {
-        match self {
-            ModeArg::Fixed(mode) => mode.name(),
-            ModeArg::Auto => "auto",
-        }
-    }
-
-    /// Sets every camera's mode, or turns the auto mode on (the cameras then shade with Phong
-    /// where nothing else is chosen, which is also what the reference renders).
-    pub(crate) fn apply(self, world: &mut bevy_ecs::world::World) {
-        let mode = match self {
-            ModeArg::Fixed(mode) => {
-                world.remove_resource::<engine::render::auto::AutoShading>();
-                mode
-            }
-            ModeArg::Auto => {
-                world.insert_resource(engine::render::auto::AutoShading::default());
-                ShadingMode::Phong
-            }
-        };
-        for mut camera in world.query::<&mut Camera>().iter_mut(world) {
-            camera.shading = mode;
-        }
+/// Sets every camera's shading (the one setting; objects' overrides still win).
+pub(crate) fn apply_shading(world: &mut bevy_ecs::world::World, shading: Shading) {
+    for mut camera in world.query::<&mut Camera>().iter_mut(world) {
+        camera.shading = shading;
     }
 }
 
-pub(crate) fn parse_mode(s: &str) -> Result<ModeArg, String> {
-    if s.eq_ignore_ascii_case("auto") {
-        return Ok(ModeArg::Auto);
+/// Whether any camera asks for auto shading (which needs the renderer calibrated first).
+pub(crate) fn uses_auto_shading(world: &mut bevy_ecs::world::World) -> bool {
+    world
+        .query::<&Camera>()
+        .iter(world)
+        .any(|camera| camera.shading.is_auto())
+}
+
+/// Measures auto shading's costs on `renderer`'s adapter when `world` needs them: the explicit
+/// step before the first auto frame, logged (by the engine) and timed.
+pub(crate) fn calibrate_if_auto(
+    renderer: &mut Renderer,
+    world: &mut bevy_ecs::world::World,
+) -> Result<()> {
+    if uses_auto_shading(world) {
+        renderer.calibrate_auto_shading(world)?;
     }
+    Ok(())
+}
+
+pub(crate) fn parse_shading(s: &str) -> Result<Shading, String> {
     s.parse()
-        .map(ModeArg::Fixed)
-        .map_err(|e| format!("{e}, or auto"))
 }
 
 pub(crate) fn parse_size(s: &str) -> Result<UVec2, String> {
@@ -181,8 +166,8 @@ pub(crate) fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
 fn render(args: RenderArgs) -> Result<()> {
     let name = args.scene.as_deref().unwrap_or("default");
     let mut world = load_scene(name)?;
-    if let Some(mode) = args.mode {
-        mode.apply(&mut world);
+    if let Some(shading) = args.mode {
+        apply_shading(&mut world, shading);
     }
     engine::scene::validate_scene(&mut world).with_context(|| format!("scene {name:?}"))?;
     // Fail on a bad size before paying for the adapter, where we can tell without it.
@@ -195,6 +180,10 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let started = Instant::now();
     if args.reference {
+        if uses_auto_shading(&mut world) {
+            // The reference draws what auto would choose on this adapter.
+            Renderer::new_headless()?.calibrate_auto_shading(&mut world)?;
+        }
         let image = engine::reference::render_reference(&mut world, args.size)?.to_srgb8();
         let elapsed = started.elapsed();
         image
@@ -210,6 +199,7 @@ fn render(args: RenderArgs) -> Result<()> {
         return Ok(());
     }
     let mut renderer = Renderer::new_headless()?;
+    calibrate_if_auto(&mut renderer, &mut world)?;
     let ready = started.elapsed();
     let image = renderer.render(&mut world, args.size)?;
     let rendered = started.elapsed();

@@ -452,7 +452,7 @@ pub fn load_world(file: &Path) -> Result<World, AssetError> {
     let mut world = crate::scene::new_world();
     import_into(&mut world, file, None, None)?;
     if world.query::<&Camera>().iter(&world).next().is_none() {
-        crate::render::run_pipeline(&mut world);
+        crate::systems::run_pipeline(&mut world);
         let mut bounds = world.query::<&crate::scene::WorldBounds>();
         let (min, max) = bounds
             .iter(&world)

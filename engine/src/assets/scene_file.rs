@@ -19,11 +19,11 @@ use serde::{Deserialize, Deserializer};
 use super::{AssetError, did_you_mean};
 use crate::lighting::ShadingMode;
 use crate::scene::{
-    AddressMode, AmbientLight, Attenuation, Camera, ClearColour, DirectionalLight, Flaps, Material,
-    Mesh, MeshHandle, MeshStore, Name, PointLight, Projection, ShadingOverride, SpecularModel,
-    SpotLight, Texture, TextureHandle, TextureStore, Transform, WarnLight, new_world,
+    AddressMode, AmbientLight, Attenuation, Camera, ClearColour, DirectionalLight, Flaps,
+    LightCulling, Material, Mesh, MeshHandle, MeshStore, Name, PointLight, Projection, Shading,
+    ShadingOverride, SpecularModel, SpotLight, Texture, TextureHandle, TextureStore, Transform,
+    WarnLight, new_world,
 };
-use crate::systems::LightCulling;
 
 macro_rules! checked_number {
     ($(#[$doc:meta])* $name:ident, $ty:ty, $check:expr, $what:literal) => {
@@ -125,7 +125,7 @@ fn default_ambient() -> LightColour {
 pub struct Settings {
     /// The shading path for cameras that do not name one.
     #[serde(default)]
-    pub shading: ShadingDef,
+    pub shading: ShadingMode,
     /// When set, every material uses this highlight model.
     #[serde(default)]
     pub specular: Option<SpecularDef>,
@@ -144,7 +144,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            shading: ShadingDef::Phong,
+            shading: ShadingMode::Phong,
             specular: None,
             clear_colour: default_clear(),
             light_culling: true,
@@ -159,24 +159,6 @@ fn default_clear() -> Coefficients {
 
 fn yes() -> bool {
     true
-}
-
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-pub enum ShadingDef {
-    #[default]
-    Phong,
-    Gouraud,
-    Flat,
-}
-
-impl From<ShadingDef> for ShadingMode {
-    fn from(s: ShadingDef) -> Self {
-        match s {
-            ShadingDef::Phong => ShadingMode::Phong,
-            ShadingDef::Gouraud => ShadingMode::Gouraud,
-            ShadingDef::Flat => ShadingMode::Flat,
-        }
-    }
 }
 
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
@@ -440,7 +422,7 @@ pub struct CameraDef {
     pub projection: ProjectionDef,
     /// Overrides the settings' shading for this camera.
     #[serde(default)]
-    pub shading: Option<ShadingDef>,
+    pub shading: Option<ShadingMode>,
     #[serde(default = "yes")]
     pub active: bool,
 }
@@ -470,7 +452,7 @@ pub struct EntityDef {
     pub material: Option<String>,
     /// Overrides the camera's shading mode for this object.
     #[serde(default)]
-    pub shading: Option<ShadingDef>,
+    pub shading: Option<ShadingMode>,
     #[serde(default)]
     pub light: Option<LightDef>,
     #[serde(default)]
@@ -625,11 +607,13 @@ impl Builder<'_> {
         world.insert_resource(AmbientLight(light_colour(scene.ambient)));
         world.insert_resource(ClearColour(coefficients(scene.settings.clear_colour)));
         world.insert_resource(LightCulling(scene.settings.light_culling));
-        if let Some(Unit(budget)) = scene.settings.auto_shading {
-            world.insert_resource(crate::render::auto::AutoShading {
+        // Auto shading, where the settings ask for it, is every camera's setting.
+        let auto = scene
+            .settings
+            .auto_shading
+            .map(|Unit(budget)| Shading::Auto {
                 budget: budget as f64,
             });
-        }
 
         let mut textures = HashMap::new();
         for (name, def) in &scene.textures {
@@ -740,7 +724,9 @@ impl Builder<'_> {
                             }
                         }
                     },
-                    shading: camera.shading.unwrap_or(scene.settings.shading).into(),
+                    shading: auto.unwrap_or(Shading::Fixed(
+                        camera.shading.unwrap_or(scene.settings.shading),
+                    )),
                     active: camera.active,
                     order: 0,
                 });

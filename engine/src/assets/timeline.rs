@@ -11,12 +11,12 @@ use glam::{DVec3, Vec3};
 use serde::de::Error as _;
 use serde::{Deserialize, Deserializer};
 
-use super::scene_file::{Finite, Positive, ShadingDef, Vector};
+use super::scene_file::{Finite, Positive, Vector};
 use super::{AssetError, did_you_mean};
 use crate::lighting::ShadingMode;
 use crate::palette::{Scheme, palette};
 use crate::scene::{
-    Camera, DirectionalLight, Material, Name, PointLight, SpotLight, Transform, WarnLight,
+    Camera, DirectionalLight, Material, Name, PointLight, Shading, SpotLight, Transform, WarnLight,
 };
 
 /// A keyed value: a number or three.
@@ -123,7 +123,7 @@ pub struct DemoFile {
     #[serde(default)]
     pub tracks: Vec<TrackDef>,
     #[serde(default)]
-    pub shading: Option<Keys<ShadingDef>>,
+    pub shading: Option<Keys<ShadingMode>>,
     #[serde(default)]
     pub palette: Option<PaletteDef>,
 }
@@ -211,7 +211,7 @@ impl Timeline {
         if let Some(steps) = &self.shading {
             let mode = sample(steps, t, |a, _, _| a);
             for mut camera in world.query::<&mut Camera>().iter_mut(world) {
-                camera.shading = mode;
+                camera.shading = Shading::Fixed(mode);
             }
         }
         if let Some(keys) = &self.camera {
@@ -469,12 +469,9 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
                 .collect()
         }),
         tracks,
-        shading: demo.shading.map(|keys| {
-            keys.0
-                .iter()
-                .map(|(t, s)| (*t, ShadingMode::from(*s)))
-                .collect()
-        }),
+        shading: demo
+            .shading
+            .map(|keys| keys.0.iter().map(|(t, s)| (*t, *s)).collect()),
         palette,
     };
     timeline.apply(&mut world, 0.0);

@@ -27,14 +27,84 @@ pub const MIN_ATTENUATION_DENOMINATOR: f64 = 1e-6;
 /// Below this squared length a vector has no direction (see the module guards).
 pub const NORMALIZE_MIN_LENGTH_SQUARED: f64 = 1e-24;
 
-/// Light kinds as the GPU sees them; the WGSL receives the same numbers.
-pub const LIGHT_KIND_POINT: u32 = 0;
-pub const LIGHT_KIND_DIRECTIONAL: u32 = 1;
-pub const LIGHT_KIND_SPOT: u32 = 2;
-pub const LIGHT_KIND_WARN: u32 = 3;
+/// The four kinds of light source of the model. Every consumer matches on it exhaustively,
+/// so a fifth kind is found by the compiler, not by a search; the GPU sees it as
+/// [`LightKind::code`], and the WGSL gets the same numbers injected as constants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+pub enum LightKind {
+    /// From a position in every direction, attenuated with distance.
+    #[default]
+    Point,
+    /// From a direction, everywhere alike (the sun).
+    Directional,
+    /// A point light limited to a cone around its axis, with a cos^αc falloff.
+    Spot,
+    /// Warn's directed light: (−L·D)^p, limited by flaps and an optional cone.
+    Warn,
+}
+
+impl LightKind {
+    pub const ALL: [LightKind; 4] = [
+        LightKind::Point,
+        LightKind::Directional,
+        LightKind::Spot,
+        LightKind::Warn,
+    ];
+
+    /// The number the GPU structs and the WGSL use for this kind.
+    pub const fn code(self) -> u32 {
+        match self {
+            LightKind::Point => 0,
+            LightKind::Directional => 1,
+            LightKind::Spot => 2,
+            LightKind::Warn => 3,
+        }
+    }
+
+    /// The kind whose [`LightKind::code`] this is.
+    pub fn from_code(code: u32) -> Option<Self> {
+        Self::ALL.into_iter().find(|kind| kind.code() == code)
+    }
+
+    /// The WGSL constant that holds [`LightKind::code`].
+    pub const fn wgsl_name(self) -> &'static str {
+        match self {
+            LightKind::Point => "LIGHT_KIND_POINT",
+            LightKind::Directional => "LIGHT_KIND_DIRECTIONAL",
+            LightKind::Spot => "LIGHT_KIND_SPOT",
+            LightKind::Warn => "LIGHT_KIND_WARN",
+        }
+    }
+
+    pub const fn name(self) -> &'static str {
+        match self {
+            LightKind::Point => "point",
+            LightKind::Directional => "directional",
+            LightKind::Spot => "spot",
+            LightKind::Warn => "Warn",
+        }
+    }
+
+    /// Whether the light has a position (and so a distance that attenuates it).
+    pub const fn is_positional(self) -> bool {
+        !matches!(self, LightKind::Directional)
+    }
+}
 
 /// Where the illumination model is evaluated.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Default)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    PartialEq,
+    Eq,
+    Hash,
+    PartialOrd,
+    Ord,
+    Default,
+    serde::Deserialize,
+    serde::Serialize,
+)]
 pub enum ShadingMode {
     /// Per fragment: position and normal interpolated, the normal re-normalised.
     #[default]
@@ -47,6 +117,15 @@ pub enum ShadingMode {
 
 impl ShadingMode {
     pub const ALL: [ShadingMode; 3] = [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat];
+
+    /// Its place in [`ShadingMode::ALL`] (and in per-mode arrays).
+    pub const fn index(self) -> usize {
+        match self {
+            ShadingMode::Phong => 0,
+            ShadingMode::Gouraud => 1,
+            ShadingMode::Flat => 2,
+        }
+    }
 
     pub fn name(self) -> &'static str {
         match self {
@@ -77,10 +156,10 @@ macro_rules! lighting_model {
     ($float:ident, $vec3:ident) => {
         use glam::$vec3;
 
-        /// One light, ready to evaluate: `kind` is one of the `LIGHT_KIND_*` constants.
+        /// One light, ready to evaluate.
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct Light {
-            pub kind: u32,
+            pub kind: super::LightKind,
             /// World position (unused for directional lights).
             pub position: $vec3,
             /// Unit direction the light travels along: the spot or Warn axis D, or the
@@ -109,7 +188,7 @@ macro_rules! lighting_model {
             /// A white point light at the origin with no fall-off, no range, no cone, no flaps.
             fn default() -> Self {
                 Self {
-                    kind: super::LIGHT_KIND_POINT,
+                    kind: super::LightKind::Point,
                     position: $vec3::ZERO,
                     direction: $vec3::NEG_Z,
                     intensity: $vec3::ONE,
@@ -207,7 +286,8 @@ macro_rules! lighting_model {
         pub fn light_breakdown(light: &Light, surface: &Surface) -> Breakdown {
             let n = safe_normalize(surface.normal);
             let mut out = Breakdown::default();
-            let (to_light, f_att, f_dir) = if light.kind == super::LIGHT_KIND_DIRECTIONAL {
+            use super::LightKind;
+            let (to_light, f_att, f_dir) = if light.kind == LightKind::Directional {
                 (safe_normalize(-light.direction), 1.0, 1.0)
             } else {
                 let offset = light.position - surface.position;
@@ -216,16 +296,15 @@ macro_rules! lighting_model {
                     return out;
                 }
                 let l = safe_normalize(offset);
-                let f_dir = if light.kind == super::LIGHT_KIND_SPOT {
-                    cone_factor(l, light.direction, light.cos_cutoff, light.exponent)
-                } else if light.kind == super::LIGHT_KIND_WARN {
-                    if inside_flaps(light, surface.position) {
+                let f_dir = match light.kind {
+                    LightKind::Spot => {
                         cone_factor(l, light.direction, light.cos_cutoff, light.exponent)
-                    } else {
-                        0.0
                     }
-                } else {
-                    1.0
+                    LightKind::Warn if inside_flaps(light, surface.position) => {
+                        cone_factor(l, light.direction, light.cos_cutoff, light.exponent)
+                    }
+                    LightKind::Warn => 0.0,
+                    LightKind::Point | LightKind::Directional => 1.0,
                 };
                 (l, attenuation(light.attenuation, d), f_dir)
             };
@@ -328,7 +407,7 @@ mod tests {
 
     fn point(position: DVec3) -> Light {
         Light {
-            kind: LIGHT_KIND_POINT,
+            kind: LightKind::Point,
             position,
             direction: DVec3::NEG_Y,
             intensity: DVec3::ONE,
@@ -353,7 +432,7 @@ mod tests {
     #[test]
     fn spot_light_is_zero_outside_its_cone_and_cos_power_inside() {
         let mut spot = point(DVec3::new(0.0, 1.0, 0.0));
-        spot.kind = LIGHT_KIND_SPOT;
+        spot.kind = LightKind::Spot;
         spot.attenuation = DVec3::new(1.0, 0.0, 0.0);
         spot.cos_cutoff = 30f64.to_radians().cos();
         spot.exponent = 4.0;
@@ -372,7 +451,7 @@ mod tests {
     fn warn_light_is_cos_power_inside_its_flaps_and_zero_outside() {
         // Straight down from (0, 2, 0); light-space x = world x, y = right × D = world −z.
         let warn = Light {
-            kind: LIGHT_KIND_WARN,
+            kind: LightKind::Warn,
             position: DVec3::new(0.0, 2.0, 0.0),
             direction: DVec3::NEG_Y,
             attenuation: DVec3::X,

@@ -6,8 +6,8 @@ use glam::{DMat4, DVec3, DVec4, UVec2};
 
 use super::{ReferenceImage, ShadingContext};
 use crate::EngineError;
-use crate::render::run_pipeline;
 use crate::scene::{ClearColour, Material, RenderTargetSize};
+use crate::systems::run_pipeline;
 
 /// A surface with a closed-form ray intersection.
 #[derive(Clone, Copy, Debug)]
@@ -50,8 +50,7 @@ pub fn render_analytic(
 ) -> Result<ReferenceImage, EngineError> {
     world.insert_resource(RenderTargetSize(size));
     run_pipeline(world);
-    let crate::render::frame::RenderView { camera, view, .. } =
-        crate::render::frame::render_view(world)?;
+    let crate::systems::RenderView { camera, view, .. } = crate::systems::render_view(world)?;
     let context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     let world_from_clip: DMat4 = view.clip_from_world.inverse();

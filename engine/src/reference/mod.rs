@@ -1,7 +1,8 @@
 //! The CPU reference renderer in f64: the oracle the GPU paths are measured against.
 //!
-//! It renders the same World as the GPU, after the same systems (the pipeline schedule), and
-//! goes through the whole classical pipeline by itself, in f64:
+//! It renders the same World as the GPU, after the same systems (the pipeline schedule): the
+//! same draw list, item for item and in the same order. From there it goes through the whole
+//! classical pipeline by itself, in f64:
 //!
 //! 1. world and view transforms of every vertex ([`crate::scene::GlobalTransform`], the
 //!    camera's matrices);
@@ -26,13 +27,11 @@ use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
 
 use crate::EngineError;
 use crate::lighting::{self, ShadingMode};
-use crate::render::pipelines::Cull;
-use crate::render::run_pipeline;
 use crate::scene::{
-    AmbientLight, Camera, CameraView, ClearColour, GlobalTransform, Material, MeshHandle,
-    MeshStore, RenderTargetSize, ShadingOverride, SpecularModel, TextureStore, WorldBounds,
+    AmbientLight, Camera, CameraView, ClearColour, Cull, DrawList, GatheredLights, Material,
+    MeshHandle, MeshStore, RenderTargetSize, TextureStore,
 };
-use crate::systems::{GatheredLights, ObjectLights};
+use crate::systems::{RenderView, render_view, run_pipeline};
 
 /// A rendered frame in linear f64, with what covered each pixel.
 #[derive(Clone, Debug)]
@@ -60,7 +59,7 @@ pub const NO_OBJECT: u32 = u32::MAX;
 impl ReferenceImage {
     /// The picture as the GPU's Rgba8UnormSrgb target would hold it (rounded to nearest).
     pub fn to_srgb8(&self) -> image::RgbaImage {
-        crate::metrics::encode_srgb8(&self.colour, self.width, self.height)
+        crate::color::encode_srgb8(&self.colour, self.width, self.height)
     }
 
     /// A `size` image showing only `clear`, nothing drawn yet.
@@ -81,9 +80,8 @@ impl ReferenceImage {
     }
 }
 
-/// One object to draw, in f64.
+/// One draw-list item, in the form the rasteriser's setup reads.
 struct RefDraw {
-    entity: Entity,
     mesh: MeshHandle,
     mode: ShadingMode,
     world_from_local: DMat4,
@@ -91,7 +89,6 @@ struct RefDraw {
     material: Material,
     /// The lights this object evaluates (its light list, as on the GPU).
     lights: Vec<lighting::f64::Light>,
-    view_depth: f64,
     cull: Cull,
 }
 
@@ -136,16 +133,7 @@ impl ShadingContext {
         m: &Material,
         lights: &[lighting::f64::Light],
     ) -> (DVec3, DVec3) {
-        let surface = lighting::f64::Surface {
-            position: p,
-            normal: n,
-            to_viewer: self.to_viewer(p),
-            ka: m.ka.as_dvec3(),
-            kd: m.kd.as_dvec3(),
-            ks: m.ks.as_dvec3(),
-            shininess: m.shininess as f64,
-            blinn: m.specular == SpecularModel::BlinnPhong,
-        };
+        let surface = m.surface_at(p, n, self.to_viewer(p));
         lighting::f64::illuminate_split(self.ambient, lights, &surface)
     }
 
@@ -179,81 +167,31 @@ pub fn render_reference_on(
     world.insert_resource(RenderTargetSize(size));
     run_pipeline(world);
 
-    let crate::render::frame::RenderView {
-        camera,
-        view,
-        visible,
-        ..
-    } = crate::render::frame::render_view(world)?;
+    let RenderView { camera, view, .. } = render_view(world)?;
     let context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
-
-    let mut objects = world.query::<(
-        &MeshHandle,
-        &GlobalTransform,
-        &Material,
-        &WorldBounds,
-        &ObjectLights,
-        Option<&ShadingOverride>,
-    )>();
-    let (mut opaque, mut transparent) = (Vec::new(), Vec::new());
-    for entity in visible {
-        let Ok((mesh, global, material, bounds, object_lights, shading)) =
-            objects.get(world, entity)
-        else {
-            continue;
-        };
-        if material.validate().is_err() {
-            continue; // the GPU path skips it too (and warns)
-        }
-        let lights = match &object_lights.0 {
-            Some(list) => list.iter().map(|&i| context.lights[i as usize]).collect(),
-            None => context.lights.clone(),
-        };
-        let draw = RefDraw {
-            entity,
-            mesh: *mesh,
-            mode: shading.map_or(camera.shading, |s| s.0),
-            world_from_local: DMat4::from(global.affine),
-            normal_matrix: global.normal_matrix(),
-            material: *material,
-            lights,
-            view_depth: -view
-                .view_from_world
-                .transform_point3(bounds.aabb().center())
-                .z,
-            cull: if material.two_sided {
-                Cull::None
-            } else {
-                Cull::Back
-            },
-        };
-        match (material.is_transparent(), material.two_sided) {
-            (false, _) => opaque.push(draw),
-            (true, false) => transparent.push(draw),
-            (true, true) => {
-                transparent.push(RefDraw {
-                    cull: Cull::Front,
-                    lights: draw.lights.clone(),
-                    ..draw
-                });
-                transparent.push(RefDraw {
-                    cull: Cull::Back,
-                    ..draw
-                });
-            }
-        }
+    // The frame's draw list, in its order: the GPU draws the same items the same way.
+    let list = world.resource::<DrawList>();
+    if list.auto_uncalibrated > 0 {
+        return Err(EngineError::AutoShadingNotCalibrated {
+            objects: list.auto_uncalibrated,
+        });
     }
-    // The GPU's draw orders (see render::frame), so equal depths resolve the same way.
-    opaque.sort_by_key(|d| (d.mode, d.mesh, d.entity));
-    transparent.sort_by(|a, b| {
-        crate::render::pipelines::back_to_front(
-            (a.view_depth, a.entity, a.cull),
-            (b.view_depth, b.entity, b.cull),
-        )
-    });
-    let blended = !transparent.is_empty();
-    let draws: Vec<RefDraw> = opaque.into_iter().chain(transparent).collect();
+    let gathered = world.resource::<GatheredLights>();
+    let draws: Vec<RefDraw> = list
+        .items
+        .iter()
+        .map(|item| RefDraw {
+            mesh: item.mesh,
+            mode: item.mode,
+            world_from_local: DMat4::from(item.world_from_local),
+            normal_matrix: item.normal_matrix,
+            material: item.material,
+            lights: gathered.resolve(list.lights_of(item)).copied().collect(),
+            cull: item.cull,
+        })
+        .collect();
+    let blended = !list.transparent().is_empty();
 
     let store = world.resource::<MeshStore>();
     let textures = world.resource::<TextureStore>();

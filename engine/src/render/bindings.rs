@@ -348,7 +348,8 @@ mod tests {
 
     #[test]
     fn only_changed_objects_are_uploaded() {
-        assert_eq!(changed_runs(&[1, 2, 3], &[1, 2, 3]), vec![]);
+        let none: Vec<std::ops::Range<usize>> = Vec::new();
+        assert_eq!(changed_runs(&[1, 2, 3], &[1, 2, 3]), none);
         assert_eq!(changed_runs::<u8>(&[], &[1, 2]), vec![0..2]);
         assert_eq!(changed_runs(&[1, 2], &[1, 2, 3]), vec![2..3]);
         // Close changes merge; far ones stay apart.
@@ -359,6 +360,6 @@ mod tests {
         new[18] = 99;
         assert_eq!(changed_runs(&old, &new), vec![1..4, 18..19]);
         // A shorter frame uploads nothing for the objects it dropped.
-        assert_eq!(changed_runs(&[1, 2, 3], &[1]), vec![]);
+        assert_eq!(changed_runs(&[1, 2, 3], &[1]), none);
     }
 }

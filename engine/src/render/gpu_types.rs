@@ -15,7 +15,7 @@ use crate::systems::MAX_LIGHTS_PER_OBJECT;
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct ViewRaw {
     /// Clip space from camera-relative world space (world minus the camera's position).
-    pub clip_from_world: [[f32; 4]; 4],
+    pub clip_from_camera_relative: [[f32; 4]; 4],
     /// Ia, the ambient intensity (w unused).
     pub ambient: [f32; 4],
     /// The camera's viewing direction; V = −forward under orthographic projection.
@@ -51,7 +51,7 @@ impl LightRaw {
     pub fn from_light(light: &lighting::f64::Light, origin: DVec3) -> Self {
         Self {
             position: (light.position - origin).as_vec3().to_array(),
-            kind: light.kind,
+            kind: light.kind.code(),
             direction: light.direction.as_vec3().to_array(),
             range: light.range.min(f32::MAX as f64) as f32,
             intensity: light.intensity.as_vec3().to_array(),
@@ -196,7 +196,10 @@ mod tests {
                 "View",
                 size_of::<ViewRaw>(),
                 vec![
-                    ("clip_from_world", offset_of!(ViewRaw, clip_from_world)),
+                    (
+                        "clip_from_camera_relative",
+                        offset_of!(ViewRaw, clip_from_camera_relative),
+                    ),
                     ("ambient", offset_of!(ViewRaw, ambient)),
                     ("forward", offset_of!(ViewRaw, forward)),
                     ("orthographic", offset_of!(ViewRaw, orthographic)),

@@ -1,16 +1,17 @@
 //! The GPU side: reads the World after the pipeline schedule ran and turns it into a picture.
 //!
 //! The frame, in order:
-//! 1. run the pipeline schedule (transforms, bounds, projection, culling, lights);
-//! 2. extract what the GPU needs from the World ([`frame::extract_frame`]);
+//! 1. run the pipeline schedule (transforms, bounds, projection, culling, lights, the draw
+//!    list);
+//! 2. turn the draw list into GPU structs ([`frame::extract_frame`]);
 //! 3. upload meshes not yet on the GPU;
 //! 4. upload this frame's uniforms (view, lights, objects) and new textures;
 //! 5. run the render graph: the opaque pass (depth + the three shading paths), the
 //!    transparent pass (back to front, blended), then the output node (readback for
 //!    headless; the window's surface comes with the viewer).
 
-pub mod auto;
 pub mod bindings;
+pub mod calibrate;
 pub mod context;
 pub mod frame;
 pub mod gpu_types;
@@ -21,14 +22,12 @@ pub mod pipelines;
 pub mod shaders;
 pub mod targets;
 
-use std::collections::HashSet;
-
 use bevy_ecs::prelude::*;
 use glam::UVec2;
 
 use crate::EngineError;
 use crate::scene::{MeshStore, RenderTargetSize, TextureStore};
-use crate::systems::{PipelineSchedule, pipeline_schedule};
+use crate::systems::{ShadingCosts, run_pipeline};
 
 pub use context::GpuContext;
 pub use frame::FrameData;
@@ -54,7 +53,7 @@ pub struct FrameStats {
     /// The light kinds the shader variant was built for (spot and Warn code only if present).
     pub light_kinds: shaders::LightKinds,
     /// What the auto mode chose, when it was on.
-    pub auto: Option<frame::AutoSummary>,
+    pub auto: Option<crate::scene::AutoSummary>,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -71,19 +70,6 @@ pub struct FrameTiming {
     pub total: std::time::Duration,
 }
 
-/// Runs the pipeline schedule on `world`, adding it first if the world lacks it. The schedule
-/// lives in the World (its systems keep per-world change ticks), not in the renderer.
-pub fn run_pipeline(world: &mut World) {
-    if !world
-        .get_resource_or_init::<Schedules>()
-        .contains(PipelineSchedule)
-    {
-        world.add_schedule(pipeline_schedule());
-        world.init_resource::<crate::systems::FrameChanges>();
-    }
-    world.run_schedule(PipelineSchedule);
-}
-
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
@@ -95,16 +81,18 @@ pub struct Renderer {
     pipelines: pipelines::ShadingPipelines,
     meshes: mesh_cache::GpuMeshes,
     targets: Option<targets::Targets>,
-    warned: HashSet<Entity>,
     pub stats: FrameStats,
     /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
     /// (on by default; off draws each object with its own call, for comparison).
     pub instancing: bool,
     /// Draws every object unlit in a constant colour: the benchmark's floor, the cost of the
     /// same geometry without lighting. Off by default.
-    pub floor: bool,
-    /// The auto mode's measured costs and mesh shapes (measured when first needed).
-    pub auto: auto::AutoChooser,
+    pub unlit: bool,
+    /// What each shading path costs on this adapter, once [`Renderer::calibrate_auto_shading`]
+    /// measured it.
+    pub shading_costs: Option<ShadingCosts>,
+    /// How long that measurement took.
+    pub calibration_time: std::time::Duration,
     timestamps: Option<Timestamps>,
 }
 
@@ -206,11 +194,11 @@ impl Renderer {
             pipelines: Default::default(),
             meshes: Default::default(),
             targets: None,
-            warned: HashSet::new(),
             stats: FrameStats::default(),
             instancing: true,
-            floor: false,
-            auto: Default::default(),
+            unlit: false,
+            shading_costs: None,
+            calibration_time: std::time::Duration::ZERO,
         }
     }
 
@@ -305,18 +293,7 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let systems = started.elapsed();
-        if world.contains_resource::<auto::AutoShading>() && self.auto.costs.is_none() {
-            let started = std::time::Instant::now();
-            let costs = auto::ShadingCosts::measure(self)?;
-            self.auto.calibration = started.elapsed();
-            tracing::info!(
-                ?costs,
-                seconds = self.auto.calibration.as_secs_f64(),
-                "auto shading: measured the cost of each path on this adapter"
-            );
-            self.auto.costs = Some(costs);
-        }
-        let frame = frame::extract_frame(world, &mut self.warned, Some(&mut self.auto))?;
+        let frame = frame::extract_frame(world)?;
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.meshes.sync(device, world.resource::<MeshStore>());
@@ -365,7 +342,7 @@ impl Renderer {
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
             instancing: self.instancing,
-            floor: self.floor,
+            unlit: self.unlit,
             draw_calls: 0,
             // Timed frames only: reading the timestamps back costs a second wait.
             timestamps: self

@@ -9,28 +9,7 @@ use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{FlatVertex, MeshVertex};
 use crate::render::shaders::{self, LightKinds};
 use crate::render::targets::{DEPTH_FORMAT, OutputFormat};
-
-/// Which faces a draw discards.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Cull {
-    /// Two-sided opaque: both faces, each lit on its own side.
-    None,
-    /// One-sided: back faces are culled.
-    Back,
-    /// The first half of a two-sided transparent object: its back faces, drawn before its
-    /// front faces so that they blend in the right order.
-    Front,
-}
-
-/// The transparent draw order, shared by the GPU and the reference: farthest first (by the
-/// view depth of the bounds' centre), then by entity; a two-sided object's back faces
-/// (`Cull::Front`) before its front faces.
-pub fn back_to_front(
-    a: (f64, bevy_ecs::entity::Entity, Cull),
-    b: (f64, bevy_ecs::entity::Entity, Cull),
-) -> std::cmp::Ordering {
-    b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)).then(b.2.cmp(&a.2))
-}
+use crate::scene::Cull;
 
 /// Everything that selects a pipeline.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -41,9 +20,9 @@ pub struct PipelineKey {
     pub cull: Cull,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
-    /// The benchmark's floor: the smooth paths' geometry with a constant colour, unlit
+    /// The unlit baseline (the benchmark's floor): the smooth paths' geometry with a constant colour, unlit
     /// (`mode` is then ignored).
-    pub floor: bool,
+    pub unlit: bool,
 }
 
 #[derive(Default)]
@@ -102,9 +81,9 @@ fn build(
     let flat_attributes =
         wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
     let (vs, fs, buffer) = match key.mode {
-        _ if key.floor => (
-            "vs_floor",
-            "fs_floor",
+        _ if key.unlit => (
+            "vs_unlit",
+            "fs_unlit",
             (size_of::<MeshVertex>(), &mesh_attributes[..]),
         ),
         ShadingMode::Phong => (

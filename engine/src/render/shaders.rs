@@ -24,11 +24,16 @@ impl LightKinds {
     };
 
     /// The kinds present among `lights`.
-    pub fn of(lights: &[crate::render::gpu_types::LightRaw]) -> Self {
-        Self {
-            spot: lights.iter().any(|l| l.kind == lighting::LIGHT_KIND_SPOT),
-            warn: lights.iter().any(|l| l.kind == lighting::LIGHT_KIND_WARN),
+    pub fn of(lights: &[lighting::f64::Light]) -> Self {
+        let mut kinds = Self::default();
+        for light in lights {
+            match light.kind {
+                lighting::LightKind::Point | lighting::LightKind::Directional => {}
+                lighting::LightKind::Spot => kinds.spot = true,
+                lighting::LightKind::Warn => kinds.warn = true,
+            }
         }
+        kinds
     }
 }
 
@@ -45,18 +50,14 @@ pub fn constants(kinds: LightKinds) -> String {
          const MATERIAL_BLINN: u32 = {MATERIAL_BLINN}u;\n\
          const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
          const MATERIAL_ALPHA_MASK: u32 = {MATERIAL_ALPHA_MASK}u;\n\
-         const LIGHT_KIND_POINT: u32 = {}u;\n\
-         const LIGHT_KIND_DIRECTIONAL: u32 = {}u;\n\
-         const LIGHT_KIND_SPOT: u32 = {}u;\n\
-         const LIGHT_KIND_WARN: u32 = {}u;\n\
+         {}\
          const HAS_SPOT: bool = {};\n\
          const HAS_WARN: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
-        lighting::LIGHT_KIND_POINT,
-        lighting::LIGHT_KIND_DIRECTIONAL,
-        lighting::LIGHT_KIND_SPOT,
-        lighting::LIGHT_KIND_WARN,
+        lighting::LightKind::ALL
+            .map(|kind| format!("const {}: u32 = {}u;\n", kind.wgsl_name(), kind.code()))
+            .concat(),
         kinds.spot,
         kinds.warn,
         lighting::MIN_ATTENUATION_DENOMINATOR,
@@ -146,8 +147,8 @@ mod tests {
                 "fs_gouraud",
                 "vs_flat",
                 "fs_flat",
-                "vs_floor",
-                "fs_floor",
+                "vs_unlit",
+                "fs_unlit",
             ] {
                 assert!(
                     module.entry_points.iter().any(|ep| ep.name == entry),

@@ -2,7 +2,7 @@
 // compares the layouts. Constants (MAX_LIGHTS, LIGHT_KIND_*, HAS_*, ...) are injected by Rust.
 
 struct View {
-    clip_from_world: mat4x4<f32>,
+    clip_from_camera_relative: mat4x4<f32>,
     ambient: vec4<f32>,
     forward: vec3<f32>,
     orthographic: u32,

@@ -9,6 +9,7 @@ use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec4, UVec2};
 
 use crate::lighting::ShadingMode;
+use crate::scene::{CameraView, VisibleEntities};
 
 /// How view space maps to clip space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,11 +97,11 @@ impl Projection {
 /// A camera looks down its entity's local −Z. The renderer draws the active camera with the
 /// lowest `order`.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
-#[require(crate::scene::Transform, CameraView, crate::systems::VisibleEntities)]
+#[require(crate::scene::Transform, CameraView, VisibleEntities)]
 pub struct Camera {
     pub projection: Projection,
-    /// The shading path for objects without a [`crate::scene::ShadingOverride`].
-    pub shading: ShadingMode,
+    /// How objects without a [`crate::scene::ShadingOverride`] are shaded.
+    pub shading: Shading,
     pub active: bool,
     pub order: i32,
 }
@@ -113,21 +114,11 @@ impl Default for Camera {
                 near: 0.1,
                 far: None,
             },
-            shading: ShadingMode::Phong,
+            shading: Shading::Fixed(ShadingMode::Phong),
             active: true,
             order: 0,
         }
     }
-}
-
-/// The matrices of a camera for this frame, written by the projection system.
-#[derive(Component, Clone, Copy, Debug, PartialEq, Default)]
-pub struct CameraView {
-    /// The camera's world position: the origin of camera-relative rendering.
-    pub origin: glam::DVec3,
-    pub view_from_world: DMat4,
-    pub clip_from_view: DMat4,
-    pub clip_from_world: DMat4,
 }
 
 /// The size in pixels of the image the cameras render into; it sets their aspect ratio.
@@ -137,5 +128,70 @@ pub struct RenderTargetSize(pub UVec2);
 impl Default for RenderTargetSize {
     fn default() -> Self {
         Self(UVec2::new(1280, 720))
+    }
+}
+
+/// The one shading setting: a camera's, which [`crate::scene::ShadingOverride`] overrides
+/// per object. The CLI, the benchmark, the scene files and the viewer all set this.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+pub enum Shading {
+    /// Every object with this path.
+    Fixed(ShadingMode),
+    /// Per object, the cheapest path whose predicted error against Phong is at most `budget`
+    /// (linear colour, 0–1, per channel), on the costs the renderer measured
+    /// (`Renderer::calibrate_auto_shading`, which must be called first).
+    Auto { budget: f64 },
+}
+
+impl Shading {
+    /// Auto shading's default budget: two 8-bit levels of full scale.
+    pub const DEFAULT_AUTO_BUDGET: f64 = 2.0 / 255.0;
+
+    /// Auto shading with the default budget.
+    pub const AUTO: Self = Self::Auto {
+        budget: Self::DEFAULT_AUTO_BUDGET,
+    };
+
+    pub fn is_auto(self) -> bool {
+        matches!(self, Shading::Auto { .. })
+    }
+
+    /// `phong`, `gouraud`, `flat` or `auto`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Shading::Fixed(mode) => mode.name(),
+            Shading::Auto { .. } => "auto",
+        }
+    }
+}
+
+impl Default for Shading {
+    fn default() -> Self {
+        Shading::Fixed(ShadingMode::Phong)
+    }
+}
+
+impl From<ShadingMode> for Shading {
+    fn from(mode: ShadingMode) -> Self {
+        Shading::Fixed(mode)
+    }
+}
+
+impl std::str::FromStr for Shading {
+    type Err = String;
+    /// `phong`, `gouraud`, `flat` or `auto` (with the default budget).
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        if s.eq_ignore_ascii_case("auto") {
+            return Ok(Self::AUTO);
+        }
+        s.parse::<ShadingMode>().map(Shading::Fixed).map_err(|_| {
+            format!("unknown shading mode {s:?}: expected phong, gouraud, flat or auto")
+        })
+    }
+}
+
+impl std::fmt::Display for Shading {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }

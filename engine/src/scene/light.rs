@@ -4,7 +4,11 @@
 //! reflection terms (no physical units). Lights point down their entity's local −Z.
 
 use bevy_ecs::prelude::*;
-use glam::Vec3;
+use glam::{DVec3, Vec3};
+
+use crate::lighting::LightKind;
+use crate::lighting::f64::Light;
+use crate::scene::GlobalTransform;
 
 /// `f_att(d) = 1 / (a0 + a1·d + a2·d²)`. The classic `1/(d + k)` is `a0 = k, a1 = 1, a2 = 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -175,3 +179,177 @@ impl Default for WarnLight {
 /// A light with this component is switched off: gathered by nothing, evaluated by nothing.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct LightDisabled;
+
+/// Whether objects evaluate only the lights that reach them (the default) or every light.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LightCulling(pub bool);
+
+impl Default for LightCulling {
+    fn default() -> Self {
+        Self(true)
+    }
+}
+
+/// A light component of one kind: what the lighting model needs of it, checked.
+pub trait LightSource: Component {
+    const KIND: LightKind;
+
+    /// The light as the lighting model evaluates it, in world space, placed by `global`; an
+    /// error naming the bad value when it cannot light anything sensibly.
+    fn to_model(&self, global: &GlobalTransform) -> Result<Light, String>;
+}
+
+/// Visits each light component type once: with [`for_each_light_component`], the one list
+/// of them (a consumer that handles every kind implements this).
+pub trait LightComponentVisitor {
+    fn visit<L: LightSource>(&mut self);
+}
+
+/// Calls `visitor` for each light component type. The match is exhaustive over
+/// [`LightKind`], so a new kind of light cannot be forgotten here.
+pub fn for_each_light_component(visitor: &mut impl LightComponentVisitor) {
+    for kind in LightKind::ALL {
+        match kind {
+            LightKind::Point => visitor.visit::<PointLight>(),
+            LightKind::Directional => visitor.visit::<DirectionalLight>(),
+            LightKind::Spot => visitor.visit::<SpotLight>(),
+            LightKind::Warn => visitor.visit::<WarnLight>(),
+        }
+    }
+}
+
+impl LightSource for PointLight {
+    const KIND: LightKind = LightKind::Point;
+
+    fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
+        check_common(self.colour, self.intensity)?;
+        Ok(Light {
+            kind: Self::KIND,
+            position: global.translation(),
+            direction: global.forward(),
+            intensity: (self.colour * self.intensity).as_dvec3(),
+            attenuation: attenuation_vector(&self.attenuation)?,
+            range: check_range(self.range)?,
+            ..Default::default()
+        })
+    }
+}
+
+impl LightSource for DirectionalLight {
+    const KIND: LightKind = LightKind::Directional;
+
+    fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
+        check_common(self.colour, self.intensity)?;
+        Ok(Light {
+            kind: Self::KIND,
+            direction: aim(global)?,
+            intensity: (self.colour * self.intensity).as_dvec3(),
+            ..Default::default()
+        })
+    }
+}
+
+impl LightSource for SpotLight {
+    const KIND: LightKind = LightKind::Spot;
+
+    fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
+        check_common(self.colour, self.intensity)?;
+        Ok(Light {
+            kind: Self::KIND,
+            position: global.translation(),
+            direction: aim(global)?,
+            intensity: (self.colour * self.intensity).as_dvec3(),
+            attenuation: attenuation_vector(&self.attenuation)?,
+            range: check_range(self.range)?,
+            cos_cutoff: check_cone(self.cone_half_angle)?,
+            exponent: check_exponent("exponent", self.exponent)?,
+            ..Default::default()
+        })
+    }
+}
+
+impl LightSource for WarnLight {
+    const KIND: LightKind = LightKind::Warn;
+
+    fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
+        check_common(self.colour, self.intensity)?;
+        self.flaps.validate()?;
+        let direction = aim(global)?;
+        // Light-space x: the entity's local +X, made exactly perpendicular to the direction.
+        let x = global.affine.matrix3.x_axis;
+        let right = (x - direction * x.dot(direction)).normalize_or_zero();
+        if right == DVec3::ZERO {
+            return Err("light-space x axis is undefined (degenerate rotation or scale)".into());
+        }
+        let bound = |b: Option<f32>, none: f64| b.map_or(none, |v| v as f64);
+        let flaps = &self.flaps;
+        Ok(Light {
+            kind: Self::KIND,
+            position: global.translation(),
+            direction,
+            intensity: (self.colour * self.intensity).as_dvec3(),
+            attenuation: attenuation_vector(&self.attenuation)?,
+            range: check_range(self.range)?,
+            cos_cutoff: self.cone_half_angle.map_or(Ok(-1.0), check_cone)?,
+            exponent: check_exponent("concentration", self.concentration)?,
+            right,
+            flaps_min: DVec3::from_array(std::array::from_fn(|i| bound(flaps.min[i], -f64::MAX))),
+            flaps_max: DVec3::from_array(std::array::from_fn(|i| bound(flaps.max[i], f64::MAX))),
+        })
+    }
+}
+
+fn check_common(colour: Vec3, intensity: f32) -> Result<(), String> {
+    if !colour.is_finite() || colour.min_element() < 0.0 {
+        return Err(format!("colour {colour} must be finite and ≥ 0"));
+    }
+    if !intensity.is_finite() || intensity < 0.0 {
+        return Err(format!("intensity {intensity} must be finite and ≥ 0"));
+    }
+    // Ij is what the shaders use: both finite, their product may still overflow f32.
+    if !(colour * intensity).is_finite() {
+        return Err(format!(
+            "colour {colour} × intensity {intensity} overflows f32 (largest {:e})",
+            f32::MAX
+        ));
+    }
+    Ok(())
+}
+
+fn check_range(range: Option<f32>) -> Result<f64, String> {
+    match range {
+        None => Ok(f64::MAX),
+        Some(r) if r > 0.0 && r.is_finite() => Ok(r as f64),
+        Some(r) => Err(format!("range {r} must be finite and > 0")),
+    }
+}
+
+fn attenuation_vector(a: &Attenuation) -> Result<DVec3, String> {
+    a.validate()?;
+    Ok(DVec3::new(a.a0 as f64, a.a1 as f64, a.a2 as f64))
+}
+
+fn aim(global: &GlobalTransform) -> Result<DVec3, String> {
+    match global.forward() {
+        DVec3::ZERO => {
+            Err("direction is undefined (its entity's rotation or scale is degenerate)".into())
+        }
+        d => Ok(d),
+    }
+}
+
+fn check_cone(angle: f32) -> Result<f64, String> {
+    if angle > 0.0 && angle <= std::f32::consts::FRAC_PI_2 {
+        Ok((angle as f64).cos())
+    } else {
+        Err(format!("cone half-angle {angle} rad must be in (0, π/2]"))
+    }
+}
+
+fn check_exponent(name: &str, value: f32) -> Result<f64, String> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value as f64)
+    } else {
+        Err(format!("{name} {value} must be finite and ≥ 0"))
+    }
+}

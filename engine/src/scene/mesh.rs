@@ -257,7 +257,7 @@ impl Mesh {
     crate::scene::Material,
     crate::scene::ViewVisibility,
     crate::scene::WorldBounds,
-    crate::systems::ObjectLights
+    crate::scene::ObjectLights
 )]
 pub struct MeshHandle(pub u32);
 

@@ -2,23 +2,31 @@
 //!
 //! Positions, rotations and the world matrices are f64: the render side converts them to
 //! camera-relative f32 only at the last step, so large coordinates keep their precision.
-//! GPU layouts live apart, in [`crate::render::gpu_types`].
+//! GPU layouts live apart, in `render::gpu_types`. This is the bottom layer: it imports
+//! nothing from the stages (`systems`, `render`, `reference`) or from `assets`; what the
+//! stages compute each frame is in [`computed`]'s types, here too.
 
 mod camera;
+mod computed;
 mod light;
 mod mesh;
 mod texture;
 mod transform;
 mod validate;
 
-pub use camera::{Camera, CameraView, Projection, RenderTargetSize};
+pub use camera::{Camera, Projection, RenderTargetSize, Shading};
+pub use computed::{
+    AutoSummary, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
+    GlobalTransform, LightListRegion, ObjectLights, Pass, ViewVisibility, VisibleEntities,
+    WorldBounds,
+};
 pub use light::{
-    AmbientLight, Attenuation, DirectionalLight, Flaps, LightDisabled, PointLight, SpotLight,
-    WarnLight,
+    AmbientLight, Attenuation, DirectionalLight, Flaps, LightComponentVisitor, LightCulling,
+    LightDisabled, LightSource, PointLight, SpotLight, WarnLight, for_each_light_component,
 };
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
 pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};
-pub use transform::{GlobalTransform, Transform};
+pub use transform::Transform;
 pub use validate::validate_scene;
 
 use bevy_ecs::prelude::*;
@@ -133,6 +141,26 @@ impl Material {
         self.opacity < 1.0
     }
 
+    /// The lighting model's surface: this material at `position`, with unit `normal` and unit
+    /// `to_viewer` (V). The one place a material becomes a lit surface.
+    pub fn surface_at(
+        &self,
+        position: glam::DVec3,
+        normal: glam::DVec3,
+        to_viewer: glam::DVec3,
+    ) -> crate::lighting::f64::Surface {
+        crate::lighting::f64::Surface {
+            position,
+            normal,
+            to_viewer,
+            ka: self.ka.as_dvec3(),
+            kd: self.kd.as_dvec3(),
+            ks: self.ks.as_dvec3(),
+            shininess: self.shininess as f64,
+            blinn: self.specular == SpecularModel::BlinnPhong,
+        }
+    }
+
     /// Checks the ranges the lighting model assumes; the message names the bad field.
     pub fn validate(&self) -> Result<(), String> {
         for (name, v) in [("ka", self.ka), ("kd", self.kd), ("ks", self.ks)] {
@@ -166,112 +194,6 @@ pub struct ShadingOverride(pub ShadingMode);
 #[derive(Component, Clone, Debug, PartialEq, Eq)]
 pub struct Name(pub String);
 
-/// Set by frustum culling on every drawable entity: false when no camera sees it.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct ViewVisibility(pub bool);
-
-/// The world-space bounds of a drawable entity, written with its world matrix.
-///
-/// Kept in f32, rounded outward so that they contain the f64 box they come from: bounds are
-/// only ever used conservatively (culling, which lights reach an object) or as an estimate
-/// (sorting, auto shading), and each per-entity stage after propagation reads them, so half
-/// the bytes is half of those stages' memory traffic, which is what bounds their speed.
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
-pub struct WorldBounds {
-    min: Vec3,
-    max: Vec3,
-}
-
-impl WorldBounds {
-    /// Bounds that contain nothing (and meet no frustum).
-    pub const EMPTY: Self = Self {
-        min: Vec3::INFINITY,
-        max: Vec3::NEG_INFINITY,
-    };
-
-    /// The smallest f32 box that contains `aabb` (NaN stays NaN, and meets nothing).
-    #[inline]
-    pub fn new(aabb: &Aabb) -> Self {
-        // Rounding up is rounding down of the negation, so all six go the same way, without a
-        // branch (which way rounding to nearest went is a coin toss per coordinate).
-        let v = [
-            aabb.min.x,
-            aabb.min.y,
-            aabb.min.z,
-            -aabb.max.x,
-            -aabb.max.y,
-            -aabb.max.z,
-        ];
-        let r = v.map(f32_at_or_below);
-        Self {
-            min: Vec3::new(r[0], r[1], r[2]),
-            max: Vec3::new(-r[3], -r[4], -r[5]),
-        }
-    }
-
-    /// The largest f32 box inside `aabb` (empty if there is none).
-    #[inline]
-    pub fn within(aabb: &Aabb) -> Self {
-        let min = aabb.min.to_array().map(|v| -f32_at_or_below(-v));
-        let max = aabb.max.to_array().map(f32_at_or_below);
-        Self {
-            min: Vec3::from_array(min),
-            max: Vec3::from_array(max),
-        }
-    }
-
-    /// The box both boxes cover (empty where they do not meet).
-    #[inline]
-    pub fn intersection(&self, other: &WorldBounds) -> Self {
-        Self {
-            min: self.min.max(other.min),
-            max: self.max.min(other.max),
-        }
-    }
-
-    /// The box from its corners, as they are.
-    #[inline]
-    pub fn from_f32(min: Vec3, max: Vec3) -> Self {
-        Self { min, max }
-    }
-
-    /// Whether `inner` is a box (not empty, not NaN) that lies within this one.
-    #[inline]
-    pub fn contains(&self, inner: &WorldBounds) -> bool {
-        inner.min.cmple(inner.max).all()
-            && inner.min.cmpge(self.min).all()
-            && inner.max.cmple(self.max).all()
-    }
-
-    /// The box, exactly (every f32 is an f64).
-    #[inline]
-    pub fn aabb(&self) -> Aabb {
-        Aabb {
-            min: self.min.as_dvec3(),
-            max: self.max.as_dvec3(),
-        }
-    }
-}
-
-/// The largest f32 not above `v` (NaN stays NaN), without a branch.
-#[inline(always)]
-fn f32_at_or_below(v: f64) -> f32 {
-    let nearest = v as f32;
-    let bits = nearest.to_bits() as i32;
-    // One step toward -inf: a positive float's bits go down, a negative one's (-0 included)
-    // up. +0 never needs the step: only a negative `v` rounds to above itself, and it rounds
-    // to -0 at most.
-    let step_down = bits - ((bits >> 31) | 1);
-    let above = i32::from(f64::from(nearest) > v).wrapping_neg();
-    f32::from_bits(((step_down & above) | (bits & !above)) as u32)
-}
-
-impl Default for WorldBounds {
-    fn default() -> Self {
-        Self::EMPTY
-    }
-}
-
 /// The colour the target is cleared to, linear RGB.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct ClearColour(pub Vec3);
@@ -290,95 +212,9 @@ pub fn new_world() -> World {
     world.init_resource::<AmbientLight>();
     world.init_resource::<ClearColour>();
     world.init_resource::<RenderTargetSize>();
-    world.init_resource::<crate::systems::GatheredLights>();
-    world.init_resource::<crate::systems::LightCulling>();
-    world.init_resource::<crate::systems::FrameChanges>();
+    world.init_resource::<LightCulling>();
+    world.init_resource::<GatheredLights>();
+    world.init_resource::<FrameChanges>();
+    world.init_resource::<DrawList>();
     world
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use glam::DVec3;
-
-    /// Outward rounding: the f32 box contains the f64 one and is the smallest that does (one
-    /// step of f32 less on any side would cut into it), for values small, large and exact.
-    #[test]
-    fn world_bounds_in_f32_contain_the_f64_box_and_no_more() {
-        let mut random = crate::random::SplitMix64(3);
-        for _ in 0..10_000 {
-            let scale = 10f64.powf(random.range(-8.0, 12.0));
-            let a = DVec3::new(random.range(-1.0, 1.0), random.range(-1.0, 1.0), 0.25) * scale;
-            let b = a + DVec3::new(random.next_f64(), random.next_f64(), 0.0) * scale;
-            let aabb = Aabb { min: a, max: b };
-            let f32_box = WorldBounds::new(&aabb).aabb();
-            assert!(f32_box.min.cmple(aabb.min).all() && f32_box.max.cmpge(aabb.max).all());
-            for axis in 0..3 {
-                let (lo, hi) = (f32_box.min[axis] as f32, f32_box.max[axis] as f32);
-                assert!(
-                    f64::from(lo.next_up()) > aabb.min[axis],
-                    "min not tight: {aabb:?}"
-                );
-                assert!(
-                    f64::from(hi.next_down()) < aabb.max[axis],
-                    "max not tight: {aabb:?}"
-                );
-            }
-        }
-        // Beyond f32's range the box grows to infinity (still containing); empty stays empty.
-        let huge = Aabb {
-            min: DVec3::splat(-1e300),
-            max: DVec3::splat(1e300),
-        };
-        assert_eq!(WorldBounds::new(&huge).aabb().max, DVec3::INFINITY);
-        assert_eq!(WorldBounds::new(&Aabb::EMPTY), WorldBounds::EMPTY);
-    }
-
-    /// The branchless rounding agrees bit for bit with rounding to nearest and stepping by
-    /// `f32::next_down`, on random bit patterns (every exponent, NaN and infinities among
-    /// them) and on the edges: zeros, subnormals, f32's limits and just past them.
-    #[test]
-    fn rounding_down_to_f32_matches_next_down() {
-        let reference = |v: f64| {
-            let nearest = v as f32;
-            if f64::from(nearest) > v {
-                nearest.next_down()
-            } else {
-                nearest
-            }
-        };
-        let tiny = f64::from(f32::from_bits(1));
-        let edges = [
-            0.0,
-            -0.0,
-            tiny,
-            -tiny,
-            tiny / 2.0,
-            -tiny / 2.0,
-            tiny / 3.0,
-            -tiny / 3.0,
-            f64::from(f32::MIN_POSITIVE) * 0.75,
-            f64::from(f32::MAX),
-            f64::from(f32::MAX) * (1.0 + 1e-9),
-            -f64::from(f32::MAX) * (1.0 + 1e-9),
-            1e300,
-            -1e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            1.0 + 1e-12,
-            -1.0 - 1e-12,
-        ];
-        let mut random = crate::random::SplitMix64(11);
-        let values = edges
-            .into_iter()
-            .chain((0..200_000).map(|_| f64::from_bits(random.next_u64())));
-        for v in values {
-            let (got, want) = (f32_at_or_below(v), reference(v));
-            assert!(
-                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                "{v:e}: {got:e}, want {want:e}"
-            );
-        }
-    }
 }

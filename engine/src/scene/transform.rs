@@ -1,11 +1,11 @@
-//! Local and global transforms.
+//! Local transforms (the world matrices they give are `GlobalTransform`, in `computed`).
 
 use bevy_ecs::prelude::*;
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
 /// Position, rotation and scale of an entity relative to its parent (or the world).
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
-#[require(GlobalTransform)]
+#[require(crate::scene::GlobalTransform)]
 pub struct Transform {
     pub translation: DVec3,
     pub rotation: DQuat,
@@ -82,72 +82,6 @@ impl Transform {
         let zero = |v: DVec3| (v - v).element_sum();
         let q = r - r;
         zero(t) + zero(s) + ((q.x + q.y) + (q.z + q.w)) == 0.0
-    }
-}
-
-/// World matrix of an entity, written by transform propagation. Never set it by hand: set
-/// [`Transform`]. Kept small (no normal matrix): every per-entity stage streams it, and only
-/// the objects drawn need their normal matrix ([`GlobalTransform::normal_matrix`]).
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
-pub struct GlobalTransform {
-    /// world_from_local.
-    pub affine: DAffine3,
-    /// False when this entity or an ancestor has a non-finite [`Transform`]: such entities are
-    /// not drawn (and a warning is logged once) until their transform is finite again.
-    pub valid: bool,
-}
-
-impl Default for GlobalTransform {
-    fn default() -> Self {
-        Self::from_affine(DAffine3::IDENTITY)
-    }
-}
-
-impl GlobalTransform {
-    #[inline]
-    pub fn from_affine(affine: DAffine3) -> Self {
-        Self {
-            affine,
-            valid: true,
-        }
-    }
-
-    /// The inverse transpose of the linear part of `affine`: keeps normals perpendicular to
-    /// surfaces under non-uniform scale. Zero when the matrix is singular.
-    pub fn normal_matrix(&self) -> DMat3 {
-        let m = self.affine.matrix3;
-        // The inverse transpose is the cofactor matrix over the determinant: columns
-        // y × z, z × x, x × y.
-        let cofactors = DMat3::from_cols(
-            m.y_axis.cross(m.z_axis),
-            m.z_axis.cross(m.x_axis),
-            m.x_axis.cross(m.y_axis),
-        );
-        let det = m.x_axis.dot(cofactors.x_axis);
-        // A nearly singular matrix still has a usable inverse transpose up to scale; only an
-        // exactly singular (or non-finite) one gives no normals at all.
-        if det != 0.0 && det.is_finite() {
-            cofactors * (1.0 / det)
-        } else {
-            DMat3::ZERO
-        }
-    }
-
-    pub fn translation(&self) -> DVec3 {
-        self.affine.translation
-    }
-
-    /// The direction of local −Z in world space: where a camera or light points.
-    pub fn forward(&self) -> DVec3 {
-        (-self.affine.matrix3.z_axis).normalize_or_zero()
-    }
-
-    #[inline]
-    pub(crate) fn invalid() -> Self {
-        Self {
-            valid: false,
-            ..Self::default()
-        }
     }
 }
 

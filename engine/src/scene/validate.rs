@@ -4,11 +4,10 @@
 use bevy_ecs::prelude::*;
 
 use super::{
-    Camera, DirectionalLight, GlobalTransform, Material, Name, PointLight, SpotLight, Transform,
-    WarnLight,
+    Camera, GlobalTransform, LightComponentVisitor, LightSource, Material, Name, Transform,
+    for_each_light_component,
 };
 use crate::EngineError;
-use crate::systems::lights::{directional_light, point_light, spot_light, warn_light};
 
 fn label(world: &World, entity: Entity) -> String {
     match world.get::<Name>(entity) {
@@ -43,35 +42,30 @@ pub fn validate_scene(world: &mut World) -> Result<(), EngineError> {
     }
     // Light checks that need a direction use the entity's own rotation (the hierarchy is not
     // propagated yet at build time).
-    let global = |t: Option<&Transform>| {
-        t.map_or(GlobalTransform::default(), |t| {
-            GlobalTransform::from_affine(t.to_affine())
-        })
-    };
-    let mut points = world.query::<(Entity, &PointLight, Option<&Transform>)>();
-    for (e, l, t) in points.iter(world) {
-        if let Err(reason) = point_light(l, &global(t)) {
-            problems.push(format!("{}: point light: {reason}", label(world, e)));
+    struct CheckLights<'a> {
+        world: &'a mut World,
+        problems: &'a mut Vec<String>,
+    }
+    impl LightComponentVisitor for CheckLights<'_> {
+        fn visit<L: LightSource>(&mut self) {
+            let mut lights = self.world.query::<(Entity, &L, Option<&Transform>)>();
+            for (e, light, t) in lights.iter(self.world) {
+                let global = t.map_or(GlobalTransform::default(), |t| {
+                    GlobalTransform::from_affine(t.to_affine())
+                });
+                if let Err(reason) = light.to_model(&global) {
+                    let kind = L::KIND.name();
+                    let entity = label(self.world, e);
+                    self.problems
+                        .push(format!("{entity}: {kind} light: {reason}"));
+                }
+            }
         }
     }
-    let mut directionals = world.query::<(Entity, &DirectionalLight, Option<&Transform>)>();
-    for (e, l, t) in directionals.iter(world) {
-        if let Err(reason) = directional_light(l, &global(t)) {
-            problems.push(format!("{}: directional light: {reason}", label(world, e)));
-        }
-    }
-    let mut spots = world.query::<(Entity, &SpotLight, Option<&Transform>)>();
-    for (e, l, t) in spots.iter(world) {
-        if let Err(reason) = spot_light(l, &global(t)) {
-            problems.push(format!("{}: spot light: {reason}", label(world, e)));
-        }
-    }
-    let mut warns = world.query::<(Entity, &WarnLight, Option<&Transform>)>();
-    for (e, l, t) in warns.iter(world) {
-        if let Err(reason) = warn_light(l, &global(t)) {
-            problems.push(format!("{}: Warn light: {reason}", label(world, e)));
-        }
-    }
+    for_each_light_component(&mut CheckLights {
+        world,
+        problems: &mut problems,
+    });
     if problems.is_empty() {
         Ok(())
     } else {

@@ -11,8 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use bevy_ecs::prelude::*;
 
-use crate::scene::{GlobalTransform, MeshHandle, MeshStore, WorldBounds};
-use crate::systems::FrameChanges;
+use crate::scene::{FrameChanges, GlobalTransform, MeshHandle, MeshStore, WorldBounds};
 
 /// Writes world bounds from world matrices, from any thread, and remembers what it did.
 pub(crate) struct BoundsWriter<'a> {

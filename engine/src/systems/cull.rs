@@ -5,12 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
 
-use crate::scene::{Aabb, Camera, CameraView, ViewVisibility, WorldBounds};
-use crate::systems::FrameChanges;
-
-/// The entities a camera may see this frame, in a stable order.
-#[derive(Component, Clone, Debug, Default, PartialEq)]
-pub struct VisibleEntities(pub Vec<Entity>);
+use crate::scene::{
+    Aabb, Camera, CameraView, FrameChanges, ViewVisibility, VisibleEntities, WorldBounds,
+};
 
 /// Six planes `n·p + d ≥ 0` bounding what a camera sees, in world space.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -235,8 +232,8 @@ mod tests {
     /// two, objects leaving and coming back into view.
     #[test]
     fn each_camera_lists_exactly_the_objects_in_its_frustum() {
-        use crate::render::run_pipeline;
         use crate::scene::{Mesh, MeshHandle, MeshStore, Transform, new_world};
+        use crate::systems::run_pipeline;
         let mut world = new_world();
         let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(1.0));
         let objects: Vec<Entity> = (0..200)

@@ -1,24 +1,33 @@
 //! The CPU stages of the pipeline as bevy_ecs systems, in one schedule of ordered sets.
 //!
+//! Each stage's output is a computed component or resource in `scene` (see
+//! `scene::computed`); the last stage, the draw list, is what the renderer, the reference,
+//! the inspector and the benchmark read.
+//!
 //! The order departs from a literal reading of the pipeline in one place: the camera matrices
 //! (projection) are computed *before* frustum culling, because culling tests bounds against
 //! the planes of those very matrices; computing them twice would be the alternative.
 
+pub mod auto_shading;
 mod bounds;
 mod cull;
-pub(crate) mod lights;
+mod draw_list;
+mod lights;
 mod project;
 mod propagate;
+mod view;
 
+pub use auto_shading::ShadingCosts;
 pub use bounds::bounds_compute_world;
-pub use cull::{Frustum, VisibleEntities, cull_frustum};
+pub use cull::{Frustum, cull_frustum};
+pub use draw_list::{back_to_front, draw_list_build};
 pub use lights::{
-    GatheredLights, INFLUENCE_THRESHOLD, LightCulling, MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT,
-    ObjectLights, gather_lights, influence_radius, light_reaches, lights_assign_to_objects,
-    render_camera,
+    INFLUENCE_THRESHOLD, LightGrid, MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT, gather_lights,
+    influence_radius, light_reaches, lights_assign_to_objects,
 };
 pub use project::project_cameras;
 pub use propagate::propagate_transforms;
+pub use view::{RenderView, render_camera, render_view, run_pipeline};
 
 use bevy_ecs::batching::BatchingStrategy;
 use bevy_ecs::prelude::*;
@@ -38,25 +47,16 @@ pub enum PipelineSet {
     Projection,
     /// Bounds against each camera's six frustum planes.
     FrustumCull,
-    /// Light components → the buffer of lights the shaders read, and per visible object the
-    /// lights that reach it.
+    /// Light components → the frame's lights, and per visible object the lights that reach
+    /// it.
     GatherLights,
+    /// The render camera's sorted draw items: what every consumer of the frame reads.
+    DrawList,
 }
 
 /// The label of the schedule that [`pipeline_schedule`] builds.
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct PipelineSchedule;
-
-/// What this frame's stages changed, written by each stage for the later ones: on a frame
-/// where nothing moved, culling and light assignment skip their passes over the entities.
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct FrameChanges {
-    /// Whether any entity's world bounds were recomputed this frame (by propagation, or for
-    /// a changed mesh).
-    pub bounds_changed: bool,
-    /// Whether culling ran this frame (visibility may have changed).
-    pub culled: bool,
-}
 
 /// The thread pool the stages' parallel loops run on, started on first use: one thread per
 /// core (the thread that waits on a loop runs tasks too), or `ENGINE_THREADS` of them (1 runs
@@ -123,6 +123,7 @@ pub fn pipeline_schedule() -> Schedule {
             PipelineSet::Projection,
             PipelineSet::FrustumCull,
             PipelineSet::GatherLights,
+            PipelineSet::DrawList,
         )
             .chain(),
     );
@@ -134,6 +135,7 @@ pub fn pipeline_schedule() -> Schedule {
         (gather_lights, lights_assign_to_objects)
             .chain()
             .in_set(PipelineSet::GatherLights),
+        draw_list_build.in_set(PipelineSet::DrawList),
     ));
     schedule
 }
@@ -142,9 +144,9 @@ pub fn pipeline_schedule() -> Schedule {
 mod tests {
     use bevy_ecs::prelude::*;
 
-    use crate::render::run_pipeline;
     use crate::scene::{Camera, MeshHandle, Transform};
-    use crate::systems::{ObjectLights, VisibleEntities};
+    use crate::scene::{ObjectLights, VisibleEntities};
+    use crate::systems::run_pipeline;
 
     #[test]
     fn an_unchanged_frame_recomputes_no_visibility_and_no_light_lists() {
@@ -187,11 +189,12 @@ mod tests {
     /// range, come and go, and objects leave the view and come back.
     #[test]
     fn light_lists_match_a_brute_force_assignment_through_moves_and_light_changes() {
+        use crate::scene::GatheredLights;
         use crate::scene::{
             Attenuation, DirectionalLight, Material, Mesh, MeshStore, PointLight, SpotLight,
             WorldBounds,
         };
-        use crate::systems::{GatheredLights, light_reaches};
+        use crate::systems::light_reaches;
         use glam::DVec3;
 
         let mut random = crate::random::SplitMix64(21);
@@ -292,7 +295,7 @@ mod tests {
                 }
                 let expected: Vec<u16> = (0..gathered.lights.len())
                     .filter(|&i| {
-                        light_reaches(&gathered.lights[i], gathered.influence[i], &bounds.aabb())
+                        light_reaches(&gathered.lights[i], gathered.reach[i], &bounds.aabb())
                     })
                     .map(|i| i as u16)
                     .collect();

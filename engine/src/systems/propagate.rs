@@ -21,9 +21,10 @@ use std::sync::Mutex;
 
 use bevy_ecs::prelude::*;
 
+use crate::scene::FrameChanges;
 use crate::scene::{GlobalTransform, MeshHandle, MeshStore, Transform, WorldBounds};
 use crate::systems::bounds::BoundsWriter;
-use crate::systems::{FrameChanges, PARALLEL_MIN_ITEMS, compute_pool, for_each_item};
+use crate::systems::{PARALLEL_MIN_ITEMS, compute_pool, for_each_item};
 
 /// Longest parent chain followed before giving up: a guard against a corrupt hierarchy.
 const MAX_DEPTH: usize = 10_000;
@@ -52,8 +53,8 @@ type Roots<'w, 's> = Query<
     Without<ChildOf>,
 >;
 
-/// Children (of roots or deeper), for pass 2.
-type Children1<'w, 's> = Query<
+/// Entities with a parent (children of roots or deeper), for pass 2.
+type ChildNodes<'w, 's> = Query<
     'w,
     's,
     (
@@ -112,7 +113,7 @@ type Nodes<'w, 's> = Query<
     reason = "a system's parameters: the queries of its passes"
 )]
 pub fn propagate_transforms(
-    mut queries: ParamSet<(Roots, (Children1, RootGlobals), MovedParents, Nodes)>,
+    mut queries: ParamSet<(Roots, (ChildNodes, RootGlobals), MovedParents, Nodes)>,
     own_changed: OwnChanged,
     changed_roots: Query<Entity, (Without<ChildOf>, Changed<Transform>)>,
     store: Option<Res<MeshStore>>,

@@ -17,14 +17,11 @@ use bevy_ecs::world::World;
 use engine::lighting::ShadingMode;
 use engine::metrics::{Masks, compare_linear};
 use engine::render::Renderer;
-use engine::render::auto::{AutoShading, ShadingCosts};
-use engine::render::frame::AutoSummary;
+use engine::scene::{AutoSummary, LightCulling, Shading};
 use engine::scenes::{self, LightKind};
-use engine::systems::LightCulling;
+use engine::systems::ShadingCosts;
 use glam::UVec2;
 use serde::{Deserialize, Serialize};
-
-use crate::ModeArg;
 
 /// What a cell draws with: one of the shading paths, the automatic choice, or the floor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -50,22 +47,28 @@ impl BenchMode {
     pub fn name(self) -> &'static str {
         match self {
             BenchMode::Floor => "floor",
-            BenchMode::Flat => "flat",
-            BenchMode::Gouraud => "gouraud",
-            BenchMode::Phong => "phong",
-            BenchMode::Auto => "auto",
+            _ => self.shading().name(),
         }
     }
 
-    fn apply(self, renderer: &mut Renderer, world: &mut World) {
-        renderer.floor = self == BenchMode::Floor;
-        let mode = match self {
-            BenchMode::Floor | BenchMode::Phong => ModeArg::Fixed(ShadingMode::Phong),
-            BenchMode::Gouraud => ModeArg::Fixed(ShadingMode::Gouraud),
-            BenchMode::Flat => ModeArg::Fixed(ShadingMode::Flat),
-            BenchMode::Auto => ModeArg::Auto,
-        };
-        mode.apply(world);
+    /// The cameras' shading setting this cell draws with (the floor draws Phong's geometry,
+    /// unlit).
+    fn shading(self) -> Shading {
+        match self {
+            BenchMode::Floor | BenchMode::Phong => Shading::Fixed(ShadingMode::Phong),
+            BenchMode::Gouraud => Shading::Fixed(ShadingMode::Gouraud),
+            BenchMode::Flat => Shading::Fixed(ShadingMode::Flat),
+            BenchMode::Auto => Shading::AUTO,
+        }
+    }
+
+    fn apply(self, renderer: &mut Renderer, world: &mut World) -> Result<()> {
+        renderer.unlit = self == BenchMode::Floor;
+        crate::apply_shading(world, self.shading());
+        if self == BenchMode::Auto && !world.contains_resource::<ShadingCosts>() {
+            renderer.calibrate_auto_shading(world)?;
+        }
+        Ok(())
     }
 }
 
@@ -267,14 +270,15 @@ impl Bench<'_> {
         let (size, world) = (self.matrix.size, &mut scene.world);
         let renderer = &mut *self.renderer;
         let apply = |renderer: &mut Renderer, world: &mut World, config: &Config| {
-            config.mode.apply(renderer, world);
+            config.mode.apply(renderer, world)?;
             renderer.instancing = config.instancing;
             if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
                 world.insert_resource(LightCulling(config.light_culling));
             }
+            Ok::<(), anyhow::Error>(())
         };
         for config in configs {
-            apply(renderer, world, config);
+            apply(renderer, world, config)?;
             for _ in 0..self.matrix.warmup {
                 renderer.render_timed(world, size)?;
             }
@@ -282,7 +286,7 @@ impl Bench<'_> {
         let mut samples: Vec<Samples> = configs.iter().map(|_| Samples::default()).collect();
         for _ in 0..self.matrix.frames {
             for (config, samples) in configs.iter().zip(&mut samples) {
-                apply(renderer, world, config);
+                apply(renderer, world, config)?;
                 let t = renderer.render_timed(world, size)?;
                 samples.gpu.extend(t.gpu);
                 samples.wall.push(t.total);
@@ -291,7 +295,7 @@ impl Bench<'_> {
                 samples.stats = renderer.stats;
             }
         }
-        renderer.floor = false;
+        renderer.unlit = false;
         renderer.instancing = true;
         Ok(configs
             .iter()
@@ -333,7 +337,7 @@ impl Bench<'_> {
     fn modes(&mut self, mut scene: Scene) -> Result<Vec<Cell>> {
         self.bar.set_message(scene.label.clone());
         let size = self.matrix.size;
-        BenchMode::Phong.apply(self.renderer, &mut scene.world);
+        BenchMode::Phong.apply(self.renderer, &mut scene.world)?;
         let reference = engine::reference::render_reference(&mut scene.world, size)
             .with_context(|| format!("{}: the reference", scene.label))?;
         let masks = Masks::from_reference(&reference);
@@ -341,7 +345,7 @@ impl Bench<'_> {
         let mut cells = self.time(&mut scene, &configs)?;
         for cell in &mut cells {
             if cell.mode != BenchMode::Floor {
-                cell.mode.apply(self.renderer, &mut scene.world);
+                cell.mode.apply(self.renderer, &mut scene.world)?;
                 let linear = self.renderer.render_linear(&mut scene.world, size)?;
                 let c = compare_linear(&linear, &reference, &masks);
                 cell.error = Some(ErrorFigures {
@@ -480,9 +484,9 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
         height: matrix.size.y,
         warmup: matrix.warmup,
         frames: matrix.frames,
-        auto_budget: AutoShading::default().budget,
-        auto_costs: renderer.auto.costs,
-        auto_calibration_s: renderer.auto.calibration.as_secs_f64(),
+        auto_budget: Shading::DEFAULT_AUTO_BUDGET,
+        auto_costs: renderer.shading_costs,
+        auto_calibration_s: renderer.calibration_time.as_secs_f64(),
         cells,
     };
     report::write(&report, out)?;

@@ -6,8 +6,6 @@
 //! of |Phong − Gouraud|), F12 a screenshot, R reloads the scene, F1 the help, Esc quits. Click
 //! a pixel to see the illumination equation there.
 
-use crate::ModeArg;
-
 mod controls;
 mod overlay;
 mod present;
@@ -20,8 +18,9 @@ use std::time::{Duration, Instant, SystemTime};
 use anyhow::{Context, Result, bail};
 use bevy_ecs::prelude::{ChildOf, Component, Entity, With, World};
 use engine::inspect::{Inspection, inspect_pixel};
-use engine::lighting::{LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT, ShadingMode};
+use engine::lighting::ShadingMode;
 use engine::render::{GpuContext, Renderer};
+use engine::scene::Shading;
 use engine::scene::{
     Camera, CameraView, DirectionalLight, GlobalTransform, LightDisabled, Material, PointLight,
     SpecularModel, SpotLight, Transform, WarnLight,
@@ -113,7 +112,7 @@ struct State {
     canvas: Canvas,
     camera: FlyCamera,
     input: Input,
-    mode: ModeArg,
+    mode: Shading,
     blinn: bool,
     /// None: all lights; Some(i): only light i.
     solo: Option<usize>,
@@ -283,7 +282,7 @@ impl App {
 
     /// The fly camera starts at the scene's camera (detached from any parent).
     fn fly_camera(&mut self) -> FlyCamera {
-        engine::render::run_pipeline(&mut self.world);
+        engine::systems::run_pipeline(&mut self.world);
         let extent = scene_extent(&mut self.world);
         let mut cameras = self.world.query::<(Entity, &Camera)>();
         let Some(camera) = engine::systems::render_camera(cameras.iter(&self.world)) else {
@@ -303,21 +302,19 @@ impl App {
     }
 }
 
-/// The scene's own mode: auto when its settings turn it on, else the active camera's.
-fn render_camera_mode(world: &mut World) -> ModeArg {
-    if world.contains_resource::<engine::render::auto::AutoShading>() {
-        return ModeArg::Auto;
-    }
-    let mut q = world.query::<&Camera>();
-    ModeArg::Fixed(
-        q.iter(world)
-            .find(|c| c.active)
-            .map_or(ShadingMode::Phong, |c| c.shading),
-    )
+/// The scene's own shading: the render camera's.
+fn render_camera_mode(world: &mut World) -> Shading {
+    let mut cameras = world.query::<(Entity, &Camera)>();
+    engine::systems::render_camera(cameras.iter(world))
+        .and_then(|e| world.get::<Camera>(e))
+        .map_or(Shading::default(), |c| c.shading)
 }
 
-fn set_mode(world: &mut World, mode: ModeArg) {
-    mode.apply(world);
+/// Sets every camera's shading; auto's costs are measured (once per adapter) before its
+/// first frame.
+fn set_mode(renderer: &mut Renderer, world: &mut World, shading: Shading) -> Result<()> {
+    crate::apply_shading(world, shading);
+    crate::calibrate_if_auto(renderer, world)
 }
 
 fn light_entities(world: &mut World) -> Vec<Entity> {
@@ -391,10 +388,10 @@ impl State {
             return;
         }
         match code {
-            KeyCode::Digit1 => self.mode = ModeArg::Fixed(ShadingMode::Phong),
-            KeyCode::Digit2 => self.mode = ModeArg::Fixed(ShadingMode::Gouraud),
-            KeyCode::Digit3 => self.mode = ModeArg::Fixed(ShadingMode::Flat),
-            KeyCode::Digit4 => self.mode = ModeArg::Auto,
+            KeyCode::Digit1 => self.mode = Shading::Fixed(ShadingMode::Phong),
+            KeyCode::Digit2 => self.mode = Shading::Fixed(ShadingMode::Gouraud),
+            KeyCode::Digit3 => self.mode = Shading::Fixed(ShadingMode::Flat),
+            KeyCode::Digit4 => self.mode = Shading::AUTO,
             KeyCode::KeyB => {
                 self.blinn = !self.blinn;
                 apply_blinn(world, self.blinn);
@@ -449,12 +446,12 @@ impl State {
         let (first, second) = match self.compare {
             Compare::Off => (self.mode, None),
             _ => (
-                ModeArg::Fixed(ShadingMode::Phong),
-                Some(ModeArg::Fixed(ShadingMode::Gouraud)),
+                Shading::Fixed(ShadingMode::Phong),
+                Some(Shading::Fixed(ShadingMode::Gouraud)),
             ),
         };
         if let Some(second) = second {
-            set_mode(world, second);
+            set_mode(&mut self.renderer, world, second)?;
             self.renderer.render_timed(world, size)?;
             let mut encoder = self
                 .renderer
@@ -469,7 +466,7 @@ impl State {
             );
             self.renderer.gpu.queue.submit([encoder.finish()]);
         }
-        set_mode(world, first);
+        set_mode(&mut self.renderer, world, first)?;
         let timing = self.renderer.render_timed(world, size)?;
         self.frame_times.push(timing.total);
         if self.frame_times.len() > 60 {
@@ -601,7 +598,7 @@ impl State {
             / self.frame_times.len().max(1) as f64;
         let mode = match self.compare {
             Compare::Off => match (self.mode, stats.auto) {
-                (ModeArg::Auto, Some(a)) => format!(
+                (Shading::Auto { .. }, Some(a)) => format!(
                     "auto: {} phong, {} gouraud, {} flat",
                     a.objects[0], a.objects[1], a.objects[2]
                 ),
@@ -705,12 +702,7 @@ impl State {
             (format!("ka.Ia = {}", v3(i.ambient)), overlay::GREY),
         ];
         for (k, t) in i.lights.iter().enumerate() {
-            let kind = match t.light.kind {
-                LIGHT_KIND_POINT => "point",
-                LIGHT_KIND_DIRECTIONAL => "directional",
-                LIGHT_KIND_SPOT => "spot",
-                _ => "warn",
-            };
+            let kind = t.light.kind.name();
             let b = &t.breakdown;
             lines.push((
                 format!(
@@ -995,7 +987,9 @@ impl App {
                 if timeline.is_some() {
                     self.timeline = timeline;
                 }
-                set_mode(&mut self.world, state.mode);
+                if let Err(error) = set_mode(&mut state.renderer, &mut self.world, state.mode) {
+                    tracing::warn!("reload: keeping the scene's own shading: {error:#}");
+                }
                 apply_blinn(&mut self.world, state.blinn);
                 state.solo = None;
                 state.inspection = None;

@@ -74,7 +74,7 @@ pub(crate) fn run_scene_pass(
         bindings,
         pipelines,
         instancing,
-        floor,
+        unlit,
         draw_calls,
         timestamps,
         timed_passes,
@@ -94,7 +94,7 @@ pub(crate) fn run_scene_pass(
         bindings,
         format: targets.format,
         instancing: *instancing,
-        floor: *floor,
+        unlit: *unlit,
     };
     *draw_calls += record_draws(&mut pass, pipelines, &inputs, draws(data), transparent);
 }
@@ -108,8 +108,9 @@ pub(crate) struct DrawInputs<'a> {
     pub format: OutputFormat,
     /// Merge draws that share a state into instanced draw calls.
     pub instancing: bool,
-    /// Draw the floor (unlit, constant colour) instead of the shading paths.
-    pub floor: bool,
+    /// Draw every object unlit in a constant colour (the benchmark's baseline) instead of
+    /// the shading paths.
+    pub unlit: bool,
 }
 
 /// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
@@ -130,8 +131,8 @@ pub(crate) fn record_draws(
         let Some(mesh) = inputs.meshes.get(batch.mesh) else {
             continue;
         };
-        // The floor draws every mode's geometry with the smooth paths' vertices.
-        let mode = if inputs.floor {
+        // Unlit draws every mode's geometry with the smooth paths' vertices.
+        let mode = if inputs.unlit {
             ShadingMode::Phong
         } else {
             batch.mode
@@ -142,7 +143,7 @@ pub(crate) fn record_draws(
             kinds: inputs.frame.kinds,
             cull: batch.cull,
             transparent,
-            floor: inputs.floor,
+            unlit: inputs.unlit,
         };
         if current != Some(key) {
             pass.set_pipeline(pipelines.get(inputs.device, bindings, key));

@@ -87,7 +87,7 @@ fn vs_phong(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> Phong
     let world = world_position_of(vertex.position);
     var out: PhongVarying;
     out.object = instance;
-    out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
+    out.clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
     out.world_position = world;
     out.world_normal = objects[object_index].normal_from_local * vertex.normal;
     out.uv = vertex.uv;
@@ -121,7 +121,7 @@ fn vs_gouraud(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> Gou
     let lit = light_both_sides(world, objects[object_index].normal_from_local * vertex.normal);
     var out: GouraudVarying;
     out.object = instance;
-    out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
+    out.clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
     out.front_diffuse = lit.front.diffuse;
     out.front_specular = lit.front.specular;
     out.back_diffuse = lit.back.diffuse;
@@ -157,7 +157,7 @@ fn vs_flat(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatVa
     let lit = light_both_sides(world_position_of(vertex.centroid), objects[object_index].normal_from_local * vertex.face_normal);
     var out: FlatVarying;
     out.object = instance;
-    out.clip = view.clip_from_world * vec4<f32>(world, 1.0);
+    out.clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
     out.front_diffuse = lit.front.diffuse;
     out.front_specular = lit.front.specular;
     out.back_diffuse = lit.back.diffuse;
@@ -174,16 +174,16 @@ fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) 
     return output(LightTerms(diffuse, specular), in.uv);
 }
 
-// The floor: the same geometry with a constant colour and no lighting, so that the benchmark can
+// Unlit: the same geometry with a constant colour and no lighting, so that the benchmark can
 // tell the cost of lighting from the cost of transforming and rasterising.
 
 @vertex
-fn vs_floor(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> @builtin(position) vec4<f32> {
+fn vs_unlit(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> @builtin(position) vec4<f32> {
     object_index = instance;
-    return view.clip_from_world * vec4<f32>(world_position_of(vertex.position), 1.0);
+    return view.clip_from_camera_relative * vec4<f32>(world_position_of(vertex.position), 1.0);
 }
 
 @fragment
-fn fs_floor() -> @location(0) FragmentOutput {
+fn fs_unlit() -> @location(0) FragmentOutput {
     return encode_output(vec4<f32>(0.5, 0.5, 0.5, 1.0));
 }

@@ -21,37 +21,18 @@
 //! The cost comes from [`ShadingCosts`], measured on the adapter: per lit vertex and per lit
 //! fragment, per light, for each path. On llvmpipe a vertex costs far more than a fragment,
 //! so Gouraud only pays off when triangles cover many pixels each.
-
-use std::collections::HashMap;
-use std::time::Duration;
+//!
+//! This is a pure predictor: the draw-list stage calls [`choose`] per object with the costs
+//! in the World; measuring them (on the GPU) is an explicit call, in `render::calibrate`.
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, UVec2};
 
 use crate::lighting::{self, ShadingMode};
 use crate::scene::{
-    Attenuation, Camera, CameraView, GlobalTransform, Material, Mesh, MeshHandle, MeshStore,
-    PointLight, Projection, RenderTargetSize, SpecularModel, Transform, WorldBounds, new_world,
+    CameraView, GatheredLights, GlobalTransform, Material, Mesh, MeshHandle, MeshStore,
+    ObjectLights, RenderTargetSize, SpecularModel, WorldBounds,
 };
-use crate::systems::{GatheredLights, ObjectLights};
-
-/// Render setting: when this resource is in the World, objects without a
-/// [`crate::scene::ShadingOverride`] are drawn with the cheapest shading path whose predicted
-/// interior error against Phong is at most `budget`; the camera's mode is then not used.
-#[derive(Resource, Clone, Copy, Debug, PartialEq)]
-pub struct AutoShading {
-    /// The largest error allowed, in linear colour (0–1) per channel.
-    pub budget: f64,
-}
-
-impl Default for AutoShading {
-    /// Two 8-bit levels of full scale.
-    fn default() -> Self {
-        Self {
-            budget: 2.0 / 255.0,
-        }
-    }
-}
 
 /// What drives interpolation error in a mesh, in its local space; measured once per mesh.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -136,8 +117,8 @@ pub struct ObjectSituation<'a> {
 }
 
 impl<'a> ObjectSituation<'a> {
-    /// An object as the pipeline schedule left it: `light_list` from its [`ObjectLights`]
-    /// (None: every light), seen by the render camera's `view` at `size`.
+    /// An object as the pipeline schedule left it, lit by `lights` (its light list, resolved),
+    /// seen by the render camera's `view` at `size`.
     #[allow(
         clippy::too_many_arguments,
         reason = "each is one fact about the object"
@@ -147,18 +128,10 @@ impl<'a> ObjectSituation<'a> {
         material: &'a Material,
         global: &GlobalTransform,
         bounds: &WorldBounds,
-        light_list: Option<&[u16]>,
-        gathered: &GatheredLights,
+        lights: Vec<lighting::f64::Light>,
         view: &CameraView,
         size: UVec2,
     ) -> Self {
-        let lights = match light_list {
-            Some(list) => list
-                .iter()
-                .filter_map(|&i| gathered.lights.get(i as usize).copied())
-                .collect(),
-            None => gathered.lights.clone(),
-        };
         let (centre, radius) = (
             bounds.aabb().center(),
             bounds.aabb().half_extents().length(),
@@ -188,10 +161,10 @@ impl<'a> ObjectSituation<'a> {
     }
 }
 
-/// The predicted error of each path (indexed by [`mode_index`]) for every object the render
+/// The predicted error of each path (indexed by [`ShadingMode::index`]) for every object the render
 /// camera sees, as the last run of the pipeline schedule left the World.
 pub fn predictions(world: &mut World) -> Result<Vec<(Entity, [f64; 3])>, crate::EngineError> {
-    let view = super::frame::render_view(world)?;
+    let view = crate::systems::render_view(world)?;
     let size = world.resource::<RenderTargetSize>().0;
     let mut objects = world.query::<(
         &MeshHandle,
@@ -217,8 +190,7 @@ pub fn predictions(world: &mut World) -> Result<Vec<(Entity, [f64; 3])>, crate::
             material,
             global,
             bounds,
-            lights.0.as_deref(),
-            gathered,
+            gathered.resolve(lights.0.as_deref()).copied().collect(),
             &view.view,
             size,
         );
@@ -251,7 +223,7 @@ pub fn predict_error(mode: ShadingMode, object: &ObjectSituation<'_>) -> f64 {
     let n = material.shininess as f64;
     let mut error = 0.0;
     for light in &object.lights {
-        let directional = light.kind == lighting::LIGHT_KIND_DIRECTIONAL;
+        let directional = light.kind == lighting::LightKind::Directional;
         let (to_light, light_distance, strength) = if directional {
             (-light.direction, f64::INFINITY, 1.0)
         } else {
@@ -323,8 +295,8 @@ fn cone_error(
     beta: f64,
     amplitude: f64,
 ) -> f64 {
-    let spot = light.kind == lighting::LIGHT_KIND_SPOT;
-    let warn = light.kind == lighting::LIGHT_KIND_WARN;
+    let spot = light.kind == lighting::LightKind::Spot;
+    let warn = light.kind == lighting::LightKind::Warn;
     if !spot && !warn {
         return 0.0;
     }
@@ -357,23 +329,14 @@ fn cone_error(
     amplitude * (falloff + if edge { 1.0 } else { 0.0 })
 }
 
-/// What each path costs on this adapter, measured by [`ShadingCosts::measure`], indexed by
-/// [`mode_index`]: nanoseconds per vertex and per fragment. The stage that lights (Phong's
+/// What each path costs on this adapter, measured on the adapter by `Renderer::calibrate_auto_shading` and kept in the World as a resource, indexed by
+/// [`ShadingMode::index`]: nanoseconds per vertex and per fragment. The stage that lights (Phong's
 /// fragments, Gouraud's and flat's vertices) is counted per light evaluation plus one (the
 /// work that does not depend on the lights); the other stage per vertex or fragment.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Resource, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ShadingCosts {
     pub vertex_ns: [f64; 3],
     pub fragment_ns: [f64; 3],
-}
-
-/// The index of a mode in [`ShadingCosts`]' arrays: Phong, Gouraud, flat.
-pub fn mode_index(mode: ShadingMode) -> usize {
-    match mode {
-        ShadingMode::Phong => 0,
-        ShadingMode::Gouraud => 1,
-        ShadingMode::Flat => 2,
-    }
 }
 
 impl ShadingCosts {
@@ -381,7 +344,7 @@ impl ShadingCosts {
     /// shaded point.
     pub fn predict(&self, mode: ShadingMode, object: &ObjectSituation<'_>, two_sided: bool) -> f64 {
         let per_point = object.lights.len() as f64 + 1.0;
-        let i = mode_index(mode);
+        let i = mode.index();
         let sides = if two_sided { 2.0 } else { 1.0 };
         let (vertex, fragment) = (self.vertex_ns[i], self.fragment_ns[i]);
         let vertices = object.shape.vertices as f64;
@@ -397,108 +360,6 @@ impl ShadingCosts {
             }
         }
     }
-
-    /// Measures the costs on `renderer`'s adapter: a dense sphere covering few pixels (vertex
-    /// work) and a two-triangle quad covering many (fragment work), each drawn with every path
-    /// and with the unlit floor, four point lights; the floor's time is subtracted. Each figure
-    /// is the fastest of five frames after two of warm-up.
-    pub fn measure(renderer: &mut super::Renderer) -> Result<Self, crate::EngineError> {
-        const LIGHTS: usize = 4;
-        const SECTORS: u32 = 128;
-        let per_point = LIGHTS as f64 + 1.0;
-        let (floor, instancing) = (renderer.floor, renderer.instancing);
-        let mut median_ns = |world: &mut World, size: UVec2, mode: Option<ShadingMode>| {
-            renderer.floor = mode.is_none();
-            for mut camera in world.query::<&mut Camera>().iter_mut(world) {
-                camera.shading = mode.unwrap_or(ShadingMode::Phong);
-            }
-            let mut times = Vec::new();
-            for frame in 0..7 {
-                let timing = renderer.render_timed(world, size)?;
-                if frame >= 2 {
-                    times.push(timing.total - timing.systems);
-                }
-            }
-            // The fastest frame: scheduling noise only ever adds time.
-            let fastest = times.iter().min().expect("frames were measured");
-            Ok::<f64, crate::EngineError>(fastest.as_secs_f64() * 1e9)
-        };
-        let mut costs = Self {
-            vertex_ns: [0.0; 3],
-            fragment_ns: [0.0; 3],
-        };
-        let sphere = Mesh::uv_sphere(0.05, SECTORS, SECTORS / 2);
-        let flat_vertices = 3.0 * sphere.triangle_count() as f64;
-        let (mut dense, vertices) = calibration_world(sphere, LIGHTS);
-        let dense_size = UVec2::new(64, 64);
-        let (mut quad, _) = calibration_world(Mesh::plane(4.0, 1), LIGHTS);
-        let quad_size = UVec2::new(640, 640);
-        let quad_pixels = (quad_size.x * quad_size.y) as f64;
-        let dense_floor = median_ns(&mut dense, dense_size, None)?;
-        let quad_floor = median_ns(&mut quad, quad_size, None)?;
-        for mode in ShadingMode::ALL {
-            let i = mode_index(mode);
-            // Vertices and fragments shaded, times the light evaluations where that stage lights.
-            let (vertex_work, fragment_work) = match mode {
-                ShadingMode::Phong => (vertices as f64, quad_pixels * per_point),
-                ShadingMode::Gouraud => (vertices as f64 * per_point, quad_pixels),
-                ShadingMode::Flat => (flat_vertices * per_point, quad_pixels),
-            };
-            // A small positive floor keeps a noisy measurement from making a path free.
-            let dense_ns = (median_ns(&mut dense, dense_size, Some(mode))? - dense_floor).max(1.0);
-            let quad_ns = (median_ns(&mut quad, quad_size, Some(mode))? - quad_floor).max(1.0);
-            costs.vertex_ns[i] = dense_ns / vertex_work;
-            costs.fragment_ns[i] = quad_ns / fragment_work;
-        }
-        renderer.floor = floor;
-        renderer.instancing = instancing;
-        Ok(costs)
-    }
-}
-
-/// A calibration scene: `mesh` facing an orthographic camera that the quad fills, under
-/// `lights` point lights. Returns the world and the mesh's vertex count.
-fn calibration_world(mesh: Mesh, lights: usize) -> (World, usize) {
-    let mut world = new_world();
-    let vertices = mesh.positions.len();
-    let handle = world.resource_mut::<MeshStore>().add(mesh);
-    world.spawn((
-        handle,
-        Material::glossy(glam::Vec3::new(0.6, 0.5, 0.4)),
-        Transform::IDENTITY,
-    ));
-    for i in 0..lights {
-        let x = i as f64 - (lights as f64 - 1.0) / 2.0;
-        world.spawn((
-            PointLight {
-                intensity: 0.5,
-                attenuation: Attenuation::NONE,
-                ..Default::default()
-            },
-            Transform::from_xyz(x, 2.0, 0.5),
-        ));
-    }
-    world.spawn((
-        Camera {
-            projection: Projection::Orthographic {
-                height: 3.9,
-                near: 0.1,
-                far: 10.0,
-            },
-            ..Default::default()
-        },
-        Transform::from_xyz(0.0, 5.0, 0.0).looking_at(DVec3::ZERO, DVec3::NEG_Z),
-    ));
-    (world, vertices)
-}
-
-/// The auto mode's state in a renderer: the measured costs and each mesh's shape.
-#[derive(Debug, Default)]
-pub struct AutoChooser {
-    pub costs: Option<ShadingCosts>,
-    /// How long measuring the costs took.
-    pub calibration: Duration,
-    shapes: HashMap<(u64, MeshHandle), MeshShape>,
 }
 
 /// What the auto mode chose for one object.
@@ -540,44 +401,32 @@ pub fn projected_pixels(
     (std::f64::consts::PI * radius_px * radius_px).min((size.x * size.y) as f64)
 }
 
-impl AutoChooser {
-    /// The shape of a mesh, measured the first time it is asked for.
-    pub fn shape(&mut self, store: &MeshStore, handle: MeshHandle) -> Option<MeshShape> {
-        let key = (store.id(), handle);
-        if let Some(shape) = self.shapes.get(&key) {
-            return Some(*shape);
+/// The cheapest path predicted within `budget`; Phong (the exact path) when none is.
+pub fn choose(costs: &ShadingCosts, object: &ObjectSituation<'_>, budget: f64) -> Choice {
+    let two_sided = object.material.two_sided;
+    let mut best = Choice {
+        mode: ShadingMode::Phong,
+        predicted_error: 0.0,
+    };
+    let mut best_cost = costs.predict(ShadingMode::Phong, object, two_sided);
+    for mode in [ShadingMode::Gouraud, ShadingMode::Flat] {
+        let error = predict_error(mode, object);
+        let cost = costs.predict(mode, object, two_sided);
+        if error <= budget && cost < best_cost {
+            best = Choice {
+                mode,
+                predicted_error: error,
+            };
+            best_cost = cost;
         }
-        let shape = MeshShape::of(store.get(handle)?);
-        self.shapes.insert(key, shape);
-        Some(shape)
     }
-
-    /// The cheapest path predicted within `budget`; Phong (the exact path) when none is.
-    pub fn choose(costs: &ShadingCosts, object: &ObjectSituation<'_>, budget: f64) -> Choice {
-        let two_sided = object.material.two_sided;
-        let mut best = Choice {
-            mode: ShadingMode::Phong,
-            predicted_error: 0.0,
-        };
-        let mut best_cost = costs.predict(ShadingMode::Phong, object, two_sided);
-        for mode in [ShadingMode::Gouraud, ShadingMode::Flat] {
-            let error = predict_error(mode, object);
-            let cost = costs.predict(mode, object, two_sided);
-            if error <= budget && cost < best_cost {
-                best = Choice {
-                    mode,
-                    predicted_error: error,
-                };
-                best_cost = cost;
-            }
-        }
-        best
-    }
+    best
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::Projection;
 
     fn situation<'a>(
         shape: &MeshShape,
@@ -673,7 +522,7 @@ mod tests {
         let shape = MeshShape::of(&Mesh::uv_sphere(1.0, 256, 128));
         let material = Material::matte(glam::Vec3::splat(0.6));
         let spot = |cutoff_degrees: f64| lighting::f64::Light {
-            kind: lighting::LIGHT_KIND_SPOT,
+            kind: lighting::LightKind::Spot,
             position: DVec3::new(0.0, 10.0, 0.0),
             direction: DVec3::NEG_Y,
             cos_cutoff: cutoff_degrees.to_radians().cos(),
@@ -695,7 +544,7 @@ mod tests {
         let material = Material::matte(glam::Vec3::splat(0.6));
         // A directional light on a plane: every path is exact but for the viewer's direction.
         let lights = [lighting::f64::Light {
-            kind: lighting::LIGHT_KIND_DIRECTIONAL,
+            kind: lighting::LightKind::Directional,
             direction: DVec3::NEG_Y,
             ..Default::default()
         }];
@@ -706,7 +555,7 @@ mod tests {
             vertex_ns: [1.0, 2.0, 2.0],
             fragment_ns: [1.0, 0.1, 0.1],
         };
-        let choice = AutoChooser::choose(&cheap_flat, &object, 2.0 / 255.0);
+        let choice = choose(&cheap_flat, &object, 2.0 / 255.0);
         assert_eq!(choice.mode, ShadingMode::Gouraud, "{choice:?}");
         // With expensive vertices, per-fragment lighting is the better buy.
         let costly_vertices = ShadingCosts {
@@ -714,7 +563,7 @@ mod tests {
             fragment_ns: [1.0, 0.9, 0.9],
         };
         assert_eq!(
-            AutoChooser::choose(&costly_vertices, &object, 2.0 / 255.0).mode,
+            choose(&costly_vertices, &object, 2.0 / 255.0).mode,
             ShadingMode::Phong
         );
         // A point light close above the plane: only Phong is within budget.
@@ -724,7 +573,7 @@ mod tests {
             ..object
         };
         assert_eq!(
-            AutoChooser::choose(&cheap_flat, &object, 2.0 / 255.0).mode,
+            choose(&cheap_flat, &object, 2.0 / 255.0).mode,
             ShadingMode::Phong
         );
     }

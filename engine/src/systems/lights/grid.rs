@@ -1,300 +1,16 @@
-//! Light gathering: light components → the lights the shaders read, relative to the camera.
+//! The light grid: lights bucketed by a uniform grid over their reach, so that an object
+//! tests only the lights near it, and the exact test of one light against a box.
 
-use std::collections::HashSet;
-use std::sync::Mutex;
-
-use bevy_ecs::prelude::*;
 use glam::{DVec3, UVec3, Vec3};
 
-use crate::lighting::{
-    self, LIGHT_KIND_DIRECTIONAL, LIGHT_KIND_POINT, LIGHT_KIND_SPOT, LIGHT_KIND_WARN,
-};
-use crate::render::gpu_types::LightRaw;
-use crate::scene::{
-    Aabb, Attenuation, Camera, CameraView, DirectionalLight, GlobalTransform, LightDisabled,
-    PointLight, SpotLight, ViewVisibility, WarnLight, WorldBounds,
-};
-use crate::systems::FrameChanges;
-
-/// The most lights a frame evaluates; the shaders are built with the same number.
-pub const MAX_LIGHTS: usize = 256;
-
-/// The most lights one object evaluates; beyond it the strongest at the object are kept
-/// (and a warning is logged once per object). Directional lights count too.
-pub const MAX_LIGHTS_PER_OBJECT: usize = 32;
-
-/// Below this, `Ij · f_att(d)` (largest channel) cannot show: times kd + ks ≤ 2 it stays under
-/// 1/2048 linear, half of the smallest 8-bit sRGB step (1/255/12.92 ≈ 3e-4, at black).
-/// Where a light has no range, the distance at which it falls under this is its influence
-/// radius, and objects past it do not evaluate it.
-pub const INFLUENCE_THRESHOLD: f64 = 1.0 / 4096.0;
-
-/// The lights of this frame: in f64 world space for the reference, and camera-relative f32 for
-/// the GPU, relative to `origin`, the render camera's position. `influence[i]` is how far
-/// `lights[i]` reaches, for culling.
-#[derive(Resource, Clone, Debug, Default)]
-pub struct GatheredLights {
-    pub origin: DVec3,
-    pub lights: Vec<lighting::f64::Light>,
-    pub raw: Vec<LightRaw>,
-    pub influence: Vec<f64>,
-}
-
-/// Whether objects evaluate only the lights that reach them (the default) or every light.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct LightCulling(pub bool);
-
-impl Default for LightCulling {
-    fn default() -> Self {
-        Self(true)
-    }
-}
-
-/// The lights an object evaluates this frame: indices into [`GatheredLights::lights`], or
-/// `None` for all of them (light culling off).
-#[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
-#[require(LightListRegion)]
-pub struct ObjectLights(pub Option<Vec<u16>>);
-
-/// A box around an object's bounds that lies wholly inside or wholly outside the reach of
-/// each light that might reach it: while its bounds stay inside (and the lights do not
-/// change), its light list stands, and light assignment skips it without looking at the
-/// grid. Most objects move a little per frame, well within (or away from) each light's reach.
-/// Empty (nothing fits) until assignment finds one, and where none exists (bounds across
-/// the edge of a light's reach, a spot's cone, more lights than an object takes).
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
-pub struct LightListRegion(pub(crate) WorldBounds);
-
-/// The camera the renderer draws: the active one with the lowest order (then the oldest).
-pub fn render_camera<'a>(cameras: impl Iterator<Item = (Entity, &'a Camera)>) -> Option<Entity> {
-    cameras
-        .filter(|(_, c)| c.active)
-        .min_by_key(|(e, c)| (c.order, *e))
-        .map(|(e, _)| e)
-}
-
-fn check_common(colour: Vec3, intensity: f32) -> Result<(), String> {
-    if !colour.is_finite() || colour.min_element() < 0.0 {
-        return Err(format!("colour {colour} must be finite and ≥ 0"));
-    }
-    if !intensity.is_finite() || intensity < 0.0 {
-        return Err(format!("intensity {intensity} must be finite and ≥ 0"));
-    }
-    Ok(())
-}
-
-fn check_range(range: Option<f32>) -> Result<f64, String> {
-    match range {
-        None => Ok(f64::MAX),
-        Some(r) if r > 0.0 && r.is_finite() => Ok(r as f64),
-        Some(r) => Err(format!("range {r} must be finite and > 0")),
-    }
-}
-
-fn attenuation_vector(a: &Attenuation) -> Result<DVec3, String> {
-    a.validate()?;
-    Ok(DVec3::new(a.a0 as f64, a.a1 as f64, a.a2 as f64))
-}
-
-/// The distance past which a light with attenuation `a` and intensity `intensity` cannot
-/// show (see [`INFLUENCE_THRESHOLD`]): the root of a0 + a1·d + a2·d² = 2·Imax / threshold.
-/// Infinite when the light does not fall off; zero when it never shows at all.
-pub fn influence_radius(a: DVec3, intensity: DVec3) -> f64 {
-    let k = intensity.max_element() / INFLUENCE_THRESHOLD;
-    let (a0, a1, a2) = (a.x, a.y, a.z);
-    if a0 >= k {
-        return 0.0;
-    }
-    if a2 > 0.0 {
-        // The larger root, in the form that does not cancel.
-        let disc = a1 * a1 + 4.0 * a2 * (k - a0);
-        2.0 * (k - a0) / (a1 + disc.sqrt())
-    } else if a1 > 0.0 {
-        (k - a0) / a1
-    } else {
-        f64::INFINITY
-    }
-}
-
-pub(crate) fn point_light(
-    light: &PointLight,
-    global: &GlobalTransform,
-) -> Result<lighting::f64::Light, String> {
-    check_common(light.colour, light.intensity)?;
-    Ok(lighting::f64::Light {
-        kind: LIGHT_KIND_POINT,
-        position: global.translation(),
-        direction: global.forward(),
-        intensity: (light.colour * light.intensity).as_dvec3(),
-        attenuation: attenuation_vector(&light.attenuation)?,
-        range: check_range(light.range)?,
-        ..Default::default()
-    })
-}
-
-pub(crate) fn directional_light(
-    light: &DirectionalLight,
-    global: &GlobalTransform,
-) -> Result<lighting::f64::Light, String> {
-    check_common(light.colour, light.intensity)?;
-    Ok(lighting::f64::Light {
-        kind: LIGHT_KIND_DIRECTIONAL,
-        direction: aim(global)?,
-        intensity: (light.colour * light.intensity).as_dvec3(),
-        ..Default::default()
-    })
-}
-
-fn aim(global: &GlobalTransform) -> Result<DVec3, String> {
-    match global.forward() {
-        DVec3::ZERO => {
-            Err("direction is undefined (its entity's rotation or scale is degenerate)".into())
-        }
-        d => Ok(d),
-    }
-}
-
-fn check_cone(angle: f32) -> Result<f64, String> {
-    if angle > 0.0 && angle <= std::f32::consts::FRAC_PI_2 {
-        Ok((angle as f64).cos())
-    } else {
-        Err(format!("cone half-angle {angle} rad must be in (0, π/2]"))
-    }
-}
-
-fn check_exponent(name: &str, value: f32) -> Result<f64, String> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value as f64)
-    } else {
-        Err(format!("{name} {value} must be finite and ≥ 0"))
-    }
-}
-
-pub(crate) fn spot_light(
-    light: &SpotLight,
-    global: &GlobalTransform,
-) -> Result<lighting::f64::Light, String> {
-    check_common(light.colour, light.intensity)?;
-    Ok(lighting::f64::Light {
-        kind: LIGHT_KIND_SPOT,
-        position: global.translation(),
-        direction: aim(global)?,
-        intensity: (light.colour * light.intensity).as_dvec3(),
-        attenuation: attenuation_vector(&light.attenuation)?,
-        range: check_range(light.range)?,
-        cos_cutoff: check_cone(light.cone_half_angle)?,
-        exponent: check_exponent("exponent", light.exponent)?,
-        ..Default::default()
-    })
-}
-
-pub(crate) fn warn_light(
-    light: &WarnLight,
-    global: &GlobalTransform,
-) -> Result<lighting::f64::Light, String> {
-    check_common(light.colour, light.intensity)?;
-    light.flaps.validate()?;
-    let direction = aim(global)?;
-    // Light-space x: the entity's local +X, made exactly perpendicular to the direction.
-    let x = global.affine.matrix3.x_axis;
-    let right = (x - direction * x.dot(direction)).normalize_or_zero();
-    if right == DVec3::ZERO {
-        return Err("light-space x axis is undefined (degenerate rotation or scale)".into());
-    }
-    let bound = |b: Option<f32>, none: f64| b.map_or(none, |v| v as f64);
-    let flaps = &light.flaps;
-    Ok(lighting::f64::Light {
-        kind: LIGHT_KIND_WARN,
-        position: global.translation(),
-        direction,
-        intensity: (light.colour * light.intensity).as_dvec3(),
-        attenuation: attenuation_vector(&light.attenuation)?,
-        range: check_range(light.range)?,
-        cos_cutoff: light.cone_half_angle.map_or(Ok(-1.0), check_cone)?,
-        exponent: check_exponent("concentration", light.concentration)?,
-        right,
-        flaps_min: DVec3::from_array(std::array::from_fn(|i| bound(flaps.min[i], -f64::MAX))),
-        flaps_max: DVec3::from_array(std::array::from_fn(|i| bound(flaps.max[i], f64::MAX))),
-    })
-}
-
-/// How far a light reaches: its range, or its influence radius, whichever is shorter.
-fn reach(light: &lighting::f64::Light) -> f64 {
-    if light.kind == LIGHT_KIND_DIRECTIONAL {
-        return f64::INFINITY;
-    }
-    light
-        .range
-        .min(influence_radius(light.attenuation, light.intensity))
-}
-
-/// Collects every valid light; an invalid one is skipped with a warning naming it (once).
-pub fn gather_lights(
-    cameras: Query<(Entity, &Camera, &CameraView)>,
-    points: Query<(Entity, &PointLight, &GlobalTransform), Without<LightDisabled>>,
-    directionals: Query<(Entity, &DirectionalLight, &GlobalTransform), Without<LightDisabled>>,
-    spots: Query<(Entity, &SpotLight, &GlobalTransform), Without<LightDisabled>>,
-    warns: Query<(Entity, &WarnLight, &GlobalTransform), Without<LightDisabled>>,
-    mut out: ResMut<GatheredLights>,
-    mut warned: Local<HashSet<Entity>>,
-) {
-    let origin = render_camera(cameras.iter().map(|(e, c, _)| (e, c)))
-        .and_then(|e| cameras.get(e).ok())
-        .map_or(DVec3::ZERO, |(_, _, view)| view.origin);
-    let mut candidates: Vec<(Entity, bool, Result<lighting::f64::Light, String>)> = Vec::new();
-    candidates.extend(
-        points
-            .iter()
-            .map(|(e, l, g)| (e, g.valid, point_light(l, g))),
-    );
-    candidates.extend(
-        directionals
-            .iter()
-            .map(|(e, l, g)| (e, g.valid, directional_light(l, g))),
-    );
-    candidates.extend(spots.iter().map(|(e, l, g)| (e, g.valid, spot_light(l, g))));
-    candidates.extend(warns.iter().map(|(e, l, g)| (e, g.valid, warn_light(l, g))));
-
-    let mut lights = Vec::with_capacity(candidates.len().min(MAX_LIGHTS));
-    for (entity, valid, light) in candidates {
-        match light {
-            Ok(light) if valid => lights.push(light),
-            Ok(_) => {} // its transform is invalid; propagation already warned
-            Err(reason) => {
-                if warned.insert(entity) {
-                    tracing::warn!(?entity, "light skipped: {reason}");
-                }
-            }
-        }
-    }
-    if lights.len() > MAX_LIGHTS {
-        if warned.insert(Entity::PLACEHOLDER) {
-            tracing::warn!(
-                count = lights.len(),
-                max = MAX_LIGHTS,
-                "too many lights: the first {MAX_LIGHTS} are used"
-            );
-        }
-        lights.truncate(MAX_LIGHTS);
-    }
-    // Written only when something differs, so that light assignment can tell an unchanged
-    // frame.
-    if out.lights != lights || out.origin != origin {
-        out.raw = lights
-            .iter()
-            .map(|l| LightRaw::from_light(l, origin))
-            .collect();
-        out.influence = lights.iter().map(reach).collect();
-        out.lights = lights;
-        out.origin = origin;
-    }
-}
+use crate::lighting::{self, LightKind};
+use crate::scene::{Aabb, WorldBounds};
 
 /// Whether `light` (reaching `reach`) can light anything inside `bounds`. Conservative: it
 /// tests the box's bounding sphere against the light's cone and flaps.
 #[inline]
 pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) -> bool {
-    if light.kind == LIGHT_KIND_DIRECTIONAL {
+    if light.kind == LightKind::Directional {
         return true;
     }
     // Distance from the light to the box.
@@ -302,7 +18,7 @@ pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) ->
     if nearest.distance_squared(light.position) > reach * reach {
         return false;
     }
-    if light.kind == LIGHT_KIND_POINT {
+    if light.kind == LightKind::Point {
         return true;
     }
     let center = bounds.center();
@@ -318,7 +34,7 @@ pub fn light_reaches(light: &lighting::f64::Light, reach: f64, bounds: &Aabb) ->
     if across * cos_cutoff - along * sin_cutoff > radius {
         return false;
     }
-    if light.kind == LIGHT_KIND_WARN {
+    if light.kind == LightKind::Warn {
         let up = light.right.cross(light.direction);
         let local = DVec3::new(v.dot(light.right), v.dot(up), along);
         if (local + radius).cmplt(light.flaps_min).any()
@@ -373,7 +89,7 @@ impl LightGrid {
         // box (no range and no falloff give f64::MAX): such lights are unlimited.
         let finite: Vec<usize> = (0..lights.len())
             .filter(|&i| {
-                (reach[i] * reach[i]).is_finite() && lights[i].kind != LIGHT_KIND_DIRECTIONAL
+                (reach[i] * reach[i]).is_finite() && lights[i].kind != LightKind::Directional
             })
             .collect();
         grid.everywhere = (0..lights.len())
@@ -384,7 +100,7 @@ impl LightGrid {
             .iter()
             .zip(reach)
             .map(|(light, &reach)| match light.kind {
-                LIGHT_KIND_DIRECTIONAL => ReachSphere {
+                LightKind::Directional => ReachSphere {
                     center: DVec3::ZERO,
                     radius: f64::INFINITY,
                     radius_squared: f64::INFINITY,
@@ -394,7 +110,7 @@ impl LightGrid {
                     center: light.position,
                     radius: reach,
                     radius_squared: reach * reach,
-                    cone: kind != LIGHT_KIND_POINT,
+                    cone: kind != LightKind::Point,
                 },
             })
             .collect();
@@ -627,190 +343,10 @@ impl LightGrid {
     }
 }
 
-/// What assigning lights to objects shares between them in a frame.
-struct Assignment<'a> {
-    grid: &'a LightGrid,
-    gathered: &'a GatheredLights,
-    /// Objects with more lights than they can take, noted for a warning (rare: a lock is
-    /// fine).
-    crowded: Mutex<Vec<(Entity, usize)>>,
-}
-
-impl Assignment<'_> {
-    /// Rebuilds an object's list, and its region, from the grid. Kept out of the loop over
-    /// objects, which mostly skips it.
-    #[inline(never)]
-    fn reassign(
-        &self,
-        scratch: &mut AssignScratch,
-        entity: Entity,
-        bounds: &WorldBounds,
-        mut assigned: Mut<ObjectLights>,
-        mut region: Mut<LightListRegion>,
-    ) {
-        let (grid, gathered) = (self.grid, self.gathered);
-        let AssignScratch {
-            candidates,
-            reaching,
-        } = scratch;
-        let bounds = bounds.aabb();
-        let cells = grid.candidates(&bounds, candidates);
-        reaching.clear();
-        reaching.extend(
-            candidates
-                .iter()
-                .copied()
-                .filter(|&i| grid.reaches(i, &gathered.lights, &gathered.influence, &bounds)),
-        );
-        // The region is internal bookkeeping: setting it is not a change to report. A
-        // crowded object's list depends on the lights' strengths: it gets none.
-        region.bypass_change_detection().0 = cells
-            .filter(|_| reaching.len() <= MAX_LIGHTS_PER_OBJECT)
-            .and_then(|cells| grid.list_region(cells, candidates, &bounds))
-            .unwrap_or(WorldBounds::EMPTY);
-        if reaching.len() > MAX_LIGHTS_PER_OBJECT {
-            self.crowded
-                .lock()
-                .expect("no panics while held")
-                .push((entity, reaching.len()));
-            // Strengths only matter here, where some lights must be dropped.
-            let strength = |i: u16| strength_at(&gathered.lights[i as usize], &bounds);
-            reaching.sort_by(|&a, &b| strength(b).total_cmp(&strength(a)).then(a.cmp(&b)));
-            reaching.truncate(MAX_LIGHTS_PER_OBJECT);
-            reaching.sort_unstable();
-        }
-        let list = reaching.iter().copied();
-        // Written only when different, so that unchanged lists do not look changed.
-        let same = assigned
-            .bypass_change_detection()
-            .0
-            .as_ref()
-            .is_some_and(|existing| existing.iter().copied().eq(list.clone()));
-        if !same {
-            match &mut assigned.0 {
-                Some(existing) => {
-                    existing.clear();
-                    existing.extend(list);
-                }
-                none => *none = Some(list.collect()),
-            }
-        }
-    }
-}
-
-/// Buffers light assignment reuses from object to object (one per batch of objects).
-#[derive(Default)]
-struct AssignScratch {
-    candidates: Vec<u16>,
-    /// The lights that reach it, ascending.
-    reaching: Vec<u16>,
-}
-
-/// What light assignment reads and writes of each object.
-type Objects<'w, 's> = Query<
-    'w,
-    's,
-    (
-        Entity,
-        Ref<'static, WorldBounds>,
-        Ref<'static, ViewVisibility>,
-        &'static mut ObjectLights,
-        &'static mut LightListRegion,
-    ),
->;
-
-/// Gives each visible object the list of lights that reach its bounds, strongest first when
-/// more than [`MAX_LIGHTS_PER_OBJECT`] do. The lists depend on world-space bounds and lights
-/// only, so an object's list is rebuilt only when the lights or the setting changed, it moved
-/// out of its [`LightListRegion`], or it just became visible (invisible objects keep a stale
-/// list until then).
-///
-/// Skipped when none of those happened to any object: an unchanged frame costs a pass over
-/// the change ticks.
-#[allow(clippy::too_many_arguments, reason = "a system's parameters")]
-pub fn lights_assign_to_objects(
-    settings: Option<Res<LightCulling>>,
-    gathered: Res<GatheredLights>,
-    mut objects: Objects,
-    changes: Option<Res<FrameChanges>>,
-    mut warned: Local<HashSet<Entity>>,
-    mut last_lights: Local<Option<Vec<lighting::f64::Light>>>,
-    mut grid: Local<LightGrid>,
-) {
-    let setting_changed = settings.as_ref().is_some_and(|s| s.is_changed());
-    let lights_changed = last_lights.as_ref() != Some(&gathered.lights);
-    // Bounds and visibility change only when the earlier stages say so.
-    let objects_changed = changes.is_none_or(|c| c.bounds_changed || c.culled);
-    if !setting_changed && !lights_changed && !objects_changed {
-        return;
-    }
-    if lights_changed {
-        *grid = LightGrid::new(&gathered.lights, &gathered.influence);
-        *last_lights = Some(gathered.lights.clone());
-    }
-    let everything = setting_changed || lights_changed;
-    let culling = settings.is_none_or(|s| s.0);
-    let assignment = Assignment {
-        grid: &grid,
-        gathered: &gathered,
-        crowded: Mutex::new(Vec::new()),
-    };
-    super::for_each_item(
-        &mut objects,
-        AssignScratch::default,
-        // Inlined into the loop: most objects end here, still in their region.
-        #[inline(always)]
-        |scratch: &mut AssignScratch, item| {
-            let (entity, bounds, visibility, mut assigned, region) = item;
-            if !visibility.0 || !(everything || bounds.is_changed() || visibility.is_changed()) {
-                return;
-            }
-            if !culling {
-                if assigned.0.is_some() {
-                    assigned.0 = None;
-                }
-                return;
-            }
-            // Still in its region, under the same lights (an object that was out of view may
-            // have missed a change of them): the list stands.
-            if !everything && !visibility.is_changed() && region.0.contains(&bounds) {
-                return;
-            }
-            assignment.reassign(scratch, entity, &bounds, assigned, region);
-        },
-    );
-    let mut crowded = assignment
-        .crowded
-        .into_inner()
-        .expect("no panics while held");
-    crowded.sort();
-    for (entity, reaching) in crowded {
-        if warned.insert(entity) {
-            tracing::warn!(
-                ?entity,
-                reaching,
-                max = MAX_LIGHTS_PER_OBJECT,
-                "more lights reach this object than it can evaluate: the strongest are kept"
-            );
-        }
-    }
-}
-
-/// The most a light can give a point of `bounds`: its intensity attenuated to the box.
-fn strength_at(light: &lighting::f64::Light, bounds: &Aabb) -> f64 {
-    if light.kind == LIGHT_KIND_DIRECTIONAL {
-        return light.intensity.max_element();
-    }
-    let d = light
-        .position
-        .clamp(bounds.min, bounds.max)
-        .distance(light.position);
-    light.intensity.max_element() * lighting::f64::attenuation(light.attenuation, d)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::systems::lights::gather::reach;
 
     #[test]
     fn the_light_grid_never_misses_a_light_that_reaches_a_box() {
@@ -824,9 +360,9 @@ mod tests {
             );
             lights.push(lighting::f64::Light {
                 kind: match i % 10 {
-                    0 => LIGHT_KIND_DIRECTIONAL,
-                    1 | 2 => LIGHT_KIND_SPOT,
-                    _ => LIGHT_KIND_POINT,
+                    0 => LightKind::Directional,
+                    1 | 2 => LightKind::Spot,
+                    _ => LightKind::Point,
                 },
                 position,
                 direction: DVec3::NEG_Y,
@@ -884,9 +420,9 @@ mod tests {
         let lights: Vec<lighting::f64::Light> = (0..40)
             .map(|i| lighting::f64::Light {
                 kind: match i {
-                    0 => LIGHT_KIND_DIRECTIONAL,
-                    1..4 => LIGHT_KIND_SPOT,
-                    _ => LIGHT_KIND_POINT,
+                    0 => LightKind::Directional,
+                    1..4 => LightKind::Spot,
+                    _ => LightKind::Point,
                 },
                 position: DVec3::new(
                     random.range(-1e3, 1e3),
@@ -932,7 +468,7 @@ mod tests {
             assert!(
                 !candidates
                     .iter()
-                    .any(|&i| lights[i as usize].kind == LIGHT_KIND_SPOT),
+                    .any(|&i| lights[i as usize].kind == LightKind::Spot),
                 "a region despite a cone"
             );
             regions += 1;
@@ -975,32 +511,13 @@ mod tests {
     }
 
     #[test]
-    fn influence_radius_solves_the_attenuation_for_the_threshold() {
-        let intensity = DVec3::new(2.0, 1.0, 0.5);
-        for a in [
-            DVec3::new(1.0, 0.0, 1.0),
-            DVec3::new(1.0, 2.0, 0.0),
-            DVec3::new(0.5, 0.1, 0.02),
-        ] {
-            let r = influence_radius(a, intensity);
-            let f = 2.0 * lighting::f64::attenuation(a, r);
-            assert!(
-                (f - INFLUENCE_THRESHOLD).abs() < 1e-12,
-                "{a}: at r = {r}, Imax·f_att = {f}"
-            );
-        }
-        assert_eq!(influence_radius(DVec3::X, intensity), f64::INFINITY);
-        assert_eq!(influence_radius(DVec3::new(1e9, 0.0, 1.0), intensity), 0.0);
-    }
-
-    #[test]
     fn light_reach_test_respects_distance_cone_and_flaps() {
         let bounds = |c: DVec3| Aabb {
             min: c - 0.5,
             max: c + 0.5,
         };
         let spot = lighting::f64::Light {
-            kind: LIGHT_KIND_SPOT,
+            kind: LightKind::Spot,
             position: DVec3::new(0.0, 5.0, 0.0),
             direction: DVec3::NEG_Y,
             cos_cutoff: 20f64.to_radians().cos(),
@@ -1020,7 +537,7 @@ mod tests {
             "behind the apex"
         );
         let warn = lighting::f64::Light {
-            kind: LIGHT_KIND_WARN,
+            kind: LightKind::Warn,
             cos_cutoff: -1.0,
             right: DVec3::X,
             flaps_max: DVec3::new(1.0, f64::MAX, f64::MAX),

@@ -1,0 +1,457 @@
+//! Computed components and resources: what the pipeline's stages write each frame, one home
+//! for all of them. Never set these by hand; set the inputs (`Transform`, meshes, materials,
+//! lights, cameras) and run the pipeline schedule.
+//!
+//! | written by | what |
+//! |---|---|
+//! | propagation | [`GlobalTransform`], and [`WorldBounds`] of what moved |
+//! | world bounds | [`WorldBounds`] of drawables whose mesh changed |
+//! | projection | [`CameraView`] |
+//! | frustum culling | [`ViewVisibility`], [`VisibleEntities`] |
+//! | light gathering | [`GatheredLights`] |
+//! | light assignment | [`ObjectLights`], [`LightListRegion`] |
+//! | the draw list | [`DrawList`] |
+//! | every stage | [`FrameChanges`] |
+
+use bevy_ecs::prelude::*;
+use glam::{DAffine3, DMat3, DMat4, DVec3, Vec3};
+
+use crate::lighting::ShadingMode;
+use crate::lighting::f64::Light;
+use crate::scene::{Aabb, Material, MeshHandle, TextureHandle};
+
+/// World matrix of an entity, written by transform propagation. Never set it by hand: set
+/// [`Transform`]. Kept small (no normal matrix): every per-entity stage streams it, and only
+/// the objects drawn need their normal matrix ([`GlobalTransform::normal_matrix`]).
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct GlobalTransform {
+    /// world_from_local.
+    pub affine: DAffine3,
+    /// False when this entity or an ancestor has a non-finite [`Transform`]: such entities are
+    /// not drawn (and a warning is logged once) until their transform is finite again.
+    pub valid: bool,
+}
+
+impl Default for GlobalTransform {
+    fn default() -> Self {
+        Self::from_affine(DAffine3::IDENTITY)
+    }
+}
+
+impl GlobalTransform {
+    #[inline]
+    pub fn from_affine(affine: DAffine3) -> Self {
+        Self {
+            affine,
+            valid: true,
+        }
+    }
+
+    /// The inverse transpose of the linear part of `affine`: keeps normals perpendicular to
+    /// surfaces under non-uniform scale. Zero when the matrix is singular.
+    pub fn normal_matrix(&self) -> DMat3 {
+        let m = self.affine.matrix3;
+        // The inverse transpose is the cofactor matrix over the determinant: columns
+        // y × z, z × x, x × y.
+        let cofactors = DMat3::from_cols(
+            m.y_axis.cross(m.z_axis),
+            m.z_axis.cross(m.x_axis),
+            m.x_axis.cross(m.y_axis),
+        );
+        let det = m.x_axis.dot(cofactors.x_axis);
+        // A nearly singular matrix still has a usable inverse transpose up to scale; only an
+        // exactly singular (or non-finite) one gives no normals at all.
+        if det != 0.0 && det.is_finite() {
+            cofactors * (1.0 / det)
+        } else {
+            DMat3::ZERO
+        }
+    }
+
+    pub fn translation(&self) -> DVec3 {
+        self.affine.translation
+    }
+
+    /// The direction of local −Z in world space: where a camera or light points.
+    pub fn forward(&self) -> DVec3 {
+        (-self.affine.matrix3.z_axis).normalize_or_zero()
+    }
+
+    #[inline]
+    pub(crate) fn invalid() -> Self {
+        Self {
+            valid: false,
+            ..Self::default()
+        }
+    }
+}
+
+/// The matrices of a camera for this frame, written by the projection system.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Default)]
+pub struct CameraView {
+    /// The camera's world position: the origin of camera-relative rendering.
+    pub origin: glam::DVec3,
+    pub view_from_world: DMat4,
+    pub clip_from_view: DMat4,
+    pub clip_from_world: DMat4,
+}
+
+/// Set by frustum culling on every drawable entity: false when no camera sees it.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ViewVisibility(pub bool);
+
+/// The world-space bounds of a drawable entity, written with its world matrix.
+///
+/// Kept in f32, rounded outward so that they contain the f64 box they come from: bounds are
+/// only ever used conservatively (culling, which lights reach an object) or as an estimate
+/// (sorting, auto shading), and each per-entity stage after propagation reads them, so half
+/// the bytes is half of those stages' memory traffic, which is what bounds their speed.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct WorldBounds {
+    min: Vec3,
+    max: Vec3,
+}
+
+impl WorldBounds {
+    /// Bounds that contain nothing (and meet no frustum).
+    pub const EMPTY: Self = Self {
+        min: Vec3::INFINITY,
+        max: Vec3::NEG_INFINITY,
+    };
+
+    /// The smallest f32 box that contains `aabb` (NaN stays NaN, and meets nothing).
+    #[inline]
+    pub fn new(aabb: &Aabb) -> Self {
+        // Rounding up is rounding down of the negation, so all six go the same way, without a
+        // branch (which way rounding to nearest went is a coin toss per coordinate).
+        let v = [
+            aabb.min.x,
+            aabb.min.y,
+            aabb.min.z,
+            -aabb.max.x,
+            -aabb.max.y,
+            -aabb.max.z,
+        ];
+        let r = v.map(f32_at_or_below);
+        Self {
+            min: Vec3::new(r[0], r[1], r[2]),
+            max: Vec3::new(-r[3], -r[4], -r[5]),
+        }
+    }
+
+    /// The largest f32 box inside `aabb` (empty if there is none).
+    #[inline]
+    pub fn within(aabb: &Aabb) -> Self {
+        let min = aabb.min.to_array().map(|v| -f32_at_or_below(-v));
+        let max = aabb.max.to_array().map(f32_at_or_below);
+        Self {
+            min: Vec3::from_array(min),
+            max: Vec3::from_array(max),
+        }
+    }
+
+    /// The box both boxes cover (empty where they do not meet).
+    #[inline]
+    pub fn intersection(&self, other: &WorldBounds) -> Self {
+        Self {
+            min: self.min.max(other.min),
+            max: self.max.min(other.max),
+        }
+    }
+
+    /// The box from its corners, as they are.
+    #[inline]
+    pub fn from_f32(min: Vec3, max: Vec3) -> Self {
+        Self { min, max }
+    }
+
+    /// Whether `inner` is a box (not empty, not NaN) that lies within this one.
+    #[inline]
+    pub fn contains(&self, inner: &WorldBounds) -> bool {
+        inner.min.cmple(inner.max).all()
+            && inner.min.cmpge(self.min).all()
+            && inner.max.cmple(self.max).all()
+    }
+
+    /// The box, exactly (every f32 is an f64).
+    #[inline]
+    pub fn aabb(&self) -> Aabb {
+        Aabb {
+            min: self.min.as_dvec3(),
+            max: self.max.as_dvec3(),
+        }
+    }
+}
+
+/// The largest f32 not above `v` (NaN stays NaN), without a branch.
+#[inline(always)]
+fn f32_at_or_below(v: f64) -> f32 {
+    let nearest = v as f32;
+    let bits = nearest.to_bits() as i32;
+    // One step toward -inf: a positive float's bits go down, a negative one's (-0 included)
+    // up. +0 never needs the step: only a negative `v` rounds to above itself, and it rounds
+    // to -0 at most.
+    let step_down = bits - ((bits >> 31) | 1);
+    let above = i32::from(f64::from(nearest) > v).wrapping_neg();
+    f32::from_bits(((step_down & above) | (bits & !above)) as u32)
+}
+
+impl Default for WorldBounds {
+    fn default() -> Self {
+        Self::EMPTY
+    }
+}
+
+/// The entities a camera may see this frame, in a stable order.
+#[derive(Component, Clone, Debug, Default, PartialEq)]
+pub struct VisibleEntities(pub Vec<Entity>);
+
+/// The lights of this frame, in f64 world space, written by light gathering. `reach[i]` is
+/// how far `lights[i]` reaches (its range or its influence radius), for light culling.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct GatheredLights {
+    pub lights: Vec<Light>,
+    pub reach: Vec<f64>,
+}
+
+impl GatheredLights {
+    /// The lights an object's list names (`None`: every light), in list order: the one place
+    /// a light list becomes lights.
+    pub fn resolve<'a>(&'a self, list: Option<&'a [u16]>) -> impl Iterator<Item = &'a Light> + 'a {
+        let (all, listed) = match list {
+            Some(list) => (
+                None,
+                Some(list.iter().filter_map(|&i| self.lights.get(i as usize))),
+            ),
+            None => (Some(self.lights.iter()), None),
+        };
+        all.into_iter()
+            .flatten()
+            .chain(listed.into_iter().flatten())
+    }
+}
+
+/// The lights an object evaluates this frame: indices into [`GatheredLights::lights`], or
+/// `None` for all of them (light culling off).
+#[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
+#[require(LightListRegion)]
+pub struct ObjectLights(pub Option<Vec<u16>>);
+
+/// A box around an object's bounds that lies wholly inside or wholly outside the reach of
+/// each light that might reach it: while its bounds stay inside (and the lights do not
+/// change), its light list stands, and light assignment skips it without looking at the
+/// grid. Most objects move a little per frame, well within (or away from) each light's reach.
+/// Empty (nothing fits) until assignment finds one, and where none exists (bounds across
+/// the edge of a light's reach, a spot's cone, more lights than an object takes).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct LightListRegion(pub(crate) WorldBounds);
+
+/// What this frame's stages changed, written by each stage for the later ones: on a frame
+/// where nothing moved, culling and light assignment skip their passes over the entities.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FrameChanges {
+    /// Whether any entity's world bounds were recomputed this frame (by propagation, or for
+    /// a changed mesh).
+    pub bounds_changed: bool,
+    /// Whether culling ran this frame (visibility may have changed).
+    pub culled: bool,
+}
+
+/// Which faces a draw discards.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Cull {
+    /// Two-sided opaque: both faces, each lit on its own side.
+    None,
+    /// One-sided: back faces are culled.
+    Back,
+    /// The first half of a two-sided transparent object: its back faces, drawn before its
+    /// front faces so that they blend in the right order.
+    Front,
+}
+
+/// Which pass draws an item.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Pass {
+    /// Depth-tested and depth-written, in any order (sorted for few state changes).
+    Opaque,
+    /// Blended back to front over the opaque picture, depth-tested without depth writes.
+    Transparent,
+}
+
+/// One thing to draw this frame: an object (or one side of a two-sided transparent object),
+/// with everything every consumer needs to draw it the same way.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawItem {
+    pub entity: Entity,
+    pub mesh: MeshHandle,
+    /// The shading path: the object's override, the camera's fixed mode, or auto's choice.
+    pub mode: ShadingMode,
+    pub world_from_local: DAffine3,
+    /// The inverse transpose of the linear part of `world_from_local`.
+    pub normal_matrix: DMat3,
+    pub material: Material,
+    /// Indices into [`GatheredLights::lights`] (see [`DrawList::lights_of`]); `None` for
+    /// every light (light culling off).
+    pub lights: Option<std::ops::Range<u32>>,
+    /// Distance along the view axis to the bounds' centre (the transparent order).
+    pub view_depth: f64,
+    pub cull: Cull,
+    pub pass: Pass,
+    /// The object's number in draw order: two items of one two-sided transparent object share
+    /// it (the GPU keeps one copy of its data).
+    pub object: u32,
+    /// With auto shading, the largest error auto predicted for the chosen path.
+    pub predicted_error: Option<f64>,
+}
+
+impl DrawItem {
+    /// What must be equal for two opaque items to share an instanced draw call; the opaque
+    /// order sorts by it, then by entity.
+    pub fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, MeshHandle) {
+        (self.mode, self.cull, self.material.texture, self.mesh)
+    }
+}
+
+/// The frame's draw list, written by the draw-list stage for the render camera: what the GPU,
+/// the f64 reference, the inspector and the benchmark all read, so that they draw the same
+/// items in the same order.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct DrawList {
+    /// The render camera, when there is one.
+    pub camera: Option<Entity>,
+    /// Opaque items first, sorted by [`DrawItem::state`] then entity; then the transparent
+    /// ones, farthest first (a two-sided object twice: back faces, then front faces).
+    pub items: Vec<DrawItem>,
+    /// Where the transparent items start in `items`.
+    pub transparent_start: usize,
+    /// How many objects the items draw (the largest [`DrawItem::object`] + 1).
+    pub objects: usize,
+    /// The light lists the items' `lights` ranges point into.
+    pub light_indices: Vec<u16>,
+    /// Drawable entities the render camera's frustum culled.
+    pub culled: usize,
+    /// Lights evaluated, summed over the objects drawn.
+    pub lights_evaluated: usize,
+    /// How many objects auto shading gave each path (indexed by [`ShadingMode::index`]), and
+    /// the largest error it predicted; `None` when no object was auto-shaded.
+    pub auto: Option<AutoSummary>,
+    /// Objects that asked for auto shading without measured costs (drawn with Phong): the
+    /// renderer refuses such a frame until calibrated.
+    pub auto_uncalibrated: usize,
+}
+
+impl DrawList {
+    pub fn opaque(&self) -> &[DrawItem] {
+        &self.items[..self.transparent_start]
+    }
+
+    pub fn transparent(&self) -> &[DrawItem] {
+        &self.items[self.transparent_start..]
+    }
+
+    /// An item's light list as indices into [`GatheredLights::lights`] (`None`: every light).
+    pub fn lights_of(&self, item: &DrawItem) -> Option<&[u16]> {
+        item.lights
+            .as_ref()
+            .map(|r| &self.light_indices[r.start as usize..r.end as usize])
+    }
+
+    /// The item drawing `entity` first, if it is drawn.
+    pub fn item(&self, entity: Entity) -> Option<&DrawItem> {
+        self.items.iter().find(|item| item.entity == entity)
+    }
+}
+
+/// What auto shading chose this frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AutoSummary {
+    pub objects: [usize; 3],
+    pub max_predicted_error: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec3;
+
+    /// Outward rounding: the f32 box contains the f64 one and is the smallest that does (one
+    /// step of f32 less on any side would cut into it), for values small, large and exact.
+    #[test]
+    fn world_bounds_in_f32_contain_the_f64_box_and_no_more() {
+        let mut random = crate::random::SplitMix64(3);
+        for _ in 0..10_000 {
+            let scale = 10f64.powf(random.range(-8.0, 12.0));
+            let a = DVec3::new(random.range(-1.0, 1.0), random.range(-1.0, 1.0), 0.25) * scale;
+            let b = a + DVec3::new(random.next_f64(), random.next_f64(), 0.0) * scale;
+            let aabb = Aabb { min: a, max: b };
+            let f32_box = WorldBounds::new(&aabb).aabb();
+            assert!(f32_box.min.cmple(aabb.min).all() && f32_box.max.cmpge(aabb.max).all());
+            for axis in 0..3 {
+                let (lo, hi) = (f32_box.min[axis] as f32, f32_box.max[axis] as f32);
+                assert!(
+                    f64::from(lo.next_up()) > aabb.min[axis],
+                    "min not tight: {aabb:?}"
+                );
+                assert!(
+                    f64::from(hi.next_down()) < aabb.max[axis],
+                    "max not tight: {aabb:?}"
+                );
+            }
+        }
+        // Beyond f32's range the box grows to infinity (still containing); empty stays empty.
+        let huge = Aabb {
+            min: DVec3::splat(-1e300),
+            max: DVec3::splat(1e300),
+        };
+        assert_eq!(WorldBounds::new(&huge).aabb().max, DVec3::INFINITY);
+        assert_eq!(WorldBounds::new(&Aabb::EMPTY), WorldBounds::EMPTY);
+    }
+
+    /// The branchless rounding agrees bit for bit with rounding to nearest and stepping by
+    /// `f32::next_down`, on random bit patterns (every exponent, NaN and infinities among
+    /// them) and on the edges: zeros, subnormals, f32's limits and just past them.
+    #[test]
+    fn rounding_down_to_f32_matches_next_down() {
+        let reference = |v: f64| {
+            let nearest = v as f32;
+            if f64::from(nearest) > v {
+                nearest.next_down()
+            } else {
+                nearest
+            }
+        };
+        let tiny = f64::from(f32::from_bits(1));
+        let edges = [
+            0.0,
+            -0.0,
+            tiny,
+            -tiny,
+            tiny / 2.0,
+            -tiny / 2.0,
+            tiny / 3.0,
+            -tiny / 3.0,
+            f64::from(f32::MIN_POSITIVE) * 0.75,
+            f64::from(f32::MAX),
+            f64::from(f32::MAX) * (1.0 + 1e-9),
+            -f64::from(f32::MAX) * (1.0 + 1e-9),
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            1.0 + 1e-12,
+            -1.0 - 1e-12,
+        ];
+        let mut random = crate::random::SplitMix64(11);
+        let values = edges
+            .into_iter()
+            .chain((0..200_000).map(|_| f64::from_bits(random.next_u64())));
+        for v in values {
+            let (got, want) = (f32_at_or_below(v), reference(v));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "{v:e}: {got:e}, want {want:e}"
+            );
+        }
+    }
+}

@@ -1,0 +1,135 @@
+//! Light gathering: the light components → the lights of the frame, in the lighting model's
+//! f64 form, with how far each reaches. The GPU's camera-relative copies are made at
+//! extraction, not here, so a moving camera changes nothing in this stage.
+
+use std::collections::HashSet;
+
+use bevy_ecs::prelude::*;
+use glam::DVec3;
+
+use crate::lighting::{self, LightKind};
+use crate::scene::{
+    GatheredLights, GlobalTransform, LightComponentVisitor, LightDisabled, LightSource,
+    for_each_light_component,
+};
+
+/// The most lights a frame evaluates; the shaders are built with the same number.
+pub const MAX_LIGHTS: usize = 256;
+
+/// Below this, `Ij · f_att(d)` (largest channel) cannot show: times kd + ks ≤ 2 it stays under
+/// 1/2048 linear, half of the smallest 8-bit sRGB step (1/255/12.92 ≈ 3e-4, at black).
+/// Where a light has no range, the distance at which it falls under this is its influence
+/// radius, and objects past it do not evaluate it.
+pub const INFLUENCE_THRESHOLD: f64 = 1.0 / 4096.0;
+
+/// The distance past which a light with attenuation `a` and intensity `intensity` cannot
+/// show (see [`INFLUENCE_THRESHOLD`]): the root of a0 + a1·d + a2·d² = 2·Imax / threshold.
+/// Infinite when the light does not fall off; zero when it never shows at all.
+pub fn influence_radius(a: DVec3, intensity: DVec3) -> f64 {
+    let k = intensity.max_element() / INFLUENCE_THRESHOLD;
+    let (a0, a1, a2) = (a.x, a.y, a.z);
+    if a0 >= k {
+        return 0.0;
+    }
+    if a2 > 0.0 {
+        // The larger root, in the form that does not cancel.
+        let disc = a1 * a1 + 4.0 * a2 * (k - a0);
+        2.0 * (k - a0) / (a1 + disc.sqrt())
+    } else if a1 > 0.0 {
+        (k - a0) / a1
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// How far a light reaches: its range, or its influence radius, whichever is shorter.
+pub(crate) fn reach(light: &lighting::f64::Light) -> f64 {
+    if light.kind == LightKind::Directional {
+        return f64::INFINITY;
+    }
+    light
+        .range
+        .min(influence_radius(light.attenuation, light.intensity))
+}
+
+/// Collects every valid light; an invalid one is skipped with a warning naming it (once).
+/// An exclusive system: it visits each kind of light component through the one list of them
+/// ([`for_each_light_component`]).
+pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
+    struct Collect<'w> {
+        world: &'w mut World,
+        candidates: Vec<(Entity, bool, Result<lighting::f64::Light, String>)>,
+    }
+    impl LightComponentVisitor for Collect<'_> {
+        fn visit<L: LightSource>(&mut self) {
+            let mut query = self
+                .world
+                .query_filtered::<(Entity, &L, &GlobalTransform), Without<LightDisabled>>();
+            self.candidates.extend(
+                query
+                    .iter(self.world)
+                    .map(|(e, light, global)| (e, global.valid, light.to_model(global))),
+            );
+        }
+    }
+    let mut collect = Collect {
+        world,
+        candidates: Vec::new(),
+    };
+    for_each_light_component(&mut collect);
+    let Collect { world, candidates } = collect;
+
+    let mut lights = Vec::with_capacity(candidates.len().min(MAX_LIGHTS));
+    for (entity, valid, light) in candidates {
+        match light {
+            Ok(light) if valid => lights.push(light),
+            Ok(_) => {} // its transform is invalid; propagation already warned
+            Err(reason) => {
+                if warned.insert(entity) {
+                    tracing::warn!(?entity, "light skipped: {reason}");
+                }
+            }
+        }
+    }
+    if lights.len() > MAX_LIGHTS {
+        if warned.insert(Entity::PLACEHOLDER) {
+            tracing::warn!(
+                count = lights.len(),
+                max = MAX_LIGHTS,
+                "too many lights: the first {MAX_LIGHTS} are used"
+            );
+        }
+        lights.truncate(MAX_LIGHTS);
+    }
+    // Written only when something differs, so that light assignment can tell an unchanged
+    // frame.
+    if world.resource::<GatheredLights>().lights != lights {
+        let mut out = world.resource_mut::<GatheredLights>();
+        out.reach = lights.iter().map(reach).collect();
+        out.lights = lights;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn influence_radius_solves_the_attenuation_for_the_threshold() {
+        let intensity = DVec3::new(2.0, 1.0, 0.5);
+        for a in [
+            DVec3::new(1.0, 0.0, 1.0),
+            DVec3::new(1.0, 2.0, 0.0),
+            DVec3::new(0.5, 0.1, 0.02),
+        ] {
+            let r = influence_radius(a, intensity);
+            let f = 2.0 * lighting::f64::attenuation(a, r);
+            assert!(
+                (f - INFLUENCE_THRESHOLD).abs() < 1e-12,
+                "{a}: at r = {r}, Imax·f_att = {f}"
+            );
+        }
+        assert_eq!(influence_radius(DVec3::X, intensity), f64::INFINITY);
+        assert_eq!(influence_radius(DVec3::new(1e9, 0.0, 1.0), intensity), 0.0);
+    }
+}
