@@ -28,8 +28,8 @@ use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
 use crate::EngineError;
 use crate::lighting::{self, ShadingMode};
 use crate::scene::{
-    AmbientLight, Camera, CameraView, ClearColour, Cull, DrawList, GatheredLights, Material,
-    MeshHandle, MeshStore, RenderTargetSize, TextureStore,
+    AmbientLight, Camera, CameraView, ClearColour, Cull, DrawList, DrawnItem, GatheredLights,
+    Material, MeshHandle, MeshStore, RenderTargetSize, TextureStore,
 };
 use crate::systems::{RenderView, render_view, run_pipeline};
 
@@ -51,6 +51,8 @@ pub struct ReferenceImage {
     /// Pixels next to a change of surface are silhouette or crease pixels, whose coverage
     /// hangs on sub-pixel snapping; the metrics count them apart.
     pub object: Vec<u32>,
+    /// The draw list's items in the order they were rasterised.
+    pub drawn: Vec<DrawnItem>,
 }
 
 /// The object id of an uncovered pixel.
@@ -72,6 +74,7 @@ impl ReferenceImage {
             unclamped: vec![clear; n],
             depth: vec![0.0; n],
             object: vec![NO_OBJECT; n],
+            drawn: Vec::new(),
         }
     }
 
@@ -82,6 +85,7 @@ impl ReferenceImage {
 
 /// One draw-list item, in the form the rasteriser's setup reads.
 struct RefDraw {
+    entity: Entity,
     mesh: MeshHandle,
     mode: ShadingMode,
     world_from_local: DMat4,
@@ -182,6 +186,7 @@ pub fn render_reference_on(
         .items
         .iter()
         .map(|item| RefDraw {
+            entity: item.entity,
             mesh: item.mesh,
             mode: item.mode,
             world_from_local: DMat4::from(item.world_from_local),
@@ -196,9 +201,16 @@ pub fn render_reference_on(
     let store = world.resource::<MeshStore>();
     let textures = world.resource::<TextureStore>();
     let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context);
-    Ok(raster::rasterize(
-        &triangles, textures, size, clear, threads, blended,
-    ))
+    let mut image = raster::rasterize(&triangles, textures, size, clear, threads, blended);
+    image.drawn = draws
+        .iter()
+        .map(|d| DrawnItem {
+            entity: d.entity,
+            mode: d.mode,
+            cull: d.cull,
+        })
+        .collect();
+    Ok(image)
 }
 
 /// A vertex on its way through clipping: clip position plus what shading interpolates.

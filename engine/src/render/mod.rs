@@ -82,6 +82,8 @@ pub struct Renderer {
     meshes: mesh_cache::GpuMeshes,
     targets: Option<targets::Targets>,
     pub stats: FrameStats,
+    /// The last frame's draws, in the order recorded (the draw list's order).
+    pub drawn: Vec<crate::scene::DrawnItem>,
     /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
     /// (on by default; off draws each object with its own call, for comparison).
     pub instancing: bool,
@@ -195,6 +197,7 @@ impl Renderer {
             meshes: Default::default(),
             targets: None,
             stats: FrameStats::default(),
+            drawn: Vec::new(),
             instancing: true,
             unlit: false,
             shading_costs: None,
@@ -294,6 +297,13 @@ impl Renderer {
         run_pipeline(world);
         let systems = started.elapsed();
         let frame = frame::extract_frame(world)?;
+        self.drawn = (frame.opaque.iter().chain(&frame.transparent))
+            .map(|d| crate::scene::DrawnItem {
+                entity: d.entity,
+                mode: d.mode,
+                cull: d.cull,
+            })
+            .collect();
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.meshes.sync(device, world.resource::<MeshStore>());

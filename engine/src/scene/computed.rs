@@ -304,6 +304,26 @@ pub struct DrawItem {
     pub predicted_error: Option<f64>,
 }
 
+/// What one consumer of the draw list drew, item by item in its order: the GPU
+/// (`Renderer::drawn`) and the reference (`ReferenceImage::drawn`) record it, and a test holds
+/// them equal.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DrawnItem {
+    pub entity: Entity,
+    pub mode: ShadingMode,
+    pub cull: Cull,
+}
+
+impl From<&DrawItem> for DrawnItem {
+    fn from(item: &DrawItem) -> Self {
+        Self {
+            entity: item.entity,
+            mode: item.mode,
+            cull: item.cull,
+        }
+    }
+}
+
 impl DrawItem {
     /// What must be equal for two opaque items to share an instanced draw call; the opaque
     /// order sorts by it, then by entity.

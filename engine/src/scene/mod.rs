@@ -16,7 +16,7 @@ mod validate;
 
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};
 pub use computed::{
-    AutoSummary, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
+    AutoSummary, CameraView, Cull, DrawItem, DrawList, DrawnItem, FrameChanges, GatheredLights,
     GlobalTransform, LightListRegion, ObjectLights, Pass, ViewVisibility, VisibleEntities,
     WorldBounds,
 };
