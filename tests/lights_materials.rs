@@ -5,7 +5,7 @@
 mod support;
 
 use bevy_ecs::prelude::*;
-use engine::color::srgb_to_linear;
+use engine::colour::srgb_to_linear;
 use engine::lighting::ShadingMode;
 use engine::metrics::{Masks, compare, compare_linear};
 use engine::reference::render_reference;
@@ -271,7 +271,7 @@ fn transparent_quads_blend_back_to_front_whatever_the_spawn_order() {
         let p = a.get_pixel(x, y);
         Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32) / 255.0
     };
-    let level = |v: f32| (engine::color::linear_to_srgb(v as f64) * 255.0).round() as f32 / 255.0;
+    let level = |v: f32| (engine::colour::linear_to_srgb(v as f64) * 255.0).round() as f32 / 255.0;
     // Pixel columns: x = −1.5..0.5 red, −0.5..1.5 blue; 16 px per unit, the centre at 32.
     let blue_over_white = Vec3::new(0.5, 0.5, 1.0);
     let red_over_that = Vec3::X * 0.5 + blue_over_white * 0.5; // (0.75, 0.25, 0.5)

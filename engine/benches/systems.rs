@@ -1,5 +1,5 @@
 //! The CPU stages per frame: transform propagation, world bounds, projection and culling, and
-//! light gathering with 64 lights, for 1 000, 10 000 and 100 000 entities in a two-level
+//! light gathering with 64 lights, then the draw list, for 1 000, 10 000 and 100 000 entities in a two-level
 //! hierarchy (a parent per 10 children), all moving or all static.
 //!
 //! A second group runs Bevy's own transform propagation on the same hierarchy, the reference
@@ -12,10 +12,10 @@
 
 use bevy_ecs::prelude::*;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use engine::render::run_pipeline;
 use engine::scene::{
     Camera, Material, Mesh, MeshStore, PointLight, RenderTargetSize, Transform, new_world,
 };
+use engine::systems::run_pipeline;
 use glam::{DVec3, UVec2};
 
 fn world_of(entities: usize) -> World {
@@ -118,6 +118,7 @@ fn stages(c: &mut Criterion) {
             ("cull", alone!(cull_frustum)),
             ("gather lights", alone!(gather_lights)),
             ("assign lights", alone!(lights_assign_to_objects)),
+            ("draw list", alone!(draw_list_build)),
         ];
         let roots = roots_of(&mut world);
         for measured in 0..stages.len() {
@@ -202,7 +203,7 @@ fn bevy_reference(c: &mut Criterion) {
             }
         }
         // Bevy's parallel propagation runs on the ComputeTaskPool: the engine's, as above.
-        engine::render::run_pipeline(&mut engine::scene::new_world());
+        engine::systems::run_pipeline(&mut engine::scene::new_world());
         let mut schedule = Schedule::default();
         schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
         schedule.add_systems(

@@ -7,7 +7,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
-use crate::color::luminance;
+use crate::colour::luminance;
 use crate::lighting::f64::{Breakdown, Light, light_breakdown, safe_normalize};
 use crate::scene::{AmbientLight, DrawItem, DrawList, GatheredLights, Material, MeshStore, Name};
 use crate::systems::{RenderView, render_view};

@@ -15,7 +15,7 @@
 //! sub-millimetre detail.
 
 pub mod assets;
-pub mod color;
+pub mod colour;
 pub mod error;
 pub mod inspect;
 pub mod lighting;

@@ -11,7 +11,7 @@
 
 use glam::DVec3;
 
-use crate::color::{decode_srgb8, encode_srgb8, linear_to_srgb, luminance};
+use crate::colour::{decode_srgb8, encode_srgb8, linear_to_srgb, luminance};
 use crate::reference::{NO_OBJECT, ReferenceImage};
 
 /// Which pixels count as interior, which as silhouette edge.
@@ -255,7 +255,7 @@ pub fn flip_mean(test: &image::RgbaImage, reference: &image::RgbaImage, mask: &[
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::color::srgb_to_linear;
+    use crate::colour::srgb_to_linear;
 
     #[test]
     fn srgb_round_trips_and_matches_known_values() {

@@ -36,7 +36,7 @@ pub fn hsv_to_srgb(hue: f32, saturation: f32, value: f32) -> Vec3 {
 }
 
 fn srgb_to_linear(c: Vec3) -> Vec3 {
-    let f = |v: f32| crate::color::srgb_to_linear(v as f64) as f32;
+    let f = |v: f32| crate::colour::srgb_to_linear(v as f64) as f32;
     Vec3::new(f(c.x), f(c.y), f(c.z))
 }
 

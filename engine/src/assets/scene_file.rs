@@ -699,7 +699,7 @@ impl Builder<'_> {
                 ));
             }
             if let Some(shading) = def.shading {
-                entity.insert(ShadingOverride(shading.into()));
+                entity.insert(ShadingOverride(shading));
             }
             if let Some(light) = &def.light {
                 insert_light(&mut entity, light);

@@ -61,7 +61,7 @@ pub const NO_OBJECT: u32 = u32::MAX;
 impl ReferenceImage {
     /// The picture as the GPU's Rgba8UnormSrgb target would hold it (rounded to nearest).
     pub fn to_srgb8(&self) -> image::RgbaImage {
-        crate::color::encode_srgb8(&self.colour, self.width, self.height)
+        crate::colour::encode_srgb8(&self.colour, self.width, self.height)
     }
 
     /// A `size` image showing only `clear`, nothing drawn yet.

@@ -14,7 +14,7 @@
 use glam::{DVec2, DVec3, UVec2};
 
 use super::{ClippedTriangle, DrawShading, ReferenceImage, TriangleShading};
-use crate::color::{linear_to_srgb, srgb_to_linear};
+use crate::colour::{linear_to_srgb, srgb_to_linear};
 use crate::scene::TextureStore;
 
 /// A vertex in screen space: pixel position, depth, 1/w, and the attributes divided by w.

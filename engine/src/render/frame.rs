@@ -77,7 +77,7 @@ pub fn batches(draws: &[Draw], instancing: bool) -> Vec<Batch> {
     out
 }
 
-/// Everything the render graph reads about the scene for one frame: the [`DrawList`] turned
+/// Everything the passes read about the scene for one frame: the [`DrawList`] turned
 /// into camera-relative GPU structs.
 #[derive(Clone, Debug)]
 pub struct FrameData {
@@ -193,11 +193,11 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
     })
 }
 
-/// What a node sees while it runs.
+/// What a pass sees while it records.
 pub struct FrameContext<'a> {
     pub device: &'a wgpu::Device,
     pub queue: &'a wgpu::Queue,
-    /// Commands recorded so far; a node that must wait for the GPU submits it and starts anew.
+    /// Commands recorded so far; a pass that must wait for the GPU submits it and starts anew.
     pub encoder: wgpu::CommandEncoder,
     pub frame: &'a FrameData,
     pub meshes: &'a GpuMeshes,
@@ -216,6 +216,6 @@ pub struct FrameContext<'a> {
     pub timestamps: Option<&'a wgpu::QuerySet>,
     /// Scene passes that began, so far (how many timestamp pairs were written).
     pub timed_passes: u32,
-    /// Written by the readback node: tightly packed rows in the target's format.
+    /// Written by readback: tightly packed rows in the target's format.
     pub pixels: Option<Vec<u8>>,
 }

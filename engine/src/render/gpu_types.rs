@@ -83,7 +83,8 @@ impl LightRaw {
     }
 }
 
-/// Per-object data (group 1, binding 0, dynamic offset).
+/// Per-object data: one element of the storage buffer at group 1, binding 0, in draw order
+/// (an instanced draw reads a run of them by `instance_index`).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct ObjectRaw {

@@ -6,19 +6,19 @@
 //! 2. turn the draw list into GPU structs ([`frame::extract_frame`]);
 //! 3. upload meshes not yet on the GPU;
 //! 4. upload this frame's uniforms (view, lights, objects) and new textures;
-//! 5. run the render graph: the opaque pass (depth + the three shading paths), the
-//!    transparent pass (back to front, blended), then the output node (readback for
-//!    headless; the window's surface comes with the viewer).
+//! 5. record the frame's passes ([`recipe::record_frame`]): the opaque pass (depth + the
+//!    three shading paths), the transparent pass (back to front, blended), then readback for
+//!    headless frames (a window presents the colour target itself).
 
 pub mod bindings;
 pub mod calibrate;
 pub mod context;
 pub mod frame;
 pub mod gpu_types;
-pub mod graph;
 pub mod mesh_cache;
 pub mod passes;
 pub mod pipelines;
+pub mod recipe;
 pub mod shaders;
 pub mod targets;
 
@@ -73,10 +73,6 @@ pub struct FrameTiming {
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
-    /// The frame read back to the CPU.
-    graph: graph::RenderGraph,
-    /// The same frame left on the GPU (for timing): the graph drops the readback node.
-    offscreen: graph::RenderGraph,
     bindings: bindings::FrameBindings,
     pipelines: pipelines::ShadingPipelines,
     meshes: mesh_cache::GpuMeshes,
@@ -178,19 +174,8 @@ impl Renderer {
 
     /// The headless frame: the opaque pass, the transparent pass, then readback.
     pub fn with_context(gpu: GpuContext) -> Self {
-        let frame_graph = |output| {
-            let mut graph = graph::RenderGraph::default();
-            graph
-                .add(passes::opaque::OpaquePass)
-                .add(passes::transparent::TransparentPass)
-                .add(passes::readback::ReadbackNode)
-                .output(output);
-            graph
-        };
         Self {
             timestamps: Timestamps::new(&gpu),
-            graph: frame_graph(graph::Slot::CpuImage),
-            offscreen: frame_graph(graph::Slot::Color),
             bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue),
             gpu,
             pipelines: Default::default(),
@@ -274,7 +259,7 @@ impl Renderer {
         format: OutputFormat,
     ) -> Result<Vec<u8>, EngineError> {
         let (pixels, _) = self.render_with(world, size, format, true)?;
-        pixels.ok_or_else(|| EngineError::Gpu("the render graph produced no image".into()))
+        pixels.ok_or_else(|| EngineError::Gpu("the frame produced no image".into()))
     }
 
     fn render_with(
@@ -363,12 +348,12 @@ impl Renderer {
             timed_passes: 0,
             pixels: None,
         };
-        let graph = if read_back {
-            &mut self.graph
+        let output = if read_back {
+            recipe::FrameOutput::Cpu
         } else {
-            &mut self.offscreen
+            recipe::FrameOutput::Gpu
         };
-        let result = graph.run(&mut context);
+        let result = recipe::record_frame(&mut context, output);
         let frame::FrameContext {
             mut encoder,
             pixels,

@@ -34,7 +34,7 @@ struct Object {
     kd_opacity: vec4<f32>,
     ks_shininess: vec4<f32>,
     // x: how many of `lights` to evaluate (ALL_LIGHTS: every light of the frame);
-    // y: MATERIAL_* flag bits.
+    // y: MATERIAL_* flag bits; z: the alpha cutoff's f32 bits (MATERIAL_ALPHA_MASK).
     flags: vec4<u32>,
     lights: array<vec4<u32>, LIGHT_INDEX_VECTORS>,
 }

@@ -9,7 +9,7 @@ use std::sync::OnceLock;
 use bevy_ecs::prelude::*;
 use glam::{DVec2, DVec4};
 
-use crate::color::{linear_to_srgb, srgb_to_linear};
+use crate::colour::{linear_to_srgb, srgb_to_linear};
 
 /// What lies outside [0, 1] in texture coordinates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]

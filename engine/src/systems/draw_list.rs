@@ -44,10 +44,13 @@ type Objects<'w, 's> = Query<
     ),
 >;
 
+/// Drawables whose material or shading override changed (or came) this frame.
+type ChangedLooks<'w, 's> = Query<'w, 's, (), Or<(Changed<Material>, Changed<ShadingOverride>)>>;
+
 /// What can change a draw list besides the earlier stages' outputs.
 #[derive(bevy_ecs::system::SystemParam)]
 pub struct DrawListInputs<'w, 's> {
-    changed: Query<'w, 's, (), Or<(Changed<Material>, Changed<ShadingOverride>)>>,
+    changed: ChangedLooks<'w, 's>,
     removed_materials: RemovedComponents<'w, 's, Material>,
     removed_overrides: RemovedComponents<'w, 's, ShadingOverride>,
     changes: Res<'w, FrameChanges>,

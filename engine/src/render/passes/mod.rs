@@ -1,4 +1,5 @@
-//! The render nodes, one file each, named after what they draw; shaders beside them.
+//! The passes of the frame, one file each, named after what they draw; shaders beside them.
+//! [`crate::render::recipe`] calls them in order.
 
 pub mod opaque;
 pub mod readback;

@@ -3,45 +3,28 @@
 
 use crate::EngineError;
 use crate::render::frame::FrameContext;
-use crate::render::graph::{RenderNode, Slot};
 use crate::render::targets::OutputFormat;
 
-#[derive(Default)]
-pub struct OpaquePass;
-
-impl RenderNode for OpaquePass {
-    fn name(&self) -> &'static str {
-        "opaque"
-    }
-
-    fn reads(&self) -> &'static [Slot] {
-        &[]
-    }
-
-    fn writes(&self) -> &'static [Slot] {
-        &[Slot::Color, Slot::Depth]
-    }
-
-    fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
-        let clear = frame.frame.clear.extend(1.0);
-        let clear = match frame.targets.format {
-            OutputFormat::Srgb8 => clear.as_dvec4(),
-            // An integer target clears to the integers given: the clear colour's f32 bits.
-            OutputFormat::Linear32 => clear.to_array().map(|c| c.to_bits() as f64).into(),
-        };
-        super::run_scene_pass(
-            frame,
-            "opaque",
-            wgpu::LoadOp::Clear(wgpu::Color {
-                r: clear.x,
-                g: clear.y,
-                b: clear.z,
-                a: clear.w,
-            }),
-            wgpu::LoadOp::Clear(0.0),
-            |data| &data.opaque,
-            false,
-        );
-        Ok(())
-    }
+/// Records the pass into the frame's encoder.
+pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
+    let clear = frame.frame.clear.extend(1.0);
+    let clear = match frame.targets.format {
+        OutputFormat::Srgb8 => clear.as_dvec4(),
+        // An integer target clears to the integers given: the clear colour's f32 bits.
+        OutputFormat::Linear32 => clear.to_array().map(|c| c.to_bits() as f64).into(),
+    };
+    super::run_scene_pass(
+        frame,
+        "opaque",
+        wgpu::LoadOp::Clear(wgpu::Color {
+            r: clear.x,
+            g: clear.y,
+            b: clear.z,
+            a: clear.w,
+        }),
+        wgpu::LoadOp::Clear(0.0),
+        |data| &data.opaque,
+        false,
+    );
+    Ok(())
 }

@@ -1,0 +1,33 @@
+//! The frame as one short recipe: the passes in order, a line of comment each.
+//!
+//! Rejected: a render graph of nodes declaring slots, ordered by dependency. The frame was a
+//! fixed chain whose only variation was leaving out the readback, so the graph's ordering
+//! and pruning did nothing a list of calls does not do more plainly (Bevy removed its slot
+//! graph for the same reason). A pass that runs only sometimes (shadow maps whose light or
+//! casters moved, an MSAA resolve) is a condition here, next to its line.
+
+use crate::EngineError;
+use crate::render::frame::FrameContext;
+use crate::render::passes;
+
+/// Where the finished frame goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FrameOutput {
+    /// It stays in the colour target: a window presents it, the benchmark times it.
+    Gpu,
+    /// It is copied to the CPU (`FrameContext::pixels`): headless rendering.
+    Cpu,
+}
+
+/// Records (and, for a CPU output, submits and reads back) one frame.
+pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<(), EngineError> {
+    // Depth and the opaque items in their shading paths; clears both targets first.
+    passes::opaque::draw(frame)?;
+    // The transparent items, back to front, blended over the opaque picture.
+    passes::transparent::draw(frame)?;
+    // Headless: the picture to the CPU, rows unpadded.
+    if output == FrameOutput::Cpu {
+        passes::readback::read(frame)?;
+    }
+    Ok(())
+}
