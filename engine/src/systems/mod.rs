@@ -183,6 +183,75 @@ mod tests {
         );
     }
 
+    /// The draw list stands on an unchanged frame, and follows a changed material, an
+    /// override that comes or goes, and a camera's shading.
+    #[test]
+    fn the_draw_list_is_rebuilt_only_when_something_it_reads_changed() {
+        use crate::lighting::ShadingMode;
+        use crate::scene::{DrawList, Material, Shading, ShadingOverride};
+        let mut world = crate::scenes::default_scene();
+        run_pipeline(&mut world);
+        let mut rebuilt = |world: &mut World, change: &dyn Fn(&mut World)| {
+            world.clear_trackers();
+            change(world);
+            run_pipeline(world);
+            world.is_resource_changed::<DrawList>()
+        };
+        assert!(
+            !rebuilt(&mut world, &|_| {}),
+            "rebuilt on an unchanged frame"
+        );
+        let object = world
+            .query_filtered::<Entity, With<MeshHandle>>()
+            .iter(&world)
+            .next()
+            .unwrap();
+        let set_kd = |world: &mut World| {
+            world.get_mut::<Material>(object).unwrap().kd = glam::Vec3::new(0.1, 0.2, 0.3);
+        };
+        assert!(rebuilt(&mut world, &set_kd), "a material change was missed");
+        let item = world.resource::<DrawList>().item(object).unwrap().clone();
+        assert_eq!(item.material.kd, glam::Vec3::new(0.1, 0.2, 0.3));
+        let add_override = |world: &mut World| {
+            world
+                .entity_mut(object)
+                .insert(ShadingOverride(ShadingMode::Flat));
+        };
+        assert!(rebuilt(&mut world, &add_override));
+        assert_eq!(
+            world.resource::<DrawList>().item(object).unwrap().mode,
+            ShadingMode::Flat
+        );
+        let remove_override = |world: &mut World| {
+            world.entity_mut(object).remove::<ShadingOverride>();
+        };
+        assert!(
+            rebuilt(&mut world, &remove_override),
+            "a removed override was missed"
+        );
+        assert_eq!(
+            world.resource::<DrawList>().item(object).unwrap().mode,
+            ShadingMode::Phong
+        );
+        let gouraud = |world: &mut World| {
+            for mut camera in world.query::<&mut Camera>().iter_mut(world) {
+                camera.shading = Shading::Fixed(ShadingMode::Gouraud);
+            }
+        };
+        assert!(rebuilt(&mut world, &gouraud));
+        assert!(
+            world
+                .resource::<DrawList>()
+                .items
+                .iter()
+                .all(|i| i.mode == ShadingMode::Gouraud)
+        );
+        assert!(
+            !rebuilt(&mut world, &|_| {}),
+            "rebuilt on an unchanged frame"
+        );
+    }
+
     /// Every visible object's list equals a brute-force test of every light against its
     /// bounds, frame after frame, while objects drift (within and across the light grid's
     /// cells, where their list regions let assignment skip them) or jump, lights move, change
