@@ -37,7 +37,10 @@ impl Renderer {
                 costs
             }
         };
-        world.insert_resource(costs);
+        // Inserted only when new to this world: a changed resource rebuilds the draw list.
+        if world.get_resource::<ShadingCosts>() != Some(&costs) {
+            world.insert_resource(costs);
+        }
         Ok(costs)
     }
 }

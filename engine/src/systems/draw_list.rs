@@ -53,6 +53,7 @@ pub struct DrawListInputs<'w, 's> {
     changed: ChangedLooks<'w, 's>,
     removed_materials: RemovedComponents<'w, 's, Material>,
     removed_overrides: RemovedComponents<'w, 's, ShadingOverride>,
+    removed_cameras: RemovedComponents<'w, 's, Camera>,
     changes: Res<'w, FrameChanges>,
     culling: Res<'w, LightCulling>,
     size: Res<'w, RenderTargetSize>,
@@ -63,8 +64,10 @@ impl DrawListInputs<'_, '_> {
     /// Whether anything the list depends on may have changed since it was built; `cameras`
     /// tells whether a camera or its view did.
     fn changed(&mut self, cameras: bool, gathered: &Res<GatheredLights>) -> bool {
-        let removed =
-            self.removed_materials.read().count() + self.removed_overrides.read().count() > 0;
+        let removed = self.removed_materials.read().count()
+            + self.removed_overrides.read().count()
+            + self.removed_cameras.read().count()
+            > 0;
         cameras
             || removed
             || self.changes.bounds_changed
