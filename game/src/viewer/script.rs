@@ -1,7 +1,8 @@
 //! Input scripts: frame-numbered key presses, mouse drags, clicks and screenshots, so a test
 //! walks through a scene deterministically (scripted frames advance a fixed 1/60 s).
 //!
-//! One command a line, `#` starts a comment:
+//! One command a line, `#` starts a comment; key names are those of the key table
+//! (`keys::BINDINGS`), in any case:
 //!
 //! ```text
 //! 0   key W down          # hold W
@@ -16,58 +17,14 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
-use winit::keyboard::KeyCode;
 
-#[derive(Clone, Debug, PartialEq)]
-pub enum Action {
-    Key(KeyCode, KeyState),
-    Drag(f64, f64),
-    Click(u32, u32),
-    Screenshot(PathBuf),
-    Quit,
-}
+use super::keys::{self, Command};
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum KeyState {
-    Down,
-    Up,
-    Press,
-}
-
-pub fn key_code(name: &str) -> Option<KeyCode> {
-    use KeyCode::*;
-    Some(match name.to_ascii_uppercase().as_str() {
-        "W" => KeyW,
-        "A" => KeyA,
-        "S" => KeyS,
-        "D" => KeyD,
-        "Q" => KeyQ,
-        "E" => KeyE,
-        "B" => KeyB,
-        "L" => KeyL,
-        "C" => KeyC,
-        "R" => KeyR,
-        "1" => Digit1,
-        "2" => Digit2,
-        "3" => Digit3,
-        "4" => Digit4,
-        "UP" => ArrowUp,
-        "DOWN" => ArrowDown,
-        "LEFT" => ArrowLeft,
-        "RIGHT" => ArrowRight,
-        "SHIFT" => ShiftLeft,
-        "F1" => F1,
-        "F12" => F12,
-        "ESCAPE" => Escape,
-        "SPACE" => Space,
-        _ => return None,
-    })
-}
-
-/// A parsed script: actions sorted by frame.
+/// A parsed script: commands sorted by frame (a key press is the key down, its command and
+/// the key up, as from the keyboard).
 #[derive(Debug, Default)]
 pub struct Script {
-    pub actions: Vec<(u64, Action)>,
+    pub commands: Vec<(u64, Command)>,
 }
 
 impl Script {
@@ -78,7 +35,7 @@ impl Script {
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
-        let mut actions = Vec::new();
+        let mut commands = Vec::new();
         for (n, line) in text.lines().enumerate() {
             let line = line.split('#').next().unwrap_or("").trim();
             if line.is_empty() {
@@ -96,56 +53,59 @@ impl Script {
                     .parse::<f64>()
                     .with_context(|| format!("{}: bad number", at()))
             };
-            let action = match words.get(1).copied() {
+            let line_commands: Vec<Command> = match words.get(1).copied() {
                 Some("key") => {
                     let name = words
                         .get(2)
                         .with_context(|| format!("{}: key needs a name", at()))?;
-                    let code = key_code(name)
+                    let code = keys::by_name(name)
                         .with_context(|| format!("{}: unknown key {name:?}", at()))?;
-                    let state = match words.get(3).copied() {
-                        Some("down") => KeyState::Down,
-                        Some("up") => KeyState::Up,
-                        Some("press") | None => KeyState::Press,
+                    let presses: &[bool] = match words.get(3).copied() {
+                        Some("down") => &[true],
+                        Some("up") => &[false],
+                        Some("press") | None => &[true, false],
                         Some(other) => {
                             bail!("{}: key state {other:?} is not down, up or press", at())
                         }
                     };
-                    Action::Key(code, state)
+                    presses
+                        .iter()
+                        .flat_map(|&pressed| keys::key_commands(code, pressed))
+                        .collect()
                 }
-                Some("drag") => Action::Drag(number(2)?, number(3)?),
-                Some("click") => Action::Click(number(2)? as u32, number(3)? as u32),
-                Some("screenshot") => Action::Screenshot(PathBuf::from(
+                Some("drag") => vec![Command::Drag(number(2)?, number(3)?)],
+                Some("click") => vec![Command::Click(number(2)? as u32, number(3)? as u32)],
+                Some("screenshot") => vec![Command::Screenshot(Some(PathBuf::from(
                     words
                         .get(2)
                         .with_context(|| format!("{}: screenshot needs a file", at()))?,
-                )),
-                Some("quit") => Action::Quit,
+                )))],
+                Some("quit") => vec![Command::Quit],
                 other => bail!(
                     "{}: unknown command {other:?} (key, drag, click, screenshot, quit)",
                     at()
                 ),
             };
-            actions.push((frame, action));
+            commands.extend(line_commands.into_iter().map(|c| (frame, c)));
         }
-        let mut frames: Vec<u64> = actions.iter().map(|(f, _)| *f).collect();
+        let mut frames: Vec<u64> = commands.iter().map(|(f, _)| *f).collect();
         if !frames.is_sorted() {
             frames.sort();
             bail!("{}: frame numbers must not go backwards", path.display());
         }
-        Ok(Self { actions })
+        Ok(Self { commands })
     }
 
-    /// The actions of frame `frame`.
-    pub fn at(&self, frame: u64) -> impl Iterator<Item = &Action> {
-        self.actions
+    /// The commands of frame `frame`.
+    pub fn at(&self, frame: u64) -> impl Iterator<Item = &Command> {
+        self.commands
             .iter()
             .filter(move |(f, _)| *f == frame)
-            .map(|(_, a)| a)
+            .map(|(_, c)| c)
     }
 
     pub fn last_frame(&self) -> u64 {
-        self.actions.last().map_or(0, |(f, _)| *f)
+        self.commands.last().map_or(0, |(f, _)| *f)
     }
 }
 
@@ -160,8 +120,8 @@ mod tests {
             Path::new("t.txt"),
         )
         .unwrap();
-        assert_eq!(s.actions.len(), 4);
-        assert_eq!(s.actions[1], (5, Action::Drag(10.0, -2.0)));
+        assert_eq!(s.commands.len(), 4);
+        assert_eq!(s.commands[1], (5, Command::Drag(10.0, -2.0)));
         let err = Script::parse("0 key W down\n3 hop\n", Path::new("t.txt"))
             .unwrap_err()
             .to_string();
@@ -170,5 +130,15 @@ mod tests {
             "{err}"
         );
         assert!(Script::parse("5 quit\n2 quit\n", Path::new("t.txt")).is_err());
+    }
+
+    #[test]
+    fn a_scripted_key_press_gives_what_the_keyboard_gives() {
+        use winit::keyboard::KeyCode;
+        let s = Script::parse("3 key b press\n", Path::new("t.txt")).unwrap();
+        let keyboard: Vec<Command> = keys::key_commands(KeyCode::KeyB, true)
+            .chain(keys::key_commands(KeyCode::KeyB, false))
+            .collect();
+        assert_eq!(s.at(3).cloned().collect::<Vec<_>>(), keyboard);
     }
 }

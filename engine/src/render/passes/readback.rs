@@ -4,6 +4,22 @@ use crate::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::graph::{RenderNode, Slot};
 
+/// Bytes per row of a texture-to-buffer copy of `width` pixels: wgpu pads rows to 256 bytes.
+/// Public so that every copy to the CPU (the viewer's screenshot too) pads the same way.
+pub fn padded_bytes_per_row(width: u32, bytes_per_pixel: u32) -> u32 {
+    (width * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+}
+
+/// The pixels of a padded copy with the padding dropped: rows of `unpadded` bytes, packed.
+pub fn unpad_rows(data: &[u8], padded: u32, unpadded: u32) -> Vec<u8> {
+    let mut pixels = Vec::with_capacity(data.len() / padded as usize * unpadded as usize);
+    for row in data.chunks_exact(padded as usize) {
+        pixels.extend_from_slice(&row[..unpadded as usize]);
+    }
+    pixels
+}
+
 #[derive(Default)]
 pub struct ReadbackNode;
 
@@ -22,10 +38,9 @@ impl RenderNode for ReadbackNode {
 
     fn run(&mut self, frame: &mut FrameContext) -> Result<(), EngineError> {
         let size = frame.targets.size;
-        let unpadded = size.x * frame.targets.format.bytes_per_pixel();
-        // Rows of a texture-to-buffer copy are padded to 256 bytes.
-        let padded = unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
-            * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+        let bytes_per_pixel = frame.targets.format.bytes_per_pixel();
+        let unpadded = size.x * bytes_per_pixel;
+        let padded = padded_bytes_per_row(size.x, bytes_per_pixel);
         let buffer = frame.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("readback"),
             size: padded as u64 * size.y as u64,
@@ -77,10 +92,7 @@ impl RenderNode for ReadbackNode {
             .slice(..)
             .get_mapped_range()
             .map_err(|e| EngineError::Gpu(format!("reading readback buffer: {e}")))?;
-        let mut pixels = Vec::with_capacity((unpadded * size.y) as usize);
-        for row in data.chunks_exact(padded as usize) {
-            pixels.extend_from_slice(&row[..unpadded as usize]);
-        }
+        let pixels = unpad_rows(&data, padded, unpadded);
         drop(data);
         buffer.unmap();
         frame.pixels = Some(pixels);

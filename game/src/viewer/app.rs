@@ -1,0 +1,442 @@
+//! The winit application that glues the parts: window events and script lines become
+//! [`Command`]s, [`App::apply`] applies them, and each redraw advances the walk and the demo,
+//! renders, draws the overlay, presents and takes the screenshots asked for.
+
+use std::collections::{BTreeMap, HashSet};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use bevy_ecs::world::World;
+use engine::assets::timeline::Timeline;
+use engine::render::Renderer;
+use glam::UVec2;
+use winit::application::ApplicationHandler;
+use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
+use winit::event_loop::ActiveEventLoop;
+use winit::keyboard::{KeyCode, PhysicalKey};
+use winit::window::WindowId;
+
+use super::inspector::{FrameReport, Inspector};
+use super::keys::{self, Command};
+use super::present::Presenter;
+use super::reload::Reload;
+use super::screenshot;
+use super::script::Script;
+use super::settings::{ViewSettings, set_shading};
+use super::walk::Walk;
+use super::window::WindowSurface;
+
+/// Frames between two looks at the watched files' modification times (twice a second at
+/// 60 fps).
+const RELOAD_POLL_FRAMES: u64 = 30;
+
+pub struct App {
+    size: UVec2,
+    vsync: bool,
+    script: Option<Script>,
+    reload: Reload,
+    world: World,
+    demo: Option<Demo>,
+    /// None until the window opens.
+    state: Option<State>,
+    error: Option<anyhow::Error>,
+    quit: bool,
+    started: Instant,
+}
+
+/// What lives only while there is a window.
+struct State {
+    surface: WindowSurface,
+    renderer: Renderer,
+    presenter: Presenter,
+    walk: Walk,
+    settings: ViewSettings,
+    inspector: Inspector,
+    clock: Clock,
+    /// Asked for since the last frame, taken once it is drawn; None: a numbered file.
+    screenshots: Vec<Option<PathBuf>>,
+    numbered_screenshots: u32,
+}
+
+/// A demo's timeline and where it is.
+struct Demo {
+    timeline: Timeline,
+    /// Seconds into the demo.
+    time: f64,
+    paused: bool,
+}
+
+/// Frames counted and timed.
+struct Clock {
+    frame: u64,
+    last: Instant,
+    /// Wall time between presented frames, per shading mode, for the summary at exit.
+    per_mode: BTreeMap<String, (u32, Duration)>,
+}
+
+impl App {
+    pub fn new(
+        size: UVec2,
+        vsync: bool,
+        script: Option<Script>,
+        reload: Reload,
+        world: World,
+        timeline: Option<Timeline>,
+    ) -> Self {
+        Self {
+            size,
+            vsync,
+            script,
+            reload,
+            world,
+            demo: timeline.map(|timeline| Demo {
+                timeline,
+                time: 0.0,
+                paused: false,
+            }),
+            state: None,
+            error: None,
+            quit: false,
+            started: Instant::now(),
+        }
+    }
+
+    /// Logs the frame times per mode; the error that ended the viewer, if one did.
+    pub fn finish(self) -> Result<()> {
+        if let Some(state) = &self.state {
+            let size = state.surface.size();
+            for (mode, (frames, total)) in &state.clock.per_mode {
+                let ms = total.as_secs_f64() * 1e3 / *frames as f64;
+                tracing::info!(
+                    "{mode}: {frames} frames, {ms:.2} ms per frame, {:.1} fps ({}x{})",
+                    1e3 / ms,
+                    size.x,
+                    size.y
+                );
+            }
+        }
+        match self.error {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
+        let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
+        let size = surface.size();
+        let presenter = Presenter::new(&gpu.device, surface.format(), size);
+        let walk = Walk::start(&mut self.world);
+        let settings = ViewSettings::from_world(&mut self.world);
+        self.state = Some(State {
+            surface,
+            renderer: Renderer::with_context(gpu),
+            presenter,
+            walk,
+            settings,
+            inspector: Inspector::new(size),
+            clock: Clock {
+                frame: 0,
+                last: Instant::now(),
+                per_mode: BTreeMap::new(),
+            },
+            screenshots: Vec::new(),
+            numbered_screenshots: 0,
+        });
+        tracing::info!(
+            "viewer open in {:.0} ms",
+            self.started.elapsed().as_secs_f64() * 1e3
+        );
+        Ok(())
+    }
+
+    /// The one place a command takes effect, whichever input it came from.
+    fn apply(&mut self, command: Command) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let world = &mut self.world;
+        match command {
+            Command::Key(code, true) => {
+                state.walk.input.held.insert(code);
+            }
+            Command::Key(code, false) => {
+                state.walk.input.held.remove(&code);
+            }
+            Command::SetShading(shading) => state.settings.shading = shading,
+            Command::ToggleBlinn => state.settings.toggle_blinn(world),
+            Command::CycleLights => state.settings.cycle_lights(world),
+            Command::CycleCompare => state.settings.cycle_compare(),
+            Command::ToggleHelp => state.settings.help = !state.settings.help,
+            Command::Screenshot(path) => state.screenshots.push(path),
+            Command::Reload => {
+                if let Some((loaded, timeline)) = self.reload.reload() {
+                    *world = loaded;
+                    if let (Some(demo), Some(timeline)) = (self.demo.as_mut(), timeline) {
+                        demo.timeline = timeline;
+                    }
+                    state.settings.reloaded(&mut state.renderer, world);
+                    state.inspector.close();
+                    // The walk goes on from where it is.
+                }
+            }
+            Command::TogglePause => {
+                if let Some(demo) = self.demo.as_mut() {
+                    demo.paused = !demo.paused;
+                }
+            }
+            Command::Quit => self.quit = true,
+            Command::Click(x, y) => state.inspector.click(world, state.surface.size(), x, y),
+            Command::Drag(dx, dy) => {
+                state.walk.input.look.0 += dx;
+                state.walk.input.look.1 += dy;
+            }
+            Command::Wheel(notches) => state.walk.input.wheel += notches,
+        }
+    }
+
+    fn resize(&mut self, width: u32, height: u32) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        let device = &state.renderer.gpu.device;
+        if state.surface.resize(device, width, height) {
+            let size = state.surface.size();
+            state.presenter.resize(device, size);
+            state.inspector.resize(size);
+        }
+    }
+
+    /// One frame: the script's commands for it, the demo, the hot reload, then the picture.
+    fn redraw(&mut self) -> Result<()> {
+        let Some(state) = self.state.as_mut() else {
+            return Ok(());
+        };
+        if !state.surface.drawable() {
+            return Ok(());
+        }
+        let dt = state
+            .clock
+            .tick(self.script.is_some(), state.settings.label());
+        let frame = state.clock.frame;
+        if let Some(script) = &self.script {
+            let commands: Vec<Command> = script.at(frame).cloned().collect();
+            self.quit |= frame > script.last_frame();
+            for command in commands {
+                self.apply(command);
+            }
+        }
+        if frame.is_multiple_of(RELOAD_POLL_FRAMES) && self.reload.changed() {
+            self.apply(Command::Reload);
+        }
+        let state = self.state.as_mut().expect("checked above");
+        if let Some(demo) = self.demo.as_mut()
+            && demo.advance(&mut self.world, &state.walk.input.held, dt)
+        {
+            state.walk.follow(&mut self.world);
+        }
+        state.draw(&mut self.world, dt, self.reload.error.as_deref())?;
+        state.take_screenshots()
+    }
+}
+
+impl Clock {
+    /// Starts a frame and returns the seconds it advances: a fixed 1/60 s when scripted (so
+    /// that a script is deterministic), else the wall time since the last frame, at most
+    /// 0.1 s. Files the wall time under `label` once the first frames are past.
+    fn tick(&mut self, scripted: bool, label: String) -> f64 {
+        let now = Instant::now();
+        let since = now.duration_since(self.last);
+        self.last = now;
+        if self.frame > 2 {
+            let entry = self.per_mode.entry(label).or_default();
+            entry.0 += 1;
+            entry.1 += since;
+        }
+        if scripted {
+            1.0 / 60.0
+        } else {
+            since.as_secs_f64().min(0.1)
+        }
+    }
+}
+
+impl Demo {
+    /// Moves the demo on by `dt` seconds (Left/Right held scrub it at twice the speed, also
+    /// while paused); whether its timeline drives the camera.
+    fn advance(&mut self, world: &mut World, held: &HashSet<KeyCode>, dt: f64) -> bool {
+        let scrub = (held.contains(&KeyCode::ArrowRight) as i32
+            - held.contains(&KeyCode::ArrowLeft) as i32) as f64;
+        let step = if scrub != 0.0 {
+            scrub * 2.0 * dt
+        } else if self.paused {
+            0.0
+        } else {
+            dt
+        };
+        self.time = (self.time + step).rem_euclid(self.timeline.duration);
+        self.timeline.apply(world, self.time);
+        self.timeline.drives_camera()
+    }
+}
+
+impl State {
+    /// Moves, renders (twice when comparing), draws the overlay and presents.
+    fn draw(&mut self, world: &mut World, dt: f64, reload_error: Option<&str>) -> Result<()> {
+        self.walk.step(world, dt);
+        let size = self.surface.size();
+        let (first, second) = self.settings.passes();
+        if let Some(second) = second {
+            set_shading(&mut self.renderer, world, second)?;
+            self.renderer.render_timed(world, size)?;
+            let gpu = &self.renderer.gpu;
+            let mut encoder = gpu.device.create_command_encoder(&Default::default());
+            let source = self.renderer.color_texture().expect("just rendered");
+            encoder.copy_texture_to_texture(
+                source.as_image_copy(),
+                self.presenter.frame_b.as_image_copy(),
+                source.size(),
+            );
+            gpu.queue.submit([encoder.finish()]);
+        }
+        set_shading(&mut self.renderer, world, first)?;
+        let timing = self.renderer.render_timed(world, size)?;
+        let report = FrameReport {
+            frame_time: timing.total,
+            stats: self.renderer.stats,
+            reload_error,
+            eye: self.walk.camera.position,
+        };
+        self.inspector.draw(world, &self.settings, &report);
+        let gpu = &self.renderer.gpu;
+        self.presenter
+            .upload_overlay(&gpu.queue, &self.inspector.canvas.pixels);
+
+        let Some(texture) = self.surface.acquire(&gpu.device) else {
+            return Ok(());
+        };
+        let view = texture.texture.create_view(&Default::default());
+        let mut encoder = gpu.device.create_command_encoder(&Default::default());
+        let frame_a = self.renderer.color_texture().expect("just rendered");
+        self.presenter.draw(
+            &gpu.device,
+            &gpu.queue,
+            &mut encoder,
+            &view,
+            frame_a,
+            self.settings.compare,
+        );
+        gpu.queue.submit([encoder.finish()]);
+        self.surface.present(&gpu.queue, texture);
+        self.clock.frame += 1;
+        Ok(())
+    }
+
+    /// Saves the screenshots asked for. A script's (named) failing is an error; a numbered
+    /// one (F12) is logged, so a full disk does not close the window.
+    fn take_screenshots(&mut self) -> Result<()> {
+        for path in std::mem::take(&mut self.screenshots) {
+            match path {
+                Some(path) => self.save_screenshot(&path)?,
+                None => {
+                    self.numbered_screenshots += 1;
+                    let path =
+                        PathBuf::from(format!("screenshot-{:03}.png", self.numbered_screenshots));
+                    if let Err(e) = self.save_screenshot(&path) {
+                        tracing::error!("screenshot failed: {e:#}");
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn save_screenshot(&self, path: &std::path::Path) -> Result<()> {
+        screenshot::save(
+            path,
+            &self.renderer,
+            &self.presenter,
+            &self.inspector.canvas.pixels,
+            self.settings.compare,
+            self.surface.size(),
+        )
+    }
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        if self.state.is_none()
+            && let Err(e) = self.start(event_loop)
+        {
+            self.error = Some(e);
+            event_loop.exit();
+        }
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        // A script is the only input while it plays (the mouse still moves the cursor).
+        let scripted = self.script.is_some();
+        let commands: Vec<Command> = match event {
+            WindowEvent::CloseRequested => vec![Command::Quit],
+            WindowEvent::Resized(size) => {
+                self.resize(size.width, size.height);
+                Vec::new()
+            }
+            WindowEvent::ScaleFactorChanged { .. } => {
+                let size = state.surface.window.inner_size();
+                self.resize(size.width, size.height);
+                Vec::new()
+            }
+            WindowEvent::KeyboardInput { event, .. } if !scripted => match event.physical_key {
+                PhysicalKey::Code(code) if !event.repeat => {
+                    keys::key_commands(code, event.state == ElementState::Pressed).collect()
+                }
+                _ => Vec::new(),
+            },
+            WindowEvent::CursorMoved { position, .. } => state
+                .walk
+                .pointer
+                .moved(position.x, position.y)
+                .into_iter()
+                .collect(),
+            WindowEvent::MouseInput {
+                state: button,
+                button: MouseButton::Left,
+                ..
+            } if !scripted => match button {
+                ElementState::Pressed => {
+                    state.walk.pointer.pressed();
+                    Vec::new()
+                }
+                ElementState::Released => state.walk.pointer.released().into_iter().collect(),
+            },
+            WindowEvent::MouseWheel { delta, .. } => vec![Command::Wheel(match delta {
+                MouseScrollDelta::LineDelta(_, y) => y as f64,
+                MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
+            })],
+            WindowEvent::RedrawRequested => {
+                if let Err(e) = self.redraw() {
+                    self.error = Some(e);
+                    self.quit = true;
+                }
+                Vec::new()
+            }
+            _ => Vec::new(),
+        };
+        for command in commands {
+            self.apply(command);
+        }
+        if self.quit {
+            event_loop.exit();
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(state) = &self.state {
+            state.surface.window.request_redraw();
+        }
+    }
+}

@@ -1,0 +1,243 @@
+//! The overlay's content: frame statistics, the help (from the key table), a failed reload's
+//! error and the lighting inspector (the illumination equation at a clicked pixel, with its
+//! vectors). `overlay.rs` draws; this decides what.
+
+use std::time::Duration;
+
+use bevy_ecs::prelude::{Entity, World};
+use engine::inspect::{Inspection, inspect_pixel};
+use engine::render::FrameStats;
+use engine::scene::{Camera, CameraView, Shading};
+use glam::{DVec3, DVec4, UVec2};
+
+use super::keys;
+use super::overlay::{self, Canvas};
+use super::present::Compare;
+use super::settings::ViewSettings;
+
+/// Frames the FPS figure averages over.
+const FPS_WINDOW: usize = 60;
+
+pub struct Inspector {
+    pub canvas: Canvas,
+    frame_times: Vec<Duration>,
+    /// The clicked pixel and what the equation gave there.
+    inspection: Option<(u32, u32, Inspection)>,
+}
+
+/// What the overlay reports besides the settings.
+pub struct FrameReport<'a> {
+    pub frame_time: Duration,
+    pub stats: FrameStats,
+    pub reload_error: Option<&'a str>,
+    /// Where the eye is, to size the inspector's vectors.
+    pub eye: DVec3,
+}
+
+impl Inspector {
+    pub fn new(size: UVec2) -> Self {
+        Self {
+            canvas: Canvas::new(size.x, size.y),
+            frame_times: Vec::new(),
+            inspection: None,
+        }
+    }
+
+    /// A new window size: a new canvas, and the inspected pixel no longer where it was.
+    pub fn resize(&mut self, size: UVec2) {
+        self.canvas = Canvas::new(size.x, size.y);
+        self.inspection = None;
+    }
+
+    pub fn close(&mut self) {
+        self.inspection = None;
+    }
+
+    /// Inspects the pixel (x, y) of the last frame (clamped into the window).
+    pub fn click(&mut self, world: &mut World, size: UVec2, x: u32, y: u32) {
+        self.inspection = inspect_pixel(
+            world,
+            size,
+            x.min(size.x.saturating_sub(1)),
+            y.min(size.y.saturating_sub(1)),
+        )
+        .map(|i| (x, y, i));
+    }
+
+    pub fn draw(&mut self, world: &mut World, settings: &ViewSettings, report: &FrameReport) {
+        self.frame_times.push(report.frame_time);
+        if self.frame_times.len() > FPS_WINDOW {
+            self.frame_times.remove(0);
+        }
+        self.canvas.clear();
+        let lines = self.stats_lines(settings, report);
+        self.canvas.text_block(8, 8, &lines);
+        if settings.help {
+            let lines: Vec<_> = keys::help_lines()
+                .into_iter()
+                .map(|l| (l, overlay::WHITE))
+                .collect();
+            let y = self
+                .canvas
+                .height
+                .saturating_sub(lines.len() as u32 * overlay::LINE_HEIGHT + 20);
+            self.canvas.text_block(8, y, &lines);
+        }
+        if let Some((x, y, inspection)) = self.inspection.take() {
+            self.draw_inspection(world, x, y, &inspection, report.eye);
+            self.inspection = Some((x, y, inspection));
+        }
+    }
+
+    fn stats_lines(&self, settings: &ViewSettings, report: &FrameReport) -> Vec<(String, [u8; 4])> {
+        let stats = &report.stats;
+        let mean = self.frame_times.iter().sum::<Duration>().as_secs_f64()
+            / self.frame_times.len().max(1) as f64;
+        let mode = match settings.compare {
+            Compare::Off => match (settings.shading, stats.auto) {
+                (Shading::Auto { .. }, Some(a)) => format!(
+                    "auto: {} phong, {} gouraud, {} flat",
+                    a.objects[0], a.objects[1], a.objects[2]
+                ),
+                (mode, _) => mode.name().to_string(),
+            },
+            Compare::Split => "split: phong | gouraud".into(),
+            Compare::HeatMap => "heat map |phong - gouraud| x8".into(),
+        };
+        let lights = match settings.solo {
+            None => "all".to_string(),
+            Some(i) => format!("only #{i}"),
+        };
+        let mut lines = vec![
+            (
+                format!(
+                    "{:.1} ms  {:.0} fps",
+                    report.frame_time.as_secs_f64() * 1e3,
+                    1.0 / mean.max(1e-6)
+                ),
+                overlay::WHITE,
+            ),
+            (
+                format!(
+                    "mode {mode}{}",
+                    if settings.blinn { ", blinn-phong" } else { "" }
+                ),
+                overlay::WHITE,
+            ),
+            (
+                format!(
+                    "objects {} drawn in {} draw calls, {} culled",
+                    stats.objects, stats.draws, stats.culled
+                ),
+                overlay::GREY,
+            ),
+            (
+                format!(
+                    "lights {} ({lights}), {} evaluated",
+                    stats.lights, stats.lights_evaluated
+                ),
+                overlay::GREY,
+            ),
+            ("F1 help".to_string(), overlay::GREY),
+        ];
+        if let Some(error) = report.reload_error {
+            lines.push(("reload failed, last good scene kept:".into(), overlay::RED));
+            for chunk in error.as_bytes().chunks(70) {
+                lines.push((String::from_utf8_lossy(chunk).into_owned(), overlay::RED));
+            }
+        }
+        lines
+    }
+
+    fn draw_inspection(&mut self, world: &mut World, x: u32, y: u32, i: &Inspection, eye: DVec3) {
+        let v3 = |v: DVec3| format!("({:.2}, {:.2}, {:.2})", v.x, v.y, v.z);
+        let m = &i.material;
+        let mut lines = vec![
+            (
+                format!(
+                    "{} at {}",
+                    i.name.clone().unwrap_or_else(|| format!("{}", i.entity)),
+                    v3(i.position)
+                ),
+                overlay::WHITE,
+            ),
+            (
+                format!("N {}  V {}", v3(i.normal), v3(i.to_viewer)),
+                overlay::GREY,
+            ),
+            (
+                format!("ka {}  kd {}", v3(m.ka.as_dvec3()), v3(m.kd.as_dvec3())),
+                overlay::GREY,
+            ),
+            (
+                format!("ks {}  n {}", v3(m.ks.as_dvec3()), m.shininess),
+                overlay::GREY,
+            ),
+            (format!("ka.Ia = {}", v3(i.ambient)), overlay::GREY),
+        ];
+        for (k, t) in i.lights.iter().enumerate() {
+            let kind = t.light.kind.name();
+            let b = &t.breakdown;
+            lines.push((
+                format!(
+                    "#{k} {kind}: f_att {:.3}  f_dir {:.3}  share {:.0}%",
+                    b.f_att,
+                    b.f_dir,
+                    t.share * 100.0
+                ),
+                overlay::YELLOW,
+            ));
+            lines.push((
+                format!("   kd(N.L) {}  ks(R.V)^n {}", v3(b.diffuse), v3(b.specular)),
+                overlay::YELLOW,
+            ));
+        }
+        lines.push((format!("I = {}", v3(i.total)), overlay::WHITE));
+        // Keep the panel clear of the inspected point: above it if there is room below the
+        // stats, else below it, else at the bottom.
+        let panel = lines.len() as u32 * overlay::LINE_HEIGHT + 8;
+        let height = self.canvas.height;
+        let top = if y >= 130 + panel + 24 {
+            y - panel - 24
+        } else if y + 24 + panel <= height {
+            y + 24
+        } else {
+            height.saturating_sub(panel)
+        };
+        self.canvas.text_block(8, top, &lines);
+        // N, V, and per light L and R, as short lines from the point.
+        let size = UVec2::new(self.canvas.width, self.canvas.height);
+        let Some(project) = projector(world, size) else {
+            return;
+        };
+        let scale = (eye - i.position).length() * 0.08;
+        let origin = (x as f64 + 0.5, y as f64 + 0.5);
+        let mut arrow = |dir: DVec3, colour| {
+            if let Some(end) = project(i.position + dir * scale) {
+                self.canvas.line(origin, end, colour);
+            }
+        };
+        arrow(i.normal, overlay::GREEN);
+        arrow(i.to_viewer, overlay::CYAN);
+        for t in i.lights.iter().take(4) {
+            arrow(t.breakdown.to_light, overlay::YELLOW);
+            arrow(t.breakdown.reflected, overlay::MAGENTA);
+        }
+    }
+}
+
+/// World point → window pixel for the render camera, if it is in front.
+fn projector(world: &mut World, size: UVec2) -> Option<impl Fn(DVec3) -> Option<(f64, f64)>> {
+    let mut cameras = world.query::<(Entity, &Camera)>();
+    let camera = engine::systems::render_camera(cameras.iter(world))?;
+    let view = *world.get::<CameraView>(camera)?;
+    Some(move |p: DVec3| {
+        let c = view.clip_from_world * DVec4::new(p.x, p.y, p.z, 1.0);
+        (c.w > 1e-9).then(|| {
+            (
+                ((c.x / c.w) + 1.0) * 0.5 * size.x as f64,
+                (1.0 - c.y / c.w) * 0.5 * size.y as f64,
+            )
+        })
+    })
+}

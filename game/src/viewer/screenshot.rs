@@ -1,0 +1,94 @@
+//! Screenshots: the window's picture (frame, comparison and overlay) composed again off-screen
+//! into an sRGB texture and read back (the surface is configured as a render target only).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use engine::render::Renderer;
+use engine::render::passes::readback::{padded_bytes_per_row, unpad_rows};
+use glam::UVec2;
+
+use super::present::{Compare, Presenter};
+
+/// Composes the last rendered frame as `presenter` would show it and saves it to `path`.
+pub fn save(
+    path: &Path,
+    renderer: &Renderer,
+    presenter: &Presenter,
+    overlay: &[[u8; 4]],
+    compare: Compare,
+    size: UVec2,
+) -> Result<()> {
+    let gpu = &renderer.gpu;
+    let format = wgpu::TextureFormat::Rgba8UnormSrgb;
+    let target = gpu.device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("screenshot"),
+        size: wgpu::Extent3d {
+            width: size.x,
+            height: size.y,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        view_formats: &[],
+    });
+    let offscreen = Presenter::new(&gpu.device, format, size);
+    offscreen.upload_overlay(&gpu.queue, overlay);
+    let frame_a = renderer.color_texture().context("nothing rendered yet")?;
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    if compare != Compare::Off {
+        encoder.copy_texture_to_texture(
+            presenter.frame_b.as_image_copy(),
+            offscreen.frame_b.as_image_copy(),
+            frame_a.size(),
+        );
+    }
+    offscreen.draw(
+        &gpu.device,
+        &gpu.queue,
+        &mut encoder,
+        &target.create_view(&Default::default()),
+        frame_a,
+        compare,
+    );
+    let bytes_per_pixel = 4;
+    let padded = padded_bytes_per_row(size.x, bytes_per_pixel);
+    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("screenshot readback"),
+        size: padded as u64 * size.y as u64,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    encoder.copy_texture_to_buffer(
+        target.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(size.y),
+            },
+        },
+        target.size(),
+    );
+    gpu.queue.submit([encoder.finish()]);
+    buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
+    gpu.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .context("waiting for the screenshot")?;
+    let data = buffer
+        .slice(..)
+        .get_mapped_range()
+        .context("mapping the screenshot")?;
+    let pixels = unpad_rows(&data, padded, size.x * bytes_per_pixel);
+    drop(data);
+    let image = image::RgbaImage::from_raw(size.x, size.y, pixels).context("screenshot size")?;
+    image
+        .save(path)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    tracing::info!("screenshot saved to {}", path.display());
+    Ok(())
+}

@@ -1,0 +1,155 @@
+//! The view settings: how the scene is shown (shading, Blinn–Phong, which lights, the
+//! comparison, the help), and how each is put into the World.
+
+use anyhow::Result;
+use bevy_ecs::prelude::{Component, Entity, With, World};
+use engine::lighting::ShadingMode;
+use engine::render::Renderer;
+use engine::scene::{
+    Camera, DirectionalLight, LightDisabled, Material, PointLight, Shading, SpecularModel,
+    SpotLight, WarnLight,
+};
+
+use super::present::Compare;
+
+pub struct ViewSettings {
+    pub shading: Shading,
+    pub blinn: bool,
+    /// None: all lights; Some(i): only light i.
+    pub solo: Option<usize>,
+    pub compare: Compare,
+    pub help: bool,
+}
+
+impl ViewSettings {
+    /// The scene's own shading (its render camera's), everything else off.
+    pub fn from_world(world: &mut World) -> Self {
+        let mut cameras = world.query::<(Entity, &Camera)>();
+        let shading = engine::systems::render_camera(cameras.iter(world))
+            .and_then(|e| world.get::<Camera>(e))
+            .map_or(Shading::default(), |c| c.shading);
+        Self {
+            shading,
+            blinn: false,
+            solo: None,
+            compare: Compare::Off,
+            help: false,
+        }
+    }
+
+    pub fn toggle_blinn(&mut self, world: &mut World) {
+        self.blinn = !self.blinn;
+        apply_blinn(world, self.blinn);
+    }
+
+    /// All lights, then each alone, then all again.
+    pub fn cycle_lights(&mut self, world: &mut World) {
+        let lights = light_entities(world);
+        self.solo = match self.solo {
+            None if !lights.is_empty() => Some(0),
+            Some(i) if i + 1 < lights.len() => Some(i + 1),
+            _ => None,
+        };
+        apply_solo(world, self.solo);
+    }
+
+    pub fn cycle_compare(&mut self) {
+        self.compare = match self.compare {
+            Compare::Off => Compare::Split,
+            Compare::Split => Compare::HeatMap,
+            Compare::HeatMap => Compare::Off,
+        }
+    }
+
+    /// Puts the settings into a freshly loaded World: the shading and Blinn–Phong carry
+    /// over, the light solo starts again from all lights.
+    pub fn reloaded(&mut self, renderer: &mut Renderer, world: &mut World) {
+        if let Err(error) = set_shading(renderer, world, self.shading) {
+            tracing::warn!("reload: keeping the scene's own shading: {error:#}");
+        }
+        apply_blinn(world, self.blinn);
+        self.solo = None;
+    }
+
+    /// The shading of the frame shown and, when comparing, of the second frame.
+    pub fn passes(&self) -> (Shading, Option<Shading>) {
+        match self.compare {
+            Compare::Off => (self.shading, None),
+            _ => (
+                Shading::Fixed(ShadingMode::Phong),
+                Some(Shading::Fixed(ShadingMode::Gouraud)),
+            ),
+        }
+    }
+
+    /// What the frame-time summary at exit files a frame under.
+    pub fn label(&self) -> String {
+        match self.compare {
+            Compare::Off => self.shading.name().to_string(),
+            Compare::Split => "split".into(),
+            Compare::HeatMap => "heat map".into(),
+        }
+    }
+}
+
+/// Sets every camera's shading; auto's costs are measured (once per adapter) before its
+/// first frame.
+pub fn set_shading(renderer: &mut Renderer, world: &mut World, shading: Shading) -> Result<()> {
+    crate::apply_shading(world, shading);
+    crate::calibrate_if_auto(renderer, world)
+}
+
+/// The lights in a stable order (by entity), the order the solo counts in.
+fn light_entities(world: &mut World) -> Vec<Entity> {
+    let mut out: Vec<Entity> = world
+        .query_filtered::<Entity, With<PointLight>>()
+        .iter(world)
+        .collect();
+    out.extend(
+        world
+            .query_filtered::<Entity, With<DirectionalLight>>()
+            .iter(world),
+    );
+    out.extend(
+        world
+            .query_filtered::<Entity, With<SpotLight>>()
+            .iter(world),
+    );
+    out.extend(
+        world
+            .query_filtered::<Entity, With<WarnLight>>()
+            .iter(world),
+    );
+    out.sort();
+    out
+}
+
+fn apply_blinn(world: &mut World, on: bool) {
+    /// The material's own model, to go back to.
+    #[derive(Component)]
+    struct OriginalSpecular(SpecularModel);
+    let entities: Vec<(Entity, Material, Option<SpecularModel>)> = world
+        .query::<(Entity, &Material, Option<&OriginalSpecular>)>()
+        .iter(world)
+        .map(|(e, m, o)| (e, *m, o.map(|o| o.0)))
+        .collect();
+    for (e, mut m, original) in entities {
+        let original = original.unwrap_or(m.specular);
+        m.specular = if on {
+            SpecularModel::BlinnPhong
+        } else {
+            original
+        };
+        world.entity_mut(e).insert((m, OriginalSpecular(original)));
+    }
+}
+
+fn apply_solo(world: &mut World, solo: Option<usize>) {
+    for (i, e) in light_entities(world).into_iter().enumerate() {
+        if solo.is_none_or(|s| s == i) {
+            world.entity_mut(e).remove::<LightDisabled>();
+        } else {
+            world.entity_mut(e).insert(LightDisabled);
+        }
+    }
+}

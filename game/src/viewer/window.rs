@@ -1,0 +1,129 @@
+//! The window and its surface: opening both on a GPU that can present to it, the surface's
+//! configuration, resizing (a zero-sized, minimised window keeps the old configuration and
+//! draws nothing), and getting a texture to draw into.
+
+use std::sync::Arc;
+
+use anyhow::{Context, Result};
+use engine::render::GpuContext;
+use glam::UVec2;
+use winit::event_loop::ActiveEventLoop;
+use winit::window::Window;
+
+pub struct WindowSurface {
+    pub window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    config: wgpu::SurfaceConfiguration,
+}
+
+impl WindowSurface {
+    /// Opens a window of `size` pixels and a GPU context that can present to it. Without
+    /// vsync, the first of Immediate and Mailbox the surface offers (Fifo if neither).
+    pub fn open(
+        event_loop: &ActiveEventLoop,
+        size: UVec2,
+        vsync: bool,
+    ) -> Result<(Self, GpuContext)> {
+        let attributes = Window::default_attributes()
+            .with_title("scene engine")
+            .with_inner_size(winit::dpi::PhysicalSize::new(size.x, size.y));
+        let window = Arc::new(
+            event_loop
+                .create_window(attributes)
+                .context("cannot create the window")?,
+        );
+        let display = Box::new(event_loop.owned_display_handle());
+        let instance = wgpu::Instance::new(
+            wgpu::InstanceDescriptor::new_with_display_handle_from_env(display),
+        );
+        let surface = instance
+            .create_surface(window.clone())
+            .context("cannot create a surface for the window")?;
+        let gpu = GpuContext::for_surface(instance, &surface)?;
+        let caps = surface.get_capabilities(&gpu.adapter);
+        let format = caps
+            .formats
+            .iter()
+            .copied()
+            .find(|f| f.is_srgb())
+            .or(caps.formats.first().copied())
+            .context("the surface offers no format")?;
+        let offered = |mode| caps.present_modes.contains(&mode);
+        let present_mode = if vsync {
+            wgpu::PresentMode::Fifo
+        } else if offered(wgpu::PresentMode::Immediate) {
+            wgpu::PresentMode::Immediate
+        } else if offered(wgpu::PresentMode::Mailbox) {
+            wgpu::PresentMode::Mailbox
+        } else {
+            wgpu::PresentMode::Fifo
+        };
+        let inner = window.inner_size();
+        let config = wgpu::SurfaceConfiguration {
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
+            format,
+            width: inner.width.max(1),
+            height: inner.height.max(1),
+            present_mode,
+            desired_maximum_frame_latency: 2,
+            alpha_mode: caps.alpha_modes[0],
+            view_formats: vec![],
+            color_space: Default::default(),
+        };
+        surface.configure(&gpu.device, &config);
+        Ok((
+            Self {
+                window,
+                surface,
+                config,
+            },
+            gpu,
+        ))
+    }
+
+    pub fn size(&self) -> UVec2 {
+        UVec2::new(self.config.width, self.config.height)
+    }
+
+    pub fn format(&self) -> wgpu::TextureFormat {
+        self.config.format
+    }
+
+    /// Reconfigures for a new size; false (and nothing changed) for a zero-sized window.
+    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> bool {
+        if width == 0 || height == 0 {
+            return false; // minimised: keep the old configuration and draw nothing
+        }
+        self.config.width = width;
+        self.config.height = height;
+        self.surface.configure(device, &self.config);
+        true
+    }
+
+    /// Whether a frame can be drawn now (not minimised).
+    pub fn drawable(&self) -> bool {
+        self.config.width > 0 && self.config.height > 0 && self.window.is_minimized() != Some(true)
+    }
+
+    /// The texture to draw this frame into; None (the frame skipped) when the surface was
+    /// outdated or lost, which reconfigures it for the next frame, or gave nothing.
+    pub fn acquire(&self, device: &wgpu::Device) -> Option<wgpu::SurfaceTexture> {
+        match self.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t)
+            | wgpu::CurrentSurfaceTexture::Suboptimal(t) => Some(t),
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                self.surface.configure(device, &self.config);
+                None
+            }
+            other => {
+                tracing::warn!("no surface texture this frame: {other:?}");
+                None
+            }
+        }
+    }
+
+    pub fn present(&self, queue: &wgpu::Queue, texture: wgpu::SurfaceTexture) {
+        self.window.pre_present_notify();
+        queue.present(texture);
+    }
+}
