@@ -225,12 +225,27 @@ pub fn key_commands(code: KeyCode, pressed: bool) -> impl Iterator<Item = Comman
     std::iter::once(Command::Key(code, pressed)).chain(bound)
 }
 
-/// The help overlay, a line per binding.
+/// Help entries up to this many characters share a line, two columns, so that the help
+/// stays about as tall as the statistics panel.
+const HELP_COLUMN: usize = 28;
+
+/// The help overlay: "input  help" per binding, two short ones to a line.
 pub fn help_lines() -> Vec<String> {
-    BINDINGS
-        .iter()
-        .map(|b| format!("{:<19}{}", b.input, b.help))
-        .collect()
+    let mut lines = Vec::new();
+    // A short entry waiting for a second one to share its line.
+    let mut left: Option<String> = None;
+    for b in BINDINGS {
+        let entry = format!("{}  {}", b.input, b.help);
+        let short = entry.len() <= HELP_COLUMN;
+        match left.take() {
+            Some(l) if short => lines.push(format!("{l:<width$}{entry}", width = HELP_COLUMN + 2)),
+            Some(l) => lines.extend([l, entry]),
+            None if short => left = Some(entry),
+            None => lines.push(entry),
+        }
+    }
+    lines.extend(left);
+    lines
 }
 
 /// The README's viewer table, header included.
@@ -265,6 +280,18 @@ mod tests {
             readme_table(),
             "README.md's viewer table differs from keys::BINDINGS; the table from BINDINGS is:\n{}",
             readme_table()
+        );
+    }
+
+    #[test]
+    fn the_help_names_every_binding_in_two_columns() {
+        let help = help_lines().join("\n");
+        for b in BINDINGS {
+            assert!(help.contains(&format!("{}  {}", b.input, b.help)), "{help}");
+        }
+        assert!(
+            help_lines().len() <= BINDINGS.len().div_ceil(2) + 1,
+            "{help}"
         );
     }
 

@@ -18,7 +18,7 @@ mod overlay;
 mod present;
 mod reload;
 mod screenshot;
-pub mod script;
+mod script;
 mod settings;
 mod walk;
 mod window;

@@ -66,7 +66,7 @@ impl WindowSurface {
             height: inner.height.max(1),
             present_mode,
             desired_maximum_frame_latency: 2,
-            alpha_mode: caps.alpha_modes[0],
+            alpha_mode: caps.alpha_modes.first().copied().unwrap_or_default(),
             view_formats: vec![],
             color_space: Default::default(),
         };
