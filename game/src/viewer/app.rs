@@ -3,7 +3,6 @@
 //! renders, draws the overlay, presents and takes the screenshots asked for.
 
 use std::collections::{BTreeMap, HashSet};
-use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use anyhow::Result;
@@ -21,7 +20,7 @@ use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::present::Presenter;
 use super::reload::Reload;
-use super::screenshot;
+use super::screenshot::{self, Screenshots};
 use super::script::Script;
 use super::settings::{ViewSettings, set_shading};
 use super::walk::Walk;
@@ -54,9 +53,7 @@ struct State {
     settings: ViewSettings,
     inspector: Inspector,
     clock: Clock,
-    /// Asked for since the last frame, taken once it is drawn; None: a numbered file.
-    screenshots: Vec<Option<PathBuf>>,
-    numbered_screenshots: u32,
+    screenshots: Screenshots,
 }
 
 /// A demo's timeline and where it is.
@@ -140,8 +137,7 @@ impl App {
                 last: Instant::now(),
                 per_mode: BTreeMap::new(),
             },
-            screenshots: Vec::new(),
-            numbered_screenshots: 0,
+            screenshots: Screenshots::default(),
         });
         tracing::info!(
             "viewer open in {:.0} ms",
@@ -168,7 +164,7 @@ impl App {
             Command::CycleLights => state.settings.cycle_lights(world),
             Command::CycleCompare => state.settings.cycle_compare(),
             Command::ToggleHelp => state.settings.help = !state.settings.help,
-            Command::Screenshot(path) => state.screenshots.push(path),
+            Command::Screenshot(path) => state.screenshots.request(path),
             Command::Reload => {
                 if let Some((loaded, timeline)) = self.reload.reload() {
                     *world = loaded;
@@ -332,34 +328,19 @@ impl State {
         Ok(())
     }
 
-    /// Saves the screenshots asked for. A script's (named) failing is an error; a numbered
-    /// one (F12) is logged, so a full disk does not close the window.
+    /// Saves the screenshots asked for, of the frame just drawn.
     fn take_screenshots(&mut self) -> Result<()> {
-        for path in std::mem::take(&mut self.screenshots) {
-            match path {
-                Some(path) => self.save_screenshot(&path)?,
-                None => {
-                    self.numbered_screenshots += 1;
-                    let path =
-                        PathBuf::from(format!("screenshot-{:03}.png", self.numbered_screenshots));
-                    if let Err(e) = self.save_screenshot(&path) {
-                        tracing::error!("screenshot failed: {e:#}");
-                    }
-                }
-            }
-        }
-        Ok(())
-    }
-
-    fn save_screenshot(&self, path: &std::path::Path) -> Result<()> {
-        screenshot::save(
-            path,
-            &self.renderer,
-            &self.presenter,
-            &self.inspector.canvas.pixels,
-            self.settings.compare,
-            self.surface.size(),
-        )
+        let size = self.surface.size();
+        self.screenshots.take(|path| {
+            screenshot::save(
+                path,
+                &self.renderer,
+                &self.presenter,
+                &self.inspector.canvas.pixels,
+                self.settings.compare,
+                size,
+            )
+        })
     }
 }
 

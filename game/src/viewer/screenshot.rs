@@ -1,7 +1,7 @@
 //! Screenshots: the window's picture (frame, comparison and overlay) composed again off-screen
 //! into an sRGB texture and read back (the surface is configured as a render target only).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use engine::render::Renderer;
@@ -9,6 +9,38 @@ use engine::render::passes::readback::{padded_bytes_per_row, unpad_rows};
 use glam::UVec2;
 
 use super::present::{Compare, Presenter};
+
+/// Screenshots asked for since the last frame, taken once it is drawn.
+#[derive(Default)]
+pub struct Screenshots {
+    /// None: a numbered file in the working directory (F12).
+    pending: Vec<Option<PathBuf>>,
+    numbered: u32,
+}
+
+impl Screenshots {
+    pub fn request(&mut self, path: Option<PathBuf>) {
+        self.pending.push(path);
+    }
+
+    /// Saves each one asked for with `save`. A named one (a script's) failing is an error; a
+    /// numbered one is logged, so that a full disk does not close the window.
+    pub fn take(&mut self, save: impl Fn(&Path) -> Result<()>) -> Result<()> {
+        for path in std::mem::take(&mut self.pending) {
+            match path {
+                Some(path) => save(&path)?,
+                None => {
+                    self.numbered += 1;
+                    let path = PathBuf::from(format!("screenshot-{:03}.png", self.numbered));
+                    if let Err(e) = save(&path) {
+                        tracing::error!("screenshot failed: {e:#}");
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
 
 /// Composes the last rendered frame as `presenter` would show it and saves it to `path`.
 pub fn save(

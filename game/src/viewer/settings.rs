@@ -12,6 +12,7 @@ use engine::scene::{
 
 use super::present::Compare;
 
+/// How the scene is shown: commands change it, each frame reads it.
 pub struct ViewSettings {
     pub shading: Shading,
     pub blinn: bool,
