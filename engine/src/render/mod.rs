@@ -192,8 +192,8 @@ impl Renderer {
 
     /// The colour target of the last frame (Rgba8UnormSrgb after [`Renderer::render_timed`]),
     /// for a window to present.
-    pub fn color_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.as_ref().map(|t| &t.color)
+    pub fn colour_texture(&self) -> Option<&wgpu::Texture> {
+        self.targets.as_ref().map(|t| &t.colour)
     }
 
     /// How many pipeline variants the scenes rendered so far needed.

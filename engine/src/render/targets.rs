@@ -33,8 +33,8 @@ pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 pub struct Targets {
     pub size: UVec2,
     pub format: OutputFormat,
-    pub color: wgpu::Texture,
-    pub color_view: wgpu::TextureView,
+    pub colour: wgpu::Texture,
+    pub colour_view: wgpu::TextureView,
     pub depth_view: wgpu::TextureView,
 }
 
@@ -57,8 +57,8 @@ impl Targets {
                 view_formats: &[],
             })
         };
-        let color = texture(
-            "color target",
+        let colour = texture(
+            "colour target",
             format.texture_format(),
             wgpu::TextureUsages::RENDER_ATTACHMENT
                 | wgpu::TextureUsages::COPY_SRC
@@ -72,9 +72,9 @@ impl Targets {
         Self {
             size,
             format,
-            color_view: color.create_view(&Default::default()),
+            colour_view: colour.create_view(&Default::default()),
             depth_view: depth.create_view(&Default::default()),
-            color,
+            colour,
         }
     }
 }

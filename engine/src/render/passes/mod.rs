@@ -26,7 +26,7 @@ fn begin_scene_pass<'e>(
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view: &targets.color_view,
+            view: &targets.colour_view,
             depth_slice: None,
             resolve_target: None,
             ops: wgpu::Operations {

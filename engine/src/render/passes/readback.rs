@@ -4,13 +4,28 @@
 use crate::EngineError;
 use crate::render::frame::FrameContext;
 
+/// Bytes per row of a texture-to-buffer copy of `width` pixels: wgpu pads rows to 256 bytes.
+/// Public so that every copy to the CPU (the viewer's screenshot too) pads the same way.
+pub fn padded_bytes_per_row(width: u32, bytes_per_pixel: u32) -> u32 {
+    (width * bytes_per_pixel).div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT)
+        * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT
+}
+
+/// The pixels of a padded copy with the padding dropped: rows of `unpadded` bytes, packed.
+pub fn unpad_rows(data: &[u8], padded: u32, unpadded: u32) -> Vec<u8> {
+    let mut pixels = Vec::with_capacity(data.len() / padded as usize * unpadded as usize);
+    for row in data.chunks_exact(padded as usize) {
+        pixels.extend_from_slice(&row[..unpadded as usize]);
+    }
+    pixels
+}
+
 /// Copies the colour target to `frame.pixels`, waiting for the GPU.
 pub fn read(frame: &mut FrameContext) -> Result<(), EngineError> {
     let size = frame.targets.size;
-    let unpadded = size.x * frame.targets.format.bytes_per_pixel();
-    // Rows of a texture-to-buffer copy are padded to 256 bytes.
-    let padded =
-        unpadded.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let bytes_per_pixel = frame.targets.format.bytes_per_pixel();
+    let unpadded = size.x * bytes_per_pixel;
+    let padded = padded_bytes_per_row(size.x, bytes_per_pixel);
     let buffer = frame.device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("readback"),
         size: padded as u64 * size.y as u64,
@@ -19,7 +34,7 @@ pub fn read(frame: &mut FrameContext) -> Result<(), EngineError> {
     });
     frame.encoder.copy_texture_to_buffer(
         wgpu::TexelCopyTextureInfo {
-            texture: &frame.targets.color,
+            texture: &frame.targets.colour,
             mip_level: 0,
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
@@ -62,10 +77,7 @@ pub fn read(frame: &mut FrameContext) -> Result<(), EngineError> {
         .slice(..)
         .get_mapped_range()
         .map_err(|e| EngineError::Gpu(format!("reading readback buffer: {e}")))?;
-    let mut pixels = Vec::with_capacity((unpadded * size.y) as usize);
-    for row in data.chunks_exact(padded as usize) {
-        pixels.extend_from_slice(&row[..unpadded as usize]);
-    }
+    let pixels = unpad_rows(&data, padded, unpadded);
     drop(data);
     buffer.unmap();
     frame.pixels = Some(pixels);
