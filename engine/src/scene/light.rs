@@ -197,6 +197,13 @@ pub trait LightSource: Component {
     /// The light as the lighting model evaluates it, in world space, placed by `global`; an
     /// error naming the bad value when it cannot light anything sensibly.
     fn to_model(&self, global: &GlobalTransform) -> Result<Light, String>;
+
+    /// Its colour and intensity, which every kind has (Ij = colour × intensity): for code
+    /// that edits any light alike, such as demo timelines.
+    fn emission_mut(&mut self) -> (&mut Vec3, &mut f32);
+
+    /// Its attenuation; `None` for a kind that has none (directional lights).
+    fn attenuation_mut(&mut self) -> Option<&mut Attenuation>;
 }
 
 /// Visits each light component type once: with [`for_each_light_component`], the one list
@@ -221,6 +228,14 @@ pub fn for_each_light_component(visitor: &mut impl LightComponentVisitor) {
 impl LightSource for PointLight {
     const KIND: LightKind = LightKind::Point;
 
+    fn emission_mut(&mut self) -> (&mut Vec3, &mut f32) {
+        (&mut self.colour, &mut self.intensity)
+    }
+
+    fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
+        Some(&mut self.attenuation)
+    }
+
     fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
         check_common(self.colour, self.intensity)?;
         Ok(Light {
@@ -238,6 +253,14 @@ impl LightSource for PointLight {
 impl LightSource for DirectionalLight {
     const KIND: LightKind = LightKind::Directional;
 
+    fn emission_mut(&mut self) -> (&mut Vec3, &mut f32) {
+        (&mut self.colour, &mut self.intensity)
+    }
+
+    fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
+        None
+    }
+
     fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
         check_common(self.colour, self.intensity)?;
         Ok(Light {
@@ -251,6 +274,14 @@ impl LightSource for DirectionalLight {
 
 impl LightSource for SpotLight {
     const KIND: LightKind = LightKind::Spot;
+
+    fn emission_mut(&mut self) -> (&mut Vec3, &mut f32) {
+        (&mut self.colour, &mut self.intensity)
+    }
+
+    fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
+        Some(&mut self.attenuation)
+    }
 
     fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
         check_common(self.colour, self.intensity)?;
@@ -270,6 +301,14 @@ impl LightSource for SpotLight {
 
 impl LightSource for WarnLight {
     const KIND: LightKind = LightKind::Warn;
+
+    fn emission_mut(&mut self) -> (&mut Vec3, &mut f32) {
+        (&mut self.colour, &mut self.intensity)
+    }
+
+    fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
+        Some(&mut self.attenuation)
+    }
 
     fn to_model(&self, global: &GlobalTransform) -> Result<Light, String> {
         check_common(self.colour, self.intensity)?;
