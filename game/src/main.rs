@@ -178,12 +178,12 @@ fn render(args: RenderArgs) -> Result<()> {
             args.size.y
         );
     }
+    if args.reference && uses_auto_shading(&mut world) {
+        // The reference draws what auto would choose on this adapter.
+        Renderer::new_headless()?.calibrate_auto_shading(&mut world)?;
+    }
     let started = Instant::now();
     if args.reference {
-        if uses_auto_shading(&mut world) {
-            // The reference draws what auto would choose on this adapter.
-            Renderer::new_headless()?.calibrate_auto_shading(&mut world)?;
-        }
         let image = engine::reference::render_reference(&mut world, args.size)?.to_srgb8();
         let elapsed = started.elapsed();
         image
