@@ -96,7 +96,12 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
             {
                 let [na, nb, nc] = [0, 1, 2].map(|k| mesh.normals[tri[k] as usize].as_dvec3());
                 let local_normal = na * (1.0 - u - v) + nb * u + nc * v;
-                best = Some((t, item, origin + dir * t, item.normal_matrix * local_normal));
+                best = Some((
+                    t,
+                    item,
+                    origin + dir * t,
+                    item.normal_matrix() * local_normal,
+                ));
             }
         }
     }

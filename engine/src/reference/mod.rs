@@ -190,7 +190,7 @@ pub fn render_reference_on(
             mesh: item.mesh,
             mode: item.mode,
             world_from_local: DMat4::from(item.world_from_local),
-            normal_matrix: item.normal_matrix,
+            normal_matrix: item.normal_matrix(),
             material: item.material,
             lights: gathered.resolve(list.lights_of(item)).copied().collect(),
             cull: item.cull,

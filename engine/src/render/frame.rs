@@ -170,7 +170,7 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         if item.object as usize == objects.len() {
             objects.push(ObjectRaw::new(
                 DMat4::from(item.world_from_local),
-                item.normal_matrix,
+                item.normal_matrix(),
                 view.origin,
                 &item.material,
                 list.lights_of(item),

@@ -287,8 +287,6 @@ pub struct DrawItem {
     /// The shading path: the object's override, the camera's fixed mode, or auto's choice.
     pub mode: ShadingMode,
     pub world_from_local: DAffine3,
-    /// The inverse transpose of the linear part of `world_from_local`.
-    pub normal_matrix: DMat3,
     pub material: Material,
     /// Indices into [`GatheredLights::lights`] (see [`DrawList::lights_of`]); `None` for
     /// every light (light culling off).
@@ -325,6 +323,12 @@ impl From<&DrawItem> for DrawnItem {
 }
 
 impl DrawItem {
+    /// The inverse transpose of the linear part of `world_from_local` (computed where needed:
+    /// the list is rebuilt every frame something moves, and most of it is memory traffic).
+    pub fn normal_matrix(&self) -> DMat3 {
+        GlobalTransform::from_affine(self.world_from_local).normal_matrix()
+    }
+
     /// What must be equal for two opaque items to share an instanced draw call; the opaque
     /// order sorts by it, then by entity.
     pub fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, MeshHandle) {

@@ -13,10 +13,11 @@ use std::collections::{HashMap, HashSet};
 
 use bevy_ecs::prelude::*;
 
+use crate::lighting::ShadingMode;
 use crate::scene::{
     AutoSummary, Camera, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
     GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, ObjectLights, Pass,
-    RenderTargetSize, Shading, ShadingOverride, VisibleEntities, WorldBounds,
+    RenderTargetSize, Shading, ShadingOverride, ViewVisibility, VisibleEntities, WorldBounds,
 };
 use crate::systems::auto_shading::{self, MeshShape, ObjectSituation, ShadingCosts};
 use crate::systems::render_camera;
@@ -31,18 +32,18 @@ pub fn back_to_front(a: &DrawItem, b: &DrawItem) -> Ordering {
 }
 
 /// What the draw list reads of each object.
-type Objects<'w, 's> = Query<
-    'w,
-    's,
-    (
-        &'static MeshHandle,
-        &'static GlobalTransform,
-        &'static Material,
-        &'static WorldBounds,
-        &'static ObjectLights,
-        Option<&'static ShadingOverride>,
-    ),
->;
+type ObjectData = (
+    Entity,
+    &'static MeshHandle,
+    &'static GlobalTransform,
+    &'static Material,
+    &'static WorldBounds,
+    &'static ObjectLights,
+    Option<&'static ShadingOverride>,
+    &'static ViewVisibility,
+);
+type Objects<'w, 's> = Query<'w, 's, ObjectData>;
+type ObjectItem<'a> = bevy_ecs::query::QueryItem<'a, 'a, ObjectData>;
 
 /// Drawables whose material or shading override changed (or came) this frame.
 type ChangedLooks<'w, 's> = Query<'w, 's, (), Or<(Changed<Material>, Changed<ShadingOverride>)>>;
@@ -80,6 +81,112 @@ impl DrawListInputs<'_, '_> {
     }
 }
 
+/// What every item of the frame is built from.
+struct ItemContext<'a> {
+    gathered: &'a GatheredLights,
+    store: &'a MeshStore,
+    shapes: &'a HashMap<(u64, MeshHandle), MeshShape>,
+    camera: &'a Camera,
+    view: &'a CameraView,
+    size: glam::UVec2,
+    costs: Option<&'a ShadingCosts>,
+}
+
+impl ItemContext<'_> {
+    /// Appends the items of `objects` to `out` (opaque ones) and `transparent`, straight into
+    /// buffers kept from frame to frame: at 100 000 objects the stage's time is mostly memory
+    /// traffic, and each extra copy or fresh allocation of the items showed in it.
+    fn add_items<'a>(
+        &self,
+        objects: impl Iterator<Item = ObjectItem<'a>>,
+        out: &mut DrawList,
+        transparent: &mut Vec<DrawItem>,
+        invalid: &mut Vec<(Entity, String)>,
+    ) {
+        for (entity, mesh, global, material, bounds, object_lights, shading, _) in objects {
+            if let Err(reason) = material.validate() {
+                invalid.push((entity, reason));
+                continue;
+            }
+            let light_list = object_lights.0.as_deref();
+            out.lights_evaluated += light_list.map_or(self.gathered.lights.len(), <[u16]>::len);
+            let lights = light_list.map(|l| {
+                let start = out.light_indices.len() as u32;
+                out.light_indices.extend_from_slice(l);
+                start..out.light_indices.len() as u32
+            });
+            let setting = shading.map_or(self.camera.shading, |s| Shading::Fixed(s.0));
+            let (mode, predicted_error) = match (setting, self.costs) {
+                (Shading::Fixed(mode), _) => (mode, None),
+                (Shading::Auto { .. }, None) => {
+                    out.auto_uncalibrated += 1;
+                    (ShadingMode::Phong, None)
+                }
+                (Shading::Auto { budget }, Some(costs)) => {
+                    let Some(shape) = self.shapes.get(&(self.store.id(), *mesh)) else {
+                        continue; // no such mesh: nothing to draw
+                    };
+                    let situation = ObjectSituation::new(
+                        *shape,
+                        material,
+                        global,
+                        bounds,
+                        self.gathered.resolve(light_list).copied().collect(),
+                        self.view,
+                        self.size,
+                    );
+                    let choice = auto_shading::choose(costs, &situation, budget);
+                    let summary = out.auto.get_or_insert_with(AutoSummary::default);
+                    summary.objects[choice.mode.index()] += 1;
+                    summary.max_predicted_error =
+                        summary.max_predicted_error.max(choice.predicted_error);
+                    (choice.mode, Some(choice.predicted_error))
+                }
+            };
+            let item = DrawItem {
+                entity,
+                mesh: *mesh,
+                mode,
+                world_from_local: global.affine,
+                material: *material,
+                lights,
+                view_depth: -self
+                    .view
+                    .view_from_world
+                    .transform_point3(bounds.aabb().center())
+                    .z,
+                cull: if material.two_sided {
+                    Cull::None
+                } else {
+                    Cull::Back
+                },
+                pass: Pass::Opaque,
+                object: 0,
+                predicted_error,
+            };
+            match (material.is_transparent(), material.two_sided) {
+                (false, _) => out.items.push(item),
+                (true, false) => transparent.push(DrawItem {
+                    pass: Pass::Transparent,
+                    ..item
+                }),
+                (true, true) => {
+                    transparent.push(DrawItem {
+                        pass: Pass::Transparent,
+                        cull: Cull::Front,
+                        ..item.clone()
+                    });
+                    transparent.push(DrawItem {
+                        pass: Pass::Transparent,
+                        cull: Cull::Back,
+                        ..item
+                    });
+                }
+            }
+        }
+    }
+}
+
 /// Builds the frame's [`DrawList`] for the render camera. Objects with an invalid material
 /// are left out with a warning (once per entity). Skipped when nothing it reads changed: an
 /// unchanged frame keeps its list.
@@ -94,6 +201,7 @@ pub fn draw_list_build(
     mut warned: Local<HashSet<Entity>>,
     mut shapes: Local<HashMap<(u64, MeshHandle), MeshShape>>,
     mut built: Local<bool>,
+    mut transparent: Local<Vec<DrawItem>>,
 ) {
     let cameras_changed = cameras
         .iter()
@@ -121,107 +229,52 @@ pub fn draw_list_build(
     };
     let view = view.into_inner();
     list.camera = Some(camera_entity);
-    let forward_depth = |bounds: &WorldBounds| -> f64 {
-        -view
-            .view_from_world
-            .transform_point3(bounds.aabb().center())
-            .z
-    };
-
-    let mut transparent = Vec::new();
-    for &entity in &visible.0 {
-        let Ok((mesh, global, material, bounds, object_lights, shading)) = objects.get(entity)
-        else {
-            continue;
-        };
-        if let Err(reason) = material.validate() {
-            if warned.insert(entity) {
-                tracing::warn!(?entity, "not drawn: {reason}");
-            }
-            continue;
-        }
-        let light_list = object_lights.0.as_deref();
-        list.lights_evaluated += light_list.map_or(gathered.lights.len(), <[u16]>::len);
-        let lights = light_list.map(|l| {
-            let start = list.light_indices.len() as u32;
-            list.light_indices.extend_from_slice(l);
-            start..list.light_indices.len() as u32
-        });
-        let setting = shading.map_or(camera.shading, |s| Shading::Fixed(s.0));
-        let (mode, predicted_error) = match (setting, costs) {
-            (Shading::Fixed(mode), _) => (mode, None),
-            (Shading::Auto { .. }, None) => {
-                list.auto_uncalibrated += 1;
-                (crate::lighting::ShadingMode::Phong, None)
-            }
-            (Shading::Auto { budget }, Some(costs)) => {
-                let key = (store.id(), *mesh);
-                let shape = match shapes.get(&key) {
-                    Some(shape) => *shape,
-                    None => {
-                        let Some(m) = store.get(*mesh) else {
-                            continue;
-                        };
-                        *shapes.entry(key).or_insert_with(|| MeshShape::of(m))
-                    }
-                };
-                let situation = ObjectSituation::new(
-                    shape,
-                    material,
-                    global,
-                    bounds,
-                    gathered.resolve(light_list).copied().collect(),
-                    view,
-                    size,
-                );
-                let choice = auto_shading::choose(costs, &situation, budget);
-                let summary = list.auto.get_or_insert_with(AutoSummary::default);
-                summary.objects[choice.mode.index()] += 1;
-                summary.max_predicted_error =
-                    summary.max_predicted_error.max(choice.predicted_error);
-                (choice.mode, Some(choice.predicted_error))
-            }
-        };
-        let item = DrawItem {
-            entity,
-            mesh: *mesh,
-            mode,
-            world_from_local: global.affine,
-            normal_matrix: global.normal_matrix(),
-            material: *material,
-            lights,
-            view_depth: forward_depth(bounds),
-            cull: if material.two_sided {
-                Cull::None
-            } else {
-                Cull::Back
-            },
-            pass: Pass::Opaque,
-            object: 0,
-            predicted_error,
-        };
-        match (material.is_transparent(), material.two_sided) {
-            (false, _) => list.items.push(item),
-            (true, false) => transparent.push(DrawItem {
-                pass: Pass::Transparent,
-                ..item
-            }),
-            (true, true) => {
-                transparent.push(DrawItem {
-                    pass: Pass::Transparent,
-                    cull: Cull::Front,
-                    ..item.clone()
-                });
-                transparent.push(DrawItem {
-                    pass: Pass::Transparent,
-                    cull: Cull::Back,
-                    ..item
-                });
+    // Auto shading reads each mesh's shape: measured here, once per mesh, before the loop.
+    let auto = camera.shading.is_auto() && costs.is_some();
+    if auto {
+        for &entity in &visible.0 {
+            if let Ok((_, mesh, ..)) = objects.get(entity)
+                && let Some(m) = store.get(*mesh)
+            {
+                shapes
+                    .entry((store.id(), *mesh))
+                    .or_insert_with(|| MeshShape::of(m));
             }
         }
     }
-    list.items
-        .sort_by(|a, b| a.state().cmp(&b.state()).then(a.entity.cmp(&b.entity)));
+    let context = ItemContext {
+        gathered: &gathered,
+        store: &store,
+        shapes: &shapes,
+        camera: &camera,
+        view,
+        size,
+        costs,
+    };
+    // With one active camera its visible objects are those marked visible: read in table
+    // order, which is several times faster than looking each one up (a lookup per object was
+    // most of the stage's time at 100 000 objects). The order does not matter: the list is
+    // sorted into a total order below.
+    let active = cameras.iter().filter(|(_, c, ..)| c.active).count();
+    let mut invalid = Vec::new();
+    if active == 1 {
+        let visible = objects.iter().filter(|item| item.7.0);
+        context.add_items(visible, list, &mut transparent, &mut invalid);
+    } else {
+        let visible = visible.0.iter().filter_map(|&e| objects.get(e).ok());
+        context.add_items(visible, list, &mut transparent, &mut invalid);
+    }
+    for (entity, reason) in invalid {
+        if warned.insert(entity) {
+            tracing::warn!(?entity, "not drawn: {reason}");
+        }
+    }
+    // Table order is mostly the sorted order already: checking is one read.
+    let opaque_order =
+        |a: &DrawItem, b: &DrawItem| a.state().cmp(&b.state()).then(a.entity.cmp(&b.entity));
+    if !list.items.is_sorted_by(|a, b| opaque_order(a, b).is_le()) {
+        list.items.sort_by(opaque_order);
+    }
     transparent.sort_by(back_to_front);
     list.transparent_start = list.items.len();
     list.items.append(&mut transparent);
@@ -236,4 +289,84 @@ pub fn draw_list_build(
     }
     let drawables = objects.iter().count();
     list.culled = drawables.saturating_sub(list.objects);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Mesh, PointLight, Transform, new_world};
+    use crate::systems::run_pipeline;
+
+    /// Past the size where the list is built in parallel chunks: every visible object is an
+    /// item (two for two-sided transparent ones), with its own light list and material, in the
+    /// documented order, whatever chunk it was built in.
+    #[test]
+    fn a_large_list_built_in_chunks_holds_every_object_with_its_own_lights() {
+        let mut random = crate::random::SplitMix64(9);
+        let mut world = new_world();
+        let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(0.2));
+        for _ in 0..3 * PARALLEL_MIN_ITEMS {
+            let mut material = Material::matte(glam::Vec3::splat(random.next_f64() as f32));
+            material.opacity = if random.next_f64() < 0.2 { 0.5 } else { 1.0 };
+            material.two_sided = random.next_f64() < 0.3;
+            let (x, z) = (random.range(-30.0, 30.0), random.range(-30.0, 30.0));
+            world.spawn((cube, material, Transform::from_xyz(x, 0.0, z)));
+        }
+        for _ in 0..20 {
+            let (x, z) = (random.range(-30.0, 30.0), random.range(-30.0, 30.0));
+            let light = PointLight {
+                range: Some(6.0),
+                ..Default::default()
+            };
+            world.spawn((light, Transform::from_xyz(x, 1.0, z)));
+        }
+        world.spawn((
+            Camera::default(),
+            Transform::from_xyz(0.0, 60.0, 0.1).looking_at(glam::DVec3::ZERO, glam::DVec3::Y),
+        ));
+        run_pipeline(&mut world);
+        let visible = world
+            .query::<&VisibleEntities>()
+            .single(&world)
+            .unwrap()
+            .0
+            .clone();
+        let list = world.resource::<DrawList>();
+        let mut seen = HashMap::new();
+        for (k, item) in list.items.iter().enumerate() {
+            *seen.entry(item.entity).or_insert(0) += 1;
+            let entity = world.entity(item.entity);
+            assert_eq!(&item.material, entity.get::<Material>().unwrap());
+            let lights = entity.get::<ObjectLights>().unwrap().0.as_deref();
+            assert_eq!(
+                list.lights_of(item),
+                lights,
+                "item {k}: another object's lights"
+            );
+            assert_eq!(
+                item.pass == Pass::Transparent,
+                item.material.is_transparent()
+            );
+        }
+        assert!(
+            visible.len() > 2 * PARALLEL_MIN_ITEMS,
+            "{} visible",
+            visible.len()
+        );
+        for entity in visible {
+            let m = world.get::<Material>(entity).unwrap();
+            let expected = if m.is_transparent() && m.two_sided {
+                2
+            } else {
+                1
+            };
+            assert_eq!(seen.get(&entity), Some(&expected), "{entity}");
+        }
+        for pair in list.opaque().windows(2) {
+            assert!((pair[0].state(), pair[0].entity) < (pair[1].state(), pair[1].entity));
+        }
+        for pair in list.transparent().windows(2) {
+            assert!(back_to_front(&pair[0], &pair[1]).is_lt());
+        }
+    }
 }

@@ -191,7 +191,7 @@ mod tests {
         use crate::scene::{DrawList, Material, Shading, ShadingOverride};
         let mut world = crate::scenes::default_scene();
         run_pipeline(&mut world);
-        let mut rebuilt = |world: &mut World, change: &dyn Fn(&mut World)| {
+        let rebuilt = |world: &mut World, change: &dyn Fn(&mut World)| {
             world.clear_trackers();
             change(world);
             run_pipeline(world);
