@@ -297,11 +297,12 @@ mod tests {
     use crate::scene::{Mesh, PointLight, Transform, new_world};
     use crate::systems::run_pipeline;
 
-    /// Past the size where the list is built in parallel chunks: every visible object is an
-    /// item (two for two-sided transparent ones), with its own light list and material, in the
-    /// documented order, whatever chunk it was built in.
+    /// A large list (past the stages' parallel size): every visible object is an item (two
+    /// for two-sided transparent ones), with its own light list and material, in the
+    /// documented order.
     #[test]
-    fn a_large_list_built_in_chunks_holds_every_object_with_its_own_lights() {
+    fn a_large_list_holds_every_visible_object_with_its_own_lights() {
+        use crate::systems::PARALLEL_MIN_ITEMS;
         let mut random = crate::random::SplitMix64(9);
         let mut world = new_world();
         let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(0.2));
