@@ -4,6 +4,7 @@
 //! for scene files, the JSON path for glTF), never a panic.
 
 pub mod gltf;
+pub mod limits;
 pub mod scene_file;
 pub mod timeline;
 

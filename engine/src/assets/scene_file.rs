@@ -8,7 +8,7 @@
 //! material, a mesh, a texture, a file on disk) are checked after reading, and the message
 //! points at where the name is written.
 
-use std::collections::{BTreeMap, HashMap, HashSet};
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
@@ -16,6 +16,7 @@ use glam::{DQuat, DVec3, Vec3};
 use serde::de::Error as _;
 use serde::{Deserialize, Deserializer};
 
+use super::limits::{self, Budget, written};
 use super::{AssetError, did_you_mean};
 use crate::lighting::ShadingMode;
 use crate::scene::{
@@ -33,13 +34,29 @@ macro_rules! checked_number {
 
         impl<'de> Deserialize<'de> for $name {
             fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-                let v = <$ty>::deserialize(d)?;
-                let check: fn($ty) -> bool = $check;
-                if check(v) {
-                    Ok($name(v))
-                } else {
-                    Err(D::Error::custom(format!("{v} {}", $what)))
+                // Read in f64 whatever the field's precision, so a value past f32 is reported
+                // as written rather than as "inf".
+                let v = f64::deserialize(d)?;
+                let check: fn(f64) -> bool = $check;
+                if !check(v) {
+                    return Err(D::Error::custom(format!("{} {}", written(v), $what)));
                 }
+                let used = v as $ty;
+                if !(used as f64).is_finite() {
+                    return Err(D::Error::custom(format!(
+                        "{} is too large: it is used as a 32-bit float, whose largest value is {:e}",
+                        written(v),
+                        f32::MAX
+                    )));
+                }
+                if v != 0.0 && used as f64 == 0.0 {
+                    return Err(D::Error::custom(format!(
+                        "{} is too small: it is used as a 32-bit float, where it becomes 0 (the smallest is {:e})",
+                        written(v),
+                        f32::from_bits(1)
+                    )));
+                }
+                Ok($name(used))
             }
         }
     };
@@ -54,21 +71,65 @@ checked_number!(
     Unit, f32, |v| (0.0..=1.0).contains(&v), "must be a number in [0, 1]"
 );
 checked_number!(
-    /// A finite number ≥ 0: intensities, exponents, shininess.
+    /// A finite number ≥ 0: intensities, exponents, shininess (used in f32).
     NonNegative, f32, |v| v.is_finite() && v >= 0.0, "must be a finite number ≥ 0"
 );
 checked_number!(
-    /// A finite number > 0: sizes, ranges, distances.
+    /// A finite number > 0: distances and camera sizes (used in f64).
     Positive, f64, |v| v.is_finite() && v > 0.0, "must be a finite number > 0"
+);
+checked_number!(
+    /// A finite number > 0 used in f32: mesh sizes, light ranges. Finite and non-zero in f32.
+    Positive32, f32, |v| v.is_finite() && v > 0.0, "must be a finite number > 0"
 );
 checked_number!(
     /// A cone half-angle in degrees, in (0, 90].
     ConeDegrees, f32, |v| v > 0.0 && v <= 90.0, "is not a cone half-angle in (0°, 90°]"
 );
 checked_number!(
-    /// A vertical field of view in degrees, in (0, 180).
-    FovDegrees, f64, |v| v > 0.0 && v < 180.0, "is not a field of view in (0°, 180°)"
+    /// A vertical field of view in degrees, in [0.01, 180): narrower than a hundredth of a
+    /// degree, the projection's scale (1/tan) passes 10⁴ and f32 clip coordinates lose the
+    /// picture.
+    FovDegrees, f64, |v| (MIN_FOV_DEGREES..180.0).contains(&v), "is not a field of view in [0.01°, 180°)"
 );
+
+/// The most segments a built-in primitive may have along one direction (sphere sectors and
+/// stacks, plane subdivisions); the vertex and triangle limits per mesh apply as well.
+pub const MAX_SEGMENTS: u32 = 4096;
+
+/// A count of segments of at least `MIN` and at most [`MAX_SEGMENTS`], refused where written
+/// (it used to be clamped silently).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Segments<const MIN: u32>(pub u32);
+
+impl<'de, const MIN: u32> Deserialize<'de> for Segments<MIN> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = u64::deserialize(d)?;
+        if v < MIN as u64 || v > MAX_SEGMENTS as u64 {
+            return Err(D::Error::custom(format!(
+                "{v} segments: must be {MIN} to {MAX_SEGMENTS}"
+            )));
+        }
+        Ok(Self(v as u32))
+    }
+}
+
+/// The smallest scale factor magnitude an entity may have.
+pub const MIN_SCALE: f64 = 1e-9;
+/// The largest scale factor magnitude an entity may have.
+pub const MAX_SCALE: f64 = 1e9;
+
+checked_number!(
+    /// A scale factor: finite, non-zero, its magnitude in [1e-9, 1e9]. A zero or nearly zero
+    /// scale makes the normal matrix (the inverse) overflow f32, and an entity scaled by
+    /// (1e-30, 1, 1e30) drew nothing on the GPU while the reference showed it.
+    ScaleFactor, f64, |v| (MIN_SCALE..=MAX_SCALE).contains(&v.abs()),
+    "is not a scale factor: its magnitude must be in [1e-9, 1e9] (0 is refused; scale a \
+     camera or a light by 1)"
+);
+
+/// The narrowest field of view a camera may have, in degrees.
+pub const MIN_FOV_DEGREES: f64 = 0.01;
 
 /// Three finite numbers.
 pub type Vector = (Finite, Finite, Finite);
@@ -247,17 +308,17 @@ fn opaque() -> Unit {
 #[serde(deny_unknown_fields)]
 pub enum MeshDef {
     Plane {
-        size: Positive,
-        #[serde(default = "one_u32")]
-        subdivisions: u32,
+        size: Positive32,
+        #[serde(default = "one_segment")]
+        subdivisions: Segments<1>,
     },
     Cube {
-        size: Positive,
+        size: Positive32,
     },
     Sphere {
-        radius: Positive,
-        sectors: u32,
-        stacks: u32,
+        radius: Positive32,
+        sectors: Segments<3>,
+        stacks: Segments<2>,
     },
     Gltf {
         path: String,
@@ -266,8 +327,8 @@ pub enum MeshDef {
     },
 }
 
-fn one_u32() -> u32 {
-    1
+fn one_segment() -> Segments<1> {
+    Segments(1)
 }
 
 /// Position, rotation (Euler angles in degrees, applied X then Y then Z, or aimed with
@@ -283,7 +344,7 @@ pub struct TransformDef {
     #[serde(default)]
     pub look_at: Option<Vector>,
     #[serde(default = "unit_scale")]
-    pub scale: Vector,
+    pub scale: (ScaleFactor, ScaleFactor, ScaleFactor),
 }
 
 impl Default for TransformDef {
@@ -301,8 +362,8 @@ fn origin() -> Vector {
     (Finite(0.0), Finite(0.0), Finite(0.0))
 }
 
-fn unit_scale() -> Vector {
-    (Finite(1.0), Finite(1.0), Finite(1.0))
+fn unit_scale() -> (ScaleFactor, ScaleFactor, ScaleFactor) {
+    (ScaleFactor(1.0), ScaleFactor(1.0), ScaleFactor(1.0))
 }
 
 impl TransformDef {
@@ -316,7 +377,7 @@ impl TransformDef {
         );
         let t = Transform::from_translation(vector(self.translation))
             .with_rotation(rotation)
-            .with_scale(vector(self.scale));
+            .with_scale(DVec3::new(self.scale.0.0, self.scale.1.0, self.scale.2.0));
         match self.look_at {
             Some(target) => t.looking_at(vector(target), DVec3::Y),
             None => t,
@@ -358,7 +419,7 @@ pub enum LightDef {
         #[serde(default = "no_attenuation")]
         attenuation: AttenuationDef,
         #[serde(default)]
-        range: Option<Positive>,
+        range: Option<Positive32>,
     },
     Directional {
         #[serde(default = "white")]
@@ -374,7 +435,7 @@ pub enum LightDef {
         #[serde(default = "no_attenuation")]
         attenuation: AttenuationDef,
         #[serde(default)]
-        range: Option<Positive>,
+        range: Option<Positive32>,
         cone_degrees: ConeDegrees,
         #[serde(default)]
         exponent: Option<NonNegative>,
@@ -387,7 +448,7 @@ pub enum LightDef {
         #[serde(default = "no_attenuation")]
         attenuation: AttenuationDef,
         #[serde(default)]
-        range: Option<Positive>,
+        range: Option<Positive32>,
         concentration: NonNegative,
         #[serde(default)]
         flaps: FlapsDef,
@@ -509,6 +570,25 @@ pub(crate) fn place_of(source: &str, key: &str, name: &str) -> String {
     format!("{l}:{c}")
 }
 
+/// Where `"name"` is written after `key:`, as "line:column"; `None` when it is not.
+pub(crate) fn find_place(source: &str, key: &str, name: &str) -> Option<String> {
+    let quoted = format!("\"{name}\"");
+    let mut search = 0;
+    while let Some(found) = source[search..].find(&quoted) {
+        let at = search + found;
+        let before = source[..at].trim_end();
+        let before = before
+            .strip_suffix("Some(")
+            .map_or(before, |b| b.trim_end());
+        if before.ends_with(&format!("{key}:")) {
+            let (l, c) = line_column(source, at);
+            return Some(format!("{l}:{c}"));
+        }
+        search = at + quoted.len();
+    }
+    None
+}
+
 /// Parses scene text; `file` names it in messages.
 pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
     ron::Options::default()
@@ -537,10 +617,7 @@ pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
 /// The files a scene file refers to (textures, glTF meshes and models), resolved against its
 /// folder: what a viewer watches for changes besides the scene file itself.
 pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
-    let source = std::fs::read_to_string(path).map_err(|e| AssetError::Read {
-        file: path.into(),
-        reason: e.to_string(),
-    })?;
+    let source = limits::read_text(path)?;
     let scene = parse(&source, path)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let mut files: Vec<PathBuf> = scene
@@ -563,17 +640,16 @@ pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
     Ok(files)
 }
 
-/// Reads a scene file into a new World.
+/// Reads a scene file into a new World. The file must be a regular file of at most
+/// [`limits::MAX_SCENE_FILE_BYTES`], UTF-8 (a leading byte-order mark is allowed).
 pub fn load(path: &Path) -> Result<World, AssetError> {
-    let source = std::fs::read_to_string(path).map_err(|e| AssetError::Read {
-        file: path.into(),
-        reason: e.to_string(),
-    })?;
+    let source = limits::read_text(path)?;
     load_str(&source, path)
 }
 
 /// Builds a World from scene text; relative paths in it are taken from `path`'s folder.
 pub fn load_str(source: &str, path: &Path) -> Result<World, AssetError> {
+    let source = source.strip_prefix('\u{feff}').unwrap_or(source);
     let scene = parse(source, path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let mut world = Builder {
@@ -581,11 +657,24 @@ pub fn load_str(source: &str, path: &Path) -> Result<World, AssetError> {
         file: path,
         base,
         scene: &scene,
+        budget: std::cell::Cell::new(Budget::default()),
     }
     .build()?;
-    // What only the whole scene can tell (for example flaps whose min is not below max).
-    crate::scene::validate_scene(&mut world)
-        .map_err(|e| AssetError::invalid(path, "entities", e.to_string()))?;
+    // What only the whole scene can tell (for example flaps whose min is not below max),
+    // placed at the entity's name where the entity is written in this file.
+    if let Some((entity, problem)) = crate::scene::scene_problems(&mut world).into_iter().next() {
+        let name = world.get::<Name>(entity).map(|n| n.0.clone());
+        let place = name
+            .as_deref()
+            .and_then(|n| find_place(source, "name", n))
+            .unwrap_or_else(|| "entities".to_string());
+        let label = name.map_or_else(|| format!("entity {entity}"), |n| format!("entity \"{n}\""));
+        return Err(AssetError::invalid(
+            path,
+            place,
+            format!("{label}: {problem}"),
+        ));
+    }
     Ok(world)
 }
 
@@ -594,6 +683,8 @@ struct Builder<'a> {
     file: &'a Path,
     base: PathBuf,
     scene: &'a SceneFile,
+    /// What the scene has asked for so far, against the limits.
+    budget: std::cell::Cell<Budget>,
 }
 
 impl Builder<'_> {
@@ -618,6 +709,25 @@ impl Builder<'_> {
         self.base.join(relative)
     }
 
+    /// Spends from the scene's budget; the error says which limit.
+    fn spend(&self, f: impl FnOnce(&mut Budget) -> Result<(), String>) -> Result<(), String> {
+        let mut budget = self.budget.get();
+        f(&mut budget)?;
+        self.budget.set(budget);
+        Ok(())
+    }
+
+    /// A texture file: a regular file of at most [`limits::MAX_IMAGE_FILE_BYTES`], its size
+    /// checked from its header (and against the scene's texture budget) before decoding.
+    fn texture(&self, path: &Path, address: AddressMode) -> Result<Texture, String> {
+        let bytes = limits::read_capped(path, limits::MAX_IMAGE_FILE_BYTES)?;
+        let (w, h) =
+            Texture::encoded_dimensions(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        self.spend(|b| b.add_texture(w, h))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Texture::from_encoded(&bytes, path.display().to_string(), address)
+    }
+
     fn build(&self) -> Result<World, AssetError> {
         let scene = self.scene;
         self.check_hierarchy()?;
@@ -634,61 +744,65 @@ impl Builder<'_> {
         let mut textures = HashMap::new();
         for (name, def) in &scene.textures {
             let path = self.resolve(&def.path);
-            if !path.is_file() {
-                return Err(self.error(
-                    "path",
-                    &def.path,
-                    format!("texture \"{name}\": file {} does not exist", path.display()),
-                ));
-            }
             let address = match def.address {
                 AddressDef::Repeat => AddressMode::Repeat,
                 AddressDef::Clamp => AddressMode::Clamp,
             };
-            let texture =
-                Texture::load(&path, address).map_err(|e| self.error("path", &def.path, e))?;
+            let texture = self
+                .texture(&path, address)
+                .map_err(|e| self.error("path", &def.path, format!("texture \"{name}\": {e}")))?;
             textures.insert(
                 name.clone(),
                 world.resource_mut::<TextureStore>().add(texture),
             );
         }
         let mut materials = HashMap::new();
+        let mut opaque_copies = HashMap::new();
         for (name, def) in &scene.materials {
-            materials.insert(name.clone(), self.material(def, &textures)?);
+            let mut material = self.material(def, &textures)?;
+            opaque_texture(&mut world, &mut material, &mut opaque_copies);
+            materials.insert(name.clone(), material);
         }
         let mut meshes: HashMap<String, MeshHandle> = HashMap::new();
         for (name, def) in &scene.meshes {
+            let too_big = |e: String| {
+                AssetError::invalid(
+                    self.file,
+                    key_place(self.source, name),
+                    format!("mesh \"{name}\": {e}"),
+                )
+            };
             let mesh = match def {
                 MeshDef::Plane { size, subdivisions } => {
-                    Mesh::plane(size.0 as f32, (*subdivisions).clamp(1, 4096))
+                    let (v, t) = Mesh::plane_size(subdivisions.0);
+                    self.spend(|b| b.add_mesh(v, t)).map_err(too_big)?;
+                    Mesh::plane(size.0, subdivisions.0)
                 }
-                MeshDef::Cube { size } => Mesh::cube(size.0 as f32),
+                MeshDef::Cube { size } => Mesh::cube(size.0),
                 MeshDef::Sphere {
                     radius,
                     sectors,
                     stacks,
-                } => Mesh::uv_sphere(
-                    radius.0 as f32,
-                    (*sectors).clamp(3, 4096),
-                    (*stacks).clamp(2, 4096),
-                ),
+                } => {
+                    let (v, t) = Mesh::uv_sphere_size(sectors.0, stacks.0);
+                    self.spend(|b| b.add_mesh(v, t)).map_err(too_big)?;
+                    Mesh::uv_sphere(radius.0, sectors.0, stacks.0)
+                }
                 MeshDef::Gltf { path, mesh } => {
                     let file = self.resolve(path);
-                    if !file.is_file() {
-                        return Err(self.error(
-                            "path",
-                            path,
-                            format!(
-                                "mesh \"{name}\": glTF file {} does not exist",
-                                file.display()
-                            ),
-                        ));
-                    }
-                    super::gltf::load_mesh(&file, mesh.as_deref())?
+                    limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(
+                        |e| self.error("path", path, format!("mesh \"{name}\": glTF file {e}")),
+                    )?;
+                    let mut budget = self.budget.get();
+                    let mesh = super::gltf::load_mesh_limited(&file, mesh.as_deref(), &mut budget)?;
+                    self.budget.set(budget);
+                    mesh
                 }
             };
             meshes.insert(name.clone(), world.resource_mut::<MeshStore>().add(mesh));
         }
+        self.spend(|b| b.add_entities(scene.entities.len() as u64))
+            .map_err(|e| AssetError::invalid(self.file, "entities", e))?;
 
         let mut entities: HashMap<&str, Entity> = HashMap::new();
         for def in &scene.entities {
@@ -718,7 +832,9 @@ impl Builder<'_> {
                 entity.insert(ShadingOverride(shading.into()));
             }
             if let Some(light) = &def.light {
-                insert_light(&mut entity, light);
+                insert_light(&mut entity, light).map_err(|e| {
+                    self.error("name", &def.name, format!("light of \"{}\": {e}", def.name))
+                })?;
             }
             if let Some(camera) = &def.camera {
                 entity.insert(Camera {
@@ -745,27 +861,25 @@ impl Builder<'_> {
                     order: 0,
                 });
                 let projection = world.get::<Camera>(id).expect("just inserted").projection;
-                projection.validate().map_err(|e| {
+                crate::scene::check_projection(&projection).map_err(|e| {
                     self.error("name", &def.name, format!("camera \"{}\": {e}", def.name))
                 })?;
             }
             entities.insert(&def.name, id);
             if let Some(model) = &def.model {
                 let file = self.resolve(&model.path);
-                if !file.is_file() {
-                    return Err(self.error(
-                        "path",
-                        &model.path,
-                        format!("model: glTF file {} does not exist", file.display()),
-                    ));
-                }
+                limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
+                    self.error("path", &model.path, format!("model: glTF file {e}"))
+                })?;
                 let material = match &model.material {
                     Some(m) => Some(*materials.get(m).ok_or_else(|| {
                         self.unknown("material", "material", m, scene.materials.keys())
                     })?),
                     None => None,
                 };
-                super::gltf::import_into(&mut world, &file, Some(id), material)?;
+                let mut budget = self.budget.get();
+                super::gltf::import_limited(&mut world, &file, Some(id), material, &mut budget)?;
+                self.budget.set(budget);
             }
         }
         for def in &scene.entities {
@@ -825,12 +939,15 @@ impl Builder<'_> {
         })
     }
 
-    /// Unique names, parents that exist, no cycles.
+    /// Unique names, parents that exist, no cycles, at most [`limits::MAX_HIERARCHY_DEPTH`]
+    /// levels. Linear in the number of entities: each entity's depth is found once, walking up
+    /// only to the first ancestor whose depth is known (100 000 entities in one chain: one
+    /// walk).
     fn check_hierarchy(&self) -> Result<(), AssetError> {
         let entities = &self.scene.entities;
-        let mut names = HashSet::new();
-        for e in entities {
-            if !names.insert(e.name.as_str()) {
+        let mut index: HashMap<&str, usize> = HashMap::with_capacity(entities.len());
+        for (i, e) in entities.iter().enumerate() {
+            if index.insert(e.name.as_str(), i).is_some() {
                 return Err(self.error(
                     "name",
                     &e.name,
@@ -838,36 +955,125 @@ impl Builder<'_> {
                 ));
             }
         }
-        let parents: HashMap<&str, &str> = entities
-            .iter()
-            .filter_map(|e| e.parent.as_deref().map(|p| (e.name.as_str(), p)))
-            .collect();
-        for (child, parent) in &parents {
-            if !names.contains(parent) {
-                let known = entities.iter().map(|e| &e.name);
-                return Err(self
-                    .unknown("parent", "entity", parent, known)
-                    .with_context(&format!("parent of \"{child}\"")));
-            }
-        }
+        let mut parent = Vec::with_capacity(entities.len());
         for e in entities {
-            let mut seen = vec![e.name.as_str()];
-            let mut current = e.name.as_str();
-            while let Some(parent) = parents.get(current) {
-                if seen.contains(parent) {
-                    seen.push(parent);
+            parent.push(match &e.parent {
+                None => None,
+                Some(p) => match index.get(p.as_str()) {
+                    Some(&i) => Some(i),
+                    None => {
+                        let known = entities.iter().map(|e| &e.name);
+                        return Err(self
+                            .unknown("parent", "entity", p, known)
+                            .with_context(&format!("parent of \"{}\"", e.name)));
+                    }
+                },
+            });
+        }
+        // 0: not yet known; u64::MAX: on the walk now; else the depth (a root is 1).
+        const ON_WALK: u64 = u64::MAX;
+        let mut depth = vec![0u64; entities.len()];
+        let mut walk: Vec<usize> = Vec::new();
+        for start in 0..entities.len() {
+            if depth[start] != 0 {
+                continue;
+            }
+            walk.clear();
+            let mut current = start;
+            let base = loop {
+                if depth[current] == ON_WALK {
+                    let mut names: Vec<&str> =
+                        walk.iter().map(|&w| entities[w].name.as_str()).collect();
+                    names.push(entities[current].name.as_str());
+                    if names.len() > 12 {
+                        let tail = names.len() - 5;
+                        names = [&names[..5], &["…"][..], &names[tail..]].concat();
+                    }
+                    // Placed where the repeated entity is written as a parent.
+                    let repeated = entities[current].name.as_str();
                     return Err(self.error(
                         "parent",
-                        parent,
-                        format!("the hierarchy has a cycle: {}", seen.join(" → ")),
+                        repeated,
+                        format!("the hierarchy has a cycle: {}", names.join(" → ")),
                     ));
                 }
-                seen.push(parent);
-                current = parent;
+                if depth[current] != 0 {
+                    break depth[current];
+                }
+                depth[current] = ON_WALK;
+                walk.push(current);
+                match parent[current] {
+                    Some(p) => current = p,
+                    None => break 0,
+                }
+            };
+            for (k, &w) in walk.iter().rev().enumerate() {
+                depth[w] = base + k as u64 + 1;
+            }
+            if let Some(&deepest) = walk.first()
+                && depth[deepest] > limits::MAX_HIERARCHY_DEPTH
+            {
+                let name = &entities[deepest].name;
+                return Err(self.error(
+                    "name",
+                    name,
+                    format!(
+                        "entity \"{name}\" is {} levels deep in the hierarchy; the limit is {}",
+                        depth[deepest],
+                        limits::MAX_HIERARCHY_DEPTH
+                    ),
+                ));
             }
         }
         Ok(())
     }
+}
+
+/// An opaque material samples its texture with alpha 1: the alpha a PNG carries is not
+/// opacity for a material that says it is opaque (glTF's OPAQUE mode says the same), and
+/// would otherwise write holes into the output image's alpha. The texture is copied once per
+/// material that needs it, only when it has a texel that is not opaque.
+pub(crate) fn opaque_texture(
+    world: &mut World,
+    material: &mut Material,
+    copies: &mut HashMap<TextureHandle, TextureHandle>,
+) {
+    if material.opacity < 1.0 || material.alpha_cutoff.is_some() {
+        return;
+    }
+    let Some(handle) = material.texture else {
+        return;
+    };
+    if let Some(copy) = copies.get(&handle) {
+        material.texture = Some(*copy);
+        return;
+    }
+    let mut store = world.resource_mut::<TextureStore>();
+    let Some(texture) = store.get(handle) else {
+        return;
+    };
+    if texture.is_opaque() {
+        return;
+    }
+    let opaque = texture.with_opaque_alpha();
+    let copy = store.add(opaque);
+    copies.insert(handle, copy);
+    material.texture = Some(copy);
+}
+
+/// Where the map key `"name":` is written, as "line:column" (the start of the file when not).
+fn key_place(source: &str, name: &str) -> String {
+    let quoted = format!("\"{name}\"");
+    let mut search = 0;
+    while let Some(found) = source[search..].find(&quoted) {
+        let at = search + found;
+        if source[at + quoted.len()..].trim_start().starts_with(':') {
+            let (l, c) = line_column(source, at);
+            return format!("{l}:{c}");
+        }
+        search = at + quoted.len();
+    }
+    "1:1".to_string()
 }
 
 trait WithContext {
@@ -891,7 +1097,20 @@ impl WithContext for AssetError {
     }
 }
 
-fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) {
+fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), String> {
+    let (colour, intensity) = match light {
+        LightDef::Point {
+            colour, intensity, ..
+        }
+        | LightDef::Directional { colour, intensity }
+        | LightDef::Spot {
+            colour, intensity, ..
+        }
+        | LightDef::Warn {
+            colour, intensity, ..
+        } => (light_colour(*colour), intensity.0),
+    };
+    crate::scene::check_light_power(colour, intensity)?;
     match light {
         LightDef::Point {
             colour,
@@ -903,7 +1122,7 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) {
                 colour: light_colour(*colour),
                 intensity: intensity.0,
                 attenuation: attenuation.0,
-                range: range.map(|r| r.0 as f32),
+                range: range.map(|r| r.0),
             });
         }
         LightDef::Directional { colour, intensity } => {
@@ -924,7 +1143,7 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) {
                 colour: light_colour(*colour),
                 intensity: intensity.0,
                 attenuation: attenuation.0,
-                range: range.map(|r| r.0 as f32),
+                range: range.map(|r| r.0),
                 cone_half_angle: cone_degrees.0.to_radians(),
                 exponent: exponent.map_or(SpotLight::default().exponent, |e| e.0),
             });
@@ -942,11 +1161,12 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) {
                 colour: light_colour(*colour),
                 intensity: intensity.0,
                 attenuation: attenuation.0,
-                range: range.map(|r| r.0 as f32),
+                range: range.map(|r| r.0),
                 concentration: concentration.0,
                 flaps: flaps.to_flaps(),
                 cone_half_angle: cone_degrees.map(|c| c.0.to_radians()),
             });
         }
     }
+    Ok(())
 }

@@ -151,6 +151,19 @@ impl Mesh {
             / 3.0
     }
 
+    /// The (vertices, triangles) [`Mesh::plane`] builds for `subdivisions`, so a caller can
+    /// refuse a size before paying for it.
+    pub fn plane_size(subdivisions: u32) -> (u64, u64) {
+        let s = subdivisions.max(1) as u64;
+        ((s + 1) * (s + 1), 2 * s * s)
+    }
+
+    /// The (vertices, triangles) [`Mesh::uv_sphere`] builds for `sectors` and `stacks`.
+    pub fn uv_sphere_size(sectors: u32, stacks: u32) -> (u64, u64) {
+        let (m, k) = (sectors.max(3) as u64, stacks.max(2) as u64);
+        ((m + 1) * (k + 1), 2 * m * (k - 1))
+    }
+
     /// A square in the XZ plane centred on the origin, facing +Y, split into
     /// `subdivisions × subdivisions` quads.
     pub fn plane(size: f32, subdivisions: u32) -> Self {
@@ -336,6 +349,24 @@ mod tests {
             assert!((b - a).cross(c - a).length() > 1e-6);
         }
         assert!((m.bounds.max - DVec3::ONE).abs().max_element() < 1e-6);
+    }
+
+    #[test]
+    fn predicted_sizes_are_what_the_primitives_build() {
+        for s in [1, 2, 7] {
+            let m = Mesh::plane(1.0, s);
+            assert_eq!(
+                Mesh::plane_size(s),
+                (m.positions.len() as u64, m.triangle_count() as u64)
+            );
+        }
+        for (a, b) in [(3, 2), (16, 8), (5, 9)] {
+            let m = Mesh::uv_sphere(1.0, a, b);
+            assert_eq!(
+                Mesh::uv_sphere_size(a, b),
+                (m.positions.len() as u64, m.triangle_count() as u64)
+            );
+        }
     }
 
     #[test]

@@ -17,9 +17,12 @@ pub use light::{
     WarnLight,
 };
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
-pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};
+pub use texture::{
+    AddressMode, MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE, Texture, TextureHandle, TextureStore,
+    check_size as check_texture_size,
+};
 pub use transform::{GlobalTransform, Transform};
-pub use validate::validate_scene;
+pub use validate::{check_light_power, check_projection, scene_problems, validate_scene, written};
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;

@@ -11,6 +11,30 @@ use glam::{DVec2, DVec4};
 
 use crate::metrics::{linear_to_srgb, srgb_to_linear};
 
+/// The longest side of a texture (what every wgpu adapter can hold).
+pub const MAX_TEXTURE_SIDE: u32 = 16_384;
+/// Texels of one texture decoded from a file (4096×4096, or 16384×1024): 64 MiB as RGBA8,
+/// 85 MiB with its mip chain.
+pub const MAX_TEXTURE_PIXELS: u64 = 1 << 24;
+
+/// The size limits of a texture decoded from a file.
+pub fn check_size(width: u32, height: u32) -> Result<(), String> {
+    if width == 0 || height == 0 || width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
+        return Err(format!(
+            "the image is {width}x{height}; each side must be 1 to {MAX_TEXTURE_SIDE}"
+        ));
+    }
+    let pixels = width as u64 * height as u64;
+    if pixels > MAX_TEXTURE_PIXELS {
+        return Err(format!(
+            "the image is {width}x{height} ({pixels} texels, {} MiB as RGBA8 with mipmaps); \
+             the limit is {MAX_TEXTURE_PIXELS} texels",
+            (pixels * 4 * 4 / 3) >> 20
+        ));
+    }
+    Ok(())
+}
+
 /// What lies outside [0, 1] in texture coordinates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum AddressMode {
@@ -49,9 +73,9 @@ impl Texture {
         address: AddressMode,
     ) -> Result<Self, String> {
         let name = name.into();
-        if width == 0 || height == 0 || width > 16_384 || height > 16_384 {
+        if width == 0 || height == 0 || width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
             return Err(format!(
-                "texture {name}: size {width}x{height} must be 1 to 16384 on each side"
+                "texture {name}: size {width}x{height} must be 1 to {MAX_TEXTURE_SIDE} on each side"
             ));
         }
         if texels.len() != (width * height) as usize {
@@ -72,14 +96,70 @@ impl Texture {
         })
     }
 
-    /// Decodes a PNG or JPEG file.
+    /// Decodes a PNG or JPEG file (see [`Texture::from_encoded`]).
     pub fn load(path: &std::path::Path, address: AddressMode) -> Result<Self, String> {
-        let image = image::open(path)
-            .map_err(|e| format!("texture {}: {e}", path.display()))?
-            .to_rgba8();
+        let bytes = std::fs::read(path).map_err(|e| format!("texture {}: {e}", path.display()))?;
+        Self::from_encoded(&bytes, path.display().to_string(), address)
+    }
+
+    /// The width and height an encoded PNG or JPEG declares in its header, read without
+    /// decoding the image, so that a caller can refuse a decompression bomb first.
+    pub fn encoded_dimensions(bytes: &[u8]) -> Result<(u32, u32), String> {
+        image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| e.to_string())?
+            .into_dimensions()
+            .map_err(|e| e.to_string())
+    }
+
+    /// Decodes an encoded PNG or JPEG. The size in its header is checked before decoding
+    /// ([`MAX_TEXTURE_SIDE`] per side, [`MAX_TEXTURE_PIXELS`] in all), and the decoder is given
+    /// the same limits as [`image::Limits`], counting the RGBA8 conversion.
+    pub fn from_encoded(
+        bytes: &[u8],
+        name: impl Into<String>,
+        address: AddressMode,
+    ) -> Result<Self, String> {
+        let name = name.into();
+        let (w, h) = Self::encoded_dimensions(bytes).map_err(|e| format!("texture {name}: {e}"))?;
+        check_size(w, h).map_err(|e| format!("texture {name}: {e}"))?;
+        let mut limits = image::Limits::default();
+        limits.max_image_width = Some(MAX_TEXTURE_SIDE);
+        limits.max_image_height = Some(MAX_TEXTURE_SIDE);
+        // The decoded image (up to 16 bytes a texel for 16-bit RGBA) and its RGBA8 copy.
+        limits.max_alloc = Some(MAX_TEXTURE_PIXELS * 20);
+        let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
+            .with_guessed_format()
+            .map_err(|e| format!("texture {name}: {e}"))?;
+        reader.limits(limits);
+        let image = reader
+            .decode()
+            .map_err(|e| format!("texture {name}: {e}"))?
+            .into_rgba8();
         let (w, h) = image.dimensions();
         let texels = image.pixels().map(|p| p.0).collect();
-        Self::from_rgba8(path.display().to_string(), w, h, texels, address)
+        Self::from_rgba8(name, w, h, texels, address)
+    }
+
+    /// The same texture with every texel's alpha set to 1: what an opaque material samples,
+    /// so that the alpha a file carries can neither punch holes into the output image (the GPU
+    /// writes the material's alpha) nor blend an opaque surface (the reference blends by it).
+    pub fn with_opaque_alpha(&self) -> Self {
+        let mut base = self.base.clone();
+        for t in &mut base.texels {
+            t[3] = 255;
+        }
+        Self {
+            name: self.name.clone(),
+            address: self.address,
+            base,
+            mips: OnceLock::new(),
+        }
+    }
+
+    /// Whether every texel is opaque.
+    pub fn is_opaque(&self) -> bool {
+        self.base.texels.iter().all(|t| t[3] == 255)
     }
 
     /// A checkerboard of `squares × squares` cells of two colours, `texels` per side.

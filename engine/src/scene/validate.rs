@@ -1,11 +1,18 @@
 //! Checks a whole scene before it is rendered, so a bad value is an error that names the
 //! entity at build time rather than a warning (or a wrong picture) at run time.
+//!
+//! Values are checked in the precision they are used in: a light's colour × intensity is
+//! multiplied in f32, and the GPU gets the projection and the camera's matrices in f32, so a
+//! value that is fine in f64 but overflows, or rounds to 0, in f32 is an error here (the GPU
+//! would draw nothing, or a black band, while the f64 reference shows the scene).
 
 use bevy_ecs::prelude::*;
 
+use glam::{DAffine3, Vec3};
+
 use super::{
-    Camera, DirectionalLight, GlobalTransform, Material, Name, PointLight, SpotLight, Transform,
-    WarnLight,
+    Camera, DirectionalLight, GlobalTransform, Material, Name, PointLight, Projection, SpotLight,
+    Transform, WarnLight,
 };
 use crate::EngineError;
 use crate::systems::lights::{directional_light, point_light, spot_light, warn_light};
@@ -17,28 +24,125 @@ fn label(world: &World, entity: Entity) -> String {
     }
 }
 
+/// A number as it was most likely written: `1e39` rather than forty digits, `1e-300` rather
+/// than three hundred zeros (for messages about values past f32's range).
+pub fn written(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// A light's RGB intensity, colour × intensity as the lighting computes it (in f32), must be
+/// finite: past f32's range the product is ∞ and the lit surface goes black.
+pub fn check_light_power(colour: Vec3, intensity: f32) -> Result<(), String> {
+    let power = colour * intensity;
+    if power.is_finite() {
+        Ok(())
+    } else {
+        Err(format!(
+            "colour {colour} × intensity {intensity} overflows a 32-bit float ({power}); \
+             lower the intensity"
+        ))
+    }
+}
+
+/// The projection must be usable as the GPU uses it: its clip-from-view matrix in f32 (at an
+/// aspect ratio of 1) finite, with a determinant that is a normal f32 and a finite inverse. A
+/// near plane of 1e-300 or an orthographic height of 1e-300 passes the f64 checks and fails
+/// this one.
+pub fn check_projection(projection: &Projection) -> Result<(), String> {
+    projection.validate()?;
+    let m = projection.clip_from_view(1.0).as_mat4();
+    let det = m.determinant();
+    let inverse_finite = det.is_normal() && m.inverse().is_finite();
+    if m.is_finite() && inverse_finite {
+        return Ok(());
+    }
+    let what = match *projection {
+        Projection::Perspective { fov_y, near, far } => format!(
+            "near = {}, vertical field of view = {}°{}",
+            written(near),
+            written(fov_y.to_degrees()),
+            far.map_or(String::new(), |f| format!(", far = {}", written(f)))
+        ),
+        Projection::Orthographic { height, near, far } => format!(
+            "height = {}, near = {}, far = {}",
+            written(height),
+            written(near),
+            written(far)
+        ),
+    };
+    Err(format!(
+        "the projection ({what}) is not usable in 32-bit floats: its matrix or its inverse \
+         overflows or is singular"
+    ))
+}
+
+/// The camera's world matrix (its own transform and its parents'), which the view matrix
+/// inverts, must be invertible in f32: a camera scaled by 0 (or by 1e-30) sees nothing.
+fn check_camera_world(world: &World, entity: Entity) -> Result<(), String> {
+    let mut affine = DAffine3::IDENTITY;
+    let mut current = Some(entity);
+    // A hierarchy deeper than this is refused by the loaders; a cycle stops here too.
+    for _ in 0..100_000 {
+        let Some(e) = current else { break };
+        if let Some(t) = world.get::<Transform>(e) {
+            affine = t.to_affine() * affine;
+        }
+        current = world.get::<ChildOf>(e).map(|c| c.parent());
+    }
+    let m = affine.matrix3.as_mat3();
+    let det = m.determinant();
+    if det.is_normal() && m.inverse().is_finite() && affine.translation.is_finite() {
+        Ok(())
+    } else {
+        Err(format!(
+            "the camera's world transform is singular in 32-bit floats (scale {}, determinant \
+             {:e}): a camera scaled by 0, or by nearly 0, sees nothing",
+            affine.matrix3.x_axis.length(),
+            affine.matrix3.determinant()
+        ))
+    }
+}
+
 /// Every problem in the scene, one line each; `Err` when there is at least one.
 pub fn validate_scene(world: &mut World) -> Result<(), EngineError> {
+    let problems: Vec<String> = scene_problems(world)
+        .into_iter()
+        .map(|(e, p)| format!("{}: {p}", label(world, e)))
+        .collect();
+    if problems.is_empty() {
+        Ok(())
+    } else {
+        Err(EngineError::InvalidScene(problems.join("; ")))
+    }
+}
+
+/// Every problem in the scene with the entity it belongs to, so a loader can say where in its
+/// file that entity is written.
+pub fn scene_problems(world: &mut World) -> Vec<(Entity, String)> {
     let mut problems = Vec::new();
     let mut transforms = world.query::<(Entity, &Transform)>();
     for (e, t) in transforms.iter(world) {
         if !t.is_finite() {
-            problems.push(format!(
-                "{}: transform is not finite: {t:?}",
-                label(world, e)
-            ));
+            problems.push((e, format!("transform is not finite: {t:?}")));
         }
     }
     let mut materials = world.query::<(Entity, &Material)>();
     for (e, m) in materials.iter(world) {
         if let Err(reason) = m.validate() {
-            problems.push(format!("{}: {reason}", label(world, e)));
+            problems.push((e, reason));
         }
     }
     let mut cameras = world.query::<(Entity, &Camera)>();
     for (e, c) in cameras.iter(world) {
-        if let Err(reason) = c.projection.validate() {
-            problems.push(format!("{}: {reason}", label(world, e)));
+        if let Err(reason) =
+            check_projection(&c.projection).and_then(|()| check_camera_world(world, e))
+        {
+            problems.push((e, reason));
         }
     }
     // Light checks that need a direction use the entity's own rotation (the hierarchy is not
@@ -50,31 +154,35 @@ pub fn validate_scene(world: &mut World) -> Result<(), EngineError> {
     };
     let mut points = world.query::<(Entity, &PointLight, Option<&Transform>)>();
     for (e, l, t) in points.iter(world) {
-        if let Err(reason) = point_light(l, &global(t)) {
-            problems.push(format!("{}: point light: {reason}", label(world, e)));
+        if let Err(reason) = check_light_power(l.colour, l.intensity)
+            .and_then(|()| point_light(l, &global(t)).map(|_| ()))
+        {
+            problems.push((e, format!("point light: {reason}")));
         }
     }
     let mut directionals = world.query::<(Entity, &DirectionalLight, Option<&Transform>)>();
     for (e, l, t) in directionals.iter(world) {
-        if let Err(reason) = directional_light(l, &global(t)) {
-            problems.push(format!("{}: directional light: {reason}", label(world, e)));
+        if let Err(reason) = check_light_power(l.colour, l.intensity)
+            .and_then(|()| directional_light(l, &global(t)).map(|_| ()))
+        {
+            problems.push((e, format!("directional light: {reason}")));
         }
     }
     let mut spots = world.query::<(Entity, &SpotLight, Option<&Transform>)>();
     for (e, l, t) in spots.iter(world) {
-        if let Err(reason) = spot_light(l, &global(t)) {
-            problems.push(format!("{}: spot light: {reason}", label(world, e)));
+        if let Err(reason) = check_light_power(l.colour, l.intensity)
+            .and_then(|()| spot_light(l, &global(t)).map(|_| ()))
+        {
+            problems.push((e, format!("spot light: {reason}")));
         }
     }
     let mut warns = world.query::<(Entity, &WarnLight, Option<&Transform>)>();
     for (e, l, t) in warns.iter(world) {
-        if let Err(reason) = warn_light(l, &global(t)) {
-            problems.push(format!("{}: Warn light: {reason}", label(world, e)));
+        if let Err(reason) = check_light_power(l.colour, l.intensity)
+            .and_then(|()| warn_light(l, &global(t)).map(|_| ()))
+        {
+            problems.push((e, format!("Warn light: {reason}")));
         }
     }
-    if problems.is_empty() {
-        Ok(())
-    } else {
-        Err(EngineError::InvalidScene(problems.join("; ")))
-    }
+    problems
 }

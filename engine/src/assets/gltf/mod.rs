@@ -2,7 +2,11 @@
 //!
 //! Buffers and images are loaded here rather than by the gltf crate's importer, so that every
 //! declared size is checked against the bytes really there before anything is allocated or
-//! read, and every accessor is checked against its buffer view.
+//! read, and every accessor is checked against its buffer view. What the crate would panic on
+//! is checked on the JSON first ([`checks`]); files are read only when they are regular files,
+//! and at most what their kind may hold ([`super::limits`]). Vertex data that is not finite
+//! (a NaN texture coordinate drew a black, transparent triangle on the GPU) is an error naming
+//! the accessor and the vertex.
 //!
 //! Mapping rules (lossy ones are logged per import):
 //! - **materials** (metallic-roughness PBR → Phong): kd = baseColor·(1 − metallic),
@@ -21,16 +25,20 @@
 //! - **cameras**: perspective yfov/znear/zfar (absent zfar: infinite reverse-Z);
 //!   orthographic height = 2·ymag.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use base64::Engine as _;
 use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3, Mat4, Vec3};
 
+mod checks;
+
 use super::AssetError;
+use super::limits::{self, Budget};
 use crate::scene::{
-    AddressMode, Attenuation, Camera, DirectionalLight, Material, Mesh, MeshStore, Name,
-    PointLight, Projection, SpecularModel, SpotLight, Texture, TextureHandle, TextureStore,
+    AddressMode, Attenuation, Camera, DirectionalLight, Material, Mesh, MeshHandle, MeshStore,
+    Name, PointLight, Projection, SpecularModel, SpotLight, Texture, TextureHandle, TextureStore,
     Transform,
 };
 
@@ -39,17 +47,40 @@ struct Source {
     file: std::path::PathBuf,
     document: gltf::Document,
     buffers: Vec<Vec<u8>>,
+    /// The JSON as written, for quoting numbers in messages.
+    json: Option<serde_json::Value>,
 }
 
 fn invalid(file: &Path, place: impl Into<String>, message: impl Into<String>) -> AssetError {
     AssetError::invalid(file, place, message)
 }
 
-fn read_file(file: &Path) -> Result<Vec<u8>, AssetError> {
-    std::fs::read(file).map_err(|e| AssetError::Read {
-        file: file.into(),
-        reason: e.to_string(),
-    })
+/// The JSON text of a `.gltf` file or of a `.glb` file's first chunk, for quoting numbers as
+/// they were written (serde has already turned 1e39 into an f32 infinity).
+fn json_text(bytes: &[u8]) -> Option<serde_json::Value> {
+    let json = if bytes.starts_with(b"glTF") {
+        let length = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
+        bytes.get(20..20usize.checked_add(length)?)?
+    } else {
+        bytes
+    };
+    serde_json::from_slice(json).ok()
+}
+
+/// The number at a JSON `path` (keys and indices, separated by dots) as written, or
+/// `fallback`.
+fn as_written(json: Option<&serde_json::Value>, path: &str, fallback: f32) -> String {
+    let mut v = json;
+    for key in path.split('.') {
+        v = v.and_then(|v| match key.parse::<usize>() {
+            Ok(i) => v.get(i),
+            Err(_) => v.get(key),
+        });
+    }
+    match v {
+        Some(serde_json::Value::Number(n)) => n.to_string(),
+        _ => fallback.to_string(),
+    }
 }
 
 /// Decodes a `data:` URI's payload, refusing one smaller than `declared` before decoding.
@@ -92,7 +123,7 @@ fn percent_decode(uri: &str) -> String {
 
 impl Source {
     fn open(file: &Path) -> Result<Self, AssetError> {
-        let bytes = read_file(file)?;
+        let bytes = limits::read_file(file, limits::MAX_GLTF_FILE_BYTES)?;
         Self::from_bytes(&bytes, file)
     }
 
@@ -102,15 +133,27 @@ impl Source {
         // The gltf crate's own validation indexes accessors before checking them; check the
         // references it would trip on first, then let it validate the rest.
         let root = gltf.document.clone().into_json();
-        check_primitive_references(&root)
-            .map_err(|(place, message)| invalid(file, place, message))?;
+        checks::check_root(&root).map_err(|(place, message)| invalid(file, place, message))?;
         gltf.document = gltf::Document::from_json(root)
             .map_err(|e| invalid(file, "document", e.to_string()))?;
         let base = file.parent().unwrap_or(Path::new("."));
         let mut buffers = Vec::new();
+        let mut total = 0u64;
         for buffer in gltf.document.buffers() {
             let place = format!("buffers[{}]", buffer.index());
             let declared = buffer.length();
+            total = total.saturating_add(declared as u64);
+            if total > limits::MAX_GLTF_BUFFER_BYTES {
+                return Err(invalid(
+                    file,
+                    &place,
+                    format!(
+                        "declares {declared} bytes ({total} with the buffers before it); the \
+                         limit for all the buffers of a file is {}",
+                        limits::MAX_GLTF_BUFFER_BYTES
+                    ),
+                ));
+            }
             let data = match buffer.source() {
                 gltf::buffer::Source::Bin => {
                     let blob = gltf.blob.as_deref().ok_or_else(|| {
@@ -133,11 +176,8 @@ impl Source {
                 }
                 gltf::buffer::Source::Uri(uri) => {
                     let path = base.join(percent_decode(uri));
-                    let size = std::fs::metadata(&path)
-                        .map_err(|e| {
-                            invalid(file, &place, format!("buffer file {}: {e}", path.display()))
-                        })?
-                        .len();
+                    let size = limits::check_regular_file(&path, u64::MAX)
+                        .map_err(|e| invalid(file, &place, format!("buffer file {e}")))?;
                     if size < declared as u64 {
                         return Err(invalid(
                             file,
@@ -148,7 +188,9 @@ impl Source {
                             ),
                         ));
                     }
-                    let data = read_file(&path)?;
+                    // Only the declared bytes are read: the rest of the file is not the buffer's.
+                    let data = limits::read_prefix(&path, declared as u64)
+                        .map_err(|e| invalid(file, &place, format!("buffer file {e}")))?;
                     if data.starts_with(b"version https://git-lfs") {
                         return Err(invalid(
                             file,
@@ -175,6 +217,7 @@ impl Source {
             file: file.into(),
             document: gltf.document,
             buffers,
+            json: json_text(bytes),
         })
     }
 
@@ -251,11 +294,22 @@ impl Source {
 
     /// One primitive as an engine mesh (positions; normals, generated when missing; uvs;
     /// indices of any width, or none).
-    fn primitive_mesh(&self, primitive: &gltf::Primitive, place: &str) -> Result<Mesh, AssetError> {
+    fn primitive_mesh(
+        &self,
+        primitive: &gltf::Primitive,
+        place: &str,
+        budget: &mut Budget,
+    ) -> Result<Mesh, AssetError> {
         use gltf::accessor::{DataType, Dimensions};
         let positions = primitive
             .get(&gltf::Semantic::Positions)
             .ok_or_else(|| invalid(&self.file, place, "has no POSITION attribute"))?;
+        let vertices = positions.count() as u64;
+        let triangles = primitive.indices().map_or(vertices, |i| i.count() as u64) / 3;
+        budget
+            .add_mesh(vertices, triangles)
+            .map_err(|e| invalid(&self.file, place, e))?;
+        let position_place = format!("{place} POSITION (accessors[{}])", positions.index());
         self.expect_type(
             &positions,
             &format!("{place} POSITION"),
@@ -292,6 +346,10 @@ impl Source {
             .ok_or_else(|| invalid(&self.file, place, "POSITION could not be read"))?
             .map(Vec3::from_array)
             .collect();
+        self.check_finite(
+            &position_place,
+            positions.iter().map(|p| p.to_array().to_vec()),
+        )?;
         let indices: Vec<u32> = match reader.read_indices() {
             Some(i) => i.into_u32().collect(),
             None => (0..positions.len() as u32).collect(),
@@ -307,14 +365,22 @@ impl Source {
             ));
         }
         let indices: Vec<u32> = indices[..indices.len() / 3 * 3].to_vec();
-        let normals = match reader.read_normals() {
+        let normals: Vec<Vec3> = match reader.read_normals() {
             Some(n) => n.map(Vec3::from_array).collect(),
             None => generated_normals(&positions, &indices),
         };
-        let uvs = match reader.read_tex_coords(0) {
+        if let Some(n) = primitive.get(&gltf::Semantic::Normals) {
+            let place = format!("{place} NORMAL (accessors[{}])", n.index());
+            self.check_finite(&place, normals.iter().map(|n| n.to_array().to_vec()))?;
+        }
+        let uvs: Vec<[f32; 2]> = match reader.read_tex_coords(0) {
             Some(uv) => uv.into_f32().collect(),
             None => vec![[0.0, 0.0]; positions.len()],
         };
+        if let Some(uv) = primitive.get(&gltf::Semantic::TexCoords(0)) {
+            let place = format!("{place} TEXCOORD_0 (accessors[{}])", uv.index());
+            self.check_finite(&place, uvs.iter().map(|uv| uv.to_vec()))?;
+        }
         if normals.len() != positions.len() || uvs.len() != positions.len() {
             return Err(invalid(
                 &self.file,
@@ -325,8 +391,27 @@ impl Source {
         Mesh::new(positions, normals, uvs, indices).map_err(|e| invalid(&self.file, place, e))
     }
 
+    /// Every vertex of an attribute finite: NaN or infinite data is an error naming the first
+    /// bad vertex (the GPU drew such triangles black and transparent, the reference lit them).
+    fn check_finite(
+        &self,
+        place: &str,
+        values: impl Iterator<Item = Vec<f32>>,
+    ) -> Result<(), AssetError> {
+        for (i, v) in values.enumerate() {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(
+                    &self.file,
+                    place,
+                    format!("vertex {i} is {v:?}: vertex data must be finite"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// A mesh's triangle primitives merged (for a scene file's `Gltf` mesh).
-    fn merged_mesh(&self, mesh: &gltf::Mesh) -> Result<Mesh, AssetError> {
+    fn merged_mesh(&self, mesh: &gltf::Mesh, budget: &mut Budget) -> Result<Mesh, AssetError> {
         let (mut positions, mut normals, mut uvs, mut indices) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for primitive in mesh
@@ -334,36 +419,32 @@ impl Source {
             .filter(|p| p.mode() == gltf::mesh::Mode::Triangles)
         {
             let place = format!("meshes[{}].primitives[{}]", mesh.index(), primitive.index());
-            let part = self.primitive_mesh(&primitive, &place)?;
+            let part = self.primitive_mesh(&primitive, &place, budget)?;
             let base = positions.len() as u32;
             indices.extend(part.indices.iter().map(|i| i + base));
             positions.extend(part.positions);
             normals.extend(part.normals);
             uvs.extend(part.uvs);
         }
+        if positions.len() as u64 > limits::MAX_VERTICES_PER_MESH
+            || indices.len() as u64 / 3 > limits::MAX_TRIANGLES_PER_MESH
+        {
+            return Err(invalid(
+                &self.file,
+                format!("meshes[{}]", mesh.index()),
+                format!(
+                    "its primitives merged hold {} vertices and {} triangles; the limits per mesh \
+                     are {} and {}",
+                    positions.len(),
+                    indices.len() / 3,
+                    limits::MAX_VERTICES_PER_MESH,
+                    limits::MAX_TRIANGLES_PER_MESH
+                ),
+            ));
+        }
         Mesh::new(positions, normals, uvs, indices)
             .map_err(|e| invalid(&self.file, format!("meshes[{}]", mesh.index()), e))
     }
-}
-
-/// Every accessor a mesh primitive names exists (the gltf crate's validator would panic).
-fn check_primitive_references(root: &gltf::json::Root) -> Result<(), (String, String)> {
-    let count = root.accessors.len();
-    for (m, mesh) in root.meshes.iter().enumerate() {
-        for (p, primitive) in mesh.primitives.iter().enumerate() {
-            let place = format!("meshes[{m}].primitives[{p}]");
-            let attributes = primitive.attributes.values().map(|a| a.value());
-            for index in attributes.chain(primitive.indices.iter().map(|i| i.value())) {
-                if index >= count {
-                    return Err((
-                        place,
-                        format!("refers to accessor {index}, but the file has {count}"),
-                    ));
-                }
-            }
-        }
-    }
-    Ok(())
 }
 
 /// Area-weighted vertex normals, for meshes that come without.
@@ -381,6 +462,15 @@ fn generated_normals(positions: &[Vec3], indices: &[u32]) -> Vec<Vec3> {
 
 /// The glTF mesh called `name` (or the first) from `file`, its primitives merged.
 pub fn load_mesh(file: &Path, name: Option<&str>) -> Result<Mesh, AssetError> {
+    load_mesh_limited(file, name, &mut Budget::default())
+}
+
+/// [`load_mesh`], spending from a scene's `budget`.
+pub fn load_mesh_limited(
+    file: &Path,
+    name: Option<&str>,
+    budget: &mut Budget,
+) -> Result<Mesh, AssetError> {
     let source = Source::open(file)?;
     let mesh = match name {
         Some(name) => source
@@ -405,7 +495,7 @@ pub fn load_mesh(file: &Path, name: Option<&str>) -> Result<Mesh, AssetError> {
             .next()
             .ok_or_else(|| invalid(file, "meshes", "the file has no mesh"))?,
     };
-    source.merged_mesh(&mesh)
+    source.merged_mesh(&mesh, budget)
 }
 
 /// What an import could not carry over.
@@ -419,8 +509,9 @@ pub struct ImportReport {
 /// every mesh primitive is read. For fuzzing and validation.
 pub fn check_bytes(bytes: &[u8], file: &Path) -> Result<(), AssetError> {
     let source = Source::from_bytes(bytes, file)?;
+    let mut budget = Budget::default();
     for mesh in source.document.meshes() {
-        source.merged_mesh(&mesh)?;
+        source.merged_mesh(&mesh, &mut budget)?;
     }
     Ok(())
 }
@@ -433,11 +524,31 @@ pub fn import_into(
     parent: Option<Entity>,
     material_override: Option<Material>,
 ) -> Result<ImportReport, AssetError> {
+    import_limited(
+        world,
+        file,
+        parent,
+        material_override,
+        &mut Budget::default(),
+    )
+}
+
+/// [`import_into`], spending from a scene's `budget` (entities, vertices, textures).
+pub fn import_limited(
+    world: &mut World,
+    file: &Path,
+    parent: Option<Entity>,
+    material_override: Option<Material>,
+    budget: &mut Budget,
+) -> Result<ImportReport, AssetError> {
     let source = Source::open(file)?;
     let mut importer = Importer {
         source: &source,
         report: ImportReport::default(),
         materials: Vec::new(),
+        meshes: HashMap::new(),
+        opaque_copies: HashMap::new(),
+        budget,
     };
     importer.import(world, parent, material_override)?;
     for warning in &importer.report.warnings {
@@ -500,6 +611,11 @@ struct Importer<'a> {
     report: ImportReport,
     /// glTF material index → engine material, converted once.
     materials: Vec<Option<Material>>,
+    /// (mesh, primitive) → the engine mesh, read once however many nodes use it.
+    meshes: HashMap<(usize, usize), MeshHandle>,
+    /// Textures with their alpha made opaque, for OPAQUE materials.
+    opaque_copies: HashMap<TextureHandle, TextureHandle>,
+    budget: &'a mut Budget,
 }
 
 impl Importer<'_> {
@@ -534,18 +650,17 @@ impl Importer<'_> {
                 "the file has no scene",
             ));
         };
+        let roots: Vec<usize> = scene.nodes().map(|n| n.index()).collect();
+        let root_json = document.as_json();
+        let (entities, _depth) = checks::check_node_graph(root_json, &roots)
+            .map_err(|(place, message)| invalid(&self.source.file, place, message))?;
+        self.budget
+            .add_entities(entities)
+            .map_err(|e| invalid(&self.source.file, "nodes", e))?;
+        // The graph is acyclic and its spawn count within the limit: a plain walk terminates.
         let mut stack: Vec<(gltf::Node, Option<Entity>)> =
             scene.nodes().map(|n| (n, parent)).collect();
-        let mut depth_guard = 0usize;
         while let Some((node, parent)) = stack.pop() {
-            depth_guard += 1;
-            if depth_guard > 1_000_000 {
-                return Err(invalid(
-                    &self.source.file,
-                    "nodes",
-                    "the node hierarchy is too large (or cyclic)",
-                ));
-            }
             let entity = self.spawn_node(world, &node, parent, material_override)?;
             stack.extend(node.children().map(|c| (c, Some(entity))));
         }
@@ -603,7 +718,13 @@ impl Importer<'_> {
         let id = entity.id();
         self.report.entities += 1;
         if let Some(light) = node.light() {
-            self.insert_light(world, id, &light);
+            self.insert_light(world, id, &light).map_err(|e| {
+                invalid(
+                    &self.source.file,
+                    checks::light_place(light.index()),
+                    format!("(the light of nodes[{}]) {e}", node.index()),
+                )
+            })?;
         }
         if let Some(camera) = node.camera() {
             let projection = match camera.projection() {
@@ -618,8 +739,12 @@ impl Importer<'_> {
                     far: o.zfar() as f64,
                 },
             };
-            projection.validate().map_err(|e| {
-                invalid(&self.source.file, format!("cameras[{}]", camera.index()), e)
+            crate::scene::check_projection(&projection).map_err(|e| {
+                invalid(
+                    &self.source.file,
+                    format!("cameras[{}]", camera.index()),
+                    format!("(the camera of nodes[{}]) {e}", node.index()),
+                )
             })?;
             let active = !world.query::<&Camera>().iter(world).any(|c| c.active);
             world.entity_mut(id).insert(Camera {
@@ -638,8 +763,18 @@ impl Importer<'_> {
                     ));
                     continue;
                 }
-                let geometry = self.source.primitive_mesh(&primitive, &place)?;
-                let handle = world.resource_mut::<MeshStore>().add(geometry);
+                let key = (mesh.index(), primitive.index());
+                let handle = match self.meshes.get(&key) {
+                    Some(&handle) => handle,
+                    None => {
+                        let geometry =
+                            self.source
+                                .primitive_mesh(&primitive, &place, self.budget)?;
+                        let handle = world.resource_mut::<MeshStore>().add(geometry);
+                        self.meshes.insert(key, handle);
+                        handle
+                    }
+                };
                 let material = match material_override {
                     Some(m) => m,
                     None => self.material(world, &primitive.material())?,
@@ -666,10 +801,51 @@ impl Importer<'_> {
         world: &mut World,
         id: Entity,
         light: &gltf::khr_lights_punctual::Light,
-    ) {
+    ) -> Result<(), String> {
         use gltf::khr_lights_punctual::Kind;
         let colour = Vec3::from_array(light.color());
         let intensity = light.intensity();
+        let j = light.index();
+        let json = self.source.json.as_ref();
+        let at = |key: &str| format!("extensions.KHR_lights_punctual.lights.{j}.{key}");
+        if !(intensity.is_finite() && intensity >= 0.0) {
+            return Err(format!(
+                "intensity {} must be a finite number ≥ 0 in 32-bit floats",
+                as_written(json, &at("intensity"), intensity)
+            ));
+        }
+        for (k, c) in colour.to_array().into_iter().enumerate() {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(format!(
+                    "color[{k}] = {} must be a finite number ≥ 0 in 32-bit floats",
+                    as_written(json, &at(&format!("color.{k}")), c)
+                ));
+            }
+        }
+        crate::scene::check_light_power(colour, intensity)?;
+        if let Some(range) = light.range()
+            && !(range.is_finite() && range > 0.0)
+        {
+            return Err(format!(
+                "range {} must be a finite number > 0 in 32-bit floats",
+                as_written(json, &at("range"), range)
+            ));
+        }
+        if let Kind::Spot {
+            inner_cone_angle,
+            outer_cone_angle,
+        } = light.kind()
+            && !(inner_cone_angle.is_finite()
+                && outer_cone_angle.is_finite()
+                && inner_cone_angle >= 0.0
+                && outer_cone_angle > 0.0)
+        {
+            return Err(format!(
+                "spot cone angles (inner {}, outer {}) must be finite, inner ≥ 0 and outer > 0",
+                as_written(json, &at("spot.innerConeAngle"), inner_cone_angle),
+                as_written(json, &at("spot.outerConeAngle"), outer_cone_angle)
+            ));
+        }
         let inverse_square = Attenuation {
             a0: 0.0,
             a1: 0.0,
@@ -714,6 +890,7 @@ impl Importer<'_> {
                 });
             }
         }
+        Ok(())
     }
 
     fn material(
@@ -756,9 +933,10 @@ impl Importer<'_> {
                 "{name}: emission is not part of the Phong model and was dropped"
             ));
         }
-        let texture = pbr
-            .base_color_texture()
-            .map(|info| self.texture(world, &info.texture(), &name));
+        let texture = match pbr.base_color_texture() {
+            Some(info) => Some(self.texture(world, &info.texture(), &name)?),
+            None => None,
+        };
         let (opacity, alpha_cutoff) = match material.alpha_mode() {
             gltf::material::AlphaMode::Opaque => (1.0, None),
             gltf::material::AlphaMode::Blend => (alpha.clamp(0.0, 1.0), None),
@@ -778,6 +956,8 @@ impl Importer<'_> {
             texture,
             alpha_cutoff,
         };
+        let mut result = result;
+        crate::assets::scene_file::opaque_texture(world, &mut result, &mut self.opaque_copies);
         self.materials[index] = Some(result);
         Ok(result)
     }
@@ -789,7 +969,7 @@ impl Importer<'_> {
         world: &mut World,
         texture: &gltf::Texture,
         material: &str,
-    ) -> TextureHandle {
+    ) -> Result<TextureHandle, AssetError> {
         let sampler = texture.sampler();
         let address = match (sampler.wrap_s(), sampler.wrap_t()) {
             (
@@ -811,30 +991,38 @@ impl Importer<'_> {
         let bytes: Result<Vec<u8>, String> = match image.source() {
             gltf::image::Source::View { view, .. } => {
                 let buffer = &self.source.buffers[view.buffer().index()];
-                buffer
-                    .get(view.offset()..view.offset() + view.length())
+                view.offset()
+                    .checked_add(view.length())
+                    .and_then(|end| buffer.get(view.offset()..end))
                     .map(<[u8]>::to_vec)
                     .ok_or_else(|| "its buffer view is out of range".to_string())
             }
             gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => data_uri(uri, 0),
             gltf::image::Source::Uri { uri, .. } => {
                 let path = base.join(percent_decode(uri));
-                std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))
+                limits::read_capped(&path, limits::MAX_IMAGE_FILE_BYTES)
             }
         };
-        let decoded = bytes
-            .and_then(|b| image::load_from_memory(&b).map_err(|e| e.to_string()))
-            .and_then(|img| {
-                let img = img.to_rgba8();
-                let (w, h) = img.dimensions();
-                Texture::from_rgba8(
-                    format!("{} image {}", self.source.file.display(), image.index()),
-                    w,
-                    h,
-                    img.pixels().map(|p| p.0).collect(),
-                    address,
+        // A size past the limits is an error (the file asks for too much); an image that
+        // cannot be read or decoded is a visible placeholder with a warning.
+        if let Ok(b) = &bytes
+            && let Ok((w, h)) = Texture::encoded_dimensions(b)
+        {
+            self.budget.add_texture(w, h).map_err(|e| {
+                invalid(
+                    &self.source.file,
+                    format!("images[{}]", image.index()),
+                    format!("(the base colour texture of {material}) {e}"),
                 )
-            });
+            })?;
+        }
+        let decoded = bytes.and_then(|b| {
+            Texture::from_encoded(
+                &b,
+                format!("{} image {}", self.source.file.display(), image.index()),
+                address,
+            )
+        });
         let texture = decoded.unwrap_or_else(|reason| {
             self.warn(format!(
                 "{material}: image {} could not be loaded ({reason}); a magenta checker stands in",
@@ -842,7 +1030,7 @@ impl Importer<'_> {
             ));
             Texture::checker(8, 4, [255, 0, 255, 255], [0, 0, 0, 255])
         });
-        world.resource_mut::<TextureStore>().add(texture)
+        Ok(world.resource_mut::<TextureStore>().add(texture))
     }
 }
 
