@@ -1,5 +1,9 @@
 //! `game demo DEMO`: play a demo timeline in the window, or render its frames headless to PNG
 //! files (and an animated GIF) with a progress bar.
+//!
+//! The GIF is encoded frame by frame as the frames are rendered, so memory stays at one frame
+//! whatever the demo's length (holding every frame first took 2.9 GB for 2 400 frames of
+//! 640×480), and its path and the output folder are checked before the first frame.
 
 use std::path::{Path, PathBuf};
 
@@ -34,6 +38,20 @@ pub fn render_headless(
     size: UVec2,
     mode: Option<crate::ModeArg>,
 ) -> Result<()> {
+    // Output paths and the size first: nothing is rendered for an output that would fail.
+    crate::check_size(size, false, true)?;
+    if let Some(gif) = gif {
+        crate::check_output(gif, "gif")?;
+    }
+    if let Some(out) = out {
+        if out.exists() && !out.is_dir() {
+            bail!(
+                "cannot write frames to {}: it is not a directory",
+                out.display()
+            );
+        }
+        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    }
     let (mut world, timeline) = timeline::load(demo)?;
     let count = timeline.frame_count();
     let frames = frames.unwrap_or(0..count);
@@ -47,9 +65,20 @@ pub fn render_headless(
             timeline.fps
         );
     }
-    if let Some(out) = out {
-        std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
-    }
+    let mut encoder = match gif {
+        Some(gif) => {
+            let file = std::fs::File::create(gif)
+                .with_context(|| format!("cannot write {}", gif.display()))?;
+            let mut encoder =
+                image::codecs::gif::GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+            encoder
+                .set_repeat(image::codecs::gif::Repeat::Infinite)
+                .with_context(|| format!("writing {}", gif.display()))?;
+            Some((encoder, gif))
+        }
+        None => None,
+    };
+    let delay = image::Delay::from_numer_denom_ms(1000, timeline.fps);
     let mut renderer = Renderer::new_headless()?;
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
@@ -60,7 +89,6 @@ pub fn render_headless(
         .progress_chars("=> "),
     );
     bar.set_message(demo.display().to_string());
-    let mut gif_frames = Vec::new();
     let started = std::time::Instant::now();
     for frame in frames.clone() {
         timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
@@ -74,8 +102,10 @@ pub fn render_headless(
                 .save(&path)
                 .with_context(|| format!("cannot write {}", path.display()))?;
         }
-        if gif.is_some() {
-            gif_frames.push(image);
+        if let Some((encoder, gif)) = &mut encoder {
+            encoder
+                .encode_frame(image::Frame::from_parts(image, 0, 0, delay))
+                .with_context(|| format!("writing {}", gif.display()))?;
         }
         bar.inc(1);
     }
@@ -90,21 +120,6 @@ pub fn render_headless(
         size.x,
         size.y
     );
-    if let Some(gif) = gif {
-        let file = std::fs::File::create(gif)
-            .with_context(|| format!("cannot write {}", gif.display()))?;
-        let mut encoder =
-            image::codecs::gif::GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
-        encoder
-            .set_repeat(image::codecs::gif::Repeat::Infinite)
-            .context("writing the GIF")?;
-        let delay = image::Delay::from_numer_denom_ms(1000, timeline.fps);
-        for image in gif_frames {
-            encoder
-                .encode_frame(image::Frame::from_parts(image, 0, 0, delay))
-                .with_context(|| format!("writing {}", gif.display()))?;
-        }
-    }
     Ok(())
 }
 

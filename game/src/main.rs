@@ -178,21 +178,83 @@ pub(crate) fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
     }
 }
 
+/// Refuses an output path that cannot be written before any work is done: a directory, a
+/// name without the expected extension (the image crate picks the format from it), a folder
+/// that does not exist or cannot be written. A file that did not exist is not left behind.
+pub(crate) fn check_output(path: &std::path::Path, extension: &str) -> Result<()> {
+    let shown = path.display();
+    if path.is_dir() {
+        bail!("cannot write {shown}: it is a directory; give a file name ending in .{extension}");
+    }
+    let ok = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case(extension));
+    if !ok {
+        bail!("cannot write {shown}: the file name must end in .{extension}");
+    }
+    let existed = path.exists();
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(path)
+        .with_context(|| format!("cannot write {shown}"))?;
+    if !existed {
+        std::fs::remove_file(path).with_context(|| format!("cannot write {shown}"))?;
+    }
+    Ok(())
+}
+
+/// Refuses a render size of 0, or one whose frame (and reference) would need more memory than
+/// [`engine::assets::limits::MAX_FRAME_BYTES`]; the adapter's own limit is checked when the
+/// renderer starts.
+pub(crate) fn check_size(size: UVec2, reference: bool, gpu: bool) -> Result<()> {
+    if size.x == 0 || size.y == 0 {
+        bail!(
+            "render size {}x{} is not allowed: each side must be at least 1",
+            size.x,
+            size.y
+        );
+    }
+    engine::assets::limits::check_frame_size(size.x, size.y, reference, gpu)
+        .map_err(anyhow::Error::msg)
+}
+
+/// `WGPU_BACKEND` must name backends wgpu knows: otherwise wgpu finds none and the message was
+/// `Backends(0x0)`.
+fn check_backend_env() -> Result<()> {
+    let Ok(value) = std::env::var("WGPU_BACKEND") else {
+        return Ok(());
+    };
+    const KNOWN: [&str; 11] = [
+        "vulkan", "vk", "dx12", "d3d12", "metal", "mtl", "opengl", "gles", "gl", "webgpu", "noop",
+    ];
+    let unknown: Vec<&str> = value
+        .split(',')
+        .map(str::trim)
+        .filter(|b| !KNOWN.contains(&b.to_ascii_lowercase().as_str()))
+        .collect();
+    if !unknown.is_empty() {
+        bail!(
+            "WGPU_BACKEND={value:?} names no backend wgpu knows ({}): use vulkan or gl here \
+             (also dx12, metal; a comma-separated list is allowed)",
+            unknown.join(", ")
+        );
+    }
+    Ok(())
+}
+
 fn render(args: RenderArgs) -> Result<()> {
     let name = args.scene.as_deref().unwrap_or("default");
+    // Fail on a bad size or output path before paying for the scene or the adapter.
+    check_size(args.size, args.reference || args.compare, !args.reference)?;
+    check_output(&args.out, "png")?;
     let mut world = load_scene(name)?;
     if let Some(mode) = args.mode {
         mode.apply(&mut world);
     }
     engine::scene::validate_scene(&mut world).with_context(|| format!("scene {name:?}"))?;
-    // Fail on a bad size before paying for the adapter, where we can tell without it.
-    if args.size.x == 0 || args.size.y == 0 {
-        bail!(
-            "render size {}x{} is not allowed: each side must be at least 1",
-            args.size.x,
-            args.size.y
-        );
-    }
     let started = Instant::now();
     if args.reference {
         let image = engine::reference::render_reference(&mut world, args.size)?.to_srgb8();
@@ -282,6 +344,10 @@ fn main() -> std::process::ExitCode {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
+    if let Err(error) = check_backend_env() {
+        eprintln!("error: {error:#}");
+        return std::process::ExitCode::FAILURE;
+    }
     let command = cli.command.unwrap_or(Command::View(ViewArgs {
         size: UVec2::new(1280, 720),
         ..Default::default()

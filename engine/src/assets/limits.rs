@@ -48,6 +48,45 @@ pub const MAX_HIERARCHY_DEPTH: u64 = 1_000;
 /// Frames a demo may have (at 240 fps, seven minutes).
 pub const MAX_DEMO_FRAMES: u64 = 100_000;
 
+/// Bytes a headless render may need for its frame (GPU targets, readback and the PNG) and,
+/// with `--reference` or `--compare`, the f64 reference's buffers. 2 GiB: what a normal render
+/// on llvmpipe fits in, with room for the scene.
+pub const MAX_FRAME_BYTES: u64 = 2 << 30;
+/// Estimated bytes per pixel of a GPU frame: colour and depth targets, the readback buffer,
+/// the RGBA8 image and the PNG encoder's rows. Measured: `render --size 16384x16384` peaked at
+/// 4.2 GB, 16 bytes per pixel.
+pub const GPU_BYTES_PER_PIXEL: u64 = 16;
+/// Estimated bytes per pixel of the f64 reference: colour and unclamped colour (24 each),
+/// depth (8), the object id (4) and the sRGB image (4), rounded up.
+pub const REFERENCE_BYTES_PER_PIXEL: u64 = 72;
+
+/// Checks a render size against [`MAX_FRAME_BYTES`]: the GPU frame, plus the reference when
+/// it is rendered too. The message names the size, the estimate and the limit.
+pub fn check_frame_size(width: u32, height: u32, reference: bool, gpu: bool) -> Result<(), String> {
+    let pixels = width as u64 * height as u64;
+    let per_pixel = if gpu { GPU_BYTES_PER_PIXEL } else { 0 }
+        + if reference {
+            REFERENCE_BYTES_PER_PIXEL
+        } else {
+            0
+        };
+    let bytes = pixels * per_pixel;
+    if bytes > MAX_FRAME_BYTES {
+        let what = match (gpu, reference) {
+            (true, true) => "the GPU frame and the f64 reference",
+            (false, true) => "the f64 reference",
+            _ => "the GPU frame",
+        };
+        return Err(format!(
+            "render size {width}x{height} is not allowed: {what} would need about {} MiB \
+             ({per_pixel} bytes a pixel); the limit is {} MiB",
+            bytes >> 20,
+            MAX_FRAME_BYTES >> 20
+        ));
+    }
+    Ok(())
+}
+
 /// The estimated bytes of a scene's textures: RGBA8, and a third more for the mip chain.
 pub fn texture_bytes(width: u32, height: u32) -> u64 {
     width as u64 * height as u64 * 4 * 4 / 3

@@ -117,7 +117,7 @@ pub struct DemoFile {
     pub scene: String,
     pub duration: Positive,
     #[serde(default = "thirty")]
-    pub fps: u32,
+    pub fps: Fps,
     #[serde(default)]
     pub camera: Option<Keys<CameraKey>>,
     #[serde(default)]
@@ -128,8 +128,27 @@ pub struct DemoFile {
     pub palette: Option<PaletteDef>,
 }
 
-fn thirty() -> u32 {
-    30
+fn thirty() -> Fps {
+    Fps(30)
+}
+
+/// The most frames per second a demo may have.
+pub const MAX_FPS: u32 = 240;
+
+/// A frame rate, 1 to [`MAX_FPS`], refused where written (it used to be clamped silently).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Fps(pub u32);
+
+impl<'de> Deserialize<'de> for Fps {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = u64::deserialize(d)?;
+        if v == 0 || v > MAX_FPS as u64 {
+            return Err(D::Error::custom(format!(
+                "fps {v} is not a frame rate: it must be 1 to {MAX_FPS}"
+            )));
+        }
+        Ok(Self(v as u32))
+    }
 }
 
 struct Track {
@@ -362,10 +381,7 @@ fn check_property(world: &World, entity: Entity, property: Property) -> Result<(
 
 /// Loads a demo file: its scene as a World and the timeline bound to it.
 pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
-    let source = std::fs::read_to_string(path).map_err(|e| AssetError::Read {
-        file: path.into(),
-        reason: e.to_string(),
-    })?;
+    let source = super::limits::read_text(path)?;
     let demo: DemoFile = ron::Options::default().from_str(&source).map_err(|e| {
         let mut message = e.code.to_string();
         if let ron::Error::NoSuchStructField {
@@ -384,35 +400,53 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
             message,
         )
     })?;
-    let base = path.parent().unwrap_or(Path::new("."));
-    let scene_path = base.join(&demo.scene);
-    if !scene_path.is_file() {
+    let frames = (demo.duration.0 * demo.fps.0 as f64).round();
+    if frames > super::limits::MAX_DEMO_FRAMES as f64 {
+        let at = source.find("duration").unwrap_or(0);
+        let before = &source[..at];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
         return Err(AssetError::invalid(
             path,
-            super::scene_file::place_of(&source, "scene", &demo.scene),
-            format!("scene file {} does not exist", scene_path.display()),
+            format!("{line}:{column}"),
+            format!(
+                "duration {} s at {} fps is {} frames; the limit is {}",
+                super::limits::written(demo.duration.0),
+                demo.fps.0,
+                super::limits::written(frames),
+                super::limits::MAX_DEMO_FRAMES
+            ),
         ));
     }
+    let base = path.parent().unwrap_or(Path::new("."));
+    let scene_path = base.join(&demo.scene);
+    super::limits::check_regular_file(&scene_path, super::limits::MAX_SCENE_FILE_BYTES).map_err(
+        |e| {
+            AssetError::invalid(
+                path,
+                super::scene_file::place_of(&source, "scene", &demo.scene),
+                format!("scene file {e}"),
+            )
+        },
+    )?;
     let mut world = super::scene_file::load(&scene_path)?;
     let names: Vec<(String, Entity)> = world
         .query::<(Entity, &Name)>()
         .iter(&world)
         .map(|(e, n)| (n.0.clone(), e))
         .collect();
+    let by_name: std::collections::HashMap<&str, Entity> =
+        names.iter().map(|(n, e)| (n.as_str(), *e)).collect();
     let find = |name: &str| -> Result<Entity, AssetError> {
-        names
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, e)| *e)
-            .ok_or_else(|| {
-                let hint = did_you_mean(name, names.iter().map(|(n, _)| n.as_str()))
-                    .map_or(String::new(), |h| format!(" (did you mean \"{h}\"?)"));
-                AssetError::invalid(
-                    path,
-                    super::scene_file::place_of(&source, "entity", name),
-                    format!("the scene has no entity named \"{name}\"{hint}"),
-                )
-            })
+        by_name.get(name).copied().ok_or_else(|| {
+            let hint = did_you_mean(name, names.iter().map(|(n, _)| n.as_str()))
+                .map_or(String::new(), |h| format!(" (did you mean \"{h}\"?)"));
+            AssetError::invalid(
+                path,
+                super::scene_file::place_of(&source, "entity", name),
+                format!("the scene has no entity named \"{name}\"{hint}"),
+            )
+        })
     };
     let mut tracks = Vec::new();
     for track in &demo.tracks {
@@ -455,7 +489,7 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
     };
     let timeline = Timeline {
         duration: demo.duration.0,
-        fps: demo.fps.clamp(1, 240),
+        fps: demo.fps.0,
         camera: demo.camera.map(|keys| {
             keys.0
                 .iter()

@@ -42,9 +42,11 @@ pub fn check_light_power(colour: Vec3, intensity: f32) -> Result<(), String> {
     if power.is_finite() {
         Ok(())
     } else {
+        let c = colour.to_array().map(|c| written(c as f64));
         Err(format!(
-            "colour {colour} × intensity {intensity} overflows a 32-bit float ({power}); \
-             lower the intensity"
+            "colour ({}) × intensity {} overflows a 32-bit float; lower the intensity",
+            c.join(", "),
+            written(intensity as f64)
         ))
     }
 }
