@@ -70,7 +70,7 @@ pub fn check_frame_size(width: u32, height: u32, reference: bool, gpu: bool) -> 
         } else {
             0
         };
-    let bytes = pixels * per_pixel;
+    let bytes = pixels.saturating_mul(per_pixel);
     if bytes > MAX_FRAME_BYTES {
         let what = match (gpu, reference) {
             (true, true) => "the GPU frame and the f64 reference",

@@ -22,7 +22,9 @@ pub use texture::{
     check_size as check_texture_size,
 };
 pub use transform::{GlobalTransform, Transform};
-pub use validate::{check_light_power, check_projection, scene_problems, validate_scene, written};
+pub use validate::{
+    check_light_power, check_projection, scene_problems, validate_scene, written, written32,
+};
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;

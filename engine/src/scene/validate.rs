@@ -35,6 +35,16 @@ pub fn written(v: f64) -> String {
     }
 }
 
+/// [`written`] for an f32, in f32's own shortest digits (`3e38`, not `3.0000000054977558e38`).
+pub fn written32(v: f32) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// A light's RGB intensity, colour × intensity as the lighting computes it (in f32), must be
 /// finite: past f32's range the product is ∞ and the lit surface goes black.
 pub fn check_light_power(colour: Vec3, intensity: f32) -> Result<(), String> {
@@ -42,11 +52,11 @@ pub fn check_light_power(colour: Vec3, intensity: f32) -> Result<(), String> {
     if power.is_finite() {
         Ok(())
     } else {
-        let c = colour.to_array().map(|c| written(c as f64));
+        let c = colour.to_array().map(written32);
         Err(format!(
             "colour ({}) × intensity {} overflows a 32-bit float; lower the intensity",
             c.join(", "),
-            written(intensity as f64)
+            written32(intensity)
         ))
     }
 }

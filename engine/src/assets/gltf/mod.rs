@@ -78,8 +78,10 @@ fn as_written(json: Option<&serde_json::Value>, path: &str, fallback: f32) -> St
         });
     }
     match v {
-        Some(serde_json::Value::Number(n)) => n.to_string(),
-        _ => fallback.to_string(),
+        Some(serde_json::Value::Number(n)) => n
+            .as_f64()
+            .map_or_else(|| n.to_string(), crate::scene::written),
+        _ => crate::scene::written32(fallback),
     }
 }
 
