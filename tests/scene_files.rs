@@ -387,3 +387,167 @@ fn the_auto_shading_setting_turns_the_auto_mode_on() {
     let world = scene_file::load_str("(entities: [])", Path::new("plain.ron")).expect("loads");
     assert!(!world.contains_resource::<engine::render::auto::AutoShading>());
 }
+
+/// `n` entities named e0…, each `parent_of(i)`'s child where that is `Some`.
+fn hierarchy(n: usize, parent_of: impl Fn(usize) -> Option<usize>) -> String {
+    let mut text = String::with_capacity(n * 40);
+    text += "(entities: [\n";
+    for i in 0..n {
+        match parent_of(i) {
+            Some(p) => text += &format!("(name: \"e{i}\", parent: Some(\"e{p}\")),\n"),
+            None => text += &format!("(name: \"e{i}\"),\n"),
+        }
+    }
+    text + "])"
+}
+
+#[test]
+fn the_hierarchy_check_is_linear_on_100_000_entities() {
+    let path = scratch("chain.ron");
+    // One chain written child first: the walk from e0 climbs all 100 000 levels at once, and
+    // every later entity's depth is already known.
+    let n = 100_000;
+    let text = hierarchy(n, |i| (i + 1 < n).then_some(i + 1));
+    let started = std::time::Instant::now();
+    let error = scene_file::load_str(&text, &path).expect_err("too deep");
+    println!(
+        "one chain of {n} (child first): checked in {:.3} s, parsing included",
+        started.elapsed().as_secs_f64()
+    );
+    let message = error.to_string();
+    assert!(
+        message.contains("entity \"e0\" is 100000 levels deep in the hierarchy; the limit is 1000"),
+        "{message}"
+    );
+    // The same chain closed into a cycle.
+    let text = hierarchy(n, |i| Some((i + 1) % n));
+    let started = std::time::Instant::now();
+    let message = scene_file::load_str(&text, &path)
+        .expect_err("a cycle")
+        .to_string();
+    println!(
+        "one cycle of {n}: checked in {:.3} s, parsing included",
+        started.elapsed().as_secs_f64()
+    );
+    assert!(
+        message.contains("the hierarchy has a cycle: e0 → e1 → e2 → e3 → e4 → … →"),
+        "{message}"
+    );
+    // 100 000 entities in chains of 1000 levels: accepted, every entity spawned and parented.
+    let text = hierarchy(n, |i| (i % 1000 != 0).then(|| i - 1));
+    let started = std::time::Instant::now();
+    let mut world = scene_file::load_str(&text, &path).expect("within the limits");
+    println!(
+        "100 chains of 1000: loaded in {:.3} s, parsing and spawning included",
+        started.elapsed().as_secs_f64()
+    );
+    let children = world
+        .query::<&bevy_ecs::hierarchy::ChildOf>()
+        .iter(&world)
+        .count();
+    assert_eq!(children, n - 100);
+}
+
+#[test]
+fn values_past_f32_and_past_the_limits_are_errors_at_their_place() {
+    for (name, text, line, what) in [
+        (
+            "cube_1e39",
+            "(\n  meshes: { \"c\": Cube(size: 1e39) },\n  entities: [],\n)",
+            2,
+            "1e39 is too large: it is used as a 32-bit float",
+        ),
+        (
+            "radius_tiny",
+            "(\n  meshes: { \"s\": Sphere(radius: 1e-50, sectors: 8, stacks: 4) },\n  entities: [],\n)",
+            2,
+            "1e-50 is too small",
+        ),
+        (
+            "sectors_clamped_before",
+            "(\n  meshes: { \"s\": Sphere(radius: 1, sectors: 100000, stacks: 4) },\n  entities: [],\n)",
+            2,
+            "100000 segments: must be 3 to 4096",
+        ),
+        (
+            "sphere_too_big",
+            "(\n  meshes: {\n    \"s\": Sphere(radius: 1, sectors: 4096, stacks: 2000) },\n  entities: [],\n)",
+            3,
+            "the mesh has 8198097 vertices; the limit per mesh is 2097152",
+        ),
+        (
+            "intensity_1e39",
+            "(\n  entities: [\n    (name: \"l\", light: Some(Point(intensity: 1e39))),\n  ],\n)",
+            3,
+            "1e39 is too large",
+        ),
+        (
+            "power_overflow",
+            "(\n  entities: [\n    (name: \"l\", light: Some(Point(colour: (3e38, 1, 1), intensity: 10))),\n  ],\n)",
+            3,
+            "colour (3e38, 1, 1) × intensity 10 overflows a 32-bit float",
+        ),
+        (
+            "near_1e-300",
+            "(\n  entities: [\n    (name: \"c\", camera: Some((projection: Perspective(fov_y_degrees: 50, near: 1e-300)))),\n  ],\n)",
+            3,
+            "near = 1e-300",
+        ),
+        (
+            "zero_scale",
+            "(\n  entities: [\n    (name: \"c\", transform: (scale: (0, 1, 1))),\n  ],\n)",
+            3,
+            "0 is not a scale factor",
+        ),
+    ] {
+        assert_names(&error_of(name, text), name, line, what);
+    }
+}
+
+#[test]
+fn special_files_and_encodings_are_named_for_what_they_are() {
+    // A directory as a scene, and as a texture.
+    let dir = scratch("a_folder.ron");
+    std::fs::create_dir_all(&dir).unwrap();
+    let message = scene_file::load(&dir).expect_err("a directory").to_string();
+    assert!(
+        message.contains("is a directory, not a regular file"),
+        "{message}"
+    );
+    let message = error_of(
+        "texture_dir",
+        "(\n  textures: { \"t\": (path: \"a_folder.ron\") },\n  entities: [],\n)",
+    );
+    assert!(message.contains("texture_dir.ron:2:"), "{message}");
+    assert!(message.contains("a_folder.ron is a directory"), "{message}");
+    // /dev/zero as a model.
+    let message = error_of(
+        "zero_model",
+        "(\n  entities: [(name: \"m\", model: Some((path: \"/dev/zero\")))],\n)",
+    );
+    assert!(
+        message.contains("/dev/zero is a character device"),
+        "{message}"
+    );
+    // A byte-order mark is fine; a byte that is not UTF-8 is placed.
+    let path = scratch("bom.ron");
+    std::fs::write(&path, b"\xEF\xBB\xBF(entities: [])").unwrap();
+    scene_file::load(&path).expect("a BOM is allowed");
+    let path = scratch("latin1.ron");
+    std::fs::write(&path, b"(\n  entities: [(name: \"caf\xe9\")],\n)").unwrap();
+    let message = scene_file::load(&path).expect_err("not UTF-8").to_string();
+    assert!(
+        message.contains("latin1.ron:2:25: the file is not UTF-8"),
+        "{message}"
+    );
+}
+
+#[test]
+fn whole_scene_problems_are_placed_at_the_entity() {
+    let message = error_of(
+        "flaps",
+        "(\n  entities: [\n    (name: \"w\", light: Some(Warn(concentration: 1, flaps: (x: (Some(2), Some(1)))))),\n  ],\n)",
+    );
+    assert!(message.contains("flaps.ron:3:"), "{message}");
+    assert!(message.contains("entity \"w\""), "{message}");
+}

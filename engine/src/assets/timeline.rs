@@ -379,6 +379,45 @@ fn check_property(world: &World, entity: Entity, property: Property) -> Result<(
     if ok { Ok(()) } else { Err(needs) }
 }
 
+/// A keyed value must be usable where the property is applied: finite (in f32 for properties
+/// the engine keeps in f32), a scale within the scene format's range, a colour, intensity or
+/// attenuation ≥ 0. The message quotes the value as written.
+fn check_key(property: Property, v: Value) -> Result<(), String> {
+    use super::scene_file::{MAX_SCALE, MIN_SCALE};
+    let values = match v {
+        Value::Scalar(s) => vec![s],
+        Value::Vector((x, y, z)) => vec![x, y, z],
+    };
+    let f32_used = !matches!(
+        property,
+        Property::Translation | Property::Rotation | Property::Scale
+    );
+    for x in values {
+        let shown = super::limits::written(x);
+        if !x.is_finite() {
+            return Err(format!("{shown} is not a finite number"));
+        }
+        if f32_used && !(x as f32).is_finite() {
+            return Err(format!(
+                "{shown} is too large: {property:?} is used as a 32-bit float"
+            ));
+        }
+        if property == Property::Scale && !(MIN_SCALE..=MAX_SCALE).contains(&x.abs()) {
+            return Err(format!(
+                "{shown} is not a scale factor: its magnitude must be in [1e-9, 1e9]"
+            ));
+        }
+        if matches!(
+            property,
+            Property::Colour | Property::Intensity | Property::Attenuation
+        ) && x < 0.0
+        {
+            return Err(format!("{shown} must be ≥ 0"));
+        }
+    }
+    Ok(())
+}
+
 /// Loads a demo file: its scene as a World and the timeline bound to it.
 pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
     let source = super::limits::read_text(path)?;
@@ -461,6 +500,20 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
                 ),
             )
         })?;
+        for &(t, v) in &track.keys.0 {
+            check_key(track.property, v).map_err(|e| {
+                AssetError::invalid(
+                    path,
+                    super::scene_file::place_of(&source, "entity", &track.entity),
+                    format!(
+                        "the {:?} track of \"{}\" at t = {}: {e}",
+                        track.property,
+                        track.entity,
+                        super::limits::written(t)
+                    ),
+                )
+            })?;
+        }
         tracks.push(Track {
             entity,
             property: track.property,

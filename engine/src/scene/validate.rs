@@ -198,3 +198,54 @@ pub fn scene_problems(world: &mut World) -> Vec<(Entity, String)> {
     }
     problems
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn projections_must_be_usable_in_f32() {
+        let perspective = |fov_y: f64, near: f64| Projection::Perspective {
+            fov_y,
+            near,
+            far: None,
+        };
+        assert!(check_projection(&perspective(1.0, 0.1)).is_ok());
+        assert!(check_projection(&perspective(1.0, 1e-30)).is_ok());
+        let e = check_projection(&perspective(1.0, 1e-300)).unwrap_err();
+        assert!(e.contains("near = 1e-300"), "{e}");
+        let ortho = |height: f64| Projection::Orthographic {
+            height,
+            near: 0.1,
+            far: 100.0,
+        };
+        assert!(check_projection(&ortho(2.0)).is_ok());
+        let e = check_projection(&ortho(1e-300)).unwrap_err();
+        assert!(e.contains("height = 1e-300"), "{e}");
+    }
+
+    #[test]
+    fn light_power_must_be_finite_in_f32() {
+        assert!(check_light_power(Vec3::ONE, 1e30).is_ok());
+        let e = check_light_power(Vec3::new(3e38, 1.0, 1.0), 10.0).unwrap_err();
+        assert!(e.contains("colour (3e38, 1, 1) × intensity 10"), "{e}");
+    }
+
+    #[test]
+    fn a_camera_scaled_by_zero_is_a_problem() {
+        let mut world = crate::scene::new_world();
+        let camera = world
+            .spawn((
+                Camera::default(),
+                Transform::IDENTITY.with_scale(glam::DVec3::new(0.0, 1.0, 1.0)),
+            ))
+            .id();
+        let problems = scene_problems(&mut world);
+        assert!(
+            problems
+                .iter()
+                .any(|(e, p)| *e == camera && p.contains("singular")),
+            "{problems:?}"
+        );
+    }
+}

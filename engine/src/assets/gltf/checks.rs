@@ -299,3 +299,49 @@ pub fn check_node_graph(root: &Root, roots: &[usize]) -> Result<(u64, u64), Prob
     }
     Ok((entities, depth))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn root(nodes: serde_json::Value) -> Root {
+        let json = serde_json::json!({"asset": {"version": "2.0"}, "nodes": nodes});
+        serde_json::from_value(json).unwrap()
+    }
+
+    #[test]
+    fn a_shared_node_counts_once_per_path_without_being_walked_per_path() {
+        // 60 levels, each node listing the next twice: 2^61 − 1 spawns, 61 visits.
+        let mut nodes: Vec<serde_json::Value> = (0..60)
+            .map(|i| serde_json::json!({"children": [i + 1, i + 1]}))
+            .collect();
+        nodes.push(serde_json::json!({}));
+        let (entities, depth) = check_node_graph(&root(nodes.into()), &[0]).unwrap();
+        assert_eq!(entities, (1u64 << 61) - 1);
+        assert_eq!(depth, 61);
+    }
+
+    #[test]
+    fn cycles_are_found_and_placed() {
+        let r = root(serde_json::json!([{"children": [1]}, {"children": [2]}, {"children": [1]}]));
+        let (place, message) = check_node_graph(&r, &[0]).unwrap_err();
+        assert_eq!(place, "nodes[2].children");
+        assert!(
+            message.contains("nodes[1] is its own ancestor"),
+            "{message}"
+        );
+        let r = root(serde_json::json!([{"children": [0]}]));
+        assert!(check_node_graph(&r, &[0]).is_err());
+    }
+
+    #[test]
+    fn a_deep_chain_is_measured_without_recursion() {
+        let n = 100_000;
+        let mut nodes: Vec<serde_json::Value> = (0..n - 1)
+            .map(|i| serde_json::json!({"children": [i + 1]}))
+            .collect();
+        nodes.push(serde_json::json!({}));
+        let (_, message) = check_node_graph(&root(nodes.into()), &[0]).unwrap_err();
+        assert!(message.contains("100000 levels deep"), "{message}");
+    }
+}
