@@ -245,7 +245,9 @@ fn coverage(path: &Path) -> Vec<bool> {
 
 /// Renders `scene` on the GPU and with the reference at 48×48; both must succeed and cover
 /// the same pixels, but for a few along silhouettes (the two rasterisers round differently).
-fn renders_alike(scene: &str, name: &str) {
+/// With `must_draw`, something must be drawn (a mutated scene may legitimately show nothing:
+/// a camera moved 4·10⁹ units away).
+fn renders_alike(scene: &str, name: &str, must_draw: bool) {
     let dir = root();
     let gpu = dir.join(format!("{name}_gpu.png"));
     let reference = dir.join(format!("{name}_ref.png"));
@@ -269,10 +271,14 @@ fn renders_alike(scene: &str, name: &str) {
     let (a, b) = (coverage(&gpu), coverage(&reference));
     let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
     let covered = a.iter().filter(|x| **x).count();
-    assert!(covered > 0, "{name}: the GPU drew nothing");
+    let covered_ref = b.iter().filter(|x| **x).count();
     assert!(
-        differ * 20 <= covered.max(20),
-        "{name}: GPU and reference coverage differ in {differ} of {covered} pixels"
+        !must_draw || covered > 0,
+        "{name}: the GPU drew nothing ({covered_ref} pixels in the reference)"
+    );
+    assert!(
+        differ * 20 <= covered.max(covered_ref).max(20),
+        "{name}: GPU and reference coverage differ in {differ} pixels (GPU {covered}, reference {covered_ref})"
     );
 }
 
@@ -328,7 +334,7 @@ fn class_1_values_past_f32_are_refused_where_written() {
     // The base scene is accepted and renders the same coverage on both renderers.
     let base = write(&dir.join("base.ron"), scene(&[]));
     assert!(game(&["check", &base], &[]).sane().ok());
-    renders_alike(&base, "class1_base");
+    renders_alike(&base, "class1_base", true);
     cases += 1;
     report("1 (finite in f64, too big or too small for f32)", cases);
 }
@@ -455,6 +461,13 @@ fn class_4_deep_and_cyclic_hierarchies_and_fifos_finish_quickly() {
         out.elapsed.as_secs_f64()
     );
     cases += 1;
+    // Nesting 100 000 deep, in RON and in glTF's JSON: the parsers' recursion limits refuse it.
+    let deep = "[".repeat(100_000);
+    let path = write(&dir.join("nested.ron"), format!("(entities: {deep}"));
+    game(&["check", &path], &[]).refused(&[&path]);
+    let path = write(&dir.join("nested.gltf"), format!("{{\"asset\": {deep}"));
+    game(&["check", &path], &[]).refused(&[&path]);
+    cases += 2;
     // A FIFO in every place a file is read: nothing opens it, so nothing blocks.
     let fifo = mkfifo(&dir.join("pipe.ron"));
     game(&["check", &fifo], &[]).refused(&[&fifo, "is a FIFO"]);
@@ -816,6 +829,16 @@ fn mutations() -> Vec<Mutation> {
         Some("levels deep; the limit is 1000"),
     ));
     m.push((
+        "node_scale_extreme",
+        Box::new(|j| j["nodes"][0]["scale"] = json!([1e-30, 1.0, 1e30])),
+        Some("nodes[0]: its scale (1e-30, 1, 1e30) has a factor of 1e-30"),
+    ));
+    m.push((
+        "node_scale_zero",
+        Box::new(|j| j["nodes"][0]["scale"] = json!([0.0, 1.0, 1.0])),
+        None,
+    ));
+    m.push((
         "node_child_missing",
         Box::new(|j| j["nodes"][0]["children"] = json!([42])),
         Some("nodes"),
@@ -942,7 +965,7 @@ fn class_2_crafted_gltf_files_never_panic_the_gltf_crate() {
     }
     // The unchanged triangle renders alike on the GPU and in the reference.
     let path = model(&dir, "render", &triangle(), &triangle_bin(&[]));
-    renders_alike(&path, "class2_triangle");
+    renders_alike(&path, "class2_triangle", true);
     cases += 1;
     report(
         "2 (crafted glTF: strides, sources, cameras, lights, graphs, accessors)",
@@ -1494,6 +1517,25 @@ fn class_9_messages_name_the_file_the_place_and_what_was_written() {
         .refused(&[&path, needle]);
         cases += 1;
     }
+    // A demo track whose key is past f32, where the track is written.
+    std::fs::write(
+        dir.join("lit.ron"),
+        "(entities: [(name: \"lamp\", light: Some(Point(intensity: 1)))])",
+    )
+    .unwrap();
+    let path = write(
+        &dir.join("track.ron"),
+        "(scene: \"lit.ron\", duration: 1,\n tracks: [(entity: \"lamp\", property: Intensity, keys: [(0, 1e39)])])",
+    );
+    game(
+        &["demo", &path, "--headless", "--out", dir.to_str().unwrap()],
+        &[],
+    )
+    .refused(&[
+        &format!("{path}:2:"),
+        "the Intensity track of \"lamp\" at t = 0: 1e39 is too large",
+    ]);
+    cases += 1;
     // glTF lights at the file and extensions…lights[j], not an entity id.
     let mut gltf = triangle();
     gltf["extensionsUsed"] = json!(["KHR_lights_punctual"]);
@@ -1551,6 +1593,7 @@ fn class_10_mutations_of_the_shipped_scenes_and_models_never_crash() {
     let mut random = Random(0x9E37_79B9_7F4A_7C15);
     let mut cases = 0;
     let mut accepted = 0;
+    let mut rendered = 0;
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     for folder in ["scenes", "demos"] {
         for entry in std::fs::read_dir(repo(&format!("assets/{folder}"))).unwrap() {
@@ -1636,6 +1679,16 @@ fn class_10_mutations_of_the_shipped_scenes_and_models_never_crash() {
             // A failure names this file or a file it refers to (a demo's scene, a model).
             out.accepted_or_named(&[&path, "assets/models/", "demos/", "scenes/"]);
             accepted += out.ok() as usize;
+            // Accepted scenes with a swapped number are rendered by
+            // both renderers, which must cover the same pixels.
+            if out.ok() && k >= 6 && name.starts_with("scenes/") {
+                renders_alike(
+                    &path,
+                    &format!("mutation_{k}_{}", name.replace('/', "_")),
+                    false,
+                );
+                rendered += 1;
+            }
             cases += 1;
         }
     }
@@ -1692,7 +1745,7 @@ fn class_10_mutations_of_the_shipped_scenes_and_models_never_crash() {
             }
         }
     }
-    println!("bad_input: mutations accepted: {accepted}");
+    println!("bad_input: mutations accepted: {accepted}, of them rendered alike: {rendered}");
     report(
         "10 (mutations of the project's scenes, demos and models)",
         cases,

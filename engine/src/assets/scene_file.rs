@@ -778,7 +778,10 @@ impl Builder<'_> {
                     self.spend(|b| b.add_mesh(v, t)).map_err(too_big)?;
                     Mesh::plane(size.0, subdivisions.0)
                 }
-                MeshDef::Cube { size } => Mesh::cube(size.0),
+                MeshDef::Cube { size } => {
+                    self.spend(|b| b.add_mesh(24, 12)).map_err(too_big)?;
+                    Mesh::cube(size.0)
+                }
                 MeshDef::Sphere {
                     radius,
                     sectors,

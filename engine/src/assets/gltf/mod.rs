@@ -710,6 +710,25 @@ impl Importer<'_> {
                 "its transform is not finite",
             ));
         }
+        // A factor of exactly 0 hides a node (a common use); one outside the scene format's
+        // range otherwise, like (1e-30, 1, 1e30), drew nothing on the GPU while the reference
+        // showed it.
+        let scale = transform.scale.to_array();
+        if let Some(bad) = scale.iter().find(|s| {
+            **s != 0.0
+                && !(super::scene_file::MIN_SCALE..=super::scene_file::MAX_SCALE).contains(&s.abs())
+        }) {
+            return Err(invalid(
+                &self.source.file,
+                place,
+                format!(
+                    "its scale ({}) has a factor of {}: the magnitude of each must be 0 or in \
+                     [1e-9, 1e9]",
+                    scale.map(|s| crate::scene::written32(s as f32)).join(", "),
+                    crate::scene::written32(*bad as f32)
+                ),
+            ));
+        }
         let name = node
             .name()
             .map_or_else(|| format!("node {}", node.index()), str::to_string);
