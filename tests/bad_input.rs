@@ -1137,6 +1137,13 @@ fn class_6_decompression_bombs_are_refused_from_the_header() {
     );
     game(&["check", &scene], &[]).refused(&[&scene, "the limit is 512 MiB"]);
     cases += 2;
+    // A glTF whose JSON passes its limit (the parsed document is several times the text).
+    let mut json = vec![b' '; 65 << 20];
+    json.extend(b"{}");
+    let path = write(&dir.join("huge.gltf"), json);
+    game(&["check", &path], &[])
+        .refused(&[&path, "its JSON is 68157442 bytes; the limit is 67108864"]);
+    cases += 1;
     report("6 (decompression bombs)", cases);
 }
 

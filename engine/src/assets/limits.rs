@@ -20,6 +20,9 @@ use super::AssetError;
 pub const MAX_SCENE_FILE_BYTES: u64 = 64 << 20;
 /// Bytes a `.gltf` (JSON) or `.glb` file may hold.
 pub const MAX_GLTF_FILE_BYTES: u64 = 512 << 20;
+/// Bytes of a glTF file's JSON (a `.gltf` file, or a `.glb` file's JSON chunk): parsed into
+/// a document several times its size.
+pub const MAX_GLTF_JSON_BYTES: u64 = 64 << 20;
 /// Bytes all buffers of one glTF file may declare together.
 pub const MAX_GLTF_BUFFER_BYTES: u64 = 512 << 20;
 /// Bytes an image file (PNG or JPEG) may hold.

@@ -48,29 +48,35 @@ struct Source {
     document: gltf::Document,
     buffers: Vec<Vec<u8>>,
     /// The JSON as written, for quoting numbers in messages.
-    json: Option<serde_json::Value>,
+    json: Vec<u8>,
 }
 
 fn invalid(file: &Path, place: impl Into<String>, message: impl Into<String>) -> AssetError {
     AssetError::invalid(file, place, message)
 }
 
-/// The JSON text of a `.gltf` file or of a `.glb` file's first chunk, for quoting numbers as
-/// they were written (serde has already turned 1e39 into an f32 infinity).
-fn json_text(bytes: &[u8]) -> Option<serde_json::Value> {
+/// The JSON text of a `.gltf` file or of a `.glb` file's first chunk, kept for quoting
+/// numbers as they were written (serde has already turned 1e39 into an f32 infinity); parsed
+/// only when a message needs it.
+fn json_text(bytes: &[u8]) -> Vec<u8> {
     let json = if bytes.starts_with(b"glTF") {
-        let length = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
-        bytes.get(20..20usize.checked_add(length)?)?
+        bytes
+            .get(12..16)
+            .and_then(|b| b.try_into().ok())
+            .map(|b| u32::from_le_bytes(b) as usize)
+            .and_then(|length| bytes.get(20..20usize.checked_add(length)?))
+            .unwrap_or(&[])
     } else {
         bytes
     };
-    serde_json::from_slice(json).ok()
+    json.to_vec()
 }
 
 /// The number at a JSON `path` (keys and indices, separated by dots) as written, or
 /// `fallback`.
-fn as_written(json: Option<&serde_json::Value>, path: &str, fallback: f32) -> String {
-    let mut v = json;
+fn as_written(json: &[u8], path: &str, fallback: f32) -> String {
+    let parsed = serde_json::from_slice::<serde_json::Value>(json).ok();
+    let mut v = parsed.as_ref();
     for key in path.split('.') {
         v = v.and_then(|v| match key.parse::<usize>() {
             Ok(i) => v.get(i),
@@ -130,6 +136,23 @@ impl Source {
     }
 
     fn from_bytes(bytes: &[u8], file: &Path) -> Result<Self, AssetError> {
+        let json_len = if bytes.starts_with(b"glTF") {
+            bytes
+                .get(12..16)
+                .map_or(0, |b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as u64)
+        } else {
+            bytes.len() as u64
+        };
+        if json_len > limits::MAX_GLTF_JSON_BYTES {
+            return Err(invalid(
+                file,
+                "document",
+                format!(
+                    "its JSON is {json_len} bytes; the limit is {}",
+                    limits::MAX_GLTF_JSON_BYTES
+                ),
+            ));
+        }
         let mut gltf = gltf::Gltf::from_slice_without_validation(bytes)
             .map_err(|e| invalid(file, "document", e.to_string()))?;
         // The gltf crate's own validation indexes accessors before checking them; check the
@@ -827,7 +850,7 @@ impl Importer<'_> {
         let colour = Vec3::from_array(light.color());
         let intensity = light.intensity();
         let j = light.index();
-        let json = self.source.json.as_ref();
+        let json = &self.source.json[..];
         let at = |key: &str| format!("extensions.KHR_lights_punctual.lights.{j}.{key}");
         if !(intensity.is_finite() && intensity >= 0.0) {
             return Err(format!(
