@@ -97,8 +97,23 @@ impl Texture {
     }
 
     /// Decodes a PNG or JPEG file (see [`Texture::from_encoded`]).
+    /// The file must be a regular file (a FIFO would block the read, `/dev/zero` never end it)
+    /// of at most 64 MiB; the scene loaders check the same through `assets::limits`.
     pub fn load(path: &std::path::Path, address: AddressMode) -> Result<Self, String> {
-        let bytes = std::fs::read(path).map_err(|e| format!("texture {}: {e}", path.display()))?;
+        use std::io::Read;
+        const MAX_FILE_BYTES: u64 = 64 << 20;
+        let metadata =
+            std::fs::metadata(path).map_err(|e| format!("texture {}: {e}", path.display()))?;
+        if !metadata.is_file() || metadata.len() > MAX_FILE_BYTES {
+            return Err(format!(
+                "texture {}: not a regular file of at most {MAX_FILE_BYTES} bytes",
+                path.display()
+            ));
+        }
+        let mut bytes = Vec::new();
+        std::fs::File::open(path)
+            .and_then(|f| f.take(MAX_FILE_BYTES).read_to_end(&mut bytes))
+            .map_err(|e| format!("texture {}: {e}", path.display()))?;
         Self::from_encoded(&bytes, path.display().to_string(), address)
     }
 
