@@ -37,7 +37,10 @@ pub const MAX_VERTICES_PER_SCENE: u64 = 1 << 22;
 /// Triangles in all the meshes a scene loads.
 pub const MAX_TRIANGLES_PER_SCENE: u64 = 1 << 22;
 
+/// The limits of one texture live with the texture (`scene/texture.rs`), which checks them
+/// when it decodes a file.
 pub use crate::scene::{MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE};
+
 /// Estimated bytes of all the textures of a scene: RGBA8 with the mip chain (× 4/3).
 pub const MAX_TEXTURE_BYTES_PER_SCENE: u64 = 512 << 20;
 
