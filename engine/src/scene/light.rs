@@ -346,13 +346,7 @@ fn check_common(colour: Vec3, intensity: f32) -> Result<(), String> {
         return Err(format!("intensity {intensity} must be finite and ≥ 0"));
     }
     // Ij is what the shaders use: both finite, their product may still overflow f32.
-    if !(colour * intensity).is_finite() {
-        return Err(format!(
-            "colour {colour} × intensity {intensity} overflows f32 (largest {:e})",
-            f32::MAX
-        ));
-    }
-    Ok(())
+    super::validate::check_light_power(colour, intensity)
 }
 
 fn check_range(range: Option<f32>) -> Result<f64, String> {
