@@ -189,7 +189,7 @@ pub struct Settings {
     pub shading: ShadingMode,
     /// When set, every material uses this highlight model.
     #[serde(default)]
-    pub specular: Option<SpecularDef>,
+    pub specular: Option<SpecularModel>,
     #[serde(default = "default_clear")]
     pub clear_colour: Coefficients,
     /// Objects evaluate only the lights that reach them.
@@ -222,36 +222,13 @@ fn yes() -> bool {
     true
 }
 
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-pub enum SpecularDef {
-    #[default]
-    Phong,
-    BlinnPhong,
-}
-
-impl From<SpecularDef> for SpecularModel {
-    fn from(s: SpecularDef) -> Self {
-        match s {
-            SpecularDef::Phong => SpecularModel::Phong,
-            SpecularDef::BlinnPhong => SpecularModel::BlinnPhong,
-        }
-    }
-}
-
 /// A colour texture file (PNG or JPEG, sRGB-encoded), relative to the scene file.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TextureDef {
     pub path: String,
     #[serde(default)]
-    pub address: AddressDef,
-}
-
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-pub enum AddressDef {
-    #[default]
-    Repeat,
-    Clamp,
+    pub address: AddressMode,
 }
 
 /// A material: one of the presets, or every coefficient.
@@ -273,7 +250,7 @@ pub enum MaterialDef {
         #[serde(default = "opaque")]
         opacity: Unit,
         #[serde(default)]
-        specular: SpecularDef,
+        specular: SpecularModel,
         #[serde(default)]
         two_sided: bool,
         #[serde(default)]
@@ -728,10 +705,7 @@ impl Builder<'_> {
         let mut textures = HashMap::new();
         for (name, def) in &scene.textures {
             let path = self.resolve(&def.path);
-            let address = match def.address {
-                AddressDef::Repeat => AddressMode::Repeat,
-                AddressDef::Clamp => AddressMode::Clamp,
-            };
+            let address = def.address;
             let texture = self
                 .texture(&path, address)
                 .map_err(|e| self.error("path", &def.path, format!("texture \"{name}\": {e}")))?;
@@ -882,7 +856,7 @@ impl Builder<'_> {
         if let Some(specular) = scene.settings.specular {
             let mut query = world.query::<&mut Material>();
             for mut m in query.iter_mut(&mut world) {
-                m.specular = specular.into();
+                m.specular = specular;
             }
         }
         Ok(world)
@@ -915,7 +889,7 @@ impl Builder<'_> {
                 ks: coefficients(*ks),
                 shininess: shininess.0,
                 opacity: opacity.0,
-                specular: (*specular).into(),
+                specular: *specular,
                 two_sided: *two_sided,
                 texture: match texture {
                     Some(t) => Some(*textures.get(t).ok_or_else(|| {

@@ -13,10 +13,11 @@ use serde::{Deserialize, Deserializer};
 
 use super::scene_file::{Finite, Positive, Vector};
 use super::{AssetError, did_you_mean};
-use crate::lighting::ShadingMode;
+use crate::lighting::{LightKind, ShadingMode};
 use crate::palette::{Scheme, palette};
 use crate::scene::{
-    Camera, DirectionalLight, Material, Name, PointLight, Shading, SpotLight, Transform, WarnLight,
+    Camera, LightComponentVisitor, LightSource, Material, Name, Shading, SpotLight, Transform,
+    WarnLight, for_each_light_component,
 };
 
 /// A keyed value: a number or three.
@@ -276,36 +277,39 @@ fn apply_value(world: &mut World, e: Entity, property: Property, v: Value) {
         }
         Property::Scale => entity.get_mut::<Transform>().expect("checked").scale = v3,
         Property::Colour | Property::Intensity | Property::Attenuation => {
-            let set = |colour: &mut Vec3,
-                       intensity: &mut f32,
-                       attenuation: Option<&mut crate::scene::Attenuation>| {
-                match property {
-                    Property::Colour => *colour = f,
-                    Property::Intensity => *intensity = s as f32,
-                    _ => {
-                        if let Some(a) = attenuation {
-                            *a = crate::scene::Attenuation {
-                                a0: f.x,
-                                a1: f.y,
-                                a2: f.z,
-                            };
+            /// Sets the property on whichever kind of light the entity has.
+            struct Edit<'a, 'w> {
+                entity: &'a mut EntityWorldMut<'w>,
+                property: Property,
+                value: Vec3,
+            }
+            impl LightComponentVisitor for Edit<'_, '_> {
+                fn visit<L: LightSource>(&mut self) {
+                    let Some(mut light) = self.entity.get_mut::<L>() else {
+                        return;
+                    };
+                    let (colour, intensity) = light.emission_mut();
+                    match self.property {
+                        Property::Colour => *colour = self.value,
+                        Property::Intensity => *intensity = self.value.x,
+                        _ => {
+                            if let Some(a) = light.attenuation_mut() {
+                                let [a0, a1, a2] = self.value.to_array();
+                                *a = crate::scene::Attenuation { a0, a1, a2 };
+                            }
                         }
                     }
                 }
-            };
-            if let Some(mut l) = entity.get_mut::<PointLight>() {
-                let l = &mut *l;
-                set(&mut l.colour, &mut l.intensity, Some(&mut l.attenuation));
-            } else if let Some(mut l) = entity.get_mut::<SpotLight>() {
-                let l = &mut *l;
-                set(&mut l.colour, &mut l.intensity, Some(&mut l.attenuation));
-            } else if let Some(mut l) = entity.get_mut::<WarnLight>() {
-                let l = &mut *l;
-                set(&mut l.colour, &mut l.intensity, Some(&mut l.attenuation));
-            } else if let Some(mut l) = entity.get_mut::<DirectionalLight>() {
-                let l = &mut *l;
-                set(&mut l.colour, &mut l.intensity, None);
             }
+            let value = match property {
+                Property::Intensity => Vec3::splat(s as f32),
+                _ => f,
+            };
+            for_each_light_component(&mut Edit {
+                entity: &mut entity,
+                property,
+                value,
+            });
         }
         Property::ConeDegrees => {
             let angle = (s as f32).clamp(0.01, 90.0).to_radians();
@@ -348,16 +352,21 @@ fn apply_value(world: &mut World, e: Entity, property: Property, v: Value) {
 /// Whether `entity` has what `property` animates; the name of what it needs otherwise.
 fn check_property(world: &World, entity: Entity, property: Property) -> Result<(), &'static str> {
     let e = world.entity(entity);
-    let light = e.contains::<PointLight>()
-        || e.contains::<SpotLight>()
-        || e.contains::<WarnLight>()
-        || e.contains::<DirectionalLight>();
+    /// The kind of light the entity has, if any.
+    struct KindOf<'a>(EntityRef<'a>, Option<LightKind>);
+    impl LightComponentVisitor for KindOf<'_> {
+        fn visit<L: LightSource>(&mut self) {
+            if self.0.contains::<L>() {
+                self.1 = Some(L::KIND);
+            }
+        }
+    }
+    let mut kind = KindOf(e, None);
+    for_each_light_component(&mut kind);
     let ok = match property {
         Property::Translation | Property::Rotation | Property::Scale => e.contains::<Transform>(),
-        Property::Colour | Property::Intensity => light,
-        Property::Attenuation => {
-            e.contains::<PointLight>() || e.contains::<SpotLight>() || e.contains::<WarnLight>()
-        }
+        Property::Colour | Property::Intensity => kind.1.is_some(),
+        Property::Attenuation => kind.1.is_some_and(LightKind::is_positional),
         Property::ConeDegrees => e.contains::<SpotLight>() || e.contains::<WarnLight>(),
         Property::Exponent => e.contains::<SpotLight>(),
         Property::Concentration | Property::FlapsMin | Property::FlapsMax => {

@@ -191,7 +191,7 @@ impl Default for LightCulling {
 }
 
 /// A light component of one kind: what the lighting model needs of it, checked.
-pub trait LightSource: Component {
+pub trait LightSource: Component<Mutability = bevy_ecs::component::Mutable> {
     const KIND: LightKind;
 
     /// The light as the lighting model evaluates it, in world space, placed by `global`; an

@@ -65,8 +65,10 @@ pub struct Material {
     pub alpha_cutoff: Option<f32>,
 }
 
-/// Which highlight term a material uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+/// Which highlight term a material uses (the scene file's `specular: Phong | BlinnPhong`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize,
+)]
 pub enum SpecularModel {
     /// (R·V)^n, with R the reflection of L about N: the classical model.
     #[default]

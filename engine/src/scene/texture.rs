@@ -35,8 +35,10 @@ pub fn check_size(width: u32, height: u32) -> Result<(), String> {
     Ok(())
 }
 
-/// What lies outside [0, 1] in texture coordinates.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+/// What lies outside [0, 1] in texture coordinates (the scene file's `address: Repeat | Clamp`).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize,
+)]
 pub enum AddressMode {
     /// The texture tiles.
     #[default]
