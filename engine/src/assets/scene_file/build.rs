@@ -1,0 +1,526 @@
+//! Building a World from a parsed scene file: references between its parts (parents,
+//! materials, meshes, textures, files on disk) checked and placed where the name is written,
+//! what the file asks for counted against the limits, then the entities spawned.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use bevy_ecs::prelude::*;
+
+use crate::assets::limits::{self, Budget};
+use crate::assets::{AssetError, did_you_mean};
+use crate::scene::{
+    AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightCulling, Material, Mesh,
+    MeshHandle, MeshStore, Name, PointLight, Projection, Shading, ShadingOverride, SpotLight,
+    Texture, TextureHandle, TextureStore, WarnLight, new_world,
+};
+
+use super::schema::*;
+use super::{line_column, place_of};
+
+pub(super) struct Builder<'a> {
+    pub(super) source: &'a str,
+    pub(super) file: &'a Path,
+    pub(super) base: PathBuf,
+    pub(super) scene: &'a SceneFile,
+    /// What the scene has asked for so far, against the limits.
+    pub(super) budget: std::cell::Cell<Budget>,
+}
+
+impl Builder<'_> {
+    fn error(&self, key: &str, name: &str, message: String) -> AssetError {
+        AssetError::invalid(self.file, place_of(self.source, key, name), message)
+    }
+
+    fn unknown<'k>(
+        &self,
+        key: &str,
+        kind: &str,
+        name: &str,
+        known: impl Iterator<Item = &'k String>,
+    ) -> AssetError {
+        let known: Vec<&str> = known.map(|s| s.as_str()).collect();
+        let hint = did_you_mean(name, known.iter().copied())
+            .map_or(String::new(), |h| format!(" (did you mean \"{h}\"?)"));
+        self.error(key, name, format!("no {kind} named \"{name}\"{hint}"))
+    }
+
+    fn resolve(&self, relative: &str) -> PathBuf {
+        self.base.join(relative)
+    }
+
+    /// Spends from the scene's budget; the error says which limit.
+    fn spend(&self, f: impl FnOnce(&mut Budget) -> Result<(), String>) -> Result<(), String> {
+        let mut budget = self.budget.get();
+        f(&mut budget)?;
+        self.budget.set(budget);
+        Ok(())
+    }
+
+    /// A texture file: a regular file of at most [`limits::MAX_IMAGE_FILE_BYTES`], its size
+    /// checked from its header (and against the scene's texture budget) before decoding.
+    fn texture(&self, path: &Path, address: AddressMode) -> Result<Texture, String> {
+        let bytes = limits::read_capped(path, limits::MAX_IMAGE_FILE_BYTES)?;
+        let (w, h) =
+            Texture::encoded_dimensions(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
+        self.spend(|b| b.add_texture(w, h))
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Texture::from_encoded(&bytes, path.display().to_string(), address)
+    }
+
+    pub(super) fn build(&self) -> Result<World, AssetError> {
+        let scene = self.scene;
+        self.check_hierarchy()?;
+        let mut world = new_world();
+        world.insert_resource(AmbientLight(light_colour(scene.ambient)));
+        world.insert_resource(ClearColour(coefficients(scene.settings.clear_colour)));
+        world.insert_resource(LightCulling(scene.settings.light_culling));
+        // Auto shading, where the settings ask for it, is every camera's setting.
+        let auto = scene
+            .settings
+            .auto_shading
+            .map(|Unit(budget)| Shading::Auto {
+                budget: budget as f64,
+            });
+
+        let mut textures = HashMap::new();
+        for (name, def) in &scene.textures {
+            let path = self.resolve(&def.path);
+            let address = def.address;
+            let texture = self
+                .texture(&path, address)
+                .map_err(|e| self.error("path", &def.path, format!("texture \"{name}\": {e}")))?;
+            textures.insert(
+                name.clone(),
+                world.resource_mut::<TextureStore>().add(texture),
+            );
+        }
+        let mut materials = HashMap::new();
+        let mut opaque_copies = HashMap::new();
+        for (name, def) in &scene.materials {
+            let mut material = self.material(def, &textures)?;
+            opaque_texture(&mut world, &mut material, &mut opaque_copies);
+            materials.insert(name.clone(), material);
+        }
+        let mut meshes: HashMap<String, MeshHandle> = HashMap::new();
+        for (name, def) in &scene.meshes {
+            let too_big = |e: String| {
+                AssetError::invalid(
+                    self.file,
+                    key_place(self.source, name),
+                    format!("mesh \"{name}\": {e}"),
+                )
+            };
+            let mesh = match def {
+                MeshDef::Plane { size, subdivisions } => {
+                    let (v, t) = Mesh::plane_size(subdivisions.0);
+                    self.spend(|b| b.add_mesh(v, t)).map_err(too_big)?;
+                    Mesh::plane(size.0, subdivisions.0)
+                }
+                MeshDef::Cube { size } => {
+                    self.spend(|b| b.add_mesh(24, 12)).map_err(too_big)?;
+                    Mesh::cube(size.0)
+                }
+                MeshDef::Sphere {
+                    radius,
+                    sectors,
+                    stacks,
+                } => {
+                    let (v, t) = Mesh::uv_sphere_size(sectors.0, stacks.0);
+                    self.spend(|b| b.add_mesh(v, t)).map_err(too_big)?;
+                    Mesh::uv_sphere(radius.0, sectors.0, stacks.0)
+                }
+                MeshDef::Gltf { path, mesh } => {
+                    let file = self.resolve(path);
+                    limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(
+                        |e| self.error("path", path, format!("mesh \"{name}\": glTF file {e}")),
+                    )?;
+                    let mut budget = self.budget.get();
+                    let mesh = crate::assets::gltf::load_mesh_limited(
+                        &file,
+                        mesh.as_deref(),
+                        &mut budget,
+                    )?;
+                    self.budget.set(budget);
+                    mesh
+                }
+            };
+            meshes.insert(name.clone(), world.resource_mut::<MeshStore>().add(mesh));
+        }
+        self.spend(|b| b.add_entities(scene.entities.len() as u64))
+            .map_err(|e| AssetError::invalid(self.file, "entities", e))?;
+
+        let mut entities: HashMap<&str, Entity> = HashMap::new();
+        for def in &scene.entities {
+            let mut entity = world.spawn((Name(def.name.clone()), def.transform.to_transform()));
+            let id = entity.id();
+            if let Some(mesh) = &def.mesh {
+                let handle = *meshes
+                    .get(mesh)
+                    .ok_or_else(|| self.unknown("mesh", "mesh", mesh, scene.meshes.keys()))?;
+                let material = match &def.material {
+                    Some(m) => *materials.get(m).ok_or_else(|| {
+                        self.unknown("material", "material", m, scene.materials.keys())
+                    })?,
+                    None => Material::default(),
+                };
+                entity.insert((handle, material));
+            } else if let Some(m) = &def.material
+                && def.model.is_none()
+            {
+                return Err(self.error(
+                    "material",
+                    m,
+                    format!("entity \"{}\" has a material but no mesh", def.name),
+                ));
+            }
+            if let Some(shading) = def.shading {
+                entity.insert(ShadingOverride(shading));
+            }
+            if let Some(light) = &def.light {
+                insert_light(&mut entity, light).map_err(|e| {
+                    self.error("name", &def.name, format!("light of \"{}\": {e}", def.name))
+                })?;
+            }
+            if let Some(camera) = &def.camera {
+                entity.insert(Camera {
+                    projection: match camera.projection {
+                        ProjectionDef::Perspective {
+                            fov_y_degrees,
+                            near,
+                            far,
+                        } => Projection::Perspective {
+                            fov_y: fov_y_degrees.0.to_radians(),
+                            near: near.0,
+                            far: far.map(|f| f.0),
+                        },
+                        ProjectionDef::Orthographic { height, near, far } => {
+                            Projection::Orthographic {
+                                height: height.0,
+                                near: near.0,
+                                far: far.0,
+                            }
+                        }
+                    },
+                    shading: auto.unwrap_or(Shading::Fixed(
+                        camera.shading.unwrap_or(scene.settings.shading),
+                    )),
+                    active: camera.active,
+                    order: 0,
+                });
+                let projection = world.get::<Camera>(id).expect("just inserted").projection;
+                crate::scene::check_projection(&projection).map_err(|e| {
+                    self.error("name", &def.name, format!("camera \"{}\": {e}", def.name))
+                })?;
+            }
+            entities.insert(&def.name, id);
+            if let Some(model) = &def.model {
+                let file = self.resolve(&model.path);
+                limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
+                    self.error("path", &model.path, format!("model: glTF file {e}"))
+                })?;
+                let material = match &model.material {
+                    Some(m) => Some(*materials.get(m).ok_or_else(|| {
+                        self.unknown("material", "material", m, scene.materials.keys())
+                    })?),
+                    None => None,
+                };
+                let mut budget = self.budget.get();
+                crate::assets::gltf::import_limited(
+                    &mut world,
+                    &file,
+                    Some(id),
+                    material,
+                    &mut budget,
+                )?;
+                self.budget.set(budget);
+            }
+        }
+        for def in &scene.entities {
+            if let Some(parent) = &def.parent {
+                let parent = entities[parent.as_str()];
+                world
+                    .entity_mut(entities[def.name.as_str()])
+                    .insert(ChildOf(parent));
+            }
+        }
+        if let Some(specular) = scene.settings.specular {
+            let mut query = world.query::<&mut Material>();
+            for mut m in query.iter_mut(&mut world) {
+                m.specular = specular;
+            }
+        }
+        Ok(world)
+    }
+
+    fn material(
+        &self,
+        def: &MaterialDef,
+        textures: &HashMap<String, TextureHandle>,
+    ) -> Result<Material, AssetError> {
+        Ok(match def {
+            MaterialDef::Matte(c) => Material::matte(coefficients(*c)),
+            MaterialDef::Glossy(c) => Material::glossy(coefficients(*c)),
+            MaterialDef::MirrorLike(c) => Material::mirror_like(coefficients(*c)),
+            MaterialDef::Transparent { colour, opacity } => {
+                Material::transparent(coefficients(*colour), opacity.0)
+            }
+            MaterialDef::Phong {
+                ka,
+                kd,
+                ks,
+                shininess,
+                opacity,
+                specular,
+                two_sided,
+                texture,
+            } => Material {
+                ka: coefficients(*ka),
+                kd: coefficients(*kd),
+                ks: coefficients(*ks),
+                shininess: shininess.0,
+                opacity: opacity.0,
+                specular: *specular,
+                two_sided: *two_sided,
+                texture: match texture {
+                    Some(t) => Some(*textures.get(t).ok_or_else(|| {
+                        self.unknown("texture", "texture", t, self.scene.textures.keys())
+                    })?),
+                    None => None,
+                },
+                ..Material::BASE
+            },
+        })
+    }
+
+    /// Unique names, parents that exist, no cycles, at most [`limits::MAX_HIERARCHY_DEPTH`]
+    /// levels. Linear in the number of entities: each entity's depth is found once, walking up
+    /// only to the first ancestor whose depth is known (100 000 entities in one chain: one
+    /// walk).
+    fn check_hierarchy(&self) -> Result<(), AssetError> {
+        let entities = &self.scene.entities;
+        let mut index: HashMap<&str, usize> = HashMap::with_capacity(entities.len());
+        for (i, e) in entities.iter().enumerate() {
+            if index.insert(e.name.as_str(), i).is_some() {
+                return Err(self.error(
+                    "name",
+                    &e.name,
+                    format!("two entities are named \"{}\"", e.name),
+                ));
+            }
+        }
+        let mut parent = Vec::with_capacity(entities.len());
+        for e in entities {
+            parent.push(match &e.parent {
+                None => None,
+                Some(p) => match index.get(p.as_str()) {
+                    Some(&i) => Some(i),
+                    None => {
+                        let known = entities.iter().map(|e| &e.name);
+                        return Err(self
+                            .unknown("parent", "entity", p, known)
+                            .with_context(&format!("parent of \"{}\"", e.name)));
+                    }
+                },
+            });
+        }
+        // 0: not yet known; u64::MAX: on the walk now; else the depth (a root is 1).
+        const ON_WALK: u64 = u64::MAX;
+        let mut depth = vec![0u64; entities.len()];
+        let mut walk: Vec<usize> = Vec::new();
+        for start in 0..entities.len() {
+            if depth[start] != 0 {
+                continue;
+            }
+            walk.clear();
+            let mut current = start;
+            let base = loop {
+                if depth[current] == ON_WALK {
+                    let mut names: Vec<&str> =
+                        walk.iter().map(|&w| entities[w].name.as_str()).collect();
+                    names.push(entities[current].name.as_str());
+                    if names.len() > 12 {
+                        let tail = names.len() - 5;
+                        names = [&names[..5], &["…"][..], &names[tail..]].concat();
+                    }
+                    // Placed where the repeated entity is written as a parent.
+                    let repeated = entities[current].name.as_str();
+                    return Err(self.error(
+                        "parent",
+                        repeated,
+                        format!("the hierarchy has a cycle: {}", names.join(" → ")),
+                    ));
+                }
+                if depth[current] != 0 {
+                    break depth[current];
+                }
+                depth[current] = ON_WALK;
+                walk.push(current);
+                match parent[current] {
+                    Some(p) => current = p,
+                    None => break 0,
+                }
+            };
+            for (k, &w) in walk.iter().rev().enumerate() {
+                depth[w] = base + k as u64 + 1;
+            }
+            if let Some(&deepest) = walk.first()
+                && depth[deepest] > limits::MAX_HIERARCHY_DEPTH
+            {
+                let name = &entities[deepest].name;
+                return Err(self.error(
+                    "name",
+                    name,
+                    format!(
+                        "entity \"{name}\" is {} levels deep in the hierarchy; the limit is {}",
+                        depth[deepest],
+                        limits::MAX_HIERARCHY_DEPTH
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// An opaque material samples its texture with alpha 1: the alpha a PNG carries is not
+/// opacity for a material that says it is opaque (glTF's OPAQUE mode says the same), and
+/// would otherwise write holes into the output image's alpha. The texture is copied once per
+/// material that needs it, only when it has a texel that is not opaque.
+pub(crate) fn opaque_texture(
+    world: &mut World,
+    material: &mut Material,
+    copies: &mut HashMap<TextureHandle, TextureHandle>,
+) {
+    if material.opacity < 1.0 || material.alpha_cutoff.is_some() {
+        return;
+    }
+    let Some(handle) = material.texture else {
+        return;
+    };
+    if let Some(copy) = copies.get(&handle) {
+        material.texture = Some(*copy);
+        return;
+    }
+    let mut store = world.resource_mut::<TextureStore>();
+    let Some(texture) = store.get(handle) else {
+        return;
+    };
+    if texture.is_opaque() {
+        return;
+    }
+    let opaque = texture.with_opaque_alpha();
+    let copy = store.add(opaque);
+    copies.insert(handle, copy);
+    material.texture = Some(copy);
+}
+
+/// Where the map key `"name":` is written, as "line:column" (the start of the file when not).
+fn key_place(source: &str, name: &str) -> String {
+    let quoted = format!("\"{name}\"");
+    let mut search = 0;
+    while let Some(found) = source[search..].find(&quoted) {
+        let at = search + found;
+        if source[at + quoted.len()..].trim_start().starts_with(':') {
+            let (l, c) = line_column(source, at);
+            return format!("{l}:{c}");
+        }
+        search = at + quoted.len();
+    }
+    "1:1".to_string()
+}
+
+trait WithContext {
+    fn with_context(self, context: &str) -> Self;
+}
+
+impl WithContext for AssetError {
+    fn with_context(self, context: &str) -> Self {
+        match self {
+            AssetError::Invalid {
+                file,
+                place,
+                message,
+            } => AssetError::Invalid {
+                file,
+                place,
+                message: format!("{context}: {message}"),
+            },
+            other => other,
+        }
+    }
+}
+
+fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), String> {
+    let (colour, intensity) = match light {
+        LightDef::Point {
+            colour, intensity, ..
+        }
+        | LightDef::Directional { colour, intensity }
+        | LightDef::Spot {
+            colour, intensity, ..
+        }
+        | LightDef::Warn {
+            colour, intensity, ..
+        } => (light_colour(*colour), intensity.0),
+    };
+    crate::scene::check_light_power(colour, intensity)?;
+    match light {
+        LightDef::Point {
+            colour,
+            intensity,
+            attenuation,
+            range,
+        } => {
+            entity.insert(PointLight {
+                colour: light_colour(*colour),
+                intensity: intensity.0,
+                attenuation: attenuation.0,
+                range: range.map(|r| r.0),
+            });
+        }
+        LightDef::Directional { colour, intensity } => {
+            entity.insert(DirectionalLight {
+                colour: light_colour(*colour),
+                intensity: intensity.0,
+            });
+        }
+        LightDef::Spot {
+            colour,
+            intensity,
+            attenuation,
+            range,
+            cone_degrees,
+            exponent,
+        } => {
+            entity.insert(SpotLight {
+                colour: light_colour(*colour),
+                intensity: intensity.0,
+                attenuation: attenuation.0,
+                range: range.map(|r| r.0),
+                cone_half_angle: cone_degrees.0.to_radians(),
+                exponent: exponent.map_or(SpotLight::default().exponent, |e| e.0),
+            });
+        }
+        LightDef::Warn {
+            colour,
+            intensity,
+            attenuation,
+            range,
+            concentration,
+            flaps,
+            cone_degrees,
+        } => {
+            entity.insert(WarnLight {
+                colour: light_colour(*colour),
+                intensity: intensity.0,
+                attenuation: attenuation.0,
+                range: range.map(|r| r.0),
+                concentration: concentration.0,
+                flaps: flaps.to_flaps(),
+                cone_half_angle: cone_degrees.map(|c| c.0.to_radians()),
+            });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,487 @@
+//! The scene file's schema: what may be written, with each value checked as it is read (so
+//! RON's position names the place), in the precision it is used in. docs/SCENE_FORMAT.md
+//! documents every field.
+
+use std::collections::BTreeMap;
+
+use bevy_ecs::prelude::*;
+use glam::{DQuat, DVec3, Vec3};
+use serde::de::Error as _;
+use serde::{Deserialize, Deserializer};
+
+use crate::assets::limits::written;
+use crate::lighting::ShadingMode;
+use crate::scene::{AddressMode, Attenuation, Flaps, SpecularModel, Transform};
+
+macro_rules! checked_number {
+    ($(#[$doc:meta])* $name:ident, $ty:ty, $check:expr, $what:literal) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
+        pub struct $name(pub $ty);
+
+        impl<'de> Deserialize<'de> for $name {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                // Read in f64 whatever the field's precision, so a value past f32 is reported
+                // as written rather than as "inf".
+                let v = f64::deserialize(d)?;
+                let check: fn(f64) -> bool = $check;
+                if !check(v) {
+                    return Err(D::Error::custom(format!("{} {}", written(v), $what)));
+                }
+                let used = v as $ty;
+                if !(used as f64).is_finite() {
+                    return Err(D::Error::custom(format!(
+                        "{} is too large: it is used as a 32-bit float, whose largest value is {:e}",
+                        written(v),
+                        f32::MAX
+                    )));
+                }
+                if v != 0.0 && used as f64 == 0.0 {
+                    return Err(D::Error::custom(format!(
+                        "{} is too small: it is used as a 32-bit float, where it becomes 0 (the smallest is {:e})",
+                        written(v),
+                        f32::from_bits(1)
+                    )));
+                }
+                Ok($name(used))
+            }
+        }
+    };
+}
+
+checked_number!(
+    /// A finite number (NaN and infinities are refused).
+    Finite, f64, |v| v.is_finite(), "is not a finite number"
+);
+checked_number!(
+    /// A number in [0, 1]: reflection coefficients, opacity.
+    Unit, f32, |v| (0.0..=1.0).contains(&v), "must be a number in [0, 1]"
+);
+checked_number!(
+    /// A finite number ≥ 0: intensities, exponents, shininess (used in f32).
+    NonNegative, f32, |v| v.is_finite() && v >= 0.0, "must be a finite number ≥ 0"
+);
+checked_number!(
+    /// A finite number > 0: distances and camera sizes (used in f64).
+    Positive, f64, |v| v.is_finite() && v > 0.0, "must be a finite number > 0"
+);
+checked_number!(
+    /// A finite number > 0 used in f32: mesh sizes, light ranges. Finite and non-zero in f32.
+    Positive32, f32, |v| v.is_finite() && v > 0.0, "must be a finite number > 0"
+);
+checked_number!(
+    /// A cone half-angle in degrees, in (0, 90].
+    ConeDegrees, f32, |v| v > 0.0 && v <= 90.0, "is not a cone half-angle in (0°, 90°]"
+);
+checked_number!(
+    /// A vertical field of view in degrees, in [0.01, 180): narrower than a hundredth of a
+    /// degree, the projection's scale (1/tan) passes 10⁴ and f32 clip coordinates lose the
+    /// picture.
+    FovDegrees, f64, |v| (MIN_FOV_DEGREES..180.0).contains(&v), "is not a field of view in [0.01°, 180°)"
+);
+
+/// The most segments a built-in primitive may have along one direction (sphere sectors and
+/// stacks, plane subdivisions); the vertex and triangle limits per mesh apply as well.
+pub const MAX_SEGMENTS: u32 = 4096;
+
+/// A count of segments of at least `MIN` and at most [`MAX_SEGMENTS`], refused where written
+/// (it used to be clamped silently).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Segments<const MIN: u32>(pub u32);
+
+impl<'de, const MIN: u32> Deserialize<'de> for Segments<MIN> {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = u64::deserialize(d)?;
+        if v < MIN as u64 || v > MAX_SEGMENTS as u64 {
+            return Err(D::Error::custom(format!(
+                "{v} segments: must be {MIN} to {MAX_SEGMENTS}"
+            )));
+        }
+        Ok(Self(v as u32))
+    }
+}
+
+/// The smallest scale factor magnitude an entity may have.
+pub const MIN_SCALE: f64 = 1e-9;
+/// The largest scale factor magnitude an entity may have.
+pub const MAX_SCALE: f64 = 1e9;
+
+checked_number!(
+    /// A scale factor: finite, non-zero, its magnitude in [1e-9, 1e9]. A zero or nearly zero
+    /// scale makes the normal matrix (the inverse) overflow f32, and an entity scaled by
+    /// (1e-30, 1, 1e30) drew nothing on the GPU while the reference showed it.
+    ScaleFactor, f64, |v| (MIN_SCALE..=MAX_SCALE).contains(&v.abs()),
+    "is not a scale factor: its magnitude must be in [1e-9, 1e9] (0 is refused; scale a \
+     camera or a light by 1)"
+);
+
+/// The narrowest field of view a camera may have, in degrees.
+pub const MIN_FOV_DEGREES: f64 = 0.01;
+
+/// Three finite numbers.
+pub type Vector = (Finite, Finite, Finite);
+/// A reflection coefficient per channel, each in [0, 1].
+pub type Coefficients = (Unit, Unit, Unit);
+/// A light colour per channel, each ≥ 0 (linear RGB).
+pub type LightColour = (NonNegative, NonNegative, NonNegative);
+
+pub(crate) fn vector(v: Vector) -> DVec3 {
+    DVec3::new(v.0.0, v.1.0, v.2.0)
+}
+
+pub(crate) fn coefficients(c: Coefficients) -> Vec3 {
+    Vec3::new(c.0.0, c.1.0, c.2.0)
+}
+
+pub(crate) fn light_colour(c: LightColour) -> Vec3 {
+    Vec3::new(c.0.0, c.1.0, c.2.0)
+}
+
+fn white() -> LightColour {
+    (NonNegative(1.0), NonNegative(1.0), NonNegative(1.0))
+}
+
+fn one() -> NonNegative {
+    NonNegative(1.0)
+}
+
+/// A whole scene file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    #[serde(default)]
+    pub settings: Settings,
+    /// Ia, the ambient intensity (linear RGB).
+    #[serde(default = "default_ambient")]
+    pub ambient: LightColour,
+    #[serde(default)]
+    pub textures: BTreeMap<String, TextureDef>,
+    #[serde(default)]
+    pub materials: BTreeMap<String, MaterialDef>,
+    #[serde(default)]
+    pub meshes: BTreeMap<String, MeshDef>,
+    pub entities: Vec<EntityDef>,
+}
+
+fn default_ambient() -> LightColour {
+    (NonNegative(0.1), NonNegative(0.1), NonNegative(0.1))
+}
+
+/// Render settings.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// The shading path for cameras that do not name one.
+    #[serde(default)]
+    pub shading: ShadingMode,
+    /// When set, every material uses this highlight model.
+    #[serde(default)]
+    pub specular: Option<SpecularModel>,
+    #[serde(default = "default_clear")]
+    pub clear_colour: Coefficients,
+    /// Objects evaluate only the lights that reach them.
+    #[serde(default = "yes")]
+    pub light_culling: bool,
+    /// When set, objects without their own shading get the cheapest path whose predicted
+    /// interior error against Phong is within this budget (linear colour, 0–1); cameras'
+    /// modes are then not used for them.
+    #[serde(default)]
+    pub auto_shading: Option<Unit>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            shading: ShadingMode::Phong,
+            specular: None,
+            clear_colour: default_clear(),
+            light_culling: true,
+            auto_shading: None,
+        }
+    }
+}
+
+fn default_clear() -> Coefficients {
+    (Unit(0.02), Unit(0.02), Unit(0.03))
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A colour texture file (PNG or JPEG, sRGB-encoded), relative to the scene file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextureDef {
+    pub path: String,
+    #[serde(default)]
+    pub address: AddressMode,
+}
+
+/// A material: one of the presets, or every coefficient.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum MaterialDef {
+    Matte(Coefficients),
+    Glossy(Coefficients),
+    MirrorLike(Coefficients),
+    Transparent {
+        colour: Coefficients,
+        opacity: Unit,
+    },
+    Phong {
+        ka: Coefficients,
+        kd: Coefficients,
+        ks: Coefficients,
+        shininess: NonNegative,
+        #[serde(default = "opaque")]
+        opacity: Unit,
+        #[serde(default)]
+        specular: SpecularModel,
+        #[serde(default)]
+        two_sided: bool,
+        #[serde(default)]
+        texture: Option<String>,
+    },
+}
+
+fn opaque() -> Unit {
+    Unit(1.0)
+}
+
+/// A mesh: a built-in primitive, or a mesh of a glTF file (the first when `mesh` is absent).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum MeshDef {
+    Plane {
+        size: Positive32,
+        #[serde(default = "one_segment")]
+        subdivisions: Segments<1>,
+    },
+    Cube {
+        size: Positive32,
+    },
+    Sphere {
+        radius: Positive32,
+        sectors: Segments<3>,
+        stacks: Segments<2>,
+    },
+    Gltf {
+        path: String,
+        #[serde(default)]
+        mesh: Option<String>,
+    },
+}
+
+fn one_segment() -> Segments<1> {
+    Segments(1)
+}
+
+/// Position, rotation (Euler angles in degrees, applied X then Y then Z, or aimed with
+/// `look_at`) and scale, relative to the parent.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransformDef {
+    #[serde(default = "origin")]
+    pub translation: Vector,
+    #[serde(default = "origin")]
+    pub rotation: Vector,
+    /// Turns the entity so its −Z axis points here (cameras and lights look down −Z).
+    #[serde(default)]
+    pub look_at: Option<Vector>,
+    #[serde(default = "unit_scale")]
+    pub scale: (ScaleFactor, ScaleFactor, ScaleFactor),
+}
+
+impl Default for TransformDef {
+    fn default() -> Self {
+        Self {
+            translation: origin(),
+            rotation: origin(),
+            look_at: None,
+            scale: unit_scale(),
+        }
+    }
+}
+
+fn origin() -> Vector {
+    (Finite(0.0), Finite(0.0), Finite(0.0))
+}
+
+fn unit_scale() -> (ScaleFactor, ScaleFactor, ScaleFactor) {
+    (ScaleFactor(1.0), ScaleFactor(1.0), ScaleFactor(1.0))
+}
+
+impl TransformDef {
+    pub(crate) fn to_transform(&self) -> Transform {
+        let r = vector(self.rotation);
+        let rotation = DQuat::from_euler(
+            glam::EulerRot::ZYX,
+            r.z.to_radians(),
+            r.y.to_radians(),
+            r.x.to_radians(),
+        );
+        let t = Transform::from_translation(vector(self.translation))
+            .with_rotation(rotation)
+            .with_scale(DVec3::new(self.scale.0.0, self.scale.1.0, self.scale.2.0));
+        match self.look_at {
+            Some(target) => t.looking_at(vector(target), DVec3::Y),
+            None => t,
+        }
+    }
+}
+
+/// `f_att(d) = 1 / (a0 + a1·d + a2·d²)`; all three zero is refused.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AttenuationDef(pub Attenuation);
+
+impl<'de> Deserialize<'de> for AttenuationDef {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let (a0, a1, a2) = <(NonNegative, NonNegative, NonNegative)>::deserialize(d)?;
+        let a = Attenuation {
+            a0: a0.0,
+            a1: a1.0,
+            a2: a2.0,
+        };
+        a.validate().map_err(D::Error::custom)?;
+        Ok(Self(a))
+    }
+}
+
+fn no_attenuation() -> AttenuationDef {
+    AttenuationDef(Attenuation::NONE)
+}
+
+/// A light source. Direction (directional, spot, Warn) comes from the entity's rotation: the
+/// light shines down its local −Z, so `look_at` aims it.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum LightDef {
+    Point {
+        #[serde(default = "white")]
+        colour: LightColour,
+        #[serde(default = "one")]
+        intensity: NonNegative,
+        #[serde(default = "no_attenuation")]
+        attenuation: AttenuationDef,
+        #[serde(default)]
+        range: Option<Positive32>,
+    },
+    Directional {
+        #[serde(default = "white")]
+        colour: LightColour,
+        #[serde(default = "one")]
+        intensity: NonNegative,
+    },
+    Spot {
+        #[serde(default = "white")]
+        colour: LightColour,
+        #[serde(default = "one")]
+        intensity: NonNegative,
+        #[serde(default = "no_attenuation")]
+        attenuation: AttenuationDef,
+        #[serde(default)]
+        range: Option<Positive32>,
+        cone_degrees: ConeDegrees,
+        #[serde(default)]
+        exponent: Option<NonNegative>,
+    },
+    Warn {
+        #[serde(default = "white")]
+        colour: LightColour,
+        #[serde(default = "one")]
+        intensity: NonNegative,
+        #[serde(default = "no_attenuation")]
+        attenuation: AttenuationDef,
+        #[serde(default)]
+        range: Option<Positive32>,
+        concentration: NonNegative,
+        #[serde(default)]
+        flaps: FlapsDef,
+        #[serde(default)]
+        cone_degrees: Option<ConeDegrees>,
+    },
+}
+
+/// Bounds on the light-space x, y and z of lit points, each `(min, max)` with either optional.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlapsDef {
+    #[serde(default)]
+    pub x: (Option<Finite>, Option<Finite>),
+    #[serde(default)]
+    pub y: (Option<Finite>, Option<Finite>),
+    #[serde(default)]
+    pub z: (Option<Finite>, Option<Finite>),
+}
+
+impl FlapsDef {
+    pub(crate) fn to_flaps(&self) -> Flaps {
+        let f = |b: Option<Finite>| b.map(|v| v.0 as f32);
+        Flaps {
+            min: [f(self.x.0), f(self.y.0), f(self.z.0)],
+            max: [f(self.x.1), f(self.y.1), f(self.z.1)],
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum ProjectionDef {
+    Perspective {
+        fov_y_degrees: FovDegrees,
+        near: Positive,
+        #[serde(default)]
+        far: Option<Positive>,
+    },
+    Orthographic {
+        height: Positive,
+        near: Positive,
+        far: Positive,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDef {
+    pub projection: ProjectionDef,
+    /// Overrides the settings' shading for this camera.
+    #[serde(default)]
+    pub shading: Option<ShadingMode>,
+    #[serde(default = "yes")]
+    pub active: bool,
+}
+
+/// A glTF model placed under this entity: its node hierarchy, meshes, materials, lights and
+/// cameras, relative to the scene file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelDef {
+    pub path: String,
+    /// Replaces every material of the model with this one from `materials`.
+    #[serde(default)]
+    pub material: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EntityDef {
+    pub name: String,
+    #[serde(default)]
+    pub parent: Option<String>,
+    #[serde(default)]
+    pub transform: TransformDef,
+    #[serde(default)]
+    pub mesh: Option<String>,
+    #[serde(default)]
+    pub material: Option<String>,
+    /// Overrides the camera's shading mode for this object.
+    #[serde(default)]
+    pub shading: Option<ShadingMode>,
+    #[serde(default)]
+    pub light: Option<LightDef>,
+    #[serde(default)]
+    pub camera: Option<CameraDef>,
+    #[serde(default)]
+    pub model: Option<ModelDef>,
+}
