@@ -269,7 +269,9 @@ pub fn draw_list_build(
             tracing::warn!(?entity, "not drawn: {reason}");
         }
     }
-    // Table order is mostly the sorted order already: checking is one read.
+    // Table order is often the sorted order already: checking is one read. Measured and
+    // dropped: sorting compact keys and moving each item once (slower: the move is a second
+    // pass over every item).
     let opaque_order =
         |a: &DrawItem, b: &DrawItem| a.state().cmp(&b.state()).then(a.entity.cmp(&b.entity));
     if !list.items.is_sorted_by(|a, b| opaque_order(a, b).is_le()) {
