@@ -129,6 +129,15 @@ impl Outcome {
         self
     }
 
+    /// Refused naming `path` and `needle` when there is one; else accepted or refused naming
+    /// `path`.
+    fn as_expected(&self, path: &str, needle: Option<&str>) -> &Self {
+        match needle {
+            Some(needle) => self.refused(&[path, needle]),
+            None => self.accepted_or_named(&[path]),
+        }
+    }
+
     /// Sane and refused, the message containing every one of `needles`.
     fn refused(&self, needles: &[&str]) -> &Self {
         self.sane();
@@ -370,14 +379,7 @@ fn class_3_meshes_past_the_limits_are_refused_not_clamped() {
         let file = dir.join(format!("mesh_{cases}.ron"));
         let path = write(&file, scene(overrides));
         let out = game(&["check", &path], &[]);
-        match needle {
-            Some(needle) => {
-                out.refused(&[&path, needle]);
-            }
-            None => {
-                out.accepted_or_named(&[&path]);
-            }
-        }
+        out.as_expected(&path, *needle);
         cases += 1;
     }
     // Several big meshes together pass the per-scene limit.
@@ -921,14 +923,7 @@ fn class_2_crafted_gltf_files_never_panic_the_gltf_crate() {
         mutate(&mut gltf);
         let path = model(&dir, &format!("{name}_{cases}"), &gltf, &triangle_bin(&[]));
         let out = game(&["check", &path], &[]);
-        match expect {
-            Some(needle) => {
-                out.refused(&[&path, needle]);
-            }
-            None => {
-                out.accepted_or_named(&[&path]);
-            }
-        }
+        out.as_expected(&path, expect);
         cases += 1;
     }
     // NaN and infinite vertex data: refused, naming the accessor and the vertex.
