@@ -72,6 +72,8 @@ impl Inspector {
         self.canvas.clear();
         let lines = self.stats_lines(settings, report);
         self.canvas.text_block(8, 8, &lines);
+        // The inspector's panel stays above the help, which sits at the bottom.
+        let mut bottom = self.canvas.height;
         if settings.help {
             let lines: Vec<_> = keys::help_lines()
                 .into_iter()
@@ -82,9 +84,10 @@ impl Inspector {
                 .height
                 .saturating_sub(lines.len() as u32 * overlay::LINE_HEIGHT + 20);
             self.canvas.text_block(8, y, &lines);
+            bottom = y;
         }
         if let Some((x, y, inspection)) = self.inspection.take() {
-            self.draw_inspection(world, x, y, &inspection, report.eye);
+            self.draw_inspection(world, (x, y), &inspection, report.eye, bottom);
             self.inspection = Some((x, y, inspection));
         }
     }
@@ -149,7 +152,15 @@ impl Inspector {
         lines
     }
 
-    fn draw_inspection(&mut self, world: &mut World, x: u32, y: u32, i: &Inspection, eye: DVec3) {
+    /// The panel for the point at (`x`, `y`), kept above row `bottom`.
+    fn draw_inspection(
+        &mut self,
+        world: &mut World,
+        (x, y): (u32, u32),
+        i: &Inspection,
+        eye: DVec3,
+        bottom: u32,
+    ) {
         let v3 = |v: DVec3| format!("({:.2}, {:.2}, {:.2})", v.x, v.y, v.z);
         let m = &i.material;
         let mut lines = vec![
@@ -194,9 +205,9 @@ impl Inspector {
         }
         lines.push((format!("I = {}", v3(i.total)), overlay::WHITE));
         // Keep the panel clear of the inspected point: above it if there is room below the
-        // stats, else below it, else at the bottom.
+        // stats, else below it, else at the bottom (above the help, when it is shown).
         let panel = lines.len() as u32 * overlay::LINE_HEIGHT + 8;
-        let height = self.canvas.height;
+        let height = bottom;
         let top = if y >= 130 + panel + 24 {
             y - panel - 24
         } else if y + 24 + panel <= height {
