@@ -3,11 +3,14 @@
 //! The pipeline, one module per stage:
 //!
 //! - [`scene`]: what a scene is made of, as ECS components and resources (transforms, meshes,
-//!   materials, cameras, lights);
+//!   materials, cameras, lights), and what the stages compute from it (`scene::computed`);
 //! - [`systems`]: the CPU stages as bevy_ecs systems in one ordered schedule (propagate
-//!   transforms, world bounds, projection, frustum culling, light gathering);
+//!   transforms, world bounds, projection, frustum culling, light gathering and assignment,
+//!   the draw list every consumer reads);
 //! - [`lighting`]: the Phong illumination model, the one specification, in f32 and f64;
-//! - [`render`]: the wgpu side: adapters, the render graph, the shading passes, readback;
+//! - [`render`]: the wgpu side: adapters, extraction of the draw list, the frame's passes,
+//!   readback; [`reference`]: the f64 oracle over the same draw list;
+//! - [`assets`]: scene files, glTF, demo timelines, and the limits on what a file may ask for;
 //! - [`scenes`]: built-in scenes shared by the CLI, the tests and the docs.
 //!
 //! World space is f64 on the CPU. The GPU receives f32 positions relative to the camera
@@ -36,9 +39,10 @@ pub mod prelude {
     pub use crate::lighting::ShadingMode;
     pub use crate::scene::{
         AmbientLight, Camera, DirectionalLight, GlobalTransform, Material, MeshHandle, MeshStore,
-        PointLight, Projection, RenderTargetSize, ShadingOverride, SpotLight, Transform,
+        PointLight, Projection, RenderTargetSize, Shading, ShadingOverride, SpotLight, Transform,
+        WarnLight,
     };
-    pub use crate::systems::{PipelineSet, pipeline_schedule};
+    pub use crate::systems::{PipelineSet, pipeline_schedule, run_pipeline};
     pub use bevy_ecs::prelude::*;
     pub use glam::{DQuat, DVec3, Vec3};
 }
