@@ -362,6 +362,9 @@ pub struct DrawList {
     /// Objects that asked for auto shading without measured costs (drawn with Phong): the
     /// renderer refuses such a frame until calibrated.
     pub auto_uncalibrated: usize,
+    /// Whether the last update kept the items and only brought their positions, depths and
+    /// light lists up to date (nothing about what is drawn, or how, had changed).
+    pub updated_in_place: bool,
 }
 
 impl DrawList {

@@ -7,6 +7,11 @@
 //! the pass, and gives two-sided transparent objects two items (back faces first). Opaque
 //! items are sorted by state (mode, culling, texture, mesh) so that runs sharing one can be
 //! instanced, then by entity; transparent ones back to front.
+//!
+//! Three speeds: a frame where nothing it reads changed keeps the list; a frame where only
+//! positions, bounds, light lists or the view changed (the same visible objects, looks and
+//! shading, no auto) updates the items where they stand and sorts only the transparent ones;
+//! anything else builds the list anew. A test holds the second equal to the third.
 
 use std::cmp::Ordering;
 use std::collections::{HashMap, HashSet};
@@ -45,8 +50,30 @@ type ObjectData = (
 type Objects<'w, 's> = Query<'w, 's, ObjectData>;
 type ObjectItem<'a> = bevy_ecs::query::QueryItem<'a, 'a, ObjectData>;
 
-/// Drawables whose material or shading override changed (or came) this frame.
-type ChangedLooks<'w, 's> = Query<'w, 's, (), Or<(Changed<Material>, Changed<ShadingOverride>)>>;
+/// Drawables whose material, shading override or mesh changed (or came) this frame: what
+/// decides an item's path, culling, pass and place in the order.
+type ChangedLooks<'w, 's> = Query<
+    'w,
+    's,
+    (),
+    Or<(
+        Changed<Material>,
+        Changed<ShadingOverride>,
+        Changed<MeshHandle>,
+    )>,
+>;
+
+/// The cameras, with whether each, its view and its visible list changed.
+type Cameras<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        Ref<'static, Camera>,
+        Ref<'static, CameraView>,
+        Ref<'static, VisibleEntities>,
+    ),
+>;
 
 /// What can change a draw list besides the earlier stages' outputs.
 #[derive(bevy_ecs::system::SystemParam)]
@@ -62,22 +89,26 @@ pub struct DrawListInputs<'w, 's> {
 }
 
 impl DrawListInputs<'_, '_> {
-    /// Whether anything the list depends on may have changed since it was built; `cameras`
-    /// tells whether a camera or its view did.
-    fn changed(&mut self, cameras: bool, gathered: &Res<GatheredLights>) -> bool {
+    /// Whether an item's looks (material, override, mesh) or the cameras may have changed: the
+    /// list must then be built anew. Reads this frame's removals (once).
+    fn looks_changed(&mut self) -> bool {
         let removed = self.removed_materials.read().count()
             + self.removed_overrides.read().count()
             + self.removed_cameras.read().count()
             > 0;
+        removed || !self.changed.is_empty()
+    }
+
+    /// Whether anything else the list depends on may have changed; `cameras` tells whether a
+    /// camera or its view did.
+    fn others_changed(&self, cameras: bool, gathered: &Res<GatheredLights>) -> bool {
         cameras
-            || removed
             || self.changes.bounds_changed
             || self.changes.culled
             || gathered.is_changed()
             || self.culling.is_changed()
             || self.size.is_changed()
             || self.costs.as_ref().is_some_and(|c| c.is_changed())
-            || !self.changed.is_empty()
     }
 }
 
@@ -192,7 +223,7 @@ impl ItemContext<'_> {
 /// unchanged frame keeps its list.
 #[allow(clippy::too_many_arguments, reason = "a system's parameters")]
 pub fn draw_list_build(
-    cameras: Query<(Entity, Ref<Camera>, Ref<CameraView>, &VisibleEntities)>,
+    cameras: Cameras,
     objects: Objects,
     gathered: Res<GatheredLights>,
     store: Res<MeshStore>,
@@ -206,8 +237,24 @@ pub fn draw_list_build(
     let cameras_changed = cameras
         .iter()
         .any(|(_, camera, view, _)| camera.is_changed() || view.is_changed());
-    if *built && !inputs.changed(cameras_changed, &gathered) {
+    let looks_changed = inputs.looks_changed();
+    if *built && !looks_changed && !inputs.others_changed(cameras_changed, &gathered) {
         return;
+    }
+    // The same items as last frame (same camera and shading, same visible objects, same
+    // looks, no auto): only what moves changes, and the list is updated where it stands.
+    if *built && !looks_changed && !inputs.culling.is_changed() {
+        let render = render_camera(cameras.iter().map(|(e, c, ..)| (e, c.into_inner())));
+        if let Some((entity, camera, view, visible)) = render.and_then(|e| cameras.get(e).ok())
+            && list.camera == Some(entity)
+            && !camera.is_changed()
+            && !visible.is_changed()
+            && !camera.shading.is_auto()
+            && update_in_place(&mut list, &objects, &gathered, &view)
+        {
+            list.updated_in_place = true;
+            return;
+        }
     }
     *built = true;
     let (size, costs) = (inputs.size.0, inputs.costs.as_deref());
@@ -221,13 +268,14 @@ pub fn draw_list_build(
     list.lights_evaluated = 0;
     list.auto = None;
     list.auto_uncalibrated = 0;
+    list.updated_in_place = false;
     let Some((camera_entity, camera, view, visible)) =
         render_camera(cameras.iter().map(|(e, c, ..)| (e, c.into_inner())))
             .and_then(|e| cameras.get(e).ok())
     else {
         return;
     };
-    let view = view.into_inner();
+    let (view, visible) = (view.into_inner(), visible.into_inner());
     list.camera = Some(camera_entity);
     // Auto shading reads each mesh's shape: measured here, once per mesh, before the loop.
     let auto = camera.shading.is_auto() && costs.is_some();
@@ -280,7 +328,13 @@ pub fn draw_list_build(
     transparent.sort_by(back_to_front);
     list.transparent_start = list.items.len();
     list.items.append(&mut transparent);
-    // Number the objects in draw order; a two-sided transparent object's items share one.
+    number_objects(list);
+    list.culled = objects.iter().count().saturating_sub(list.objects);
+}
+
+/// Numbers the objects in draw order; a two-sided transparent object's items share one.
+fn number_objects(list: &mut DrawList) {
+    list.objects = 0;
     let mut last: Option<Entity> = None;
     for item in &mut list.items {
         if last != Some(item.entity) || item.pass == Pass::Opaque {
@@ -289,8 +343,51 @@ pub fn draw_list_build(
         item.object = list.objects as u32 - 1;
         last = Some(item.entity);
     }
-    let drawables = objects.iter().count();
-    list.culled = drawables.saturating_sub(list.objects);
+}
+
+/// Brings last frame's items up to date where only positions, bounds, light lists or the
+/// view changed: world matrices, view depths and light lists anew, the transparent items
+/// sorted again. The opaque order (by state, then entity) cannot have changed. False when an
+/// item's entity no longer has what it needs (the list must be built anew).
+fn update_in_place(
+    list: &mut DrawList,
+    objects: &Objects,
+    gathered: &GatheredLights,
+    view: &CameraView,
+) -> bool {
+    let list = &mut *list;
+    list.light_indices.clear();
+    list.lights_evaluated = 0;
+    let mut previous: Option<(u32, Option<std::ops::Range<u32>>)> = None;
+    for item in &mut list.items {
+        let Ok((_, _, global, _, bounds, object_lights, ..)) = objects.get(item.entity) else {
+            return false;
+        };
+        item.world_from_local = global.affine;
+        item.view_depth = -view
+            .view_from_world
+            .transform_point3(bounds.aabb().center())
+            .z;
+        // The second item of a two-sided transparent object shares the first one's list.
+        item.lights = match &previous {
+            Some((object, lights)) if *object == item.object => lights.clone(),
+            _ => {
+                let light_list = object_lights.0.as_deref();
+                list.lights_evaluated += light_list.map_or(gathered.lights.len(), <[u16]>::len);
+                light_list.map(|l| {
+                    let start = list.light_indices.len() as u32;
+                    list.light_indices.extend_from_slice(l);
+                    start..list.light_indices.len() as u32
+                })
+            }
+        };
+        previous = Some((item.object, item.lights.clone()));
+    }
+    let start = list.transparent_start;
+    list.items[start..].sort_by(back_to_front);
+    number_objects(list);
+    list.culled = objects.iter().count().saturating_sub(list.objects);
+    true
 }
 
 #[cfg(test)]
@@ -371,5 +468,103 @@ mod tests {
         for pair in list.transparent().windows(2) {
             assert!(back_to_front(&pair[0], &pair[1]).is_lt());
         }
+    }
+
+    /// Brought up to date in place, frame after frame of moving objects and a moving camera,
+    /// the list equals one built anew (in a twin world where a touched material forces that).
+    #[test]
+    fn a_list_updated_in_place_equals_one_built_anew() {
+        let twin = |seed: u64| {
+            let mut random = crate::random::SplitMix64(seed);
+            let mut world = new_world();
+            let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(0.3));
+            let objects: Vec<Entity> = (0..400)
+                .map(|k| {
+                    let mut material = Material::matte(glam::Vec3::splat(0.5));
+                    material.opacity = if k % 5 == 0 { 0.5 } else { 1.0 };
+                    material.two_sided = k % 3 == 0;
+                    let (x, z) = (random.range(-10.0, 10.0), random.range(-10.0, 10.0));
+                    world
+                        .spawn((cube, material, Transform::from_xyz(x, 0.0, z)))
+                        .id()
+                })
+                .collect();
+            for k in 0..6 {
+                let light = PointLight {
+                    range: Some(5.0),
+                    ..Default::default()
+                };
+                world.spawn((light, Transform::from_xyz(k as f64 * 3.0 - 8.0, 1.0, 0.0)));
+            }
+            let camera = world
+                .spawn((
+                    Camera::default(),
+                    Transform::from_xyz(0.0, 30.0, 0.1)
+                        .looking_at(glam::DVec3::ZERO, glam::DVec3::Y),
+                ))
+                .id();
+            (world, objects, camera)
+        };
+        let (mut a, objects, camera) = twin(4);
+        let (mut b, _, _) = twin(4);
+        let mut random = crate::random::SplitMix64(8);
+        let mut in_place = 0;
+        for frame in 0..30 {
+            let moves: Vec<(usize, glam::DVec3)> = (0..40)
+                .map(|_| {
+                    let k = (random.next_u64() % objects.len() as u64) as usize;
+                    let d = glam::DVec3::new(random.range(-0.3, 0.3), 0.0, random.range(-0.3, 0.3));
+                    (k, d)
+                })
+                .collect();
+            for world in [&mut a, &mut b] {
+                for &(k, d) in &moves {
+                    world.get_mut::<Transform>(objects[k]).unwrap().translation += d;
+                }
+                world.get_mut::<Transform>(camera).unwrap().translation.x += 0.01;
+            }
+            // In the twin, a touched material: its list is built anew.
+            b.get_mut::<Material>(objects[frame % objects.len()])
+                .unwrap()
+                .set_changed();
+            run_pipeline(&mut a);
+            run_pipeline(&mut b);
+            let (la, lb) = (a.resource::<DrawList>(), b.resource::<DrawList>());
+            assert!(!lb.updated_in_place);
+            in_place += la.updated_in_place as usize;
+            assert_eq!(la.items.len(), lb.items.len(), "frame {frame}");
+            assert_eq!(
+                (
+                    la.objects,
+                    la.culled,
+                    la.lights_evaluated,
+                    la.transparent_start
+                ),
+                (
+                    lb.objects,
+                    lb.culled,
+                    lb.lights_evaluated,
+                    lb.transparent_start
+                ),
+                "frame {frame}"
+            );
+            for (x, y) in la.items.iter().zip(&lb.items) {
+                let facts = |l: &DrawList, i: &DrawItem| {
+                    (
+                        i.entity,
+                        i.mode,
+                        i.cull,
+                        i.pass,
+                        i.object,
+                        i.world_from_local,
+                        i.view_depth,
+                        i.material,
+                        l.lights_of(i).map(<[u16]>::to_vec),
+                    )
+                };
+                assert_eq!(facts(la, x), facts(lb, y), "frame {frame}");
+            }
+        }
+        assert!(in_place > 10, "updated in place only {in_place} times");
     }
 }
