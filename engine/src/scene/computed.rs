@@ -324,7 +324,7 @@ impl From<&DrawItem> for DrawnItem {
 
 impl DrawItem {
     /// The inverse transpose of the linear part of `world_from_local` (computed where needed:
-    /// the list is rebuilt every frame something moves, and most of it is memory traffic).
+    /// the list changes every frame something moves, and most of its cost is memory traffic).
     pub fn normal_matrix(&self) -> DMat3 {
         GlobalTransform::from_affine(self.world_from_local).normal_matrix()
     }
