@@ -100,10 +100,14 @@ struct RenderArgs {
     compare: bool,
 }
 
-/// Sets every camera's shading (the one setting; objects' overrides still win).
+/// Sets every camera's shading (the one setting; objects' overrides still win). A camera
+/// that has it already is left untouched: a changed camera makes the draw list build anew,
+/// and the viewer and the bench set the shading every frame.
 pub(crate) fn apply_shading(world: &mut bevy_ecs::world::World, shading: Shading) {
     for mut camera in world.query::<&mut Camera>().iter_mut(world) {
-        camera.shading = shading;
+        if camera.shading != shading {
+            camera.shading = shading;
+        }
     }
 }
 

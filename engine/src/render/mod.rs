@@ -282,13 +282,15 @@ impl Renderer {
         run_pipeline(world);
         let systems = started.elapsed();
         let frame = frame::extract_frame(world)?;
-        self.drawn = (frame.opaque.iter().chain(&frame.transparent))
-            .map(|d| crate::scene::DrawnItem {
-                entity: d.entity,
-                mode: d.mode,
-                cull: d.cull,
-            })
-            .collect();
+        self.drawn.clear();
+        self.drawn
+            .extend((frame.opaque.iter().chain(&frame.transparent)).map(|d| {
+                crate::scene::DrawnItem {
+                    entity: d.entity,
+                    mode: d.mode,
+                    cull: d.cull,
+                }
+            }));
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.meshes.sync(device, world.resource::<MeshStore>());

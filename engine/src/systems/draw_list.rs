@@ -329,7 +329,7 @@ pub fn draw_list_build(
     list.transparent_start = list.items.len();
     list.items.append(&mut transparent);
     number_objects(list);
-    list.culled = objects.iter().count().saturating_sub(list.objects);
+    list.culled = objects.iter().len().saturating_sub(list.objects);
 }
 
 /// Numbers the objects in draw order; a two-sided transparent object's items share one.
@@ -386,7 +386,7 @@ fn update_in_place(
     let start = list.transparent_start;
     list.items[start..].sort_by(back_to_front);
     number_objects(list);
-    list.culled = objects.iter().count().saturating_sub(list.objects);
+    list.culled = objects.iter().len().saturating_sub(list.objects);
     true
 }
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use engine::render::Renderer;
-use engine::render::passes::readback::{padded_bytes_per_row, unpad_rows};
+use engine::render::passes::readback::read_texture;
 use glam::UVec2;
 
 use super::present::{Compare, Presenter};
@@ -86,37 +86,8 @@ pub fn save(
         frame_a,
         compare,
     );
-    let bytes_per_pixel = 4;
-    let padded = padded_bytes_per_row(size.x, bytes_per_pixel);
-    let buffer = gpu.device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some("screenshot readback"),
-        size: padded as u64 * size.y as u64,
-        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-        mapped_at_creation: false,
-    });
-    encoder.copy_texture_to_buffer(
-        target.as_image_copy(),
-        wgpu::TexelCopyBufferInfo {
-            buffer: &buffer,
-            layout: wgpu::TexelCopyBufferLayout {
-                offset: 0,
-                bytes_per_row: Some(padded),
-                rows_per_image: Some(size.y),
-            },
-        },
-        target.size(),
-    );
-    gpu.queue.submit([encoder.finish()]);
-    buffer.slice(..).map_async(wgpu::MapMode::Read, |_| {});
-    gpu.device
-        .poll(wgpu::PollType::wait_indefinitely())
-        .context("waiting for the screenshot")?;
-    let data = buffer
-        .slice(..)
-        .get_mapped_range()
-        .context("mapping the screenshot")?;
-    let pixels = unpad_rows(&data, padded, size.x * bytes_per_pixel);
-    drop(data);
+    let pixels = read_texture(&gpu.device, &gpu.queue, encoder, &target, 4)
+        .context("reading the screenshot back")?;
     let image = image::RgbaImage::from_raw(size.x, size.y, pixels).context("screenshot size")?;
     image
         .save(path)

@@ -36,25 +36,14 @@ fn line_column(source: &str, offset: usize) -> (usize, usize) {
 }
 
 /// Where `"name"` first appears after `key:` in the source (for reference errors), as
-/// "line:column"; the start of the file when it cannot be found.
+/// "line:column"; where it first appears at all, or the start of the file, when it cannot be
+/// found there.
 pub(crate) fn place_of(source: &str, key: &str, name: &str) -> String {
-    let quoted = format!("\"{name}\"");
-    let mut search = 0;
-    while let Some(found) = source[search..].find(&quoted) {
-        let at = search + found;
-        let before = source[..at].trim_end();
-        let before = before
-            .strip_suffix("Some(")
-            .map_or(before, |b| b.trim_end());
-        if before.ends_with(&format!("{key}:")) {
-            let (l, c) = line_column(source, at);
-            return format!("{l}:{c}");
-        }
-        search = at + quoted.len();
-    }
-    let fallback = source.find(&quoted).unwrap_or(0);
-    let (l, c) = line_column(source, fallback);
-    format!("{l}:{c}")
+    find_place(source, key, name).unwrap_or_else(|| {
+        let fallback = source.find(&format!("\"{name}\"")).unwrap_or(0);
+        let (l, c) = line_column(source, fallback);
+        format!("{l}:{c}")
+    })
 }
 
 /// Where `"name"` is written after `key:`, as "line:column"; `None` when it is not.
