@@ -19,6 +19,7 @@
 //! the same order whatever the band, so the result is the same for any number of threads.
 
 pub mod analytic;
+pub mod bvh;
 pub mod clip;
 pub mod raster;
 
