@@ -325,6 +325,52 @@ pub fn format_shadow_figures(figures: &ShadowFigures) -> String {
     figures.to_string()
 }
 
+/// The shadow figures of each of the frame's first four shadow-casting lights: the GPU's
+/// visibility (`Renderer::render_visibility`) against the reference's exact visibility, over
+/// the interior pixels where the reference says the light's term is not negligible. One entry
+/// per shadow-casting light, in the order of the gathered lights (at most four); empty when
+/// no light casts shadows.
+pub fn shadow_comparison(
+    shown: &[glam::Vec4],
+    reference: &ReferenceImage,
+) -> Result<Vec<ShadowFigures>, ShadowFiguresError> {
+    if reference.visibility.is_empty() {
+        return Ok(Vec::new());
+    }
+    let masks = Masks::from_reference(reference);
+    let lights = (0..4)
+        .take_while(|&k| reference.visibility.iter().any(|v| !v[k].is_nan()))
+        .count();
+    (0..lights)
+        .map(|k| {
+            let exact: Vec<f64> = reference.visibility.iter().map(|v| v[k]).collect();
+            let compared: Vec<bool> = exact
+                .iter()
+                .zip(&masks.interior)
+                .map(|(e, &interior)| interior && !e.is_nan())
+                .collect();
+            let exact: Vec<f64> = exact
+                .iter()
+                .map(|e| if e.is_nan() { 1.0 } else { *e })
+                .collect();
+            let shown: Vec<f32> = shown.iter().map(|v| v[k]).collect();
+            shadow_figures(&shown, &exact, &compared, reference.width, reference.height)
+        })
+        .collect()
+}
+
+/// [`shadow_comparison`] as lines for a log: one per shadow-casting light.
+pub fn shadow_report(shown: &[glam::Vec4], reference: &ReferenceImage) -> Vec<String> {
+    match shadow_comparison(shown, reference) {
+        Ok(figures) => figures
+            .iter()
+            .enumerate()
+            .map(|(k, f)| format!("shadow-casting light {k}: {f}"))
+            .collect(),
+        Err(e) => vec![format!("shadow figures unavailable: {e}")],
+    }
+}
+
 /// Why [`shadow_figures`] cannot compare: its inputs do not describe one light in one image.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ShadowFiguresError {

@@ -163,6 +163,7 @@ pub fn sphere_scene(kind: LightKind, segments: u32, shininess: f32) -> World {
             DirectionalLight {
                 colour: Vec3::ONE,
                 intensity: 0.75,
+                ..Default::default()
             },
             Transform::IDENTITY.looking_at(-position, DVec3::Y),
         )),
@@ -286,6 +287,7 @@ pub fn spheres_scene(n: usize, k: usize) -> World {
         DirectionalLight {
             colour: Vec3::ONE,
             intensity: 0.5,
+            ..Default::default()
         },
         Transform::IDENTITY.looking_at(DVec3::new(-0.3, -1.0, -0.5), DVec3::Y),
     ));

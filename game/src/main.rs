@@ -95,9 +95,29 @@ struct RenderArgs {
     /// Render on the CPU with the f64 reference renderer instead of the GPU.
     #[arg(long)]
     reference: bool,
-    /// Also render the reference and log the GPU image's error against it.
+    /// Also render the reference and log the GPU image's error against it (and, with
+    /// shadows, each shadow-casting light's shadow figures).
     #[arg(long, conflicts_with = "reference")]
     compare: bool,
+    /// Shadows from every light (on) or from none (off), whatever the scene says.
+    #[arg(long, value_parser = parse_switch)]
+    shadows: Option<bool>,
+}
+
+/// `on` / `off` (also true/false, yes/no, 1/0).
+pub(crate) fn parse_switch(s: &str) -> Result<bool, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "on" | "true" | "yes" | "1" => Ok(true),
+        "off" | "false" | "no" | "0" => Ok(false),
+        _ => Err(format!("{s:?} is not on or off")),
+    }
+}
+
+/// Overrides every light's shadow switch.
+pub(crate) fn apply_shadows(world: &mut bevy_ecs::world::World, on: bool) {
+    world
+        .get_resource_or_init::<engine::scene::ShadowSettings>()
+        .force = Some(on);
 }
 
 /// Sets every camera's shading (the one setting; objects' overrides still win). A camera
@@ -243,6 +263,9 @@ fn render(args: RenderArgs) -> Result<()> {
     if let Some(shading) = args.mode {
         apply_shading(&mut world, shading);
     }
+    if let Some(on) = args.shadows {
+        apply_shadows(&mut world, on);
+    }
     engine::scene::validate_scene(&mut world).with_context(|| format!("scene {name:?}"))?;
     if args.reference && uses_auto_shading(&mut world) {
         // The reference draws what auto would choose on this adapter.
@@ -272,12 +295,18 @@ fn render(args: RenderArgs) -> Result<()> {
     image
         .save(&args.out)
         .with_context(|| format!("cannot write {}", args.out.display()))?;
+    let stats = renderer.stats;
     if args.compare {
         let reference = engine::reference::render_reference(&mut world, args.size)?;
         let comparison = engine::metrics::compare(&image, &reference);
         tracing::info!("against the f64 reference: {comparison}");
+        if !reference.visibility.is_empty() {
+            let shown = renderer.render_visibility(&mut world, args.size)?;
+            for line in engine::metrics::shadow_report(&shown, &reference) {
+                tracing::info!("{line}");
+            }
+        }
     }
-    let stats = renderer.stats;
     if let Some(auto) = stats.auto {
         tracing::info!(
             phong = auto.objects[0],

@@ -96,23 +96,59 @@ fn light_contribution(light: Light, surface: Surface) -> vec3<f32> {
     return terms.diffuse + terms.specular;
 }
 
-// The whole model over the object's lights (or every light of the frame). Not clamped.
-fn illuminate_split(surface: Surface) -> LightTerms {
-    var terms = LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0));
+// The lit terms with up to two shadow-casting lights (the object's shadow slots) kept apart,
+// for the Gouraud and flat paths to apply their visibility per fragment; every other light's
+// visibility (HAS_SHADOWS) is applied here, at the point lit.
+struct LitParts {
+    base: LightTerms,
+    slot0: LightTerms,
+    slot1: LightTerms,
+}
+
+fn receives_shadows() -> bool {
+    return (objects[object_index].flags.y & MATERIAL_NO_SHADOWS) == 0u;
+}
+
+fn add_light(parts: ptr<function, LitParts>, index: u32, surface: Surface, slots: u32) {
+    var t = light_terms(lights.items[min(index, MAX_LIGHTS - 1u)], surface);
+    if HAS_SHADOWS && receives_shadows() {
+        if index == (slots & 0xffffu) {
+            (*parts).slot0 = t;
+            return;
+        }
+        if index == (slots >> 16u) {
+            (*parts).slot1 = t;
+            return;
+        }
+        if lights.items[min(index, MAX_LIGHTS - 1u)].shadow_count > 0u && any(t.diffuse + t.specular > vec3<f32>(0.0)) {
+            let s = shadow_visibility(index, surface.position, surface.normal);
+            t.diffuse *= s;
+            t.specular *= s;
+        }
+    }
+    (*parts).base.diffuse += t.diffuse;
+    (*parts).base.specular += t.specular;
+}
+
+// The whole model over the object's lights (or every light of the frame), the lights in
+// `slots` apart. Not clamped.
+fn illuminate_parts(surface: Surface, slots: u32) -> LitParts {
+    let none = LightTerms(vec3<f32>(0.0), vec3<f32>(0.0));
+    var parts = LitParts(LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0)), none, none);
     let count = objects[object_index].flags.x;
     if count == ALL_LIGHTS {
         for (var i = 0u; i < min(view.light_count, MAX_LIGHTS); i += 1u) {
-            let t = light_terms(lights.items[i], surface);
-            terms.diffuse += t.diffuse;
-            terms.specular += t.specular;
+            add_light(&parts, i, surface, slots);
         }
     } else {
         for (var k = 0u; k < min(count, MAX_LIGHTS_PER_OBJECT); k += 1u) {
-            let index = objects[object_index].lights[k / 4u][k % 4u];
-            let t = light_terms(lights.items[min(index, MAX_LIGHTS - 1u)], surface);
-            terms.diffuse += t.diffuse;
-            terms.specular += t.specular;
+            add_light(&parts, objects[object_index].lights[k / 4u][k % 4u], surface, slots);
         }
     }
-    return terms;
+    return parts;
+}
+
+// The whole model, every light's visibility applied at the point. Not clamped.
+fn illuminate_split(surface: Surface) -> LightTerms {
+    return illuminate_parts(surface, NO_SHADOW_SLOTS).base;
 }

@@ -368,6 +368,30 @@ macro_rules! lighting_model {
             (diffuse, specular)
         }
 
+        /// [`illuminate_split`] with each light's term scaled by its visibility S_j:
+        /// `visibility(j)` (in [0, 1]) is asked only for lights whose term is not zero here,
+        /// since finding it (a shadow map lookup, a shadow ray) costs more than the term.
+        /// Ambient is never shadowed.
+        pub fn illuminate_split_visible(
+            ambient: $vec3,
+            lights: &[Light],
+            surface: &Surface,
+            mut visibility: impl FnMut(usize) -> $float,
+        ) -> ($vec3, $vec3) {
+            let mut diffuse = ambient * surface.ka;
+            let mut specular = $vec3::ZERO;
+            for (j, light) in lights.iter().enumerate() {
+                let (d, s) = light_terms(light, surface);
+                if d == $vec3::ZERO && s == $vec3::ZERO {
+                    continue;
+                }
+                let v = visibility(j);
+                diffuse += d * v;
+                specular += s * v;
+            }
+            (diffuse, specular)
+        }
+
         /// The whole model: ambient plus every light. Not clamped: the output stage clamps.
         pub fn illuminate(ambient: $vec3, lights: &[Light], surface: &Surface) -> $vec3 {
             let (diffuse, specular) = illuminate_split(ambient, lights, surface);

@@ -22,6 +22,7 @@ pub mod analytic;
 pub mod bvh;
 pub mod clip;
 pub mod raster;
+pub mod shadow;
 
 use bevy_ecs::prelude::*;
 use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
@@ -54,6 +55,12 @@ pub struct ReferenceImage {
     pub object: Vec<u32>,
     /// The draw list's items in the order they were rasterised.
     pub drawn: Vec<DrawnItem>,
+    /// With shadows: per pixel, the exact visibility of the frame's first four
+    /// shadow-casting lights at its opaque surface (the GPU's `render_visibility` channels);
+    /// NaN where a light's term is negligible there (behind the surface, outside its cone or
+    /// range, N·L below [`shadow::MIN_COMPARED_N_DOT_L`]) or nothing opaque is drawn. Empty
+    /// when no light casts shadows.
+    pub visibility: Vec<[f64; 4]>,
 }
 
 /// The object id of an uncovered pixel.
@@ -76,6 +83,7 @@ impl ReferenceImage {
             depth: vec![0.0; n],
             object: vec![NO_OBJECT; n],
             drawn: Vec::new(),
+            visibility: vec![[f64::NAN; 4]; n],
         }
     }
 
@@ -93,8 +101,21 @@ struct RefDraw {
     normal_matrix: DMat3,
     material: Material,
     /// The lights this object evaluates (its light list, as on the GPU).
-    lights: Vec<lighting::f64::Light>,
+    lights: DrawLights,
     cull: Cull,
+}
+
+/// An object's lights as its shading reads them: the lights, their indices among the
+/// gathered lights, and the shadow slots.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct DrawLights {
+    pub lights: Vec<lighting::f64::Light>,
+    pub ids: Vec<u16>,
+    /// Whether shadows fall on the object.
+    pub receives: bool,
+    /// The places in `lights` of the first two shadow-casting ones: the Gouraud and flat
+    /// paths apply their visibility per fragment, as the GPU's do (`ObjectRaw::flags.w`).
+    pub slots: [Option<usize>; 2],
 }
 
 /// What shading needs about the camera and the lights.
@@ -104,6 +125,8 @@ pub(crate) struct ShadingContext {
     pub orthographic_forward: Option<DVec3>,
     pub ambient: DVec3,
     pub lights: Vec<lighting::f64::Light>,
+    /// The casters, when some light casts shadows.
+    pub shadows: Option<shadow::ShadowRays>,
 }
 
 impl ShadingContext {
@@ -120,7 +143,84 @@ impl ShadingContext {
             orthographic_forward: camera.projection.is_orthographic().then_some(forward),
             ambient: world.resource::<AmbientLight>().0.as_dvec3(),
             lights: world.resource::<GatheredLights>().lights.clone(),
+            shadows: None,
         }
+    }
+
+    /// Whether light `id` (among the gathered lights) casts shadows.
+    fn casts(&self, id: u16) -> bool {
+        self.shadows.as_ref().is_some_and(|s| s.casts(id as usize))
+    }
+
+    /// S of `light` at `p` (1 without shadows).
+    pub fn visibility(
+        &self,
+        light: &lighting::f64::Light,
+        p: DVec3,
+        geometric_normal: DVec3,
+    ) -> f64 {
+        match &self.shadows {
+            Some(rays) => rays.visibility(light, p, geometric_normal, self.eye),
+            None => 1.0,
+        }
+    }
+
+    /// (ambient + diffuse, specular) at `p` over the object's lights, each shadow-casting
+    /// light's term times its exact visibility at `p`: the Phong path's fragment.
+    pub(crate) fn shade_visible(
+        &self,
+        p: DVec3,
+        n: DVec3,
+        geometric_normal: DVec3,
+        m: &Material,
+        lights: &DrawLights,
+    ) -> (DVec3, DVec3) {
+        let surface = m.surface_at(p, n, self.to_viewer(p));
+        lighting::f64::illuminate_split_visible(self.ambient, &lights.lights, &surface, |k| {
+            if lights.receives && self.casts(lights.ids[k]) {
+                self.visibility(&lights.lights[k], p, geometric_normal)
+            } else {
+                1.0
+            }
+        })
+    }
+
+    /// The lit terms at `p` as the Gouraud and flat paths carry them: the base (ambient, the
+    /// unshadowed lights, and shadow-casting lights past the two slots with their
+    /// visibility at `p`), then the two slot lights' terms without their visibility, which
+    /// is applied per fragment.
+    pub(crate) fn shade_parts(
+        &self,
+        p: DVec3,
+        n: DVec3,
+        geometric_normal: DVec3,
+        m: &Material,
+        lights: &DrawLights,
+    ) -> [(DVec3, DVec3); 3] {
+        let surface = m.surface_at(p, n, self.to_viewer(p));
+        let mut parts = [
+            (self.ambient * surface.ka, DVec3::ZERO),
+            Default::default(),
+            Default::default(),
+        ];
+        for (k, light) in lights.lights.iter().enumerate() {
+            let (d, s) = lighting::f64::light_terms(light, &surface);
+            if let Some(slot) = lights.slots.iter().position(|&slot| slot == Some(k)) {
+                parts[slot + 1] = (d, s);
+                continue;
+            }
+            let v = if lights.receives
+                && self.casts(lights.ids[k])
+                && (d != DVec3::ZERO || s != DVec3::ZERO)
+            {
+                self.visibility(light, p, geometric_normal)
+            } else {
+                1.0
+            };
+            parts[0].0 += d * v;
+            parts[0].1 += s * v;
+        }
+        parts
     }
 
     pub fn to_viewer(&self, p: DVec3) -> DVec3 {
@@ -173,7 +273,8 @@ pub fn render_reference_on(
     run_pipeline(world);
 
     let RenderView { camera, view, .. } = render_view(world)?;
-    let context = ShadingContext::for_camera(world, &camera, &view);
+    let mut context = ShadingContext::for_camera(world, &camera, &view);
+    context.shadows = shadow::ShadowRays::of(world);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     // The frame's draw list, in its order: the GPU draws the same items the same way.
     let list = world.resource::<DrawList>();
@@ -186,15 +287,34 @@ pub fn render_reference_on(
     let draws: Vec<RefDraw> = list
         .items
         .iter()
-        .map(|item| RefDraw {
-            entity: item.entity,
-            mesh: item.mesh,
-            mode: item.mode,
-            world_from_local: DMat4::from(item.world_from_local),
-            normal_matrix: item.normal_matrix(),
-            material: item.material,
-            lights: gathered.resolve(list.lights_of(item)).copied().collect(),
-            cull: item.cull,
+        .map(|item| {
+            let ids: Vec<u16> = match list.lights_of(item) {
+                Some(ids) => ids.to_vec(),
+                None => (0..gathered.lights.len() as u16).collect(),
+            };
+            let receives = context.shadows.is_some() && shadow::receives(world, item.entity);
+            let mut slots = [None; 2];
+            if receives {
+                let casting = (0..ids.len()).filter(|&k| context.casts(ids[k]));
+                for (slot, k) in casting.take(2).enumerate() {
+                    slots[slot] = Some(k);
+                }
+            }
+            RefDraw {
+                entity: item.entity,
+                mesh: item.mesh,
+                mode: item.mode,
+                world_from_local: DMat4::from(item.world_from_local),
+                normal_matrix: item.normal_matrix(),
+                material: item.material,
+                lights: DrawLights {
+                    lights: gathered.resolve(list.lights_of(item)).copied().collect(),
+                    ids,
+                    receives,
+                    slots,
+                },
+                cull: item.cull,
+            }
         })
         .collect();
     let blended = !list.transparent().is_empty();
@@ -203,6 +323,9 @@ pub fn render_reference_on(
     let textures = world.resource::<TextureStore>();
     let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context);
     let mut image = raster::rasterize(&triangles, textures, size, clear, threads, blended);
+    if context.shadows.is_none() {
+        image.visibility = Vec::new();
+    }
     image.drawn = draws
         .iter()
         .map(|d| DrawnItem {
@@ -221,9 +344,10 @@ pub(crate) struct RefVertex {
     pub world: DVec3,
     pub normal: DVec3,
     pub uv: glam::DVec2,
-    /// Gouraud's lit terms at the vertex, for its front and its back side.
-    pub front: (DVec3, DVec3),
-    pub back: (DVec3, DVec3),
+    /// Gouraud's lit terms at the vertex, for its front and its back side: the base, then
+    /// the two shadow slots' (see [`ShadingContext::shade_parts`]).
+    pub front: [(DVec3, DVec3); 3],
+    pub back: [(DVec3, DVec3); 3],
 }
 
 impl clip::ClipVertex for RefVertex {
@@ -237,14 +361,18 @@ impl clip::ClipVertex for RefVertex {
             world: mix(self.world, other.world),
             normal: mix(self.normal, other.normal),
             uv: self.uv + (other.uv - self.uv) * t,
-            front: (
-                mix(self.front.0, other.front.0),
-                mix(self.front.1, other.front.1),
-            ),
-            back: (
-                mix(self.back.0, other.back.0),
-                mix(self.back.1, other.back.1),
-            ),
+            front: std::array::from_fn(|k| {
+                (
+                    mix(self.front[k].0, other.front[k].0),
+                    mix(self.front[k].1, other.front[k].1),
+                )
+            }),
+            back: std::array::from_fn(|k| {
+                (
+                    mix(self.back[k].0, other.back[k].0),
+                    mix(self.back[k].1, other.back[k].1),
+                )
+            }),
         }
     }
 }
@@ -253,13 +381,13 @@ impl clip::ClipVertex for RefVertex {
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum TriangleShading {
     /// Per pixel, from the interpolated position and normal, over the draw's lights.
-    Phong { draw: usize },
+    Phong,
     /// Interpolated vertex terms.
     Gouraud,
-    /// One pair of terms for the whole face (front side, back side).
+    /// One set of terms for the whole face (front side, back side).
     Flat {
-        front: (DVec3, DVec3),
-        back: (DVec3, DVec3),
+        front: [(DVec3, DVec3); 3],
+        back: [(DVec3, DVec3); 3],
     },
 }
 
@@ -272,12 +400,16 @@ pub(crate) struct ClippedTriangle {
     pub front_facing: bool,
     pub material: Material,
     pub object: u32,
+    /// The draw-list item it belongs to (its lights are `DrawShading::lights[draw]`).
+    pub draw: usize,
+    /// The triangle's own unit normal (either side): where shadow rays step off.
+    pub geometric_normal: DVec3,
 }
 
 /// Per draw, what the rasteriser needs to shade Phong fragments.
 pub(crate) struct DrawShading<'a> {
     pub context: &'a ShadingContext,
-    pub lights: Vec<Vec<lighting::f64::Light>>,
+    pub lights: Vec<DrawLights>,
 }
 
 fn setup_triangles<'a>(
@@ -295,10 +427,10 @@ fn setup_triangles<'a>(
         let components = surface_components(mesh);
         let surfaces = components.iter().copied().max().map_or(0, |m| m + 1);
         let m = &draw.material;
-        let sides = |p: DVec3, n: DVec3| {
-            let front = context.shade_split(p, n, m, &draw.lights);
+        let sides = |p: DVec3, n: DVec3, n_g: DVec3| {
+            let front = context.shade_parts(p, n, n_g, m, &draw.lights);
             let back = if m.two_sided {
-                context.shade_split(p, -n, m, &draw.lights)
+                context.shade_parts(p, -n, n_g, m, &draw.lights)
             } else {
                 front
             };
@@ -310,8 +442,10 @@ fn setup_triangles<'a>(
                     .world_from_local
                     .transform_point3(mesh.positions[i].as_dvec3());
                 let normal = draw.normal_matrix * mesh.normals[i].as_dvec3();
+                // Per-vertex visibility (lights past the slots) steps off along the vertex
+                // normal, as the GPU's vertex stage looks its maps up there.
                 let (front, back) = if draw.mode == ShadingMode::Gouraud {
-                    sides(world, normal)
+                    sides(world, normal, normal)
                 } else {
                     Default::default()
                 };
@@ -327,15 +461,19 @@ fn setup_triangles<'a>(
             })
             .collect();
         for (t, tri) in mesh.indices.chunks_exact(3).enumerate() {
+            let corners = [0, 1, 2].map(|k| vertices[tri[k] as usize].world);
+            let geometric_normal = (corners[1] - corners[0])
+                .cross(corners[2] - corners[0])
+                .normalize_or_zero();
             let shading = match draw.mode {
-                ShadingMode::Phong => TriangleShading::Phong { draw: index },
+                ShadingMode::Phong => TriangleShading::Phong,
                 ShadingMode::Gouraud => TriangleShading::Gouraud,
                 ShadingMode::Flat => {
                     let centroid = draw
                         .world_from_local
                         .transform_point3(mesh.face_centroid(t));
                     let normal = draw.normal_matrix * mesh.face_normal(t);
-                    let (front, back) = sides(centroid, normal);
+                    let (front, back) = sides(centroid, normal, normal);
                     TriangleShading::Flat { front, back }
                 }
             };
@@ -365,6 +503,8 @@ fn setup_triangles<'a>(
                     front_facing,
                     material: draw.material,
                     object: surface,
+                    draw: index,
+                    geometric_normal,
                 });
             }
         }

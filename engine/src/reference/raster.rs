@@ -74,11 +74,12 @@ pub(crate) fn rasterize(
         .zip(image.unclamped.chunks_mut(band_len))
         .zip(image.depth.chunks_mut(band_len))
         .zip(image.object.chunks_mut(band_len))
+        .zip(image.visibility.chunks_mut(band_len))
         .enumerate()
-        .map(|(i, (((c, u), d), o))| (i * rows_per_band, c, u, d, o))
+        .map(|(i, ((((c, u), d), o), v))| (i * rows_per_band, c, u, d, o, v))
         .collect();
     std::thread::scope(|scope| {
-        for (first_row, colour, unclamped, depth, object) in bands {
+        for (first_row, colour, unclamped, depth, object, visibility) in bands {
             let screen = &screen;
             scope.spawn(move || {
                 let rows = colour.len() / width;
@@ -90,6 +91,7 @@ pub(crate) fn rasterize(
                     unclamped,
                     depth,
                     object,
+                    visibility,
                     blended,
                 };
                 for (triangle, vertices) in triangles.iter().zip(screen) {
@@ -110,6 +112,7 @@ struct Band<'a> {
     unclamped: &'a mut [DVec3],
     depth: &'a mut [f64],
     object: &'a mut [u32],
+    visibility: &'a mut [[f64; 4]],
     /// The frame has transparent objects: the target holds 8-bit sRGB between draws.
     blended: bool,
 }
@@ -145,6 +148,33 @@ fn mix<T: std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>>(w: [f64; 3
 fn quantise(c: DVec3) -> DVec3 {
     let q = |v: f64| srgb_to_linear((linear_to_srgb(v) * 255.0).round() / 255.0);
     DVec3::new(q(c.x), q(c.y), q(c.z))
+}
+
+/// The exact visibility of the frame's first four shadow-casting lights at a pixel's opaque
+/// surface, NaN where a light's term is negligible (see [`ReferenceImage::visibility`]).
+fn exact_visibility(
+    context: &super::ShadingContext,
+    rays: &super::shadow::ShadowRays,
+    receives: bool,
+    p: DVec3,
+    normal: DVec3,
+    geometric_normal: DVec3,
+    material: &crate::scene::Material,
+) -> [f64; 4] {
+    let mut out = [f64::NAN; 4];
+    let surface = material.surface_at(p, normal, context.to_viewer(p));
+    for (slot, &index) in rays.slots.iter().enumerate() {
+        let light = &context.lights[index];
+        let b = crate::lighting::f64::light_breakdown(light, &surface);
+        if b.f_att > 0.0 && b.f_dir > 0.0 && b.n_dot_l >= super::shadow::MIN_COMPARED_N_DOT_L {
+            out[slot] = if receives {
+                rays.visibility(light, p, geometric_normal, context.eye)
+            } else {
+                1.0
+            };
+        }
+    }
+    out
 }
 
 impl Band<'_> {
@@ -194,28 +224,40 @@ impl Band<'_> {
                     continue; // reverse-Z: greater is nearer; ties keep the first drawn
                 }
                 let w = weights(&a, &b, &c, area, px, py);
+                let lights = &shading.lights[triangle.draw];
+                let world = mix(w, vx.map(|v| v.world));
+                let normal = mix(w, vx.map(|v| v.normal));
+                let normal = if front { normal } else { -normal };
+                let context = shading.context;
+                let n_g = triangle.geometric_normal;
+                // The Gouraud and flat paths: the base terms plus each shadow slot's terms
+                // times its visibility at this fragment.
+                let with_slots = |parts: [(DVec3, DVec3); 3]| {
+                    let (mut d, mut s) = parts[0];
+                    for (slot, part) in lights.slots.iter().zip(&parts[1..]) {
+                        if let Some(k) = *slot {
+                            let v = context.visibility(&lights.lights[k], world, n_g);
+                            d += part.0 * v;
+                            s += part.1 * v;
+                        }
+                    }
+                    (d, s)
+                };
                 let (diffuse, specular) = match triangle.shading {
-                    TriangleShading::Phong { draw } => {
-                        let world = mix(w, vx.map(|v| v.world));
-                        let normal = mix(w, vx.map(|v| v.normal));
-                        let normal = if front { normal } else { -normal };
-                        shading
-                            .context
-                            .shade_split(world, normal, material, &shading.lights[draw])
+                    TriangleShading::Phong => {
+                        context.shade_visible(world, normal, n_g, material, lights)
                     }
                     TriangleShading::Gouraud => {
                         let side = |v: &super::RefVertex| if front { v.front } else { v.back };
-                        (
-                            mix(w, vx.map(|v| side(&v).0)),
-                            mix(w, vx.map(|v| side(&v).1)),
-                        )
+                        with_slots(std::array::from_fn(|k| {
+                            (
+                                mix(w, vx.map(|v| side(&v)[k].0)),
+                                mix(w, vx.map(|v| side(&v)[k].1)),
+                            )
+                        }))
                     }
                     TriangleShading::Flat { front: f, back: k } => {
-                        if front {
-                            f
-                        } else {
-                            k
-                        }
+                        with_slots(if front { f } else { k })
                     }
                 };
                 let texel4 = match texture {
@@ -253,6 +295,27 @@ impl Band<'_> {
                     self.depth[i] = depth;
                     self.unclamped[i] = lit;
                     self.colour[i] = shown;
+                    if let Some(rays) = &context.shadows {
+                        let surface_normal = match triangle.shading {
+                            TriangleShading::Flat { .. } => {
+                                if n_g.dot(context.to_viewer(world)) >= 0.0 {
+                                    n_g
+                                } else {
+                                    -n_g
+                                }
+                            }
+                            _ => normal,
+                        };
+                        self.visibility[i] = exact_visibility(
+                            context,
+                            rays,
+                            lights.receives,
+                            world,
+                            surface_normal,
+                            n_g,
+                            material,
+                        );
+                    }
                 }
                 self.object[i] = triangle.object;
             }

@@ -6,7 +6,8 @@ use std::collections::HashMap;
 use std::mem::size_of;
 
 use crate::render::frame::FrameData;
-use crate::render::gpu_types::{LightRaw, ObjectRaw, ViewRaw};
+use crate::render::gpu_types::{LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ShadowViewRaw, ViewRaw};
+use crate::render::shadow_maps::ShadowMaps;
 use crate::scene::{AddressMode, Texture, TextureHandle, TextureStore};
 use crate::systems::MAX_LIGHTS;
 
@@ -16,7 +17,11 @@ pub struct FrameBindings {
     pub texture_layout: wgpu::BindGroupLayout,
     view_buffer: wgpu::Buffer,
     light_buffer: wgpu::Buffer,
+    shadow_view_buffer: wgpu::Buffer,
     pub view_bind_group: wgpu::BindGroup,
+    /// The shadow atlas the view bind group holds ([`ShadowMaps::generation`]).
+    bound_atlas: u64,
+    uploaded_shadow_views: Vec<ShadowViewRaw>,
     object_buffer: wgpu::Buffer,
     pub object_bind_group: wgpu::BindGroup,
     object_capacity: usize,
@@ -51,14 +56,67 @@ fn uniform_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer
     })
 }
 
+/// Group 0: the view, the lights, the shadow views, the shadow atlas and its sampler.
+fn view_bind_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    buffers: [&wgpu::Buffer; 3],
+    shadows: &ShadowMaps,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("view bind group"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buffers[0].as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: buffers[1].as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 2,
+                resource: buffers[2].as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 3,
+                resource: wgpu::BindingResource::TextureView(&shadows.atlas_view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 4,
+                resource: wgpu::BindingResource::Sampler(&shadows.sampler),
+            },
+        ],
+    })
+}
+
 impl FrameBindings {
-    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Self {
+    pub fn new(device: &wgpu::Device, queue: &wgpu::Queue, shadows: &ShadowMaps) -> Self {
         let lights_size = MAX_LIGHTS * size_of::<LightRaw>();
+        let shadow_views_size = MAX_SHADOW_VIEWS * size_of::<ShadowViewRaw>();
         let view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("view layout"),
             entries: &[
                 uniform_entry(0, size_of::<ViewRaw>()),
                 uniform_entry(1, lights_size),
+                uniform_entry(2, shadow_views_size),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Depth,
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 4,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
             ],
         });
         let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
@@ -97,20 +155,13 @@ impl FrameBindings {
         });
         let view_buffer = uniform_buffer(device, "view", size_of::<ViewRaw>() as u64);
         let light_buffer = uniform_buffer(device, "lights", lights_size as u64);
-        let view_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("view bind group"),
-            layout: &view_layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: view_buffer.as_entire_binding(),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: light_buffer.as_entire_binding(),
-                },
-            ],
-        });
+        let shadow_view_buffer = uniform_buffer(device, "shadow views", shadow_views_size as u64);
+        let view_bind_group = view_bind_group(
+            device,
+            &view_layout,
+            [&view_buffer, &light_buffer, &shadow_view_buffer],
+            shadows,
+        );
         let capacity = 64;
         let (object_buffer, object_bind_group) = object_storage(device, &object_layout, capacity);
         let textures = GpuTextures::new(device, queue, &texture_layout);
@@ -120,7 +171,10 @@ impl FrameBindings {
             texture_layout,
             view_buffer,
             light_buffer,
+            shadow_view_buffer,
             view_bind_group,
+            bound_atlas: shadows.generation,
+            uploaded_shadow_views: Vec::new(),
             object_buffer,
             object_bind_group,
             object_capacity: capacity,
@@ -140,8 +194,30 @@ impl FrameBindings {
         queue: &wgpu::Queue,
         frame: &FrameData,
         store: &TextureStore,
+        shadows: &ShadowMaps,
     ) {
         self.uploaded_bytes = 0;
+        if self.bound_atlas != shadows.generation {
+            self.view_bind_group = view_bind_group(
+                device,
+                &self.view_layout,
+                [
+                    &self.view_buffer,
+                    &self.light_buffer,
+                    &self.shadow_view_buffer,
+                ],
+                shadows,
+            );
+            self.bound_atlas = shadows.generation;
+        }
+        if self.uploaded_shadow_views != frame.shadow_views {
+            if !frame.shadow_views.is_empty() {
+                let bytes = bytemuck::cast_slice(&frame.shadow_views);
+                queue.write_buffer(&self.shadow_view_buffer, 0, bytes);
+                self.uploaded_bytes += bytes.len();
+            }
+            self.uploaded_shadow_views.clone_from(&frame.shadow_views);
+        }
         if self.uploaded_view != Some(frame.view) {
             queue.write_buffer(&self.view_buffer, 0, bytemuck::bytes_of(&frame.view));
             self.uploaded_view = Some(frame.view);

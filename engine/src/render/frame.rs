@@ -8,14 +8,17 @@ use glam::{DMat4, UVec2, Vec3};
 use crate::EngineError;
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
-use crate::render::gpu_types::{LightRaw, ObjectRaw, ViewRaw};
+use crate::render::gpu_types::{
+    LightRaw, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, ObjectRaw,
+    ShadowViewRaw, ViewRaw,
+};
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::ShadingPipelines;
 use crate::render::shaders::LightKinds;
 use crate::render::targets::Targets;
 use crate::scene::{
     AmbientLight, AutoSummary, ClearColour, Cull, DrawItem, DrawList, GatheredLights, MeshHandle,
-    RenderTargetSize, TextureHandle,
+    NotShadowReceiver, RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection, TextureHandle,
 };
 use crate::systems::{RenderView, render_view};
 
@@ -102,6 +105,36 @@ pub struct FrameData {
     pub lights_evaluated: usize,
     /// What auto shading chose, when some object used it.
     pub auto: Option<AutoSummary>,
+    /// The shadow maps of the frame, as the lookups read them (every view, drawn or not).
+    pub shadow_views: Vec<ShadowViewRaw>,
+    /// The views that draw something, each into its own atlas layer, in layer order.
+    pub shadow_maps: Vec<ShadowMapDraw>,
+    /// Every shadow map caster's camera-relative world matrix, in the shadow list's order.
+    pub casters: Vec<[[f32; 4]; 4]>,
+    /// The atlas the maps are drawn into: the side of its layers (the largest map).
+    pub atlas_size: u32,
+}
+
+/// What makes a shadow map's content: when it equals the last one drawn into its layer, the
+/// layer is kept (world space, so a moving camera alone changes nothing).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShadowMapKey {
+    pub clip_from_world: DMat4,
+    pub map_size: u32,
+    pub depth_bias: f32,
+    pub slope_bias: f32,
+    pub casters: Vec<ShadowCaster>,
+}
+
+/// One shadow map to draw (or keep).
+#[derive(Clone, Debug)]
+pub struct ShadowMapDraw {
+    pub layer: u32,
+    pub key: ShadowMapKey,
+    /// Clip space of the light's view from camera-relative world space.
+    pub clip_from_camera_relative: [[f32; 4]; 4],
+    /// Runs of casters sharing a mesh: instance ranges into [`FrameData::casters`].
+    pub batches: Vec<(MeshHandle, std::ops::Range<u32>)>,
 }
 
 impl Draw {
@@ -138,11 +171,27 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
     let ambient = world.resource::<AmbientLight>().0;
     let clear = world.resource::<ClearColour>().0;
     let gathered = world.resource::<GatheredLights>();
-    let lights: Vec<LightRaw> = gathered
+    let shadow_list = world.resource::<ShadowList>();
+    let mut lights: Vec<LightRaw> = gathered
         .lights
         .iter()
         .map(|l| LightRaw::from_light(l, view.origin))
         .collect();
+    let shadows = extract_shadows(shadow_list, view.origin, &mut lights)?;
+    let shadowed = |light: u16| {
+        gathered
+            .shadows
+            .get(light as usize)
+            .is_some_and(Option::is_some)
+    };
+    let mut shadow_lights = [NO_LIGHT; 4];
+    for (slot, index) in (0..lights.len() as u16)
+        .filter(|&i| shadowed(i))
+        .take(4)
+        .enumerate()
+    {
+        shadow_lights[slot] = index as u32;
+    }
 
     // Camera-relative: the view keeps only the camera's rotation.
     let rotation_only = {
@@ -163,25 +212,35 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         orthographic: camera.projection.is_orthographic() as u32,
         light_count: lights.len() as u32,
         _pad: [0; 3],
+        shadow_lights,
     };
 
+    let any_shadows = shadow_lights[0] != NO_LIGHT;
     let mut objects = Vec::with_capacity(list.objects);
     for item in &list.items {
         if item.object as usize == objects.len() {
-            objects.push(ObjectRaw::new(
+            let mut object = ObjectRaw::new(
                 DMat4::from(item.world_from_local),
                 item.normal_matrix(),
                 view.origin,
                 &item.material,
                 list.lights_of(item),
-            ));
+            );
+            if any_shadows {
+                if world.get::<NotShadowReceiver>(item.entity).is_some() {
+                    object.flags[1] |= MATERIAL_NO_SHADOWS;
+                } else {
+                    object.flags[3] = shadow_slots(gathered, list.lights_of(item));
+                }
+            }
+            objects.push(object);
         }
     }
     Ok(FrameData {
         size,
         camera: camera_entity,
         view: view_raw,
-        kinds: LightKinds::of(&gathered.lights),
+        kinds: LightKinds::of(&gathered.lights, any_shadows),
         lights,
         objects,
         opaque: list.opaque().iter().map(Draw::of).collect(),
@@ -190,7 +249,136 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         culled: list.culled,
         lights_evaluated: list.lights_evaluated,
         auto: list.auto,
+        shadow_views: shadows.views,
+        shadow_maps: shadows.maps,
+        casters: shadows.casters,
+        atlas_size: shadows.atlas_size,
     })
+}
+
+/// An object's shadow slots: the first two shadow-casting lights of its list, whose
+/// visibility the Gouraud and flat paths apply per fragment (`ObjectRaw::flags.w`).
+pub fn shadow_slots(gathered: &GatheredLights, list: Option<&[u16]>) -> u32 {
+    let mut slots = [NO_LIGHT; 2];
+    let all: Vec<u16>;
+    let list = match list {
+        Some(list) => list,
+        None => {
+            all = (0..gathered.lights.len() as u16).collect();
+            &all
+        }
+    };
+    for (slot, &light) in list
+        .iter()
+        .filter(|&&i| {
+            gathered
+                .shadows
+                .get(i as usize)
+                .is_some_and(Option::is_some)
+        })
+        .take(2)
+        .enumerate()
+    {
+        slots[slot] = light as u32;
+    }
+    slots[0] | (slots[1] << 16)
+}
+
+struct ExtractedShadows {
+    views: Vec<ShadowViewRaw>,
+    maps: Vec<ShadowMapDraw>,
+    casters: Vec<[[f32; 4]; 4]>,
+    atlas_size: u32,
+}
+
+/// The shadow list made camera-relative: every view for the lookups (each light's
+/// `shadow_first`/`shadow_count` set), and a layer for each view that draws something.
+fn extract_shadows(
+    list: &ShadowList,
+    origin: glam::DVec3,
+    lights: &mut [LightRaw],
+) -> Result<ExtractedShadows, EngineError> {
+    if list.views.len() > MAX_SHADOW_VIEWS {
+        return Err(EngineError::InvalidScene(format!(
+            "{} shadow maps in one frame, past the most the renderer holds ({MAX_SHADOW_VIEWS}): \
+             fewer lights with shadows, or fewer cascades",
+            list.views.len()
+        )));
+    }
+    let relative = DMat4::from_translation(origin);
+    let atlas_size = list
+        .views
+        .iter()
+        .filter(|v| !v.casters.is_empty())
+        .map(|v| v.map_size)
+        .max()
+        .unwrap_or(1);
+    let mut out = ExtractedShadows {
+        views: Vec::with_capacity(list.views.len()),
+        maps: Vec::new(),
+        casters: list
+            .casters
+            .iter()
+            .map(|c| {
+                let m = DMat4::from_translation(-origin) * DMat4::from(c.world_from_local);
+                m.as_mat4().to_cols_array_2d()
+            })
+            .collect(),
+        atlas_size,
+    };
+    for (light, range) in list.light_views.iter().enumerate() {
+        if let Some(raw) = lights.get_mut(light) {
+            raw.shadow_first = range.start;
+            raw.shadow_count = range.end - range.start;
+        }
+    }
+    for view in &list.views {
+        let clip = (view.clip_from_world * relative)
+            .as_mat4()
+            .to_cols_array_2d();
+        let layer = if view.casters.is_empty() {
+            NO_SHADOW_LAYER
+        } else {
+            let layer = out.maps.len() as u32;
+            let mut batches: Vec<(MeshHandle, std::ops::Range<u32>)> = Vec::new();
+            for (i, caster) in list.casters_of(view).iter().enumerate() {
+                let index = view.casters.start + i as u32;
+                match batches.last_mut() {
+                    Some((mesh, run)) if *mesh == caster.mesh && run.end == index => run.end += 1,
+                    _ => batches.push((caster.mesh, index..index + 1)),
+                }
+            }
+            out.maps.push(ShadowMapDraw {
+                layer,
+                key: ShadowMapKey {
+                    clip_from_world: view.clip_from_world,
+                    map_size: view.map_size,
+                    depth_bias: view.depth_bias,
+                    slope_bias: view.slope_bias,
+                    casters: list.casters_of(view).to_vec(),
+                },
+                clip_from_camera_relative: clip,
+                batches,
+            });
+            layer
+        };
+        out.views.push(ShadowViewRaw {
+            clip_from_camera_relative: clip,
+            params: [
+                view.split_far.min(f32::MAX as f64) as f32,
+                view.texel_size as f32,
+                view.normal_bias,
+                view.map_size as f32 / atlas_size as f32,
+            ],
+            info: [
+                layer,
+                view.filter.code(),
+                (view.projection == ShadowProjection::Cascade) as u32,
+                view.map_size,
+            ],
+        });
+    }
+    Ok(out)
 }
 
 /// What a pass sees while it records.
@@ -218,4 +406,8 @@ pub struct FrameContext<'a> {
     pub timed_passes: u32,
     /// Written by readback: tightly packed rows in the target's format.
     pub pixels: Option<Vec<u8>>,
+    /// The shadow maps, with which layers to draw this frame.
+    pub shadows: &'a crate::render::shadow_maps::ShadowMaps,
+    /// Write the visibility of the first four shadow-casting lights instead of colour.
+    pub visibility: bool,
 }

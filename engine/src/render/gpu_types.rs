@@ -24,7 +24,33 @@ pub struct ViewRaw {
     pub orthographic: u32,
     pub light_count: u32,
     pub _pad: [u32; 3],
+    /// The first four shadow-casting lights (indices into the lights; [`NO_LIGHT`] past the
+    /// last): what the visibility output writes, one per channel.
+    pub shadow_lights: [u32; 4],
 }
+
+/// An unused entry of [`ViewRaw::shadow_lights`] or of an object's shadow slots.
+pub const NO_LIGHT: u32 = 0xffff;
+
+/// One shadow map as the lookup reads it (an element of group 0, binding 2).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct ShadowViewRaw {
+    /// Clip space of the light's view from camera-relative world space.
+    pub clip_from_camera_relative: [[f32; 4]; 4],
+    /// x: cascades: the view depth where this one ends; y: a texel's world size (perspective
+    /// maps: at unit distance); z: the normal offset in texels; w: the share of an atlas
+    /// layer's side the map uses.
+    pub params: [f32; 4],
+    /// x: the atlas layer ([`NO_SHADOW_LAYER`]: nothing casts into it, lookups are lit);
+    /// y: the filter's code; z: 1 for an orthographic map; w: the map's size in texels.
+    pub info: [u32; 4],
+}
+
+/// The layer of a shadow view that draws nothing.
+pub const NO_SHADOW_LAYER: u32 = u32::MAX;
+/// The most shadow views a frame has (four cascades or six cube faces per light).
+pub const MAX_SHADOW_VIEWS: usize = 64;
 
 /// One light (an element of group 0, binding 1), camera-relative.
 #[repr(C)]
@@ -39,9 +65,11 @@ pub struct LightRaw {
     pub attenuation: [f32; 3],
     pub exponent: f32,
     pub right: [f32; 3],
-    pub _pad0: f32,
+    /// Its first shadow view (an index into the shadow views).
+    pub shadow_first: u32,
     pub flaps_min: [f32; 3],
-    pub _pad1: f32,
+    /// How many shadow views it has: 0 (no shadows), its cascades, 1 (a cone) or 6 (a cube).
+    pub shadow_count: u32,
     pub flaps_max: [f32; 3],
     pub _pad2: f32,
 }
@@ -59,7 +87,7 @@ impl LightRaw {
             attenuation: light.attenuation.as_vec3().to_array(),
             exponent: light.exponent as f32,
             right: light.right.as_vec3().to_array(),
-            _pad0: 0.0,
+            shadow_first: 0,
             // Flaps are relative to the light, so they need no camera offset.
             flaps_min: light
                 .flaps_min
@@ -69,7 +97,7 @@ impl LightRaw {
                 )
                 .as_vec3()
                 .to_array(),
-            _pad1: 0.0,
+            shadow_count: 0,
             flaps_max: light
                 .flaps_max
                 .clamp(
@@ -98,7 +126,9 @@ pub struct ObjectRaw {
     /// ks in xyz, shininess n in w.
     pub ks_shininess: [f32; 4],
     /// x: how many of `lights` to evaluate, or [`ALL_LIGHTS`]; y: `MATERIAL_*` bits; z: the
-    /// alpha cutoff's f32 bits.
+    /// alpha cutoff's f32 bits; w: the Gouraud and flat paths' two shadow slots, the light
+    /// indices whose visibility is applied per fragment (low and high 16 bits, [`NO_LIGHT`]
+    /// for none).
     pub flags: [u32; 4],
     /// The object's light indices, four to an element.
     pub lights: [[u32; 4]; LIGHT_INDEX_VECTORS],
@@ -114,6 +144,10 @@ pub const MATERIAL_BLINN: u32 = 1;
 pub const MATERIAL_TWO_SIDED: u32 = 2;
 /// Material flag: alpha-tested against the cutoff in `flags.z` (f32 bits).
 pub const MATERIAL_ALPHA_MASK: u32 = 4;
+/// Object flag: no shadow falls on it.
+pub const MATERIAL_NO_SHADOWS: u32 = 8;
+/// Both shadow slots empty.
+pub const NO_SHADOW_SLOTS: u32 = NO_LIGHT | (NO_LIGHT << 16);
 
 impl ObjectRaw {
     /// `lights`: the object's light indices, or `None` for all of them.
@@ -145,7 +179,7 @@ impl ObjectRaw {
                     | (material.two_sided as u32 * MATERIAL_TWO_SIDED)
                     | (material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK),
                 material.alpha_cutoff.unwrap_or(0.0).to_bits(),
-                0,
+                NO_SHADOW_SLOTS,
             ],
             lights: {
                 let mut packed = [[0u32; 4]; LIGHT_INDEX_VECTORS];
@@ -205,6 +239,7 @@ mod tests {
                     ("forward", offset_of!(ViewRaw, forward)),
                     ("orthographic", offset_of!(ViewRaw, orthographic)),
                     ("light_count", offset_of!(ViewRaw, light_count)),
+                    ("shadow_lights", offset_of!(ViewRaw, shadow_lights)),
                 ],
             ),
             (
@@ -220,8 +255,22 @@ mod tests {
                     ("attenuation", offset_of!(LightRaw, attenuation)),
                     ("exponent", offset_of!(LightRaw, exponent)),
                     ("right", offset_of!(LightRaw, right)),
+                    ("shadow_first", offset_of!(LightRaw, shadow_first)),
                     ("flaps_min", offset_of!(LightRaw, flaps_min)),
+                    ("shadow_count", offset_of!(LightRaw, shadow_count)),
                     ("flaps_max", offset_of!(LightRaw, flaps_max)),
+                ],
+            ),
+            (
+                "ShadowView",
+                size_of::<ShadowViewRaw>(),
+                vec![
+                    (
+                        "clip_from_camera_relative",
+                        offset_of!(ShadowViewRaw, clip_from_camera_relative),
+                    ),
+                    ("params", offset_of!(ShadowViewRaw, params)),
+                    ("info", offset_of!(ShadowViewRaw, info)),
                 ],
             ),
             (

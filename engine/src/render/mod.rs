@@ -20,6 +20,7 @@ pub mod passes;
 pub mod pipelines;
 pub mod recipe;
 pub mod shaders;
+pub mod shadow_maps;
 pub mod targets;
 
 use bevy_ecs::prelude::*;
@@ -54,6 +55,10 @@ pub struct FrameStats {
     pub light_kinds: shaders::LightKinds,
     /// What the auto mode chose, when it was on.
     pub auto: Option<crate::scene::AutoSummary>,
+    /// Shadow maps the frame's lookups read (those that draw something).
+    pub shadow_maps: usize,
+    /// Of those, the ones drawn this frame (the rest were kept from earlier frames).
+    pub shadow_maps_drawn: usize,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -75,6 +80,7 @@ pub struct Renderer {
     pub gpu: GpuContext,
     bindings: bindings::FrameBindings,
     pipelines: pipelines::ShadingPipelines,
+    shadows: shadow_maps::ShadowMaps,
     meshes: mesh_cache::GpuMeshes,
     targets: Option<targets::Targets>,
     pub stats: FrameStats,
@@ -174,9 +180,11 @@ impl Renderer {
 
     /// The headless frame: the opaque pass, the transparent pass, then readback.
     pub fn with_context(gpu: GpuContext) -> Self {
+        let shadows = shadow_maps::ShadowMaps::new(&gpu.device);
         Self {
             timestamps: Timestamps::new(&gpu),
-            bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue),
+            bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue, &shadows),
+            shadows,
             gpu,
             pipelines: Default::default(),
             meshes: Default::default(),
@@ -248,8 +256,26 @@ impl Renderer {
         world: &mut World,
         size: UVec2,
     ) -> Result<FrameTiming, EngineError> {
-        let (_, timing) = self.render_with(world, size, OutputFormat::Srgb8, false)?;
+        let (_, timing) = self.render_with(world, size, OutputFormat::Srgb8, false, false)?;
         Ok(timing)
+    }
+
+    /// The visibility S of the frame's first four shadow-casting lights (in the order of the
+    /// gathered lights) at each pixel's opaque surface, as the Phong path computes it: one
+    /// per channel, 1 where a light has no shadow or nothing is drawn. What
+    /// [`crate::metrics::shadow_figures`] compares with the reference's exact visibility.
+    pub fn render_visibility(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+    ) -> Result<Vec<glam::Vec4>, EngineError> {
+        let (pixels, _) = self.render_with(world, size, OutputFormat::Linear32, true, true)?;
+        let pixels =
+            pixels.ok_or_else(|| EngineError::Gpu("the frame produced no image".into()))?;
+        Ok(bytemuck::cast_slice::<u8, f32>(&pixels)
+            .chunks_exact(4)
+            .map(glam::Vec4::from_slice)
+            .collect())
     }
 
     fn render_pixels(
@@ -258,7 +284,7 @@ impl Renderer {
         size: UVec2,
         format: OutputFormat,
     ) -> Result<Vec<u8>, EngineError> {
-        let (pixels, _) = self.render_with(world, size, format, true)?;
+        let (pixels, _) = self.render_with(world, size, format, true, false)?;
         pixels.ok_or_else(|| EngineError::Gpu("the frame produced no image".into()))
     }
 
@@ -268,6 +294,7 @@ impl Renderer {
         size: UVec2,
         format: OutputFormat,
         read_back: bool,
+        visibility: bool,
     ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
         self.check_size(size)?;
         if !self.gpu.can_render_to(format.texture_format()) {
@@ -281,7 +308,9 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let systems = started.elapsed();
-        let frame = frame::extract_frame(world)?;
+        let mut frame = frame::extract_frame(world)?;
+        // The visibility output's entry point is in the shadowed variants only.
+        frame.kinds.shadows |= visibility;
         self.drawn.clear();
         self.drawn
             .extend((frame.opaque.iter().chain(&frame.transparent)).map(|d| {
@@ -294,11 +323,13 @@ impl Renderer {
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.meshes.sync(device, world.resource::<MeshStore>());
+        self.shadows.prepare(device, &self.gpu.queue, &frame)?;
         self.bindings.upload(
             device,
             &self.gpu.queue,
             &frame,
             world.resource::<TextureStore>(),
+            &self.shadows,
         );
         if self
             .targets
@@ -325,6 +356,8 @@ impl Renderer {
             triangles: triangles(&frame.opaque) + triangles(&frame.transparent),
             light_kinds: frame.kinds,
             auto: frame.auto,
+            shadow_maps: frame.shadow_maps.len(),
+            shadow_maps_drawn: 0,
         };
 
         let mut context = frame::FrameContext {
@@ -349,6 +382,8 @@ impl Renderer {
                 .map(|t| &t.set),
             timed_passes: 0,
             pixels: None,
+            shadows: &self.shadows,
+            visibility,
         };
         let output = if read_back {
             recipe::FrameOutput::Cpu
@@ -364,6 +399,9 @@ impl Renderer {
             ..
         } = context;
         self.stats.draws = draw_calls;
+        if let Ok(drawn) = result {
+            self.stats.shadow_maps_drawn = drawn;
+        }
         let timestamps = self
             .timestamps
             .as_ref()
@@ -379,7 +417,11 @@ impl Renderer {
             .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
         let finished = started.elapsed();
         if let Some(error) = pollster::block_on(scope.pop()) {
+            self.shadows.invalidate();
             return Err(EngineError::Gpu(error.to_string()));
+        }
+        if result.is_err() {
+            self.shadows.invalidate();
         }
         result?;
         let gpu = match timestamps {

@@ -23,6 +23,8 @@ pub struct PipelineKey {
     /// The unlit baseline (the benchmark's floor): the smooth paths' geometry with a constant colour, unlit
     /// (`mode` is then ignored).
     pub unlit: bool,
+    /// The shadow visibility output (`mode` ignored; `kinds.shadows` must be set).
+    pub visibility: bool,
 }
 
 #[derive(Default)]
@@ -80,11 +82,27 @@ fn build(
     let mesh_attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x2];
     let flat_attributes =
         wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
+    let shadowed = key.kinds.shadows;
     let (vs, fs, buffer) = match key.mode {
         _ if key.unlit => (
             "vs_unlit",
             "fs_unlit",
             (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
+        _ if key.visibility => (
+            "vs_phong",
+            "fs_visibility",
+            (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
+        ShadingMode::Gouraud if shadowed => (
+            "vs_gouraud_shadowed",
+            "fs_gouraud_shadowed",
+            (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
+        ShadingMode::Flat if shadowed => (
+            "vs_flat_shadowed",
+            "fs_flat_shadowed",
+            (size_of::<FlatVertex>(), &flat_attributes[..]),
         ),
         ShadingMode::Phong => (
             "vs_phong",

@@ -19,15 +19,21 @@ pub enum FrameOutput {
     Cpu,
 }
 
-/// Records (and, for a CPU output, submits and reads back) one frame.
-pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<(), EngineError> {
+/// Records (and, for a CPU output, submits and reads back) one frame; returns the shadow maps
+/// it drew.
+pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<usize, EngineError> {
+    // The shadow maps whose light, casters or (cascades) camera moved; none on a still frame.
+    let shadow_maps = passes::shadow::draw(frame)?;
     // Depth and the opaque items in their shading paths; clears both targets first.
     passes::opaque::draw(frame)?;
-    // The transparent items, back to front, blended over the opaque picture.
-    passes::transparent::draw(frame)?;
+    // The transparent items, back to front, blended over the opaque picture (not in the
+    // visibility output, which shows the opaque surfaces' shadows).
+    if !frame.visibility {
+        passes::transparent::draw(frame)?;
+    }
     // Headless: the picture to the CPU, rows unpadded.
     if output == FrameOutput::Cpu {
         passes::readback::read(frame)?;
     }
-    Ok(())
+    Ok(shadow_maps)
 }

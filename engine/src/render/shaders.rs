@@ -7,25 +7,35 @@ use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 const TYPES: &str = include_str!("types.wgsl");
 const LIGHTING: &str = include_str!("../lighting/lighting.wgsl");
+const SHADOW_LOOKUP: &str = include_str!("shadow_lookup.wgsl");
 const OPAQUE: &str = include_str!("passes/opaque.wgsl");
+const SHADOWED: &str = include_str!("passes/shadowed.wgsl");
+/// The shadow pass's own module: depth only, no lighting.
+pub const SHADOW_PASS: &str = include_str!("passes/shadow.wgsl");
 
 /// Which kinds of light a shader variant handles. Point and directional lights are always
-/// compiled in; spot and Warn code is left out of variants for scenes without them.
+/// compiled in; spot and Warn code is left out of variants for scenes without them, and
+/// shadow lookups out of variants for frames without shadows.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub struct LightKinds {
     pub spot: bool,
     pub warn: bool,
+    pub shadows: bool,
 }
 
 impl LightKinds {
     pub const ALL: Self = Self {
         spot: true,
         warn: true,
+        shadows: true,
     };
 
-    /// The kinds present among `lights`.
-    pub fn of(lights: &[lighting::f64::Light]) -> Self {
-        let mut kinds = Self::default();
+    /// The kinds present among `lights`, and whether any of them casts shadows.
+    pub fn of(lights: &[lighting::f64::Light], shadows: bool) -> Self {
+        let mut kinds = Self {
+            shadows,
+            ..Self::default()
+        };
         for light in lights {
             match light.kind {
                 lighting::LightKind::Point | lighting::LightKind::Directional => {}
@@ -40,8 +50,10 @@ impl LightKinds {
 /// The constants every shader sees, for one light-kind variant.
 pub fn constants(kinds: LightKinds) -> String {
     use crate::render::gpu_types::{
-        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_TWO_SIDED,
+        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_NO_SHADOWS,
+        MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, NO_SHADOW_SLOTS,
     };
+    use crate::scene::ShadowFilter;
     format!(
         "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
          const MAX_LIGHTS_PER_OBJECT: u32 = {MAX_LIGHTS_PER_OBJECT}u;\n\
@@ -50,16 +62,27 @@ pub fn constants(kinds: LightKinds) -> String {
          const MATERIAL_BLINN: u32 = {MATERIAL_BLINN}u;\n\
          const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
          const MATERIAL_ALPHA_MASK: u32 = {MATERIAL_ALPHA_MASK}u;\n\
+         const MATERIAL_NO_SHADOWS: u32 = {MATERIAL_NO_SHADOWS}u;\n\
+         const MAX_SHADOW_VIEWS: u32 = {MAX_SHADOW_VIEWS}u;\n\
+         const NO_SHADOW_LAYER: u32 = {NO_SHADOW_LAYER}u;\n\
+         const NO_LIGHT: u32 = {NO_LIGHT}u;\n\
+         const NO_SHADOW_SLOTS: u32 = {NO_SHADOW_SLOTS}u;\n\
+         const SHADOW_FILTER_HARDWARE: u32 = {}u;\n\
+         const SHADOW_FILTER_PCF5: u32 = {}u;\n\
          {}\
          const HAS_SPOT: bool = {};\n\
          const HAS_WARN: bool = {};\n\
+         const HAS_SHADOWS: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
+        ShadowFilter::Hardware.code(),
+        ShadowFilter::Pcf5.code(),
         lighting::LightKind::ALL
             .map(|kind| format!("const {}: u32 = {}u;\n", kind.wgsl_name(), kind.code()))
             .concat(),
         kinds.spot,
         kinds.warn,
+        kinds.shadows,
         lighting::MIN_ATTENUATION_DENOMINATOR,
         lighting::NORMALIZE_MIN_LENGTH_SQUARED,
     )
@@ -68,7 +91,7 @@ pub fn constants(kinds: LightKinds) -> String {
 /// The constants, shared types and bindings, and the lighting function: what every shader
 /// that lights something starts with (the lighting probe test adds its own entry point).
 pub fn lighting_library_for(kinds: LightKinds) -> String {
-    [constants(kinds).as_str(), TYPES, LIGHTING].join("\n")
+    [constants(kinds).as_str(), TYPES, LIGHTING, SHADOW_LOOKUP].join("\n")
 }
 
 /// [`lighting_library_for`] with every kind of light compiled in.
@@ -94,10 +117,12 @@ fn output_variant(format: OutputFormat) -> &'static str {
 /// The shading passes: every shading path's entry points in one module, for one output
 /// format and one light-kind variant.
 pub fn opaque_source(format: OutputFormat, kinds: LightKinds) -> String {
+    let shadowed = if kinds.shadows { SHADOWED } else { "" };
     [
         lighting_library_for(kinds).as_str(),
         output_variant(format),
         OPAQUE,
+        shadowed,
     ]
     .join("\n")
 }
@@ -108,14 +133,21 @@ pub fn all_sources() -> Vec<(String, String)> {
     for format in [OutputFormat::Srgb8, OutputFormat::Linear32] {
         for spot in [false, true] {
             for warn in [false, true] {
-                let kinds = LightKinds { spot, warn };
-                out.push((
-                    format!("opaque ({format:?}, {kinds:?})"),
-                    opaque_source(format, kinds),
-                ));
+                for shadows in [false, true] {
+                    let kinds = LightKinds {
+                        spot,
+                        warn,
+                        shadows,
+                    };
+                    out.push((
+                        format!("opaque ({format:?}, {kinds:?})"),
+                        opaque_source(format, kinds),
+                    ));
+                }
             }
         }
     }
+    out.push(("shadow pass".into(), SHADOW_PASS.into()));
     out
 }
 
@@ -140,6 +172,25 @@ mod tests {
                     e.emit_to_string(&source)
                 )
             });
+            if name == "shadow pass" {
+                assert!(module.entry_points.iter().any(|ep| ep.name == "vs_shadow"));
+                continue;
+            }
+            let shadowed = [
+                "vs_gouraud_shadowed",
+                "fs_gouraud_shadowed",
+                "vs_flat_shadowed",
+            ];
+            for entry in shadowed
+                .into_iter()
+                .chain(["fs_flat_shadowed", "fs_visibility"])
+            {
+                assert_eq!(
+                    module.entry_points.iter().any(|ep| ep.name == entry),
+                    name.contains("shadows: true"),
+                    "{name}: {entry}"
+                );
+            }
             for entry in [
                 "vs_phong",
                 "fs_phong",

@@ -7,6 +7,8 @@ struct View {
     forward: vec3<f32>,
     orthographic: u32,
     light_count: u32,
+    // The first four shadow-casting lights (NO_LIGHT past the last): the visibility output.
+    shadow_lights: vec4<u32>,
 }
 
 struct Light {
@@ -19,12 +21,29 @@ struct Light {
     attenuation: vec3<f32>,
     exponent: f32,
     right: vec3<f32>,
+    // Its shadow views: shadow_views.items[shadow_first ..][.. shadow_count] (0: no shadows).
+    shadow_first: u32,
     flaps_min: vec3<f32>,
+    shadow_count: u32,
     flaps_max: vec3<f32>,
 }
 
 struct Lights {
     items: array<Light, MAX_LIGHTS>,
+}
+
+// One shadow map (see render/gpu_types.rs, ShadowViewRaw).
+struct ShadowView {
+    clip_from_camera_relative: mat4x4<f32>,
+    // x: cascades: the view depth where this one ends; y: a texel's world size (perspective:
+    // at unit distance); z: the normal offset in texels; w: the share of the layer it uses.
+    params: vec4<f32>,
+    // x: atlas layer (NO_SHADOW_LAYER: lit); y: SHADOW_FILTER_*; z: 1 if orthographic; w: size.
+    info: vec4<u32>,
+}
+
+struct ShadowViews {
+    items: array<ShadowView, MAX_SHADOW_VIEWS>,
 }
 
 struct Object {
@@ -34,13 +53,18 @@ struct Object {
     kd_opacity: vec4<f32>,
     ks_shininess: vec4<f32>,
     // x: how many of `lights` to evaluate (ALL_LIGHTS: every light of the frame);
-    // y: MATERIAL_* flag bits; z: the alpha cutoff's f32 bits (MATERIAL_ALPHA_MASK).
+    // y: MATERIAL_* flag bits; z: the alpha cutoff's f32 bits (MATERIAL_ALPHA_MASK);
+    // w: the shadow slots, two light indices in 16 bits each (NO_LIGHT: none).
     flags: vec4<u32>,
     lights: array<vec4<u32>, LIGHT_INDEX_VECTORS>,
 }
 
 @group(0) @binding(0) var<uniform> view: View;
 @group(0) @binding(1) var<uniform> lights: Lights;
+@group(0) @binding(2) var<uniform> shadow_views: ShadowViews;
+// Every shadow map of the frame, one per layer, reverse-Z (1 nearest the light).
+@group(0) @binding(3) var shadow_atlas: texture_depth_2d_array;
+@group(0) @binding(4) var shadow_sampler: sampler_comparison;
 // Every drawn object of the frame, in draw order: an instanced draw covers a run of them.
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
 // Which of `objects` is being shaded. Every entry point sets it first: the vertex stage from

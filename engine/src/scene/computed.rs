@@ -11,6 +11,7 @@
 //! | light gathering | [`GatheredLights`] |
 //! | light assignment | [`ObjectLights`], [`LightListRegion`] |
 //! | the draw list | [`DrawList`] |
+//! | shadow views | [`ShadowList`] |
 //! | every stage | [`FrameChanges`] |
 
 use bevy_ecs::prelude::*;
@@ -18,7 +19,7 @@ use glam::{DAffine3, DMat3, DMat4, DVec3, Vec3};
 
 use crate::lighting::ShadingMode;
 use crate::lighting::f64::Light;
-use crate::scene::{Aabb, Material, MeshHandle, TextureHandle};
+use crate::scene::{Aabb, Material, MeshHandle, ShadowFilter, TextureHandle};
 
 /// World matrix of an entity, written by transform propagation. Never set it by hand: set
 /// [`Transform`]. Kept small (no normal matrix): every per-entity stage streams it, and only
@@ -212,6 +213,8 @@ pub struct VisibleEntities(pub Vec<Entity>);
 pub struct GatheredLights {
     pub lights: Vec<Light>,
     pub reach: Vec<f64>,
+    /// `shadows[i]`: how `lights[i]` casts shadows, `None` when it casts none.
+    pub shadows: Vec<Option<crate::scene::ShadowQuality>>,
 }
 
 impl GatheredLights {
@@ -386,6 +389,72 @@ impl DrawList {
     /// The item drawing `entity` first, if it is drawn.
     pub fn item(&self, entity: Entity) -> Option<&DrawItem> {
         self.items.iter().find(|item| item.entity == entity)
+    }
+}
+
+/// What a shadow view's projection looks like (the lookup picks its view by it).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShadowProjection {
+    /// A directional light's cascade: orthographic, ending at `split_far` along the view.
+    Cascade,
+    /// A spot or Warn light's one map over its cone.
+    Cone,
+    /// One face of a cube around the light (+X, −X, +Y, −Y, +Z, −Z, in that order).
+    CubeFace,
+}
+
+/// One shadow map to draw: a light's view of its casters. Matrices map world space to clip
+/// space with reverse-Z depth in [0, 1] (1 nearest the light), like the cameras'.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShadowView {
+    /// Index into [`GatheredLights::lights`].
+    pub light: u16,
+    pub projection: ShadowProjection,
+    pub clip_from_world: DMat4,
+    /// Orthographic views: the world size of a texel; perspective views: its size at unit
+    /// distance along the view axis.
+    pub texel_size: f64,
+    /// Cascades: the view depth (along the camera's forward axis) where this one ends.
+    pub split_far: f64,
+    /// The casters this view draws: a range of [`ShadowList::casters`]. Empty: nothing casts
+    /// into it, so it is not drawn and lookups in it are lit.
+    pub casters: std::ops::Range<u32>,
+    pub map_size: u32,
+    pub filter: ShadowFilter,
+    pub depth_bias: f32,
+    pub slope_bias: f32,
+    pub normal_bias: f32,
+}
+
+/// A shadow caster as a view draws it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShadowCaster {
+    pub entity: Entity,
+    pub mesh: MeshHandle,
+    pub world_from_local: DAffine3,
+}
+
+/// The frame's shadow maps, written by the shadow-view stage after the draw list.
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct ShadowList {
+    pub views: Vec<ShadowView>,
+    /// Each view's casters, sorted by mesh (runs share an instanced draw).
+    pub casters: Vec<ShadowCaster>,
+    /// Per gathered light, its views: a range of `views` (empty for a light without shadows).
+    pub light_views: Vec<std::ops::Range<u32>>,
+}
+
+impl ShadowList {
+    /// The views of light `light` (empty when it casts no shadow).
+    pub fn views_of(&self, light: usize) -> &[ShadowView] {
+        match self.light_views.get(light) {
+            Some(r) => &self.views[r.start as usize..r.end as usize],
+            None => &[],
+        }
+    }
+
+    pub fn casters_of(&self, view: &ShadowView) -> &[ShadowCaster] {
+        &self.casters[view.casters.start as usize..view.casters.end as usize]
     }
 }
 

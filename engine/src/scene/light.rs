@@ -50,6 +50,8 @@ pub struct PointLight {
     pub attenuation: Attenuation,
     /// Past this distance the light contributes nothing.
     pub range: Option<f32>,
+    /// Casts shadows (a cube map around it).
+    pub shadows: bool,
 }
 
 impl Default for PointLight {
@@ -59,6 +61,7 @@ impl Default for PointLight {
             intensity: 1.0,
             attenuation: Attenuation::NONE,
             range: None,
+            shadows: false,
         }
     }
 }
@@ -69,6 +72,8 @@ impl Default for PointLight {
 pub struct DirectionalLight {
     pub colour: Vec3,
     pub intensity: f32,
+    /// Casts shadows (cascaded maps over the view).
+    pub shadows: bool,
 }
 
 impl Default for DirectionalLight {
@@ -76,6 +81,7 @@ impl Default for DirectionalLight {
         Self {
             colour: Vec3::ONE,
             intensity: 1.0,
+            shadows: false,
         }
     }
 }
@@ -93,6 +99,8 @@ pub struct SpotLight {
     pub cone_half_angle: f32,
     /// αc ≥ 0: how fast the light falls off from the axis.
     pub exponent: f32,
+    /// Casts shadows (one perspective map over the cone).
+    pub shadows: bool,
 }
 
 impl Default for SpotLight {
@@ -104,6 +112,7 @@ impl Default for SpotLight {
             range: None,
             cone_half_angle: 30f32.to_radians(),
             exponent: 8.0,
+            shadows: false,
         }
     }
 }
@@ -160,6 +169,8 @@ pub struct WarnLight {
     pub flaps: Flaps,
     /// A cone of this half-angle (radians, in (0, π/2]) further limits the light.
     pub cone_half_angle: Option<f32>,
+    /// Casts shadows (a map over its cone, or a cube where no cone limits it).
+    pub shadows: bool,
 }
 
 impl Default for WarnLight {
@@ -172,6 +183,7 @@ impl Default for WarnLight {
             concentration: 4.0,
             flaps: Flaps::default(),
             cone_half_angle: None,
+            shadows: false,
         }
     }
 }
@@ -204,6 +216,11 @@ pub trait LightSource: Component<Mutability = bevy_ecs::component::Mutable> {
 
     /// Its attenuation; `None` for a kind that has none (directional lights).
     fn attenuation_mut(&mut self) -> Option<&mut Attenuation>;
+
+    /// Its shadow switch, which every kind has.
+    fn shadows_mut(&mut self) -> &mut bool;
+
+    fn shadows(&self) -> bool;
 }
 
 /// Visits each light component type once: with [`for_each_light_component`], the one list
@@ -232,6 +249,14 @@ impl LightSource for PointLight {
         (&mut self.colour, &mut self.intensity)
     }
 
+    fn shadows_mut(&mut self) -> &mut bool {
+        &mut self.shadows
+    }
+
+    fn shadows(&self) -> bool {
+        self.shadows
+    }
+
     fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
         Some(&mut self.attenuation)
     }
@@ -257,6 +282,14 @@ impl LightSource for DirectionalLight {
         (&mut self.colour, &mut self.intensity)
     }
 
+    fn shadows_mut(&mut self) -> &mut bool {
+        &mut self.shadows
+    }
+
+    fn shadows(&self) -> bool {
+        self.shadows
+    }
+
     fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
         None
     }
@@ -277,6 +310,14 @@ impl LightSource for SpotLight {
 
     fn emission_mut(&mut self) -> (&mut Vec3, &mut f32) {
         (&mut self.colour, &mut self.intensity)
+    }
+
+    fn shadows_mut(&mut self) -> &mut bool {
+        &mut self.shadows
+    }
+
+    fn shadows(&self) -> bool {
+        self.shadows
     }
 
     fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {
@@ -304,6 +345,14 @@ impl LightSource for WarnLight {
 
     fn emission_mut(&mut self) -> (&mut Vec3, &mut f32) {
         (&mut self.colour, &mut self.intensity)
+    }
+
+    fn shadows_mut(&mut self) -> &mut bool {
+        &mut self.shadows
+    }
+
+    fn shadows(&self) -> bool {
+        self.shadows
     }
 
     fn attenuation_mut(&mut self) -> Option<&mut Attenuation> {

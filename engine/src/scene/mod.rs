@@ -10,6 +10,7 @@ mod camera;
 mod computed;
 mod light;
 mod mesh;
+mod shadow;
 mod texture;
 mod transform;
 mod validate;
@@ -17,14 +18,18 @@ mod validate;
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};
 pub use computed::{
     AutoSummary, CameraView, Cull, DrawItem, DrawList, DrawnItem, FrameChanges, GatheredLights,
-    GlobalTransform, LightListRegion, ObjectLights, Pass, ViewVisibility, VisibleEntities,
-    WorldBounds,
+    GlobalTransform, LightListRegion, ObjectLights, Pass, ShadowCaster, ShadowList,
+    ShadowProjection, ShadowView, ViewVisibility, VisibleEntities, WorldBounds,
 };
 pub use light::{
     AmbientLight, Attenuation, DirectionalLight, Flaps, LightComponentVisitor, LightCulling,
     LightDisabled, LightSource, PointLight, SpotLight, WarnLight, for_each_light_component,
 };
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
+pub use shadow::{
+    LightShadowQuality, MAX_CASCADES, MAX_SHADOW_MAP_SIZE, MIN_SHADOW_MAP_SIZE, NotShadowCaster,
+    NotShadowReceiver, ShadowFilter, ShadowQuality, ShadowSettings,
+};
 pub use texture::{
     AddressMode, MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE, Texture, TextureHandle, TextureStore,
     check_size as check_texture_size,
@@ -223,5 +228,7 @@ pub fn new_world() -> World {
     world.init_resource::<GatheredLights>();
     world.init_resource::<FrameChanges>();
     world.init_resource::<DrawList>();
+    world.init_resource::<ShadowSettings>();
+    world.init_resource::<ShadowList>();
     world
 }

@@ -15,6 +15,7 @@ mod draw_list;
 mod lights;
 mod project;
 mod propagate;
+mod shadows;
 mod view;
 
 pub use auto_shading::ShadingCosts;
@@ -27,6 +28,7 @@ pub use lights::{
 };
 pub use project::project_cameras;
 pub use propagate::propagate_transforms;
+pub use shadows::{CUBE_FACES, MAX_CONE_MAP_HALF_ANGLE, shadow_views_build};
 pub use view::{RenderView, render_camera, render_view, run_pipeline};
 
 use bevy_ecs::batching::BatchingStrategy;
@@ -52,6 +54,8 @@ pub enum PipelineSet {
     GatherLights,
     /// The render camera's sorted draw items: what every consumer of the frame reads.
     DrawList,
+    /// The shadow maps of the lights that cast shadows, and what each one draws.
+    ShadowViews,
 }
 
 /// The label of the schedule that [`pipeline_schedule`] builds.
@@ -124,6 +128,7 @@ pub fn pipeline_schedule() -> Schedule {
             PipelineSet::FrustumCull,
             PipelineSet::GatherLights,
             PipelineSet::DrawList,
+            PipelineSet::ShadowViews,
         )
             .chain(),
     );
@@ -136,6 +141,7 @@ pub fn pipeline_schedule() -> Schedule {
             .chain()
             .in_set(PipelineSet::GatherLights),
         draw_list_build.in_set(PipelineSet::DrawList),
+        shadow_views_build.in_set(PipelineSet::ShadowViews),
     ));
     schedule
 }

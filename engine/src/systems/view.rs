@@ -61,6 +61,7 @@ pub fn run_pipeline(world: &mut World) {
         world.add_schedule(pipeline_schedule());
         world.init_resource::<FrameChanges>();
         world.init_resource::<crate::scene::DrawList>();
+        world.init_resource::<crate::scene::ShadowList>();
     }
     world.run_schedule(PipelineSchedule);
 }

@@ -898,9 +898,11 @@ impl Importer<'_> {
         let range = light.range();
         match light.kind() {
             Kind::Directional => {
-                world
-                    .entity_mut(id)
-                    .insert(DirectionalLight { colour, intensity });
+                world.entity_mut(id).insert(DirectionalLight {
+                    colour,
+                    intensity,
+                    shadows: false,
+                });
             }
             Kind::Point => {
                 world.entity_mut(id).insert(PointLight {
@@ -908,6 +910,7 @@ impl Importer<'_> {
                     intensity,
                     attenuation: inverse_square,
                     range,
+                    shadows: false,
                 });
             }
             Kind::Spot {
@@ -931,6 +934,7 @@ impl Importer<'_> {
                     range,
                     cone_half_angle: outer,
                     exponent: exponent as f32,
+                    shadows: false,
                 });
             }
         }

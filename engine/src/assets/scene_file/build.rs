@@ -2,7 +2,7 @@
 //! materials, meshes, textures, files on disk) checked and placed where the name is written,
 //! what the file asks for counted against the limits, then the entities spawned.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
@@ -10,9 +10,11 @@ use bevy_ecs::prelude::*;
 use crate::assets::limits::{self, Budget};
 use crate::assets::{AssetError, did_you_mean};
 use crate::scene::{
-    AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightCulling, Material, Mesh,
-    MeshHandle, MeshStore, Name, PointLight, Projection, Shading, ShadingOverride, SpotLight,
-    Texture, TextureHandle, TextureStore, WarnLight, new_world,
+    AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightComponentVisitor,
+    LightCulling, LightShadowQuality, LightSource, Material, Mesh, MeshHandle, MeshStore, Name,
+    NotShadowCaster, NotShadowReceiver, PointLight, Projection, Shading, ShadingOverride,
+    ShadowQuality, ShadowSettings, SpotLight, Texture, TextureHandle, TextureStore, WarnLight,
+    for_each_light_component, new_world,
 };
 
 use super::schema::*;
@@ -75,6 +77,24 @@ impl Builder<'_> {
         world.insert_resource(AmbientLight(light_colour(scene.ambient)));
         world.insert_resource(ClearColour(coefficients(scene.settings.clear_colour)));
         world.insert_resource(LightCulling(scene.settings.light_culling));
+        let shadow_quality = scene
+            .settings
+            .shadows
+            .quality()
+            .over(ShadowQuality::default())
+            .map_err(|e| {
+                let at = self.source.find("shadows:").unwrap_or(0);
+                let (line, column) = line_column(self.source, at);
+                AssetError::invalid(
+                    self.file,
+                    format!("{line}:{column}"),
+                    format!("settings: {e}"),
+                )
+            })?;
+        world.insert_resource(ShadowSettings {
+            quality: shadow_quality,
+            force: None,
+        });
         // Auto shading, where the settings ask for it, is every camera's setting.
         let auto = scene
             .settings
@@ -177,8 +197,14 @@ impl Builder<'_> {
             if let Some(shading) = def.shading {
                 entity.insert(ShadingOverride(shading));
             }
+            if !def.casts_shadows {
+                entity.insert(NotShadowCaster);
+            }
+            if !def.receives_shadows {
+                entity.insert(NotShadowReceiver);
+            }
             if let Some(light) = &def.light {
-                insert_light(&mut entity, light).map_err(|e| {
+                insert_light(&mut entity, light, shadow_quality).map_err(|e| {
                     self.error("name", &def.name, format!("light of \"{}\": {e}", def.name))
                 })?;
             }
@@ -226,6 +252,7 @@ impl Builder<'_> {
                     None => None,
                 };
                 let mut budget = self.budget.get();
+                let before: HashSet<Entity> = world.iter_entities().map(|e| e.id()).collect();
                 crate::assets::gltf::import_limited(
                     &mut world,
                     &file,
@@ -234,6 +261,17 @@ impl Builder<'_> {
                     &mut budget,
                 )?;
                 self.budget.set(budget);
+                let imported: Vec<Entity> = world
+                    .iter_entities()
+                    .map(|e| e.id())
+                    .filter(|e| !before.contains(e))
+                    .collect();
+                mark_imported(
+                    &mut world,
+                    &imported,
+                    scene.settings.shadows.gltf_lights,
+                    def,
+                );
             }
         }
         for def in &scene.entities {
@@ -451,12 +489,50 @@ impl WithContext for AssetError {
     }
 }
 
-fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), String> {
+/// What a model's entities take from the scene file: its lights cast shadows when the
+/// settings say glTF lights do (glTF has no such switch), and its objects take the
+/// entity's casts/receives switches.
+fn mark_imported(world: &mut World, imported: &[Entity], gltf_shadows: bool, def: &EntityDef) {
+    struct SwitchOn<'a> {
+        world: &'a mut World,
+        imported: &'a [Entity],
+    }
+    impl LightComponentVisitor for SwitchOn<'_> {
+        fn visit<L: LightSource>(&mut self) {
+            for &e in self.imported {
+                if let Some(mut light) = self.world.get_mut::<L>(e) {
+                    *light.shadows_mut() = true;
+                }
+            }
+        }
+    }
+    if gltf_shadows {
+        for_each_light_component(&mut SwitchOn { world, imported });
+    }
+    for &e in imported {
+        if world.get::<MeshHandle>(e).is_some() {
+            if !def.casts_shadows {
+                world.entity_mut(e).insert(NotShadowCaster);
+            }
+            if !def.receives_shadows {
+                world.entity_mut(e).insert(NotShadowReceiver);
+            }
+        }
+    }
+}
+
+fn insert_light(
+    entity: &mut EntityWorldMut,
+    light: &LightDef,
+    scene_quality: ShadowQuality,
+) -> Result<(), String> {
     let (colour, intensity) = match light {
         LightDef::Point {
             colour, intensity, ..
         }
-        | LightDef::Directional { colour, intensity }
+        | LightDef::Directional {
+            colour, intensity, ..
+        }
         | LightDef::Spot {
             colour, intensity, ..
         }
@@ -471,18 +547,27 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), Str
             intensity,
             attenuation,
             range,
+            shadows,
+            ..
         } => {
             entity.insert(PointLight {
                 colour: light_colour(*colour),
                 intensity: intensity.0,
                 attenuation: attenuation.0,
                 range: range.map(|r| r.0),
+                shadows: *shadows,
             });
         }
-        LightDef::Directional { colour, intensity } => {
+        LightDef::Directional {
+            colour,
+            intensity,
+            shadows,
+            ..
+        } => {
             entity.insert(DirectionalLight {
                 colour: light_colour(*colour),
                 intensity: intensity.0,
+                shadows: *shadows,
             });
         }
         LightDef::Spot {
@@ -492,6 +577,8 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), Str
             range,
             cone_degrees,
             exponent,
+            shadows,
+            ..
         } => {
             entity.insert(SpotLight {
                 colour: light_colour(*colour),
@@ -500,6 +587,7 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), Str
                 range: range.map(|r| r.0),
                 cone_half_angle: cone_degrees.0.to_radians(),
                 exponent: exponent.map_or(SpotLight::default().exponent, |e| e.0),
+                shadows: *shadows,
             });
         }
         LightDef::Warn {
@@ -510,6 +598,8 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), Str
             concentration,
             flaps,
             cone_degrees,
+            shadows,
+            ..
         } => {
             entity.insert(WarnLight {
                 colour: light_colour(*colour),
@@ -519,8 +609,12 @@ fn insert_light(entity: &mut EntityWorldMut, light: &LightDef) -> Result<(), Str
                 concentration: concentration.0,
                 flaps: flaps.to_flaps(),
                 cone_half_angle: cone_degrees.map(|c| c.0.to_radians()),
+                shadows: *shadows,
             });
         }
+    }
+    if let Some(quality) = light.shadow_quality() {
+        entity.insert(LightShadowQuality(quality.over(scene_quality)?));
     }
     Ok(())
 }

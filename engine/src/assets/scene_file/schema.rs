@@ -187,6 +187,10 @@ pub struct Settings {
     /// modes are then not used for them.
     #[serde(default)]
     pub auto_shading: Option<Unit>,
+    /// How shadow maps are drawn, for every light that casts shadows and names no quality of
+    /// its own; and whether lights from glTF models cast them.
+    #[serde(default)]
+    pub shadows: ShadowSettingsDef,
 }
 
 impl Default for Settings {
@@ -197,6 +201,88 @@ impl Default for Settings {
             clear_colour: default_clear(),
             light_culling: true,
             auto_shading: None,
+            shadows: ShadowSettingsDef::default(),
+        }
+    }
+}
+
+/// Shadow map quality, any field left out keeping its default (or, on a light, the scene's
+/// setting). Checked when the scene is built (sizes powers of two, biases ≥ 0, ...).
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShadowQualityDef {
+    #[serde(default)]
+    pub map_size: Option<u32>,
+    #[serde(default)]
+    pub cascades: Option<u32>,
+    #[serde(default)]
+    pub cascade_split: Option<Finite>,
+    #[serde(default)]
+    pub filter: Option<crate::scene::ShadowFilter>,
+    #[serde(default)]
+    pub depth_bias: Option<Finite>,
+    #[serde(default)]
+    pub slope_bias: Option<Finite>,
+    #[serde(default)]
+    pub normal_bias: Option<Finite>,
+}
+
+impl ShadowQualityDef {
+    /// `base` with the fields given here replaced, checked.
+    pub(crate) fn over(
+        &self,
+        base: crate::scene::ShadowQuality,
+    ) -> Result<crate::scene::ShadowQuality, String> {
+        let f = |v: Option<Finite>, d: f32| v.map_or(d, |v| v.0 as f32);
+        let quality = crate::scene::ShadowQuality {
+            map_size: self.map_size.unwrap_or(base.map_size),
+            cascades: self.cascades.unwrap_or(base.cascades),
+            cascade_split: f(self.cascade_split, base.cascade_split),
+            filter: self.filter.unwrap_or(base.filter),
+            depth_bias: f(self.depth_bias, base.depth_bias),
+            slope_bias: f(self.slope_bias, base.slope_bias),
+            normal_bias: f(self.normal_bias, base.normal_bias),
+        };
+        quality.validate()?;
+        Ok(quality)
+    }
+}
+
+/// The scene's shadow settings: a quality, and whether glTF lights (which have no shadow
+/// switch of their own) cast shadows.
+#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShadowSettingsDef {
+    #[serde(default)]
+    pub map_size: Option<u32>,
+    #[serde(default)]
+    pub cascades: Option<u32>,
+    #[serde(default)]
+    pub cascade_split: Option<Finite>,
+    #[serde(default)]
+    pub filter: Option<crate::scene::ShadowFilter>,
+    #[serde(default)]
+    pub depth_bias: Option<Finite>,
+    #[serde(default)]
+    pub slope_bias: Option<Finite>,
+    #[serde(default)]
+    pub normal_bias: Option<Finite>,
+    #[serde(default)]
+    pub gltf_lights: bool,
+}
+
+impl ShadowSettingsDef {
+    /// The quality part (a struct of its own would need `flatten`, which serde cannot combine
+    /// with refusing unknown fields).
+    pub(crate) fn quality(&self) -> ShadowQualityDef {
+        ShadowQualityDef {
+            map_size: self.map_size,
+            cascades: self.cascades,
+            cascade_split: self.cascade_split,
+            filter: self.filter,
+            depth_bias: self.depth_bias,
+            slope_bias: self.slope_bias,
+            normal_bias: self.normal_bias,
         }
     }
 }
@@ -366,12 +452,20 @@ pub enum LightDef {
         attenuation: AttenuationDef,
         #[serde(default)]
         range: Option<Positive32>,
+        #[serde(default)]
+        shadows: bool,
+        #[serde(default)]
+        shadow: Option<ShadowQualityDef>,
     },
     Directional {
         #[serde(default = "white")]
         colour: LightColour,
         #[serde(default = "one")]
         intensity: NonNegative,
+        #[serde(default)]
+        shadows: bool,
+        #[serde(default)]
+        shadow: Option<ShadowQualityDef>,
     },
     Spot {
         #[serde(default = "white")]
@@ -385,6 +479,10 @@ pub enum LightDef {
         cone_degrees: ConeDegrees,
         #[serde(default)]
         exponent: Option<NonNegative>,
+        #[serde(default)]
+        shadows: bool,
+        #[serde(default)]
+        shadow: Option<ShadowQualityDef>,
     },
     Warn {
         #[serde(default = "white")]
@@ -400,7 +498,23 @@ pub enum LightDef {
         flaps: FlapsDef,
         #[serde(default)]
         cone_degrees: Option<ConeDegrees>,
+        #[serde(default)]
+        shadows: bool,
+        #[serde(default)]
+        shadow: Option<ShadowQualityDef>,
     },
+}
+
+impl LightDef {
+    /// The light's own shadow quality, when it names one.
+    pub(crate) fn shadow_quality(&self) -> Option<&ShadowQualityDef> {
+        match self {
+            LightDef::Point { shadow, .. }
+            | LightDef::Directional { shadow, .. }
+            | LightDef::Spot { shadow, .. }
+            | LightDef::Warn { shadow, .. } => shadow.as_ref(),
+        }
+    }
 }
 
 /// Bounds on the light-space x, y and z of lit points, each `(min, max)` with either optional.
@@ -484,4 +598,10 @@ pub struct EntityDef {
     pub camera: Option<CameraDef>,
     #[serde(default)]
     pub model: Option<ModelDef>,
+    /// The object (or the model's objects) casts shadows.
+    #[serde(default = "yes")]
+    pub casts_shadows: bool,
+    /// Shadows fall on the object (or the model's objects).
+    #[serde(default = "yes")]
+    pub receives_shadows: bool,
 }

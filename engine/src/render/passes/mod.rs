@@ -3,6 +3,7 @@
 
 pub mod opaque;
 pub mod readback;
+pub mod shadow;
 pub mod transparent;
 
 use crate::lighting::ShadingMode;
@@ -76,6 +77,7 @@ pub(crate) fn run_scene_pass(
         pipelines,
         instancing,
         unlit,
+        visibility,
         draw_calls,
         timestamps,
         timed_passes,
@@ -96,6 +98,7 @@ pub(crate) fn run_scene_pass(
         format: targets.format,
         instancing: *instancing,
         unlit: *unlit,
+        visibility: *visibility,
     };
     *draw_calls += record_draws(&mut pass, pipelines, &inputs, draws(data), transparent);
 }
@@ -112,6 +115,8 @@ pub(crate) struct DrawInputs<'a> {
     /// Draw every object unlit in a constant colour (the benchmark's baseline) instead of
     /// the shading paths.
     pub unlit: bool,
+    /// Draw every object's shadow visibility (see `Renderer::render_visibility`).
+    pub visibility: bool,
 }
 
 /// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
@@ -132,8 +137,8 @@ pub(crate) fn record_draws(
         let Some(mesh) = inputs.meshes.get(batch.mesh) else {
             continue;
         };
-        // Unlit draws every mode's geometry with the smooth paths' vertices.
-        let mode = if inputs.unlit {
+        // Unlit and visibility draw every mode's geometry with the smooth paths' vertices.
+        let mode = if inputs.unlit || inputs.visibility {
             ShadingMode::Phong
         } else {
             batch.mode
@@ -145,6 +150,7 @@ pub(crate) fn record_draws(
             cull: batch.cull,
             transparent,
             unlit: inputs.unlit,
+            visibility: inputs.visibility,
         };
         if current != Some(key) {
             pass.set_pipeline(pipelines.get(inputs.device, bindings, key));

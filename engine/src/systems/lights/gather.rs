@@ -9,9 +9,18 @@ use glam::DVec3;
 
 use crate::lighting::{self, LightKind};
 use crate::scene::{
-    GatheredLights, GlobalTransform, LightComponentVisitor, LightDisabled, LightSource,
-    for_each_light_component,
+    GatheredLights, GlobalTransform, LightComponentVisitor, LightDisabled, LightShadowQuality,
+    LightSource, ShadowQuality, ShadowSettings, for_each_light_component,
 };
+
+/// A light component as found: its entity, whether its transform is valid, its model (or why
+/// not), its shadow switch and its own shadow quality.
+type Candidate = (
+    Entity,
+    bool,
+    Result<lighting::f64::Light, String>,
+    (bool, Option<ShadowQuality>),
+);
 
 /// The most lights a frame evaluates; the shaders are built with the same number.
 pub const MAX_LIGHTS: usize = 256;
@@ -58,18 +67,25 @@ pub(crate) fn reach(light: &lighting::f64::Light) -> f64 {
 pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
     struct Collect<'w> {
         world: &'w mut World,
-        candidates: Vec<(Entity, bool, Result<lighting::f64::Light, String>)>,
+        candidates: Vec<Candidate>,
     }
     impl LightComponentVisitor for Collect<'_> {
         fn visit<L: LightSource>(&mut self) {
-            let mut query = self
-                .world
-                .query_filtered::<(Entity, &L, &GlobalTransform), Without<LightDisabled>>();
-            self.candidates.extend(
-                query
-                    .iter(self.world)
-                    .map(|(e, light, global)| (e, global.valid, light.to_model(global))),
-            );
+            let mut query = self.world.query_filtered::<(
+                Entity,
+                &L,
+                &GlobalTransform,
+                Option<&LightShadowQuality>,
+            ), Without<LightDisabled>>();
+            self.candidates
+                .extend(query.iter(self.world).map(|(e, light, global, quality)| {
+                    (
+                        e,
+                        global.valid,
+                        light.to_model(global),
+                        (light.shadows(), quality.map(|q| q.0)),
+                    )
+                }));
         }
     }
     let mut collect = Collect {
@@ -78,11 +94,33 @@ pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
     };
     for_each_light_component(&mut collect);
     let Collect { world, candidates } = collect;
+    let settings = world
+        .get_resource::<ShadowSettings>()
+        .copied()
+        .unwrap_or_default();
 
     let mut lights = Vec::with_capacity(candidates.len().min(MAX_LIGHTS));
-    for (entity, valid, light) in candidates {
+    let mut shadows = Vec::with_capacity(lights.capacity());
+    for (entity, valid, light, shadow) in candidates {
+        let (on, own) = shadow;
+        let shadow = settings
+            .force
+            .unwrap_or(on)
+            .then(|| own.unwrap_or(settings.quality))
+            .filter(|quality| match quality.validate() {
+                Ok(()) => true,
+                Err(reason) => {
+                    if warned.insert(entity) {
+                        tracing::warn!(?entity, "light casts no shadow: {reason}");
+                    }
+                    false
+                }
+            });
         match light {
-            Ok(light) if valid => lights.push(light),
+            Ok(light) if valid => {
+                lights.push(light);
+                shadows.push(shadow);
+            }
             Ok(_) => {} // its transform is invalid; propagation already warned
             Err(reason) => {
                 if warned.insert(entity) {
@@ -100,13 +138,16 @@ pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
             );
         }
         lights.truncate(MAX_LIGHTS);
+        shadows.truncate(MAX_LIGHTS);
     }
     // Written only when something differs, so that light assignment can tell an unchanged
     // frame.
-    if world.resource::<GatheredLights>().lights != lights {
+    let gathered = world.resource::<GatheredLights>();
+    if gathered.lights != lights || gathered.shadows != shadows {
         let mut out = world.resource_mut::<GatheredLights>();
         out.reach = lights.iter().map(reach).collect();
         out.lights = lights;
+        out.shadows = shadows;
     }
 }
 

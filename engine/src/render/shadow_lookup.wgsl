@@ -1,0 +1,98 @@
+// Shadow lookups: S_j, the share of light j that reaches a point, read from its shadow maps.
+// The reference traces the exact answer (reference/shadow.rs); docs/ACCURACY.md measures
+// the two against each other. HAS_SHADOWS is false in variants for frames without shadows.
+
+// Percentage-closer filtering: comparisons at `uv` and around it, one texel apart, each one a
+// bilinear 2×2 hardware comparison; kept inside the map (`extent`: its size and the atlas's,
+// in texels) so a tap at its edge does not read the next map's texels.
+fn shadow_filtered(layer: u32, uv: vec2<f32>, depth: f32, kind: u32, extent: vec2<f32>) -> f32 {
+    let texel = 1.0 / extent.y;
+    let lo = vec2<f32>(0.5 * texel);
+    let hi = vec2<f32>((extent.x - 0.5) * texel);
+    if kind == SHADOW_FILTER_HARDWARE {
+        return textureSampleCompareLevel(shadow_atlas, shadow_sampler, clamp(uv, lo, hi), layer, depth);
+    }
+    var radius = 1;
+    if kind == SHADOW_FILTER_PCF5 {
+        radius = 2;
+    }
+    var sum = 0.0;
+    for (var dy = -radius; dy <= radius; dy += 1) {
+        for (var dx = -radius; dx <= radius; dx += 1) {
+            let at = clamp(uv + vec2<f32>(f32(dx), f32(dy)) * texel, lo, hi);
+            sum += textureSampleCompareLevel(shadow_atlas, shadow_sampler, at, layer, depth);
+        }
+    }
+    let side = f32(2 * radius + 1);
+    return sum / (side * side);
+}
+
+// S at `position` (camera-relative) in one shadow view, the lookup moved off the surface
+// along `normal` by the view's normal offset (in texels of the map there).
+fn shadow_in_view(index: u32, position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f32>) -> f32 {
+    let v = shadow_views.items[min(index, MAX_SHADOW_VIEWS - 1u)];
+    if v.info.x == NO_SHADOW_LAYER {
+        return 1.0;
+    }
+    var texel = v.params.y;
+    if v.info.z == 0u {
+        texel *= length(position - light_position);
+    }
+    let p = position + safe_normalize(normal) * (v.params.z * texel);
+    let clip = v.clip_from_camera_relative * vec4<f32>(p, 1.0);
+    if clip.w <= 0.0 {
+        return 1.0;
+    }
+    let ndc = clip.xyz / clip.w;
+    let uv = vec2<f32>(ndc.x, -ndc.y) * 0.5 + 0.5;
+    if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) {
+        return 1.0;
+    }
+    let atlas = f32(textureDimensions(shadow_atlas).x);
+    // Depth clamped: nearer the light than every caster is lit, beyond every caster compares
+    // against the caster the texel holds.
+    return shadow_filtered(v.info.x, uv * v.params.w, clamp(ndc.z, 0.0, 1.0), v.info.y, vec2<f32>(f32(v.info.w), atlas));
+}
+
+// S of light `light_index` at `position` with surface normal `normal` (camera-relative).
+fn shadow_visibility(light_index: u32, position: vec3<f32>, normal: vec3<f32>) -> f32 {
+    let light = lights.items[min(light_index, MAX_LIGHTS - 1u)];
+    if light.shadow_count == 0u {
+        return 1.0;
+    }
+    if light.kind == LIGHT_KIND_DIRECTIONAL {
+        // The cascade the view depth falls in; over the last tenth of one, blended into the
+        // next so that the change of texel size leaves no seam.
+        let depth = dot(position, view.forward);
+        var near = 0.0;
+        for (var c = 0u; c < light.shadow_count; c += 1u) {
+            let index = light.shadow_first + c;
+            let far = shadow_views.items[min(index, MAX_SHADOW_VIEWS - 1u)].params.x;
+            if depth <= far {
+                let s = shadow_in_view(index, position, normal, light.position);
+                let blend_start = far - 0.1 * (far - near);
+                if c + 1u < light.shadow_count && depth > blend_start {
+                    let next = shadow_in_view(index + 1u, position, normal, light.position);
+                    return mix(s, next, (depth - blend_start) / (far - blend_start));
+                }
+                return s;
+            }
+            near = far;
+        }
+        return 1.0;
+    }
+    var face = 0u;
+    if light.shadow_count == 6u {
+        // The cube face the point lies in: +X, −X, +Y, −Y, +Z, −Z (systems/shadows.rs).
+        let d = position - light.position;
+        let a = abs(d);
+        if a.x >= a.y && a.x >= a.z {
+            face = select(1u, 0u, d.x > 0.0);
+        } else if a.y >= a.z {
+            face = select(3u, 2u, d.y > 0.0);
+        } else {
+            face = select(5u, 4u, d.z > 0.0);
+        }
+    }
+    return shadow_in_view(light.shadow_first + face, position, normal, light.position);
+}

@@ -1,0 +1,488 @@
+//! Shadow views: for each light that casts shadows, the maps it needs this frame and the
+//! casters each one draws ([`ShadowList`]), after the draw list.
+//!
+//! - A directional light gets cascades: the view frustum between the nearest and farthest
+//!   visible object is cut into slices (a blend of uniform and logarithmic splits), and each
+//!   slice gets an orthographic map around its bounding sphere. The sphere's radius is
+//!   rounded up to a step of 2^(1/8) and its centre snapped to the map's texel grid, so a
+//!   camera that moves or turns slides the grid by whole texels and shadow edges do not
+//!   shimmer. Each cascade's depth range is fitted to the casters that overlap it.
+//! - A spot light, and a Warn light with a cone, get one perspective map over the cone (plus a
+//!   margin of a few texels for the filter); wider than [`MAX_CONE_MAP_HALF_ANGLE`], or a
+//!   Warn light with no cone, gets a cube like a point light.
+//! - A point light gets a cube: six 90° faces, each drawn only where a caster meets it.
+//!
+//! Perspective maps use an infinite reverse-Z projection whose near plane is fitted to the
+//! nearest caster: a receiver nearer the light than that is lit, whatever the map holds.
+
+use bevy_ecs::prelude::*;
+use glam::{DMat4, DVec3, DVec4};
+
+use crate::lighting::LightKind;
+use crate::lighting::f64::Light;
+use crate::scene::{
+    Aabb, Camera, CameraView, DrawList, GatheredLights, GlobalTransform, Material, MeshHandle,
+    NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality, ShadowView,
+    WorldBounds,
+};
+
+/// Cones wider than this (half-angle) are shadowed with a cube: a single perspective map
+/// spreads its texels too thin toward the edge of a very wide cone.
+pub const MAX_CONE_MAP_HALF_ANGLE: f64 = 75.0 * std::f64::consts::PI / 180.0;
+
+/// Texels of margin around a cone's or a cube face's map, so that the widest filter's taps at
+/// the edge of what it covers still read the map.
+const FILTER_MARGIN_TEXELS: f64 = 4.0;
+
+/// A shadow caster with its world box.
+struct CasterBox {
+    caster: ShadowCaster,
+    aabb: Aabb,
+}
+
+type Casters<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static MeshHandle,
+        &'static GlobalTransform,
+        &'static Material,
+        &'static WorldBounds,
+    ),
+    Without<NotShadowCaster>,
+>;
+
+/// Builds the frame's [`ShadowList`]; writes it only when it differs, so that an unchanged
+/// frame is seen as one.
+pub fn shadow_views_build(
+    gathered: Res<GatheredLights>,
+    list: Res<DrawList>,
+    cameras: Query<(&Camera, &CameraView)>,
+    casters: Casters,
+    bounds: Query<&WorldBounds>,
+    mut out: ResMut<ShadowList>,
+) {
+    let camera = list.camera.and_then(|e| cameras.get(e).ok());
+    let (Some((camera, view)), true) = (camera, gathered.shadows.iter().any(Option::is_some))
+    else {
+        if !out.views.is_empty() || !out.light_views.is_empty() {
+            *out = ShadowList::default();
+        }
+        return;
+    };
+    let mut all: Vec<CasterBox> = casters
+        .iter()
+        .filter(|(_, _, global, material, _)| global.valid && !material.is_transparent())
+        .filter_map(|(entity, mesh, global, _, bounds)| {
+            let aabb = bounds.aabb();
+            (aabb.min.is_finite() && aabb.max.is_finite() && aabb.min.cmple(aabb.max).all())
+                .then_some(CasterBox {
+                    caster: ShadowCaster {
+                        entity,
+                        mesh: *mesh,
+                        world_from_local: global.affine,
+                    },
+                    aabb,
+                })
+        })
+        .collect();
+    // Sorted by mesh, then entity: a view's casters come out in runs that instance.
+    all.sort_by_key(|c| (c.caster.mesh, c.caster.entity));
+
+    let receivers: Vec<Aabb> = list
+        .items
+        .iter()
+        .filter_map(|item| bounds.get(item.entity).ok().map(|b| b.aabb()))
+        .collect();
+    let mut new = ShadowList::default();
+    for (index, light) in gathered.lights.iter().enumerate() {
+        let start = new.views.len() as u32;
+        if let Some(Some(quality)) = gathered.shadows.get(index) {
+            let reach = gathered.reach.get(index).copied().unwrap_or(f64::INFINITY);
+            let light_views = LightViews {
+                light,
+                index: index as u16,
+                quality,
+                reach,
+                casters: &all,
+            };
+            match light.kind {
+                LightKind::Directional => light_views.cascades(camera, view, &receivers, &mut new),
+                LightKind::Spot | LightKind::Warn
+                    if light.cos_cutoff > MAX_CONE_MAP_HALF_ANGLE.cos() =>
+                {
+                    let half_angle = light.cos_cutoff.clamp(-1.0, 1.0).acos();
+                    light_views.perspective(
+                        light.direction,
+                        half_angle.tan(),
+                        ShadowProjection::Cone,
+                        &mut new,
+                    );
+                }
+                LightKind::Point | LightKind::Spot | LightKind::Warn => {
+                    for axis in CUBE_FACES {
+                        light_views.perspective(axis, 1.0, ShadowProjection::CubeFace, &mut new);
+                    }
+                }
+            }
+        }
+        new.light_views.push(start..new.views.len() as u32);
+    }
+    if *out != new {
+        *out = new;
+    }
+}
+
+/// The cube's face axes, in the order the lookup picks them (+X, −X, +Y, −Y, +Z, −Z).
+pub const CUBE_FACES: [DVec3; 6] = [
+    DVec3::X,
+    DVec3::NEG_X,
+    DVec3::Y,
+    DVec3::NEG_Y,
+    DVec3::Z,
+    DVec3::NEG_Z,
+];
+
+/// Two unit axes perpendicular to `forward` and to each other (x, y), chosen the same way
+/// every frame for the same `forward`.
+fn basis(forward: DVec3) -> (DVec3, DVec3) {
+    let hint = if forward.y.abs() < 0.99 {
+        DVec3::Y
+    } else {
+        DVec3::X
+    };
+    let x = forward.cross(hint).normalize();
+    (x, x.cross(forward))
+}
+
+/// The matrix whose rows are `x`, `y`, `z` (world → the light's axes, about the origin).
+fn rows(x: DVec3, y: DVec3, z: DVec3) -> DMat4 {
+    DMat4::from_cols(
+        DVec4::new(x.x, y.x, z.x, 0.0),
+        DVec4::new(x.y, y.y, z.y, 0.0),
+        DVec4::new(x.z, y.z, z.z, 0.0),
+        DVec4::W,
+    )
+}
+
+/// One light's views, built into a [`ShadowList`].
+struct LightViews<'a> {
+    light: &'a Light,
+    index: u16,
+    quality: &'a ShadowQuality,
+    reach: f64,
+    casters: &'a [CasterBox],
+}
+
+impl LightViews<'_> {
+    fn push(
+        &self,
+        out: &mut ShadowList,
+        projection: ShadowProjection,
+        clip_from_world: DMat4,
+        texel_size: f64,
+        split_far: f64,
+        casters: &[&CasterBox],
+    ) {
+        let start = out.casters.len() as u32;
+        out.casters.extend(casters.iter().map(|c| c.caster));
+        out.views.push(ShadowView {
+            light: self.index,
+            projection,
+            clip_from_world,
+            texel_size,
+            split_far,
+            casters: start..out.casters.len() as u32,
+            map_size: self.quality.map_size,
+            filter: self.quality.filter,
+            depth_bias: self.quality.depth_bias,
+            slope_bias: self.quality.slope_bias,
+            normal_bias: self.quality.normal_bias,
+        });
+    }
+
+    /// A perspective map from the light's position down `axis`, `tan_half` wide each side.
+    fn perspective(
+        &self,
+        axis: DVec3,
+        tan_half: f64,
+        projection: ShadowProjection,
+        out: &mut ShadowList,
+    ) {
+        let map_size = self.quality.map_size as f64;
+        let tan_half = tan_half * (1.0 + 2.0 * FILTER_MARGIN_TEXELS / map_size);
+        let (x, y) = basis(axis);
+        let position = self.light.position;
+        let light_from_world = rows(x, y, axis) * DMat4::from_translation(-position);
+        // Casters whose box meets the view's frustum (and the light's reach); the nearest
+        // corner of each along the axis sets the near plane.
+        let mut nearest = f64::INFINITY;
+        let mut farthest: f64 = 0.0;
+        let inside: Vec<&CasterBox> = self
+            .casters
+            .iter()
+            .filter(|c| {
+                if distance_to_box(position, &c.aabb) > self.reach {
+                    return false;
+                }
+                let corners = c
+                    .aabb
+                    .corners()
+                    .map(|p| light_from_world.transform_point3(p));
+                let outside = |f: &dyn Fn(DVec3) -> bool| corners.iter().all(|&p| f(p));
+                let meets = !(outside(&|p| p.z <= 0.0)
+                    || outside(&|p| p.x > tan_half * p.z)
+                    || outside(&|p| p.x < -tan_half * p.z)
+                    || outside(&|p| p.y > tan_half * p.z)
+                    || outside(&|p| p.y < -tan_half * p.z));
+                if meets {
+                    for p in corners {
+                        nearest = nearest.min(p.z);
+                        farthest = farthest.max(p.z);
+                    }
+                }
+                meets
+            })
+            .collect();
+        // A caster around the light itself: a near plane a little way off, relative to the
+        // scene's size there, so that the depth stays well conditioned.
+        let near = (nearest * 0.99).max(farthest * 1e-5).max(f64::MIN_POSITIVE);
+        let clip_from_light = DMat4::from_cols(
+            DVec4::new(1.0 / tan_half, 0.0, 0.0, 0.0),
+            DVec4::new(0.0, 1.0 / tan_half, 0.0, 0.0),
+            DVec4::new(0.0, 0.0, 0.0, 1.0),
+            DVec4::new(0.0, 0.0, near, 0.0),
+        );
+        self.push(
+            out,
+            projection,
+            clip_from_light * light_from_world,
+            2.0 * tan_half / map_size,
+            f64::INFINITY,
+            &inside,
+        );
+    }
+
+    /// A directional light's cascades over the render camera's view of `receivers`.
+    fn cascades(
+        &self,
+        camera: &Camera,
+        view: &CameraView,
+        receivers: &[Aabb],
+        out: &mut ShadowList,
+    ) {
+        let world_from_view = view.view_from_world.inverse();
+        let forward = world_from_view
+            .transform_vector3(DVec3::NEG_Z)
+            .normalize_or_zero();
+        // The view depths the visible objects span, within the camera's near and far.
+        let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
+        for b in receivers {
+            let centre = (b.center() - view.origin).dot(forward);
+            let half = b.half_extents().dot(forward.abs());
+            first = first.min(centre - half);
+            last = last.max(centre + half);
+        }
+        let (near, far) = match camera.projection {
+            crate::scene::Projection::Perspective { near, far, .. } => {
+                (near, far.unwrap_or(f64::INFINITY))
+            }
+            crate::scene::Projection::Orthographic { near, far, .. } => (near, far),
+        };
+        let (first, last) = (first.max(near), last.min(far));
+        if !(first < last && last.is_finite()) {
+            return; // nothing visible to receive a shadow
+        }
+        let count = self.quality.cascades as usize;
+        let lambda = self.quality.cascade_split as f64;
+        let split = |i: usize| {
+            let f = i as f64 / count as f64;
+            let uniform = first + (last - first) * f;
+            let logarithmic = first * (last / first).powf(f);
+            lambda * logarithmic + (1.0 - lambda) * uniform
+        };
+        // The corner rays of the view: each NDC corner at two depths, as world points.
+        let view_from_clip = view.clip_from_view.inverse();
+        let at_depth = |ndc: (f64, f64), t: f64| {
+            let unproject = |d: f64| {
+                let p = view_from_clip * DVec4::new(ndc.0, ndc.1, d, 1.0);
+                p.truncate() / p.w
+            };
+            let (a, b) = (unproject(1.0), unproject(0.5));
+            // The point of the line a→b at view depth t (depth is −z in view space).
+            let s = (t + a.z) / (a.z - b.z);
+            world_from_view.transform_point3(a + (b - a) * s)
+        };
+        let toward_light = -self.light.direction;
+        let (x, y) = basis(toward_light);
+        let light_from_world = rows(x, y, toward_light);
+        let map_size = self.quality.map_size as f64;
+        for i in 0..count {
+            let (t0, t1) = (split(i), split(i + 1));
+            let corners: Vec<DVec3> = [t0, t1]
+                .into_iter()
+                .flat_map(|t| {
+                    [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)].map(|ndc| at_depth(ndc, t))
+                })
+                .collect();
+            let centre = corners.iter().sum::<DVec3>() / corners.len() as f64;
+            let radius = corners
+                .iter()
+                .map(|c| c.distance(centre))
+                .fold(0.0, f64::max);
+            // Rounded up to a step of 2^(1/8): the texel size stays put while the slice's
+            // shape changes a little from frame to frame.
+            let radius = 2f64.powf((radius.max(1e-12).log2() * 8.0).ceil() / 8.0);
+            let texel = 2.0 * radius / map_size;
+            let c = light_from_world.transform_point3(centre);
+            let (cx, cy) = ((c.x / texel).round() * texel, (c.y / texel).round() * texel);
+            let slice_bottom = corners
+                .iter()
+                .map(|p| light_from_world.transform_point3(*p).z)
+                .fold(f64::INFINITY, f64::min);
+            // The depth range spans the casters only: a receiver beyond it is farther from the
+            // light than every caster, and its clamped depth compares as it should.
+            let (mut top, mut bottom) = (f64::NEG_INFINITY, f64::INFINITY);
+            let inside: Vec<&CasterBox> = self
+                .casters
+                .iter()
+                .filter(|caster| {
+                    let b = Aabb::from_points(
+                        caster
+                            .aabb
+                            .corners()
+                            .map(|p| light_from_world.transform_point3(p)),
+                    );
+                    let meets = b.max.x >= cx - radius
+                        && b.min.x <= cx + radius
+                        && b.max.y >= cy - radius
+                        && b.min.y <= cy + radius
+                        && b.max.z >= slice_bottom;
+                    if meets {
+                        top = top.max(b.max.z);
+                        bottom = bottom.min(b.min.z);
+                    }
+                    meets
+                })
+                .collect();
+            let clip_from_world = if inside.is_empty() {
+                DMat4::ZERO
+            } else {
+                let depth = (top - bottom).max(radius * 1e-6);
+                let top = top + depth * 1e-3;
+                let depth = top - bottom;
+                DMat4::from_cols(
+                    DVec4::new(1.0 / radius, 0.0, 0.0, 0.0),
+                    DVec4::new(0.0, 1.0 / radius, 0.0, 0.0),
+                    DVec4::new(0.0, 0.0, 1.0 / depth, 0.0),
+                    DVec4::new(-cx / radius, -cy / radius, -bottom / depth, 1.0),
+                ) * light_from_world
+            };
+            self.push(
+                out,
+                ShadowProjection::Cascade,
+                clip_from_world,
+                texel,
+                t1,
+                &inside,
+            );
+        }
+    }
+}
+
+/// The distance from `p` to the nearest point of `b` (0 inside).
+fn distance_to_box(p: DVec3, b: &Aabb) -> f64 {
+    (b.min - p).max(p - b.max).max(DVec3::ZERO).length()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{DirectionalLight, Mesh, MeshStore, PointLight, ShadowList, Transform};
+    use crate::systems::run_pipeline;
+
+    fn stage(light: impl Bundle) -> World {
+        let mut world = crate::scene::new_world();
+        let mut store = world.resource_mut::<MeshStore>();
+        let plane = store.add(Mesh::plane(20.0, 1));
+        let cube = store.add(Mesh::cube(1.0));
+        world.spawn((plane, Material::default(), Transform::default()));
+        world.spawn((
+            cube,
+            Material::default(),
+            Transform::from_xyz(0.0, 1.0, 0.0),
+        ));
+        world.spawn((
+            Camera::default(),
+            Transform::from_xyz(0.0, 4.0, 10.0).looking_at(DVec3::ZERO, DVec3::Y),
+        ));
+        world.spawn(light);
+        world
+    }
+
+    #[test]
+    fn a_point_light_draws_only_the_cube_faces_that_see_a_caster() {
+        let mut world = stage((
+            PointLight {
+                shadows: true,
+                ..Default::default()
+            },
+            Transform::from_xyz(0.0, 3.0, 0.0),
+        ));
+        run_pipeline(&mut world);
+        let list = world.resource::<ShadowList>();
+        let views = list.views_of(0);
+        assert_eq!(views.len(), 6);
+        // Below the light (−Y) are the cube and the plane; the plane's edges reach the four
+        // side faces too (it is 20 wide, the light 3 above), but nothing is above it (+Y).
+        assert!(
+            views[3].casters.len() == 2,
+            "−Y face: {:?}",
+            views[3].casters
+        );
+        assert!(views[2].casters.is_empty(), "+Y face sees a caster");
+    }
+
+    #[test]
+    fn cascades_cover_the_view_in_order_and_keep_their_texel_grid_under_small_moves() {
+        let mut world = stage((
+            DirectionalLight {
+                shadows: true,
+                ..Default::default()
+            },
+            Transform::default().looking_at(DVec3::new(-0.3, -1.0, -0.2), DVec3::Y),
+        ));
+        run_pipeline(&mut world);
+        let views = world.resource::<ShadowList>().views_of(0).to_vec();
+        assert_eq!(views.len(), ShadowQuality::default().cascades as usize);
+        assert!(views.windows(2).all(|w| w[0].split_far < w[1].split_far));
+        assert!(views.iter().all(|v| !v.casters.is_empty()));
+        // Move the camera sideways by 1.37 texels of the first cascade: every map keeps its
+        // size and moves by whole texels of its own, so a still shadow edge stays on the same
+        // texels.
+        let mut cameras = world.query_filtered::<&mut Transform, With<Camera>>();
+        let texel = views[0].texel_size;
+        cameras.single_mut(&mut world).unwrap().translation.x += texel * 1.37;
+        run_pipeline(&mut world);
+        let moved = world.resource::<ShadowList>().views_of(0).to_vec();
+        for (a, b) in views.iter().zip(&moved) {
+            let (ma, mb) = (a.clip_from_world, b.clip_from_world);
+            assert!(
+                ma.x_axis.abs_diff_eq(mb.x_axis, 1e-12)
+                    && ma.y_axis.abs_diff_eq(mb.y_axis, 1e-12)
+                    && ma.z_axis.abs_diff_eq(mb.z_axis, 1e-12),
+                "a cascade changed size or turned"
+            );
+            // Clip space spans 2 over map_size texels.
+            let texel_clip = 2.0 / a.map_size as f64;
+            for shift in [ma.w_axis.x - mb.w_axis.x, ma.w_axis.y - mb.w_axis.y] {
+                let texels = shift / texel_clip;
+                assert!(
+                    (texels - texels.round()).abs() < 1e-6,
+                    "moved {texels} texels"
+                );
+            }
+        }
+    }
+}
