@@ -124,6 +124,7 @@ fn mixed_scene() -> World {
         DirectionalLight {
             colour: Vec3::ONE,
             intensity: 0.6,
+            ..Default::default()
         },
         Transform::IDENTITY.looking_at(DVec3::new(0.3, -1.0, -0.4), DVec3::Y),
     ));

@@ -80,7 +80,7 @@ fn assert_list_order(label: &str, list: &DrawList) {
 
 #[test]
 fn the_gpu_and_the_reference_draw_the_same_items_in_every_built_in_scene() {
-    for (name, _) in engine::scenes::BUILT_IN {
+    for (name, _) in engine::scenes::all_built_in() {
         let mut world = engine::scenes::build(name).expect("a built-in scene");
         let items = assert_same_draws(name, &mut world);
         assert!(items > 0, "{name}: nothing drawn");

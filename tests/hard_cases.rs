@@ -137,6 +137,7 @@ fn grazing_light_just_above_and_just_below_the_surface() {
                 DirectionalLight {
                     colour: Vec3::ONE,
                     intensity: 1.0,
+                    ..Default::default()
                 },
                 Transform::IDENTITY.looking_at(direction, DVec3::Y),
             ));

@@ -605,7 +605,8 @@ fn shader_variants_leave_out_light_kinds_the_scene_lacks() {
         renderer.stats.light_kinds,
         LightKinds {
             spot: false,
-            warn: false
+            warn: false,
+            shadows: false
         }
     );
     let mut with_spot = lit_plane((
@@ -617,7 +618,8 @@ fn shader_variants_leave_out_light_kinds_the_scene_lacks() {
         renderer.stats.light_kinds,
         LightKinds {
             spot: true,
-            warn: false
+            warn: false,
+            shadows: false
         }
     );
 }

@@ -1,5 +1,7 @@
 //! Built-in scenes, shared by the CLI, the tests and the docs: one scene library feeds them all.
 
+pub mod shadow;
+
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Vec3};
 
@@ -46,8 +48,16 @@ pub enum LightKind {
     Spot,
 }
 
+/// Every built-in scene's name and what it shows: [`BUILT_IN`], then the shadow scenes.
+pub fn all_built_in() -> impl Iterator<Item = (&'static str, &'static str)> {
+    BUILT_IN.iter().chain(shadow::SHADOW_SCENES).copied()
+}
+
 /// Builds a built-in scene by name.
 pub fn build(name: &str) -> Option<World> {
+    if let Some(world) = shadow::build(name) {
+        return Some(world);
+    }
     match name {
         "default" => Some(default_scene()),
         "highlight" => Some(highlight_scene()),
@@ -60,7 +70,7 @@ pub fn build(name: &str) -> Option<World> {
     }
 }
 
-fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {
+pub(crate) fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {
     (
         Camera {
             projection: Projection::Perspective {

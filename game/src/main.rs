@@ -178,7 +178,7 @@ pub(crate) fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
         Some("ron") => Ok(engine::assets::scene_file::load(path)?),
         Some("gltf" | "glb") => Ok(engine::assets::gltf::load_world(path)?),
         _ => scenes::build(name).with_context(|| {
-            let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
+            let names: Vec<_> = scenes::all_built_in().map(|(n, _)| n).collect();
             format!(
                 "unknown scene {name:?}: give a .ron scene file, a .gltf or .glb model, or a built-in scene ({})",
                 names.join(", ")
@@ -411,8 +411,8 @@ fn main() -> std::process::ExitCode {
         }
         Command::Check { files } => check(&files),
         Command::Scenes => {
-            for (name, what) in scenes::BUILT_IN {
-                println!("{name:10} {what}");
+            for (name, what) in scenes::all_built_in() {
+                println!("{name:18} {what}");
             }
             Ok(())
         }
