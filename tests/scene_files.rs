@@ -173,6 +173,36 @@ fn bad_values_are_errors_at_their_line_and_column() {
             2,
             "did you mean `Sphere`",
         ),
+        (
+            "shadow_map_size",
+            "(\n  settings: (\n    shadows: (map_size: 1000)),\n  entities: [],\n)",
+            3,
+            "must be a power of two",
+        ),
+        (
+            "shadow_map_zero",
+            "(\n  settings: (\n    shadows: (map_size: 0)),\n  entities: [],\n)",
+            3,
+            "shadow map size 0",
+        ),
+        (
+            "shadow_cascades",
+            "(\n  settings: (shadows: (cascades: 0)),\n  entities: [],\n)",
+            2,
+            "cascades 0 must be from 1 to 4",
+        ),
+        (
+            "shadow_bias",
+            "(\n  entities: [\n    (name: \"sun\", light: Some(Directional(shadows: true,\n      shadow: Some((normal_bias: -1)))))],\n)",
+            3,
+            "normal bias -1 must be in [0, 10000]",
+        ),
+        (
+            "shadow_unknown_field",
+            "(\n  settings: (\n    shadows: (map_sise: 1024)),\n  entities: [],\n)",
+            3,
+            "did you mean `map_size`",
+        ),
     ];
     for (name, text, line, what) in cases {
         assert_names(&error_of(name, text), name, line, what);
@@ -376,6 +406,44 @@ proptest! {
         let broken = format!("{}{junk}{}", &text[..cut], &text[cut..]);
         let _ = scene_file::load_str(&broken, Path::new("broken.ron"));
     }
+}
+
+/// Shadow switches and settings come through to the components and resources.
+#[test]
+fn shadow_fields_reach_the_world() {
+    use engine::scene::{
+        LightShadowQuality, NotShadowCaster, NotShadowReceiver, ShadowFilter, ShadowSettings,
+    };
+    let text = r#"(
+        settings: (shadows: (map_size: 512, cascades: 2, filter: Hardware)),
+        meshes: { "ball": Sphere(radius: 1, sectors: 8, stacks: 4) },
+        entities: [
+            (name: "ball", mesh: Some("ball"), casts_shadows: false, receives_shadows: false),
+            (name: "plain", mesh: Some("ball")),
+            (name: "sun", light: Some(Directional(shadows: true, shadow: Some((map_size: 4096))))),
+            (name: "lamp", light: Some(Point())),
+        ],
+    )"#;
+    let mut world = scene_file::load_str(text, Path::new("shadows.ron")).expect("loads");
+    let settings = *world.resource::<ShadowSettings>();
+    assert_eq!(settings.quality.map_size, 512);
+    assert_eq!(settings.quality.filter, ShadowFilter::Hardware);
+    let sun = world
+        .query::<(&DirectionalLight, &LightShadowQuality)>()
+        .single(&world)
+        .unwrap();
+    assert!(sun.0.shadows);
+    // The light's own quality: its field, the scene's others.
+    assert_eq!((sun.1.0.map_size, sun.1.0.cascades), (4096, 2));
+    assert!(!world.query::<&PointLight>().single(&world).unwrap().shadows);
+    let opted_out = world
+        .query_filtered::<(), (
+            bevy_ecs::query::With<NotShadowCaster>,
+            bevy_ecs::query::With<NotShadowReceiver>,
+        )>()
+        .iter(&world)
+        .count();
+    assert_eq!(opted_out, 1);
 }
 
 #[test]

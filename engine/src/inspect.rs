@@ -2,7 +2,8 @@
 //!
 //! A ray through the pixel centre is cast in f64 against the triangles of every item of the
 //! frame's draw list; at the nearest hit the normal is interpolated as Phong shading does, and each
-//! of the object's lights is broken down factor by factor with the engine's lighting model.
+//! of the object's lights is broken down factor by factor with the engine's lighting model,
+//! with its exact shadow (a ray to the light, as the reference traces it) where it casts one.
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4, UVec2};
@@ -19,6 +20,13 @@ pub struct LightTerm {
     pub breakdown: Breakdown,
     /// This light's share of the whole (unclamped) colour, by luminance.
     pub share: f64,
+    /// Its exact visibility S at the point, when it casts shadows onto this object.
+    pub shadow: Option<f64>,
+    /// S as the GPU's shadow map gave it at the pixel, when the caller looked it up
+    /// (`Renderer::render_visibility`; the first four shadow-casting lights).
+    pub map_shadow: Option<f32>,
+    /// The light's index among the frame's gathered lights.
+    pub index: usize,
 }
 
 /// The illumination equation at one surface point.
@@ -82,7 +90,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
     // What the frame draws: the draw list's items (a two-sided transparent object's two
     // items hit alike; the first wins).
     let (store, list) = (world.resource::<MeshStore>(), world.resource::<DrawList>());
-    let mut best: Option<(f64, &DrawItem, DVec3, DVec3)> = None;
+    let mut best: Option<(f64, &DrawItem, DVec3, DVec3, DVec3)> = None;
     for item in &list.items {
         let Some(mesh) = store.get(item.mesh) else {
             continue;
@@ -101,12 +109,18 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
                     item,
                     origin + dir * t,
                     item.normal_matrix() * local_normal,
+                    (b - a).cross(c - a).normalize_or_zero(),
                 ));
             }
         }
     }
-    let (_, item, position, normal) = best?;
+    let (_, item, position, normal, geometric_normal) = best?;
     let (entity, material) = (item.entity, item.material);
+    let ids: Vec<usize> = match list.lights_of(item) {
+        Some(ids) => ids.iter().map(|&i| i as usize).collect(),
+        None => (0..world.resource::<GatheredLights>().lights.len()).collect(),
+    };
+    let item_lights = list.lights_of(item).map(<[u16]>::to_vec);
     let mut normal = safe_normalize(normal);
     let to_viewer = if projection.is_orthographic() {
         -dir
@@ -116,26 +130,33 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
     if material.two_sided && normal.dot(to_viewer) < 0.0 {
         normal = -normal; // the back face, lit with the flipped normal
     }
+    let rays = crate::reference::shadow::ShadowRays::of(world)
+        .filter(|_| crate::reference::shadow::receives(world, entity));
     let gathered = world.resource::<GatheredLights>();
-    let lights: Vec<Light> = gathered.resolve(list.lights_of(item)).copied().collect();
+    let lights: Vec<Light> = gathered.resolve(item_lights.as_deref()).copied().collect();
     let ambient = world.resource::<AmbientLight>().0.as_dvec3() * material.ka.as_dvec3();
     let surface = material.surface_at(position, normal, to_viewer);
     let mut terms: Vec<LightTerm> = lights
         .iter()
-        .map(|light| LightTerm {
+        .zip(ids)
+        .map(|(light, index)| LightTerm {
             light: *light,
             breakdown: light_breakdown(light, &surface),
             share: 0.0,
+            shadow: rays
+                .as_ref()
+                .filter(|r| r.casts(index))
+                .map(|r| r.visibility(light, position, geometric_normal, view.origin)),
+            map_shadow: None,
+            index,
         })
         .collect();
-    let total = ambient
-        + terms
-            .iter()
-            .map(|t| t.breakdown.diffuse + t.breakdown.specular)
-            .sum::<DVec3>();
+    let term =
+        |t: &LightTerm| (t.breakdown.diffuse + t.breakdown.specular) * t.shadow.unwrap_or(1.0);
+    let total = ambient + terms.iter().map(term).sum::<DVec3>();
     let whole = luminance(total).max(1e-12);
     for t in &mut terms {
-        t.share = luminance(t.breakdown.diffuse + t.breakdown.specular) / whole;
+        t.share = luminance(term(t)) / whole;
     }
     Some(Inspection {
         entity,

@@ -162,6 +162,7 @@ impl App {
             Command::SetShading(shading) => state.settings.shading = shading,
             Command::ToggleBlinn => state.settings.toggle_blinn(world),
             Command::CycleLights => state.settings.cycle_lights(world),
+            Command::CycleShadows => state.settings.cycle_shadows(world),
             Command::CycleCompare => state.settings.cycle_compare(),
             Command::ToggleHelp => state.settings.help = !state.settings.help,
             Command::Screenshot(path) => state.screenshots.request(path),
@@ -182,7 +183,12 @@ impl App {
                 }
             }
             Command::Quit => self.quit = true,
-            Command::Click(x, y) => state.inspector.click(world, state.surface.size(), x, y),
+            Command::Click(x, y) => {
+                let size = state.surface.size();
+                state
+                    .inspector
+                    .click(&mut state.renderer, world, size, x, y)
+            }
             Command::Drag(dx, dy) => {
                 state.walk.input.look.0 += dx;
                 state.walk.input.look.1 += dy;

@@ -53,15 +53,47 @@ impl Inspector {
         self.inspection = None;
     }
 
-    /// Inspects the pixel (x, y) of the last frame (clamped into the window).
-    pub fn click(&mut self, world: &mut World, size: UVec2, x: u32, y: u32) {
-        self.inspection = inspect_pixel(
-            world,
-            size,
+    /// Inspects the pixel (x, y) of the last frame (clamped into the window); where a light
+    /// casts a shadow there, its shadow map's visibility at the pixel too (one extra frame).
+    pub fn click(
+        &mut self,
+        renderer: &mut engine::render::Renderer,
+        world: &mut World,
+        size: UVec2,
+        x: u32,
+        y: u32,
+    ) {
+        let (x, y) = (
             x.min(size.x.saturating_sub(1)),
             y.min(size.y.saturating_sub(1)),
-        )
-        .map(|i| (x, y, i));
+        );
+        let mut inspection = inspect_pixel(world, size, x, y);
+        if let Some(i) = inspection.as_mut()
+            && i.lights.iter().any(|t| t.shadow.is_some())
+        {
+            match renderer.render_visibility(world, size) {
+                Ok(shown) => {
+                    let casting: Vec<usize> = world
+                        .resource::<engine::scene::GatheredLights>()
+                        .shadows
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, s)| s.is_some())
+                        .map(|(k, _)| k)
+                        .take(4)
+                        .collect();
+                    let pixel = shown[(y * size.x + x) as usize];
+                    for t in &mut i.lights {
+                        t.map_shadow = casting
+                            .iter()
+                            .position(|&k| k == t.index)
+                            .map(|slot| pixel[slot]);
+                    }
+                }
+                Err(e) => tracing::warn!("inspector: the shadow maps' visibility: {e}"),
+            }
+        }
+        self.inspection = inspection.map(|i| (x, y, i));
     }
 
     pub fn draw(&mut self, world: &mut World, settings: &ViewSettings, report: &FrameReport) {
@@ -136,6 +168,15 @@ impl Inspector {
             ),
             (
                 format!(
+                    "shadows {}: {} maps, {} drawn this frame",
+                    settings.shadows_label(),
+                    stats.shadow_maps,
+                    stats.shadow_maps_drawn
+                ),
+                overlay::GREY,
+            ),
+            (
+                format!(
                     "lights {} ({lights}), {} evaluated",
                     stats.lights, stats.lights_evaluated
                 ),
@@ -202,6 +243,13 @@ impl Inspector {
                 format!("   kd(N.L) {}  ks(R.V)^n {}", v3(b.diffuse), v3(b.specular)),
                 overlay::YELLOW,
             ));
+            if let Some(s) = t.shadow {
+                let map = t.map_shadow.map_or("-".to_string(), |m| format!("{m:.2}"));
+                lines.push((
+                    format!("   shadow S exact {s:.0}  map {map}"),
+                    overlay::YELLOW,
+                ));
+            }
         }
         lines.push((format!("I = {}", v3(i.total)), overlay::WHITE));
         // Keep the panel clear of the inspected point: above it if there is room below the

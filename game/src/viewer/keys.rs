@@ -23,6 +23,8 @@ pub enum Command {
     ToggleBlinn,
     /// All lights, then each alone.
     CycleLights,
+    /// Shadows as the scene has them, from every light, from none.
+    CycleShadows,
     /// Off, split Phong | Gouraud, heat map.
     CycleCompare,
     ToggleHelp,
@@ -166,6 +168,12 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("L", KeyCode::KeyL, Command::CycleLights)],
         does: "lights: all, then each alone",
         help: "lights: all, each alone",
+    },
+    Binding {
+        input: "H",
+        keys: &[press("H", KeyCode::KeyH, Command::CycleShadows)],
+        does: "shadows: as the scene has them, from every light, from none",
+        help: "shadows: scene, all, none",
     },
     Binding {
         input: "C",

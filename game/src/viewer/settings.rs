@@ -20,6 +20,8 @@ pub struct ViewSettings {
     pub solo: Option<usize>,
     pub compare: Compare,
     pub help: bool,
+    /// None: each light's own shadow switch; Some(on): every light's.
+    pub shadows: Option<bool>,
 }
 
 impl ViewSettings {
@@ -35,6 +37,26 @@ impl ViewSettings {
             solo: None,
             compare: Compare::Off,
             help: false,
+            shadows: None,
+        }
+    }
+
+    /// The scene's own shadows, then shadows from every light, then from none.
+    pub fn cycle_shadows(&mut self, world: &mut World) {
+        self.shadows = match self.shadows {
+            None => Some(true),
+            Some(true) => Some(false),
+            Some(false) => None,
+        };
+        apply_shadow_switch(world, self.shadows);
+    }
+
+    /// What the overlay says of the shadows.
+    pub fn shadows_label(&self) -> &'static str {
+        match self.shadows {
+            None => "as the scene has them",
+            Some(true) => "from every light",
+            Some(false) => "off",
         }
     }
 
@@ -69,6 +91,7 @@ impl ViewSettings {
             tracing::warn!("reload: keeping the scene's own shading: {error:#}");
         }
         apply_blinn(world, self.blinn);
+        apply_shadow_switch(world, self.shadows);
         self.solo = None;
     }
 
@@ -120,6 +143,13 @@ fn light_entities(world: &mut World) -> Vec<Entity> {
     let mut out = collect.out;
     out.sort();
     out
+}
+
+fn apply_shadow_switch(world: &mut World, force: Option<bool>) {
+    let mut settings = world.get_resource_or_init::<engine::scene::ShadowSettings>();
+    if settings.force != force {
+        settings.force = force;
+    }
 }
 
 fn apply_blinn(world: &mut World, on: bool) {

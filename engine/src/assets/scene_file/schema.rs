@@ -206,24 +206,29 @@ impl Default for Settings {
     }
 }
 
+/// An optional field written as its plain value (`map_size: 1024`, not `Some(1024)`).
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+    T::deserialize(d).map(Some)
+}
+
 /// Shadow map quality, any field left out keeping its default (or, on a light, the scene's
 /// setting). Checked when the scene is built (sizes powers of two, biases ≥ 0, ...).
 #[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShadowQualityDef {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub map_size: Option<u32>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub cascades: Option<u32>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub cascade_split: Option<Finite>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub filter: Option<crate::scene::ShadowFilter>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub depth_bias: Option<Finite>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub slope_bias: Option<Finite>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub normal_bias: Option<Finite>,
 }
 
@@ -253,19 +258,19 @@ impl ShadowQualityDef {
 #[derive(Clone, Copy, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShadowSettingsDef {
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub map_size: Option<u32>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub cascades: Option<u32>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub cascade_split: Option<Finite>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub filter: Option<crate::scene::ShadowFilter>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub depth_bias: Option<Finite>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub slope_bias: Option<Finite>,
-    #[serde(default)]
+    #[serde(default, deserialize_with = "present")]
     pub normal_bias: Option<Finite>,
     #[serde(default)]
     pub gltf_lights: bool,
