@@ -18,10 +18,14 @@ use engine::scene::Camera;
 use engine::scenes::{self, LightKind};
 use glam::{DVec3, UVec2};
 
+/// The scene in `mode`, without shadows: these tests hold the lighting function and the
+/// pipeline to the reference, where a map's filtered shadow edge against the exact hard one
+/// would be the largest difference; tests/shadows.rs measures shadows on their own.
 fn with_mode(mut world: bevy_ecs::world::World, mode: ShadingMode) -> bevy_ecs::world::World {
     for mut camera in world.query::<&mut Camera>().iter_mut(&mut world) {
         camera.shading = mode.into();
     }
+    world.resource_mut::<engine::scene::ShadowSettings>().force = Some(false);
     world
 }
 

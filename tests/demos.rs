@@ -23,7 +23,7 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-const DEMOS: [&str; 8] = [
+const DEMOS: [&str; 9] = [
     "light_kinds",
     "attenuation",
     "spot_cone",
@@ -32,6 +32,7 @@ const DEMOS: [&str; 8] = [
     "tessellation",
     "transparency",
     "harmony",
+    "shadows",
 ];
 
 #[test]
