@@ -12,6 +12,42 @@ use engine::assets::timeline;
 use engine::render::Renderer;
 use glam::UVec2;
 
+use crate::shard::Shard;
+
+/// An animated GIF written a frame at a time, so that memory stays at one frame whatever the
+/// number of frames: `game demo --gif` and `game gif` both write through it, so a GIF
+/// assembled from PNG frames is the file the demo would have written.
+pub struct GifWriter {
+    encoder: image::codecs::gif::GifEncoder<std::io::BufWriter<std::fs::File>>,
+    delay: image::Delay,
+    path: PathBuf,
+}
+
+impl GifWriter {
+    /// Creates `path`, a GIF that loops forever at `fps` frames a second.
+    pub fn create(path: &Path, fps: u32) -> Result<Self> {
+        let file = std::fs::File::create(path)
+            .with_context(|| format!("cannot write {}", path.display()))?;
+        let mut encoder =
+            image::codecs::gif::GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
+        encoder
+            .set_repeat(image::codecs::gif::Repeat::Infinite)
+            .with_context(|| format!("writing {}", path.display()))?;
+        Ok(Self {
+            encoder,
+            delay: image::Delay::from_numer_denom_ms(1000, fps),
+            path: path.to_owned(),
+        })
+    }
+
+    /// Encodes the next frame.
+    pub fn push(&mut self, image: image::RgbaImage) -> Result<()> {
+        self.encoder
+            .encode_frame(image::Frame::from_parts(image, 0, 0, self.delay))
+            .with_context(|| format!("writing {}", self.path.display()))
+    }
+}
+
 /// A frame range `A..B` (B excluded) of a demo.
 pub fn parse_frames(s: &str) -> Result<std::ops::Range<u32>, String> {
     let (a, b) = s
@@ -29,17 +65,29 @@ pub fn parse_frames(s: &str) -> Result<std::ops::Range<u32>, String> {
     Ok(a..b)
 }
 
-/// Renders frames `frames` (all when `None`) of `demo` to `out/frame_NNNNN.png`, and to `gif`.
+/// Renders frames `frames` (all when `None`) of `demo`, or the part of them that `shard`
+/// names, to `out/frame_NNNNN.png` (NNNNN the frame's number in the whole demo, so shards
+/// written into one folder make the files of a whole render), and to `gif`.
+///
+/// Each frame is the timeline applied at its own time (`frame / fps`), and everything a
+/// timeline animates is set at every frame, so frame k is the same picture whatever was
+/// rendered before it in this process: a shard that starts at k renders what a whole run
+/// renders there (tests/demos.rs holds the files byte-identical).
 pub fn render_headless(
     demo: &Path,
     out: Option<&Path>,
     frames: Option<std::ops::Range<u32>>,
+    shard: Option<Shard>,
     gif: Option<&Path>,
     size: UVec2,
     mode: Option<engine::scene::Shading>,
 ) -> Result<()> {
-    // Output paths and the size first: nothing is rendered for an output that would fail.
+    // Output paths, the size and the shard first: nothing is rendered for an output that
+    // would fail.
     crate::check_size(size, false, true)?;
+    let shard = shard
+        .map(|shard| shard.resolve(|name| std::env::var(name).ok()))
+        .transpose()?;
     if let Some(gif) = gif {
         crate::check_output(gif, "gif")?;
     }
@@ -65,20 +113,23 @@ pub fn render_headless(
             timeline.fps
         );
     }
-    let mut encoder = match gif {
-        Some(gif) => {
-            let file = std::fs::File::create(gif)
-                .with_context(|| format!("cannot write {}", gif.display()))?;
-            let mut encoder =
-                image::codecs::gif::GifEncoder::new_with_speed(std::io::BufWriter::new(file), 10);
-            encoder
-                .set_repeat(image::codecs::gif::Repeat::Infinite)
-                .with_context(|| format!("writing {}", gif.display()))?;
-            Some((encoder, gif))
+    let frames = match shard {
+        Some((index, count)) => {
+            let part = crate::shard::split(frames.clone(), index, count);
+            tracing::info!(
+                "shard {index} of {count} renders frames {}..{} of {}..{}",
+                part.start,
+                part.end,
+                frames.start,
+                frames.end
+            );
+            part
         }
-        None => None,
+        None => frames,
     };
-    let delay = image::Delay::from_numer_denom_ms(1000, timeline.fps);
+    let mut encoder = gif
+        .map(|gif| GifWriter::create(gif, timeline.fps))
+        .transpose()?;
     let mut renderer = Renderer::new_headless()?;
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
@@ -103,10 +154,8 @@ pub fn render_headless(
                 .save(&path)
                 .with_context(|| format!("cannot write {}", path.display()))?;
         }
-        if let Some((encoder, gif)) = &mut encoder {
-            encoder
-                .encode_frame(image::Frame::from_parts(image, 0, 0, delay))
-                .with_context(|| format!("writing {}", gif.display()))?;
+        if let Some(encoder) = &mut encoder {
+            encoder.push(image)?;
         }
         bar.inc(1);
     }
@@ -137,6 +186,12 @@ pub struct DemoArgs {
     /// Only frames A..B (B excluded), so that a long demo can be split across machines.
     #[arg(long, value_parser = parse_frames)]
     pub frames: Option<std::ops::Range<u32>>,
+    /// Only the I-th (0-based) of N contiguous parts of the frames (of --frames where given):
+    /// each part has len/N frames, the first len%N one more. `auto/N` reads I from
+    /// JOB_COMPLETION_INDEX (a Kubernetes Indexed Job) or SLURM_ARRAY_TASK_ID (a Slurm job
+    /// array submitted as --array=0-(N-1)). Assemble the GIF afterwards with `game gif`.
+    #[arg(long, value_parser = crate::shard::parse_shard, requires = "out", conflicts_with = "gif")]
+    pub shard: Option<Shard>,
     /// Also write the frames as an animated GIF.
     #[arg(long)]
     pub gif: Option<PathBuf>,
@@ -160,6 +215,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             &args.demo,
             args.out.as_deref(),
             args.frames,
+            args.shard,
             args.gif.as_deref(),
             args.size,
             args.mode,

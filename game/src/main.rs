@@ -3,6 +3,7 @@
 //! - `game render [SCENE] --mode phong|gouraud|flat|auto --size WxH --out FILE.png`: one frame,
 //!   headless, to a PNG.
 //! - `game bench [--quick] [--out DIR]`: the speed-against-error matrix (see `bench`).
+//! - `game gif DIR --out FILE.gif`: a GIF of frames rendered by `game demo` (see `gif`).
 //! - `game scenes`: the built-in scenes `render` accepts.
 
 use std::path::PathBuf;
@@ -16,6 +17,8 @@ use engine::scenes;
 
 mod bench;
 mod demo;
+mod gif;
+mod shard;
 mod viewer;
 use glam::UVec2;
 
@@ -48,16 +51,15 @@ enum Command {
         files: Vec<String>,
     },
     /// Measure frame times headless and write DIR/report.md and DIR/report.json.
-    Bench {
-        /// A small, fast matrix (CI runs it); the full one otherwise.
-        #[arg(long)]
-        quick: bool,
-        /// Where the report goes.
-        #[arg(long, default_value = "target/bench")]
-        out: PathBuf,
-        /// Measure nothing: redraw report.md and the plots from OUT/report.json.
-        #[arg(long, conflicts_with = "quick")]
-        replot: bool,
+    Bench(bench::BenchArgs),
+    /// Assemble frame_NNNNN.png files rendered anywhere (e.g. by shards) into one GIF.
+    Gif(gif::GifArgs),
+    /// Check that ARGS form a valid `game` command line, without running it (for scripts and
+    /// manifests; see docs/BATCH.md).
+    #[command(hide = true)]
+    CheckArgs {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
     },
 }
 
@@ -356,29 +358,15 @@ fn main() -> std::process::ExitCode {
             size: args.size,
         }),
         Command::Render(args) => render(args),
-        Command::Bench {
-            replot: true, out, ..
-        } => bench::replot(&out).map(|report| {
-            println!("{} cells redrawn in {}", report.cells.len(), out.display());
+        Command::Bench(args) => bench::main(args),
+        Command::Gif(args) => gif::run(&args).map(|frames| {
+            println!("{frames} frames written to {}", args.out.display());
         }),
-        Command::Bench { quick, out, .. } => {
-            let (matrix, command) = if quick {
-                (bench::Matrix::quick(), "game bench --quick")
-            } else {
-                (
-                    bench::Matrix::full(),
-                    "cargo run --release -p game -- bench",
-                )
-            };
-            bench::run(&matrix, command, &out).map(|report| {
-                println!(
-                    "{} cells on {} ({}); report: {}",
-                    report.cells.len(),
-                    report.adapter,
-                    report.backend,
-                    out.join("report.md").display()
-                );
-            })
+        Command::CheckArgs { args } => {
+            let line = std::iter::once("game".to_string()).chain(args);
+            Cli::try_parse_from(line)
+                .map(|_| println!("a valid game command line"))
+                .map_err(|e| anyhow::anyhow!("not a valid game command line:\n{e}"))
         }
         Command::Check { files } => check(&files),
         Command::Scenes => {

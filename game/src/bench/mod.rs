@@ -6,8 +6,11 @@
 //! them, else wall time around submit and wait; wall time is recorded in every case. Median
 //! and 90th percentile over the measured frames after warm-up; the ECS systems' CPU time apart.
 
+mod args;
 mod plot;
 mod report;
+
+pub use args::{BenchArgs, Only, main};
 
 use std::path::Path;
 use std::time::Duration;
@@ -49,6 +52,19 @@ impl BenchMode {
             BenchMode::Floor => "floor",
             _ => self.shading().name(),
         }
+    }
+
+    /// A mode by name (`--modes`): flat, gouraud, phong, auto, or floor (always measured).
+    pub fn parse(s: &str) -> Result<Self, String> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s.trim()))
+            .ok_or_else(|| {
+                format!(
+                    "unknown mode {s:?}: give flat, gouraud, phong or auto, comma-separated \
+                     (the floor is always measured beside them)"
+                )
+            })
     }
 
     /// The cameras' shading setting this cell draws with (the floor draws Phong's geometry,
@@ -148,9 +164,15 @@ impl Cell {
 
 #[derive(Debug, Serialize, Deserialize)]
 pub struct Report {
+    /// "debug" or "release" (empty in reports from before it was recorded).
+    #[serde(default)]
+    pub profile: String,
     pub adapter: String,
     pub backend: String,
+    /// wgpu's `AdapterInfo::driver` and `driver_info` (e.g. "llvmpipe", "Mesa 22.3.6").
     pub driver: String,
+    #[serde(default)]
+    pub driver_info: String,
     /// Where the frame times come from.
     pub timing: String,
     pub command: String,
@@ -174,6 +196,12 @@ pub struct Matrix {
     pub point_lights: Vec<usize>,
     pub segments: Vec<u32>,
     pub shininess: Vec<f32>,
+    /// The modes each scene is drawn in: the floor first, then the others in
+    /// [`BenchMode::ALL`]'s order.
+    pub modes: Vec<BenchMode>,
+    /// Only these scenes (`--only`), instead of the grid, the sweep and the instancing and
+    /// light-culling groups.
+    pub only: Option<Vec<Only>>,
 }
 
 impl Matrix {
@@ -186,6 +214,8 @@ impl Matrix {
             point_lights: vec![1, 8, 64],
             segments: vec![8, 16, 32, 64, 128, 256, 512],
             shininess: vec![8.0, 64.0, 512.0, 4096.0],
+            modes: BenchMode::ALL.to_vec(),
+            only: None,
         }
     }
 
@@ -199,10 +229,24 @@ impl Matrix {
             point_lights: vec![1, 8],
             segments: vec![8, 64],
             shininess: vec![8.0, 512.0],
+            modes: BenchMode::ALL.to_vec(),
+            only: None,
         }
     }
 
+    /// Measures only the modes `modes` (the floor always, first), in a fixed order.
+    pub fn with_modes(self, modes: &[BenchMode]) -> Self {
+        let modes = BenchMode::ALL
+            .into_iter()
+            .filter(|m| *m == BenchMode::Floor || modes.contains(m))
+            .collect();
+        Self { modes, ..self }
+    }
+
     fn scene_count(&self) -> usize {
+        if let Some(only) = &self.only {
+            return only.len();
+        }
         self.grid.len() * self.point_lights.len()
             + self.segments.len() * self.shininess.len()
             + self.grid.len()
@@ -341,7 +385,7 @@ impl Bench<'_> {
         let reference = engine::reference::render_reference(&mut scene.world, size)
             .with_context(|| format!("{}: the reference", scene.label))?;
         let masks = Masks::from_reference(&reference);
-        let configs = BenchMode::ALL.map(Config::mode);
+        let configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
         let mut cells = self.time(&mut scene, &configs)?;
         for cell in &mut cells {
             if cell.mode != BenchMode::Floor {
@@ -358,6 +402,11 @@ impl Bench<'_> {
                 });
             }
         }
+        debug_assert_eq!(
+            cells[0].mode,
+            BenchMode::Floor,
+            "the floor is measured first"
+        );
         let floor = cells[0].frame().median_ms;
         for cell in &mut cells {
             cell.floor_ratio = Some(cell.frame().median_ms / floor);
@@ -376,6 +425,18 @@ fn spheres(n: usize, k: usize) -> Scene {
         segments: None,
         shininess: None,
         world: scenes::spheres_scene(n, k),
+    }
+}
+
+fn tessellation(segments: u32, shininess: f32) -> Scene {
+    Scene {
+        group: "tessellation",
+        label: format!("sphere {segments}×{} n={shininess}", segments / 2),
+        n: None,
+        k: None,
+        segments: Some(segments),
+        shininess: Some(shininess),
+        world: scenes::sphere_scene(LightKind::Point, segments, shininess),
     }
 }
 
@@ -416,6 +477,14 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
         bar,
     };
     let mut cells = Vec::new();
+    if let Some(only) = &matrix.only {
+        for scene in only {
+            cells.extend(bench.modes(scene.build()?)?);
+        }
+        bench.bar.finish_and_clear();
+        drop(bench);
+        return finish(&renderer, matrix, command, out, timestamps, info, cells);
+    }
     for &n in &matrix.grid {
         for &k in &matrix.point_lights {
             cells.extend(bench.modes(spheres(n, k))?);
@@ -423,15 +492,7 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
     }
     for &segments in &matrix.segments {
         for &shininess in &matrix.shininess {
-            cells.extend(bench.modes(Scene {
-                group: "tessellation",
-                label: format!("sphere {segments}×{} n={shininess}", segments / 2),
-                n: None,
-                k: None,
-                segments: Some(segments),
-                shininess: Some(shininess),
-                world: scenes::sphere_scene(LightKind::Point, segments, shininess),
-            })?);
+            cells.extend(bench.modes(tessellation(segments, shininess))?);
         }
     }
     // Draw calls with and without instancing, Phong, K = 8.
@@ -468,12 +529,36 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
     cells.extend(bench.time(&mut scene, &configs)?);
     bench.bar.inc(1);
     bench.bar.finish_and_clear();
+    drop(bench);
+    finish(&renderer, matrix, command, out, timestamps, info, cells)
+}
+
+/// The build profile of this binary: a debug build's CPU side (the systems, recording) is
+/// several times slower, so its frame times are not the engine's.
+pub fn build_profile() -> &'static str {
+    if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    }
+}
+
+/// Writes the report of the measured `cells`.
+fn finish(
+    renderer: &Renderer,
+    matrix: &Matrix,
+    command: &str,
+    out: &Path,
+    timestamps: bool,
+    info: wgpu::AdapterInfo,
+    cells: Vec<Cell>,
+) -> Result<Report> {
     let report = Report {
+        profile: build_profile().into(),
         adapter: info.name,
         backend: format!("{:?}", info.backend),
-        driver: format!("{} {}", info.driver, info.driver_info)
-            .trim()
-            .to_string(),
+        driver: info.driver,
+        driver_info: info.driver_info,
         timing: if timestamps {
             "GPU time of the scene passes from timestamp queries (wall time around submit and wait also given)".into()
         } else {

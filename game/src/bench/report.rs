@@ -74,7 +74,7 @@ pub fn markdown(report: &Report) -> String {
     let _ = writeln!(
         md,
         "# Benchmark report\n\n\
-         Adapter: **{}** ({}, {}). {}×{}, {} frames measured after {} of warm-up.\n\n\
+         Adapter: **{}** ({}, {}). Build: {}. {}×{}, {} frames measured after {} of warm-up.\n\n\
          Frame time: {}. \"× floor\" is the frame time over the floor's (the same geometry \
          unlit, constant colour). Errors are against the f64 reference renderer's per-pixel \
          Phong, over interior pixels (silhouettes excluded), in linear colour 0–1 (RMSE, max), \
@@ -84,7 +84,12 @@ pub fn markdown(report: &Report) -> String {
          Reproduce: `{}`\n",
         report.adapter,
         report.backend,
-        report.driver,
+        format!("{} {}", report.driver, report.driver_info).trim(),
+        if report.profile.is_empty() {
+            "not recorded"
+        } else {
+            &report.profile
+        },
         report.width,
         report.height,
         report.frames,
@@ -96,76 +101,99 @@ pub fn markdown(report: &Report) -> String {
     );
     let header = "| median ms | p90 ms | × floor | wall ms | systems ms | draws | triangles | lights evaluated | RMSE | max | max lv | peak | FLIP | auto chose |";
     let rule = "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|";
-    let _ = writeln!(
-        md,
-        "## The spheres scene (N×N spheres, K point lights)\n\n![frame time against error](speed_vs_error_spheres.svg)\n\n\
+    let has = |group: &str| report.cells.iter().any(|c| c.group == group);
+    if has("spheres") {
+        let _ = writeln!(
+            md,
+            "## The spheres scene (N×N spheres, K point lights)\n\n![frame time against error](speed_vs_error_spheres.svg)\n\n\
          | N | K | mode {header}\n|---|---|---{rule}"
-    );
-    for c in report.cells.iter().filter(|c| c.group == "spheres") {
+        );
+        for c in report.cells.iter().filter(|c| c.group == "spheres") {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} |",
+                c.n.unwrap_or(0),
+                c.k.unwrap_or(0),
+                mode_columns(c, report.auto_budget)
+            );
+        }
+    }
+    if has("tessellation") {
         let _ = writeln!(
             md,
-            "| {} | {} | {} |",
-            c.n.unwrap_or(0),
-            c.k.unwrap_or(0),
-            mode_columns(c, report.auto_budget)
-        );
-    }
-    let _ = writeln!(
-        md,
-        "\n## Tessellation sweep (one sphere under a near point light)\n\n![frame time against error](speed_vs_error_tessellation.svg)\n\n\
+            "\n## Tessellation sweep (one sphere under a near point light)\n\n![frame time against error](speed_vs_error_tessellation.svg)\n\n\
          | segments | n | mode {header}\n|---|---|---{rule}"
-    );
-    for c in report.cells.iter().filter(|c| c.group == "tessellation") {
-        let segments = c.segments.unwrap_or(0);
+        );
+        for c in report.cells.iter().filter(|c| c.group == "tessellation") {
+            let segments = c.segments.unwrap_or(0);
+            let _ = writeln!(
+                md,
+                "| {}×{} | {} | {} |",
+                segments,
+                segments / 2,
+                c.shininess.unwrap_or(0.0),
+                mode_columns(c, report.auto_budget)
+            );
+        }
+    }
+    if has("scene") {
         let _ = writeln!(
             md,
-            "| {}×{} | {} | {} |",
-            segments,
-            segments / 2,
-            c.shininess.unwrap_or(0.0),
-            mode_columns(c, report.auto_budget)
+            "\n## Built-in scenes\n\n| scene | mode {header}\n|---|---{rule}"
         );
+        for c in report.cells.iter().filter(|c| c.group == "scene") {
+            let _ = writeln!(
+                md,
+                "| {} | {} |",
+                c.scene,
+                mode_columns(c, report.auto_budget)
+            );
+        }
     }
-    let _ = writeln!(
-        md,
-        "\n## Instanced drawing (spheres, K = 8, Phong)\n\n\
+    if has("instancing") {
+        let _ = writeln!(
+            md,
+            "\n## Instanced drawing (spheres, K = 8, Phong)\n\n\
          The GPU time barely moves on llvmpipe; what instancing saves is CPU time recording \
          draws (\"record ms\": extraction, uploads and command recording after the systems).\n\n\
          | N | variant | draws | objects | median ms | p90 ms | wall ms | record ms | systems ms |\n|---|---|---|---|---|---|---|---|---|"
-    );
-    for c in report.cells.iter().filter(|c| c.group == "instancing") {
-        let frame = c.frame();
-        let _ = writeln!(
-            md,
-            "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} |",
-            c.n.unwrap_or(0),
-            c.variant,
-            c.draws,
-            c.objects,
-            frame.median_ms,
-            frame.p90_ms,
-            c.wall.median_ms,
-            c.record_median_ms,
-            c.systems_median_ms
         );
+        for c in report.cells.iter().filter(|c| c.group == "instancing") {
+            let frame = c.frame();
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.3} | {:.3} |",
+                c.n.unwrap_or(0),
+                c.variant,
+                c.draws,
+                c.objects,
+                frame.median_ms,
+                frame.p90_ms,
+                c.wall.median_ms,
+                c.record_median_ms,
+                c.systems_median_ms
+            );
+        }
     }
-    let _ = writeln!(
-        md,
-        "\n## Light culling (256 point lights over 256 spheres, Phong)\n\n\
-         | variant | lights | lights evaluated | median ms | p90 ms | wall ms |\n|---|---|---|---|---|---|"
-    );
-    for c in report.cells.iter().filter(|c| c.group == "lights") {
-        let frame = c.frame();
+    if has("lights") {
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} |",
-            c.variant,
-            c.lights,
-            c.lights_evaluated,
-            frame.median_ms,
-            frame.p90_ms,
-            c.wall.median_ms
+            "\n## Light culling (256 point lights over 256 spheres, Phong)\n\n\
+         | variant | lights | lights evaluated | median ms | p90 ms | wall ms |\n|---|---|---|---|---|---|"
         );
+        for c in report.cells.iter().filter(|c| c.group == "lights") {
+            let frame = c.frame();
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {:.2} | {:.2} | {:.2} |",
+                c.variant,
+                c.lights,
+                c.lights_evaluated,
+                frame.median_ms,
+                frame.p90_ms,
+                c.wall.median_ms
+            );
+        }
     }
     if let Some(costs) = report.auto_costs {
         let _ = writeln!(

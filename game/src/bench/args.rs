@@ -1,0 +1,277 @@
+//! `game bench`'s command line: the whole matrix, the quick one, or one configuration aimed at
+//! with `--only SCENE --modes A,B --frames N`, measured in seconds.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use engine::scenes;
+
+use super::{BenchMode, Matrix, Scene};
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// The small, fast matrix (CI runs it): 320x180, few frames. With --only, its size and
+    /// warm-up for the scenes named.
+    #[arg(long)]
+    pub quick: bool,
+    /// Where the report goes.
+    #[arg(long, default_value = "target/bench")]
+    pub out: PathBuf,
+    /// Measure nothing: redraw report.md and the plots from OUT/report.json.
+    #[arg(long, conflicts_with_all = ["quick", "only", "modes", "frames"])]
+    pub replot: bool,
+    /// Only these scenes, comma-separated: spheres:N:K (N×N spheres, K point lights),
+    /// tessellation:SEGMENTS:SHININESS (one sphere), or a built-in scene (see `game scenes`).
+    #[arg(long, value_delimiter = ',', value_parser = Only::parse)]
+    pub only: Vec<Only>,
+    /// Only these modes, comma-separated: flat, gouraud, phong, auto. The unlit floor is
+    /// always measured beside them, so their ratios to it come from the same run.
+    #[arg(long, value_delimiter = ',', value_parser = BenchMode::parse)]
+    pub modes: Vec<BenchMode>,
+    /// Frames measured for each configuration, after the warm-up (1 to 10000).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub frames: Option<u32>,
+}
+
+/// One scene `--only` names.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Only {
+    /// The spheres scene: N×N spheres under K point lights (and one directional).
+    Spheres { n: usize, k: usize },
+    /// One sphere of SEGMENTS × SEGMENTS/2 under a near point light, of shininess n.
+    Tessellation { segments: u32, shininess: f32 },
+    /// A built-in scene by name.
+    BuiltIn(String),
+}
+
+/// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
+const MAX_GRID: usize = 200;
+/// The most point lights of `spheres:N:K`: the engine's lights, less the directional one.
+const MAX_POINT_LIGHTS: usize = engine::systems::MAX_LIGHTS - 1;
+/// The most segments of `tessellation:SEGMENTS:…`: 1024 × 512 is 2²⁰ triangles, the limit of
+/// one mesh (docs/LIMITS.md).
+const MAX_SPHERE_SEGMENTS: u32 = 1024;
+const _: () = assert!(MAX_SPHERE_SEGMENTS <= engine::assets::scene_file::MAX_SEGMENTS);
+
+impl Only {
+    /// `spheres:N:K`, `tessellation:SEGMENTS:SHININESS` or a built-in scene's name.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        let parts: Vec<&str> = s.trim().split(':').collect();
+        let number = |what: &str, v: &str| {
+            v.trim()
+                .parse::<u64>()
+                .map_err(|e| format!("--only {s:?}: {what} {v:?} is not a whole number ({e})"))
+        };
+        let within = |what: &str, v: u64, min: u64, max: u64| {
+            if (min..=max).contains(&v) {
+                Ok(v)
+            } else {
+                Err(format!("--only {s:?}: {what} {v} must be {min} to {max}"))
+            }
+        };
+        match parts.as_slice() {
+            ["spheres", n, k] => {
+                let n = within("N", number("N", n)?, 1, MAX_GRID as u64)? as usize;
+                let k = within("K", number("K", k)?, 0, MAX_POINT_LIGHTS as u64)? as usize;
+                Ok(Only::Spheres { n, k })
+            }
+            ["tessellation", segments, shininess] => {
+                let segments = within(
+                    "SEGMENTS",
+                    number("SEGMENTS", segments)?,
+                    4,
+                    MAX_SPHERE_SEGMENTS as u64,
+                )? as u32;
+                let shininess: f32 = shininess.trim().parse().map_err(|e| {
+                    format!("--only {s:?}: SHININESS {shininess:?} is not a number ({e})")
+                })?;
+                if !(shininess.is_finite() && shininess > 0.0 && shininess <= 1e6) {
+                    return Err(format!(
+                        "--only {s:?}: SHININESS {shininess} must be above 0 and at most 1e6"
+                    ));
+                }
+                Ok(Only::Tessellation {
+                    segments,
+                    shininess,
+                })
+            }
+            ["spheres" | "tessellation", ..] => Err(format!(
+                "--only {s:?}: give spheres:N:K (e.g. spheres:20:8) or \
+                 tessellation:SEGMENTS:SHININESS (e.g. tessellation:64:512)"
+            )),
+            [name] if scenes::BUILT_IN.iter().any(|(n, _)| n == name) => {
+                Ok(Only::BuiltIn(name.to_string()))
+            }
+            _ => {
+                let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
+                Err(format!(
+                    "--only {s:?} is not a bench scene: give spheres:N:K, \
+                     tessellation:SEGMENTS:SHININESS, or a built-in scene ({})",
+                    names.join(", ")
+                ))
+            }
+        }
+    }
+
+    /// As written on the command line.
+    fn spec(&self) -> String {
+        match self {
+            Only::Spheres { n, k } => format!("spheres:{n}:{k}"),
+            Only::Tessellation {
+                segments,
+                shininess,
+            } => format!("tessellation:{segments}:{shininess}"),
+            Only::BuiltIn(name) => name.clone(),
+        }
+    }
+
+    /// The scene, labelled as the matrix labels it, so that its cells sit in the same tables.
+    pub(super) fn build(&self) -> Result<Scene> {
+        Ok(match self {
+            &Only::Spheres { n, k } => super::spheres(n, k),
+            &Only::Tessellation {
+                segments,
+                shininess,
+            } => super::tessellation(segments, shininess),
+            Only::BuiltIn(name) => Scene {
+                group: "scene",
+                label: name.clone(),
+                n: None,
+                k: None,
+                segments: None,
+                shininess: None,
+                world: scenes::build(name)
+                    .ok_or_else(|| anyhow::anyhow!("no built-in scene {name:?}"))?,
+            },
+        })
+    }
+}
+
+/// The command line that reproduces a run, for the report.
+fn command_line(args: &BenchArgs) -> String {
+    let mut command = if args.quick || !args.only.is_empty() {
+        "game bench".to_string()
+    } else {
+        "cargo run --release -p game -- bench".to_string()
+    };
+    if args.quick {
+        command += " --quick";
+    }
+    if !args.only.is_empty() {
+        let only: Vec<String> = args.only.iter().map(Only::spec).collect();
+        command += &format!(" --only {}", only.join(","));
+    }
+    if !args.modes.is_empty() {
+        let modes: Vec<&str> = args.modes.iter().map(|m| m.name()).collect();
+        command += &format!(" --modes {}", modes.join(","));
+    }
+    if let Some(frames) = args.frames {
+        command += &format!(" --frames {frames}");
+    }
+    command
+}
+
+/// Runs `game bench` as `args` say, and prints where the report went (and, for an aimed run,
+/// each cell's frame time).
+pub fn main(args: BenchArgs) -> Result<()> {
+    if args.replot {
+        let report = super::replot(&args.out)?;
+        println!(
+            "{} cells redrawn in {}",
+            report.cells.len(),
+            args.out.display()
+        );
+        return Ok(());
+    }
+    let mut matrix = if args.quick {
+        Matrix::quick()
+    } else {
+        Matrix::full()
+    };
+    if !args.modes.is_empty() {
+        matrix = matrix.with_modes(&args.modes);
+    }
+    if let Some(frames) = args.frames {
+        matrix.frames = frames as usize;
+    }
+    if !args.only.is_empty() {
+        matrix.only = Some(args.only.clone());
+    }
+    let report = super::run(&matrix, &command_line(&args), &args.out)?;
+    if matrix.only.is_some() {
+        for cell in &report.cells {
+            let frame = cell.frame();
+            println!(
+                "{:24} {:8} median {:8.3} ms  p90 {:8.3} ms  × floor {}",
+                cell.scene,
+                cell.mode.name(),
+                frame.median_ms,
+                frame.p90_ms,
+                cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}"))
+            );
+        }
+    }
+    println!(
+        "{} cells, {} build, on {} ({}, {} {}); report: {}",
+        report.cells.len(),
+        report.profile,
+        report.adapter,
+        report.backend,
+        report.driver,
+        report.driver_info,
+        args.out.join("report.md").display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_values_parse_or_say_what_is_expected() {
+        assert_eq!(
+            Only::parse("spheres:20:8"),
+            Ok(Only::Spheres { n: 20, k: 8 })
+        );
+        assert_eq!(
+            Only::parse("tessellation:64:512"),
+            Ok(Only::Tessellation {
+                segments: 64,
+                shininess: 512.0
+            })
+        );
+        assert_eq!(
+            Only::parse("many-lights"),
+            Ok(Only::BuiltIn("many-lights".into()))
+        );
+        for (bad, needle) in [
+            ("spheres:20", "give spheres:N:K"),
+            ("spheres:0:8", "N 0 must be 1 to 200"),
+            ("spheres:20:999", "K 999 must be 0 to 255"),
+            ("spheres:x:8", "N \"x\" is not a whole number"),
+            ("tessellation:2:8", "SEGMENTS 2 must be 4 to 1024"),
+            ("tessellation:64:-1", "SHININESS -1 must be above 0"),
+            ("tessellation:64:nan", "SHININESS NaN must be above 0"),
+            ("cubes", "is not a bench scene"),
+        ] {
+            let e = Only::parse(bad).unwrap_err();
+            assert!(e.contains(needle), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn modes_keep_the_floor_first_and_their_own_order() {
+        let matrix = Matrix::quick().with_modes(&[BenchMode::Phong, BenchMode::Flat]);
+        assert_eq!(
+            matrix.modes,
+            vec![BenchMode::Floor, BenchMode::Flat, BenchMode::Phong]
+        );
+        assert!(
+            BenchMode::parse("smooth")
+                .unwrap_err()
+                .contains("unknown mode \"smooth\"")
+        );
+        assert_eq!(BenchMode::parse("Gouraud"), Ok(BenchMode::Gouraud));
+    }
+}
