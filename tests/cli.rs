@@ -204,3 +204,139 @@ fn no_adapter_says_what_to_install() {
         "mesa-vulkan-drivers",
     );
 }
+
+/// `game bench --only SCENE --modes … --frames N` with `args`; its report.json.
+fn aimed_bench(name: &str, args: &[&str]) -> (Output, Option<serde_json::Value>) {
+    let dir = out_dir().join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut all = vec!["bench", "--out", dir.to_str().unwrap()];
+    all.extend(args);
+    let output = game(&all, &[]);
+    let report = std::fs::read_to_string(dir.join("report.json"))
+        .ok()
+        .map(|text| serde_json::from_str(&text).expect("report.json parses"));
+    (output, report)
+}
+
+#[test]
+fn bench_only_one_scene_measures_the_floor_and_the_modes_asked_for() {
+    let (output, report) = aimed_bench(
+        "bench_only",
+        &["--only", "spheres:2:1", "--modes", "phong", "--frames", "2"],
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let report = report.expect("report.json");
+    let rows: Vec<(String, String, u64)> = report["cells"]
+        .as_array()
+        .expect("cells")
+        .iter()
+        .map(|c| {
+            (
+                c["scene"].as_str().unwrap().to_string(),
+                c["mode"].as_str().unwrap().to_string(),
+                c["frames"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let scene = "spheres N=2 K=1".to_string();
+    assert_eq!(
+        rows,
+        vec![
+            (scene.clone(), "floor".into(), 2),
+            (scene, "phong".into(), 2)
+        ]
+    );
+    let profile = if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    };
+    assert_eq!(report["profile"], profile, "the build profile");
+    for field in ["adapter", "backend", "driver", "driver_info"] {
+        assert!(
+            report[field].as_str().is_some_and(|v| !v.is_empty()),
+            "report.json lacks {field}: {report}"
+        );
+    }
+    let markdown = std::fs::read_to_string(out_dir().join("bench_only/report.md")).unwrap();
+    assert!(
+        markdown.contains(&format!("Build: {profile}.")),
+        "{markdown}"
+    );
+    assert!(
+        markdown.contains("Reproduce: `game bench --only spheres:2:1 --modes phong --frames 2`"),
+        "{markdown}"
+    );
+    assert!(
+        !markdown.contains("## Tessellation sweep"),
+        "an empty table"
+    );
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(
+        stdout.contains("spheres N=2 K=1")
+            && stdout.contains("phong")
+            && stdout.contains("× floor"),
+        "the cells are not printed:\n{stdout}"
+    );
+}
+
+#[test]
+fn bench_only_a_built_in_scene_gets_its_own_table() {
+    let (output, report) = aimed_bench(
+        "bench_built_in",
+        &[
+            "--quick",
+            "--only",
+            "sphere-spot",
+            "--modes",
+            "flat,gouraud",
+            "--frames",
+            "1",
+        ],
+    );
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report = report.expect("report.json");
+    let modes: Vec<&str> = report["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["mode"].as_str().unwrap())
+        .collect();
+    assert_eq!(modes, ["floor", "flat", "gouraud"]);
+    let markdown = std::fs::read_to_string(out_dir().join("bench_built_in/report.md")).unwrap();
+    assert!(
+        markdown.contains("## Built-in scenes") && markdown.contains("| sphere-spot | gouraud |"),
+        "{markdown}"
+    );
+}
+
+#[test]
+fn bad_bench_aims_are_clear_errors() {
+    for (args, needle) in [
+        (&["--only", "spheres:20"][..], "give spheres:N:K"),
+        (&["--only", "spheres:0:8"][..], "N 0 must be 1 to 200"),
+        (
+            &["--only", "cubes"][..],
+            "is not a bench scene: give spheres:N:K",
+        ),
+        (
+            &["--only", "tessellation:64:-3"][..],
+            "SHININESS -3 must be above 0",
+        ),
+        (&["--modes", "phong,smooth"][..], "unknown mode \"smooth\""),
+        (&["--frames", "0"][..], "--frames"),
+        (
+            &["--replot", "--only", "default"][..],
+            "cannot be used with",
+        ),
+    ] {
+        let (output, report) = aimed_bench("bench_bad", args);
+        assert_clear_error(&output, needle);
+        assert!(report.is_none(), "{args:?} wrote a report");
+    }
+}

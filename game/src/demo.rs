@@ -48,6 +48,17 @@ impl GifWriter {
     }
 }
 
+/// Writes `out/frame_NNNNN.png` through a hidden file renamed into place, so that a render
+/// killed mid-write (a preempted batch pod) leaves no truncated frame for `game gif` to find.
+fn save_frame(image: &image::RgbaImage, out: &Path, frame: u32) -> Result<()> {
+    let name = format!("frame_{frame:05}.png");
+    let (partial, path) = (out.join(format!(".{name}.partial")), out.join(&name));
+    image
+        .save_with_format(&partial, image::ImageFormat::Png)
+        .and_then(|()| std::fs::rename(&partial, &path).map_err(image::ImageError::IoError))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
 /// A frame range `A..B` (B excluded) of a demo.
 pub fn parse_frames(s: &str) -> Result<std::ops::Range<u32>, String> {
     let (a, b) = s
@@ -149,10 +160,7 @@ pub fn render_headless(
         crate::calibrate_if_auto(&mut renderer, &mut world)?;
         let image = renderer.render(&mut world, size)?;
         if let Some(out) = out {
-            let path = out.join(format!("frame_{frame:05}.png"));
-            image
-                .save(&path)
-                .with_context(|| format!("cannot write {}", path.display()))?;
+            save_frame(&image, out, frame)?;
         }
         if let Some(encoder) = &mut encoder {
             encoder.push(image)?;

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
 use engine::assets::limits::{
-    MAX_DEMO_FRAMES, MAX_IMAGE_FILE_BYTES, check_frame_size, check_regular_file,
+    MAX_DEMO_FRAMES, MAX_IMAGE_FILE_BYTES, check_frame_size, check_regular_file, read_prefix,
 };
 use engine::assets::timeline::MAX_FPS;
 
@@ -29,8 +29,12 @@ pub struct GifArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Frames a second (the demo's `fps`; demos default to 30).
-    #[arg(long, default_value_t = 30)]
+    #[arg(long, default_value_t = 30, conflicts_with = "demo")]
     pub fps: u32,
+    /// The demo the frames are of: its frame rate, and the frames must be all of its frames,
+    /// 0 to its last (so a batch job that lost a shard fails here, naming the first missing).
+    #[arg(long)]
+    pub demo: Option<PathBuf>,
 }
 
 /// The frame number of a file named `frame_NNNNN.png`, as `game demo` writes it (at least five
@@ -54,8 +58,9 @@ fn frame_number(name: &str) -> Result<Option<u32>, String> {
     Ok(Some(number))
 }
 
-/// The frames in `dir`, by number, each checked as the module docs say; the size they share.
-fn list_frames(dir: &Path) -> Result<(Vec<PathBuf>, (u32, u32))> {
+/// The frames in `dir`, by number, each checked as the module docs say: the first's number,
+/// their paths and the size they share.
+fn list_frames(dir: &Path) -> Result<(u32, Vec<PathBuf>, (u32, u32))> {
     let entries =
         std::fs::read_dir(dir).with_context(|| format!("cannot read {}", dir.display()))?;
     let mut frames = BTreeMap::new();
@@ -105,19 +110,21 @@ fn list_frames(dir: &Path) -> Result<(Vec<PathBuf>, (u32, u32))> {
         }
     }
     let size = size.expect("at least one frame");
-    Ok((frames.into_values().collect(), size))
+    Ok((first, frames.into_values().collect(), size))
 }
 
 /// The size a PNG file declares, from its header; refuses a file that is not a regular file,
 /// too large, not a PNG, or of a size the renderer would not have made.
 fn png_size(path: &Path) -> Result<(u32, u32)> {
     check_regular_file(path, MAX_IMAGE_FILE_BYTES).map_err(anyhow::Error::msg)?;
-    let reader = image::ImageReader::open(path)
-        .and_then(|r| r.with_guessed_format())
-        .with_context(|| format!("cannot read {}", path.display()))?;
-    if reader.format() != Some(image::ImageFormat::Png) {
+    // The signature, not the name: the image crate would go by the `.png` extension.
+    let signature = read_prefix(path, 8).map_err(anyhow::Error::msg)?;
+    if signature != b"\x89PNG\r\n\x1a\n" {
         bail!("{} is not a PNG file", path.display());
     }
+    let mut reader = image::ImageReader::open(path)
+        .with_context(|| format!("cannot read {}", path.display()))?;
+    reader.set_format(image::ImageFormat::Png);
     let (width, height) = reader
         .into_dimensions()
         .with_context(|| format!("{}: not a readable PNG", path.display()))?;
@@ -143,29 +150,55 @@ fn decode(path: &Path, (width, height): (u32, u32)) -> Result<image::RgbaImage> 
 }
 
 /// Writes the frames of `args.dir` in order into `args.out`; the number of frames written.
+/// A failure after the GIF was started removes it rather than leave a short one.
 pub fn run(args: &GifArgs) -> Result<usize> {
-    if args.fps == 0 || args.fps > MAX_FPS {
-        bail!(
-            "--fps {} is not a frame rate: it must be 1 to {MAX_FPS}",
-            args.fps
-        );
-    }
     crate::check_output(&args.out, "gif")?;
     if !args.dir.is_dir() {
         bail!("{} is not a folder of frames", args.dir.display());
     }
-    let (frames, size) = list_frames(&args.dir)?;
-    let mut gif = GifWriter::create(&args.out, args.fps)?;
-    for path in &frames {
-        gif.push(decode(path, size)?)?;
+    let (fps, expected) = match &args.demo {
+        Some(demo) => {
+            let (_, timeline) = engine::assets::timeline::load(demo)?;
+            (timeline.fps, Some((demo, timeline.frame_count())))
+        }
+        None => (args.fps, None),
+    };
+    if fps == 0 || fps > MAX_FPS {
+        bail!("--fps {fps} is not a frame rate: it must be 1 to {MAX_FPS}");
+    }
+    let (first, frames, size) = list_frames(&args.dir)?;
+    if let Some((demo, count)) = expected {
+        let last = first + frames.len() as u32 - 1;
+        if first != 0 || last + 1 != count {
+            let missing = if first != 0 { 0 } else { last + 1 };
+            bail!(
+                "{}: frames {first} to {last} are there, but {} has frames 0 to {}{}",
+                args.dir.display(),
+                demo.display(),
+                count - 1,
+                if missing < count {
+                    format!(": frame_{missing:05}.png is missing")
+                } else {
+                    String::new()
+                }
+            );
+        }
+    }
+    let mut gif = GifWriter::create(&args.out, fps)?;
+    let written = frames
+        .iter()
+        .try_for_each(|path| gif.push(decode(path, size)?));
+    drop(gif);
+    if let Err(error) = written {
+        let _ = std::fs::remove_file(&args.out);
+        return Err(error);
     }
     tracing::info!(
         frames = frames.len(),
-        "wrote {} ({}x{}, {} fps)",
+        "wrote {} ({}x{}, {fps} fps)",
         args.out.display(),
         size.0,
         size.1,
-        args.fps
     );
     Ok(frames.len())
 }

@@ -1,0 +1,380 @@
+//! Batch rendering (docs/BATCH.md): a demo rendered as shards into one folder makes the files
+//! of a whole render; `game gif` assembles them into the GIF `game demo --gif` writes, and
+//! refuses folders it cannot; the deployment files run valid `game` command lines.
+
+#[path = "support/scratch.rs"]
+mod scratch;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo(path: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
+}
+
+fn game(args: &[&str], envs: &[(&str, &str)]) -> Output {
+    let mut command = Command::new(env!("CARGO_BIN_EXE_game"));
+    command
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .env_remove("JOB_COMPLETION_INDEX")
+        .env_remove("SLURM_ARRAY_TASK_ID");
+    for (k, v) in envs {
+        command.env(k, v);
+    }
+    command.output().expect("run game")
+}
+
+fn assert_ok(output: &Output) -> String {
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(output.status.success(), "failed:\n{stderr}");
+    stderr
+}
+
+/// Fails unless the command failed with a message containing `needle` and no panic.
+fn assert_refused(output: &Output, needle: &str) {
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "expected a refusal:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "panicked:\n{stderr}");
+    assert!(
+        stderr.contains(needle),
+        "stderr lacks {needle:?}:\n{stderr}"
+    );
+}
+
+/// The files of `dir`, sorted, with their bytes.
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let e = e.unwrap();
+            (
+                e.file_name().into_string().unwrap(),
+                std::fs::read(e.path()).unwrap(),
+            )
+        })
+        .collect();
+    files.sort();
+    files
+}
+
+const DEMO: &str = "assets/demos/spot_cone.ron";
+/// Seven frames in three shards: 3, 2 and 2, so the uneven rule is exercised.
+const FRAMES: &str = "20..27";
+const SIZE: &str = "32x18";
+
+fn render_demo(out: &Path, extra: &[&str], envs: &[(&str, &str)]) -> Output {
+    let demo = repo(DEMO);
+    let mut args = vec![
+        "demo",
+        demo.to_str().unwrap(),
+        "--headless",
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        FRAMES,
+        "--size",
+        SIZE,
+    ];
+    args.extend(extra);
+    game(&args, envs)
+}
+
+#[test]
+fn three_shards_in_one_folder_make_the_files_of_a_whole_render() {
+    let (whole, sharded) = (scratch::fresh("whole"), scratch::fresh("sharded"));
+    assert_ok(&render_demo(&whole, &[], &[]));
+    // Out of order, as a scheduler may run them; the last through the Kubernetes variable.
+    for shard in ["2/3", "0/3"] {
+        assert_ok(&render_demo(&sharded, &["--shard", shard], &[]));
+    }
+    let stderr = assert_ok(&render_demo(
+        &sharded,
+        &["--shard", "auto/3"],
+        &[("JOB_COMPLETION_INDEX", "1")],
+    ));
+    assert!(
+        stderr.contains("shard 1 of 3 (0-based), the index from JOB_COMPLETION_INDEX"),
+        "where the index came from is not said:\n{stderr}"
+    );
+    assert!(
+        stderr.contains("renders frames 23..25 of 20..27"),
+        "shard 1 of 3 over 20..27 is not 23..25:\n{stderr}"
+    );
+    let (a, b) = (files(&whole), files(&sharded));
+    let names: Vec<&str> = a.iter().map(|(n, _)| n.as_str()).collect();
+    let expected: Vec<String> = (20..27).map(|f| format!("frame_{f:05}.png")).collect();
+    assert_eq!(names, expected, "the whole render's files");
+    assert_eq!(
+        b.iter().map(|(n, _)| n).collect::<Vec<_>>(),
+        a.iter().map(|(n, _)| n).collect::<Vec<_>>(),
+        "the shards wrote other files than the whole render"
+    );
+    for ((name, x), (_, y)) in a.iter().zip(&b) {
+        assert!(
+            x == y,
+            "{name} differs between the whole render and its shard"
+        );
+    }
+}
+
+#[test]
+fn a_shard_starting_mid_demo_matches_the_frame_of_a_run_from_the_start() {
+    // Shard 3/4 of 0..8 starts at frame 6, in a fresh process; the whole run renders 0..8
+    // before it. A timeline that accumulated state would differ here.
+    let (whole, shard) = (scratch::fresh("whole"), scratch::fresh("shard"));
+    let demo = repo("assets/demos/harmony.ron");
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![
+            "demo",
+            demo.to_str().unwrap(),
+            "--headless",
+            "--out",
+            out.to_str().unwrap(),
+            "--frames",
+            "0..8",
+            "--size",
+            SIZE,
+        ];
+        args.extend(extra);
+        assert_ok(&game(&args, &[]));
+    };
+    run(&whole, &[]);
+    run(&shard, &["--shard", "3/4"]);
+    let shard_files = files(&shard);
+    assert_eq!(shard_files.len(), 2, "3/4 of 8 frames is 2");
+    for (name, bytes) in shard_files {
+        assert!(
+            std::fs::read(whole.join(&name)).unwrap() == bytes,
+            "{name} depends on the frames rendered before it"
+        );
+    }
+}
+
+#[test]
+fn bad_shards_are_clear_errors() {
+    let out = scratch::fresh("out");
+    for (shard, envs, needle) in [
+        ("3/3", &[][..], "the index 3 is not below the count 3"),
+        ("0/0", &[][..], "the count must be at least 1"),
+        ("1-3", &[][..], "must look like I/N"),
+        (
+            "auto/3",
+            &[][..],
+            "neither JOB_COMPLETION_INDEX nor SLURM_ARRAY_TASK_ID is set",
+        ),
+        (
+            "auto/3",
+            &[("SLURM_ARRAY_TASK_ID", "x1")][..],
+            "SLURM_ARRAY_TASK_ID=\"x1\" is not a shard index",
+        ),
+        ("auto/3", &[("SLURM_ARRAY_TASK_ID", "3")][..], "--array=0-2"),
+    ] {
+        assert_refused(&render_demo(&out, &["--shard", shard], envs), needle);
+    }
+    assert!(
+        std::fs::read_dir(&out).unwrap().next().is_none(),
+        "a refused shard wrote frames"
+    );
+    let demo = repo(DEMO);
+    let gif = out.join("x.gif");
+    assert_refused(
+        &game(
+            &[
+                "demo",
+                demo.to_str().unwrap(),
+                "--gif",
+                gif.to_str().unwrap(),
+                "--shard",
+                "0/2",
+            ],
+            &[],
+        ),
+        "cannot be used with '--shard",
+    );
+}
+
+#[test]
+fn game_gif_of_a_whole_render_is_the_gif_demo_writes() {
+    let dir = scratch::fresh("frames");
+    let direct = scratch::test_dir().join("direct.gif");
+    assert_ok(&render_demo(
+        &dir,
+        &["--gif", direct.to_str().unwrap()],
+        &[],
+    ));
+    let assembled = scratch::test_dir().join("assembled.gif");
+    let demo = repo(DEMO);
+    let output = game(
+        &[
+            "gif",
+            dir.to_str().unwrap(),
+            "--out",
+            assembled.to_str().unwrap(),
+            "--demo",
+            demo.to_str().unwrap(),
+        ],
+        &[],
+    );
+    // --demo asks for all of the demo's frames; this folder holds 20..27 of them.
+    assert_refused(&output, "frame_00000.png is missing");
+    assert!(!assembled.exists(), "a refused GIF was left behind");
+    assert_ok(&game(
+        &[
+            "gif",
+            dir.to_str().unwrap(),
+            "--out",
+            assembled.to_str().unwrap(),
+            "--fps",
+            "30",
+        ],
+        &[],
+    ));
+    assert!(
+        std::fs::read(&assembled).unwrap() == std::fs::read(&direct).unwrap(),
+        "the GIF assembled from the PNG frames differs from the one demo --gif wrote"
+    );
+    let decoder = image::codecs::gif::GifDecoder::new(std::io::BufReader::new(
+        std::fs::File::open(&assembled).unwrap(),
+    ))
+    .unwrap();
+    let frames = image::AnimationDecoder::into_frames(decoder)
+        .collect_frames()
+        .unwrap();
+    assert_eq!(frames.len(), 7);
+    assert_eq!(frames[0].buffer().dimensions(), (32, 18));
+}
+
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xFFFF_FFFFu32;
+    for &b in bytes {
+        crc ^= b as u32;
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xEDB8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// A PNG that declares `width × height` RGBA8 and holds no image data (tests/bad_input.rs has
+/// the same): only a check of the header before decoding refuses it cheaply.
+fn png_header(width: u32, height: u32) -> Vec<u8> {
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let chunk = |png: &mut Vec<u8>, kind: &[u8], data: &[u8]| {
+        png.extend((data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend(data);
+        png.extend(&body);
+        png.extend(crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend(width.to_be_bytes());
+    ihdr.extend(height.to_be_bytes());
+    ihdr.extend([8, 6, 0, 0, 0]);
+    chunk(&mut png, b"IHDR", &ihdr);
+    chunk(
+        &mut png,
+        b"IDAT",
+        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+    );
+    chunk(&mut png, b"IEND", &[]);
+    png
+}
+
+#[test]
+fn game_gif_refuses_gaps_mixed_sizes_and_files_that_are_not_frames() {
+    let frame = |dir: &Path, n: u32, w: u32, h: u32| {
+        image::RgbaImage::new(w, h)
+            .save(dir.join(format!("frame_{n:05}.png")))
+            .unwrap();
+    };
+    let gif = |dir: &Path| {
+        let out = dir.with_extension("gif");
+        let output = game(
+            &["gif", dir.to_str().unwrap(), "--out", out.to_str().unwrap()],
+            &[],
+        );
+        assert!(
+            !out.exists(),
+            "{}: a refused GIF was left behind",
+            dir.display()
+        );
+        output
+    };
+
+    let gap = scratch::fresh("gap");
+    for n in [0, 1, 3] {
+        frame(&gap, n, 8, 8);
+    }
+    assert_refused(&gif(&gap), "frame_00002.png is missing");
+
+    let mixed = scratch::fresh("mixed");
+    frame(&mixed, 0, 8, 8);
+    frame(&mixed, 1, 8, 6);
+    assert_refused(
+        &gif(&mixed),
+        "frame_00001.png is 8x6, but the frames before it are 8x8",
+    );
+
+    let not_png = scratch::fresh("not_png");
+    frame(&not_png, 0, 8, 8);
+    std::fs::write(not_png.join("frame_00001.png"), "not an image").unwrap();
+    assert_refused(&gif(&not_png), "frame_00001.png is not a PNG file");
+
+    let jpeg_named = scratch::fresh("jpeg_named");
+    frame(&jpeg_named, 0, 8, 8);
+    std::fs::write(jpeg_named.join("frame_00001.jpg"), "").unwrap();
+    assert_refused(&gif(&jpeg_named), "frame_00001.jpg is not a frame's name");
+
+    // 20 000 × 20 000 is 6 GB as the renderer's frame: refused from its 80-byte header.
+    let bomb = scratch::fresh("bomb");
+    frame(&bomb, 0, 8, 8);
+    std::fs::write(bomb.join("frame_00001.png"), png_header(20_000, 20_000)).unwrap();
+    let started = std::time::Instant::now();
+    assert_refused(
+        &gif(&bomb),
+        "frame_00001.png: render size 20000x20000 is not allowed",
+    );
+    assert!(started.elapsed().as_secs() < 10, "the bomb was decoded");
+
+    // A header that passes but data that does not: found while encoding, the GIF removed.
+    let truncated = scratch::fresh("truncated");
+    frame(&truncated, 0, 8, 8);
+    std::fs::write(truncated.join("frame_00001.png"), png_header(8, 8)).unwrap();
+    assert_refused(&gif(&truncated), "frame_00001.png: not a readable PNG");
+
+    let folder = scratch::fresh("folder");
+    frame(&folder, 0, 8, 8);
+    std::fs::create_dir(folder.join("frame_00001.png")).unwrap();
+    assert_refused(
+        &gif(&folder),
+        "frame_00001.png is a directory, not a regular file",
+    );
+
+    let empty = scratch::fresh("empty");
+    assert_refused(&gif(&empty), "holds no frames");
+
+    // Other files are left alone: a volume's lost+found, a hidden partial frame, logs.
+    let others = scratch::fresh("others");
+    frame(&others, 4, 8, 8);
+    frame(&others, 5, 8, 8);
+    std::fs::create_dir(others.join("lost+found")).unwrap();
+    std::fs::write(others.join(".frame_00006.png.partial"), "").unwrap();
+    std::fs::write(others.join("render.log"), "").unwrap();
+    let out = others.with_extension("gif");
+    let output = game(
+        &[
+            "gif",
+            others.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_ok(&output);
+    assert!(String::from_utf8_lossy(&output.stdout).contains("2 frames written"));
+}
