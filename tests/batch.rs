@@ -5,6 +5,7 @@
 #[path = "support/scratch.rs"]
 mod scratch;
 
+use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -377,4 +378,253 @@ fn game_gif_refuses_gaps_mixed_sizes_and_files_that_are_not_frames() {
     );
     assert_ok(&output);
     assert!(String::from_utf8_lossy(&output.stdout).contains("2 frames written"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// The deployment files (deploy/, Dockerfile). No cluster or image is built here; instead each
+// `game` command line they run is checked by the binary's own parser (`game check-args`), and
+// then run as the job would run it, on this machine: /app/… (the image's files) read from the
+// repository, the shared volume a scratch folder, and --size made tiny so that every shard
+// of the demo renders in a second.
+
+fn text(path: &str) -> String {
+    std::fs::read_to_string(repo(path)).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+/// Fails unless `args` (without the leading `game`) is a valid command line of this binary.
+fn assert_valid_command(args: &[String], whence: &str) {
+    let mut all = vec!["check-args".to_string()];
+    all.extend(args.iter().cloned());
+    let all: Vec<&str> = all.iter().map(String::as_str).collect();
+    let output = game(&all, &[]);
+    assert!(
+        output.status.success(),
+        "{whence}: `game {}` is not a valid command line:\n{}",
+        args.join(" "),
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+/// `args` as this machine runs them: the image's /app from the repository, `volume` (the
+/// path the job mounts its shared storage at) as `shared`, and a tiny --size.
+fn localised(args: &[String], volume: &str, shared: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut size_next = false;
+    for arg in args {
+        let arg = if size_next {
+            "32x18".to_string()
+        } else if let Some(rest) = arg.strip_prefix("/app/") {
+            let path = repo(rest);
+            assert!(
+                path.exists(),
+                "{arg} is not in the image: no {}",
+                path.display()
+            );
+            path.to_str().unwrap().to_string()
+        } else if let Some(rest) = arg.strip_prefix(volume) {
+            format!("{}{rest}", shared.display())
+        } else {
+            arg.clone()
+        };
+        size_next = arg == "--size";
+        out.push(arg);
+    }
+    out
+}
+
+fn run_localised(args: &[String], envs: &[(&str, &str)]) -> String {
+    let all: Vec<&str> = args.iter().map(String::as_str).collect();
+    let output = game(&all, envs);
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert!(
+        output.status.success(),
+        "`game {}` failed:\n{stderr}",
+        args.join(" ")
+    );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+/// The value of the first `key: value` line of a YAML file (a line parser: the manifests keep
+/// to one value a line, and their `args` are JSON-style flow lists).
+fn yaml_value<'a>(yaml: &'a str, key: &str) -> &'a str {
+    yaml.lines()
+        .find_map(|line| line.trim().strip_prefix(&format!("{key}:")))
+        .unwrap_or_else(|| panic!("no {key}: line"))
+        .trim()
+}
+
+/// The container `args` lists of a manifest.
+fn yaml_args(yaml: &str) -> Vec<Vec<String>> {
+    yaml.lines()
+        .filter_map(|line| line.trim().strip_prefix("args:"))
+        .map(|list| serde_json::from_str(list).expect("args is a flow list of strings"))
+        .collect()
+}
+
+/// The N of `--shard auto/N` in `args`.
+fn shard_count(args: &[String]) -> u32 {
+    let i = args.iter().position(|a| a == "--shard").expect("a --shard");
+    args[i + 1]
+        .strip_prefix("auto/")
+        .expect("--shard auto/N")
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn the_dockerfile_runs_game_with_a_valid_command_and_ships_what_it_names() {
+    let dockerfile = text("Dockerfile");
+    let instruction = |name: &str| -> Vec<String> {
+        let line = dockerfile
+            .lines()
+            .find_map(|l| l.strip_prefix(&format!("{name} ")))
+            .unwrap_or_else(|| panic!("no {name}"));
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("{name} is not a JSON list: {e}"))
+    };
+    assert_eq!(instruction("ENTRYPOINT"), ["game"]);
+    let cmd = instruction("CMD");
+    assert_valid_command(&cmd, "Dockerfile CMD");
+    for needed in [
+        "FROM rust:1.95-bookworm AS build",
+        "cargo build --release --locked -p game",
+        "FROM debian:bookworm-slim",
+        "mesa-vulkan-drivers libvulkan1 libegl1 libgl1-mesa-dri",
+        "COPY --from=build /src/target/release/game /usr/local/bin/game",
+        "COPY assets /app/assets",
+    ] {
+        assert!(
+            dockerfile.contains(needed),
+            "the Dockerfile lacks {needed:?}"
+        );
+    }
+    let ignore = text(".dockerignore");
+    assert!(
+        ignore.lines().any(|l| l == "target"),
+        "the build context would hold target/"
+    );
+    let frames = scratch::fresh("frames");
+    run_localised(&localised(&cmd, "/frames", &frames), &[]);
+    assert_eq!(files(&frames).len(), 240, "light_kinds has 8 s at 30 fps");
+}
+
+#[test]
+fn the_kubernetes_indexed_job_renders_every_frame_and_its_check_passes() {
+    let job = text("deploy/k8s-demo-job.yaml");
+    let check = text("deploy/k8s-demo-gif.yaml");
+    assert_eq!(yaml_value(&job, "completionMode"), "Indexed");
+    let completions: u32 = yaml_value(&job, "completions").parse().unwrap();
+    let parallelism: u32 = yaml_value(&job, "parallelism").parse().unwrap();
+    assert_eq!(parallelism, completions, "every shard at once");
+    for yaml in [&job, &check] {
+        assert!(
+            !yaml.lines().any(|l| l.trim().starts_with("command:")),
+            "a command: would replace the image's ENTRYPOINT (game)"
+        );
+        assert_eq!(yaml_value(yaml, "claimName"), "demo-frames");
+        assert_eq!(yaml_value(yaml, "mountPath"), "/frames");
+    }
+    assert!(
+        job.contains("kind: PersistentVolumeClaim\nmetadata:\n  name: demo-frames\n"),
+        "the job file declares the claim it mounts"
+    );
+    let (render, gif) = (yaml_args(&job), yaml_args(&check));
+    assert_eq!((render.len(), gif.len()), (1, 1), "one container each");
+    let (render, gif) = (&render[0], &gif[0]);
+    assert_valid_command(render, "k8s-demo-job.yaml");
+    assert_valid_command(gif, "k8s-demo-gif.yaml");
+    assert_eq!(
+        shard_count(render),
+        completions,
+        "--shard auto/N against completions"
+    );
+    let shared = scratch::fresh("pvc");
+    let render = localised(render, "/frames", &shared);
+    for index in (0..completions).rev() {
+        run_localised(&render, &[("JOB_COMPLETION_INDEX", &index.to_string())]);
+    }
+    let stdout = run_localised(&localised(gif, "/frames", &shared), &[]);
+    assert!(stdout.contains("240 frames written"), "{stdout}");
+}
+
+/// Runs a Slurm script with bash, a stand-in `apptainer` on the PATH that records its
+/// arguments; the bind mount's (host, container) folders and the `game` arguments it was given.
+fn slurm_command(script: &str, frames: &Path) -> ((String, String), Vec<String>) {
+    let dir = scratch::test_dir();
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let fake = bin.join("apptainer");
+    std::fs::write(
+        &fake,
+        "#!/bin/sh\nprintf '%s\\0' \"$@\" > \"$APPTAINER_LOG\"\n",
+    )
+    .unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let log = dir.join(format!("{script}.args"));
+    let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap());
+    let output = Command::new("bash")
+        .arg(repo(&format!("deploy/{script}")))
+        .env("PATH", path)
+        .env("APPTAINER_LOG", &log)
+        .env("FRAMES", frames)
+        .env("IMAGE", "scene-engine.sif")
+        .env("SLURM_ARRAY_TASK_ID", "0")
+        .output()
+        .unwrap();
+    assert!(
+        output.status.success(),
+        "{script}: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let args: Vec<String> = std::fs::read_to_string(&log)
+        .unwrap_or_else(|_| panic!("{script} did not run apptainer"))
+        .split_terminator('\0')
+        .map(String::from)
+        .collect();
+    assert_eq!(args[0], "exec", "{args:?}");
+    let bind = args.iter().position(|a| a == "--bind").expect("a --bind");
+    let (host, container) = args[bind + 1]
+        .split_once(':')
+        .expect("--bind HOST:CONTAINER");
+    let image = args
+        .iter()
+        .position(|a| a == "scene-engine.sif")
+        .expect("$IMAGE");
+    assert_eq!(args[image + 1], "game", "{args:?}");
+    (
+        (host.to_string(), container.to_string()),
+        args[image + 2..].to_vec(),
+    )
+}
+
+#[test]
+fn the_slurm_array_renders_every_frame_and_its_check_passes() {
+    let script = text("deploy/slurm-demo.sh");
+    let array = script
+        .lines()
+        .find_map(|l| l.strip_prefix("#SBATCH --array="))
+        .expect("an #SBATCH --array= line");
+    let (first, last) = array.split_once('-').expect("--array=0-LAST");
+    assert_eq!(first, "0", "the task id is the 0-based shard index");
+    let tasks: u32 = last.parse::<u32>().unwrap() + 1;
+    let shared = scratch::fresh("shared");
+    let ((host, container), render) = slurm_command("slurm-demo.sh", &shared);
+    assert_eq!(Path::new(&host), shared, "frames go to $FRAMES");
+    assert_valid_command(&render, "slurm-demo.sh");
+    assert_eq!(
+        shard_count(&render),
+        tasks,
+        "--shard auto/N against --array"
+    );
+    let ((host, container_gif), gif) = slurm_command("slurm-demo-gif.sh", &shared);
+    assert_eq!(
+        (Path::new(&host), &container_gif),
+        (shared.as_path(), &container)
+    );
+    assert_valid_command(&gif, "slurm-demo-gif.sh");
+    let render = localised(&render, &container, &shared);
+    for task in 0..tasks {
+        run_localised(&render, &[("SLURM_ARRAY_TASK_ID", &task.to_string())]);
+    }
+    let stdout = run_localised(&localised(&gif, &container, &shared), &[]);
+    assert!(stdout.contains("240 frames written"), "{stdout}");
 }

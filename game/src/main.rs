@@ -366,7 +366,13 @@ fn main() -> std::process::ExitCode {
             let line = std::iter::once("game".to_string()).chain(args);
             Cli::try_parse_from(line)
                 .map(|_| println!("a valid game command line"))
-                .map_err(|e| anyhow::anyhow!("not a valid game command line:\n{e}"))
+                .map_err(|e| {
+                    let e = e.to_string();
+                    anyhow::anyhow!(
+                        "not a valid game command line: {}",
+                        e.trim_start_matches("error: ")
+                    )
+                })
         }
         Command::Check { files } => check(&files),
         Command::Scenes => {
