@@ -8,6 +8,9 @@
 //! are small (`check` where nothing needs rendering, 48×48 renders otherwise), so the suite
 //! takes well under a minute on two cores.
 
+#[path = "support/scratch.rs"]
+mod scratch;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -27,10 +30,9 @@ struct Outcome {
     elapsed: Duration,
 }
 
+/// The calling test's own folder (see tests/support/scratch.rs).
 fn root() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("bad_input");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch::test_dir()
 }
 
 /// A fresh folder for one group of crafted files.

@@ -1,6 +1,9 @@
 //! The `game` binary as a user runs it: good input renders, bad input is a clear error with a
 //! non-zero exit and never a panic.
 
+#[path = "support/scratch.rs"]
+mod scratch;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -15,10 +18,9 @@ fn game(args: &[&str], envs: &[(&str, &str)]) -> Output {
     command.output().expect("run game")
 }
 
+/// The calling test's own folder (see tests/support/scratch.rs).
 fn out_dir() -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("cli");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch::test_dir()
 }
 
 /// Fails unless the command failed with a message containing `needle` and no panic.
@@ -253,12 +255,21 @@ fn bench_only_one_scene_measures_the_floor_and_the_modes_asked_for() {
         "release"
     };
     assert_eq!(report["profile"], profile, "the build profile");
-    for field in ["adapter", "backend", "driver", "driver_info"] {
+    for field in ["adapter", "backend"] {
         assert!(
             report[field].as_str().is_some_and(|v| !v.is_empty()),
             "report.json lacks {field}: {report}"
         );
     }
+    // wgpu's AdapterInfo as it is: GL-llvmpipe leaves `driver` empty and says it all in
+    // `driver_info` ("4.5 (Core Profile) Mesa 22.3.6"); lavapipe fills both.
+    let (driver, info) = (report["driver"].as_str(), report["driver_info"].as_str());
+    assert!(
+        driver
+            .zip(info)
+            .is_some_and(|(d, i)| !(d.is_empty() && i.is_empty())),
+        "report.json lacks the driver: {report}"
+    );
     let markdown = std::fs::read_to_string(out_dir().join("bench_only/report.md")).unwrap();
     assert!(
         markdown.contains(&format!("Build: {profile}.")),

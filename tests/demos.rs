@@ -2,6 +2,8 @@
 //! command line renders ranges, GIFs and identical files twice; bad timelines are errors at
 //! their line and column.
 
+#[path = "support/scratch.rs"]
+mod scratch;
 mod support;
 
 use std::path::{Path, PathBuf};
@@ -14,13 +16,9 @@ fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
 }
 
+/// A fresh folder in the calling test's own (see tests/support/scratch.rs).
 fn scratch(name: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR"))
-        .join("demos")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch::fresh(name)
 }
 
 const DEMOS: [&str; 8] = [

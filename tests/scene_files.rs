@@ -1,6 +1,8 @@
 //! Scene files and glTF import: every shipped scene loads and renders; every kind of bad file
 //! is a clear error naming the file and the place; arbitrary bytes never panic.
 
+#[path = "support/scratch.rs"]
+mod scratch;
 mod support;
 
 use std::path::{Path, PathBuf};
@@ -14,10 +16,9 @@ fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(path)
 }
 
+/// `name` in the calling test's own folder (see tests/support/scratch.rs).
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("scene_files");
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    scratch::test_dir().join(name)
 }
 
 fn max_level_difference(a: &image::RgbaImage, b: &image::RgbaImage) -> u8 {

@@ -2,13 +2,15 @@
 //! screenshots checked. Needs `xvfb-run` (Debian's xvfb), so it is ignored by a plain
 //! `cargo test` and run by CI with `--ignored` (see .ci/run).
 
+#[path = "support/scratch.rs"]
+mod scratch;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// The calling test's own folder (see tests/support/scratch.rs).
 fn dir() -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("viewer");
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    scratch::test_dir()
 }
 
 /// Runs `game view ARGS` under Xvfb with `script` and returns its stderr.

@@ -212,13 +212,12 @@ pub fn main(args: BenchArgs) -> Result<()> {
         }
     }
     println!(
-        "{} cells, {} build, on {} ({}, {} {}); report: {}",
+        "{} cells, {} build, on {} ({}, {}); report: {}",
         report.cells.len(),
         report.profile,
         report.adapter,
         report.backend,
-        report.driver,
-        report.driver_info,
+        format!("{} {}", report.driver, report.driver_info).trim(),
         args.out.join("report.md").display()
     );
     Ok(())
