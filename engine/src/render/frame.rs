@@ -211,7 +211,8 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         forward: forward.as_vec3().to_array(),
         orthographic: camera.projection.is_orthographic() as u32,
         light_count: lights.len() as u32,
-        _pad: [0; 3],
+        shadow_atlas_size: shadows.atlas_size as f32,
+        _pad: [0; 2],
         shadow_lights,
     };
 

@@ -23,7 +23,9 @@ pub struct ViewRaw {
     /// 1 for orthographic projection, 0 for perspective.
     pub orthographic: u32,
     pub light_count: u32,
-    pub _pad: [u32; 3],
+    /// The shadow atlas's side in texels.
+    pub shadow_atlas_size: f32,
+    pub _pad: [u32; 2],
     /// The first four shadow-casting lights (indices into the lights; [`NO_LIGHT`] past the
     /// last): what the visibility output writes, one per channel.
     pub shadow_lights: [u32; 4],
@@ -239,6 +241,7 @@ mod tests {
                     ("forward", offset_of!(ViewRaw, forward)),
                     ("orthographic", offset_of!(ViewRaw, orthographic)),
                     ("light_count", offset_of!(ViewRaw, light_count)),
+                    ("shadow_atlas_size", offset_of!(ViewRaw, shadow_atlas_size)),
                     ("shadow_lights", offset_of!(ViewRaw, shadow_lights)),
                 ],
             ),

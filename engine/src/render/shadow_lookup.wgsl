@@ -30,16 +30,19 @@ fn shadow_filtered(layer: u32, uv: vec2<f32>, depth: f32, kind: u32, extent: vec
 // S at `position` (camera-relative) in one shadow view, the lookup moved off the surface
 // along `normal` by the view's normal offset (in texels of the map there).
 fn shadow_in_view(index: u32, position: vec3<f32>, normal: vec3<f32>, light_position: vec3<f32>) -> f32 {
-    let v = shadow_views.items[min(index, MAX_SHADOW_VIEWS - 1u)];
-    if v.info.x == NO_SHADOW_LAYER {
+    // Through a pointer: only the fields used are read (each a gather per fragment).
+    let v = &shadow_views.items[min(index, MAX_SHADOW_VIEWS - 1u)];
+    let info = (*v).info;
+    if info.x == NO_SHADOW_LAYER {
         return 1.0;
     }
-    var texel = v.params.y;
-    if v.info.z == 0u {
+    let params = (*v).params;
+    var texel = params.y;
+    if info.z == 0u {
         texel *= length(position - light_position);
     }
-    let p = position + safe_normalize(normal) * (v.params.z * texel);
-    let clip = v.clip_from_camera_relative * vec4<f32>(p, 1.0);
+    let p = position + safe_normalize(normal) * (params.z * texel);
+    let clip = (*v).clip_from_camera_relative * vec4<f32>(p, 1.0);
     if clip.w <= 0.0 {
         return 1.0;
     }
@@ -48,31 +51,33 @@ fn shadow_in_view(index: u32, position: vec3<f32>, normal: vec3<f32>, light_posi
     if any(uv < vec2<f32>(0.0)) || any(uv > vec2<f32>(1.0)) {
         return 1.0;
     }
-    let atlas = f32(textureDimensions(shadow_atlas).x);
     // Depth clamped: nearer the light than every caster is lit, beyond every caster compares
     // against the caster the texel holds.
-    return shadow_filtered(v.info.x, uv * v.params.w, clamp(ndc.z, 0.0, 1.0), v.info.y, vec2<f32>(f32(v.info.w), atlas));
+    return shadow_filtered(info.x, uv * params.w, clamp(ndc.z, 0.0, 1.0), info.y, vec2<f32>(f32(info.w), view.shadow_atlas_size));
 }
 
 // S of light `light_index` at `position` with surface normal `normal` (camera-relative).
 fn shadow_visibility(light_index: u32, position: vec3<f32>, normal: vec3<f32>) -> f32 {
-    let light = lights.items[min(light_index, MAX_LIGHTS - 1u)];
-    if light.shadow_count == 0u {
+    let light = &lights.items[min(light_index, MAX_LIGHTS - 1u)];
+    let shadow_count = (*light).shadow_count;
+    if shadow_count == 0u {
         return 1.0;
     }
-    if light.kind == LIGHT_KIND_DIRECTIONAL {
+    let shadow_first = (*light).shadow_first;
+    let light_position = (*light).position;
+    if (*light).kind == LIGHT_KIND_DIRECTIONAL {
         // The cascade the view depth falls in; over the last tenth of one, blended into the
         // next so that the change of texel size leaves no seam.
         let depth = dot(position, view.forward);
         var near = 0.0;
-        for (var c = 0u; c < light.shadow_count; c += 1u) {
-            let index = light.shadow_first + c;
+        for (var c = 0u; c < shadow_count; c += 1u) {
+            let index = shadow_first + c;
             let far = shadow_views.items[min(index, MAX_SHADOW_VIEWS - 1u)].params.x;
             if depth <= far {
-                let s = shadow_in_view(index, position, normal, light.position);
+                let s = shadow_in_view(index, position, normal, light_position);
                 let blend_start = far - 0.1 * (far - near);
-                if c + 1u < light.shadow_count && depth > blend_start {
-                    let next = shadow_in_view(index + 1u, position, normal, light.position);
+                if c + 1u < shadow_count && depth > blend_start {
+                    let next = shadow_in_view(index + 1u, position, normal, light_position);
                     return mix(s, next, (depth - blend_start) / (far - blend_start));
                 }
                 return s;
@@ -82,9 +87,9 @@ fn shadow_visibility(light_index: u32, position: vec3<f32>, normal: vec3<f32>) -
         return 1.0;
     }
     var face = 0u;
-    if light.shadow_count == 6u {
+    if shadow_count == 6u {
         // The cube face the point lies in: +X, −X, +Y, −Y, +Z, −Z (systems/shadows.rs).
-        let d = position - light.position;
+        let d = position - light_position;
         let a = abs(d);
         if a.x >= a.y && a.x >= a.z {
             face = select(1u, 0u, d.x > 0.0);
@@ -94,5 +99,5 @@ fn shadow_visibility(light_index: u32, position: vec3<f32>, normal: vec3<f32>) -
             face = select(5u, 4u, d.z > 0.0);
         }
     }
-    return shadow_in_view(light.shadow_first + face, position, normal, light.position);
+    return shadow_in_view(shadow_first + face, position, normal, light_position);
 }

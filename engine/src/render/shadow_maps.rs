@@ -42,6 +42,15 @@ pub struct ShadowMaps {
     pipelines: HashMap<(i32, u32), wgpu::RenderPipeline>,
 }
 
+/// The atlas's layer count for `maps` maps. wgpu's GL backend must fix a texture's kind when
+/// it creates it, and guesses it from the layers: one layer is a plain 2D texture, a multiple
+/// of six a cube (array). The lookups sample a 2D array, so the atlas never has one layer nor
+/// a multiple of six (a spare layer is cheaper than a second code path).
+fn atlas_layers(maps: usize) -> u32 {
+    let layers = maps.max(2) as u32;
+    if layers % 6 == 0 { layers + 1 } else { layers }
+}
+
 fn atlas(device: &wgpu::Device, size: u32, layers: u32) -> wgpu::Texture {
     device.create_texture(&wgpu::TextureDescriptor {
         label: Some("shadow atlas"),
@@ -83,7 +92,7 @@ fn caster_storage(
 
 impl ShadowMaps {
     pub fn new(device: &wgpu::Device) -> Self {
-        let atlas_texture = atlas(device, 1, 1);
+        let atlas_texture = atlas(device, 1, atlas_layers(0));
         let pass_view_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("shadow pass view layout"),
             entries: &[wgpu::BindGroupLayoutEntry {
@@ -138,7 +147,7 @@ impl ShadowMaps {
             layer_views: Vec::new(),
             atlas: atlas_texture,
             size: 1,
-            drawn: vec![None],
+            drawn: vec![None; atlas_layers(0) as usize],
             pending: Vec::new(),
             generation: 0,
             sampler: device.create_sampler(&wgpu::SamplerDescriptor {
@@ -177,7 +186,7 @@ impl ShadowMaps {
                 frame.atlas_size
             )));
         }
-        let layers = frame.shadow_maps.len().max(1) as u32;
+        let layers = atlas_layers(frame.shadow_maps.len());
         if self.size != frame.atlas_size || self.drawn.len() != layers as usize {
             self.atlas = atlas(device, frame.atlas_size, layers);
             self.atlas_view = self.atlas.create_view(&wgpu::TextureViewDescriptor {

@@ -7,6 +7,8 @@ struct View {
     forward: vec3<f32>,
     orthographic: u32,
     light_count: u32,
+    // The shadow atlas's side in texels (a uniform is cheaper here than textureDimensions).
+    shadow_atlas_size: f32,
     // The first four shadow-casting lights (NO_LIGHT past the last): the visibility output.
     shadow_lights: vec4<u32>,
 }

@@ -15,9 +15,9 @@ use bevy_ecs::prelude::*;
 )]
 pub enum ShadowFilter {
     /// One hardware comparison with bilinear filtering: a 2×2 percentage-closer filter.
+    #[default]
     Hardware,
     /// 3×3 bilinear comparisons one texel apart (a 4×4-texel footprint).
-    #[default]
     Pcf3,
     /// 5×5 bilinear comparisons (a 6×6-texel footprint): the softest edge, 25 taps.
     Pcf5,
@@ -91,8 +91,8 @@ impl Default for ShadowQuality {
         Self {
             map_size: 2048,
             cascades: 3,
-            cascade_split: 0.75,
-            filter: ShadowFilter::Pcf3,
+            cascade_split: 0.5,
+            filter: ShadowFilter::Hardware,
             depth_bias: 2.0,
             slope_bias: 2.0,
             normal_bias: 1.5,

@@ -21,7 +21,8 @@ pub struct BenchArgs {
     #[arg(long, conflicts_with_all = ["quick", "only", "modes", "frames"])]
     pub replot: bool,
     /// Only these scenes, comma-separated: spheres:N:K (N×N spheres, K point lights),
-    /// tessellation:SEGMENTS:SHININESS (one sphere), or a built-in scene (see `game scenes`).
+    /// tessellation:SEGMENTS:SHININESS (one sphere), a built-in scene (see `game scenes`), or
+    /// shadows (the shadow rows: off, defaults, map sizes, cascades, filters).
     #[arg(long, value_delimiter = ',', value_parser = Only::parse)]
     pub only: Vec<Only>,
     /// Only these modes, comma-separated: flat, gouraud, phong, auto. The unlit floor is
@@ -42,6 +43,8 @@ pub enum Only {
     Tessellation { segments: u32, shininess: f32 },
     /// A built-in scene by name.
     BuiltIn(String),
+    /// The shadow rows: spheres N=20 K=8 with the sun casting, and a point light between walls.
+    Shadows,
 }
 
 /// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
@@ -70,6 +73,7 @@ impl Only {
             }
         };
         match parts.as_slice() {
+            ["shadows"] => Ok(Only::Shadows),
             ["spheres", n, k] => {
                 let n = within("N", number("N", n)?, 1, MAX_GRID as u64)? as usize;
                 let k = within("K", number("K", k)?, 0, MAX_POINT_LIGHTS as u64)? as usize;
@@ -99,11 +103,11 @@ impl Only {
                 "--only {s:?}: give spheres:N:K (e.g. spheres:20:8) or \
                  tessellation:SEGMENTS:SHININESS (e.g. tessellation:64:512)"
             )),
-            [name] if scenes::BUILT_IN.iter().any(|(n, _)| n == name) => {
+            [name] if scenes::all_built_in().any(|(n, _)| n == *name) => {
                 Ok(Only::BuiltIn(name.to_string()))
             }
             _ => {
-                let names: Vec<_> = scenes::BUILT_IN.iter().map(|(n, _)| *n).collect();
+                let names: Vec<_> = scenes::all_built_in().map(|(n, _)| n).collect();
                 Err(format!(
                     "--only {s:?} is not a bench scene: give spheres:N:K, \
                      tessellation:SEGMENTS:SHININESS, or a built-in scene ({})",
@@ -122,6 +126,7 @@ impl Only {
                 shininess,
             } => format!("tessellation:{segments}:{shininess}"),
             Only::BuiltIn(name) => name.clone(),
+            Only::Shadows => "shadows".into(),
         }
     }
 
@@ -133,6 +138,9 @@ impl Only {
                 segments,
                 shininess,
             } => super::tessellation(segments, shininess),
+            Only::Shadows => {
+                anyhow::bail!("the shadow rows are two scenes: `bench::run` runs them")
+            }
             Only::BuiltIn(name) => Scene {
                 group: "scene",
                 label: name.clone(),

@@ -18,9 +18,12 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use bevy_ecs::world::World;
 use engine::lighting::ShadingMode;
-use engine::metrics::{Masks, compare_linear};
+use engine::metrics::{Masks, ShadowFigures, compare_linear, shadow_comparison};
 use engine::render::Renderer;
-use engine::scene::{AutoSummary, LightCulling, Shading};
+use engine::scene::{
+    AutoSummary, DirectionalLight, LightCulling, Shading, ShadowFilter, ShadowQuality,
+    ShadowSettings,
+};
 use engine::scenes::{self, LightKind};
 use engine::systems::ShadingCosts;
 use glam::UVec2;
@@ -153,6 +156,46 @@ pub struct Cell {
     pub floor_ratio: Option<f64>,
     pub error: Option<ErrorFigures>,
     pub auto: Option<AutoSummary>,
+    /// Shadow rows: the first shadow-casting light's shadow figures against exact rays.
+    #[serde(default)]
+    pub shadow: Option<ShadowCell>,
+}
+
+/// A shadow row's settings and figures.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ShadowCell {
+    pub on: bool,
+    pub map_size: u32,
+    pub cascades: u32,
+    pub filter: String,
+    /// Shadow maps drawn in the last measured frame, of those the frame reads.
+    pub maps_drawn: usize,
+    pub maps: usize,
+    /// Wall time over the shadows-off row's, same scene, same run.
+    pub off_ratio: f64,
+    pub figures: Option<ShadowFigureCell>,
+}
+
+/// [`ShadowFigures`] in the report.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct ShadowFigureCell {
+    pub pixels: usize,
+    pub mismatched: f64,
+    pub acne: f64,
+    pub leaks: f64,
+    pub max_edge_distance: f64,
+}
+
+impl From<ShadowFigures> for ShadowFigureCell {
+    fn from(f: ShadowFigures) -> Self {
+        Self {
+            pixels: f.pixels,
+            mismatched: f.mismatched,
+            acne: f.acne,
+            leaks: f.leaks,
+            max_edge_distance: f.max_edge_distance,
+        }
+    }
 }
 
 impl Cell {
@@ -250,31 +293,37 @@ impl Matrix {
         self.grid.len() * self.point_lights.len()
             + self.segments.len() * self.shininess.len()
             + self.grid.len()
-            + 1
+            + 3
     }
 }
 
 /// How one cell of a scene is drawn.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 struct Config {
     mode: BenchMode,
-    variant: &'static str,
+    variant: String,
     instancing: bool,
     light_culling: bool,
+    /// Shadow rows: the scene's shadow settings for this cell.
+    shadows: Option<ShadowSettings>,
 }
 
 impl Config {
     fn mode(mode: BenchMode) -> Self {
         Self {
             mode,
-            variant: "",
+            variant: String::new(),
             instancing: true,
             light_culling: true,
+            shadows: None,
         }
     }
 
-    fn variant(self, variant: &'static str) -> Self {
-        Self { variant, ..self }
+    fn variant(self, variant: impl Into<String>) -> Self {
+        Self {
+            variant: variant.into(),
+            ..self
+        }
     }
 }
 
@@ -319,6 +368,11 @@ impl Bench<'_> {
             if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
                 world.insert_resource(LightCulling(config.light_culling));
             }
+            if let Some(shadows) = config.shadows
+                && world.get_resource::<ShadowSettings>() != Some(&shadows)
+            {
+                world.insert_resource(shadows);
+            }
             Ok::<(), anyhow::Error>(())
         };
         for config in configs {
@@ -354,7 +408,7 @@ impl Bench<'_> {
                     segments: scene.segments,
                     shininess: scene.shininess,
                     mode: config.mode,
-                    variant: config.variant.into(),
+                    variant: config.variant.clone(),
                     width: size.x,
                     height: size.y,
                     frames: self.matrix.frames,
@@ -371,6 +425,16 @@ impl Bench<'_> {
                     floor_ratio: None,
                     error: None,
                     auto: stats.auto,
+                    shadow: config.shadows.map(|s| ShadowCell {
+                        on: s.force != Some(false),
+                        map_size: s.quality.map_size,
+                        cascades: s.quality.cascades,
+                        filter: s.quality.filter.name().into(),
+                        maps_drawn: stats.shadow_maps_drawn,
+                        maps: stats.shadow_maps,
+                        off_ratio: 0.0,
+                        figures: None,
+                    }),
                 }
             })
             .collect())
@@ -413,6 +477,123 @@ impl Bench<'_> {
         }
         self.bar.inc(1);
         Ok(cells)
+    }
+}
+
+/// The shadow rows' settings: off, the defaults, the defaults again on a frame where nothing
+/// moved (what the cache saves), then one setting at a time from the defaults: map sizes,
+/// cascade counts and splits (for a directional light), the wider filters.
+fn shadow_configs(directional: bool, quick: bool) -> Vec<Config> {
+    let defaults = ShadowQuality::default();
+    let settings = |force: Option<bool>, quality: ShadowQuality| ShadowSettings { quality, force };
+    let row = |label: String, s: ShadowSettings| Config {
+        shadows: Some(s),
+        ..Config::mode(BenchMode::Phong).variant(label)
+    };
+    let mut configs = vec![
+        row("off".into(), settings(Some(false), defaults)),
+        row("defaults".into(), settings(None, defaults)),
+        row("defaults, nothing moved".into(), settings(None, defaults)),
+    ];
+    if quick {
+        return configs;
+    }
+    for map_size in [512, 1024, 4096] {
+        let q = ShadowQuality {
+            map_size,
+            ..defaults
+        };
+        configs.push(row(format!("map {map_size}"), settings(None, q)));
+    }
+    if directional {
+        for cascades in [1, 2, 4] {
+            let q = ShadowQuality {
+                cascades,
+                ..defaults
+            };
+            configs.push(row(format!("{cascades} cascades"), settings(None, q)));
+        }
+        for cascade_split in [0.25, 0.5, 0.95] {
+            let q = ShadowQuality {
+                cascade_split,
+                ..defaults
+            };
+            configs.push(row(format!("split {cascade_split}"), settings(None, q)));
+        }
+    }
+    for filter in [ShadowFilter::Pcf3, ShadowFilter::Pcf5] {
+        let q = ShadowQuality { filter, ..defaults };
+        configs.push(row(format!("filter {}", filter.name()), settings(None, q)));
+    }
+    configs
+}
+
+impl Bench<'_> {
+    /// The shadow rows of `scene` (Phong): frame time with shadows off and at each setting,
+    /// timed one after another as [`Bench::time`] does (so every setting but "nothing moved"
+    /// draws its maps each frame), each with its colour error against the reference's exact
+    /// shadows and the first shadow-casting light's shadow figures.
+    fn shadows(&mut self, mut scene: Scene, directional: bool) -> Result<Vec<Cell>> {
+        self.bar.set_message(scene.label.clone());
+        let size = self.matrix.size;
+        let quick = self.matrix.frames < 10;
+        let configs = shadow_configs(directional, quick);
+        BenchMode::Phong.apply(self.renderer, &mut scene.world)?;
+        scene.world.insert_resource(ShadowSettings::default());
+        let reference = engine::reference::render_reference(&mut scene.world, size)
+            .with_context(|| format!("{}: the reference", scene.label))?;
+        let masks = Masks::from_reference(&reference);
+        // "Nothing moved" follows "defaults" in each round, so its frame finds every map in
+        // the cache.
+        let mut cells = self.time(&mut scene, &configs)?;
+        let off = cells[0].wall.median_ms;
+        for (cell, config) in cells.iter_mut().zip(&configs) {
+            let shadows = config.shadows.expect("shadow rows set shadows");
+            scene.world.insert_resource(shadows);
+            let linear = self.renderer.render_linear(&mut scene.world, size)?;
+            let c = compare_linear(&linear, &reference, &masks);
+            cell.error = Some(ErrorFigures {
+                interior_rmse: c.interior.rmse_linear,
+                interior_max: c.interior.max_linear,
+                interior_max_levels: c.interior.max_srgb_levels,
+                peak_ratio: c.peak_ratio,
+                flip: c.flip_interior,
+                interior_pixels: c.interior.pixels,
+            });
+            let shown = self.renderer.render_visibility(&mut scene.world, size)?;
+            let figures = shadow_comparison(&shown, &reference)?;
+            if let Some(s) = cell.shadow.as_mut() {
+                s.off_ratio = cell.wall.median_ms / off;
+                s.figures = figures.first().copied().map(ShadowFigureCell::from);
+            }
+        }
+        self.bar.inc(1);
+        Ok(cells)
+    }
+}
+
+/// The spheres scene with only its directional light casting shadows.
+fn spheres_with_sun_shadows(n: usize, k: usize) -> Scene {
+    let mut scene = spheres(n, k);
+    scene.group = "shadows";
+    scene.label = format!("spheres N={n} K={k}, sun casting");
+    let mut suns = scene.world.query::<&mut DirectionalLight>();
+    for mut sun in suns.iter_mut(&mut scene.world) {
+        sun.shadows = true;
+    }
+    scene
+}
+
+/// A point light between two walls, casting (a cube map).
+fn point_light_shadows() -> Scene {
+    Scene {
+        group: "shadows",
+        label: "shadow-point-walls".into(),
+        n: None,
+        k: Some(1),
+        segments: None,
+        shininess: None,
+        world: scenes::build("shadow-point-walls").expect("a built-in scene"),
     }
 }
 
@@ -479,6 +660,11 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
     let mut cells = Vec::new();
     if let Some(only) = &matrix.only {
         for scene in only {
+            if *scene == Only::Shadows {
+                cells.extend(bench.shadows(spheres_with_sun_shadows(20, 8), true)?);
+                cells.extend(bench.shadows(point_light_shadows(), false)?);
+                continue;
+            }
             cells.extend(bench.modes(scene.build()?)?);
         }
         bench.bar.finish_and_clear();
@@ -509,6 +695,10 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
         cells.extend(bench.time(&mut scene, &configs)?);
         bench.bar.inc(1);
     }
+    // Shadows: the sun's cascades over the spheres, a point light's cube between walls.
+    let n = if matrix.frames < 10 { 10 } else { 20 };
+    cells.extend(bench.shadows(spheres_with_sun_shadows(n, 8), true)?);
+    cells.extend(bench.shadows(point_light_shadows(), false)?);
     // Light culling: 256 small point lights over 256 spheres.
     let mut scene = Scene {
         group: "lights",

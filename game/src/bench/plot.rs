@@ -33,6 +33,83 @@ pub fn write_all(report: &Report, out: &Path) -> Result<()> {
         speed_against_error(report, group, title, &path)
             .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
     }
+    let path = out.join("speed_vs_error_shadows.svg");
+    shadows_against_error(report, &path)
+        .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// The shadow rows: wall time against the share of mismatched shadow pixels, one series per
+/// scene, each point labelled with its setting.
+fn shadows_against_error(report: &Report, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let rows: Vec<(&str, &str, f64, f64)> = report
+        .cells
+        .iter()
+        .filter(|c| c.group == "shadows")
+        .filter_map(|c| {
+            let s = c.shadow.as_ref()?;
+            let f = s.figures?;
+            s.on.then_some((
+                c.scene.as_str(),
+                c.variant.as_str(),
+                (f.mismatched * 100.0).max(1e-4),
+                c.wall.median_ms.max(1e-3),
+            ))
+        })
+        .collect();
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let (x1, y0, y1) = rows
+        .iter()
+        .fold((0.0f64, f64::MAX, 0.0f64), |(x, lo, hi), r| {
+            (x.max(r.2), lo.min(r.3), hi.max(r.3))
+        });
+    let root = SVGBackend::new(path, (960, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "Shadows: frame time against mismatched pixels ({}, {})",
+                report.adapter, report.backend
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d((1e-4..x1 * 2.0).log_scale(), (y0 / 1.3)..(y1 * 1.2))?;
+    chart
+        .configure_mesh()
+        .x_desc("pixels whose visibility differs from the exact shadow (%)")
+        .y_desc("median wall frame time (ms)")
+        .x_label_formatter(&|v| format!("{v:.0e}"))
+        .light_line_style(RGBColor(238, 238, 238))
+        .draw()?;
+    let scenes: Vec<&str> = {
+        let mut s: Vec<&str> = rows.iter().map(|r| r.0).collect();
+        s.dedup();
+        s
+    };
+    for (k, scene) in scenes.iter().enumerate() {
+        let c = [RGBColor(33, 102, 172), RGBColor(214, 96, 77)][k % 2];
+        let points: Vec<_> = rows.iter().filter(|r| r.0 == *scene).collect();
+        chart
+            .draw_series(points.iter().map(|r| {
+                EmptyElement::at((r.2, r.3))
+                    + Circle::new((0, 0), 4, c.filled())
+                    + Text::new(r.1.to_string(), (6, -6), ("sans-serif", 11))
+            }))?
+            .label(*scene)
+            .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()?;
+    root.present()?;
     Ok(())
 }
 

@@ -175,6 +175,41 @@ pub fn markdown(report: &Report) -> String {
             );
         }
     }
+    if has("shadows") {
+        let _ = writeln!(
+            md,
+            "\n## Shadows (Phong)\n\n             Wall time per frame (the shadow pass is not among the timestamped passes), as a \
+             ratio to shadows off in the same run; each setting changes one thing from the \
+             defaults and draws its maps every frame, except \"nothing moved\", whose maps come \
+             from the cache. Shadow figures: the first shadow-casting light's visibility \
+             against exact shadow rays over interior pixels; colour error against the \
+             reference with exact shadows.\n\n             ![frame time against mismatched shadow pixels](speed_vs_error_shadows.svg)\n\n             | scene | setting | wall ms | × off | maps drawn | wrong px | acne | leaks | worst px from edge | RMSE | max lv |\n             |---|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for c in report.cells.iter().filter(|c| c.group == "shadows") {
+            let Some(s) = &c.shadow else { continue };
+            let percent = |v: f64| format!("{:.3}%", v * 100.0);
+            let (wrong, acne, leaks, worst) = match s.figures {
+                Some(f) => (
+                    percent(f.mismatched),
+                    percent(f.acne),
+                    percent(f.leaks),
+                    format!("{:.1}", f.max_edge_distance),
+                ),
+                None => ("–".into(), "–".into(), "–".into(), "–".into()),
+            };
+            let (rmse, max) = c.error.map_or(("–".into(), "–".into()), |e| {
+                (
+                    format!("{:.2e}", e.interior_rmse),
+                    format!("{:.0}", e.interior_max_levels),
+                )
+            });
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2} | {:.2} | {}/{} | {wrong} | {acne} | {leaks} | {worst} | {rmse} | {max} |",
+                c.scene, c.variant, c.wall.median_ms, s.off_ratio, s.maps_drawn, s.maps,
+            );
+        }
+    }
     if has("lights") {
         let _ = writeln!(
             md,
