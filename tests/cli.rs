@@ -87,6 +87,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
         "## The spheres scene",
         "## Tessellation sweep",
         "## Instanced drawing",
+        "## Shadows",
     ] {
         assert!(markdown.contains(heading), "report.md lacks {heading:?}");
     }
@@ -95,12 +96,32 @@ fn bench_quick_writes_tables_figures_and_plots() {
             .expect("report.json parses");
     assert!(report["adapter"].as_str().is_some_and(|a| !a.is_empty()));
     let cells = report["cells"].as_array().expect("cells");
-    // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each; 2 instancing, 2 light cells.
-    assert_eq!(cells.len(), 6 * 5 + 2 + 2);
-    for cell in cells
-        .iter()
-        .filter(|c| c["mode"] != "floor" && c["group"] != "instancing" && c["group"] != "lights")
-    {
+    // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each; 2 instancing, 2 light cells;
+    // 2 shadow scenes of 3 rows (off, defaults, nothing moved).
+    assert_eq!(cells.len(), 6 * 5 + 2 + 2 + 2 * 3);
+    let shadows: Vec<&serde_json::Value> =
+        cells.iter().filter(|c| c["group"] == "shadows").collect();
+    for row in shadows.chunks(3) {
+        let drawn = |c: &serde_json::Value| c["shadow"]["maps_drawn"].as_u64().unwrap();
+        assert_eq!(drawn(row[0]), 0, "shadows off drew maps: {}", row[0]);
+        assert!(drawn(row[1]) > 0, "the defaults drew no map: {}", row[1]);
+        assert_eq!(
+            drawn(row[2]),
+            0,
+            "a frame where nothing moved drew maps: {}",
+            row[2]
+        );
+        for c in &row[1..] {
+            let wrong = c["shadow"]["figures"]["mismatched"].as_f64().unwrap();
+            assert!(wrong < 0.01, "{wrong} of the shadow pixels wrong: {c}");
+        }
+    }
+    for cell in cells.iter().filter(|c| {
+        c["mode"] != "floor"
+            && c["group"] != "instancing"
+            && c["group"] != "lights"
+            && c["group"] != "shadows"
+    }) {
         let error = &cell["error"];
         assert!(
             error["interior_max"].as_f64().is_some(),
@@ -114,7 +135,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
     // Phong is the reference's own model: its error is f32 rounding, far below one level.
     for cell in cells
         .iter()
-        .filter(|c| c["mode"] == "phong" && c["error"].is_object())
+        .filter(|c| c["mode"] == "phong" && c["error"].is_object() && c["group"] != "shadows")
     {
         let max = cell["error"]["interior_max"].as_f64().unwrap();
         assert!(max < 1e-3, "Phong strays {max} from the reference: {cell}");

@@ -312,3 +312,28 @@ fn casters_and_receivers_opt_out() {
         "a floor that receives none: {no_receiver}, with its shadow: {with_shadow}"
     );
 }
+
+/// A scene whose maps would take more memory than the atlas may is an error naming the cause,
+/// before anything is allocated.
+#[test]
+fn maps_past_the_atlas_limit_are_an_error_not_an_allocation() {
+    use engine::scene::{LightShadowQuality, PointLight, ShadowQuality};
+    let mut world = scene("shadow-point-walls");
+    let lamp = world
+        .query_filtered::<Entity, With<PointLight>>()
+        .single(&world)
+        .unwrap();
+    let huge = ShadowQuality {
+        map_size: 8192,
+        ..ShadowQuality::default()
+    };
+    world.entity_mut(lamp).insert(LightShadowQuality(huge));
+    let error = support::renderer()
+        .render(&mut world, SIZE)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("shadow atlas may take"), "{error}");
+    // The renderer is still usable afterwards.
+    world.entity_mut(lamp).remove::<LightShadowQuality>();
+    support::renderer().render(&mut world, SIZE).unwrap();
+}

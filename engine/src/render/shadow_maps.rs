@@ -14,6 +14,11 @@ use crate::render::gpu_types::MeshVertex;
 /// The shadow maps' depth format (reverse-Z, like the scene's depth).
 pub const SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+/// The most memory the shadow atlas may take: 32 maps of 2048² (eight lights with three
+/// cascades and a spot), or eight of 4096²; a scene that asks for more (ten point lights with
+/// 8192² cube maps would be 15 GiB) is an error before anything is allocated.
+pub const MAX_SHADOW_ATLAS_BYTES: u64 = 512 << 20;
+
 /// Each view's slot in the pass-view buffer: the smallest uniform offset alignment allowed.
 const VIEW_SLOT: u64 = 256;
 
@@ -187,6 +192,17 @@ impl ShadowMaps {
             )));
         }
         let layers = atlas_layers(frame.shadow_maps.len());
+        let bytes = layers as u64 * frame.atlas_size as u64 * frame.atlas_size as u64 * 4;
+        if bytes > MAX_SHADOW_ATLAS_BYTES {
+            return Err(EngineError::InvalidScene(format!(
+                "the frame's {} shadow maps of {}² texels need {} MiB, past the {} MiB the shadow \
+                 atlas may take: fewer lights with shadows, fewer cascades or smaller maps",
+                frame.shadow_maps.len(),
+                frame.atlas_size,
+                bytes >> 20,
+                MAX_SHADOW_ATLAS_BYTES >> 20
+            )));
+        }
         if self.size != frame.atlas_size || self.drawn.len() != layers as usize {
             self.atlas = atlas(device, frame.atlas_size, layers);
             self.atlas_view = self.atlas.create_view(&wgpu::TextureViewDescriptor {
