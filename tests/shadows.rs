@@ -337,3 +337,36 @@ fn maps_past_the_atlas_limit_are_an_error_not_an_allocation() {
     world.entity_mut(lamp).remove::<LightShadowQuality>();
     support::renderer().render(&mut world, SIZE).unwrap();
 }
+
+/// The debug view shows where each cascade reaches: on the road that runs into the distance,
+/// every one of the three cascades' tints appears, nearest at the bottom of the picture.
+#[test]
+fn the_debug_view_shows_each_cascade() {
+    let mut world = scene("shadow-cascades");
+    let mut renderer = support::renderer();
+    renderer.shadow_debug = true;
+    let image = renderer.render(&mut world, SIZE);
+    renderer.shadow_debug = false;
+    let image = image.unwrap();
+    // The tints: red, green, blue strongest channel (lit or in shadow alike).
+    let mut seen = [0usize; 3];
+    let mut lowest_row = [0u32; 3];
+    for (x, y, p) in image.enumerate_pixels() {
+        let _ = x;
+        let c = [p[0], p[1], p[2]];
+        let max = *c.iter().max().unwrap();
+        let min = *c.iter().min().unwrap();
+        if max > min + 20 {
+            let k = c.iter().position(|&v| v == max).unwrap();
+            seen[k] += 1;
+            lowest_row[k] = lowest_row[k].max(y);
+        }
+    }
+    eprintln!("cascade tints seen: {seen:?}, lowest rows {lowest_row:?}");
+    // The far cascade covers the road's last metres: a few dozen pixels at 320×240.
+    assert!(seen.iter().all(|&n| n > 30), "tints seen: {seen:?}");
+    assert!(
+        lowest_row[0] > lowest_row[1] && lowest_row[1] > lowest_row[2],
+        "the nearest cascade is not the lowest on screen: {lowest_row:?}"
+    );
+}

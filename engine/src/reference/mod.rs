@@ -379,16 +379,24 @@ impl clip::ClipVertex for RefVertex {
 
 /// How a clipped triangle is coloured.
 #[derive(Clone, Copy, Debug)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "copied once per clipped triangle; a box would allocate per face instead"
+)]
 pub(crate) enum TriangleShading {
     /// Per pixel, from the interpolated position and normal, over the draw's lights.
     Phong,
     /// Interpolated vertex terms.
     Gouraud,
     /// One set of terms for the whole face (front side, back side).
-    Flat {
-        front: [(DVec3, DVec3); 3],
-        back: [(DVec3, DVec3); 3],
-    },
+    Flat(FlatTerms),
+}
+
+/// A flat face's lit terms, front side and back side (base, then the two shadow slots).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FlatTerms {
+    pub front: [(DVec3, DVec3); 3],
+    pub back: [(DVec3, DVec3); 3],
 }
 
 /// A triangle after clipping, ready to rasterise.
@@ -474,7 +482,7 @@ fn setup_triangles<'a>(
                         .transform_point3(mesh.face_centroid(t));
                     let normal = draw.normal_matrix * mesh.face_normal(t);
                     let (front, back) = sides(centroid, normal, normal);
-                    TriangleShading::Flat { front, back }
+                    TriangleShading::Flat(FlatTerms { front, back })
                 }
             };
             let surface = match draw.mode {

@@ -256,8 +256,8 @@ impl Band<'_> {
                             )
                         }))
                     }
-                    TriangleShading::Flat { front: f, back: k } => {
-                        with_slots(if front { f } else { k })
+                    TriangleShading::Flat(ref terms) => {
+                        with_slots(if front { terms.front } else { terms.back })
                     }
                 };
                 let texel4 = match texture {
@@ -297,7 +297,7 @@ impl Band<'_> {
                     self.colour[i] = shown;
                     if let Some(rays) = &context.shadows {
                         let surface_normal = match triangle.shading {
-                            TriangleShading::Flat { .. } => {
+                            TriangleShading::Flat(_) => {
                                 if n_g.dot(context.to_viewer(world)) >= 0.0 {
                                     n_g
                                 } else {

@@ -411,4 +411,6 @@ pub struct FrameContext<'a> {
     pub shadows: &'a crate::render::shadow_maps::ShadowMaps,
     /// Write the visibility of the first four shadow-casting lights instead of colour.
     pub visibility: bool,
+    /// Draw the shadow debug view instead of the shading paths.
+    pub shadow_debug: bool,
 }

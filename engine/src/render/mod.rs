@@ -92,6 +92,10 @@ pub struct Renderer {
     /// Draws every object unlit in a constant colour: the benchmark's floor, the cost of the
     /// same geometry without lighting. Off by default.
     pub unlit: bool,
+    /// Draws the shadow debug view instead of the shading paths: the first shadow-casting
+    /// light's visibility as grey, a directional light's cascades tinted (red, green, blue,
+    /// yellow from the nearest). Off by default.
+    pub shadow_debug: bool,
     /// What each shading path costs on this adapter, once [`Renderer::calibrate_auto_shading`]
     /// measured it.
     pub shading_costs: Option<ShadingCosts>,
@@ -193,6 +197,7 @@ impl Renderer {
             drawn: Vec::new(),
             instancing: true,
             unlit: false,
+            shadow_debug: false,
             shading_costs: None,
             calibration_time: std::time::Duration::ZERO,
         }
@@ -310,7 +315,7 @@ impl Renderer {
         let systems = started.elapsed();
         let mut frame = frame::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
-        frame.kinds.shadows |= visibility;
+        frame.kinds.shadows |= visibility || self.shadow_debug;
         self.drawn.clear();
         self.drawn
             .extend((frame.opaque.iter().chain(&frame.transparent)).map(|d| {
@@ -384,6 +389,7 @@ impl Renderer {
             pixels: None,
             shadows: &self.shadows,
             visibility,
+            shadow_debug: self.shadow_debug && !visibility,
         };
         let output = if read_back {
             recipe::FrameOutput::Cpu

@@ -25,6 +25,8 @@ pub struct PipelineKey {
     pub unlit: bool,
     /// The shadow visibility output (`mode` ignored; `kinds.shadows` must be set).
     pub visibility: bool,
+    /// The shadow debug view (`mode` ignored; `kinds.shadows` must be set).
+    pub shadow_debug: bool,
 }
 
 #[derive(Default)]
@@ -92,6 +94,11 @@ fn build(
         _ if key.visibility => (
             "vs_phong",
             "fs_visibility",
+            (size_of::<MeshVertex>(), &mesh_attributes[..]),
+        ),
+        _ if key.shadow_debug => (
+            "vs_phong",
+            "fs_shadow_debug",
             (size_of::<MeshVertex>(), &mesh_attributes[..]),
         ),
         ShadingMode::Gouraud if shadowed => (

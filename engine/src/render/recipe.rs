@@ -28,7 +28,7 @@ pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<usi
     passes::opaque::draw(frame)?;
     // The transparent items, back to front, blended over the opaque picture (not in the
     // visibility output, which shows the opaque surfaces' shadows).
-    if !frame.visibility {
+    if !frame.visibility && !frame.shadow_debug {
         passes::transparent::draw(frame)?;
     }
     // Headless: the picture to the CPU, rows unpadded.

@@ -101,3 +101,16 @@ fn shadow_visibility(light_index: u32, position: vec3<f32>, normal: vec3<f32>) -
     }
     return shadow_in_view(shadow_first + face, position, normal, light_position);
 }
+
+// Which cascade of directional light `light_index` a point reads (its shadow_count when it
+// lies beyond the last): for the shadow debug view.
+fn shadow_cascade(light_index: u32, position: vec3<f32>) -> u32 {
+    let light = &lights.items[min(light_index, MAX_LIGHTS - 1u)];
+    let depth = dot(position, view.forward);
+    for (var c = 0u; c < (*light).shadow_count; c += 1u) {
+        if depth <= shadow_views.items[min((*light).shadow_first + c, MAX_SHADOW_VIEWS - 1u)].params.x {
+            return c;
+        }
+    }
+    return (*light).shadow_count;
+}

@@ -53,7 +53,11 @@ pub struct ShadowMaps {
 /// a multiple of six (a spare layer is cheaper than a second code path).
 fn atlas_layers(maps: usize) -> u32 {
     let layers = maps.max(2) as u32;
-    if layers % 6 == 0 { layers + 1 } else { layers }
+    if layers.is_multiple_of(6) {
+        layers + 1
+    } else {
+        layers
+    }
 }
 
 fn atlas(device: &wgpu::Device, size: u32, layers: u32) -> wgpu::Texture {

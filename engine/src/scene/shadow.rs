@@ -129,7 +129,7 @@ impl ShadowQuality {
             ("slope bias", self.slope_bias),
             ("normal bias", self.normal_bias),
         ] {
-            if !value.is_finite() || value < 0.0 || value > 1e4 {
+            if !(0.0..=1e4).contains(&value) {
                 return Err(format!("shadow {name} {value} must be in [0, 10000]"));
             }
         }

@@ -27,7 +27,7 @@ pub const SHADOW_SCENES: &[(&str, &str)] = &[
     ),
     (
         "shadow-warn",
-        "a sphere over a plane, shadowed by a Warn light with flaps (a cube map: no cone)",
+        "a sphere over a plane, shadowed by a Warn light with flaps (one map over the flaps' window)",
     ),
     (
         "shadow-grazing",
@@ -146,9 +146,10 @@ fn sphere_over_plane(light: Light) -> World {
                 intensity: 1.8,
                 attenuation: falloff(),
                 concentration: 2.0,
+                // Off-centre in x, bounded in front: one map over the window the flaps leave.
                 flaps: Flaps {
-                    min: [Some(-2.5), Some(-2.5), None],
-                    max: [Some(2.5), Some(2.5), None],
+                    min: [Some(-1.5), Some(-2.5), Some(0.5)],
+                    max: [Some(3.0), Some(2.5), None],
                 },
                 shadows: true,
                 ..Default::default()

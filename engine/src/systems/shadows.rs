@@ -8,8 +8,10 @@
 //!   camera that moves or turns slides the grid by whole texels and shadow edges do not
 //!   shimmer. Each cascade's depth range is fitted to the casters that overlap it.
 //! - A spot light, and a Warn light with a cone, get one perspective map over the cone (plus a
-//!   margin of a few texels for the filter); wider than [`MAX_CONE_MAP_HALF_ANGLE`], or a
-//!   Warn light with no cone, gets a cube like a point light.
+//!   margin of a few texels for the filter). A Warn light without one whose flaps bound x and
+//!   y and keep z in front of it gets one map over the window of directions its flaps leave
+//!   (off the light's axis where they are). Wider than [`MAX_CONE_MAP_HALF_ANGLE`], or a Warn
+//!   light neither limits, gets a cube like a point light.
 //! - A point light gets a cube: six 90° faces, each drawn only where a caster meets it.
 //!
 //! Perspective maps use an infinite reverse-Z projection whose near plane is fitted to the
@@ -112,17 +114,20 @@ pub fn shadow_views_build(
                 LightKind::Spot | LightKind::Warn
                     if light.cos_cutoff > MAX_CONE_MAP_HALF_ANGLE.cos() =>
                 {
-                    let half_angle = light.cos_cutoff.clamp(-1.0, 1.0).acos();
-                    light_views.perspective(
-                        light.direction,
-                        half_angle.tan(),
-                        ShadowProjection::Cone,
-                        &mut new,
-                    );
+                    let tan = light.cos_cutoff.clamp(-1.0, 1.0).acos().tan();
+                    let (x, y) = basis(light.direction);
+                    let frustum = Frustum::symmetric(x, y, light.direction, tan);
+                    light_views.perspective(&frustum, ShadowProjection::Cone, &mut new);
+                }
+                LightKind::Warn if flaps_frustum(light).is_some() => {
+                    let frustum = flaps_frustum(light).expect("matched");
+                    light_views.perspective(&frustum, ShadowProjection::Cone, &mut new);
                 }
                 LightKind::Point | LightKind::Spot | LightKind::Warn => {
                     for axis in CUBE_FACES {
-                        light_views.perspective(axis, 1.0, ShadowProjection::CubeFace, &mut new);
+                        let (x, y) = basis(axis);
+                        let frustum = Frustum::symmetric(x, y, axis, 1.0);
+                        light_views.perspective(&frustum, ShadowProjection::CubeFace, &mut new);
                     }
                 }
             }
@@ -143,6 +148,61 @@ pub const CUBE_FACES: [DVec3; 6] = [
     DVec3::Z,
     DVec3::NEG_Z,
 ];
+
+/// A perspective map's view from a light: its axes, and the window it covers on the plane
+/// at unit distance along `axis` (centre and half extents, in tangents: an off-axis window
+/// for a Warn light's flaps).
+struct Frustum {
+    x: DVec3,
+    y: DVec3,
+    axis: DVec3,
+    centre: (f64, f64),
+    half: (f64, f64),
+}
+
+impl Frustum {
+    fn symmetric(x: DVec3, y: DVec3, axis: DVec3, tan_half: f64) -> Self {
+        Self {
+            x,
+            y,
+            axis,
+            centre: (0.0, 0.0),
+            half: (tan_half, tan_half),
+        }
+    }
+}
+
+/// The frustum a Warn light's flaps bound, when they do: x and y bounded on both sides and
+/// z bounded in front of the light (z_min > 0), so that the lit box lies in a window of
+/// directions from the light. In light space (x: the light's right, y = x × D, z along D).
+fn flaps_frustum(light: &Light) -> Option<Frustum> {
+    let (lo, hi) = (light.flaps_min, light.flaps_max);
+    let bounded = |v: f64| v.abs() < f64::MAX / 2.0;
+    let in_front = lo.z > 0.0; // false for NaN too
+    if !(bounded(lo.x) && bounded(hi.x) && bounded(lo.y) && bounded(hi.y) && in_front) {
+        return None;
+    }
+    // The window spans the box's corners' directions; with z unbounded the nearest face's
+    // corners are the widest.
+    let zs = [lo.z, if bounded(hi.z) { hi.z } else { lo.z }];
+    let (mut tx, mut ty) = ((f64::MAX, f64::MIN), (f64::MAX, f64::MIN));
+    for z in zs {
+        for x in [lo.x, hi.x] {
+            tx = (tx.0.min(x / z), tx.1.max(x / z));
+        }
+        for y in [lo.y, hi.y] {
+            ty = (ty.0.min(y / z), ty.1.max(y / z));
+        }
+    }
+    let y_axis = light.right.cross(light.direction);
+    Some(Frustum {
+        x: light.right,
+        y: y_axis,
+        axis: light.direction,
+        centre: ((tx.0 + tx.1) / 2.0, (ty.0 + ty.1) / 2.0),
+        half: ((tx.1 - tx.0) / 2.0, (ty.1 - ty.0) / 2.0),
+    })
+}
 
 /// Two unit axes perpendicular to `forward` and to each other (x, y), chosen the same way
 /// every frame for the same `forward`.
@@ -202,19 +262,15 @@ impl LightViews<'_> {
         });
     }
 
-    /// A perspective map from the light's position down `axis`, `tan_half` wide each side.
-    fn perspective(
-        &self,
-        axis: DVec3,
-        tan_half: f64,
-        projection: ShadowProjection,
-        out: &mut ShadowList,
-    ) {
+    /// A perspective map from the light's position through `frustum`'s window.
+    fn perspective(&self, frustum: &Frustum, projection: ShadowProjection, out: &mut ShadowList) {
         let map_size = self.quality.map_size as f64;
-        let tan_half = tan_half * (1.0 + 2.0 * FILTER_MARGIN_TEXELS / map_size);
-        let (x, y) = basis(axis);
+        let margin = 1.0 + 2.0 * FILTER_MARGIN_TEXELS / map_size;
+        let (hx, hy) = (frustum.half.0 * margin, frustum.half.1 * margin);
+        let (cx, cy) = frustum.centre;
         let position = self.light.position;
-        let light_from_world = rows(x, y, axis) * DMat4::from_translation(-position);
+        let light_from_world =
+            rows(frustum.x, frustum.y, frustum.axis) * DMat4::from_translation(-position);
         // Casters whose box meets the view's frustum (and the light's reach); the nearest
         // corner of each along the axis sets the near plane.
         let mut nearest = f64::INFINITY;
@@ -232,10 +288,10 @@ impl LightViews<'_> {
                     .map(|p| light_from_world.transform_point3(p));
                 let outside = |f: &dyn Fn(DVec3) -> bool| corners.iter().all(|&p| f(p));
                 let meets = !(outside(&|p| p.z <= 0.0)
-                    || outside(&|p| p.x > tan_half * p.z)
-                    || outside(&|p| p.x < -tan_half * p.z)
-                    || outside(&|p| p.y > tan_half * p.z)
-                    || outside(&|p| p.y < -tan_half * p.z));
+                    || outside(&|p| p.x > (cx + hx) * p.z)
+                    || outside(&|p| p.x < (cx - hx) * p.z)
+                    || outside(&|p| p.y > (cy + hy) * p.z)
+                    || outside(&|p| p.y < (cy - hy) * p.z));
                 if meets {
                     for p in corners {
                         nearest = nearest.min(p.z);
@@ -249,16 +305,16 @@ impl LightViews<'_> {
         // scene's size there, so that the depth stays well conditioned.
         let near = (nearest * 0.99).max(farthest * 1e-5).max(f64::MIN_POSITIVE);
         let clip_from_light = DMat4::from_cols(
-            DVec4::new(1.0 / tan_half, 0.0, 0.0, 0.0),
-            DVec4::new(0.0, 1.0 / tan_half, 0.0, 0.0),
-            DVec4::new(0.0, 0.0, 0.0, 1.0),
+            DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
+            DVec4::new(0.0, 1.0 / hy, 0.0, 0.0),
+            DVec4::new(-cx / hx, -cy / hy, 0.0, 1.0),
             DVec4::new(0.0, 0.0, near, 0.0),
         );
         self.push(
             out,
             projection,
             clip_from_light * light_from_world,
-            2.0 * tan_half / map_size,
+            2.0 * hx.max(hy) / map_size,
             f64::INFINITY,
             &inside,
         );

@@ -163,6 +163,9 @@ impl App {
             Command::ToggleBlinn => state.settings.toggle_blinn(world),
             Command::CycleLights => state.settings.cycle_lights(world),
             Command::CycleShadows => state.settings.cycle_shadows(world),
+            Command::ToggleShadowDebug => {
+                state.renderer.shadow_debug = !state.renderer.shadow_debug;
+            }
             Command::CycleCompare => state.settings.cycle_compare(),
             Command::ToggleHelp => state.settings.help = !state.settings.help,
             Command::Screenshot(path) => state.screenshots.request(path),

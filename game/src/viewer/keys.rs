@@ -25,6 +25,9 @@ pub enum Command {
     CycleLights,
     /// Shadows as the scene has them, from every light, from none.
     CycleShadows,
+    /// The shadow debug view: the first shadow-casting light's visibility, its cascades
+    /// tinted.
+    ToggleShadowDebug,
     /// Off, split Phong | Gouraud, heat map.
     CycleCompare,
     ToggleHelp,
@@ -174,6 +177,12 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("H", KeyCode::KeyH, Command::CycleShadows)],
         does: "shadows: as the scene has them, from every light, from none",
         help: "shadows: scene, all, none",
+    },
+    Binding {
+        input: "M",
+        keys: &[press("M", KeyCode::KeyM, Command::ToggleShadowDebug)],
+        does: "shadow debug view: the first shadow-casting light's visibility S as grey, a directional light's cascades tinted red, green, blue, yellow from the nearest (with L, the light shown alone)",
+        help: "shadow debug view",
     },
     Binding {
         input: "C",

@@ -78,6 +78,7 @@ pub(crate) fn run_scene_pass(
         instancing,
         unlit,
         visibility,
+        shadow_debug,
         draw_calls,
         timestamps,
         timed_passes,
@@ -99,6 +100,7 @@ pub(crate) fn run_scene_pass(
         instancing: *instancing,
         unlit: *unlit,
         visibility: *visibility,
+        shadow_debug: *shadow_debug,
     };
     *draw_calls += record_draws(&mut pass, pipelines, &inputs, draws(data), transparent);
 }
@@ -117,6 +119,8 @@ pub(crate) struct DrawInputs<'a> {
     pub unlit: bool,
     /// Draw every object's shadow visibility (see `Renderer::render_visibility`).
     pub visibility: bool,
+    /// Draw the shadow debug view (see `Renderer::shadow_debug`).
+    pub shadow_debug: bool,
 }
 
 /// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
@@ -138,7 +142,7 @@ pub(crate) fn record_draws(
             continue;
         };
         // Unlit and visibility draw every mode's geometry with the smooth paths' vertices.
-        let mode = if inputs.unlit || inputs.visibility {
+        let mode = if inputs.unlit || inputs.visibility || inputs.shadow_debug {
             ShadingMode::Phong
         } else {
             batch.mode
@@ -151,6 +155,7 @@ pub(crate) fn record_draws(
             transparent,
             unlit: inputs.unlit,
             visibility: inputs.visibility,
+            shadow_debug: inputs.shadow_debug,
         };
         if current != Some(key) {
             pass.set_pipeline(pipelines.get(inputs.device, bindings, key));

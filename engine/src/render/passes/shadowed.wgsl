@@ -155,3 +155,33 @@ fn fs_visibility(in: PhongVarying, @builtin(front_facing) front: bool) -> @locat
     }
     return encode_output(s);
 }
+
+// The shadow debug view: the first shadow-casting light's S as grey, and for a directional
+// light the cascade each pixel reads tinted (red, green, blue, yellow from the nearest):
+// where the cascades reach and where one gives way to the next.
+@fragment
+fn fs_shadow_debug(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
+    object_index = in.object;
+    let normal = select(-in.world_normal, in.world_normal, front);
+    let light = view.shadow_lights[0];
+    if light == NO_LIGHT {
+        return encode_output(vec4<f32>(0.5, 0.5, 0.5, 1.0));
+    }
+    let s = shadow_visibility(light, in.world_position, normal);
+    var tint = vec3<f32>(1.0);
+    if lights.items[light].kind == LIGHT_KIND_DIRECTIONAL {
+        let tints = array<vec3<f32>, 4>(
+            vec3<f32>(1.0, 0.55, 0.55),
+            vec3<f32>(0.55, 1.0, 0.55),
+            vec3<f32>(0.55, 0.55, 1.0),
+            vec3<f32>(1.0, 1.0, 0.5),
+        );
+        let c = shadow_cascade(light, in.world_position);
+        if c < 4u {
+            tint = tints[c];
+        } else {
+            tint = vec3<f32>(0.3);
+        }
+    }
+    return encode_output(vec4<f32>(tint * (0.25 + 0.75 * s), 1.0));
+}
