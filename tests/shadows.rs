@@ -313,10 +313,11 @@ fn casters_and_receivers_opt_out() {
     );
 }
 
-/// A scene whose maps would take more memory than the atlas may is an error naming the cause,
-/// before anything is allocated.
+/// A light whose maps would take the atlas past its memory budget casts no shadow (light
+/// gathering drops it, with a warning), and nothing that large is allocated; the frame
+/// renders, and the reference follows the same lights.
 #[test]
-fn maps_past_the_atlas_limit_are_an_error_not_an_allocation() {
+fn maps_past_the_atlas_budget_cast_no_shadow_and_allocate_nothing() {
     use engine::scene::{LightShadowQuality, PointLight, ShadowQuality};
     let mut world = scene("shadow-point-walls");
     let lamp = world
@@ -328,14 +329,21 @@ fn maps_past_the_atlas_limit_are_an_error_not_an_allocation() {
         ..ShadowQuality::default()
     };
     world.entity_mut(lamp).insert(LightShadowQuality(huge));
-    let error = support::renderer()
-        .render(&mut world, SIZE)
-        .unwrap_err()
-        .to_string();
-    assert!(error.contains("shadow atlas may take"), "{error}");
-    // The renderer is still usable afterwards.
+    let mut renderer = support::renderer();
+    renderer.render(&mut world, SIZE).unwrap();
+    assert_eq!(
+        renderer.stats.shadow_maps, 0,
+        "a cube of 8192² maps was drawn"
+    );
+    let reference = render_reference(&mut world, SIZE).unwrap();
+    assert!(
+        reference.visibility.is_empty(),
+        "the reference traced the dropped light"
+    );
+    // Back within the budget, it casts again.
     world.entity_mut(lamp).remove::<LightShadowQuality>();
-    support::renderer().render(&mut world, SIZE).unwrap();
+    renderer.render(&mut world, SIZE).unwrap();
+    assert!(renderer.stats.shadow_maps > 0);
 }
 
 /// The debug view shows where each cascade reaches: on the road that runs into the distance,

@@ -11,7 +11,7 @@ use crate::lighting::f64::Light;
 use crate::reference::bvh::TriangleBvh;
 use crate::scene::{
     GatheredLights, GlobalTransform, Material, MeshHandle, MeshStore, NotShadowCaster,
-    NotShadowReceiver,
+    NotShadowReceiver, WorldBounds, is_shadow_caster,
 };
 
 /// The shading normal's N·L below which a pixel's visibility is left out of the shadow
@@ -37,13 +37,14 @@ impl ShadowRays {
             return None;
         }
         let slots = (0..casts.len()).filter(|&i| casts[i]).take(4).collect();
-        let mut query = world
-            .query_filtered::<(&MeshHandle, &GlobalTransform, &Material), Without<NotShadowCaster>>(
-            );
+        let mut query = world.query_filtered::<
+            (&MeshHandle, &GlobalTransform, &Material, &WorldBounds),
+            Without<NotShadowCaster>,
+        >();
         let store = world.resource::<MeshStore>();
         let mut triangles = Vec::new();
-        for (mesh, global, material) in query.iter(world) {
-            if !global.valid || material.is_transparent() || material.validate().is_err() {
+        for (mesh, global, material, bounds) in query.iter(world) {
+            if !is_shadow_caster(global, material, bounds) {
                 continue;
             }
             let Some(mesh) = store.get(*mesh) else {

@@ -119,6 +119,8 @@ pub struct FrameData {
 /// layer is kept (world space, so a moving camera alone changes nothing).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShadowMapKey {
+    /// The mesh store the casters' handles point into: a reloaded scene reuses handles.
+    pub mesh_store: u64,
     pub clip_from_world: DMat4,
     pub map_size: u32,
     pub depth_bias: f32,
@@ -177,7 +179,8 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         .iter()
         .map(|l| LightRaw::from_light(l, view.origin))
         .collect();
-    let shadows = extract_shadows(shadow_list, view.origin, &mut lights)?;
+    let mesh_store = world.resource::<crate::scene::MeshStore>().id();
+    let shadows = extract_shadows(shadow_list, view.origin, mesh_store, &mut lights)?;
     let shadowed = |light: u16| {
         gathered
             .shadows
@@ -297,6 +300,7 @@ struct ExtractedShadows {
 fn extract_shadows(
     list: &ShadowList,
     origin: glam::DVec3,
+    mesh_store: u64,
     lights: &mut [LightRaw],
 ) -> Result<ExtractedShadows, EngineError> {
     if list.views.len() > MAX_SHADOW_VIEWS {
@@ -352,6 +356,7 @@ fn extract_shadows(
             out.maps.push(ShadowMapDraw {
                 layer,
                 key: ShadowMapKey {
+                    mesh_store,
                     clip_from_world: view.clip_from_world,
                     map_size: view.map_size,
                     depth_bias: view.depth_bias,

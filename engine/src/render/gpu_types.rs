@@ -51,8 +51,7 @@ pub struct ShadowViewRaw {
 
 /// The layer of a shadow view that draws nothing.
 pub const NO_SHADOW_LAYER: u32 = u32::MAX;
-/// The most shadow views a frame has (four cascades or six cube faces per light).
-pub const MAX_SHADOW_VIEWS: usize = 64;
+pub use crate::scene::MAX_SHADOW_VIEWS;
 
 /// One light (an element of group 0, binding 1), camera-relative.
 #[repr(C)]

@@ -14,10 +14,8 @@ use crate::render::gpu_types::MeshVertex;
 /// The shadow maps' depth format (reverse-Z, like the scene's depth).
 pub const SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
-/// The most memory the shadow atlas may take: 32 maps of 2048² (eight lights with three
-/// cascades and a spot), or eight of 4096²; a scene that asks for more (ten point lights with
-/// 8192² cube maps would be 15 GiB) is an error before anything is allocated.
-pub const MAX_SHADOW_ATLAS_BYTES: u64 = 512 << 20;
+/// Light gathering keeps the frame within it; checked again here, before allocating.
+pub use crate::scene::MAX_SHADOW_ATLAS_BYTES;
 
 /// Each view's slot in the pass-view buffer: the smallest uniform offset alignment allowed.
 const VIEW_SLOT: u64 = 256;

@@ -27,8 +27,9 @@ pub use light::{
 };
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
 pub use shadow::{
-    LightShadowQuality, MAX_CASCADES, MAX_SHADOW_MAP_SIZE, MIN_SHADOW_MAP_SIZE, NotShadowCaster,
-    NotShadowReceiver, ShadowFilter, ShadowQuality, ShadowSettings,
+    LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,
+    MAX_SHADOW_VIEWS, MIN_SHADOW_MAP_SIZE, NotShadowCaster, NotShadowReceiver, ShadowFilter,
+    ShadowQuality, ShadowSettings, is_shadow_caster,
 };
 pub use texture::{
     AddressMode, MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE, Texture, TextureHandle, TextureStore,

@@ -58,6 +58,33 @@ impl std::str::FromStr for ShadowFilter {
     }
 }
 
+/// The most shadow maps a frame has (four cascades, or a cone's one, or six cube faces per
+/// light); lights past it cast no shadow, with a warning.
+pub const MAX_SHADOW_VIEWS: usize = 64;
+
+/// The most memory the shadow atlas may take: 32 maps of 2048² (eight lights with three
+/// cascades and a spot), or eight of 4096². Every layer is as large as the largest map, so a
+/// light whose maps would take the atlas past it casts no shadow, with a warning (ten point
+/// lights with 8192² cubes would be 15 GiB).
+pub const MAX_SHADOW_ATLAS_BYTES: u64 = 512 << 20;
+
+/// Whether an object casts shadows: the one rule the shadow maps and the reference's shadow
+/// rays share. Valid and opaque (a transparent object casts none), a valid transform, finite
+/// bounds; [`NotShadowCaster`] is the caller's filter.
+pub fn is_shadow_caster(
+    global: &crate::scene::GlobalTransform,
+    material: &crate::scene::Material,
+    bounds: &crate::scene::WorldBounds,
+) -> bool {
+    let aabb = bounds.aabb();
+    global.valid
+        && !material.is_transparent()
+        && material.validate().is_ok()
+        && aabb.min.is_finite()
+        && aabb.max.is_finite()
+        && aabb.min.cmple(aabb.max).all()
+}
+
 /// The most cascades a directional light's shadow has.
 pub const MAX_CASCADES: u32 = 4;
 /// The smallest and largest shadow map side, in texels (the adapter may allow less).
@@ -77,7 +104,8 @@ pub struct ShadowQuality {
     /// Directional lights: the split between uniform (0) and logarithmic (1) slices.
     pub cascade_split: f32,
     pub filter: ShadowFilter,
-    /// Constant depth bias, in steps of the depth format, pushing casters away from the light.
+    /// Constant depth bias, in steps of the depth format, pushing casters away from the light
+    /// (the rasteriser takes whole steps: a fraction is rounded to the nearest).
     pub depth_bias: f32,
     /// Depth bias per unit of the caster's depth slope.
     pub slope_bias: f32,

@@ -15,7 +15,7 @@ mod draw_list;
 mod lights;
 mod project;
 mod propagate;
-mod shadows;
+pub(crate) mod shadows;
 mod view;
 
 pub use auto_shading::ShadingCosts;

@@ -25,7 +25,7 @@ use crate::lighting::f64::Light;
 use crate::scene::{
     Aabb, Camera, CameraView, DrawList, GatheredLights, GlobalTransform, Material, MeshHandle,
     NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality, ShadowView,
-    WorldBounds,
+    WorldBounds, is_shadow_caster,
 };
 
 /// Cones wider than this (half-angle) are shadowed with a cube: a single perspective map
@@ -75,18 +75,14 @@ pub fn shadow_views_build(
     };
     let mut all: Vec<CasterBox> = casters
         .iter()
-        .filter(|(_, _, global, material, _)| global.valid && !material.is_transparent())
-        .filter_map(|(entity, mesh, global, _, bounds)| {
-            let aabb = bounds.aabb();
-            (aabb.min.is_finite() && aabb.max.is_finite() && aabb.min.cmple(aabb.max).all())
-                .then_some(CasterBox {
-                    caster: ShadowCaster {
-                        entity,
-                        mesh: *mesh,
-                        world_from_local: global.affine,
-                    },
-                    aabb,
-                })
+        .filter(|(_, _, global, material, bounds)| is_shadow_caster(global, material, bounds))
+        .map(|(entity, mesh, global, _, bounds)| CasterBox {
+            caster: ShadowCaster {
+                entity,
+                mesh: *mesh,
+                world_from_local: global.affine,
+            },
+            aabb: bounds.aabb(),
         })
         .collect();
     // Sorted by mesh, then entity: a view's casters come out in runs that instance.
@@ -109,21 +105,18 @@ pub fn shadow_views_build(
                 reach,
                 casters: &all,
             };
-            match light.kind {
-                LightKind::Directional => light_views.cascades(camera, view, &receivers, &mut new),
-                LightKind::Spot | LightKind::Warn
-                    if light.cos_cutoff > MAX_CONE_MAP_HALF_ANGLE.cos() =>
-                {
+            match shadow_shape(light) {
+                ShadowShape::Cascades => light_views.cascades(camera, view, &receivers, &mut new),
+                ShadowShape::Cone => {
                     let tan = light.cos_cutoff.clamp(-1.0, 1.0).acos().tan();
                     let (x, y) = basis(light.direction);
                     let frustum = Frustum::symmetric(x, y, light.direction, tan);
                     light_views.perspective(&frustum, ShadowProjection::Cone, &mut new);
                 }
-                LightKind::Warn if flaps_frustum(light).is_some() => {
-                    let frustum = flaps_frustum(light).expect("matched");
+                ShadowShape::Flaps(frustum) => {
                     light_views.perspective(&frustum, ShadowProjection::Cone, &mut new);
                 }
-                LightKind::Point | LightKind::Spot | LightKind::Warn => {
+                ShadowShape::Cube => {
                     for axis in CUBE_FACES {
                         let (x, y) = basis(axis);
                         let frustum = Frustum::symmetric(x, y, axis, 1.0);
@@ -149,10 +142,42 @@ pub const CUBE_FACES: [DVec3; 6] = [
     DVec3::NEG_Z,
 ];
 
+/// What kind of shadow a light gets (see the module's doc).
+pub(crate) enum ShadowShape {
+    Cascades,
+    /// One map over a spot's or a Warn light's cone.
+    Cone,
+    /// One map over the window a Warn light's flaps leave.
+    Flaps(Frustum),
+    Cube,
+}
+
+/// The one place that decides a light's kind of shadow: the view builder and light
+/// gathering's budget (how many maps it needs) both ask it.
+pub(crate) fn shadow_shape(light: &Light) -> ShadowShape {
+    let max_tan = MAX_CONE_MAP_HALF_ANGLE.tan();
+    match light.kind {
+        LightKind::Directional => ShadowShape::Cascades,
+        LightKind::Spot | LightKind::Warn if light.cos_cutoff > MAX_CONE_MAP_HALF_ANGLE.cos() => {
+            ShadowShape::Cone
+        }
+        LightKind::Warn => match flaps_frustum(light) {
+            // A window wider than the widest cone spreads its texels as thin: a cube instead.
+            Some(f)
+                if (f.centre.0.abs() + f.half.0).max(f.centre.1.abs() + f.half.1) <= max_tan =>
+            {
+                ShadowShape::Flaps(f)
+            }
+            _ => ShadowShape::Cube,
+        },
+        LightKind::Point | LightKind::Spot => ShadowShape::Cube,
+    }
+}
+
 /// A perspective map's view from a light: its axes, and the window it covers on the plane
 /// at unit distance along `axis` (centre and half extents, in tangents: an off-axis window
 /// for a Warn light's flaps).
-struct Frustum {
+pub(crate) struct Frustum {
     x: DVec3,
     y: DVec3,
     axis: DVec3,
@@ -303,6 +328,7 @@ impl LightViews<'_> {
             .collect();
         // A caster around the light itself: a near plane a little way off, relative to the
         // scene's size there, so that the depth stays well conditioned.
+        // A view without casters gets no matrix: it is not drawn, its lookups are lit.
         let near = (nearest * 0.99).max(farthest * 1e-5).max(f64::MIN_POSITIVE);
         let clip_from_light = DMat4::from_cols(
             DVec4::new(1.0 / hx, 0.0, 0.0, 0.0),
@@ -310,10 +336,15 @@ impl LightViews<'_> {
             DVec4::new(-cx / hx, -cy / hy, 0.0, 1.0),
             DVec4::new(0.0, 0.0, near, 0.0),
         );
+        let clip_from_world = if inside.is_empty() {
+            DMat4::ZERO
+        } else {
+            clip_from_light * light_from_world
+        };
         self.push(
             out,
             projection,
-            clip_from_light * light_from_world,
+            clip_from_world,
             2.0 * hx.max(hy) / map_size,
             f64::INFINITY,
             &inside,
@@ -376,6 +407,12 @@ impl LightViews<'_> {
         let map_size = self.quality.map_size as f64;
         for i in 0..count {
             let (t0, t1) = (split(i), split(i + 1));
+            // The last tenth of the cascade before blends into this one: its casters count too.
+            let t0 = if i > 0 {
+                t0 - 0.1 * (t0 - split(i - 1))
+            } else {
+                t0
+            };
             let corners: Vec<DVec3> = [t0, t1]
                 .into_iter()
                 .flat_map(|t| {
@@ -390,6 +427,9 @@ impl LightViews<'_> {
             // Rounded up to a step of 2^(1/8): the texel size stays put while the slice's
             // shape changes a little from frame to frame.
             let radius = 2f64.powf((radius.max(1e-12).log2() * 8.0).ceil() / 8.0);
+            // Padded so that the snapped square (its centre moves by up to half a texel)
+            // still holds the slice, with room for the widest filter's taps.
+            let radius = radius * (1.0 + 2.0 * (FILTER_MARGIN_TEXELS + 1.0) / map_size);
             let texel = 2.0 * radius / map_size;
             let c = light_from_world.transform_point3(centre);
             let (cx, cy) = ((c.x / texel).round() * texel, (c.y / texel).round() * texel);
@@ -498,6 +538,15 @@ mod tests {
             views[3].casters
         );
         assert!(views[2].casters.is_empty(), "+Y face sees a caster");
+        // An empty face has no matrix (no NaN from its near plane at infinity), so a still
+        // frame leaves the list as it was.
+        assert_eq!(views[2].clip_from_world, DMat4::ZERO);
+        world.clear_trackers();
+        run_pipeline(&mut world);
+        assert!(
+            !world.is_resource_changed::<ShadowList>(),
+            "a still frame rewrote the shadow list"
+        );
     }
 
     #[test]

@@ -83,7 +83,8 @@ impl Builder<'_> {
             .quality()
             .over(ShadowQuality::default())
             .map_err(|e| {
-                let at = self.source.find("shadows:").unwrap_or(0);
+                // The settings' `shadows: (` (a light's is `shadows: true`).
+                let at = self.source.find("shadows: (").unwrap_or(0);
                 let (line, column) = line_column(self.source, at);
                 AssetError::invalid(
                     self.file,

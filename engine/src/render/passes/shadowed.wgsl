@@ -139,12 +139,23 @@ fn fs_flat_shadowed(in: FlatShadowedVarying, @builtin(front_facing) front: bool)
     return shade_slots(v, front);
 }
 
+// An alpha-tested (MASK) fragment below its cutoff is not drawn, as output() decides: the
+// visibility output and the debug view show the surfaces the picture shows.
+fn discard_if_cut_out(uv: vec2<f32>) {
+    let texel = textureSample(material_texture, material_sampler, uv);
+    let alpha = objects[object_index].kd_opacity.w * texel.a;
+    if has_flag(MATERIAL_ALPHA_MASK) && alpha < bitcast<f32>(objects[object_index].flags.z) {
+        discard;
+    }
+}
+
 // The visibility output: S of the frame's first four shadow-casting lights (view.shadow_lights)
 // at each pixel, one per channel, as the Phong path computes it: what the shadow figures of
 // engine::metrics compare with the exact visibility the reference traces.
 @fragment
 fn fs_visibility(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
+    discard_if_cut_out(in.uv);
     let normal = select(-in.world_normal, in.world_normal, front);
     var s = vec4<f32>(1.0);
     for (var k = 0u; k < 4u; k += 1u) {
@@ -162,6 +173,7 @@ fn fs_visibility(in: PhongVarying, @builtin(front_facing) front: bool) -> @locat
 @fragment
 fn fs_shadow_debug(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
+    discard_if_cut_out(in.uv);
     let normal = select(-in.world_normal, in.world_normal, front);
     let light = view.shadow_lights[0];
     if light == NO_LIGHT {
@@ -169,7 +181,7 @@ fn fs_shadow_debug(in: PhongVarying, @builtin(front_facing) front: bool) -> @loc
     }
     let s = shadow_visibility(light, in.world_position, normal);
     var tint = vec3<f32>(1.0);
-    if lights.items[light].kind == LIGHT_KIND_DIRECTIONAL {
+    if lights.items[min(light, MAX_LIGHTS - 1u)].kind == LIGHT_KIND_DIRECTIONAL {
         let tints = array<vec3<f32>, 4>(
             vec3<f32>(1.0, 0.55, 0.55),
             vec3<f32>(0.55, 1.0, 0.55),

@@ -10,8 +10,10 @@ use glam::DVec3;
 use crate::lighting::{self, LightKind};
 use crate::scene::{
     GatheredLights, GlobalTransform, LightComponentVisitor, LightDisabled, LightShadowQuality,
-    LightSource, ShadowQuality, ShadowSettings, for_each_light_component,
+    LightSource, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_VIEWS, ShadowQuality, ShadowSettings,
+    for_each_light_component,
 };
+use crate::systems::shadows::{ShadowShape, shadow_shape};
 
 /// A light component as found: its entity, whether its transform is valid, its model (or why
 /// not), its shadow switch and its own shadow quality.
@@ -64,7 +66,11 @@ pub(crate) fn reach(light: &lighting::f64::Light) -> f64 {
 /// Collects every valid light; an invalid one is skipped with a warning naming it (once).
 /// An exclusive system: it visits each kind of light component through the one list of them
 /// ([`for_each_light_component`]).
-pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
+pub fn gather_lights(
+    world: &mut World,
+    mut warned: Local<HashSet<Entity>>,
+    mut warned_budget: Local<bool>,
+) {
     struct Collect<'w> {
         world: &'w mut World,
         candidates: Vec<Candidate>,
@@ -129,6 +135,14 @@ pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
             }
         }
     }
+    if keep_within_shadow_budgets(&lights, &mut shadows) && !*warned_budget {
+        *warned_budget = true;
+        tracing::warn!(
+            max_views = MAX_SHADOW_VIEWS,
+            max_atlas_mib = MAX_SHADOW_ATLAS_BYTES >> 20,
+            "shadow budget reached: the lights past it cast no shadow"
+        );
+    }
     if lights.len() > MAX_LIGHTS {
         if warned.insert(Entity::PLACEHOLDER) {
             tracing::warn!(
@@ -151,9 +165,70 @@ pub fn gather_lights(world: &mut World, mut warned: Local<HashSet<Entity>>) {
     }
 }
 
+/// Switches off the shadows of lights past the frame's budgets (in gathering order, with a
+/// warning once): the shadow maps a frame may have ([`MAX_SHADOW_VIEWS`], each light counted
+/// at the most it may need) and the atlas's memory ([`MAX_SHADOW_ATLAS_BYTES`], every layer as
+/// large as the largest map). The maps and the reference's rays both follow what is left.
+/// Returns whether it switched any off.
+fn keep_within_shadow_budgets(
+    lights: &[lighting::f64::Light],
+    shadows: &mut [Option<ShadowQuality>],
+) -> bool {
+    let (mut views, mut largest, mut dropped) = (0usize, 0u64, false);
+    for (light, shadow) in lights.iter().zip(shadows.iter_mut()) {
+        let Some(quality) = shadow else { continue };
+        let needed = match shadow_shape(light) {
+            ShadowShape::Cascades => quality.cascades as usize,
+            ShadowShape::Cone | ShadowShape::Flaps(_) => 1,
+            ShadowShape::Cube => 6,
+        };
+        let side = largest.max(quality.map_size as u64);
+        let bytes = (views + needed) as u64 * side * side * 4;
+        if views + needed > MAX_SHADOW_VIEWS || bytes > MAX_SHADOW_ATLAS_BYTES {
+            *shadow = None;
+            dropped = true;
+            continue;
+        }
+        views += needed;
+        largest = side;
+    }
+    dropped
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lights_past_the_shadow_budgets_cast_none() {
+        let point = lighting::f64::Light::default();
+        let sun = lighting::f64::Light {
+            kind: LightKind::Directional,
+            ..Default::default()
+        };
+        let q = ShadowQuality::default();
+        // 64 views: ten point lights' cubes of 512² maps take 60; an eleventh does not fit.
+        let small = ShadowQuality { map_size: 512, ..q };
+        let lights = vec![point; 12];
+        let mut shadows = vec![Some(small); 12];
+        assert!(keep_within_shadow_budgets(&lights, &mut shadows));
+        assert_eq!(shadows.iter().filter(|s| s.is_some()).count(), 10);
+        // Memory: at 2048² (16 MiB a layer) 512 MiB holds 32 layers: five cubes.
+        let mut shadows = vec![Some(q); 12];
+        assert!(keep_within_shadow_budgets(&lights, &mut shadows));
+        assert_eq!(shadows.iter().filter(|s| s.is_some()).count(), 5);
+        // Memory: 8192² maps take 256 MiB a layer, so one sun's three cascades do not fit.
+        let big = ShadowQuality {
+            map_size: 8192,
+            ..q
+        };
+        let mut shadows = vec![Some(big)];
+        assert!(keep_within_shadow_budgets(&[sun], &mut shadows));
+        assert_eq!(shadows, vec![None]);
+        let mut shadows = vec![Some(q), Some(q)];
+        assert!(!keep_within_shadow_budgets(&[sun, point], &mut shadows));
+        assert!(shadows.iter().all(Option::is_some));
+    }
 
     #[test]
     fn influence_radius_solves_the_attenuation_for_the_threshold() {
