@@ -6,10 +6,11 @@
 //!   materials, cameras, lights), and what the stages compute from it (`scene::computed`);
 //! - [`systems`]: the CPU stages as bevy_ecs systems in one ordered schedule (propagate
 //!   transforms, world bounds, projection, frustum culling, light gathering and assignment,
-//!   the draw list every consumer reads);
+//!   the draw list every consumer reads, the shadow maps each shadow-casting light needs);
 //! - [`lighting`]: the Phong illumination model, the one specification, in f32 and f64;
-//! - [`render`]: the wgpu side: adapters, extraction of the draw list, the frame's passes,
-//!   readback; [`reference`]: the f64 oracle over the same draw list;
+//! - [`render`]: the wgpu side: adapters, extraction of the draw list, the frame's passes
+//!   (shadow maps, opaque, transparent), readback; [`reference`]: the f64 oracle over the same
+//!   draw list, with exact shadow rays;
 //! - [`assets`]: scene files, glTF, demo timelines, and the limits on what a file may ask for;
 //! - [`scenes`]: built-in scenes shared by the CLI, the tests and the docs.
 //!
@@ -39,8 +40,8 @@ pub mod prelude {
     pub use crate::lighting::ShadingMode;
     pub use crate::scene::{
         AmbientLight, Camera, DirectionalLight, GlobalTransform, Material, MeshHandle, MeshStore,
-        PointLight, Projection, RenderTargetSize, Shading, ShadingOverride, SpotLight, Transform,
-        WarnLight,
+        NotShadowCaster, NotShadowReceiver, PointLight, Projection, RenderTargetSize, Shading,
+        ShadingOverride, ShadowSettings, SpotLight, Transform, WarnLight,
     };
     pub use crate::systems::{PipelineSet, pipeline_schedule, run_pipeline};
     pub use bevy_ecs::prelude::*;

@@ -2,13 +2,15 @@
 //!
 //! The frame, in order:
 //! 1. run the pipeline schedule (transforms, bounds, projection, culling, lights, the draw
-//!    list);
-//! 2. turn the draw list into GPU structs ([`frame::extract_frame`]);
-//! 3. upload meshes not yet on the GPU;
-//! 4. upload this frame's uniforms (view, lights, objects) and new textures;
-//! 5. record the frame's passes ([`recipe::record_frame`]): the opaque pass (depth + the
-//!    three shading paths), the transparent pass (back to front, blended), then readback for
-//!    headless frames (a window presents the colour target itself).
+//!    list, the shadow views);
+//! 2. turn the draw list and the shadow list into GPU structs ([`frame::extract_frame`]);
+//! 3. upload meshes not yet on the GPU; fit the shadow atlas and decide which of its layers
+//!    to redraw ([`shadow_maps::ShadowMaps::prepare`]);
+//! 4. upload this frame's uniforms (view, lights, shadow views, objects) and new textures;
+//! 5. record the frame's passes ([`recipe::record_frame`]): the shadow maps that changed, the
+//!    opaque pass (depth + the three shading paths), the transparent pass (back to front,
+//!    blended), then readback for headless frames (a window presents the colour target
+//!    itself).
 
 pub mod bindings;
 pub mod calibrate;

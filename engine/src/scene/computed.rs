@@ -397,7 +397,8 @@ impl DrawList {
 pub enum ShadowProjection {
     /// A directional light's cascade: orthographic, ending at `split_far` along the view.
     Cascade,
-    /// A spot or Warn light's one map over its cone.
+    /// A spot or Warn light's one perspective map: over its cone, or over the window its
+    /// flaps leave.
     Cone,
     /// One face of a cube around the light (+X, −X, +Y, −Y, +Z, −Z, in that order).
     CubeFace,
