@@ -65,6 +65,38 @@ fn brightest(image: &image::RgbaImage, x0: u32, y0: u32, x1: u32, y1: u32) -> u3
 
 #[test]
 #[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn shadows_switch_off_and_show_their_debug_view_in_a_real_window() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    // H: the scene's shadows → from every light → none → the scene's again; M: the debug
+    // view.
+    let script = format!(
+        "0 screenshot {}\n1 key H press\n2 key H press\n3 screenshot {}\n4 key H press\n5 key M press\n6 screenshot {}\n7 quit\n",
+        p("shadows.png"),
+        p("off.png"),
+        p("debug.png")
+    );
+    view(&script, &[]);
+    let (shadows, off, debug) = (shot("shadows.png"), shot("off.png"), shot("debug.png"));
+    let sum = |p: &image::Rgba<u8>| p[0] as i32 + p[1] as i32 + p[2] as i32;
+    // Switched off, the floor under the spheres lights up where their shadows were.
+    let lit_up = shadows
+        .pixels()
+        .zip(off.pixels())
+        .filter(|(a, b)| sum(b) > sum(a) + 30)
+        .count();
+    assert!(lit_up > 2_000, "shadows off lit up only {lit_up} pixels");
+    // The debug view: the sun's nearest cascade tints the floor red (it is the default
+    // scene's first shadow-casting light).
+    let red = debug
+        .pixels()
+        .filter(|p| p[0] as i32 > p[1] as i32 + 25 && p[0] as i32 > p[2] as i32 + 25)
+        .count();
+    assert!(red > 50_000, "the debug view shows {red} red-tinted pixels");
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
 fn walking_switching_modes_and_inspecting_in_a_real_window() {
     let d = dir();
     let p = |n: &str| d.join(n).display().to_string();
