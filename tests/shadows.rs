@@ -47,8 +47,9 @@ fn exact_shadowed_share(world: &mut World) -> f64 {
     let compared: Vec<f64> = reference
         .visibility
         .iter()
-        .map(|v| v[0])
-        .filter(|v| !v.is_nan())
+        .zip(&reference.visibility_compared)
+        .filter(|(_, c)| *c & 1 != 0)
+        .map(|(v, _)| v[0])
         .collect();
     compared.iter().filter(|&&v| v < 0.5).count() as f64 / compared.len().max(1) as f64
 }
@@ -237,9 +238,16 @@ fn an_unchanged_frame_draws_no_shadow_map() {
 #[test]
 fn cascades_do_not_shimmer_under_a_small_camera_move() {
     let mut world = scene("shadow-cascades");
+    // The exact visibility where the figures compare it (NaN elsewhere).
     let frame = |world: &mut World| {
         let shown = support::renderer().render_visibility(world, SIZE).unwrap();
-        let exact = render_reference(world, SIZE).unwrap().visibility;
+        let reference = render_reference(world, SIZE).unwrap();
+        let exact: Vec<[f64; 4]> = reference
+            .visibility
+            .iter()
+            .zip(&reference.visibility_compared)
+            .map(|(v, c)| if c & 1 != 0 { *v } else { [f64::NAN; 4] })
+            .collect();
         (shown, exact)
     };
     let (shown_a, exact_a) = frame(&mut world);

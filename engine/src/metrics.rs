@@ -339,19 +339,18 @@ pub fn shadow_comparison(
     }
     let masks = Masks::from_reference(reference);
     let lights = (0..4)
-        .take_while(|&k| reference.visibility.iter().any(|v| !v[k].is_nan()))
+        .take_while(|&k| {
+            reference
+                .visibility_compared
+                .iter()
+                .any(|c| c & (1 << k) != 0)
+        })
         .count();
     (0..lights)
         .map(|k| {
             let exact: Vec<f64> = reference.visibility.iter().map(|v| v[k]).collect();
-            let compared: Vec<bool> = exact
-                .iter()
-                .zip(&masks.interior)
-                .map(|(e, &interior)| interior && !e.is_nan())
-                .collect();
-            let exact: Vec<f64> = exact
-                .iter()
-                .map(|e| if e.is_nan() { 1.0 } else { *e })
+            let compared: Vec<bool> = (0..exact.len())
+                .map(|i| masks.interior[i] && reference.visibility_compared[i] & (1 << k) != 0)
                 .collect();
             let shown: Vec<f32> = shown.iter().map(|v| v[k]).collect();
             shadow_figures(&shown, &exact, &compared, reference.width, reference.height)
@@ -440,7 +439,7 @@ pub fn shadow_figures(
     let max_edge_distance = if mismatched.is_empty() {
         0.0
     } else {
-        let edge = exact_shadow_edge(exact, compared, width as usize, height as usize);
+        let edge = exact_shadow_edge(exact, width as usize, height as usize);
         match squared_distance_transform(&edge, width as usize, height as usize) {
             Some(squared) => mismatched
                 .iter()
@@ -460,20 +459,24 @@ pub fn shadow_figures(
 }
 
 /// Compared pixels whose exact classification (≥ 0.5) differs from a compared 4-neighbour's.
-fn exact_shadow_edge(exact: &[f64], compared: &[bool], width: usize, height: usize) -> Vec<bool> {
+/// Pixels on the exact shadow edge: those whose exact classification differs from a 4-neighbour's,
+/// among every pixel with an exact value (NaN: none), compared or not: the edge of a shadow
+/// can lie where its pixels are left out of the counts (a terminator band).
+fn exact_shadow_edge(exact: &[f64], width: usize, height: usize) -> Vec<bool> {
     let lit = |i: usize| exact[i] >= 0.5;
+    let defined = |i: usize| !exact[i].is_nan();
     let mut edge = vec![false; exact.len()];
     for y in 0..height {
         for x in 0..width {
             let i = y * width + x;
-            if !compared[i] {
+            if !defined(i) {
                 continue;
             }
             // Each pair once: with the right and the lower neighbour.
             let right = (x + 1 < width).then_some(i + 1);
             let below = (y + 1 < height).then_some(i + width);
             for j in [right, below].into_iter().flatten() {
-                if compared[j] && lit(i) != lit(j) {
+                if defined(j) && lit(i) != lit(j) {
                     edge[i] = true;
                     edge[j] = true;
                 }
@@ -643,13 +646,22 @@ mod shadow_tests {
         assert_eq!(f.pixels, 400);
         assert!((f.leaks - 0.25).abs() < 1e-12, "{f:?}");
         assert_eq!(f.max_edge_distance, 9.0);
-        // Compared only right of the exact edge: no edge among compared pixels, so the
-        // distance is the diagonal, and a NaN exact value outside the comparison is no error.
+        // Compared only right of the exact edge: the edge still counts where it is (among
+        // the pixels with an exact value, compared or not), and a NaN exact value outside
+        // the comparison is no error.
         let mut exact = exact;
         exact[0] = f64::NAN;
         let compared: Vec<bool> = (0..w * h).map(|i| i % w >= 30).collect();
         let f = shadow_figures(&shown, &exact, &compared, w, h).unwrap();
         assert_eq!((f.pixels, f.leaks), (300, 1.0));
+        assert_eq!(f.max_edge_distance, 29.0);
+        // No exact value left of it: no edge anywhere, so the distance is the diagonal.
+        for (i, e) in exact.iter_mut().enumerate() {
+            if i % (w as usize) < 30 {
+                *e = f64::NAN;
+            }
+        }
+        let f = shadow_figures(&shown, &exact, &compared, w, h).unwrap();
         assert_eq!(f.max_edge_distance, 3700f64.sqrt());
     }
 
@@ -716,7 +728,7 @@ mod shadow_tests {
             let compared: Vec<bool> = (0..n).map(|_| random.next_f64() < 0.9).collect();
             let f = shadow_figures(&shown, &exact, &compared, w as u32, h as u32).unwrap();
 
-            let edge = exact_shadow_edge(&exact, &compared, w as usize, h as usize);
+            let edge = exact_shadow_edge(&exact, w as usize, h as usize);
             let position = |i: usize| ((i as u64 % w) as f64, (i as u64 / w) as f64);
             let wrong =
                 (0..n).filter(|&i| compared[i] && (f64::from(shown[i]) - exact[i]).abs() > 0.5);

@@ -57,10 +57,13 @@ pub struct ReferenceImage {
     pub drawn: Vec<DrawnItem>,
     /// With shadows: per pixel, the exact visibility of the frame's first four
     /// shadow-casting lights at its opaque surface (the GPU's `render_visibility` channels);
-    /// NaN where a light's term is negligible there (behind the surface, outside its cone or
-    /// range, N·L below [`shadow::MIN_COMPARED_N_DOT_L`]) or nothing opaque is drawn. Empty
-    /// when no light casts shadows.
+    /// NaN where the light cannot reach it (outside its range, cone or flaps) or nothing
+    /// opaque is drawn. Empty when no light casts shadows.
     pub visibility: Vec<[f64; 4]>,
+    /// Per pixel, bit k: light k's visibility counts in the shadow figures there (its term is
+    /// not negligible: N·L at least [`shadow::MIN_COMPARED_N_DOT_L`]). Where it does not, the
+    /// visibility still places the exact shadow edge (a terminator band's edge lies in it).
+    pub visibility_compared: Vec<u8>,
 }
 
 /// The object id of an uncovered pixel.
@@ -84,6 +87,7 @@ impl ReferenceImage {
             object: vec![NO_OBJECT; n],
             drawn: Vec::new(),
             visibility: vec![[f64::NAN; 4]; n],
+            visibility_compared: vec![0; n],
         }
     }
 
@@ -325,6 +329,7 @@ pub fn render_reference_on(
     let mut image = raster::rasterize(&triangles, textures, size, clear, threads, blended);
     if context.shadows.is_none() {
         image.visibility = Vec::new();
+        image.visibility_compared = Vec::new();
     }
     image.drawn = draws
         .iter()

@@ -75,11 +75,13 @@ pub(crate) fn rasterize(
         .zip(image.depth.chunks_mut(band_len))
         .zip(image.object.chunks_mut(band_len))
         .zip(image.visibility.chunks_mut(band_len))
+        .zip(image.visibility_compared.chunks_mut(band_len))
         .enumerate()
-        .map(|(i, ((((c, u), d), o), v))| (i * rows_per_band, c, u, d, o, v))
+        .map(|(i, (((((c, u), d), o), v), vc))| (i * rows_per_band, c, u, d, o, v, vc))
         .collect();
     std::thread::scope(|scope| {
-        for (first_row, colour, unclamped, depth, object, visibility) in bands {
+        for (first_row, colour, unclamped, depth, object, visibility, visibility_compared) in bands
+        {
             let screen = &screen;
             scope.spawn(move || {
                 let rows = colour.len() / width;
@@ -92,6 +94,7 @@ pub(crate) fn rasterize(
                     depth,
                     object,
                     visibility,
+                    visibility_compared,
                     blended,
                 };
                 for (triangle, vertices) in triangles.iter().zip(screen) {
@@ -113,6 +116,7 @@ struct Band<'a> {
     depth: &'a mut [f64],
     object: &'a mut [u32],
     visibility: &'a mut [[f64; 4]],
+    visibility_compared: &'a mut [u8],
     /// The frame has transparent objects: the target holds 8-bit sRGB between draws.
     blended: bool,
 }
@@ -151,7 +155,8 @@ fn quantise(c: DVec3) -> DVec3 {
 }
 
 /// The exact visibility of the frame's first four shadow-casting lights at a pixel's opaque
-/// surface, NaN where a light's term is negligible (see [`ReferenceImage::visibility`]).
+/// surface (NaN where a light cannot reach it), and which of them count in the shadow figures
+/// (see [`ReferenceImage::visibility`]).
 fn exact_visibility(
     context: &super::ShadingContext,
     rays: &super::shadow::ShadowRays,
@@ -160,21 +165,26 @@ fn exact_visibility(
     normal: DVec3,
     geometric_normal: DVec3,
     material: &crate::scene::Material,
-) -> [f64; 4] {
+) -> ([f64; 4], u8) {
     let mut out = [f64::NAN; 4];
+    let mut compared = 0u8;
     let surface = material.surface_at(p, normal, context.to_viewer(p));
     for (slot, &index) in rays.slots.iter().enumerate() {
         let light = &context.lights[index];
         let b = crate::lighting::f64::light_breakdown(light, &surface);
-        if b.f_att > 0.0 && b.f_dir > 0.0 && b.n_dot_l >= super::shadow::MIN_COMPARED_N_DOT_L {
+        // f_att is 0 past the range; f_dir 0 outside a cone or flaps, and behind a spot.
+        if b.f_att > 0.0 && b.f_dir > 0.0 {
             out[slot] = if receives {
                 rays.visibility(light, p, geometric_normal, context.eye)
             } else {
                 1.0
             };
+            if b.n_dot_l >= super::shadow::MIN_COMPARED_N_DOT_L {
+                compared |= 1 << slot;
+            }
         }
     }
-    out
+    (out, compared)
 }
 
 impl Band<'_> {
@@ -306,7 +316,7 @@ impl Band<'_> {
                             }
                             _ => normal,
                         };
-                        self.visibility[i] = exact_visibility(
+                        (self.visibility[i], self.visibility_compared[i]) = exact_visibility(
                             context,
                             rays,
                             lights.receives,

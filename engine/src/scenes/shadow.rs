@@ -146,9 +146,10 @@ fn sphere_over_plane(light: Light) -> World {
                 intensity: 1.8,
                 attenuation: falloff(),
                 concentration: 2.0,
-                // Off-centre in x, bounded in front: one map over the window the flaps leave.
+                // Off-centre in x, bounded from 2 m in front: one map over the window the flaps
+                // leave (tangents −0.75 … 1.5 across, ±1.25 up).
                 flaps: Flaps {
-                    min: [Some(-1.5), Some(-2.5), Some(0.5)],
+                    min: [Some(-1.5), Some(-2.5), Some(2.0)],
                     max: [Some(3.0), Some(2.5), None],
                 },
                 shadows: true,

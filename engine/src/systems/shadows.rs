@@ -517,6 +517,33 @@ mod tests {
         world
     }
 
+    /// A Warn light whose flaps bound a window in front of it gets one map over that window,
+    /// and the window holds every lit point: the flaps' box corners project inside it.
+    #[test]
+    fn a_warn_light_with_bounding_flaps_gets_one_map_over_their_window() {
+        let mut world = crate::scenes::build("shadow-warn").unwrap();
+        run_pipeline(&mut world);
+        let views = world.resource::<ShadowList>().views_of(0).to_vec();
+        assert_eq!(views.len(), 1, "{} views", views.len());
+        assert_eq!(views[0].projection, ShadowProjection::Cone);
+        let light = world.resource::<crate::scene::GatheredLights>().lights[0];
+        let up = light.right.cross(light.direction);
+        for (x, y, z) in [
+            (-1.5, -2.5, 2.0),
+            (3.0, 2.5, 2.0),
+            (-1.5, 2.5, 9.0),
+            (3.0, -2.5, 9.0),
+        ] {
+            let p = light.position + light.right * x + up * y + light.direction * z;
+            let clip = views[0].clip_from_world * p.extend(1.0);
+            let ndc = clip.truncate() / clip.w;
+            assert!(
+                ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && (0.0..=1.0).contains(&ndc.z),
+                "flap corner {x}, {y}, {z} outside the map: {ndc}"
+            );
+        }
+    }
+
     #[test]
     fn a_point_light_draws_only_the_cube_faces_that_see_a_caster() {
         let mut world = stage((
