@@ -8,6 +8,8 @@
 //! are small (`check` where nothing needs rendering, 48×48 renders otherwise), so the suite
 //! takes well under a minute on two cores.
 
+#[path = "support/png.rs"]
+mod png;
 #[path = "support/scratch.rs"]
 mod scratch;
 
@@ -1044,46 +1046,6 @@ fn class_5_gltf_uris_naming_special_files_are_refused() {
 // ---------------------------------------------------------------------------------------------
 // Images
 
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = 0xFFFF_FFFFu32;
-    for &b in bytes {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 {
-                (crc >> 1) ^ 0xEDB8_8320
-            } else {
-                crc >> 1
-            };
-        }
-    }
-    !crc
-}
-
-/// A PNG that declares `width × height` RGBA8 and holds no image data: a decoder that trusts the
-/// header allocates for it; the size check must refuse it first.
-fn png_header(width: u32, height: u32) -> Vec<u8> {
-    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
-    let chunk = |png: &mut Vec<u8>, kind: &[u8], data: &[u8]| {
-        png.extend((data.len() as u32).to_be_bytes());
-        let mut body = kind.to_vec();
-        body.extend(data);
-        png.extend(&body);
-        png.extend(crc32(&body).to_be_bytes());
-    };
-    let mut ihdr = Vec::new();
-    ihdr.extend(width.to_be_bytes());
-    ihdr.extend(height.to_be_bytes());
-    ihdr.extend([8, 6, 0, 0, 0]);
-    chunk(&mut png, b"IHDR", &ihdr);
-    chunk(
-        &mut png,
-        b"IDAT",
-        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
-    );
-    chunk(&mut png, b"IEND", &[]);
-    png
-}
-
 #[test]
 fn class_6_decompression_bombs_are_refused_from_the_header() {
     let dir = scratch("class6");
@@ -1098,7 +1060,7 @@ fn class_6_decompression_bombs_are_refused_from_the_header() {
         (1, 0, "texture"),
         (16_384, 1025, "the limit is 16777216 texels"),
     ] {
-        std::fs::write(dir.join(format!("bomb_{w}x{h}.png")), png_header(w, h)).unwrap();
+        std::fs::write(dir.join(format!("bomb_{w}x{h}.png")), png::png_header(w, h)).unwrap();
         let scene = write(
             &dir.join(format!("bomb_{w}x{h}.ron")),
             format!("(textures: {{ \"t\": (path: \"bomb_{w}x{h}.png\") }}, entities: [])"),

@@ -2,6 +2,8 @@
 //! of a whole render; `game gif` assembles them into the GIF `game demo --gif` writes, and
 //! refuses folders it cannot; the deployment files run valid `game` command lines.
 
+#[path = "support/png.rs"]
+mod png;
 #[path = "support/scratch.rs"]
 mod scratch;
 
@@ -246,46 +248,6 @@ fn game_gif_of_a_whole_render_is_the_gif_demo_writes() {
     assert_eq!(frames[0].buffer().dimensions(), (32, 18));
 }
 
-fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = 0xFFFF_FFFFu32;
-    for &b in bytes {
-        crc ^= b as u32;
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 {
-                (crc >> 1) ^ 0xEDB8_8320
-            } else {
-                crc >> 1
-            };
-        }
-    }
-    !crc
-}
-
-/// A PNG that declares `width × height` RGBA8 and holds no image data (tests/bad_input.rs has
-/// the same): only a check of the header before decoding refuses it cheaply.
-fn png_header(width: u32, height: u32) -> Vec<u8> {
-    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
-    let chunk = |png: &mut Vec<u8>, kind: &[u8], data: &[u8]| {
-        png.extend((data.len() as u32).to_be_bytes());
-        let mut body = kind.to_vec();
-        body.extend(data);
-        png.extend(&body);
-        png.extend(crc32(&body).to_be_bytes());
-    };
-    let mut ihdr = Vec::new();
-    ihdr.extend(width.to_be_bytes());
-    ihdr.extend(height.to_be_bytes());
-    ihdr.extend([8, 6, 0, 0, 0]);
-    chunk(&mut png, b"IHDR", &ihdr);
-    chunk(
-        &mut png,
-        b"IDAT",
-        &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
-    );
-    chunk(&mut png, b"IEND", &[]);
-    png
-}
-
 #[test]
 fn game_gif_refuses_gaps_mixed_sizes_and_files_that_are_not_frames() {
     let frame = |dir: &Path, n: u32, w: u32, h: u32| {
@@ -334,7 +296,11 @@ fn game_gif_refuses_gaps_mixed_sizes_and_files_that_are_not_frames() {
     // 20 000 × 20 000 is 6 GB as the renderer's frame: refused from its 80-byte header.
     let bomb = scratch::fresh("bomb");
     frame(&bomb, 0, 8, 8);
-    std::fs::write(bomb.join("frame_00001.png"), png_header(20_000, 20_000)).unwrap();
+    std::fs::write(
+        bomb.join("frame_00001.png"),
+        png::png_header(20_000, 20_000),
+    )
+    .unwrap();
     let started = std::time::Instant::now();
     assert_refused(
         &gif(&bomb),
@@ -345,7 +311,7 @@ fn game_gif_refuses_gaps_mixed_sizes_and_files_that_are_not_frames() {
     // A header that passes but data that does not: found while encoding, the GIF removed.
     let truncated = scratch::fresh("truncated");
     frame(&truncated, 0, 8, 8);
-    std::fs::write(truncated.join("frame_00001.png"), png_header(8, 8)).unwrap();
+    std::fs::write(truncated.join("frame_00001.png"), png::png_header(8, 8)).unwrap();
     assert_refused(&gif(&truncated), "frame_00001.png: not a readable PNG");
 
     let folder = scratch::fresh("folder");

@@ -447,6 +447,59 @@ fn shadow_fields_reach_the_world() {
     assert_eq!(opted_out, 1);
 }
 
+/// glTF lights have no shadow switch: the scene's `gltf_light_shadows` gives them one, and a
+/// model's entity passes its casts/receives switches to the model's objects.
+#[test]
+fn a_models_lights_and_objects_take_the_scenes_shadow_switches() {
+    use engine::scene::{LightSource, MeshHandle, NotShadowCaster, NotShadowReceiver};
+    let load = |switch: bool| {
+        let text = format!(
+            r#"(
+                settings: (gltf_light_shadows: {switch}),
+                entities: [(name: "model", model: Some((path: "lights_camera.gltf")),
+                    casts_shadows: false, receives_shadows: false)],
+            )"#
+        );
+        let path = repo("assets/models/shadow_switch.ron");
+        scene_file::load_str(&text, &path).expect("loads")
+    };
+    for switch in [false, true] {
+        let mut world = load(switch);
+        let mut lights: Vec<bool> = Vec::new();
+        lights.extend(
+            world
+                .query::<&PointLight>()
+                .iter(&world)
+                .map(|l| l.shadows()),
+        );
+        lights.extend(
+            world
+                .query::<&SpotLight>()
+                .iter(&world)
+                .map(|l| l.shadows()),
+        );
+        lights.extend(
+            world
+                .query::<&DirectionalLight>()
+                .iter(&world)
+                .map(|l| l.shadows()),
+        );
+        assert_eq!(lights, vec![switch; 3], "gltf_light_shadows: {switch}");
+        let objects = world.query::<&MeshHandle>().iter(&world).count();
+        let opted_out = world
+            .query_filtered::<(), (
+                bevy_ecs::query::With<NotShadowCaster>,
+                bevy_ecs::query::With<NotShadowReceiver>,
+            )>()
+            .iter(&world)
+            .count();
+        assert!(
+            objects > 0 && opted_out == objects,
+            "{opted_out} of {objects}"
+        );
+    }
+}
+
 #[test]
 fn the_auto_shading_setting_turns_the_auto_mode_on() {
     let shading = |settings: &str| {

@@ -263,29 +263,23 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
 /// An object's shadow slots: the first two shadow-casting lights of its list, whose
 /// visibility the Gouraud and flat paths apply per fragment (`ObjectRaw::flags.w`).
 pub fn shadow_slots(gathered: &GatheredLights, list: Option<&[u16]>) -> u32 {
-    let mut slots = [NO_LIGHT; 2];
-    let all: Vec<u16>;
-    let list = match list {
-        Some(list) => list,
-        None => {
-            all = (0..gathered.lights.len() as u16).collect();
-            &all
-        }
-    };
-    for (slot, &light) in list
-        .iter()
-        .filter(|&&i| {
+    fn first_two(gathered: &GatheredLights, lights: impl Iterator<Item = u16>) -> u32 {
+        let mut slots = [NO_LIGHT; 2];
+        let casting = lights.filter(|&i| {
             gathered
                 .shadows
                 .get(i as usize)
                 .is_some_and(Option::is_some)
-        })
-        .take(2)
-        .enumerate()
-    {
-        slots[slot] = light as u32;
+        });
+        for (slot, light) in casting.take(2).enumerate() {
+            slots[slot] = light as u32;
+        }
+        slots[0] | (slots[1] << 16)
     }
-    slots[0] | (slots[1] << 16)
+    match list {
+        Some(list) => first_two(gathered, list.iter().copied()),
+        None => first_two(gathered, 0..gathered.lights.len() as u16),
+    }
 }
 
 struct ExtractedShadows {

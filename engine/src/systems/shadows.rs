@@ -23,9 +23,9 @@ use glam::{DMat4, DVec3, DVec4};
 use crate::lighting::LightKind;
 use crate::lighting::f64::Light;
 use crate::scene::{
-    Aabb, Camera, CameraView, DrawList, GatheredLights, GlobalTransform, Material, MeshHandle,
-    NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality, ShadowView,
-    WorldBounds, is_shadow_caster,
+    Aabb, Camera, CameraView, DrawList, FrameChanges, GatheredLights, GlobalTransform, Material,
+    MeshHandle, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality,
+    ShadowView, WorldBounds, is_shadow_caster,
 };
 
 /// Cones wider than this (half-angle) are shadowed with a cube: a single perspective map
@@ -55,16 +55,45 @@ type Casters<'w, 's> = Query<
     Without<NotShadowCaster>,
 >;
 
+type CasterLooksChanged = Or<(
+    Changed<Material>,
+    Changed<MeshHandle>,
+    Added<NotShadowCaster>,
+)>;
+
+/// What can change the shadow list besides the lights and the draw list (which follows the
+/// cameras and what is visible): any caster's place, looks, mesh or opt-out.
+#[derive(bevy_ecs::system::SystemParam)]
+pub struct CasterChanges<'w, 's> {
+    changes: Res<'w, FrameChanges>,
+    changed: Query<'w, 's, (), CasterLooksChanged>,
+    removed_casters: RemovedComponents<'w, 's, NotShadowCaster>,
+    removed_meshes: RemovedComponents<'w, 's, MeshHandle>,
+}
+
+impl CasterChanges<'_, '_> {
+    fn any(&mut self) -> bool {
+        let removed = self.removed_casters.read().count() + self.removed_meshes.read().count();
+        self.changes.bounds_changed || removed > 0 || !self.changed.is_empty()
+    }
+}
+
 /// Builds the frame's [`ShadowList`]; writes it only when it differs, so that an unchanged
-/// frame is seen as one.
+/// frame is seen as one. A frame where neither the lights, the draw list nor any caster
+/// changed keeps it without looking at the casters.
 pub fn shadow_views_build(
     gathered: Res<GatheredLights>,
     list: Res<DrawList>,
     cameras: Query<(&Camera, &CameraView)>,
     casters: Casters,
     bounds: Query<&WorldBounds>,
+    mut caster_changes: CasterChanges,
     mut out: ResMut<ShadowList>,
 ) {
+    let casters_changed = caster_changes.any();
+    if !gathered.is_changed() && !list.is_changed() && !casters_changed && !out.is_added() {
+        return;
+    }
     let camera = list.camera.and_then(|e| cameras.get(e).ok());
     let (Some((camera, view)), true) = (camera, gathered.shadows.iter().any(Option::is_some))
     else {

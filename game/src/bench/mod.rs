@@ -125,6 +125,19 @@ pub struct ErrorFigures {
     pub interior_pixels: usize,
 }
 
+impl ErrorFigures {
+    fn of(c: &engine::metrics::Comparison) -> Self {
+        Self {
+            interior_rmse: c.interior.rmse_linear,
+            interior_max: c.interior.max_linear,
+            interior_max_levels: c.interior.max_srgb_levels,
+            peak_ratio: c.peak_ratio,
+            flip: c.flip_interior,
+            interior_pixels: c.interior.pixels,
+        }
+    }
+}
+
 /// One measured configuration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Cell {
@@ -456,14 +469,7 @@ impl Bench<'_> {
                 cell.mode.apply(self.renderer, &mut scene.world)?;
                 let linear = self.renderer.render_linear(&mut scene.world, size)?;
                 let c = compare_linear(&linear, &reference, &masks);
-                cell.error = Some(ErrorFigures {
-                    interior_rmse: c.interior.rmse_linear,
-                    interior_max: c.interior.max_linear,
-                    interior_max_levels: c.interior.max_srgb_levels,
-                    peak_ratio: c.peak_ratio,
-                    flip: c.flip_interior,
-                    interior_pixels: c.interior.pixels,
-                });
+                cell.error = Some(ErrorFigures::of(&c));
             }
         }
         debug_assert_eq!(
@@ -552,14 +558,7 @@ impl Bench<'_> {
             scene.world.insert_resource(shadows);
             let linear = self.renderer.render_linear(&mut scene.world, size)?;
             let c = compare_linear(&linear, &reference, &masks);
-            cell.error = Some(ErrorFigures {
-                interior_rmse: c.interior.rmse_linear,
-                interior_max: c.interior.max_linear,
-                interior_max_levels: c.interior.max_srgb_levels,
-                peak_ratio: c.peak_ratio,
-                flip: c.flip_interior,
-                interior_pixels: c.interior.pixels,
-            });
+            cell.error = Some(ErrorFigures::of(&c));
             let shown = self.renderer.render_visibility(&mut scene.world, size)?;
             let figures = shadow_comparison(&shown, &reference)?;
             if let Some(s) = cell.shadow.as_mut() {

@@ -80,7 +80,6 @@ impl Builder<'_> {
         let shadow_quality = scene
             .settings
             .shadows
-            .quality()
             .over(ShadowQuality::default())
             .map_err(|e| {
                 // The settings' `shadows: (` (a light's is `shadows: true`).
@@ -198,10 +197,11 @@ impl Builder<'_> {
             if let Some(shading) = def.shading {
                 entity.insert(ShadingOverride(shading));
             }
-            if !def.casts_shadows {
+            // On a drawable; a model's switches go to its objects (`mark_imported`).
+            if def.mesh.is_some() && !def.casts_shadows {
                 entity.insert(NotShadowCaster);
             }
-            if !def.receives_shadows {
+            if def.mesh.is_some() && !def.receives_shadows {
                 entity.insert(NotShadowReceiver);
             }
             if let Some(light) = &def.light {
@@ -270,7 +270,7 @@ impl Builder<'_> {
                 mark_imported(
                     &mut world,
                     &imported,
-                    scene.settings.shadows.gltf_lights,
+                    scene.settings.gltf_light_shadows,
                     def,
                 );
             }

@@ -188,9 +188,12 @@ pub struct Settings {
     #[serde(default)]
     pub auto_shading: Option<Unit>,
     /// How shadow maps are drawn, for every light that casts shadows and names no quality of
-    /// its own; and whether lights from glTF models cast them.
+    /// its own.
     #[serde(default)]
-    pub shadows: ShadowSettingsDef,
+    pub shadows: ShadowQualityDef,
+    /// Whether lights from glTF models cast shadows (glTF has no such switch).
+    #[serde(default)]
+    pub gltf_light_shadows: bool,
 }
 
 impl Default for Settings {
@@ -201,7 +204,8 @@ impl Default for Settings {
             clear_colour: default_clear(),
             light_culling: true,
             auto_shading: None,
-            shadows: ShadowSettingsDef::default(),
+            shadows: ShadowQualityDef::default(),
+            gltf_light_shadows: false,
         }
     }
 }
@@ -250,45 +254,6 @@ impl ShadowQualityDef {
         };
         quality.validate()?;
         Ok(quality)
-    }
-}
-
-/// The scene's shadow settings: a quality, and whether glTF lights (which have no shadow
-/// switch of their own) cast shadows.
-#[derive(Clone, Copy, Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ShadowSettingsDef {
-    #[serde(default, deserialize_with = "present")]
-    pub map_size: Option<u32>,
-    #[serde(default, deserialize_with = "present")]
-    pub cascades: Option<u32>,
-    #[serde(default, deserialize_with = "present")]
-    pub cascade_split: Option<Finite>,
-    #[serde(default, deserialize_with = "present")]
-    pub filter: Option<crate::scene::ShadowFilter>,
-    #[serde(default, deserialize_with = "present")]
-    pub depth_bias: Option<Finite>,
-    #[serde(default, deserialize_with = "present")]
-    pub slope_bias: Option<Finite>,
-    #[serde(default, deserialize_with = "present")]
-    pub normal_bias: Option<Finite>,
-    #[serde(default)]
-    pub gltf_lights: bool,
-}
-
-impl ShadowSettingsDef {
-    /// The quality part (a struct of its own would need `flatten`, which serde cannot combine
-    /// with refusing unknown fields).
-    pub(crate) fn quality(&self) -> ShadowQualityDef {
-        ShadowQualityDef {
-            map_size: self.map_size,
-            cascades: self.cascades,
-            cascade_split: self.cascade_split,
-            filter: self.filter,
-            depth_bias: self.depth_bias,
-            slope_bias: self.slope_bias,
-            normal_bias: self.normal_bias,
-        }
     }
 }
 
