@@ -113,6 +113,38 @@ impl GpuContext {
             .contains(wgpu::TextureUsages::RENDER_ATTACHMENT)
     }
 
+    /// The MSAA sample counts (of [`crate::scene::MSAA_COUNTS`], 1 always) at which the device
+    /// can render into `format` beside the depth target, and resolve it where the format is
+    /// not an integer one (integer targets are resolved by hand, see `passes::resolve`; not on
+    /// wgpu's GL backend, which cannot render into a texture a shader may read multisampled).
+    pub fn msaa_counts(&self, format: wgpu::TextureFormat) -> Vec<u32> {
+        // wgpu's GL backend cannot render into a multisampled texture that a shader may read
+        // (gfx-rs/wgpu#6084), which the integer target's hand resolve needs.
+        let hand_resolved = matches!(
+            format.sample_type(None, None),
+            Some(wgpu::TextureSampleType::Uint | wgpu::TextureSampleType::Sint)
+        );
+        if hand_resolved && self.info.backend == wgpu::Backend::Gl {
+            return vec![1];
+        }
+        let colour = self.adapter.get_texture_format_features(format).flags;
+        let depth = self
+            .adapter
+            .get_texture_format_features(crate::render::targets::DEPTH_FORMAT)
+            .flags;
+        let resolves =
+            colour.contains(wgpu::TextureFormatFeatureFlags::MULTISAMPLE_RESOLVE) || hand_resolved;
+        crate::scene::MSAA_COUNTS
+            .into_iter()
+            .filter(|&n| {
+                n == 1
+                    || (resolves
+                        && colour.sample_count_supported(n)
+                        && depth.sample_count_supported(n))
+            })
+            .collect()
+    }
+
     /// One line naming the adapter, backend and driver, for logs and reports.
     pub fn describe(&self) -> String {
         format!(

@@ -29,7 +29,7 @@ use bevy_ecs::prelude::*;
 use glam::UVec2;
 
 use crate::EngineError;
-use crate::scene::{MeshStore, RenderTargetSize, TextureStore};
+use crate::scene::{MeshStore, Msaa, RenderTargetSize, TextureStore};
 use crate::systems::{ShadingCosts, run_pipeline};
 
 pub use context::GpuContext;
@@ -61,6 +61,8 @@ pub struct FrameStats {
     pub shadow_maps: usize,
     /// Of those, the ones drawn this frame (the rest were kept from earlier frames).
     pub shadow_maps_drawn: usize,
+    /// MSAA samples per pixel the frame was drawn with (1: none).
+    pub samples: u32,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -103,6 +105,12 @@ pub struct Renderer {
     pub shading_costs: Option<ShadingCosts>,
     /// How long that measurement took.
     pub calibration_time: std::time::Duration,
+    /// MSAA for scenes that do not set it (no [`Msaa`] resource): see
+    /// [`Renderer::default_msaa`].
+    pub default_msaa: Msaa,
+    /// MSAA for every scene, over what the scene sets (the command line's `--msaa`, the
+    /// viewer's key).
+    pub msaa_override: Option<Msaa>,
     timestamps: Option<Timestamps>,
 }
 
@@ -191,7 +199,6 @@ impl Renderer {
             timestamps: Timestamps::new(&gpu),
             bindings: bindings::FrameBindings::new(&gpu.device, &gpu.queue, &shadows),
             shadows,
-            gpu,
             pipelines: Default::default(),
             meshes: Default::default(),
             targets: None,
@@ -202,7 +209,35 @@ impl Renderer {
             shadow_debug: false,
             shading_costs: None,
             calibration_time: std::time::Duration::ZERO,
+            default_msaa: Self::default_msaa(&gpu.info),
+            msaa_override: None,
+            gpu,
         }
+    }
+
+    /// The MSAA a scene gets when it asks for none: 4× on a hardware GPU, where the samples
+    /// are tested and resolved by fixed-function units for a few per cent of a frame, and
+    /// off on a CPU rasteriser (llvmpipe, lavapipe), where each sample is tested in software:
+    /// measured on the spheres scene at 1280×720 (docs/PERFORMANCE.md "MSAA"), 4× costs
+    /// there far more than a frame of headroom.
+    pub fn default_msaa(info: &wgpu::AdapterInfo) -> Msaa {
+        match info.device_type {
+            wgpu::DeviceType::Cpu => Msaa::OFF,
+            _ => Msaa::new(4).expect("a known count"),
+        }
+    }
+
+    /// The MSAA sample counts the adapter has for `format` (see [`GpuContext::msaa_counts`]).
+    pub fn msaa_counts(&self, format: OutputFormat) -> Vec<u32> {
+        self.gpu.msaa_counts(format.texture_format())
+    }
+
+    /// The samples per pixel a frame of `world` is drawn with: the override, else the scene's
+    /// [`Msaa`], else the default.
+    pub fn msaa_for(&self, world: &World) -> Msaa {
+        self.msaa_override
+            .or_else(|| world.get_resource::<Msaa>().copied())
+            .unwrap_or(self.default_msaa)
     }
 
     /// The colour target of the last frame (Rgba8UnormSrgb after [`Renderer::render_timed`]),
@@ -311,6 +346,22 @@ impl Renderer {
                 format.texture_format()
             )));
         }
+        // The visibility output compares each pixel's centre with exact rays: one sample.
+        let samples = if visibility {
+            1
+        } else {
+            self.msaa_for(world).samples()
+        };
+        if samples > 1 {
+            let counts = self.msaa_counts(format);
+            if !counts.contains(&samples) {
+                return Err(EngineError::Unsupported(format!(
+                    "{} cannot draw {samples}× MSAA into {:?}: it has {counts:?} samples per pixel",
+                    self.gpu.describe(),
+                    format.texture_format()
+                )));
+            }
+        }
         let started = std::time::Instant::now();
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
@@ -341,9 +392,9 @@ impl Renderer {
         if self
             .targets
             .as_ref()
-            .is_none_or(|t| t.size != size || t.format != format)
+            .is_none_or(|t| t.size != size || t.format != format || t.samples != samples)
         {
-            self.targets = Some(targets::Targets::new(device, size, format));
+            self.targets = Some(targets::Targets::new(device, size, format, samples));
         }
         let store = world.resource::<MeshStore>();
         let triangles = |draws: &[frame::Draw]| -> usize {
@@ -365,6 +416,7 @@ impl Renderer {
             auto: frame.auto,
             shadow_maps: frame.shadow_maps.len(),
             shadow_maps_drawn: 0,
+            samples,
         };
 
         let mut context = frame::FrameContext {

@@ -27,15 +27,52 @@ pub struct PipelineKey {
     pub visibility: bool,
     /// The shadow debug view (`mode` ignored; `kinds.shadows` must be set).
     pub shadow_debug: bool,
+    /// MSAA samples per pixel of the targets (1: none).
+    pub samples: u32,
+}
+
+impl PipelineKey {
+    /// Under MSAA, opaque shading pipelines into the sRGB target turn alpha-tested (MASK)
+    /// materials' alpha into coverage instead of discarding at the pixel centre: the cut-out's
+    /// edge is anti-aliased like a triangle's. The integer target has no alpha to cover with
+    /// (it tests at the centre); the blended pass keeps alpha for blending.
+    pub fn alpha_to_coverage(&self) -> bool {
+        self.samples > 1
+            && self.output == OutputFormat::Srgb8
+            && !self.transparent
+            && !self.unlit
+            && !self.visibility
+            && !self.shadow_debug
+    }
 }
 
 #[derive(Default)]
 pub struct ShadingPipelines {
-    modules: HashMap<(OutputFormat, LightKinds), wgpu::ShaderModule>,
+    /// By output format, light kinds and alpha-to-coverage.
+    modules: HashMap<(OutputFormat, LightKinds, bool), wgpu::ShaderModule>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
+    hand_resolve: Option<crate::render::passes::resolve::HandResolve>,
 }
 
 impl ShadingPipelines {
+    /// The hand resolve of the multisampled integer target.
+    pub fn hand_resolve(
+        &mut self,
+        device: &wgpu::Device,
+        samples: u32,
+    ) -> &crate::render::passes::resolve::HandResolve {
+        if self
+            .hand_resolve
+            .as_ref()
+            .is_none_or(|r| r.samples != samples)
+        {
+            self.hand_resolve = Some(crate::render::passes::resolve::HandResolve::new(
+                device, samples,
+            ));
+        }
+        self.hand_resolve.as_ref().expect("built above")
+    }
+
     /// How many pipelines have been compiled so far (the variants a scene needed).
     pub fn compiled(&self) -> usize {
         self.pipelines.len()
@@ -48,14 +85,15 @@ impl ShadingPipelines {
         key: PipelineKey,
     ) -> &wgpu::RenderPipeline {
         if !self.pipelines.contains_key(&key) {
+            let coverage = key.alpha_to_coverage();
             let module = self
                 .modules
-                .entry((key.output, key.kinds))
+                .entry((key.output, key.kinds, coverage))
                 .or_insert_with(|| {
                     device.create_shader_module(wgpu::ShaderModuleDescriptor {
                         label: Some("opaque.wgsl"),
                         source: wgpu::ShaderSource::Wgsl(
-                            shaders::opaque_source(key.output, key.kinds).into(),
+                            shaders::opaque_source(key.output, key.kinds, coverage).into(),
                         ),
                     })
                 });
@@ -168,7 +206,11 @@ fn build(
             stencil: Default::default(),
             bias: Default::default(),
         }),
-        multisample: Default::default(),
+        multisample: wgpu::MultisampleState {
+            count: key.samples,
+            mask: !0,
+            alpha_to_coverage_enabled: key.alpha_to_coverage(),
+        },
         multiview_mask: None,
         cache: None,
     })

@@ -24,13 +24,19 @@ pub enum FrameOutput {
 pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<usize, EngineError> {
     // The shadow maps whose light, casters or (cascades) camera moved; none on a still frame.
     let shadow_maps = passes::shadow::draw(frame)?;
-    // Depth and the opaque items in their shading paths; clears both targets first.
-    passes::opaque::draw(frame)?;
     // The transparent items, back to front, blended over the opaque picture (not in the
     // visibility output, which shows the opaque surfaces' shadows).
-    if !frame.visibility && !frame.shadow_debug {
+    let transparent =
+        !frame.visibility && !frame.shadow_debug && !frame.frame.transparent.is_empty();
+    // Depth and the opaque items in their shading paths; clears both targets first. Under
+    // MSAA the last scene pass resolves the samples into the picture.
+    passes::opaque::draw(frame, !transparent)?;
+    if transparent {
         passes::transparent::draw(frame)?;
     }
+    // Under MSAA on the integer linear target: the samples averaged by hand (the hardware
+    // resolves only float and normalised formats).
+    passes::resolve::resolve_by_hand(frame)?;
     // Headless: the picture to the CPU, rows unpadded.
     if output == FrameOutput::Cpu {
         passes::readback::read(frame)?;

@@ -101,8 +101,10 @@ pub fn lighting_library() -> String {
 
 /// How a fragment's colour is written: as float colour to an sRGB target, or as the bits of
 /// the f32 colour to an Rgba32Uint target (renderable everywhere, unlike Rgba32Float on GL).
-fn output_variant(format: OutputFormat) -> &'static str {
-    match format {
+/// With `alpha_to_coverage` (opaque pipelines under MSAA), alpha is the share of the pixel's
+/// samples to cover: 1 for opaque materials, the cut-out's coverage for MASK ones.
+fn output_variant(format: OutputFormat, alpha_to_coverage: bool) -> String {
+    let encode = match format {
         OutputFormat::Srgb8 => {
             "alias FragmentOutput = vec4<f32>;\n\
              fn encode_output(c: vec4<f32>) -> FragmentOutput { return c; }\n"
@@ -111,16 +113,17 @@ fn output_variant(format: OutputFormat) -> &'static str {
             "alias FragmentOutput = vec4<u32>;\n\
              fn encode_output(c: vec4<f32>) -> FragmentOutput { return bitcast<vec4<u32>>(c); }\n"
         }
-    }
+    };
+    format!("const ALPHA_TO_COVERAGE: bool = {alpha_to_coverage};\n{encode}")
 }
 
 /// The shading passes: every shading path's entry points in one module, for one output
-/// format and one light-kind variant.
-pub fn opaque_source(format: OutputFormat, kinds: LightKinds) -> String {
+/// format, one light-kind variant, and with or without alpha-to-coverage.
+pub fn opaque_source(format: OutputFormat, kinds: LightKinds, alpha_to_coverage: bool) -> String {
     let shadowed = if kinds.shadows { SHADOWED } else { "" };
     [
         lighting_library_for(kinds).as_str(),
-        output_variant(format),
+        &output_variant(format, alpha_to_coverage),
         OPAQUE,
         shadowed,
     ]
@@ -139,15 +142,21 @@ pub fn all_sources() -> Vec<(String, String)> {
                         warn,
                         shadows,
                     };
-                    out.push((
-                        format!("opaque ({format:?}, {kinds:?})"),
-                        opaque_source(format, kinds),
-                    ));
+                    for coverage in [false, true] {
+                        out.push((
+                            format!("opaque ({format:?}, {kinds:?}, coverage {coverage})"),
+                            opaque_source(format, kinds, coverage),
+                        ));
+                    }
                 }
             }
         }
     }
     out.push(("shadow pass".into(), SHADOW_PASS.into()));
+    out.push((
+        "hand resolve".into(),
+        crate::render::passes::resolve::SOURCE.into(),
+    ));
     out
 }
 
@@ -174,6 +183,10 @@ mod tests {
             });
             if name == "shadow pass" {
                 assert!(module.entry_points.iter().any(|ep| ep.name == "vs_shadow"));
+                continue;
+            }
+            if name == "hand resolve" {
+                assert!(module.entry_points.iter().any(|ep| ep.name == "fs_resolve"));
                 continue;
             }
             let shadowed = [

@@ -10,6 +10,7 @@ mod camera;
 mod computed;
 mod light;
 mod mesh;
+mod msaa;
 mod shadow;
 mod texture;
 mod transform;
@@ -26,6 +27,7 @@ pub use light::{
     LightDisabled, LightSource, PointLight, SpotLight, WarnLight, for_each_light_component,
 };
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
+pub use msaa::{MSAA_COUNTS, Msaa};
 pub use shadow::{
     LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,
     MAX_SHADOW_VIEWS, MIN_SHADOW_MAP_SIZE, NotShadowCaster, NotShadowReceiver, ShadowFilter,

@@ -3,6 +3,7 @@
 
 pub mod opaque;
 pub mod readback;
+pub mod resolve;
 pub mod shadow;
 pub mod transparent;
 
@@ -14,22 +15,33 @@ use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::targets::OutputFormat;
 
 /// Begins a pass over the frame's colour and depth targets with the given load operations
-/// (clear for the opaque pass, load for the passes after it); both are stored. With
-/// `timestamps`, the pass writes its start and end time at `(set, first)` and `first + 1`.
+/// (clear for the opaque pass, load for the passes after it); both are stored. Under MSAA it
+/// draws into the multisampled colour, and with `resolve` (the frame's last scene pass)
+/// resolves it into the picture at its end, where the format can be resolved (the integer
+/// target is resolved by hand after it, [`resolve`]). With `timestamps`, the pass writes its
+/// start and end time at `(set, first)` and `first + 1`.
 fn begin_scene_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
     targets: &crate::render::targets::Targets,
     colour: wgpu::LoadOp<wgpu::Color>,
     depth: wgpu::LoadOp<f32>,
+    resolve: bool,
     timestamps: Option<(&'e wgpu::QuerySet, u32)>,
 ) -> wgpu::RenderPass<'e> {
+    let (view, resolve_target) = match &targets.multisampled_view {
+        Some(multisampled) => (
+            multisampled,
+            (resolve && targets.format != OutputFormat::Linear32).then_some(&targets.colour_view),
+        ),
+        None => (&targets.colour_view, None),
+    };
     encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
         label: Some(label),
         color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-            view: &targets.colour_view,
+            view,
             depth_slice: None,
-            resolve_target: None,
+            resolve_target,
             ops: wgpu::Operations {
                 load: colour,
                 store: wgpu::StoreOp::Store,
@@ -57,8 +69,8 @@ fn begin_scene_pass<'e>(
 pub(crate) const MAX_TIMED_PASSES: u32 = 2;
 
 /// Begins a scene pass over the frame's targets with the given load operations, and records
-/// `draws` into it (blended when `transparent`). Counts the pass, for its timestamps, and its
-/// draw calls in `frame`.
+/// `draws` into it (blended when `transparent`; resolving MSAA at its end when `resolve`).
+/// Counts the pass, for its timestamps, and its draw calls in `frame`.
 pub(crate) fn run_scene_pass(
     frame: &mut FrameContext<'_>,
     label: &str,
@@ -66,6 +78,7 @@ pub(crate) fn run_scene_pass(
     depth: wgpu::LoadOp<f32>,
     draws: fn(&FrameData) -> &[Draw],
     transparent: bool,
+    resolve: bool,
 ) {
     let FrameContext {
         device,
@@ -90,13 +103,14 @@ pub(crate) fn run_scene_pass(
     if timestamps.is_some() {
         *timed_passes += 1;
     }
-    let mut pass = begin_scene_pass(encoder, label, targets, colour, depth, timestamps);
+    let mut pass = begin_scene_pass(encoder, label, targets, colour, depth, resolve, timestamps);
     let inputs = DrawInputs {
         device,
         frame: data,
         meshes,
         bindings,
         format: targets.format,
+        samples: targets.samples,
         instancing: *instancing,
         unlit: *unlit,
         visibility: *visibility,
@@ -112,6 +126,8 @@ pub(crate) struct DrawInputs<'a> {
     pub meshes: &'a GpuMeshes,
     pub bindings: &'a FrameBindings,
     pub format: OutputFormat,
+    /// Samples per pixel of the targets.
+    pub samples: u32,
     /// Merge draws that share a state into instanced draw calls.
     pub instancing: bool,
     /// Draw every object unlit in a constant colour (the benchmark's baseline) instead of
@@ -156,6 +172,7 @@ pub(crate) fn record_draws(
             unlit: inputs.unlit,
             visibility: inputs.visibility,
             shadow_debug: inputs.shadow_debug,
+            samples: inputs.samples,
         };
         if current != Some(key) {
             pass.set_pipeline(pipelines.get(inputs.device, bindings, key));

@@ -5,8 +5,9 @@ use crate::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::targets::OutputFormat;
 
-/// Records the pass into the frame's encoder.
-pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
+/// Records the pass into the frame's encoder; with `resolve` (no pass follows it) it resolves
+/// MSAA at its end.
+pub fn draw(frame: &mut FrameContext, resolve: bool) -> Result<(), EngineError> {
     let clear = frame.frame.clear.extend(1.0);
     let clear = match frame.targets.format {
         OutputFormat::Srgb8 => clear.as_dvec4(),
@@ -25,6 +26,7 @@ pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
         wgpu::LoadOp::Clear(0.0),
         |data| &data.opaque,
         false,
+        resolve,
     );
     Ok(())
 }

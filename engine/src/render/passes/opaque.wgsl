@@ -64,8 +64,20 @@ fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
     // Sampled unconditionally (uniform control flow); untextured materials bind white.
     let texel = textureSample(material_texture, material_sampler, uv);
     let colour = terms.diffuse * texel.rgb + terms.specular;
-    let alpha = objects[object_index].kd_opacity.w * texel.a;
-    if has_flag(MATERIAL_ALPHA_MASK) && alpha < bitcast<f32>(objects[object_index].flags.z) {
+    var alpha = objects[object_index].kd_opacity.w * texel.a;
+    // How fast alpha changes across the pixel, taken in uniform control flow.
+    let alpha_step = fwidth(alpha);
+    let cutoff = bitcast<f32>(objects[object_index].flags.z);
+    if ALPHA_TO_COVERAGE {
+        // Under MSAA the output alpha is the share of the samples covered: all for an
+        // opaque surface; for a cut-out, the share of the pixel above the cutoff, alpha's
+        // distance past it over its step across the pixel (a sharpened alpha test).
+        if has_flag(MATERIAL_ALPHA_MASK) {
+            alpha = clamp((alpha - cutoff) / max(alpha_step, 1e-4) + 0.5, 0.0, 1.0);
+        } else {
+            alpha = 1.0;
+        }
+    } else if has_flag(MATERIAL_ALPHA_MASK) && alpha < cutoff {
         discard;
     }
     return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), alpha));

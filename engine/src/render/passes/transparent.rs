@@ -6,7 +6,8 @@ use crate::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::targets::OutputFormat;
 
-/// Records the pass into the frame's encoder (nothing when no object is transparent).
+/// Records the pass into the frame's encoder (nothing when no object is transparent); the
+/// frame's last scene pass, it resolves MSAA at its end.
 pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
     if frame.frame.transparent.is_empty() {
         return Ok(());
@@ -23,6 +24,7 @@ pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
         wgpu::LoadOp::Load,
         wgpu::LoadOp::Load,
         |data| &data.transparent,
+        true,
         true,
     );
     Ok(())
