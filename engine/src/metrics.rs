@@ -97,6 +97,8 @@ pub struct Comparison {
     pub peak_ratio: f64,
     /// Mean FLIP error over the interior, in [0, 1].
     pub flip_interior: f64,
+    /// Mean FLIP error over the edge pixels, in [0, 1].
+    pub flip_edge: f64,
 }
 
 impl std::fmt::Display for Comparison {
@@ -105,7 +107,8 @@ impl std::fmt::Display for Comparison {
         write!(
             f,
             "interior {} px: rmse {:.2e} linear, max {:.2e} linear, mean {:.3} / max {:.2} / p99 {:.2} sRGB levels, \
-             {:.3}% over 2 levels (worst at pixel {}), PSNR {:.1} dB; peak ratio {:.4}; FLIP {:.4}; edge {} px: rmse {:.2e}",
+             {:.3}% over 2 levels (worst at pixel {}), PSNR {:.1} dB; peak ratio {:.4}; FLIP {:.4}; \
+             edge {} px: mean {:.2} / p99 {:.1} / max {:.1} sRGB levels, FLIP {:.4}",
             i.pixels,
             i.rmse_linear,
             i.max_linear,
@@ -118,7 +121,10 @@ impl std::fmt::Display for Comparison {
             self.peak_ratio,
             self.flip_interior,
             self.edge.pixels,
-            self.edge.rmse_linear,
+            self.edge.mean_srgb_levels,
+            self.edge.p99_srgb_levels,
+            self.edge.max_srgb_levels,
+            self.flip_edge,
         )
     }
 }
@@ -188,6 +194,24 @@ pub fn compare_masked(
     compare_colours(&decode_srgb8(test_srgb8), test_srgb8, reference, masks)
 }
 
+/// Compares an 8-bit sRGB test image with the references: the interior against `reference`
+/// (one sample per pixel, the interior's truth), the edge pixels against `supersampled` (the
+/// same scene from [`crate::reference::render_reference_supersampled`], the edge's truth: a
+/// pixel a silhouette crosses is the mean of what its area shows). Both masks are the
+/// one-sample reference's.
+pub fn compare_antialiased(
+    test: &image::RgbaImage,
+    reference: &ReferenceImage,
+    supersampled: &ReferenceImage,
+) -> Comparison {
+    let masks = Masks::from_reference(reference);
+    let mut comparison = compare_masked(test, reference, &masks);
+    let edges = compare_masked(test, supersampled, &masks);
+    comparison.edge = edges.edge;
+    comparison.flip_edge = edges.flip_edge;
+    comparison
+}
+
 /// Compares linear colours (a float render target's, see
 /// [`crate::render::Renderer::render_linear`]) with the reference, free of 8-bit rounding.
 pub fn compare_linear(
@@ -220,6 +244,7 @@ fn compare_colours(
             .fold(0.0f64, f64::max)
     };
     let reference_peak = peak(&reference.colour);
+    let flip = flip_map(test_srgb8, &reference.to_srgb8());
     Comparison {
         interior: stats(test, &reference.colour, &masks.interior),
         edge: stats(test, &reference.colour, &masks.edge),
@@ -228,23 +253,33 @@ fn compare_colours(
         } else {
             1.0
         },
-        flip_interior: flip_mean(test_srgb8, &reference.to_srgb8(), &masks.interior),
+        flip_interior: masked_mean(&flip, &masks.interior),
+        flip_edge: masked_mean(&flip, &masks.edge),
     }
 }
 
 /// Mean FLIP error over the masked pixels.
 pub fn flip_mean(test: &image::RgbaImage, reference: &image::RgbaImage, mask: &[bool]) -> f64 {
+    masked_mean(&flip_map(test, reference), mask)
+}
+
+/// FLIP's per-pixel error map of `test` against `reference`.
+fn flip_map(test: &image::RgbaImage, reference: &image::RgbaImage) -> Vec<f32> {
     let rgb = |img: &image::RgbaImage| -> Vec<u8> {
         img.pixels().flat_map(|p| [p[0], p[1], p[2]]).collect()
     };
     let (w, h) = test.dimensions();
-    let error = nv_flip::flip(
+    nv_flip::flip(
         nv_flip::FlipImageRgb8::with_data(w, h, &rgb(reference)),
         nv_flip::FlipImageRgb8::with_data(w, h, &rgb(test)),
         nv_flip::DEFAULT_PIXELS_PER_DEGREE,
     )
-    .to_vec();
-    let (sum, count) = error
+    .to_vec()
+}
+
+/// The mean of `values` over the masked pixels (0 when none is).
+fn masked_mean(values: &[f32], mask: &[bool]) -> f64 {
+    let (sum, count) = values
         .iter()
         .zip(mask)
         .filter(|(_, m)| **m)

@@ -1,5 +1,6 @@
 //! Built-in scenes, shared by the CLI, the tests and the docs: one scene library feeds them all.
 
+pub mod edges;
 pub mod shadow;
 
 use bevy_ecs::prelude::*;
@@ -48,14 +49,19 @@ pub enum LightKind {
     Spot,
 }
 
-/// Every built-in scene's name and what it shows: [`BUILT_IN`], then the shadow scenes.
+/// Every built-in scene's name and what it shows: [`BUILT_IN`], then the shadow scenes, then
+/// the edge scenes.
 pub fn all_built_in() -> impl Iterator<Item = (&'static str, &'static str)> {
-    BUILT_IN.iter().chain(shadow::SHADOW_SCENES).copied()
+    BUILT_IN
+        .iter()
+        .chain(shadow::SHADOW_SCENES)
+        .chain(edges::EDGE_SCENES)
+        .copied()
 }
 
 /// Builds a built-in scene by name.
 pub fn build(name: &str) -> Option<World> {
-    if let Some(world) = shadow::build(name) {
+    if let Some(world) = shadow::build(name).or_else(|| edges::build(name)) {
         return Some(world);
     }
     match name {
@@ -68,6 +74,12 @@ pub fn build(name: &str) -> Option<World> {
         "plane-spot" => Some(plane_spot_scene()),
         _ => None,
     }
+}
+
+/// A Phong camera at `position` looking at `target` with a vertical field of view of
+/// `fov_degrees` (for tests that build their own scenes).
+pub fn camera_looking(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {
+    camera_at(position, target, fov_degrees)
 }
 
 pub(crate) fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {

@@ -52,6 +52,8 @@ pub struct ReferenceImage {
     /// vertices (a sphere is one surface, a cube six), or a single face under flat shading.
     /// Pixels next to a change of surface are silhouette or crease pixels, whose coverage
     /// hangs on sub-pixel snapping; the metrics count them apart.
+    /// Where transparent surfaces cover an opaque one, the id stands for the pile (an edge
+    /// seen through glass is an edge too).
     pub object: Vec<u32>,
     /// The draw list's items in the order they were rasterised.
     pub drawn: Vec<DrawnItem>,
@@ -266,12 +268,42 @@ pub fn render_reference_on(
     size: UVec2,
     threads: usize,
 ) -> Result<ReferenceImage, EngineError> {
+    render_reference_with(world, size, threads, 1)
+}
+
+/// The most samples per pixel side of the supersampled reference: 8 × 8 = 64 samples.
+pub const MAX_SUPERSAMPLING_GRID: u32 = 8;
+
+/// [`render_reference`] with `grid` × `grid` samples per pixel, box-filtered in linear colour:
+/// the anti-aliased picture MSAA approximates, each triangle shaded once per pixel at its
+/// centre as MSAA shades (see [`raster`]). `grid = 1` is [`render_reference`] itself. What the
+/// edge figures compare with ([`crate::metrics::compare_edges`]).
+pub fn render_reference_supersampled(
+    world: &mut World,
+    size: UVec2,
+    grid: u32,
+) -> Result<ReferenceImage, EngineError> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    render_reference_with(world, size, threads, grid)
+}
+
+fn render_reference_with(
+    world: &mut World,
+    size: UVec2,
+    threads: usize,
+    grid: u32,
+) -> Result<ReferenceImage, EngineError> {
     if size.x == 0 || size.y == 0 || size.x > 16_384 || size.y > 16_384 {
         return Err(EngineError::InvalidSize {
             width: size.x,
             height: size.y,
             max: 16_384,
         });
+    }
+    if !(1..=MAX_SUPERSAMPLING_GRID).contains(&grid) {
+        return Err(EngineError::Unsupported(format!(
+            "the reference takes 1 to {MAX_SUPERSAMPLING_GRID} samples per pixel side, not {grid}"
+        )));
     }
     world.insert_resource(RenderTargetSize(size));
     run_pipeline(world);
@@ -326,7 +358,7 @@ pub fn render_reference_on(
     let store = world.resource::<MeshStore>();
     let textures = world.resource::<TextureStore>();
     let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context);
-    let mut image = raster::rasterize(&triangles, textures, size, clear, threads, blended);
+    let mut image = raster::rasterize(&triangles, textures, size, clear, threads, blended, grid);
     if context.shadows.is_none() {
         image.visibility = Vec::new();
         image.visibility_compared = Vec::new();

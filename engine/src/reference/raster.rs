@@ -7,6 +7,15 @@
 //! The GPU snaps vertices to 1/256 pixel first; the reference does not, so coverage can
 //! differ at silhouettes, which the metrics count apart.
 //!
+//! Supersampling: with a grid of N×N samples per pixel ([`rasterize`]'s `grid`), coverage,
+//! depth, the alpha test and blending are taken at each sample (jittered stratified
+//! positions, one per cell of the N×N grid, fixed by a hash of pixel and sample), while each
+//! triangle is shaded once per pixel it covers at any sample, at the pixel centre
+//! (extrapolated when the centre lies outside it) — what the GPU's MSAA does, so that the two
+//! differ in where coverage is sampled, not in where colour is. The samples are box-filtered
+//! in linear colour. Depth, the object map and the exact shadow visibility stay those of the
+//! pixel centre (N = 1 is the centre alone: the unsupersampled picture, bit for bit).
+//!
 //! Textures are sampled trilinearly at a level of detail from the exact screen-space
 //! derivatives of the texture coordinates (one pixel right and one down, on the triangle's
 //! plane), as a GPU's sampler does from its 2×2 quads.
@@ -50,6 +59,29 @@ fn owns_edge(a: &ScreenVertex, b: &ScreenVertex) -> bool {
     (dy == 0.0 && dx > 0.0) || dy < 0.0
 }
 
+/// The most samples a band of rows holds at once (56 bytes each): bands are cut to it, so
+/// that an 8×8 grid over a large image is rendered band after band, not all at once.
+const MAX_BAND_SAMPLES: usize = 1 << 21;
+
+/// The position in its pixel (0–1) of sample `s` of an N×N grid: the centre for N = 1, else
+/// a point in cell `s`, jittered by a hash of the pixel and the sample.
+fn sample_offset(x: usize, y: usize, s: usize, grid: usize) -> (f64, f64) {
+    if grid == 1 {
+        return (0.5, 0.5);
+    }
+    let mut h = (x as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ (y as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F)
+        ^ (s as u64).wrapping_mul(0x1656_67B1_9E37_79F9);
+    // splitmix64's finaliser.
+    h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    h ^= h >> 31;
+    let unit = |bits: u64| (bits >> 11) as f64 / (1u64 << 53) as f64;
+    let (jx, jy) = (unit(h), unit(h.rotate_left(32)));
+    let (cx, cy) = ((s % grid) as f64, (s / grid) as f64);
+    ((cx + jx) / grid as f64, (cy + jy) / grid as f64)
+}
+
 pub(crate) fn rasterize(
     (triangles, shading): &(Vec<ClippedTriangle>, DrawShading<'_>),
     textures: &TextureStore,
@@ -57,8 +89,11 @@ pub(crate) fn rasterize(
     clear: DVec3,
     threads: usize,
     blended: bool,
+    grid: u32,
 ) -> ReferenceImage {
     let (width, height) = (size.x as usize, size.y as usize);
+    let grid = grid.max(1) as usize;
+    let samples_per_pixel = grid * grid;
     let mut image = ReferenceImage::blank(size, clear);
     let screen: Vec<[ScreenVertex; 3]> = triangles
         .iter()
@@ -66,7 +101,8 @@ pub(crate) fn rasterize(
         .collect();
 
     let threads = threads.clamp(1, height.max(1));
-    let rows_per_band = height.div_ceil(threads);
+    let most_rows = (MAX_BAND_SAMPLES / (width * samples_per_pixel).max(1)).max(1);
+    let rows_per_band = height.div_ceil(threads).min(most_rows);
     let band_len = rows_per_band * width;
     let bands: Vec<_> = image
         .colour
@@ -79,26 +115,39 @@ pub(crate) fn rasterize(
         .enumerate()
         .map(|(i, (((((c, u), d), o), v), vc))| (i * rows_per_band, c, u, d, o, v, vc))
         .collect();
+    // Threads take the bands in turn; each band's image does not depend on which.
+    let bands = std::sync::Mutex::new(bands);
     std::thread::scope(|scope| {
-        for (first_row, colour, unclamped, depth, object, visibility, visibility_compared) in bands
-        {
-            let screen = &screen;
+        for _ in 0..threads {
+            let (screen, bands) = (&screen, &bands);
             scope.spawn(move || {
-                let rows = colour.len() / width;
-                let mut band = Band {
-                    first_row,
-                    rows,
-                    width,
-                    colour,
-                    unclamped,
-                    depth,
-                    object,
-                    visibility,
-                    visibility_compared,
-                    blended,
-                };
-                for (triangle, vertices) in triangles.iter().zip(screen) {
-                    band.draw_triangle(triangle, vertices, shading, textures);
+                loop {
+                    let next = bands.lock().unwrap_or_else(|p| p.into_inner()).pop();
+                    let Some((first_row, colour, unclamped, depth, object, visibility, compared)) =
+                        next
+                    else {
+                        break;
+                    };
+                    let rows = colour.len() / width;
+                    let samples = rows * width * samples_per_pixel;
+                    let mut band = Band {
+                        first_row,
+                        rows,
+                        width,
+                        grid,
+                        sample_colour: vec![clear; samples],
+                        sample_unclamped: vec![clear; samples],
+                        sample_depth: vec![0.0; samples],
+                        depth,
+                        object,
+                        visibility,
+                        visibility_compared: compared,
+                        blended,
+                    };
+                    for (triangle, vertices) in triangles.iter().zip(screen) {
+                        band.draw_triangle(triangle, vertices, shading, textures);
+                    }
+                    band.resolve(colour, unclamped);
                 }
             });
         }
@@ -106,13 +155,18 @@ pub(crate) fn rasterize(
     image
 }
 
-/// A horizontal strip of the image, rendered by one thread.
+/// A horizontal strip of the image, rendered by one thread: its samples, and the centre's
+/// depth, object and visibility.
 struct Band<'a> {
     first_row: usize,
     rows: usize,
     width: usize,
-    colour: &'a mut [DVec3],
-    unclamped: &'a mut [DVec3],
+    /// N: N×N samples per pixel.
+    grid: usize,
+    /// Per sample (pixel-major): the clamped colour, the unclamped one, reverse-Z depth.
+    sample_colour: Vec<DVec3>,
+    sample_unclamped: Vec<DVec3>,
+    sample_depth: Vec<f64>,
     depth: &'a mut [f64],
     object: &'a mut [u32],
     visibility: &'a mut [[f64; 4]],
@@ -146,6 +200,13 @@ fn weights(
 fn mix<T: std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>>(w: [f64; 3], f: [T; 3]) -> T {
     let [f0, f1, f2] = f;
     f0 * w[0] + f1 * w[1] + f2 * w[2]
+}
+
+/// The object id of a pixel where a transparent surface covers what was there: one id for
+/// the pair, so that a silhouette seen through glass still changes the id (an edge).
+fn seen_through(below: u32, pane: u32) -> u32 {
+    let id = (below.rotate_left(13) ^ pane).wrapping_mul(0x9E37_79B1) ^ 0x5BD1_E995;
+    if id == super::NO_OBJECT { id - 1 } else { id }
 }
 
 /// The value an 8-bit sRGB target stores for a linear colour, back in linear.
@@ -188,6 +249,16 @@ fn exact_visibility(
 }
 
 impl Band<'_> {
+    /// The box filter: each pixel's samples averaged, in linear colour.
+    fn resolve(&self, colour: &mut [DVec3], unclamped: &mut [DVec3]) {
+        let n = self.grid * self.grid;
+        let mean = |samples: &[DVec3]| samples.iter().fold(DVec3::ZERO, |a, &b| a + b) / n as f64;
+        for (i, (c, u)) in colour.iter_mut().zip(unclamped.iter_mut()).enumerate() {
+            *c = mean(&self.sample_colour[i * n..(i + 1) * n]);
+            *u = mean(&self.sample_unclamped[i * n..(i + 1) * n]);
+        }
+    }
+
     fn draw_triangle(
         &mut self,
         triangle: &ClippedTriangle,
@@ -216,23 +287,41 @@ impl Band<'_> {
         let (own_bc, own_ca, own_ab) = (owns_edge(&b, &c), owns_edge(&c, &a), owns_edge(&a, &b));
         let vx = [a.vertex, b.vertex, c.vertex];
         let front = triangle.front_facing;
+        let samples_per_pixel = self.grid * self.grid;
+        let inside = |w: f64, owns: bool| w > 0.0 || (w == 0.0 && owns);
+        // Whether a point is covered (top-left rule), and its depth there.
+        let covers = |px: f64, py: f64| -> Option<f64> {
+            let w0 = edge(&b, &c, px, py);
+            let w1 = edge(&c, &a, px, py);
+            let w2 = edge(&a, &b, px, py);
+            (inside(w0, own_bc) && inside(w1, own_ca) && inside(w2, own_ab)).then(|| {
+                let (l0, l1, l2) = (w0 / area, w1 / area, w2 / area);
+                l0 * a.depth + l1 * b.depth + l2 * c.depth
+            })
+        };
+        // The samples of this pixel that the triangle covers in front of what they hold.
+        let mut passing: Vec<(usize, f64, f64, f64)> = Vec::with_capacity(samples_per_pixel);
         for y in min_y..max_y {
             let py = y as f64 + 0.5;
             for x in min_x..max_x {
                 let px = x as f64 + 0.5;
-                let w0 = edge(&b, &c, px, py);
-                let w1 = edge(&c, &a, px, py);
-                let w2 = edge(&a, &b, px, py);
-                let inside = |w: f64, owns: bool| w > 0.0 || (w == 0.0 && owns);
-                if !(inside(w0, own_bc) && inside(w1, own_ca) && inside(w2, own_ab)) {
+                let i = (y - self.first_row) * self.width + x;
+                // The centre: depth, object and visibility are its.
+                let centre = covers(px, py).filter(|&depth| depth > self.depth[i]);
+                passing.clear();
+                for s in 0..samples_per_pixel {
+                    let (ox, oy) = sample_offset(x, y, s, self.grid);
+                    let (sx, sy) = (x as f64 + ox, y as f64 + oy);
+                    let k = i * samples_per_pixel + s;
+                    // Reverse-Z: greater is nearer; ties keep the first drawn.
+                    if let Some(depth) = covers(sx, sy).filter(|&d| d > self.sample_depth[k]) {
+                        passing.push((k, depth, sx, sy));
+                    }
+                }
+                if passing.is_empty() && centre.is_none() {
                     continue;
                 }
-                let (l0, l1, l2) = (w0 / area, w1 / area, w2 / area);
-                let depth = l0 * a.depth + l1 * b.depth + l2 * c.depth;
-                let i = (y - self.first_row) * self.width + x;
-                if depth <= self.depth[i] {
-                    continue; // reverse-Z: greater is nearer; ties keep the first drawn
-                }
+                let depth = centre.unwrap_or(0.0);
                 let w = weights(&a, &b, &c, area, px, py);
                 let lights = &shading.lights[triangle.draw];
                 let world = mix(w, vx.map(|v| v.world));
@@ -270,6 +359,7 @@ impl Band<'_> {
                         with_slots(if front { terms.front } else { terms.back })
                     }
                 };
+                let mut texture_lod = None;
                 let texel4 = match texture {
                     Some(texture) => {
                         let uv = mix(w, vx.map(|v| v.uv));
@@ -279,32 +369,54 @@ impl Band<'_> {
                             mix(weights(&a, &b, &c, area, px, py + 1.0), vx.map(|v| v.uv)) - uv;
                         let extent = DVec2::new(texture.width() as f64, texture.height() as f64);
                         let rho = (dx * extent).length().max((dy * extent).length());
+                        texture_lod = Some(rho.log2());
                         texture.sample(uv, rho.log2())
                     }
                     None => glam::DVec4::ONE,
                 };
                 let texel = texel4.truncate();
                 let alpha = material.opacity as f64 * texel4.w;
-                if material
-                    .alpha_cutoff
-                    .is_some_and(|cutoff| alpha < cutoff as f64)
+                let cut_out = |alpha: f64| {
+                    material
+                        .alpha_cutoff
+                        .is_some_and(|cutoff| alpha < cutoff as f64)
+                };
+                // The alpha test at each sample, where the texture's alpha is sampled (at
+                // the centre's level of detail): the cut-out's own edge, supersampled.
+                if let (Some(_), Some(texture)) = (material.alpha_cutoff, texture)
+                    && self.grid > 1
                 {
-                    continue; // alpha-tested away, as the GPU discards it
+                    let lod = texture_lod.expect("textured");
+                    passing.retain(|&(_, _, sx, sy)| {
+                        let uv = mix(weights(&a, &b, &c, area, sx, sy), vx.map(|v| v.uv));
+                        !cut_out(material.opacity as f64 * texture.sample(uv, lod).w)
+                    });
+                } else if cut_out(alpha) {
+                    passing.clear();
                 }
+                let centre_drawn = centre.is_some() && !cut_out(alpha);
                 let lit = diffuse * texel + specular;
                 let shown = lit.clamp(DVec3::ZERO, DVec3::ONE);
-                if transparent {
-                    let below = if self.blended {
-                        quantise(self.colour[i])
+                for &(k, sample_depth, _, _) in &passing {
+                    if transparent {
+                        let below = if self.blended {
+                            quantise(self.sample_colour[k])
+                        } else {
+                            self.sample_colour[k]
+                        };
+                        self.sample_colour[k] = shown * alpha + below * (1.0 - alpha);
+                        self.sample_unclamped[k] = self.sample_colour[k];
                     } else {
-                        self.colour[i]
-                    };
-                    self.colour[i] = shown * alpha + below * (1.0 - alpha);
-                    self.unclamped[i] = self.colour[i];
-                } else {
+                        self.sample_depth[k] = sample_depth;
+                        self.sample_unclamped[k] = lit;
+                        self.sample_colour[k] = shown;
+                    }
+                }
+                if !centre_drawn {
+                    continue;
+                }
+                if !transparent {
                     self.depth[i] = depth;
-                    self.unclamped[i] = lit;
-                    self.colour[i] = shown;
                     if let Some(rays) = &context.shadows {
                         let surface_normal = match triangle.shading {
                             TriangleShading::Flat(_) => {
@@ -327,7 +439,11 @@ impl Band<'_> {
                         );
                     }
                 }
-                self.object[i] = triangle.object;
+                self.object[i] = if transparent {
+                    seen_through(self.object[i], triangle.object)
+                } else {
+                    triangle.object
+                };
             }
         }
     }

@@ -73,7 +73,10 @@ fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
         // opaque surface; for a cut-out, the share of the pixel above the cutoff, alpha's
         // distance past it over its step across the pixel (a sharpened alpha test).
         if has_flag(MATERIAL_ALPHA_MASK) {
-            alpha = clamp((alpha - cutoff) / max(alpha_step, 1e-4) + 0.5, 0.0, 1.0);
+            // The step is at most 1, so that a fully opaque or clear texel covers all or
+            // nothing whatever its neighbours (a quad straddling a triangle's edge can see
+            // a step of up to 2 on llvmpipe, and speckled the slats' inside).
+            alpha = clamp((alpha - cutoff) / clamp(alpha_step, 1e-4, 1.0) + 0.5, 0.0, 1.0);
         } else {
             alpha = 1.0;
         }
