@@ -684,3 +684,23 @@ fn whole_scene_problems_are_placed_at_the_entity() {
     assert!(message.contains("flaps.ron:3:"), "{message}");
     assert!(message.contains("entity \"w\""), "{message}");
 }
+
+/// `settings.msaa` sets the scene's samples per pixel; a count MSAA does not have is an error
+/// at its line.
+#[test]
+fn the_scenes_msaa_setting_is_read_and_checked() {
+    let path = repo("assets/scenes/msaa_setting.ron");
+    let world = scene_file::load_str("(settings: (msaa: 4), entities: [])", &path).expect("loads");
+    assert_eq!(
+        world
+            .get_resource::<engine::scene::Msaa>()
+            .map(|m| m.samples()),
+        Some(4)
+    );
+    let world = scene_file::load_str("(settings: (), entities: [])", &path).expect("loads");
+    assert!(world.get_resource::<engine::scene::Msaa>().is_none());
+    let error = scene_file::load_str("(\n  settings: (msaa: 3),\n  entities: [],\n)", &path)
+        .expect_err("3 samples")
+        .to_string();
+    assert!(error.contains("2:14") && error.contains("not 3"), "{error}");
+}

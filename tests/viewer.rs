@@ -301,3 +301,29 @@ fn a_demo_plays_in_the_window_and_space_pauses_it() {
     let moved = changed("demo_paused_1.png", "demo_paused_2.png");
     assert!(moved == 0, "the paused demo moved ({moved} pixels changed)");
 }
+
+/// X switches MSAA on (the next count the adapter has after 1×): the cube's silhouette and
+/// creases change, its faces and the background do not, and the overlay says it.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn x_switches_msaa_and_only_edges_change() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let script = format!(
+        "5 screenshot {}\n6 key X press\n12 screenshot {}\n13 quit\n",
+        p("msaa_off.png"),
+        p("msaa_on.png")
+    );
+    view(&script, &["edge-cube", "--size", "640x360"]);
+    let (off, on) = (shot("msaa_off.png"), shot("msaa_on.png"));
+    // Below the overlay's statistics (their digits change every frame).
+    let changed = off
+        .enumerate_pixels()
+        .filter(|(x, y, p)| *y >= 140 && p.0 != on.get_pixel(*x, *y).0)
+        .count();
+    let area = (off.width() * (off.height() - 140)) as usize;
+    assert!(
+        changed > 150 && changed < area / 20,
+        "{changed} of {area} pixels changed: MSAA should change the edges, and only them"
+    );
+}

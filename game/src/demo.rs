@@ -92,6 +92,7 @@ pub fn render_headless(
     gif: Option<&Path>,
     size: UVec2,
     mode: Option<engine::scene::Shading>,
+    msaa: Option<engine::scene::Msaa>,
 ) -> Result<()> {
     // Output paths, the size and the shard first: nothing is rendered for an output that
     // would fail.
@@ -142,6 +143,7 @@ pub fn render_headless(
         .map(|gif| GifWriter::create(gif, timeline.fps))
         .transpose()?;
     let mut renderer = Renderer::new_headless()?;
+    renderer.msaa_override = msaa;
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -212,6 +214,10 @@ pub struct DemoArgs {
     /// Play an input script in the window (see `game view --script`).
     #[arg(long)]
     pub script: Option<PathBuf>,
+    /// MSAA samples per pixel for headless frames (1, 2, 4 or 8, as the adapter has them),
+    /// over the scene's setting.
+    #[arg(long)]
+    pub msaa: Option<engine::scene::Msaa>,
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
@@ -227,6 +233,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
             args.gif.as_deref(),
             args.size,
             args.mode,
+            args.msaa,
         );
     }
     crate::viewer::run(crate::viewer::ViewerOptions {

@@ -104,6 +104,14 @@ struct RenderArgs {
     /// Shadows from every light (on) or from none (off), whatever the scene says.
     #[arg(long, value_parser = parse_switch)]
     shadows: Option<bool>,
+    /// MSAA samples per pixel (1, 2, 4 or 8, as the adapter has them), whatever the scene
+    /// says; the scene's setting, else the adapter's default, when absent.
+    #[arg(long)]
+    msaa: Option<engine::scene::Msaa>,
+    /// The reference's samples per pixel side (1 to 8): `--reference` renders N×N samples a
+    /// pixel, box-filtered; `--compare` measures the edge pixels against it (4 when absent).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=8))]
+    samples: Option<u32>,
 }
 
 /// `on` / `off` (also true/false, yes/no, 1/0).
@@ -275,7 +283,9 @@ fn render(args: RenderArgs) -> Result<()> {
     }
     let started = Instant::now();
     if args.reference {
-        let image = engine::reference::render_reference(&mut world, args.size)?.to_srgb8();
+        let grid = args.samples.unwrap_or(1);
+        let image = engine::reference::render_reference_supersampled(&mut world, args.size, grid)?
+            .to_srgb8();
         let elapsed = started.elapsed();
         image
             .save(&args.out)
@@ -283,6 +293,7 @@ fn render(args: RenderArgs) -> Result<()> {
         tracing::info!(
             scene = name,
             renderer = "f64 CPU reference",
+            samples_per_pixel = grid * grid,
             frame_ms = elapsed.as_secs_f64() * 1e3,
             "rendered {}",
             args.out.display()
@@ -290,6 +301,7 @@ fn render(args: RenderArgs) -> Result<()> {
         return Ok(());
     }
     let mut renderer = Renderer::new_headless()?;
+    renderer.msaa_override = args.msaa;
     calibrate_if_auto(&mut renderer, &mut world)?;
     let ready = started.elapsed();
     let image = renderer.render(&mut world, args.size)?;
@@ -300,8 +312,14 @@ fn render(args: RenderArgs) -> Result<()> {
     let stats = renderer.stats;
     if args.compare {
         let reference = engine::reference::render_reference(&mut world, args.size)?;
-        let comparison = engine::metrics::compare(&image, &reference);
-        tracing::info!("against the f64 reference: {comparison}");
+        let grid = args.samples.unwrap_or(4);
+        let supersampled =
+            engine::reference::render_reference_supersampled(&mut world, args.size, grid)?;
+        let comparison = engine::metrics::compare_antialiased(&image, &reference, &supersampled);
+        tracing::info!(
+            msaa = stats.samples,
+            "against the f64 reference (edges against {grid}×{grid} samples a pixel): {comparison}"
+        );
         if !reference.visibility.is_empty() {
             let shown = renderer.render_visibility(&mut world, args.size)?;
             for line in engine::metrics::shadow_report(&shown, &reference) {

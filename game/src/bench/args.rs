@@ -22,7 +22,8 @@ pub struct BenchArgs {
     pub replot: bool,
     /// Only these scenes, comma-separated: spheres:N:K (N×N spheres, K point lights),
     /// tessellation:SEGMENTS:SHININESS (one sphere), a built-in scene (see `game scenes`), or
-    /// shadows (the shadow rows: off, defaults, map sizes, cascades, filters).
+    /// shadows (the shadow rows: off, defaults, map sizes, cascades, filters), or msaa (each
+    /// sample count the adapter has, with the edge pixels' error).
     #[arg(long, value_delimiter = ',', value_parser = Only::parse)]
     pub only: Vec<Only>,
     /// Only these modes, comma-separated: flat, gouraud, phong, auto. The unlit floor is
@@ -45,6 +46,8 @@ pub enum Only {
     BuiltIn(String),
     /// The shadow rows: spheres N=20 K=8 with the sun casting, and a point light between walls.
     Shadows,
+    /// The MSAA rows: spheres N=20 and N=40 K=8 and the tessellation sweep at each sample count.
+    Msaa,
 }
 
 /// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
@@ -74,6 +77,7 @@ impl Only {
         };
         match parts.as_slice() {
             ["shadows"] => Ok(Only::Shadows),
+            ["msaa"] => Ok(Only::Msaa),
             ["spheres", n, k] => {
                 let n = within("N", number("N", n)?, 1, MAX_GRID as u64)? as usize;
                 let k = within("K", number("K", k)?, 0, MAX_POINT_LIGHTS as u64)? as usize;
@@ -127,6 +131,7 @@ impl Only {
             } => format!("tessellation:{segments}:{shininess}"),
             Only::BuiltIn(name) => name.clone(),
             Only::Shadows => "shadows".into(),
+            Only::Msaa => "msaa".into(),
         }
     }
 
@@ -141,6 +146,7 @@ impl Only {
             Only::Shadows => {
                 anyhow::bail!("the shadow rows are two scenes: `bench::run` runs them")
             }
+            Only::Msaa => anyhow::bail!("the MSAA rows are several scenes: `bench::run` runs them"),
             Only::BuiltIn(name) => Scene {
                 group: "scene",
                 label: name.clone(),

@@ -18,10 +18,12 @@ use std::time::Duration;
 use anyhow::{Context, Result};
 use bevy_ecs::world::World;
 use engine::lighting::ShadingMode;
-use engine::metrics::{Masks, ShadowFigures, compare_linear, shadow_comparison};
+use engine::metrics::{
+    Masks, ShadowFigures, compare_antialiased, compare_linear, shadow_comparison,
+};
 use engine::render::Renderer;
 use engine::scene::{
-    AutoSummary, DirectionalLight, LightCulling, Shading, ShadowFilter, ShadowQuality,
+    AutoSummary, DirectionalLight, LightCulling, Msaa, Shading, ShadowFilter, ShadowQuality,
     ShadowSettings,
 };
 use engine::scenes::{self, LightKind};
@@ -172,6 +174,26 @@ pub struct Cell {
     /// Shadow rows: the first shadow-casting light's shadow figures against exact rays.
     #[serde(default)]
     pub shadow: Option<ShadowCell>,
+    /// MSAA rows: the sample count and the edge pixels' error against the supersampled
+    /// reference.
+    #[serde(default)]
+    pub msaa: Option<MsaaCell>,
+}
+
+/// An MSAA row's samples and edge figures (against the 4×4 supersampled reference, 8-bit
+/// sRGB levels).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct MsaaCell {
+    pub samples: u32,
+    pub edge_pixels: usize,
+    pub edge_mean_levels: f64,
+    pub edge_p99_levels: f64,
+    pub edge_max_levels: f64,
+    pub edge_flip: f64,
+    /// Interior mean error (levels) against the one-sample reference.
+    pub interior_mean_levels: f64,
+    /// Frame time over the 1× row's, same scene, same run.
+    pub off_ratio: f64,
 }
 
 /// A shadow row's settings and figures.
@@ -307,6 +329,7 @@ impl Matrix {
             + self.segments.len() * self.shininess.len()
             + self.grid.len()
             + 3
+            + if self.frames < 10 { 1 } else { 6 }
     }
 }
 
@@ -319,6 +342,8 @@ struct Config {
     light_culling: bool,
     /// Shadow rows: the scene's shadow settings for this cell.
     shadows: Option<ShadowSettings>,
+    /// MSAA rows: the samples per pixel (else the renderer's default).
+    msaa: Option<Msaa>,
 }
 
 impl Config {
@@ -329,6 +354,7 @@ impl Config {
             instancing: true,
             light_culling: true,
             shadows: None,
+            msaa: None,
         }
     }
 
@@ -378,6 +404,7 @@ impl Bench<'_> {
         let apply = |renderer: &mut Renderer, world: &mut World, config: &Config| {
             config.mode.apply(renderer, world)?;
             renderer.instancing = config.instancing;
+            renderer.msaa_override = config.msaa;
             if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
                 world.insert_resource(LightCulling(config.light_culling));
             }
@@ -408,6 +435,7 @@ impl Bench<'_> {
         }
         renderer.unlit = false;
         renderer.instancing = true;
+        renderer.msaa_override = None;
         Ok(configs
             .iter()
             .zip(samples)
@@ -448,6 +476,7 @@ impl Bench<'_> {
                         off_ratio: 0.0,
                         figures: None,
                     }),
+                    msaa: None,
                 }
             })
             .collect())
@@ -571,6 +600,67 @@ impl Bench<'_> {
     }
 }
 
+impl Bench<'_> {
+    /// The MSAA rows of `scene` (Phong): frame time at each sample count the adapter has,
+    /// with the edge pixels' error against the 4×4 supersampled reference and the interior's
+    /// against the one-sample reference.
+    fn msaa(&mut self, mut scene: Scene) -> Result<Vec<Cell>> {
+        self.bar.set_message(scene.label.clone());
+        let size = self.matrix.size;
+        scene.group = "msaa";
+        BenchMode::Phong.apply(self.renderer, &mut scene.world)?;
+        let reference = engine::reference::render_reference(&mut scene.world, size)
+            .with_context(|| format!("{}: the reference", scene.label))?;
+        let supersampled =
+            engine::reference::render_reference_supersampled(&mut scene.world, size, 4)
+                .with_context(|| format!("{}: the supersampled reference", scene.label))?;
+        let configs: Vec<Config> = self
+            .renderer
+            .msaa_counts(engine::render::OutputFormat::Srgb8)
+            .into_iter()
+            .map(|n| Config {
+                msaa: Some(Msaa::new(n).expect("a count the adapter has")),
+                ..Config::mode(BenchMode::Phong).variant(format!("{n}× MSAA"))
+            })
+            .collect();
+        let mut cells = self.time(&mut scene, &configs)?;
+        let one = cells[0].frame().median_ms;
+        for (cell, config) in cells.iter_mut().zip(&configs) {
+            self.renderer.msaa_override = config.msaa;
+            let shown = self.renderer.render(&mut scene.world, size)?;
+            self.renderer.msaa_override = None;
+            let c = compare_antialiased(&shown, &reference, &supersampled);
+            cell.error = Some(ErrorFigures::of(&c));
+            cell.msaa = Some(MsaaCell {
+                samples: config.msaa.map_or(1, |m| m.samples()),
+                edge_pixels: c.edge.pixels,
+                edge_mean_levels: c.edge.mean_srgb_levels,
+                edge_p99_levels: c.edge.p99_srgb_levels,
+                edge_max_levels: c.edge.max_srgb_levels,
+                edge_flip: c.flip_edge,
+                interior_mean_levels: c.interior.mean_srgb_levels,
+                off_ratio: cell.frame().median_ms / one,
+            });
+        }
+        self.bar.inc(1);
+        Ok(cells)
+    }
+
+    /// Every MSAA row: the spheres at N = 20 and N = 40 (sub-pixel triangles), K = 8, and
+    /// the tessellation sweep at n = 64.
+    fn msaa_rows(&mut self, quick: bool) -> Result<Vec<Cell>> {
+        let mut cells = self.msaa(spheres(20, 8))?;
+        if quick {
+            return Ok(cells);
+        }
+        cells.extend(self.msaa(spheres(40, 8))?);
+        for segments in [8, 32, 128, 512] {
+            cells.extend(self.msaa(tessellation(segments, 64.0))?);
+        }
+        Ok(cells)
+    }
+}
+
 /// The spheres scene with only its directional light casting shadows.
 fn spheres_with_sun_shadows(n: usize, k: usize) -> Scene {
     let mut scene = spheres(n, k);
@@ -664,6 +754,10 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
                 cells.extend(bench.shadows(point_light_shadows(), false)?);
                 continue;
             }
+            if *scene == Only::Msaa {
+                cells.extend(bench.msaa_rows(matrix.frames < 10)?);
+                continue;
+            }
             cells.extend(bench.modes(scene.build()?)?);
         }
         bench.bar.finish_and_clear();
@@ -698,6 +792,8 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
     let n = if matrix.frames < 10 { 10 } else { 20 };
     cells.extend(bench.shadows(spheres_with_sun_shadows(n, 8), true)?);
     cells.extend(bench.shadows(point_light_shadows(), false)?);
+    // MSAA: each sample count on the spheres and the tessellation sweep.
+    cells.extend(bench.msaa_rows(matrix.frames < 10)?);
     // Light culling: 256 small point lights over 256 spheres.
     let mut scene = Scene {
         group: "lights",

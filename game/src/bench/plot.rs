@@ -36,6 +36,90 @@ pub fn write_all(report: &Report, out: &Path) -> Result<()> {
     let path = out.join("speed_vs_error_shadows.svg");
     shadows_against_error(report, &path)
         .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    let path = out.join("speed_vs_error_msaa.svg");
+    msaa_against_error(report, &path)
+        .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// The MSAA rows: frame time against the edge pixels' mean error, one series per scene, each
+/// point labelled with its sample count.
+fn msaa_against_error(report: &Report, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+    let rows: Vec<(&str, u32, f64, f64)> = report
+        .cells
+        .iter()
+        .filter(|c| c.group == "msaa")
+        .filter_map(|c| {
+            let m = c.msaa.as_ref()?;
+            Some((
+                c.scene.as_str(),
+                m.samples,
+                m.edge_mean_levels.max(1e-3),
+                c.frame().median_ms.max(1e-3),
+            ))
+        })
+        .collect();
+    if rows.is_empty() {
+        return Ok(());
+    }
+    let (x0, x1, y0, y1) = rows
+        .iter()
+        .fold((f64::MAX, 0.0f64, f64::MAX, 0.0f64), |(a, b, lo, hi), r| {
+            (a.min(r.2), b.max(r.2), lo.min(r.3), hi.max(r.3))
+        });
+    let root = SVGBackend::new(path, (960, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            format!(
+                "MSAA: frame time against edge error ({}, {})",
+                report.adapter, report.backend
+            ),
+            ("sans-serif", 18),
+        )
+        .margin(16)
+        .x_label_area_size(48)
+        .y_label_area_size(64)
+        .build_cartesian_2d(
+            (x0 / 1.5..x1 * 1.5).log_scale(),
+            (y0 / 1.5..y1 * 1.5).log_scale(),
+        )?;
+    chart
+        .configure_mesh()
+        .x_desc("edge pixels' mean error against the 4×4 supersampled reference (8-bit levels)")
+        .y_desc("median frame time (ms)")
+        .light_line_style(RGBColor(238, 238, 238))
+        .draw()?;
+    let mut scenes: Vec<&str> = rows.iter().map(|r| r.0).collect();
+    scenes.dedup();
+    let palette = [
+        RGBColor(33, 102, 172),
+        RGBColor(214, 96, 77),
+        RGBColor(27, 158, 119),
+        RGBColor(230, 171, 2),
+        RGBColor(117, 112, 179),
+        RGBColor(102, 102, 102),
+    ];
+    for (k, scene) in scenes.iter().enumerate() {
+        let c = palette[k % palette.len()];
+        let points: Vec<_> = rows.iter().filter(|r| r.0 == *scene).collect();
+        chart.draw_series(LineSeries::new(points.iter().map(|r| (r.2, r.3)), c))?;
+        chart
+            .draw_series(points.iter().map(|r| {
+                EmptyElement::at((r.2, r.3))
+                    + Circle::new((0, 0), 4, c.filled())
+                    + Text::new(format!("{}×", r.1), (6, -6), ("sans-serif", 11))
+            }))?
+            .label(*scene)
+            .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()?;
+    root.present()?;
     Ok(())
 }
 

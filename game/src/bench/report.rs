@@ -210,6 +210,35 @@ pub fn markdown(report: &Report) -> String {
             );
         }
     }
+    if has("msaa") {
+        let _ = writeln!(
+            md,
+            "\n## MSAA (Phong)\n\n\
+             Frame time at each sample count the adapter has, as a ratio to 1× in the same run; \
+             the edge pixels' error (8-bit sRGB levels, FLIP) against the 4×4 supersampled \
+             reference, the interior's against the one-sample reference.\n\n\
+             ![frame time against edge error](speed_vs_error_msaa.svg)\n\n\
+             | scene | samples | ms | × 1× | edge px | edge mean lv | edge p99 lv | edge max lv | edge FLIP | interior mean lv |\n\
+             |---|---|---|---|---|---|---|---|---|---|"
+        );
+        for c in report.cells.iter().filter(|c| c.group == "msaa") {
+            let Some(m) = &c.msaa else { continue };
+            let _ = writeln!(
+                md,
+                "| {} | {} | {:.2} | {:.2} | {} | {:.2} | {:.1} | {:.1} | {:.4} | {:.3} |",
+                c.scene,
+                m.samples,
+                c.frame().median_ms,
+                m.off_ratio,
+                m.edge_pixels,
+                m.edge_mean_levels,
+                m.edge_p99_levels,
+                m.edge_max_levels,
+                m.edge_flip,
+                m.interior_mean_levels,
+            );
+        }
+    }
     if has("lights") {
         let _ = writeln!(
             md,

@@ -166,6 +166,11 @@ impl App {
             Command::ToggleShadowDebug => {
                 state.renderer.shadow_debug = !state.renderer.shadow_debug;
             }
+            Command::CycleMsaa => {
+                let renderer = &mut state.renderer;
+                let counts = renderer.msaa_counts(engine::render::OutputFormat::Srgb8);
+                renderer.msaa_override = Some(renderer.msaa_for(world).next_of(&counts));
+            }
             Command::CycleCompare => state.settings.cycle_compare(),
             Command::ToggleHelp => state.settings.help = !state.settings.help,
             Command::Screenshot(path) => state.screenshots.request(path),

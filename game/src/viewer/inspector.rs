@@ -154,8 +154,9 @@ impl Inspector {
             ),
             (
                 format!(
-                    "mode {mode}{}",
-                    if settings.blinn { ", blinn-phong" } else { "" }
+                    "mode {mode}{}, MSAA {}x",
+                    if settings.blinn { ", blinn-phong" } else { "" },
+                    stats.samples.max(1)
                 ),
                 overlay::WHITE,
             ),

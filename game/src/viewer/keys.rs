@@ -28,6 +28,8 @@ pub enum Command {
     /// The shadow debug view: the first shadow-casting light's visibility, its cascades
     /// tinted.
     ToggleShadowDebug,
+    /// MSAA: the next sample count the adapter has (1×, 2×, 4×, 8×, then 1× again).
+    CycleMsaa,
     /// Off, split Phong | Gouraud, heat map.
     CycleCompare,
     ToggleHelp,
@@ -183,6 +185,12 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("M", KeyCode::KeyM, Command::ToggleShadowDebug)],
         does: "shadow debug view: the first shadow-casting light's visibility S as grey, a directional light's cascades tinted red, green, blue, yellow from the nearest (with L, the light shown alone)",
         help: "shadow debug view",
+    },
+    Binding {
+        input: "X",
+        keys: &[press("X", KeyCode::KeyX, Command::CycleMsaa)],
+        does: "MSAA: the next sample count the adapter has (1×, 2×, 4×, 8×), over the scene's; the overlay shows it",
+        help: "MSAA samples per pixel",
     },
     Binding {
         input: "C",

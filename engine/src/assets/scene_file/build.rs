@@ -95,6 +95,18 @@ impl Builder<'_> {
             quality: shadow_quality,
             force: None,
         });
+        if let Some(samples) = scene.settings.msaa {
+            let msaa = crate::scene::Msaa::new(samples).map_err(|e| {
+                let at = self.source.find("msaa:").unwrap_or(0);
+                let (line, column) = line_column(self.source, at);
+                AssetError::invalid(
+                    self.file,
+                    format!("{line}:{column}"),
+                    format!("settings: {e}"),
+                )
+            })?;
+            world.insert_resource(msaa);
+        }
         // Auto shading, where the settings ask for it, is every camera's setting.
         let auto = scene
             .settings

@@ -194,6 +194,10 @@ pub struct Settings {
     /// Whether lights from glTF models cast shadows (glTF has no such switch).
     #[serde(default)]
     pub gltf_light_shadows: bool,
+    /// MSAA samples per pixel (1, 2, 4 or 8; `msaa: 4`); the renderer's default for its
+    /// adapter when absent.
+    #[serde(default, deserialize_with = "present")]
+    pub msaa: Option<u32>,
 }
 
 impl Default for Settings {
@@ -206,6 +210,7 @@ impl Default for Settings {
             auto_shading: None,
             shadows: ShadowQualityDef::default(),
             gltf_light_shadows: false,
+            msaa: None,
         }
     }
 }
