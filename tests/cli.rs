@@ -88,6 +88,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
         "## Tessellation sweep",
         "## Instanced drawing",
         "## Shadows",
+        "## MSAA",
     ] {
         assert!(markdown.contains(heading), "report.md lacks {heading:?}");
     }
@@ -97,8 +98,20 @@ fn bench_quick_writes_tables_figures_and_plots() {
     assert!(report["adapter"].as_str().is_some_and(|a| !a.is_empty()));
     let cells = report["cells"].as_array().expect("cells");
     // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each; 2 instancing, 2 light cells;
-    // 2 shadow scenes of 3 rows (off, defaults, nothing moved).
-    assert_eq!(cells.len(), 6 * 5 + 2 + 2 + 2 * 3);
+    // 2 shadow scenes of 3 rows (off, defaults, nothing moved); one MSAA scene, a row per
+    // sample count the adapter has (1 and 4 at least).
+    let msaa: Vec<&serde_json::Value> = cells.iter().filter(|c| c["group"] == "msaa").collect();
+    assert!(msaa.len() >= 2, "MSAA rows: {}", msaa.len());
+    assert_eq!(cells.len(), 6 * 5 + 2 + 2 + 2 * 3 + msaa.len());
+    let edge = |c: &serde_json::Value| c["msaa"]["edge_mean_levels"].as_f64().unwrap();
+    assert_eq!(msaa[0]["msaa"]["samples"], 1);
+    for c in &msaa[1..] {
+        assert!(
+            edge(c) < edge(msaa[0]),
+            "MSAA did not lower the edge error: {c} against {}",
+            msaa[0]
+        );
+    }
     let shadows: Vec<&serde_json::Value> =
         cells.iter().filter(|c| c["group"] == "shadows").collect();
     for row in shadows.chunks(3) {
@@ -121,6 +134,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
             && c["group"] != "instancing"
             && c["group"] != "lights"
             && c["group"] != "shadows"
+            && c["group"] != "msaa"
     }) {
         let error = &cell["error"];
         assert!(
@@ -135,7 +149,12 @@ fn bench_quick_writes_tables_figures_and_plots() {
     // Phong is the reference's own model: its error is f32 rounding, far below one level.
     for cell in cells
         .iter()
-        .filter(|c| c["mode"] == "phong" && c["error"].is_object() && c["group"] != "shadows")
+        .filter(|c| {
+            c["mode"] == "phong"
+                && c["error"].is_object()
+                && c["group"] != "shadows"
+                && c["group"] != "msaa"
+        })
     {
         let max = cell["error"]["interior_max"].as_f64().unwrap();
         assert!(max < 1e-3, "Phong strays {max} from the reference: {cell}");
@@ -150,6 +169,8 @@ fn bench_quick_writes_tables_figures_and_plots() {
         vec![2, 101],
         "draw calls with and without instancing"
     );
+    let svg = std::fs::read_to_string(dir.join("speed_vs_error_msaa.svg")).expect("a plot");
+    assert!(svg.starts_with("<svg") && svg.contains("MSAA"), "not an MSAA plot");
     for plot in [
         "speed_vs_error_spheres.svg",
         "speed_vs_error_tessellation.svg",
@@ -371,4 +392,31 @@ fn bad_bench_aims_are_clear_errors() {
         assert_clear_error(&output, needle);
         assert!(report.is_none(), "{args:?} wrote a report");
     }
+}
+
+/// `--msaa` takes a count the adapter has; 3 is refused by the parser, a count the adapter
+/// lacks by the renderer, naming the counts it has; `--compare` prints the edge figures.
+#[test]
+fn render_takes_msaa_and_compare_reports_edges() {
+    let path = out_dir().join("msaa.png");
+    let output = game(
+        &[
+            "render", "edge-cube", "--msaa", "4", "--compare", "--size", "160x120", "--out",
+            path.to_str().unwrap(),
+        ],
+        &[],
+    );
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("msaa=4") && stderr.contains("edge") && stderr.contains("4×4 samples"),
+        "{stderr}"
+    );
+    let output = game(&["render", "--msaa", "3", "--out", path.to_str().unwrap()], &[]);
+    assert_clear_error(&output, "1, 2, 4 or 8");
+    let output = game(
+        &["render", "--reference", "--samples", "9", "--out", path.to_str().unwrap()],
+        &[],
+    );
+    assert_clear_error(&output, "--samples");
 }

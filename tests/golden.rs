@@ -68,3 +68,18 @@ fn the_three_modes_give_different_pictures() {
         "gouraud looks like phong"
     );
 }
+
+/// MSAA goldens, 4× (which WebGPU guarantees): the default scene and the alpha-to-coverage
+/// fence and the blended pane of the edge scenes. The goldens above stay 1×.
+#[test]
+fn golden_msaa_4x() {
+    for (name, golden) in [
+        ("default", "default_phong_msaa4"),
+        ("edge-fence", "edge_fence_msaa4"),
+        ("edge-pane", "edge_pane_msaa4"),
+    ] {
+        let mut world = engine::scenes::build(name).expect("a built-in scene");
+        world.insert_resource(engine::scene::Msaa::new(4).expect("a known count"));
+        support::assert_golden(golden, &support::render(&mut world, 320, 180), support::LIT);
+    }
+}
