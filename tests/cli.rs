@@ -147,15 +147,12 @@ fn bench_quick_writes_tables_figures_and_plots() {
         );
     }
     // Phong is the reference's own model: its error is f32 rounding, far below one level.
-    for cell in cells
-        .iter()
-        .filter(|c| {
-            c["mode"] == "phong"
-                && c["error"].is_object()
-                && c["group"] != "shadows"
-                && c["group"] != "msaa"
-        })
-    {
+    for cell in cells.iter().filter(|c| {
+        c["mode"] == "phong"
+            && c["error"].is_object()
+            && c["group"] != "shadows"
+            && c["group"] != "msaa"
+    }) {
         let max = cell["error"]["interior_max"].as_f64().unwrap();
         assert!(max < 1e-3, "Phong strays {max} from the reference: {cell}");
     }
@@ -170,7 +167,10 @@ fn bench_quick_writes_tables_figures_and_plots() {
         "draw calls with and without instancing"
     );
     let svg = std::fs::read_to_string(dir.join("speed_vs_error_msaa.svg")).expect("a plot");
-    assert!(svg.starts_with("<svg") && svg.contains("MSAA"), "not an MSAA plot");
+    assert!(
+        svg.starts_with("<svg") && svg.contains("MSAA"),
+        "not an MSAA plot"
+    );
     for plot in [
         "speed_vs_error_spheres.svg",
         "speed_vs_error_tessellation.svg",
@@ -401,7 +401,14 @@ fn render_takes_msaa_and_compare_reports_edges() {
     let path = out_dir().join("msaa.png");
     let output = game(
         &[
-            "render", "edge-cube", "--msaa", "4", "--compare", "--size", "160x120", "--out",
+            "render",
+            "edge-cube",
+            "--msaa",
+            "4",
+            "--compare",
+            "--size",
+            "160x120",
+            "--out",
             path.to_str().unwrap(),
         ],
         &[],
@@ -412,10 +419,20 @@ fn render_takes_msaa_and_compare_reports_edges() {
         stderr.contains("msaa=4") && stderr.contains("edge") && stderr.contains("4×4 samples"),
         "{stderr}"
     );
-    let output = game(&["render", "--msaa", "3", "--out", path.to_str().unwrap()], &[]);
+    let output = game(
+        &["render", "--msaa", "3", "--out", path.to_str().unwrap()],
+        &[],
+    );
     assert_clear_error(&output, "1, 2, 4 or 8");
     let output = game(
-        &["render", "--reference", "--samples", "9", "--out", path.to_str().unwrap()],
+        &[
+            "render",
+            "--reference",
+            "--samples",
+            "9",
+            "--out",
+            path.to_str().unwrap(),
+        ],
         &[],
     );
     assert_clear_error(&output, "--samples");

@@ -263,3 +263,81 @@ fn coplanar_surfaces_tie_the_same_way_at_every_sample() {
     assert_eq!(gpu.0 == 0, exact.0 == 0, "gpu {gpu:?}, reference {exact:?}");
     assert_eq!(exact.0.min(exact.1), 0, "reference: {exact:?}");
 }
+
+/// A quad's vertical edges exactly on a column of sample positions: orthographic, one world
+/// unit a pixel, the left edge at x = 32.375 px and the right at 52.375 px (exact in f32 and
+/// in the GPU's 1/256-pixel snapping). The top-left rule gives a sample on the left edge to
+/// the quad and one on the right edge to what is beyond, so with the standard 4× pattern
+/// (sample x offsets 0.375, 0.875, 0.125, 0.625) the left column is 3/4 covered and the right
+/// 1/4, where the area covered is 0.625 and 0.375. The reference's jittered samples see the
+/// area.
+#[test]
+fn an_edge_through_sample_positions_follows_the_top_left_rule() {
+    use engine::scene::{Camera, Projection, Shading};
+    let mut world = engine::scene::new_world();
+    world.insert_resource(AmbientLight(Vec3::ONE));
+    world.insert_resource(ClearColour(Vec3::ZERO));
+    world.insert_resource(Msaa::new(4).unwrap());
+    let quad = world.resource_mut::<MeshStore>().add(Mesh::plane(20.0, 1));
+    world.spawn((
+        quad,
+        Material {
+            ka: Vec3::splat(0.8),
+            kd: Vec3::ZERO,
+            ks: Vec3::ZERO,
+            two_sided: true,
+            ..Material::BASE
+        },
+        Transform {
+            translation: DVec3::new(10.375, 0.0, 0.0),
+            rotation: glam::DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2),
+            ..Transform::IDENTITY
+        },
+    ));
+    world.spawn((
+        Camera {
+            projection: Projection::Orthographic {
+                height: 64.0,
+                near: 0.1,
+                far: 100.0,
+            },
+            shading: Shading::Fixed(engine::lighting::ShadingMode::Phong),
+            active: true,
+            order: 0,
+        },
+        Transform::from_xyz(0.0, 0.0, 10.0).looking_at(DVec3::ZERO, DVec3::Y),
+    ));
+    let size = UVec2::new(64, 64);
+    let shown = support::renderer()
+        .render(&mut world, size)
+        .expect("renders");
+    let reference = render_reference_supersampled(&mut world, size, 4).unwrap();
+    let linear = |v: u8| engine::colour::srgb_to_linear(v as f64 / 255.0);
+    let (left, right) = (
+        linear(shown.get_pixel(32, 32)[0]),
+        linear(shown.get_pixel(52, 32)[0]),
+    );
+    let inside = linear(shown.get_pixel(40, 32)[0]);
+    eprintln!(
+        "gpu: left {left:.4} right {right:.4} inside {inside:.4}; reference: left {:.4} right {:.4}",
+        reference.colour[32 * 64 + 32].x,
+        reference.colour[32 * 64 + 52].x
+    );
+    // An 8-bit level near 0.2–0.6 linear is about 0.004.
+    assert!((inside - 0.8).abs() < 0.005, "inside {inside}");
+    assert!(
+        (left - 0.75 * 0.8).abs() < 0.005,
+        "left column {left}: not 3 of 4 samples"
+    );
+    assert!(
+        (right - 0.25 * 0.8).abs() < 0.005,
+        "right column {right}: not 1 of 4 samples"
+    );
+    // The reference's 16 jittered samples, 4 per column of the grid: the edge at 0.375 of
+    // the pixel leaves 2 or 3 of each column's 4 covered, near the area.
+    let exact_left = reference.colour[32 * 64 + 32].x / 0.8;
+    assert!(
+        (exact_left - 0.625).abs() <= 0.0625 + 1e-9,
+        "reference left {exact_left}"
+    );
+}
