@@ -341,3 +341,28 @@ fn an_edge_through_sample_positions_follows_the_top_left_rule() {
         "reference left {exact_left}"
     );
 }
+
+/// MSAA's targets are checked against the frame budget before they are allocated: 8× (or the
+/// largest count the adapter has) at the adapter's largest square is refused with the sizes,
+/// not an out-of-memory.
+#[test]
+fn huge_multisampled_targets_are_refused_before_allocating() {
+    let mut renderer = support::renderer();
+    let counts = renderer.msaa_counts(OutputFormat::Srgb8);
+    let samples = *counts.last().expect("1 at least");
+    if samples == 1 {
+        return;
+    }
+    let side = renderer
+        .gpu
+        .device
+        .limits()
+        .max_texture_dimension_2d
+        .min(16_384);
+    let mut world = scene("edge-sphere", samples);
+    let error = renderer
+        .render(&mut world, UVec2::new(side, side))
+        .expect_err("too much memory")
+        .to_string();
+    assert!(error.contains("MiB of multisampled targets"), "{error}");
+}

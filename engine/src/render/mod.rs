@@ -353,6 +353,21 @@ impl Renderer {
             self.msaa_for(world).samples()
         };
         if samples > 1 {
+            // The multisampled colour and depth, checked before they are allocated.
+            let bytes = size.x as u64
+                * size.y as u64
+                * samples as u64
+                * (format.bytes_per_pixel() as u64 + 4);
+            let limit = crate::assets::limits::MAX_FRAME_BYTES;
+            if bytes > limit {
+                return Err(EngineError::Unsupported(format!(
+                    "{samples}× MSAA at {}x{} needs {} MiB of multisampled targets; the limit is {} MiB",
+                    size.x,
+                    size.y,
+                    bytes >> 20,
+                    limit >> 20
+                )));
+            }
             let counts = self.msaa_counts(format);
             if !counts.contains(&samples) {
                 return Err(EngineError::Unsupported(format!(
