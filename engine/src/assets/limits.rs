@@ -63,8 +63,10 @@ pub const MAX_FRAME_BYTES: u64 = 2 << 30;
 /// 4.2 GB, 16 bytes per pixel.
 pub const GPU_BYTES_PER_PIXEL: u64 = 16;
 /// Estimated bytes per pixel of the f64 reference: colour and unclamped colour (24 each),
-/// depth (8), the object id (4) and the sRGB image (4), rounded up.
-pub const REFERENCE_BYTES_PER_PIXEL: u64 = 72;
+/// the four lights' shadow visibility (32), depth (8), the object id (4), the sRGB image (4)
+/// and which visibilities count (1), rounded up. Its per-sample buffers are rendered in
+/// bands of bounded size (`reference::raster`), whatever the image's size.
+pub const REFERENCE_BYTES_PER_PIXEL: u64 = 104;
 
 /// Checks a render size against [`MAX_FRAME_BYTES`]: the GPU frame, plus the reference when
 /// it is rendered too. The message names the size, the estimate and the limit.
