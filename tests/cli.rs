@@ -436,4 +436,44 @@ fn render_takes_msaa_and_compare_reports_edges() {
         &[],
     );
     assert_clear_error(&output, "--samples");
+    // A demo's headless frames take --msaa too: the same frame, its edges anti-aliased.
+    let frame = |msaa: &str| {
+        let dir = out_dir().join(format!("demo_msaa_{msaa}"));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let output = game(
+            &[
+                "demo",
+                "../assets/demos/light_kinds.ron",
+                "--headless",
+                "--out",
+                dir.to_str().unwrap(),
+                "--frames",
+                "0..1",
+                "--size",
+                "160x90",
+                "--msaa",
+                msaa,
+            ],
+            &[],
+        );
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        image::open(dir.join("frame_00000.png"))
+            .expect("a frame")
+            .to_rgba8()
+    };
+    let (one, four) = (frame("1"), frame("4"));
+    let changed = one
+        .pixels()
+        .zip(four.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > 20 && changed < one.pixels().len() / 4,
+        "{changed} pixels changed: MSAA should change the edges, and only them"
+    );
 }
