@@ -394,8 +394,9 @@ fn bad_bench_aims_are_clear_errors() {
     }
 }
 
-/// `--msaa` takes a count the adapter has; 3 is refused by the parser, a count the adapter
-/// lacks by the renderer, naming the counts it has; `--compare` prints the edge figures.
+/// `--msaa` takes a count MSAA has (3 is refused, naming the counts; a count the adapter
+/// lacks is tested in tests/msaa.rs); `--compare` prints the edge figures; `--samples` is
+/// 1 to 8 and needs a reference.
 #[test]
 fn render_takes_msaa_and_compare_reports_edges() {
     let path = out_dir().join("msaa.png");
@@ -436,6 +437,11 @@ fn render_takes_msaa_and_compare_reports_edges() {
         &[],
     );
     assert_clear_error(&output, "--samples");
+    let output = game(
+        &["render", "--samples", "4", "--out", path.to_str().unwrap()],
+        &[],
+    );
+    assert_clear_error(&output, "needs --reference or --compare");
     // A demo's headless frames take --msaa too: the same frame, its edges anti-aliased.
     let frame = |msaa: &str| {
         let dir = out_dir().join(format!("demo_msaa_{msaa}"));

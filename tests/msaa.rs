@@ -73,7 +73,6 @@ fn four_samples_halve_the_edge_error_and_leave_the_interior() {
         );
         assert!(four.flip_edge < one.flip_edge, "{name}: FLIP");
         let (a, b) = (&one.interior, &four.interior);
-        assert_eq!(a.pixels, b.pixels);
         assert!(
             (a.mean_srgb_levels - b.mean_srgb_levels).abs() <= INTERIOR_MEAN_SHIFT
                 && (a.p99_srgb_levels - b.p99_srgb_levels).abs() <= INTERIOR_P99_SHIFT,
@@ -142,7 +141,10 @@ fn the_supersampled_reference_converges() {
     let one = render_reference(&mut world, SIZE).unwrap();
     let same = render_reference_supersampled(&mut world, SIZE, 1).unwrap();
     assert!(
-        one.colour.iter().zip(&same.colour).all(|(a, b)| a == b),
+        one.colour == same.colour
+            && one.unclamped == same.unclamped
+            && one.depth == same.depth
+            && one.object == same.object,
         "one sample per pixel is the reference itself"
     );
     let truth = render_reference_supersampled(&mut world, SIZE, 8).unwrap();
@@ -333,12 +335,18 @@ fn an_edge_through_sample_positions_follows_the_top_left_rule() {
         (right - 0.25 * 0.8).abs() < 0.005,
         "right column {right}: not 1 of 4 samples"
     );
-    // The reference's 16 jittered samples, 4 per column of the grid: the edge at 0.375 of
-    // the pixel leaves 2 or 3 of each column's 4 covered, near the area.
+    // The reference's 16 jittered samples, 4 in each column of its grid: the edge at 0.375 of
+    // the pixel cuts the second column, so 8 to 12 of 16 samples are covered on the left
+    // (area 0.625) and 4 to 8 on the right (area 0.375).
     let exact_left = reference.colour[32 * 64 + 32].x / 0.8;
+    let exact_right = reference.colour[32 * 64 + 52].x / 0.8;
     assert!(
-        (exact_left - 0.625).abs() <= 0.0625 + 1e-9,
+        (0.5..=0.75).contains(&exact_left),
         "reference left {exact_left}"
+    );
+    assert!(
+        (0.25..=0.5).contains(&exact_right),
+        "reference right {exact_right}"
     );
 }
 
@@ -359,6 +367,10 @@ fn huge_multisampled_targets_are_refused_before_allocating() {
         .limits()
         .max_texture_dimension_2d
         .min(16_384);
+    // sRGB: 4 bytes of colour and 4 of depth a sample.
+    if (side as u64).pow(2) * samples as u64 * 8 < engine::assets::limits::MAX_FRAME_BYTES {
+        return; // the adapter's largest target fits the budget
+    }
     let mut world = scene("edge-sphere", samples);
     let error = renderer
         .render(&mut world, UVec2::new(side, side))

@@ -206,9 +206,8 @@ pub fn compare_antialiased(
 ) -> Comparison {
     let masks = Masks::from_reference(reference);
     let mut comparison = compare_masked(test, reference, &masks);
-    let edges = compare_masked(test, supersampled, &masks);
-    comparison.edge = edges.edge;
-    comparison.flip_edge = edges.flip_edge;
+    comparison.edge = stats(&decode_srgb8(test), &supersampled.colour, &masks.edge);
+    comparison.flip_edge = masked_mean(&flip_map(test, &supersampled.to_srgb8()), &masks.edge);
     comparison
 }
 

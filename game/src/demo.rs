@@ -96,7 +96,7 @@ pub fn render_headless(
 ) -> Result<()> {
     // Output paths, the size and the shard first: nothing is rendered for an output that
     // would fail.
-    crate::check_size(size, false, true)?;
+    crate::check_size(size, 0, true)?;
     let shard = shard
         .map(|shard| shard.resolve(|name| std::env::var(name).ok()))
         .transpose()?;

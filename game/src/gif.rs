@@ -128,7 +128,7 @@ fn png_size(path: &Path) -> Result<(u32, u32)> {
     let (width, height) = reader
         .into_dimensions()
         .with_context(|| format!("{}: not a readable PNG", path.display()))?;
-    check_frame_size(width, height, false, true).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    check_frame_size(width, height, 0, true).map_err(|e| anyhow!("{}: {e}", path.display()))?;
     Ok((width, height))
 }
 

@@ -225,10 +225,10 @@ pub(crate) fn check_output(path: &std::path::Path, extension: &str) -> Result<()
     Ok(())
 }
 
-/// Refuses a render size of 0, or one whose frame (and reference) would need more memory than
-/// [`engine::assets::limits::MAX_FRAME_BYTES`]; the adapter's own limit is checked when the
-/// renderer starts.
-pub(crate) fn check_size(size: UVec2, reference: bool, gpu: bool) -> Result<()> {
+/// Refuses a render size of 0, or one whose frame (and `references` reference images) would
+/// need more memory than [`engine::assets::limits::MAX_FRAME_BYTES`]; the adapter's own limit
+/// is checked when the renderer starts.
+pub(crate) fn check_size(size: UVec2, references: u64, gpu: bool) -> Result<()> {
     if size.x == 0 || size.y == 0 {
         bail!(
             "render size {}x{} is not allowed: each side must be at least 1",
@@ -236,7 +236,7 @@ pub(crate) fn check_size(size: UVec2, reference: bool, gpu: bool) -> Result<()> 
             size.y
         );
     }
-    engine::assets::limits::check_frame_size(size.x, size.y, reference, gpu)
+    engine::assets::limits::check_frame_size(size.x, size.y, references, gpu)
         .map_err(anyhow::Error::msg)
 }
 
@@ -267,7 +267,16 @@ fn check_backend_env() -> Result<()> {
 fn render(args: RenderArgs) -> Result<()> {
     let name = args.scene.as_deref().unwrap_or("default");
     // Fail on a bad size or output path before paying for the scene or the adapter.
-    check_size(args.size, args.reference || args.compare, !args.reference)?;
+    if args.samples.is_some() && !args.reference && !args.compare {
+        bail!("--samples sets the reference's samples: it needs --reference or --compare");
+    }
+    // --compare holds the one-sample reference and the supersampled one.
+    let references = if args.compare {
+        2
+    } else {
+        args.reference as u64
+    };
+    check_size(args.size, references, !args.reference)?;
     check_output(&args.out, "png")?;
     let mut world = load_scene(name)?;
     if let Some(shading) = args.mode {

@@ -22,8 +22,11 @@ pub fn renderer() -> MutexGuard<'static, Renderer> {
     static RENDERER: OnceLock<Mutex<Renderer>> = OnceLock::new();
     RENDERER
         .get_or_init(|| {
-            let renderer = Renderer::new_headless()
+            let mut renderer = Renderer::new_headless()
                 .unwrap_or_else(|e| panic!("GPU tests need an adapter and none opened: {e}"));
+            // One sample a pixel unless a test asks for MSAA: the goldens and tolerances are
+            // the same on a GPU (whose default is 4×) as on llvmpipe.
+            renderer.default_msaa = engine::scene::Msaa::OFF;
             eprintln!("tests render on {}", renderer.gpu.describe());
             Mutex::new(renderer)
         })

@@ -68,22 +68,21 @@ pub const GPU_BYTES_PER_PIXEL: u64 = 16;
 /// bands of bounded size (`reference::raster`), whatever the image's size.
 pub const REFERENCE_BYTES_PER_PIXEL: u64 = 104;
 
-/// Checks a render size against [`MAX_FRAME_BYTES`]: the GPU frame, plus the reference when
-/// it is rendered too. The message names the size, the estimate and the limit.
-pub fn check_frame_size(width: u32, height: u32, reference: bool, gpu: bool) -> Result<(), String> {
+/// Checks a render size against [`MAX_FRAME_BYTES`]: the GPU frame, plus `references` f64
+/// reference images rendered beside it (`--compare` holds two: one sample a pixel and the
+/// supersampled one). The message names the size, the estimate and the limit.
+pub fn check_frame_size(width: u32, height: u32, references: u64, gpu: bool) -> Result<(), String> {
     let pixels = width as u64 * height as u64;
-    let per_pixel = if gpu { GPU_BYTES_PER_PIXEL } else { 0 }
-        + if reference {
-            REFERENCE_BYTES_PER_PIXEL
-        } else {
-            0
-        };
+    let per_pixel =
+        if gpu { GPU_BYTES_PER_PIXEL } else { 0 } + references * REFERENCE_BYTES_PER_PIXEL;
     let bytes = pixels.saturating_mul(per_pixel);
     if bytes > MAX_FRAME_BYTES {
-        let what = match (gpu, reference) {
-            (true, true) => "the GPU frame and the f64 reference",
-            (false, true) => "the f64 reference",
-            _ => "the GPU frame",
+        let what = match (gpu, references) {
+            (true, 0) | (false, 0) => "the GPU frame".to_string(),
+            (true, 1) => "the GPU frame and the f64 reference".to_string(),
+            (false, 1) => "the f64 reference".to_string(),
+            (true, n) => format!("the GPU frame and {n} f64 references"),
+            (false, n) => format!("{n} f64 references"),
         };
         return Err(format!(
             "render size {width}x{height} is not allowed: {what} would need about {} MiB \

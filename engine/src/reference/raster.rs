@@ -62,6 +62,9 @@ fn owns_edge(a: &ScreenVertex, b: &ScreenVertex) -> bool {
 /// The most samples a band of rows holds at once (56 bytes each): bands are cut to it, so
 /// that an 8×8 grid over a large image is rendered band after band, not all at once.
 const MAX_BAND_SAMPLES: usize = 1 << 21;
+/// The most samples all threads' bands hold at once (448 MiB): fewer threads work at a time
+/// where bands are large, so memory does not grow with the number of cores either.
+const MAX_LIVE_SAMPLES: usize = 1 << 23;
 
 /// The position in its pixel (0–1) of sample `s` of an N×N grid: the centre for N = 1, else
 /// a point in cell `s`, jittered by a hash of the pixel and the sample.
@@ -104,6 +107,7 @@ pub(crate) fn rasterize(
     let most_rows = (MAX_BAND_SAMPLES / (width * samples_per_pixel).max(1)).max(1);
     let rows_per_band = height.div_ceil(threads).min(most_rows);
     let band_len = rows_per_band * width;
+    let threads = threads.min((MAX_LIVE_SAMPLES / (band_len * samples_per_pixel).max(1)).max(1));
     let bands: Vec<_> = image
         .colour
         .chunks_mut(band_len)

@@ -45,11 +45,22 @@ impl Renderer {
     }
 }
 
+/// [`measure_costs_at_one_sample`] with one sample a pixel, whatever MSAA is set: the
+/// per-sample work is the same for every path (and the unlit floor takes it out), so the
+/// costs are the paths' own, the same whatever the viewer or `--msaa` asked for. The
+/// renderer's settings come back as they were, also on an error.
 fn measure_costs(renderer: &mut Renderer) -> Result<ShadingCosts, EngineError> {
+    let saved = (renderer.unlit, renderer.instancing, renderer.msaa_override);
+    renderer.msaa_override = Some(crate::scene::Msaa::OFF);
+    let costs = measure_costs_at_one_sample(renderer);
+    (renderer.unlit, renderer.instancing, renderer.msaa_override) = saved;
+    costs
+}
+
+fn measure_costs_at_one_sample(renderer: &mut Renderer) -> Result<ShadingCosts, EngineError> {
     const LIGHTS: usize = 4;
     const SECTORS: u32 = 128;
     let per_point = LIGHTS as f64 + 1.0;
-    let (unlit, instancing) = (renderer.unlit, renderer.instancing);
     let mut fastest_ns = |world: &mut World, size: UVec2, mode: Option<ShadingMode>| {
         renderer.unlit = mode.is_none();
         for mut camera in world.query::<&mut Camera>().iter_mut(world) {
@@ -93,8 +104,6 @@ fn measure_costs(renderer: &mut Renderer) -> Result<ShadingCosts, EngineError> {
         costs.vertex_ns[i] = dense_ns / vertex_work;
         costs.fragment_ns[i] = quad_ns / fragment_work;
     }
-    renderer.unlit = unlit;
-    renderer.instancing = instancing;
     Ok(costs)
 }
 

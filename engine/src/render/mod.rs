@@ -79,6 +79,9 @@ pub struct FrameTiming {
     pub total: std::time::Duration,
 }
 
+/// How many sets of targets (size, format, samples) the renderer keeps.
+const KEPT_TARGETS: usize = 4;
+
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
@@ -86,7 +89,8 @@ pub struct Renderer {
     pipelines: pipelines::ShadingPipelines,
     shadows: shadow_maps::ShadowMaps,
     meshes: mesh_cache::GpuMeshes,
-    targets: Option<targets::Targets>,
+    /// The targets of recent frames, the last frame's last (see [`KEPT_TARGETS`]).
+    targets: Vec<targets::Targets>,
     pub stats: FrameStats,
     /// The last frame's draws, in the order recorded (the draw list's order).
     pub drawn: Vec<crate::scene::DrawnItem>,
@@ -201,7 +205,7 @@ impl Renderer {
             shadows,
             pipelines: Default::default(),
             meshes: Default::default(),
-            targets: None,
+            targets: Vec::new(),
             stats: FrameStats::default(),
             drawn: Vec::new(),
             instancing: true,
@@ -235,15 +239,19 @@ impl Renderer {
     /// The samples per pixel a frame of `world` is drawn with: the override, else the scene's
     /// [`Msaa`], else the default.
     pub fn msaa_for(&self, world: &World) -> Msaa {
+        self.asked_msaa(world).unwrap_or(self.default_msaa)
+    }
+
+    /// The MSAA the override or the scene asks for, if either does.
+    fn asked_msaa(&self, world: &World) -> Option<Msaa> {
         self.msaa_override
             .or_else(|| world.get_resource::<Msaa>().copied())
-            .unwrap_or(self.default_msaa)
     }
 
     /// The colour target of the last frame (Rgba8UnormSrgb after [`Renderer::render_timed`]),
     /// for a window to present.
     pub fn colour_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.as_ref().map(|t| &t.colour)
+        self.targets.last().map(|t| &t.colour)
     }
 
     /// How many pipeline variants the scenes rendered so far needed.
@@ -346,11 +354,13 @@ impl Renderer {
                 format.texture_format()
             )));
         }
-        // The visibility output compares each pixel's centre with exact rays: one sample.
-        let samples = if visibility {
-            1
-        } else {
-            self.msaa_for(world).samples()
+        // The visibility output compares each pixel's centre with exact rays: one sample. The
+        // linear measurement target takes MSAA only when asked (the override or the scene),
+        // never from the adapter's default, so that a measurement means the same everywhere.
+        let samples = match format {
+            _ if visibility => 1,
+            OutputFormat::Linear32 => self.asked_msaa(world).unwrap_or(Msaa::OFF).samples(),
+            OutputFormat::Srgb8 => self.msaa_for(world).samples(),
         };
         if samples > 1 {
             // The multisampled colour and depth, checked before they are allocated.
@@ -359,7 +369,7 @@ impl Renderer {
                 * samples as u64
                 * (format.bytes_per_pixel() as u64 + 4);
             let limit = crate::assets::limits::MAX_FRAME_BYTES;
-            if bytes > limit {
+            if bytes >= limit {
                 return Err(EngineError::Unsupported(format!(
                     "{samples}× MSAA at {}x{} needs {} MiB of multisampled targets; the limit is {} MiB",
                     size.x,
@@ -404,12 +414,24 @@ impl Renderer {
             world.resource::<TextureStore>(),
             &self.shadows,
         );
-        if self
+        // The last few targets are kept: the benchmark alternates sample counts and formats
+        // frame by frame, and allocating 30 MB of targets each time would be timed with them.
+        match self
             .targets
-            .as_ref()
-            .is_none_or(|t| t.size != size || t.format != format || t.samples != samples)
+            .iter()
+            .position(|t| t.size == size && t.format == format && t.samples == samples)
         {
-            self.targets = Some(targets::Targets::new(device, size, format, samples));
+            Some(i) => {
+                let kept = self.targets.remove(i);
+                self.targets.push(kept);
+            }
+            None => {
+                if self.targets.len() >= KEPT_TARGETS {
+                    self.targets.remove(0);
+                }
+                self.targets
+                    .push(targets::Targets::new(device, size, format, samples));
+            }
         }
         let store = world.resource::<MeshStore>();
         let triangles = |draws: &[frame::Draw]| -> usize {
@@ -442,7 +464,7 @@ impl Renderer {
             }),
             frame: &frame,
             meshes: &self.meshes,
-            targets: self.targets.as_ref().expect("created above"),
+            targets: self.targets.last().expect("created above"),
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
             instancing: self.instancing,

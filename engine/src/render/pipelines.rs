@@ -186,7 +186,13 @@ fn build(
             targets: &[Some(wgpu::ColorTargetState {
                 format: key.output.texture_format(),
                 blend,
-                write_mask: wgpu::ColorWrites::ALL,
+                // Alpha-to-coverage's alpha is coverage, not opacity: the stored alpha stays
+                // the clear's 1, as at one sample.
+                write_mask: if key.alpha_to_coverage() {
+                    wgpu::ColorWrites::COLOR
+                } else {
+                    wgpu::ColorWrites::ALL
+                },
             })],
         }),
         primitive: wgpu::PrimitiveState {

@@ -354,7 +354,9 @@ impl Config {
             instancing: true,
             light_culling: true,
             shadows: None,
-            msaa: None,
+            // One sample a pixel unless a row says otherwise, on every adapter, so that rows
+            // compare across adapters and with earlier reports.
+            msaa: Some(Msaa::OFF),
         }
     }
 
