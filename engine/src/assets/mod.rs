@@ -16,6 +16,9 @@ pub enum AssetError {
     /// A file could not be read.
     #[error("{file}: cannot read: {reason}")]
     Read { file: PathBuf, reason: String },
+    /// A file could not be written (a scene being saved).
+    #[error("{file}: cannot write: {reason}")]
+    Write { file: PathBuf, reason: String },
     /// The file was read but is not valid; `place` says where (line and column, or the part
     /// of a glTF file).
     #[error("{file}:{place}: {message}")]

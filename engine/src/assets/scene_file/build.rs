@@ -11,10 +11,10 @@ use crate::assets::limits::{self, Budget};
 use crate::assets::{AssetError, did_you_mean};
 use crate::scene::{
     AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightComponentVisitor,
-    LightCulling, LightShadowQuality, LightSource, Material, Mesh, MeshHandle, MeshStore, Name,
-    NotShadowCaster, NotShadowReceiver, PointLight, Projection, Shading, ShadingOverride,
-    ShadowQuality, ShadowSettings, SpotLight, Texture, TextureHandle, TextureStore, WarnLight,
-    for_each_light_component, new_world,
+    LightCulling, LightDisabled, LightShadowQuality, LightSource, Material, Mesh, MeshHandle,
+    MeshStore, Name, NotShadowCaster, NotShadowReceiver, PointLight, Projection, Shading,
+    ShadingOverride, ShadowQuality, ShadowSettings, SpotLight, Texture, TextureHandle,
+    TextureStore, WarnLight, for_each_light_component, new_world,
 };
 
 use super::schema::*;
@@ -522,7 +522,9 @@ fn mark_imported(world: &mut World, imported: &[Entity], gltf_shadows: bool, def
     }
 }
 
-fn insert_light(
+/// Inserts the light `light` describes (replacing one of the same kind); shared by the
+/// loader and by edits, so that an edited light is the light its saved file loads as.
+pub(crate) fn insert_light(
     entity: &mut EntityWorldMut,
     light: &LightDef,
     scene_quality: ShadowQuality,
@@ -616,6 +618,11 @@ fn insert_light(
     }
     if let Some(quality) = light.shadow_quality() {
         entity.insert(LightShadowQuality(quality.over(scene_quality)?));
+    }
+    if light.enabled() {
+        entity.remove::<LightDisabled>();
+    } else {
+        entity.insert(LightDisabled);
     }
     Ok(())
 }

@@ -8,13 +8,17 @@
 //! material, a mesh, a texture, a file on disk) are checked after reading, and the message
 //! points at where the name is written.
 //!
-//! `schema` is what may be written; `build` turns it into a World; this file parses, places
-//! errors and loads.
+//! `schema` is what may be written; `build` turns it into a World; `edit` changes a loaded
+//! scene and its World together; `write` saves the schema back to RON; this file parses,
+//! places errors and loads.
 
 mod build;
+pub mod edit;
 mod schema;
+mod write;
 
 pub use schema::*;
+pub use write::{save, scene_to_ron};
 
 use std::path::{Path, PathBuf};
 
@@ -125,6 +129,18 @@ pub fn load(path: &Path) -> Result<World, AssetError> {
 
 /// Builds a World from scene text; relative paths in it are taken from `path`'s folder.
 pub fn load_str(source: &str, path: &Path) -> Result<World, AssetError> {
+    load_document_str(source, path).map(|(world, _)| world)
+}
+
+/// Reads a scene file into a new World and keeps what the file said, for [`edit`] and
+/// [`save`].
+pub fn load_document(path: &Path) -> Result<(World, SceneFile), AssetError> {
+    let source = limits::read_text(path)?;
+    load_document_str(&source, path)
+}
+
+/// [`load_str`], keeping the parsed file beside the World.
+pub fn load_document_str(source: &str, path: &Path) -> Result<(World, SceneFile), AssetError> {
     let source = source.strip_prefix('\u{feff}').unwrap_or(source);
     let scene = parse(source, path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
@@ -151,5 +167,5 @@ pub fn load_str(source: &str, path: &Path) -> Result<World, AssetError> {
             format!("{label}: {problem}"),
         ));
     }
-    Ok(world)
+    Ok((world, scene))
 }

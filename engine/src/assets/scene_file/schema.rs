@@ -7,7 +7,7 @@ use std::collections::BTreeMap;
 use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3, Vec3};
 use serde::de::Error as _;
-use serde::{Deserialize, Deserializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::assets::limits::written;
 use crate::lighting::ShadingMode;
@@ -19,34 +19,74 @@ macro_rules! checked_number {
         #[derive(Clone, Copy, Debug, PartialEq, PartialOrd)]
         pub struct $name(pub $ty);
 
-        impl<'de> Deserialize<'de> for $name {
-            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-                // Read in f64 whatever the field's precision, so a value past f32 is reported
-                // as written rather than as "inf".
-                let v = f64::deserialize(d)?;
+        impl $name {
+            /// The value as the scene file reads it, or the message the file would get: the
+            /// one check, shared by the loader and by edits (the viewer's panel, scripts).
+            pub fn new(v: f64) -> Result<Self, String> {
+                // Checked in f64 whatever the field's precision, so a value past f32 is
+                // reported as written rather than as "inf".
                 let check: fn(f64) -> bool = $check;
                 if !check(v) {
-                    return Err(D::Error::custom(format!("{} {}", written(v), $what)));
+                    return Err(format!("{} {}", written(v), $what));
                 }
                 let used = v as $ty;
                 if !(used as f64).is_finite() {
-                    return Err(D::Error::custom(format!(
+                    return Err(format!(
                         "{} is too large: it is used as a 32-bit float, whose largest value is {:e}",
                         written(v),
                         f32::MAX
-                    )));
+                    ));
                 }
                 if v != 0.0 && used as f64 == 0.0 {
-                    return Err(D::Error::custom(format!(
+                    return Err(format!(
                         "{} is too small: it is used as a 32-bit float, where it becomes 0 (the smallest is {:e})",
                         written(v),
                         f32::from_bits(1)
-                    )));
+                    ));
                 }
                 Ok($name(used))
             }
         }
+
+        impl<'de> Deserialize<'de> for $name {
+            fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                Self::new(f64::deserialize(d)?).map_err(D::Error::custom)
+            }
+        }
+
+        impl Serialize for $name {
+            fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                s.serialize_f64(ExactF64::exact_f64(self.0))
+            }
+        }
     };
+}
+
+/// The f64 to write for a value so that reading it back (in f64, then cast to the field's
+/// precision) gives the same bits, in the fewest digits that do.
+pub trait ExactF64 {
+    fn exact_f64(self) -> f64;
+}
+
+impl ExactF64 for f64 {
+    /// RON writes an f64 in its shortest round-trip digits (`{:?}`).
+    fn exact_f64(self) -> f64 {
+        self
+    }
+}
+
+impl ExactF64 for f32 {
+    /// The f32's own shortest digits (`0.1`, not `0.10000000149011612`) when the double
+    /// rounding of reading them (decimal → f64 → f32) comes back to the same f32; else the
+    /// f32's exact value as an f64, which always does.
+    fn exact_f64(self) -> f64 {
+        let short: f64 = format!("{self:?}").parse().unwrap_or(self as f64);
+        if short as f32 == self && (short as f32).to_bits() == self.to_bits() {
+            short
+        } else {
+            self as f64
+        }
+    }
 }
 
 checked_number!(
@@ -101,6 +141,12 @@ impl<'de, const MIN: u32> Deserialize<'de> for Segments<MIN> {
     }
 }
 
+impl<const MIN: u32> Serialize for Segments<MIN> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u32(self.0)
+    }
+}
+
 /// The smallest scale factor magnitude an entity may have.
 pub const MIN_SCALE: f64 = 1e-9;
 /// The largest scale factor magnitude an entity may have.
@@ -146,7 +192,7 @@ fn one() -> NonNegative {
 }
 
 /// A whole scene file.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
     #[serde(default)]
@@ -168,14 +214,14 @@ fn default_ambient() -> LightColour {
 }
 
 /// Render settings.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
     /// The shading path for cameras that do not name one.
     #[serde(default)]
     pub shading: ShadingMode,
     /// When set, every material uses this highlight model.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub specular: Option<SpecularModel>,
     #[serde(default = "default_clear")]
     pub clear_colour: Coefficients,
@@ -185,7 +231,7 @@ pub struct Settings {
     /// When set, objects without their own shading get the cheapest path whose predicted
     /// interior error against Phong is within this budget (linear colour, 0–1); cameras'
     /// modes are then not used for them.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub auto_shading: Option<Unit>,
     /// How shadow maps are drawn, for every light that casts shadows and names no quality of
     /// its own.
@@ -210,6 +256,14 @@ impl Default for Settings {
     }
 }
 
+/// [`present`]'s writer: the value without `Some` (skipped when `None`).
+fn plain<S: Serializer, T: Serialize>(v: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
+    match v {
+        Some(v) => v.serialize(s),
+        None => s.serialize_none(),
+    }
+}
+
 /// An optional field written as its plain value (`map_size: 1024`, not `Some(1024)`).
 fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
     T::deserialize(d).map(Some)
@@ -217,22 +271,57 @@ fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Optio
 
 /// Shadow map quality, any field left out keeping its default (or, on a light, the scene's
 /// setting). Checked when the scene is built (sizes powers of two, biases ≥ 0, ...).
-#[derive(Clone, Copy, Debug, Default, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShadowQualityDef {
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub map_size: Option<u32>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub cascades: Option<u32>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub cascade_split: Option<Finite>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub filter: Option<crate::scene::ShadowFilter>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub depth_bias: Option<Finite>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub slope_bias: Option<Finite>,
-    #[serde(default, deserialize_with = "present")]
+    #[serde(
+        default,
+        deserialize_with = "present",
+        serialize_with = "plain",
+        skip_serializing_if = "Option::is_none"
+    )]
     pub normal_bias: Option<Finite>,
 }
 
@@ -265,8 +354,12 @@ fn yes() -> bool {
     true
 }
 
+fn is_yes(v: &bool) -> bool {
+    *v
+}
+
 /// A colour texture file (PNG or JPEG, sRGB-encoded), relative to the scene file.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TextureDef {
     pub path: String,
@@ -275,7 +368,7 @@ pub struct TextureDef {
 }
 
 /// A material: one of the presets, or every coefficient.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum MaterialDef {
     Matte(Coefficients),
@@ -296,7 +389,7 @@ pub enum MaterialDef {
         specular: SpecularModel,
         #[serde(default)]
         two_sided: bool,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         texture: Option<String>,
     },
 }
@@ -306,7 +399,7 @@ fn opaque() -> Unit {
 }
 
 /// A mesh: a built-in primitive, or a mesh of a glTF file (the first when `mesh` is absent).
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum MeshDef {
     Plane {
@@ -324,7 +417,7 @@ pub enum MeshDef {
     },
     Gltf {
         path: String,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         mesh: Option<String>,
     },
 }
@@ -335,7 +428,7 @@ fn one_segment() -> Segments<1> {
 
 /// Position, rotation (Euler angles in degrees, applied X then Y then Z, or aimed with
 /// `look_at`) and scale, relative to the parent.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TransformDef {
     #[serde(default = "origin")]
@@ -343,7 +436,7 @@ pub struct TransformDef {
     #[serde(default = "origin")]
     pub rotation: Vector,
     /// Turns the entity so its −Z axis points here (cameras and lights look down −Z).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub look_at: Option<Vector>,
     #[serde(default = "unit_scale")]
     pub scale: (ScaleFactor, ScaleFactor, ScaleFactor),
@@ -404,13 +497,33 @@ impl<'de> Deserialize<'de> for AttenuationDef {
     }
 }
 
+impl Serialize for AttenuationDef {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let a = self.0;
+        (a.a0.exact_f64(), a.a1.exact_f64(), a.a2.exact_f64()).serialize(s)
+    }
+}
+
+impl AttenuationDef {
+    /// a0, a1, a2 as the scene file reads them (each ≥ 0, not all three 0).
+    pub fn new(a0: f64, a1: f64, a2: f64) -> Result<Self, String> {
+        let a = Attenuation {
+            a0: NonNegative::new(a0)?.0,
+            a1: NonNegative::new(a1)?.0,
+            a2: NonNegative::new(a2)?.0,
+        };
+        a.validate()?;
+        Ok(Self(a))
+    }
+}
+
 fn no_attenuation() -> AttenuationDef {
     AttenuationDef(Attenuation::NONE)
 }
 
 /// A light source. Direction (directional, spot, Warn) comes from the entity's rotation: the
 /// light shines down its local −Z, so `look_at` aims it.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum LightDef {
     Point {
@@ -420,11 +533,14 @@ pub enum LightDef {
         intensity: NonNegative,
         #[serde(default = "no_attenuation")]
         attenuation: AttenuationDef,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         range: Option<Positive32>,
         #[serde(default)]
         shadows: bool,
-        #[serde(default)]
+        /// Off: in the scene, lighting nothing (the viewer's panel switches it).
+        #[serde(default = "yes", skip_serializing_if = "is_yes")]
+        enabled: bool,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         shadow: Option<ShadowQualityDef>,
     },
     Directional {
@@ -434,7 +550,10 @@ pub enum LightDef {
         intensity: NonNegative,
         #[serde(default)]
         shadows: bool,
-        #[serde(default)]
+        /// Off: in the scene, lighting nothing (the viewer's panel switches it).
+        #[serde(default = "yes", skip_serializing_if = "is_yes")]
+        enabled: bool,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         shadow: Option<ShadowQualityDef>,
     },
     Spot {
@@ -444,14 +563,17 @@ pub enum LightDef {
         intensity: NonNegative,
         #[serde(default = "no_attenuation")]
         attenuation: AttenuationDef,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         range: Option<Positive32>,
         cone_degrees: ConeDegrees,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         exponent: Option<NonNegative>,
         #[serde(default)]
         shadows: bool,
-        #[serde(default)]
+        /// Off: in the scene, lighting nothing (the viewer's panel switches it).
+        #[serde(default = "yes", skip_serializing_if = "is_yes")]
+        enabled: bool,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         shadow: Option<ShadowQualityDef>,
     },
     Warn {
@@ -461,16 +583,19 @@ pub enum LightDef {
         intensity: NonNegative,
         #[serde(default = "no_attenuation")]
         attenuation: AttenuationDef,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         range: Option<Positive32>,
         concentration: NonNegative,
         #[serde(default)]
         flaps: FlapsDef,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         cone_degrees: Option<ConeDegrees>,
         #[serde(default)]
         shadows: bool,
-        #[serde(default)]
+        /// Off: in the scene, lighting nothing (the viewer's panel switches it).
+        #[serde(default = "yes", skip_serializing_if = "is_yes")]
+        enabled: bool,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         shadow: Option<ShadowQualityDef>,
     },
 }
@@ -485,10 +610,20 @@ impl LightDef {
             | LightDef::Warn { shadow, .. } => shadow.as_ref(),
         }
     }
+
+    /// Whether the light is switched on.
+    pub fn enabled(&self) -> bool {
+        match self {
+            LightDef::Point { enabled, .. }
+            | LightDef::Directional { enabled, .. }
+            | LightDef::Spot { enabled, .. }
+            | LightDef::Warn { enabled, .. } => *enabled,
+        }
+    }
 }
 
 /// Bounds on the light-space x, y and z of lit points, each `(min, max)` with either optional.
-#[derive(Debug, Default, Deserialize)]
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlapsDef {
     #[serde(default)]
@@ -509,13 +644,13 @@ impl FlapsDef {
     }
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum ProjectionDef {
     Perspective {
         fov_y_degrees: FovDegrees,
         near: Positive,
-        #[serde(default)]
+        #[serde(default, skip_serializing_if = "Option::is_none")]
         far: Option<Positive>,
     },
     Orthographic {
@@ -525,12 +660,12 @@ pub enum ProjectionDef {
     },
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDef {
     pub projection: ProjectionDef,
     /// Overrides the settings' shading for this camera.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shading: Option<ShadingMode>,
     #[serde(default = "yes")]
     pub active: bool,
@@ -538,40 +673,40 @@ pub struct CameraDef {
 
 /// A glTF model placed under this entity: its node hierarchy, meshes, materials, lights and
 /// cameras, relative to the scene file.
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelDef {
     pub path: String,
     /// Replaces every material of the model with this one from `materials`.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub material: Option<String>,
 }
 
-#[derive(Debug, Deserialize)]
+#[derive(Clone, Debug, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EntityDef {
     pub name: String,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub parent: Option<String>,
     #[serde(default)]
     pub transform: TransformDef,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mesh: Option<String>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub material: Option<String>,
     /// Overrides the camera's shading mode for this object.
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shading: Option<ShadingMode>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub light: Option<LightDef>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub camera: Option<CameraDef>,
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub model: Option<ModelDef>,
     /// The object (or the model's objects) casts shadows.
-    #[serde(default = "yes")]
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
     pub casts_shadows: bool,
     /// Shadows fall on the object (or the model's objects).
-    #[serde(default = "yes")]
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
     pub receives_shadows: bool,
 }

@@ -1,0 +1,53 @@
+//! Writing a scene file: the schema a file was read into (with any edits applied to it)
+//! serialized back to RON.
+//!
+//! Why from the schema and not from the World: a World has lost what the file said, and only
+//! the file's words load back to the same World. A mesh is a handle into a store (was it a
+//! `Sphere(...)` or a glTF mesh?), a model's imported entities are not written in the file, a
+//! material preset became coefficients, a `look_at` became a quaternion, degrees became
+//! radians. Rebuilding a description from the World would have to guess each of these, and
+//! would round-trip only up to rounding (radians → degrees → radians). Keeping the parsed
+//! [`SceneFile`] and editing it beside the World ([`super::edit`]) writes back exactly what
+//! loads as the edited World: the untouched parts are the values that were read, the edited
+//! parts the values the World was built from.
+//!
+//! Numbers are exact: every field writes the f64 whose reading gives the same bits in the
+//! precision it is used in ([`super::schema::ExactF64`]). The writer is serde's derive on the
+//! schema, so a new field of the format (a setting, say) is written by the line that declares
+//! it.
+
+use std::path::Path;
+
+use super::schema::SceneFile;
+use crate::assets::AssetError;
+
+/// The scene as RON text in the scene format: one entity a line, a header saying where it
+/// came from.
+pub fn scene_to_ron(scene: &SceneFile) -> Result<String, AssetError> {
+    let config = ron::ser::PrettyConfig::new()
+        .struct_names(false)
+        .depth_limit(2)
+        .indentor("    ".to_string());
+    let body = ron::ser::to_string_pretty(scene, config).map_err(|e| AssetError::Write {
+        file: "(the scene being saved)".into(),
+        reason: e.to_string(),
+    })?;
+    Ok(format!(
+        "// Written by the viewer's lighting lab (engine::assets::scene_file::write); the format is docs/SCENE_FORMAT.md.\n{body}\n"
+    ))
+}
+
+/// Writes the scene to `path` (through a file beside it, renamed into place, so that a failed
+/// write leaves the old file whole).
+pub fn save(scene: &SceneFile, path: &Path) -> Result<(), AssetError> {
+    let text = scene_to_ron(scene)?;
+    let io = |e: std::io::Error| AssetError::Write {
+        file: path.to_path_buf(),
+        reason: e.to_string(),
+    };
+    let mut temporary = path.as_os_str().to_owned();
+    temporary.push(".saving");
+    let temporary = std::path::PathBuf::from(temporary);
+    std::fs::write(&temporary, text).map_err(io)?;
+    std::fs::rename(&temporary, path).map_err(io)
+}
