@@ -204,12 +204,11 @@ fn every_shipped_scene_edited_saved_and_loaded_is_the_edited_world() {
             "{}: the edits changed nothing",
             path.display()
         );
-        // Written to the scratch folder, and read as if it stood beside the original (its
-        // relative paths point into assets/).
+        // Written to another folder: its relative paths (textures, glTF) rewritten from there.
         let saved = dir.join(path.file_name().unwrap());
-        scene_file::save(&scene, &saved).unwrap();
+        scene_file::save_as(&scene, &path, &saved).unwrap();
         let text = std::fs::read_to_string(&saved).unwrap();
-        let (mut again, _) = scene_file::load_document_str(&text, &path).unwrap_or_else(|e| {
+        let (mut again, _) = scene_file::load_document(&saved).unwrap_or_else(|e| {
             panic!("{}: saved file does not load: {e}\n{text}", saved.display())
         });
         assert_same_world(&mut world, &mut again, &saved.display().to_string());

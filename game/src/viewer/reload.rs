@@ -3,17 +3,25 @@
 //! error for the overlay.
 //!
 //! Polling modification times (twice a second, by the caller) needs no watcher thread or
-//! crate, and a scene is a handful of files.
+//! crate, and a scene is a handful of files. A save from the lab panel records the new times
+//! ([`Reload::saved`]), so that the viewer's own write is not taken for a change (a reload
+//! would rebuild the World it has just saved).
 
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
 use anyhow::Result;
 use bevy_ecs::world::World;
+use engine::assets::scene_file::SceneFile;
 use engine::assets::timeline::Timeline;
 
-/// A World and, for a demo, its timeline.
-pub type Loaded = (World, Option<Timeline>);
+/// A World; for a demo, its timeline; for a scene file, what the file said (which the lab
+/// panel edits and saves) and the file's path (None: the embedded default scene).
+pub struct Loaded {
+    pub world: World,
+    pub timeline: Option<Timeline>,
+    pub document: Option<(SceneFile, Option<PathBuf>)>,
+}
 
 pub struct Reload {
     scene: Option<String>,
@@ -38,15 +46,46 @@ impl Reload {
     }
 
     pub fn load(&self) -> Result<Loaded> {
-        match &self.demo {
-            Some(path) => {
-                let (world, timeline) = engine::assets::timeline::load(path)?;
-                Ok((world, Some(timeline)))
+        if let Some(path) = &self.demo {
+            let (world, timeline) = engine::assets::timeline::load(path)?;
+            return Ok(Loaded {
+                world,
+                timeline: Some(timeline),
+                document: None,
+            });
+        }
+        let name = self.scene.as_deref().unwrap_or("default");
+        let path = Path::new(name);
+        let (world, document) = if path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("ron"))
+        {
+            let (world, scene) = engine::assets::scene_file::load_document(path)?;
+            (world, Some((scene, Some(path.to_path_buf()))))
+        } else if name == "default" {
+            let (world, scene) = engine::assets::scene_file::load_document_str(
+                engine::scenes::DEFAULT_SCENE_RON,
+                Path::new("assets/scenes/default.ron"),
+            )?;
+            (world, Some((scene, None)))
+        } else {
+            (crate::load_scene(name)?, None)
+        };
+        Ok(Loaded {
+            world,
+            timeline: None,
+            document,
+        })
+    }
+
+    /// The viewer wrote `path` (a save from the lab): when it is a watched file, what is there
+    /// now is what the viewer shows, not a change to reload.
+    pub fn saved(&mut self, path: &Path) {
+        let written = std::fs::canonicalize(path).ok();
+        for (file, time) in &mut self.watched {
+            if std::fs::canonicalize(&*file).ok() == written {
+                *time = modified(file);
             }
-            None => Ok((
-                crate::load_scene(self.scene.as_deref().unwrap_or("default"))?,
-                None,
-            )),
         }
     }
 

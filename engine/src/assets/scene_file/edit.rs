@@ -330,7 +330,7 @@ pub fn set_light_param(
 
 /// The material's values as `Phong(...)` fields: a preset's are those of the material it
 /// builds (so the World does not change when a preset is first edited).
-fn as_phong(def: &MaterialDef) -> MaterialDef {
+pub fn as_phong(def: &MaterialDef) -> MaterialDef {
     let from = |m: Material| {
         let c = |v: Vec3| (Unit(v.x), Unit(v.y), Unit(v.z));
         MaterialDef::Phong {

@@ -18,7 +18,7 @@ mod schema;
 mod write;
 
 pub use schema::*;
-pub use write::{save, scene_to_ron};
+pub use write::{rebased, save, save_as, scene_to_ron};
 
 use std::path::{Path, PathBuf};
 

@@ -16,9 +16,9 @@
 //! schema, so a new field of the format (a setting, say) is written by the line that declares
 //! it.
 
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
-use super::schema::SceneFile;
+use super::schema::{MeshDef, SceneFile};
 use crate::assets::AssetError;
 
 /// The scene as RON text in the scene format: one entity a line, a header saying where it
@@ -50,4 +50,68 @@ pub fn save(scene: &SceneFile, path: &Path) -> Result<(), AssetError> {
     let temporary = std::path::PathBuf::from(temporary);
     std::fs::write(&temporary, text).map_err(io)?;
     std::fs::rename(&temporary, path).map_err(io)
+}
+
+/// Saves a scene read from `from` to `to`: its relative paths (textures, glTF meshes, models)
+/// rewritten to name the same files from `to`'s folder.
+pub fn save_as(scene: &SceneFile, from: &Path, to: &Path) -> Result<(), AssetError> {
+    save(&rebased(scene, from, to), to)
+}
+
+/// The scene with each relative file path changed so that, read from `to`'s folder, it names
+/// the file it named from `from`'s (unchanged when both are in one folder).
+pub fn rebased(scene: &SceneFile, from: &Path, to: &Path) -> SceneFile {
+    let folder = |p: &Path| {
+        let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
+        absolute(dir.unwrap_or(Path::new(".")))
+    };
+    let (from_dir, to_dir) = (folder(from), folder(to));
+    let mut scene = scene.clone();
+    if from_dir == to_dir {
+        return scene;
+    }
+    let rebase = |p: &mut String| {
+        if !Path::new(p.as_str()).is_absolute() {
+            let target = absolute(&from_dir.join(&*p));
+            *p = relative(&to_dir, &target)
+                .to_string_lossy()
+                .replace('\\', "/");
+        }
+    };
+    for texture in scene.textures.values_mut() {
+        rebase(&mut texture.path);
+    }
+    for mesh in scene.meshes.values_mut() {
+        if let MeshDef::Gltf { path, .. } = mesh {
+            rebase(path);
+        }
+    }
+    for entity in &mut scene.entities {
+        if let Some(model) = &mut entity.model {
+            rebase(&mut model.path);
+        }
+    }
+    scene
+}
+
+/// `p` made absolute, symbolic links and `..` resolved where it exists.
+fn absolute(p: &Path) -> PathBuf {
+    std::fs::canonicalize(p)
+        .or_else(|_| std::path::absolute(p))
+        .unwrap_or_else(|_| p.to_path_buf())
+}
+
+/// The path from folder `base` to `target`, both absolute.
+fn relative(base: &Path, target: &Path) -> PathBuf {
+    let base: Vec<Component> = base.components().collect();
+    let target: Vec<Component> = target.components().collect();
+    let common = base.iter().zip(&target).take_while(|(a, b)| a == b).count();
+    let mut path = PathBuf::new();
+    for _ in common..base.len() {
+        path.push("..");
+    }
+    for c in &target[common..] {
+        path.push(c);
+    }
+    path
 }
