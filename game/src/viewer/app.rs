@@ -1,11 +1,12 @@
 //! The winit application that glues the parts: window events and script lines become
 //! [`Command`]s, [`App::apply`] applies them, and each redraw advances the walk and the demo,
-//! renders, draws the overlay, presents and takes the screenshots asked for.
+//! renders, draws the overlay and the lab panel, presents and takes the screenshots asked
+//! for. The panel's widgets give commands too, applied after the frame they were drawn in.
 
 use std::collections::{BTreeMap, HashSet};
 use std::time::{Duration, Instant};
 
-use anyhow::Result;
+use anyhow::{Result, anyhow};
 use bevy_ecs::world::World;
 use engine::assets::timeline::Timeline;
 use engine::render::Renderer;
@@ -18,8 +19,9 @@ use winit::window::WindowId;
 
 use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
+use super::lab::{Document, Lab};
 use super::present::Presenter;
-use super::reload::Reload;
+use super::reload::{Loaded, Reload};
 use super::screenshot::{self, Screenshots};
 use super::script::Script;
 use super::settings::{ViewSettings, set_shading};
@@ -36,6 +38,8 @@ pub struct App {
     script: Option<Script>,
     reload: Reload,
     world: World,
+    /// The scene file the World came from, which the lab edits with it and saves.
+    document: Option<Document>,
     demo: Option<Demo>,
     /// None until the window opens.
     state: Option<State>,
@@ -52,6 +56,7 @@ struct State {
     walk: Walk,
     settings: ViewSettings,
     inspector: Inspector,
+    lab: Lab,
     clock: Clock,
     screenshots: Screenshots,
 }
@@ -78,15 +83,20 @@ impl App {
         vsync: bool,
         script: Option<Script>,
         reload: Reload,
-        world: World,
-        timeline: Option<Timeline>,
+        loaded: Loaded,
     ) -> Self {
+        let Loaded {
+            world,
+            timeline,
+            document,
+        } = loaded;
         Self {
             size,
             vsync,
             script,
             reload,
             world,
+            document: document.map(|(scene, path)| Document { scene, path }),
             demo: timeline.map(|timeline| Demo {
                 timeline,
                 time: 0.0,
@@ -123,6 +133,7 @@ impl App {
         let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
         let size = surface.size();
         let presenter = Presenter::new(&gpu.device, surface.format(), size);
+        let lab = Lab::new(&surface.window, &gpu.device, surface.format());
         let walk = Walk::start(&mut self.world);
         let settings = ViewSettings::from_world(&mut self.world);
         self.state = Some(State {
@@ -132,6 +143,7 @@ impl App {
             walk,
             settings,
             inspector: Inspector::new(size),
+            lab,
             clock: Clock {
                 frame: 0,
                 last: Instant::now(),
@@ -168,12 +180,65 @@ impl App {
             }
             Command::CycleCompare => state.settings.cycle_compare(),
             Command::ToggleHelp => state.settings.help = !state.settings.help,
-            Command::Screenshot(path) => state.screenshots.request(path),
+            Command::Screenshot { path, with_panel } => state.screenshots.request(path, with_panel),
+            Command::TogglePanel => state.lab.open = !state.lab.open,
+            Command::Set { edit, at } => {
+                let result = match self.document.as_mut() {
+                    Some(document) => {
+                        engine::assets::scene_file::edit::apply(world, &mut document.scene, &edit)
+                            .map_err(|e| e.to_string())
+                    }
+                    None => Err("this scene has no scene file to edit".to_string()),
+                };
+                match (result, at) {
+                    (Ok(()), _) => state.lab.message = None,
+                    (Err(e), None) => state.lab.message = Some((e, true)),
+                    (Err(e), Some(at)) => {
+                        self.error = Some(anyhow!("{at}: set: {e}"));
+                        self.quit = true;
+                    }
+                }
+            }
+            Command::Save { path, at } => {
+                let result = match &self.document {
+                    Some(document) => {
+                        let from = document
+                            .path
+                            .clone()
+                            .unwrap_or_else(|| "assets/scenes/default.ron".into());
+                        engine::assets::scene_file::save_as(&document.scene, &from, &path)
+                            .map_err(|e| e.to_string())
+                    }
+                    None => Err("this scene has no scene file to save".to_string()),
+                };
+                match (result, at) {
+                    (Ok(()), _) => {
+                        // The viewer's own write is not a change to reload.
+                        self.reload.saved(&path);
+                        tracing::info!("scene saved to {}", path.display());
+                        state.lab.message = Some((format!("saved to {}", path.display()), false));
+                    }
+                    (Err(e), None) => state.lab.message = Some((e, true)),
+                    (Err(e), Some(at)) => {
+                        self.error = Some(anyhow!("{at}: save: {e}"));
+                        self.quit = true;
+                    }
+                }
+            }
             Command::Reload => {
-                if let Some((loaded, timeline)) = self.reload.reload() {
-                    *world = loaded;
-                    if let (Some(demo), Some(timeline)) = (self.demo.as_mut(), timeline) {
+                if let Some(loaded) = self.reload.reload() {
+                    *world = loaded.world;
+                    if let (Some(demo), Some(timeline)) = (self.demo.as_mut(), loaded.timeline) {
                         demo.timeline = timeline;
+                    }
+                    self.document = loaded
+                        .document
+                        .map(|(scene, path)| Document { scene, path });
+                    // The selection is a name: kept where the new file still has it.
+                    if let (Some(selected), Some(document)) = (&state.lab.selected, &self.document)
+                        && !document.scene.entities.iter().any(|e| &e.name == selected)
+                    {
+                        state.lab.selected = None;
                     }
                     state.settings.reloaded(&mut state.renderer, world);
                     state.inspector.close();
@@ -190,7 +255,10 @@ impl App {
                 let size = state.surface.size();
                 state
                     .inspector
-                    .click(&mut state.renderer, world, size, x, y)
+                    .click(&mut state.renderer, world, size, x, y);
+                if let Some(entity) = state.inspector.inspected_entity() {
+                    state.lab.select(world, self.document.as_ref(), entity);
+                }
             }
             Command::Drag(dx, dy) => {
                 state.walk.input.look.0 += dx;
@@ -240,8 +308,17 @@ impl App {
         {
             state.walk.follow(&mut self.world);
         }
-        state.draw(&mut self.world, dt, self.reload.error.as_deref())?;
-        state.take_screenshots()
+        let panel_commands = state.draw(
+            &mut self.world,
+            self.document.as_ref(),
+            dt,
+            self.reload.error.as_deref(),
+        )?;
+        state.take_screenshots()?;
+        for command in panel_commands {
+            self.apply(command);
+        }
+        Ok(())
     }
 }
 
@@ -286,8 +363,15 @@ impl Demo {
 }
 
 impl State {
-    /// Moves, renders (twice when comparing), draws the overlay and presents.
-    fn draw(&mut self, world: &mut World, dt: f64, reload_error: Option<&str>) -> Result<()> {
+    /// Moves, renders (twice when comparing), draws the overlay and the lab panel and
+    /// presents; the commands the panel's widgets gave.
+    fn draw(
+        &mut self,
+        world: &mut World,
+        document: Option<&Document>,
+        dt: f64,
+        reload_error: Option<&str>,
+    ) -> Result<Vec<Command>> {
         self.walk.step(world, dt);
         let size = self.surface.size();
         let (first, second) = self.settings.passes();
@@ -318,7 +402,7 @@ impl State {
             .upload_overlay(&gpu.queue, &self.inspector.canvas.pixels);
 
         let Some(texture) = self.surface.acquire(&gpu.device) else {
-            return Ok(());
+            return Ok(Vec::new());
         };
         let view = texture.texture.create_view(&Default::default());
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
@@ -331,16 +415,32 @@ impl State {
             frame_a,
             self.settings.compare,
         );
+        let commands = self.lab.draw(
+            &self.surface.window,
+            &gpu.device,
+            &gpu.queue,
+            &mut encoder,
+            &view,
+            size,
+            document,
+        );
         gpu.queue.submit([encoder.finish()]);
         self.surface.present(&gpu.queue, texture);
         self.clock.frame += 1;
-        Ok(())
+        Ok(commands)
     }
 
     /// Saves the screenshots asked for, of the frame just drawn.
     fn take_screenshots(&mut self) -> Result<()> {
         let size = self.surface.size();
-        self.screenshots.take(|path| {
+        let lab = &mut self.lab;
+        self.screenshots.take(|path, with_panel| {
+            let mut paint = |device: &wgpu::Device,
+                             queue: &wgpu::Queue,
+                             encoder: &mut wgpu::CommandEncoder,
+                             view: &wgpu::TextureView| {
+                lab.paint_screenshot(device, queue, encoder, view)
+            };
             screenshot::save(
                 path,
                 &self.renderer,
@@ -348,6 +448,7 @@ impl State {
                 &self.inspector.canvas.pixels,
                 self.settings.compare,
                 size,
+                with_panel.then_some(&mut paint as screenshot::Paint),
             )
         })
     }
@@ -369,6 +470,13 @@ impl ApplicationHandler for App {
         };
         // A script is the only input while it plays (the mouse still moves the cursor).
         let scripted = self.script.is_some();
+        // What the lab panel takes (a click on it, typing into its fields) goes no further.
+        if !scripted
+            && !matches!(event, WindowEvent::RedrawRequested)
+            && state.lab.on_event(&state.surface.window, &event)
+        {
+            return;
+        }
         let commands: Vec<Command> = match event {
             WindowEvent::CloseRequested => vec![Command::Quit],
             WindowEvent::Resized(size) => {

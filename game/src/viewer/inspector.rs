@@ -49,6 +49,11 @@ impl Inspector {
         self.inspection = None;
     }
 
+    /// The entity at the inspected pixel, if one is inspected.
+    pub fn inspected_entity(&self) -> Option<Entity> {
+        self.inspection.as_ref().map(|(_, _, i)| i.entity)
+    }
+
     pub fn close(&mut self) {
         self.inspection = None;
     }

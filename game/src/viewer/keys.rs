@@ -9,6 +9,7 @@
 
 use std::path::PathBuf;
 
+use engine::assets::scene_file::edit::Edit;
 use engine::lighting::ShadingMode;
 use engine::scene::Shading;
 use winit::keyboard::KeyCode;
@@ -31,8 +32,25 @@ pub enum Command {
     /// Off, split Phong | Gouraud, heat map.
     CycleCompare,
     ToggleHelp,
-    /// The window's picture to a PNG; `None` numbers it `screenshot-NNN.png`.
-    Screenshot(Option<PathBuf>),
+    /// The window's picture to a PNG; `None` numbers it `screenshot-NNN.png`. The lab panel
+    /// is left out unless `with_panel`.
+    Screenshot {
+        path: Option<PathBuf>,
+        with_panel: bool,
+    },
+    /// Shows or hides the lighting lab panel.
+    TogglePanel,
+    /// An edit of the scene (the lab's); `at` names the script line it came from (None: the
+    /// panel, which shows a refusal instead of stopping).
+    Set {
+        edit: Edit,
+        at: Option<String>,
+    },
+    /// Saves the scene, with its edits, to this RON file.
+    Save {
+        path: PathBuf,
+        at: Option<String>,
+    },
     Reload,
     /// Pauses or resumes a demo.
     TogglePause,
@@ -192,8 +210,15 @@ pub static BINDINGS: &[Binding] = &[
     },
     Binding {
         input: "F12",
-        keys: &[press("F12", KeyCode::F12, Command::Screenshot(None))],
-        does: "screenshot PNG of the window",
+        keys: &[press(
+            "F12",
+            KeyCode::F12,
+            Command::Screenshot {
+                path: None,
+                with_panel: false,
+            },
+        )],
+        does: "screenshot PNG of the window (without the lab panel)",
         help: "screenshot",
     },
     Binding {
@@ -201,6 +226,12 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("R", KeyCode::KeyR, Command::Reload)],
         does: "reload the scene (it also reloads by itself when the file, or a texture or glTF it uses, changes; a broken file shows its error and keeps the last good scene)",
         help: "reload",
+    },
+    Binding {
+        input: "P",
+        keys: &[press("P", KeyCode::KeyP, Command::TogglePanel)],
+        does: "the lighting lab panel: edit Ia, the selected object's material, shading and transform, every light's values, and save the scene ([below](#the-lighting-lab))",
+        help: "lighting lab panel",
     },
     Binding {
         input: "F1",

@@ -5,8 +5,9 @@
 //!
 //! The viewer is parts, one file each: the window and its surface (`window`), the walk
 //! (`walk`: camera and input), the view settings (`settings`), the overlay's content
-//! (`inspector`, drawn by `overlay`), the present pass (`present`), screenshots
-//! (`screenshot`) and reloading (`reload`). Keyboard, mouse and script lines (`script`) all
+//! (`inspector`, drawn by `overlay`), the present pass (`present`), the lighting lab panel
+//! (`lab`: egui, drawn after the present pass; its edits are the engine's
+//! `scene_file::edit`), screenshots (`screenshot`) and reloading (`reload`). Keyboard, mouse and script lines (`script`) all
 //! become a [`keys::Command`], which `app` applies to the parts. Rejected: one `State` with a
 //! field per concern and a `match` on key codes inside it (24 fields, and the key map written
 //! four times).
@@ -14,6 +15,7 @@
 mod app;
 mod inspector;
 mod keys;
+mod lab;
 mod overlay;
 mod present;
 mod reload;
@@ -57,8 +59,8 @@ pub fn run(options: ViewerOptions) -> Result<()> {
     event_loop.set_control_flow(ControlFlow::Poll);
     let script = options.script.as_deref().map(Script::load).transpose()?;
     let reload = Reload::new(options.scene.clone(), options.demo.clone());
-    let (world, timeline) = reload.load()?;
-    let mut app = App::new(options.size, options.vsync, script, reload, world, timeline);
+    let loaded = reload.load()?;
+    let mut app = App::new(options.size, options.vsync, script, reload, loaded);
     event_loop
         .run_app(&mut app)
         .context("the event loop failed")?;

@@ -1,5 +1,6 @@
-//! Screenshots: the window's picture (frame, comparison and overlay) composed again off-screen
-//! into an sRGB texture and read back (the surface is configured as a render target only).
+//! Screenshots: the window's picture (frame, comparison and overlay, and the lab panel when
+//! asked) composed again off-screen into an sRGB texture and read back (the surface is
+//! configured as a render target only).
 
 use std::path::{Path, PathBuf};
 
@@ -13,26 +14,26 @@ use super::present::{Compare, Presenter};
 /// Screenshots asked for since the last frame, taken once it is drawn.
 #[derive(Default)]
 pub struct Screenshots {
-    /// None: a numbered file in the working directory (F12).
-    pending: Vec<Option<PathBuf>>,
+    /// None: a numbered file in the working directory (F12); with the lab panel when true.
+    pending: Vec<(Option<PathBuf>, bool)>,
     numbered: u32,
 }
 
 impl Screenshots {
-    pub fn request(&mut self, path: Option<PathBuf>) {
-        self.pending.push(path);
+    pub fn request(&mut self, path: Option<PathBuf>, with_panel: bool) {
+        self.pending.push((path, with_panel));
     }
 
     /// Saves each one asked for with `save`. A named one (a script's) failing is an error; a
     /// numbered one is logged, so that a full disk does not close the window.
-    pub fn take(&mut self, save: impl Fn(&Path) -> Result<()>) -> Result<()> {
-        for path in std::mem::take(&mut self.pending) {
+    pub fn take(&mut self, mut save: impl FnMut(&Path, bool) -> Result<()>) -> Result<()> {
+        for (path, with_panel) in std::mem::take(&mut self.pending) {
             match path {
-                Some(path) => save(&path)?,
+                Some(path) => save(&path, with_panel)?,
                 None => {
                     self.numbered += 1;
                     let path = PathBuf::from(format!("screenshot-{:03}.png", self.numbered));
-                    if let Err(e) = save(&path) {
+                    if let Err(e) = save(&path, with_panel) {
                         tracing::error!("screenshot failed: {e:#}");
                     }
                 }
@@ -42,7 +43,12 @@ impl Screenshots {
     }
 }
 
-/// Composes the last rendered frame as `presenter` would show it and saves it to `path`.
+/// Draws over the composed picture (the lab panel): device, queue, encoder, target view.
+pub type Paint<'a> =
+    &'a mut dyn FnMut(&wgpu::Device, &wgpu::Queue, &mut wgpu::CommandEncoder, &wgpu::TextureView);
+
+/// Composes the last rendered frame as `presenter` would show it (and `panel` over it, when
+/// given) and saves it to `path`.
 pub fn save(
     path: &Path,
     renderer: &Renderer,
@@ -50,6 +56,7 @@ pub fn save(
     overlay: &[[u8; 4]],
     compare: Compare,
     size: UVec2,
+    panel: Option<Paint>,
 ) -> Result<()> {
     let gpu = &renderer.gpu;
     let format = wgpu::TextureFormat::Rgba8UnormSrgb;
@@ -78,14 +85,18 @@ pub fn save(
             frame_a.size(),
         );
     }
+    let view = target.create_view(&Default::default());
     offscreen.draw(
         &gpu.device,
         &gpu.queue,
         &mut encoder,
-        &target.create_view(&Default::default()),
+        &view,
         frame_a,
         compare,
     );
+    if let Some(paint) = panel {
+        paint(&gpu.device, &gpu.queue, &mut encoder, &view);
+    }
     let pixels = read_texture(&gpu.device, &gpu.queue, encoder, &target, 4)
         .context("reading the screenshot back")?;
     let image = image::RgbaImage::from_raw(size.x, size.y, pixels).context("screenshot size")?;

@@ -10,15 +10,60 @@
 //! 31  key 2 press         # down and up: switch to Gouraud
 //! 40  drag 120 0          # look: as if dragged 120 pixels right
 //! 50  click 640 360       # inspect the pixel under the cursor
-//! 60  screenshot walk.png # the window's picture, overlay included
-//! 61  quit
+//! 60  screenshot walk.png # the window's picture, overlay included (not the lab panel)
+//! 61  key P press         # the lighting lab panel
+//! 62  set light "spot" cone_degrees 25     # an edit, as the panel makes it
+//! 62  set material "ball" shininess 200
+//! 63  screenshot lab.png with-panel        # the panel in the picture too
+//! 64  save out.ron        # the scene with its edits
+//! 65  quit
 //! ```
+//!
+//! Names with spaces are quoted (`"ball 0 0"`). `set` takes `ambient R G B`,
+//! `light NAME PARAM VALUE…`, `material NAME PARAM VALUE…` or `object NAME PARAM VALUE…`; the
+//! parameters are those of [`Edit::parse`]. A value the scene file would refuse stops the
+//! script with an error naming its line, as a line that does not parse does.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 
+use engine::assets::scene_file::edit::Edit;
+
 use super::keys::{self, Command};
+
+/// A line's words: separated by spaces, `"…"` quoting a word with spaces.
+fn words(line: &str) -> Result<Vec<String>, String> {
+    let mut words = Vec::new();
+    let mut chars = line.chars().peekable();
+    while let Some(&c) = chars.peek() {
+        if c.is_whitespace() {
+            chars.next();
+        } else if c == '"' {
+            chars.next();
+            let mut word = String::new();
+            loop {
+                match chars.next() {
+                    Some('"') => break,
+                    Some(c) => word.push(c),
+                    None => return Err("a quote is not closed".into()),
+                }
+            }
+            words.push(word);
+        } else {
+            let mut word = String::new();
+            while let Some(&c) = chars.peek() {
+                if c.is_whitespace() {
+                    break;
+                }
+                word.push(c);
+                chars.next();
+            }
+            words.push(word);
+        }
+    }
+    Ok(words)
+}
 
 /// A parsed script: commands sorted by frame (a key press is the key down, its command and
 /// the key up, as from the keyboard).
@@ -42,7 +87,8 @@ impl Script {
                 continue;
             }
             let at = || format!("{}:{}", path.display(), n + 1);
-            let words: Vec<&str> = line.split_whitespace().collect();
+            let owned = words(line).map_err(|e| anyhow::anyhow!("{}: {e}", at()))?;
+            let words: Vec<&str> = owned.iter().map(String::as_str).collect();
             let frame: u64 = words[0]
                 .parse()
                 .with_context(|| format!("{}: {:?} is not a frame number", at(), words[0]))?;
@@ -75,14 +121,41 @@ impl Script {
                 }
                 Some("drag") => vec![Command::Drag(number(2)?, number(3)?)],
                 Some("click") => vec![Command::Click(number(2)? as u32, number(3)? as u32)],
-                Some("screenshot") => vec![Command::Screenshot(Some(PathBuf::from(
-                    words
+                Some("screenshot") => {
+                    let file = words
                         .get(2)
-                        .with_context(|| format!("{}: screenshot needs a file", at()))?,
-                )))],
+                        .with_context(|| format!("{}: screenshot needs a file", at()))?;
+                    let with_panel = match words.get(3).copied() {
+                        None => false,
+                        Some("with-panel") => true,
+                        Some(other) => bail!(
+                            "{}: screenshot takes a file and optionally with-panel, not {other:?}",
+                            at()
+                        ),
+                    };
+                    vec![Command::Screenshot {
+                        path: Some(PathBuf::from(file)),
+                        with_panel,
+                    }]
+                }
+                Some("set") => {
+                    let edit = Edit::parse(&owned[2..])
+                        .map_err(|e| anyhow::anyhow!("{}: set: {e}", at()))?;
+                    vec![Command::Set {
+                        edit,
+                        at: Some(at()),
+                    }]
+                }
+                Some("save") => match &words[2..] {
+                    [file] => vec![Command::Save {
+                        path: PathBuf::from(file),
+                        at: Some(at()),
+                    }],
+                    _ => bail!("{}: save takes one file name", at()),
+                },
                 Some("quit") => vec![Command::Quit],
                 other => bail!(
-                    "{}: unknown command {other:?} (key, drag, click, screenshot, quit)",
+                    "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, quit)",
                     at()
                 ),
             };
@@ -130,6 +203,43 @@ mod tests {
             "{err}"
         );
         assert!(Script::parse("5 quit\n2 quit\n", Path::new("t.txt")).is_err());
+    }
+
+    #[test]
+    fn set_save_and_panel_screenshots_parse_with_quoted_names() {
+        let s = Script::parse(
+            "1 set light \"spot lamp\" cone_degrees 25\n2 save out.ron\n3 screenshot a.png with-panel\n",
+            Path::new("t.txt"),
+        )
+        .unwrap();
+        assert!(matches!(
+            &s.commands[0].1,
+            Command::Set { edit: Edit::Light { name, .. }, at: Some(at) } if name == "spot lamp" && at == "t.txt:1"
+        ));
+        assert!(
+            matches!(&s.commands[1].1, Command::Save { path, .. } if path == Path::new("out.ron"))
+        );
+        assert!(matches!(
+            &s.commands[2].1,
+            Command::Screenshot {
+                with_panel: true,
+                ..
+            }
+        ));
+        let err = |text: &str| {
+            Script::parse(text, Path::new("t.txt"))
+                .unwrap_err()
+                .to_string()
+        };
+        let e = err("0 quit\n4 set light spot cone 25\n");
+        assert!(
+            e.contains("t.txt:2") && e.contains("unknown light parameter"),
+            "{e}"
+        );
+        let e = err("4 set light \"spot cone_degrees 25\n");
+        assert!(e.contains("t.txt:1") && e.contains("quote"), "{e}");
+        assert!(err("4 save\n").contains("save takes one file name"));
+        assert!(err("4 screenshot a.png with-overlay\n").contains("with-panel"));
     }
 
     #[test]

@@ -1,0 +1,692 @@
+//! The lighting lab: a side panel (egui) that edits the scene live and saves it.
+//!
+//! The panel only shows values and turns a changed widget into a [`Command::Set`] or a
+//! [`Command::Save`]; `app` applies them through the engine's edit functions
+//! (`engine::assets::scene_file::edit`), the same ones a script's `set` line reaches, so the
+//! checks are the scene loader's and a refused value never lands (the widget shows the kept
+//! value on the next frame, and the panel the reason). The values shown are read from the
+//! parsed scene file, which the edits keep equal to the World.
+//!
+//! It is drawn after the present pass into the window's texture, on the right, so the
+//! overlay's statistics and inspector readout (on the left) stay in view. A screenshot leaves
+//! it out unless asked (`screenshot FILE with-panel`): the picture is the scene's. For that
+//! the panel keeps its last frame's triangles and a second renderer for the screenshot's
+//! format (every texture update goes to both).
+
+use std::path::PathBuf;
+
+use bevy_ecs::prelude::*;
+use engine::assets::scene_file::edit::{
+    self, Edit, LightParam, MaterialParam, ObjectParam, as_phong,
+};
+use engine::assets::scene_file::{LightDef, MaterialDef, SceneFile};
+use engine::lighting::ShadingMode;
+use engine::scene::{Name, SpecularModel};
+use winit::window::Window;
+
+use super::keys::Command;
+
+/// What the file said (kept equal to the World by the edits) and where it is.
+pub struct Document {
+    pub scene: SceneFile,
+    /// None: the embedded default scene, which is saved only to a new path.
+    pub path: Option<PathBuf>,
+}
+
+/// The width the panel opens at, in points.
+const PANEL_WIDTH: f32 = 300.0;
+
+pub struct Lab {
+    pub open: bool,
+    ctx: egui::Context,
+    input: egui_winit::State,
+    renderer: egui_wgpu::Renderer,
+    /// For screenshots (Rgba8UnormSrgb), when the window's format is another.
+    shot_renderer: Option<egui_wgpu::Renderer>,
+    /// The last frame's panel, for a screenshot that includes it.
+    painted: Option<(Vec<egui::ClippedPrimitive>, egui_wgpu::ScreenDescriptor)>,
+    /// The file entity whose material, shading and transform the panel shows.
+    pub selected: Option<String>,
+    /// The last refusal or save, for the panel's foot.
+    pub message: Option<(String, bool)>,
+    save_path: String,
+    /// Saving over the file the scene came from waits for a second click.
+    confirm_overwrite: bool,
+}
+
+/// The format screenshots are composed in (screenshot.rs).
+pub const SHOT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+impl Lab {
+    pub fn new(window: &Window, device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let ctx = egui::Context::default();
+        let input = egui_winit::State::new(
+            ctx.clone(),
+            egui::ViewportId::ROOT,
+            window,
+            Some(window.scale_factor() as f32),
+            None,
+            Some(device.limits().max_texture_dimension_2d as usize),
+        );
+        let options = egui_wgpu::RendererOptions::default;
+        Self {
+            open: false,
+            renderer: egui_wgpu::Renderer::new(device, format, options()),
+            shot_renderer: (format != SHOT_FORMAT)
+                .then(|| egui_wgpu::Renderer::new(device, SHOT_FORMAT, options())),
+            ctx,
+            input,
+            painted: None,
+            selected: None,
+            message: None,
+            save_path: "scene-edited.ron".into(),
+            confirm_overwrite: false,
+        }
+    }
+
+    /// Hands a window event to the panel; whether the panel took it (a click on the panel is
+    /// not a click in the scene, a key typed into its text field moves nothing).
+    pub fn on_event(&mut self, window: &Window, event: &winit::event::WindowEvent) -> bool {
+        if !self.open {
+            return false;
+        }
+        let response = self.input.on_window_event(window, event);
+        response.consumed
+            || (matches!(event, winit::event::WindowEvent::MouseInput { .. })
+                && self.ctx.egui_wants_pointer_input())
+    }
+
+    /// The selection, from a clicked entity: it or its nearest ancestor that the file names.
+    pub fn select(&mut self, world: &World, document: Option<&Document>, entity: Entity) {
+        let Some(document) = document else { return };
+        let mut current = Some(entity);
+        while let Some(e) = current {
+            if let Some(name) = world.get::<Name>(e)
+                && document.scene.entities.iter().any(|d| d.name == name.0)
+            {
+                self.selected = Some(name.0.clone());
+                return;
+            }
+            current = world.get::<ChildOf>(e).map(|c| c.parent());
+        }
+    }
+
+    /// Lays the panel out for this frame and draws it over `target`; the commands its widgets
+    /// gave. Does nothing while the panel is closed.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the frame's parts, each borrowed apart"
+    )]
+    pub fn draw(
+        &mut self,
+        window: &Window,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        size: glam::UVec2,
+        document: Option<&Document>,
+    ) -> Vec<Command> {
+        if !self.open {
+            self.painted = None;
+            return Vec::new();
+        }
+        let mut commands = Vec::new();
+        let raw = self.input.take_egui_input(window);
+        let ctx = self.ctx.clone();
+        let output = ctx.run_ui(raw, |ui| {
+            egui::Panel::right("lighting lab")
+                .default_size(PANEL_WIDTH)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| {
+                        self.contents(ui, document, &mut commands);
+                    });
+                });
+        });
+        self.input
+            .handle_platform_output(window, output.platform_output);
+        let primitives = self.ctx.tessellate(output.shapes, output.pixels_per_point);
+        let screen = egui_wgpu::ScreenDescriptor {
+            size_in_pixels: [size.x, size.y],
+            pixels_per_point: output.pixels_per_point,
+        };
+        let mut textures = output.textures_delta;
+        for (id, deltas) in &textures.set {
+            for delta in deltas {
+                self.renderer.update_texture(device, queue, *id, delta);
+                if let Some(r) = self.shot_renderer.as_mut() {
+                    r.update_texture(device, queue, *id, delta);
+                }
+            }
+        }
+        paint(
+            &mut self.renderer,
+            device,
+            queue,
+            encoder,
+            target,
+            &primitives,
+            &screen,
+        );
+        for id in &textures.free {
+            self.renderer.free_texture(id);
+            if let Some(r) = self.shot_renderer.as_mut() {
+                r.free_texture(id);
+            }
+        }
+        // Applied above (epaint insists that every delta is handled before it is dropped).
+        textures.clear();
+        self.painted = Some((primitives, screen));
+        commands
+    }
+
+    /// Draws the last frame's panel over a screenshot's `target` (format [`SHOT_FORMAT`]).
+    pub fn paint_screenshot(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+    ) {
+        let Some((primitives, screen)) = &self.painted else {
+            return;
+        };
+        let renderer = self.shot_renderer.as_mut().unwrap_or(&mut self.renderer);
+        paint(renderer, device, queue, encoder, target, primitives, screen);
+    }
+
+    fn contents(&mut self, ui: &mut egui::Ui, document: Option<&Document>, out: &mut Vec<Command>) {
+        ui.heading("Lighting lab");
+        let Some(document) = document else {
+            ui.label("This scene has no scene file (a demo, a glTF model or a built-in scene made in code): nothing to edit. Open a .ron scene.");
+            return;
+        };
+        let scene = &document.scene;
+        let mut set = |edit: Edit| {
+            out.push(Command::Set { edit, at: None });
+        };
+        ui.label(match &document.path {
+            Some(p) => p.display().to_string(),
+            None => "the embedded default scene".into(),
+        });
+
+        ui.separator();
+        ui.horizontal(|ui| {
+            ui.label("ambient Ia");
+            let mut ia = [scene.ambient.0.0, scene.ambient.1.0, scene.ambient.2.0];
+            if rgb(ui, &mut ia) {
+                set(Edit::Ambient(ia.map(f64::from)));
+            }
+        });
+
+        ui.separator();
+        ui.strong("Object");
+        let objects: Vec<&str> = scene
+            .entities
+            .iter()
+            .filter(|e| e.mesh.is_some() || e.model.is_some())
+            .map(|e| e.name.as_str())
+            .collect();
+        egui::ComboBox::from_id_salt("object")
+            .selected_text(self.selected.as_deref().unwrap_or("(click one, or pick)"))
+            .show_ui(ui, |ui| {
+                for name in &objects {
+                    if ui
+                        .selectable_label(self.selected.as_deref() == Some(name), *name)
+                        .clicked()
+                    {
+                        self.selected = Some(name.to_string());
+                    }
+                }
+            });
+        if let Some(def) = self
+            .selected
+            .as_deref()
+            .and_then(|n| scene.entities.iter().find(|e| e.name == n))
+        {
+            let name = def.name.clone();
+            match edit::material_key(scene, &name) {
+                Ok(key) => material_ui(ui, scene, &key, &mut set),
+                Err(e) => {
+                    ui.label(e.to_string());
+                }
+            }
+            let object = |param| Edit::Object {
+                name: name.clone(),
+                param,
+            };
+            ui.horizontal(|ui| {
+                ui.label("shading");
+                let mut shading = def.shading;
+                let before = shading;
+                for (label, value) in [
+                    ("auto", None),
+                    ("Phong", Some(ShadingMode::Phong)),
+                    ("Gouraud", Some(ShadingMode::Gouraud)),
+                    ("flat", Some(ShadingMode::Flat)),
+                ] {
+                    ui.radio_value(&mut shading, value, label);
+                }
+                if shading != before {
+                    set(object(ObjectParam::Shading(shading)));
+                }
+            });
+            let t = &def.transform;
+            let mut v = [t.translation.0.0, t.translation.1.0, t.translation.2.0];
+            if vector(ui, "position", &mut v, 0.05) {
+                set(object(ObjectParam::Translation(v)));
+            }
+            let mut r = [t.rotation.0.0, t.rotation.1.0, t.rotation.2.0];
+            let label = if t.look_at.is_some() {
+                "rotation° (replaces look_at)"
+            } else {
+                "rotation°"
+            };
+            if vector(ui, label, &mut r, 1.0) {
+                set(object(ObjectParam::RotationDegrees(r)));
+            }
+            let mut s = [t.scale.0.0, t.scale.1.0, t.scale.2.0];
+            if vector(ui, "scale", &mut s, 0.01) {
+                set(object(ObjectParam::Scale(s)));
+            }
+        }
+
+        ui.separator();
+        ui.strong("Lights");
+        for def in scene.entities.iter().filter(|e| e.light.is_some()) {
+            let light = def.light.as_ref().expect("filtered");
+            let name = def.name.clone();
+            egui::CollapsingHeader::new(format!("{} ({})", name, kind(light)))
+                .default_open(true)
+                .show(ui, |ui| {
+                    light_ui(ui, light, &mut |param| {
+                        set(Edit::Light {
+                            name: name.clone(),
+                            param,
+                        })
+                    })
+                });
+        }
+
+        ui.separator();
+        ui.strong("Save");
+        if let Some(path) = &document.path {
+            if self.confirm_overwrite {
+                ui.label(format!("Overwrite {}?", path.display()));
+                ui.horizontal(|ui| {
+                    if ui.button("Yes, overwrite").clicked() {
+                        out.push(Command::Save {
+                            path: path.clone(),
+                            at: None,
+                        });
+                        self.confirm_overwrite = false;
+                    }
+                    if ui.button("No").clicked() {
+                        self.confirm_overwrite = false;
+                    }
+                });
+            } else if ui.button(format!("Save to {}", path.display())).clicked() {
+                self.confirm_overwrite = true;
+            }
+        }
+        ui.horizontal(|ui| {
+            ui.text_edit_singleline(&mut self.save_path);
+            if ui.button("Save as").clicked() && !self.save_path.trim().is_empty() {
+                out.push(Command::Save {
+                    path: PathBuf::from(self.save_path.trim()),
+                    at: None,
+                });
+            }
+        });
+        if let Some((message, error)) = &self.message {
+            let colour = if *error {
+                egui::Color32::from_rgb(255, 110, 100)
+            } else {
+                egui::Color32::from_rgb(140, 220, 140)
+            };
+            ui.colored_label(colour, message);
+        }
+    }
+}
+
+fn paint(
+    renderer: &mut egui_wgpu::Renderer,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    encoder: &mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    primitives: &[egui::ClippedPrimitive],
+    screen: &egui_wgpu::ScreenDescriptor,
+) {
+    let extra = renderer.update_buffers(device, queue, encoder, primitives, screen);
+    queue.submit(extra);
+    let mut pass = encoder
+        .begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("lab panel"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        })
+        .forget_lifetime();
+    renderer.render(&mut pass, primitives, screen);
+}
+
+fn kind(light: &LightDef) -> &'static str {
+    match light {
+        LightDef::Point { .. } => "point",
+        LightDef::Directional { .. } => "directional",
+        LightDef::Spot { .. } => "spot",
+        LightDef::Warn { .. } => "Warn",
+    }
+}
+
+/// Three drag values; whether one changed.
+fn rgb(ui: &mut egui::Ui, c: &mut [f32; 3]) -> bool {
+    let mut changed = false;
+    for v in c.iter_mut() {
+        changed |= ui
+            .add(egui::DragValue::new(v).speed(0.005).range(0.0..=f32::MAX))
+            .changed();
+    }
+    changed
+}
+
+fn vector(ui: &mut egui::Ui, label: &str, v: &mut [f64; 3], speed: f64) -> bool {
+    ui.horizontal(|ui| {
+        ui.label(label);
+        let mut changed = false;
+        for x in v.iter_mut() {
+            changed |= ui.add(egui::DragValue::new(x).speed(speed)).changed();
+        }
+        changed
+    })
+    .inner
+}
+
+fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl FnMut(Edit)) {
+    let users = scene
+        .entities
+        .iter()
+        .filter(|e| {
+            e.material.as_deref() == Some(key)
+                || e.model.as_ref().and_then(|m| m.material.as_deref()) == Some(key)
+        })
+        .count();
+    ui.label(format!(
+        "material \"{key}\"{}",
+        if users > 1 {
+            format!(" (shared by {users} objects)")
+        } else {
+            String::new()
+        }
+    ));
+    let MaterialDef::Phong {
+        ka,
+        kd,
+        ks,
+        shininess,
+        opacity,
+        specular,
+        two_sided,
+        ..
+    } = as_phong(&scene.materials[key])
+    else {
+        return;
+    };
+    let material = |param| Edit::Material {
+        name: key.to_string(),
+        param,
+    };
+    egui::Grid::new("material").num_columns(2).show(ui, |ui| {
+        for (label, c, make) in [
+            ("ka", ka, MaterialParam::Ka as fn([f64; 3]) -> MaterialParam),
+            ("kd", kd, MaterialParam::Kd),
+            ("ks", ks, MaterialParam::Ks),
+        ] {
+            ui.label(label);
+            let mut rgb = [c.0.0, c.1.0, c.2.0];
+            if ui.color_edit_button_rgb(&mut rgb).changed() {
+                set(material(make(rgb.map(f64::from))));
+            }
+            ui.end_row();
+        }
+        ui.label("shininess n");
+        let mut n = shininess.0.max(1.0);
+        if ui
+            .add(egui::Slider::new(&mut n, 1.0..=1e4).logarithmic(true))
+            .changed()
+        {
+            set(material(MaterialParam::Shininess(n as f64)));
+        }
+        ui.end_row();
+        ui.label("opacity");
+        let mut o = opacity.0;
+        if ui.add(egui::Slider::new(&mut o, 0.0..=1.0)).changed() {
+            set(material(MaterialParam::Opacity(o as f64)));
+        }
+        ui.end_row();
+        ui.label("highlight");
+        ui.horizontal(|ui| {
+            let mut s = specular;
+            ui.radio_value(&mut s, SpecularModel::Phong, "Phong");
+            ui.radio_value(&mut s, SpecularModel::BlinnPhong, "Blinn–Phong");
+            if s != specular {
+                set(material(MaterialParam::Specular(s)));
+            }
+        });
+        ui.end_row();
+        ui.label("");
+        let mut two = two_sided;
+        if ui.checkbox(&mut two, "two-sided").changed() {
+            set(material(MaterialParam::TwoSided(two)));
+        }
+        ui.end_row();
+    });
+}
+
+fn light_ui(ui: &mut egui::Ui, light: &LightDef, set: &mut impl FnMut(LightParam)) {
+    let (colour, intensity, shadows, enabled) = match light {
+        LightDef::Point {
+            colour,
+            intensity,
+            shadows,
+            enabled,
+            ..
+        }
+        | LightDef::Directional {
+            colour,
+            intensity,
+            shadows,
+            enabled,
+            ..
+        }
+        | LightDef::Spot {
+            colour,
+            intensity,
+            shadows,
+            enabled,
+            ..
+        }
+        | LightDef::Warn {
+            colour,
+            intensity,
+            shadows,
+            enabled,
+            ..
+        } => (*colour, *intensity, *shadows, *enabled),
+    };
+    ui.horizontal(|ui| {
+        let mut on = enabled;
+        if ui.checkbox(&mut on, "on").changed() {
+            set(LightParam::Enabled(on));
+        }
+        let mut s = shadows;
+        if ui.checkbox(&mut s, "shadows").changed() {
+            set(LightParam::Shadows(s));
+        }
+        let mut c = [colour.0.0, colour.1.0, colour.2.0];
+        if ui.color_edit_button_rgb(&mut c).changed() {
+            set(LightParam::Colour(c.map(f64::from)));
+        }
+        let mut i = intensity.0;
+        if ui
+            .add(
+                egui::DragValue::new(&mut i)
+                    .speed(0.02)
+                    .range(0.0..=1e6)
+                    .prefix("I "),
+            )
+            .changed()
+        {
+            set(LightParam::Intensity(i as f64));
+        }
+    });
+    let (attenuation, range) = match light {
+        LightDef::Point {
+            attenuation, range, ..
+        }
+        | LightDef::Spot {
+            attenuation, range, ..
+        }
+        | LightDef::Warn {
+            attenuation, range, ..
+        } => (Some(attenuation.0), Some(*range)),
+        LightDef::Directional { .. } => (None, None),
+    };
+    if let Some(a) = attenuation {
+        ui.horizontal(|ui| {
+            ui.label("f_att 1/(a0 + a1 d + a2 d²)");
+        });
+        ui.horizontal(|ui| {
+            for (k, v) in [a.a0, a.a1, a.a2].into_iter().enumerate() {
+                let mut v = v;
+                if ui
+                    .add(
+                        egui::DragValue::new(&mut v)
+                            .speed(0.01)
+                            .range(0.0..=1e6)
+                            .prefix(format!("a{k} ")),
+                    )
+                    .changed()
+                {
+                    set(LightParam::Attenuation(k, v as f64));
+                }
+            }
+        });
+    }
+    if let Some(range) = range {
+        optional_value(
+            ui,
+            "range",
+            range.map(|r| r.0),
+            10.0,
+            0.001..=1e6,
+            &mut |r| set(LightParam::Range(r)),
+        );
+    }
+    match light {
+        LightDef::Spot {
+            cone_degrees,
+            exponent,
+            ..
+        } => {
+            let mut c = cone_degrees.0;
+            if ui
+                .add(egui::Slider::new(&mut c, 0.1..=90.0).text("cone θc°"))
+                .changed()
+            {
+                set(LightParam::ConeDegrees(Some(c as f64)));
+            }
+            let mut e = exponent.map_or(engine::scene::SpotLight::default().exponent, |e| e.0);
+            if ui
+                .add(
+                    egui::Slider::new(&mut e, 0.0..=256.0)
+                        .logarithmic(true)
+                        .text("exponent αc"),
+                )
+                .changed()
+            {
+                set(LightParam::Exponent(e as f64));
+            }
+        }
+        LightDef::Warn {
+            concentration,
+            cone_degrees,
+            flaps,
+            ..
+        } => {
+            let mut p = concentration.0;
+            if ui
+                .add(
+                    egui::Slider::new(&mut p, 0.0..=256.0)
+                        .logarithmic(true)
+                        .text("concentration p"),
+                )
+                .changed()
+            {
+                set(LightParam::Concentration(p as f64));
+            }
+            optional_value(
+                ui,
+                "cone θc°",
+                cone_degrees.map(|c| c.0),
+                45.0,
+                0.1..=90.0,
+                &mut |c| set(LightParam::ConeDegrees(c)),
+            );
+            for (axis, (lo, hi)) in [flaps.x, flaps.y, flaps.z].into_iter().enumerate() {
+                for (max, bound) in [(false, lo), (true, hi)] {
+                    let label = format!(
+                        "flap {} {}",
+                        ["x", "y", "z"][axis],
+                        if max { "max" } else { "min" }
+                    );
+                    let default = if max { 1.0 } else { -1.0 };
+                    optional_value(
+                        ui,
+                        &label,
+                        bound.map(|b| b.0 as f32),
+                        default,
+                        -1e6..=1e6,
+                        &mut |value| set(LightParam::Flap { axis, max, value }),
+                    );
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+/// A checkbox (has a value) and the value; `set` with the new optional value.
+fn optional_value(
+    ui: &mut egui::Ui,
+    label: &str,
+    value: Option<f32>,
+    default: f32,
+    range: std::ops::RangeInclusive<f32>,
+    set: &mut impl FnMut(Option<f64>),
+) {
+    ui.horizontal(|ui| {
+        let mut on = value.is_some();
+        if ui.checkbox(&mut on, label).changed() {
+            set(on.then_some(default as f64));
+        }
+        if let Some(mut v) = value
+            && ui
+                .add(egui::DragValue::new(&mut v).speed(0.05).range(range))
+                .changed()
+        {
+            set(Some(v as f64));
+        }
+    });
+}
