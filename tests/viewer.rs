@@ -301,3 +301,104 @@ fn a_demo_plays_in_the_window_and_space_pauses_it() {
     let moved = changed("demo_paused_1.png", "demo_paused_2.png");
     assert!(moved == 0, "the paused demo moved ({moved} pixels changed)");
 }
+
+/// Pixels of `a` and `b` whose largest channel difference passes `levels`, in the columns
+/// `x0..x1` of the rows `y0..y1`.
+fn changed(
+    a: &image::RgbaImage,
+    b: &image::RgbaImage,
+    (x0, x1): (u32, u32),
+    (y0, y1): (u32, u32),
+    levels: u8,
+) -> usize {
+    (y0..y1)
+        .flat_map(|y| (x0..x1).map(move |x| (x, y)))
+        .filter(|&(x, y)| {
+            let (p, q) = (a.get_pixel(x, y), b.get_pixel(x, y));
+            (0..3).any(|c| p[c].abs_diff(q[c]) > levels)
+        })
+        .count()
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn the_lab_panel_edits_a_light_live_and_saves_it_in_a_real_window() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron");
+    // The default scene's spot light (cone 22°, aimed at the floor left of the spheres)
+    // widened to 25°; its pool grows, nothing right of the spheres changes.
+    let script = format!(
+        "0 screenshot {}\n1 key P press\n2 set light \"spot\" cone_degrees 25\n2 set material \"blue plastic\" shininess 200\n4 screenshot {}\n4 screenshot {} with-panel\n5 save {}\n6 quit\n",
+        p("before.png"),
+        p("after.png"),
+        p("panel.png"),
+        p("out.ron"),
+    );
+    view(&script, &[scene.to_str().unwrap()]);
+    let (before, after, panel) = (shot("before.png"), shot("after.png"), shot("panel.png"));
+    let w = before.width();
+    // The spot's pool: its rim, lit now, is on the floor's left half.
+    let lit = changed(&before, &after, 0, w / 2, 12);
+    assert!(lit > 500, "the wider cone lit only {lit} more pixels");
+    // The right third is the sky light and the lamp only (the overlay's numbers are top left).
+    let elsewhere = changed(&before, &after, 2 * w / 3, w, 12);
+    assert!(
+        elsewhere < 50,
+        "{elsewhere} pixels changed away from the spot"
+    );
+    // The panel is in the picture only when asked: on the right, over the scene.
+    let strip = changed(&after, &panel, w - 250, w, 30);
+    assert!(
+        strip > 20_000,
+        "the panel covers only {strip} pixels of the right strip"
+    );
+    assert_eq!(
+        changed(&after, &panel, 0, w / 2, 0),
+        0,
+        "with-panel changed the picture's left half"
+    );
+    // The saved file loads with the edited values.
+    let (mut world, file) = engine::assets::scene_file::load_document(&d.join("out.ron"))
+        .unwrap_or_else(|e| panic!("the saved scene does not load: {e}"));
+    let spot = engine::assets::scene_file::edit::entity_named(&mut world, "spot").unwrap();
+    let light = world.get::<engine::scene::SpotLight>(spot).unwrap();
+    assert_eq!(light.cone_half_angle, 25f32.to_radians());
+    let text = std::fs::read_to_string(d.join("out.ron")).unwrap();
+    assert!(text.contains("shininess: 200.0"), "{text}");
+    assert!(file.materials.contains_key("blue plastic"));
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_set_the_scene_file_would_refuse_stops_the_script_at_its_line() {
+    let script_path = dir().join("script.txt");
+    std::fs::write(
+        &script_path,
+        "0 key P press\n1 set light \"spot\" cone_degrees 95\n5 quit\n",
+    )
+    .unwrap();
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 640x360x24",
+            env!("CARGO_BIN_EXE_game"),
+            "view",
+            "--script",
+        ])
+        .arg(&script_path)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success(),
+        "the viewer accepted a 95° cone:\n{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("script.txt:2") && stderr.contains("not a cone half-angle"),
+        "{stderr}"
+    );
+}

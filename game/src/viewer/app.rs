@@ -396,7 +396,10 @@ impl State {
             reload_error,
             eye: self.walk.camera.position,
         };
-        self.inspector.draw(world, &self.settings, &report);
+        // With the lab panel open, the inspector's readout is in the panel (the overlay's would
+        // run under it).
+        self.inspector
+            .draw(world, &self.settings, &report, self.lab.open);
         let gpu = &self.renderer.gpu;
         self.presenter
             .upload_overlay(&gpu.queue, &self.inspector.canvas.pixels);
@@ -423,6 +426,7 @@ impl State {
             &view,
             size,
             document,
+            self.inspector.readout(),
         );
         gpu.queue.submit([encoder.finish()]);
         self.surface.present(&gpu.queue, texture);

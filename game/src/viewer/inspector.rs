@@ -101,7 +101,15 @@ impl Inspector {
         self.inspection = inspection.map(|i| (x, y, i));
     }
 
-    pub fn draw(&mut self, world: &mut World, settings: &ViewSettings, report: &FrameReport) {
+    /// Draws the overlay; with `readout_elsewhere` (the lab panel shows it) the inspector's
+    /// text is left out, its vectors still drawn at the point.
+    pub fn draw(
+        &mut self,
+        world: &mut World,
+        settings: &ViewSettings,
+        report: &FrameReport,
+        readout_elsewhere: bool,
+    ) {
         self.frame_times.push(report.frame_time);
         if self.frame_times.len() > FPS_WINDOW {
             self.frame_times.remove(0);
@@ -124,7 +132,14 @@ impl Inspector {
             bottom = y;
         }
         if let Some((x, y, inspection)) = self.inspection.take() {
-            self.draw_inspection(world, (x, y), &inspection, report.eye, bottom);
+            self.draw_inspection(
+                world,
+                (x, y),
+                &inspection,
+                report.eye,
+                bottom,
+                readout_elsewhere,
+            );
             self.inspection = Some((x, y, inspection));
         }
     }
@@ -198,7 +213,13 @@ impl Inspector {
         lines
     }
 
-    /// The panel for the point at (`x`, `y`), kept above row `bottom`.
+    /// The inspector's readout, one coloured line each, when a pixel is inspected.
+    pub fn readout(&self) -> Option<Vec<(String, [u8; 4])>> {
+        self.inspection.as_ref().map(|(_, _, i)| readout_lines(i))
+    }
+
+    /// The panel for the point at (`x`, `y`), kept above row `bottom` (left out when the lab
+    /// panel shows it), and the vectors at the point.
     fn draw_inspection(
         &mut self,
         world: &mut World,
@@ -206,7 +227,47 @@ impl Inspector {
         i: &Inspection,
         eye: DVec3,
         bottom: u32,
+        readout_elsewhere: bool,
     ) {
+        let lines = readout_lines(i);
+        // Keep the panel clear of the inspected point: above it if there is room below the
+        // stats, else below it, else at the bottom (above the help, when it is shown).
+        let panel = lines.len() as u32 * overlay::LINE_HEIGHT + 8;
+        let height = bottom;
+        let top = if y >= 130 + panel + 24 {
+            y - panel - 24
+        } else if y + 24 + panel <= height {
+            y + 24
+        } else {
+            height.saturating_sub(panel)
+        };
+        if !readout_elsewhere {
+            self.canvas.text_block(8, top, &lines);
+        }
+        // N, V, and per light L and R, as short lines from the point.
+        let size = UVec2::new(self.canvas.width, self.canvas.height);
+        let Some(project) = projector(world, size) else {
+            return;
+        };
+        let scale = (eye - i.position).length() * 0.08;
+        let origin = (x as f64 + 0.5, y as f64 + 0.5);
+        let mut arrow = |dir: DVec3, colour| {
+            if let Some(end) = project(i.position + dir * scale) {
+                self.canvas.line(origin, end, colour);
+            }
+        };
+        arrow(i.normal, overlay::GREEN);
+        arrow(i.to_viewer, overlay::CYAN);
+        for t in i.lights.iter().take(4) {
+            arrow(t.breakdown.to_light, overlay::YELLOW);
+            arrow(t.breakdown.reflected, overlay::MAGENTA);
+        }
+    }
+}
+
+/// The illumination equation at an inspected point, term by term.
+fn readout_lines(i: &Inspection) -> Vec<(String, [u8; 4])> {
+    {
         let v3 = |v: DVec3| format!("({:.2}, {:.2}, {:.2})", v.x, v.y, v.z);
         let m = &i.material;
         let mut lines = vec![
@@ -257,36 +318,7 @@ impl Inspector {
             }
         }
         lines.push((format!("I = {}", v3(i.total)), overlay::WHITE));
-        // Keep the panel clear of the inspected point: above it if there is room below the
-        // stats, else below it, else at the bottom (above the help, when it is shown).
-        let panel = lines.len() as u32 * overlay::LINE_HEIGHT + 8;
-        let height = bottom;
-        let top = if y >= 130 + panel + 24 {
-            y - panel - 24
-        } else if y + 24 + panel <= height {
-            y + 24
-        } else {
-            height.saturating_sub(panel)
-        };
-        self.canvas.text_block(8, top, &lines);
-        // N, V, and per light L and R, as short lines from the point.
-        let size = UVec2::new(self.canvas.width, self.canvas.height);
-        let Some(project) = projector(world, size) else {
-            return;
-        };
-        let scale = (eye - i.position).length() * 0.08;
-        let origin = (x as f64 + 0.5, y as f64 + 0.5);
-        let mut arrow = |dir: DVec3, colour| {
-            if let Some(end) = project(i.position + dir * scale) {
-                self.canvas.line(origin, end, colour);
-            }
-        };
-        arrow(i.normal, overlay::GREEN);
-        arrow(i.to_viewer, overlay::CYAN);
-        for t in i.lights.iter().take(4) {
-            arrow(t.breakdown.to_light, overlay::YELLOW);
-            arrow(t.breakdown.reflected, overlay::MAGENTA);
-        }
+        lines
     }
 }
 

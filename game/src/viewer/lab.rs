@@ -8,7 +8,9 @@
 //! parsed scene file, which the edits keep equal to the World.
 //!
 //! It is drawn after the present pass into the window's texture, on the right, so the
-//! overlay's statistics and inspector readout (on the left) stay in view. A screenshot leaves
+//! overlay's statistics (on the left) stay in view; the inspector's readout, whose long
+//! lines would run under the panel, moves into it while it is open (its vectors stay drawn
+//! at the point). A screenshot leaves
 //! it out unless asked (`screenshot FILE with-panel`): the picture is the scene's. For that
 //! the panel keeps its last frame's triangles and a second renderer for the screenshot's
 //! format (every texture update goes to both).
@@ -34,7 +36,7 @@ pub struct Document {
 }
 
 /// The width the panel opens at, in points.
-const PANEL_WIDTH: f32 = 300.0;
+const PANEL_WIDTH: f32 = 320.0;
 
 pub struct Lab {
     pub open: bool,
@@ -126,6 +128,7 @@ impl Lab {
         target: &wgpu::TextureView,
         size: glam::UVec2,
         document: Option<&Document>,
+        readout: Option<Vec<(String, [u8; 4])>>,
     ) -> Vec<Command> {
         if !self.open {
             self.painted = None;
@@ -136,10 +139,10 @@ impl Lab {
         let ctx = self.ctx.clone();
         let output = ctx.run_ui(raw, |ui| {
             egui::Panel::right("lighting lab")
-                .default_size(PANEL_WIDTH)
+                .exact_size(PANEL_WIDTH)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| {
-                        self.contents(ui, document, &mut commands);
+                        self.contents(ui, document, readout.as_deref(), &mut commands);
                     });
                 });
         });
@@ -195,8 +198,28 @@ impl Lab {
         paint(renderer, device, queue, encoder, target, primitives, screen);
     }
 
-    fn contents(&mut self, ui: &mut egui::Ui, document: Option<&Document>, out: &mut Vec<Command>) {
+    fn contents(
+        &mut self,
+        ui: &mut egui::Ui,
+        document: Option<&Document>,
+        readout: Option<&[(String, [u8; 4])]>,
+        out: &mut Vec<Command>,
+    ) {
         ui.heading("Lighting lab");
+        if let Some(lines) = readout {
+            egui::CollapsingHeader::new("Inspector (the clicked pixel)")
+                .default_open(true)
+                .show(ui, |ui| {
+                    for (line, [r, g, b, _]) in lines {
+                        ui.label(
+                            egui::RichText::new(line.trim_end())
+                                .monospace()
+                                .size(10.0)
+                                .color(egui::Color32::from_rgb(*r, *g, *b)),
+                        );
+                    }
+                });
+        }
         let Some(document) = document else {
             ui.label("This scene has no scene file (a demo, a glTF model or a built-in scene made in code): nothing to edit. Open a .ron scene.");
             return;
@@ -330,7 +353,7 @@ impl Lab {
             }
         }
         ui.horizontal(|ui| {
-            ui.text_edit_singleline(&mut self.save_path);
+            ui.add(egui::TextEdit::singleline(&mut self.save_path).desired_width(200.0));
             if ui.button("Save as").clicked() && !self.save_path.trim().is_empty() {
                 out.push(Command::Save {
                     path: PathBuf::from(self.save_path.trim()),
