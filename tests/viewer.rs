@@ -337,24 +337,32 @@ fn the_lab_panel_edits_a_light_live_and_saves_it_in_a_real_window() {
     );
     view(&script, &[scene.to_str().unwrap()]);
     let (before, after, panel) = (shot("before.png"), shot("after.png"), shot("panel.png"));
-    let w = before.width();
-    // The spot's pool: its rim, lit now, is on the floor's left half.
-    let lit = changed(&before, &after, 0, w / 2, 12);
-    assert!(lit > 500, "the wider cone lit only {lit} more pixels");
-    // The right third is the sky light and the lamp only (the overlay's numbers are top left).
-    let elsewhere = changed(&before, &after, 2 * w / 3, w, 12);
+    let (w, h) = before.dimensions();
+    // Below the overlay's statistics (whose frame time changes every frame).
+    let below_stats = (150, h);
+    // The spot's pool, on the floor left of the blue sphere: its rim is lit now.
+    let lit = changed(&before, &after, (0, 540), below_stats, 12);
+    assert!(lit > 2000, "the wider cone lit only {lit} more pixels");
+    // The blue sphere's highlight (shininess 64 → 200), above the spot's pool: smaller.
+    let highlight = changed(&before, &after, (620, 700), (300, 370), 12);
+    assert!(
+        highlight > 50,
+        "the shininess edit changed only {highlight} pixels"
+    );
+    // The right third is the sky light and the lamp only.
+    let elsewhere = changed(&before, &after, (2 * w / 3, w), (0, h), 12);
     assert!(
         elsewhere < 50,
         "{elsewhere} pixels changed away from the spot"
     );
     // The panel is in the picture only when asked: on the right, over the scene.
-    let strip = changed(&after, &panel, w - 250, w, 30);
+    let strip = changed(&after, &panel, (w - 250, w), (0, h), 30);
     assert!(
         strip > 20_000,
         "the panel covers only {strip} pixels of the right strip"
     );
     assert_eq!(
-        changed(&after, &panel, 0, w / 2, 0),
+        changed(&after, &panel, (0, w / 2), (0, h), 0),
         0,
         "with-panel changed the picture's left half"
     );
@@ -400,5 +408,67 @@ fn a_set_the_scene_file_would_refuse_stops_the_script_at_its_line() {
     assert!(
         stderr.contains("script.txt:2") && stderr.contains("not a cone half-angle"),
         "{stderr}"
+    );
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn saving_over_the_scene_file_does_not_reload_it() {
+    let d = dir();
+    let scene = d.join("scene.ron");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"),
+        &scene,
+    )
+    .unwrap();
+    // The viewer looks at the files' times every 30 frames: frames 30 and 60 come after the
+    // save. An outside change to the file is reloaded (the second run shows the check sees it).
+    let script = format!(
+        "0 key P press\n1 set light \"spot\" cone_degrees 30\n2 save {}\n65 quit\n",
+        scene.display()
+    );
+    let log = view(&script, &[scene.to_str().unwrap(), "--size", "320x180"]);
+    assert!(log.contains("scene saved to"), "{log}");
+    assert!(
+        !log.contains("scene reloaded"),
+        "the viewer reloaded its own save:\n{log}"
+    );
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    assert!(saved.contains("cone_degrees: 30.0"), "{saved}");
+    // The same, with the file written by someone else at frame 2: reloaded.
+    let touch = d.join("touch.txt");
+    let script = format!("0 key P press\n2 save {}\n65 quit\n", touch.display());
+    let (tx, rx) = std::sync::mpsc::channel();
+    let writer = {
+        let scene = scene.clone();
+        let touch = touch.clone();
+        std::thread::spawn(move || {
+            // Writes the scene once the viewer has saved (so it has loaded the file).
+            for _ in 0..600 {
+                if touch.exists() {
+                    std::thread::sleep(std::time::Duration::from_millis(50));
+                    let text = std::fs::read_to_string(&scene).unwrap();
+                    std::fs::write(
+                        &scene,
+                        text.replace("cone_degrees: 30.0", "cone_degrees: 31.0"),
+                    )
+                    .unwrap();
+                    tx.send(()).unwrap();
+                    return;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+        })
+    };
+    let log = view(&script, &[scene.to_str().unwrap(), "--size", "320x180"]);
+    writer.join().unwrap();
+    assert!(
+        rx.try_recv().is_ok(),
+        "the viewer never saved {}",
+        touch.display()
+    );
+    assert!(
+        log.contains("scene reloaded"),
+        "an outside change was not reloaded:\n{log}"
     );
 }
