@@ -122,6 +122,13 @@ impl App {
                     size.y
                 );
             }
+            let (frames, total) = state.lab.cost;
+            if frames > 0 {
+                tracing::info!(
+                    "lab panel: {frames} frames, {:.2} ms per frame on the CPU (layout, tessellation, upload, recording)",
+                    total.as_secs_f64() * 1e3 / frames as f64
+                );
+            }
         }
         match self.error {
             Some(e) => Err(e),

@@ -54,6 +54,9 @@ pub struct Lab {
     save_path: String,
     /// Saving over the file the scene came from waits for a second click.
     confirm_overwrite: bool,
+    /// Frames drawn with the panel and the CPU time they took in [`Lab::draw`] (layout,
+    /// tessellation, uploads, recording), for the summary at exit.
+    pub cost: (u32, std::time::Duration),
 }
 
 /// The format screenshots are composed in (screenshot.rs).
@@ -83,6 +86,7 @@ impl Lab {
             message: None,
             save_path: "scene-edited.ron".into(),
             confirm_overwrite: false,
+            cost: (0, std::time::Duration::ZERO),
         }
     }
 
@@ -134,6 +138,7 @@ impl Lab {
             self.painted = None;
             return Vec::new();
         }
+        let started = std::time::Instant::now();
         let mut commands = Vec::new();
         let raw = self.input.take_egui_input(window);
         let ctx = self.ctx.clone();
@@ -180,6 +185,8 @@ impl Lab {
         // Applied above (epaint insists that every delta is handled before it is dropped).
         textures.clear();
         self.painted = Some((primitives, screen));
+        self.cost.0 += 1;
+        self.cost.1 += started.elapsed();
         commands
     }
 
