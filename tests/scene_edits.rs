@@ -373,4 +373,5 @@ fn script_words_that_are_not_an_edit_say_why() {
     assert!(parse("material ball shine 3").contains("unknown material parameter"));
     assert!(parse("object ball shading toon").contains("not phong, gouraud, flat or auto"));
     assert!(parse("camera x fov 3").contains("cannot set \"camera\""));
+    assert!(parse("ambient 0.1 0.1").contains("ambient takes 3 values, not 2"));
 }

@@ -558,6 +558,9 @@ impl Edit {
         };
         let what = word(0, "what to set (ambient, light, material, object)")?;
         if what == "ambient" {
+            if words.len() != 4 {
+                return Err(format!("ambient takes 3 values, not {}", words.len() - 1));
+            }
             return Ok(Edit::Ambient(three(1)?));
         }
         let name = word(1, "a name")?.to_string();
