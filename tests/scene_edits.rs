@@ -40,6 +40,16 @@ fn summary(world: &mut World) -> Vec<String> {
         format!("{:?}", world.resource::<ShadowSettings>()),
         format!("meshes {}", world.resource::<MeshStore>().len()),
         format!("textures {}", world.resource::<TextureStore>().len()),
+        format!("{:?}", {
+            let mut file: Vec<_> = world
+                .resource::<scene_file::FileEntities>()
+                .0
+                .iter()
+                .map(|(n, e)| (n.clone(), *e))
+                .collect();
+            file.sort();
+            file
+        }),
     ];
     let mut entities: Vec<Entity> = world.iter_entities().map(|e| e.id()).collect();
     entities.sort_by_key(|e| e.index());
@@ -358,6 +368,50 @@ fn an_accepted_edit_reaches_the_world_and_the_file() {
     edit::apply(&mut world, &mut scene, &off).unwrap();
     let lamp = edit::entity_named(&mut world, "lamp").unwrap();
     assert!(world.get::<LightDisabled>(lamp).is_some());
+}
+
+#[test]
+fn an_edit_reaches_the_files_entity_when_a_model_repeats_its_name() {
+    // hierarchy.glb has a node "big primitive 0" with a mesh; the file's cube after the model
+    // takes the same name. The edit must move the cube (mesh handle 0: the file's meshes are
+    // stored before the model's), not the model's node (which, imported first, may have the
+    // lower entity index).
+    let model = repo("assets/models/hierarchy.glb");
+    let text = format!(
+        "(materials: {{ \"m\": Matte((0.5, 0.5, 0.5)) }}, meshes: {{ \"c\": Cube(size: 1) }}, entities: [
+            (name: \"model\", model: Some((path: {:?}))),
+            (name: \"big primitive 0\", mesh: Some(\"c\"), material: Some(\"m\")),
+        ])",
+        model.display().to_string()
+    );
+    let (mut world, mut scene) = scene_file::load_document_str(&text, Path::new("t.ron")).unwrap();
+    let mut named = world.query::<(&Name, Option<&MeshHandle>)>();
+    let twins: Vec<_> = named
+        .iter(&world)
+        .filter(|(n, _)| n.0 == "big primitive 0")
+        .map(|(_, m)| m.copied())
+        .collect();
+    assert_eq!(
+        twins.len(),
+        2,
+        "the model no longer has that node: {twins:?}"
+    );
+    let set = Edit::Object {
+        name: "big primitive 0".into(),
+        param: ObjectParam::Translation([7.0, 0.0, 0.0]),
+    };
+    edit::apply(&mut world, &mut scene, &set).unwrap();
+    let mut moved = world.query::<(&Name, &Transform, Option<&MeshHandle>)>();
+    let moved: Vec<_> = moved
+        .iter(&world)
+        .filter(|(_, t, _)| t.translation.x == 7.0)
+        .map(|(n, _, m)| (n.0.clone(), m.copied()))
+        .collect();
+    assert_eq!(
+        moved,
+        [("big primitive 0".to_string(), Some(MeshHandle(0)))],
+        "not (only) the file's cube moved"
+    );
 }
 
 #[test]

@@ -21,7 +21,7 @@ use bevy_ecs::prelude::*;
 use engine::assets::scene_file::edit::{
     self, Edit, LightParam, MaterialParam, ObjectParam, as_phong,
 };
-use engine::assets::scene_file::{LightDef, MaterialDef, SceneFile};
+use engine::assets::scene_file::{FileEntities, LightDef, MaterialDef, SceneFile};
 use engine::lighting::ShadingMode;
 use engine::scene::{Name, SpecularModel};
 use winit::window::Window;
@@ -102,13 +102,16 @@ impl Lab {
                 && self.ctx.egui_wants_pointer_input())
     }
 
-    /// The selection, from a clicked entity: it or its nearest ancestor that the file names.
+    /// The selection, from a clicked entity: it or its nearest ancestor that is one of the
+    /// file's entities (a model's part selects the model).
     pub fn select(&mut self, world: &World, document: Option<&Document>, entity: Entity) {
-        let Some(document) = document else { return };
+        let (Some(_), Some(file)) = (document, world.get_resource::<FileEntities>()) else {
+            return;
+        };
         let mut current = Some(entity);
         while let Some(e) = current {
             if let Some(name) = world.get::<Name>(e)
-                && document.scene.entities.iter().any(|d| d.name == name.0)
+                && file.0.get(&name.0) == Some(&e)
             {
                 self.selected = Some(name.0.clone());
                 return;

@@ -20,6 +20,11 @@ use crate::scene::{
 use super::schema::*;
 use super::{line_column, place_of};
 
+/// Which World entity each of the file's entities became, by its name: what an edit of
+/// "lamp" changes (a glTF model's imported entities may repeat a file entity's name).
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct FileEntities(pub HashMap<String, Entity>);
+
 pub(super) struct Builder<'a> {
     pub(super) source: &'a str,
     pub(super) file: &'a Path,
@@ -275,6 +280,12 @@ impl Builder<'_> {
                 );
             }
         }
+        world.insert_resource(FileEntities(
+            entities
+                .iter()
+                .map(|(name, e)| (name.to_string(), *e))
+                .collect(),
+        ));
         for def in &scene.entities {
             if let Some(parent) = &def.parent {
                 let parent = entities[parent.as_str()];

@@ -127,10 +127,12 @@ pub fn set_ambient(world: &mut World, scene: &mut SceneFile, c: [f64; 3]) -> Res
     Ok(())
 }
 
-/// The World entity the file's entity `name` became: the first spawned of that name (the
-/// file's names are unique; a model's imported entities, which may repeat a name, are spawned
-/// after the entity that holds them).
+/// The World entity the file's entity `name` became ([`FileEntities`], recorded by the
+/// loader); in a World built otherwise, the first spawned of that name.
 pub fn entity_named(world: &mut World, name: &str) -> Option<Entity> {
+    if let Some(file) = world.get_resource::<super::FileEntities>() {
+        return file.0.get(name).copied();
+    }
     let mut query = world.query::<(Entity, &Name)>();
     query
         .iter(world)

@@ -17,6 +17,7 @@ pub mod edit;
 mod schema;
 mod write;
 
+pub use build::FileEntities;
 pub use schema::*;
 pub use write::{rebased, save, save_as, scene_to_ron};
 
