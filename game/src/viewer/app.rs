@@ -140,7 +140,13 @@ impl App {
         let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
         let size = surface.size();
         let presenter = Presenter::new(&gpu.device, surface.format(), size);
-        let lab = Lab::new(&surface.window, &gpu.device, surface.format());
+        let shot_format = super::window::panel_view_format(&gpu.adapter, screenshot::FORMAT);
+        let lab = Lab::new(
+            &surface.window,
+            &gpu.device,
+            surface.panel_format(),
+            shot_format,
+        );
         let walk = Walk::start(&mut self.world);
         let settings = ViewSettings::from_world(&mut self.world);
         self.state = Some(State {
@@ -425,12 +431,17 @@ impl State {
             frame_a,
             self.settings.compare,
         );
+        // The panel draws in gamma space where it can: a non-sRGB view of the same texture.
+        let gamma_view = texture.texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(self.surface.panel_format()),
+            ..Default::default()
+        });
         let commands = self.lab.draw(
             &self.surface.window,
             &gpu.device,
             &gpu.queue,
             &mut encoder,
-            &view,
+            &gamma_view,
             size,
             document,
             self.inspector.readout(),
@@ -444,6 +455,7 @@ impl State {
     /// Saves the screenshots asked for, of the frame just drawn.
     fn take_screenshots(&mut self) -> Result<()> {
         let size = self.surface.size();
+        let lab_format = self.lab.shot_format();
         let lab = &mut self.lab;
         self.screenshots.take(|path, with_panel| {
             let mut paint = |device: &wgpu::Device,
@@ -459,7 +471,7 @@ impl State {
                 &self.inspector.canvas.pixels,
                 self.settings.compare,
                 size,
-                with_panel.then_some(&mut paint as screenshot::Paint),
+                with_panel.then_some((lab_format, &mut paint as screenshot::Paint)),
             )
         })
     }

@@ -13,7 +13,8 @@
 //! at the point). A screenshot leaves
 //! it out unless asked (`screenshot FILE with-panel`): the picture is the scene's. For that
 //! the panel keeps its last frame's triangles and a second renderer for the screenshot's
-//! format (every texture update goes to both).
+//! format (every texture update goes to both). egui blends in gamma space, so it draws into a
+//! non-sRGB view of the sRGB targets (its colours are sRGB-encoded already).
 
 use std::path::PathBuf;
 
@@ -43,8 +44,9 @@ pub struct Lab {
     ctx: egui::Context,
     input: egui_winit::State,
     renderer: egui_wgpu::Renderer,
-    /// For screenshots (Rgba8UnormSrgb), when the window's format is another.
+    /// For screenshots, when their view format is not the window's.
     shot_renderer: Option<egui_wgpu::Renderer>,
+    shot_format: wgpu::TextureFormat,
     /// The last frame's panel, for a screenshot that includes it.
     painted: Option<(Vec<egui::ClippedPrimitive>, egui_wgpu::ScreenDescriptor)>,
     /// The file entity whose material, shading and transform the panel shows.
@@ -59,11 +61,15 @@ pub struct Lab {
     pub cost: (u32, std::time::Duration),
 }
 
-/// The format screenshots are composed in (screenshot.rs).
-pub const SHOT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
-
 impl Lab {
-    pub fn new(window: &Window, device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+    /// `format`, `shot_format`: the view formats the panel draws in, in the window and in
+    /// screenshots (non-sRGB where the adapter allows: egui blends in gamma space).
+    pub fn new(
+        window: &Window,
+        device: &wgpu::Device,
+        format: wgpu::TextureFormat,
+        shot_format: wgpu::TextureFormat,
+    ) -> Self {
         let ctx = egui::Context::default();
         let input = egui_winit::State::new(
             ctx.clone(),
@@ -77,8 +83,9 @@ impl Lab {
         Self {
             open: false,
             renderer: egui_wgpu::Renderer::new(device, format, options()),
-            shot_renderer: (format != SHOT_FORMAT)
-                .then(|| egui_wgpu::Renderer::new(device, SHOT_FORMAT, options())),
+            shot_renderer: (format != shot_format)
+                .then(|| egui_wgpu::Renderer::new(device, shot_format, options())),
+            shot_format,
             ctx,
             input,
             painted: None,
@@ -193,7 +200,13 @@ impl Lab {
         commands
     }
 
-    /// Draws the last frame's panel over a screenshot's `target` (format [`SHOT_FORMAT`]).
+    /// The view format [`Lab::paint_screenshot`] draws in.
+    pub fn shot_format(&self) -> wgpu::TextureFormat {
+        self.shot_format
+    }
+
+    /// Draws the last frame's panel over a screenshot's `target` (a view in
+    /// [`Lab::shot_format`]).
     pub fn paint_screenshot(
         &mut self,
         device: &wgpu::Device,

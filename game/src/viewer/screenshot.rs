@@ -43,12 +43,15 @@ impl Screenshots {
     }
 }
 
+/// The screenshot's format.
+pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
 /// Draws over the composed picture (the lab panel): device, queue, encoder, target view.
 pub type Paint<'a> =
     &'a mut dyn FnMut(&wgpu::Device, &wgpu::Queue, &mut wgpu::CommandEncoder, &wgpu::TextureView);
 
 /// Composes the last rendered frame as `presenter` would show it (and `panel` over it, when
-/// given) and saves it to `path`.
+/// given, drawn into a view of the given format) and saves it to `path`.
 pub fn save(
     path: &Path,
     renderer: &Renderer,
@@ -56,10 +59,13 @@ pub fn save(
     overlay: &[[u8; 4]],
     compare: Compare,
     size: UVec2,
-    panel: Option<Paint>,
+    panel: Option<(wgpu::TextureFormat, Paint)>,
 ) -> Result<()> {
     let gpu = &renderer.gpu;
-    let format = wgpu::TextureFormat::Rgba8UnormSrgb;
+    let format = FORMAT;
+    let panel_format = panel.as_ref().map(|(f, _)| *f);
+    let view_formats: Vec<wgpu::TextureFormat> =
+        panel_format.into_iter().filter(|f| *f != format).collect();
     let target = gpu.device.create_texture(&wgpu::TextureDescriptor {
         label: Some("screenshot"),
         size: wgpu::Extent3d {
@@ -72,7 +78,8 @@ pub fn save(
         dimension: wgpu::TextureDimension::D2,
         format,
         usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
+        // The lab panel may draw into a non-sRGB view of it (egui blends in gamma space).
+        view_formats: &view_formats,
     });
     let offscreen = Presenter::new(&gpu.device, format, size);
     offscreen.upload_overlay(&gpu.queue, overlay);
@@ -94,8 +101,12 @@ pub fn save(
         frame_a,
         compare,
     );
-    if let Some(paint) = panel {
-        paint(&gpu.device, &gpu.queue, &mut encoder, &view);
+    if let Some((panel_format, paint)) = panel {
+        let gamma = target.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(panel_format),
+            ..Default::default()
+        });
+        paint(&gpu.device, &gpu.queue, &mut encoder, &gamma);
     }
     let pixels = read_texture(&gpu.device, &gpu.queue, encoder, &target, 4)
         .context("reading the screenshot back")?;

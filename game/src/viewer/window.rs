@@ -58,6 +58,7 @@ impl WindowSurface {
         } else {
             wgpu::PresentMode::Fifo
         };
+        let panel_format = panel_view_format(&gpu.adapter, format);
         let inner = window.inner_size();
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -67,7 +68,7 @@ impl WindowSurface {
             present_mode,
             desired_maximum_frame_latency: 2,
             alpha_mode: caps.alpha_modes.first().copied().unwrap_or_default(),
-            view_formats: vec![],
+            view_formats: vec![panel_format],
             color_space: Default::default(),
         };
         surface.configure(&gpu.device, &config);
@@ -79,6 +80,15 @@ impl WindowSurface {
             },
             gpu,
         ))
+    }
+
+    /// The view format the lab panel draws in (see [`panel_view_format`]).
+    pub fn panel_format(&self) -> wgpu::TextureFormat {
+        self.config
+            .view_formats
+            .first()
+            .copied()
+            .unwrap_or(self.config.format)
     }
 
     pub fn size(&self) -> UVec2 {
@@ -125,5 +135,24 @@ impl WindowSurface {
     pub fn present(&self, queue: &wgpu::Queue, texture: wgpu::SurfaceTexture) {
         self.window.pre_present_notify();
         queue.present(texture);
+    }
+}
+
+/// egui blends in gamma space, so the lab panel draws into a non-sRGB view of an sRGB target
+/// where the adapter can give one (Vulkan); else (GL) into the sRGB target itself, where
+/// egui-wgpu's shader for linear targets encodes its colours (its text edges blend a little
+/// differently, and it logs a warning saying so).
+pub fn panel_view_format(
+    adapter: &wgpu::Adapter,
+    format: wgpu::TextureFormat,
+) -> wgpu::TextureFormat {
+    let views = adapter
+        .get_downlevel_capabilities()
+        .flags
+        .contains(wgpu::DownlevelFlags::SURFACE_VIEW_FORMATS);
+    if views {
+        format.remove_srgb_suffix()
+    } else {
+        format
     }
 }
