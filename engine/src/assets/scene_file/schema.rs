@@ -81,7 +81,7 @@ impl ExactF64 for f32 {
     /// f32's exact value as an f64, which always does.
     fn exact_f64(self) -> f64 {
         let short: f64 = format!("{self:?}").parse().unwrap_or(self as f64);
-        if short as f32 == self && (short as f32).to_bits() == self.to_bits() {
+        if (short as f32).to_bits() == self.to_bits() {
             short
         } else {
             self as f64
