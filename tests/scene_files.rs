@@ -697,6 +697,17 @@ fn the_scenes_msaa_setting_is_read_and_checked() {
             .map(|m| m.samples()),
         Some(4)
     );
+    // Saved, it reads back the same: written as the plain number the loader reads.
+    let document = scene_file::parse("(settings: (msaa: 4), entities: [])", &path).unwrap();
+    let written = scene_file::scene_to_ron(&document).expect("writes");
+    assert!(written.contains("msaa: 4"), "{written}");
+    let world = scene_file::load_str(&written, &path).expect("loads what it wrote");
+    assert_eq!(
+        world
+            .get_resource::<engine::scene::Msaa>()
+            .map(|m| m.samples()),
+        Some(4)
+    );
     let world = scene_file::load_str("(settings: (), entities: [])", &path).expect("loads");
     assert!(world.get_resource::<engine::scene::Msaa>().is_none());
     let error = scene_file::load_str("(\n  settings: (msaa: 3),\n  entities: [],\n)", &path)

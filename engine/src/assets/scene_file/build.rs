@@ -11,14 +11,19 @@ use crate::assets::limits::{self, Budget};
 use crate::assets::{AssetError, did_you_mean};
 use crate::scene::{
     AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightComponentVisitor,
-    LightCulling, LightShadowQuality, LightSource, Material, Mesh, MeshHandle, MeshStore, Name,
-    NotShadowCaster, NotShadowReceiver, PointLight, Projection, Shading, ShadingOverride,
-    ShadowQuality, ShadowSettings, SpotLight, Texture, TextureHandle, TextureStore, WarnLight,
-    for_each_light_component, new_world,
+    LightCulling, LightDisabled, LightShadowQuality, LightSource, Material, Mesh, MeshHandle,
+    MeshStore, Name, NotShadowCaster, NotShadowReceiver, PointLight, Projection, Shading,
+    ShadingOverride, ShadowQuality, ShadowSettings, SpotLight, Texture, TextureHandle,
+    TextureStore, WarnLight, for_each_light_component, new_world,
 };
 
 use super::schema::*;
 use super::{line_column, place_of};
+
+/// Which World entity each of the file's entities became, by its name: what an edit of
+/// "lamp" changes (a glTF model's imported entities may repeat a file entity's name).
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct FileEntities(pub HashMap<String, Entity>);
 
 pub(super) struct Builder<'a> {
     pub(super) source: &'a str,
@@ -287,6 +292,12 @@ impl Builder<'_> {
                 );
             }
         }
+        world.insert_resource(FileEntities(
+            entities
+                .iter()
+                .map(|(name, e)| (name.to_string(), *e))
+                .collect(),
+        ));
         for def in &scene.entities {
             if let Some(parent) = &def.parent {
                 let parent = entities[parent.as_str()];
@@ -534,7 +545,9 @@ fn mark_imported(world: &mut World, imported: &[Entity], gltf_shadows: bool, def
     }
 }
 
-fn insert_light(
+/// Inserts the light `light` describes (replacing one of the same kind); shared by the
+/// loader and by edits, so that an edited light is the light its saved file loads as.
+pub(crate) fn insert_light(
     entity: &mut EntityWorldMut,
     light: &LightDef,
     scene_quality: ShadowQuality,
@@ -628,6 +641,11 @@ fn insert_light(
     }
     if let Some(quality) = light.shadow_quality() {
         entity.insert(LightShadowQuality(quality.over(scene_quality)?));
+    }
+    if light.enabled() {
+        entity.remove::<LightDisabled>();
+    } else {
+        entity.insert(LightDisabled);
     }
     Ok(())
 }
