@@ -306,7 +306,9 @@ impl Lab {
                 let mut shading = def.shading;
                 let before = shading;
                 for (label, value) in [
-                    ("auto", None),
+                    // No override: the camera's path, or auto shading's choice where the
+                    // scene's settings turn it on (the file has no per-object auto).
+                    ("camera's", None),
                     ("Phong", Some(ShadingMode::Phong)),
                     ("Gouraud", Some(ShadingMode::Gouraud)),
                     ("flat", Some(ShadingMode::Flat)),

@@ -638,7 +638,7 @@ impl Edit {
                         "Phong" | "phong" => Some(ShadingMode::Phong),
                         "Gouraud" | "gouraud" => Some(ShadingMode::Gouraud),
                         "Flat" | "flat" => Some(ShadingMode::Flat),
-                        "auto" | "none" => None,
+                        "auto" | "none" | "camera" => None,
                         w => return Err(format!("{w:?} is not phong, gouraud, flat or auto")),
                     }),
                     "translation" => ObjectParam::Translation(three(3)?),
