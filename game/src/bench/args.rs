@@ -45,6 +45,9 @@ pub enum Only {
     BuiltIn(String),
     /// The shadow rows: spheres N=20 K=8 with the sun casting, and a point light between walls.
     Shadows,
+    /// A demo's scene as its timeline sets it at `at` seconds (`demo:PATH@SECONDS`): the
+    /// frames a headless demo renders, measured cell by cell (issue 18's light_kinds rows).
+    Demo { path: PathBuf, at: f64 },
 }
 
 /// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
@@ -59,6 +62,24 @@ const _: () = assert!(MAX_SPHERE_SEGMENTS <= engine::assets::scene_file::MAX_SEG
 impl Only {
     /// `spheres:N:K`, `tessellation:SEGMENTS:SHININESS` or a built-in scene's name.
     pub fn parse(s: &str) -> Result<Self, String> {
+        if let Some(rest) = s.trim().strip_prefix("demo:") {
+            let (path, at) = rest.rsplit_once('@').ok_or_else(|| {
+                format!(
+                    "--only {s:?}: give demo:PATH@SECONDS, e.g. demo:assets/demos/light_kinds.ron@3"
+                )
+            })?;
+            let at: f64 = at
+                .trim()
+                .parse()
+                .map_err(|e| format!("--only {s:?}: SECONDS {at:?} is not a number ({e})"))?;
+            if !(at.is_finite() && at >= 0.0) {
+                return Err(format!("--only {s:?}: SECONDS {at} must be 0 or more"));
+            }
+            return Ok(Only::Demo {
+                path: PathBuf::from(path),
+                at,
+            });
+        }
         let parts: Vec<&str> = s.trim().split(':').collect();
         let number = |what: &str, v: &str| {
             v.trim()
@@ -127,6 +148,7 @@ impl Only {
             } => format!("tessellation:{segments}:{shininess}"),
             Only::BuiltIn(name) => name.clone(),
             Only::Shadows => "shadows".into(),
+            Only::Demo { path, at } => format!("demo:{}@{at}", path.display()),
         }
     }
 
@@ -141,6 +163,7 @@ impl Only {
             Only::Shadows => {
                 anyhow::bail!("the shadow rows are two scenes: `bench::run` runs them")
             }
+            Only::Demo { path, at } => super::demo_scene(path, *at)?,
             Only::BuiltIn(name) => Scene {
                 group: "scene",
                 label: name.clone(),
@@ -252,6 +275,13 @@ mod tests {
             Only::parse("many-lights"),
             Ok(Only::BuiltIn("many-lights".into()))
         );
+        assert_eq!(
+            Only::parse("demo:assets/demos/light_kinds.ron@3"),
+            Ok(Only::Demo {
+                path: "assets/demos/light_kinds.ron".into(),
+                at: 3.0
+            })
+        );
         for (bad, needle) in [
             ("spheres:20", "give spheres:N:K"),
             ("spheres:0:8", "N 0 must be 1 to 200"),
@@ -261,6 +291,11 @@ mod tests {
             ("tessellation:64:-1", "SHININESS -1 must be above 0"),
             ("tessellation:64:nan", "SHININESS NaN must be above 0"),
             ("cubes", "is not a bench scene"),
+            (
+                "demo:assets/demos/light_kinds.ron",
+                "give demo:PATH@SECONDS",
+            ),
+            ("demo:x.ron@soon", "SECONDS \"soon\" is not a number"),
         ] {
             let e = Only::parse(bad).unwrap_err();
             assert!(e.contains(needle), "{bad}: {e}");

@@ -596,6 +596,26 @@ fn point_light_shadows() -> Scene {
     }
 }
 
+/// A demo's scene at `at` seconds of its timeline (camera, intensities and shading as the
+/// timeline sets them there): the light_kinds rows, where a lavapipe slowdown hid (issue 18).
+fn demo_scene(path: &Path, at: f64) -> Result<Scene> {
+    let (mut world, timeline) = engine::assets::timeline::load(path)?;
+    timeline.apply(&mut world, at);
+    let name = path.file_stem().map_or_else(
+        || path.display().to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    );
+    Ok(Scene {
+        group: "demo",
+        label: format!("{name} @{at} s"),
+        n: None,
+        k: None,
+        segments: None,
+        shininess: None,
+        world,
+    })
+}
+
 fn spheres(n: usize, k: usize) -> Scene {
     Scene {
         group: "spheres",
