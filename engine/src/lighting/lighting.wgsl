@@ -136,8 +136,10 @@ fn illuminate_parts(surface: Surface, slots: u32) -> LitParts {
     let none = LightTerms(vec3<f32>(0.0), vec3<f32>(0.0));
     var parts = LitParts(LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0)), none, none);
     let count = objects[object_index].flags.x;
-    if count == ALL_LIGHTS {
-        for (var i = 0u; i < min(view.light_count, MAX_LIGHTS); i += 1u) {
+    // Every light: the count comes from the storage buffer, never from a uniform (lavapipe
+    // recompiles a shader whose loop a uniform bounds at every bind; see ALL_LIGHTS).
+    if (count & ALL_LIGHTS) != 0u {
+        for (var i = 0u; i < min(count & ~ALL_LIGHTS, MAX_LIGHTS); i += 1u) {
             add_light(&parts, i, surface, slots);
         }
     } else {

@@ -229,6 +229,7 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
                 view.origin,
                 &item.material,
                 list.lights_of(item),
+                lights.len(),
             );
             if any_shadows {
                 if world.get::<NotShadowReceiver>(item.entity).is_some() {

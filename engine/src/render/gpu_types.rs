@@ -8,7 +8,7 @@ use glam::{DMat3, DMat4, DVec3};
 
 use crate::lighting;
 use crate::scene::{Material, SpecularModel};
-use crate::systems::MAX_LIGHTS_PER_OBJECT;
+use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 /// Per-frame camera data (group 0, binding 0).
 #[repr(C)]
@@ -22,6 +22,7 @@ pub struct ViewRaw {
     pub forward: [f32; 3],
     /// 1 for orthographic projection, 0 for perspective.
     pub orthographic: u32,
+    /// How many lights the frame has (the shaders read it from `ObjectRaw::flags.x`).
     pub light_count: u32,
     /// The shadow atlas's side in texels.
     pub shadow_atlas_size: f32,
@@ -135,8 +136,13 @@ pub struct ObjectRaw {
     pub lights: [[u32; 4]; LIGHT_INDEX_VECTORS],
 }
 
-/// `ObjectRaw::flags.x` meaning "evaluate every light of the frame" (light culling off).
-pub const ALL_LIGHTS: u32 = u32::MAX;
+/// `ObjectRaw::flags.x` bit meaning "evaluate every light of the frame" (light culling off),
+/// the frame's light count in the bits below it. The count sits here, in the storage buffer,
+/// and not in the view uniform, because lavapipe (Mesa 22.3) inlines a uniform that bounds a
+/// loop into the shader and compiles the shader again with LLVM at every bind: a Gouraud or
+/// flat vertex stage (the lighting loop) cost ~200 ms a frame that way (issue 18, item 4;
+/// docs/PERFORMANCE.md). Storage values are never inlined.
+pub const ALL_LIGHTS: u32 = 1 << 31;
 /// Room for [`MAX_LIGHTS_PER_OBJECT`] indices, four per `vec4<u32>`.
 pub const LIGHT_INDEX_VECTORS: usize = MAX_LIGHTS_PER_OBJECT / 4;
 /// Material flag: Blinn–Phong highlight.
@@ -151,13 +157,14 @@ pub const MATERIAL_NO_SHADOWS: u32 = 8;
 pub const NO_SHADOW_SLOTS: u32 = NO_LIGHT | (NO_LIGHT << 16);
 
 impl ObjectRaw {
-    /// `lights`: the object's light indices, or `None` for all of them.
+    /// `lights`: the object's light indices, or `None` for all `frame_lights` of the frame.
     pub fn new(
         world_from_local: DMat4,
         normal_matrix: DMat3,
         origin: DVec3,
         material: &Material,
         lights: Option<&[u16]>,
+        frame_lights: usize,
     ) -> Self {
         let relative = DMat4::from_translation(-origin) * world_from_local;
         let column = |v: DVec3| {
@@ -175,7 +182,9 @@ impl ObjectRaw {
             kd_opacity: material.kd.extend(material.opacity).to_array(),
             ks_shininess: material.ks.extend(material.shininess).to_array(),
             flags: [
-                lights.map_or(ALL_LIGHTS, |l| l.len().min(MAX_LIGHTS_PER_OBJECT) as u32),
+                lights.map_or(ALL_LIGHTS | frame_lights.min(MAX_LIGHTS) as u32, |l| {
+                    l.len().min(MAX_LIGHTS_PER_OBJECT) as u32
+                }),
                 ((material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN)
                     | (material.two_sided as u32 * MATERIAL_TWO_SIDED)
                     | (material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK),

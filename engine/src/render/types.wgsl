@@ -54,7 +54,7 @@ struct Object {
     ka: vec4<f32>,
     kd_opacity: vec4<f32>,
     ks_shininess: vec4<f32>,
-    // x: how many of `lights` to evaluate (ALL_LIGHTS: every light of the frame);
+    // x: how many of `lights` to evaluate (with the ALL_LIGHTS bit: the frame's light count);
     // y: MATERIAL_* flag bits; z: the alpha cutoff's f32 bits (MATERIAL_ALPHA_MASK);
     // w: the shadow slots, two light indices in 16 bits each (NO_LIGHT: none).
     flags: vec4<u32>,

@@ -178,6 +178,19 @@ impl Only {
     }
 }
 
+/// Turns Mesa's on-disk shader cache off for this process (unless the caller set
+/// `MESA_SHADER_CACHE_DISABLE` either way): a driver that compiles a shader again at every
+/// draw (lavapipe inlining a uniform, issue 18) then shows it in the frame time instead of
+/// hiding it behind cache hits on a warm machine. The warm-up frames still absorb each
+/// pipeline's first compilation.
+fn disable_mesa_shader_cache() {
+    if std::env::var_os("MESA_SHADER_CACHE_DISABLE").is_none() {
+        // SAFETY: called on the main thread before the renderer, the GPU driver or any
+        // thread pool exists, so no other thread reads the environment meanwhile.
+        unsafe { std::env::set_var("MESA_SHADER_CACHE_DISABLE", "true") };
+    }
+}
+
 /// The command line that reproduces a run, for the report.
 fn command_line(args: &BenchArgs) -> String {
     let mut command = if args.quick || !args.only.is_empty() {
@@ -228,6 +241,7 @@ pub fn main(args: BenchArgs) -> Result<()> {
     if !args.only.is_empty() {
         matrix.only = Some(args.only.clone());
     }
+    disable_mesa_shader_cache();
     let report = super::run(&matrix, &command_line(&args), &args.out)?;
     if matrix.only.is_some() {
         for cell in &report.cells {

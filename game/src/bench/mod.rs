@@ -768,11 +768,18 @@ fn finish(
         backend: format!("{:?}", info.backend),
         driver: info.driver,
         driver_info: info.driver_info,
-        timing: if timestamps {
-            "GPU time of the scene passes from timestamp queries (wall time around submit and wait also given)".into()
-        } else {
-            "wall time from the ECS schedule to the GPU going idle (the adapter has no timestamp queries)".into()
-        },
+        timing: format!(
+            "{}; Mesa's shader disk cache {}",
+            if timestamps {
+                "GPU time of the scene passes from timestamp queries (wall time around submit and wait also given)"
+            } else {
+                "wall time from the ECS schedule to the GPU going idle (the adapter has no timestamp queries)"
+            },
+            match std::env::var("MESA_SHADER_CACHE_DISABLE").as_deref() {
+                Ok("true" | "1") => "off",
+                _ => "on",
+            }
+        ),
         command: command.into(),
         width: matrix.size.x,
         height: matrix.size.y,

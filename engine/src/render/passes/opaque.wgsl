@@ -16,10 +16,7 @@ struct FlatVertex {
 }
 
 fn to_viewer(world_position: vec3<f32>) -> vec3<f32> {
-    if view.orthographic != 0u {
-        return -view.forward;
-    }
-    return safe_normalize(-world_position);
+    return select(safe_normalize(-world_position), -view.forward, view.orthographic != 0u);
 }
 
 fn has_flag(flag: u32) -> bool {
