@@ -130,24 +130,74 @@ fn add_light(parts: ptr<function, LitParts>, index: u32, surface: Surface, slots
     (*parts).base.specular += t.specular;
 }
 
+// How many lights the object's list holds (the frame's count with the ALL_LIGHTS bit).
+fn object_light_count() -> u32 {
+    let count = objects[object_index].flags.x;
+    return select(min(count, MAX_LIGHTS_PER_OBJECT), min(count & ~ALL_LIGHTS, MAX_LIGHTS), (count & ALL_LIGHTS) != 0u);
+}
+
 // The whole model over the object's lights (or every light of the frame), the lights in
 // `slots` apart. Not clamped.
 fn illuminate_parts(surface: Surface, slots: u32) -> LitParts {
     let none = LightTerms(vec3<f32>(0.0), vec3<f32>(0.0));
     var parts = LitParts(LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0)), none, none);
+    add_object_lights(&parts, surface, slots);
+    return parts;
+}
+
+fn add_object_lights(parts: ptr<function, LitParts>, surface: Surface, slots: u32) {
     let count = objects[object_index].flags.x;
     // Every light: the count comes from the storage buffer, never from a uniform (lavapipe
     // recompiles a shader whose loop a uniform bounds at every bind; see ALL_LIGHTS).
     if (count & ALL_LIGHTS) != 0u {
         for (var i = 0u; i < min(count & ~ALL_LIGHTS, MAX_LIGHTS); i += 1u) {
-            add_light(&parts, i, surface, slots);
+            add_light(parts, i, surface, slots);
         }
     } else {
         for (var k = 0u; k < min(count, MAX_LIGHTS_PER_OBJECT); k += 1u) {
-            add_light(&parts, objects[object_index].lights[k / 4u][k % 4u], surface, slots);
+            add_light(parts, objects[object_index].lights[k / 4u][k % 4u], surface, slots);
         }
     }
-    return parts;
+}
+
+// The light cluster of a fragment at pixel centre `pixel` and camera-relative `position`
+// (render/clusters.rs, ClusterGrid::cluster_of, mirrors it).
+fn cluster_of(pixel: vec2<f32>, position: vec3<f32>) -> u32 {
+    let dims = view.cluster_dims;
+    let tile = min(vec2<u32>(pixel / f32(dims.w)), dims.xy - vec2<u32>(1u));
+    let depth = dot(position, view.forward);
+    var slice = 0u;
+    if depth >= view.cluster_depth.x {
+        slice = 1u + u32(max(log(depth / view.cluster_depth.x) * view.cluster_depth.y, 0.0));
+    }
+    slice = min(slice, dims.z - 1u);
+    return (slice * dims.y + tile.y) * dims.x + tile.x;
+}
+
+fn object_has_light(light: u32) -> bool {
+    let word = objects[object_index].light_mask[light / 128u][(light / 32u) % 4u];
+    return ((word >> (light % 32u)) & 1u) != 0u;
+}
+
+// illuminate_split for a fragment of `cluster`: its cluster's lights that are on its
+// object's list, or the object's list where that is no longer; either way the lights with a
+// non-zero term, in ascending order, so the sum is the unclustered one to the bit.
+fn illuminate_clustered(surface: Surface, cluster: u32) -> LightTerms {
+    let none = LightTerms(vec3<f32>(0.0), vec3<f32>(0.0));
+    var parts = LitParts(LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0)), none, none);
+    let first = clusters[2u * cluster];
+    let count = clusters[2u * cluster + 1u];
+    if count < object_light_count() {
+        for (var k = 0u; k < count; k += 1u) {
+            let light = clusters[first + k];
+            if object_has_light(light) {
+                add_light(&parts, light, surface, NO_SHADOW_SLOTS);
+            }
+        }
+    } else {
+        add_object_lights(&parts, surface, NO_SHADOW_SLOTS);
+    }
+    return parts.base;
 }
 
 // The whole model, every light's visibility applied at the point. Not clamped.

@@ -25,6 +25,10 @@ pub struct FrameBindings {
     object_buffer: wgpu::Buffer,
     pub object_bind_group: wgpu::BindGroup,
     object_capacity: usize,
+    /// The light clusters (group 1, binding 1), in u32s.
+    cluster_buffer: wgpu::Buffer,
+    cluster_capacity: usize,
+    uploaded_clusters: Vec<u32>,
     /// What the GPU buffers hold now: unchanged data is not uploaded again.
     uploaded_view: Option<ViewRaw>,
     uploaded_lights: Vec<LightRaw>,
@@ -119,18 +123,22 @@ impl FrameBindings {
                 },
             ],
         });
+        let storage_entry = |binding: u32, min_size: usize| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Storage { read_only: true },
+                has_dynamic_offset: false,
+                min_binding_size: wgpu::BufferSize::new(min_size as u64),
+            },
+            count: None,
+        };
         let object_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("object layout"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Storage { read_only: true },
-                    has_dynamic_offset: false,
-                    min_binding_size: wgpu::BufferSize::new(size_of::<ObjectRaw>() as u64),
-                },
-                count: None,
-            }],
+            entries: &[
+                storage_entry(0, size_of::<ObjectRaw>()),
+                storage_entry(1, size_of::<u32>()),
+            ],
         });
         let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("texture layout"),
@@ -163,7 +171,10 @@ impl FrameBindings {
             shadows,
         );
         let capacity = 64;
-        let (object_buffer, object_bind_group) = object_storage(device, &object_layout, capacity);
+        let cluster_capacity = 1024;
+        let cluster_buffer = cluster_storage(device, cluster_capacity);
+        let (object_buffer, object_bind_group) =
+            object_storage(device, &object_layout, capacity, &cluster_buffer);
         let textures = GpuTextures::new(device, queue, &texture_layout);
         Self {
             view_layout,
@@ -178,6 +189,9 @@ impl FrameBindings {
             object_buffer,
             object_bind_group,
             object_capacity: capacity,
+            cluster_buffer,
+            cluster_capacity,
+            uploaded_clusters: Vec::new(),
             uploaded_view: None,
             uploaded_lights: Vec::new(),
             uploaded_objects: Vec::new(),
@@ -230,12 +244,30 @@ impl FrameBindings {
             }
             self.uploaded_lights.clone_from(&frame.lights);
         }
-        if frame.objects.len() > self.object_capacity {
-            let capacity = frame.objects.len().next_power_of_two();
+        let clusters_grow = frame.clusters.len() > self.cluster_capacity;
+        if clusters_grow {
+            self.cluster_capacity = frame.clusters.len().next_power_of_two();
+            self.cluster_buffer = cluster_storage(device, self.cluster_capacity);
+            self.uploaded_clusters.clear();
+        }
+        if frame.objects.len() > self.object_capacity || clusters_grow {
+            let capacity = frame
+                .objects
+                .len()
+                .next_power_of_two()
+                .max(self.object_capacity);
             (self.object_buffer, self.object_bind_group) =
-                object_storage(device, &self.object_layout, capacity);
+                object_storage(device, &self.object_layout, capacity, &self.cluster_buffer);
             self.object_capacity = capacity;
             self.uploaded_objects.clear();
+        }
+        if self.uploaded_clusters != frame.clusters {
+            if !frame.clusters.is_empty() {
+                let bytes = bytemuck::cast_slice(&frame.clusters);
+                queue.write_buffer(&self.cluster_buffer, 0, bytes);
+                self.uploaded_bytes += bytes.len();
+            }
+            self.uploaded_clusters.clone_from(&frame.clusters);
         }
         for run in changed_runs(&self.uploaded_objects, &frame.objects) {
             let offset = (run.start * size_of::<ObjectRaw>()) as u64;
@@ -273,10 +305,21 @@ fn changed_runs<T: PartialEq>(old: &[T], new: &[T]) -> Vec<std::ops::Range<usize
     runs
 }
 
+/// The light clusters' storage, `capacity` u32s.
+fn cluster_storage(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("light clusters"),
+        size: (size_of::<u32>() * capacity) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
 fn object_storage(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     capacity: usize,
+    clusters: &wgpu::Buffer,
 ) -> (wgpu::Buffer, wgpu::BindGroup) {
     let buffer = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("objects"),
@@ -287,10 +330,16 @@ fn object_storage(
     let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("object bind group"),
         layout,
-        entries: &[wgpu::BindGroupEntry {
-            binding: 0,
-            resource: buffer.as_entire_binding(),
-        }],
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: buffer.as_entire_binding(),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: clusters.as_entire_binding(),
+            },
+        ],
     });
     (buffer, bind_group)
 }

@@ -113,6 +113,10 @@ pub struct FrameData {
     pub casters: Vec<[[f32; 4]; 4]>,
     /// The atlas the maps are drawn into: the side of its layers (the largest map).
     pub atlas_size: u32,
+    /// The camera the light clusters are cut from.
+    pub cluster_view: crate::render::clusters::ClusterView,
+    /// The light clusters in their GPU form (empty: clusters off this frame).
+    pub clusters: Vec<u32>,
 }
 
 /// What makes a shadow map's content: when it equals the last one drawn into its layer, the
@@ -217,6 +221,8 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         shadow_atlas_size: shadows.atlas_size as f32,
         _pad: [0; 2],
         shadow_lights,
+        cluster_dims: [0; 4],
+        cluster_depth: [0.0; 4],
     };
 
     let any_shadows = shadow_lights[0] != NO_LIGHT;
@@ -258,6 +264,12 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         shadow_maps: shadows.maps,
         casters: shadows.casters,
         atlas_size: shadows.atlas_size,
+        cluster_view: crate::render::clusters::ClusterView {
+            clip_from_relative,
+            origin: view.origin,
+            size,
+        },
+        clusters: Vec::new(),
     })
 }
 

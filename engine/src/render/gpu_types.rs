@@ -30,6 +30,11 @@ pub struct ViewRaw {
     /// The first four shadow-casting lights (indices into the lights; [`NO_LIGHT`] past the
     /// last): what the visibility output writes, one per channel.
     pub shadow_lights: [u32; 4],
+    /// The light clusters' grid: tiles across, tiles down, depth slices, tile side in pixels
+    /// (render/clusters.rs).
+    pub cluster_dims: [u32; 4],
+    /// The clusters' depth slicing: the first slice's end, 1 / ln(slice ratio).
+    pub cluster_depth: [f32; 4],
 }
 
 /// An unused entry of [`ViewRaw::shadow_lights`] or of an object's shadow slots.
@@ -134,7 +139,14 @@ pub struct ObjectRaw {
     pub flags: [u32; 4],
     /// The object's light indices, four to an element.
     pub lights: [[u32; 4]; LIGHT_INDEX_VECTORS],
+    /// The same lights as bits (light i: bit i % 32 of word i / 32): a clustered fragment
+    /// keeps its cluster's lights that are also its object's.
+    pub light_mask: [[u32; 4]; LIGHT_MASK_VECTORS],
 }
+
+/// Room for a bit per light of the frame, 128 per `vec4<u32>`.
+pub const LIGHT_MASK_VECTORS: usize = MAX_LIGHTS / 128;
+const _: () = assert!(MAX_LIGHTS % 128 == 0);
 
 /// `ObjectRaw::flags.x` bit meaning "evaluate every light of the frame" (light culling off),
 /// the frame's light count in the bits below it. The count sits here, in the storage buffer,
@@ -203,6 +215,18 @@ impl ObjectRaw {
                 }
                 packed
             },
+            light_mask: {
+                let mut mask = [[0u32; 4]; LIGHT_MASK_VECTORS];
+                let mut set = |i: usize| mask[i / 128][(i / 32) % 4] |= 1 << (i % 32);
+                match lights {
+                    Some(lights) => lights
+                        .iter()
+                        .take(MAX_LIGHTS_PER_OBJECT)
+                        .for_each(|&i| set(i as usize)),
+                    None => (0..frame_lights.min(MAX_LIGHTS)).for_each(set),
+                }
+                mask
+            },
         }
     }
 }
@@ -251,6 +275,8 @@ mod tests {
                     ("light_count", offset_of!(ViewRaw, light_count)),
                     ("shadow_atlas_size", offset_of!(ViewRaw, shadow_atlas_size)),
                     ("shadow_lights", offset_of!(ViewRaw, shadow_lights)),
+                    ("cluster_dims", offset_of!(ViewRaw, cluster_dims)),
+                    ("cluster_depth", offset_of!(ViewRaw, cluster_depth)),
                 ],
             ),
             (
@@ -298,6 +324,7 @@ mod tests {
                     ("ks_shininess", offset_of!(ObjectRaw, ks_shininess)),
                     ("flags", offset_of!(ObjectRaw, flags)),
                     ("lights", offset_of!(ObjectRaw, lights)),
+                    ("light_mask", offset_of!(ObjectRaw, light_mask)),
                 ],
             ),
         ]

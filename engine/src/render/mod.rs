@@ -14,6 +14,7 @@
 
 pub mod bindings;
 pub mod calibrate;
+pub mod clusters;
 pub mod context;
 pub mod frame;
 pub mod gpu_types;
@@ -61,6 +62,13 @@ pub struct FrameStats {
     pub shadow_maps: usize,
     /// Of those, the ones drawn this frame (the rest were kept from earlier frames).
     pub shadow_maps_drawn: usize,
+    /// Light clusters: how many lights a cluster lists, mean and largest over the clusters
+    /// (an upper bound on what a Phong fragment evaluates: it keeps only those also on its
+    /// object's list); zero with clusters off.
+    pub cluster_lights_mean: f64,
+    pub cluster_lights_max: u32,
+    /// Whether this frame built its clusters (the camera, the size or a light changed).
+    pub clusters_rebuilt: bool,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -103,6 +111,10 @@ pub struct Renderer {
     pub shading_costs: Option<ShadingCosts>,
     /// How long that measurement took.
     pub calibration_time: std::time::Duration,
+    /// Phong fragments evaluate only their light cluster's lights (render/clusters.rs). On by
+    /// default; the benchmark measures both.
+    pub clusters: bool,
+    cluster_cache: clusters::ClusterCache,
     timestamps: Option<Timestamps>,
 }
 
@@ -202,6 +214,8 @@ impl Renderer {
             shadow_debug: false,
             shading_costs: None,
             calibration_time: std::time::Duration::ZERO,
+            clusters: true,
+            cluster_cache: Default::default(),
         }
     }
 
@@ -318,6 +332,19 @@ impl Renderer {
         let mut frame = frame::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
         frame.kinds.shadows |= visibility || self.shadow_debug;
+        let clustered = self.clusters
+            && !self.unlit
+            && !visibility
+            && !self.shadow_debug
+            && !frame.lights.is_empty();
+        if clustered {
+            let lights = &world.resource::<crate::scene::GatheredLights>().lights;
+            let lists = self.cluster_cache.update(frame.cluster_view, lights);
+            frame.clusters = lists.to_gpu();
+            let grid = lists.grid.expect("built lists have a grid");
+            (frame.view.cluster_dims, frame.view.cluster_depth) = clusters::shader_params(grid);
+            frame.kinds.clusters = true;
+        }
         self.drawn.clear();
         self.drawn
             .extend((frame.opaque.iter().chain(&frame.transparent)).map(|d| {
@@ -365,7 +392,16 @@ impl Renderer {
             auto: frame.auto,
             shadow_maps: frame.shadow_maps.len(),
             shadow_maps_drawn: 0,
+            cluster_lights_mean: 0.0,
+            cluster_lights_max: 0,
+            clusters_rebuilt: clustered && self.cluster_cache.rebuilt,
         };
+        if clustered {
+            (
+                self.stats.cluster_lights_mean,
+                self.stats.cluster_lights_max,
+            ) = self.cluster_cache.lists.mean_and_max();
+        }
 
         let mut context = frame::FrameContext {
             device,

@@ -21,6 +21,8 @@ pub struct LightKinds {
     pub spot: bool,
     pub warn: bool,
     pub shadows: bool,
+    /// Phong fragments evaluate their light cluster's lights (render/clusters.rs).
+    pub clusters: bool,
 }
 
 impl LightKinds {
@@ -28,6 +30,7 @@ impl LightKinds {
         spot: true,
         warn: true,
         shadows: true,
+        clusters: true,
     };
 
     /// The kinds present among `lights`, and whether any of them casts shadows.
@@ -50,14 +53,16 @@ impl LightKinds {
 /// The constants every shader sees, for one light-kind variant.
 pub fn constants(kinds: LightKinds) -> String {
     use crate::render::gpu_types::{
-        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_NO_SHADOWS,
-        MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, NO_SHADOW_SLOTS,
+        ALL_LIGHTS, LIGHT_INDEX_VECTORS, LIGHT_MASK_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN,
+        MATERIAL_NO_SHADOWS, MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER,
+        NO_SHADOW_SLOTS,
     };
     use crate::scene::ShadowFilter;
     format!(
         "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
          const MAX_LIGHTS_PER_OBJECT: u32 = {MAX_LIGHTS_PER_OBJECT}u;\n\
          const LIGHT_INDEX_VECTORS: u32 = {LIGHT_INDEX_VECTORS}u;\n\
+         const LIGHT_MASK_VECTORS: u32 = {LIGHT_MASK_VECTORS}u;\n\
          const ALL_LIGHTS: u32 = {ALL_LIGHTS}u;\n\
          const MATERIAL_BLINN: u32 = {MATERIAL_BLINN}u;\n\
          const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
@@ -73,6 +78,7 @@ pub fn constants(kinds: LightKinds) -> String {
          const HAS_SPOT: bool = {};\n\
          const HAS_WARN: bool = {};\n\
          const HAS_SHADOWS: bool = {};\n\
+         const HAS_CLUSTERS: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
         ShadowFilter::Hardware.code(),
@@ -83,6 +89,7 @@ pub fn constants(kinds: LightKinds) -> String {
         kinds.spot,
         kinds.warn,
         kinds.shadows,
+        kinds.clusters,
         lighting::MIN_ATTENUATION_DENOMINATOR,
         lighting::NORMALIZE_MIN_LENGTH_SQUARED,
     )
@@ -134,15 +141,18 @@ pub fn all_sources() -> Vec<(String, String)> {
         for spot in [false, true] {
             for warn in [false, true] {
                 for shadows in [false, true] {
-                    let kinds = LightKinds {
-                        spot,
-                        warn,
-                        shadows,
-                    };
-                    out.push((
-                        format!("opaque ({format:?}, {kinds:?})"),
-                        opaque_source(format, kinds),
-                    ));
+                    for clusters in [false, true] {
+                        let kinds = LightKinds {
+                            spot,
+                            warn,
+                            shadows,
+                            clusters,
+                        };
+                        out.push((
+                            format!("opaque ({format:?}, {kinds:?})"),
+                            opaque_source(format, kinds),
+                        ));
+                    }
                 }
             }
         }

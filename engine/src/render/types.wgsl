@@ -11,6 +11,10 @@ struct View {
     shadow_atlas_size: f32,
     // The first four shadow-casting lights (NO_LIGHT past the last): the visibility output.
     shadow_lights: vec4<u32>,
+    // The light clusters (render/clusters.rs): tiles across, down, depth slices, tile pixels;
+    // the first slice's end and 1 / ln(slice ratio).
+    cluster_dims: vec4<u32>,
+    cluster_depth: vec4<f32>,
 }
 
 struct Light {
@@ -59,6 +63,8 @@ struct Object {
     // w: the shadow slots, two light indices in 16 bits each (NO_LIGHT: none).
     flags: vec4<u32>,
     lights: array<vec4<u32>, LIGHT_INDEX_VECTORS>,
+    // The same lights as bits: light i is bit i % 32 of word i / 32.
+    light_mask: array<vec4<u32>, LIGHT_MASK_VECTORS>,
 }
 
 @group(0) @binding(0) var<uniform> view: View;
@@ -69,6 +75,9 @@ struct Object {
 @group(0) @binding(4) var shadow_sampler: sampler_comparison;
 // Every drawn object of the frame, in draw order: an instanced draw covers a run of them.
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
+// The light clusters: per cluster (first, count) into this same array, then the light
+// indices (render/clusters.rs, ClusterLists::to_gpu). Read only by HAS_CLUSTERS variants.
+@group(1) @binding(1) var<storage, read> clusters: array<u32>;
 // Which of `objects` is being shaded. Every entry point sets it first: the vertex stage from
 // its instance index, the fragment stage from the flat varying the vertex stage passed on.
 var<private> object_index: u32;

@@ -246,13 +246,22 @@ pub fn main(args: BenchArgs) -> Result<()> {
     if matrix.only.is_some() {
         for cell in &report.cells {
             let frame = cell.frame();
+            let mode = if cell.variant.is_empty() {
+                cell.mode.name().to_string()
+            } else {
+                format!("{} ({})", cell.mode.name(), cell.variant)
+            };
             println!(
-                "{:24} {:8} median {:8.3} ms  p90 {:8.3} ms  × floor {}",
+                "{:24} {:22} median {:8.3} ms  p90 {:8.3} ms  × floor {}{}",
                 cell.scene,
-                cell.mode.name(),
+                mode,
                 frame.median_ms,
                 frame.p90_ms,
-                cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}"))
+                cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}")),
+                cell.cluster_lights
+                    .map_or(String::new(), |(mean, max)| format!(
+                        "  cluster lights mean {mean:.1} max {max}"
+                    ))
             );
         }
     }

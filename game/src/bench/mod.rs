@@ -165,6 +165,9 @@ pub struct Cell {
     pub triangles: usize,
     pub lights: usize,
     pub lights_evaluated: usize,
+    /// Lights per light cluster, mean and largest over the clusters (clusters on).
+    #[serde(default)]
+    pub cluster_lights: Option<(f64, u32)>,
     /// Frame time over the floor's, same scene and adapter.
     pub floor_ratio: Option<f64>,
     pub error: Option<ErrorFigures>,
@@ -317,6 +320,8 @@ struct Config {
     variant: String,
     instancing: bool,
     light_culling: bool,
+    /// Light clusters (`Renderer::clusters`).
+    clusters: bool,
     /// Shadow rows: the scene's shadow settings for this cell.
     shadows: Option<ShadowSettings>,
 }
@@ -328,7 +333,16 @@ impl Config {
             variant: String::new(),
             instancing: true,
             light_culling: true,
+            clusters: true,
             shadows: None,
+        }
+    }
+
+    /// Phong with the light clusters off: the row beside Phong's that shows what they save.
+    fn clusters_off() -> Self {
+        Self {
+            clusters: false,
+            ..Config::mode(BenchMode::Phong).variant("clusters off")
         }
     }
 
@@ -378,6 +392,7 @@ impl Bench<'_> {
         let apply = |renderer: &mut Renderer, world: &mut World, config: &Config| {
             config.mode.apply(renderer, world)?;
             renderer.instancing = config.instancing;
+            renderer.clusters = config.clusters;
             if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
                 world.insert_resource(LightCulling(config.light_culling));
             }
@@ -408,6 +423,7 @@ impl Bench<'_> {
         }
         renderer.unlit = false;
         renderer.instancing = true;
+        renderer.clusters = true;
         Ok(configs
             .iter()
             .zip(samples)
@@ -435,6 +451,8 @@ impl Bench<'_> {
                     triangles: stats.triangles,
                     lights: stats.lights,
                     lights_evaluated: stats.lights_evaluated,
+                    cluster_lights: (config.clusters && stats.cluster_lights_max > 0)
+                        .then_some((stats.cluster_lights_mean, stats.cluster_lights_max)),
                     floor_ratio: None,
                     error: None,
                     auto: stats.auto,
@@ -462,16 +480,21 @@ impl Bench<'_> {
         let reference = engine::reference::render_reference(&mut scene.world, size)
             .with_context(|| format!("{}: the reference", scene.label))?;
         let masks = Masks::from_reference(&reference);
-        let configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
+        let mut configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
+        if self.matrix.modes.contains(&BenchMode::Phong) {
+            configs.push(Config::clusters_off());
+        }
         let mut cells = self.time(&mut scene, &configs)?;
-        for cell in &mut cells {
+        for (cell, config) in cells.iter_mut().zip(&configs) {
             if cell.mode != BenchMode::Floor {
                 cell.mode.apply(self.renderer, &mut scene.world)?;
+                self.renderer.clusters = config.clusters;
                 let linear = self.renderer.render_linear(&mut scene.world, size)?;
                 let c = compare_linear(&linear, &reference, &masks);
                 cell.error = Some(ErrorFigures::of(&c));
             }
         }
+        self.renderer.clusters = true;
         debug_assert_eq!(
             cells[0].mode,
             BenchMode::Floor,
@@ -606,7 +629,7 @@ fn demo_scene(path: &Path, at: f64) -> Result<Scene> {
         |s| s.to_string_lossy().into_owned(),
     );
     Ok(Scene {
-        group: "demo",
+        group: "scene",
         label: format!("{name} @{at} s"),
         n: None,
         k: None,

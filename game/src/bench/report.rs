@@ -57,13 +57,25 @@ fn frame_columns(cell: &Cell) -> String {
 
 /// A matrix row from the mode on: timing, counts, error, and what auto chose.
 fn mode_columns(cell: &Cell, budget: f64) -> String {
+    let mode = if cell.variant.is_empty() {
+        cell.mode.name().to_string()
+    } else {
+        format!("{} ({})", cell.mode.name(), cell.variant)
+    };
+    let lights = match cell.cluster_lights {
+        Some((mean, max)) => format!(
+            "{} (cluster lists mean {mean:.1}, max {max})",
+            cell.lights_evaluated
+        ),
+        None => cell.lights_evaluated.to_string(),
+    };
     format!(
         "{} | {} | {} | {} | {} | {} | {}",
-        cell.mode.name(),
+        mode,
         frame_columns(cell),
         cell.draws,
         cell.triangles,
-        cell.lights_evaluated,
+        lights,
         error_columns(cell),
         auto_column(cell, budget)
     )

@@ -96,7 +96,12 @@ fn fs_phong(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0
     object_index = in.object;
     // illuminate_split() re-normalises the interpolated normal.
     let normal = select(-in.world_normal, in.world_normal, front);
-    return output(illuminate_split(surface_at(in.world_position, normal)), in.uv);
+    let surface = surface_at(in.world_position, normal);
+    if HAS_CLUSTERS {
+        let cluster = cluster_of(in.clip.xy, in.world_position);
+        return output(illuminate_clustered(surface, cluster), in.uv);
+    }
+    return output(illuminate_split(surface), in.uv);
 }
 
 // Gouraud: light every vertex (both sides when two-sided), interpolate the colours.
