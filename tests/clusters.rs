@@ -11,6 +11,7 @@ mod support;
 
 use bevy_ecs::prelude::*;
 use engine::lighting::ShadingMode;
+use engine::render::clusters::ClusterMode;
 use engine::scene::{Camera, Material, Shading, Transform};
 use glam::{DVec3, UVec2};
 
@@ -26,9 +27,9 @@ fn phong(world: &mut World) {
 /// returns the clusters' largest list (0 if they were not used).
 fn assert_same(name: &str, world: &mut World) -> u32 {
     let mut renderer = support::renderer();
-    renderer.clusters = false;
+    renderer.clusters = ClusterMode::Off;
     let off = renderer.render_linear(world, SIZE).expect("renders");
-    renderer.clusters = true;
+    renderer.clusters = ClusterMode::On;
     let on = renderer.render_linear(world, SIZE).expect("renders");
     let max = renderer.stats.cluster_lights_max;
     let differing = off
@@ -111,7 +112,7 @@ fn clusters_list_few_of_many_small_lights() {
     let mut world = engine::scenes::many_lights_scene(16);
     phong(&mut world);
     let mut renderer = support::renderer();
-    renderer.clusters = true;
+    renderer.clusters = ClusterMode::On;
     renderer.render_linear(&mut world, SIZE).expect("renders");
     let stats = renderer.stats;
     assert_eq!(stats.lights, 256);

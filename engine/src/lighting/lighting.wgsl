@@ -181,21 +181,25 @@ fn object_has_light(light: u32) -> bool {
 
 // illuminate_split for a fragment of `cluster`: its cluster's lights that are on its
 // object's list, or the object's list where that is no longer; either way the lights with a
-// non-zero term, in ascending order, so the sum is the unclustered one to the bit.
+// non-zero term, in ascending order, so the sum is the unclustered one to the bit. One loop
+// over whichever list is shorter, the index picked by select: llvmpipe runs both sides of a
+// branch that differs between pixels, so two loops (one per list) cost both.
 fn illuminate_clustered(surface: Surface, cluster: u32) -> LightTerms {
     let none = LightTerms(vec3<f32>(0.0), vec3<f32>(0.0));
     var parts = LitParts(LightTerms(view.ambient.xyz * surface.ka, vec3<f32>(0.0)), none, none);
     let first = clusters[2u * cluster];
-    let count = clusters[2u * cluster + 1u];
-    if count < object_light_count() {
-        for (var k = 0u; k < count; k += 1u) {
-            let light = clusters[first + k];
-            if object_has_light(light) {
-                add_light(&parts, light, surface, NO_SHADOW_SLOTS);
-            }
+    let in_cluster = clusters[2u * cluster + 1u];
+    let every_light = (objects[object_index].flags.x & ALL_LIGHTS) != 0u;
+    let listed = object_light_count();
+    let by_cluster = in_cluster < listed;
+    let n = select(listed, in_cluster, by_cluster);
+    for (var k = 0u; k < n; k += 1u) {
+        let j = min(k, MAX_LIGHTS_PER_OBJECT - 1u);
+        let from_list = select(objects[object_index].lights[j / 4u][j % 4u], k, every_light);
+        let light = select(from_list, clusters[first + k], by_cluster);
+        if !by_cluster || object_has_light(light) {
+            add_light(&parts, light, surface, NO_SHADOW_SLOTS);
         }
-    } else {
-        add_object_lights(&parts, surface, NO_SHADOW_SLOTS);
     }
     return parts.base;
 }

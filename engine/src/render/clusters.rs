@@ -35,6 +35,35 @@ const RELATIVE_MARGIN: f64 = 1e-3;
 /// The last slice's far depth: "infinity" as a finite number the box arithmetic keeps.
 const FAR: f64 = 1e30;
 
+/// Whether Phong fragments use the clusters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ClusterMode {
+    Off,
+    /// Always (tests, and the benchmark's "clusters on" rows).
+    On,
+    /// Where they cut the lights evaluated: when the clusters' mean list is at most
+    /// [`AUTO_RATIO`] of the objects' mean list. On llvmpipe a clustered fragment costs more per
+    /// light (its light index is read per pixel, a gather, and checked against its object's
+    /// mask), so lists of nearly the same length measured slower (spheres N = 10, K = 64:
+    /// 28 against 32 lights, docs/PERFORMANCE.md).
+    #[default]
+    Auto,
+}
+
+/// See [`ClusterMode::Auto`].
+pub const AUTO_RATIO: f64 = 0.5;
+
+impl ClusterMode {
+    /// Whether a frame whose objects evaluate `object_mean` lights each uses `lists`.
+    pub fn uses(self, lists: &ClusterLists, object_mean: f64) -> bool {
+        match self {
+            ClusterMode::Off => false,
+            ClusterMode::On => true,
+            ClusterMode::Auto => lists.mean_and_max().0 <= AUTO_RATIO * object_mean,
+        }
+    }
+}
+
 /// The grid for one target size.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct ClusterGrid {

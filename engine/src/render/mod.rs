@@ -62,9 +62,9 @@ pub struct FrameStats {
     pub shadow_maps: usize,
     /// Of those, the ones drawn this frame (the rest were kept from earlier frames).
     pub shadow_maps_drawn: usize,
-    /// Light clusters: how many lights a cluster lists, mean and largest over the clusters
-    /// (an upper bound on what a Phong fragment evaluates: it keeps only those also on its
-    /// object's list); zero with clusters off.
+    /// Light clusters, when the frame used them: how many lights a cluster lists, mean and
+    /// largest over the clusters (an upper bound on what a Phong fragment evaluates: it keeps
+    /// only those also on its object's list); zero otherwise.
     pub cluster_lights_mean: f64,
     pub cluster_lights_max: u32,
     /// Whether this frame built its clusters (the camera, the size or a light changed).
@@ -111,9 +111,10 @@ pub struct Renderer {
     pub shading_costs: Option<ShadingCosts>,
     /// How long that measurement took.
     pub calibration_time: std::time::Duration,
-    /// Phong fragments evaluate only their light cluster's lights (render/clusters.rs). On by
-    /// default; the benchmark measures both.
-    pub clusters: bool,
+    /// Whether Phong fragments evaluate only their light cluster's lights
+    /// (render/clusters.rs): by default where that cuts the lists enough to pay; the
+    /// benchmark measures off, on and the default.
+    pub clusters: clusters::ClusterMode,
     cluster_cache: clusters::ClusterCache,
     timestamps: Option<Timestamps>,
 }
@@ -214,7 +215,7 @@ impl Renderer {
             shadow_debug: false,
             shading_costs: None,
             calibration_time: std::time::Duration::ZERO,
-            clusters: true,
+            clusters: clusters::ClusterMode::default(),
             cluster_cache: Default::default(),
         }
     }
@@ -332,18 +333,24 @@ impl Renderer {
         let mut frame = frame::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
         frame.kinds.shadows |= visibility || self.shadow_debug;
-        let clustered = self.clusters
+        let mut clustered = self.clusters != clusters::ClusterMode::Off
             && !self.unlit
             && !visibility
             && !self.shadow_debug
-            && !frame.lights.is_empty();
+            && !frame.lights.is_empty()
+            // Only Phong fragments read them.
+            && (frame.opaque.iter().chain(&frame.transparent)).any(|d| d.mode == crate::lighting::ShadingMode::Phong);
         if clustered {
             let lights = &world.resource::<crate::scene::GatheredLights>().lights;
             let lists = self.cluster_cache.update(frame.cluster_view, lights);
-            frame.clusters = lists.to_gpu();
-            let grid = lists.grid.expect("built lists have a grid");
-            (frame.view.cluster_dims, frame.view.cluster_depth) = clusters::shader_params(grid);
-            frame.kinds.clusters = true;
+            let object_mean = frame.lights_evaluated as f64 / frame.objects.len().max(1) as f64;
+            clustered = self.clusters.uses(lists, object_mean);
+            if clustered {
+                frame.clusters = lists.to_gpu();
+                let grid = lists.grid.expect("built lists have a grid");
+                (frame.view.cluster_dims, frame.view.cluster_depth) = clusters::shader_params(grid);
+                frame.kinds.clusters = true;
+            }
         }
         self.drawn.clear();
         self.drawn

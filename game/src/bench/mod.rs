@@ -20,6 +20,7 @@ use bevy_ecs::world::World;
 use engine::lighting::ShadingMode;
 use engine::metrics::{Masks, ShadowFigures, compare_linear, shadow_comparison};
 use engine::render::Renderer;
+use engine::render::clusters::ClusterMode;
 use engine::scene::{
     AutoSummary, DirectionalLight, LightCulling, Shading, ShadowFilter, ShadowQuality,
     ShadowSettings,
@@ -321,7 +322,7 @@ struct Config {
     instancing: bool,
     light_culling: bool,
     /// Light clusters (`Renderer::clusters`).
-    clusters: bool,
+    clusters: ClusterMode,
     /// Shadow rows: the scene's shadow settings for this cell.
     shadows: Option<ShadowSettings>,
 }
@@ -333,16 +334,22 @@ impl Config {
             variant: String::new(),
             instancing: true,
             light_culling: true,
-            clusters: true,
+            clusters: ClusterMode::default(),
             shadows: None,
         }
     }
 
-    /// Phong with the light clusters off: the row beside Phong's that shows what they save.
-    fn clusters_off() -> Self {
+    /// Phong with the light clusters off or always on: the rows beside Phong's (the default,
+    /// which uses them where they pay) that show what they cost and save.
+    fn clusters(mode: ClusterMode) -> Self {
+        let label = match mode {
+            ClusterMode::Off => "clusters off",
+            ClusterMode::On => "clusters on",
+            ClusterMode::Auto => "",
+        };
         Self {
-            clusters: false,
-            ..Config::mode(BenchMode::Phong).variant("clusters off")
+            clusters: mode,
+            ..Config::mode(BenchMode::Phong).variant(label)
         }
     }
 
@@ -423,7 +430,7 @@ impl Bench<'_> {
         }
         renderer.unlit = false;
         renderer.instancing = true;
-        renderer.clusters = true;
+        renderer.clusters = ClusterMode::default();
         Ok(configs
             .iter()
             .zip(samples)
@@ -451,7 +458,7 @@ impl Bench<'_> {
                     triangles: stats.triangles,
                     lights: stats.lights,
                     lights_evaluated: stats.lights_evaluated,
-                    cluster_lights: (config.clusters && stats.cluster_lights_max > 0)
+                    cluster_lights: (stats.cluster_lights_max > 0)
                         .then_some((stats.cluster_lights_mean, stats.cluster_lights_max)),
                     floor_ratio: None,
                     error: None,
@@ -482,7 +489,8 @@ impl Bench<'_> {
         let masks = Masks::from_reference(&reference);
         let mut configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
         if self.matrix.modes.contains(&BenchMode::Phong) {
-            configs.push(Config::clusters_off());
+            configs.push(Config::clusters(ClusterMode::Off));
+            configs.push(Config::clusters(ClusterMode::On));
         }
         let mut cells = self.time(&mut scene, &configs)?;
         for (cell, config) in cells.iter_mut().zip(&configs) {
@@ -494,7 +502,7 @@ impl Bench<'_> {
                 cell.error = Some(ErrorFigures::of(&c));
             }
         }
-        self.renderer.clusters = true;
+        self.renderer.clusters = ClusterMode::default();
         debug_assert_eq!(
             cells[0].mode,
             BenchMode::Floor,
