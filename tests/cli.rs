@@ -96,9 +96,10 @@ fn bench_quick_writes_tables_figures_and_plots() {
             .expect("report.json parses");
     assert!(report["adapter"].as_str().is_some_and(|a| !a.is_empty()));
     let cells = report["cells"].as_array().expect("cells");
-    // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each; 2 instancing, 2 light cells;
-    // 2 shadow scenes of 3 rows (off, defaults, nothing moved).
-    assert_eq!(cells.len(), 6 * 5 + 2 + 2 + 2 * 3);
+    // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each and Phong twice more (light
+    // clusters off and on); 2 instancing, 2 light cells; 2 shadow scenes of 3 rows (off,
+    // defaults, nothing moved).
+    assert_eq!(cells.len(), 6 * 7 + 2 + 2 + 2 * 3);
     let shadows: Vec<&serde_json::Value> =
         cells.iter().filter(|c| c["group"] == "shadows").collect();
     for row in shadows.chunks(3) {
@@ -250,7 +251,7 @@ fn bench_only_one_scene_measures_the_floor_and_the_modes_asked_for() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     let report = report.expect("report.json");
-    let rows: Vec<(String, String, u64)> = report["cells"]
+    let rows: Vec<(String, String, String, u64)> = report["cells"]
         .as_array()
         .expect("cells")
         .iter()
@@ -258,16 +259,20 @@ fn bench_only_one_scene_measures_the_floor_and_the_modes_asked_for() {
             (
                 c["scene"].as_str().unwrap().to_string(),
                 c["mode"].as_str().unwrap().to_string(),
+                c["variant"].as_str().unwrap().to_string(),
                 c["frames"].as_u64().unwrap(),
             )
         })
         .collect();
     let scene = "spheres N=2 K=1".to_string();
+    let row = |mode: &str, variant: &str| (scene.clone(), mode.into(), variant.into(), 2);
     assert_eq!(
         rows,
         vec![
-            (scene.clone(), "floor".into(), 2),
-            (scene, "phong".into(), 2)
+            row("floor", ""),
+            row("phong", ""),
+            row("phong", "clusters off"),
+            row("phong", "clusters on")
         ]
     );
     let profile = if cfg!(debug_assertions) {

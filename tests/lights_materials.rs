@@ -599,6 +599,8 @@ fn changing_a_light_at_run_time_shows_in_the_next_frame() {
 #[test]
 fn shader_variants_leave_out_light_kinds_the_scene_lacks() {
     let mut renderer = support::renderer();
+    // The clustered variant is another axis (tests/clusters.rs): off here.
+    renderer.clusters = engine::render::clusters::ClusterMode::Off;
     let mut point_only = lit_plane((PointLight::default(), Transform::from_xyz(0.0, 2.0, 0.0)));
     renderer.render(&mut point_only, UVec2::new(8, 8)).unwrap();
     assert_eq!(
@@ -606,7 +608,8 @@ fn shader_variants_leave_out_light_kinds_the_scene_lacks() {
         LightKinds {
             spot: false,
             warn: false,
-            shadows: false
+            shadows: false,
+            clusters: false,
         }
     );
     let mut with_spot = lit_plane((
@@ -619,9 +622,11 @@ fn shader_variants_leave_out_light_kinds_the_scene_lacks() {
         LightKinds {
             spot: true,
             warn: false,
-            shadows: false
+            shadows: false,
+            clusters: false,
         }
     );
+    renderer.clusters = Default::default();
 }
 
 #[test]
