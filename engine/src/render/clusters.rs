@@ -199,7 +199,7 @@ fn cluster_box(
             max = max.max(p);
         }
     }
-    let margin = DVec3::splat(RELATIVE_MARGIN * far.min(1e6).max(1.0));
+    let margin = DVec3::splat(RELATIVE_MARGIN * far.clamp(1.0, 1e6));
     Aabb {
         min: min - margin + view.origin,
         max: max + margin + view.origin,

@@ -146,7 +146,7 @@ pub struct ObjectRaw {
 
 /// Room for a bit per light of the frame, 128 per `vec4<u32>`.
 pub const LIGHT_MASK_VECTORS: usize = MAX_LIGHTS / 128;
-const _: () = assert!(MAX_LIGHTS % 128 == 0);
+const _: () = assert!(MAX_LIGHTS.is_multiple_of(128));
 
 /// `ObjectRaw::flags.x` bit meaning "evaluate every light of the frame" (light culling off),
 /// the frame's light count in the bits below it. The count sits here, in the storage buffer,
