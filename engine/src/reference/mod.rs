@@ -21,6 +21,7 @@
 pub mod analytic;
 pub mod bvh;
 pub mod clip;
+pub mod overdraw;
 pub mod raster;
 pub mod shadow;
 

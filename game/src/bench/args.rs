@@ -244,7 +244,18 @@ pub fn main(args: BenchArgs) -> Result<()> {
     disable_mesa_shader_cache();
     let report = super::run(&matrix, &command_line(&args), &args.out)?;
     if matrix.only.is_some() {
+        let mut last_scene = None;
         for cell in &report.cells {
+            if let Some(o) = cell.overdraw
+                && last_scene != Some(&cell.scene)
+            {
+                println!(
+                    "{:24} overdraw: {:.2} fragments rasterised, {:.2} pass depth in draw order, \
+                     {:.2} front to back, per covered pixel ({} pixels)",
+                    cell.scene, o.rasterised, o.in_draw_order, o.front_to_back, o.covered_pixels
+                );
+            }
+            last_scene = Some(&cell.scene);
             let frame = cell.frame();
             let mode = if cell.variant.is_empty() {
                 cell.mode.name().to_string()

@@ -169,6 +169,9 @@ pub struct Cell {
     /// Lights per light cluster, mean and largest over the clusters (clusters on).
     #[serde(default)]
     pub cluster_lights: Option<(f64, u32)>,
+    /// The scene's overdraw, counted on the CPU (the same for every cell of a scene).
+    #[serde(default)]
+    pub overdraw: Option<engine::reference::overdraw::Overdraw>,
     /// Frame time over the floor's, same scene and adapter.
     pub floor_ratio: Option<f64>,
     pub error: Option<ErrorFigures>,
@@ -458,6 +461,7 @@ impl Bench<'_> {
                     triangles: stats.triangles,
                     lights: stats.lights,
                     lights_evaluated: stats.lights_evaluated,
+                    overdraw: None,
                     cluster_lights: (stats.cluster_lights_max > 0)
                         .then_some((stats.cluster_lights_mean, stats.cluster_lights_max)),
                     floor_ratio: None,
@@ -487,6 +491,7 @@ impl Bench<'_> {
         let reference = engine::reference::render_reference(&mut scene.world, size)
             .with_context(|| format!("{}: the reference", scene.label))?;
         let masks = Masks::from_reference(&reference);
+        let overdraw = engine::reference::overdraw::count_overdraw(&mut scene.world, size)?;
         let mut configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
         if self.matrix.modes.contains(&BenchMode::Phong) {
             configs.push(Config::clusters(ClusterMode::Off));
@@ -503,6 +508,9 @@ impl Bench<'_> {
             }
         }
         self.renderer.clusters = ClusterMode::default();
+        for cell in &mut cells {
+            cell.overdraw = Some(overdraw);
+        }
         debug_assert_eq!(
             cells[0].mode,
             BenchMode::Floor,
