@@ -7,8 +7,10 @@
 //! is the unclustered one to the bit (a test holds this on the linear target).
 //!
 //! Built on the CPU, once per change of the camera, the target size or a light (the
-//! [`ClusterCache`] key): a few milliseconds for 65 lights, against a frame of tens. A compute
-//! pass was not tried: on llvmpipe it runs on the same two cores.
+//! [`ClusterCache`] key): at 1280×720, 40 × 23 tiles × 16 slices = 14 720 boxes, each tested
+//! against every light (the build time is not measured yet; with 65 lights it is ~10⁶ box
+//! tests, paid on every frame of a moving camera). A compute pass was not tried: on llvmpipe
+//! it runs on the same two cores.
 //!
 //! The range test uses the light's range, not the influence radius the object lists also
 //! cut at: a light past its influence radius still adds a tiny non-zero term, and dropping
@@ -20,8 +22,9 @@ use crate::lighting;
 use crate::scene::Aabb;
 use crate::systems::light_reaches;
 
-/// Side of a screen tile, in pixels (chosen by measurement, docs/PERFORMANCE.md).
-pub const TILE_PIXELS: u32 = 64;
+/// Side of a screen tile, in pixels: of 32, 64 and 128, 32 saved the most at spheres N = 20,
+/// K = 8 on lavapipe (docs/PERFORMANCE.md, "Light clusters").
+pub const TILE_PIXELS: u32 = 32;
 /// Depth slices: slice 0 ends at [`FIRST_SLICE_END`], the others grow geometrically by
 /// [`SLICE_RATIO`], the last reaches to infinity (the projection has no far plane).
 pub const SLICES: u32 = 16;
