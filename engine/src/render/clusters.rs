@@ -8,9 +8,9 @@
 //!
 //! Built on the CPU, once per change of the camera, the target size or a light (the
 //! [`ClusterCache`] key): at 1280×720, 40 × 23 tiles × 16 slices = 14 720 boxes, each tested
-//! against every light (the build time is not measured yet; with 65 lights it is ~10⁶ box
-//! tests, paid on every frame of a moving camera). A compute pass was not tried: on llvmpipe
-//! it runs on the same two cores.
+//! against every light: 1.4 ms with 9 lights, 4.0 ms with 65, 10 ms with 256 (release, this
+//! machine under load; logged at debug level), paid on every frame of a moving camera. A
+//! compute pass was not tried: on llvmpipe it runs on the same two cores.
 //!
 //! The range test uses the light's range, not the influence radius the object lists also
 //! cut at: a light past its influence radius still adds a tiny non-zero term, and dropping
@@ -285,7 +285,14 @@ impl ClusterCache {
             .is_some_and(|(v, l)| *v == view && l.as_slice() == lights);
         self.rebuilt = !same;
         if !same {
+            let started = std::time::Instant::now();
             self.lists = build(&view, lights);
+            tracing::debug!(
+                clusters = self.lists.ranges.len(),
+                lights = lights.len(),
+                ms = started.elapsed().as_secs_f64() * 1e3,
+                "light clusters built"
+            );
             self.key = Some((view, lights.to_vec()));
         }
         &self.lists
