@@ -8,7 +8,7 @@ use glam::{DMat3, DMat4, DVec3};
 
 use crate::lighting;
 use crate::scene::{Material, SpecularModel};
-use crate::systems::MAX_LIGHTS_PER_OBJECT;
+use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 /// Per-frame camera data (group 0, binding 0).
 #[repr(C)]
@@ -22,6 +22,7 @@ pub struct ViewRaw {
     pub forward: [f32; 3],
     /// 1 for orthographic projection, 0 for perspective.
     pub orthographic: u32,
+    /// How many lights the frame has (the shaders read it from `ObjectRaw::flags.x`).
     pub light_count: u32,
     /// The shadow atlas's side in texels.
     pub shadow_atlas_size: f32,
@@ -29,6 +30,11 @@ pub struct ViewRaw {
     /// The first four shadow-casting lights (indices into the lights; [`NO_LIGHT`] past the
     /// last): what the visibility output writes, one per channel.
     pub shadow_lights: [u32; 4],
+    /// The light clusters' grid: tiles across, tiles down, depth slices, tile side in pixels
+    /// (render/clusters.rs).
+    pub cluster_dims: [u32; 4],
+    /// The clusters' depth slicing: the first slice's end, 1 / ln(slice ratio).
+    pub cluster_depth: [f32; 4],
 }
 
 /// An unused entry of [`ViewRaw::shadow_lights`] or of an object's shadow slots.
@@ -133,10 +139,22 @@ pub struct ObjectRaw {
     pub flags: [u32; 4],
     /// The object's light indices, four to an element.
     pub lights: [[u32; 4]; LIGHT_INDEX_VECTORS],
+    /// The same lights as bits (light i: bit i % 32 of word i / 32): a clustered fragment
+    /// keeps its cluster's lights that are also its object's.
+    pub light_mask: [[u32; 4]; LIGHT_MASK_VECTORS],
 }
 
-/// `ObjectRaw::flags.x` meaning "evaluate every light of the frame" (light culling off).
-pub const ALL_LIGHTS: u32 = u32::MAX;
+/// Room for a bit per light of the frame, 128 per `vec4<u32>`.
+pub const LIGHT_MASK_VECTORS: usize = MAX_LIGHTS / 128;
+const _: () = assert!(MAX_LIGHTS.is_multiple_of(128));
+
+/// `ObjectRaw::flags.x` bit meaning "evaluate every light of the frame" (light culling off),
+/// the frame's light count in the bits below it. The count sits here, in the storage buffer,
+/// and not in the view uniform, because lavapipe (Mesa 22.3) inlines a uniform that bounds a
+/// loop into the shader and compiles the shader again with LLVM at every bind: a Gouraud or
+/// flat vertex stage (the lighting loop) cost ~200 ms a frame that way (issue 18, item 4;
+/// docs/PERFORMANCE.md). Storage values are never inlined.
+pub const ALL_LIGHTS: u32 = 1 << 31;
 /// Room for [`MAX_LIGHTS_PER_OBJECT`] indices, four per `vec4<u32>`.
 pub const LIGHT_INDEX_VECTORS: usize = MAX_LIGHTS_PER_OBJECT / 4;
 /// Material flag: Blinn–Phong highlight.
@@ -151,13 +169,14 @@ pub const MATERIAL_NO_SHADOWS: u32 = 8;
 pub const NO_SHADOW_SLOTS: u32 = NO_LIGHT | (NO_LIGHT << 16);
 
 impl ObjectRaw {
-    /// `lights`: the object's light indices, or `None` for all of them.
+    /// `lights`: the object's light indices, or `None` for all `frame_lights` of the frame.
     pub fn new(
         world_from_local: DMat4,
         normal_matrix: DMat3,
         origin: DVec3,
         material: &Material,
         lights: Option<&[u16]>,
+        frame_lights: usize,
     ) -> Self {
         let relative = DMat4::from_translation(-origin) * world_from_local;
         let column = |v: DVec3| {
@@ -175,7 +194,9 @@ impl ObjectRaw {
             kd_opacity: material.kd.extend(material.opacity).to_array(),
             ks_shininess: material.ks.extend(material.shininess).to_array(),
             flags: [
-                lights.map_or(ALL_LIGHTS, |l| l.len().min(MAX_LIGHTS_PER_OBJECT) as u32),
+                lights.map_or(ALL_LIGHTS | frame_lights.min(MAX_LIGHTS) as u32, |l| {
+                    l.len().min(MAX_LIGHTS_PER_OBJECT) as u32
+                }),
                 ((material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN)
                     | (material.two_sided as u32 * MATERIAL_TWO_SIDED)
                     | (material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK),
@@ -193,6 +214,18 @@ impl ObjectRaw {
                     packed[k / 4][k % 4] = index as u32;
                 }
                 packed
+            },
+            light_mask: {
+                let mut mask = [[0u32; 4]; LIGHT_MASK_VECTORS];
+                let mut set = |i: usize| mask[i / 128][(i / 32) % 4] |= 1 << (i % 32);
+                match lights {
+                    Some(lights) => lights
+                        .iter()
+                        .take(MAX_LIGHTS_PER_OBJECT)
+                        .for_each(|&i| set(i as usize)),
+                    None => (0..frame_lights.min(MAX_LIGHTS)).for_each(set),
+                }
+                mask
             },
         }
     }
@@ -242,6 +275,8 @@ mod tests {
                     ("light_count", offset_of!(ViewRaw, light_count)),
                     ("shadow_atlas_size", offset_of!(ViewRaw, shadow_atlas_size)),
                     ("shadow_lights", offset_of!(ViewRaw, shadow_lights)),
+                    ("cluster_dims", offset_of!(ViewRaw, cluster_dims)),
+                    ("cluster_depth", offset_of!(ViewRaw, cluster_depth)),
                 ],
             ),
             (
@@ -289,6 +324,7 @@ mod tests {
                     ("ks_shininess", offset_of!(ObjectRaw, ks_shininess)),
                     ("flags", offset_of!(ObjectRaw, flags)),
                     ("lights", offset_of!(ObjectRaw, lights)),
+                    ("light_mask", offset_of!(ObjectRaw, light_mask)),
                 ],
             ),
         ]

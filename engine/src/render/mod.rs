@@ -14,6 +14,7 @@
 
 pub mod bindings;
 pub mod calibrate;
+pub mod clusters;
 pub mod context;
 pub mod frame;
 pub mod gpu_types;
@@ -63,6 +64,13 @@ pub struct FrameStats {
     pub shadow_maps_drawn: usize,
     /// MSAA samples per pixel the frame was drawn with (1: none).
     pub samples: u32,
+    /// Light clusters, when the frame used them: how many lights a cluster lists, mean and
+    /// largest over the clusters (an upper bound on what a Phong fragment evaluates: it keeps
+    /// only those also on its object's list); zero otherwise.
+    pub cluster_lights_mean: f64,
+    pub cluster_lights_max: u32,
+    /// Whether this frame built its clusters (the camera, the size or a light changed).
+    pub clusters_rebuilt: bool,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -115,6 +123,11 @@ pub struct Renderer {
     /// MSAA for every scene, over what the scene sets (the command line's `--msaa`, the
     /// viewer's key).
     pub msaa_override: Option<Msaa>,
+    /// Whether Phong fragments evaluate only their light cluster's lights
+    /// (render/clusters.rs): by default where that cuts the lists enough to pay; the
+    /// benchmark measures off, on and the default.
+    pub clusters: clusters::ClusterMode,
+    cluster_cache: clusters::ClusterCache,
     timestamps: Option<Timestamps>,
 }
 
@@ -215,6 +228,8 @@ impl Renderer {
             calibration_time: std::time::Duration::ZERO,
             default_msaa: Self::default_msaa(&gpu.info),
             msaa_override: None,
+            clusters: clusters::ClusterMode::default(),
+            cluster_cache: Default::default(),
             gpu,
         }
     }
@@ -394,6 +409,25 @@ impl Renderer {
         let mut frame = frame::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
         frame.kinds.shadows |= visibility || self.shadow_debug;
+        let mut clustered = self.clusters != clusters::ClusterMode::Off
+            && !self.unlit
+            && !visibility
+            && !self.shadow_debug
+            && !frame.lights.is_empty()
+            // Only Phong fragments read them.
+            && (frame.opaque.iter().chain(&frame.transparent)).any(|d| d.mode == crate::lighting::ShadingMode::Phong);
+        if clustered {
+            let lights = &world.resource::<crate::scene::GatheredLights>().lights;
+            let lists = self.cluster_cache.update(frame.cluster_view, lights);
+            let object_mean = frame.lights_evaluated as f64 / frame.objects.len().max(1) as f64;
+            clustered = self.clusters.uses(lists, object_mean);
+            if clustered {
+                frame.clusters = lists.to_gpu();
+                let grid = lists.grid.expect("built lists have a grid");
+                (frame.view.cluster_dims, frame.view.cluster_depth) = clusters::shader_params(grid);
+                frame.kinds.clusters = true;
+            }
+        }
         self.drawn.clear();
         self.drawn
             .extend((frame.opaque.iter().chain(&frame.transparent)).map(|d| {
@@ -454,7 +488,16 @@ impl Renderer {
             shadow_maps: frame.shadow_maps.len(),
             shadow_maps_drawn: 0,
             samples,
+            cluster_lights_mean: 0.0,
+            cluster_lights_max: 0,
+            clusters_rebuilt: clustered && self.cluster_cache.rebuilt,
         };
+        if clustered {
+            (
+                self.stats.cluster_lights_mean,
+                self.stats.cluster_lights_max,
+            ) = self.cluster_cache.lists.mean_and_max();
+        }
 
         let mut context = frame::FrameContext {
             device,

@@ -48,6 +48,9 @@ pub enum Only {
     Shadows,
     /// The MSAA rows: spheres N=20 and N=40 K=8 and the tessellation sweep at each sample count.
     Msaa,
+    /// A demo's scene as its timeline sets it at `at` seconds (`demo:PATH@SECONDS`): the
+    /// frames a headless demo renders, measured cell by cell (issue 18's light_kinds rows).
+    Demo { path: PathBuf, at: f64 },
 }
 
 /// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
@@ -62,6 +65,24 @@ const _: () = assert!(MAX_SPHERE_SEGMENTS <= engine::assets::scene_file::MAX_SEG
 impl Only {
     /// `spheres:N:K`, `tessellation:SEGMENTS:SHININESS` or a built-in scene's name.
     pub fn parse(s: &str) -> Result<Self, String> {
+        if let Some(rest) = s.trim().strip_prefix("demo:") {
+            let (path, at) = rest.rsplit_once('@').ok_or_else(|| {
+                format!(
+                    "--only {s:?}: give demo:PATH@SECONDS, e.g. demo:assets/demos/light_kinds.ron@3"
+                )
+            })?;
+            let at: f64 = at
+                .trim()
+                .parse()
+                .map_err(|e| format!("--only {s:?}: SECONDS {at:?} is not a number ({e})"))?;
+            if !(at.is_finite() && at >= 0.0) {
+                return Err(format!("--only {s:?}: SECONDS {at} must be 0 or more"));
+            }
+            return Ok(Only::Demo {
+                path: PathBuf::from(path),
+                at,
+            });
+        }
         let parts: Vec<&str> = s.trim().split(':').collect();
         let number = |what: &str, v: &str| {
             v.trim()
@@ -132,6 +153,7 @@ impl Only {
             Only::BuiltIn(name) => name.clone(),
             Only::Shadows => "shadows".into(),
             Only::Msaa => "msaa".into(),
+            Only::Demo { path, at } => format!("demo:{}@{at}", path.display()),
         }
     }
 
@@ -147,6 +169,7 @@ impl Only {
                 anyhow::bail!("the shadow rows are two scenes: `bench::run` runs them")
             }
             Only::Msaa => anyhow::bail!("the MSAA rows are several scenes: `bench::run` runs them"),
+            Only::Demo { path, at } => super::demo_scene(path, *at)?,
             Only::BuiltIn(name) => Scene {
                 group: "scene",
                 label: name.clone(),
@@ -158,6 +181,19 @@ impl Only {
                     .ok_or_else(|| anyhow::anyhow!("no built-in scene {name:?}"))?,
             },
         })
+    }
+}
+
+/// Turns Mesa's on-disk shader cache off for this process (unless the caller set
+/// `MESA_SHADER_CACHE_DISABLE` either way): a driver that compiles a shader again at every
+/// draw (lavapipe inlining a uniform, issue 18) then shows it in the frame time instead of
+/// hiding it behind cache hits on a warm machine. The warm-up frames still absorb each
+/// pipeline's first compilation.
+fn disable_mesa_shader_cache() {
+    if std::env::var_os("MESA_SHADER_CACHE_DISABLE").is_none() {
+        // SAFETY: called on the main thread before the renderer, the GPU driver or any
+        // thread pool exists, so no other thread reads the environment meanwhile.
+        unsafe { std::env::set_var("MESA_SHADER_CACHE_DISABLE", "true") };
     }
 }
 
@@ -211,17 +247,38 @@ pub fn main(args: BenchArgs) -> Result<()> {
     if !args.only.is_empty() {
         matrix.only = Some(args.only.clone());
     }
+    disable_mesa_shader_cache();
     let report = super::run(&matrix, &command_line(&args), &args.out)?;
     if matrix.only.is_some() {
+        let mut last_scene = None;
         for cell in &report.cells {
+            if let Some(o) = cell.overdraw
+                && last_scene != Some(&cell.scene)
+            {
+                println!(
+                    "{:24} overdraw: {:.2} fragments rasterised, {:.2} pass depth in draw order, \
+                     {:.2} front to back, per covered pixel ({} pixels)",
+                    cell.scene, o.rasterised, o.in_draw_order, o.front_to_back, o.covered_pixels
+                );
+            }
+            last_scene = Some(&cell.scene);
             let frame = cell.frame();
+            let mode = if cell.variant.is_empty() {
+                cell.mode.name().to_string()
+            } else {
+                format!("{} ({})", cell.mode.name(), cell.variant)
+            };
             println!(
-                "{:24} {:8} median {:8.3} ms  p90 {:8.3} ms  × floor {}",
+                "{:24} {:22} median {:8.3} ms  p90 {:8.3} ms  × floor {}{}",
                 cell.scene,
-                cell.mode.name(),
+                mode,
                 frame.median_ms,
                 frame.p90_ms,
-                cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}"))
+                cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}")),
+                cell.cluster_lights
+                    .map_or(String::new(), |(mean, max)| format!(
+                        "  cluster lights mean {mean:.1} max {max}"
+                    ))
             );
         }
     }
@@ -258,6 +315,13 @@ mod tests {
             Only::parse("many-lights"),
             Ok(Only::BuiltIn("many-lights".into()))
         );
+        assert_eq!(
+            Only::parse("demo:assets/demos/light_kinds.ron@3"),
+            Ok(Only::Demo {
+                path: "assets/demos/light_kinds.ron".into(),
+                at: 3.0
+            })
+        );
         for (bad, needle) in [
             ("spheres:20", "give spheres:N:K"),
             ("spheres:0:8", "N 0 must be 1 to 200"),
@@ -267,6 +331,11 @@ mod tests {
             ("tessellation:64:-1", "SHININESS -1 must be above 0"),
             ("tessellation:64:nan", "SHININESS NaN must be above 0"),
             ("cubes", "is not a bench scene"),
+            (
+                "demo:assets/demos/light_kinds.ron",
+                "give demo:PATH@SECONDS",
+            ),
+            ("demo:x.ron@soon", "SECONDS \"soon\" is not a number"),
         ] {
             let e = Only::parse(bad).unwrap_err();
             assert!(e.contains(needle), "{bad}: {e}");

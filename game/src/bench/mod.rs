@@ -22,6 +22,7 @@ use engine::metrics::{
     Masks, ShadowFigures, compare_antialiased, compare_linear, shadow_comparison,
 };
 use engine::render::Renderer;
+use engine::render::clusters::ClusterMode;
 use engine::scene::{
     AutoSummary, DirectionalLight, LightCulling, Msaa, Shading, ShadowFilter, ShadowQuality,
     ShadowSettings,
@@ -167,6 +168,12 @@ pub struct Cell {
     pub triangles: usize,
     pub lights: usize,
     pub lights_evaluated: usize,
+    /// Lights per light cluster, mean and largest over the clusters (clusters on).
+    #[serde(default)]
+    pub cluster_lights: Option<(f64, u32)>,
+    /// The scene's overdraw, counted on the CPU (the same for every cell of a scene).
+    #[serde(default)]
+    pub overdraw: Option<engine::reference::overdraw::Overdraw>,
     /// Frame time over the floor's, same scene and adapter.
     pub floor_ratio: Option<f64>,
     pub error: Option<ErrorFigures>,
@@ -340,6 +347,8 @@ struct Config {
     variant: String,
     instancing: bool,
     light_culling: bool,
+    /// Light clusters (`Renderer::clusters`).
+    clusters: ClusterMode,
     /// Shadow rows: the scene's shadow settings for this cell.
     shadows: Option<ShadowSettings>,
     /// MSAA rows: the samples per pixel (else the renderer's default).
@@ -353,10 +362,25 @@ impl Config {
             variant: String::new(),
             instancing: true,
             light_culling: true,
+            clusters: ClusterMode::default(),
             shadows: None,
             // One sample a pixel unless a row says otherwise, on every adapter, so that rows
             // compare across adapters and with earlier reports.
             msaa: Some(Msaa::OFF),
+        }
+    }
+
+    /// Phong with the light clusters off or always on: the rows beside Phong's (the default,
+    /// which uses them where they pay) that show what they cost and save.
+    fn clusters(mode: ClusterMode) -> Self {
+        let label = match mode {
+            ClusterMode::Off => "clusters off",
+            ClusterMode::On => "clusters on",
+            ClusterMode::Auto => "",
+        };
+        Self {
+            clusters: mode,
+            ..Config::mode(BenchMode::Phong).variant(label)
         }
     }
 
@@ -407,6 +431,7 @@ impl Bench<'_> {
             config.mode.apply(renderer, world)?;
             renderer.instancing = config.instancing;
             renderer.msaa_override = config.msaa;
+            renderer.clusters = config.clusters;
             if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
                 world.insert_resource(LightCulling(config.light_culling));
             }
@@ -438,6 +463,7 @@ impl Bench<'_> {
         renderer.unlit = false;
         renderer.instancing = true;
         renderer.msaa_override = None;
+        renderer.clusters = ClusterMode::default();
         Ok(configs
             .iter()
             .zip(samples)
@@ -465,6 +491,9 @@ impl Bench<'_> {
                     triangles: stats.triangles,
                     lights: stats.lights,
                     lights_evaluated: stats.lights_evaluated,
+                    overdraw: None,
+                    cluster_lights: (stats.cluster_lights_max > 0)
+                        .then_some((stats.cluster_lights_mean, stats.cluster_lights_max)),
                     floor_ratio: None,
                     error: None,
                     auto: stats.auto,
@@ -493,15 +522,25 @@ impl Bench<'_> {
         let reference = engine::reference::render_reference(&mut scene.world, size)
             .with_context(|| format!("{}: the reference", scene.label))?;
         let masks = Masks::from_reference(&reference);
-        let configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
+        let overdraw = engine::reference::overdraw::count_overdraw(&mut scene.world, size)?;
+        let mut configs: Vec<Config> = self.matrix.modes.iter().map(|&m| Config::mode(m)).collect();
+        if self.matrix.modes.contains(&BenchMode::Phong) {
+            configs.push(Config::clusters(ClusterMode::Off));
+            configs.push(Config::clusters(ClusterMode::On));
+        }
         let mut cells = self.time(&mut scene, &configs)?;
-        for cell in &mut cells {
+        for (cell, config) in cells.iter_mut().zip(&configs) {
             if cell.mode != BenchMode::Floor {
                 cell.mode.apply(self.renderer, &mut scene.world)?;
+                self.renderer.clusters = config.clusters;
                 let linear = self.renderer.render_linear(&mut scene.world, size)?;
                 let c = compare_linear(&linear, &reference, &masks);
                 cell.error = Some(ErrorFigures::of(&c));
             }
+        }
+        self.renderer.clusters = ClusterMode::default();
+        for cell in &mut cells {
+            cell.overdraw = Some(overdraw);
         }
         debug_assert_eq!(
             cells[0].mode,
@@ -688,6 +727,26 @@ fn point_light_shadows() -> Scene {
     }
 }
 
+/// A demo's scene at `at` seconds of its timeline (camera, intensities and shading as the
+/// timeline sets them there): the light_kinds rows, where a lavapipe slowdown hid (issue 18).
+fn demo_scene(path: &Path, at: f64) -> Result<Scene> {
+    let (mut world, timeline) = engine::assets::timeline::load(path)?;
+    timeline.apply(&mut world, at);
+    let name = path.file_stem().map_or_else(
+        || path.display().to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    );
+    Ok(Scene {
+        group: "scene",
+        label: format!("{name} @{at} s"),
+        n: None,
+        k: None,
+        segments: None,
+        shininess: None,
+        world,
+    })
+}
+
 fn spheres(n: usize, k: usize) -> Scene {
     Scene {
         group: "spheres",
@@ -846,11 +905,18 @@ fn finish(
         backend: format!("{:?}", info.backend),
         driver: info.driver,
         driver_info: info.driver_info,
-        timing: if timestamps {
-            "GPU time of the scene passes from timestamp queries (wall time around submit and wait also given)".into()
-        } else {
-            "wall time from the ECS schedule to the GPU going idle (the adapter has no timestamp queries)".into()
-        },
+        timing: format!(
+            "{}; Mesa's shader disk cache {}",
+            if timestamps {
+                "GPU time of the scene passes from timestamp queries (wall time around submit and wait also given)"
+            } else {
+                "wall time from the ECS schedule to the GPU going idle (the adapter has no timestamp queries)"
+            },
+            match std::env::var("MESA_SHADER_CACHE_DISABLE").as_deref() {
+                Ok("true" | "1") => "off",
+                _ => "on",
+            }
+        ),
         command: command.into(),
         width: matrix.size.x,
         height: matrix.size.y,
