@@ -1143,8 +1143,9 @@ fn class_7_sizes_and_output_paths_are_checked_before_rendering() {
             "the f64 reference would need",
         ),
         (
+            // --compare renders the one-sample and the supersampled reference.
             vec!["render", "--size", "8192x8192", "--compare", "--out", out_s],
-            "the GPU frame and the f64 reference",
+            "the GPU frame and 2 f64 references",
         ),
         (
             vec!["render", "--size", "0x5", "--out", out_s],
