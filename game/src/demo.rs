@@ -4,6 +4,11 @@
 //! The GIF is encoded frame by frame as the frames are rendered, so memory stays at one frame
 //! whatever the demo's length (holding every frame first took 2.9 GB for 2 400 frames of
 //! 640×480), and its path and the output folder are checked before the first frame.
+//!
+//! PNG and GIF encoding happen on a thread of their own ([`FrameWriter`]) while the next frame
+//! renders; a bounded queue of [`QUEUED_FRAMES`] frames between the two keeps memory bounded
+//! when encoding is the slower side. The files are those the renderer's thread wrote before:
+//! the same images through the same encoders, in the same order.
 
 use std::path::{Path, PathBuf};
 
@@ -57,6 +62,66 @@ fn save_frame(image: &image::RgbaImage, out: &Path, frame: u32) -> Result<()> {
         .save_with_format(&partial, image::ImageFormat::Png)
         .and_then(|()| std::fs::rename(&partial, &path).map_err(image::ImageError::IoError))
         .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Frames rendered but not yet written that the renderer may get ahead by (3.7 MB each at
+/// 1280×720) before it waits for the writer.
+const QUEUED_FRAMES: usize = 2;
+
+/// Writes frames (PNG files and the GIF) on its own thread, in the order they are sent.
+/// The first write that fails stops the thread; the next [`FrameWriter::send`] or
+/// [`FrameWriter::finish`] returns its error, naming the file.
+struct FrameWriter {
+    sender: Option<std::sync::mpsc::SyncSender<(u32, image::RgbaImage)>>,
+    thread: Option<std::thread::JoinHandle<Result<()>>>,
+}
+
+impl FrameWriter {
+    fn start(out: Option<PathBuf>, mut gif: Option<GifWriter>) -> Result<Self> {
+        let (sender, receiver) =
+            std::sync::mpsc::sync_channel::<(u32, image::RgbaImage)>(QUEUED_FRAMES);
+        let thread = std::thread::Builder::new()
+            .name("frame writer".into())
+            .spawn(move || -> Result<()> {
+                for (frame, image) in receiver {
+                    if let Some(out) = &out {
+                        save_frame(&image, out, frame)?;
+                    }
+                    if let Some(gif) = &mut gif {
+                        gif.push(image)?;
+                    }
+                }
+                Ok(())
+            })
+            .context("cannot start the thread that writes the frames")?;
+        Ok(Self {
+            sender: Some(sender),
+            thread: Some(thread),
+        })
+    }
+
+    /// Queues a frame (waits while [`QUEUED_FRAMES`] are queued); the writer's error if it
+    /// stopped.
+    fn send(&mut self, frame: u32, image: image::RgbaImage) -> Result<()> {
+        let sender = self.sender.as_ref().expect("not finished");
+        if sender.send((frame, image)).is_err() {
+            // The writer hung up: it failed, and joining it gives its error.
+            return self.finish();
+        }
+        Ok(())
+    }
+
+    /// Waits for every queued frame to be written; the first error.
+    fn finish(&mut self) -> Result<()> {
+        self.sender = None;
+        match self.thread.take() {
+            Some(thread) => match thread.join() {
+                Ok(result) => result,
+                Err(_) => bail!("the thread that writes the frames panicked"),
+            },
+            None => Ok(()),
+        }
+    }
 }
 
 /// A frame range `A..B` (B excluded) of a demo.
@@ -139,9 +204,10 @@ pub fn render_headless(
         }
         None => frames,
     };
-    let mut encoder = gif
+    let encoder = gif
         .map(|gif| GifWriter::create(gif, timeline.fps))
         .transpose()?;
+    let mut writer = FrameWriter::start(out.map(Path::to_owned), encoder)?;
     let mut renderer = Renderer::new_headless()?;
     renderer.msaa_override = msaa;
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
@@ -161,14 +227,10 @@ pub fn render_headless(
         }
         crate::calibrate_if_auto(&mut renderer, &mut world)?;
         let image = renderer.render(&mut world, size)?;
-        if let Some(out) = out {
-            save_frame(&image, out, frame)?;
-        }
-        if let Some(encoder) = &mut encoder {
-            encoder.push(image)?;
-        }
+        writer.send(frame, image)?;
         bar.inc(1);
     }
+    writer.finish()?;
     bar.finish();
     let seconds = started.elapsed().as_secs_f64();
     tracing::info!(
@@ -242,5 +304,6 @@ pub fn run(args: DemoArgs) -> Result<()> {
         vsync: true,
         script: args.script,
         size: args.size,
+        measure_frames: None,
     })
 }

@@ -76,6 +76,10 @@ struct ViewArgs {
     /// The window's size as WIDTHxHEIGHT.
     #[arg(long, default_value = "1280x720", value_parser = parse_size)]
     size: UVec2,
+    /// Plays each shading mode for N frames without vsync and prints the frame figures at
+    /// exit (scripts/viewer_ratio.sh reads them).
+    #[arg(long, hide = true, conflicts_with = "script")]
+    measure_frames: Option<u32>,
 }
 
 #[derive(clap::Args)]
@@ -412,6 +416,7 @@ fn main() -> std::process::ExitCode {
             vsync: !args.no_vsync,
             script: args.script,
             size: args.size,
+            measure_frames: args.measure_frames,
         }),
         Command::Render(args) => render(args),
         Command::Bench(args) => bench::main(args),

@@ -75,9 +75,16 @@ pub struct FrameTiming {
     pub systems: std::time::Duration,
     /// Systems, extraction, uploads and command recording: everything before the submit.
     pub cpu: std::time::Duration,
-    /// The whole frame, from the schedule to the GPU going idle.
+    /// The whole frame, from the schedule to the GPU going idle; for a frame left in flight
+    /// ([`Renderer::render_submit`]), to the submit (including the wait for the frame before
+    /// the last).
     pub total: std::time::Duration,
 }
+
+/// Frames a window may have submitted and unfinished when it submits the next
+/// ([`Renderer::render_submit`]): one, so that the CPU's work on frame n+1 overlaps the GPU's
+/// frame n while the queue never holds more than two frames (latency and memory stay bounded).
+pub const FRAMES_IN_FLIGHT: usize = 1;
 
 /// How many sets of targets (size, format, samples) the renderer keeps.
 const KEPT_TARGETS: usize = 4;
@@ -116,6 +123,17 @@ pub struct Renderer {
     /// viewer's key).
     pub msaa_override: Option<Msaa>,
     timestamps: Option<Timestamps>,
+    /// The submissions of frames left in flight, the last one last (at most
+    /// [`FRAMES_IN_FLIGHT`]).
+    in_flight: std::collections::VecDeque<wgpu::SubmissionIndex>,
+}
+
+/// How a frame ends: waiting for the GPU (headless frames, readback, timing), or submitted and
+/// left running (the window's frames).
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Ending {
+    Wait,
+    InFlight,
 }
 
 /// Timestamp queries for the scene passes (two per pass) and the buffers that read them back.
@@ -215,6 +233,7 @@ impl Renderer {
             calibration_time: std::time::Duration::ZERO,
             default_msaa: Self::default_msaa(&gpu.info),
             msaa_override: None,
+            in_flight: Default::default(),
             gpu,
         }
     }
@@ -310,6 +329,61 @@ impl Renderer {
         Ok(timing)
     }
 
+    /// Renders a frame and submits it without waiting for the GPU: the window's frame, whose
+    /// present pass and the CPU's next frame then overlap it. Before it submits, it waits
+    /// until at most [`FRAMES_IN_FLIGHT`] earlier frames are unfinished. Validation errors are
+    /// still reported (wgpu validates as commands are recorded and submitted, so the error
+    /// scope is popped at the submit); GPU timestamps are not read (that would wait).
+    /// Anything submitted afterwards on the same queue (a screenshot's copy, a readback)
+    /// sees this frame's finished picture.
+    ///
+    /// Rejected: waiting for the previous frame at the start of this one (what "one in
+    /// flight" first suggests): the CPU part of this frame would then never overlap anything.
+    pub fn render_submit(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+    ) -> Result<FrameTiming, EngineError> {
+        let (_, timing) = self.render_frame(
+            world,
+            size,
+            OutputFormat::Srgb8,
+            false,
+            false,
+            Ending::InFlight,
+        )?;
+        Ok(timing)
+    }
+
+    /// Waits until every frame left in flight has finished (e.g. before timing something
+    /// else).
+    pub fn finish_frames(&mut self) -> Result<(), EngineError> {
+        if let Some(last) = self.in_flight.pop_back() {
+            self.in_flight.clear();
+            self.wait_for(last)?;
+        }
+        Ok(())
+    }
+
+    /// Counts `submission` (the window's present, say) as part of the last frame left in
+    /// flight, so that waiting for that frame waits for it too.
+    pub fn extend_frame(&mut self, submission: wgpu::SubmissionIndex) {
+        if let Some(last) = self.in_flight.back_mut() {
+            *last = submission;
+        }
+    }
+
+    fn wait_for(&self, submission: wgpu::SubmissionIndex) -> Result<(), EngineError> {
+        self.gpu
+            .device
+            .poll(wgpu::PollType::Wait {
+                submission_index: Some(submission),
+                timeout: None,
+            })
+            .map(|_| ())
+            .map_err(|e| EngineError::Gpu(format!("waiting for an earlier frame: {e}")))
+    }
+
     /// The visibility S of the frame's first four shadow-casting lights (in the order of the
     /// gathered lights) at each pixel's opaque surface, as the Phong path computes it: one
     /// per channel, 1 where a light has no shadow or nothing is drawn. What
@@ -345,6 +419,18 @@ impl Renderer {
         format: OutputFormat,
         read_back: bool,
         visibility: bool,
+    ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
+        self.render_frame(world, size, format, read_back, visibility, Ending::Wait)
+    }
+
+    fn render_frame(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+        format: OutputFormat,
+        read_back: bool,
+        visibility: bool,
+        ending: Ending,
     ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
         self.check_size(size)?;
         if !self.gpu.can_render_to(format.texture_format()) {
@@ -474,7 +560,7 @@ impl Renderer {
             timestamps: self
                 .timestamps
                 .as_ref()
-                .filter(|_| !read_back)
+                .filter(|_| !read_back && ending == Ending::Wait)
                 .map(|t| &t.set),
             timed_passes: 0,
             pixels: None,
@@ -502,16 +588,31 @@ impl Renderer {
         let timestamps = self
             .timestamps
             .as_ref()
-            .filter(|_| !read_back && timed_passes > 0);
+            .filter(|_| !read_back && timed_passes > 0 && ending == Ending::Wait);
         if let Some(t) = timestamps {
             encoder.resolve_query_set(&t.set, 0..2 * timed_passes, &t.resolved, 0);
             encoder.copy_buffer_to_buffer(&t.resolved, 0, &t.readback, 0, t.resolved.size());
         }
         let recorded = started.elapsed();
-        self.gpu.queue.submit([encoder.finish()]);
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
+        match ending {
+            Ending::Wait => {
+                self.gpu.queue.submit([encoder.finish()]);
+                self.in_flight.clear();
+                device
+                    .poll(wgpu::PollType::wait_indefinitely())
+                    .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
+            }
+            Ending::InFlight => {
+                while self.in_flight.len() > FRAMES_IN_FLIGHT {
+                    let oldest = self.in_flight.pop_front().expect("not empty");
+                    self.wait_for(oldest)?;
+                }
+                // Runs finished callbacks and frees what finished frames held, without waiting.
+                let _ = device.poll(wgpu::PollType::Poll);
+                let submitted = self.gpu.queue.submit([encoder.finish()]);
+                self.in_flight.push_back(submitted);
+            }
+        }
         let finished = started.elapsed();
         if let Some(error) = pollster::block_on(scope.pop()) {
             self.shadows.invalidate();

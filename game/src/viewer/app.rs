@@ -2,6 +2,12 @@
 //! [`Command`]s, [`App::apply`] applies them, and each redraw advances the walk and the demo,
 //! renders, draws the overlay and the lab panel, presents and takes the screenshots asked
 //! for. The panel's widgets give commands too, applied after the frame they were drawn in.
+//!
+//! A frame never waits for the GPU to finish it: the renderer submits it and returns
+//! ([`Renderer::render_submit`]), the present pass follows it on the same queue, and the CPU
+//! goes on to the next frame while the GPU draws this one (at most one frame in flight beside
+//! the one being recorded). Screenshots and the inspector's readbacks are submitted after the
+//! frame they ask for, so they see it finished.
 
 use std::collections::{BTreeMap, HashSet};
 use std::time::{Duration, Instant};
@@ -20,6 +26,7 @@ use winit::window::WindowId;
 use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::lab::{Document, Lab};
+use super::measure::{Measurements, Split};
 use super::present::Presenter;
 use super::reload::{Loaded, Reload};
 use super::screenshot::{self, Screenshots};
@@ -46,6 +53,8 @@ pub struct App {
     error: Option<anyhow::Error>,
     quit: bool,
     started: Instant,
+    /// `--measure-frames`: print the frame figures at exit.
+    measure: bool,
 }
 
 /// What lives only while there is a window.
@@ -59,6 +68,7 @@ struct State {
     lab: Lab,
     clock: Clock,
     screenshots: Screenshots,
+    measurements: Measurements,
 }
 
 /// A demo's timeline and where it is.
@@ -84,6 +94,7 @@ impl App {
         script: Option<Script>,
         reload: Reload,
         loaded: Loaded,
+        measure: bool,
     ) -> Self {
         let Loaded {
             world,
@@ -106,6 +117,7 @@ impl App {
             error: None,
             quit: false,
             started: Instant::now(),
+            measure,
         }
     }
 
@@ -121,6 +133,18 @@ impl App {
                     size.x,
                     size.y
                 );
+            }
+            tracing::info!(
+                "overlay: drawn {} times, uploaded {} times ({} KiB) over {} frames",
+                state.inspector.redraws,
+                state.presenter.overlay_uploads,
+                state.presenter.overlay_bytes / 1024,
+                state.clock.frame
+            );
+            if self.measure {
+                for line in state.measurements.lines() {
+                    println!("{line}");
+                }
             }
             let (frames, total) = state.lab.cost;
             if frames > 0 {
@@ -139,7 +163,7 @@ impl App {
     fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
         let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
         let size = surface.size();
-        let presenter = Presenter::new(&gpu.device, surface.format(), size);
+        let presenter = Presenter::new(&gpu.device, &[surface.format(), screenshot::FORMAT], size);
         let shot_format = super::window::panel_view_format(&gpu.adapter, screenshot::FORMAT);
         let lab = Lab::new(
             &surface.window,
@@ -163,6 +187,7 @@ impl App {
                 per_mode: BTreeMap::new(),
             },
             screenshots: Screenshots::default(),
+            measurements: Measurements::default(),
         });
         tracing::info!(
             "viewer open in {:.0} ms",
@@ -306,7 +331,7 @@ impl App {
         if !state.surface.drawable() {
             return Ok(());
         }
-        let dt = state
+        let (dt, wall) = state
             .clock
             .tick(self.script.is_some(), state.settings.label());
         let frame = state.clock.frame;
@@ -329,7 +354,7 @@ impl App {
         let panel_commands = state.draw(
             &mut self.world,
             self.document.as_ref(),
-            dt,
+            (dt, wall),
             self.reload.error.as_deref(),
         )?;
         state.take_screenshots()?;
@@ -343,8 +368,9 @@ impl App {
 impl Clock {
     /// Starts a frame and returns the seconds it advances: a fixed 1/60 s when scripted (so
     /// that a script is deterministic), else the wall time since the last frame, at most
-    /// 0.1 s. Files the wall time under `label` once the first frames are past.
-    fn tick(&mut self, scripted: bool, label: String) -> f64 {
+    /// 0.1 s; and the wall time since the last frame. Files the wall time under `label` once
+    /// the first frames are past.
+    fn tick(&mut self, scripted: bool, label: String) -> (f64, Duration) {
         let now = Instant::now();
         let since = now.duration_since(self.last);
         self.last = now;
@@ -353,11 +379,12 @@ impl Clock {
             entry.0 += 1;
             entry.1 += since;
         }
-        if scripted {
+        let dt = if scripted {
             1.0 / 60.0
         } else {
             since.as_secs_f64().min(0.1)
-        }
+        };
+        (dt, since)
     }
 }
 
@@ -382,20 +409,28 @@ impl Demo {
 
 impl State {
     /// Moves, renders (twice when comparing), draws the overlay and the lab panel and
-    /// presents; the commands the panel's widgets gave.
+    /// presents; the commands the panel's widgets gave. `dt`: the viewer seconds the frame
+    /// advances; `wall`: the wall time since the last frame.
     fn draw(
         &mut self,
         world: &mut World,
         document: Option<&Document>,
-        dt: f64,
+        (dt, wall): (f64, Duration),
         reload_error: Option<&str>,
     ) -> Result<Vec<Command>> {
+        let mut split = Split::default();
+        let mut lap = Instant::now();
+        let mut next = |part: &mut Duration| {
+            let now = Instant::now();
+            *part = now - lap;
+            lap = now;
+        };
         self.walk.step(world, dt);
         let size = self.surface.size();
         let (first, second) = self.settings.passes();
         if let Some(second) = second {
             set_shading(&mut self.renderer, world, second)?;
-            self.renderer.render_timed(world, size)?;
+            self.renderer.render_submit(world, size)?;
             let gpu = &self.renderer.gpu;
             let mut encoder = gpu.device.create_command_encoder(&Default::default());
             let source = self.renderer.colour_texture().expect("just rendered");
@@ -407,24 +442,30 @@ impl State {
             gpu.queue.submit([encoder.finish()]);
         }
         set_shading(&mut self.renderer, world, first)?;
-        let timing = self.renderer.render_timed(world, size)?;
+        self.renderer.render_submit(world, size)?;
+        next(&mut split.render);
         let report = FrameReport {
-            frame_time: timing.total,
+            frame_time: wall,
             stats: self.renderer.stats,
             reload_error,
             eye: self.walk.camera.position,
         };
         // With the lab panel open, the inspector's readout is in the panel (the overlay's would
         // run under it).
-        self.inspector
-            .draw(world, &self.settings, &report, self.lab.open);
+        let redrawn = self
+            .inspector
+            .draw(world, &self.settings, &report, self.lab.open, dt);
         let gpu = &self.renderer.gpu;
-        self.presenter
-            .upload_overlay(&gpu.queue, &self.inspector.canvas.pixels);
+        if redrawn {
+            self.presenter
+                .upload_overlay(&gpu.device, &gpu.queue, &self.inspector.canvas);
+        }
+        next(&mut split.overlay);
 
         let Some(texture) = self.surface.acquire(&gpu.device) else {
             return Ok(Vec::new());
         };
+        next(&mut split.acquire);
         let view = texture.texture.create_view(&Default::default());
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         let frame_a = self.renderer.colour_texture().expect("just rendered");
@@ -433,6 +474,7 @@ impl State {
             &gpu.queue,
             &mut encoder,
             &view,
+            self.surface.format(),
             frame_a,
             self.settings.compare,
         );
@@ -451,8 +493,12 @@ impl State {
             document,
             self.inspector.readout(),
         );
-        gpu.queue.submit([encoder.finish()]);
+        let submitted = gpu.queue.submit([encoder.finish()]);
+        next(&mut split.compose);
         self.surface.present(&gpu.queue, texture);
+        self.renderer.extend_frame(submitted);
+        next(&mut split.present);
+        self.measurements.record(&self.settings.label(), split);
         self.clock.frame += 1;
         Ok(commands)
     }
@@ -473,7 +519,6 @@ impl State {
                 path,
                 &self.renderer,
                 &self.presenter,
-                &self.inspector.canvas.pixels,
                 self.settings.compare,
                 size,
                 with_panel.then_some((lab_format, &mut paint as screenshot::Paint)),

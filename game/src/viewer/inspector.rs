@@ -1,6 +1,11 @@
 //! The overlay's content: frame statistics, the help (from the key table), a failed reload's
 //! error and the lighting inspector (the illumination equation at a clicked pixel, with its
 //! vectors). `overlay.rs` draws; this decides what.
+//!
+//! The overlay is drawn again (and uploaded) only when what it shows changed: the lines, the
+//! help, the inspection. The frame-rate line would change every frame, so its figures are
+//! refreshed [`RATE_REFRESH_S`] apart in the viewer's time (a script's fixed 1/60 s steps make
+//! that every 15 frames, the same in every run).
 
 use std::time::Duration;
 
@@ -18,11 +23,29 @@ use super::settings::ViewSettings;
 /// Frames the FPS figure averages over.
 const FPS_WINDOW: usize = 60;
 
+/// Seconds of viewer time between two refreshes of the frame-rate line.
+pub const RATE_REFRESH_S: f64 = 0.25;
+
 pub struct Inspector {
     pub canvas: Canvas,
     frame_times: Vec<Duration>,
     /// The clicked pixel and what the equation gave there.
     inspection: Option<(u32, u32, Inspection)>,
+    /// The frame-rate line shown, and the viewer seconds since it was made.
+    rate_line: Option<String>,
+    since_rate: f64,
+    /// What the canvas shows now (None: draw it again).
+    shown: Option<Shown>,
+    /// Times the canvas was drawn, for the log at exit.
+    pub redraws: u64,
+}
+
+/// What decides the overlay's pixels, but for an inspection (whose vectors move with the
+/// camera: an inspected pixel redraws every frame).
+#[derive(PartialEq)]
+struct Shown {
+    lines: Vec<(String, [u8; 4])>,
+    help: bool,
 }
 
 /// What the overlay reports besides the settings.
@@ -40,6 +63,10 @@ impl Inspector {
             canvas: Canvas::new(size.x, size.y),
             frame_times: Vec::new(),
             inspection: None,
+            rate_line: None,
+            since_rate: 0.0,
+            shown: None,
+            redraws: 0,
         }
     }
 
@@ -47,6 +74,7 @@ impl Inspector {
     pub fn resize(&mut self, size: UVec2) {
         self.canvas = Canvas::new(size.x, size.y);
         self.inspection = None;
+        self.shown = None;
     }
 
     /// The entity at the inspected pixel, if one is inspected.
@@ -56,6 +84,7 @@ impl Inspector {
 
     pub fn close(&mut self) {
         self.inspection = None;
+        self.shown = None;
     }
 
     /// Inspects the pixel (x, y) of the last frame (clamped into the window); where a light
@@ -99,24 +128,41 @@ impl Inspector {
             }
         }
         self.inspection = inspection.map(|i| (x, y, i));
+        self.shown = None;
     }
 
-    /// Draws the overlay; with `readout_elsewhere` (the lab panel shows it) the inspector's
-    /// text is left out, its vectors still drawn at the point.
+    /// Draws the overlay when what it shows changed (true then: upload it); with
+    /// `readout_elsewhere` (the lab panel shows it) the inspector's text is left out, its
+    /// vectors still drawn at the point. `dt`: the viewer seconds this frame advanced.
     pub fn draw(
         &mut self,
         world: &mut World,
         settings: &ViewSettings,
         report: &FrameReport,
         readout_elsewhere: bool,
-    ) {
+        dt: f64,
+    ) -> bool {
         self.frame_times.push(report.frame_time);
         if self.frame_times.len() > FPS_WINDOW {
             self.frame_times.remove(0);
         }
-        self.canvas.clear();
+        self.since_rate += dt;
+        if self.rate_line.is_none() || self.since_rate >= RATE_REFRESH_S {
+            self.rate_line = Some(self.rate_line(report));
+            self.since_rate = 0.0;
+        }
         let lines = self.stats_lines(settings, report);
-        self.canvas.text_block(8, 8, &lines);
+        let shown = Shown {
+            lines,
+            help: settings.help,
+        };
+        if self.inspection.is_none() && self.shown.as_ref() == Some(&shown) {
+            return false;
+        }
+        self.redraws += 1;
+        self.canvas.clear();
+        self.canvas.text_block(8, 8, &shown.lines);
+        self.shown = Some(shown);
         // The inspector's panel stays above the help, which sits at the bottom.
         let mut bottom = self.canvas.height;
         if settings.help {
@@ -142,12 +188,22 @@ impl Inspector {
             );
             self.inspection = Some((x, y, inspection));
         }
+        true
+    }
+
+    /// "12.3 ms  81 fps": the last frame's time and the rate over the last frames.
+    fn rate_line(&self, report: &FrameReport) -> String {
+        let mean = self.frame_times.iter().sum::<Duration>().as_secs_f64()
+            / self.frame_times.len().max(1) as f64;
+        format!(
+            "{:.1} ms  {:.0} fps",
+            report.frame_time.as_secs_f64() * 1e3,
+            1.0 / mean.max(1e-6)
+        )
     }
 
     fn stats_lines(&self, settings: &ViewSettings, report: &FrameReport) -> Vec<(String, [u8; 4])> {
         let stats = &report.stats;
-        let mean = self.frame_times.iter().sum::<Duration>().as_secs_f64()
-            / self.frame_times.len().max(1) as f64;
         let mode = match settings.compare {
             Compare::Off => match (settings.shading, stats.auto) {
                 (Shading::Auto { .. }, Some(a)) => format!(
@@ -164,14 +220,7 @@ impl Inspector {
             Some(i) => format!("only #{i}"),
         };
         let mut lines = vec![
-            (
-                format!(
-                    "{:.1} ms  {:.0} fps",
-                    report.frame_time.as_secs_f64() * 1e3,
-                    1.0 / mean.max(1e-6)
-                ),
-                overlay::WHITE,
-            ),
+            (self.rate_line.clone().unwrap_or_default(), overlay::WHITE),
             (
                 format!(
                     "mode {mode}{}, MSAA {}x",

@@ -16,6 +16,7 @@ mod app;
 mod inspector;
 mod keys;
 mod lab;
+mod measure;
 mod overlay;
 mod present;
 mod reload;
@@ -42,6 +43,9 @@ pub struct ViewerOptions {
     pub vsync: bool,
     pub script: Option<PathBuf>,
     pub size: UVec2,
+    /// `--measure-frames N`: play each shading mode for N frames, without vsync, and print
+    /// the frame figures at exit (see `measure`).
+    pub measure_frames: Option<u32>,
 }
 
 /// Opens the window and runs until it is closed (or the script quits).
@@ -57,10 +61,24 @@ pub fn run(options: ViewerOptions) -> Result<()> {
     let event_loop = EventLoop::new()
         .context("cannot open a window: no display; render headless with `game render` instead")?;
     event_loop.set_control_flow(ControlFlow::Poll);
-    let script = options.script.as_deref().map(Script::load).transpose()?;
+    let script = match options.measure_frames {
+        Some(frames) => Some(Script::parse(
+            &measure::script(frames),
+            std::path::Path::new("--measure-frames"),
+        )?),
+        None => options.script.as_deref().map(Script::load).transpose()?,
+    };
+    let vsync = options.vsync && options.measure_frames.is_none();
     let reload = Reload::new(options.scene.clone(), options.demo.clone());
     let loaded = reload.load()?;
-    let mut app = App::new(options.size, options.vsync, script, reload, loaded);
+    let mut app = App::new(
+        options.size,
+        vsync,
+        script,
+        reload,
+        loaded,
+        options.measure_frames.is_some(),
+    );
     event_loop
         .run_app(&mut app)
         .context("the event loop failed")?;

@@ -1,7 +1,17 @@
 //! The window's output node: composes the rendered frame (or two frames, compared) and the
-//! overlay into the surface texture.
+//! overlay into the surface texture, or into a screenshot's texture.
+//!
+//! The overlay is a texture the size of the box the overlay's drawing covers (grown in steps,
+//! so that a changing line does not reallocate it), uploaded only when the overlay was drawn
+//! again, and drawn as a quad over that box. Rejected: blending the quad over the frame with
+//! fixed-function blending; on a target that is not sRGB the blend would happen in gamma space
+//! and the overlay's edges would differ from the screenshots': the quad computes the whole
+//! composite again in the shader (the full-window pass's function), so that every pixel is what
+//! the former full-window overlay gave.
 
 use glam::UVec2;
+
+use super::overlay::{Canvas, Rect};
 
 #[repr(C)]
 #[derive(Clone, Copy, bytemuck::Pod, bytemuck::Zeroable)]
@@ -10,6 +20,10 @@ struct PresentRaw {
     split_x: u32,
     encode_srgb: u32,
     heat_gain: f32,
+    overlay_min: [u32; 2],
+    overlay_max: [u32; 2],
+    target_size: [u32; 2],
+    pad: [u32; 2],
 }
 
 /// How the frame is shown.
@@ -23,13 +37,22 @@ pub enum Compare {
     HeatMap,
 }
 
+/// The overlay's texture steps up in sizes of this many pixels.
+const OVERLAY_STEP: u32 = 128;
+
 pub struct Presenter {
-    pipeline: wgpu::RenderPipeline,
+    /// One pipeline per target format (the surface's, the screenshot's).
+    pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
     layout: wgpu::BindGroupLayout,
     uniform: wgpu::Buffer,
-    format: wgpu::TextureFormat,
     size: UVec2,
+    /// Holds the overlay's box at its top-left corner.
     overlay: wgpu::Texture,
+    /// Where the overlay's texture goes on the target; None: nothing to lay over.
+    overlay_at: Option<Rect>,
+    /// Overlay uploads and their bytes, for the log at exit.
+    pub overlay_uploads: u64,
+    pub overlay_bytes: u64,
     /// The second frame of a comparison.
     pub frame_b: wgpu::Texture,
 }
@@ -57,8 +80,19 @@ fn texture(
     })
 }
 
+fn overlay_texture(device: &wgpu::Device, size: UVec2) -> wgpu::Texture {
+    texture(
+        device,
+        "overlay",
+        size,
+        wgpu::TextureFormat::Rgba8UnormSrgb,
+        wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+    )
+}
+
 impl Presenter {
-    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat, size: UVec2) -> Self {
+    /// A presenter for targets of the given formats (the surface's and the screenshot's).
+    pub fn new(device: &wgpu::Device, formats: &[wgpu::TextureFormat], size: UVec2) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("present.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("present.wgsl").into()),
@@ -81,7 +115,7 @@ impl Presenter {
                 tex(2),
                 wgpu::BindGroupLayoutEntry {
                     binding: 3,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                     ty: wgpu::BindingType::Buffer {
                         ty: wgpu::BufferBindingType::Uniform,
                         has_dynamic_offset: false,
@@ -96,58 +130,59 @@ impl Presenter {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("present"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_present"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
+        let mut pipelines = Vec::new();
+        for &format in formats {
+            if pipelines.iter().any(|(f, _)| *f == format) {
+                continue;
+            }
+            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                label: Some("present"),
+                layout: Some(&pipeline_layout),
+                vertex: wgpu::VertexState {
+                    module: &module,
+                    entry_point: Some("vs_present"),
+                    compilation_options: Default::default(),
+                    buffers: &[],
+                },
+                fragment: Some(wgpu::FragmentState {
+                    module: &module,
+                    entry_point: Some("fs_present"),
+                    compilation_options: Default::default(),
+                    targets: &[Some(wgpu::ColorTargetState {
+                        format,
+                        blend: None,
+                        write_mask: wgpu::ColorWrites::ALL,
+                    })],
+                }),
+                primitive: Default::default(),
+                depth_stencil: None,
+                multisample: Default::default(),
+                multiview_mask: None,
+                cache: None,
+            });
+            pipelines.push((format, pipeline));
+        }
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("present uniform"),
             size: std::mem::size_of::<PresentRaw>() as u64,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
-        let (overlay, frame_b) = Self::textures(device, size);
         Self {
-            pipeline,
+            pipelines,
             layout,
             uniform,
-            format,
             size,
-            overlay,
-            frame_b,
+            overlay: overlay_texture(device, UVec2::splat(OVERLAY_STEP)),
+            overlay_at: None,
+            overlay_uploads: 0,
+            overlay_bytes: 0,
+            frame_b: Self::frame_b(device, size),
         }
     }
 
-    fn textures(device: &wgpu::Device, size: UVec2) -> (wgpu::Texture, wgpu::Texture) {
-        let overlay = texture(
-            device,
-            "overlay",
-            size,
-            wgpu::TextureFormat::Rgba8UnormSrgb,
-            wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        );
-        let frame_b = texture(
+    fn frame_b(device: &wgpu::Device, size: UVec2) -> wgpu::Texture {
+        texture(
             device,
             "frame b",
             size,
@@ -155,49 +190,75 @@ impl Presenter {
             wgpu::TextureUsages::TEXTURE_BINDING
                 | wgpu::TextureUsages::COPY_DST
                 | wgpu::TextureUsages::COPY_SRC,
-        );
-        (overlay, frame_b)
+        )
     }
 
     pub fn resize(&mut self, device: &wgpu::Device, size: UVec2) {
         if size != self.size {
-            (self.overlay, self.frame_b) = Self::textures(device, size);
+            self.frame_b = Self::frame_b(device, size);
+            self.overlay_at = None;
             self.size = size;
         }
     }
 
-    pub fn upload_overlay(&self, queue: &wgpu::Queue, pixels: &[[u8; 4]]) {
+    /// Uploads the box of `canvas` that holds its drawing (call it when the canvas was drawn
+    /// again, not every frame).
+    pub fn upload_overlay(&mut self, device: &wgpu::Device, queue: &wgpu::Queue, canvas: &Canvas) {
+        self.overlay_at = canvas.drawn();
+        let Some(rect) = self.overlay_at else {
+            return;
+        };
+        let size = rect.size();
+        let have = UVec2::new(self.overlay.width(), self.overlay.height());
+        if size.x > have.x || size.y > have.y {
+            let step = |v: u32| v.div_ceil(OVERLAY_STEP) * OVERLAY_STEP;
+            let grown = UVec2::new(step(size.x).max(have.x), step(size.y).max(have.y));
+            self.overlay = overlay_texture(device, grown);
+        }
+        // The box's rows straight out of the canvas: the copy's rows are the canvas's rows.
+        let start = (rect.min.y * canvas.width + rect.min.x) as usize;
         queue.write_texture(
-            wgpu::TexelCopyTextureInfo {
-                texture: &self.overlay,
-                mip_level: 0,
-                origin: wgpu::Origin3d::ZERO,
-                aspect: wgpu::TextureAspect::All,
-            },
-            bytemuck::cast_slice(pixels),
+            self.overlay.as_image_copy(),
+            bytemuck::cast_slice(&canvas.pixels[start..]),
             wgpu::TexelCopyBufferLayout {
                 offset: 0,
-                bytes_per_row: Some(4 * self.size.x),
-                rows_per_image: Some(self.size.y),
+                bytes_per_row: Some(4 * canvas.width),
+                rows_per_image: Some(size.y),
             },
             wgpu::Extent3d {
-                width: self.size.x,
-                height: self.size.y,
+                width: size.x,
+                height: size.y,
                 depth_or_array_layers: 1,
             },
         );
+        self.overlay_uploads += 1;
+        self.overlay_bytes += 4 * size.x as u64 * size.y as u64;
     }
 
-    /// Records the pass that writes `target` (the surface texture, or a screenshot).
+    /// Records the pass that writes `target` (the surface texture, or a screenshot), a view of
+    /// a texture of `format` (one of those the presenter was made for).
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the pass's inputs, each needed once"
+    )]
     pub fn draw(
         &self,
         device: &wgpu::Device,
         queue: &wgpu::Queue,
         encoder: &mut wgpu::CommandEncoder,
         target: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
         frame_a: &wgpu::Texture,
         compare: Compare,
     ) {
+        let Some((_, pipeline)) = self.pipelines.iter().find(|(f, _)| *f == format) else {
+            tracing::error!("the present pass has no pipeline for {format:?}");
+            return;
+        };
+        let overlay = self.overlay_at.unwrap_or(Rect {
+            min: UVec2::ZERO,
+            max: UVec2::ZERO,
+        });
         let raw = PresentRaw {
             mode: match compare {
                 Compare::Off => 0,
@@ -205,8 +266,12 @@ impl Presenter {
                 Compare::HeatMap => 2,
             },
             split_x: self.size.x / 2,
-            encode_srgb: (!self.format.is_srgb()) as u32,
+            encode_srgb: (!format.is_srgb()) as u32,
             heat_gain: 8.0,
+            overlay_min: overlay.min.to_array(),
+            overlay_max: overlay.max.to_array(),
+            target_size: self.size.max(UVec2::ONE).to_array(),
+            pad: [0; 2],
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&raw));
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
@@ -249,8 +314,37 @@ impl Presenter {
             occlusion_query_set: None,
             multiview_mask: None,
         });
-        pass.set_pipeline(&self.pipeline);
+        pass.set_pipeline(pipeline);
         pass.set_bind_group(0, &bind_group, &[]);
+        // The frame over the whole target, then the overlay's box again with the overlay.
         pass.draw(0..3, 0..1);
+        if self.overlay_at.is_some() {
+            pass.draw(0..6, 1..2);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The uniform's layout as present.wgsl declares it (naga's offsets against Rust's).
+    #[test]
+    fn the_uniform_matches_the_shader() {
+        let module = naga::front::wgsl::parse_str(include_str!("present.wgsl")).expect("parses");
+        naga::valid::Validator::new(Default::default(), naga::valid::Capabilities::all())
+            .validate(&module)
+            .expect("validates");
+        let (_, ty) = module
+            .types
+            .iter()
+            .find(|(_, t)| t.name.as_deref() == Some("Present"))
+            .expect("the Present struct");
+        let naga::TypeInner::Struct { members, span } = &ty.inner else {
+            panic!("Present is a struct");
+        };
+        assert_eq!(*span as usize, std::mem::size_of::<super::PresentRaw>());
+        let offsets: Vec<u32> = members.iter().map(|m| m.offset).collect();
+        assert_eq!(offsets, [0, 4, 8, 12, 16, 24, 32, 40]);
+        assert_eq!(std::mem::offset_of!(super::PresentRaw, overlay_min), 16);
+        assert_eq!(std::mem::offset_of!(super::PresentRaw, target_size), 32);
     }
 }

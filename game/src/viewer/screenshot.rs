@@ -1,6 +1,8 @@
 //! Screenshots: the window's picture (frame, comparison and overlay, and the lab panel when
 //! asked) composed again off-screen into an sRGB texture and read back (the surface is
-//! configured as a render target only).
+//! configured as a render target only). The window's own presenter composes it, from the
+//! textures the window shows; the frame may still be in flight on the GPU, and the readback,
+//! submitted after it on the same queue, sees it finished.
 
 use std::path::{Path, PathBuf};
 
@@ -50,13 +52,13 @@ pub const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub type Paint<'a> =
     &'a mut dyn FnMut(&wgpu::Device, &wgpu::Queue, &mut wgpu::CommandEncoder, &wgpu::TextureView);
 
-/// Composes the last rendered frame as `presenter` would show it (and `panel` over it, when
-/// given, drawn into a view of the given format) and saves it to `path`.
+/// Composes the last rendered frame as `presenter` shows it (and `panel` over it, when
+/// given, drawn into a view of the given format) and saves it to `path`. The presenter must
+/// have been made for [`FORMAT`].
 pub fn save(
     path: &Path,
     renderer: &Renderer,
     presenter: &Presenter,
-    overlay: &[[u8; 4]],
     compare: Compare,
     size: UVec2,
     panel: Option<(wgpu::TextureFormat, Paint)>,
@@ -81,23 +83,15 @@ pub fn save(
         // The lab panel may draw into a non-sRGB view of it (egui blends in gamma space).
         view_formats: &view_formats,
     });
-    let offscreen = Presenter::new(&gpu.device, format, size);
-    offscreen.upload_overlay(&gpu.queue, overlay);
     let frame_a = renderer.colour_texture().context("nothing rendered yet")?;
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
-    if compare != Compare::Off {
-        encoder.copy_texture_to_texture(
-            presenter.frame_b.as_image_copy(),
-            offscreen.frame_b.as_image_copy(),
-            frame_a.size(),
-        );
-    }
     let view = target.create_view(&Default::default());
-    offscreen.draw(
+    presenter.draw(
         &gpu.device,
         &gpu.queue,
         &mut encoder,
         &view,
+        format,
         frame_a,
         compare,
     );
