@@ -498,3 +498,79 @@ fn saving_over_the_scene_file_does_not_reload_it() {
         "an outside change was not reloaded:\n{log}"
     );
 }
+
+/// The overlay is drawn and uploaded again only when what it shows changes: a still scene
+/// for 90 frames redraws it a handful of times (the frame-rate line is refreshed every 15
+/// scripted frames), and F1 shows the help on the very frame it is pressed.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn the_overlay_is_uploaded_only_when_its_text_changes() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let script = format!(
+        "40 screenshot {}\n41 key F1 press\n41 screenshot {}\n90 quit\n",
+        p("before_help.png"),
+        p("help.png")
+    );
+    let log = view(&script, &[]);
+    let line = log
+        .lines()
+        .find(|l| l.contains("overlay: drawn"))
+        .unwrap_or_else(|| panic!("no overlay line in the log:\n{log}"));
+    let number = |after: &str| -> u64 {
+        let rest = &line[line.find(after).unwrap_or_else(|| panic!("{line}")) + after.len()..];
+        rest.split_whitespace().next().unwrap().parse().unwrap()
+    };
+    let (drawn, uploaded, frames) = (number("drawn "), number("uploaded "), number("over "));
+    assert!(frames >= 90, "{line}");
+    assert_eq!(drawn, uploaded, "{line}");
+    // 90 frames: the frame-rate line 7 times, the shadow line once after the first frame, the
+    // help once: about 9; every frame would be 90.
+    assert!((2..=15).contains(&uploaded), "{line}");
+    // The help appears at the bottom on the frame F1 was pressed.
+    let (before, help) = (shot("before_help.png"), shot("help.png"));
+    let changed_below = before
+        .enumerate_pixels()
+        .filter(|(x, y, px)| *y >= 360 && px.0 != help.get_pixel(*x, *y).0)
+        .count();
+    assert!(
+        changed_below > 5_000,
+        "the help did not show ({changed_below} pixels changed)"
+    );
+}
+
+/// With a frame in flight, a screenshot still shows the frame it was asked on: a mode switched
+/// on the screenshot's own frame shows in it, and switching back gives the first picture again
+/// (below the statistics, whose mode line differs).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_screenshot_shows_the_frame_it_was_asked_on() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let script = format!(
+        "3 screenshot {}\n4 key 2 press\n4 screenshot {}\n5 key 1 press\n5 screenshot {}\n6 quit\n",
+        p("phong.png"),
+        p("gouraud.png"),
+        p("phong_again.png")
+    );
+    view(&script, &[]);
+    let (phong, gouraud, again) = (
+        shot("phong.png"),
+        shot("gouraud.png"),
+        shot("phong_again.png"),
+    );
+    let differ = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.enumerate_pixels()
+            .filter(|(x, y, px)| *y >= 200 && px.0 != b.get_pixel(*x, *y).0)
+            .count()
+    };
+    assert!(
+        differ(&phong, &gouraud) > 5_000,
+        "the Gouraud screenshot shows the Phong frame before it"
+    );
+    assert_eq!(
+        differ(&phong, &again),
+        0,
+        "the second Phong screenshot is not the first Phong frame"
+    );
+}

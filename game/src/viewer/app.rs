@@ -53,8 +53,9 @@ pub struct App {
     error: Option<anyhow::Error>,
     quit: bool,
     started: Instant,
-    /// `--measure-frames`: print the frame figures at exit.
-    measure: bool,
+    /// `--measure-frames N`: N frames per mode, headless blocks between, the figures printed
+    /// at exit.
+    measure: Option<u32>,
 }
 
 /// What lives only while there is a window.
@@ -94,7 +95,7 @@ impl App {
         script: Option<Script>,
         reload: Reload,
         loaded: Loaded,
-        measure: bool,
+        measure: Option<u32>,
     ) -> Self {
         let Loaded {
             world,
@@ -141,7 +142,7 @@ impl App {
                 state.presenter.overlay_bytes / 1024,
                 state.clock.frame
             );
-            if self.measure {
+            if self.measure.is_some() {
                 for line in state.measurements.lines() {
                     println!("{line}");
                 }
@@ -346,6 +347,11 @@ impl App {
             self.apply(Command::Reload);
         }
         let state = self.state.as_mut().expect("checked above");
+        if let Some(frames) = self.measure
+            && super::measure::headless_before(frames, frame)
+        {
+            state.measure_headless(&mut self.world)?;
+        }
         if let Some(demo) = self.demo.as_mut()
             && demo.advance(&mut self.world, &state.walk.input.held, dt)
         {
@@ -501,6 +507,20 @@ impl State {
         self.measurements.record(&self.settings.label(), split);
         self.clock.frame += 1;
         Ok(commands)
+    }
+
+    /// A block of headless frames of the same scene and mode (`--measure-frames`), after the
+    /// frames in flight finished.
+    fn measure_headless(&mut self, world: &mut World) -> Result<()> {
+        self.renderer.finish_frames()?;
+        let size = self.surface.size();
+        let mut times = Vec::new();
+        for _ in 0..super::measure::BLOCK {
+            times.push(self.renderer.render_timed(world, size)?.total);
+        }
+        self.measurements
+            .record_headless(&self.settings.label(), &times);
+        Ok(())
     }
 
     /// Saves the screenshots asked for, of the frame just drawn.

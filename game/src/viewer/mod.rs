@@ -77,7 +77,7 @@ pub fn run(options: ViewerOptions) -> Result<()> {
         script,
         reload,
         loaded,
-        options.measure_frames.is_some(),
+        options.measure_frames,
     );
     event_loop
         .run_app(&mut app)
