@@ -198,3 +198,29 @@ fn bad_timelines_are_errors_at_their_line_and_column() {
         "{e}"
     );
 }
+
+/// Frames are written on a thread of their own; a write that fails there still stops the run
+/// with the file's path, and the frames before it are on disk.
+#[test]
+fn a_frame_that_cannot_be_written_stops_the_run_and_names_the_file() {
+    let out = scratch("blocked");
+    // A folder where frame 2 would go: renaming the finished file onto it fails.
+    std::fs::create_dir_all(out.join("frame_00002.png").join("inside")).unwrap();
+    let output = Command::new(env!("CARGO_BIN_EXE_game"))
+        .args(["demo"])
+        .arg(repo("assets/demos/light_kinds.ron"))
+        .args(["--headless", "--size", "64x36", "--frames", "0..8", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "the run went on:\n{stderr}");
+    assert!(
+        stderr.contains("cannot write") && stderr.contains("frame_00002.png"),
+        "{stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    for frame in [0, 1] {
+        assert!(out.join(format!("frame_{frame:05}.png")).is_file());
+    }
+}
