@@ -267,3 +267,35 @@ fn only_what_changed_is_uploaded() {
         "one moved object uploads its own data only"
     );
 }
+
+/// Frames left in flight (`render_submit`, as the window's) read back as the frames they
+/// were: after three submitted frames of alternating modes, a readback of the colour target
+/// (submitted after them on the same queue) is the last frame's picture, byte for byte the
+/// picture `render` waits for; and bad input is still an error.
+#[test]
+fn a_frame_left_in_flight_reads_back_finished() {
+    let size = UVec2::new(129, 129);
+    let mut renderer = support::renderer();
+    let mut phong = with_mode(engine::scenes::highlight_scene(), ShadingMode::Phong);
+    let mut gouraud = with_mode(engine::scenes::highlight_scene(), ShadingMode::Gouraud);
+    let expected = renderer.render(&mut gouraud, size).unwrap();
+    renderer.render_submit(&mut gouraud, size).unwrap();
+    renderer.render_submit(&mut phong, size).unwrap();
+    renderer.render_submit(&mut gouraud, size).unwrap();
+    let gpu = &renderer.gpu;
+    let encoder = gpu.device.create_command_encoder(&Default::default());
+    let target = renderer.colour_texture().expect("rendered");
+    let pixels =
+        engine::render::passes::readback::read_texture(&gpu.device, &gpu.queue, encoder, target, 4)
+            .unwrap();
+    assert!(
+        pixels == expected.as_raw()[..],
+        "the readback is not the last submitted frame"
+    );
+    let bad = renderer.render_submit(&mut phong, UVec2::new(0, 4));
+    assert!(
+        matches!(bad, Err(EngineError::InvalidSize { .. })),
+        "{bad:?}"
+    );
+    renderer.finish_frames().unwrap();
+}
