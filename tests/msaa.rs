@@ -174,6 +174,26 @@ fn the_supersampled_reference_converges() {
     assert!(errors[2] < errors[0] / 4.0, "{errors:?}");
 }
 
+/// The hard cases' stage: white ambient light only, a black background, 4× MSAA (which
+/// WebGPU guarantees).
+fn unlit_stage() -> World {
+    let mut world = engine::scene::new_world();
+    world.insert_resource(AmbientLight(Vec3::ONE));
+    world.insert_resource(ClearColour(Vec3::ZERO));
+    world.insert_resource(Msaa::new(4).unwrap());
+    world
+}
+
+/// A material that shows `ka` under white ambient light, whatever lights there are.
+fn ambient_only(ka: Vec3) -> Material {
+    Material {
+        ka,
+        kd: Vec3::ZERO,
+        ks: Vec3::ZERO,
+        ..Material::BASE
+    }
+}
+
 /// A flat quad of two triangles, half transparent over a black background, seen square on:
 /// under MSAA each sample on the shared diagonal belongs to exactly one of the two (the
 /// top-left rule per sample), so the diagonal blends once, like the rest of the quad — a
@@ -181,19 +201,13 @@ fn the_supersampled_reference_converges() {
 /// background (darker). On the GPU and in the supersampled reference.
 #[test]
 fn the_top_left_rule_holds_per_sample() {
-    let mut world = engine::scene::new_world();
-    world.insert_resource(AmbientLight(Vec3::ONE));
-    world.insert_resource(ClearColour(Vec3::ZERO));
-    world.insert_resource(Msaa::new(4).unwrap());
+    let mut world = unlit_stage();
     let quad = world.resource_mut::<MeshStore>().add(Mesh::plane(2.0, 1));
     world.spawn((
         quad,
         Material {
-            ka: Vec3::splat(0.8),
-            kd: Vec3::ZERO,
-            ks: Vec3::ZERO,
             opacity: 0.5,
-            ..Material::BASE
+            ..ambient_only(Vec3::splat(0.8))
         },
         Transform::IDENTITY,
     ));
@@ -225,19 +239,11 @@ fn the_top_left_rule_holds_per_sample() {
 /// sample of the second shows through (no z-fighting pattern).
 #[test]
 fn coplanar_surfaces_tie_the_same_way_at_every_sample() {
-    let mut world = engine::scene::new_world();
-    world.insert_resource(AmbientLight(Vec3::ONE));
-    world.insert_resource(ClearColour(Vec3::ZERO));
-    world.insert_resource(Msaa::new(4).unwrap());
+    let mut world = unlit_stage();
     let quad = world.resource_mut::<MeshStore>().add(Mesh::plane(4.0, 4));
-    let flat = |c: Vec3| Material {
-        ka: c,
-        kd: Vec3::ZERO,
-        ks: Vec3::ZERO,
-        ..Material::BASE
-    };
-    world.spawn((quad, flat(Vec3::new(1.0, 0.0, 0.0)), Transform::IDENTITY));
-    world.spawn((quad, flat(Vec3::new(0.0, 0.0, 1.0)), Transform::IDENTITY));
+    let red = ambient_only(Vec3::new(1.0, 0.0, 0.0));
+    world.spawn((quad, red, Transform::IDENTITY));
+    world.spawn((quad, ambient_only(Vec3::Z), Transform::IDENTITY));
     world.spawn(engine::scenes::camera_looking(
         DVec3::new(0.3, 1.5, 1.0),
         DVec3::ZERO,
@@ -276,19 +282,13 @@ fn coplanar_surfaces_tie_the_same_way_at_every_sample() {
 #[test]
 fn an_edge_through_sample_positions_follows_the_top_left_rule() {
     use engine::scene::{Camera, Projection, Shading};
-    let mut world = engine::scene::new_world();
-    world.insert_resource(AmbientLight(Vec3::ONE));
-    world.insert_resource(ClearColour(Vec3::ZERO));
-    world.insert_resource(Msaa::new(4).unwrap());
+    let mut world = unlit_stage();
     let quad = world.resource_mut::<MeshStore>().add(Mesh::plane(20.0, 1));
     world.spawn((
         quad,
         Material {
-            ka: Vec3::splat(0.8),
-            kd: Vec3::ZERO,
-            ks: Vec3::ZERO,
             two_sided: true,
-            ..Material::BASE
+            ..ambient_only(Vec3::splat(0.8))
         },
         Transform {
             translation: DVec3::new(10.375, 0.0, 0.0),

@@ -113,14 +113,7 @@ fn msaa_against_error(report: &Report, path: &Path) -> Result<(), Box<dyn std::e
             .label(*scene)
             .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(chart, &root)
 }
 
 /// The shadow rows: wall time against the share of mismatched shadow pixels, one series per
@@ -187,14 +180,7 @@ fn shadows_against_error(report: &Report, path: &Path) -> Result<(), Box<dyn std
             .label(*scene)
             .legend(move |(x, y)| Circle::new((x + 8, y), 4, c.filled()));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::UpperRight)
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK.mix(0.4))
-        .draw()?;
-    root.present()?;
-    Ok(())
+    finish(chart, &root)
 }
 
 /// (interior max error, median frame ms) per mode for the cells of `group`.
@@ -293,6 +279,24 @@ fn speed_against_error(
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperLeft)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}
+
+/// Draws the legend in the upper right and writes the plot.
+fn finish<'a, DB: DrawingBackend + 'a, X: Ranged, Y: Ranged>(
+    mut chart: ChartContext<'a, DB, Cartesian2d<X, Y>>,
+    root: &DrawingArea<DB, plotters::coord::Shift>,
+) -> Result<(), Box<dyn std::error::Error>>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.4))
         .draw()?;

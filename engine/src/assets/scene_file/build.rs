@@ -82,34 +82,27 @@ impl Builder<'_> {
         world.insert_resource(AmbientLight(light_colour(scene.ambient)));
         world.insert_resource(ClearColour(coefficients(scene.settings.clear_colour)));
         world.insert_resource(LightCulling(scene.settings.light_culling));
+        // A refused setting, placed at its key (`shadows: (`: a light's is `shadows: true`).
+        let settings_error = |key: &str, e: String| {
+            let at = self.source.find(key).unwrap_or(0);
+            let (line, column) = line_column(self.source, at);
+            AssetError::invalid(
+                self.file,
+                format!("{line}:{column}"),
+                format!("settings: {e}"),
+            )
+        };
         let shadow_quality = scene
             .settings
             .shadows
             .over(ShadowQuality::default())
-            .map_err(|e| {
-                // The settings' `shadows: (` (a light's is `shadows: true`).
-                let at = self.source.find("shadows: (").unwrap_or(0);
-                let (line, column) = line_column(self.source, at);
-                AssetError::invalid(
-                    self.file,
-                    format!("{line}:{column}"),
-                    format!("settings: {e}"),
-                )
-            })?;
+            .map_err(|e| settings_error("shadows: (", e))?;
         world.insert_resource(ShadowSettings {
             quality: shadow_quality,
             force: None,
         });
         if let Some(samples) = scene.settings.msaa {
-            let msaa = crate::scene::Msaa::new(samples).map_err(|e| {
-                let at = self.source.find("msaa:").unwrap_or(0);
-                let (line, column) = line_column(self.source, at);
-                AssetError::invalid(
-                    self.file,
-                    format!("{line}:{column}"),
-                    format!("settings: {e}"),
-                )
-            })?;
+            let msaa = crate::scene::Msaa::new(samples).map_err(|e| settings_error("msaa:", e))?;
             world.insert_resource(msaa);
         }
         // Auto shading, where the settings ask for it, is every camera's setting.
