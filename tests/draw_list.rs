@@ -40,7 +40,7 @@ fn assert_same_draws(label: &str, world: &mut World) -> usize {
     listed.len()
 }
 
-/// Opaque items by state then entity; transparent ones back to front; object numbers in
+/// Opaque items in runs of one state, front to back; transparent ones back to front; object numbers in
 /// draw order, shared only by a two-sided transparent object's two items.
 fn assert_list_order(label: &str, list: &DrawList) {
     let (opaque, transparent) = (list.opaque(), list.transparent());
@@ -49,12 +49,27 @@ fn assert_list_order(label: &str, list: &DrawList) {
         transparent.iter().all(|i| i.pass == Pass::Transparent),
         "{label}"
     );
-    for pair in opaque.windows(2) {
-        assert!(
-            (pair[0].state(), pair[0].entity) < (pair[1].state(), pair[1].entity),
-            "{label}: opaque items out of order"
-        );
+    // Each state one run, front to back within it (then by entity), the runs nearest first.
+    let mut runs: Vec<(f64, _)> = Vec::new();
+    for (k, item) in opaque.iter().enumerate() {
+        if k > 0 && opaque[k - 1].state() == item.state() {
+            let before = &opaque[k - 1];
+            assert!(
+                (before.view_depth, before.entity) < (item.view_depth, item.entity),
+                "{label}: opaque items out of order within a run"
+            );
+        } else {
+            assert!(
+                runs.iter().all(|(_, state)| *state != item.state()),
+                "{label}: a state drawn in two runs"
+            );
+            runs.push((item.view_depth, item.state()));
+        }
     }
+    assert!(
+        runs.windows(2).all(|pair| pair[0].0 <= pair[1].0),
+        "{label}: opaque runs not nearest first"
+    );
     for pair in transparent.windows(2) {
         assert!(
             back_to_front(&pair[0], &pair[1]).is_lt(),

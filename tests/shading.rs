@@ -255,11 +255,14 @@ fn only_what_changed_is_uploaded() {
         .find(|(_, mesh)| mesh.0 == 1)
         .map(|(entity, _)| entity)
         .expect("a sphere");
+    // Sideways, across the view axis: its view depth, and so its place in the front-to-back
+    // order, stay the same (a move in depth past other objects reorders them, and the objects
+    // between its old and new places upload too).
     world
         .get_mut::<Transform>(sphere)
         .expect("has one")
         .translation
-        .y += 0.01;
+        .x += 0.01;
     renderer.render(&mut world, size).expect("renders");
     assert_eq!(
         renderer.stats.uploaded_bytes,

@@ -31,6 +31,8 @@ pub struct Draw {
     /// Index into [`FrameData::objects`].
     pub object: u32,
     pub texture: Option<TextureHandle>,
+    /// An alpha-tested (MASK) material: drawn by pipelines that may discard.
+    pub cutout: bool,
     pub cull: Cull,
     /// Distance along the view axis to the object's bounds centre (transparent ordering).
     pub view_depth: f64,
@@ -39,8 +41,8 @@ pub struct Draw {
 impl Draw {
     /// What must be equal for two draws to share one instanced draw call (the same as
     /// [`DrawItem::state`]).
-    fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, MeshHandle) {
-        (self.mode, self.cull, self.texture, self.mesh)
+    fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, bool, MeshHandle) {
+        (self.mode, self.cull, self.texture, self.cutout, self.mesh)
     }
 }
 
@@ -51,6 +53,7 @@ pub struct Batch {
     pub mesh: MeshHandle,
     pub mode: ShadingMode,
     pub texture: Option<TextureHandle>,
+    pub cutout: bool,
     pub cull: Cull,
     pub instances: std::ops::Range<u32>,
 }
@@ -63,7 +66,7 @@ pub fn batches(draws: &[Draw], instancing: bool) -> Vec<Batch> {
     for draw in draws {
         if let Some(last) = out.last_mut()
             && instancing
-            && (last.mode, last.cull, last.texture, last.mesh) == draw.state()
+            && (last.mode, last.cull, last.texture, last.cutout, last.mesh) == draw.state()
             && last.instances.end == draw.object
         {
             last.instances.end += 1;
@@ -73,6 +76,7 @@ pub fn batches(draws: &[Draw], instancing: bool) -> Vec<Batch> {
             mesh: draw.mesh,
             mode: draw.mode,
             texture: draw.texture,
+            cutout: draw.cutout,
             cull: draw.cull,
             instances: draw.object..draw.object + 1,
         });
@@ -93,7 +97,7 @@ pub struct FrameData {
     /// Per-object data in draw order (the draw list's object numbers): the opaque objects
     /// first, so that draws sharing a state have consecutive objects.
     pub objects: Vec<ObjectRaw>,
-    /// The draw list's opaque items: sorted by mode, culling, texture, mesh, then entity.
+    /// The draw list's opaque items: grouped by state, front to back.
     pub opaque: Vec<Draw>,
     /// The draw list's transparent items: back to front; a two-sided object twice.
     pub transparent: Vec<Draw>,
@@ -151,6 +155,7 @@ impl Draw {
             mode: item.mode,
             object: item.object,
             texture: item.material.texture,
+            cutout: item.material.alpha_cutoff.is_some(),
             cull: item.cull,
             view_depth: item.view_depth,
         }

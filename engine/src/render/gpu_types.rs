@@ -335,7 +335,7 @@ mod tests {
         let source = crate::render::shaders::opaque_source(
             crate::render::OutputFormat::Srgb8,
             crate::render::shaders::LightKinds::ALL,
-            false,
+            crate::render::shaders::MaterialVariant::ALL,
         );
         let module = naga::front::wgsl::parse_str(&source).expect("WGSL parses");
         let mut layouter = naga::proc::Layouter::default();

@@ -71,6 +71,10 @@ pub struct FrameStats {
     pub cluster_lights_max: u32,
     /// Whether this frame built its clusters (the camera, the size or a light changed).
     pub clusters_rebuilt: bool,
+    /// Lights evaluated per shaded Phong fragment, mean and largest, counted exactly on the
+    /// CPU when [`Renderer::count_fragment_lights`] is on (it costs a rasterisation of the
+    /// frame, so it is off by default).
+    pub fragment_lights: Option<crate::reference::overdraw::FragmentLights>,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -135,6 +139,8 @@ pub struct Renderer {
     /// benchmark measures off, on and the default.
     pub clusters: clusters::ClusterMode,
     cluster_cache: clusters::ClusterCache,
+    /// Count the lights each Phong fragment evaluates into [`FrameStats::fragment_lights`].
+    pub count_fragment_lights: bool,
     timestamps: Option<Timestamps>,
     /// The submissions of frames left in flight, the last one last (at most
     /// [`FRAMES_IN_FLIGHT`]).
@@ -248,6 +254,7 @@ impl Renderer {
             msaa_override: None,
             clusters: clusters::ClusterMode::default(),
             cluster_cache: Default::default(),
+            count_fragment_lights: false,
             in_flight: Default::default(),
             gpu,
         }
@@ -500,7 +507,8 @@ impl Renderer {
             && !visibility
             && !self.shadow_debug
             && !frame.lights.is_empty()
-            // Only Phong fragments read them.
+            // Only Phong fragments read them (per-vertex clusters measured no faster on
+            // llvmpipe: docs/PERFORMANCE.md, "Gouraud's vertex cost").
             && (frame.opaque.iter().chain(&frame.transparent)).any(|d| d.mode == crate::lighting::ShadingMode::Phong);
         if clustered {
             let lights = &world.resource::<crate::scene::GatheredLights>().lights;
@@ -577,12 +585,19 @@ impl Renderer {
             cluster_lights_mean: 0.0,
             cluster_lights_max: 0,
             clusters_rebuilt: clustered && self.cluster_cache.rebuilt,
+            fragment_lights: None,
         };
         if clustered {
             (
                 self.stats.cluster_lights_mean,
                 self.stats.cluster_lights_max,
             ) = self.cluster_cache.lists.mean_and_max();
+        }
+        if self.count_fragment_lights {
+            let lists = clustered.then_some(&self.cluster_cache.lists);
+            self.stats.fragment_lights = Some(crate::reference::overdraw::count_fragment_lights(
+                world, size, lists,
+            )?);
         }
 
         let mut context = frame::FrameContext {

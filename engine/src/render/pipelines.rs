@@ -7,7 +7,7 @@ use std::mem::size_of;
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{FlatVertex, MeshVertex};
-use crate::render::shaders::{self, LightKinds};
+use crate::render::shaders::{self, LightKinds, MaterialVariant};
 use crate::render::targets::{DEPTH_FORMAT, OutputFormat};
 use crate::scene::Cull;
 
@@ -18,6 +18,12 @@ pub struct PipelineKey {
     pub output: OutputFormat,
     pub kinds: LightKinds,
     pub cull: Cull,
+    /// For alpha-tested (MASK) materials: the shader may discard (or, under MSAA, turn alpha
+    /// into coverage). Without it the fragment stage never discards, so the depth test can
+    /// run before it: on llvmpipe, Phong at spheres N = 20 took 5% less.
+    pub cutout: bool,
+    /// The material has a texture to sample.
+    pub textured: bool,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
     /// The unlit baseline (the benchmark's floor): the smooth paths' geometry with a constant colour, unlit
@@ -36,8 +42,19 @@ impl PipelineKey {
     /// materials' alpha into coverage instead of discarding at the pixel centre: the cut-out's
     /// edge is anti-aliased like a triangle's. The integer target has no alpha to cover with
     /// (it tests at the centre); the blended pass keeps alpha for blending.
+    /// The material variant of this pipeline's shaders.
+    pub fn material_variant(&self) -> MaterialVariant {
+        MaterialVariant {
+            cutout: self.cutout,
+            alpha_to_coverage: self.alpha_to_coverage(),
+            textured: self.textured,
+            back_faces: self.cull != Cull::Back,
+        }
+    }
+
     pub fn alpha_to_coverage(&self) -> bool {
-        self.samples > 1
+        self.cutout
+            && self.samples > 1
             && self.output == OutputFormat::Srgb8
             && !self.transparent
             && !self.unlit
@@ -48,8 +65,7 @@ impl PipelineKey {
 
 #[derive(Default)]
 pub struct ShadingPipelines {
-    /// By output format, light kinds and alpha-to-coverage.
-    modules: HashMap<(OutputFormat, LightKinds, bool), wgpu::ShaderModule>,
+    modules: HashMap<(OutputFormat, LightKinds, MaterialVariant), wgpu::ShaderModule>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
     hand_resolve: Option<crate::render::passes::resolve::HandResolve>,
 }
@@ -85,15 +101,15 @@ impl ShadingPipelines {
         key: PipelineKey,
     ) -> &wgpu::RenderPipeline {
         if !self.pipelines.contains_key(&key) {
-            let coverage = key.alpha_to_coverage();
+            let variant = key.material_variant();
             let module = self
                 .modules
-                .entry((key.output, key.kinds, coverage))
+                .entry((key.output, key.kinds, variant))
                 .or_insert_with(|| {
                     device.create_shader_module(wgpu::ShaderModuleDescriptor {
                         label: Some("opaque.wgsl"),
                         source: wgpu::ShaderSource::Wgsl(
-                            shaders::opaque_source(key.output, key.kinds, coverage).into(),
+                            shaders::opaque_source(key.output, key.kinds, variant).into(),
                         ),
                     })
                 });

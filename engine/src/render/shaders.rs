@@ -106,11 +106,39 @@ pub fn lighting_library() -> String {
     lighting_library_for(LightKinds::ALL)
 }
 
+/// What a draw's material and faces leave out of the shading pipeline's shaders. Each is
+/// a constant the compiler folds, so a pipeline for the common case (opaque, untextured,
+/// one-sided) neither samples, nor passes texture coordinates or back-face colours between
+/// the stages, nor may discard; on llvmpipe these cut Gouraud at spheres N = 20, K = 8 from
+/// 73 to 61 ms a frame (docs/PERFORMANCE.md, "Gouraud's vertex cost").
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MaterialVariant {
+    /// Alpha-tested (MASK) materials: the fragment stage may discard.
+    pub cutout: bool,
+    /// Under MSAA, a cut-out's alpha becomes coverage (only with `cutout`).
+    pub alpha_to_coverage: bool,
+    /// The material has a texture (untextured ones would sample a white texel).
+    pub textured: bool,
+    /// Back faces are drawn (two-sided materials, a transparent object's back-face pass):
+    /// they need their own lighting.
+    pub back_faces: bool,
+}
+
+impl MaterialVariant {
+    /// Every feature in: what any material can be drawn with.
+    pub const ALL: Self = Self {
+        cutout: true,
+        alpha_to_coverage: false,
+        textured: true,
+        back_faces: true,
+    };
+}
+
 /// How a fragment's colour is written: as float colour to an sRGB target, or as the bits of
 /// the f32 colour to an Rgba32Uint target (renderable everywhere, unlike Rgba32Float on GL).
 /// With `alpha_to_coverage` (opaque pipelines under MSAA), alpha is the share of the pixel's
 /// samples to cover: 1 for opaque materials, the cut-out's coverage for MASK ones.
-fn output_variant(format: OutputFormat, alpha_to_coverage: bool) -> String {
+fn output_variant(format: OutputFormat, variant: MaterialVariant) -> String {
     let encode = match format {
         OutputFormat::Srgb8 => {
             "alias FragmentOutput = vec4<f32>;\n\
@@ -121,16 +149,22 @@ fn output_variant(format: OutputFormat, alpha_to_coverage: bool) -> String {
              fn encode_output(c: vec4<f32>) -> FragmentOutput { return bitcast<vec4<u32>>(c); }\n"
         }
     };
-    format!("const ALPHA_TO_COVERAGE: bool = {alpha_to_coverage};\n{encode}")
+    format!(
+        "const ALPHA_CUTOUT: bool = {};\n\
+         const ALPHA_TO_COVERAGE: bool = {};\n\
+         const TEXTURED: bool = {};\n\
+         const BACK_FACES: bool = {};\n{encode}",
+        variant.cutout, variant.alpha_to_coverage, variant.textured, variant.back_faces
+    )
 }
 
 /// The shading passes: every shading path's entry points in one module, for one output
-/// format, one light-kind variant, and with or without alpha-to-coverage.
-pub fn opaque_source(format: OutputFormat, kinds: LightKinds, alpha_to_coverage: bool) -> String {
+/// format, one light-kind variant and one material variant.
+pub fn opaque_source(format: OutputFormat, kinds: LightKinds, variant: MaterialVariant) -> String {
     let shadowed = if kinds.shadows { SHADOWED } else { "" };
     [
         lighting_library_for(kinds).as_str(),
-        &output_variant(format, alpha_to_coverage),
+        &output_variant(format, variant),
         OPAQUE,
         shadowed,
     ]
@@ -151,10 +185,19 @@ pub fn all_sources() -> Vec<(String, String)> {
                             shadows,
                             clusters,
                         };
-                        for coverage in [false, true] {
+                        for bits in 0..16u32 {
+                            let variant = MaterialVariant {
+                                cutout: bits & 1 != 0,
+                                alpha_to_coverage: bits & 3 == 3,
+                                textured: bits & 4 != 0,
+                                back_faces: bits & 8 != 0,
+                            };
+                            if bits & 3 == 2 {
+                                continue;
+                            }
                             out.push((
-                                format!("opaque ({format:?}, {kinds:?}, coverage {coverage})"),
-                                opaque_source(format, kinds, coverage),
+                                format!("opaque ({format:?}, {kinds:?}, {variant:?})"),
+                                opaque_source(format, kinds, variant),
                             ));
                         }
                     }

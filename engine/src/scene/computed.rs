@@ -333,9 +333,16 @@ impl DrawItem {
     }
 
     /// What must be equal for two opaque items to share an instanced draw call; the opaque
-    /// order sorts by it, then by entity.
-    pub fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, MeshHandle) {
-        (self.mode, self.cull, self.material.texture, self.mesh)
+    /// order groups by it (systems/draw_list.rs, `sort_opaque`).
+    pub fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, bool, MeshHandle) {
+        let cutout = self.material.alpha_cutoff.is_some();
+        (
+            self.mode,
+            self.cull,
+            self.material.texture,
+            cutout,
+            self.mesh,
+        )
     }
 }
 
@@ -346,7 +353,7 @@ impl DrawItem {
 pub struct DrawList {
     /// The render camera, when there is one.
     pub camera: Option<Entity>,
-    /// Opaque items first, sorted by [`DrawItem::state`] then entity; then the transparent
+    /// Opaque items first, grouped by [`DrawItem::state`], front to back; then the transparent
     /// ones, farthest first (a two-sided object twice: back faces, then front faces).
     pub items: Vec<DrawItem>,
     /// Where the transparent items start in `items`.

@@ -6,11 +6,12 @@
 //! setting; for auto, [`auto_shading::choose`] on the measured costs), the face culling and
 //! the pass, and gives two-sided transparent objects two items (back faces first). Opaque
 //! items are sorted by state (mode, culling, texture, mesh) so that runs sharing one can be
-//! instanced, then by entity; transparent ones back to front.
+//! instanced, front to back within a run and the runs nearest first (see [`sort_opaque`]);
+//! transparent ones back to front.
 //!
 //! Three speeds: a frame where nothing it reads changed keeps the list; a frame where only
 //! positions, bounds, light lists or the view changed (the same visible objects, looks and
-//! shading, no auto) updates the items where they stand and sorts only the transparent ones;
+//! shading, no auto) updates the items where they stand and sorts them again;
 //! anything else builds the list anew. A test holds the second equal to the third.
 
 use std::cmp::Ordering;
@@ -34,6 +35,40 @@ pub fn back_to_front(a: &DrawItem, b: &DrawItem) -> Ordering {
         .total_cmp(&a.view_depth)
         .then(a.entity.cmp(&b.entity))
         .then(b.cull.cmp(&a.cull))
+}
+
+/// The opaque draw order: items of one state (what an instanced draw shares) together, front
+/// to back by view depth, then by entity; the runs nearest first, by their nearest item.
+/// Front to back, a fragment behind one already drawn fails the early depth test and is
+/// never shaded: on llvmpipe this cut Phong at spheres N = 40 by 12% (docs/PERFORMANCE.md,
+/// "Overdraw"), where a depth pre-pass would cost the whole geometry again.
+fn sort_opaque(items: &mut Vec<DrawItem>) {
+    let by_state = |a: &DrawItem, b: &DrawItem| {
+        (a.state().cmp(&b.state()))
+            .then(a.view_depth.total_cmp(&b.view_depth))
+            .then(a.entity.cmp(&b.entity))
+    };
+    // The keys are unique (entities are), so the unstable sort is deterministic; on a list
+    // already in order (a still camera) it is one pass.
+    items.sort_unstable_by(by_state);
+    let mut runs: Vec<(f64, std::ops::Range<usize>)> = Vec::new();
+    for (i, item) in items.iter().enumerate() {
+        match runs.last_mut() {
+            Some((_, run)) if items[run.start].state() == item.state() => run.end = i + 1,
+            _ => runs.push((item.view_depth, i..i + 1)),
+        }
+    }
+    let nearer =
+        |a: &(f64, std::ops::Range<usize>), b: &(f64, std::ops::Range<usize>)| a.0.total_cmp(&b.0);
+    if !runs.is_sorted_by(|a, b| nearer(a, b).is_le()) {
+        // Runs at equal depths keep the state order: the sort is stable.
+        runs.sort_by(nearer);
+        let mut sorted = Vec::with_capacity(items.len());
+        for (_, run) in &runs {
+            sorted.extend_from_slice(&items[run.clone()]);
+        }
+        *items = sorted;
+    }
 }
 
 /// What the draw list reads of each object.
@@ -317,14 +352,7 @@ pub fn draw_list_build(
             tracing::warn!(?entity, "not drawn: {reason}");
         }
     }
-    // Table order is often the sorted order already: checking is one read. Measured and
-    // dropped: sorting compact keys and moving each item once (slower: the move is a second
-    // pass over every item).
-    let opaque_order =
-        |a: &DrawItem, b: &DrawItem| a.state().cmp(&b.state()).then(a.entity.cmp(&b.entity));
-    if !list.items.is_sorted_by(|a, b| opaque_order(a, b).is_le()) {
-        list.items.sort_by(opaque_order);
-    }
+    sort_opaque(&mut list.items);
     transparent.sort_by(back_to_front);
     list.transparent_start = list.items.len();
     list.items.append(&mut transparent);
@@ -346,8 +374,8 @@ fn number_objects(list: &mut DrawList) {
 }
 
 /// Brings last frame's items up to date where only positions, bounds, light lists or the
-/// view changed: world matrices, view depths and light lists anew, the transparent items
-/// sorted again. The opaque order (by state, then entity) cannot have changed. False when an
+/// view changed: world matrices, view depths and light lists anew, both passes sorted again
+/// (the opaque one front to back). False when an
 /// item's entity no longer has what it needs (the list must be built anew).
 fn update_in_place(
     list: &mut DrawList,
@@ -384,7 +412,10 @@ fn update_in_place(
         previous = Some((item.object, item.lights.clone()));
     }
     let start = list.transparent_start;
-    list.items[start..].sort_by(back_to_front);
+    let mut transparent = list.items.split_off(start);
+    sort_opaque(&mut list.items);
+    transparent.sort_by(back_to_front);
+    list.items.append(&mut transparent);
     number_objects(list);
     list.culled = objects.iter().len().saturating_sub(list.objects);
     true
@@ -462,9 +493,18 @@ mod tests {
             };
             assert_eq!(seen.get(&entity), Some(&expected), "{entity}");
         }
-        for pair in list.opaque().windows(2) {
-            assert!((pair[0].state(), pair[0].entity) < (pair[1].state(), pair[1].entity));
+        let opaque = list.opaque();
+        let mut runs_nearest: Vec<f64> = opaque.first().map(|i| i.view_depth).into_iter().collect();
+        for (k, pair) in opaque.windows(2).enumerate() {
+            if pair[0].state() == pair[1].state() {
+                assert!(
+                    (pair[0].view_depth, pair[0].entity) < (pair[1].view_depth, pair[1].entity)
+                );
+            } else {
+                runs_nearest.push(opaque[k + 1].view_depth);
+            }
         }
+        assert!(runs_nearest.is_sorted(), "runs nearest first");
         for pair in list.transparent().windows(2) {
             assert!(back_to_front(&pair[0], &pair[1]).is_lt());
         }

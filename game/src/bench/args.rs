@@ -275,10 +275,10 @@ pub fn main(args: BenchArgs) -> Result<()> {
                 frame.median_ms,
                 frame.p90_ms,
                 cell.floor_ratio.map_or("–".into(), |r| format!("{r:.2}")),
-                cell.cluster_lights
-                    .map_or(String::new(), |(mean, max)| format!(
-                        "  cluster lights mean {mean:.1} max {max}"
-                    ))
+                cell.fragment_lights.map_or(String::new(), |f| format!(
+                    "  lights per fragment mean {:.2} max {} (loop turns {:.2})",
+                    f.mean, f.max, f.turns_mean
+                ))
             );
         }
     }

@@ -171,6 +171,9 @@ pub struct Cell {
     /// Lights per light cluster, mean and largest over the clusters (clusters on).
     #[serde(default)]
     pub cluster_lights: Option<(f64, u32)>,
+    /// Lights evaluated per shaded Phong fragment, counted on the CPU (rows with Phong).
+    #[serde(default)]
+    pub fragment_lights: Option<engine::reference::overdraw::FragmentLights>,
     /// The scene's overdraw, counted on the CPU (the same for every cell of a scene).
     #[serde(default)]
     pub overdraw: Option<engine::reference::overdraw::Overdraw>,
@@ -492,6 +495,7 @@ impl Bench<'_> {
                     lights: stats.lights,
                     lights_evaluated: stats.lights_evaluated,
                     overdraw: None,
+                    fragment_lights: None,
                     cluster_lights: (stats.cluster_lights_max > 0)
                         .then_some((stats.cluster_lights_mean, stats.cluster_lights_max)),
                     floor_ratio: None,
@@ -533,7 +537,15 @@ impl Bench<'_> {
             if cell.mode != BenchMode::Floor {
                 cell.mode.apply(self.renderer, &mut scene.world)?;
                 self.renderer.clusters = config.clusters;
-                let linear = self.renderer.render_linear(&mut scene.world, size)?;
+                self.renderer.count_fragment_lights = true;
+                let linear = self.renderer.render_linear(&mut scene.world, size);
+                self.renderer.count_fragment_lights = false;
+                let linear = linear?;
+                cell.fragment_lights = self
+                    .renderer
+                    .stats
+                    .fragment_lights
+                    .filter(|f| f.fragments > 0);
                 let c = compare_linear(&linear, &reference, &masks);
                 cell.error = Some(ErrorFigures::of(&c));
             }

@@ -62,13 +62,10 @@ fn mode_columns(cell: &Cell, budget: f64) -> String {
     } else {
         format!("{} ({})", cell.mode.name(), cell.variant)
     };
-    let lights = match cell.cluster_lights {
-        Some((mean, max)) => format!(
-            "{} (cluster lists mean {mean:.1}, max {max})",
-            cell.lights_evaluated
-        ),
-        None => cell.lights_evaluated.to_string(),
-    };
+    let mut lights = cell.lights_evaluated.to_string();
+    if let Some(f) = cell.fragment_lights {
+        lights += &format!(" (per fragment mean {:.2}, max {})", f.mean, f.max);
+    }
     format!(
         "{} | {} | {} | {} | {} | {} | {}",
         mode,

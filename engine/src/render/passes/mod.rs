@@ -168,6 +168,8 @@ pub(crate) fn record_draws(
             output: inputs.format,
             kinds: inputs.frame.kinds,
             cull: batch.cull,
+            cutout: batch.cutout,
+            textured: batch.texture.is_some(),
             transparent,
             unlit: inputs.unlit,
             visibility: inputs.visibility,

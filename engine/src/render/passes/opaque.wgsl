@@ -50,18 +50,30 @@ struct SidedTerms {
 fn light_both_sides(world_position: vec3<f32>, world_normal: vec3<f32>) -> SidedTerms {
     let front = illuminate_split(surface_at(world_position, world_normal));
     var back = front;
-    if has_flag(MATERIAL_TWO_SIDED) {
+    if BACK_FACES && has_flag(MATERIAL_TWO_SIDED) {
         back = illuminate_split(surface_at(world_position, -world_normal));
     }
     return SidedTerms(front, back);
 }
 
+fn clip_of(world_position: vec3<f32>) -> vec4<f32> {
+    return view.clip_from_camera_relative * vec4<f32>(world_position, 1.0);
+}
+
 // FragmentOutput and encode_output come from the output variant (see render/shaders.rs).
 fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
-    // Sampled unconditionally (uniform control flow); untextured materials bind white.
-    let texel = textureSample(material_texture, material_sampler, uv);
+    // Untextured materials' pipelines leave it out (their bound texture is white).
+    var texel = vec4<f32>(1.0);
+    if TEXTURED {
+        texel = textureSample(material_texture, material_sampler, uv);
+    }
     let colour = terms.diffuse * texel.rgb + terms.specular;
     var alpha = objects[object_index].kd_opacity.w * texel.a;
+    if !ALPHA_CUTOUT {
+        // A pipeline for materials without an alpha test: it never discards, so the depth
+        // test may run before the fragment stage.
+        return encode_output(vec4<f32>(clamp(colour, vec3<f32>(0.0), vec3<f32>(1.0)), alpha));
+    }
     // How fast alpha changes across the pixel, taken in uniform control flow.
     let alpha_step = fwidth(alpha);
     let cutoff = bitcast<f32>(objects[object_index].flags.z);
@@ -119,6 +131,15 @@ fn fs_phong(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0
     return output(illuminate_split(surface), in.uv);
 }
 
+// The terms for the side seen: pipelines that draw no back faces never read the back's, so
+// the compiler drops them from the varyings.
+fn front_or_back(front: bool, front_diffuse: vec3<f32>, front_specular: vec3<f32>, back_diffuse: vec3<f32>, back_specular: vec3<f32>) -> LightTerms {
+    if BACK_FACES && !front {
+        return LightTerms(back_diffuse, back_specular);
+    }
+    return LightTerms(front_diffuse, front_specular);
+}
+
 // Gouraud: light every vertex (both sides when two-sided), interpolate the colours.
 
 struct GouraudVarying {
@@ -135,10 +156,12 @@ struct GouraudVarying {
 fn vs_gouraud(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> GouraudVarying {
     object_index = instance;
     let world = world_position_of(vertex.position);
-    let lit = light_both_sides(world, objects[object_index].normal_from_local * vertex.normal);
+    let clip = clip_of(world);
+    let normal = objects[object_index].normal_from_local * vertex.normal;
+    let lit = light_both_sides(world, normal);
     var out: GouraudVarying;
     out.object = instance;
-    out.clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
+    out.clip = clip;
     out.front_diffuse = lit.front.diffuse;
     out.front_specular = lit.front.specular;
     out.back_diffuse = lit.back.diffuse;
@@ -150,9 +173,7 @@ fn vs_gouraud(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> Gou
 @fragment
 fn fs_gouraud(in: GouraudVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    let diffuse = select(in.back_diffuse, in.front_diffuse, front);
-    let specular = select(in.back_specular, in.front_specular, front);
-    return output(LightTerms(diffuse, specular), in.uv);
+    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv);
 }
 
 // Flat: one colour per face, lit at its centroid with its geometric normal.
@@ -171,10 +192,12 @@ struct FlatVarying {
 fn vs_flat(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatVarying {
     object_index = instance;
     let world = world_position_of(vertex.position);
-    let lit = light_both_sides(world_position_of(vertex.centroid), objects[object_index].normal_from_local * vertex.face_normal);
+    let centroid = world_position_of(vertex.centroid);
+    let normal = objects[object_index].normal_from_local * vertex.face_normal;
+    let lit = light_both_sides(centroid, normal);
     var out: FlatVarying;
     out.object = instance;
-    out.clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
+    out.clip = clip_of(world);
     out.front_diffuse = lit.front.diffuse;
     out.front_specular = lit.front.specular;
     out.back_diffuse = lit.back.diffuse;
@@ -186,9 +209,7 @@ fn vs_flat(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatVa
 @fragment
 fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    let diffuse = select(in.back_diffuse, in.front_diffuse, front);
-    let specular = select(in.back_specular, in.front_specular, front);
-    return output(LightTerms(diffuse, specular), in.uv);
+    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv);
 }
 
 // Unlit: the same geometry with a constant colour and no lighting, so that the benchmark can

@@ -53,7 +53,7 @@ fn parts_both_sides(world_position: vec3<f32>, world_normal: vec3<f32>) -> Sided
     let slots = objects[object_index].flags.w;
     let front = illuminate_parts(surface_at(world_position, world_normal), slots);
     var back = front;
-    if has_flag(MATERIAL_TWO_SIDED) {
+    if BACK_FACES && has_flag(MATERIAL_TWO_SIDED) {
         back = illuminate_parts(surface_at(world_position, -world_normal), slots);
     }
     return SidedParts(front, back);
@@ -124,7 +124,7 @@ fn shade_slots(v: ShadowedVarying, front: bool) -> FragmentOutput {
 @fragment
 fn fs_gouraud_shadowed(in: ShadowedVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    return shade_slots(in, front);
+    return shade_slots(in, front || !BACK_FACES);
 }
 
 @fragment
@@ -136,7 +136,7 @@ fn fs_flat_shadowed(in: FlatShadowedVarying, @builtin(front_facing) front: bool)
         in.slot0_front_diffuse, in.slot0_front_specular, in.slot0_back_diffuse, in.slot0_back_specular,
         in.slot1_front_diffuse, in.slot1_front_specular, in.slot1_back_diffuse, in.slot1_back_specular,
     );
-    return shade_slots(v, front);
+    return shade_slots(v, front || !BACK_FACES);
 }
 
 // An alpha-tested (MASK) fragment below its cutoff is not drawn, as output() decides: the
