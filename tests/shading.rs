@@ -302,3 +302,67 @@ fn a_frame_left_in_flight_reads_back_finished() {
     );
     renderer.finish_frames().unwrap();
 }
+
+/// Pipelines per material variant (no discard without an alpha test, no texture sample when
+/// untextured, no back-face colours when one-sided) change no pixel: every built-in scene, in
+/// each shading path, is the same picture byte for byte as with every draw on the variant
+/// with everything in. The scenes hold textured, alpha-tested, two-sided and transparent
+/// materials, so a variant that left out something a draw uses would show.
+#[test]
+fn material_variants_change_no_pixel() {
+    let size = UVec2::new(160, 90);
+    let mut renderer = support::renderer();
+    let mut compared = 0;
+    let mut scenes: Vec<(String, bevy_ecs::world::World)> = engine::scenes::all_built_in()
+        .map(|(name, _)| {
+            (
+                name.to_string(),
+                engine::scenes::build(name).expect("built in"),
+            )
+        })
+        .collect();
+    scenes.push((
+        "a two-sided plane seen from below".into(),
+        two_sided_plane_from_below(),
+    ));
+    for (name, mut world) in scenes {
+        for mode in [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat] {
+            world = with_mode(world, mode);
+            renderer.material_variants = false;
+            let all = renderer.render(&mut world, size);
+            renderer.material_variants = true;
+            let lean = renderer.render(&mut world, size);
+            let (all, lean) = (all.expect("renders"), lean.expect("renders"));
+            let differing = all
+                .pixels()
+                .zip(lean.pixels())
+                .filter(|(a, b)| a != b)
+                .count();
+            assert_eq!(differing, 0, "{name}, {mode:?}: {differing} pixels differ");
+            compared += 1;
+        }
+    }
+    renderer.material_variants = true;
+    assert!(compared >= 60, "{compared} pictures compared");
+}
+
+/// A two-sided plane lit from above by a point light, seen from below: its back faces show,
+/// lit as the back side (dark but for the ambient term), not as the front.
+fn two_sided_plane_from_below() -> bevy_ecs::world::World {
+    let mut world = new_world();
+    let plane = world.resource_mut::<MeshStore>().add(Mesh::plane(4.0, 4));
+    let material = Material {
+        two_sided: true,
+        ..Material::glossy(Vec3::new(0.8, 0.5, 0.2))
+    };
+    world.spawn((plane, material, Transform::IDENTITY));
+    world.spawn((
+        engine::scene::PointLight::default(),
+        Transform::from_xyz(0.0, 1.0, 0.0),
+    ));
+    world.spawn((
+        Camera::default(),
+        Transform::from_xyz(0.5, -3.0, 1.0).looking_at(DVec3::ZERO, DVec3::Y),
+    ));
+    world
+}

@@ -412,6 +412,8 @@ pub struct FrameContext<'a> {
     pub pipelines: &'a mut ShadingPipelines,
     /// Merge draws that share a state into instanced draw calls.
     pub instancing: bool,
+    /// Pipelines per material variant (see `Renderer::material_variants`).
+    pub material_variants: bool,
     /// Draw every object unlit in a constant colour (the benchmark's unlit baseline) instead
     /// of the shading paths.
     pub unlit: bool,

@@ -141,6 +141,11 @@ pub struct Renderer {
     cluster_cache: clusters::ClusterCache,
     /// Count the lights each Phong fragment evaluates into [`FrameStats::fragment_lights`].
     pub count_fragment_lights: bool,
+    /// Pipelines leave out what a draw's material does not use ([`shaders::MaterialVariant`]:
+    /// the discard, the texture sample, the back faces' colours); off, every draw uses the
+    /// variant with everything in. The picture is the same either way (a test holds it);
+    /// the benchmark measures both.
+    pub material_variants: bool,
     timestamps: Option<Timestamps>,
     /// The submissions of frames left in flight, the last one last (at most
     /// [`FRAMES_IN_FLIGHT`]).
@@ -255,6 +260,7 @@ impl Renderer {
             clusters: clusters::ClusterMode::default(),
             cluster_cache: Default::default(),
             count_fragment_lights: false,
+            material_variants: true,
             in_flight: Default::default(),
             gpu,
         }
@@ -612,6 +618,7 @@ impl Renderer {
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
             instancing: self.instancing,
+            material_variants: self.material_variants,
             unlit: self.unlit,
             draw_calls: 0,
             // Timed frames only: reading the timestamps back costs a second wait.

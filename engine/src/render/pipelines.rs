@@ -24,6 +24,8 @@ pub struct PipelineKey {
     pub cutout: bool,
     /// The material has a texture to sample.
     pub textured: bool,
+    /// Back faces are drawn (a two-sided material, or a transparent object's back-face pass).
+    pub back_faces: bool,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
     /// The unlit baseline (the benchmark's floor): the smooth paths' geometry with a constant colour, unlit
@@ -48,7 +50,7 @@ impl PipelineKey {
             cutout: self.cutout,
             alpha_to_coverage: self.alpha_to_coverage(),
             textured: self.textured,
-            back_faces: self.cull != Cull::Back,
+            back_faces: self.back_faces,
         }
     }
 

@@ -13,6 +13,7 @@ use crate::render::frame::{Draw, FrameContext, FrameData, batches};
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::targets::OutputFormat;
+use crate::scene::Cull;
 
 /// Begins a pass over the frame's colour and depth targets with the given load operations
 /// (clear for the opaque pass, load for the passes after it); both are stored. Under MSAA it
@@ -89,6 +90,7 @@ pub(crate) fn run_scene_pass(
         bindings,
         pipelines,
         instancing,
+        material_variants,
         unlit,
         visibility,
         shadow_debug,
@@ -112,6 +114,7 @@ pub(crate) fn run_scene_pass(
         format: targets.format,
         samples: targets.samples,
         instancing: *instancing,
+        material_variants: *material_variants,
         unlit: *unlit,
         visibility: *visibility,
         shadow_debug: *shadow_debug,
@@ -130,6 +133,8 @@ pub(crate) struct DrawInputs<'a> {
     pub samples: u32,
     /// Merge draws that share a state into instanced draw calls.
     pub instancing: bool,
+    /// Pipelines per material variant (see `Renderer::material_variants`).
+    pub material_variants: bool,
     /// Draw every object unlit in a constant colour (the benchmark's baseline) instead of
     /// the shading paths.
     pub unlit: bool,
@@ -168,8 +173,10 @@ pub(crate) fn record_draws(
             output: inputs.format,
             kinds: inputs.frame.kinds,
             cull: batch.cull,
-            cutout: batch.cutout,
-            textured: batch.texture.is_some(),
+            // Without material variants every draw gets the variant with every feature.
+            cutout: batch.cutout || !inputs.material_variants,
+            textured: batch.texture.is_some() || !inputs.material_variants,
+            back_faces: batch.cull != Cull::Back || !inputs.material_variants,
             transparent,
             unlit: inputs.unlit,
             visibility: inputs.visibility,
