@@ -155,7 +155,7 @@ fn add_object_lights(parts: ptr<function, LitParts>, surface: Surface, slots: u3
         }
     } else {
         for (var k = 0u; k < min(count, MAX_LIGHTS_PER_OBJECT); k += 1u) {
-            add_light(parts, objects[object_index].lights[k / 4u][k % 4u], surface, slots);
+            add_light(parts, objects[object_index].lights[k], surface, slots);
         }
     }
 }
@@ -175,7 +175,7 @@ fn cluster_of(pixel: vec2<f32>, position: vec3<f32>) -> u32 {
 }
 
 fn object_has_light(light: u32) -> bool {
-    let word = objects[object_index].light_mask[light / 128u][(light / 32u) % 4u];
+    let word = objects[object_index].light_mask[light / 32u];
     return ((word >> (light % 32u)) & 1u) != 0u;
 }
 
@@ -195,7 +195,7 @@ fn illuminate_clustered(surface: Surface, cluster: u32) -> LightTerms {
     let n = select(listed, in_cluster, by_cluster);
     for (var k = 0u; k < n; k += 1u) {
         let j = min(k, MAX_LIGHTS_PER_OBJECT - 1u);
-        let from_list = select(objects[object_index].lights[j / 4u][j % 4u], k, every_light);
+        let from_list = select(objects[object_index].lights[j], k, every_light);
         let light = select(from_list, clusters[first + k], by_cluster);
         if !by_cluster || object_has_light(light) {
             add_light(&parts, light, surface, NO_SHADOW_SLOTS);

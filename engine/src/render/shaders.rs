@@ -63,6 +63,8 @@ pub fn constants(kinds: LightKinds) -> String {
          const MAX_LIGHTS_PER_OBJECT: u32 = {MAX_LIGHTS_PER_OBJECT}u;\n\
          const LIGHT_INDEX_VECTORS: u32 = {LIGHT_INDEX_VECTORS}u;\n\
          const LIGHT_MASK_VECTORS: u32 = {LIGHT_MASK_VECTORS}u;\n\
+         const LIGHT_INDEX_WORDS: u32 = {}u;\n\
+         const LIGHT_MASK_WORDS: u32 = {}u;\n\
          const ALL_LIGHTS: u32 = {ALL_LIGHTS}u;\n\
          const MATERIAL_BLINN: u32 = {MATERIAL_BLINN}u;\n\
          const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
@@ -81,6 +83,8 @@ pub fn constants(kinds: LightKinds) -> String {
          const HAS_CLUSTERS: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
+        4 * LIGHT_INDEX_VECTORS,
+        4 * LIGHT_MASK_VECTORS,
         ShadowFilter::Hardware.code(),
         ShadowFilter::Pcf5.code(),
         lighting::LightKind::ALL

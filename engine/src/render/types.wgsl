@@ -62,9 +62,11 @@ struct Object {
     // y: MATERIAL_* flag bits; z: the alpha cutoff's f32 bits (MATERIAL_ALPHA_MASK);
     // w: the shadow slots, two light indices in 16 bits each (NO_LIGHT: none).
     flags: vec4<u32>,
-    lights: array<vec4<u32>, LIGHT_INDEX_VECTORS>,
+    // As single words (the same bytes as Rust's [[u32; 4]; N]): one read per index, where a
+    // vec4 picked at a per-pixel index and then its component cost more on llvmpipe.
+    lights: array<u32, LIGHT_INDEX_WORDS>,
     // The same lights as bits: light i is bit i % 32 of word i / 32.
-    light_mask: array<vec4<u32>, LIGHT_MASK_VECTORS>,
+    light_mask: array<u32, LIGHT_MASK_WORDS>,
 }
 
 @group(0) @binding(0) var<uniform> view: View;
