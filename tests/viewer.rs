@@ -574,3 +574,77 @@ fn a_screenshot_shows_the_frame_it_was_asked_on() {
         "the second Phong screenshot is not the first Phong frame"
     );
 }
+
+/// The window shows the frame byte for byte: below the overlay, the pixels the X server
+/// holds (read back with `xwd`, Debian's x11-apps) equal `game render` of the same scene in
+/// the same mode. Catches a present pass that decodes or encodes sRGB once too often, swaps
+/// channels or shifts the frame (on lavapipe the frame is copied through plain views; on GL it
+/// is drawn through the sRGB ones).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb) and xwd (x11-apps); CI runs it with --ignored"]
+fn the_window_shows_the_headless_frame_byte_for_byte() {
+    let d = dir();
+    let game = env!("CARGO_BIN_EXE_game");
+    let headless = d.join("headless.png");
+    let status = Command::new(game)
+        .args(["render", "--mode", "gouraud", "--size", "1280x720", "--out"])
+        .arg(&headless)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .status()
+        .expect("game render runs");
+    assert!(status.success());
+    // Gouraud from the second frame on, the camera still; the window captured every half
+    // second while the viewer runs, the last capture taken while it was still running kept.
+    let script = d.join("script.txt");
+    std::fs::write(&script, "1 key 2 press\n120 quit\n").unwrap();
+    let capture = d.join("window.xwd");
+    let output = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c"])
+        .arg(
+            r#""$0" view --script "$1" & pid=$!
+            while kill -0 $pid 2>/dev/null; do
+                sleep 0.5
+                xwd -root -silent > "$2.part" && kill -0 $pid 2>/dev/null && mv "$2.part" "$2"
+            done
+            wait $pid"#,
+        )
+        .arg(game)
+        .arg(&script)
+        .arg(&capture)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "the viewer failed:\n{stderr}");
+    let window = read_xwd(&std::fs::read(&capture).expect("xwd captured the window (x11-apps)"));
+    let headless = image::open(&headless).unwrap().to_rgb8();
+    assert_eq!(window.dimensions(), headless.dimensions());
+    // Below the overlay (its box ends above y = 150 at this size).
+    let differing = (150..720)
+        .flat_map(|y| (0..1280).map(move |x| (x, y)))
+        .filter(|&(x, y)| window.get_pixel(x, y) != headless.get_pixel(x, y))
+        .count();
+    assert_eq!(
+        differing, 0,
+        "{differing} window pixels differ from the headless frame"
+    );
+}
+
+/// An X window dump (xwd's format: a big-endian header, a colour map, then the pixels), for a
+/// 24-bit TrueColor screen: 32 bits a pixel, blue first when the byte order is LSB-first.
+fn read_xwd(data: &[u8]) -> image::RgbImage {
+    let word = |i: usize| u32::from_be_bytes(data[4 * i..4 * i + 4].try_into().unwrap());
+    let (header_size, width, height) = (word(0) as usize, word(4), word(5));
+    let (byte_order, bits_per_pixel, bytes_per_line) = (word(7), word(11), word(12) as usize);
+    let colours = word(19) as usize;
+    assert_eq!(bits_per_pixel, 32, "a 24-bit screen stores 32 bits a pixel");
+    let pixels = &data[header_size + 12 * colours..];
+    image::RgbImage::from_fn(width, height, |x, y| {
+        let p = &pixels[y as usize * bytes_per_line + 4 * x as usize..][..4];
+        if byte_order == 0 {
+            image::Rgb([p[2], p[1], p[0]])
+        } else {
+            image::Rgb([p[1], p[2], p[3]])
+        }
+    })
+}

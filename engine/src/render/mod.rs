@@ -146,6 +146,8 @@ pub struct Renderer {
     /// variant with everything in. The picture is the same either way (a test holds it);
     /// the benchmark measures both.
     pub material_variants: bool,
+    /// Whether the adapter can view the sRGB target as plain bytes ([`Renderer::colour_gamma_view`]).
+    gamma_views: bool,
     timestamps: Option<Timestamps>,
     /// The submissions of frames left in flight, the last one last (at most
     /// [`FRAMES_IN_FLIGHT`]).
@@ -261,6 +263,11 @@ impl Renderer {
             cluster_cache: Default::default(),
             count_fragment_lights: false,
             material_variants: true,
+            gamma_views: gpu
+                .adapter
+                .get_downlevel_capabilities()
+                .flags
+                .contains(wgpu::DownlevelFlags::VIEW_FORMATS),
             in_flight: Default::default(),
             gpu,
         }
@@ -299,6 +306,19 @@ impl Renderer {
     /// for a window to present.
     pub fn colour_texture(&self) -> Option<&wgpu::Texture> {
         self.targets.last().map(|t| &t.colour)
+    }
+
+    /// The last frame's sRGB picture viewed as plain `Rgba8Unorm`: its bytes as they are, for
+    /// a window to copy without decoding and encoding each pixel. None where the adapter cannot
+    /// reinterpret views (GL) or the last frame was not sRGB.
+    pub fn colour_gamma_view(&self) -> Option<wgpu::TextureView> {
+        let target = self.targets.last()?;
+        (self.gamma_views && target.format == OutputFormat::Srgb8).then(|| {
+            target.colour.create_view(&wgpu::TextureViewDescriptor {
+                format: Some(wgpu::TextureFormat::Rgba8Unorm),
+                ..Default::default()
+            })
+        })
     }
 
     /// How many pipeline variants the scenes rendered so far needed.
@@ -563,8 +583,13 @@ impl Renderer {
                 if self.targets.len() >= KEPT_TARGETS {
                     self.targets.remove(0);
                 }
-                self.targets
-                    .push(targets::Targets::new(device, size, format, samples));
+                self.targets.push(targets::Targets::new(
+                    device,
+                    size,
+                    format,
+                    samples,
+                    self.gamma_views,
+                ));
             }
         }
         let store = world.resource::<MeshStore>();

@@ -46,13 +46,22 @@ pub struct Targets {
 }
 
 impl Targets {
-    pub fn new(device: &wgpu::Device, size: UVec2, format: OutputFormat, samples: u32) -> Self {
+    /// `gamma_view`: the sRGB colour target may also be viewed as plain `Rgba8Unorm` (its
+    /// bytes as they are), for a window that copies them without decoding and encoding
+    /// (`Renderer::colour_gamma_view`); only where the adapter can reinterpret views.
+    pub fn new(
+        device: &wgpu::Device,
+        size: UVec2,
+        format: OutputFormat,
+        samples: u32,
+        gamma_view: bool,
+    ) -> Self {
         let extent = wgpu::Extent3d {
             width: size.x,
             height: size.y,
             depth_or_array_layers: 1,
         };
-        let texture = |label, format, usage, sample_count| {
+        let texture = |label, format, usage, sample_count, view_formats: &[wgpu::TextureFormat]| {
             device.create_texture(&wgpu::TextureDescriptor {
                 label: Some(label),
                 size: extent,
@@ -61,9 +70,10 @@ impl Targets {
                 dimension: wgpu::TextureDimension::D2,
                 format,
                 usage,
-                view_formats: &[],
+                view_formats,
             })
         };
+        let gamma = gamma_view && format == OutputFormat::Srgb8;
         let colour = texture(
             "colour target",
             format.texture_format(),
@@ -71,6 +81,11 @@ impl Targets {
                 | wgpu::TextureUsages::COPY_SRC
                 | wgpu::TextureUsages::TEXTURE_BINDING,
             1,
+            if gamma {
+                &[wgpu::TextureFormat::Rgba8Unorm]
+            } else {
+                &[]
+            },
         );
         let multisampled = (samples > 1).then(|| {
             texture(
@@ -86,6 +101,7 @@ impl Targets {
                     }
                 },
                 samples,
+                &[],
             )
         });
         let depth = texture(
@@ -93,6 +109,7 @@ impl Targets {
             DEPTH_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
             samples,
+            &[],
         );
         Self {
             size,

@@ -27,7 +27,7 @@ use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::lab::{Document, Lab};
 use super::measure::{Measurements, Split};
-use super::present::Presenter;
+use super::present::{ByteCopy, Presenter};
 use super::reload::{Loaded, Reload};
 use super::screenshot::{self, Screenshots};
 use super::script::Script;
@@ -164,7 +164,19 @@ impl App {
     fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
         let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
         let size = surface.size();
-        let presenter = Presenter::new(&gpu.device, &[surface.format(), screenshot::FORMAT], size);
+        // Where the window has a plain view of its sRGB texture, the frame is copied through it.
+        let plain = surface.panel_format();
+        let copy_formats: &[wgpu::TextureFormat] = if plain != surface.format() {
+            &[plain]
+        } else {
+            &[]
+        };
+        let presenter = Presenter::new(
+            &gpu.device,
+            &[surface.format(), screenshot::FORMAT],
+            copy_formats,
+            size,
+        );
         let shot_format = super::window::panel_view_format(&gpu.adapter, screenshot::FORMAT);
         let lab = Lab::new(
             &surface.window,
@@ -475,6 +487,18 @@ impl State {
         let view = texture.texture.create_view(&Default::default());
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
         let frame_a = self.renderer.colour_texture().expect("just rendered");
+        // The panel draws in gamma space where it can, and the frame is copied through the
+        // same plain view: a non-sRGB view of the window's texture.
+        let gamma_view = texture.texture.create_view(&wgpu::TextureViewDescriptor {
+            format: Some(self.surface.panel_format()),
+            ..Default::default()
+        });
+        let frame_bytes = self.renderer.colour_gamma_view();
+        let bytes = frame_bytes.as_ref().map(|frame| ByteCopy {
+            frame,
+            target: &gamma_view,
+            format: self.surface.panel_format(),
+        });
         self.presenter.draw(
             &gpu.device,
             &gpu.queue,
@@ -483,12 +507,8 @@ impl State {
             self.surface.format(),
             frame_a,
             self.settings.compare,
+            bytes,
         );
-        // The panel draws in gamma space where it can: a non-sRGB view of the same texture.
-        let gamma_view = texture.texture.create_view(&wgpu::TextureViewDescriptor {
-            format: Some(self.surface.panel_format()),
-            ..Default::default()
-        });
         let commands = self.lab.draw(
             &self.surface.window,
             &gpu.device,

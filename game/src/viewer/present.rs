@@ -43,6 +43,8 @@ const OVERLAY_STEP: u32 = 128;
 pub struct Presenter {
     /// One pipeline per target format (the surface's, the screenshot's).
     pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
+    /// fs_copy, by the plain format of the target's view.
+    copy_pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
     layout: wgpu::BindGroupLayout,
     uniform: wgpu::Buffer,
     size: UVec2,
@@ -91,8 +93,15 @@ fn overlay_texture(device: &wgpu::Device, size: UVec2) -> wgpu::Texture {
 }
 
 impl Presenter {
-    /// A presenter for targets of the given formats (the surface's and the screenshot's).
-    pub fn new(device: &wgpu::Device, formats: &[wgpu::TextureFormat], size: UVec2) -> Self {
+    /// A presenter for targets of the given formats (the surface's and the screenshot's), and
+    /// byte copies into targets viewed as `copy_formats` (plain unorm views of the window's
+    /// sRGB texture, where the adapter has them).
+    pub fn new(
+        device: &wgpu::Device,
+        formats: &[wgpu::TextureFormat],
+        copy_formats: &[wgpu::TextureFormat],
+        size: UVec2,
+    ) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("present.wgsl"),
             source: wgpu::ShaderSource::Wgsl(include_str!("present.wgsl").into()),
@@ -130,12 +139,8 @@ impl Presenter {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let mut pipelines = Vec::new();
-        for &format in formats {
-            if pipelines.iter().any(|(f, _)| *f == format) {
-                continue;
-            }
-            let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+        let build = |format, entry_point| {
+            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("present"),
                 layout: Some(&pipeline_layout),
                 vertex: wgpu::VertexState {
@@ -146,7 +151,7 @@ impl Presenter {
                 },
                 fragment: Some(wgpu::FragmentState {
                     module: &module,
-                    entry_point: Some("fs_present"),
+                    entry_point: Some(entry_point),
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
                         format,
@@ -159,9 +164,18 @@ impl Presenter {
                 multisample: Default::default(),
                 multiview_mask: None,
                 cache: None,
-            });
-            pipelines.push((format, pipeline));
+            })
+        };
+        let mut pipelines = Vec::new();
+        for &format in formats {
+            if !pipelines.iter().any(|(f, _)| *f == format) {
+                pipelines.push((format, build(format, "fs_present")));
+            }
         }
+        let copy_pipelines = copy_formats
+            .iter()
+            .map(|&format| (format, build(format, "fs_copy")))
+            .collect();
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("present uniform"),
             size: std::mem::size_of::<PresentRaw>() as u64,
@@ -170,6 +184,7 @@ impl Presenter {
         });
         Self {
             pipelines,
+            copy_pipelines,
             layout,
             uniform,
             size,
@@ -236,7 +251,9 @@ impl Presenter {
     }
 
     /// Records the pass that writes `target` (the surface texture, or a screenshot), a view of
-    /// a texture of `format` (one of those the presenter was made for).
+    /// a texture of `format` (one of those the presenter was made for). With `bytes` and no
+    /// comparison, the frame is copied byte for byte through plain views instead, and only the
+    /// overlay's box is drawn by the full pass.
     #[expect(
         clippy::too_many_arguments,
         reason = "the pass's inputs, each needed once"
@@ -250,6 +267,7 @@ impl Presenter {
         format: wgpu::TextureFormat,
         frame_a: &wgpu::Texture,
         compare: Compare,
+        bytes: Option<ByteCopy<'_>>,
     ) {
         let Some((_, pipeline)) = self.pipelines.iter().find(|(f, _)| *f == format) else {
             tracing::error!("the present pass has no pipeline for {format:?}");
@@ -275,53 +293,91 @@ impl Presenter {
         };
         queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&raw));
         let view = |t: &wgpu::Texture| t.create_view(&Default::default());
-        let (a, b, o) = (view(frame_a), view(&self.frame_b), view(&self.overlay));
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("present"),
-            layout: &self.layout,
-            entries: &[
-                wgpu::BindGroupEntry {
-                    binding: 0,
-                    resource: wgpu::BindingResource::TextureView(&a),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 1,
-                    resource: wgpu::BindingResource::TextureView(&b),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 2,
-                    resource: wgpu::BindingResource::TextureView(&o),
-                },
-                wgpu::BindGroupEntry {
-                    binding: 3,
-                    resource: self.uniform.as_entire_binding(),
-                },
-            ],
+        let (b, o) = (view(&self.frame_b), view(&self.overlay));
+        let bind_group = |a: &wgpu::TextureView| {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("present"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: wgpu::BindingResource::TextureView(a),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: wgpu::BindingResource::TextureView(&b),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: wgpu::BindingResource::TextureView(&o),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: self.uniform.as_entire_binding(),
+                    },
+                ],
+            })
+        };
+        let frame = bind_group(&view(frame_a));
+        let copy = bytes.filter(|_| compare == Compare::Off).and_then(|bytes| {
+            let (_, pipeline) = self
+                .copy_pipelines
+                .iter()
+                .find(|(f, _)| *f == bytes.format)?;
+            Some((bytes, pipeline))
         });
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("present"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color::BLACK),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
+        let mut load = wgpu::LoadOp::Clear(wgpu::Color::BLACK);
+        if let Some((bytes, copy_pipeline)) = copy {
+            let mut pass = begin_pass(encoder, bytes.target, load);
+            pass.set_pipeline(copy_pipeline);
+            pass.set_bind_group(0, &bind_group(bytes.frame), &[]);
+            pass.draw(0..3, 0..1);
+            load = wgpu::LoadOp::Load;
+        }
+        let mut pass = begin_pass(encoder, target, load);
         pass.set_pipeline(pipeline);
-        pass.set_bind_group(0, &bind_group, &[]);
-        // The frame over the whole target, then the overlay's box again with the overlay.
-        pass.draw(0..3, 0..1);
+        pass.set_bind_group(0, &frame, &[]);
+        // The frame over the whole target (unless copied), then the overlay's box again with
+        // the overlay.
+        if copy.is_none() {
+            pass.draw(0..3, 0..1);
+        }
         if self.overlay_at.is_some() {
             pass.draw(0..6, 1..2);
         }
     }
+}
+
+/// The plain (unorm) views for [`Presenter::draw`]'s byte copy: of the frame, and of the
+/// target with its format.
+#[derive(Clone, Copy)]
+pub struct ByteCopy<'a> {
+    pub frame: &'a wgpu::TextureView,
+    pub target: &'a wgpu::TextureView,
+    pub format: wgpu::TextureFormat,
+}
+
+fn begin_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    target: &wgpu::TextureView,
+    load: wgpu::LoadOp<wgpu::Color>,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some("present"),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: target,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load,
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: None,
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
 }
 
 #[cfg(test)]

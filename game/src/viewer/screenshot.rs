@@ -94,6 +94,7 @@ pub fn save(
         format,
         frame_a,
         compare,
+        None,
     );
     if let Some((panel_format, paint)) = panel {
         let gamma = target.create_view(&wgpu::TextureViewDescriptor {

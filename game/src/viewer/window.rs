@@ -59,6 +59,7 @@ impl WindowSurface {
             wgpu::PresentMode::Fifo
         };
         let panel_format = panel_view_format(&gpu.adapter, format);
+        tracing::info!(?format, formats = ?caps.formats, usages = ?caps.usages, "window surface");
         let inner = window.inner_size();
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
