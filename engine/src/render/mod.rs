@@ -143,8 +143,7 @@ pub struct Renderer {
     pub count_fragment_lights: bool,
     /// Pipelines leave out what a draw's material does not use ([`shaders::MaterialVariant`]:
     /// the discard, the texture sample, the back faces' colours); off, every draw uses the
-    /// variant with everything in. The picture is the same either way (a test holds it);
-    /// the benchmark measures both.
+    /// variant with everything in. The picture is the same either way (a test holds it).
     pub material_variants: bool,
     /// Whether the adapter can view the sRGB target as plain bytes ([`Renderer::colour_gamma_view`]).
     gamma_views: bool,

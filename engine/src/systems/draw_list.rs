@@ -5,7 +5,7 @@
 //! Per visible object it resolves the shading path (the object's override, else the camera's
 //! setting; for auto, [`auto_shading::choose`] on the measured costs), the face culling and
 //! the pass, and gives two-sided transparent objects two items (back faces first). Opaque
-//! items are sorted by state (mode, culling, texture, mesh) so that runs sharing one can be
+//! items are sorted by state (mode, culling, texture, alpha test, mesh) so that runs sharing one can be
 //! instanced, front to back within a run and the runs nearest first (see [`sort_opaque`]);
 //! transparent ones back to front.
 //!
@@ -40,8 +40,9 @@ pub fn back_to_front(a: &DrawItem, b: &DrawItem) -> Ordering {
 /// The opaque draw order: items of one state (what an instanced draw shares) together, front
 /// to back by view depth, then by entity; the runs nearest first, by their nearest item.
 /// Front to back, a fragment behind one already drawn fails the early depth test and is
-/// never shaded: on llvmpipe this cut Phong at spheres N = 40 by 12% (docs/PERFORMANCE.md,
-/// "Overdraw"), where a depth pre-pass would cost the whole geometry again.
+/// never shaded: on lavapipe this, with the discard-free pipelines, cut Phong at spheres
+/// N = 40 by 9% (docs/PERFORMANCE.md, "Overdraw"), where a depth pre-pass would cost the
+/// whole geometry again.
 fn sort_opaque(items: &mut Vec<DrawItem>) {
     let by_state = |a: &DrawItem, b: &DrawItem| {
         (a.state().cmp(&b.state()))
