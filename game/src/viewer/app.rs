@@ -27,7 +27,7 @@ use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::lab::{Document, Lab};
 use super::measure::{Measurements, Split};
-use super::present::{ByteCopy, Presenter};
+use super::present::{ByteCopy, Compare, Presenter};
 use super::reload::{Loaded, Reload};
 use super::screenshot::{self, Screenshots};
 use super::script::Script;
@@ -164,17 +164,13 @@ impl App {
     fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
         let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
         let size = surface.size();
-        // Where the window has a plain view of its sRGB texture, the frame is copied through it.
-        let plain = surface.panel_format();
-        let copy_formats: &[wgpu::TextureFormat] = if plain != surface.format() {
-            &[plain]
-        } else {
-            &[]
-        };
+        // Where the window's texture is plain or has a plain view, the frame's bytes are
+        // copied into it as they are.
+        let copy_formats: Vec<wgpu::TextureFormat> = surface.plain_format().into_iter().collect();
         let presenter = Presenter::new(
             &gpu.device,
             &[surface.format(), screenshot::FORMAT],
-            copy_formats,
+            &copy_formats,
             size,
         );
         let shot_format = super::window::panel_view_format(&gpu.adapter, screenshot::FORMAT);
@@ -493,12 +489,30 @@ impl State {
             format: Some(self.surface.panel_format()),
             ..Default::default()
         });
-        let frame_bytes = self.renderer.colour_gamma_view();
-        let bytes = frame_bytes.as_ref().map(|frame| ByteCopy {
-            frame,
-            target: &gamma_view,
-            format: self.surface.panel_format(),
+        // The frame's bytes: a plain view of it where the adapter has views, else a copy.
+        let plain = self.surface.plain_format();
+        let plain_view = plain.map(|format| {
+            texture.texture.create_view(&wgpu::TextureViewDescriptor {
+                format: Some(format),
+                ..Default::default()
+            })
         });
+        let frame_bytes = match self.renderer.colour_gamma_view() {
+            Some(view) => Some(view),
+            None if plain.is_some() && self.settings.compare == Compare::Off => Some(
+                self.presenter
+                    .copy_frame_bytes(&gpu.device, &mut encoder, frame_a),
+            ),
+            None => None,
+        };
+        let bytes = frame_bytes
+            .as_ref()
+            .zip(plain_view.as_ref().zip(plain))
+            .map(|(frame, (target, format))| ByteCopy {
+                frame,
+                target,
+                format,
+            });
         self.presenter.draw(
             &gpu.device,
             &gpu.queue,

@@ -57,6 +57,8 @@ pub struct Presenter {
     pub overlay_bytes: u64,
     /// The second frame of a comparison.
     pub frame_b: wgpu::Texture,
+    /// The frame's bytes in a plain texture ([`Presenter::copy_frame_bytes`]).
+    frame_bytes: Option<wgpu::Texture>,
 }
 
 fn texture(
@@ -193,6 +195,7 @@ impl Presenter {
             overlay_uploads: 0,
             overlay_bytes: 0,
             frame_b: Self::frame_b(device, size),
+            frame_bytes: None,
         }
     }
 
@@ -211,9 +214,38 @@ impl Presenter {
     pub fn resize(&mut self, device: &wgpu::Device, size: UVec2) {
         if size != self.size {
             self.frame_b = Self::frame_b(device, size);
+            self.frame_bytes = None;
             self.overlay_at = None;
             self.size = size;
         }
+    }
+
+    /// A plain (`Rgba8Unorm`) copy of the sRGB `frame`'s bytes, recorded into `encoder`, for
+    /// adapters that cannot view the frame itself as plain bytes (GL): a texture copy is a
+    /// memory copy where a shader would decode every pixel.
+    pub fn copy_frame_bytes(
+        &mut self,
+        device: &wgpu::Device,
+        encoder: &mut wgpu::CommandEncoder,
+        frame: &wgpu::Texture,
+    ) -> wgpu::TextureView {
+        let size = UVec2::new(frame.width(), frame.height());
+        let fits = self
+            .frame_bytes
+            .as_ref()
+            .is_some_and(|t| t.width() == size.x && t.height() == size.y);
+        if !fits {
+            self.frame_bytes = Some(texture(
+                device,
+                "frame bytes",
+                size,
+                wgpu::TextureFormat::Rgba8Unorm,
+                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            ));
+        }
+        let bytes = self.frame_bytes.as_ref().expect("made above");
+        encoder.copy_texture_to_texture(frame.as_image_copy(), bytes.as_image_copy(), frame.size());
+        bytes.create_view(&Default::default())
     }
 
     /// Uploads the box of `canvas` that holds its drawing (call it when the canvas was drawn

@@ -41,11 +41,19 @@ impl WindowSurface {
             .context("cannot create a surface for the window")?;
         let gpu = GpuContext::for_surface(instance, &surface)?;
         let caps = surface.get_capabilities(&gpu.adapter);
-        let format = caps
-            .formats
-            .iter()
-            .copied()
-            .find(|f| f.is_srgb())
+        let srgb = caps.formats.iter().copied().find(|f| f.is_srgb());
+        // Without views of another format (GL), a plain format where the surface has one: the
+        // frame's sRGB bytes are copied into it as they are (see `plain_format`).
+        let views = gpu
+            .adapter
+            .get_downlevel_capabilities()
+            .flags
+            .contains(wgpu::DownlevelFlags::SURFACE_VIEW_FORMATS);
+        let plain = srgb
+            .map(|f| f.remove_srgb_suffix())
+            .filter(|f| !views && caps.formats.contains(f));
+        let format = plain
+            .or(srgb)
             .or(caps.formats.first().copied())
             .context("the surface offers no format")?;
         let offered = |mode| caps.present_modes.contains(&mode);
@@ -98,6 +106,18 @@ impl WindowSurface {
 
     pub fn format(&self) -> wgpu::TextureFormat {
         self.config.format
+    }
+
+    /// The format of a plain (not sRGB) view of the window's texture, through which the
+    /// frame's sRGB bytes can be copied as they are: the texture's own format when it is plain
+    /// (GL), else its plain view format where the adapter has views (Vulkan); None otherwise.
+    pub fn plain_format(&self) -> Option<wgpu::TextureFormat> {
+        let format = self.config.format;
+        if !format.is_srgb() {
+            return Some(format);
+        }
+        let view = self.panel_format();
+        (view != format).then_some(view)
     }
 
     /// Reconfigures for a new size; false (and nothing changed) for a zero-sized window.
