@@ -160,9 +160,10 @@ impl WindowSurface {
 }
 
 /// egui blends in gamma space, so the lab panel draws into a non-sRGB view of an sRGB target
-/// where the adapter can give one (Vulkan); else (GL) into the sRGB target itself, where
-/// egui-wgpu's shader for linear targets encodes its colours (its text edges blend a little
-/// differently, and it logs a warning saying so).
+/// where the adapter can give one (Vulkan); on GL the window's texture is itself plain where
+/// the surface offers a plain format (`WindowSurface::open`), and the panel draws into it;
+/// else into the sRGB target itself, where egui-wgpu's shader for linear targets encodes its
+/// colours (its text edges blend a little differently, and it logs a warning saying so).
 pub fn panel_view_format(
     adapter: &wgpu::Adapter,
     format: wgpu::TextureFormat,
