@@ -16,8 +16,9 @@ use super::clip::clip_polygon;
 use crate::EngineError;
 use crate::lighting::ShadingMode;
 use crate::render::clusters::ClusterLists;
+use crate::render::gpu_types::{light_mask, listed_lights, mask_has};
 use crate::scene::{CameraView, Cull, DrawItem, DrawList, GatheredLights, MeshStore, Pass};
-use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT, render_view};
+use crate::systems::render_view;
 
 /// Fragments per covered pixel, three ways (see the module docs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -92,25 +93,17 @@ pub fn count_fragment_lights(
     let view = render_view(world)?.view;
     let list = world.resource::<DrawList>();
     let store = world.resource::<MeshStore>();
-    let light_count = world
-        .resource::<GatheredLights>()
-        .lights
-        .len()
-        .min(MAX_LIGHTS);
+    let frame_lights = world.resource::<GatheredLights>().lights.len();
     let items = opaque_items(list);
-    // Per item: its lights as a set, and how many the shader's object loop runs.
-    let lists: Vec<(Vec<bool>, u32)> = items
+    // Per item: its lights as the GPU holds them (a mask), and how many its loop runs.
+    let lists: Vec<_> = items
         .iter()
-        .map(|item| match list.lights_of(item) {
-            None => (vec![true; MAX_LIGHTS], light_count as u32),
-            Some(indices) => {
-                let mut set = vec![false; MAX_LIGHTS];
-                let listed = &indices[..indices.len().min(MAX_LIGHTS_PER_OBJECT)];
-                for &i in listed {
-                    set[(i as usize).min(MAX_LIGHTS - 1)] = true;
-                }
-                (set, listed.len() as u32)
-            }
+        .map(|item| {
+            let lights = list.lights_of(item);
+            (
+                light_mask(lights, frame_lights),
+                listed_lights(lights, frame_lights),
+            )
         })
         .collect();
     let world_from_clip = view.clip_from_world.inverse();
@@ -125,7 +118,7 @@ pub fn count_fragment_lights(
         if items[index].mode != ShadingMode::Phong {
             return;
         }
-        let (set, listed) = &lists[index];
+        let (mask, listed) = &lists[index];
         let (mut n, mut turned) = (*listed, *listed);
         if let Some(lists) = clusters
             && let Some(grid) = lists.grid
@@ -145,7 +138,7 @@ pub fn count_fragment_lights(
             let in_cluster = lists.lights_of(grid.cluster_of(pixel, view_depth as f32));
             if (in_cluster.len() as u32) < *listed {
                 turned = in_cluster.len() as u32;
-                n = in_cluster.iter().filter(|&&l| set[l as usize]).count() as u32;
+                n = in_cluster.iter().filter(|&&l| mask_has(mask, l)).count() as u32;
             }
         }
         fragments += 1;
@@ -264,6 +257,21 @@ mod tests {
     };
     use crate::systems::run_pipeline;
 
+    /// An orthographic camera 10 units above the origin looking down, seeing 10 × 10 units.
+    fn spawn_camera_above(world: &mut World) {
+        world.spawn((
+            Camera {
+                projection: Projection::Orthographic {
+                    height: 10.0,
+                    near: 1.0,
+                    far: 20.0,
+                },
+                ..Default::default()
+            },
+            Transform::from_xyz(0.0, 10.0, 0.0).looking_at(DVec3::ZERO, DVec3::NEG_Z),
+        ));
+    }
+
     /// Seen from above, orthographic: a 10 × 10 floor filling the view and a 5 × 5 square one
     /// unit above it, a quarter of the view. Every pixel is covered; the square's quarter is
     /// rasterised twice. Drawn floor first (the draw list's order here), the square's
@@ -281,17 +289,7 @@ mod tests {
         };
         world.spawn((floor, Material::BASE, Transform::IDENTITY));
         world.spawn((square, Material::BASE, Transform::from_xyz(0.0, 1.0, 0.0)));
-        world.spawn((
-            Camera {
-                projection: Projection::Orthographic {
-                    height: 10.0,
-                    near: 1.0,
-                    far: 20.0,
-                },
-                ..Default::default()
-            },
-            Transform::from_xyz(0.0, 10.0, 0.0).looking_at(DVec3::ZERO, DVec3::NEG_Z),
-        ));
+        spawn_camera_above(&mut world);
         let size = UVec2::new(64, 64);
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(&mut world);
@@ -331,17 +329,7 @@ mod tests {
                 Transform::from_xyz(x, 0.5, 0.0),
             ));
         }
-        world.spawn((
-            Camera {
-                projection: Projection::Orthographic {
-                    height: 10.0,
-                    near: 1.0,
-                    far: 20.0,
-                },
-                ..Default::default()
-            },
-            Transform::from_xyz(0.0, 10.0, 0.0).looking_at(DVec3::ZERO, DVec3::NEG_Z),
-        ));
+        spawn_camera_above(&mut world);
         let size = UVec2::new(128, 128);
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(&mut world);
@@ -354,13 +342,7 @@ mod tests {
         );
 
         let view = render_view(&mut world).expect("a camera").view;
-        let mut rotation_only = view.view_from_world;
-        rotation_only.w_axis = glam::DVec4::W;
-        let cluster_view = ClusterView {
-            clip_from_relative: view.clip_from_view * rotation_only,
-            origin: view.origin,
-            size,
-        };
+        let cluster_view = ClusterView::of(&view, size);
         let lists = clusters::build(&cluster_view, &world.resource::<GatheredLights>().lights);
         let clustered = count_fragment_lights(&mut world, size, Some(&lists)).expect("a camera");
         assert_eq!(clustered.fragments, 128 * 128);

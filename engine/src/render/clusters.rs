@@ -138,6 +138,20 @@ pub struct ClusterView {
     pub size: UVec2,
 }
 
+impl ClusterView {
+    /// The render camera's clusters at `size`: its projection of camera-relative space (the
+    /// view keeps only the camera's rotation), as the frame draws it.
+    pub fn of(view: &crate::scene::CameraView, size: UVec2) -> Self {
+        let mut rotation_only = view.view_from_world;
+        rotation_only.w_axis = glam::DVec4::W;
+        Self {
+            clip_from_relative: view.clip_from_view * rotation_only,
+            origin: view.origin,
+            size,
+        }
+    }
+}
+
 /// Every cluster's lights: cluster `c`'s are `indices[offsets[c].0 ..][.. offsets[c].1]`,
 /// ascending.
 #[derive(Clone, Debug, Default, PartialEq)]

@@ -205,13 +205,8 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         shadow_lights[slot] = index as u32;
     }
 
-    // Camera-relative: the view keeps only the camera's rotation.
-    let rotation_only = {
-        let mut m = view.view_from_world;
-        m.w_axis = glam::DVec4::W;
-        m
-    };
-    let clip_from_relative = view.clip_from_view * rotation_only;
+    let cluster_view = crate::render::clusters::ClusterView::of(&view, size);
+    let clip_from_relative = cluster_view.clip_from_relative;
     let forward = view
         .view_from_world
         .inverse()
@@ -269,11 +264,7 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         shadow_maps: shadows.maps,
         casters: shadows.casters,
         atlas_size: shadows.atlas_size,
-        cluster_view: crate::render::clusters::ClusterView {
-            clip_from_relative,
-            origin: view.origin,
-            size,
-        },
+        cluster_view,
         clusters: Vec::new(),
     })
 }

@@ -194,9 +194,7 @@ impl ObjectRaw {
             kd_opacity: material.kd.extend(material.opacity).to_array(),
             ks_shininess: material.ks.extend(material.shininess).to_array(),
             flags: [
-                lights.map_or(ALL_LIGHTS | frame_lights.min(MAX_LIGHTS) as u32, |l| {
-                    l.len().min(MAX_LIGHTS_PER_OBJECT) as u32
-                }),
+                listed_lights(lights, frame_lights) | if lights.is_none() { ALL_LIGHTS } else { 0 },
                 ((material.specular == SpecularModel::BlinnPhong) as u32 * MATERIAL_BLINN)
                     | (material.two_sided as u32 * MATERIAL_TWO_SIDED)
                     | (material.alpha_cutoff.is_some() as u32 * MATERIAL_ALPHA_MASK),
@@ -215,20 +213,42 @@ impl ObjectRaw {
                 }
                 packed
             },
-            light_mask: {
-                let mut mask = [[0u32; 4]; LIGHT_MASK_VECTORS];
-                let mut set = |i: usize| mask[i / 128][(i / 32) % 4] |= 1 << (i % 32);
-                match lights {
-                    Some(lights) => lights
-                        .iter()
-                        .take(MAX_LIGHTS_PER_OBJECT)
-                        .for_each(|&i| set(i as usize)),
-                    None => (0..frame_lights.min(MAX_LIGHTS)).for_each(set),
-                }
-                mask
-            },
+            light_mask: light_mask(lights, frame_lights),
         }
     }
+}
+
+/// How many lights an object's shader loop runs: its list's (at most
+/// [`MAX_LIGHTS_PER_OBJECT`]), or, with `lights` `None`, the frame's (at most [`MAX_LIGHTS`]).
+pub fn listed_lights(lights: Option<&[u16]>, frame_lights: usize) -> u32 {
+    lights.map_or(frame_lights.min(MAX_LIGHTS), |l| {
+        l.len().min(MAX_LIGHTS_PER_OBJECT)
+    }) as u32
+}
+
+/// The lights an object evaluates as bits: light i is bit i % 32 of word i / 32 (the clustered
+/// shader keeps a cluster's light only if its bit is set).
+pub fn light_mask(lights: Option<&[u16]>, frame_lights: usize) -> [[u32; 4]; LIGHT_MASK_VECTORS] {
+    let mut mask = [[0u32; 4]; LIGHT_MASK_VECTORS];
+    let mut set = |i: usize| {
+        if i < MAX_LIGHTS {
+            mask[i / 128][(i / 32) % 4] |= 1 << (i % 32);
+        }
+    };
+    match lights {
+        Some(lights) => lights
+            .iter()
+            .take(MAX_LIGHTS_PER_OBJECT)
+            .for_each(|&i| set(i as usize)),
+        None => (0..frame_lights.min(MAX_LIGHTS)).for_each(set),
+    }
+    mask
+}
+
+/// Whether `mask` ([`light_mask`]) holds light `light`.
+pub fn mask_has(mask: &[[u32; 4]; LIGHT_MASK_VECTORS], light: u32) -> bool {
+    let i = light as usize;
+    i < MAX_LIGHTS && (mask[i / 128][(i / 32) % 4] >> (i % 32)) & 1 != 0
 }
 
 /// A vertex of the smooth (Phong and Gouraud) paths.

@@ -56,6 +56,7 @@ fn light_both_sides(world_position: vec3<f32>, world_normal: vec3<f32>) -> Sided
     return SidedTerms(front, back);
 }
 
+// Clip space of a camera-relative world position.
 fn clip_of(world_position: vec3<f32>) -> vec4<f32> {
     return view.clip_from_camera_relative * vec4<f32>(world_position, 1.0);
 }
@@ -111,7 +112,7 @@ fn vs_phong(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> Phong
     let world = world_position_of(vertex.position);
     var out: PhongVarying;
     out.object = instance;
-    out.clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
+    out.clip = clip_of(world);
     out.world_position = world;
     out.world_normal = objects[object_index].normal_from_local * vertex.normal;
     out.uv = vertex.uv;
@@ -218,7 +219,7 @@ fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) 
 @vertex
 fn vs_unlit(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> @builtin(position) vec4<f32> {
     object_index = instance;
-    return view.clip_from_camera_relative * vec4<f32>(world_position_of(vertex.position), 1.0);
+    return clip_of(world_position_of(vertex.position));
 }
 
 @fragment

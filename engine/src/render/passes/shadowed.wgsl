@@ -77,7 +77,7 @@ fn vs_gouraud_shadowed(vertex: MeshVertex, @builtin(instance_index) instance: u3
     object_index = instance;
     let world = world_position_of(vertex.position);
     let lit = parts_both_sides(world, objects[object_index].normal_from_local * vertex.normal);
-    let clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
+    let clip = clip_of(world);
     return shadowed_varying(clip, world, lit, vertex.uv, instance);
 }
 
@@ -86,7 +86,7 @@ fn vs_flat_shadowed(vertex: FlatVertex, @builtin(instance_index) instance: u32) 
     object_index = instance;
     let world = world_position_of(vertex.position);
     let lit = parts_both_sides(world_position_of(vertex.centroid), objects[object_index].normal_from_local * vertex.face_normal);
-    let clip = view.clip_from_camera_relative * vec4<f32>(world, 1.0);
+    let clip = clip_of(world);
     let v = shadowed_varying(clip, world, lit, vertex.uv, instance);
     return FlatShadowedVarying(
         v.clip, v.front_diffuse, v.front_specular, v.back_diffuse, v.back_specular,
