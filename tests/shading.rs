@@ -303,6 +303,74 @@ fn a_frame_left_in_flight_reads_back_finished() {
     renderer.finish_frames().unwrap();
 }
 
+/// A frame drawn straight into a texture the caller gives (`render_submit_into`, as the
+/// window's on GL) is byte for byte the frame `render` reads back, with MSAA off and on (the
+/// resolve then writes the given texture); the renderer's own target is then not offered as
+/// the frame; a texture of another size or format is refused with an error naming both.
+#[test]
+fn a_frame_drawn_into_a_given_texture_is_the_rendered_frame() {
+    let size = UVec2::new(129, 129);
+    let mut renderer = support::renderer();
+    let texture = |size: UVec2, format| {
+        renderer
+            .gpu
+            .device
+            .create_texture(&wgpu::TextureDescriptor {
+                label: Some("given"),
+                size: wgpu::Extent3d {
+                    width: size.x,
+                    height: size.y,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            })
+    };
+    let given = texture(size, wgpu::TextureFormat::Rgba8UnormSrgb);
+    let wrong_size = texture(UVec2::new(128, 129), wgpu::TextureFormat::Rgba8UnormSrgb);
+    let wrong_format = texture(size, wgpu::TextureFormat::Rgba8Unorm);
+    let mut world = with_mode(engine::scenes::highlight_scene(), ShadingMode::Phong);
+    for samples in [1, 4] {
+        renderer.msaa_override = Some(engine::scene::Msaa::new(samples).unwrap());
+        let expected = renderer.render(&mut world, size).unwrap();
+        renderer
+            .render_submit_into(&mut world, size, &given)
+            .unwrap();
+        assert!(
+            renderer.colour_texture().is_none(),
+            "the renderer's own target does not hold this frame"
+        );
+        let gpu = &renderer.gpu;
+        let encoder = gpu.device.create_command_encoder(&Default::default());
+        let pixels = engine::render::passes::readback::read_texture(
+            &gpu.device,
+            &gpu.queue,
+            encoder,
+            &given,
+            4,
+        )
+        .unwrap();
+        assert!(
+            pixels == expected.as_raw()[..],
+            "{samples} samples: the given texture does not hold the rendered frame"
+        );
+    }
+    for wrong in [&wrong_size, &wrong_format] {
+        let refused = renderer.render_submit_into(&mut world, size, wrong);
+        let Err(EngineError::Unsupported(message)) = &refused else {
+            panic!("{refused:?}");
+        };
+        assert!(message.contains("129×129"), "{message}");
+    }
+    renderer.render_submit(&mut world, size).unwrap();
+    assert!(renderer.colour_texture().is_some());
+    renderer.finish_frames().unwrap();
+}
+
 /// Pipelines per material variant (no discard without an alpha test, no texture sample when
 /// untextured, no back-face colours when one-sided) change no pixel: every built-in scene, in
 /// each shading path, is the same picture byte for byte as with every draw on the variant

@@ -628,6 +628,25 @@ fn the_window_shows_the_headless_frame_byte_for_byte() {
         differing, 0,
         "{differing} window pixels differ from the headless frame"
     );
+    // Where the window's texture can take the frame's own format (GL here), every frame was
+    // drawn straight into it, so the pixels above are the renderer's own passes' there; where
+    // it cannot (lavapipe's window is BGRA), none was, and they were copied in.
+    let (direct, frames) = stderr
+        .lines()
+        .find_map(|l| {
+            let (direct, rest) = l.split_once("window: ")?.1.split_once(" of ")?;
+            let frames = rest.split_once(' ')?.0;
+            Some((direct.parse::<u64>().ok()?, frames.parse::<u64>().ok()?))
+        })
+        .unwrap_or_else(|| panic!("the viewer logs its frames drawn directly:\n{stderr}"));
+    if stderr.contains("frame_format=Some") {
+        assert!(
+            direct > 0 && direct == frames,
+            "{direct} of {frames} frames drawn directly"
+        );
+    } else {
+        assert_eq!(direct, 0, "no frame can be drawn directly here");
+    }
 }
 
 /// An X window dump (xwd's format: a big-endian header, a colour map, then the pixels), for a

@@ -147,6 +147,9 @@ pub struct Renderer {
     pub material_variants: bool,
     /// Whether the adapter can view the sRGB target as plain bytes ([`Renderer::colour_gamma_view`]).
     gamma_views: bool,
+    /// The last frame was drawn into a texture the caller gave
+    /// ([`Renderer::render_submit_into`]), not into the renderer's own target.
+    last_into_given: bool,
     timestamps: Option<Timestamps>,
     /// The submissions of frames left in flight, the last one last (at most
     /// [`FRAMES_IN_FLIGHT`]).
@@ -267,6 +270,7 @@ impl Renderer {
                 .get_downlevel_capabilities()
                 .flags
                 .contains(wgpu::DownlevelFlags::VIEW_FORMATS),
+            last_into_given: false,
             in_flight: Default::default(),
             gpu,
         }
@@ -302,16 +306,20 @@ impl Renderer {
     }
 
     /// The colour target of the last frame (Rgba8UnormSrgb after [`Renderer::render_timed`]),
-    /// for a window to present.
+    /// for a window to present. None when the last frame was drawn into a texture the caller
+    /// gave ([`Renderer::render_submit_into`]): the frame is there.
     pub fn colour_texture(&self) -> Option<&wgpu::Texture> {
-        self.targets.last().map(|t| &t.colour)
+        self.targets
+            .last()
+            .filter(|_| !self.last_into_given)
+            .map(|t| &t.colour)
     }
 
     /// The last frame's sRGB picture viewed as plain `Rgba8Unorm`: its bytes as they are, for
     /// a window to copy without decoding and encoding each pixel. None where the adapter cannot
     /// reinterpret views (GL) or the last frame was not sRGB.
     pub fn colour_gamma_view(&self) -> Option<wgpu::TextureView> {
-        let target = self.targets.last()?;
+        let target = self.targets.last().filter(|_| !self.last_into_given)?;
         (self.gamma_views && target.format == OutputFormat::Srgb8).then(|| {
             target.colour.create_view(&wgpu::TextureViewDescriptor {
                 format: Some(wgpu::TextureFormat::Rgba8Unorm),
@@ -398,6 +406,51 @@ impl Renderer {
             false,
             false,
             Ending::InFlight,
+            None,
+        )?;
+        Ok(timing)
+    }
+
+    /// [`Renderer::render_submit`] drawn straight into `target` (a window's texture, say)
+    /// instead of the renderer's own colour target: what a window whose texture has the
+    /// frame's own format (`Rgba8UnormSrgb`) and size shows without copying the frame, which
+    /// costs a copy and a full-window draw on a CPU rasteriser. The pixels are those
+    /// [`Renderer::render`] reads back: the same passes into a texture of the same format.
+    /// Afterwards [`Renderer::colour_texture`] is None until a frame is drawn into the
+    /// renderer's own target again.
+    pub fn render_submit_into(
+        &mut self,
+        world: &mut World,
+        size: UVec2,
+        target: &wgpu::Texture,
+    ) -> Result<FrameTiming, EngineError> {
+        let format = OutputFormat::Srgb8.texture_format();
+        let fits = target.format() == format
+            && target.width() == size.x
+            && target.height() == size.y
+            && target.sample_count() == 1
+            && target
+                .usage()
+                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT);
+        if !fits {
+            return Err(EngineError::Unsupported(format!(
+                "a frame of {}×{} cannot be drawn into a {:?} texture of {}×{} with {:?}",
+                size.x,
+                size.y,
+                target.format(),
+                target.width(),
+                target.height(),
+                target.usage()
+            )));
+        }
+        let (_, timing) = self.render_frame(
+            world,
+            size,
+            OutputFormat::Srgb8,
+            false,
+            false,
+            Ending::InFlight,
+            Some(target),
         )?;
         Ok(timing)
     }
@@ -467,7 +520,15 @@ impl Renderer {
         read_back: bool,
         visibility: bool,
     ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
-        self.render_frame(world, size, format, read_back, visibility, Ending::Wait)
+        self.render_frame(
+            world,
+            size,
+            format,
+            read_back,
+            visibility,
+            Ending::Wait,
+            None,
+        )
     }
 
     fn render_frame(
@@ -478,6 +539,7 @@ impl Renderer {
         read_back: bool,
         visibility: bool,
         ending: Ending,
+        into: Option<&wgpu::Texture>,
     ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
         self.check_size(size)?;
         if !self.gpu.can_render_to(format.texture_format()) {
@@ -630,6 +692,9 @@ impl Renderer {
             )?);
         }
 
+        let kept = self.targets.last().expect("created above");
+        let given = into.map(|texture| kept.drawing_into(texture));
+        self.last_into_given = given.is_some();
         let mut context = frame::FrameContext {
             device,
             queue: &self.gpu.queue,
@@ -638,7 +703,7 @@ impl Renderer {
             }),
             frame: &frame,
             meshes: &self.meshes,
-            targets: self.targets.last().expect("created above"),
+            targets: given.as_ref().unwrap_or(kept),
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
             instancing: self.instancing,

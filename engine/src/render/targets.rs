@@ -30,6 +30,7 @@ impl OutputFormat {
 /// Reverse-Z: cleared to 0 (infinitely far), nearer wins with `Greater`.
 pub const DEPTH_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
+#[derive(Clone)]
 pub struct Targets {
     pub size: UVec2,
     pub format: OutputFormat,
@@ -119,6 +120,16 @@ impl Targets {
             multisampled_view: multisampled.map(|t| t.create_view(&Default::default())),
             depth_view: depth.create_view(&Default::default()),
             colour,
+        }
+    }
+
+    /// These targets with `texture` (of the same size and format) as the finished picture:
+    /// depth and the multisampled colour stay the renderer's.
+    pub fn drawing_into(&self, texture: &wgpu::Texture) -> Self {
+        Self {
+            colour_view: texture.create_view(&Default::default()),
+            colour: texture.clone(),
+            ..self.clone()
         }
     }
 }

@@ -70,6 +70,8 @@ struct State {
     clock: Clock,
     screenshots: Screenshots,
     measurements: Measurements,
+    /// Window frames the renderer drew straight into the window's texture, for the log.
+    frames_direct: u64,
 }
 
 /// A demo's timeline and where it is.
@@ -142,6 +144,11 @@ impl App {
                 state.presenter.overlay_bytes / 1024,
                 state.clock.frame
             );
+            tracing::info!(
+                "window: {} of {} frames drawn straight into the window's texture",
+                state.frames_direct,
+                state.clock.frame
+            );
             if self.measure.is_some() {
                 for line in state.measurements.lines() {
                     println!("{line}");
@@ -171,6 +178,7 @@ impl App {
             &gpu.device,
             &[surface.format(), screenshot::FORMAT],
             &copy_formats,
+            &surface.frame_format().into_iter().collect::<Vec<_>>(),
             size,
         );
         let shot_format = super::window::panel_view_format(&gpu.adapter, screenshot::FORMAT);
@@ -197,6 +205,7 @@ impl App {
             },
             screenshots: Screenshots::default(),
             measurements: Measurements::default(),
+            frames_direct: 0,
         });
         tracing::info!(
             "viewer open in {:.0} ms",
@@ -456,7 +465,24 @@ impl State {
             gpu.queue.submit([encoder.finish()]);
         }
         set_shading(&mut self.renderer, world, first)?;
-        self.renderer.render_submit(world, size)?;
+        // Straight into the window's texture where it can take the frame's format and nothing
+        // else needs the frame (a comparison, the panel's gamma-space target, a screenshot):
+        // then the texture is acquired first.
+        let wanted = second.is_none() && !self.lab.open && self.screenshots.is_empty();
+        let device = &self.renderer.gpu.device;
+        let direct = self.surface.draw_frame_directly(device, wanted);
+        let mut acquired = None;
+        if direct {
+            let Some(texture) = self.surface.acquire(device) else {
+                return Ok(Vec::new());
+            };
+            self.renderer
+                .render_submit_into(world, size, &texture.texture)?;
+            acquired = Some(texture);
+            self.frames_direct += 1;
+        } else {
+            self.renderer.render_submit(world, size)?;
+        }
         next(&mut split.render);
         let report = FrameReport {
             frame_time: wall,
@@ -476,53 +502,63 @@ impl State {
         }
         next(&mut split.overlay);
 
-        let Some(texture) = self.surface.acquire(&gpu.device) else {
+        let Some(texture) = acquired.or_else(|| self.surface.acquire(&gpu.device)) else {
             return Ok(Vec::new());
         };
         next(&mut split.acquire);
         let view = texture.texture.create_view(&Default::default());
         let mut encoder = gpu.device.create_command_encoder(&Default::default());
-        let frame_a = self.renderer.colour_texture().expect("just rendered");
         // The panel draws in gamma space where it can, and the frame is copied through the
         // same plain view: a non-sRGB view of the window's texture.
         let gamma_view = texture.texture.create_view(&wgpu::TextureViewDescriptor {
             format: Some(self.surface.panel_format()),
             ..Default::default()
         });
-        // The frame's bytes: a plain view of it where the adapter has views, else a copy.
-        let plain = self.surface.plain_format();
-        let plain_view = plain.map(|format| {
-            texture.texture.create_view(&wgpu::TextureViewDescriptor {
-                format: Some(format),
-                ..Default::default()
-            })
-        });
-        let frame_bytes = match self.renderer.colour_gamma_view() {
-            Some(view) => Some(view),
-            None if plain.is_some() && self.settings.compare == Compare::Off => Some(
-                self.presenter
-                    .copy_frame_bytes(&gpu.device, &mut encoder, frame_a),
-            ),
-            None => None,
-        };
-        let bytes = frame_bytes
-            .as_ref()
-            .zip(plain_view.as_ref().zip(plain))
-            .map(|(frame, (target, format))| ByteCopy {
-                frame,
-                target,
-                format,
+        if direct {
+            self.presenter.draw_overlay_over(
+                &gpu.device,
+                &gpu.queue,
+                &mut encoder,
+                &view,
+                self.surface.format(),
+            );
+        } else {
+            let frame_a = self.renderer.colour_texture().expect("just rendered");
+            // The frame's bytes: a plain view of it where the adapter has views, else a copy.
+            let plain = self.surface.plain_format();
+            let plain_view = plain.map(|format| {
+                texture.texture.create_view(&wgpu::TextureViewDescriptor {
+                    format: Some(format),
+                    ..Default::default()
+                })
             });
-        self.presenter.draw(
-            &gpu.device,
-            &gpu.queue,
-            &mut encoder,
-            &view,
-            self.surface.format(),
-            frame_a,
-            self.settings.compare,
-            bytes,
-        );
+            let frame_bytes = match self.renderer.colour_gamma_view() {
+                Some(view) => Some(view),
+                None if plain.is_some() && self.settings.compare == Compare::Off => Some(
+                    self.presenter
+                        .copy_frame_bytes(&gpu.device, &mut encoder, frame_a),
+                ),
+                None => None,
+            };
+            let bytes = frame_bytes
+                .as_ref()
+                .zip(plain_view.as_ref().zip(plain))
+                .map(|(frame, (target, format))| ByteCopy {
+                    frame,
+                    target,
+                    format,
+                });
+            self.presenter.draw(
+                &gpu.device,
+                &gpu.queue,
+                &mut encoder,
+                &view,
+                self.surface.format(),
+                frame_a,
+                self.settings.compare,
+                bytes,
+            );
+        }
         let commands = self.lab.draw(
             &self.surface.window,
             &gpu.device,

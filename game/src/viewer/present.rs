@@ -7,7 +7,10 @@
 //! fixed-function blending; on a target that is not sRGB the blend would happen in gamma space
 //! and the overlay's edges would differ from the screenshots': the quad computes the whole
 //! composite again in the shader (the full-window pass's function), so that every pixel is what
-//! the former full-window overlay gave.
+//! the former full-window overlay gave. The exception is a frame the renderer drew straight
+//! into the window's sRGB texture (GL): a pass cannot read the texture it draws into, so there
+//! the quad is blended by the fixed-function blend, which on an sRGB target mixes in linear
+//! light as the shader does (the box's pixels came out equal to lavapipe's shader-mixed ones).
 
 use glam::UVec2;
 
@@ -45,6 +48,8 @@ pub struct Presenter {
     pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
     /// fs_copy, by the plain format of the target's view.
     copy_pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
+    /// fs_overlay, blended, by the sRGB format of a window the frame is drawn straight into.
+    blend_pipelines: Vec<(wgpu::TextureFormat, wgpu::RenderPipeline)>,
     layout: wgpu::BindGroupLayout,
     uniform: wgpu::Buffer,
     size: UVec2,
@@ -95,13 +100,15 @@ fn overlay_texture(device: &wgpu::Device, size: UVec2) -> wgpu::Texture {
 }
 
 impl Presenter {
-    /// A presenter for targets of the given formats (the surface's and the screenshot's), and
-    /// byte copies into targets viewed as `copy_formats` (plain unorm views of the window's
-    /// sRGB texture, where the adapter has them).
+    /// A presenter for targets of the given formats (the surface's and the screenshot's), byte
+    /// copies into targets viewed as `copy_formats` (plain unorm views of the window's sRGB
+    /// texture, where the adapter has them), and the overlay alone over frames drawn straight
+    /// into windows of the sRGB `direct_formats`.
     pub fn new(
         device: &wgpu::Device,
         formats: &[wgpu::TextureFormat],
         copy_formats: &[wgpu::TextureFormat],
+        direct_formats: &[wgpu::TextureFormat],
         size: UVec2,
     ) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
@@ -141,7 +148,7 @@ impl Presenter {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let build = |format, entry_point| {
+        let build = |format, entry_point, blend| {
             device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
                 label: Some("present"),
                 layout: Some(&pipeline_layout),
@@ -157,7 +164,7 @@ impl Presenter {
                     compilation_options: Default::default(),
                     targets: &[Some(wgpu::ColorTargetState {
                         format,
-                        blend: None,
+                        blend,
                         write_mask: wgpu::ColorWrites::ALL,
                     })],
                 }),
@@ -171,12 +178,30 @@ impl Presenter {
         let mut pipelines = Vec::new();
         for &format in formats {
             if !pipelines.iter().any(|(f, _)| *f == format) {
-                pipelines.push((format, build(format, "fs_present")));
+                pipelines.push((format, build(format, "fs_present", None)));
             }
         }
         let copy_pipelines = copy_formats
             .iter()
-            .map(|&format| (format, build(format, "fs_copy")))
+            .map(|&format| (format, build(format, "fs_copy", None)))
+            .collect();
+        // The overlay's colour over the frame's by its alpha; the frame's alpha kept.
+        let over = wgpu::BlendState {
+            color: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::SrcAlpha,
+                dst_factor: wgpu::BlendFactor::OneMinusSrcAlpha,
+                operation: wgpu::BlendOperation::Add,
+            },
+            alpha: wgpu::BlendComponent {
+                src_factor: wgpu::BlendFactor::Zero,
+                dst_factor: wgpu::BlendFactor::One,
+                operation: wgpu::BlendOperation::Add,
+            },
+        };
+        let blend_pipelines = direct_formats
+            .iter()
+            .filter(|f| f.is_srgb())
+            .map(|&format| (format, build(format, "fs_overlay", Some(over))))
             .collect();
         let uniform = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("present uniform"),
@@ -187,6 +212,7 @@ impl Presenter {
         Self {
             pipelines,
             copy_pipelines,
+            blend_pipelines,
             layout,
             uniform,
             size,
@@ -290,6 +316,86 @@ impl Presenter {
         clippy::too_many_arguments,
         reason = "the pass's inputs, each needed once"
     )]
+    /// Records the overlay's box alone, blended over the frame the renderer drew straight into
+    /// `target` (a view of the window's texture, of the sRGB `format`); nothing without an
+    /// overlay.
+    pub fn draw_overlay_over(
+        &self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        encoder: &mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        format: wgpu::TextureFormat,
+    ) {
+        let Some(overlay) = self.overlay_at else {
+            return;
+        };
+        let Some((_, pipeline)) = self.blend_pipelines.iter().find(|(f, _)| *f == format) else {
+            tracing::error!("the present pass has no overlay pipeline for {format:?}");
+            return;
+        };
+        self.write_uniform(queue, Compare::Off, format, overlay);
+        // The layout's frame textures are not read by fs_overlay: any bound will do.
+        let frame = self.frame_b.create_view(&Default::default());
+        let bind_group = self.bind_group(device, &frame);
+        let mut pass = begin_pass(encoder, target, wgpu::LoadOp::Load);
+        pass.set_pipeline(pipeline);
+        pass.set_bind_group(0, &bind_group, &[]);
+        pass.draw(0..6, 1..2);
+    }
+
+    fn write_uniform(
+        &self,
+        queue: &wgpu::Queue,
+        compare: Compare,
+        format: wgpu::TextureFormat,
+        overlay: Rect,
+    ) {
+        let raw = PresentRaw {
+            mode: match compare {
+                Compare::Off => 0,
+                Compare::Split => 1,
+                Compare::HeatMap => 2,
+            },
+            split_x: self.size.x / 2,
+            encode_srgb: (!format.is_srgb()) as u32,
+            heat_gain: 8.0,
+            overlay_min: overlay.min.to_array(),
+            overlay_max: overlay.max.to_array(),
+            target_size: self.size.max(UVec2::ONE).to_array(),
+            pad: [0; 2],
+        };
+        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&raw));
+    }
+
+    /// The pass's bind group with `frame_a` as the frame.
+    fn bind_group(&self, device: &wgpu::Device, frame_a: &wgpu::TextureView) -> wgpu::BindGroup {
+        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
+        let (b, o) = (view(&self.frame_b), view(&self.overlay));
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("present"),
+            layout: &self.layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(frame_a),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&b),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&o),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: self.uniform.as_entire_binding(),
+                },
+            ],
+        })
+    }
+
     pub fn draw(
         &self,
         device: &wgpu::Device,
@@ -309,48 +415,8 @@ impl Presenter {
             min: UVec2::ZERO,
             max: UVec2::ZERO,
         });
-        let raw = PresentRaw {
-            mode: match compare {
-                Compare::Off => 0,
-                Compare::Split => 1,
-                Compare::HeatMap => 2,
-            },
-            split_x: self.size.x / 2,
-            encode_srgb: (!format.is_srgb()) as u32,
-            heat_gain: 8.0,
-            overlay_min: overlay.min.to_array(),
-            overlay_max: overlay.max.to_array(),
-            target_size: self.size.max(UVec2::ONE).to_array(),
-            pad: [0; 2],
-        };
-        queue.write_buffer(&self.uniform, 0, bytemuck::bytes_of(&raw));
-        let view = |t: &wgpu::Texture| t.create_view(&Default::default());
-        let (b, o) = (view(&self.frame_b), view(&self.overlay));
-        let bind_group = |a: &wgpu::TextureView| {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("present"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(a),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::TextureView(&b),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: wgpu::BindingResource::TextureView(&o),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: self.uniform.as_entire_binding(),
-                    },
-                ],
-            })
-        };
-        let frame = bind_group(&view(frame_a));
+        self.write_uniform(queue, compare, format, overlay);
+        let frame = self.bind_group(device, &frame_a.create_view(&Default::default()));
         let copy = bytes.filter(|_| compare == Compare::Off).and_then(|bytes| {
             let (_, pipeline) = self
                 .copy_pipelines
@@ -362,7 +428,7 @@ impl Presenter {
         if let Some((bytes, copy_pipeline)) = copy {
             let mut pass = begin_pass(encoder, bytes.target, load);
             pass.set_pipeline(copy_pipeline);
-            pass.set_bind_group(0, &bind_group(bytes.frame), &[]);
+            pass.set_bind_group(0, &self.bind_group(device, bytes.frame), &[]);
             pass.draw(0..3, 0..1);
             load = wgpu::LoadOp::Load;
         }

@@ -96,3 +96,12 @@ fn fs_present(in: VertexOut) -> @location(0) vec4<f32> {
 fn fs_copy(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(textureLoad(frame_a, vec2<i32>(in.position.xy), 0).rgb, 1.0);
 }
+
+// The overlay's box over a frame the renderer drew straight into the window's sRGB texture
+// (Renderer::render_submit_into), blended by the fixed-function blend: this pass cannot read
+// the texture it draws into. On an sRGB target the blend mixes in linear light, as fs_present's
+// mix does, and the target encodes.
+@fragment
+fn fs_overlay(in: VertexOut) -> @location(0) vec4<f32> {
+    return textureLoad(overlay, vec2<i32>(in.position.xy) - vec2<i32>(present.overlay_min), 0);
+}

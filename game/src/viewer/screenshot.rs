@@ -22,6 +22,11 @@ pub struct Screenshots {
 }
 
 impl Screenshots {
+    /// Whether none is waiting to be taken.
+    pub fn is_empty(&self) -> bool {
+        self.pending.is_empty()
+    }
+
     pub fn request(&mut self, path: Option<PathBuf>, with_panel: bool) {
         self.pending.push((path, with_panel));
     }

@@ -14,6 +14,14 @@ pub struct WindowSurface {
     pub window: Arc<Window>,
     surface: wgpu::Surface<'static>,
     config: wgpu::SurfaceConfiguration,
+    /// The format and view formats the window's texture has when the frame is not drawn into
+    /// it directly.
+    usual: (wgpu::TextureFormat, Vec<wgpu::TextureFormat>),
+    /// The frame's own format (`Rgba8UnormSrgb`), where the surface offers it and its usual
+    /// format is another that the adapter cannot view it as (GL): then the texture can be
+    /// configured in it, for the renderer to draw the frame straight into the window
+    /// ([`WindowSurface::draw_frame_directly`]).
+    frame_format: Option<wgpu::TextureFormat>,
 }
 
 impl WindowSurface {
@@ -67,7 +75,11 @@ impl WindowSurface {
             wgpu::PresentMode::Fifo
         };
         let panel_format = panel_view_format(&gpu.adapter, format);
-        tracing::info!(?format, formats = ?caps.formats, usages = ?caps.usages, "window surface");
+        let frame_format = engine::render::OutputFormat::Srgb8.texture_format();
+        let frame_format =
+            (!views && format != frame_format && caps.formats.contains(&frame_format))
+                .then_some(frame_format);
+        tracing::info!(?format, formats = ?caps.formats, usages = ?caps.usages, ?frame_format, "window surface");
         let inner = window.inner_size();
         let config = wgpu::SurfaceConfiguration {
             usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
@@ -85,7 +97,9 @@ impl WindowSurface {
             Self {
                 window,
                 surface,
+                usual: (config.format, config.view_formats.clone()),
                 config,
+                frame_format,
             },
             gpu,
         ))
@@ -118,6 +132,35 @@ impl WindowSurface {
         }
         let view = self.panel_format();
         (view != format).then_some(view)
+    }
+
+    /// The frame's own format, where the window's texture can be configured in it (see
+    /// [`WindowSurface::draw_frame_directly`]).
+    pub fn frame_format(&self) -> Option<wgpu::TextureFormat> {
+        self.frame_format
+    }
+
+    /// Whether the renderer may draw this frame straight into the window's texture, when
+    /// `wanted` (nothing compared, no panel, no screenshot): only where the texture can take
+    /// the frame's own format. Reconfigures the texture's format when it changes: the frame's
+    /// while drawn directly, else the usual one, in which the panel draws in gamma space and
+    /// the frame is copied in byte for byte (GL: a copy and a full-window draw, about 3 ms
+    /// each on llvmpipe at 1280×720, which drawing directly saves).
+    pub fn draw_frame_directly(&mut self, device: &wgpu::Device, wanted: bool) -> bool {
+        let Some(frame_format) = self.frame_format else {
+            return false;
+        };
+        let (format, view_formats) = if wanted {
+            (frame_format, Vec::new())
+        } else {
+            self.usual.clone()
+        };
+        if self.config.format != format {
+            self.config.format = format;
+            self.config.view_formats = view_formats;
+            self.surface.configure(device, &self.config);
+        }
+        wanted
     }
 
     /// Reconfigures for a new size; false (and nothing changed) for a zero-sized window.
