@@ -531,6 +531,10 @@ impl Renderer {
         )
     }
 
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one private function behind the public entry points, each passing its own few"
+    )]
     fn render_frame(
         &mut self,
         world: &mut World,

@@ -308,14 +308,6 @@ impl Presenter {
         self.overlay_bytes += 4 * size.x as u64 * size.y as u64;
     }
 
-    /// Records the pass that writes `target` (the surface texture, or a screenshot), a view of
-    /// a texture of `format` (one of those the presenter was made for). With `bytes` and no
-    /// comparison, the frame is copied byte for byte through plain views instead, and only the
-    /// overlay's box is drawn by the full pass.
-    #[expect(
-        clippy::too_many_arguments,
-        reason = "the pass's inputs, each needed once"
-    )]
     /// Records the overlay's box alone, blended over the frame the renderer drew straight into
     /// `target` (a view of the window's texture, of the sRGB `format`); nothing without an
     /// overlay.
@@ -396,6 +388,14 @@ impl Presenter {
         })
     }
 
+    /// Records the pass that writes `target` (the surface texture, or a screenshot), a view of
+    /// a texture of `format` (one of those the presenter was made for). With `bytes` and no
+    /// comparison, the frame is copied byte for byte through plain views instead, and only the
+    /// overlay's box is drawn by the full pass.
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "the pass's inputs, each needed once"
+    )]
     pub fn draw(
         &self,
         device: &wgpu::Device,
