@@ -359,12 +359,18 @@ fn a_frame_drawn_into_a_given_texture_is_the_rendered_frame() {
             "{samples} samples: the given texture does not hold the rendered frame"
         );
     }
-    for wrong in [&wrong_size, &wrong_format] {
+    for (wrong, named) in [
+        (&wrong_size, "Rgba8UnormSrgb texture of 128×129"),
+        (&wrong_format, "Rgba8Unorm texture of 129×129"),
+    ] {
         let refused = renderer.render_submit_into(&mut world, size, wrong);
         let Err(EngineError::Unsupported(message)) = &refused else {
             panic!("{refused:?}");
         };
-        assert!(message.contains("129×129"), "{message}");
+        assert!(
+            message.contains("a frame of 129×129") && message.contains(named),
+            "{message}"
+        );
     }
     renderer.render_submit(&mut world, size).unwrap();
     assert!(renderer.colour_texture().is_some());

@@ -443,9 +443,11 @@ impl State {
     ) -> Result<Vec<Command>> {
         let mut split = Split::default();
         let mut lap = Instant::now();
+        // Each lap since the last goes to `part` (added: a frame drawn straight into the
+        // window acquires its texture before the render, so `acquire` gets two laps).
         let mut next = |part: &mut Duration| {
             let now = Instant::now();
-            *part = now - lap;
+            *part += now - lap;
             lap = now;
         };
         self.walk.step(world, dt);
@@ -476,6 +478,7 @@ impl State {
             let Some(texture) = self.surface.acquire(device) else {
                 return Ok(Vec::new());
             };
+            next(&mut split.acquire);
             self.renderer
                 .render_submit_into(world, size, &texture.texture)?;
             acquired = Some(texture);
