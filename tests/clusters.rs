@@ -27,9 +27,9 @@ fn phong(world: &mut World) {
 /// returns the clusters' largest list (0 if they were not used).
 fn assert_same(name: &str, world: &mut World) -> u32 {
     let mut renderer = support::renderer();
-    renderer.clusters = ClusterMode::Off;
+    renderer.settings.clusters = ClusterMode::Off;
     let off = renderer.render_linear(world, SIZE).expect("renders");
-    renderer.clusters = ClusterMode::On;
+    renderer.settings.clusters = ClusterMode::On;
     let on = renderer.render_linear(world, SIZE).expect("renders");
     let max = renderer.stats.cluster_lights_max;
     let differing = off
@@ -112,7 +112,7 @@ fn clusters_list_few_of_many_small_lights() {
     let mut world = engine::scenes::many_lights_scene(16);
     phong(&mut world);
     let mut renderer = support::renderer();
-    renderer.clusters = ClusterMode::On;
+    renderer.settings.clusters = ClusterMode::On;
     renderer.render_linear(&mut world, SIZE).expect("renders");
     let stats = renderer.stats;
     assert_eq!(stats.lights, 256);

@@ -210,10 +210,10 @@ fn instanced_drawing_merges_shared_meshes_and_draws_the_same_picture() {
             .insert(ShadingOverride(ShadingMode::Gouraud));
     }
     let mut renderer = support::renderer();
-    renderer.instancing = false;
+    renderer.settings.instancing = false;
     let separate = renderer.render(&mut world, size).expect("renders");
     let separate_stats = renderer.stats;
-    renderer.instancing = true;
+    renderer.settings.instancing = true;
     let instanced = renderer.render(&mut world, size).expect("renders");
     let stats = renderer.stats;
     drop(renderer);
@@ -335,7 +335,7 @@ fn a_frame_drawn_into_a_given_texture_is_the_rendered_frame() {
     let wrong_format = texture(size, wgpu::TextureFormat::Rgba8Unorm);
     let mut world = with_mode(engine::scenes::highlight_scene(), ShadingMode::Phong);
     for samples in [1, 4] {
-        renderer.msaa_override = Some(engine::scene::Msaa::new(samples).unwrap());
+        renderer.settings.msaa_override = Some(engine::scene::Msaa::new(samples).unwrap());
         let expected = renderer.render(&mut world, size).unwrap();
         renderer
             .render_submit_into(&mut world, size, &given)
@@ -402,9 +402,9 @@ fn material_variants_change_no_pixel() {
     for (name, mut world) in scenes {
         for mode in [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat] {
             world = with_mode(world, mode);
-            renderer.material_variants = false;
+            renderer.settings.material_variants = false;
             let all = renderer.render(&mut world, size);
-            renderer.material_variants = true;
+            renderer.settings.material_variants = true;
             let lean = renderer.render(&mut world, size);
             let (all, lean) = (all.expect("renders"), lean.expect("renders"));
             let differing = all
@@ -416,7 +416,6 @@ fn material_variants_change_no_pixel() {
             compared += 1;
         }
     }
-    renderer.material_variants = true;
     assert!(compared >= 60, "{compared} pictures compared");
 }
 

@@ -180,6 +180,70 @@ fn a_scene_far_from_the_origin_shadows_as_at_the_origin() {
     }
 }
 
+/// `world` with every top-level entity (camera and lights too) put under one root entity at
+/// `offset`: the whole scene moved, as a user would move it.
+fn moved_as_a_whole(mut world: World, offset: DVec3) -> World {
+    use bevy_ecs::hierarchy::ChildOf;
+    let tops: Vec<Entity> = world
+        .query_filtered::<Entity, (With<Transform>, Without<ChildOf>)>()
+        .iter(&world)
+        .collect();
+    let root = world.spawn(Transform::from_translation(offset)).id();
+    for entity in tops {
+        world.entity_mut(entity).insert(ChildOf(root));
+    }
+    world
+}
+
+/// Pixels of `a` and `b` that differ, and the largest difference in levels.
+fn differing_pixels(a: &image::RgbaImage, b: &image::RgbaImage) -> (usize, u8) {
+    a.pixels().zip(b.pixels()).fold((0, 0), |(n, max), (p, q)| {
+        let worst = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
+        (n + (worst > 0) as usize, max.max(worst))
+    })
+}
+
+/// The default scene (its sun and spot light casting) moved as a whole 10⁶ and 10⁹ units from
+/// the origin draws the same picture byte for byte, shadows and all: every map is fitted,
+/// snapped and drawn relative to an origin that moves with the scene (a light's position; a
+/// cascade's grid anchored at its light's), from exact f64 boxes. At 10¹², where f64's own
+/// spacing (1.2e-4) starts to move the geometry, the pictures with shadows differ on no more
+/// pixels than that spacing explains: the pixels that differ without shadows, plus the shadow
+/// edges those same positions move (measured: see docs/ACCURACY.md), bounded here at twice
+/// the count without shadows.
+#[test]
+fn the_default_scene_far_from_the_origin_draws_the_same_picture_shadows_and_all() {
+    let size = UVec2::new(640, 360);
+    let render = |offset: DVec3, shadows: bool| {
+        let mut world = moved_as_a_whole(engine::scenes::default_scene(), offset);
+        if !shadows {
+            world.resource_mut::<ShadowSettings>().force = Some(false);
+        }
+        support::renderer()
+            .render(&mut world, size)
+            .expect("renders")
+    };
+    let at_origin = render(DVec3::ZERO, true);
+    for d in [1e6, 1e9] {
+        let (n, max) = differing_pixels(&at_origin, &render(DVec3::splat(d), true));
+        assert_eq!(
+            n, 0,
+            "{d:e} from the origin: {n} pixels differ (by up to {max} levels)"
+        );
+    }
+    let (with, max_with) = differing_pixels(&at_origin, &render(DVec3::splat(1e12), true));
+    let plain = render(DVec3::ZERO, false);
+    let (without, max_without) = differing_pixels(&plain, &render(DVec3::splat(1e12), false));
+    eprintln!(
+        "10^12: {with} pixels differ with shadows (max {max_with} levels), \
+         {without} without (max {max_without})"
+    );
+    assert!(
+        with <= 2 * without.max(100),
+        "10^12: {with} pixels differ with shadows, {without} without"
+    );
+}
+
 /// A shadow map is drawn again only when its light, a caster in it, or (cascades) the camera
 /// moved: an unchanged frame draws none.
 #[test]
@@ -360,10 +424,8 @@ fn maps_past_the_atlas_budget_cast_no_shadow_and_allocate_nothing() {
 fn the_debug_view_shows_each_cascade() {
     let mut world = scene("shadow-cascades");
     let mut renderer = support::renderer();
-    renderer.shadow_debug = true;
-    let image = renderer.render(&mut world, SIZE);
-    renderer.shadow_debug = false;
-    let image = image.unwrap();
+    renderer.settings.shadow_debug = true;
+    let image = renderer.render(&mut world, SIZE).unwrap();
     // The tints: red, green, blue strongest channel (lit or in shadow alike).
     let mut seen = [0usize; 3];
     let mut lowest_row = [0u32; 3];

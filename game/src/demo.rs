@@ -209,7 +209,7 @@ pub fn render_headless(
         .transpose()?;
     let mut writer = FrameWriter::start(out.map(Path::to_owned), encoder)?;
     let mut renderer = Renderer::new_headless()?;
-    renderer.msaa_override = msaa;
+    renderer.settings.msaa_override = msaa;
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

@@ -314,7 +314,7 @@ fn render(args: RenderArgs) -> Result<()> {
         return Ok(());
     }
     let mut renderer = Renderer::new_headless()?;
-    renderer.msaa_override = args.msaa;
+    renderer.settings.msaa_override = args.msaa;
     calibrate_if_auto(&mut renderer, &mut world)?;
     let ready = started.elapsed();
     let image = renderer.render(&mut world, args.size)?;

@@ -13,25 +13,54 @@
 use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
-use engine::render::Renderer;
+use engine::render::{RenderSettings, Renderer};
 use glam::UVec2;
 use image::RgbaImage;
 
-/// The one renderer of this test binary. No adapter is a failure, never a silent pass.
+/// The settings every test starts from: a new renderer's, with one sample a pixel unless a
+/// test asks for MSAA, so that the goldens and tolerances are the same on a GPU (whose
+/// default is 4×) as on llvmpipe.
+pub fn test_settings() -> RenderSettings {
+    RenderSettings {
+        default_msaa: Some(engine::scene::Msaa::OFF),
+        ..RenderSettings::default()
+    }
+}
+
+/// The one renderer of this test binary, handed to one test at a time. Each call gives it
+/// with [`test_settings`] and no frame in flight, whatever the test that held it before
+/// changed (or left half-changed when it panicked): the tests of a binary run on parallel
+/// threads in an order that depends on timing, so a knob left turned by one would change the
+/// picture of whichever test came next. No adapter is a failure, never a silent pass.
+///
+/// Shared rather than one per test because opening a device and compiling its pipelines
+/// costs seconds on llvmpipe; what else the renderer keeps between frames (uploaded meshes
+/// and textures, shadow maps, targets) is keyed by what it holds, and
+/// `tests/determinism.rs` holds its frames to a new renderer's byte for byte.
 pub fn renderer() -> MutexGuard<'static, Renderer> {
     static RENDERER: OnceLock<Mutex<Renderer>> = OnceLock::new();
-    RENDERER
+    let mut renderer = RENDERER
         .get_or_init(|| {
-            let mut renderer = Renderer::new_headless()
+            let renderer = Renderer::new_headless()
                 .unwrap_or_else(|e| panic!("GPU tests need an adapter and none opened: {e}"));
-            // One sample a pixel unless a test asks for MSAA: the goldens and tolerances are
-            // the same on a GPU (whose default is 4×) as on llvmpipe.
-            renderer.default_msaa = engine::scene::Msaa::OFF;
             eprintln!("tests render on {}", renderer.gpu.describe());
             Mutex::new(renderer)
         })
         .lock()
-        .unwrap_or_else(|poisoned| poisoned.into_inner())
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
+    renderer.settings = test_settings();
+    renderer
+        .finish_frames()
+        .expect("the frames an earlier test left in flight finish");
+    renderer
+}
+
+/// A renderer of its own, with [`test_settings`]: what a frame of the shared one is held to.
+pub fn fresh_renderer() -> Renderer {
+    let mut renderer = Renderer::new_headless()
+        .unwrap_or_else(|e| panic!("GPU tests need an adapter and none opened: {e}"));
+    renderer.settings = test_settings();
+    renderer
 }
 
 pub fn render(world: &mut bevy_ecs::world::World, width: u32, height: u32) -> RgbaImage {

@@ -160,7 +160,8 @@ macro_rules! lighting_model {
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct Light {
             pub kind: super::LightKind,
-            /// World position (unused for directional lights).
+            /// World position (a directional light's lights nothing: it anchors the light's
+            /// shadow cascades).
             pub position: $vec3,
             /// Unit direction the light travels along: the spot or Warn axis D, or the
             /// direction of a directional light.

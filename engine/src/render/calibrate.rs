@@ -50,10 +50,10 @@ impl Renderer {
 /// costs are the paths' own, the same whatever the viewer or `--msaa` asked for. The
 /// renderer's settings come back as they were, also on an error.
 fn measure_costs(renderer: &mut Renderer) -> Result<ShadingCosts, EngineError> {
-    let saved = (renderer.unlit, renderer.instancing, renderer.msaa_override);
-    renderer.msaa_override = Some(crate::scene::Msaa::OFF);
+    let saved = renderer.settings;
+    renderer.settings.msaa_override = Some(crate::scene::Msaa::OFF);
     let costs = measure_costs_at_one_sample(renderer);
-    (renderer.unlit, renderer.instancing, renderer.msaa_override) = saved;
+    renderer.settings = saved;
     costs
 }
 
@@ -62,7 +62,7 @@ fn measure_costs_at_one_sample(renderer: &mut Renderer) -> Result<ShadingCosts, 
     const SECTORS: u32 = 128;
     let per_point = LIGHTS as f64 + 1.0;
     let mut fastest_ns = |world: &mut World, size: UVec2, mode: Option<ShadingMode>| {
-        renderer.unlit = mode.is_none();
+        renderer.settings.unlit = mode.is_none();
         for mut camera in world.query::<&mut Camera>().iter_mut(world) {
             camera.shading = Shading::Fixed(mode.unwrap_or(ShadingMode::Phong));
         }

@@ -113,7 +113,8 @@ pub struct FrameData {
     pub shadow_views: Vec<ShadowViewRaw>,
     /// The views that draw something, each into its own atlas layer, in layer order.
     pub shadow_maps: Vec<ShadowMapDraw>,
-    /// Every shadow map caster's camera-relative world matrix, in the shadow list's order.
+    /// Every shadow map caster's world matrix relative to its view's origin, in the shadow
+    /// list's order.
     pub casters: Vec<[[f32; 4]; 4]>,
     /// The atlas the maps are drawn into: the side of its layers (the largest map).
     pub atlas_size: u32,
@@ -124,12 +125,15 @@ pub struct FrameData {
 }
 
 /// What makes a shadow map's content: when it equals the last one drawn into its layer, the
-/// layer is kept (world space, so a moving camera alone changes nothing).
+/// layer is kept. The map is drawn relative to its own origin (the casters' matrices and the
+/// view's, in f64 and then f32), so everything it holds follows from this key alone: a
+/// moving camera changes nothing here, and a kept map is the one a new renderer would draw.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShadowMapKey {
     /// The mesh store the casters' handles point into: a reloaded scene reuses handles.
     pub mesh_store: u64,
-    pub clip_from_world: DMat4,
+    pub origin: glam::DVec3,
+    pub clip_from_origin: DMat4,
     pub map_size: u32,
     pub depth_bias: f32,
     pub slope_bias: f32,
@@ -141,8 +145,9 @@ pub struct ShadowMapKey {
 pub struct ShadowMapDraw {
     pub layer: u32,
     pub key: ShadowMapKey,
-    /// Clip space of the light's view from camera-relative world space.
-    pub clip_from_camera_relative: [[f32; 4]; 4],
+    /// Clip space of the light's view from positions relative to the map's origin: what the
+    /// shadow pass draws the casters with.
+    pub clip_from_map: [[f32; 4]; 4],
     /// Runs of casters sharing a mesh: instance ranges into [`FrameData::casters`].
     pub batches: Vec<(MeshHandle, std::ops::Range<u32>)>,
 }
@@ -298,8 +303,9 @@ struct ExtractedShadows {
     atlas_size: u32,
 }
 
-/// The shadow list made camera-relative: every view for the lookups (each light's
-/// `shadow_first`/`shadow_count` set), and a layer for each view that draws something.
+/// The shadow list made ready for the GPU: every view for the lookups, camera-relative (each
+/// light's `shadow_first`/`shadow_count` set), and a layer for each view that draws
+/// something, relative to its own origin.
 fn extract_shadows(
     list: &ShadowList,
     origin: glam::DVec3,
@@ -313,7 +319,6 @@ fn extract_shadows(
             list.views.len()
         )));
     }
-    let relative = DMat4::from_translation(origin);
     let atlas_size = list
         .views
         .iter()
@@ -324,16 +329,20 @@ fn extract_shadows(
     let mut out = ExtractedShadows {
         views: Vec::with_capacity(list.views.len()),
         maps: Vec::new(),
-        casters: list
-            .casters
-            .iter()
-            .map(|c| {
-                let m = DMat4::from_translation(-origin) * DMat4::from(c.world_from_local);
-                m.as_mat4().to_cols_array_2d()
-            })
-            .collect(),
+        casters: vec![[[0.0; 4]; 4]; list.casters.len()],
         atlas_size,
     };
+    for view in &list.views {
+        let range = view.casters.start as usize..view.casters.end as usize;
+        for (out, caster) in out.casters[range.clone()]
+            .iter_mut()
+            .zip(&list.casters[range])
+        {
+            let mut relative = caster.world_from_local;
+            relative.translation -= view.origin;
+            *out = DMat4::from(relative).as_mat4().to_cols_array_2d();
+        }
+    }
     for (light, range) in list.light_views.iter().enumerate() {
         if let Some(raw) = lights.get_mut(light) {
             raw.shadow_first = range.start;
@@ -341,7 +350,8 @@ fn extract_shadows(
         }
     }
     for view in &list.views {
-        let clip = (view.clip_from_world * relative)
+        // The lookups' matrix: from camera-relative positions, through the map's origin.
+        let clip = (view.clip_from_origin * DMat4::from_translation(origin - view.origin))
             .as_mat4()
             .to_cols_array_2d();
         let layer = if view.casters.is_empty() {
@@ -360,13 +370,14 @@ fn extract_shadows(
                 layer,
                 key: ShadowMapKey {
                     mesh_store,
-                    clip_from_world: view.clip_from_world,
+                    origin: view.origin,
+                    clip_from_origin: view.clip_from_origin,
                     map_size: view.map_size,
                     depth_bias: view.depth_bias,
                     slope_bias: view.slope_bias,
                     casters: list.casters_of(view).to_vec(),
                 },
-                clip_from_camera_relative: clip,
+                clip_from_map: view.clip_from_origin.as_mat4().to_cols_array_2d(),
                 batches,
             });
             layer

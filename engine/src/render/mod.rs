@@ -101,6 +101,54 @@ pub const FRAMES_IN_FLIGHT: usize = 1;
 /// How many sets of targets (size, format, samples) the renderer keeps.
 const KEPT_TARGETS: usize = 4;
 
+/// How the renderer draws, apart from what the World holds: every knob in one value, so that
+/// a caller (the benchmark, a test harness) sets or restores all of them at once, and a frame
+/// never depends on which knob an earlier caller left turned. `Default` is a new renderer's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
+    /// (on by default; off draws each object with its own call, for comparison).
+    pub instancing: bool,
+    /// Draws every object unlit in a constant colour: the benchmark's floor, the cost of the
+    /// same geometry without lighting. Off by default.
+    pub unlit: bool,
+    /// Draws the shadow debug view instead of the shading paths: the first shadow-casting
+    /// light's visibility as grey, a directional light's cascades tinted (red, green, blue,
+    /// yellow from the nearest). Off by default.
+    pub shadow_debug: bool,
+    /// MSAA for scenes that do not set it (no [`Msaa`] resource); None: the adapter's own
+    /// ([`Renderer::adapter_msaa`]).
+    pub default_msaa: Option<Msaa>,
+    /// MSAA for every scene, over what the scene sets (the command line's `--msaa`, the
+    /// viewer's key).
+    pub msaa_override: Option<Msaa>,
+    /// Whether Phong fragments evaluate only their light cluster's lights
+    /// (render/clusters.rs): by default where that cuts the lists enough to pay; the
+    /// benchmark measures off, on and the default.
+    pub clusters: clusters::ClusterMode,
+    /// Count the lights each Phong fragment evaluates into [`FrameStats::fragment_lights`].
+    pub count_fragment_lights: bool,
+    /// Pipelines leave out what a draw's material does not use ([`shaders::MaterialVariant`]:
+    /// the discard, the texture sample, the back faces' colours); off, every draw uses the
+    /// variant with everything in. The picture is the same either way (a test holds it).
+    pub material_variants: bool,
+}
+
+impl Default for RenderSettings {
+    fn default() -> Self {
+        Self {
+            instancing: true,
+            unlit: false,
+            shadow_debug: false,
+            default_msaa: None,
+            msaa_override: None,
+            clusters: clusters::ClusterMode::default(),
+            count_fragment_lights: false,
+            material_variants: true,
+        }
+    }
+}
+
 /// Renders a World to an image, without a window.
 pub struct Renderer {
     pub gpu: GpuContext,
@@ -113,38 +161,14 @@ pub struct Renderer {
     pub stats: FrameStats,
     /// The last frame's draws, in the order recorded (the draw list's order).
     pub drawn: Vec<crate::scene::DrawnItem>,
-    /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
-    /// (on by default; off draws each object with its own call, for comparison).
-    pub instancing: bool,
-    /// Draws every object unlit in a constant colour: the benchmark's floor, the cost of the
-    /// same geometry without lighting. Off by default.
-    pub unlit: bool,
-    /// Draws the shadow debug view instead of the shading paths: the first shadow-casting
-    /// light's visibility as grey, a directional light's cascades tinted (red, green, blue,
-    /// yellow from the nearest). Off by default.
-    pub shadow_debug: bool,
+    /// How it draws: every knob in one value ([`RenderSettings`]).
+    pub settings: RenderSettings,
     /// What each shading path costs on this adapter, once [`Renderer::calibrate_auto_shading`]
     /// measured it.
     pub shading_costs: Option<ShadingCosts>,
     /// How long that measurement took.
     pub calibration_time: std::time::Duration,
-    /// MSAA for scenes that do not set it (no [`Msaa`] resource): see
-    /// [`Renderer::default_msaa`].
-    pub default_msaa: Msaa,
-    /// MSAA for every scene, over what the scene sets (the command line's `--msaa`, the
-    /// viewer's key).
-    pub msaa_override: Option<Msaa>,
-    /// Whether Phong fragments evaluate only their light cluster's lights
-    /// (render/clusters.rs): by default where that cuts the lists enough to pay; the
-    /// benchmark measures off, on and the default.
-    pub clusters: clusters::ClusterMode,
     cluster_cache: clusters::ClusterCache,
-    /// Count the lights each Phong fragment evaluates into [`FrameStats::fragment_lights`].
-    pub count_fragment_lights: bool,
-    /// Pipelines leave out what a draw's material does not use ([`shaders::MaterialVariant`]:
-    /// the discard, the texture sample, the back faces' colours); off, every draw uses the
-    /// variant with everything in. The picture is the same either way (a test holds it).
-    pub material_variants: bool,
     /// Whether the adapter can view the sRGB target as plain bytes ([`Renderer::colour_gamma_view`]).
     gamma_views: bool,
     /// The last frame was drawn into a texture the caller gave
@@ -254,17 +278,10 @@ impl Renderer {
             targets: Vec::new(),
             stats: FrameStats::default(),
             drawn: Vec::new(),
-            instancing: true,
-            unlit: false,
-            shadow_debug: false,
+            settings: RenderSettings::default(),
             shading_costs: None,
             calibration_time: std::time::Duration::ZERO,
-            default_msaa: Self::default_msaa(&gpu.info),
-            msaa_override: None,
-            clusters: clusters::ClusterMode::default(),
             cluster_cache: Default::default(),
-            count_fragment_lights: false,
-            material_variants: true,
             gamma_views: gpu
                 .adapter
                 .get_downlevel_capabilities()
@@ -281,7 +298,7 @@ impl Renderer {
     /// off on a CPU rasteriser (llvmpipe, lavapipe), where each sample is tested in software:
     /// measured on the spheres scene at 1280×720 (docs/PERFORMANCE.md "MSAA"), 4× costs
     /// there far more than a frame of headroom.
-    pub fn default_msaa(info: &wgpu::AdapterInfo) -> Msaa {
+    pub fn adapter_msaa(info: &wgpu::AdapterInfo) -> Msaa {
         match info.device_type {
             wgpu::DeviceType::Cpu => Msaa::OFF,
             _ => Msaa::new(4).expect("a known count"),
@@ -296,12 +313,15 @@ impl Renderer {
     /// The samples per pixel a frame of `world` is drawn with: the override, else the scene's
     /// [`Msaa`], else the default.
     pub fn msaa_for(&self, world: &World) -> Msaa {
-        self.asked_msaa(world).unwrap_or(self.default_msaa)
+        self.asked_msaa(world)
+            .or(self.settings.default_msaa)
+            .unwrap_or_else(|| Self::adapter_msaa(&self.gpu.info))
     }
 
     /// The MSAA the override or the scene asks for, if either does.
     fn asked_msaa(&self, world: &World) -> Option<Msaa> {
-        self.msaa_override
+        self.settings
+            .msaa_override
             .or_else(|| world.get_resource::<Msaa>().copied())
     }
 
@@ -592,11 +612,11 @@ impl Renderer {
         let systems = started.elapsed();
         let mut frame = frame::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
-        frame.kinds.shadows |= visibility || self.shadow_debug;
-        let mut clustered = self.clusters != clusters::ClusterMode::Off
-            && !self.unlit
+        frame.kinds.shadows |= visibility || self.settings.shadow_debug;
+        let mut clustered = self.settings.clusters != clusters::ClusterMode::Off
+            && !self.settings.unlit
             && !visibility
-            && !self.shadow_debug
+            && !self.settings.shadow_debug
             && !frame.lights.is_empty()
             // Only Phong fragments read them (per-vertex clusters measured no faster on
             // llvmpipe: docs/PERFORMANCE.md, "Gouraud's vertex cost").
@@ -605,7 +625,7 @@ impl Renderer {
             let lights = &world.resource::<crate::scene::GatheredLights>().lights;
             let lists = self.cluster_cache.update(frame.cluster_view, lights);
             let object_mean = frame.lights_evaluated as f64 / frame.objects.len().max(1) as f64;
-            clustered = self.clusters.uses(lists, object_mean);
+            clustered = self.settings.clusters.uses(lists, object_mean);
             if clustered {
                 frame.clusters = lists.to_gpu();
                 let grid = lists.grid.expect("built lists have a grid");
@@ -689,7 +709,7 @@ impl Renderer {
                 self.stats.cluster_lights_max,
             ) = self.cluster_cache.lists.mean_and_max();
         }
-        if self.count_fragment_lights {
+        if self.settings.count_fragment_lights {
             let lists = clustered.then_some(&self.cluster_cache.lists);
             self.stats.fragment_lights = Some(crate::reference::overdraw::count_fragment_lights(
                 world, size, lists,
@@ -710,9 +730,9 @@ impl Renderer {
             targets: given.as_ref().unwrap_or(kept),
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
-            instancing: self.instancing,
-            material_variants: self.material_variants,
-            unlit: self.unlit,
+            instancing: self.settings.instancing,
+            material_variants: self.settings.material_variants,
+            unlit: self.settings.unlit,
             draw_calls: 0,
             // Timed frames only: reading the timestamps back costs a second wait.
             timestamps: self
@@ -724,7 +744,7 @@ impl Renderer {
             pixels: None,
             shadows: &self.shadows,
             visibility,
-            shadow_debug: self.shadow_debug && !visibility,
+            shadow_debug: self.settings.shadow_debug && !visibility,
         };
         let output = if read_back {
             recipe::FrameOutput::Cpu

@@ -251,7 +251,7 @@ impl ShadowMaps {
             queue.write_buffer(
                 &self.pass_view_buffer,
                 map.layer as u64 * VIEW_SLOT,
-                bytemuck::cast_slice(&map.clip_from_camera_relative),
+                bytemuck::cast_slice(&map.clip_from_map),
             );
         }
         Ok(())

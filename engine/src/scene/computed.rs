@@ -411,14 +411,25 @@ pub enum ShadowProjection {
     CubeFace,
 }
 
-/// One shadow map to draw: a light's view of its casters. Matrices map world space to clip
-/// space with reverse-Z depth in [0, 1] (1 nearest the light), like the cameras'.
+/// One shadow map to draw: a light's view of its casters. Its matrix maps positions relative
+/// to the map's own `origin` to clip space, with reverse-Z depth in [0, 1] (1 nearest the
+/// light), like the cameras'.
+///
+/// The origin is a world point that moves with the scene: a point, spot or Warn light's
+/// position, or a cascade's texel-snapped centre on a grid anchored at the directional
+/// light's own position. Everything a map holds is computed relative to it (in f64, then
+/// f32), so that a map depends on the light and its casters only: not on the camera (a map
+/// kept while the camera moves is the one a new renderer would draw), and not on where the
+/// scene stands in the world (a scene moved far from the origin draws the same maps).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShadowView {
     /// Index into [`GatheredLights::lights`].
     pub light: u16,
     pub projection: ShadowProjection,
-    pub clip_from_world: DMat4,
+    /// The world point the map's positions are taken relative to.
+    pub origin: DVec3,
+    /// Clip space from world positions relative to `origin` (zero for a view without casters).
+    pub clip_from_origin: DMat4,
     /// Orthographic views: the world size of a texel; perspective views: its size at unit
     /// distance along the view axis.
     pub texel_size: f64,
@@ -450,6 +461,13 @@ pub struct ShadowList {
     pub casters: Vec<ShadowCaster>,
     /// Per gathered light, its views: a range of `views` (empty for a light without shadows).
     pub light_views: Vec<std::ops::Range<u32>>,
+}
+
+impl ShadowView {
+    /// The clip-space position of world point `p` in this map.
+    pub fn clip_of(&self, p: DVec3) -> glam::DVec4 {
+        self.clip_from_origin * (p - self.origin).extend(1.0)
+    }
 }
 
 impl ShadowList {

@@ -298,6 +298,9 @@ impl LightSource for DirectionalLight {
         check_common(self.colour, self.intensity)?;
         Ok(Light {
             kind: Self::KIND,
+            // Nothing to the light itself; it anchors its cascades' texel grid
+            // (systems/shadows.rs), so that the grid moves with the scene the light is in.
+            position: global.translation(),
             direction: aim(global)?,
             intensity: (self.colour * self.intensity).as_dvec3(),
             ..Default::default()

@@ -12,7 +12,7 @@ use bevy_ecs::prelude::*;
 pub const MSAA_COUNTS: [u32; 4] = [1, 2, 4, 8];
 
 /// The scene's sample count per pixel. Absent, the renderer's default for its adapter
-/// applies ([`crate::render::Renderer::default_msaa`]).
+/// applies ([`crate::render::RenderSettings::default_msaa`]).
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Msaa(u32);
 

@@ -16,6 +16,16 @@
 //!
 //! Perspective maps use an infinite reverse-Z projection whose near plane is fitted to the
 //! nearest caster: a receiver nearer the light than that is lit, whatever the map holds.
+//!
+//! Every view is built relative to an origin that moves with the scene ([`ShadowView`]): a
+//! light's own position, or for cascades a grid anchored at the directional light's position
+//! (which means nothing else to a directional light). The boxes the fits read are the exact
+//! f64 boxes of the meshes under their world matrices, not the f32 [`WorldBounds`] (whose
+//! outward rounding grows with the distance from the world's origin, 64 units at 10⁹): so a
+//! scene moved far from the origin, with its lights and camera, fits the same maps.
+//!
+//! Rejected: anchoring the cascades' grid at the camera (it would slide with every step and
+//! the edges would crawl) or at the world's origin (a moved scene lands on another grid).
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
@@ -24,8 +34,8 @@ use crate::lighting::LightKind;
 use crate::lighting::f64::Light;
 use crate::scene::{
     Aabb, Camera, CameraView, DrawList, FrameChanges, GatheredLights, GlobalTransform, Material,
-    MeshHandle, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality,
-    ShadowView, WorldBounds, is_shadow_caster,
+    MeshHandle, MeshStore, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection,
+    ShadowQuality, ShadowView, WorldBounds, is_shadow_caster,
 };
 
 /// Cones wider than this (half-angle) are shadowed with a cube: a single perspective map
@@ -36,7 +46,7 @@ pub const MAX_CONE_MAP_HALF_ANGLE: f64 = 75.0 * std::f64::consts::PI / 180.0;
 /// the edge of what it covers still read the map.
 const FILTER_MARGIN_TEXELS: f64 = 4.0;
 
-/// A shadow caster with its world box.
+/// A shadow caster with its exact world box.
 struct CasterBox {
     caster: ShadowCaster,
     aabb: Aabb,
@@ -86,7 +96,7 @@ pub fn shadow_views_build(
     list: Res<DrawList>,
     cameras: Query<(&Camera, &CameraView)>,
     casters: Casters,
-    bounds: Query<&WorldBounds>,
+    meshes: Res<MeshStore>,
     mut caster_changes: CasterChanges,
     mut out: ResMut<ShadowList>,
 ) {
@@ -102,16 +112,23 @@ pub fn shadow_views_build(
         }
         return;
     };
+    let exact_box = |mesh: MeshHandle, world_from_local: &glam::DAffine3| {
+        meshes
+            .get(mesh)
+            .map(|m| m.bounds.transformed(world_from_local))
+    };
     let mut all: Vec<CasterBox> = casters
         .iter()
         .filter(|(_, _, global, material, bounds)| is_shadow_caster(global, material, bounds))
-        .map(|(entity, mesh, global, _, bounds)| CasterBox {
-            caster: ShadowCaster {
-                entity,
-                mesh: *mesh,
-                world_from_local: global.affine,
-            },
-            aabb: bounds.aabb(),
+        .filter_map(|(entity, mesh, global, _, _)| {
+            Some(CasterBox {
+                caster: ShadowCaster {
+                    entity,
+                    mesh: *mesh,
+                    world_from_local: global.affine,
+                },
+                aabb: exact_box(*mesh, &global.affine)?,
+            })
         })
         .collect();
     // Sorted by mesh, then entity: a view's casters come out in runs that instance.
@@ -120,7 +137,7 @@ pub fn shadow_views_build(
     let receivers: Vec<Aabb> = list
         .items
         .iter()
-        .filter_map(|item| bounds.get(item.entity).ok().map(|b| b.aabb()))
+        .filter_map(|item| exact_box(item.mesh, &item.world_from_local))
         .collect();
     let mut new = ShadowList::default();
     for (index, light) in gathered.lights.iter().enumerate() {
@@ -290,11 +307,16 @@ struct LightViews<'a> {
 }
 
 impl LightViews<'_> {
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "one private helper: each of the view's fields as the fit computed it"
+    )]
     fn push(
         &self,
         out: &mut ShadowList,
         projection: ShadowProjection,
-        clip_from_world: DMat4,
+        origin: DVec3,
+        clip_from_origin: DMat4,
         texel_size: f64,
         split_far: f64,
         casters: &[&CasterBox],
@@ -304,7 +326,8 @@ impl LightViews<'_> {
         out.views.push(ShadowView {
             light: self.index,
             projection,
-            clip_from_world,
+            origin,
+            clip_from_origin,
             texel_size,
             split_far,
             casters: start..out.casters.len() as u32,
@@ -323,8 +346,9 @@ impl LightViews<'_> {
         let (hx, hy) = (frustum.half.0 * margin, frustum.half.1 * margin);
         let (cx, cy) = frustum.centre;
         let position = self.light.position;
-        let light_from_world =
-            rows(frustum.x, frustum.y, frustum.axis) * DMat4::from_translation(-position);
+        // Light space about the light's own position: the map's origin.
+        let light_from_origin = rows(frustum.x, frustum.y, frustum.axis);
+        let light_from_world = |p: DVec3| light_from_origin.transform_point3(p - position);
         // Casters whose box meets the view's frustum (and the light's reach); the nearest
         // corner of each along the axis sets the near plane.
         let mut nearest = f64::INFINITY;
@@ -336,10 +360,7 @@ impl LightViews<'_> {
                 if distance_to_box(position, &c.aabb) > self.reach {
                     return false;
                 }
-                let corners = c
-                    .aabb
-                    .corners()
-                    .map(|p| light_from_world.transform_point3(p));
+                let corners = c.aabb.corners().map(light_from_world);
                 let outside = |f: &dyn Fn(DVec3) -> bool| corners.iter().all(|&p| f(p));
                 let meets = !(outside(&|p| p.z <= 0.0)
                     || outside(&|p| p.x > (cx + hx) * p.z)
@@ -365,15 +386,16 @@ impl LightViews<'_> {
             DVec4::new(-cx / hx, -cy / hy, 0.0, 1.0),
             DVec4::new(0.0, 0.0, near, 0.0),
         );
-        let clip_from_world = if inside.is_empty() {
+        let clip_from_origin = if inside.is_empty() {
             DMat4::ZERO
         } else {
-            clip_from_light * light_from_world
+            clip_from_light * light_from_origin
         };
         self.push(
             out,
             projection,
-            clip_from_world,
+            position,
+            clip_from_origin,
             2.0 * hx.max(hy) / map_size,
             f64::INFINITY,
             &inside,
@@ -432,7 +454,11 @@ impl LightViews<'_> {
         };
         let toward_light = -self.light.direction;
         let (x, y) = basis(toward_light);
-        let light_from_world = rows(x, y, toward_light);
+        let light_axes = rows(x, y, toward_light);
+        // Light space about the grid's anchor: the light's own position, which moves with the
+        // scene and not with the camera.
+        let anchor = self.light.position;
+        let light_from_world = |p: DVec3| light_axes.transform_point3(p - anchor);
         let map_size = self.quality.map_size as f64;
         for i in 0..count {
             let (t0, t1) = (split(i), split(i + 1));
@@ -460,11 +486,11 @@ impl LightViews<'_> {
             // still holds the slice, with room for the widest filter's taps.
             let radius = radius * (1.0 + 2.0 * (FILTER_MARGIN_TEXELS + 1.0) / map_size);
             let texel = 2.0 * radius / map_size;
-            let c = light_from_world.transform_point3(centre);
+            let c = light_from_world(centre);
             let (cx, cy) = ((c.x / texel).round() * texel, (c.y / texel).round() * texel);
             let slice_bottom = corners
                 .iter()
-                .map(|p| light_from_world.transform_point3(*p).z)
+                .map(|p| light_from_world(*p).z)
                 .fold(f64::INFINITY, f64::min);
             // The depth range spans the casters only: a receiver beyond it is farther from the
             // light than every caster, and its clamped depth compares as it should.
@@ -473,12 +499,7 @@ impl LightViews<'_> {
                 .casters
                 .iter()
                 .filter(|caster| {
-                    let b = Aabb::from_points(
-                        caster
-                            .aabb
-                            .corners()
-                            .map(|p| light_from_world.transform_point3(p)),
-                    );
+                    let b = Aabb::from_points(caster.aabb.corners().map(light_from_world));
                     let meets = b.max.x >= cx - radius
                         && b.min.x <= cx + radius
                         && b.max.y >= cy - radius
@@ -491,7 +512,9 @@ impl LightViews<'_> {
                     meets
                 })
                 .collect();
-            let clip_from_world = if inside.is_empty() {
+            // The map's origin: the snapped centre, a whole number of texels from the anchor.
+            let origin = anchor + x * cx + y * cy;
+            let clip_from_origin = if inside.is_empty() {
                 DMat4::ZERO
             } else {
                 let depth = (top - bottom).max(radius * 1e-6);
@@ -501,13 +524,14 @@ impl LightViews<'_> {
                     DVec4::new(1.0 / radius, 0.0, 0.0, 0.0),
                     DVec4::new(0.0, 1.0 / radius, 0.0, 0.0),
                     DVec4::new(0.0, 0.0, 1.0 / depth, 0.0),
-                    DVec4::new(-cx / radius, -cy / radius, -bottom / depth, 1.0),
-                ) * light_from_world
+                    DVec4::new(0.0, 0.0, -bottom / depth, 1.0),
+                ) * light_axes
             };
             self.push(
                 out,
                 ShadowProjection::Cascade,
-                clip_from_world,
+                origin,
+                clip_from_origin,
                 texel,
                 t1,
                 &inside,
@@ -564,7 +588,7 @@ mod tests {
             (3.0, -2.5, 9.0),
         ] {
             let p = light.position + light.right * x + up * y + light.direction * z;
-            let clip = views[0].clip_from_world * p.extend(1.0);
+            let clip = views[0].clip_of(p);
             let ndc = clip.truncate() / clip.w;
             assert!(
                 ndc.x.abs() <= 1.0 && ndc.y.abs() <= 1.0 && (0.0..=1.0).contains(&ndc.z),
@@ -596,7 +620,7 @@ mod tests {
         assert!(views[2].casters.is_empty(), "+Y face sees a caster");
         // An empty face has no matrix (no NaN from its near plane at infinity), so a still
         // frame leaves the list as it was.
-        assert_eq!(views[2].clip_from_world, DMat4::ZERO);
+        assert_eq!(views[2].clip_from_origin, DMat4::ZERO);
         world.clear_trackers();
         run_pipeline(&mut world);
         assert!(
@@ -628,16 +652,18 @@ mod tests {
         run_pipeline(&mut world);
         let moved = world.resource::<ShadowList>().views_of(0).to_vec();
         for (a, b) in views.iter().zip(&moved) {
-            let (ma, mb) = (a.clip_from_world, b.clip_from_world);
+            let (ma, mb) = (a.clip_from_origin, b.clip_from_origin);
             assert!(
                 ma.x_axis.abs_diff_eq(mb.x_axis, 1e-12)
                     && ma.y_axis.abs_diff_eq(mb.y_axis, 1e-12)
                     && ma.z_axis.abs_diff_eq(mb.z_axis, 1e-12),
                 "a cascade changed size or turned"
             );
-            // Clip space spans 2 over map_size texels.
+            // The origin moved by whole texels across the map (clip space spans 2 over
+            // map_size texels).
             let texel_clip = 2.0 / a.map_size as f64;
-            for shift in [ma.w_axis.x - mb.w_axis.x, ma.w_axis.y - mb.w_axis.y] {
+            let moved = ma.transform_vector3(b.origin - a.origin);
+            for shift in [moved.x, moved.y] {
                 let texels = shift / texel_clip;
                 assert!(
                     (texels - texels.round()).abs() < 1e-6,

@@ -21,8 +21,8 @@ use engine::lighting::ShadingMode;
 use engine::metrics::{
     Masks, ShadowFigures, compare_antialiased, compare_linear, shadow_comparison,
 };
-use engine::render::Renderer;
 use engine::render::clusters::ClusterMode;
+use engine::render::{RenderSettings, Renderer};
 use engine::scene::{
     AutoSummary, DirectionalLight, LightCulling, Msaa, Shading, ShadowFilter, ShadowQuality,
     ShadowSettings,
@@ -85,7 +85,7 @@ impl BenchMode {
     }
 
     fn apply(self, renderer: &mut Renderer, world: &mut World) -> Result<()> {
-        renderer.unlit = self == BenchMode::Floor;
+        renderer.settings.unlit = self == BenchMode::Floor;
         crate::apply_shading(world, self.shading());
         if self == BenchMode::Auto && !world.contains_resource::<ShadingCosts>() {
             renderer.calibrate_auto_shading(world)?;
@@ -430,11 +430,15 @@ impl Bench<'_> {
     fn time(&mut self, scene: &mut Scene, configs: &[Config]) -> Result<Vec<Cell>> {
         let (size, world) = (self.matrix.size, &mut scene.world);
         let renderer = &mut *self.renderer;
+        let saved = renderer.settings;
         let apply = |renderer: &mut Renderer, world: &mut World, config: &Config| {
+            renderer.settings = RenderSettings {
+                instancing: config.instancing,
+                msaa_override: config.msaa,
+                clusters: config.clusters,
+                ..saved
+            };
             config.mode.apply(renderer, world)?;
-            renderer.instancing = config.instancing;
-            renderer.msaa_override = config.msaa;
-            renderer.clusters = config.clusters;
             if world.get_resource::<LightCulling>().map(|c| c.0) != Some(config.light_culling) {
                 world.insert_resource(LightCulling(config.light_culling));
             }
@@ -463,10 +467,7 @@ impl Bench<'_> {
                 samples.stats = renderer.stats;
             }
         }
-        renderer.unlit = false;
-        renderer.instancing = true;
-        renderer.msaa_override = None;
-        renderer.clusters = ClusterMode::default();
+        renderer.settings = saved;
         Ok(configs
             .iter()
             .zip(samples)
@@ -535,11 +536,12 @@ impl Bench<'_> {
         let mut cells = self.time(&mut scene, &configs)?;
         for (cell, config) in cells.iter_mut().zip(&configs) {
             if cell.mode != BenchMode::Floor {
+                let saved = self.renderer.settings;
                 cell.mode.apply(self.renderer, &mut scene.world)?;
-                self.renderer.clusters = config.clusters;
-                self.renderer.count_fragment_lights = true;
+                self.renderer.settings.clusters = config.clusters;
+                self.renderer.settings.count_fragment_lights = true;
                 let linear = self.renderer.render_linear(&mut scene.world, size);
-                self.renderer.count_fragment_lights = false;
+                self.renderer.settings = saved;
                 let linear = linear?;
                 cell.fragment_lights = self
                     .renderer
@@ -550,7 +552,6 @@ impl Bench<'_> {
                 cell.error = Some(ErrorFigures::of(&c));
             }
         }
-        self.renderer.clusters = ClusterMode::default();
         for cell in &mut cells {
             cell.overdraw = Some(overdraw);
         }
@@ -679,9 +680,11 @@ impl Bench<'_> {
         let mut cells = self.time(&mut scene, &configs)?;
         let one = cells[0].frame().median_ms;
         for (cell, config) in cells.iter_mut().zip(&configs) {
-            self.renderer.msaa_override = config.msaa;
-            let shown = self.renderer.render(&mut scene.world, size)?;
-            self.renderer.msaa_override = None;
+            let saved = self.renderer.settings;
+            self.renderer.settings.msaa_override = config.msaa;
+            let shown = self.renderer.render(&mut scene.world, size);
+            self.renderer.settings = saved;
+            let shown = shown?;
             let c = compare_antialiased(&shown, &reference, &supersampled);
             cell.error = Some(ErrorFigures::of(&c));
             cell.msaa = Some(MsaaCell {

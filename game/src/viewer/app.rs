@@ -232,12 +232,12 @@ impl App {
             Command::CycleLights => state.settings.cycle_lights(world),
             Command::CycleShadows => state.settings.cycle_shadows(world),
             Command::ToggleShadowDebug => {
-                state.renderer.shadow_debug = !state.renderer.shadow_debug;
+                state.renderer.settings.shadow_debug = !state.renderer.settings.shadow_debug;
             }
             Command::CycleMsaa => {
                 let renderer = &mut state.renderer;
                 let counts = renderer.msaa_counts(engine::render::OutputFormat::Srgb8);
-                renderer.msaa_override = Some(renderer.msaa_for(world).next_of(&counts));
+                renderer.settings.msaa_override = Some(renderer.msaa_for(world).next_of(&counts));
             }
             Command::CycleCompare => state.settings.cycle_compare(),
             Command::ToggleHelp => state.settings.help = !state.settings.help,
