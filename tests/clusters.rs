@@ -131,3 +131,57 @@ fn clusters_list_few_of_many_small_lights() {
         "nothing moved: the clusters are kept"
     );
 }
+
+/// The world-space structures of light culling moved 10⁹ units from the origin with the scene
+/// (the light-assignment grid, which is placed over the lights' reach, the lists' regions, the
+/// clusters, which are cut in camera space and tested against world-space lights): 256 short
+/// lights over 256 spheres, with clusters on and off, in each shading path. Every object keeps
+/// its light list and the clusters their lists; Phong draws the same picture byte for byte.
+/// Gouraud and flat light each vertex or face where f64's own spacing at 10⁹ (1.2e-7) has
+/// already moved its camera-relative position by an f32 step, which may tip a level: measured
+/// 2 pixels by 1 level on lavapipe, 4 on GL (Gouraud), allowed 1 level on 0.02% of the pixels.
+#[test]
+fn many_lights_far_from_the_origin_draw_the_same_picture() {
+    let render = |offset: DVec3, mode: ShadingMode, clusters: ClusterMode| {
+        let mut world = support::moved_as_a_whole(engine::scenes::many_lights_scene(16), offset);
+        for mut camera in world.query::<&mut Camera>().iter_mut(&mut world) {
+            camera.shading = Shading::Fixed(mode);
+        }
+        let mut renderer = support::renderer();
+        renderer.settings.clusters = clusters;
+        let image = renderer.render(&mut world, SIZE).expect("renders");
+        (image, renderer.stats)
+    };
+    for mode in [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat] {
+        for clusters in [ClusterMode::Off, ClusterMode::On] {
+            let (near, near_stats) = render(DVec3::ZERO, mode, clusters);
+            let (far, far_stats) = render(DVec3::splat(1e9), mode, clusters);
+            let (n, max) = support::differing_pixels(&near, &far);
+            eprintln!(
+                "{mode:?}, clusters {clusters:?}: {n} pixels differ at 10^9 (up to {max} levels)"
+            );
+            assert_eq!(
+                (
+                    near_stats.lights_evaluated,
+                    near_stats.cluster_lights_mean,
+                    near_stats.cluster_lights_max
+                ),
+                (
+                    far_stats.lights_evaluated,
+                    far_stats.cluster_lights_mean,
+                    far_stats.cluster_lights_max
+                ),
+                "{mode:?}, clusters {clusters:?}: the objects' or the clusters' light lists changed"
+            );
+            let allowed = if mode == ShadingMode::Phong {
+                0
+            } else {
+                (SIZE.x * SIZE.y) as usize / 5000
+            };
+            assert!(
+                n <= allowed && max <= 1,
+                "{mode:?}, clusters {clusters:?}: {n} pixels differ at 10^9 (up to {max} levels)"
+            );
+        }
+    }
+}

@@ -180,29 +180,6 @@ fn a_scene_far_from_the_origin_shadows_as_at_the_origin() {
     }
 }
 
-/// `world` with every top-level entity (camera and lights too) put under one root entity at
-/// `offset`: the whole scene moved, as a user would move it.
-fn moved_as_a_whole(mut world: World, offset: DVec3) -> World {
-    use bevy_ecs::hierarchy::ChildOf;
-    let tops: Vec<Entity> = world
-        .query_filtered::<Entity, (With<Transform>, Without<ChildOf>)>()
-        .iter(&world)
-        .collect();
-    let root = world.spawn(Transform::from_translation(offset)).id();
-    for entity in tops {
-        world.entity_mut(entity).insert(ChildOf(root));
-    }
-    world
-}
-
-/// Pixels of `a` and `b` that differ, and the largest difference in levels.
-fn differing_pixels(a: &image::RgbaImage, b: &image::RgbaImage) -> (usize, u8) {
-    a.pixels().zip(b.pixels()).fold((0, 0), |(n, max), (p, q)| {
-        let worst = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
-        (n + (worst > 0) as usize, max.max(worst))
-    })
-}
-
 /// The default scene (its sun and spot light casting) moved as a whole 10⁶ and 10⁹ units from
 /// the origin draws the same picture byte for byte, shadows and all: every map is fitted,
 /// snapped and drawn relative to an origin that moves with the scene (a light's position; a
@@ -215,7 +192,7 @@ fn differing_pixels(a: &image::RgbaImage, b: &image::RgbaImage) -> (usize, u8) {
 fn the_default_scene_far_from_the_origin_draws_the_same_picture_shadows_and_all() {
     let size = UVec2::new(640, 360);
     let render = |offset: DVec3, shadows: bool| {
-        let mut world = moved_as_a_whole(engine::scenes::default_scene(), offset);
+        let mut world = support::moved_as_a_whole(engine::scenes::default_scene(), offset);
         if !shadows {
             world.resource_mut::<ShadowSettings>().force = Some(false);
         }
@@ -225,15 +202,16 @@ fn the_default_scene_far_from_the_origin_draws_the_same_picture_shadows_and_all(
     };
     let at_origin = render(DVec3::ZERO, true);
     for d in [1e6, 1e9] {
-        let (n, max) = differing_pixels(&at_origin, &render(DVec3::splat(d), true));
+        let (n, max) = support::differing_pixels(&at_origin, &render(DVec3::splat(d), true));
         assert_eq!(
             n, 0,
             "{d:e} from the origin: {n} pixels differ (by up to {max} levels)"
         );
     }
-    let (with, max_with) = differing_pixels(&at_origin, &render(DVec3::splat(1e12), true));
+    let (with, max_with) = support::differing_pixels(&at_origin, &render(DVec3::splat(1e12), true));
     let plain = render(DVec3::ZERO, false);
-    let (without, max_without) = differing_pixels(&plain, &render(DVec3::splat(1e12), false));
+    let (without, max_without) =
+        support::differing_pixels(&plain, &render(DVec3::splat(1e12), false));
     eprintln!(
         "10^12: {with} pixels differ with shadows (max {max_with} levels), \
          {without} without (max {max_without})"
@@ -336,6 +314,80 @@ fn cascades_do_not_shimmer_under_a_small_camera_move() {
         share * 100.0
     );
     assert!(share < 0.002, "{:.3}% of pixels flipped", share * 100.0);
+}
+
+/// Crawl: an orthographic camera looking straight down slides over a still scene under the
+/// sun, first by a fraction of the nearest cascade's texel, then by a few texels. The moves
+/// are whole pixels, so each pixel sees one world point in both frames, and the shown
+/// visibility S at that point must stay as it was: the cascades follow the camera by whole
+/// texels of a grid anchored at the light, so the same texels hold the same depths at the
+/// same places, and only the lookup's own rounding (the sampler's sub-texel weights) may move
+/// S. A map that slid with the camera would move its edges by the fraction itself, changing S
+/// there by about that share of the filter's slope (a third of a texel: S by ~0.1).
+/// Measured in docs/ACCURACY.md ("No crawling edges").
+#[test]
+fn shadow_edges_do_not_crawl_under_a_sliding_camera() {
+    use engine::scene::{Projection, ShadowList};
+    const SIDE: u32 = 256;
+    // 4 units over 256 pixels: a pixel is 1/64, so every move below is exact in f32 and f64.
+    let pixel = 4.0 / SIDE as f64;
+    let mut world = scene("shadow-directional");
+    // Texels of about 3 pixels, so that a one-pixel move is a third of one.
+    world.resource_mut::<ShadowSettings>().quality.map_size = 256;
+    let camera_at = |world: &mut World, x: f64| {
+        let mut cameras = world.query::<(&mut Transform, &mut Camera)>();
+        let (mut transform, mut camera) = cameras.single_mut(world).unwrap();
+        *transform =
+            Transform::from_xyz(x, 12.0, 0.0).looking_at(DVec3::new(x, 0.0, 0.0), DVec3::NEG_Z);
+        camera.projection = Projection::Orthographic {
+            height: 4.0,
+            near: 0.5,
+            far: 40.0,
+        };
+    };
+    let size = UVec2::splat(SIDE);
+    let visibility = |world: &mut World| {
+        support::renderer()
+            .render_visibility(world, size)
+            .expect("visibility renders")
+            .iter()
+            .map(|v| v.x)
+            .collect::<Vec<f32>>()
+    };
+    camera_at(&mut world, 0.0);
+    let first = visibility(&mut world);
+    let texel = world.resource::<ShadowList>().views_of(0)[0].texel_size;
+    let shadowed = first.iter().filter(|s| **s < 0.5).count();
+    assert!(
+        shadowed > 1000,
+        "the view holds a shadow ({shadowed} pixels)"
+    );
+    let mut report = Vec::new();
+    for pixels in [1, 2, 9] {
+        camera_at(&mut world, pixels as f64 * pixel);
+        let moved = visibility(&mut world);
+        // Pixel (x, y) now sees what pixel (x + pixels, y) saw.
+        let (mut worst, mut sum, mut n) = (0f32, 0f64, 0usize);
+        for y in 0..SIDE as usize {
+            for x in 0..SIDE as usize - pixels {
+                let row = y * SIDE as usize;
+                let change = (moved[row + x] - first[row + x + pixels]).abs();
+                worst = worst.max(change);
+                sum += change as f64;
+                n += 1;
+            }
+        }
+        let texels = pixels as f64 * pixel / texel;
+        report.push(format!(
+            "{texels:.2} texels: S changed by at most {worst:.4}, mean {:.2e}",
+            sum / n as f64
+        ));
+        assert!(
+            worst <= 0.02,
+            "a move of {texels:.2} texels changed S by up to {worst} at a fixed point"
+        );
+    }
+    eprintln!("crawl (texel {texel:.4}): {}", report.join("; "));
 }
 
 /// Opting out: an object that receives no shadow is lit as without shadows, one that casts

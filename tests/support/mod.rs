@@ -14,7 +14,7 @@ use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
 use engine::render::{RenderSettings, Renderer};
-use glam::UVec2;
+use glam::{DVec3, UVec2};
 use image::RgbaImage;
 
 /// The settings every test starts from: a new renderer's, with one sample a pixel unless a
@@ -159,6 +159,34 @@ pub fn assert_golden(name: &str, actual: &RgbaImage, tolerance: Tolerance) {
         "golden {name}: max {max} levels, {:.4}% over 1, mean {mean:.4}",
         fraction * 100.0
     );
+}
+
+/// `world` with every top-level entity (camera and lights too) put under one root entity at
+/// `offset`: the whole scene moved, as a user would move it.
+pub fn moved_as_a_whole(
+    mut world: bevy_ecs::world::World,
+    offset: DVec3,
+) -> bevy_ecs::world::World {
+    use bevy_ecs::hierarchy::ChildOf;
+    use bevy_ecs::prelude::{Entity, With, Without};
+    use engine::scene::Transform;
+    let tops: Vec<Entity> = world
+        .query_filtered::<Entity, (With<Transform>, Without<ChildOf>)>()
+        .iter(&world)
+        .collect();
+    let root = world.spawn(Transform::from_translation(offset)).id();
+    for entity in tops {
+        world.entity_mut(entity).insert(ChildOf(root));
+    }
+    world
+}
+
+/// Pixels of `a` and `b` that differ, and the largest difference in levels.
+pub fn differing_pixels(a: &RgbaImage, b: &RgbaImage) -> (usize, u8) {
+    a.pixels().zip(b.pixels()).fold((0, 0), |(n, max), (p, q)| {
+        let worst = (0..3).map(|c| p[c].abs_diff(q[c])).max().unwrap_or(0);
+        (n + (worst > 0) as usize, max.max(worst))
+    })
 }
 
 /// Linear value of an 8-bit sRGB level.

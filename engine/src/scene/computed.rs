@@ -15,7 +15,7 @@
 //! | every stage | [`FrameChanges`] |
 
 use bevy_ecs::prelude::*;
-use glam::{DAffine3, DMat3, DMat4, DVec3, Vec3};
+use glam::{DAffine3, DMat3, DMat4, DVec3};
 
 use crate::lighting::ShadingMode;
 use crate::lighting::f64::Light;
@@ -101,54 +101,42 @@ pub struct CameraView {
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ViewVisibility(pub bool);
 
-/// The world-space bounds of a drawable entity, written with its world matrix.
+/// The world-space bounds of a drawable entity, written with its world matrix, in f64 like
+/// the world matrix itself.
 ///
-/// Kept in f32, rounded outward so that they contain the f64 box they come from: bounds are
-/// only ever used conservatively (culling, which lights reach an object) or as an estimate
-/// (sorting, auto shading), and each per-entity stage after propagation reads them, so half
-/// the bytes is half of those stages' memory traffic, which is what bounds their speed.
+/// Rejected: f32 bounds rounded outward (half the bytes, which the per-entity stages after
+/// propagation stream through). Their rounding grows with the distance from the world's
+/// origin, 64 units at 10⁹, and what they decide does show: which lights reach an object,
+/// which 32 a crowded one keeps, auto shading's estimates, the transparent order. Measured on
+/// 256 short lights over 256 spheres moved 10⁹ from the origin: 5 971 pixels of 57 600 off by
+/// up to 183 levels (`tests/clusters.rs`, `many_lights_far_from_the_origin_…`); with f64
+/// bounds, none.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct WorldBounds {
-    min: Vec3,
-    max: Vec3,
+    min: DVec3,
+    max: DVec3,
 }
 
 impl WorldBounds {
     /// Bounds that contain nothing (and meet no frustum).
     pub const EMPTY: Self = Self {
-        min: Vec3::INFINITY,
-        max: Vec3::NEG_INFINITY,
+        min: DVec3::INFINITY,
+        max: DVec3::NEG_INFINITY,
     };
 
-    /// The smallest f32 box that contains `aabb` (NaN stays NaN, and meets nothing).
+    /// The bounds of `aabb` (NaN stays NaN, and meets nothing).
     #[inline]
     pub fn new(aabb: &Aabb) -> Self {
-        // Rounding up is rounding down of the negation, so all six go the same way, without a
-        // branch (which way rounding to nearest went is a coin toss per coordinate).
-        let v = [
-            aabb.min.x,
-            aabb.min.y,
-            aabb.min.z,
-            -aabb.max.x,
-            -aabb.max.y,
-            -aabb.max.z,
-        ];
-        let r = v.map(f32_at_or_below);
         Self {
-            min: Vec3::new(r[0], r[1], r[2]),
-            max: Vec3::new(-r[3], -r[4], -r[5]),
+            min: aabb.min,
+            max: aabb.max,
         }
     }
 
-    /// The largest f32 box inside `aabb` (empty if there is none).
+    /// The box from its corners, as they are.
     #[inline]
-    pub fn within(aabb: &Aabb) -> Self {
-        let min = aabb.min.to_array().map(|v| -f32_at_or_below(-v));
-        let max = aabb.max.to_array().map(f32_at_or_below);
-        Self {
-            min: Vec3::from_array(min),
-            max: Vec3::from_array(max),
-        }
+    pub fn from_corners(min: DVec3, max: DVec3) -> Self {
+        Self { min, max }
     }
 
     /// The box both boxes cover (empty where they do not meet).
@@ -160,12 +148,6 @@ impl WorldBounds {
         }
     }
 
-    /// The box from its corners, as they are.
-    #[inline]
-    pub fn from_f32(min: Vec3, max: Vec3) -> Self {
-        Self { min, max }
-    }
-
     /// Whether `inner` is a box (not empty, not NaN) that lies within this one.
     #[inline]
     pub fn contains(&self, inner: &WorldBounds) -> bool {
@@ -174,27 +156,14 @@ impl WorldBounds {
             && inner.max.cmple(self.max).all()
     }
 
-    /// The box, exactly (every f32 is an f64).
+    /// The box.
     #[inline]
     pub fn aabb(&self) -> Aabb {
         Aabb {
-            min: self.min.as_dvec3(),
-            max: self.max.as_dvec3(),
+            min: self.min,
+            max: self.max,
         }
     }
-}
-
-/// The largest f32 not above `v` (NaN stays NaN), without a branch.
-#[inline(always)]
-fn f32_at_or_below(v: f64) -> f32 {
-    let nearest = v as f32;
-    let bits = nearest.to_bits() as i32;
-    // One step toward -inf: a positive float's bits go down, a negative one's (-0 included)
-    // up. +0 never needs the step: only a negative `v` rounds to above itself, and it rounds
-    // to -0 at most.
-    let step_down = bits - ((bits >> 31) | 1);
-    let above = i32::from(f64::from(nearest) > v).wrapping_neg();
-    f32::from_bits(((step_down & above) | (bits & !above)) as u32)
 }
 
 impl Default for WorldBounds {

@@ -1,7 +1,7 @@
 //! The light grid: lights bucketed by a uniform grid over their reach, so that an object
 //! tests only the lights near it, and the exact test of one light against a box.
 
-use glam::{DVec3, UVec3, Vec3};
+use glam::{DVec3, UVec3};
 
 use crate::lighting::{self, LightKind};
 use crate::scene::{Aabb, WorldBounds};
@@ -194,18 +194,18 @@ impl LightGrid {
         (to_cell(min), to_cell(max))
     }
 
-    /// An f32 box every point of which falls in the cells from `lo` to `hi`: a box inside it
+    /// A box every point of which falls in the cells from `lo` to `hi`: a box inside it
     /// touches no other cells. Cells at the grid's edge extend to infinity (coordinates
     /// beyond are clamped to them). None if the rounding does not settle (it always should).
     fn cells_region(&self, lo: UVec3, hi: UVec3) -> Option<WorldBounds> {
-        let (mut min, mut max) = (Vec3::NEG_INFINITY, Vec3::INFINITY);
+        let (mut min, mut max) = (DVec3::NEG_INFINITY, DVec3::INFINITY);
         let cell = 1.0 / self.inverse_cell;
         for axis in 0..3 {
             if lo[axis] > 0 {
                 // Near the cell's lower face; then up to where the cell index is `lo`.
-                let mut v = (self.origin[axis] + f64::from(lo[axis]) * cell) as f32;
+                let mut v = self.origin[axis] + f64::from(lo[axis]) * cell;
                 let mut steps = 0;
-                while self.cell_on_axis(f64::from(v), axis) < lo[axis] {
+                while self.cell_on_axis(v, axis) < lo[axis] {
                     v = v.next_up();
                     steps += 1;
                     if steps > 64 || !v.is_finite() {
@@ -215,9 +215,9 @@ impl LightGrid {
                 min[axis] = v;
             }
             if hi[axis] < self.dims[axis] - 1 {
-                let mut v = (self.origin[axis] + f64::from(hi[axis] + 1) * cell) as f32;
+                let mut v = self.origin[axis] + f64::from(hi[axis] + 1) * cell;
                 let mut steps = 0;
-                while self.cell_on_axis(f64::from(v), axis) > hi[axis] {
+                while self.cell_on_axis(v, axis) > hi[axis] {
                     v = v.next_down();
                     steps += 1;
                     if steps > 64 || !v.is_finite() {
@@ -227,7 +227,7 @@ impl LightGrid {
                 max[axis] = v;
             }
         }
-        Some(WorldBounds::from_f32(min, max))
+        Some(WorldBounds::from_corners(min, max))
     }
 
     /// [`light_reaches`] for light `i` of `lights` (the lights this grid was built from),
@@ -339,7 +339,7 @@ impl LightGrid {
             min: bounds.min - grow,
             max: bounds.max + grow,
         };
-        Some(WorldBounds::within(&grown).intersection(&cells))
+        Some(WorldBounds::new(&grown).intersection(&cells))
     }
 }
 
