@@ -133,7 +133,7 @@ fn a_test_gets_the_shared_renderer_as_new_whatever_the_one_before_left() {
         renderer.render_submit(&mut world, SIZE).expect("renders");
     }
     let mut renderer = support::renderer();
-    assert_eq!(renderer.settings, support::test_settings());
+    let settings = renderer.settings;
     let shared = renderer.render(&mut world, SIZE).expect("renders");
     drop(renderer);
     assert_identical(
@@ -141,6 +141,7 @@ fn a_test_gets_the_shared_renderer_as_new_whatever_the_one_before_left() {
         &shared,
         &expected(&mut stage(0), support::test_settings()),
     );
+    assert_eq!(settings, support::test_settings());
 }
 
 /// Two Worlds whose entities, meshes, textures and lights have the same ids, drawn in turn on

@@ -465,84 +465,24 @@ mod tests {
     use super::*;
     use glam::DVec3;
 
-    /// Outward rounding: the f32 box contains the f64 one and is the smallest that does (one
-    /// step of f32 less on any side would cut into it), for values small, large and exact.
+    /// World bounds keep the f64 box as it is, far from the origin too (where f32 corners
+    /// would have been 64 apart at 10⁹); empty stays empty and meets nothing.
     #[test]
-    fn world_bounds_in_f32_contain_the_f64_box_and_no_more() {
+    fn world_bounds_keep_the_f64_box_exactly() {
         let mut random = crate::random::SplitMix64(3);
         for _ in 0..10_000 {
             let scale = 10f64.powf(random.range(-8.0, 12.0));
             let a = DVec3::new(random.range(-1.0, 1.0), random.range(-1.0, 1.0), 0.25) * scale;
             let b = a + DVec3::new(random.next_f64(), random.next_f64(), 0.0) * scale;
             let aabb = Aabb { min: a, max: b };
-            let f32_box = WorldBounds::new(&aabb).aabb();
-            assert!(f32_box.min.cmple(aabb.min).all() && f32_box.max.cmpge(aabb.max).all());
-            for axis in 0..3 {
-                let (lo, hi) = (f32_box.min[axis] as f32, f32_box.max[axis] as f32);
-                assert!(
-                    f64::from(lo.next_up()) > aabb.min[axis],
-                    "min not tight: {aabb:?}"
-                );
-                assert!(
-                    f64::from(hi.next_down()) < aabb.max[axis],
-                    "max not tight: {aabb:?}"
-                );
-            }
+            assert_eq!(WorldBounds::new(&aabb).aabb(), aabb);
         }
-        // Beyond f32's range the box grows to infinity (still containing); empty stays empty.
         let huge = Aabb {
             min: DVec3::splat(-1e300),
             max: DVec3::splat(1e300),
         };
-        assert_eq!(WorldBounds::new(&huge).aabb().max, DVec3::INFINITY);
+        assert_eq!(WorldBounds::new(&huge).aabb(), huge);
         assert_eq!(WorldBounds::new(&Aabb::EMPTY), WorldBounds::EMPTY);
-    }
-
-    /// The branchless rounding agrees bit for bit with rounding to nearest and stepping by
-    /// `f32::next_down`, on random bit patterns (every exponent, NaN and infinities among
-    /// them) and on the edges: zeros, subnormals, f32's limits and just past them.
-    #[test]
-    fn rounding_down_to_f32_matches_next_down() {
-        let reference = |v: f64| {
-            let nearest = v as f32;
-            if f64::from(nearest) > v {
-                nearest.next_down()
-            } else {
-                nearest
-            }
-        };
-        let tiny = f64::from(f32::from_bits(1));
-        let edges = [
-            0.0,
-            -0.0,
-            tiny,
-            -tiny,
-            tiny / 2.0,
-            -tiny / 2.0,
-            tiny / 3.0,
-            -tiny / 3.0,
-            f64::from(f32::MIN_POSITIVE) * 0.75,
-            f64::from(f32::MAX),
-            f64::from(f32::MAX) * (1.0 + 1e-9),
-            -f64::from(f32::MAX) * (1.0 + 1e-9),
-            1e300,
-            -1e300,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            1.0 + 1e-12,
-            -1.0 - 1e-12,
-        ];
-        let mut random = crate::random::SplitMix64(11);
-        let values = edges
-            .into_iter()
-            .chain((0..200_000).map(|_| f64::from_bits(random.next_u64())));
-        for v in values {
-            let (got, want) = (f32_at_or_below(v), reference(v));
-            assert!(
-                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
-                "{v:e}: {got:e}, want {want:e}"
-            );
-        }
+        assert!(!WorldBounds::EMPTY.contains(&WorldBounds::EMPTY));
     }
 }
