@@ -19,9 +19,8 @@
 //!
 //! Every view is built relative to an origin that moves with the scene ([`ShadowView`]): a
 //! light's own position, or for cascades a grid anchored at the directional light's position
-//! (which means nothing else to a directional light). The boxes the fits read are the exact
-//! f64 boxes of the meshes under their world matrices, not the f32 [`WorldBounds`] (whose
-//! outward rounding grows with the distance from the world's origin, 64 units at 10⁹): so a
+//! (which means nothing else to a directional light). The boxes the fits read are the f64
+//! [`WorldBounds`] (f32 bounds, rounded outward by 64 units at 10⁹, moved every fit): so a
 //! scene moved far from the origin, with its lights and camera, fits the same maps.
 //!
 //! Rejected: anchoring the cascades' grid at the camera (it would slide with every step and
@@ -34,8 +33,8 @@ use crate::lighting::LightKind;
 use crate::lighting::f64::Light;
 use crate::scene::{
     Aabb, Camera, CameraView, DrawList, FrameChanges, GatheredLights, GlobalTransform, Material,
-    MeshHandle, MeshStore, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection,
-    ShadowQuality, ShadowView, WorldBounds, is_shadow_caster,
+    MeshHandle, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality,
+    ShadowView, WorldBounds, is_shadow_caster,
 };
 
 /// Cones wider than this (half-angle) are shadowed with a cube: a single perspective map
@@ -46,7 +45,7 @@ pub const MAX_CONE_MAP_HALF_ANGLE: f64 = 75.0 * std::f64::consts::PI / 180.0;
 /// the edge of what it covers still read the map.
 const FILTER_MARGIN_TEXELS: f64 = 4.0;
 
-/// A shadow caster with its exact world box.
+/// A shadow caster with its world box.
 struct CasterBox {
     caster: ShadowCaster,
     aabb: Aabb,
@@ -96,7 +95,7 @@ pub fn shadow_views_build(
     list: Res<DrawList>,
     cameras: Query<(&Camera, &CameraView)>,
     casters: Casters,
-    meshes: Res<MeshStore>,
+    bounds: Query<&WorldBounds>,
     mut caster_changes: CasterChanges,
     mut out: ResMut<ShadowList>,
 ) {
@@ -112,23 +111,16 @@ pub fn shadow_views_build(
         }
         return;
     };
-    let exact_box = |mesh: MeshHandle, world_from_local: &glam::DAffine3| {
-        meshes
-            .get(mesh)
-            .map(|m| m.bounds.transformed(world_from_local))
-    };
     let mut all: Vec<CasterBox> = casters
         .iter()
         .filter(|(_, _, global, material, bounds)| is_shadow_caster(global, material, bounds))
-        .filter_map(|(entity, mesh, global, _, _)| {
-            Some(CasterBox {
-                caster: ShadowCaster {
-                    entity,
-                    mesh: *mesh,
-                    world_from_local: global.affine,
-                },
-                aabb: exact_box(*mesh, &global.affine)?,
-            })
+        .map(|(entity, mesh, global, _, bounds)| CasterBox {
+            caster: ShadowCaster {
+                entity,
+                mesh: *mesh,
+                world_from_local: global.affine,
+            },
+            aabb: bounds.aabb(),
         })
         .collect();
     // Sorted by mesh, then entity: a view's casters come out in runs that instance.
@@ -137,7 +129,7 @@ pub fn shadow_views_build(
     let receivers: Vec<Aabb> = list
         .items
         .iter()
-        .filter_map(|item| exact_box(item.mesh, &item.world_from_local))
+        .filter_map(|item| bounds.get(item.entity).ok().map(|b| b.aabb()))
         .collect();
     let mut new = ShadowList::default();
     for (index, light) in gathered.lights.iter().enumerate() {
