@@ -106,11 +106,9 @@ pub struct ViewVisibility(pub bool);
 ///
 /// Rejected: f32 bounds rounded outward (half the bytes, which the per-entity stages after
 /// propagation stream through). Their rounding grows with the distance from the world's
-/// origin, 64 units at 10⁹, and what they decide does show: which lights reach an object,
-/// which 32 a crowded one keeps, auto shading's estimates, the transparent order. Measured on
-/// 256 short lights over 256 spheres moved 10⁹ from the origin: 5 971 pixels of 57 600 off by
-/// up to 183 levels (`tests/clusters.rs`, `many_lights_far_from_the_origin_…`); with f64
-/// bounds, none.
+/// origin, 64 units at 10⁹, and what they decide shows in the picture: which lights reach an
+/// object, which 32 a crowded one keeps, auto shading's estimates, the transparent order
+/// (measured in ARCHITECTURE.md; `tests/clusters.rs` holds the far case).
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct WorldBounds {
     min: DVec3,

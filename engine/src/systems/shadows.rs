@@ -45,6 +45,10 @@ pub const MAX_CONE_MAP_HALF_ANGLE: f64 = 75.0 * std::f64::consts::PI / 180.0;
 /// the edge of what it covers still read the map.
 const FILTER_MARGIN_TEXELS: f64 = 4.0;
 
+/// How many texels from the view a directional light's position may anchor its cascades'
+/// grid: f64 keeps 12 bits below the texel there.
+const MAX_ANCHOR_TEXELS: f64 = (1u64 << 40) as f64;
+
 /// A shadow caster with its world box.
 struct CasterBox {
     caster: ShadowCaster,
@@ -447,10 +451,6 @@ impl LightViews<'_> {
         let toward_light = -self.light.direction;
         let (x, y) = basis(toward_light);
         let light_axes = rows(x, y, toward_light);
-        // Light space about the grid's anchor: the light's own position, which moves with the
-        // scene and not with the camera.
-        let anchor = self.light.position;
-        let light_from_world = |p: DVec3| light_axes.transform_point3(p - anchor);
         let map_size = self.quality.map_size as f64;
         for i in 0..count {
             let (t0, t1) = (split(i), split(i + 1));
@@ -478,6 +478,18 @@ impl LightViews<'_> {
             // still holds the slice, with room for the widest filter's taps.
             let radius = radius * (1.0 + 2.0 * (FILTER_MARGIN_TEXELS + 1.0) / map_size);
             let texel = 2.0 * radius / map_size;
+            // Light space about the grid's anchor: the light's own position, which moves with
+            // the scene and not with the camera. A sun placed so far from the view that f64
+            // keeps no sub-texel precision between them (past 2^40 texels) anchors nothing
+            // there: the grid follows the camera instead (its edges may crawl; the maps hold).
+            let anchor = if (self.light.position - view.origin).abs().max_element()
+                < texel * MAX_ANCHOR_TEXELS
+            {
+                self.light.position
+            } else {
+                view.origin
+            };
+            let light_from_world = |p: DVec3| light_axes.transform_point3(p - anchor);
             let c = light_from_world(centre);
             let (cx, cy) = ((c.x / texel).round() * texel, (c.y / texel).round() * texel);
             let slice_bottom = corners
@@ -619,6 +631,38 @@ mod tests {
             !world.is_resource_changed::<ShadowList>(),
             "a still frame rewrote the shadow list"
         );
+    }
+
+    /// A sun whose entity stands absurdly far from the view (its position means nothing to
+    /// its light) still gets finite cascades around the view: the grid is anchored at the
+    /// camera there, not at a point f64 cannot resolve texels from.
+    #[test]
+    fn a_sun_placed_far_beyond_the_view_still_fits_cascades_around_it() {
+        for far in [1e13, 1e300] {
+            let mut world = stage((
+                DirectionalLight {
+                    shadows: true,
+                    ..Default::default()
+                },
+                Transform::from_xyz(far, far, -far)
+                    .looking_at(DVec3::new(far - 0.3, far - 1.0, -far - 0.2), DVec3::Y),
+            ));
+            run_pipeline(&mut world);
+            let views = world.resource::<ShadowList>().views_of(0).to_vec();
+            assert_eq!(views.len(), ShadowQuality::default().cascades as usize);
+            for view in &views {
+                assert!(
+                    view.origin.length() < 100.0 && view.clip_from_origin.is_finite(),
+                    "{far:e}: a cascade at {} with {:?}",
+                    view.origin,
+                    view.clip_from_origin
+                );
+                assert!(
+                    !view.casters.is_empty(),
+                    "{far:e}: a cascade without casters"
+                );
+            }
+        }
     }
 
     #[test]
