@@ -11,7 +11,7 @@ mod support;
 
 use bevy_ecs::prelude::*;
 use engine::lighting::ShadingMode;
-use engine::render::clusters::ClusterMode;
+use engine::render::ClusterMode;
 use engine::scene::{Camera, Material, Shading, Transform};
 use glam::{DVec3, UVec2};
 

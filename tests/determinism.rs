@@ -126,7 +126,7 @@ fn a_test_gets_the_shared_renderer_as_new_whatever_the_one_before_left() {
             instancing: false,
             shadow_debug: true,
             msaa_override: Some(Msaa::new(4).expect("a known count")),
-            clusters: engine::render::clusters::ClusterMode::On,
+            clusters: engine::render::ClusterMode::On,
             material_variants: false,
             ..support::test_settings()
         };

@@ -600,7 +600,7 @@ fn changing_a_light_at_run_time_shows_in_the_next_frame() {
 fn shader_variants_leave_out_light_kinds_the_scene_lacks() {
     let mut renderer = support::renderer();
     // The clustered variant is another axis (tests/clusters.rs): off here.
-    renderer.settings.clusters = engine::render::clusters::ClusterMode::Off;
+    renderer.settings.clusters = engine::render::ClusterMode::Off;
     let mut point_only = lit_plane((PointLight::default(), Transform::from_xyz(0.0, 2.0, 0.0)));
     renderer.render(&mut point_only, UVec2::new(8, 8)).unwrap();
     assert_eq!(

@@ -15,9 +15,9 @@ use super::clip::clip_polygon;
 
 use crate::EngineError;
 use crate::lighting::ShadingMode;
-use crate::render::clusters::ClusterLists;
-use crate::render::gpu_types::{light_mask, listed_lights, mask_has};
 use crate::scene::{CameraView, Cull, DrawItem, DrawList, GatheredLights, MeshStore, Pass};
+use crate::systems::clusters::ClusterLists;
+use crate::systems::clusters::{light_mask, listed_lights, mask_has};
 use crate::systems::render_view;
 
 /// Fragments per covered pixel, three ways (see the module docs).
@@ -311,8 +311,8 @@ mod tests {
     /// the sun alone: 1.5 on average, 2 at most.
     #[test]
     fn clusters_cut_the_lights_a_fragment_evaluates_to_those_that_reach_its_tile() {
-        use crate::render::clusters::{self, ClusterView};
         use crate::scene::{DirectionalLight, GatheredLights, PointLight};
+        use crate::systems::clusters::{self, ClusterView};
         let mut world = new_world();
         let floor = world.resource_mut::<MeshStore>().add(Mesh::plane(10.0, 8));
         world.spawn((floor, Material::BASE, Transform::IDENTITY));

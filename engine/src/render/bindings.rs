@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 use std::mem::size_of;
 
-use crate::render::frame::FrameData;
+use crate::render::extract::FrameData;
 use crate::render::gpu_types::{LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ShadowViewRaw, ViewRaw};
 use crate::render::shadow_maps::ShadowMaps;
 use crate::scene::{AddressMode, Texture, TextureHandle, TextureStore};

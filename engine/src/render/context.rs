@@ -130,7 +130,7 @@ impl GpuContext {
         let colour = self.adapter.get_texture_format_features(format).flags;
         let depth = self
             .adapter
-            .get_texture_format_features(crate::render::targets::DEPTH_FORMAT)
+            .get_texture_format_features(crate::render::formats::DEPTH_FORMAT)
             .flags;
         let resolves =
             colour.contains(wgpu::TextureFormatFeatureFlags::MULTISAMPLE_RESOLVE) || hand_resolved;

@@ -8,6 +8,7 @@ use glam::{DMat3, DMat4, DVec3};
 
 use crate::lighting;
 use crate::scene::{Material, SpecularModel};
+use crate::systems::clusters::{LIGHT_MASK_VECTORS, light_mask, listed_lights};
 use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 /// Per-frame camera data (group 0, binding 0).
@@ -144,8 +145,6 @@ pub struct ObjectRaw {
     pub light_mask: [[u32; 4]; LIGHT_MASK_VECTORS],
 }
 
-/// Room for a bit per light of the frame, 128 per `vec4<u32>`.
-pub const LIGHT_MASK_VECTORS: usize = MAX_LIGHTS / 128;
 const _: () = assert!(MAX_LIGHTS.is_multiple_of(128));
 
 /// `ObjectRaw::flags.x` bit meaning "evaluate every light of the frame" (light culling off),
@@ -216,39 +215,6 @@ impl ObjectRaw {
             light_mask: light_mask(lights, frame_lights),
         }
     }
-}
-
-/// How many lights an object's shader loop runs: its list's (at most
-/// [`MAX_LIGHTS_PER_OBJECT`]), or, with `lights` `None`, the frame's (at most [`MAX_LIGHTS`]).
-pub fn listed_lights(lights: Option<&[u16]>, frame_lights: usize) -> u32 {
-    lights.map_or(frame_lights.min(MAX_LIGHTS), |l| {
-        l.len().min(MAX_LIGHTS_PER_OBJECT)
-    }) as u32
-}
-
-/// The lights an object evaluates as bits: light i is bit i % 32 of word i / 32 (the clustered
-/// shader keeps a cluster's light only if its bit is set).
-pub fn light_mask(lights: Option<&[u16]>, frame_lights: usize) -> [[u32; 4]; LIGHT_MASK_VECTORS] {
-    let mut mask = [[0u32; 4]; LIGHT_MASK_VECTORS];
-    let mut set = |i: usize| {
-        if i < MAX_LIGHTS {
-            mask[i / 128][(i / 32) % 4] |= 1 << (i % 32);
-        }
-    };
-    match lights {
-        Some(lights) => lights
-            .iter()
-            .take(MAX_LIGHTS_PER_OBJECT)
-            .for_each(|&i| set(i as usize)),
-        None => (0..frame_lights.min(MAX_LIGHTS)).for_each(set),
-    }
-    mask
-}
-
-/// Whether `mask` ([`light_mask`]) holds light `light`.
-pub fn mask_has(mask: &[[u32; 4]; LIGHT_MASK_VECTORS], light: u32) -> bool {
-    let i = light as usize;
-    i < MAX_LIGHTS && (mask[i / 128][(i / 32) % 4] >> (i % 32)) & 1 != 0
 }
 
 /// A vertex of the smooth (Phong and Gouraud) paths.

@@ -3,7 +3,7 @@
 //! The frame, in order:
 //! 1. run the pipeline schedule (transforms, bounds, projection, culling, lights, the draw
 //!    list, the shadow views);
-//! 2. turn the draw list and the shadow list into GPU structs ([`frame::extract_frame`]);
+//! 2. turn the draw list and the shadow list into GPU structs ([`extract::extract_frame`]);
 //! 3. upload meshes not yet on the GPU; fit the shadow atlas and decide which of its layers
 //!    to redraw ([`shadow_maps::ShadowMaps::prepare`]);
 //! 4. upload this frame's uniforms (view, lights, shadow views, objects) and new textures;
@@ -14,9 +14,9 @@
 
 pub mod bindings;
 pub mod calibrate;
-pub mod clusters;
 pub mod context;
-pub mod frame;
+pub mod extract;
+pub mod formats;
 pub mod gpu_types;
 pub mod mesh_cache;
 pub mod passes;
@@ -33,9 +33,10 @@ use crate::EngineError;
 use crate::scene::{MeshStore, Msaa, RenderTargetSize, TextureStore};
 use crate::systems::{ShadingCosts, run_pipeline};
 
+pub use crate::systems::clusters::{self, ClusterMode};
 pub use context::GpuContext;
-pub use frame::FrameData;
-pub use targets::OutputFormat;
+pub use extract::FrameData;
+pub use formats::OutputFormat;
 
 /// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -71,10 +72,9 @@ pub struct FrameStats {
     pub cluster_lights_max: u32,
     /// Whether this frame built its clusters (the camera, the size or a light changed).
     pub clusters_rebuilt: bool,
-    /// Lights evaluated per shaded Phong fragment, mean and largest, counted exactly on the
-    /// CPU when [`Renderer::count_fragment_lights`] is on (it costs a rasterisation of the
-    /// frame, so it is off by default).
-    pub fragment_lights: Option<crate::reference::overdraw::FragmentLights>,
+    /// Whether the frame's Phong fragments read the light clusters
+    /// ([`Renderer::cluster_lists`] holds them).
+    pub clustered: bool,
 }
 
 /// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
@@ -126,8 +126,6 @@ pub struct RenderSettings {
     /// (render/clusters.rs): by default where that cuts the lists enough to pay; the
     /// benchmark measures off, on and the default.
     pub clusters: clusters::ClusterMode,
-    /// Count the lights each Phong fragment evaluates into [`FrameStats::fragment_lights`].
-    pub count_fragment_lights: bool,
     /// Pipelines leave out what a draw's material does not use ([`shaders::MaterialVariant`]:
     /// the discard, the texture sample, the back faces' colours); off, every draw uses the
     /// variant with everything in. The picture is the same either way (a test holds it).
@@ -143,7 +141,6 @@ impl Default for RenderSettings {
             default_msaa: None,
             msaa_override: None,
             clusters: clusters::ClusterMode::default(),
-            count_fragment_lights: false,
             material_variants: true,
         }
     }
@@ -303,6 +300,12 @@ impl Renderer {
             wgpu::DeviceType::Cpu => Msaa::OFF,
             _ => Msaa::new(4).expect("a known count"),
         }
+    }
+
+    /// The light clusters the last frame's Phong fragments read, when it used them (what
+    /// `reference::overdraw::count_fragment_lights` needs to count the lights they evaluate).
+    pub fn cluster_lists(&self) -> Option<&clusters::ClusterLists> {
+        self.stats.clustered.then_some(&self.cluster_cache.lists)
     }
 
     /// The MSAA sample counts the adapter has for `format` (see [`GpuContext::msaa_counts`]).
@@ -610,7 +613,7 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(size));
         run_pipeline(world);
         let systems = started.elapsed();
-        let mut frame = frame::extract_frame(world)?;
+        let mut frame = extract::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
         frame.kinds.shadows |= visibility || self.settings.shadow_debug;
         let mut clustered = self.settings.clusters != clusters::ClusterMode::Off
@@ -678,7 +681,7 @@ impl Renderer {
             }
         }
         let store = world.resource::<MeshStore>();
-        let triangles = |draws: &[frame::Draw]| -> usize {
+        let triangles = |draws: &[extract::Draw]| -> usize {
             draws
                 .iter()
                 .filter_map(|d| store.get(d.mesh))
@@ -701,7 +704,7 @@ impl Renderer {
             cluster_lights_mean: 0.0,
             cluster_lights_max: 0,
             clusters_rebuilt: clustered && self.cluster_cache.rebuilt,
-            fragment_lights: None,
+            clustered,
         };
         if clustered {
             (
@@ -709,17 +712,11 @@ impl Renderer {
                 self.stats.cluster_lights_max,
             ) = self.cluster_cache.lists.mean_and_max();
         }
-        if self.settings.count_fragment_lights {
-            let lists = clustered.then_some(&self.cluster_cache.lists);
-            self.stats.fragment_lights = Some(crate::reference::overdraw::count_fragment_lights(
-                world, size, lists,
-            )?);
-        }
 
         let kept = self.targets.last().expect("created above");
         let given = into.map(|texture| kept.drawing_into(texture));
         self.last_into_given = given.is_some();
-        let mut context = frame::FrameContext {
+        let mut context = passes::FrameContext {
             device,
             queue: &self.gpu.queue,
             encoder: device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -752,7 +749,7 @@ impl Renderer {
             recipe::FrameOutput::Gpu
         };
         let result = recipe::record_frame(&mut context, output);
-        let frame::FrameContext {
+        let passes::FrameContext {
             mut encoder,
             pixels,
             draw_calls,

@@ -6,9 +6,9 @@ use std::mem::size_of;
 
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
+use crate::render::formats::{DEPTH_FORMAT, OutputFormat};
 use crate::render::gpu_types::{FlatVertex, MeshVertex};
 use crate::render::shaders::{self, LightKinds, MaterialVariant};
-use crate::render::targets::{DEPTH_FORMAT, OutputFormat};
 use crate::scene::Cull;
 
 /// Everything that selects a pipeline.
@@ -69,24 +69,18 @@ impl PipelineKey {
 pub struct ShadingPipelines {
     modules: HashMap<(OutputFormat, LightKinds, MaterialVariant), wgpu::ShaderModule>,
     pipelines: HashMap<PipelineKey, wgpu::RenderPipeline>,
-    hand_resolve: Option<crate::render::passes::resolve::HandResolve>,
+    hand_resolve: Option<HandResolve>,
 }
 
 impl ShadingPipelines {
     /// The hand resolve of the multisampled integer target.
-    pub fn hand_resolve(
-        &mut self,
-        device: &wgpu::Device,
-        samples: u32,
-    ) -> &crate::render::passes::resolve::HandResolve {
+    pub fn hand_resolve(&mut self, device: &wgpu::Device, samples: u32) -> &HandResolve {
         if self
             .hand_resolve
             .as_ref()
             .is_none_or(|r| r.samples != samples)
         {
-            self.hand_resolve = Some(crate::render::passes::resolve::HandResolve::new(
-                device, samples,
-            ));
+            self.hand_resolve = Some(HandResolve::new(device, samples));
         }
         self.hand_resolve.as_ref().expect("built above")
     }
@@ -238,4 +232,73 @@ fn build(
         multiview_mask: None,
         cache: None,
     })
+}
+
+/// The hand resolve's pipeline and layout (see `passes::resolve` for why it exists), built
+/// when first needed.
+pub struct HandResolve {
+    pub layout: wgpu::BindGroupLayout,
+    pub pipeline: wgpu::RenderPipeline,
+    /// The sample count it averages.
+    pub samples: u32,
+}
+
+impl HandResolve {
+    pub fn new(device: &wgpu::Device, samples: u32) -> Self {
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("hand resolve"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Uint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: true,
+                },
+                count: None,
+            }],
+        });
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("resolve.wgsl"),
+            source: wgpu::ShaderSource::Wgsl(shaders::RESOLVE.into()),
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("hand resolve"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("hand resolve"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_fullscreen"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_resolve"),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &[("SAMPLES", samples as f64)],
+                    ..Default::default()
+                },
+                targets: &[Some(wgpu::ColorTargetState {
+                    format: OutputFormat::Linear32.texture_format(),
+                    blend: None,
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            primitive: Default::default(),
+            depth_stencil: None,
+            multisample: Default::default(),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self {
+            layout,
+            pipeline,
+            samples,
+        }
+    }
 }

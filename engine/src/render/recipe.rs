@@ -7,8 +7,8 @@
 //! casters moved, an MSAA resolve) is a condition here, next to its line.
 
 use crate::EngineError;
-use crate::render::frame::FrameContext;
 use crate::render::passes;
+use crate::render::passes::FrameContext;
 
 /// Where the finished frame goes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -2,7 +2,7 @@
 //! Rust owns injected at the top (so the shaders cannot disagree with the CPU on them).
 
 use crate::lighting;
-use crate::render::targets::OutputFormat;
+use crate::render::formats::OutputFormat;
 use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 const TYPES: &str = include_str!("types.wgsl");
@@ -12,6 +12,8 @@ const OPAQUE: &str = include_str!("passes/opaque.wgsl");
 const SHADOWED: &str = include_str!("passes/shadowed.wgsl");
 /// The shadow pass's own module: depth only, no lighting.
 pub const SHADOW_PASS: &str = include_str!("passes/shadow.wgsl");
+/// The hand resolve of the multisampled integer target.
+pub const RESOLVE: &str = include_str!("passes/resolve.wgsl");
 
 /// Which kinds of light a shader variant handles. Point and directional lights are always
 /// compiled in; spot and Warn code is left out of variants for scenes without them, and
@@ -53,11 +55,11 @@ impl LightKinds {
 /// The constants every shader sees, for one light-kind variant.
 pub fn constants(kinds: LightKinds) -> String {
     use crate::render::gpu_types::{
-        ALL_LIGHTS, LIGHT_INDEX_VECTORS, LIGHT_MASK_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN,
-        MATERIAL_NO_SHADOWS, MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER,
-        NO_SHADOW_SLOTS,
+        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_NO_SHADOWS,
+        MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, NO_SHADOW_SLOTS,
     };
     use crate::scene::ShadowFilter;
+    use crate::systems::clusters::LIGHT_MASK_VECTORS;
     format!(
         "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
          const MAX_LIGHTS_PER_OBJECT: u32 = {MAX_LIGHTS_PER_OBJECT}u;\n\
@@ -212,10 +214,7 @@ pub fn all_sources() -> Vec<(String, String)> {
         }
     }
     out.push(("shadow pass".into(), SHADOW_PASS.into()));
-    out.push((
-        "hand resolve".into(),
-        crate::render::passes::resolve::SOURCE.into(),
-    ));
+    out.push(("hand resolve".into(), RESOLVE.into()));
     out
 }
 

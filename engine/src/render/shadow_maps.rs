@@ -8,7 +8,7 @@ use std::collections::HashMap;
 use std::mem::size_of;
 
 use crate::EngineError;
-use crate::render::frame::{FrameData, ShadowMapKey};
+use crate::render::extract::{FrameData, ShadowMapKey};
 use crate::render::gpu_types::MeshVertex;
 
 /// The shadow maps' depth format (reverse-Z, like the scene's depth).

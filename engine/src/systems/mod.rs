@@ -22,6 +22,7 @@ pub use auto_shading::ShadingCosts;
 pub use bounds::bounds_compute_world;
 pub use cull::{Frustum, cull_frustum};
 pub use draw_list::{back_to_front, draw_list_build};
+pub use lights::clusters;
 pub use lights::{
     INFLUENCE_THRESHOLD, LightGrid, MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT, gather_lights,
     influence_radius, light_reaches, lights_assign_to_objects,

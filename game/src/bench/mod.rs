@@ -21,7 +21,7 @@ use engine::lighting::ShadingMode;
 use engine::metrics::{
     Masks, ShadowFigures, compare_antialiased, compare_linear, shadow_comparison,
 };
-use engine::render::clusters::ClusterMode;
+use engine::render::ClusterMode;
 use engine::render::{RenderSettings, Renderer};
 use engine::scene::{
     AutoSummary, DirectionalLight, LightCulling, Msaa, Shading, ShadowFilter, ShadowQuality,
@@ -539,15 +539,15 @@ impl Bench<'_> {
                 let saved = self.renderer.settings;
                 cell.mode.apply(self.renderer, &mut scene.world)?;
                 self.renderer.settings.clusters = config.clusters;
-                self.renderer.settings.count_fragment_lights = true;
                 let linear = self.renderer.render_linear(&mut scene.world, size);
                 self.renderer.settings = saved;
                 let linear = linear?;
-                cell.fragment_lights = self
-                    .renderer
-                    .stats
-                    .fragment_lights
-                    .filter(|f| f.fragments > 0);
+                let counted = engine::reference::overdraw::count_fragment_lights(
+                    &mut scene.world,
+                    size,
+                    self.renderer.cluster_lists(),
+                )?;
+                cell.fragment_lights = Some(counted).filter(|f| f.fragments > 0);
                 let c = compare_linear(&linear, &reference, &masks);
                 cell.error = Some(ErrorFigures::of(&c));
             }

@@ -1,5 +1,6 @@
 //! The passes of the frame, one file each, named after what they draw; shaders beside them.
-//! [`crate::render::recipe`] calls them in order.
+//! [`crate::render::recipe`] calls them in order. [`FrameContext`] is what recording a pass
+//! borrows: the frame's data and the GPU resources.
 
 pub mod opaque;
 pub mod readback;
@@ -9,11 +10,48 @@ pub mod transparent;
 
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
-use crate::render::frame::{Draw, FrameContext, FrameData, batches};
+use crate::render::extract::{Draw, FrameData, batches};
+use crate::render::formats::OutputFormat;
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
-use crate::render::targets::OutputFormat;
+use crate::render::shadow_maps::ShadowMaps;
+use crate::render::targets::Targets;
 use crate::scene::Cull;
+
+/// What a pass sees while it records.
+pub struct FrameContext<'a> {
+    pub device: &'a wgpu::Device,
+    pub queue: &'a wgpu::Queue,
+    /// Commands recorded so far; a pass that must wait for the GPU submits it and starts anew.
+    pub encoder: wgpu::CommandEncoder,
+    pub frame: &'a FrameData,
+    pub meshes: &'a GpuMeshes,
+    pub targets: &'a Targets,
+    pub bindings: &'a FrameBindings,
+    pub pipelines: &'a mut ShadingPipelines,
+    /// Merge draws that share a state into instanced draw calls.
+    pub instancing: bool,
+    /// Pipelines per material variant (see `Renderer::material_variants`).
+    pub material_variants: bool,
+    /// Draw every object unlit in a constant colour (the benchmark's unlit baseline) instead
+    /// of the shading paths.
+    pub unlit: bool,
+    /// Draw calls recorded so far, counted by the passes.
+    pub draw_calls: usize,
+    /// Where the scene passes write their start and end times (two queries each, the opaque
+    /// pass first), when the frame is timed on a GPU with timestamp queries.
+    pub timestamps: Option<&'a wgpu::QuerySet>,
+    /// Scene passes that began, so far (how many timestamp pairs were written).
+    pub timed_passes: u32,
+    /// Written by readback: tightly packed rows in the target's format.
+    pub pixels: Option<Vec<u8>>,
+    /// The shadow maps, with which layers to draw this frame.
+    pub shadows: &'a ShadowMaps,
+    /// Write the visibility of the first four shadow-casting lights instead of colour.
+    pub visibility: bool,
+    /// Draw the shadow debug view instead of the shading paths.
+    pub shadow_debug: bool,
+}
 
 /// Begins a pass over the frame's colour and depth targets with the given load operations
 /// (clear for the opaque pass, load for the passes after it); both are stored. Under MSAA it
@@ -24,7 +62,7 @@ use crate::scene::Cull;
 fn begin_scene_pass<'e>(
     encoder: &'e mut wgpu::CommandEncoder,
     label: &str,
-    targets: &crate::render::targets::Targets,
+    targets: &Targets,
     colour: wgpu::LoadOp<wgpu::Color>,
     depth: wgpu::LoadOp<f32>,
     resolve: bool,

@@ -2,8 +2,8 @@
 //! shading path (Phong, Gouraud or flat), reverse-Z depth-tested and written.
 
 use crate::EngineError;
-use crate::render::frame::FrameContext;
-use crate::render::targets::OutputFormat;
+use crate::render::formats::OutputFormat;
+use crate::render::passes::FrameContext;
 
 /// Records the pass into the frame's encoder; with `resolve` (no pass follows it) it resolves
 /// MSAA at its end.

@@ -2,7 +2,7 @@
 //! unpadded.
 
 use crate::EngineError;
-use crate::render::frame::FrameContext;
+use crate::render::passes::FrameContext;
 
 /// Bytes per row of a texture-to-buffer copy of `width` pixels: wgpu pads rows to 256 bytes.
 fn padded_bytes_per_row(width: u32, bytes_per_pixel: u32) -> u32 {

@@ -6,78 +6,8 @@
 //! target renders on every adapter here, and its mean is the exact f32 box filter.
 
 use crate::EngineError;
-use crate::render::frame::FrameContext;
-use crate::render::targets::OutputFormat;
-
-pub const SOURCE: &str = include_str!("resolve.wgsl");
-
-/// The resolve pipeline and its layout, built when first needed.
-pub struct HandResolve {
-    layout: wgpu::BindGroupLayout,
-    pipeline: wgpu::RenderPipeline,
-    /// The sample count it averages.
-    pub samples: u32,
-}
-
-impl HandResolve {
-    pub fn new(device: &wgpu::Device, samples: u32) -> Self {
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("hand resolve"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::FRAGMENT,
-                ty: wgpu::BindingType::Texture {
-                    sample_type: wgpu::TextureSampleType::Uint,
-                    view_dimension: wgpu::TextureViewDimension::D2,
-                    multisampled: true,
-                },
-                count: None,
-            }],
-        });
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("resolve.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(SOURCE.into()),
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("hand resolve"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("hand resolve"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_fullscreen"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_resolve"),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &[("SAMPLES", samples as f64)],
-                    ..Default::default()
-                },
-                targets: &[Some(wgpu::ColorTargetState {
-                    format: OutputFormat::Linear32.texture_format(),
-                    blend: None,
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            primitive: Default::default(),
-            depth_stencil: None,
-            multisample: Default::default(),
-            multiview_mask: None,
-            cache: None,
-        });
-        Self {
-            layout,
-            pipeline,
-            samples,
-        }
-    }
-}
+use crate::render::formats::OutputFormat;
+use crate::render::passes::FrameContext;
 
 /// Averages the multisampled integer target into the picture; nothing for other targets or
 /// without MSAA (the last scene pass resolved it).

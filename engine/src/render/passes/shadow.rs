@@ -2,7 +2,7 @@
 //! (see [`crate::render::shadow_maps`] for which), each caster from the light's view.
 
 use crate::EngineError;
-use crate::render::frame::FrameContext;
+use crate::render::passes::FrameContext;
 use crate::render::shadow_maps::ShadowMaps;
 
 /// Records the pending shadow maps; returns how many it drew.

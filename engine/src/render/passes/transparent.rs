@@ -3,8 +3,8 @@
 //! writing it.
 
 use crate::EngineError;
-use crate::render::frame::FrameContext;
-use crate::render::targets::OutputFormat;
+use crate::render::formats::OutputFormat;
+use crate::render::passes::FrameContext;
 
 /// Records the pass into the frame's encoder (nothing when no object is transparent); the
 /// frame's last scene pass, it resolves MSAA at its end.

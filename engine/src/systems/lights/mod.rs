@@ -2,6 +2,7 @@
 //! near a box) and assignment (per object, the lights that reach it).
 
 mod assign;
+pub mod clusters;
 pub(crate) mod gather;
 mod grid;
 

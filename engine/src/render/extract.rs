@@ -7,15 +7,11 @@ use glam::{DMat4, UVec2, Vec3};
 
 use crate::EngineError;
 use crate::lighting::ShadingMode;
-use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{
     LightRaw, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, ObjectRaw,
     ShadowViewRaw, ViewRaw,
 };
-use crate::render::mesh_cache::GpuMeshes;
-use crate::render::pipelines::ShadingPipelines;
 use crate::render::shaders::LightKinds;
-use crate::render::targets::Targets;
 use crate::scene::{
     AmbientLight, AutoSummary, ClearColour, Cull, DrawItem, DrawList, GatheredLights, MeshHandle,
     NotShadowReceiver, RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection, TextureHandle,
@@ -119,7 +115,7 @@ pub struct FrameData {
     /// The atlas the maps are drawn into: the side of its layers (the largest map).
     pub atlas_size: u32,
     /// The camera the light clusters are cut from.
-    pub cluster_view: crate::render::clusters::ClusterView,
+    pub cluster_view: crate::systems::clusters::ClusterView,
     /// The light clusters in their GPU form (empty: clusters off this frame).
     pub clusters: Vec<u32>,
 }
@@ -210,7 +206,7 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         shadow_lights[slot] = index as u32;
     }
 
-    let cluster_view = crate::render::clusters::ClusterView::of(&view, size);
+    let cluster_view = crate::systems::clusters::ClusterView::of(&view, size);
     let clip_from_relative = cluster_view.clip_from_relative;
     let forward = view
         .view_from_world
@@ -399,39 +395,4 @@ fn extract_shadows(
         });
     }
     Ok(out)
-}
-
-/// What a pass sees while it records.
-pub struct FrameContext<'a> {
-    pub device: &'a wgpu::Device,
-    pub queue: &'a wgpu::Queue,
-    /// Commands recorded so far; a pass that must wait for the GPU submits it and starts anew.
-    pub encoder: wgpu::CommandEncoder,
-    pub frame: &'a FrameData,
-    pub meshes: &'a GpuMeshes,
-    pub targets: &'a Targets,
-    pub bindings: &'a FrameBindings,
-    pub pipelines: &'a mut ShadingPipelines,
-    /// Merge draws that share a state into instanced draw calls.
-    pub instancing: bool,
-    /// Pipelines per material variant (see `Renderer::material_variants`).
-    pub material_variants: bool,
-    /// Draw every object unlit in a constant colour (the benchmark's unlit baseline) instead
-    /// of the shading paths.
-    pub unlit: bool,
-    /// Draw calls recorded so far, counted by the passes.
-    pub draw_calls: usize,
-    /// Where the scene passes write their start and end times (two queries each, the opaque
-    /// pass first), when the frame is timed on a GPU with timestamp queries.
-    pub timestamps: Option<&'a wgpu::QuerySet>,
-    /// Scene passes that began, so far (how many timestamp pairs were written).
-    pub timed_passes: u32,
-    /// Written by readback: tightly packed rows in the target's format.
-    pub pixels: Option<Vec<u8>>,
-    /// The shadow maps, with which layers to draw this frame.
-    pub shadows: &'a crate::render::shadow_maps::ShadowMaps,
-    /// Write the visibility of the first four shadow-casting lights instead of colour.
-    pub visibility: bool,
-    /// Draw the shadow debug view instead of the shading paths.
-    pub shadow_debug: bool,
 }

@@ -20,7 +20,7 @@ use glam::{DMat4, DVec3, UVec2, Vec3};
 
 use crate::lighting;
 use crate::scene::Aabb;
-use crate::systems::light_reaches;
+use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT, light_reaches};
 
 /// Side of a screen tile, in pixels: of 32, 64 and 128, 32 saved the most at spheres N = 20,
 /// K = 8 on lavapipe (docs/PERFORMANCE.md, "Light clusters").
@@ -316,6 +316,42 @@ impl ClusterCache {
 /// The view depth of a camera-relative point (the shader's `dot(position, view.forward)`).
 pub fn view_depth(forward: Vec3, position: Vec3) -> f32 {
     position.dot(forward)
+}
+
+/// Room for a bit per light of the frame, 128 per `vec4<u32>`.
+pub const LIGHT_MASK_VECTORS: usize = MAX_LIGHTS / 128;
+
+/// How many lights an object's shader loop runs: its list's (at most
+/// [`MAX_LIGHTS_PER_OBJECT`]), or, with `lights` `None`, the frame's (at most [`MAX_LIGHTS`]).
+pub fn listed_lights(lights: Option<&[u16]>, frame_lights: usize) -> u32 {
+    lights.map_or(frame_lights.min(MAX_LIGHTS), |l| {
+        l.len().min(MAX_LIGHTS_PER_OBJECT)
+    }) as u32
+}
+
+/// The lights an object evaluates as bits: light i is bit i % 32 of word i / 32 (the clustered
+/// shader keeps a cluster's light only if its bit is set).
+pub fn light_mask(lights: Option<&[u16]>, frame_lights: usize) -> [[u32; 4]; LIGHT_MASK_VECTORS] {
+    let mut mask = [[0u32; 4]; LIGHT_MASK_VECTORS];
+    let mut set = |i: usize| {
+        if i < MAX_LIGHTS {
+            mask[i / 128][(i / 32) % 4] |= 1 << (i % 32);
+        }
+    };
+    match lights {
+        Some(lights) => lights
+            .iter()
+            .take(MAX_LIGHTS_PER_OBJECT)
+            .for_each(|&i| set(i as usize)),
+        None => (0..frame_lights.min(MAX_LIGHTS)).for_each(set),
+    }
+    mask
+}
+
+/// Whether `mask` ([`light_mask`]) holds light `light`.
+pub fn mask_has(mask: &[[u32; 4]; LIGHT_MASK_VECTORS], light: u32) -> bool {
+    let i = light as usize;
+    i < MAX_LIGHTS && (mask[i / 128][(i / 32) % 4] >> (i % 32)) & 1 != 0
 }
 
 #[cfg(test)]
