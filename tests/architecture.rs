@@ -38,7 +38,14 @@ const ENGINE_LAYERS: &[&[&str]] = &[
 ];
 
 /// The viewer, the bench and the CLI sit on the engine; within the game crate, the same rule.
-const GAME_LAYERS: &[&[&str]] = &[&["gif", "shard"], &["bench"], &["viewer"], &["demo"], &[""]];
+const GAME_LAYERS: &[&[&str]] = &[
+    &["args", "setup", "shard"],
+    &["bench"],
+    &["viewer"],
+    &["demo"],
+    &["gif"],
+    &[""],
+];
 
 #[test]
 fn the_engine_imports_point_down_its_layers_without_cycles() {

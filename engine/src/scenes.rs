@@ -1,15 +1,17 @@
 //! Built-in scenes, shared by the CLI, the tests and the docs: one scene library feeds them all.
 
+mod camera;
 pub mod edges;
 pub mod shadow;
+
+pub use camera::camera_looking;
 
 use bevy_ecs::prelude::*;
 use glam::{DVec3, Vec3};
 
-use crate::lighting::ShadingMode;
 use crate::scene::{
-    AmbientLight, Attenuation, Camera, DirectionalLight, Material, Mesh, MeshStore, PointLight,
-    Projection, Shading, SpotLight, Transform, new_world,
+    AmbientLight, Attenuation, DirectionalLight, Material, Mesh, MeshStore, PointLight, SpotLight,
+    Transform, new_world,
 };
 
 /// The names `game render` accepts, with what each shows.
@@ -76,28 +78,6 @@ pub fn build(name: &str) -> Option<World> {
     }
 }
 
-/// A Phong camera at `position` looking at `target` with a vertical field of view of
-/// `fov_degrees` (for tests that build their own scenes).
-pub fn camera_looking(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {
-    camera_at(position, target, fov_degrees)
-}
-
-pub(crate) fn camera_at(position: DVec3, target: DVec3, fov_degrees: f64) -> (Camera, Transform) {
-    (
-        Camera {
-            projection: Projection::Perspective {
-                fov_y: fov_degrees.to_radians(),
-                near: 0.1,
-                far: None,
-            },
-            shading: Shading::Fixed(ShadingMode::Phong),
-            active: true,
-            order: 0,
-        },
-        Transform::from_translation(position).looking_at(target, DVec3::Y),
-    )
-}
-
 /// The default scene's file, embedded in the binary.
 pub const DEFAULT_SCENE_RON: &str = include_str!("../../assets/scenes/default.ron");
 
@@ -138,7 +118,11 @@ pub fn highlight_scene() -> World {
         },
         Transform::from_xyz(0.0, 0.5, 0.0),
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 6.0, 0.001), DVec3::ZERO, 60.0));
+    world.spawn(camera_looking(
+        DVec3::new(0.0, 6.0, 0.001),
+        DVec3::ZERO,
+        60.0,
+    ));
     world
 }
 
@@ -205,7 +189,7 @@ pub fn sphere_scene(kind: LightKind, segments: u32, shininess: f32) -> World {
             Transform::from_translation(position).looking_at(DVec3::new(0.3, 0.2, 0.0), DVec3::Y),
         )),
     };
-    world.spawn(camera_at(DVec3::new(0.0, 0.5, 4.0), DVec3::ZERO, 40.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 0.5, 4.0), DVec3::ZERO, 40.0));
     world
 }
 
@@ -233,7 +217,7 @@ pub fn plane_spot_scene() -> World {
         },
         Transform::from_xyz(-1.0, 3.0, 1.0).looking_at(DVec3::new(0.5, 0.0, -0.5), DVec3::Y),
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 4.0, 4.5), DVec3::ZERO, 50.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 4.0, 4.5), DVec3::ZERO, 50.0));
     world
 }
 
@@ -268,7 +252,7 @@ pub fn many_lights_scene(side: usize) -> World {
         ));
     }
     let height = side as f64 * 0.9;
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(0.0, height, height * 0.85),
         DVec3::ZERO,
         60.0,
@@ -331,7 +315,7 @@ pub fn spheres_scene(n: usize, k: usize) -> World {
         ));
     }
     let n = n as f64;
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(0.0, 0.8 * n, 1.2 * n),
         DVec3::ZERO,
         60.0,

@@ -161,12 +161,12 @@ pub fn render_headless(
 ) -> Result<()> {
     // Output paths, the size and the shard first: nothing is rendered for an output that
     // would fail.
-    crate::check_size(size, 0, true)?;
+    crate::args::check_size(size, 0, true)?;
     let shard = shard
         .map(|shard| shard.resolve(|name| std::env::var(name).ok()))
         .transpose()?;
     if let Some(gif) = gif {
-        crate::check_output(gif, "gif")?;
+        crate::args::check_output(gif, "gif")?;
     }
     if let Some(out) = out {
         if out.exists() && !out.is_dir() {
@@ -223,9 +223,9 @@ pub fn render_headless(
     for frame in frames.clone() {
         timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
         if let Some(shading) = mode {
-            crate::apply_shading(&mut world, shading);
+            crate::setup::apply_shading(&mut world, shading);
         }
-        crate::calibrate_if_auto(&mut renderer, &mut world)?;
+        crate::setup::calibrate_if_auto(&mut renderer, &mut world)?;
         let image = renderer.render(&mut world, size)?;
         writer.send(frame, image)?;
         bar.inc(1);
@@ -268,10 +268,10 @@ pub struct DemoArgs {
     #[arg(long)]
     pub gif: Option<PathBuf>,
     /// Frame size as WIDTHxHEIGHT.
-    #[arg(long, default_value = "1280x720", value_parser = crate::parse_size)]
+    #[arg(long, default_value = "1280x720", value_parser = crate::args::parse_size)]
     pub size: UVec2,
     /// Shading path for cameras (objects with their own keep it), overriding the demo's.
-    #[arg(long, value_parser = crate::parse_shading)]
+    #[arg(long, value_parser = crate::args::parse_shading)]
     pub mode: Option<engine::scene::Shading>,
     /// Play an input script in the window (see `game view --script`).
     #[arg(long)]

@@ -152,7 +152,7 @@ fn decode(path: &Path, (width, height): (u32, u32)) -> Result<image::RgbaImage> 
 /// Writes the frames of `args.dir` in order into `args.out`; the number of frames written.
 /// A failure after the GIF was started removes it rather than leave a short one.
 pub fn run(args: &GifArgs) -> Result<usize> {
-    crate::check_output(&args.out, "gif")?;
+    crate::args::check_output(&args.out, "gif")?;
     if !args.dir.is_dir() {
         bail!("{} is not a folder of frames", args.dir.display());
     }

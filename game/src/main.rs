@@ -12,15 +12,19 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
 use engine::render::Renderer;
-use engine::scene::{Camera, Shading};
+use engine::scene::Shading;
 use engine::scenes;
 
+mod args;
 mod bench;
 mod demo;
 mod gif;
+mod setup;
 mod shard;
 mod viewer;
+use args::{check_output, check_size, parse_shading, parse_size, parse_switch};
 use glam::UVec2;
+use setup::{apply_shading, apply_shadows, calibrate_if_auto, load_scene, uses_auto_shading};
 
 #[derive(Parser)]
 #[command(
@@ -116,132 +120,6 @@ struct RenderArgs {
     /// pixel, box-filtered; `--compare` measures the edge pixels against it (4 when absent).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=8))]
     samples: Option<u32>,
-}
-
-/// `on` / `off` (also true/false, yes/no, 1/0).
-pub(crate) fn parse_switch(s: &str) -> Result<bool, String> {
-    match s.to_ascii_lowercase().as_str() {
-        "on" | "true" | "yes" | "1" => Ok(true),
-        "off" | "false" | "no" | "0" => Ok(false),
-        _ => Err(format!("{s:?} is not on or off")),
-    }
-}
-
-/// Overrides every light's shadow switch.
-pub(crate) fn apply_shadows(world: &mut bevy_ecs::world::World, on: bool) {
-    world
-        .get_resource_or_init::<engine::scene::ShadowSettings>()
-        .force = Some(on);
-}
-
-/// Sets every camera's shading (the one setting; objects' overrides still win). A camera
-/// that has it already is left untouched: a changed camera makes the draw list build anew,
-/// and the viewer and the bench set the shading every frame.
-pub(crate) fn apply_shading(world: &mut bevy_ecs::world::World, shading: Shading) {
-    for mut camera in world.query::<&mut Camera>().iter_mut(world) {
-        if camera.shading != shading {
-            camera.shading = shading;
-        }
-    }
-}
-
-/// Whether any camera asks for auto shading (which needs the renderer calibrated first).
-pub(crate) fn uses_auto_shading(world: &mut bevy_ecs::world::World) -> bool {
-    world
-        .query::<&Camera>()
-        .iter(world)
-        .any(|camera| camera.shading.is_auto())
-}
-
-/// Measures auto shading's costs on `renderer`'s adapter when `world` needs them: the explicit
-/// step before the first auto frame, logged (by the engine) and timed.
-pub(crate) fn calibrate_if_auto(
-    renderer: &mut Renderer,
-    world: &mut bevy_ecs::world::World,
-) -> Result<()> {
-    if uses_auto_shading(world) {
-        renderer.calibrate_auto_shading(world)?;
-    }
-    Ok(())
-}
-
-pub(crate) fn parse_shading(s: &str) -> Result<Shading, String> {
-    s.parse()
-}
-
-pub(crate) fn parse_size(s: &str) -> Result<UVec2, String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("size {s:?} must look like WIDTHxHEIGHT, e.g. 1280x720"))?;
-    let parse = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|e| format!("size {s:?}: {v:?} is not a whole number ({e})"))
-    };
-    Ok(UVec2::new(parse(w)?, parse(h)?))
-}
-
-/// Loads a scene: a file by its extension, or a built-in scene by name.
-pub(crate) fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
-    let path = std::path::Path::new(name);
-    let extension = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match extension.as_deref() {
-        Some("ron") => Ok(engine::assets::scene_file::load(path)?),
-        Some("gltf" | "glb") => Ok(engine::assets::gltf::load_world(path)?),
-        _ => scenes::build(name).with_context(|| {
-            let names: Vec<_> = scenes::all_built_in().map(|(n, _)| n).collect();
-            format!(
-                "unknown scene {name:?}: give a .ron scene file, a .gltf or .glb model, or a built-in scene ({})",
-                names.join(", ")
-            )
-        }),
-    }
-}
-
-/// Refuses an output path that cannot be written before any work is done: a directory, a
-/// name without the expected extension (the image crate picks the format from it), a folder
-/// that does not exist or cannot be written. A file that did not exist is not left behind.
-pub(crate) fn check_output(path: &std::path::Path, extension: &str) -> Result<()> {
-    let shown = path.display();
-    if path.is_dir() {
-        bail!("cannot write {shown}: it is a directory; give a file name ending in .{extension}");
-    }
-    let ok = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case(extension));
-    if !ok {
-        bail!("cannot write {shown}: the file name must end in .{extension}");
-    }
-    let existed = path.exists();
-    std::fs::OpenOptions::new()
-        .write(true)
-        .create(true)
-        .truncate(false)
-        .open(path)
-        .with_context(|| format!("cannot write {shown}"))?;
-    if !existed {
-        std::fs::remove_file(path).with_context(|| format!("cannot write {shown}"))?;
-    }
-    Ok(())
-}
-
-/// Refuses a render size of 0, or one whose frame (and `references` reference images) would
-/// need more memory than [`engine::assets::limits::MAX_FRAME_BYTES`]; the adapter's own limit
-/// is checked when the renderer starts.
-pub(crate) fn check_size(size: UVec2, references: u64, gpu: bool) -> Result<()> {
-    if size.x == 0 || size.y == 0 {
-        bail!(
-            "render size {}x{} is not allowed: each side must be at least 1",
-            size.x,
-            size.y
-        );
-    }
-    engine::assets::limits::check_frame_size(size.x, size.y, references, gpu)
-        .map_err(anyhow::Error::msg)
 }
 
 /// `WGPU_BACKEND` must name backends wgpu knows: otherwise wgpu finds none and the message was

@@ -4,8 +4,9 @@
 
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
-use super::{ReferenceImage, ShadingContext};
 use crate::EngineError;
+use crate::reference::image::ReferenceImage;
+use crate::reference::shading::ShadingContext;
 use crate::scene::{ClearColour, Material, RenderTargetSize};
 use crate::systems::run_pipeline;
 

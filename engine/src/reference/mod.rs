@@ -21,83 +21,27 @@
 pub mod analytic;
 pub mod bvh;
 pub mod clip;
+mod image;
 pub mod overdraw;
 pub mod raster;
+pub(crate) mod shading;
 pub mod shadow;
 
+pub use image::{NO_OBJECT, ReferenceImage};
+use shading::{
+    ClippedTriangle, DrawLights, DrawShading, FlatTerms, RefVertex, ShadingContext, TriangleShading,
+};
+
 use bevy_ecs::prelude::*;
-use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
+use glam::{DMat3, DMat4, DVec3, UVec2};
 
 use crate::EngineError;
-use crate::lighting::{self, ShadingMode};
+use crate::lighting::ShadingMode;
 use crate::scene::{
-    AmbientLight, Camera, CameraView, ClearColour, Cull, DrawList, DrawnItem, GatheredLights,
-    Material, MeshHandle, MeshStore, RenderTargetSize, TextureStore,
+    ClearColour, Cull, DrawList, DrawnItem, GatheredLights, Material, MeshHandle, MeshStore,
+    RenderTargetSize, TextureStore,
 };
 use crate::systems::{RenderView, render_view, run_pipeline};
-
-/// A rendered frame in linear f64, with what covered each pixel.
-#[derive(Clone, Debug)]
-pub struct ReferenceImage {
-    pub width: u32,
-    pub height: u32,
-    /// Linear RGB, clamped to [0, 1] as the GPU's output stage clamps; the clear colour where
-    /// nothing was drawn.
-    pub colour: Vec<DVec3>,
-    /// The lit colour before clamping (the clear colour where nothing was drawn).
-    pub unclamped: Vec<DVec3>,
-    /// Reverse-Z depth: 0 where nothing was drawn.
-    pub depth: Vec<f64>,
-    /// Which surface covers each pixel, [`NO_OBJECT`] where none does. A surface is a piece
-    /// of one object across which shading is continuous: a connected set of triangles sharing
-    /// vertices (a sphere is one surface, a cube six), or a single face under flat shading.
-    /// Pixels next to a change of surface are silhouette or crease pixels, whose coverage
-    /// hangs on sub-pixel snapping; the metrics count them apart.
-    /// Where transparent surfaces cover an opaque one, the id stands for the pile (an edge
-    /// seen through glass is an edge too).
-    pub object: Vec<u32>,
-    /// The draw list's items in the order they were rasterised.
-    pub drawn: Vec<DrawnItem>,
-    /// With shadows: per pixel, the exact visibility of the frame's first four
-    /// shadow-casting lights at its opaque surface (the GPU's `render_visibility` channels);
-    /// NaN where the light cannot reach it (outside its range, cone or flaps) or nothing
-    /// opaque is drawn. Empty when no light casts shadows.
-    pub visibility: Vec<[f64; 4]>,
-    /// Per pixel, bit k: light k's visibility counts in the shadow figures there (its term is
-    /// not negligible: N·L at least [`shadow::MIN_COMPARED_N_DOT_L`]). Where it does not, the
-    /// visibility still places the exact shadow edge (a terminator band's edge lies in it).
-    pub visibility_compared: Vec<u8>,
-}
-
-/// The object id of an uncovered pixel.
-pub const NO_OBJECT: u32 = u32::MAX;
-
-impl ReferenceImage {
-    /// The picture as the GPU's Rgba8UnormSrgb target would hold it (rounded to nearest).
-    pub fn to_srgb8(&self) -> image::RgbaImage {
-        crate::colour::encode_srgb8(&self.colour, self.width, self.height)
-    }
-
-    /// A `size` image showing only `clear`, nothing drawn yet.
-    pub fn blank(size: UVec2, clear: DVec3) -> Self {
-        let n = (size.x * size.y) as usize;
-        Self {
-            width: size.x,
-            height: size.y,
-            colour: vec![clear; n],
-            unclamped: vec![clear; n],
-            depth: vec![0.0; n],
-            object: vec![NO_OBJECT; n],
-            drawn: Vec::new(),
-            visibility: vec![[f64::NAN; 4]; n],
-            visibility_compared: vec![0; n],
-        }
-    }
-
-    pub fn index(&self, x: u32, y: u32) -> usize {
-        (y * self.width + x) as usize
-    }
-}
 
 /// One draw-list item, in the form the rasteriser's setup reads.
 struct RefDraw {
@@ -110,150 +54,6 @@ struct RefDraw {
     /// The lights this object evaluates (its light list, as on the GPU).
     lights: DrawLights,
     cull: Cull,
-}
-
-/// An object's lights as its shading reads them: the lights, their indices among the
-/// gathered lights, and the shadow slots.
-#[derive(Clone, Debug, Default)]
-pub(crate) struct DrawLights {
-    pub lights: Vec<lighting::f64::Light>,
-    pub ids: Vec<u16>,
-    /// Whether shadows fall on the object.
-    pub receives: bool,
-    /// The places in `lights` of the first two shadow-casting ones: the Gouraud and flat
-    /// paths apply their visibility per fragment, as the GPU's do (`ObjectRaw::flags.w`).
-    pub slots: [Option<usize>; 2],
-}
-
-/// What shading needs about the camera and the lights.
-pub(crate) struct ShadingContext {
-    pub eye: DVec3,
-    /// Some(forward) for an orthographic camera: V is then −forward everywhere.
-    pub orthographic_forward: Option<DVec3>,
-    pub ambient: DVec3,
-    pub lights: Vec<lighting::f64::Light>,
-    /// The casters, when some light casts shadows.
-    pub shadows: Option<shadow::ShadowRays>,
-}
-
-impl ShadingContext {
-    /// The context of `camera` (after the pipeline schedule ran): its position and viewing
-    /// direction, the ambient light and the gathered lights.
-    pub(crate) fn for_camera(world: &World, camera: &Camera, view: &CameraView) -> Self {
-        let forward = view
-            .view_from_world
-            .inverse()
-            .transform_vector3(DVec3::NEG_Z)
-            .normalize_or_zero();
-        Self {
-            eye: view.origin,
-            orthographic_forward: camera.projection.is_orthographic().then_some(forward),
-            ambient: world.resource::<AmbientLight>().0.as_dvec3(),
-            lights: world.resource::<GatheredLights>().lights.clone(),
-            shadows: None,
-        }
-    }
-
-    /// Whether light `id` (among the gathered lights) casts shadows.
-    fn casts(&self, id: u16) -> bool {
-        self.shadows.as_ref().is_some_and(|s| s.casts(id as usize))
-    }
-
-    /// S of `light` at `p` (1 without shadows).
-    pub fn visibility(
-        &self,
-        light: &lighting::f64::Light,
-        p: DVec3,
-        geometric_normal: DVec3,
-    ) -> f64 {
-        match &self.shadows {
-            Some(rays) => rays.visibility(light, p, geometric_normal, self.eye),
-            None => 1.0,
-        }
-    }
-
-    /// (ambient + diffuse, specular) at `p` over the object's lights, each shadow-casting
-    /// light's term times its exact visibility at `p`: the Phong path's fragment.
-    pub(crate) fn shade_visible(
-        &self,
-        p: DVec3,
-        n: DVec3,
-        geometric_normal: DVec3,
-        m: &Material,
-        lights: &DrawLights,
-    ) -> (DVec3, DVec3) {
-        let surface = m.surface_at(p, n, self.to_viewer(p));
-        lighting::f64::illuminate_split_visible(self.ambient, &lights.lights, &surface, |k| {
-            if lights.receives && self.casts(lights.ids[k]) {
-                self.visibility(&lights.lights[k], p, geometric_normal)
-            } else {
-                1.0
-            }
-        })
-    }
-
-    /// The lit terms at `p` as the Gouraud and flat paths carry them: the base (ambient, the
-    /// unshadowed lights, and shadow-casting lights past the two slots with their
-    /// visibility at `p`), then the two slot lights' terms without their visibility, which
-    /// is applied per fragment.
-    pub(crate) fn shade_parts(
-        &self,
-        p: DVec3,
-        n: DVec3,
-        geometric_normal: DVec3,
-        m: &Material,
-        lights: &DrawLights,
-    ) -> [(DVec3, DVec3); 3] {
-        let surface = m.surface_at(p, n, self.to_viewer(p));
-        let mut parts = [
-            (self.ambient * surface.ka, DVec3::ZERO),
-            Default::default(),
-            Default::default(),
-        ];
-        for (k, light) in lights.lights.iter().enumerate() {
-            let (d, s) = lighting::f64::light_terms(light, &surface);
-            if let Some(slot) = lights.slots.iter().position(|&slot| slot == Some(k)) {
-                parts[slot + 1] = (d, s);
-                continue;
-            }
-            let v = if lights.receives
-                && self.casts(lights.ids[k])
-                && (d != DVec3::ZERO || s != DVec3::ZERO)
-            {
-                self.visibility(light, p, geometric_normal)
-            } else {
-                1.0
-            };
-            parts[0].0 += d * v;
-            parts[0].1 += s * v;
-        }
-        parts
-    }
-
-    pub fn to_viewer(&self, p: DVec3) -> DVec3 {
-        match self.orthographic_forward {
-            Some(forward) => -forward,
-            None => lighting::f64::safe_normalize(self.eye - p),
-        }
-    }
-
-    /// (ambient + diffuse, specular) at `p` with normal `n`, over `lights`.
-    pub fn shade_split(
-        &self,
-        p: DVec3,
-        n: DVec3,
-        m: &Material,
-        lights: &[lighting::f64::Light],
-    ) -> (DVec3, DVec3) {
-        let surface = m.surface_at(p, n, self.to_viewer(p));
-        lighting::f64::illuminate_split(self.ambient, lights, &surface)
-    }
-
-    /// The whole lit colour at `p` over every light of the frame, untextured.
-    pub fn shade(&self, p: DVec3, n: DVec3, m: &Material) -> DVec3 {
-        let (d, s) = self.shade_split(p, n, m, &self.lights);
-        d + s
-    }
 }
 
 /// Runs the pipeline schedule on `world` and renders its active camera at `size` on the CPU,
@@ -373,89 +173,6 @@ fn render_reference_with(
         })
         .collect();
     Ok(image)
-}
-
-/// A vertex on its way through clipping: clip position plus what shading interpolates.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct RefVertex {
-    pub clip: DVec4,
-    pub world: DVec3,
-    pub normal: DVec3,
-    pub uv: glam::DVec2,
-    /// Gouraud's lit terms at the vertex, for its front and its back side: the base, then
-    /// the two shadow slots' (see [`ShadingContext::shade_parts`]).
-    pub front: [(DVec3, DVec3); 3],
-    pub back: [(DVec3, DVec3); 3],
-}
-
-impl clip::ClipVertex for RefVertex {
-    fn clip_position(&self) -> DVec4 {
-        self.clip
-    }
-    fn lerp(&self, other: &Self, t: f64) -> Self {
-        let mix = |a: DVec3, b: DVec3| a + (b - a) * t;
-        Self {
-            clip: self.clip + (other.clip - self.clip) * t,
-            world: mix(self.world, other.world),
-            normal: mix(self.normal, other.normal),
-            uv: self.uv + (other.uv - self.uv) * t,
-            front: std::array::from_fn(|k| {
-                (
-                    mix(self.front[k].0, other.front[k].0),
-                    mix(self.front[k].1, other.front[k].1),
-                )
-            }),
-            back: std::array::from_fn(|k| {
-                (
-                    mix(self.back[k].0, other.back[k].0),
-                    mix(self.back[k].1, other.back[k].1),
-                )
-            }),
-        }
-    }
-}
-
-/// How a clipped triangle is coloured.
-#[derive(Clone, Copy, Debug)]
-#[expect(
-    clippy::large_enum_variant,
-    reason = "copied once per clipped triangle; a box would allocate per face instead"
-)]
-pub(crate) enum TriangleShading {
-    /// Per pixel, from the interpolated position and normal, over the draw's lights.
-    Phong,
-    /// Interpolated vertex terms.
-    Gouraud,
-    /// One set of terms for the whole face (front side, back side).
-    Flat(FlatTerms),
-}
-
-/// A flat face's lit terms, front side and back side (base, then the two shadow slots).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct FlatTerms {
-    pub front: [(DVec3, DVec3); 3],
-    pub back: [(DVec3, DVec3); 3],
-}
-
-/// A triangle after clipping, ready to rasterise.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct ClippedTriangle {
-    pub vertices: [RefVertex; 3],
-    pub shading: TriangleShading,
-    /// Which side faces the camera (counter-clockwise on screen: the front).
-    pub front_facing: bool,
-    pub material: Material,
-    pub object: u32,
-    /// The draw-list item it belongs to (its lights are `DrawShading::lights[draw]`).
-    pub draw: usize,
-    /// The triangle's own unit normal (either side): where shadow rays step off.
-    pub geometric_normal: DVec3,
-}
-
-/// Per draw, what the rasteriser needs to shade Phong fragments.
-pub(crate) struct DrawShading<'a> {
-    pub context: &'a ShadingContext,
-    pub lights: Vec<DrawLights>,
 }
 
 fn setup_triangles<'a>(

@@ -22,8 +22,12 @@
 
 use glam::{DVec2, DVec3, UVec2};
 
-use super::{ClippedTriangle, DrawShading, ReferenceImage, TriangleShading};
 use crate::colour::{linear_to_srgb, srgb_to_linear};
+use crate::reference::image::{NO_OBJECT, ReferenceImage};
+use crate::reference::shading::{
+    ClippedTriangle, DrawShading, RefVertex, ShadingContext, TriangleShading,
+};
+use crate::reference::shadow;
 use crate::scene::TextureStore;
 
 /// A vertex in screen space: pixel position, depth, 1/w, and the attributes divided by w.
@@ -33,10 +37,10 @@ struct ScreenVertex {
     y: f64,
     depth: f64,
     inv_w: f64,
-    vertex: super::RefVertex,
+    vertex: RefVertex,
 }
 
-fn to_screen(v: &super::RefVertex, size: UVec2) -> ScreenVertex {
+fn to_screen(v: &RefVertex, size: UVec2) -> ScreenVertex {
     let inv_w = 1.0 / v.clip.w;
     ScreenVertex {
         x: (v.clip.x * inv_w + 1.0) * 0.5 * size.x as f64,
@@ -210,7 +214,7 @@ fn mix<T: std::ops::Mul<f64, Output = T> + std::ops::Add<Output = T>>(w: [f64; 3
 /// the pair, so that a silhouette seen through glass still changes the id (an edge).
 fn seen_through(below: u32, pane: u32) -> u32 {
     let id = (below.rotate_left(13) ^ pane).wrapping_mul(0x9E37_79B1) ^ 0x5BD1_E995;
-    if id == super::NO_OBJECT { id - 1 } else { id }
+    if id == NO_OBJECT { id - 1 } else { id }
 }
 
 /// The value an 8-bit sRGB target stores for a linear colour, back in linear.
@@ -223,8 +227,8 @@ fn quantise(c: DVec3) -> DVec3 {
 /// surface (NaN where a light cannot reach it), and which of them count in the shadow figures
 /// (see [`ReferenceImage::visibility`]).
 fn exact_visibility(
-    context: &super::ShadingContext,
-    rays: &super::shadow::ShadowRays,
+    context: &ShadingContext,
+    rays: &shadow::ShadowRays,
     receives: bool,
     p: DVec3,
     normal: DVec3,
@@ -244,7 +248,7 @@ fn exact_visibility(
             } else {
                 1.0
             };
-            if b.n_dot_l >= super::shadow::MIN_COMPARED_N_DOT_L {
+            if b.n_dot_l >= shadow::MIN_COMPARED_N_DOT_L {
                 compared |= 1 << slot;
             }
         }
@@ -351,7 +355,7 @@ impl Band<'_> {
                         context.shade_visible(world, normal, n_g, material, lights)
                     }
                     TriangleShading::Gouraud => {
-                        let side = |v: &super::RefVertex| if front { v.front } else { v.back };
+                        let side = |v: &RefVertex| if front { v.front } else { v.back };
                         with_slots(std::array::from_fn(|k| {
                             (
                                 mix(w, vx.map(|v| side(&v)[k].0)),

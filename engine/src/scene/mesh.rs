@@ -1,73 +1,9 @@
 //! Triangle meshes, the store that owns them, and the built-in primitives.
 
 use bevy_ecs::prelude::*;
-use glam::{DAffine3, DVec3, Vec3};
+use glam::{DVec3, Vec3};
 
-/// An axis-aligned box.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Aabb {
-    pub min: DVec3,
-    pub max: DVec3,
-}
-
-impl Aabb {
-    /// Contains nothing; culling drops it.
-    pub const EMPTY: Aabb = Aabb {
-        min: DVec3::INFINITY,
-        max: DVec3::NEG_INFINITY,
-    };
-
-    pub fn from_points(points: impl IntoIterator<Item = DVec3>) -> Self {
-        let mut aabb = Aabb {
-            min: DVec3::INFINITY,
-            max: DVec3::NEG_INFINITY,
-        };
-        for p in points {
-            aabb.min = aabb.min.min(p);
-            aabb.max = aabb.max.max(p);
-        }
-        aabb
-    }
-
-    #[inline]
-    pub fn center(&self) -> DVec3 {
-        0.5 * (self.min + self.max)
-    }
-
-    #[inline]
-    pub fn half_extents(&self) -> DVec3 {
-        0.5 * (self.max - self.min)
-    }
-
-    /// The tight axis-aligned box around this box after `affine` (Arvo's method: the centre
-    /// moves with the matrix, the half-extents with its absolute value).
-    #[inline]
-    pub fn transformed(&self, affine: &DAffine3) -> Aabb {
-        let center = affine.transform_point3(self.center());
-        let m = affine.matrix3;
-        let h = self.half_extents();
-        let half = DVec3::new(
-            m.x_axis.x.abs() * h.x + m.y_axis.x.abs() * h.y + m.z_axis.x.abs() * h.z,
-            m.x_axis.y.abs() * h.x + m.y_axis.y.abs() * h.y + m.z_axis.y.abs() * h.z,
-            m.x_axis.z.abs() * h.x + m.y_axis.z.abs() * h.y + m.z_axis.z.abs() * h.z,
-        );
-        Aabb {
-            min: center - half,
-            max: center + half,
-        }
-    }
-
-    /// The eight corners, in the order of the bits of their index (x = bit 0, y = 1, z = 2).
-    pub fn corners(&self) -> [DVec3; 8] {
-        std::array::from_fn(|i| {
-            DVec3::new(
-                if i & 1 == 0 { self.min.x } else { self.max.x },
-                if i & 2 == 0 { self.min.y } else { self.max.y },
-                if i & 4 == 0 { self.min.z } else { self.max.z },
-            )
-        })
-    }
-}
+use crate::scene::bounds::Aabb;
 
 /// Indexed triangles with per-vertex normals and texture coordinates, in local space.
 /// Triangles wind counter-clockwise seen from their front.

@@ -4,10 +4,12 @@
 //! camera-relative f32 only at the last step, so large coordinates keep their precision.
 //! GPU layouts live apart, in `render::gpu_types`. This is the bottom layer: it imports
 //! nothing from the stages (`systems`, `render`, `reference`) or from `assets`; what the
-//! stages compute each frame is in [`computed`]'s types, here too.
+//! stages compute each frame is here too: per entity in `computed`, for the frame in `frame`.
 
+mod bounds;
 mod camera;
 mod computed;
+mod frame;
 mod light;
 mod mesh;
 mod msaa;
@@ -16,17 +18,21 @@ mod texture;
 mod transform;
 mod validate;
 
+pub use bounds::{Aabb, WorldBounds};
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};
 pub use computed::{
-    AutoSummary, CameraView, Cull, DrawItem, DrawList, DrawnItem, FrameChanges, GatheredLights,
-    GlobalTransform, LightListRegion, ObjectLights, Pass, ShadowCaster, ShadowList,
-    ShadowProjection, ShadowView, ViewVisibility, VisibleEntities, WorldBounds,
+    CameraView, FrameChanges, GlobalTransform, LightListRegion, ObjectLights, ViewVisibility,
+    VisibleEntities,
+};
+pub use frame::{
+    AutoSummary, Cull, DrawItem, DrawList, DrawnItem, GatheredLights, Pass, ShadowCaster,
+    ShadowList, ShadowProjection, ShadowView,
 };
 pub use light::{
     AmbientLight, Attenuation, DirectionalLight, Flaps, LightComponentVisitor, LightCulling,
     LightDisabled, LightSource, PointLight, SpotLight, WarnLight, for_each_light_component,
 };
-pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
+pub use mesh::{Mesh, MeshHandle, MeshStore};
 pub use msaa::{MSAA_COUNTS, Msaa};
 pub use shadow::{
     LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,

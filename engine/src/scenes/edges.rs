@@ -5,13 +5,13 @@
 use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3, Vec3};
 
-use super::camera_at;
 use crate::scene::{
     AddressMode, AmbientLight, ClearColour, DirectionalLight, Material, Mesh, MeshStore, Texture,
     TextureStore, Transform, new_world,
 };
+use crate::scenes::camera::camera_looking;
 
-/// The edge scenes' names and what each shows (see [`super::all_built_in`]).
+/// The edge scenes' names and what each shows (see `scenes::all_built_in`).
 pub const EDGE_SCENES: &[(&str, &str)] = &[
     (
         "edge-sphere",
@@ -75,7 +75,7 @@ fn sphere() -> World {
         Material::glossy(Vec3::new(0.9, 0.8, 0.6)),
         Transform::IDENTITY,
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 0.4, 3.6), DVec3::ZERO, 45.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 0.4, 3.6), DVec3::ZERO, 45.0));
     world
 }
 
@@ -90,7 +90,7 @@ fn cube() -> World {
             ..Transform::IDENTITY
         },
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 0.8, 3.5), DVec3::ZERO, 45.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 0.8, 3.5), DVec3::ZERO, 45.0));
     world
 }
 
@@ -116,7 +116,7 @@ fn pole() -> World {
             scale: DVec3::new(0.02, 3.0, 0.02),
         },
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 0.0, 3.0), DVec3::ZERO, 45.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 0.0, 3.0), DVec3::ZERO, 45.0));
     world
 }
 
@@ -158,7 +158,7 @@ fn fence() -> World {
             ..Transform::IDENTITY
         },
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 0.5, 3.0), DVec3::ZERO, 45.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 0.5, 3.0), DVec3::ZERO, 45.0));
     world
 }
 
@@ -188,6 +188,6 @@ fn pane() -> World {
             ..Transform::IDENTITY
         },
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 0.3, 3.2), DVec3::ZERO, 45.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 0.3, 3.2), DVec3::ZERO, 45.0));
     world
 }

@@ -5,13 +5,13 @@
 use bevy_ecs::prelude::*;
 use glam::{DQuat, DVec3, Vec3};
 
-use super::camera_at;
 use crate::scene::{
     AmbientLight, Attenuation, DirectionalLight, Flaps, Material, Mesh, MeshStore, PointLight,
     SpotLight, Transform, WarnLight, new_world,
 };
+use crate::scenes::camera::camera_looking;
 
-/// The shadow scenes' names and what each shows (see [`super::all_built_in`]).
+/// The shadow scenes' names and what each shows (see `scenes::all_built_in`).
 pub const SHADOW_SCENES: &[(&str, &str)] = &[
     (
         "shadow-point",
@@ -158,7 +158,7 @@ fn sphere_over_plane(light: Light) -> World {
             aimed,
         )),
     };
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(0.0, 4.5, 6.0),
         DVec3::new(0.0, 0.3, 0.0),
         45.0,
@@ -193,7 +193,7 @@ fn grazing() -> World {
         },
         Transform::IDENTITY.looking_at(towards, DVec3::Y),
     ));
-    world.spawn(camera_at(DVec3::new(0.0, 5.0, 7.0), DVec3::ZERO, 50.0));
+    world.spawn(camera_looking(DVec3::new(0.0, 5.0, 7.0), DVec3::ZERO, 50.0));
     world
 }
 
@@ -213,7 +213,7 @@ fn contact() -> World {
         },
         Transform::from_xyz(-3.0, 2.0, 1.0).looking_at(DVec3::new(0.5, 0.0, 0.0), DVec3::Y),
     ));
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(1.5, 3.0, 4.0),
         DVec3::new(0.5, 0.3, 0.0),
         45.0,
@@ -240,7 +240,7 @@ fn thin_wall() -> World {
         Transform::from_xyz(-1.0, 1.2, 0.0),
     ));
     // Behind the wall, looking at the floor it should keep dark.
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(4.0, 3.0, 3.0),
         DVec3::new(1.0, 0.0, 0.0),
         50.0,
@@ -271,7 +271,7 @@ fn cascades() -> World {
         },
         Transform::IDENTITY.looking_at(DVec3::new(0.6, -0.7, 0.35), DVec3::Y),
     ));
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(0.0, 2.5, 6.0),
         DVec3::new(0.0, 0.5, -20.0),
         60.0,
@@ -312,7 +312,7 @@ fn point_between_walls() -> World {
         },
         Transform::from_xyz(0.2, 1.8, 0.1),
     ));
-    world.spawn(camera_at(
+    world.spawn(camera_looking(
         DVec3::new(0.0, 3.5, 6.5),
         DVec3::new(0.0, 0.8, 0.0),
         60.0,

@@ -86,7 +86,7 @@ impl BenchMode {
 
     fn apply(self, renderer: &mut Renderer, world: &mut World) -> Result<()> {
         renderer.settings.unlit = self == BenchMode::Floor;
-        crate::apply_shading(world, self.shading());
+        crate::setup::apply_shading(world, self.shading());
         if self == BenchMode::Auto && !world.contains_resource::<ShadingCosts>() {
             renderer.calibrate_auto_shading(world)?;
         }

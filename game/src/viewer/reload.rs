@@ -69,7 +69,7 @@ impl Reload {
             )?;
             (world, Some((scene, None)))
         } else {
-            (crate::load_scene(name)?, None)
+            (crate::setup::load_scene(name)?, None)
         };
         Ok(Loaded {
             world,

@@ -119,8 +119,8 @@ impl ViewSettings {
 /// Sets every camera's shading; auto's costs are measured (once per adapter) before its
 /// first frame.
 pub fn set_shading(renderer: &mut Renderer, world: &mut World, shading: Shading) -> Result<()> {
-    crate::apply_shading(world, shading);
-    crate::calibrate_if_auto(renderer, world)
+    crate::setup::apply_shading(world, shading);
+    crate::setup::calibrate_if_auto(renderer, world)
 }
 
 /// The lights in a stable order (by entity), the order the solo counts in.
