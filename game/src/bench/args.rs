@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use anyhow::Result;
 use engine::scenes;
 
-use super::{BenchMode, Matrix, Scene};
+use crate::bench::matrix::{Matrix, Only};
+use crate::bench::schema::BenchMode;
+use crate::bench::workloads::{self, Scene};
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -33,24 +35,6 @@ pub struct BenchArgs {
     /// Frames measured for each configuration, after the warm-up (1 to 10000).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub frames: Option<u32>,
-}
-
-/// One scene `--only` names.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Only {
-    /// The spheres scene: N×N spheres under K point lights (and one directional).
-    Spheres { n: usize, k: usize },
-    /// One sphere of SEGMENTS × SEGMENTS/2 under a near point light, of shininess n.
-    Tessellation { segments: u32, shininess: f32 },
-    /// A built-in scene by name.
-    BuiltIn(String),
-    /// The shadow rows: spheres N=20 K=8 with the sun casting, and a point light between walls.
-    Shadows,
-    /// The MSAA rows: spheres N=20 and N=40 K=8 and the tessellation sweep at each sample count.
-    Msaa,
-    /// A demo's scene as its timeline sets it at `at` seconds (`demo:PATH@SECONDS`): the
-    /// frames a headless demo renders, measured cell by cell (issue 18's light_kinds rows).
-    Demo { path: PathBuf, at: f64 },
 }
 
 /// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
@@ -160,16 +144,16 @@ impl Only {
     /// The scene, labelled as the matrix labels it, so that its cells sit in the same tables.
     pub(super) fn build(&self) -> Result<Scene> {
         Ok(match self {
-            &Only::Spheres { n, k } => super::spheres(n, k),
+            &Only::Spheres { n, k } => workloads::spheres(n, k),
             &Only::Tessellation {
                 segments,
                 shininess,
-            } => super::tessellation(segments, shininess),
+            } => workloads::tessellation(segments, shininess),
             Only::Shadows => {
                 anyhow::bail!("the shadow rows are two scenes: `bench::run` runs them")
             }
             Only::Msaa => anyhow::bail!("the MSAA rows are several scenes: `bench::run` runs them"),
-            Only::Demo { path, at } => super::demo_scene(path, *at)?,
+            Only::Demo { path, at } => workloads::demo_scene(path, *at)?,
             Only::BuiltIn(name) => Scene {
                 group: "scene",
                 label: name.clone(),
