@@ -124,7 +124,6 @@ fn a_test_gets_the_shared_renderer_as_new_whatever_the_one_before_left() {
         let mut renderer = support::renderer();
         renderer.settings = RenderSettings {
             instancing: false,
-            shadow_debug: true,
             msaa_override: Some(Msaa::new(4).expect("a known count")),
             clusters: engine::render::ClusterMode::On,
             material_variants: false,

@@ -18,6 +18,7 @@ use bevy_ecs::prelude::*;
 use engine::lighting::ShadingMode;
 use engine::metrics::{ShadowFigures, compare, shadow_comparison};
 use engine::reference::render_reference;
+use engine::render::{FrameContent, FrameEnd, FrameRequest, OutputFormat};
 use engine::scene::{Camera, Shading, ShadowSettings, Transform};
 use glam::{DVec3, UVec2};
 
@@ -476,8 +477,13 @@ fn maps_past_the_atlas_budget_cast_no_shadow_and_allocate_nothing() {
 fn the_debug_view_shows_each_cascade() {
     let mut world = scene("shadow-cascades");
     let mut renderer = support::renderer();
-    renderer.settings.shadow_debug = true;
-    let image = renderer.render(&mut world, SIZE).unwrap();
+    let request = FrameRequest::new(SIZE, OutputFormat::Srgb8, FrameEnd::ReadBack)
+        .showing(FrameContent::ShadowDebug);
+    let pixels = renderer
+        .render_request(&mut world, &request)
+        .unwrap()
+        .pixels;
+    let image = image::RgbaImage::from_raw(SIZE.x, SIZE.y, pixels.unwrap()).unwrap();
     // The tints: red, green, blue strongest channel (lit or in shadow alike).
     let mut seen = [0usize; 3];
     let mut lowest_row = [0u32; 3];

@@ -8,7 +8,7 @@ use glam::{DVec3, UVec2};
 
 use crate::EngineError;
 use crate::lighting::ShadingMode;
-use crate::render::Renderer;
+use crate::render::{FrameContent, FrameEnd, FrameRequest, OutputFormat, Renderer};
 use crate::scene::{
     Attenuation, Camera, Material, Mesh, MeshStore, PointLight, Projection, Shading, Transform,
     new_world,
@@ -62,13 +62,19 @@ fn measure_costs_at_one_sample(renderer: &mut Renderer) -> Result<ShadingCosts, 
     const SECTORS: u32 = 128;
     let per_point = LIGHTS as f64 + 1.0;
     let mut fastest_ns = |world: &mut World, size: UVec2, mode: Option<ShadingMode>| {
-        renderer.settings.unlit = mode.is_none();
+        let content = match mode {
+            Some(_) => FrameContent::Lit,
+            None => FrameContent::Unlit,
+        };
         for mut camera in world.query::<&mut Camera>().iter_mut(world) {
             camera.shading = Shading::Fixed(mode.unwrap_or(ShadingMode::Phong));
         }
         let mut times = Vec::new();
         for frame in 0..7 {
-            let timing = renderer.render_timed(world, size)?;
+            let request = FrameRequest::new(size, OutputFormat::Srgb8, FrameEnd::Waited);
+            let timing = renderer
+                .render_request(world, &request.showing(content))?
+                .timing;
             if frame >= 2 {
                 times.push(timing.total - timing.systems);
             }

@@ -22,6 +22,7 @@ pub mod mesh_cache;
 pub mod passes;
 pub mod pipelines;
 pub mod recipe;
+pub mod request;
 pub mod shaders;
 pub mod shadow_maps;
 pub mod targets;
@@ -37,6 +38,7 @@ pub use crate::systems::clusters::{self, ClusterMode};
 pub use context::GpuContext;
 pub use extract::FrameData;
 pub use formats::OutputFormat;
+pub use request::{FrameContent, FrameEnd, FrameRequest};
 
 /// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -109,13 +111,6 @@ pub struct RenderSettings {
     /// Objects sharing a mesh, material texture, shading mode and culling are drawn instanced
     /// (on by default; off draws each object with its own call, for comparison).
     pub instancing: bool,
-    /// Draws every object unlit in a constant colour: the benchmark's floor, the cost of the
-    /// same geometry without lighting. Off by default.
-    pub unlit: bool,
-    /// Draws the shadow debug view instead of the shading paths: the first shadow-casting
-    /// light's visibility as grey, a directional light's cascades tinted (red, green, blue,
-    /// yellow from the nearest). Off by default.
-    pub shadow_debug: bool,
     /// MSAA for scenes that do not set it (no [`Msaa`] resource); None: the adapter's own
     /// ([`Renderer::adapter_msaa`]).
     pub default_msaa: Option<Msaa>,
@@ -136,8 +131,6 @@ impl Default for RenderSettings {
     fn default() -> Self {
         Self {
             instancing: true,
-            unlit: false,
-            shadow_debug: false,
             default_msaa: None,
             msaa_override: None,
             clusters: clusters::ClusterMode::default(),
@@ -175,14 +168,6 @@ pub struct Renderer {
     /// The submissions of frames left in flight, the last one last (at most
     /// [`FRAMES_IN_FLIGHT`]).
     in_flight: std::collections::VecDeque<wgpu::SubmissionIndex>,
-}
-
-/// How a frame ends: waiting for the GPU (headless frames, readback, timing), or submitted and
-/// left running (the window's frames).
-#[derive(Clone, Copy, PartialEq, Eq)]
-enum Ending {
-    Wait,
-    InFlight,
 }
 
 /// Timestamp queries for the scene passes (two per pass) and the buffers that read them back.
@@ -403,8 +388,8 @@ impl Renderer {
         world: &mut World,
         size: UVec2,
     ) -> Result<FrameTiming, EngineError> {
-        let (_, timing) = self.render_with(world, size, OutputFormat::Srgb8, false, false)?;
-        Ok(timing)
+        let request = FrameRequest::new(size, OutputFormat::Srgb8, FrameEnd::Waited);
+        Ok(self.render_request(world, &request)?.timing)
     }
 
     /// Renders a frame and submits it without waiting for the GPU: the window's frame, whose
@@ -422,16 +407,8 @@ impl Renderer {
         world: &mut World,
         size: UVec2,
     ) -> Result<FrameTiming, EngineError> {
-        let (_, timing) = self.render_frame(
-            world,
-            size,
-            OutputFormat::Srgb8,
-            false,
-            false,
-            Ending::InFlight,
-            None,
-        )?;
-        Ok(timing)
+        let request = FrameRequest::new(size, OutputFormat::Srgb8, FrameEnd::InFlight);
+        Ok(self.render_request(world, &request)?.timing)
     }
 
     /// [`Renderer::render_submit`] drawn straight into `target` (a window's texture, say)
@@ -447,35 +424,8 @@ impl Renderer {
         size: UVec2,
         target: &wgpu::Texture,
     ) -> Result<FrameTiming, EngineError> {
-        let format = OutputFormat::Srgb8.texture_format();
-        let fits = target.format() == format
-            && target.width() == size.x
-            && target.height() == size.y
-            && target.sample_count() == 1
-            && target
-                .usage()
-                .contains(wgpu::TextureUsages::RENDER_ATTACHMENT);
-        if !fits {
-            return Err(EngineError::Unsupported(format!(
-                "a frame of {}×{} cannot be drawn into a {:?} texture of {}×{} with {:?}",
-                size.x,
-                size.y,
-                target.format(),
-                target.width(),
-                target.height(),
-                target.usage()
-            )));
-        }
-        let (_, timing) = self.render_frame(
-            world,
-            size,
-            OutputFormat::Srgb8,
-            false,
-            false,
-            Ending::InFlight,
-            Some(target),
-        )?;
-        Ok(timing)
+        let request = FrameRequest::new(size, OutputFormat::Srgb8, FrameEnd::InFlightInto(target));
+        Ok(self.render_request(world, &request)?.timing)
     }
 
     /// Waits until every frame left in flight has finished (e.g. before timing something
@@ -516,7 +466,9 @@ impl Renderer {
         world: &mut World,
         size: UVec2,
     ) -> Result<Vec<glam::Vec4>, EngineError> {
-        let (pixels, _) = self.render_with(world, size, OutputFormat::Linear32, true, true)?;
+        let request = FrameRequest::new(size, OutputFormat::Linear32, FrameEnd::ReadBack)
+            .showing(FrameContent::Visibility);
+        let pixels = self.render_request(world, &request)?.pixels;
         let pixels =
             pixels.ok_or_else(|| EngineError::Gpu("the frame produced no image".into()))?;
         Ok(bytemuck::cast_slice::<u8, f32>(&pixels)
@@ -531,43 +483,50 @@ impl Renderer {
         size: UVec2,
         format: OutputFormat,
     ) -> Result<Vec<u8>, EngineError> {
-        let (pixels, _) = self.render_with(world, size, format, true, false)?;
+        let request = FrameRequest::new(size, format, FrameEnd::ReadBack);
+        let pixels = self.render_request(world, &request)?.pixels;
         pixels.ok_or_else(|| EngineError::Gpu("the frame produced no image".into()))
     }
 
-    fn render_with(
+    /// Runs the pipeline schedule on `world` and draws the frame `request` asks for: every
+    /// entry point above is one request.
+    pub fn render_request(
         &mut self,
         world: &mut World,
-        size: UVec2,
-        format: OutputFormat,
-        read_back: bool,
-        visibility: bool,
-    ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
-        self.render_frame(
-            world,
+        request: &FrameRequest<'_>,
+    ) -> Result<FrameResult, EngineError> {
+        let FrameRequest {
             size,
             format,
-            read_back,
-            visibility,
-            Ending::Wait,
-            None,
-        )
-    }
-
-    #[expect(
-        clippy::too_many_arguments,
-        reason = "one private function behind the public entry points, each passing its own few"
-    )]
-    fn render_frame(
-        &mut self,
-        world: &mut World,
-        size: UVec2,
-        format: OutputFormat,
-        read_back: bool,
-        visibility: bool,
-        ending: Ending,
-        into: Option<&wgpu::Texture>,
-    ) -> Result<(Option<Vec<u8>>, FrameTiming), EngineError> {
+            content,
+            end,
+        } = *request;
+        let read_back = end.reads_back();
+        let into = match end {
+            FrameEnd::InFlightInto(texture) => Some(texture),
+            _ => None,
+        };
+        if let Some(target) = into {
+            let wanted = format.texture_format();
+            let fits = target.format() == wanted
+                && target.width() == size.x
+                && target.height() == size.y
+                && target.sample_count() == 1
+                && target
+                    .usage()
+                    .contains(wgpu::TextureUsages::RENDER_ATTACHMENT);
+            if !fits {
+                return Err(EngineError::Unsupported(format!(
+                    "a frame of {}×{} cannot be drawn into a {:?} texture of {}×{} with {:?}",
+                    size.x,
+                    size.y,
+                    target.format(),
+                    target.width(),
+                    target.height(),
+                    target.usage()
+                )));
+            }
+        }
         self.check_size(size)?;
         if !self.gpu.can_render_to(format.texture_format()) {
             return Err(EngineError::Unsupported(format!(
@@ -580,7 +539,7 @@ impl Renderer {
         // linear measurement target takes MSAA only when asked (the override or the scene),
         // never from the adapter's default, so that a measurement means the same everywhere.
         let samples = match format {
-            _ if visibility => 1,
+            _ if content == FrameContent::Visibility => 1,
             OutputFormat::Linear32 => self.asked_msaa(world).unwrap_or(Msaa::OFF).samples(),
             OutputFormat::Srgb8 => self.msaa_for(world).samples(),
         };
@@ -615,11 +574,9 @@ impl Renderer {
         let systems = started.elapsed();
         let mut frame = extract::extract_frame(world)?;
         // The visibility output's entry point is in the shadowed variants only.
-        frame.kinds.shadows |= visibility || self.settings.shadow_debug;
+        frame.kinds.shadows |= content.needs_shadow_variants();
         let mut clustered = self.settings.clusters != clusters::ClusterMode::Off
-            && !self.settings.unlit
-            && !visibility
-            && !self.settings.shadow_debug
+            && content.is_lit()
             && !frame.lights.is_empty()
             // Only Phong fragments read them (per-vertex clusters measured no faster on
             // llvmpipe: docs/PERFORMANCE.md, "Gouraud's vertex cost").
@@ -729,19 +686,17 @@ impl Renderer {
             pipelines: &mut self.pipelines,
             instancing: self.settings.instancing,
             material_variants: self.settings.material_variants,
-            unlit: self.settings.unlit,
+            content,
             draw_calls: 0,
             // Timed frames only: reading the timestamps back costs a second wait.
             timestamps: self
                 .timestamps
                 .as_ref()
-                .filter(|_| !read_back && ending == Ending::Wait)
+                .filter(|_| matches!(end, FrameEnd::Waited))
                 .map(|t| &t.set),
             timed_passes: 0,
             pixels: None,
             shadows: &self.shadows,
-            visibility,
-            shadow_debug: self.settings.shadow_debug && !visibility,
         };
         let output = if read_back {
             recipe::FrameOutput::Cpu
@@ -763,21 +718,21 @@ impl Renderer {
         let timestamps = self
             .timestamps
             .as_ref()
-            .filter(|_| !read_back && timed_passes > 0 && ending == Ending::Wait);
+            .filter(|_| matches!(end, FrameEnd::Waited) && timed_passes > 0);
         if let Some(t) = timestamps {
             encoder.resolve_query_set(&t.set, 0..2 * timed_passes, &t.resolved, 0);
             encoder.copy_buffer_to_buffer(&t.resolved, 0, &t.readback, 0, t.resolved.size());
         }
         let recorded = started.elapsed();
-        match ending {
-            Ending::Wait => {
+        match end.waits() {
+            true => {
                 self.gpu.queue.submit([encoder.finish()]);
                 self.in_flight.clear();
                 device
                     .poll(wgpu::PollType::wait_indefinitely())
                     .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
             }
-            Ending::InFlight => {
+            false => {
                 while self.in_flight.len() > FRAMES_IN_FLIGHT {
                     let oldest = self.in_flight.pop_front().expect("not empty");
                     self.wait_for(oldest)?;
@@ -807,6 +762,13 @@ impl Renderer {
             cpu: recorded,
             total: finished,
         };
-        Ok((pixels, timing))
+        Ok(FrameResult { pixels, timing })
     }
+}
+
+/// What a frame gives back.
+pub struct FrameResult {
+    /// With [`FrameEnd::ReadBack`]: tightly packed rows in the request's format.
+    pub pixels: Option<Vec<u8>>,
+    pub timing: FrameTiming,
 }

@@ -8,6 +8,7 @@ use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
 use crate::render::formats::{DEPTH_FORMAT, OutputFormat};
 use crate::render::gpu_types::{FlatVertex, MeshVertex};
+use crate::render::request::FrameContent;
 use crate::render::shaders::{self, LightKinds, MaterialVariant};
 use crate::scene::Cull;
 
@@ -28,13 +29,9 @@ pub struct PipelineKey {
     pub back_faces: bool,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
-    /// The unlit baseline (the benchmark's floor): the smooth paths' geometry with a constant colour, unlit
-    /// (`mode` is then ignored).
-    pub unlit: bool,
-    /// The shadow visibility output (`mode` ignored; `kinds.shadows` must be set).
-    pub visibility: bool,
-    /// The shadow debug view (`mode` ignored; `kinds.shadows` must be set).
-    pub shadow_debug: bool,
+    /// What the frame shows; for all but the lit picture `mode` is ignored (and for the
+    /// visibility and debug outputs `kinds.shadows` must be set).
+    pub content: FrameContent,
     /// MSAA samples per pixel of the targets (1: none).
     pub samples: u32,
 }
@@ -59,9 +56,7 @@ impl PipelineKey {
             && self.samples > 1
             && self.output == OutputFormat::Srgb8
             && !self.transparent
-            && !self.unlit
-            && !self.visibility
-            && !self.shadow_debug
+            && self.content.is_lit()
     }
 }
 
@@ -136,17 +131,17 @@ fn build(
         wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Float32x3, 3 => Float32x2];
     let shadowed = key.kinds.shadows;
     let (vs, fs, buffer) = match key.mode {
-        _ if key.unlit => (
+        _ if key.content == FrameContent::Unlit => (
             "vs_unlit",
             "fs_unlit",
             (size_of::<MeshVertex>(), &mesh_attributes[..]),
         ),
-        _ if key.visibility => (
+        _ if key.content == FrameContent::Visibility => (
             "vs_phong",
             "fs_visibility",
             (size_of::<MeshVertex>(), &mesh_attributes[..]),
         ),
-        _ if key.shadow_debug => (
+        _ if key.content == FrameContent::ShadowDebug => (
             "vs_phong",
             "fs_shadow_debug",
             (size_of::<MeshVertex>(), &mesh_attributes[..]),

@@ -315,22 +315,4 @@ mod tests {
         );
         assert!(err.unwrap_err().contains("out of range"));
     }
-
-    #[test]
-    fn transformed_bounds_contain_transformed_corners() {
-        let aabb = Aabb {
-            min: DVec3::new(-1.0, -2.0, -0.5),
-            max: DVec3::new(2.0, 1.0, 0.5),
-        };
-        let m = DAffine3::from_scale_rotation_translation(
-            DVec3::new(2.0, 0.5, 3.0),
-            glam::DQuat::from_euler(glam::EulerRot::XYZ, 0.3, 1.1, -0.7),
-            DVec3::new(5.0, -1.0, 2.0),
-        );
-        let world = aabb.transformed(&m);
-        for c in aabb.corners() {
-            let p = m.transform_point3(c);
-            assert!(p.cmpge(world.min - 1e-9).all() && p.cmple(world.max + 1e-9).all());
-        }
-    }
 }

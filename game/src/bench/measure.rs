@@ -7,7 +7,7 @@ use anyhow::{Context, Result};
 use bevy_ecs::world::World;
 use engine::metrics::{Masks, compare_antialiased, compare_linear, shadow_comparison};
 use engine::render::ClusterMode;
-use engine::render::{RenderSettings, Renderer};
+use engine::render::{FrameEnd, FrameRequest, OutputFormat, RenderSettings, Renderer};
 use engine::scene::{LightCulling, Msaa, ShadowSettings};
 
 use crate::bench::matrix::{Config, Matrix, shadow_configs};
@@ -57,17 +57,21 @@ impl Bench<'_> {
             }
             Ok::<(), anyhow::Error>(())
         };
+        let timed = |config: &Config| {
+            FrameRequest::new(size, OutputFormat::Srgb8, FrameEnd::Waited)
+                .showing(config.mode.content())
+        };
         for config in configs {
             apply(renderer, world, config)?;
             for _ in 0..self.matrix.warmup {
-                renderer.render_timed(world, size)?;
+                renderer.render_request(world, &timed(config))?;
             }
         }
         let mut samples: Vec<Samples> = configs.iter().map(|_| Samples::default()).collect();
         for _ in 0..self.matrix.frames {
             for (config, samples) in configs.iter().zip(&mut samples) {
                 apply(renderer, world, config)?;
-                let t = renderer.render_timed(world, size)?;
+                let t = renderer.render_request(world, &timed(config))?.timing;
                 samples.gpu.extend(t.gpu);
                 samples.wall.push(t.total);
                 samples.systems.push(t.systems);

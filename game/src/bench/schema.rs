@@ -7,7 +7,7 @@ use anyhow::Result;
 use bevy_ecs::world::World;
 use engine::lighting::ShadingMode;
 use engine::metrics::ShadowFigures;
-use engine::render::Renderer;
+use engine::render::{FrameContent, Renderer};
 use engine::scene::{AutoSummary, Shading};
 use engine::systems::ShadingCosts;
 use serde::{Deserialize, Serialize};
@@ -64,8 +64,15 @@ impl BenchMode {
         }
     }
 
+    /// What this cell's frames show: the floor's are unlit.
+    pub(crate) fn content(self) -> FrameContent {
+        match self {
+            BenchMode::Floor => FrameContent::Unlit,
+            _ => FrameContent::Lit,
+        }
+    }
+
     pub(crate) fn apply(self, renderer: &mut Renderer, world: &mut World) -> Result<()> {
-        renderer.settings.unlit = self == BenchMode::Floor;
         crate::setup::apply_shading(world, self.shading());
         if self == BenchMode::Auto && !world.contains_resource::<ShadingCosts>() {
             renderer.calibrate_auto_shading(world)?;

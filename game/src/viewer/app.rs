@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Result, anyhow};
 use bevy_ecs::world::World;
 use engine::assets::timeline::Timeline;
-use engine::render::Renderer;
+use engine::render::{FrameContent, FrameEnd, FrameRequest, OutputFormat, Renderer};
 use glam::UVec2;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
@@ -72,6 +72,8 @@ struct State {
     measurements: Measurements,
     /// Window frames the renderer drew straight into the window's texture, for the log.
     frames_direct: u64,
+    /// What the window's frames show: the picture, or the shadow debug view (D).
+    content: FrameContent,
 }
 
 /// A demo's timeline and where it is.
@@ -193,6 +195,7 @@ impl App {
         self.state = Some(State {
             surface,
             renderer: Renderer::with_context(gpu),
+            content: FrameContent::Lit,
             presenter,
             walk,
             settings,
@@ -232,7 +235,10 @@ impl App {
             Command::CycleLights => state.settings.cycle_lights(world),
             Command::CycleShadows => state.settings.cycle_shadows(world),
             Command::ToggleShadowDebug => {
-                state.renderer.settings.shadow_debug = !state.renderer.settings.shadow_debug;
+                state.content = match state.content {
+                    FrameContent::ShadowDebug => FrameContent::Lit,
+                    _ => FrameContent::ShadowDebug,
+                };
             }
             Command::CycleMsaa => {
                 let renderer = &mut state.renderer;
@@ -453,9 +459,12 @@ impl State {
         self.walk.step(world, dt);
         let size = self.surface.size();
         let (first, second) = self.settings.passes();
+        let content = self.content;
+        let in_flight = |end| FrameRequest::new(size, OutputFormat::Srgb8, end).showing(content);
         if let Some(second) = second {
             set_shading(&mut self.renderer, world, second)?;
-            self.renderer.render_submit(world, size)?;
+            self.renderer
+                .render_request(world, &in_flight(FrameEnd::InFlight))?;
             let gpu = &self.renderer.gpu;
             let mut encoder = gpu.device.create_command_encoder(&Default::default());
             let source = self.renderer.colour_texture().expect("just rendered");
@@ -479,12 +488,13 @@ impl State {
                 return Ok(Vec::new());
             };
             next(&mut split.acquire);
-            self.renderer
-                .render_submit_into(world, size, &texture.texture)?;
+            let into = in_flight(FrameEnd::InFlightInto(&texture.texture));
+            self.renderer.render_request(world, &into)?;
             acquired = Some(texture);
             self.frames_direct += 1;
         } else {
-            self.renderer.render_submit(world, size)?;
+            self.renderer
+                .render_request(world, &in_flight(FrameEnd::InFlight))?;
         }
         next(&mut split.render);
         let report = FrameReport {

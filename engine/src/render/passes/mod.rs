@@ -14,6 +14,7 @@ use crate::render::extract::{Draw, FrameData, batches};
 use crate::render::formats::OutputFormat;
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
+use crate::render::request::FrameContent;
 use crate::render::shadow_maps::ShadowMaps;
 use crate::render::targets::Targets;
 use crate::scene::Cull;
@@ -33,9 +34,8 @@ pub struct FrameContext<'a> {
     pub instancing: bool,
     /// Pipelines per material variant (see `Renderer::material_variants`).
     pub material_variants: bool,
-    /// Draw every object unlit in a constant colour (the benchmark's unlit baseline) instead
-    /// of the shading paths.
-    pub unlit: bool,
+    /// What the frame shows.
+    pub content: FrameContent,
     /// Draw calls recorded so far, counted by the passes.
     pub draw_calls: usize,
     /// Where the scene passes write their start and end times (two queries each, the opaque
@@ -47,10 +47,6 @@ pub struct FrameContext<'a> {
     pub pixels: Option<Vec<u8>>,
     /// The shadow maps, with which layers to draw this frame.
     pub shadows: &'a ShadowMaps,
-    /// Write the visibility of the first four shadow-casting lights instead of colour.
-    pub visibility: bool,
-    /// Draw the shadow debug view instead of the shading paths.
-    pub shadow_debug: bool,
 }
 
 /// Begins a pass over the frame's colour and depth targets with the given load operations
@@ -129,9 +125,7 @@ pub(crate) fn run_scene_pass(
         pipelines,
         instancing,
         material_variants,
-        unlit,
-        visibility,
-        shadow_debug,
+        content,
         draw_calls,
         timestamps,
         timed_passes,
@@ -153,9 +147,7 @@ pub(crate) fn run_scene_pass(
         samples: targets.samples,
         instancing: *instancing,
         material_variants: *material_variants,
-        unlit: *unlit,
-        visibility: *visibility,
-        shadow_debug: *shadow_debug,
+        content: *content,
     };
     *draw_calls += record_draws(&mut pass, pipelines, &inputs, draws(data), transparent);
 }
@@ -173,13 +165,7 @@ pub(crate) struct DrawInputs<'a> {
     pub instancing: bool,
     /// Pipelines per material variant (see `Renderer::material_variants`).
     pub material_variants: bool,
-    /// Draw every object unlit in a constant colour (the benchmark's baseline) instead of
-    /// the shading paths.
-    pub unlit: bool,
-    /// Draw every object's shadow visibility (see `Renderer::render_visibility`).
-    pub visibility: bool,
-    /// Draw the shadow debug view (see `Renderer::shadow_debug`).
-    pub shadow_debug: bool,
+    pub content: FrameContent,
 }
 
 /// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
@@ -200,8 +186,8 @@ pub(crate) fn record_draws(
         let Some(mesh) = inputs.meshes.get(batch.mesh) else {
             continue;
         };
-        // Unlit and visibility draw every mode's geometry with the smooth paths' vertices.
-        let mode = if inputs.unlit || inputs.visibility || inputs.shadow_debug {
+        // Unlit, visibility and debug draw every mode's geometry with the smooth paths' vertices.
+        let mode = if !inputs.content.is_lit() {
             ShadingMode::Phong
         } else {
             batch.mode
@@ -216,9 +202,7 @@ pub(crate) fn record_draws(
             textured: batch.texture.is_some() || !inputs.material_variants,
             back_faces: batch.cull != Cull::Back || !inputs.material_variants,
             transparent,
-            unlit: inputs.unlit,
-            visibility: inputs.visibility,
-            shadow_debug: inputs.shadow_debug,
+            content: inputs.content,
             samples: inputs.samples,
         };
         if current != Some(key) {
