@@ -115,7 +115,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
         }
     }
     let (_, item, position, normal, geometric_normal) = best?;
-    let (entity, material) = (item.entity, item.material);
+    let (entity, material, receives) = (item.entity, item.material, item.receives_shadows);
     let ids: Vec<usize> = match list.lights_of(item) {
         Some(ids) => ids.iter().map(|&i| i as usize).collect(),
         None => (0..world.resource::<GatheredLights>().lights.len()).collect(),
@@ -130,8 +130,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
     if material.two_sided && normal.dot(to_viewer) < 0.0 {
         normal = -normal; // the back face, lit with the flipped normal
     }
-    let rays = crate::reference::shadow::ShadowRays::of(world)
-        .filter(|_| crate::reference::shadow::receives(world, entity));
+    let rays = crate::reference::shadow::ShadowRays::of(world).filter(|_| receives);
     let gathered = world.resource::<GatheredLights>();
     let lights: Vec<Light> = gathered.resolve(item_lights.as_deref()).copied().collect();
     let ambient = world.resource::<AmbientLight>().0.as_dvec3() * material.ka.as_dvec3();

@@ -115,11 +115,7 @@ fn render_reference_with(
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     // The frame's draw list, in its order: the GPU draws the same items the same way.
     let list = world.resource::<DrawList>();
-    if list.auto_uncalibrated > 0 {
-        return Err(EngineError::AutoShadingNotCalibrated {
-            objects: list.auto_uncalibrated,
-        });
-    }
+    list.check_drawable()?;
     let gathered = world.resource::<GatheredLights>();
     let draws: Vec<RefDraw> = list
         .items
@@ -129,14 +125,10 @@ fn render_reference_with(
                 Some(ids) => ids.to_vec(),
                 None => (0..gathered.lights.len() as u16).collect(),
             };
-            let receives = context.shadows.is_some() && shadow::receives(world, item.entity);
-            let mut slots = [None; 2];
-            if receives {
-                let casting = (0..ids.len()).filter(|&k| context.casts(ids[k]));
-                for (slot, k) in casting.take(2).enumerate() {
-                    slots[slot] = Some(k);
-                }
-            }
+            // The draw list's slots, as places in this draw's lights.
+            let slots = item
+                .shadow_slots
+                .map(|light| light.and_then(|light| ids.iter().position(|&id| id == light)));
             RefDraw {
                 entity: item.entity,
                 mesh: item.mesh,
@@ -147,7 +139,7 @@ fn render_reference_with(
                 lights: DrawLights {
                     lights: gathered.resolve(list.lights_of(item)).copied().collect(),
                     ids,
-                    receives,
+                    receives: item.receives_shadows,
                     slots,
                 },
                 cull: item.cull,

@@ -37,11 +37,7 @@ impl ShadingContext {
     /// The context of `camera` (after the pipeline schedule ran): its position and viewing
     /// direction, the ambient light and the gathered lights.
     pub(crate) fn for_camera(world: &World, camera: &Camera, view: &CameraView) -> Self {
-        let forward = view
-            .view_from_world
-            .inverse()
-            .transform_vector3(DVec3::NEG_Z)
-            .normalize_or_zero();
+        let forward = view.forward();
         Self {
             eye: view.origin,
             orthographic_forward: camera.projection.is_orthographic().then_some(forward),

@@ -10,8 +10,8 @@ use crate::lighting::LightKind;
 use crate::lighting::f64::Light;
 use crate::reference::bvh::TriangleBvh;
 use crate::scene::{
-    GatheredLights, GlobalTransform, Material, MeshHandle, MeshStore, NotShadowCaster,
-    NotShadowReceiver, WorldBounds, is_shadow_caster,
+    DrawList, GatheredLights, GlobalTransform, Material, MeshHandle, MeshStore, NotShadowCaster,
+    WorldBounds, is_shadow_caster,
 };
 
 /// The shading normal's N·L below which a pixel's visibility is left out of the shadow
@@ -36,7 +36,10 @@ impl ShadowRays {
         if !casts.iter().any(|&c| c) {
             return None;
         }
-        let slots = (0..casts.len()).filter(|&i| casts[i]).take(4).collect();
+        let slots = (world.resource::<DrawList>().shadow_lights.iter())
+            .flatten()
+            .map(|&light| light as usize)
+            .collect();
         let mut query = world.query_filtered::<
             (&MeshHandle, &GlobalTransform, &Material, &WorldBounds),
             Without<NotShadowCaster>,
@@ -101,7 +104,3 @@ impl ShadowRays {
     }
 }
 
-/// Whether no shadow falls on `entity`.
-pub fn receives(world: &World, entity: Entity) -> bool {
-    world.get::<NotShadowReceiver>(entity).is_none()
-}

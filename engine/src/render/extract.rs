@@ -14,7 +14,7 @@ use crate::render::gpu_types::{
 use crate::render::shaders::LightKinds;
 use crate::scene::{
     AmbientLight, AutoSummary, ClearColour, Cull, DrawItem, DrawList, GatheredLights, MeshHandle,
-    NotShadowReceiver, RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection, TextureHandle,
+    RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection, TextureHandle,
 };
 use crate::systems::{RenderView, render_view};
 
@@ -174,11 +174,7 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         ..
     } = render_view(world)?;
     let list = world.resource::<DrawList>();
-    if list.auto_uncalibrated > 0 {
-        return Err(EngineError::AutoShadingNotCalibrated {
-            objects: list.auto_uncalibrated,
-        });
-    }
+    list.check_drawable()?;
     let size = world.resource::<RenderTargetSize>().0;
     let ambient = world.resource::<AmbientLight>().0;
     let clear = world.resource::<ClearColour>().0;
@@ -191,28 +187,13 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         .collect();
     let mesh_store = world.resource::<crate::scene::MeshStore>().id();
     let shadows = extract_shadows(shadow_list, view.origin, mesh_store, &mut lights)?;
-    let shadowed = |light: u16| {
-        gathered
-            .shadows
-            .get(light as usize)
-            .is_some_and(Option::is_some)
-    };
-    let mut shadow_lights = [NO_LIGHT; 4];
-    for (slot, index) in (0..lights.len() as u16)
-        .filter(|&i| shadowed(i))
-        .take(4)
-        .enumerate()
-    {
-        shadow_lights[slot] = index as u32;
-    }
+    let shadow_lights = list
+        .shadow_lights
+        .map(|light| light.map_or(NO_LIGHT, u32::from));
 
     let cluster_view = crate::systems::clusters::ClusterView::of(&view, size);
     let clip_from_relative = cluster_view.clip_from_relative;
-    let forward = view
-        .view_from_world
-        .inverse()
-        .transform_vector3(glam::DVec3::NEG_Z)
-        .normalize_or_zero();
+    let forward = view.forward();
     let view_raw = ViewRaw {
         clip_from_camera_relative: clip_from_relative.as_mat4().to_cols_array_2d(),
         ambient: ambient.extend(0.0).to_array(),
@@ -239,10 +220,10 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
                 lights.len(),
             );
             if any_shadows {
-                if world.get::<NotShadowReceiver>(item.entity).is_some() {
-                    object.flags[1] |= MATERIAL_NO_SHADOWS;
+                if item.receives_shadows {
+                    object.flags[3] = shadow_slots(item);
                 } else {
-                    object.flags[3] = shadow_slots(gathered, list.lights_of(item));
+                    object.flags[1] |= MATERIAL_NO_SHADOWS;
                 }
             }
             objects.push(object);
@@ -270,26 +251,13 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
     })
 }
 
-/// An object's shadow slots: the first two shadow-casting lights of its list, whose
-/// visibility the Gouraud and flat paths apply per fragment (`ObjectRaw::flags.w`).
-pub fn shadow_slots(gathered: &GatheredLights, list: Option<&[u16]>) -> u32 {
-    fn first_two(gathered: &GatheredLights, lights: impl Iterator<Item = u16>) -> u32 {
-        let mut slots = [NO_LIGHT; 2];
-        let casting = lights.filter(|&i| {
-            gathered
-                .shadows
-                .get(i as usize)
-                .is_some_and(Option::is_some)
-        });
-        for (slot, light) in casting.take(2).enumerate() {
-            slots[slot] = light as u32;
-        }
-        slots[0] | (slots[1] << 16)
-    }
-    match list {
-        Some(list) => first_two(gathered, list.iter().copied()),
-        None => first_two(gathered, 0..gathered.lights.len() as u16),
-    }
+/// An object's shadow slots (see [`DrawItem::shadow_slots`]) as the GPU reads them
+/// (`ObjectRaw::flags.w`): one light index in each 16-bit half, [`NO_LIGHT`] for none.
+fn shadow_slots(item: &DrawItem) -> u32 {
+    let [low, high] = item
+        .shadow_slots
+        .map(|light| light.map_or(NO_LIGHT, u32::from) & 0xffff);
+    low | (high << 16)
 }
 
 struct ExtractedShadows {

@@ -7,7 +7,7 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3};
 
 use crate::lighting;
-use crate::scene::{Material, SpecularModel};
+use crate::scene::{Material, SpecularModel, VISIBILITY_LIGHTS};
 use crate::systems::clusters::{LIGHT_MASK_VECTORS, light_mask, listed_lights};
 use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
@@ -30,7 +30,7 @@ pub struct ViewRaw {
     pub _pad: [u32; 2],
     /// The first four shadow-casting lights (indices into the lights; [`NO_LIGHT`] past the
     /// last): what the visibility output writes, one per channel.
-    pub shadow_lights: [u32; 4],
+    pub shadow_lights: [u32; VISIBILITY_LIGHTS],
     /// The light clusters' grid: tiles across, tiles down, depth slices, tile side in pixels
     /// (render/clusters.rs).
     pub cluster_dims: [u32; 4],

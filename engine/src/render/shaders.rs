@@ -58,7 +58,7 @@ pub fn constants(kinds: LightKinds) -> String {
         ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_NO_SHADOWS,
         MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, NO_SHADOW_SLOTS,
     };
-    use crate::scene::ShadowFilter;
+    use crate::scene::{CASCADE_BLEND, ShadowFilter, VISIBILITY_LIGHTS};
     use crate::systems::clusters::LIGHT_MASK_VECTORS;
     format!(
         "const MAX_LIGHTS: u32 = {MAX_LIGHTS}u;\n\
@@ -78,6 +78,10 @@ pub fn constants(kinds: LightKinds) -> String {
          const NO_SHADOW_SLOTS: u32 = {NO_SHADOW_SLOTS}u;\n\
          const SHADOW_FILTER_HARDWARE: u32 = {}u;\n\
          const SHADOW_FILTER_PCF5: u32 = {}u;\n\
+         const SHADOW_PCF3_RADIUS: i32 = {};\n\
+         const SHADOW_PCF5_RADIUS: i32 = {};\n\
+         const CASCADE_BLEND: f32 = {:?};\n\
+         const VISIBILITY_LIGHTS: u32 = {VISIBILITY_LIGHTS}u;\n\
          {}\
          const HAS_SPOT: bool = {};\n\
          const HAS_WARN: bool = {};\n\
@@ -89,6 +93,9 @@ pub fn constants(kinds: LightKinds) -> String {
         4 * LIGHT_MASK_VECTORS,
         ShadowFilter::Hardware.code(),
         ShadowFilter::Pcf5.code(),
+        ShadowFilter::Pcf3.tap_radius(),
+        ShadowFilter::Pcf5.tap_radius(),
+        CASCADE_BLEND as f32,
         lighting::LightKind::ALL
             .map(|kind| format!("const {}: u32 = {}u;\n", kind.wgsl_name(), kind.code()))
             .concat(),

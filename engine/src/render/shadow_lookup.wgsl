@@ -12,9 +12,9 @@ fn shadow_filtered(layer: u32, uv: vec2<f32>, depth: f32, kind: u32, extent: vec
     if kind == SHADOW_FILTER_HARDWARE {
         return textureSampleCompareLevel(shadow_atlas, shadow_sampler, clamp(uv, lo, hi), layer, depth);
     }
-    var radius = 1;
+    var radius = SHADOW_PCF3_RADIUS;
     if kind == SHADOW_FILTER_PCF5 {
-        radius = 2;
+        radius = SHADOW_PCF5_RADIUS;
     }
     var sum = 0.0;
     for (var dy = -radius; dy <= radius; dy += 1) {
@@ -75,7 +75,7 @@ fn shadow_visibility(light_index: u32, position: vec3<f32>, normal: vec3<f32>) -
             let far = shadow_views.items[min(index, MAX_SHADOW_VIEWS - 1u)].params.x;
             if depth <= far {
                 let s = shadow_in_view(index, position, normal, light_position);
-                let blend_start = far - 0.1 * (far - near);
+                let blend_start = far - CASCADE_BLEND * (far - near);
                 if c + 1u < shadow_count && depth > blend_start {
                     let next = shadow_in_view(index + 1u, position, normal, light_position);
                     return mix(s, next, (depth - blend_start) / (far - blend_start));

@@ -92,6 +92,18 @@ pub struct CameraView {
     pub clip_from_world: DMat4,
 }
 
+impl CameraView {
+    /// The unit direction the camera looks along, in world space (−Z of its view): every
+    /// consumer's one source (the GPU's orthographic viewer direction, the reference's,
+    /// the cascades' split axis).
+    pub fn forward(&self) -> DVec3 {
+        self.view_from_world
+            .inverse()
+            .transform_vector3(DVec3::NEG_Z)
+            .normalize_or_zero()
+    }
+}
+
 /// Set by frustum culling on every drawable entity: false when no camera sees it.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ViewVisibility(pub bool);

@@ -10,6 +10,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DAffine3, DMat3, DMat4, DVec3};
 
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
 use crate::lighting::f64::Light;
 use crate::scene::Material;
@@ -88,7 +89,21 @@ pub struct DrawItem {
     pub object: u32,
     /// With auto shading, the largest error auto predicted for the chosen path.
     pub predicted_error: Option<f64>,
+    /// Whether shadows fall on the object: some light casts and the object is not a
+    /// `NotShadowReceiver`.
+    pub receives_shadows: bool,
+    /// The first [`SHADOW_SLOTS`] shadow-casting lights of the object's list (indices into
+    /// [`GatheredLights::lights`]), when it receives shadows: the lights whose visibility the
+    /// Gouraud and flat paths apply per fragment; the others' is applied per vertex.
+    pub shadow_slots: [Option<u16>; SHADOW_SLOTS],
 }
+
+/// How many of an object's shadow-casting lights the Gouraud and flat paths shadow per
+/// fragment (two: the slots pack into one 32-bit word of the GPU's object data).
+pub const SHADOW_SLOTS: usize = 2;
+
+/// How many shadow-casting lights the visibility output shows: one per channel.
+pub const VISIBILITY_LIGHTS: usize = 4;
 
 /// What one consumer of the draw list drew, item by item in its order: the GPU
 /// (`Renderer::drawn`) and the reference (`ReferenceImage::drawn`) record it, and a test holds
@@ -154,15 +169,26 @@ pub struct DrawList {
     /// How many objects auto shading gave each path (indexed by [`ShadingMode::index`]), and
     /// the largest error it predicted; `None` when no object was auto-shaded.
     pub auto: Option<AutoSummary>,
-    /// Objects that asked for auto shading without measured costs (drawn with Phong): the
-    /// renderer refuses such a frame until calibrated.
+    /// Objects that asked for auto shading without measured costs: every consumer refuses
+    /// such a frame until calibrated ([`DrawList::check_drawable`]).
     pub auto_uncalibrated: usize,
+    /// The frame's first [`VISIBILITY_LIGHTS`] shadow-casting lights, in the order of the
+    /// gathered lights: the visibility output's channels.
+    pub shadow_lights: [Option<u16>; VISIBILITY_LIGHTS],
     /// Whether the last update kept the items and only brought their positions, depths and
     /// light lists up to date (nothing about what is drawn, or how, had changed).
     pub updated_in_place: bool,
 }
 
 impl DrawList {
+    /// Whether the frame can be drawn: not when objects ask for auto shading uncalibrated.
+    pub fn check_drawable(&self) -> Result<(), EngineError> {
+        match self.auto_uncalibrated {
+            0 => Ok(()),
+            objects => Err(EngineError::AutoShadingNotCalibrated { objects }),
+        }
+    }
+
     pub fn opaque(&self) -> &[DrawItem] {
         &self.items[..self.transparent_start]
     }

@@ -25,8 +25,8 @@ pub use computed::{
     VisibleEntities,
 };
 pub use frame::{
-    AutoSummary, Cull, DrawItem, DrawList, DrawnItem, GatheredLights, Pass, ShadowCaster,
-    ShadowList, ShadowProjection, ShadowView,
+    AutoSummary, Cull, DrawItem, DrawList, DrawnItem, GatheredLights, Pass, SHADOW_SLOTS,
+    ShadowCaster, ShadowList, ShadowProjection, ShadowView, VISIBILITY_LIGHTS,
 };
 pub use light::{
     AmbientLight, Attenuation, DirectionalLight, Flaps, LightComponentVisitor, LightCulling,
@@ -35,7 +35,7 @@ pub use light::{
 pub use mesh::{Mesh, MeshHandle, MeshStore};
 pub use msaa::{MSAA_COUNTS, Msaa};
 pub use shadow::{
-    LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,
+    CASCADE_BLEND, LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,
     MAX_SHADOW_VIEWS, MIN_SHADOW_MAP_SIZE, NotShadowCaster, NotShadowReceiver, ShadowFilter,
     ShadowQuality, ShadowSettings, is_shadow_caster,
 };

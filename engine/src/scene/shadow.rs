@@ -30,6 +30,16 @@ impl ShadowFilter {
         ShadowFilter::Pcf5,
     ];
 
+    /// How many texels from the centre a percentage-closer filter's outermost comparisons
+    /// sit (each a bilinear 2×2 comparison, so its footprint reaches one texel further).
+    pub const fn tap_radius(self) -> u32 {
+        match self {
+            ShadowFilter::Hardware => 0,
+            ShadowFilter::Pcf3 => 1,
+            ShadowFilter::Pcf5 => 2,
+        }
+    }
+
     /// The code the WGSL reads (`ShadowView.info.y`).
     pub const fn code(self) -> u32 {
         match self {
@@ -86,6 +96,11 @@ pub fn is_shadow_caster(
 }
 
 /// The most cascades a directional light's shadow has.
+/// The share of a cascade's depth range, at its near end, over which the lookup blends it
+/// with the cascade before it (so the change of texel size leaves no seam); the cascade's
+/// casters must cover that band too.
+pub const CASCADE_BLEND: f64 = 0.1;
+
 pub const MAX_CASCADES: u32 = 4;
 /// The smallest and largest shadow map side, in texels (the adapter may allow less).
 pub const MIN_SHADOW_MAP_SIZE: u32 = 16;

@@ -22,7 +22,8 @@ use bevy_ecs::prelude::*;
 use crate::lighting::ShadingMode;
 use crate::scene::{
     AutoSummary, Camera, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
-    GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, ObjectLights, Pass,
+    GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, NotShadowReceiver, ObjectLights,
+    Pass, SHADOW_SLOTS,
     RenderTargetSize, Shading, ShadingOverride, ViewVisibility, VisibleEntities, WorldBounds,
 };
 use crate::systems::auto_shading::{self, MeshShape, ObjectSituation, ShadingCosts};
@@ -82,6 +83,7 @@ type ObjectData = (
     &'static ObjectLights,
     Option<&'static ShadingOverride>,
     &'static ViewVisibility,
+    Has<NotShadowReceiver>,
 );
 type Objects<'w, 's> = Query<'w, 's, ObjectData>;
 type ObjectItem<'a> = bevy_ecs::query::QueryItem<'a, 'a, ObjectData>;
@@ -96,6 +98,7 @@ type ChangedLooks<'w, 's> = Query<
         Changed<Material>,
         Changed<ShadingOverride>,
         Changed<MeshHandle>,
+        Added<NotShadowReceiver>,
     )>,
 >;
 
@@ -118,6 +121,7 @@ pub struct DrawListInputs<'w, 's> {
     removed_materials: RemovedComponents<'w, 's, Material>,
     removed_overrides: RemovedComponents<'w, 's, ShadingOverride>,
     removed_cameras: RemovedComponents<'w, 's, Camera>,
+    removed_receivers: RemovedComponents<'w, 's, NotShadowReceiver>,
     changes: Res<'w, FrameChanges>,
     culling: Res<'w, LightCulling>,
     size: Res<'w, RenderTargetSize>,
@@ -131,6 +135,7 @@ impl DrawListInputs<'_, '_> {
         let removed = self.removed_materials.read().count()
             + self.removed_overrides.read().count()
             + self.removed_cameras.read().count()
+            + self.removed_receivers.read().count()
             > 0;
         removed || !self.changed.is_empty()
     }
@@ -170,7 +175,7 @@ impl ItemContext<'_> {
         transparent: &mut Vec<DrawItem>,
         invalid: &mut Vec<(Entity, String)>,
     ) {
-        for (entity, mesh, global, material, bounds, object_lights, shading, _) in objects {
+        for (entity, mesh, global, material, bounds, object_lights, shading, ..) in objects {
             if let Err(reason) = material.validate() {
                 invalid.push((entity, reason));
                 continue;
@@ -230,6 +235,8 @@ impl ItemContext<'_> {
                 pass: Pass::Opaque,
                 object: 0,
                 predicted_error,
+                receives_shadows: false,
+                shadow_slots: [None; SHADOW_SLOTS],
             };
             match (material.is_transparent(), material.two_sided) {
                 (false, _) => out.items.push(item),
@@ -358,7 +365,45 @@ pub fn draw_list_build(
     list.transparent_start = list.items.len();
     list.items.append(&mut transparent);
     number_objects(list);
+    decide_shadows(list, &gathered, |entity| objects.get(entity).is_ok_and(|o| !o.8));
     list.culled = objects.iter().len().saturating_sub(list.objects);
+}
+
+/// Which lights' shadows each item takes, decided here once for every consumer: whether it
+/// receives shadows, its shadow slots, and the frame's visibility lights.
+fn decide_shadows(
+    list: &mut DrawList,
+    gathered: &GatheredLights,
+    receiver: impl Fn(Entity) -> bool,
+) {
+    let casts = |light: u16| {
+        gathered
+            .shadows
+            .get(light as usize)
+            .is_some_and(Option::is_some)
+    };
+    let casting: Vec<u16> = (0..gathered.lights.len() as u16)
+        .filter(|&i| casts(i))
+        .collect();
+    list.shadow_lights = std::array::from_fn(|k| casting.get(k).copied());
+    let every_light: [Option<u16>; SHADOW_SLOTS] = std::array::from_fn(|k| casting.get(k).copied());
+    for k in 0..list.items.len() {
+        let item = &list.items[k];
+        let receives = !casting.is_empty() && receiver(item.entity);
+        let mut slots = [None; SHADOW_SLOTS];
+        if receives {
+            match list.lights_of(item) {
+                None => slots = every_light,
+                Some(lights) => {
+                    let mut taken = lights.iter().copied().filter(|&i| casts(i));
+                    slots = std::array::from_fn(|_| taken.next());
+                }
+            }
+        }
+        let item = &mut list.items[k];
+        item.receives_shadows = receives;
+        item.shadow_slots = slots;
+    }
 }
 
 /// Numbers the objects in draw order; a two-sided transparent object's items share one.
@@ -418,6 +463,7 @@ fn update_in_place(
     transparent.sort_by(back_to_front);
     list.items.append(&mut transparent);
     number_objects(list);
+    decide_shadows(list, gathered, |entity| objects.get(entity).is_ok_and(|o| !o.8));
     list.culled = objects.iter().len().saturating_sub(list.objects);
     true
 }

@@ -36,6 +36,7 @@ use crate::scene::{
     MeshHandle, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality,
     ShadowView, WorldBounds, is_shadow_caster,
 };
+use crate::scene::{CASCADE_BLEND, ShadowFilter};
 
 /// Cones wider than this (half-angle) are shadowed with a cube: a single perspective map
 /// spreads its texels too thin toward the edge of a very wide cone.
@@ -44,6 +45,12 @@ pub const MAX_CONE_MAP_HALF_ANGLE: f64 = 75.0 * std::f64::consts::PI / 180.0;
 /// Texels of margin around a cone's or a cube face's map, so that the widest filter's taps at
 /// the edge of what it covers still read the map.
 const FILTER_MARGIN_TEXELS: f64 = 4.0;
+// The widest filter's footprint (its tap radius, and a texel more for the bilinear
+// comparison) must fit in the margin.
+const _: () = assert!(
+    FILTER_MARGIN_TEXELS >= (ShadowFilter::Pcf5.tap_radius() + 1) as f64,
+    "the map margin must hold the widest filter's footprint"
+);
 
 /// How many texels from the view a directional light's position may anchor its cascades'
 /// grid: f64 keeps 12 bits below the texel there.
@@ -407,9 +414,7 @@ impl LightViews<'_> {
         out: &mut ShadowList,
     ) {
         let world_from_view = view.view_from_world.inverse();
-        let forward = world_from_view
-            .transform_vector3(DVec3::NEG_Z)
-            .normalize_or_zero();
+        let forward = view.forward();
         // The view depths the visible objects span, within the camera's near and far.
         let (mut first, mut last) = (f64::INFINITY, f64::NEG_INFINITY);
         for b in receivers {
@@ -454,9 +459,9 @@ impl LightViews<'_> {
         let map_size = self.quality.map_size as f64;
         for i in 0..count {
             let (t0, t1) = (split(i), split(i + 1));
-            // The last tenth of the cascade before blends into this one: its casters count too.
+            // The end of the cascade before blends into this one: its casters count too.
             let t0 = if i > 0 {
-                t0 - 0.1 * (t0 - split(i - 1))
+                t0 - CASCADE_BLEND * (t0 - split(i - 1))
             } else {
                 t0
             };

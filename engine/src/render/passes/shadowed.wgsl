@@ -158,7 +158,7 @@ fn fs_visibility(in: PhongVarying, @builtin(front_facing) front: bool) -> @locat
     discard_if_cut_out(in.uv);
     let normal = select(-in.world_normal, in.world_normal, front);
     var s = vec4<f32>(1.0);
-    for (var k = 0u; k < 4u; k += 1u) {
+    for (var k = 0u; k < VISIBILITY_LIGHTS; k += 1u) {
         let light = view.shadow_lights[k];
         if light != NO_LIGHT && receives_shadows() {
             s[k] = shadow_visibility(light, in.world_position, normal);
