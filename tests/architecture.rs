@@ -17,7 +17,12 @@ const ENGINE_LAYERS: &[&[&str]] = &[
     &["scene"],
     &["systems"],
     // The draw list's consumers' shared ground: pure, below both of them.
-    &["render::formats", "render::request", "render::gpu_types", "render::shaders"],
+    &[
+        "render::formats",
+        "render::request",
+        "render::gpu_types",
+        "render::shaders",
+    ],
     &["render::extract"],
     &[
         "render::context",

@@ -11,7 +11,7 @@ use bevy_ecs::world::World;
 use engine::assets::timeline;
 use engine::lighting::ShadingMode;
 use engine::scene::{
-    Cull, DrawList, DrawnItem, Material, Mesh, MeshStore, Pass, ShadingOverride, Transform,
+    Cull, DrawList, DrawRecord, Material, Mesh, MeshStore, Pass, ShadingOverride, Transform,
 };
 use engine::systems::back_to_front;
 use glam::{DVec3, UVec2, Vec3};
@@ -30,7 +30,7 @@ fn assert_same_draws(label: &str, world: &mut World) -> usize {
     drop(renderer);
     let reference = engine::reference::render_reference(world, SIZE).expect("reference");
     let list = world.resource::<DrawList>();
-    let listed: Vec<DrawnItem> = list.items.iter().map(DrawnItem::from).collect();
+    let listed: Vec<DrawRecord> = list.items.iter().map(DrawRecord::from).collect();
     assert_eq!(gpu, listed, "{label}: the GPU did not draw the draw list");
     assert_eq!(
         reference.drawn, listed,

@@ -69,8 +69,7 @@ fn reference(c: &ProbeCase) -> DVec3 {
 }
 
 fn random_case(rng: &mut SplitMix64) -> ProbeCase {
-    let kind =
-        [LightKind::Point, LightKind::Directional, LightKind::Spot][(rng.next_u64() % 3) as usize];
+    let kind = LightKind::ALL[(rng.next_u64() % LightKind::ALL.len() as u64) as usize];
     let position = DVec3::new(
         rng.range(-10.0, 10.0),
         rng.range(-10.0, 10.0),
@@ -373,6 +372,13 @@ fn wgsl_lighting_matches_the_rust_f64_model_on_random_and_adversarial_inputs() {
     let mut cases: Vec<ProbeCase> = adversarial.clone();
     cases.extend((0..100_000).map(|_| random_case(&mut rng)));
     let results = run_on_gpu(&cases);
+    // Every kind of light is drawn often among the random cases.
+    for kind in LightKind::ALL {
+        let drawn = (cases.iter().skip(adversarial.len()))
+            .filter(|c| c.light.kind == kind.code())
+            .count();
+        assert!(drawn > 20_000, "only {drawn} random cases of {kind:?}");
+    }
 
     let (mut worst_abs, mut worst_rel, mut ill_conditioned) = (0.0f64, 0.0f64, 0usize);
     for (i, (case, out)) in cases.iter().zip(&results).enumerate() {

@@ -2,7 +2,7 @@
 
 use glam::{DVec3, UVec2};
 
-use crate::scene::DrawnItem;
+use crate::scene::DrawRecord;
 
 /// A rendered frame in linear f64, with what covered each pixel.
 #[derive(Clone, Debug)]
@@ -25,7 +25,7 @@ pub struct ReferenceImage {
     /// seen through glass is an edge too).
     pub object: Vec<u32>,
     /// The draw list's items in the order they were rasterised.
-    pub drawn: Vec<DrawnItem>,
+    pub drawn: Vec<DrawRecord>,
     /// With shadows: per pixel, the exact visibility of the frame's first four
     /// shadow-casting lights at its opaque surface (the GPU's `render_visibility` channels);
     /// NaN where the light cannot reach it (outside its range, cone or flaps) or nothing

@@ -33,28 +33,15 @@ use shading::{
 };
 
 use bevy_ecs::prelude::*;
-use glam::{DMat3, DMat4, DVec3, UVec2};
+use glam::{DMat4, DVec3, UVec2};
 
 use crate::EngineError;
 use crate::lighting::ShadingMode;
 use crate::scene::{
-    ClearColour, Cull, DrawList, DrawnItem, GatheredLights, Material, MeshHandle, MeshStore,
-    RenderTargetSize, TextureStore,
+    ClearColour, Cull, DrawItem, DrawList, DrawRecord, GatheredLights, MeshStore, RenderTargetSize,
+    TextureStore,
 };
 use crate::systems::{RenderView, render_view, run_pipeline};
-
-/// One draw-list item, in the form the rasteriser's setup reads.
-struct RefDraw {
-    entity: Entity,
-    mesh: MeshHandle,
-    mode: ShadingMode,
-    world_from_local: DMat4,
-    normal_matrix: DMat3,
-    material: Material,
-    /// The lights this object evaluates (its light list, as on the GPU).
-    lights: DrawLights,
-    cull: Cull,
-}
 
 /// Runs the pipeline schedule on `world` and renders its active camera at `size` on the CPU,
 /// on as many threads as the machine has.
@@ -117,7 +104,7 @@ fn render_reference_with(
     let list = world.resource::<DrawList>();
     list.check_drawable()?;
     let gathered = world.resource::<GatheredLights>();
-    let draws: Vec<RefDraw> = list
+    let lights: Vec<DrawLights> = list
         .items
         .iter()
         .map(|item| {
@@ -129,20 +116,11 @@ fn render_reference_with(
             let slots = item
                 .shadow_slots
                 .map(|light| light.and_then(|light| ids.iter().position(|&id| id == light)));
-            RefDraw {
-                entity: item.entity,
-                mesh: item.mesh,
-                mode: item.mode,
-                world_from_local: DMat4::from(item.world_from_local),
-                normal_matrix: item.normal_matrix(),
-                material: item.material,
-                lights: DrawLights {
-                    lights: gathered.resolve(list.lights_of(item)).copied().collect(),
-                    ids,
-                    receives: item.receives_shadows,
-                    slots,
-                },
-                cull: item.cull,
+            DrawLights {
+                lights: gathered.resolve(list.lights_of(item)).copied().collect(),
+                ids,
+                receives: item.receives_shadows,
+                slots,
             }
         })
         .collect();
@@ -150,42 +128,52 @@ fn render_reference_with(
 
     let store = world.resource::<MeshStore>();
     let textures = world.resource::<TextureStore>();
-    let triangles = setup_triangles(&draws, store, &view.clip_from_world, &context);
+    let mut drawn = Vec::with_capacity(list.items.len());
+    let triangles = setup_triangles(
+        &list.items,
+        lights,
+        store,
+        &view.clip_from_world,
+        &context,
+        &mut drawn,
+    )?;
     let mut image = raster::rasterize(&triangles, textures, size, clear, threads, blended, grid);
+    image.drawn = drawn;
     if context.shadows.is_none() {
         image.visibility = Vec::new();
         image.visibility_compared = Vec::new();
     }
-    image.drawn = draws
-        .iter()
-        .map(|d| DrawnItem {
-            entity: d.entity,
-            mode: d.mode,
-            cull: d.cull,
-        })
-        .collect();
     Ok(image)
 }
 
+/// The draw list's items as clipped triangles with their vertex terms, in the list's order;
+/// each item is recorded into `drawn` as its triangles join the rasteriser's input.
 fn setup_triangles<'a>(
-    draws: &[RefDraw],
+    items: &[DrawItem],
+    lights: Vec<DrawLights>,
     store: &MeshStore,
     clip_from_world: &DMat4,
     context: &'a ShadingContext,
-) -> (Vec<ClippedTriangle>, DrawShading<'a>) {
+    drawn: &mut Vec<DrawRecord>,
+) -> Result<(Vec<ClippedTriangle>, DrawShading<'a>), EngineError> {
     let mut out = Vec::new();
     let mut next_surface = 0u32;
-    for (index, draw) in draws.iter().enumerate() {
-        let Some(mesh) = store.get(draw.mesh) else {
-            continue;
+    for (index, (item, draw_lights)) in items.iter().zip(&lights).enumerate() {
+        let Some(mesh) = store.get(item.mesh) else {
+            return Err(EngineError::InvalidScene(format!(
+                "entity {:?}: its mesh {:?} is not in the mesh store",
+                item.entity, item.mesh
+            )));
         };
+        let world_from_local = DMat4::from(item.world_from_local);
+        let normal_matrix = item.normal_matrix();
         let components = surface_components(mesh);
         let surfaces = components.iter().copied().max().map_or(0, |m| m + 1);
-        let m = &draw.material;
+        let m = &item.material;
         let sides = |p: DVec3, n: DVec3, n_g: DVec3| {
-            let front = context.shade_parts(p, n, n_g, m, &draw.lights);
+            let front = context.shade_parts(p, n, n_g, m, draw_lights);
             let back = if m.two_sided {
-                context.shade_parts(p, -n, n_g, m, &draw.lights)
+                context.shade_parts(p, -n, n_g, m, draw_lights)
             } else {
                 front
             };
@@ -193,13 +181,11 @@ fn setup_triangles<'a>(
         };
         let vertices: Vec<RefVertex> = (0..mesh.positions.len())
             .map(|i| {
-                let world = draw
-                    .world_from_local
-                    .transform_point3(mesh.positions[i].as_dvec3());
-                let normal = draw.normal_matrix * mesh.normals[i].as_dvec3();
+                let world = world_from_local.transform_point3(mesh.positions[i].as_dvec3());
+                let normal = normal_matrix * mesh.normals[i].as_dvec3();
                 // Per-vertex visibility (lights past the slots) steps off along the vertex
                 // normal, as the GPU's vertex stage looks its maps up there.
-                let (front, back) = if draw.mode == ShadingMode::Gouraud {
+                let (front, back) = if item.mode == ShadingMode::Gouraud {
                     sides(world, normal, normal)
                 } else {
                     Default::default()
@@ -220,19 +206,17 @@ fn setup_triangles<'a>(
             let geometric_normal = (corners[1] - corners[0])
                 .cross(corners[2] - corners[0])
                 .normalize_or_zero();
-            let shading = match draw.mode {
+            let shading = match item.mode {
                 ShadingMode::Phong => TriangleShading::Phong,
                 ShadingMode::Gouraud => TriangleShading::Gouraud,
                 ShadingMode::Flat => {
-                    let centroid = draw
-                        .world_from_local
-                        .transform_point3(mesh.face_centroid(t));
-                    let normal = draw.normal_matrix * mesh.face_normal(t);
+                    let centroid = world_from_local.transform_point3(mesh.face_centroid(t));
+                    let normal = normal_matrix * mesh.face_normal(t);
                     let (front, back) = sides(centroid, normal, normal);
                     TriangleShading::Flat(FlatTerms { front, back })
                 }
             };
-            let surface = match draw.mode {
+            let surface = match item.mode {
                 ShadingMode::Flat => next_surface + surfaces + t as u32,
                 _ => next_surface + components[t],
             };
@@ -242,7 +226,7 @@ fn setup_triangles<'a>(
                 continue;
             }
             let front_facing = ndc_area(&clipped) > 0.0;
-            let keep = match draw.cull {
+            let keep = match item.cull {
                 Cull::None => true,
                 Cull::Back => front_facing,
                 Cull::Front => !front_facing,
@@ -256,7 +240,7 @@ fn setup_triangles<'a>(
                     vertices: [clipped[0], clipped[k], clipped[k + 1]],
                     shading,
                     front_facing,
-                    material: draw.material,
+                    material: item.material,
                     object: surface,
                     draw: index,
                     geometric_normal,
@@ -264,9 +248,9 @@ fn setup_triangles<'a>(
             }
         }
         next_surface += surfaces + mesh.triangle_count() as u32;
+        drawn.push(DrawRecord::from(item));
     }
-    let lights = draws.iter().map(|d| d.lights.clone()).collect();
-    (out, DrawShading { context, lights })
+    Ok((out, DrawShading { context, lights }))
 }
 
 /// Twice the signed area of a polygon in NDC (y up): positive when counter-clockwise.

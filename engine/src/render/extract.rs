@@ -6,82 +6,19 @@ use bevy_ecs::prelude::*;
 use glam::{DMat4, UVec2, Vec3};
 
 use crate::EngineError;
-use crate::lighting::ShadingMode;
 use crate::render::gpu_types::{
     LightRaw, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, ObjectRaw,
     ShadowViewRaw, ViewRaw,
 };
 use crate::render::shaders::LightKinds;
 use crate::scene::{
-    AmbientLight, AutoSummary, ClearColour, Cull, DrawItem, DrawList, GatheredLights, MeshHandle,
-    RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection, TextureHandle,
+    AmbientLight, AutoSummary, ClearColour, DrawItem, DrawList, GatheredLights, MeshHandle,
+    RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection,
 };
 use crate::systems::{RenderView, render_view};
 
-/// One object to draw (drawing merges runs of them into instanced [`Batch`]es).
-#[derive(Clone, Copy, Debug)]
-pub struct Draw {
-    pub entity: Entity,
-    pub mesh: MeshHandle,
-    pub mode: ShadingMode,
-    /// Index into [`FrameData::objects`].
-    pub object: u32,
-    pub texture: Option<TextureHandle>,
-    /// An alpha-tested (MASK) material: drawn by pipelines that may discard.
-    pub cutout: bool,
-    pub cull: Cull,
-    /// Distance along the view axis to the object's bounds centre (transparent ordering).
-    pub view_depth: f64,
-}
-
-impl Draw {
-    /// What must be equal for two draws to share one instanced draw call (the same as
-    /// [`DrawItem::state`]).
-    fn state(&self) -> (ShadingMode, Cull, Option<TextureHandle>, bool, MeshHandle) {
-        (self.mode, self.cull, self.texture, self.cutout, self.mesh)
-    }
-}
-
-/// One draw call: `instances` are consecutive indices into [`FrameData::objects`], all with
-/// the same mesh, shading mode, texture and face culling.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Batch {
-    pub mesh: MeshHandle,
-    pub mode: ShadingMode,
-    pub texture: Option<TextureHandle>,
-    pub cutout: bool,
-    pub cull: Cull,
-    pub instances: std::ops::Range<u32>,
-}
-
-/// Merges runs of draws that share their state and have consecutive objects into instanced
-/// batches, keeping the draws' order (within an instanced draw, instances are drawn in
-/// order, so blending order survives). `instancing: false` gives one batch per draw.
-pub fn batches(draws: &[Draw], instancing: bool) -> Vec<Batch> {
-    let mut out: Vec<Batch> = Vec::new();
-    for draw in draws {
-        if let Some(last) = out.last_mut()
-            && instancing
-            && (last.mode, last.cull, last.texture, last.cutout, last.mesh) == draw.state()
-            && last.instances.end == draw.object
-        {
-            last.instances.end += 1;
-            continue;
-        }
-        out.push(Batch {
-            mesh: draw.mesh,
-            mode: draw.mode,
-            texture: draw.texture,
-            cutout: draw.cutout,
-            cull: draw.cull,
-            instances: draw.object..draw.object + 1,
-        });
-    }
-    out
-}
-
-/// Everything the passes read about the scene for one frame: the [`DrawList`] turned
-/// into camera-relative GPU structs.
+/// Everything the passes read about the scene for one frame besides the [`DrawList`]'s
+/// items themselves: the list turned into camera-relative GPU structs.
 #[derive(Clone, Debug)]
 pub struct FrameData {
     pub size: UVec2,
@@ -93,10 +30,6 @@ pub struct FrameData {
     /// Per-object data in draw order (the draw list's object numbers): the opaque objects
     /// first, so that draws sharing a state have consecutive objects.
     pub objects: Vec<ObjectRaw>,
-    /// The draw list's opaque items: grouped by state, front to back.
-    pub opaque: Vec<Draw>,
-    /// The draw list's transparent items: back to front; a two-sided object twice.
-    pub transparent: Vec<Draw>,
     /// Linear RGB.
     pub clear: Vec3,
     /// Entities the render camera's frustum culled.
@@ -146,21 +79,6 @@ pub struct ShadowMapDraw {
     pub clip_from_map: [[f32; 4]; 4],
     /// Runs of casters sharing a mesh: instance ranges into [`FrameData::casters`].
     pub batches: Vec<(MeshHandle, std::ops::Range<u32>)>,
-}
-
-impl Draw {
-    fn of(item: &DrawItem) -> Self {
-        Self {
-            entity: item.entity,
-            mesh: item.mesh,
-            mode: item.mode,
-            object: item.object,
-            texture: item.material.texture,
-            cutout: item.material.alpha_cutoff.is_some(),
-            cull: item.cull,
-            view_depth: item.view_depth,
-        }
-    }
 }
 
 /// Reads the frame from the World after the pipeline schedule ran: the render camera and its
@@ -236,8 +154,6 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         kinds: LightKinds::of(&gathered.lights, any_shadows),
         lights,
         objects,
-        opaque: list.opaque().iter().map(Draw::of).collect(),
-        transparent: list.transparent().iter().map(Draw::of).collect(),
         clear,
         culled: list.culled,
         lights_evaluated: list.lights_evaluated,

@@ -31,7 +31,7 @@ use bevy_ecs::prelude::*;
 use glam::UVec2;
 
 use crate::EngineError;
-use crate::scene::{MeshStore, Msaa, RenderTargetSize, TextureStore};
+use crate::scene::{DrawList, MeshStore, Msaa, RenderTargetSize, TextureStore};
 use crate::systems::{ShadingCosts, run_pipeline};
 
 pub use crate::systems::clusters::{self, ClusterMode};
@@ -149,8 +149,8 @@ pub struct Renderer {
     /// The targets of recent frames, the last frame's last (see [`KEPT_TARGETS`]).
     targets: Vec<targets::Targets>,
     pub stats: FrameStats,
-    /// The last frame's draws, in the order recorded (the draw list's order).
-    pub drawn: Vec<crate::scene::DrawnItem>,
+    /// The last frame's items, recorded as the passes recorded their draw calls.
+    pub drawn: Vec<crate::scene::DrawRecord>,
     /// How it draws: every knob in one value ([`RenderSettings`]).
     pub settings: RenderSettings,
     /// What each shading path costs on this adapter, once [`Renderer::calibrate_auto_shading`]
@@ -573,6 +573,8 @@ impl Renderer {
         run_pipeline(world);
         let systems = started.elapsed();
         let mut frame = extract::extract_frame(world)?;
+        let world = &*world;
+        let list = world.resource::<DrawList>();
         // The visibility output's entry point is in the shadowed variants only.
         frame.kinds.shadows |= content.needs_shadow_variants();
         let mut clustered = self.settings.clusters != clusters::ClusterMode::Off
@@ -580,7 +582,7 @@ impl Renderer {
             && !frame.lights.is_empty()
             // Only Phong fragments read them (per-vertex clusters measured no faster on
             // llvmpipe: docs/PERFORMANCE.md, "Gouraud's vertex cost").
-            && (frame.opaque.iter().chain(&frame.transparent)).any(|d| d.mode == crate::lighting::ShadingMode::Phong);
+            && list.items.iter().any(|item| item.mode == crate::lighting::ShadingMode::Phong);
         if clustered {
             let lights = &world.resource::<crate::scene::GatheredLights>().lights;
             let lists = self.cluster_cache.update(frame.cluster_view, lights);
@@ -593,15 +595,6 @@ impl Renderer {
                 frame.kinds.clusters = true;
             }
         }
-        self.drawn.clear();
-        self.drawn
-            .extend((frame.opaque.iter().chain(&frame.transparent)).map(|d| {
-                crate::scene::DrawnItem {
-                    entity: d.entity,
-                    mode: d.mode,
-                    cull: d.cull,
-                }
-            }));
         let device = &self.gpu.device;
         let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
         self.meshes.sync(device, world.resource::<MeshStore>());
@@ -638,13 +631,10 @@ impl Renderer {
             }
         }
         let store = world.resource::<MeshStore>();
-        let triangles = |draws: &[extract::Draw]| -> usize {
-            draws
-                .iter()
-                .filter_map(|d| store.get(d.mesh))
-                .map(|m| m.triangle_count())
-                .sum()
-        };
+        let triangles: usize = (list.items.iter())
+            .filter_map(|item| store.get(item.mesh))
+            .map(|m| m.triangle_count())
+            .sum();
         self.stats = FrameStats {
             draws: 0,
             objects: frame.objects.len(),
@@ -652,7 +642,7 @@ impl Renderer {
             culled: frame.culled,
             lights: frame.lights.len(),
             lights_evaluated: frame.lights_evaluated,
-            triangles: triangles(&frame.opaque) + triangles(&frame.transparent),
+            triangles,
             light_kinds: frame.kinds,
             auto: frame.auto,
             shadow_maps: frame.shadow_maps.len(),
@@ -680,6 +670,7 @@ impl Renderer {
                 label: Some("frame"),
             }),
             frame: &frame,
+            list,
             meshes: &self.meshes,
             targets: given.as_ref().unwrap_or(kept),
             bindings: &self.bindings,
@@ -688,6 +679,7 @@ impl Renderer {
             material_variants: self.settings.material_variants,
             content,
             draw_calls: 0,
+            drawn: Vec::new(),
             // Timed frames only: reading the timestamps back costs a second wait.
             timestamps: self
                 .timestamps
@@ -708,10 +700,12 @@ impl Renderer {
             mut encoder,
             pixels,
             draw_calls,
+            drawn,
             timed_passes,
             ..
         } = context;
         self.stats.draws = draw_calls;
+        self.drawn = drawn;
         if let Ok(drawn) = result {
             self.stats.shadow_maps_drawn = drawn;
         }

@@ -26,7 +26,8 @@ pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<usi
     let shadow_maps = passes::shadow::draw(frame)?;
     // The transparent items, back to front, blended over the opaque picture (not in the
     // visibility output, which shows the opaque surfaces' shadows).
-    let transparent = !frame.content.needs_shadow_variants() && !frame.frame.transparent.is_empty();
+    let transparent =
+        !frame.content.needs_shadow_variants() && !frame.list.transparent().is_empty();
     // Depth and the opaque items in their shading paths; clears both targets first. Under
     // MSAA the last scene pass resolves the samples into the picture.
     passes::opaque::draw(frame, !transparent)?;

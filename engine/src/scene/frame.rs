@@ -109,13 +109,13 @@ pub const VISIBILITY_LIGHTS: usize = 4;
 /// (`Renderer::drawn`) and the reference (`ReferenceImage::drawn`) record it, and a test holds
 /// them equal.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct DrawnItem {
+pub struct DrawRecord {
     pub entity: Entity,
     pub mode: ShadingMode,
     pub cull: Cull,
 }
 
-impl From<&DrawItem> for DrawnItem {
+impl From<&DrawItem> for DrawRecord {
     fn from(item: &DrawItem) -> Self {
         Self {
             entity: item.entity,

@@ -25,7 +25,7 @@ pub use computed::{
     VisibleEntities,
 };
 pub use frame::{
-    AutoSummary, Cull, DrawItem, DrawList, DrawnItem, GatheredLights, Pass, SHADOW_SLOTS,
+    AutoSummary, Cull, DrawItem, DrawList, DrawRecord, GatheredLights, Pass, SHADOW_SLOTS,
     ShadowCaster, ShadowList, ShadowProjection, ShadowView, VISIBILITY_LIGHTS,
 };
 pub use light::{

@@ -22,9 +22,9 @@ use bevy_ecs::prelude::*;
 use crate::lighting::ShadingMode;
 use crate::scene::{
     AutoSummary, Camera, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
-    GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, NotShadowReceiver, ObjectLights,
-    Pass, SHADOW_SLOTS,
-    RenderTargetSize, Shading, ShadingOverride, ViewVisibility, VisibleEntities, WorldBounds,
+    GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, NotShadowReceiver,
+    ObjectLights, Pass, RenderTargetSize, SHADOW_SLOTS, Shading, ShadingOverride, ViewVisibility,
+    VisibleEntities, WorldBounds,
 };
 use crate::systems::auto_shading::{self, MeshShape, ObjectSituation, ShadingCosts};
 use crate::systems::render_camera;
@@ -178,6 +178,13 @@ impl ItemContext<'_> {
         for (entity, mesh, global, material, bounds, object_lights, shading, ..) in objects {
             if let Err(reason) = material.validate() {
                 invalid.push((entity, reason));
+                continue;
+            }
+            if self.store.get(*mesh).is_none() {
+                invalid.push((
+                    entity,
+                    format!("its mesh {mesh:?} is not in the mesh store"),
+                ));
                 continue;
             }
             let light_list = object_lights.0.as_deref();
@@ -365,7 +372,9 @@ pub fn draw_list_build(
     list.transparent_start = list.items.len();
     list.items.append(&mut transparent);
     number_objects(list);
-    decide_shadows(list, &gathered, |entity| objects.get(entity).is_ok_and(|o| !o.8));
+    decide_shadows(list, &gathered, |entity| {
+        objects.get(entity).is_ok_and(|o| !o.8)
+    });
     list.culled = objects.iter().len().saturating_sub(list.objects);
 }
 
@@ -463,7 +472,9 @@ fn update_in_place(
     transparent.sort_by(back_to_front);
     list.items.append(&mut transparent);
     number_objects(list);
-    decide_shadows(list, gathered, |entity| objects.get(entity).is_ok_and(|o| !o.8));
+    decide_shadows(list, gathered, |entity| {
+        objects.get(entity).is_ok_and(|o| !o.8)
+    });
     list.culled = objects.iter().len().saturating_sub(list.objects);
     true
 }

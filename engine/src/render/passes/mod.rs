@@ -8,16 +8,17 @@ pub mod resolve;
 pub mod shadow;
 pub mod transparent;
 
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
-use crate::render::extract::{Draw, FrameData, batches};
+use crate::render::extract::FrameData;
 use crate::render::formats::OutputFormat;
 use crate::render::mesh_cache::GpuMeshes;
 use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::request::FrameContent;
 use crate::render::shadow_maps::ShadowMaps;
 use crate::render::targets::Targets;
-use crate::scene::Cull;
+use crate::scene::{Cull, DrawItem, DrawList, DrawRecord, MeshHandle, TextureHandle};
 
 /// What a pass sees while it records.
 pub struct FrameContext<'a> {
@@ -26,6 +27,8 @@ pub struct FrameContext<'a> {
     /// Commands recorded so far; a pass that must wait for the GPU submits it and starts anew.
     pub encoder: wgpu::CommandEncoder,
     pub frame: &'a FrameData,
+    /// The frame's draw list: the items the scene passes draw, in its order.
+    pub list: &'a DrawList,
     pub meshes: &'a GpuMeshes,
     pub targets: &'a Targets,
     pub bindings: &'a FrameBindings,
@@ -38,6 +41,8 @@ pub struct FrameContext<'a> {
     pub content: FrameContent,
     /// Draw calls recorded so far, counted by the passes.
     pub draw_calls: usize,
+    /// The items drawn so far, recorded as their draw calls are (instanced ones expanded).
+    pub drawn: Vec<DrawRecord>,
     /// Where the scene passes write their start and end times (two queries each, the opaque
     /// pass first), when the frame is timed on a GPU with timestamp queries.
     pub timestamps: Option<&'a wgpu::QuerySet>,
@@ -111,14 +116,15 @@ pub(crate) fn run_scene_pass(
     label: &str,
     colour: wgpu::LoadOp<wgpu::Color>,
     depth: wgpu::LoadOp<f32>,
-    draws: fn(&FrameData) -> &[Draw],
+    draws: fn(&DrawList) -> &[DrawItem],
     transparent: bool,
     resolve: bool,
-) {
+) -> Result<(), EngineError> {
     let FrameContext {
         device,
         encoder,
         frame: data,
+        list,
         meshes,
         targets,
         bindings,
@@ -127,6 +133,7 @@ pub(crate) fn run_scene_pass(
         material_variants,
         content,
         draw_calls,
+        drawn,
         timestamps,
         timed_passes,
         ..
@@ -149,7 +156,15 @@ pub(crate) fn run_scene_pass(
         material_variants: *material_variants,
         content: *content,
     };
-    *draw_calls += record_draws(&mut pass, pipelines, &inputs, draws(data), transparent);
+    *draw_calls += record_draws(
+        &mut pass,
+        pipelines,
+        &inputs,
+        draws(list),
+        transparent,
+        drawn,
+    )?;
+    Ok(())
 }
 
 /// What recording draws reads, borrowed apart from the encoder the pass records into.
@@ -168,23 +183,30 @@ pub(crate) struct DrawInputs<'a> {
     pub content: FrameContent,
 }
 
-/// Records `draws` into `pass` with the frame's bindings, merged into instanced batches
-/// unless `instancing` is off, switching pipelines as needed. Returns the draw calls made.
+/// Records `items` into `pass` with the frame's bindings, merged into instanced draw calls
+/// unless `instancing` is off, switching pipelines as needed, and each item into `drawn` as
+/// its call is recorded. Returns the draw calls made; an item whose mesh is not on the GPU
+/// is an error (the mesh cache is synced with the store before the passes).
 pub(crate) fn record_draws(
     pass: &mut wgpu::RenderPass<'_>,
     pipelines: &mut ShadingPipelines,
     inputs: &DrawInputs<'_>,
-    draws: &[Draw],
+    items: &[DrawItem],
     transparent: bool,
-) -> usize {
+    drawn: &mut Vec<DrawRecord>,
+) -> Result<usize, EngineError> {
     let bindings = inputs.bindings;
     pass.set_bind_group(0, &bindings.view_bind_group, &[]);
     pass.set_bind_group(1, &bindings.object_bind_group, &[]);
     let mut current: Option<PipelineKey> = None;
     let mut calls = 0;
-    for batch in batches(draws, inputs.instancing) {
+    for batch in draw_calls(items, inputs.instancing) {
         let Some(mesh) = inputs.meshes.get(batch.mesh) else {
-            continue;
+            let item = &items[batch.items.start];
+            return Err(EngineError::Gpu(format!(
+                "entity {:?}: its mesh {:?} is not on the GPU",
+                item.entity, item.mesh
+            )));
         };
         // Unlit, visibility and debug draw every mode's geometry with the smooth paths' vertices.
         let mode = if !inputs.content.is_lit() {
@@ -228,6 +250,53 @@ pub(crate) fn record_draws(
                 }
             }
         }
+        drawn.extend(items[batch.items].iter().map(DrawRecord::from));
     }
-    calls
+    Ok(calls)
+}
+
+/// One draw call: consecutive draw-list items with the same mesh, shading mode, texture,
+/// cut-out and face culling, whose objects are consecutive, drawn as one instanced call.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DrawCall {
+    pub mesh: MeshHandle,
+    pub mode: crate::lighting::ShadingMode,
+    pub texture: Option<TextureHandle>,
+    pub cutout: bool,
+    pub cull: Cull,
+    /// The items it draws: a range of the slice it was cut from.
+    pub items: std::ops::Range<usize>,
+    /// Their objects: instance indices into [`FrameData::objects`].
+    pub instances: std::ops::Range<u32>,
+}
+
+/// Merges runs of items that share their state and have consecutive objects into instanced
+/// draw calls, keeping the items' order (within an instanced draw, instances are drawn in
+/// order, so blending order survives). `instancing: false` gives one call per item.
+pub fn draw_calls(items: &[DrawItem], instancing: bool) -> Vec<DrawCall> {
+    let mut out: Vec<DrawCall> = Vec::new();
+    for (k, item) in items.iter().enumerate() {
+        let texture = item.material.texture;
+        let cutout = item.material.alpha_cutoff.is_some();
+        if let Some(last) = out.last_mut()
+            && instancing
+            && (last.mode, last.cull, last.texture, last.cutout, last.mesh)
+                == (item.mode, item.cull, texture, cutout, item.mesh)
+            && last.instances.end == item.object
+        {
+            last.instances.end += 1;
+            last.items.end += 1;
+            continue;
+        }
+        out.push(DrawCall {
+            mesh: item.mesh,
+            mode: item.mode,
+            texture,
+            cutout,
+            cull: item.cull,
+            items: k..k + 1,
+            instances: item.object..item.object + 1,
+        });
+    }
+    out
 }

@@ -4,6 +4,7 @@
 use crate::EngineError;
 use crate::render::formats::OutputFormat;
 use crate::render::passes::FrameContext;
+use crate::scene::DrawList;
 
 /// Records the pass into the frame's encoder; with `resolve` (no pass follows it) it resolves
 /// MSAA at its end.
@@ -24,9 +25,8 @@ pub fn draw(frame: &mut FrameContext, resolve: bool) -> Result<(), EngineError> 
             a: clear.w,
         }),
         wgpu::LoadOp::Clear(0.0),
-        |data| &data.opaque,
+        DrawList::opaque,
         false,
         resolve,
-    );
-    Ok(())
+    )
 }

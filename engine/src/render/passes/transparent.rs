@@ -5,11 +5,12 @@
 use crate::EngineError;
 use crate::render::formats::OutputFormat;
 use crate::render::passes::FrameContext;
+use crate::scene::DrawList;
 
 /// Records the pass into the frame's encoder (nothing when no object is transparent); the
 /// frame's last scene pass, it resolves MSAA at its end.
 pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
-    if frame.frame.transparent.is_empty() {
+    if frame.list.transparent().is_empty() {
         return Ok(());
     }
     if frame.targets.format == OutputFormat::Linear32 {
@@ -23,9 +24,8 @@ pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
         "transparent",
         wgpu::LoadOp::Load,
         wgpu::LoadOp::Load,
-        |data| &data.transparent,
+        DrawList::transparent,
         true,
         true,
-    );
-    Ok(())
+    )
 }
