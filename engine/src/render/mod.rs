@@ -25,7 +25,9 @@ pub mod recipe;
 pub mod request;
 pub mod shaders;
 pub mod shadow_maps;
+pub mod stats;
 pub mod targets;
+pub mod timestamps;
 
 use bevy_ecs::prelude::*;
 use glam::UVec2;
@@ -33,67 +35,14 @@ use glam::UVec2;
 use crate::EngineError;
 use crate::scene::{DrawList, MeshStore, Msaa, RenderTargetSize, TextureStore};
 use crate::systems::{ShadingCosts, run_pipeline};
+use timestamps::Timestamps;
 
 pub use crate::systems::clusters::{self, ClusterMode};
 pub use context::GpuContext;
 pub use extract::FrameData;
 pub use formats::OutputFormat;
 pub use request::{FrameContent, FrameEnd, FrameRequest};
-
-/// Counts of the last frame, for logs, the viewer's overlay and the benchmark.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FrameStats {
-    /// Draw calls: one per instanced batch (one per object with instancing off; a two-sided
-    /// transparent object takes two).
-    pub draws: usize,
-    /// Objects drawn.
-    pub objects: usize,
-    /// Bytes of view, light and object data uploaded (unchanged data is not).
-    pub uploaded_bytes: usize,
-    /// Drawable entities the frustum culled.
-    pub culled: usize,
-    /// Lights in the frame.
-    pub lights: usize,
-    /// Lights evaluated, summed over the objects drawn (what light culling saves).
-    pub lights_evaluated: usize,
-    pub triangles: usize,
-    /// The light kinds the shader variant was built for (spot and Warn code only if present).
-    pub light_kinds: shaders::LightKinds,
-    /// What the auto mode chose, when it was on.
-    pub auto: Option<crate::scene::AutoSummary>,
-    /// Shadow maps the frame's lookups read (those that draw something).
-    pub shadow_maps: usize,
-    /// Of those, the ones drawn this frame (the rest were kept from earlier frames).
-    pub shadow_maps_drawn: usize,
-    /// MSAA samples per pixel the frame was drawn with (1: none).
-    pub samples: u32,
-    /// Light clusters, when the frame used them: how many lights a cluster lists, mean and
-    /// largest over the clusters (an upper bound on what a Phong fragment evaluates: it keeps
-    /// only those also on its object's list); zero otherwise.
-    pub cluster_lights_mean: f64,
-    pub cluster_lights_max: u32,
-    /// Whether this frame built its clusters (the camera, the size or a light changed).
-    pub clusters_rebuilt: bool,
-    /// Whether the frame's Phong fragments read the light clusters
-    /// ([`Renderer::cluster_lists`] holds them).
-    pub clustered: bool,
-}
-
-/// Where a frame's time went (wall clock, and GPU time where the adapter has timestamps).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct FrameTiming {
-    /// The scene passes on the GPU, from timestamp queries (None where the adapter has none,
-    /// and for frames read back to the CPU).
-    pub gpu: Option<std::time::Duration>,
-    /// The ECS systems of the pipeline schedule.
-    pub systems: std::time::Duration,
-    /// Systems, extraction, uploads and command recording: everything before the submit.
-    pub cpu: std::time::Duration,
-    /// The whole frame, from the schedule to the GPU going idle; for a frame left in flight
-    /// ([`Renderer::render_submit`]), to the submit (including the wait for the frame before
-    /// the last).
-    pub total: std::time::Duration,
-}
+pub use stats::{FrameResult, FrameStats, FrameTiming};
 
 /// Frames a window may have submitted and unfinished when it submits the next
 /// ([`Renderer::render_submit`]): one, so that the CPU's work on frame n+1 overlaps the GPU's
@@ -168,78 +117,6 @@ pub struct Renderer {
     /// The submissions of frames left in flight, the last one last (at most
     /// [`FRAMES_IN_FLIGHT`]).
     in_flight: std::collections::VecDeque<wgpu::SubmissionIndex>,
-}
-
-/// Timestamp queries for the scene passes (two per pass) and the buffers that read them back.
-struct Timestamps {
-    set: wgpu::QuerySet,
-    resolved: wgpu::Buffer,
-    readback: wgpu::Buffer,
-    /// Nanoseconds per timestamp tick.
-    period: f64,
-}
-
-impl Timestamps {
-    const COUNT: u32 = 2 * passes::MAX_TIMED_PASSES;
-
-    fn new(gpu: &GpuContext) -> Option<Self> {
-        if !gpu
-            .device
-            .features()
-            .contains(wgpu::Features::TIMESTAMP_QUERY)
-        {
-            return None;
-        }
-        let size = Self::COUNT as u64 * 8;
-        let buffer = |label, usage| {
-            gpu.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some(label),
-                size,
-                usage,
-                mapped_at_creation: false,
-            })
-        };
-        Some(Self {
-            set: gpu.device.create_query_set(&wgpu::QuerySetDescriptor {
-                label: Some("pass timestamps"),
-                ty: wgpu::QueryType::Timestamp,
-                count: Self::COUNT,
-            }),
-            resolved: buffer(
-                "resolved timestamps",
-                wgpu::BufferUsages::QUERY_RESOLVE | wgpu::BufferUsages::COPY_SRC,
-            ),
-            readback: buffer(
-                "timestamp readback",
-                wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
-            ),
-            period: gpu.queue.get_timestamp_period() as f64,
-        })
-    }
-
-    /// The summed duration of the first `passes` passes, once the GPU has finished them.
-    fn read(&self, device: &wgpu::Device, passes: u32) -> Result<std::time::Duration, EngineError> {
-        let slice = self.readback.slice(..);
-        slice.map_async(wgpu::MapMode::Read, |_| {});
-        device
-            .poll(wgpu::PollType::wait_indefinitely())
-            .map_err(|e| EngineError::Gpu(format!("reading timestamps: {e}")))?;
-        let ticks: Vec<u64> = {
-            let data = slice
-                .get_mapped_range()
-                .map_err(|e| EngineError::Gpu(format!("reading timestamps: {e}")))?;
-            bytemuck::cast_slice(&data).to_vec()
-        };
-        self.readback.unmap();
-        let total: u64 = ticks
-            .chunks_exact(2)
-            .take(passes as usize)
-            .map(|pair| pair[1].saturating_sub(pair[0]))
-            .sum();
-        Ok(std::time::Duration::from_nanos(
-            (total as f64 * self.period) as u64,
-        ))
-    }
 }
 
 impl Renderer {
@@ -495,18 +372,62 @@ impl Renderer {
         world: &mut World,
         request: &FrameRequest<'_>,
     ) -> Result<FrameResult, EngineError> {
+        let samples = self.check_request(world, request)?;
+        let started = std::time::Instant::now();
+        world.insert_resource(RenderTargetSize(request.size));
+        run_pipeline(world);
+        let systems = started.elapsed();
+        let mut frame = extract::extract_frame(world)?;
+        let world = &*world;
+        let list = world.resource::<DrawList>();
+        // The visibility output's entry point is in the shadowed variants only.
+        frame.kinds.shadows |= request.content.needs_shadow_variants();
+        let clustered = self.cluster(&mut frame, world, list, request.content);
+        let scope = self
+            .gpu
+            .device
+            .push_error_scope(wgpu::ErrorFilter::Validation);
+        let uploaded = self.upload(world, &frame);
+        if uploaded.is_ok() {
+            self.keep_targets(request.size, request.format, samples);
+            self.stats = FrameStats::of(&frame, list, world.resource::<MeshStore>(), samples);
+            self.stats.uploaded_bytes = self.bindings.uploaded_bytes;
+            self.stats.clusters_rebuilt = clustered && self.cluster_cache.rebuilt;
+            self.stats.clustered = clustered;
+            if clustered {
+                (
+                    self.stats.cluster_lights_mean,
+                    self.stats.cluster_lights_max,
+                ) = self.cluster_cache.lists.mean_and_max();
+            }
+        }
+        let recorded = uploaded.and_then(|()| self.record_and_submit(&frame, list, request));
+        let finished = started.elapsed();
+        if let Some(error) = pollster::block_on(scope.pop()) {
+            self.shadows.invalidate();
+            return Err(EngineError::Gpu(error.to_string()));
+        }
+        let (pixels, timed_passes, cpu) = recorded.inspect_err(|_| self.shadows.invalidate())?;
+        let timing = FrameTiming {
+            gpu: self.read_timestamps(request.end, timed_passes)?,
+            systems,
+            cpu: cpu - started,
+            total: finished,
+        };
+        Ok(FrameResult { pixels, timing })
+    }
+
+    /// The refusals made before any work: a texture to draw into that does not fit, a size
+    /// or format the adapter cannot draw, MSAA past the memory limit or the adapter's counts.
+    /// Returns the samples per pixel the frame is drawn with.
+    fn check_request(&self, world: &World, request: &FrameRequest<'_>) -> Result<u32, EngineError> {
         let FrameRequest {
             size,
             format,
             content,
             end,
         } = *request;
-        let read_back = end.reads_back();
-        let into = match end {
-            FrameEnd::InFlightInto(texture) => Some(texture),
-            _ => None,
-        };
-        if let Some(target) = into {
+        if let FrameEnd::InFlightInto(target) = end {
             let wanted = format.texture_format();
             let fits = target.format() == wanted
                 && target.width() == size.x
@@ -568,49 +489,56 @@ impl Renderer {
                 )));
             }
         }
-        let started = std::time::Instant::now();
-        world.insert_resource(RenderTargetSize(size));
-        run_pipeline(world);
-        let systems = started.elapsed();
-        let mut frame = extract::extract_frame(world)?;
-        let world = &*world;
-        let list = world.resource::<DrawList>();
-        // The visibility output's entry point is in the shadowed variants only.
-        frame.kinds.shadows |= content.needs_shadow_variants();
-        let mut clustered = self.settings.clusters != clusters::ClusterMode::Off
+        Ok(samples)
+    }
+
+    /// Cuts the frame's light clusters when the settings and the frame call for them (and
+    /// they cut the lists enough, for the default mode); returns whether the frame uses them.
+    fn cluster(
+        &mut self,
+        frame: &mut FrameData,
+        world: &World,
+        list: &DrawList,
+        content: FrameContent,
+    ) -> bool {
+        let wanted = self.settings.clusters != clusters::ClusterMode::Off
             && content.is_lit()
             && !frame.lights.is_empty()
-            // Only Phong fragments read them (per-vertex clusters measured no faster on
-            // llvmpipe: docs/PERFORMANCE.md, "Gouraud's vertex cost").
+            // Only Phong fragments read them (per-vertex clusters measured no faster:
+            // docs/PERFORMANCE.md, "Gouraud's vertex cost").
             && list.items.iter().any(|item| item.mode == crate::lighting::ShadingMode::Phong);
-        if clustered {
-            let lights = &world.resource::<crate::scene::GatheredLights>().lights;
-            let lists = self.cluster_cache.update(frame.cluster_view, lights);
-            let object_mean = frame.lights_evaluated as f64 / frame.objects.len().max(1) as f64;
-            clustered = self.settings.clusters.uses(lists, object_mean);
-            if clustered {
-                frame.clusters = lists.to_gpu();
-                let grid = lists.grid.expect("built lists have a grid");
-                (frame.view.cluster_dims, frame.view.cluster_depth) = clusters::shader_params(grid);
-                frame.kinds.clusters = true;
-            }
+        if !wanted {
+            return false;
         }
-        let device = &self.gpu.device;
-        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let lights = &world.resource::<crate::scene::GatheredLights>().lights;
+        let lists = self.cluster_cache.update(frame.cluster_view, lights);
+        let object_mean = frame.lights_evaluated as f64 / frame.objects.len().max(1) as f64;
+        if !self.settings.clusters.uses(lists, object_mean) {
+            return false;
+        }
+        frame.clusters = lists.to_gpu();
+        let grid = lists.grid.expect("built lists have a grid");
+        (frame.view.cluster_dims, frame.view.cluster_depth) = clusters::shader_params(grid);
+        frame.kinds.clusters = true;
+        true
+    }
+
+    /// The frame's meshes, shadow maps, buffers and textures onto the GPU.
+    fn upload(&mut self, world: &World, frame: &FrameData) -> Result<(), EngineError> {
+        let (device, queue) = (&self.gpu.device, &self.gpu.queue);
         self.meshes.sync(device, world.resource::<MeshStore>());
-        self.shadows.prepare(device, &self.gpu.queue, &frame)?;
-        self.bindings.upload(
-            device,
-            &self.gpu.queue,
-            &frame,
-            world.resource::<TextureStore>(),
-            &self.shadows,
-        );
-        // The last few targets are kept: the benchmark alternates sample counts and formats
-        // frame by frame, and allocating 30 MB of targets each time would be timed with them.
-        match self
-            .targets
-            .iter()
+        self.shadows.prepare(device, queue, frame)?;
+        let textures = world.resource::<TextureStore>();
+        self.bindings
+            .upload(device, queue, frame, textures, &self.shadows);
+        Ok(())
+    }
+
+    /// Makes the targets of `size`, `format` and `samples` the last of the kept ones (the
+    /// benchmark alternates sample counts and formats frame by frame, and allocating 30 MB of
+    /// targets each time would be timed with them).
+    fn keep_targets(&mut self, size: UVec2, format: OutputFormat, samples: u32) {
+        match (self.targets.iter())
             .position(|t| t.size == size && t.format == format && t.samples == samples)
         {
             Some(i) => {
@@ -621,79 +549,57 @@ impl Renderer {
                 if self.targets.len() >= KEPT_TARGETS {
                     self.targets.remove(0);
                 }
-                self.targets.push(targets::Targets::new(
-                    device,
-                    size,
-                    format,
-                    samples,
-                    self.gamma_views,
-                ));
+                let device = &self.gpu.device;
+                let targets =
+                    targets::Targets::new(device, size, format, samples, self.gamma_views);
+                self.targets.push(targets);
             }
         }
-        let store = world.resource::<MeshStore>();
-        let triangles: usize = (list.items.iter())
-            .filter_map(|item| store.get(item.mesh))
-            .map(|m| m.triangle_count())
-            .sum();
-        self.stats = FrameStats {
-            draws: 0,
-            objects: frame.objects.len(),
-            uploaded_bytes: self.bindings.uploaded_bytes,
-            culled: frame.culled,
-            lights: frame.lights.len(),
-            lights_evaluated: frame.lights_evaluated,
-            triangles,
-            light_kinds: frame.kinds,
-            auto: frame.auto,
-            shadow_maps: frame.shadow_maps.len(),
-            shadow_maps_drawn: 0,
-            samples,
-            cluster_lights_mean: 0.0,
-            cluster_lights_max: 0,
-            clusters_rebuilt: clustered && self.cluster_cache.rebuilt,
-            clustered,
-        };
-        if clustered {
-            (
-                self.stats.cluster_lights_mean,
-                self.stats.cluster_lights_max,
-            ) = self.cluster_cache.lists.mean_and_max();
-        }
+    }
 
-        let kept = self.targets.last().expect("created above");
-        let given = into.map(|texture| kept.drawing_into(texture));
-        self.last_into_given = given.is_some();
+    /// Records the frame's passes and submits them, waiting or leaving the frame in flight as
+    /// the request ends. Returns the pixels read back, the passes timed and when recording
+    /// ended.
+    fn record_and_submit(
+        &mut self,
+        frame: &FrameData,
+        list: &DrawList,
+        request: &FrameRequest<'_>,
+    ) -> Result<(Option<Vec<u8>>, u32, std::time::Instant), EngineError> {
+        let device = &self.gpu.device;
+        let kept = self.targets.last().expect("kept before recording");
+        let into = match request.end {
+            FrameEnd::InFlightInto(texture) => Some(kept.drawing_into(texture)),
+            _ => None,
+        };
+        self.last_into_given = into.is_some();
+        // Timed frames only: reading the timestamps back costs a second wait.
+        let timed = matches!(request.end, FrameEnd::Waited);
         let mut context = passes::FrameContext {
             device,
             queue: &self.gpu.queue,
             encoder: device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             }),
-            frame: &frame,
+            frame,
             list,
             meshes: &self.meshes,
-            targets: given.as_ref().unwrap_or(kept),
+            targets: into.as_ref().unwrap_or(kept),
             bindings: &self.bindings,
             pipelines: &mut self.pipelines,
             instancing: self.settings.instancing,
             material_variants: self.settings.material_variants,
-            content,
+            content: request.content,
             draw_calls: 0,
             drawn: Vec::new(),
-            // Timed frames only: reading the timestamps back costs a second wait.
-            timestamps: self
-                .timestamps
-                .as_ref()
-                .filter(|_| matches!(end, FrameEnd::Waited))
-                .map(|t| &t.set),
+            timestamps: self.timestamps.as_ref().filter(|_| timed).map(|t| &t.set),
             timed_passes: 0,
             pixels: None,
             shadows: &self.shadows,
         };
-        let output = if read_back {
-            recipe::FrameOutput::Cpu
-        } else {
-            recipe::FrameOutput::Gpu
+        let output = match request.end.reads_back() {
+            true => recipe::FrameOutput::Cpu,
+            false => recipe::FrameOutput::Gpu,
         };
         let result = recipe::record_frame(&mut context, output);
         let passes::FrameContext {
@@ -706,63 +612,46 @@ impl Renderer {
         } = context;
         self.stats.draws = draw_calls;
         self.drawn = drawn;
-        if let Ok(drawn) = result {
-            self.stats.shadow_maps_drawn = drawn;
-        }
-        let timestamps = self
+        self.stats.shadow_maps_drawn = result?;
+        if let Some(t) = self
             .timestamps
             .as_ref()
-            .filter(|_| matches!(end, FrameEnd::Waited) && timed_passes > 0);
-        if let Some(t) = timestamps {
+            .filter(|_| timed && timed_passes > 0)
+        {
             encoder.resolve_query_set(&t.set, 0..2 * timed_passes, &t.resolved, 0);
             encoder.copy_buffer_to_buffer(&t.resolved, 0, &t.readback, 0, t.resolved.size());
         }
-        let recorded = started.elapsed();
-        match end.waits() {
-            true => {
-                self.gpu.queue.submit([encoder.finish()]);
-                self.in_flight.clear();
-                device
-                    .poll(wgpu::PollType::wait_indefinitely())
-                    .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
+        let recorded = std::time::Instant::now();
+        if request.end.waits() {
+            self.gpu.queue.submit([encoder.finish()]);
+            self.in_flight.clear();
+            device
+                .poll(wgpu::PollType::wait_indefinitely())
+                .map_err(|e| EngineError::Gpu(format!("waiting for the frame: {e}")))?;
+        } else {
+            while self.in_flight.len() > FRAMES_IN_FLIGHT {
+                let oldest = self.in_flight.pop_front().expect("not empty");
+                self.wait_for(oldest)?;
             }
-            false => {
-                while self.in_flight.len() > FRAMES_IN_FLIGHT {
-                    let oldest = self.in_flight.pop_front().expect("not empty");
-                    self.wait_for(oldest)?;
-                }
-                // Runs finished callbacks and frees what finished frames held, without waiting.
-                let _ = device.poll(wgpu::PollType::Poll);
-                let submitted = self.gpu.queue.submit([encoder.finish()]);
-                self.in_flight.push_back(submitted);
-            }
+            // Runs finished callbacks and frees what finished frames held, without waiting.
+            let _ = device.poll(wgpu::PollType::Poll);
+            let submitted = self.gpu.queue.submit([encoder.finish()]);
+            self.in_flight.push_back(submitted);
         }
-        let finished = started.elapsed();
-        if let Some(error) = pollster::block_on(scope.pop()) {
-            self.shadows.invalidate();
-            return Err(EngineError::Gpu(error.to_string()));
-        }
-        if result.is_err() {
-            self.shadows.invalidate();
-        }
-        result?;
-        let gpu = match timestamps {
-            Some(t) => Some(t.read(device, timed_passes)?),
-            None => None,
-        };
-        let timing = FrameTiming {
-            gpu,
-            systems,
-            cpu: recorded,
-            total: finished,
-        };
-        Ok(FrameResult { pixels, timing })
+        Ok((pixels, timed_passes, recorded))
     }
-}
 
-/// What a frame gives back.
-pub struct FrameResult {
-    /// With [`FrameEnd::ReadBack`]: tightly packed rows in the request's format.
-    pub pixels: Option<Vec<u8>>,
-    pub timing: FrameTiming,
+    /// The GPU time of a timed frame's scene passes, where the adapter has timestamps.
+    fn read_timestamps(
+        &self,
+        end: FrameEnd<'_>,
+        timed_passes: u32,
+    ) -> Result<Option<std::time::Duration>, EngineError> {
+        match self.timestamps.as_ref() {
+            Some(t) if matches!(end, FrameEnd::Waited) && timed_passes > 0 => {
+                t.read(&self.gpu.device, timed_passes).map(Some)
+            }
+            _ => Ok(None),
+        }
+    }
 }

@@ -18,6 +18,7 @@ use crate::render::pipelines::{PipelineKey, ShadingPipelines};
 use crate::render::request::FrameContent;
 use crate::render::shadow_maps::ShadowMaps;
 use crate::render::targets::Targets;
+use crate::render::timestamps::MAX_TIMED_PASSES;
 use crate::scene::{Cull, DrawItem, DrawList, DrawRecord, MeshHandle, TextureHandle};
 
 /// What a pass sees while it records.
@@ -104,9 +105,6 @@ fn begin_scene_pass<'e>(
         multiview_mask: None,
     })
 }
-
-/// The scene passes a frame can time: each writes two timestamps.
-pub(crate) const MAX_TIMED_PASSES: u32 = 2;
 
 /// Begins a scene pass over the frame's targets with the given load operations, and records
 /// `draws` into it (blended when `transparent`; resolving MSAA at its end when `resolve`).
