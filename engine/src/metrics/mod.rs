@@ -1,0 +1,19 @@
+//! Error metrics: how far a rendered image is from the reference.
+//!
+//! Every figure is computed over the **interior**: pixels the reference covers whose 3×3
+//! neighbourhood shows the same object. Pixels on a silhouette (where coverage depends on
+//! sub-pixel snapping, which the GPU does and the reference does not) are counted apart as
+//! **edge** pixels. A whole-image mean would hide a lost highlight behind the polygonal
+//! silhouette's noise; the interior figures decide.
+//!
+//! The perceptual metric is FLIP (NVIDIA's, through the `nv-flip` crate), pooled as the mean
+//! over the interior; it weighs differences the way a viewer at 67 pixels per degree sees them.
+
+//!
+//! Shadows have their own figures ([`shadow_figures`]): the visibility against the exact one.
+
+mod image_error;
+mod shadow_figures;
+
+pub use image_error::*;
+pub use shadow_figures::*;
