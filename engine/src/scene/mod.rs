@@ -15,6 +15,7 @@ mod shadow;
 mod texture;
 mod transform;
 mod validate;
+mod view_settings;
 
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};
 pub use computed::{
@@ -41,6 +42,7 @@ pub use transform::Transform;
 pub use validate::{
     check_light_power, check_projection, scene_problems, validate_scene, written, written32,
 };
+pub use view_settings::ViewSettings;
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;

@@ -23,7 +23,8 @@ use crate::lighting::ShadingMode;
 use crate::scene::{
     AutoSummary, Camera, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
     GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, ObjectLights, Pass,
-    RenderTargetSize, Shading, ShadingOverride, ViewVisibility, VisibleEntities, WorldBounds,
+    RenderTargetSize, Shading, ShadingOverride, ViewSettings, ViewVisibility, VisibleEntities,
+    WorldBounds,
 };
 use crate::systems::auto_shading::{self, MeshShape, ObjectSituation, ShadingCosts};
 use crate::systems::render_camera;
@@ -122,6 +123,9 @@ pub struct DrawListInputs<'w, 's> {
     culling: Res<'w, LightCulling>,
     size: Res<'w, RenderTargetSize>,
     costs: Option<Res<'w, ShadingCosts>>,
+    view_settings: Option<Res<'w, ViewSettings>>,
+    /// The view settings the list was last built with.
+    built_with: Local<'s, ViewSettings>,
 }
 
 impl DrawListInputs<'_, '_> {
@@ -132,7 +136,16 @@ impl DrawListInputs<'_, '_> {
             + self.removed_overrides.read().count()
             + self.removed_cameras.read().count()
             > 0;
-        removed || !self.changed.is_empty()
+        // Compared by value: a removed resource is a change too.
+        let settings = self.view_settings();
+        let view_changed = *self.built_with != settings;
+        *self.built_with = settings;
+        removed || view_changed || !self.changed.is_empty()
+    }
+
+    /// The view's shading and highlight overrides (none when the resource is absent).
+    fn view_settings(&self) -> ViewSettings {
+        self.view_settings.as_deref().copied().unwrap_or_default()
     }
 
     /// Whether anything else the list depends on may have changed; `cameras` tells whether a
@@ -154,6 +167,7 @@ struct ItemContext<'a> {
     store: &'a MeshStore,
     shapes: &'a HashMap<(u64, MeshHandle), MeshShape>,
     camera: &'a Camera,
+    settings: ViewSettings,
     view: &'a CameraView,
     size: glam::UVec2,
     costs: Option<&'a ShadingCosts>,
@@ -175,6 +189,7 @@ impl ItemContext<'_> {
                 invalid.push((entity, reason));
                 continue;
             }
+            let material = &self.settings.material_of(material);
             let light_list = object_lights.0.as_deref();
             out.lights_evaluated += light_list.map_or(self.gathered.lights.len(), <[u16]>::len);
             let lights = light_list.map(|l| {
@@ -182,7 +197,8 @@ impl ItemContext<'_> {
                 out.light_indices.extend_from_slice(l);
                 start..out.light_indices.len() as u32
             });
-            let setting = shading.map_or(self.camera.shading, |s| Shading::Fixed(s.0));
+            let camera_shading = self.settings.shading_of(self.camera.shading);
+            let setting = shading.map_or(camera_shading, |s| Shading::Fixed(s.0));
             let (mode, predicted_error) = match (setting, self.costs) {
                 (Shading::Fixed(mode), _) => (mode, None),
                 (Shading::Auto { .. }, None) => {
@@ -285,7 +301,7 @@ pub fn draw_list_build(
             && list.camera == Some(entity)
             && !camera.is_changed()
             && !visible.is_changed()
-            && !camera.shading.is_auto()
+            && !inputs.view_settings().shading_of(camera.shading).is_auto()
             && update_in_place(&mut list, &objects, &gathered, &view)
         {
             list.updated_in_place = true;
@@ -314,7 +330,8 @@ pub fn draw_list_build(
     let (view, visible) = (view.into_inner(), visible.into_inner());
     list.camera = Some(camera_entity);
     // Auto shading reads each mesh's shape: measured here, once per mesh, before the loop.
-    let auto = camera.shading.is_auto() && costs.is_some();
+    let settings = inputs.view_settings();
+    let auto = settings.shading_of(camera.shading).is_auto() && costs.is_some();
     if auto {
         for &entity in &visible.0 {
             if let Ok((_, mesh, ..)) = objects.get(entity)
@@ -331,6 +348,7 @@ pub fn draw_list_build(
         store: &store,
         shapes: &shapes,
         camera: &camera,
+        settings,
         view,
         size,
         costs,

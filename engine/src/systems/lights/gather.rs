@@ -11,7 +11,7 @@ use crate::lighting::{self, LightKind};
 use crate::scene::{
     GatheredLights, GlobalTransform, LightComponentVisitor, LightDisabled, LightShadowQuality,
     LightSource, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_VIEWS, ShadowQuality, ShadowSettings,
-    for_each_light_component,
+    ViewSettings, for_each_light_component,
 };
 use crate::systems::shadows::{ShadowShape, shadow_shape};
 
@@ -104,14 +104,22 @@ pub fn gather_lights(
         .get_resource::<ShadowSettings>()
         .copied()
         .unwrap_or_default();
+    // The view's light solo and shadow switch (the viewer's keys), decided here for every
+    // consumer.
+    let view = world
+        .get_resource::<ViewSettings>()
+        .copied()
+        .unwrap_or_default();
 
     let mut lights = Vec::with_capacity(candidates.len().min(MAX_LIGHTS));
     let mut shadows = Vec::with_capacity(lights.capacity());
     for (entity, valid, light, shadow) in candidates {
+        if !view.shows_light(entity) {
+            continue;
+        }
         let (on, own) = shadow;
-        let shadow = settings
-            .force
-            .unwrap_or(on)
+        let shadow = view
+            .casts_shadow(on, settings.force)
             .then(|| own.unwrap_or(settings.quality))
             .filter(|quality| match quality.validate() {
                 Ok(()) => true,
