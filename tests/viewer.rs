@@ -1,6 +1,7 @@
 //! The viewer as a person uses it: a real window under Xvfb, driven by an input script, its
 //! screenshots checked. Needs `xvfb-run` (Debian's xvfb), so it is ignored by a plain
-//! `cargo test` and run by CI with `--ignored` (see .ci/run).
+//! `cargo test` and run by CI with `--ignored` (see .ci/run). What the viewer did is read from
+//! its event record (`--events`), not from its log, whose wording is for people.
 
 #[path = "support/scratch.rs"]
 mod scratch;
@@ -13,10 +14,72 @@ fn dir() -> PathBuf {
     scratch::test_dir()
 }
 
-/// Runs `game view ARGS` under Xvfb with `script` and returns its stderr.
-fn view(script: &str, args: &[&str]) -> String {
+/// The viewer's event record: one JSON object a line, `event` naming its kind.
+struct Events(Vec<serde_json::Value>);
+
+impl Events {
+    /// Reads the record the viewer wrote to `path`.
+    fn read(path: &Path) -> Self {
+        let text = std::fs::read_to_string(path)
+            .unwrap_or_else(|e| panic!("the event record {}: {e}", path.display()));
+        Self(
+            text.lines()
+                .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l:?}: {e}")))
+                .collect(),
+        )
+    }
+
+    /// The events of one kind, in order.
+    fn of(&self, kind: &str) -> Vec<&serde_json::Value> {
+        self.0.iter().filter(|e| e["event"] == kind).collect()
+    }
+
+    /// The one event of this kind.
+    fn one(&self, kind: &str) -> &serde_json::Value {
+        match self.of(kind)[..] {
+            [event] => event,
+            _ => panic!("not one {kind} event in {self:?}"),
+        }
+    }
+
+    /// The values a setting took, in order.
+    fn values_of(&self, setting: &str) -> Vec<&str> {
+        self.of("setting")
+            .into_iter()
+            .filter(|e| e["setting"] == setting)
+            .map(|e| e["value"].as_str().unwrap())
+            .collect()
+    }
+
+    /// The text of a field of an event.
+    fn text<'a>(event: &'a serde_json::Value, field: &str) -> &'a str {
+        event[field]
+            .as_str()
+            .unwrap_or_else(|| panic!("{event} has no text {field}"))
+    }
+}
+
+impl std::fmt::Debug for Events {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for e in &self.0 {
+            writeln!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+/// `--events FILE` for a record in the calling test's folder, and that file.
+fn events_arg(name: &str) -> ([String; 2], PathBuf) {
+    let path = dir().join(name);
+    let _ = std::fs::remove_file(&path);
+    (["--events".into(), path.display().to_string()], path)
+}
+
+/// Runs `game view ARGS` under Xvfb with `script`; what it recorded.
+fn view(script: &str, args: &[&str]) -> Events {
     let script_path = dir().join("script.txt");
     std::fs::write(&script_path, script).unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
     let output = Command::new("xvfb-run")
         .args([
             "-a",
@@ -27,6 +90,7 @@ fn view(script: &str, args: &[&str]) -> String {
             "--script",
         ])
         .arg(&script_path)
+        .args(events)
         .args(args)
         .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
@@ -34,7 +98,9 @@ fn view(script: &str, args: &[&str]) -> String {
     let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
     assert!(output.status.success(), "the viewer failed:\n{stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
-    stderr
+    let events = Events::read(&events_path);
+    assert!(events.of("error").is_empty(), "{events:?}");
+    events
 }
 
 fn shot(name: &str) -> image::RgbaImage {
@@ -76,7 +142,12 @@ fn shadows_switch_off_and_show_their_debug_view_in_a_real_window() {
         p("off.png"),
         p("debug.png")
     );
-    view(&script, &[]);
+    let events = view(&script, &[]);
+    assert_eq!(
+        events.values_of("shadows"),
+        ["from every light", "off", "as the scene has them"]
+    );
+    assert_eq!(events.values_of("shadow_debug"), ["true"]);
     let (shadows, off, debug) = (shot("shadows.png"), shot("off.png"), shot("debug.png"));
     let sum = |p: &image::Rgba<u8>| p[0] as i32 + p[1] as i32 + p[2] as i32;
     // Switched off, the floor under the spheres lights up where their shadows were.
@@ -107,7 +178,7 @@ fn walking_switching_modes_and_inspecting_in_a_real_window() {
         p("gouraud.png"),
         p("inspect.png")
     );
-    let log = view(&script, &[]);
+    let events = view(&script, &[]);
     let (start, walked, gouraud, inspect) = (
         shot("start.png"),
         shot("walked.png"),
@@ -151,7 +222,17 @@ fn walking_switching_modes_and_inspecting_in_a_real_window() {
         different > 2_000,
         "clicking showed no inspector ({different} px changed)"
     );
-    assert!(log.contains("screenshot saved"), "{log}");
+    let saved: Vec<&str> = events
+        .of("screenshot_saved")
+        .into_iter()
+        .map(|e| Events::text(e, "path"))
+        .collect();
+    assert_eq!(
+        saved,
+        ["start.png", "walked.png", "gouraud.png", "inspect.png"].map(p),
+        "{events:?}"
+    );
+    assert_eq!(events.values_of("shading"), ["gouraud", "phong"]);
 }
 
 #[test]
@@ -173,6 +254,7 @@ fn a_scene_broken_while_viewing_is_reported_and_the_last_good_scene_kept() {
     );
     let script_path = dir().join("reload_script.txt");
     std::fs::write(&script_path, &script).unwrap();
+    let (events, events_path) = events_arg("reload_events.jsonl");
     let child = Command::new("xvfb-run")
         .args([
             "-a",
@@ -184,6 +266,7 @@ fn a_scene_broken_while_viewing_is_reported_and_the_last_good_scene_kept() {
             "--script",
         ])
         .arg(&script_path)
+        .args(events)
         .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -199,11 +282,14 @@ fn a_scene_broken_while_viewing_is_reported_and_the_last_good_scene_kept() {
     let output = child.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
+    let events = Events::read(&events_path);
+    // The error names the file and the place in it.
+    let failed = events.one("reload_failed");
     assert!(
-        stderr.contains("reload failed, keeping the last good scene")
-            && stderr.contains("reload.ron:"),
-        "{stderr}"
+        Events::text(failed, "error").contains("reload.ron:"),
+        "{events:?}"
     );
+    assert!(events.of("reloaded").is_empty(), "{events:?}");
     let after = image::open(&after)
         .expect("the viewer went on after the bad reload")
         .to_rgba8();
@@ -218,6 +304,7 @@ fn a_scene_broken_while_viewing_is_reported_and_the_last_good_scene_kept() {
 fn a_scene_that_does_not_load_is_a_clear_error() {
     let scene = dir().join("broken.ron");
     std::fs::write(&scene, "(entities: [ oops ])").unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
     let output = Command::new("xvfb-run")
         .args([
             "-a",
@@ -225,31 +312,37 @@ fn a_scene_that_does_not_load_is_a_clear_error() {
             "view",
             scene.to_str().unwrap(),
         ])
+        .args(events)
         .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(
-        !output.status.success()
-            && stderr.contains("broken.ron:1:")
-            && !stderr.contains("panicked"),
+        !output.status.success() && !stderr.contains("panicked"),
         "{stderr}"
     );
+    // The error names the file and its line; no window opened.
+    let events = Events::read(&events_path);
+    let error = Events::text(events.one("error"), "message");
+    assert!(error.contains("broken.ron:1:"), "{events:?}");
+    assert!(events.of("opened").is_empty(), "{events:?}");
 }
 
 #[test]
 fn without_a_display_the_viewer_points_to_game_render() {
+    let (events, events_path) = events_arg("events.jsonl");
     let output = Command::new(env!("CARGO_BIN_EXE_game"))
         .arg("view")
+        .args(events)
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
-    assert!(
-        !output.status.success() && stderr.contains("game render"),
-        "{stderr}"
-    );
+    assert!(!output.status.success(), "{stderr}");
+    let events = Events::read(&events_path);
+    let error = Events::text(events.one("error"), "message");
+    assert!(error.contains("game render"), "{events:?}");
 }
 
 #[test]
@@ -314,7 +407,13 @@ fn x_switches_msaa_and_only_edges_change() {
         p("msaa_off.png"),
         p("msaa_on.png")
     );
-    view(&script, &["edge-cube", "--size", "640x360"]);
+    let events = view(&script, &["edge-cube", "--size", "640x360"]);
+    let samples: Vec<u32> = events
+        .values_of("msaa")
+        .iter()
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert!(matches!(samples[..], [n] if n > 1), "{events:?}");
     let (off, on) = (shot("msaa_off.png"), shot("msaa_on.png"));
     // Below the overlay's statistics (their digits change every frame).
     let changed = off
@@ -326,6 +425,86 @@ fn x_switches_msaa_and_only_edges_change() {
         changed > 150 && changed < area / 20,
         "{changed} of {area} pixels changed: MSAA should change the edges, and only them"
     );
+}
+
+/// Every view key pressed round its cycle changes only the view: the picture comes back to the
+/// first one (below the overlay's statistics, which name the settings), and a save after the
+/// keys writes what a save before them wrote. The scene has a light switched off in its file,
+/// which showing the lights alone (L) must leave off.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn every_view_key_round_its_cycle_leaves_the_picture_and_the_saved_file_as_they_were() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"),
+    )
+    .unwrap();
+    let lamp_off = text.replace(
+        "attenuation: (1, 0.2, 0.25))",
+        "attenuation: (1, 0.2, 0.25), enabled: false)",
+    );
+    assert_ne!(lamp_off, text);
+    let scene = d.join("lamp_off.ron");
+    std::fs::write(&scene, &lamp_off).unwrap();
+    // Each key as often as its cycle is long: L over the two lights on and back to all, B
+    // twice, H three times, the shading keys ending on the scene's Phong, X twelve times (a
+    // whole number of rounds for 1 to 4 sample counts), M, C and F1 round.
+    let mut presses: Vec<&str> = vec!["L"; 3];
+    presses.extend(["B"; 2]);
+    presses.extend(["H"; 3]);
+    presses.extend(["2", "3", "4", "1"]);
+    presses.extend(["X"; 12]);
+    presses.extend(["M"; 2]);
+    presses.extend(["C"; 3]);
+    presses.extend(["F1"; 2]);
+    let mut script = format!(
+        "3 screenshot {}\n4 save {}\n",
+        p("start.png"),
+        p("before.ron")
+    );
+    for (i, key) in presses.iter().enumerate() {
+        script += &format!("{} key {key} press\n", 5 + i);
+    }
+    let end = 5 + presses.len() + 5;
+    script += &format!(
+        "{end} screenshot {}\n{} save {}\n{} quit\n",
+        p("end.png"),
+        end + 1,
+        p("after.ron"),
+        end + 2
+    );
+    let events = view(&script, &[scene.to_str().unwrap(), "--size", "640x360"]);
+    let keys: Vec<&str> = events
+        .of("key")
+        .into_iter()
+        .map(|e| Events::text(e, "key"))
+        .collect();
+    assert_eq!(keys, presses, "{events:?}");
+    // Each light the file has on alone (in the viewer's order), then all again.
+    let mut solo = events.values_of("solo_light");
+    assert_eq!(solo.pop(), Some("all"), "{events:?}");
+    solo.sort();
+    assert_eq!(solo, ["only \"sky\"", "only \"spot\""], "{events:?}");
+    assert_eq!(events.values_of("blinn_everywhere"), ["true", "false"]);
+    assert_eq!(
+        events.values_of("shading"),
+        ["gouraud", "flat", "auto", "phong"]
+    );
+    assert_eq!(events.values_of("msaa").len(), 12);
+    assert_eq!(events.of("saved").len(), 2, "{events:?}");
+    let (start, end) = (shot("start.png"), shot("end.png"));
+    let differing = start
+        .enumerate_pixels()
+        .filter(|(x, y, px)| *y >= 140 && px.0 != end.get_pixel(*x, *y).0)
+        .count();
+    assert_eq!(differing, 0, "the view keys left the picture changed");
+    let (before, after) = (
+        std::fs::read_to_string(d.join("before.ron")).unwrap(),
+        std::fs::read_to_string(d.join("after.ron")).unwrap(),
+    );
+    assert_eq!(after, before, "the view keys changed what Save writes");
+    assert!(before.contains("enabled: false"), "{before}");
 }
 
 /// Pixels of `a` and `b` whose largest channel difference passes `levels`, in the columns
@@ -361,7 +540,13 @@ fn the_lab_panel_edits_a_light_live_and_saves_it_in_a_real_window() {
         p("panel.png"),
         p("out.ron"),
     );
-    view(&script, &[scene.to_str().unwrap()]);
+    let events = view(&script, &[scene.to_str().unwrap()]);
+    assert_eq!(events.of("edited").len(), 2, "{events:?}");
+    assert_eq!(
+        Events::text(events.one("saved"), "path"),
+        p("out.ron"),
+        "{events:?}"
+    );
     let (before, after, panel) = (shot("before.png"), shot("after.png"), shot("panel.png"));
     let (w, h) = before.dimensions();
     // Below the overlay's statistics (whose frame time changes every frame).
@@ -412,6 +597,7 @@ fn a_set_the_scene_file_would_refuse_stops_the_script_at_its_line() {
         "0 key P press\n1 set light \"spot\" cone_degrees 95\n5 quit\n",
     )
     .unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
     let output = Command::new("xvfb-run")
         .args([
             "-a",
@@ -422,6 +608,7 @@ fn a_set_the_scene_file_would_refuse_stops_the_script_at_its_line() {
             "--script",
         ])
         .arg(&script_path)
+        .args(events)
         .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
         .expect("xvfb-run runs (install Debian's xvfb)");
@@ -431,10 +618,23 @@ fn a_set_the_scene_file_would_refuse_stops_the_script_at_its_line() {
         "the viewer accepted a 95° cone:\n{stderr}"
     );
     assert!(!stderr.contains("panicked"), "{stderr}");
+    // Refused at its line, which ended the viewer, and nothing edited.
+    let events = Events::read(&events_path);
+    let refused = events.one("refused");
+    assert_eq!(refused["command"], "set", "{events:?}");
     assert!(
-        stderr.contains("script.txt:2") && stderr.contains("not a cone half-angle"),
-        "{stderr}"
+        Events::text(refused, "at").ends_with("script.txt:2"),
+        "{events:?}"
     );
+    assert!(
+        Events::text(refused, "error").contains("not a cone half-angle"),
+        "{events:?}"
+    );
+    assert!(
+        Events::text(events.one("error"), "message").contains("script.txt:2"),
+        "{events:?}"
+    );
+    assert!(events.of("edited").is_empty(), "{events:?}");
 }
 
 #[test]
@@ -453,11 +653,11 @@ fn saving_over_the_scene_file_does_not_reload_it() {
         "0 key P press\n1 set light \"spot\" cone_degrees 30\n2 save {}\n65 quit\n",
         scene.display()
     );
-    let log = view(&script, &[scene.to_str().unwrap(), "--size", "320x180"]);
-    assert!(log.contains("scene saved to"), "{log}");
+    let events = view(&script, &[scene.to_str().unwrap(), "--size", "320x180"]);
+    assert_eq!(events.of("saved").len(), 1, "{events:?}");
     assert!(
-        !log.contains("scene reloaded"),
-        "the viewer reloaded its own save:\n{log}"
+        events.of("reloaded").is_empty(),
+        "the viewer reloaded its own save:\n{events:?}"
     );
     let saved = std::fs::read_to_string(&scene).unwrap();
     assert!(saved.contains("cone_degrees: 30.0"), "{saved}");
@@ -486,16 +686,17 @@ fn saving_over_the_scene_file_does_not_reload_it() {
             }
         })
     };
-    let log = view(&script, &[scene.to_str().unwrap(), "--size", "320x180"]);
+    let events = view(&script, &[scene.to_str().unwrap(), "--size", "320x180"]);
     writer.join().unwrap();
     assert!(
         rx.try_recv().is_ok(),
         "the viewer never saved {}",
         touch.display()
     );
-    assert!(
-        log.contains("scene reloaded"),
-        "an outside change was not reloaded:\n{log}"
+    assert_eq!(
+        events.of("reloaded").len(),
+        1,
+        "an outside change was not reloaded:\n{events:?}"
     );
 }
 
@@ -512,21 +713,19 @@ fn the_overlay_is_uploaded_only_when_its_text_changes() {
         p("before_help.png"),
         p("help.png")
     );
-    let log = view(&script, &[]);
-    let line = log
-        .lines()
-        .find(|l| l.contains("overlay: drawn"))
-        .unwrap_or_else(|| panic!("no overlay line in the log:\n{log}"));
-    let number = |after: &str| -> u64 {
-        let rest = &line[line.find(after).unwrap_or_else(|| panic!("{line}")) + after.len()..];
-        rest.split_whitespace().next().unwrap().parse().unwrap()
-    };
-    let (drawn, uploaded, frames) = (number("drawn "), number("uploaded "), number("over "));
-    assert!(frames >= 90, "{line}");
-    assert_eq!(drawn, uploaded, "{line}");
+    let events = view(&script, &[]);
+    let finished = events.one("finished");
+    let number = |field: &str| finished[field].as_u64().unwrap();
+    let (drawn, uploaded, frames) = (
+        number("overlay_draws"),
+        number("overlay_uploads"),
+        number("frames"),
+    );
+    assert!(frames >= 90, "{finished}");
+    assert_eq!(drawn, uploaded, "{finished}");
     // 90 frames: the frame-rate line 7 times, the shadow line once after the first frame, the
     // help once: about 9; every frame would be 90.
-    assert!((2..=15).contains(&uploaded), "{line}");
+    assert!((2..=15).contains(&uploaded), "{finished}");
     // The help appears at the bottom on the frame F1 was pressed.
     let (before, help) = (shot("before_help.png"), shot("help.png"));
     let changed_below = before
@@ -553,7 +752,8 @@ fn a_screenshot_shows_the_frame_it_was_asked_on() {
         p("gouraud.png"),
         p("phong_again.png")
     );
-    view(&script, &[]);
+    let events = view(&script, &[]);
+    assert_eq!(events.of("screenshot_saved").len(), 3, "{events:?}");
     let (phong, gouraud, again) = (
         shot("phong.png"),
         shot("gouraud.png"),
@@ -598,10 +798,11 @@ fn the_window_shows_the_headless_frame_byte_for_byte() {
     let script = d.join("script.txt");
     std::fs::write(&script, "1 key 2 press\n120 quit\n").unwrap();
     let capture = d.join("window.xwd");
+    let (_, events_path) = events_arg("events.jsonl");
     let output = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x720x24", "sh", "-c"])
         .arg(
-            r#""$0" view --script "$1" & pid=$!
+            r#""$0" view --script "$1" --events "$3" & pid=$!
             while kill -0 $pid 2>/dev/null; do
                 sleep 0.5
                 xwd -root -silent > "$2.part" && kill -0 $pid 2>/dev/null && mv "$2.part" "$2"
@@ -611,6 +812,7 @@ fn the_window_shows_the_headless_frame_byte_for_byte() {
         .arg(game)
         .arg(&script)
         .arg(&capture)
+        .arg(&events_path)
         .env("XDG_RUNTIME_DIR", std::env::temp_dir())
         .output()
         .expect("xvfb-run runs (install Debian's xvfb)");
@@ -631,15 +833,13 @@ fn the_window_shows_the_headless_frame_byte_for_byte() {
     // Where the window's texture can take the frame's own format (GL here), every frame was
     // drawn straight into it, so the pixels above are the renderer's own passes' there; where
     // it cannot (lavapipe's window is BGRA), none was, and they were copied in.
-    let (direct, frames) = stderr
-        .lines()
-        .find_map(|l| {
-            let (direct, rest) = l.split_once("window: ")?.1.split_once(" of ")?;
-            let frames = rest.split_once(' ')?.0;
-            Some((direct.parse::<u64>().ok()?, frames.parse::<u64>().ok()?))
-        })
-        .unwrap_or_else(|| panic!("the viewer logs its frames drawn directly:\n{stderr}"));
-    if stderr.contains("frame_format=Some") {
+    let events = Events::read(&events_path);
+    let finished = events.one("finished");
+    let (direct, frames) = (
+        finished["frames_direct"].as_u64().unwrap(),
+        finished["frames"].as_u64().unwrap(),
+    );
+    if events.one("opened")["direct"] == true {
         assert!(
             direct > 0 && direct == frames,
             "{direct} of {frames} frames drawn directly"

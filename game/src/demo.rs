@@ -305,5 +305,6 @@ pub fn run(args: DemoArgs) -> Result<()> {
         script: args.script,
         size: args.size,
         measure_frames: None,
+        events: None,
     })
 }

@@ -80,6 +80,10 @@ struct ViewArgs {
     /// exit (scripts/viewer_ratio.sh reads them).
     #[arg(long, hide = true, conflicts_with = "script")]
     measure_frames: Option<u32>,
+    /// Write what the viewer does (keys, settings, saves, reloads, errors) to this file, one
+    /// JSON object a line, for tests and scripts.
+    #[arg(long)]
+    events: Option<PathBuf>,
 }
 
 #[derive(clap::Args)]
@@ -417,6 +421,7 @@ fn main() -> std::process::ExitCode {
             script: args.script,
             size: args.size,
             measure_frames: args.measure_frames,
+            events: args.events,
         }),
         Command::Render(args) => render(args),
         Command::Bench(args) => bench::main(args),

@@ -23,6 +23,7 @@ use winit::event_loop::ActiveEventLoop;
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::WindowId;
 
+use super::events::{Event, Events, Setting};
 use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::lab::{Document, Lab};
@@ -31,7 +32,7 @@ use super::present::{ByteCopy, Compare, Presenter};
 use super::reload::{Loaded, Reload};
 use super::screenshot::{self, Screenshots};
 use super::script::Script;
-use super::settings::{ViewSettings, set_shading};
+use super::settings::{self, Display};
 use super::walk::Walk;
 use super::window::WindowSurface;
 
@@ -56,6 +57,8 @@ pub struct App {
     /// `--measure-frames N`: N frames per mode, headless blocks between, the figures printed
     /// at exit.
     measure: Option<u32>,
+    /// What happened, for tests and scripts (`--events`).
+    events: Events,
 }
 
 /// What lives only while there is a window.
@@ -64,7 +67,7 @@ struct State {
     renderer: Renderer,
     presenter: Presenter,
     walk: Walk,
-    settings: ViewSettings,
+    display: Display,
     inspector: Inspector,
     lab: Lab,
     clock: Clock,
@@ -98,6 +101,7 @@ impl App {
         reload: Reload,
         loaded: Loaded,
         measure: Option<u32>,
+        events: Events,
     ) -> Self {
         let Loaded {
             world,
@@ -121,12 +125,20 @@ impl App {
             quit: false,
             started: Instant::now(),
             measure,
+            events,
         }
     }
 
-    /// Logs the frame times per mode; the error that ended the viewer, if one did.
-    pub fn finish(self) -> Result<()> {
+    /// Logs the frame times per mode and records what the frames did; the error that ended
+    /// the viewer (its own, else `loop_error`), if one did.
+    pub fn finish(mut self, loop_error: Option<anyhow::Error>) -> Result<()> {
         if let Some(state) = &self.state {
+            self.events.record(Event::Finished {
+                frames: state.clock.frame,
+                frames_direct: state.frames_direct,
+                overlay_draws: state.inspector.redraws,
+                overlay_uploads: state.presenter.overlay_uploads,
+            });
             let size = state.surface.size();
             for (mode, (frames, total)) in &state.clock.per_mode {
                 let ms = total.as_secs_f64() * 1e3 / *frames as f64;
@@ -162,8 +174,13 @@ impl App {
                 );
             }
         }
-        match self.error {
-            Some(e) => Err(e),
+        match self.error.or(loop_error) {
+            Some(e) => {
+                self.events.record(Event::Error {
+                    message: format!("{e:#}"),
+                });
+                Err(e)
+            }
             None => Ok(()),
         }
     }
@@ -189,13 +206,18 @@ impl App {
             shot_format,
         );
         let walk = Walk::start(&mut self.world);
-        let settings = ViewSettings::from_world(&mut self.world);
+        self.world.init_resource::<engine::scene::ViewSettings>();
+        self.events.record(Event::Opened {
+            width: size.x,
+            height: size.y,
+            direct: surface.frame_format().is_some(),
+        });
         self.state = Some(State {
             surface,
             renderer: Renderer::with_context(gpu),
             presenter,
             walk,
-            settings,
+            display: Display::default(),
             inspector: Inspector::new(size),
             lab,
             clock: Clock {
@@ -220,29 +242,59 @@ impl App {
             return;
         };
         let world = &mut self.world;
+        let events = &mut self.events;
+        let mut changed = |setting, value: &dyn ToString| {
+            events.record(Event::Setting {
+                setting,
+                value: value.to_string(),
+            })
+        };
         match command {
             Command::Key(code, true) => {
                 state.walk.input.held.insert(code);
+                if let Some(key) = keys::name_of(code) {
+                    self.events.record(Event::Key { key });
+                }
             }
             Command::Key(code, false) => {
                 state.walk.input.held.remove(&code);
             }
-            Command::SetShading(shading) => state.settings.shading = shading,
-            Command::ToggleBlinn => state.settings.toggle_blinn(world),
-            Command::CycleLights => state.settings.cycle_lights(world),
-            Command::CycleShadows => state.settings.cycle_shadows(world),
+            Command::SetShading(_)
+            | Command::ToggleBlinn
+            | Command::CycleLights
+            | Command::CycleShadows
+            | Command::CycleMsaa => {
+                let renderer = &state.renderer;
+                let change = settings::apply(world, &command, |world| {
+                    let now = settings::view(world)
+                        .msaa
+                        .unwrap_or_else(|| renderer.msaa_for(world));
+                    (
+                        now,
+                        renderer.msaa_counts(engine::render::OutputFormat::Srgb8),
+                    )
+                });
+                self.events
+                    .record(change.expect("settings::apply takes every view key's command"));
+            }
             Command::ToggleShadowDebug => {
-                state.renderer.settings.shadow_debug = !state.renderer.settings.shadow_debug;
+                let debug = &mut state.renderer.settings.shadow_debug;
+                *debug = !*debug;
+                changed(Setting::ShadowDebug, debug);
             }
-            Command::CycleMsaa => {
-                let renderer = &mut state.renderer;
-                let counts = renderer.msaa_counts(engine::render::OutputFormat::Srgb8);
-                renderer.settings.msaa_override = Some(renderer.msaa_for(world).next_of(&counts));
+            Command::CycleCompare => {
+                state.display.cycle_compare();
+                changed(Setting::Compare, &format!("{:?}", state.display.compare));
             }
-            Command::CycleCompare => state.settings.cycle_compare(),
-            Command::ToggleHelp => state.settings.help = !state.settings.help,
+            Command::ToggleHelp => {
+                state.display.help = !state.display.help;
+                changed(Setting::Help, &state.display.help);
+            }
             Command::Screenshot { path, with_panel } => state.screenshots.request(path, with_panel),
-            Command::TogglePanel => state.lab.open = !state.lab.open,
+            Command::TogglePanel => {
+                state.lab.open = !state.lab.open;
+                changed(Setting::Panel, &state.lab.open);
+            }
             Command::Set { edit, at } => {
                 let result = match self.document.as_mut() {
                     Some(document) => {
@@ -252,9 +304,24 @@ impl App {
                     None => Err("this scene has no scene file to edit".to_string()),
                 };
                 match (result, at) {
-                    (Ok(()), _) => state.lab.message = None,
-                    (Err(e), None) => state.lab.message = Some((e, true)),
+                    (Ok(()), at) => {
+                        state.lab.message = None;
+                        self.events.record(Event::Edited { at });
+                    }
+                    (Err(e), None) => {
+                        self.events.record(Event::Refused {
+                            command: "set",
+                            at: None,
+                            error: e.clone(),
+                        });
+                        state.lab.message = Some((e, true));
+                    }
                     (Err(e), Some(at)) => {
+                        self.events.record(Event::Refused {
+                            command: "set",
+                            at: Some(at.clone()),
+                            error: e.clone(),
+                        });
                         self.error = Some(anyhow!("{at}: set: {e}"));
                         self.quit = true;
                     }
@@ -278,33 +345,47 @@ impl App {
                         self.reload.saved(&path);
                         tracing::info!("scene saved to {}", path.display());
                         state.lab.message = Some((format!("saved to {}", path.display()), false));
+                        self.events.record(Event::Saved { path });
                     }
-                    (Err(e), None) => state.lab.message = Some((e, true)),
-                    (Err(e), Some(at)) => {
-                        self.error = Some(anyhow!("{at}: save: {e}"));
-                        self.quit = true;
+                    (Err(e), at) => {
+                        self.events.record(Event::Refused {
+                            command: "save",
+                            at: at.clone(),
+                            error: e.clone(),
+                        });
+                        match at {
+                            None => state.lab.message = Some((e, true)),
+                            Some(at) => {
+                                self.error = Some(anyhow!("{at}: save: {e}"));
+                                self.quit = true;
+                            }
+                        }
                     }
                 }
             }
             Command::Reload => {
-                if let Some(loaded) = self.reload.reload() {
-                    *world = loaded.world;
-                    if let (Some(demo), Some(timeline)) = (self.demo.as_mut(), loaded.timeline) {
-                        demo.timeline = timeline;
-                    }
-                    self.document = loaded
-                        .document
-                        .map(|(scene, path)| Document { scene, path });
-                    // The selection is a name: kept where the new file still has it.
-                    if let (Some(selected), Some(document)) = (&state.lab.selected, &self.document)
-                        && !document.scene.entities.iter().any(|e| &e.name == selected)
-                    {
-                        state.lab.selected = None;
-                    }
-                    state.settings.reloaded(&mut state.renderer, world);
-                    state.inspector.close();
-                    // The walk goes on from where it is.
+                let Some(mut loaded) = self.reload.reload() else {
+                    let error = self.reload.error.clone().unwrap_or_default();
+                    self.events.record(Event::ReloadFailed { error });
+                    return;
+                };
+                settings::carry_over(world, &mut loaded.world);
+                *world = loaded.world;
+                if let (Some(demo), Some(timeline)) = (self.demo.as_mut(), loaded.timeline) {
+                    demo.timeline = timeline;
                 }
+                self.document = loaded
+                    .document
+                    .map(|(scene, path)| Document { scene, path });
+                // The selection is a name: kept where the new file still has it.
+                if let (Some(selected), Some(document)) = (&state.lab.selected, &self.document)
+                    && !document.scene.entities.iter().any(|e| &e.name == selected)
+                {
+                    state.lab.selected = None;
+                }
+                state.inspector.close();
+                // The walk goes on from where it is.
+                self.events.record(Event::Reloaded);
             }
             Command::TogglePause => {
                 if let Some(demo) = self.demo.as_mut() {
@@ -351,8 +432,9 @@ impl App {
         }
         let (dt, wall) = state
             .clock
-            .tick(self.script.is_some(), state.settings.label());
+            .tick(self.script.is_some(), state.display.label(&mut self.world));
         let frame = state.clock.frame;
+        self.events.frame = frame;
         if let Some(script) = &self.script {
             let commands: Vec<Command> = script.at(frame).cloned().collect();
             self.quit |= frame > script.last_frame();
@@ -380,7 +462,7 @@ impl App {
             (dt, wall),
             self.reload.error.as_deref(),
         )?;
-        state.take_screenshots()?;
+        state.take_screenshots(&mut self.events)?;
         for command in panel_commands {
             self.apply(command);
         }
@@ -452,9 +534,18 @@ impl State {
         };
         self.walk.step(world, dt);
         let size = self.surface.size();
-        let (first, second) = self.settings.passes();
-        if let Some(second) = second {
-            set_shading(&mut self.renderer, world, second)?;
+        // The renderer's sample count is the view's (None: the scene's, or the adapter's).
+        self.renderer.settings.msaa_override = settings::view(world).msaa;
+        // A comparison draws its two frames with their own shading, then puts the view's back.
+        let compared = self.display.compared();
+        let own_shading = settings::view(world).shading;
+        let shade = |world: &mut World, shading| {
+            world
+                .get_resource_or_init::<engine::scene::ViewSettings>()
+                .shading = shading;
+        };
+        if let Some((first, second)) = compared {
+            shade(world, Some(second));
             self.renderer.render_submit(world, size)?;
             let gpu = &self.renderer.gpu;
             let mut encoder = gpu.device.create_command_encoder(&Default::default());
@@ -465,12 +556,13 @@ impl State {
                 source.size(),
             );
             gpu.queue.submit([encoder.finish()]);
+            shade(world, Some(first));
         }
-        set_shading(&mut self.renderer, world, first)?;
+        settings::calibrate_if_auto(&mut self.renderer, world)?;
         // Straight into the window's texture where it can take the frame's format and nothing
         // else needs the frame (a comparison, the panel's gamma-space target, a screenshot):
         // then the texture is acquired first.
-        let wanted = second.is_none() && !self.lab.open && self.screenshots.is_empty();
+        let wanted = compared.is_none() && !self.lab.open && self.screenshots.is_empty();
         let device = &self.renderer.gpu.device;
         let direct = self.surface.draw_frame_directly(device, wanted);
         let mut acquired = None;
@@ -486,6 +578,7 @@ impl State {
         } else {
             self.renderer.render_submit(world, size)?;
         }
+        shade(world, own_shading);
         next(&mut split.render);
         let report = FrameReport {
             frame_time: wall,
@@ -497,7 +590,7 @@ impl State {
         // run under it).
         let redrawn = self
             .inspector
-            .draw(world, &self.settings, &report, self.lab.open, dt);
+            .draw(world, &self.display, &report, self.lab.open, dt);
         let gpu = &self.renderer.gpu;
         if redrawn {
             self.presenter
@@ -537,7 +630,7 @@ impl State {
             });
             let frame_bytes = match self.renderer.colour_gamma_view() {
                 Some(view) => Some(view),
-                None if plain.is_some() && self.settings.compare == Compare::Off => Some(
+                None if plain.is_some() && self.display.compare == Compare::Off => Some(
                     self.presenter
                         .copy_frame_bytes(&gpu.device, &mut encoder, frame_a),
                 ),
@@ -558,7 +651,7 @@ impl State {
                 &view,
                 self.surface.format(),
                 frame_a,
-                self.settings.compare,
+                self.display.compare,
                 bytes,
             );
         }
@@ -577,7 +670,7 @@ impl State {
         self.surface.present(&gpu.queue, texture);
         self.renderer.extend_frame(submitted);
         next(&mut split.present);
-        self.measurements.record(&self.settings.label(), split);
+        self.measurements.record(&self.display.label(world), split);
         self.clock.frame += 1;
         Ok(commands)
     }
@@ -592,12 +685,12 @@ impl State {
             times.push(self.renderer.render_timed(world, size)?.total);
         }
         self.measurements
-            .record_headless(&self.settings.label(), &times);
+            .record_headless(&self.display.label(world), &times);
         Ok(())
     }
 
-    /// Saves the screenshots asked for, of the frame just drawn.
-    fn take_screenshots(&mut self) -> Result<()> {
+    /// Saves the screenshots asked for, of the frame just drawn, and records each.
+    fn take_screenshots(&mut self, events: &mut Events) -> Result<()> {
         let size = self.surface.size();
         let lab_format = self.lab.shot_format();
         let lab = &mut self.lab;
@@ -608,14 +701,25 @@ impl State {
                              view: &wgpu::TextureView| {
                 lab.paint_screenshot(device, queue, encoder, view)
             };
-            screenshot::save(
+            let saved = screenshot::save(
                 path,
                 &self.renderer,
                 &self.presenter,
-                self.settings.compare,
+                self.display.compare,
                 size,
                 with_panel.then_some((lab_format, &mut paint as screenshot::Paint)),
-            )
+            );
+            events.record(match &saved {
+                Ok(()) => Event::ScreenshotSaved {
+                    path: path.to_path_buf(),
+                },
+                Err(e) => Event::Refused {
+                    command: "screenshot",
+                    at: None,
+                    error: format!("{e:#}"),
+                },
+            });
+            saved
         })
     }
 }

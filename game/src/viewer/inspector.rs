@@ -18,7 +18,7 @@ use glam::{DVec3, DVec4, UVec2};
 use super::keys;
 use super::overlay::{self, Canvas};
 use super::present::Compare;
-use super::settings::ViewSettings;
+use super::settings::{self, Display};
 
 /// Frames the FPS figure averages over.
 const FPS_WINDOW: usize = 60;
@@ -137,7 +137,7 @@ impl Inspector {
     pub fn draw(
         &mut self,
         world: &mut World,
-        settings: &ViewSettings,
+        display: &Display,
         report: &FrameReport,
         readout_elsewhere: bool,
         dt: f64,
@@ -151,10 +151,10 @@ impl Inspector {
             self.rate_line = Some(self.rate_line(report));
             self.since_rate = 0.0;
         }
-        let lines = self.stats_lines(settings, report);
+        let lines = self.stats_lines(world, display, report);
         let shown = Shown {
             lines,
-            help: settings.help,
+            help: display.help,
         };
         if self.inspection.is_none() && self.shown.as_ref() == Some(&shown) {
             return false;
@@ -165,7 +165,7 @@ impl Inspector {
         self.shown = Some(shown);
         // The inspector's panel stays above the help, which sits at the bottom.
         let mut bottom = self.canvas.height;
-        if settings.help {
+        if display.help {
             let lines: Vec<_> = keys::help_lines()
                 .into_iter()
                 .map(|l| (l, overlay::WHITE))
@@ -202,29 +202,41 @@ impl Inspector {
         )
     }
 
-    fn stats_lines(&self, settings: &ViewSettings, report: &FrameReport) -> Vec<(String, [u8; 4])> {
+    fn stats_lines(
+        &self,
+        world: &mut World,
+        display: &Display,
+        report: &FrameReport,
+    ) -> Vec<(String, [u8; 4])> {
         let stats = &report.stats;
-        let mode = match settings.compare {
-            Compare::Off => match (settings.shading, stats.auto) {
+        let view = settings::view(world);
+        let mode = match display.compare {
+            Compare::Off => match (settings::shading_shown(world), stats.auto) {
                 (Shading::Auto { .. }, Some(a)) => format!(
                     "auto: {} phong, {} gouraud, {} flat",
                     a.objects[0], a.objects[1], a.objects[2]
                 ),
                 (mode, _) => mode.name().to_string(),
             },
-            Compare::Split => "split: phong | gouraud".into(),
-            Compare::HeatMap => "heat map |phong - gouraud| x8".into(),
+            Compare::Split | Compare::HeatMap => {
+                let (a, b) = display.compared().expect("comparing");
+                match display.compare {
+                    Compare::Split => format!("split: {a} | {b}"),
+                    _ => format!("heat map |{a} - {b}| x8"),
+                }
+            }
         };
-        let lights = match settings.solo {
-            None => "all".to_string(),
-            Some(i) => format!("only #{i}"),
-        };
+        let lights = settings::solo_label(world, &view);
         let mut lines = vec![
             (self.rate_line.clone().unwrap_or_default(), overlay::WHITE),
             (
                 format!(
                     "mode {mode}{}, MSAA {}x",
-                    if settings.blinn { ", blinn-phong" } else { "" },
+                    if view.blinn_everywhere {
+                        ", blinn-phong"
+                    } else {
+                        ""
+                    },
                     stats.samples.max(1)
                 ),
                 overlay::WHITE,
@@ -239,7 +251,7 @@ impl Inspector {
             (
                 format!(
                     "shadows {}: {} maps, {} drawn this frame",
-                    settings.shadows_label(),
+                    settings::shadows_label(&view),
                     stats.shadow_maps,
                     stats.shadow_maps_drawn
                 ),

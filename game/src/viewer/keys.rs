@@ -272,6 +272,11 @@ pub fn by_name(name: &str) -> Option<KeyCode> {
         .map(|k| k.code)
 }
 
+/// The name scripts give the key `code`, if the table has it.
+pub fn name_of(code: KeyCode) -> Option<&'static str> {
+    all_keys().find(|k| k.code == code).map(|k| k.name)
+}
+
 /// The commands of a key going down or up: the key itself (for the held set) and, on a
 /// press, what the table binds to it.
 pub fn key_commands(code: KeyCode, pressed: bool) -> impl Iterator<Item = Command> {

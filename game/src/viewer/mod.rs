@@ -13,6 +13,7 @@
 //! four times).
 
 mod app;
+mod events;
 mod inspector;
 mod keys;
 mod lab;
@@ -33,6 +34,7 @@ use glam::UVec2;
 use winit::event_loop::{ControlFlow, EventLoop};
 
 use app::App;
+use events::{Event, Events};
 use reload::Reload;
 use script::Script;
 
@@ -46,10 +48,54 @@ pub struct ViewerOptions {
     /// `--measure-frames N`: play each shading mode for N frames, without vsync, and print
     /// the frame figures at exit (see `measure`).
     pub measure_frames: Option<u32>,
+    /// `--events FILE`: the event record as JSON lines (see `events`).
+    pub events: Option<PathBuf>,
 }
 
-/// Opens the window and runs until it is closed (or the script quits).
+/// Opens the window and runs until it is closed (or the script quits). The error that ends
+/// it, also one before the window opens, goes into the event record too.
 pub fn run(options: ViewerOptions) -> Result<()> {
+    let mut events = Events::create(options.events.as_deref())?;
+    let Prepared {
+        event_loop,
+        script,
+        reload,
+        loaded,
+    } = match prepare(&options) {
+        Ok(prepared) => prepared,
+        Err(e) => {
+            events.record(Event::Error {
+                message: format!("{e:#}"),
+            });
+            return Err(e);
+        }
+    };
+    let vsync = options.vsync && options.measure_frames.is_none();
+    let mut app = App::new(
+        options.size,
+        vsync,
+        script,
+        reload,
+        loaded,
+        options.measure_frames,
+        events,
+    );
+    let ran = event_loop
+        .run_app(&mut app)
+        .context("the event loop failed");
+    app.finish(ran.err())
+}
+
+/// What the viewer needs before its window.
+struct Prepared {
+    event_loop: EventLoop<()>,
+    script: Option<Script>,
+    reload: Reload,
+    loaded: reload::Loaded,
+}
+
+/// A display, the script and the scene.
+fn prepare(options: &ViewerOptions) -> Result<Prepared> {
     if cfg!(target_os = "linux")
         && std::env::var_os("DISPLAY").is_none()
         && std::env::var_os("WAYLAND_DISPLAY").is_none()
@@ -68,19 +114,12 @@ pub fn run(options: ViewerOptions) -> Result<()> {
         )?),
         None => options.script.as_deref().map(Script::load).transpose()?,
     };
-    let vsync = options.vsync && options.measure_frames.is_none();
     let reload = Reload::new(options.scene.clone(), options.demo.clone());
     let loaded = reload.load()?;
-    let mut app = App::new(
-        options.size,
-        vsync,
+    Ok(Prepared {
+        event_loop,
         script,
         reload,
         loaded,
-        options.measure_frames,
-    );
-    event_loop
-        .run_app(&mut app)
-        .context("the event loop failed")?;
-    app.finish()
+    })
 }

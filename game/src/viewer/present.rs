@@ -30,9 +30,10 @@ struct PresentRaw {
 }
 
 /// How the frame is shown.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Compare {
     /// Just the frame.
+    #[default]
     Off,
     /// Phong on the left, Gouraud on the right.
     Split,

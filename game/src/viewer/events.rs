@@ -1,0 +1,180 @@
+//! The event record: what the viewer did, as typed events (a key handled, a setting changed,
+//! a screenshot or the scene saved, a reload, a refusal, the error that ended it), each with
+//! the frame it happened on. `game view --events FILE` writes it as JSON lines while it runs,
+//! so tests and scripts read outcomes rather than the log's wording, which is for people and
+//! free to change.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+
+/// A setting a key changes: the view's (the engine's `ViewSettings`) or the window's own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Setting {
+    Shading,
+    BlinnEverywhere,
+    SoloLight,
+    Shadows,
+    Msaa,
+    ShadowDebug,
+    Compare,
+    Help,
+    Panel,
+}
+
+/// One thing the viewer did.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum Event {
+    /// The window is open: its size, and whether frames can be drawn straight into its
+    /// texture (else they are copied in).
+    Opened {
+        width: u32,
+        height: u32,
+        direct: bool,
+    },
+    /// A key of the key table went down (by the keyboard or a script).
+    Key {
+        key: &'static str,
+    },
+    /// A setting took a new value, worded as the overlay shows it.
+    Setting {
+        setting: Setting,
+        value: String,
+    },
+    /// A scene edit (the lab panel's or a script's `set`) applied.
+    Edited {
+        at: Option<String>,
+    },
+    /// A command that did not take effect, and why; `at` names the script line it came from.
+    Refused {
+        command: &'static str,
+        at: Option<String>,
+        error: String,
+    },
+    ScreenshotSaved {
+        path: PathBuf,
+    },
+    /// The scene, with its edits, written to `path`.
+    Saved {
+        path: PathBuf,
+    },
+    Reloaded,
+    /// A reload failed; the last good scene stays.
+    ReloadFailed {
+        error: String,
+    },
+    /// The viewer stops: what its frames did.
+    Finished {
+        frames: u64,
+        /// Frames drawn straight into the window's texture.
+        frames_direct: u64,
+        overlay_draws: u64,
+        overlay_uploads: u64,
+    },
+    /// The error that ended the viewer.
+    Error {
+        message: String,
+    },
+}
+
+#[derive(Serialize)]
+struct Record<'a> {
+    frame: u64,
+    #[serde(flatten)]
+    event: &'a Event,
+}
+
+/// The record, kept in memory and, when asked, written to a file as it grows.
+pub struct Events {
+    /// The frame events are filed under (the viewer's frame count).
+    pub frame: u64,
+    records: Vec<(u64, Event)>,
+    file: Option<(PathBuf, std::fs::File)>,
+}
+
+impl Events {
+    /// A record that is also written to `path` (created or emptied now), if given.
+    pub fn create(path: Option<&Path>) -> Result<Self> {
+        let file = path
+            .map(|p| {
+                std::fs::File::create(p)
+                    .map(|f| (p.to_path_buf(), f))
+                    .with_context(|| format!("cannot write the event record {}", p.display()))
+            })
+            .transpose()?;
+        Ok(Self {
+            frame: 0,
+            records: Vec::new(),
+            file,
+        })
+    }
+
+    pub fn record(&mut self, event: Event) {
+        if let Some((path, file)) = &mut self.file {
+            let line = serde_json::to_string(&Record {
+                frame: self.frame,
+                event: &event,
+            })
+            .expect("events serialise: strings, numbers and paths");
+            if let Err(e) = writeln!(file, "{line}") {
+                // Once: a record that cannot be written is dropped, not retried every event.
+                tracing::error!("the event record {} stops: {e}", path.display());
+                self.file = None;
+            }
+        }
+        self.records.push((self.frame, event));
+    }
+
+    /// The events so far, with their frames.
+    #[cfg_attr(
+        not(test),
+        expect(dead_code, reason = "the unit tests read the record")
+    )]
+    pub fn records(&self) -> &[(u64, Event)] {
+        &self.records
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_are_written_as_json_lines_with_their_frame() {
+        let path = std::env::temp_dir().join(format!("events-{}.jsonl", std::process::id()));
+        let mut events = Events::create(Some(&path)).unwrap();
+        events.frame = 3;
+        events.record(Event::Setting {
+            setting: Setting::SoloLight,
+            value: "only \"spot\"".into(),
+        });
+        events.record(Event::Reloaded);
+        let text = std::fs::read_to_string(&path).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let lines: Vec<serde_json::Value> = text
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        assert_eq!(
+            lines[0],
+            serde_json::json!({"frame": 3, "event": "setting", "setting": "solo_light", "value": "only \"spot\""})
+        );
+        assert_eq!(
+            lines[1],
+            serde_json::json!({"frame": 3, "event": "reloaded"})
+        );
+        assert_eq!(events.records().len(), 2);
+    }
+
+    #[test]
+    fn an_event_record_that_cannot_be_created_is_a_clear_error() {
+        let e = Events::create(Some(Path::new("/nonexistent-folder/events.jsonl")))
+            .err()
+            .expect("no such folder");
+        assert!(format!("{e:#}").contains("/nonexistent-folder/events.jsonl"));
+    }
+}
