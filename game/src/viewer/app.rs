@@ -305,7 +305,7 @@ impl App {
                 };
                 match (result, at) {
                     (Ok(()), at) => {
-                        state.lab.message = None;
+                        state.lab.panel.message = None;
                         self.events.record(Event::Edited { at });
                     }
                     (Err(e), None) => {
@@ -314,7 +314,7 @@ impl App {
                             at: None,
                             error: e.clone(),
                         });
-                        state.lab.message = Some((e, true));
+                        state.lab.panel.message = Some((e, true));
                     }
                     (Err(e), Some(at)) => {
                         self.events.record(Event::Refused {
@@ -344,7 +344,8 @@ impl App {
                         // The viewer's own write is not a change to reload.
                         self.reload.saved(&path);
                         tracing::info!("scene saved to {}", path.display());
-                        state.lab.message = Some((format!("saved to {}", path.display()), false));
+                        state.lab.panel.message =
+                            Some((format!("saved to {}", path.display()), false));
                         self.events.record(Event::Saved { path });
                     }
                     (Err(e), at) => {
@@ -354,7 +355,7 @@ impl App {
                             error: e.clone(),
                         });
                         match at {
-                            None => state.lab.message = Some((e, true)),
+                            None => state.lab.panel.message = Some((e, true)),
                             Some(at) => {
                                 self.error = Some(anyhow!("{at}: save: {e}"));
                                 self.quit = true;
@@ -378,10 +379,11 @@ impl App {
                     .document
                     .map(|(scene, path)| Document { scene, path });
                 // The selection is a name: kept where the new file still has it.
-                if let (Some(selected), Some(document)) = (&state.lab.selected, &self.document)
+                if let (Some(selected), Some(document)) =
+                    (&state.lab.panel.selected, &self.document)
                     && !document.scene.entities.iter().any(|e| &e.name == selected)
                 {
-                    state.lab.selected = None;
+                    state.lab.panel.selected = None;
                 }
                 state.inspector.close();
                 // The walk goes on from where it is.
@@ -399,7 +401,10 @@ impl App {
                     .inspector
                     .click(&mut state.renderer, world, size, x, y);
                 if let Some(entity) = state.inspector.inspected_entity() {
-                    state.lab.select(world, self.document.as_ref(), entity);
+                    state
+                        .lab
+                        .panel
+                        .select(world, self.document.as_ref(), entity);
                 }
             }
             Command::Drag(dx, dy) => {

@@ -14,6 +14,8 @@
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+use engine::lighting::ShadingMode;
+
 /// Frames of each mode left out of its figures: the first compiles the mode's pipelines.
 pub const WARMUP: u32 = 5;
 
@@ -21,7 +23,11 @@ pub const WARMUP: u32 = 5;
 pub const BLOCK: u32 = 10;
 
 /// The modes measured, with the key that selects each.
-const MODES: [(&str, &str); 3] = [("phong", "1"), ("gouraud", "2"), ("flat", "3")];
+const MODES: [(ShadingMode, &str); 3] = [
+    (ShadingMode::Phong, "1"),
+    (ShadingMode::Gouraud, "2"),
+    (ShadingMode::Flat, "3"),
+];
 
 /// The input script that plays each mode for `frames` measured frames, then quits.
 pub fn script(frames: u32) -> String {
@@ -172,6 +178,15 @@ mod tests {
             script,
             "0 key 1 press\n15 key 2 press\n30 key 3 press\n45 quit\n"
         );
+        // Each key is the one the key table binds to its mode.
+        for (mode, key) in MODES {
+            let code = crate::viewer::keys::by_name(key).unwrap();
+            let command = crate::viewer::keys::key_commands(code, true).nth(1);
+            assert_eq!(
+                command,
+                Some(crate::viewer::keys::Command::SetShading(mode.into()))
+            );
+        }
     }
 
     #[test]
@@ -190,7 +205,7 @@ mod tests {
     fn warm_up_frames_are_left_out() {
         let mut m = Measurements::default();
         for _ in 0..(WARMUP + 3) {
-            m.record("phong", Split::default());
+            m.record(ShadingMode::Phong.name(), Split::default());
         }
         let lines = m.lines();
         assert_eq!(lines.len(), 1);
