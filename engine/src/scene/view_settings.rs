@@ -25,7 +25,8 @@ pub struct ViewSettings {
     pub solo_light: Option<Entity>,
     /// `Some(on)`: every light casts a shadow, or none does, over the scene's switches.
     pub shadows: Option<bool>,
-    /// The samples per pixel, over the scene's `Msaa`.
+    /// The samples per pixel, over the scene's `Msaa`. Not a CPU stage's decision: the
+    /// viewer hands it to the renderer each frame as `RenderSettings::msaa_override`.
     pub msaa: Option<Msaa>,
 }
 

@@ -36,8 +36,8 @@ use super::settings::{self, Display};
 use super::walk::Walk;
 use super::window::WindowSurface;
 
-/// Frames between two looks at the watched files' modification times (twice a second at
-/// 60 fps).
+/// Frames between two looks at the watched files' modification times (twice a second at a
+/// display's usual 60 frames a second).
 const RELOAD_POLL_FRAMES: u64 = 30;
 
 pub struct App {

@@ -7,9 +7,9 @@
 //! (docs/PERFORMANCE.md, "The viewer against headless").
 //!
 //! Rejected: comparing with `game bench` run before or after in another process: on a
-//! machine shared with other builds the two runs saw different loads (the same binary's
-//! ratio moved from 45% to 80% between runs); the script still prints the bench's figure
-//! beside, as a cross-check.
+//! machine shared with other builds the two runs saw different loads, and the same binary's
+//! ratio moved by more than the differences it was to show (docs/PERFORMANCE.md); the script
+//! still prints the bench's figure beside, as a cross-check.
 
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};

@@ -4,13 +4,14 @@
 //! the help overlay are made from it.
 //!
 //! The viewer is parts, one file each: the window and its surface (`window`), the walk
-//! (`walk`: camera and input), the view settings (`settings`), the overlay's content
-//! (`inspector`, drawn by `overlay`), the present pass (`present`), the lighting lab panel
-//! (`lab`: egui, drawn after the present pass; its edits are the engine's
-//! `scene_file::edit`), screenshots (`screenshot`) and reloading (`reload`). Keyboard, mouse and script lines (`script`) all
-//! become a [`keys::Command`], which `app` applies to the parts. Rejected: one `State` with a
-//! field per concern and a `match` on key codes inside it (24 fields, and the key map written
-//! four times).
+//! (`walk`: camera and input), the view keys (`settings`: they change the World's
+//! `engine::scene::ViewSettings`, never the scene), the overlay's content (`inspector`, drawn
+//! by `overlay`), the present pass (`present`), the lighting lab panel (`lab`: egui, drawn
+//! after the present pass; its edits are the engine's `scene_file::edit`), screenshots
+//! (`screenshot`), reloading (`reload`) and the event record (`events`, for tests and
+//! scripts). Keyboard, mouse and script lines (`script`) all become a [`keys::Command`], which
+//! `app` applies to the parts. Rejected: one `State` with a field per concern and a `match` on
+//! key codes inside it (24 fields, and the key map written four times).
 
 mod app;
 mod events;

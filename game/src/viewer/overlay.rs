@@ -3,9 +3,9 @@
 //! twice its size needs no system fonts and no text-layout crate.
 //!
 //! The canvas keeps the box of what was drawn since it was cleared ([`Canvas::drawn`]): only
-//! that box is cleared again, uploaded and drawn (as a quad) by the present pass. The whole
-//! window's image cost 3.7 MB of upload and a texture fetch per pixel every frame at
-//! 1280×720; the statistics' box is about 1/20 of that.
+//! that box is cleared again, uploaded and drawn (as a quad) by the present pass: the whole
+//! window's image would be uploaded and fetched per pixel every frame, where the statistics'
+//! box is a small part of the window (docs/PERFORMANCE.md, "The viewer against headless").
 
 use font8x8::UnicodeFonts;
 

@@ -89,9 +89,9 @@ fn fs_present(in: VertexOut) -> @location(0) vec4<f32> {
 }
 
 // The frame's bytes as they are, read and written through plain unorm views of the sRGB
-// frame and window: no per-pixel decode and encode, which made the full-window pass cost
-// 8–10 ms a frame on llvmpipe. For the frame without comparison; the overlay's box is then
-// drawn over it by fs_present.
+// frame and window: no per-pixel decode and encode, which were most of the full-window pass
+// on a CPU rasteriser (docs/PERFORMANCE.md, "The viewer against headless"). For the frame
+// without comparison; the overlay's box is then drawn over it by fs_present.
 @fragment
 fn fs_copy(in: VertexOut) -> @location(0) vec4<f32> {
     return vec4<f32>(textureLoad(frame_a, vec2<i32>(in.position.xy), 0).rgb, 1.0);

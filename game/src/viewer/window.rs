@@ -144,8 +144,8 @@ impl WindowSurface {
     /// `wanted` (nothing compared, no panel, no screenshot): only where the texture can take
     /// the frame's own format. Reconfigures the texture's format when it changes: the frame's
     /// while drawn directly, else the usual one, in which the panel draws in gamma space and
-    /// the frame is copied in byte for byte (GL: a copy and a full-window draw, about 3 ms
-    /// each on llvmpipe at 1280×720, which drawing directly saves).
+    /// the frame is copied in byte for byte (GL: a copy and a full-window draw, which drawing
+    /// directly saves; docs/PERFORMANCE.md, "The viewer against headless").
     pub fn draw_frame_directly(&mut self, device: &wgpu::Device, wanted: bool) -> bool {
         let Some(frame_format) = self.frame_format else {
             return false;
