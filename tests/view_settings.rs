@@ -12,6 +12,7 @@ use std::path::Path;
 use bevy_ecs::prelude::*;
 use engine::assets::scene_file::{self, edit::entity_named};
 use engine::lighting::ShadingMode;
+use engine::scene::Name;
 use engine::scene::*;
 use glam::UVec2;
 

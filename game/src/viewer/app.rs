@@ -242,13 +242,6 @@ impl App {
             return;
         };
         let world = &mut self.world;
-        let events = &mut self.events;
-        let mut changed = |setting, value: &dyn ToString| {
-            events.record(Event::Setting {
-                setting,
-                value: value.to_string(),
-            })
-        };
         match command {
             Command::Key(code, true) => {
                 state.walk.input.held.insert(code);
@@ -280,20 +273,25 @@ impl App {
             Command::ToggleShadowDebug => {
                 let debug = &mut state.renderer.settings.shadow_debug;
                 *debug = !*debug;
-                changed(Setting::ShadowDebug, debug);
+                self.events
+                    .record(Event::setting(Setting::ShadowDebug, debug));
             }
             Command::CycleCompare => {
                 state.display.cycle_compare();
-                changed(Setting::Compare, &format!("{:?}", state.display.compare));
+                let compare = format!("{:?}", state.display.compare);
+                self.events
+                    .record(Event::setting(Setting::Compare, compare));
             }
             Command::ToggleHelp => {
                 state.display.help = !state.display.help;
-                changed(Setting::Help, &state.display.help);
+                self.events
+                    .record(Event::setting(Setting::Help, state.display.help));
             }
             Command::Screenshot { path, with_panel } => state.screenshots.request(path, with_panel),
             Command::TogglePanel => {
                 state.lab.open = !state.lab.open;
-                changed(Setting::Panel, &state.lab.open);
+                self.events
+                    .record(Event::setting(Setting::Panel, state.lab.open));
             }
             Command::Set { edit, at } => {
                 let result = match self.document.as_mut() {

@@ -81,6 +81,16 @@ pub enum Event {
     },
 }
 
+impl Event {
+    /// `setting` took the value `value`.
+    pub fn setting(setting: Setting, value: impl ToString) -> Self {
+        Event::Setting {
+            setting,
+            value: value.to_string(),
+        }
+    }
+}
+
 #[derive(Serialize)]
 struct Record<'a> {
     frame: u64,

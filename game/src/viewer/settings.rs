@@ -109,7 +109,7 @@ pub fn apply(
         _ => return None,
     };
     world.insert_resource(settings);
-    Some(Event::Setting { setting, value })
+    Some(Event::setting(setting, value))
 }
 
 /// The shading the frame is drawn with: the view's, else the render camera's.
