@@ -133,6 +133,13 @@ fn each_view_setting_draws_what_writing_it_into_the_scene_drew_and_leaves_the_sc
             },
         ),
         (
+            "auto",
+            ViewSettings {
+                shading: Some(Shading::AUTO),
+                ..Default::default()
+            },
+        ),
+        (
             "shadows from every light",
             ViewSettings {
                 shadows: Some(true),
@@ -163,8 +170,24 @@ fn each_view_setting_draws_what_writing_it_into_the_scene_drew_and_leaves_the_sc
         viewed.insert_resource(view);
         let mut written = load();
         write_into_the_scene(&mut written, &view);
+        let auto = view.shading.is_some_and(Shading::is_auto);
+        if auto {
+            for world in [&mut viewed, &mut written] {
+                support::renderer()
+                    .calibrate_auto_shading(world)
+                    .expect("auto shading calibrates");
+            }
+        }
         let gpu = support::render(&mut viewed, gpu_size.x, gpu_size.y);
-        assert_ne!(gpu, plain_gpu, "{what}: the view setting changed nothing");
+        if auto {
+            // Auto may well pick Phong everywhere here: that it chose is the change.
+            assert!(
+                viewed.resource::<DrawList>().auto.is_some(),
+                "{what}: auto did not choose"
+            );
+        } else {
+            assert_ne!(gpu, plain_gpu, "{what}: the view setting changed nothing");
+        }
         assert!(
             gpu == support::render(&mut written, gpu_size.x, gpu_size.y),
             "{what}: the GPU frame differs from the scene written the old way"
