@@ -175,8 +175,8 @@ impl Renderer {
         self.gpu.msaa_counts(format.texture_format())
     }
 
-    /// The samples per pixel a frame of `world` is drawn with: the override, else the scene's
-    /// [`Msaa`], else the default.
+    /// The samples per pixel a frame of `world` is drawn with: the override, else the view's
+    /// (`ViewSettings::msaa`), else the scene's [`Msaa`], else the default.
     pub fn msaa_for(&self, world: &World) -> Msaa {
         self.asked_msaa(world)
             .or(self.settings.default_msaa)
@@ -185,8 +185,9 @@ impl Renderer {
 
     /// The MSAA the override or the scene asks for, if either does.
     fn asked_msaa(&self, world: &World) -> Option<Msaa> {
-        self.settings
-            .msaa_override
+        let view = world.get_resource::<crate::scene::ViewSettings>();
+        (self.settings.msaa_override)
+            .or_else(|| view.and_then(|v| v.msaa))
             .or_else(|| world.get_resource::<Msaa>().copied())
     }
 

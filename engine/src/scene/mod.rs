@@ -17,6 +17,7 @@ mod shadow;
 mod texture;
 mod transform;
 mod validate;
+mod view_settings;
 
 pub use bounds::{Aabb, WorldBounds};
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};
@@ -47,6 +48,7 @@ pub use transform::Transform;
 pub use validate::{
     check_light_power, check_projection, scene_problems, validate_scene, written, written32,
 };
+pub use view_settings::ViewSettings;
 
 use bevy_ecs::prelude::*;
 use glam::Vec3;
