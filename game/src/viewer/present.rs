@@ -41,6 +41,35 @@ pub enum Compare {
     HeatMap,
 }
 
+impl Compare {
+    pub const ALL: [Compare; 3] = [Compare::Off, Compare::Split, Compare::HeatMap];
+
+    /// The code present.wgsl reads (`Present.mode`), injected there as `COMPARE_*`.
+    pub const fn code(self) -> u32 {
+        match self {
+            Compare::Off => 0,
+            Compare::Split => 1,
+            Compare::HeatMap => 2,
+        }
+    }
+
+    fn wgsl_name(self) -> &'static str {
+        match self {
+            Compare::Off => "COMPARE_OFF",
+            Compare::Split => "COMPARE_SPLIT",
+            Compare::HeatMap => "COMPARE_HEAT_MAP",
+        }
+    }
+}
+
+/// present.wgsl with the constants Rust owns injected at its top.
+fn present_source() -> String {
+    let constants: String = Compare::ALL
+        .map(|c| format!("const {}: u32 = {}u;\n", c.wgsl_name(), c.code()))
+        .concat();
+    constants + include_str!("present.wgsl")
+}
+
 /// The overlay's texture steps up in sizes of this many pixels.
 const OVERLAY_STEP: u32 = 128;
 
@@ -114,7 +143,7 @@ impl Presenter {
     ) -> Self {
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("present.wgsl"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("present.wgsl").into()),
+            source: wgpu::ShaderSource::Wgsl(present_source().into()),
         });
         let tex = |binding| wgpu::BindGroupLayoutEntry {
             binding,
@@ -345,11 +374,7 @@ impl Presenter {
         overlay: Rect,
     ) {
         let raw = PresentRaw {
-            mode: match compare {
-                Compare::Off => 0,
-                Compare::Split => 1,
-                Compare::HeatMap => 2,
-            },
+            mode: compare.code(),
             split_x: self.size.x / 2,
             encode_srgb: (!format.is_srgb()) as u32,
             heat_gain: 8.0,
@@ -484,7 +509,7 @@ mod tests {
     /// The uniform's layout as present.wgsl declares it (naga's offsets against Rust's).
     #[test]
     fn the_uniform_matches_the_shader() {
-        let module = naga::front::wgsl::parse_str(include_str!("present.wgsl")).expect("parses");
+        let module = naga::front::wgsl::parse_str(&super::present_source()).expect("parses");
         naga::valid::Validator::new(Default::default(), naga::valid::Capabilities::all())
             .validate(&module)
             .expect("validates");

@@ -67,13 +67,13 @@ fn fs_present(in: VertexOut) -> @location(0) vec4<f32> {
     let p = vec2<i32>(in.position.xy);
     let a = textureLoad(frame_a, p, 0).rgb;
     var colour = a;
-    if present.mode == 1u {
+    if present.mode == COMPARE_SPLIT {
         let b = textureLoad(frame_b, p, 0).rgb;
         colour = select(b, a, u32(p.x) < present.split_x);
         if abs(i32(present.split_x) - p.x) < 1 {
             colour = vec3<f32>(1.0);
         }
-    } else if present.mode == 2u {
+    } else if present.mode == COMPARE_HEAT_MAP {
         let b = textureLoad(frame_b, p, 0).rgb;
         let d = abs(a - b);
         colour = heat(max(d.r, max(d.g, d.b)) * present.heat_gain);
