@@ -2,8 +2,9 @@
 //! files (and an animated GIF) with a progress bar.
 //!
 //! The GIF is encoded frame by frame as the frames are rendered, so memory stays at one frame
-//! whatever the demo's length (holding every frame first took 2.9 GB for 2 400 frames of
-//! 640×480), and its path and the output folder are checked before the first frame.
+//! whatever the demo's length (holding every frame would take 1.2 MB a frame at 640×480,
+//! 2.9 GB for 2 400 frames), and its path and the output folder are checked before the first
+//! frame.
 //!
 //! PNG and GIF encoding happen on a thread of their own ([`FrameWriter`]) while the next frame
 //! renders; a bounded queue of [`QUEUED_FRAMES`] frames between the two keeps memory bounded

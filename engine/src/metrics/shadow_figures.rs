@@ -116,7 +116,7 @@ pub enum ShadowFiguresError {
 /// (as acne where the exact pixel is lit, as a leak where it is shadowed). The exact shadow
 /// edge is the set of compared pixels whose classification differs from that of a compared
 /// 4-neighbour; distances to it come from an exact Euclidean distance transform, linear in
-/// the pixel count (1280×720 in milliseconds however many pixels are wrong).
+/// the pixel count, however many pixels are wrong.
 pub fn shadow_figures(
     shown: &[f32],
     exact: &[f64],

@@ -1,8 +1,9 @@
-//! Overdraw, counted on the CPU from the frame's draw list (issue 18, item 2): how many
-//! fragments the opaque items rasterise per covered pixel (what a fragment stage shades when
-//! the depth test runs after it), how many pass the depth test in the draw list's order (what
-//! it shades with an early depth test), and how many would pass in front-to-back order; and
-//! how many lights each shaded Phong fragment evaluates ([`count_fragment_lights`]).
+//! Overdraw, counted on the CPU from the frame's draw list: how many fragments the opaque
+//! items rasterise per covered pixel (what a fragment stage shades when the depth test runs
+//! after it), how many pass the depth test in the draw list's order (what it shades with an
+//! early depth test), and how many would pass in front-to-back order; and how many lights
+//! each shaded Phong fragment evaluates ([`count_fragment_lights`]). What the counts showed,
+//! and the draw order chosen from them: docs/PERFORMANCE.md, "Overdraw".
 //!
 //! Pixel centres, the top-left rule, reverse-Z (greater is nearer), triangles clipped in
 //! homogeneous space where they cross the clip volume (`reference::clip`). Transparent items

@@ -16,8 +16,8 @@ use crate::scene::{
 use crate::systems::ShadingCosts;
 
 impl Renderer {
-    /// Measures what each shading path costs on this adapter (the first time; about 0.5 s on
-    /// llvmpipe, logged) and puts the costs into `world`, where auto shading reads them.
+    /// Measures what each shading path costs on this adapter (the first time only, logged with
+    /// how long it took) and puts the costs into `world`, where auto shading reads them.
     pub fn calibrate_auto_shading(
         &mut self,
         world: &mut World,

@@ -150,9 +150,10 @@ const _: () = assert!(MAX_LIGHTS.is_multiple_of(128));
 /// `ObjectRaw::flags.x` bit meaning "evaluate every light of the frame" (light culling off),
 /// the frame's light count in the bits below it. The count sits here, in the storage buffer,
 /// and not in the view uniform, because lavapipe (Mesa 22.3) inlines a uniform that bounds a
-/// loop into the shader and compiles the shader again with LLVM at every bind: a Gouraud or
-/// flat vertex stage (the lighting loop) cost ~200 ms a frame that way (issue 18, item 4;
-/// docs/PERFORMANCE.md). Storage values are never inlined.
+/// loop into the shader and compiles the shader again with LLVM at every bind: the Gouraud
+/// and flat vertex stages, which hold the lighting loop, were compiled anew every frame that
+/// way (docs/PERFORMANCE.md, "The lavapipe slowdown in light_kinds"). Storage values are
+/// never inlined.
 pub const ALL_LIGHTS: u32 = 1 << 31;
 /// Room for [`MAX_LIGHTS_PER_OBJECT`] indices, four per `vec4<u32>`.
 pub const LIGHT_INDEX_VECTORS: usize = MAX_LIGHTS_PER_OBJECT / 4;

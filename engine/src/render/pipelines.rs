@@ -21,7 +21,7 @@ pub struct PipelineKey {
     pub cull: Cull,
     /// For alpha-tested (MASK) materials: the shader may discard (or, under MSAA, turn alpha
     /// into coverage). Without it the fragment stage never discards, so the depth test can
-    /// run before it: on llvmpipe, Phong at spheres N = 20 took 5% less.
+    /// run before it and a hidden fragment is never shaded (docs/PERFORMANCE.md, "Overdraw").
     pub cutout: bool,
     /// The material has a texture to sample.
     pub textured: bool,

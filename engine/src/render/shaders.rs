@@ -122,9 +122,8 @@ pub fn lighting_library() -> String {
 /// What a draw's material and faces leave out of the shading pipeline's shaders. Each is
 /// a constant the compiler folds, so a pipeline for the common case (opaque, untextured,
 /// one-sided) neither samples, nor passes texture coordinates or back-face colours between
-/// the stages, nor may discard; at spheres N = 20, K = 8 these cut Gouraud from 70 to 64 ms
-/// a frame on lavapipe and from 73 to 57 on GL (docs/PERFORMANCE.md, "Gouraud's vertex
-/// cost").
+/// the stages, nor may discard: it does less work for the same picture, to the bit
+/// (docs/PERFORMANCE.md, "Gouraud's vertex cost").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct MaterialVariant {
     /// Alpha-tested (MASK) materials: the fragment stage may discard.

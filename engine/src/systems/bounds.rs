@@ -1,9 +1,10 @@
 //! World-space bounds of drawable entities.
 //!
-//! Bounds are written by transform propagation as it writes each world matrix: on the
-//! machines we measured, these stages are bound by memory bandwidth, and reading every moved
-//! entity's world matrix back in a second pass cost more than computing its bounds. This stage
-//! handles the rest: entities whose mesh changed (or was added) while they stood still.
+//! Bounds are written by transform propagation as it writes each world matrix: these stages
+//! are bound by memory bandwidth, and reading every moved entity's world matrix back in a
+//! second pass costs more than computing its bounds (ARCHITECTURE.md, "World bounds are
+//! written by propagation"). This stage handles the rest: entities whose mesh changed (or
+//! was added) while they stood still.
 
 use std::collections::HashSet;
 use std::sync::Mutex;

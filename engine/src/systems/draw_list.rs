@@ -41,9 +41,8 @@ pub fn back_to_front(a: &DrawItem, b: &DrawItem) -> Ordering {
 /// The opaque draw order: items of one state (what an instanced draw shares) together, front
 /// to back by view depth, then by entity; the runs nearest first, by their nearest item.
 /// Front to back, a fragment behind one already drawn fails the early depth test and is
-/// never shaded: on lavapipe this, with the discard-free pipelines, cut Phong at spheres
-/// N = 40 by 9% (docs/PERFORMANCE.md, "Overdraw"), where a depth pre-pass would cost the
-/// whole geometry again.
+/// never shaded (the pipelines without a discard let that test run first); a depth pre-pass
+/// would shade as little but draw the whole geometry again (docs/PERFORMANCE.md, "Overdraw").
 fn sort_opaque(items: &mut Vec<DrawItem>) {
     let by_state = |a: &DrawItem, b: &DrawItem| {
         (a.state().cmp(&b.state()))

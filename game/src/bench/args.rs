@@ -170,9 +170,9 @@ impl Only {
 
 /// Turns Mesa's on-disk shader cache off for this process (unless the caller set
 /// `MESA_SHADER_CACHE_DISABLE` either way): a driver that compiles a shader again at every
-/// draw (lavapipe inlining a uniform, issue 18) then shows it in the frame time instead of
-/// hiding it behind cache hits on a warm machine. The warm-up frames still absorb each
-/// pipeline's first compilation.
+/// draw (lavapipe inlining a uniform; docs/PERFORMANCE.md, "The lavapipe slowdown in
+/// light_kinds") then shows it in the frame time instead of hiding it behind cache hits on a
+/// warm machine. The warm-up frames still absorb each pipeline's first compilation.
 fn disable_mesa_shader_cache() {
     if std::env::var_os("MESA_SHADER_CACHE_DISABLE").is_none() {
         // SAFETY: called on the main thread before the renderer, the GPU driver or any

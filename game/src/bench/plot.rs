@@ -1,5 +1,5 @@
 //! SVG plots of frame time against error, one point per cell, one colour per mode. SVG text
-//! needs no fonts on this machine (plotters' bitmap backend would).
+//! needs no fonts installed where the benchmark runs (plotters' bitmap backend would).
 
 use std::path::Path;
 

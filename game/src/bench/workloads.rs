@@ -44,7 +44,8 @@ pub(crate) fn point_light_shadows() -> Scene {
 }
 
 /// A demo's scene at `at` seconds of its timeline (camera, intensities and shading as the
-/// timeline sets them there): the light_kinds rows, where a lavapipe slowdown hid (issue 18).
+/// timeline sets them there): the light_kinds rows, where a lavapipe slowdown hid
+/// (docs/PERFORMANCE.md, "The lavapipe slowdown in light_kinds").
 pub(crate) fn demo_scene(path: &Path, at: f64) -> Result<Scene> {
     let (mut world, timeline) = engine::assets::timeline::load(path)?;
     timeline.apply(&mut world, at);

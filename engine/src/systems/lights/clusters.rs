@@ -8,9 +8,10 @@
 //!
 //! Built on the CPU, once per change of the camera, the target size or a light (the
 //! [`ClusterCache`] key): at 1280×720, 40 × 23 tiles × 16 slices = 14 720 boxes, each tested
-//! against every light: 1.4 ms with 9 lights, 4.0 ms with 65, 10 ms with 256 (release, this
-//! machine under load; logged at debug level), paid on every frame of a moving camera. A
-//! compute pass was not tried: on llvmpipe it runs on the same two cores.
+//! against every light, so the build grows with the light count (its time is logged at debug
+//! level; docs/PERFORMANCE.md, "Light clusters"), paid on every frame of a moving camera. A
+//! compute pass was not tried: on a CPU rasteriser it would run on the same cores as the
+//! CPU build.
 //!
 //! The range test uses the light's range, not the influence radius the object lists also
 //! cut at: a light past its influence radius still adds a tiny non-zero term, and dropping
@@ -48,7 +49,7 @@ pub enum ClusterMode {
     /// [`AUTO_RATIO`] of the objects' mean list. On llvmpipe a clustered fragment costs more per
     /// light (its light index is read per pixel, a gather, and checked against its object's
     /// mask), so lists of nearly the same length measured slower (spheres N = 10, K = 64:
-    /// 28 against 32 lights, docs/PERFORMANCE.md).
+    /// 28 against 32 lights; docs/PERFORMANCE.md, "Light clusters").
     #[default]
     Auto,
 }
