@@ -6,6 +6,9 @@
 //! A `pub use` is a folder's face, not a dependency: an import through it counts as an import
 //! of the file that defines the name. Test code (`#[cfg(test)]` items) is left out.
 
+#[path = "support/scratch.rs"]
+mod scratch;
+
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -91,7 +94,7 @@ fn the_game_imports_point_down_its_layers_without_cycles() {
 /// told apart (so the tests above can fail).
 #[test]
 fn the_checker_finds_cycles_and_upward_arrows() {
-    let dir = std::env::temp_dir().join(format!("architecture-{}", std::process::id()));
+    let dir = scratch::test_dir().join("crate");
     let write = |path: &str, text: &str| {
         let path = dir.join(path);
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
