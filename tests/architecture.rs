@@ -43,6 +43,7 @@ const ENGINE_LAYERS: &[&[&str]] = &[
     &["metrics", "inspect"],
     &["assets"],
     &["scenes"],
+    &["snapshot"],
     &[""],
 ];
 

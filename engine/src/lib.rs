@@ -12,7 +12,9 @@
 //!   (shadow maps, opaque, transparent), readback; [`reference`]: the f64 oracle over the same
 //!   draw list, with exact shadow rays;
 //! - [`assets`]: scene files, glTF, demo timelines, and the limits on what a file may ask for;
-//! - [`scenes`]: built-in scenes shared by the CLI, the tests and the docs.
+//! - [`scenes`]: built-in scenes shared by the CLI, the tests and the docs;
+//! - [`snapshot`]: a rendered picture held to a golden PNG, for the project's tests and a
+//!   user's.
 //!
 //! World space is f64 on the CPU. The GPU receives f32 positions relative to the camera
 //! ("camera-relative rendering"), so an object a million units from the origin keeps its
@@ -30,6 +32,7 @@ pub mod reference;
 pub mod render;
 pub mod scene;
 pub mod scenes;
+pub mod snapshot;
 pub mod systems;
 
 pub use error::EngineError;

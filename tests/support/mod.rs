@@ -1,9 +1,10 @@
 //! What the integration tests share: one renderer per test binary, and golden images.
 //!
-//! Golden policy (after vello's): goldens are small PNGs in `tests/goldens/`, rendered on
-//! llvmpipe where CI runs. They are rewritten only when `UPDATE_GOLDENS=1` is set; a missing
-//! golden fails. On a mismatch the actual, expected and diff images are written under
-//! `target/golden-failures/` and their paths printed.
+//! Golden policy (after vello's), as the engine's `snapshot` module implements it for every
+//! user: goldens are small PNGs in `tests/goldens/`, rendered on llvmpipe where CI runs. They
+//! are rewritten only when `UPDATE_GOLDENS=1` is set; a missing golden fails. On a mismatch
+//! the actual, golden and diff images are written under `target/golden-failures/` and their
+//! paths printed.
 
 #![allow(
     dead_code,
@@ -14,6 +15,7 @@ use std::path::PathBuf;
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
 use engine::render::{RenderSettings, Renderer};
+use engine::snapshot::Snapshot;
 use glam::{DVec3, UVec2};
 use image::RgbaImage;
 
@@ -21,10 +23,7 @@ use image::RgbaImage;
 /// test asks for MSAA, so that the goldens and tolerances are the same on a GPU (whose
 /// default is 4×) as on llvmpipe.
 pub fn test_settings() -> RenderSettings {
-    RenderSettings {
-        default_msaa: Some(engine::scene::Msaa::OFF),
-        ..RenderSettings::default()
-    }
+    engine::snapshot::golden_settings()
 }
 
 /// The one renderer of this test binary, handed to one test at a time. Each call gives it
@@ -73,92 +72,26 @@ fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// How far an image may stray from its golden, per 8-bit sRGB channel.
-#[derive(Clone, Copy, Debug)]
-pub struct Tolerance {
-    /// No channel may differ by more than this.
-    pub max: u8,
-    /// Channels differing by more than 1 level, as a share of all channels.
-    pub over_one_fraction: f64,
-}
+/// How far an image may stray from its golden: the engine's snapshot tolerance.
+pub use engine::snapshot::Tolerance;
 
-/// The tolerance for lit scenes. Lavapipe and GL-llvmpipe compile the same WGSL through
-/// different front ends and may round the last bit differently: measured on the default scene
-/// at 320×180 (goldens from lavapipe, compared on GL), the largest difference was 1 level and
-/// no channel differed by more than 1. We allow 2 levels, and over-1 differences on at most
-/// 0.05% of channels (about 90 of 172 800), to absorb a driver update; a wrong light, material
-/// or mode changes thousands of channels by tens of levels.
-pub const LIT: Tolerance = Tolerance {
-    max: 2,
-    over_one_fraction: 0.0005,
-};
+/// The tolerance for lit scenes (its reasons are at [`Tolerance::LIT`]).
+pub const LIT: Tolerance = Tolerance::LIT;
 
-/// Compares `actual` with `tests/goldens/NAME.png`; see the module docs for the policy.
+/// Compares `actual` with `tests/goldens/NAME.png` through the engine's snapshot API (see the
+/// module docs for the policy); a failure panics with the figures and the pictures' paths.
 pub fn assert_golden(name: &str, actual: &RgbaImage, tolerance: Tolerance) {
-    let path = workspace()
-        .join("tests/goldens")
-        .join(format!("{name}.png"));
-    if std::env::var_os("UPDATE_GOLDENS").is_some_and(|v| v == "1") {
-        actual.save(&path).expect("write golden");
-        eprintln!("updated golden {}", path.display());
-        return;
+    let snapshot = Snapshot::new(
+        workspace()
+            .join("tests/goldens")
+            .join(format!("{name}.png")),
+    )
+    .tolerance(tolerance)
+    .failures(workspace().join("target/golden-failures"));
+    match snapshot.assert_image(actual, None) {
+        Ok(outcome) => eprintln!("{outcome}"),
+        Err(error) => panic!("{error}"),
     }
-    let expected = match image::open(&path) {
-        Ok(img) => img.to_rgba8(),
-        Err(e) => panic!(
-            "golden {} is missing or unreadable ({e}); render it on llvmpipe with \
-             `UPDATE_GOLDENS=1 cargo test`, look at it, and commit it",
-            path.display()
-        ),
-    };
-    assert_eq!(
-        actual.dimensions(),
-        expected.dimensions(),
-        "golden {name}: size differs"
-    );
-    let mut diff = RgbaImage::new(actual.width(), actual.height());
-    let (mut max, mut over_one, mut sum) = (0u8, 0usize, 0u64);
-    for ((a, e), d) in actual
-        .pixels()
-        .zip(expected.pixels())
-        .zip(diff.pixels_mut())
-    {
-        let mut worst = 0u8;
-        for c in 0..3 {
-            let delta = a[c].abs_diff(e[c]);
-            worst = worst.max(delta);
-            over_one += (delta > 1) as usize;
-            sum += delta as u64;
-        }
-        max = max.max(worst);
-        let v = worst.saturating_mul(32);
-        *d = image::Rgba([v, if worst > tolerance.max { 0 } else { v }, 0, 255]);
-    }
-    let channels = (actual.width() * actual.height() * 3) as usize;
-    let fraction = over_one as f64 / channels as f64;
-    let mean = sum as f64 / channels as f64;
-    if max > tolerance.max || fraction > tolerance.over_one_fraction {
-        let dir = workspace().join("target/golden-failures");
-        std::fs::create_dir_all(&dir).expect("create target/golden-failures");
-        let file = |kind: &str| dir.join(format!("{name}.{kind}.png"));
-        actual.save(file("actual")).expect("write actual");
-        expected.save(file("expected")).expect("write expected");
-        diff.save(file("diff")).expect("write diff");
-        panic!(
-            "golden {name} differs: max {max} levels (allowed {}), {:.4}% of channels over 1 level \
-             (allowed {:.4}%), mean {mean:.4} levels\n  actual:   {}\n  expected: {}\n  diff:     {}",
-            tolerance.max,
-            fraction * 100.0,
-            tolerance.over_one_fraction * 100.0,
-            file("actual").display(),
-            file("expected").display(),
-            file("diff").display(),
-        );
-    }
-    eprintln!(
-        "golden {name}: max {max} levels, {:.4}% over 1, mean {mean:.4}",
-        fraction * 100.0
-    );
 }
 
 /// `world` with every top-level entity (camera and lights too) put under one root entity at
