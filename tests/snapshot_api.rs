@@ -1,0 +1,160 @@
+//! The engine's snapshot API as a user calls it: goldens written only when asked, a held
+//! picture passes, a changed one fails with its pictures written, and bad input is an error
+//! naming the file.
+
+#[path = "support/scratch.rs"]
+mod scratch;
+mod support;
+
+use std::path::Path;
+
+use engine::scene::Material;
+use engine::snapshot::{Limits, Snapshot, SnapshotError, Tolerance, Verdict};
+
+fn world() -> bevy_ecs::world::World {
+    engine::scenes::build("sphere-point").expect("a built-in scene")
+}
+
+fn snapshot(golden: &Path) -> Snapshot {
+    Snapshot::new(golden)
+        .size(64, 48)
+        .failures(golden.parent().unwrap().join("failures"))
+        .update(false)
+}
+
+#[test]
+fn update_writes_the_golden_then_it_holds_and_a_change_fails_with_its_pictures() {
+    let dir = scratch::test_dir();
+    let golden = dir.join("goldens/sphere.png");
+    let outcome = snapshot(&golden)
+        .update(true)
+        .check_world(&mut support::renderer(), &mut world())
+        .unwrap()
+        .0;
+    assert_eq!(outcome.verdict, Verdict::Updated);
+    assert!(golden.is_file());
+
+    let held = snapshot(&golden)
+        .assert_world(&mut support::renderer(), &mut world())
+        .unwrap();
+    assert_eq!(held.figures.unwrap().pixels.max_levels, 0);
+
+    let mut changed = world();
+    for mut material in changed.query::<&mut Material>().iter_mut(&mut changed) {
+        material.kd = glam::Vec3::new(0.9, 0.1, 0.1);
+    }
+    let error = snapshot(&golden)
+        .assert_world(&mut support::renderer(), &mut changed)
+        .unwrap_err();
+    let SnapshotError::Mismatch(outcome) = &error else {
+        panic!("expected a mismatch, got {error}");
+    };
+    let Verdict::Failed { files, breaches } = &outcome.verdict else {
+        panic!("expected a failure");
+    };
+    assert!(!breaches.is_empty());
+    let message = error.to_string();
+    for file in [&files.actual, &files.golden, &files.diff] {
+        assert!(file.is_file(), "{} not written", file.display());
+        assert!(message.contains(&file.display().to_string()), "{message}");
+    }
+    assert_eq!(
+        files.actual.parent(),
+        Some(dir.join("goldens/failures").as_path())
+    );
+}
+
+#[test]
+fn edge_limits_measure_the_silhouette_apart() {
+    let dir = scratch::test_dir();
+    let golden = dir.join("sphere.png");
+    snapshot(&golden)
+        .update(true)
+        .check_world(&mut support::renderer(), &mut world())
+        .unwrap();
+    let split = Tolerance {
+        edges: Some(Limits {
+            max_levels: 255,
+            past_level: 8,
+            max_share_past: 1.0,
+            max_mean_flip: None,
+        }),
+        ..Tolerance::LIT
+    };
+    let outcome = snapshot(&golden)
+        .tolerance(split)
+        .assert_world(&mut support::renderer(), &mut world())
+        .unwrap();
+    let figures = outcome.figures.unwrap();
+    let edges = figures.edges.expect("the edges measured apart");
+    assert!(edges.pixels > 0 && figures.pixels.pixels > 0);
+    assert_eq!(edges.pixels + figures.pixels.pixels, 64 * 48);
+}
+
+#[test]
+fn bad_goldens_and_scenes_are_errors_naming_the_file() {
+    let dir = scratch::test_dir();
+    let image = image::RgbaImage::new(64, 48);
+    let check = |golden: &Path| snapshot(golden).check_image(&image, None).unwrap_err();
+
+    let missing = dir.join("missing.png");
+    let error = check(&missing);
+    assert!(
+        matches!(error, SnapshotError::MissingGolden { .. }),
+        "{error}"
+    );
+    assert!(
+        error.to_string().contains("missing.png") && error.to_string().contains("UPDATE_GOLDENS")
+    );
+
+    let text = dir.join("text.png");
+    std::fs::write(&text, "not a picture").unwrap();
+    let error = check(&text);
+    assert!(matches!(error, SnapshotError::BadGolden { .. }), "{error}");
+    assert!(error.to_string().contains("text.png"), "{error}");
+
+    let jpeg = dir.join("photo.png");
+    image::DynamicImage::ImageRgba8(image.clone())
+        .to_rgb8()
+        .save_with_format(&jpeg, image::ImageFormat::Jpeg)
+        .unwrap();
+    let error = check(&jpeg);
+    assert!(
+        error.to_string().contains("photo.png") && error.to_string().contains("Jpeg"),
+        "{error}"
+    );
+
+    let small = dir.join("small.png");
+    image::RgbaImage::new(32, 48).save(&small).unwrap();
+    let error = check(&small);
+    assert!(
+        matches!(error, SnapshotError::SizeMismatch { .. }),
+        "{error}"
+    );
+    assert!(
+        error.to_string().contains("small.png") && error.to_string().contains("32x48"),
+        "{error}"
+    );
+
+    let fifo = dir.join("fifo.png");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let error = check(&fifo);
+    assert!(
+        error.to_string().contains("fifo.png") && error.to_string().contains("FIFO"),
+        "{error}"
+    );
+
+    let scene = dir.join("no_such_scene.ron");
+    let error = snapshot(&dir.join("x.png"))
+        .check_scene_file(&mut support::renderer(), &scene)
+        .unwrap_err();
+    assert!(error.to_string().contains("no_such_scene.ron"), "{error}");
+    let error = snapshot(&dir.join("x.png"))
+        .check_scene_file(&mut support::renderer(), &dir.join("scene.txt"))
+        .unwrap_err();
+    assert!(error.to_string().contains("scene.txt"), "{error}");
+}
