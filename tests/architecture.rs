@@ -54,6 +54,7 @@ const GAME_LAYERS: &[&[&str]] = &[
     &["viewer"],
     &["demo"],
     &["gif"],
+    &["snapshot"],
     &[""],
 ];
 

@@ -280,11 +280,9 @@ impl std::fmt::Display for Outcome {
 /// Why a snapshot could not be checked (or, from the `assert_` methods, why it failed).
 #[derive(Debug, thiserror::Error)]
 pub enum SnapshotError {
-    /// The golden is not there (or not a readable regular file) and updating was not asked.
-    #[error(
-        "golden {}: {reason}; render it with {UPDATE_VAR}=1, look at it, and commit it",
-        path.display()
-    )]
+    /// The golden is not there (or not a readable regular file) and updating was not asked;
+    /// `reason` names the file.
+    #[error("golden {reason}; render it with {UPDATE_VAR}=1, look at it, and commit it")]
     MissingGolden { path: PathBuf, reason: String },
     /// The golden is there but is not a PNG this can read.
     #[error("golden {} is not a readable PNG image: {reason}", path.display())]

@@ -4,6 +4,7 @@
 //!   headless, to a PNG.
 //! - `game bench [--quick] [--out DIR]`: the speed-against-error matrix (see `bench`).
 //! - `game gif DIR --out FILE.gif`: a GIF of frames rendered by `game demo` (see `gif`).
+//! - `game snapshot SCENE… --goldens DIR`: each scene held to its golden (see `snapshot`).
 //! - `game scenes`: the built-in scenes `render` accepts.
 
 use std::path::PathBuf;
@@ -21,6 +22,7 @@ mod demo;
 mod gif;
 mod setup;
 mod shard;
+mod snapshot;
 mod viewer;
 use args::{check_output, check_size, parse_shading, parse_size, parse_switch};
 use glam::UVec2;
@@ -58,6 +60,8 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Assemble frame_NNNNN.png files rendered anywhere (e.g. by shards) into one GIF.
     Gif(gif::GifArgs),
+    /// Render scenes and compare each with its golden PNG; non-zero exit on any failure.
+    Snapshot(snapshot::SnapshotArgs),
     /// Check that ARGS form a valid `game` command line, without running it (for scripts and
     /// manifests; see docs/BATCH.md).
     #[command(hide = true)]
@@ -319,6 +323,7 @@ fn main() -> std::process::ExitCode {
                 })
         }
         Command::Check { files } => check(&files),
+        Command::Snapshot(args) => snapshot::run(args),
         Command::Scenes => {
             for (name, what) in scenes::all_built_in() {
                 println!("{name:18} {what}");

@@ -1,0 +1,328 @@
+//! `game snapshot`: each scene rendered and held to its golden, for a CI job over scene
+//! files. The comparison is the engine's snapshot API (`engine::snapshot`), the one the
+//! project's own goldens go through; this adds the scene list, per-case tolerances from the
+//! goldens folder, and a report a person (HTML) and a CI server (JUnit XML) can read.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use engine::snapshot::{Outcome, Snapshot, Tolerances, Verdict};
+use glam::UVec2;
+use image::RgbaImage;
+
+use crate::args::{check_size, parse_shading, parse_size};
+use crate::setup::{apply_shading, calibrate_if_auto, load_scene};
+
+#[derive(clap::Args)]
+pub(crate) struct SnapshotArgs {
+    /// Scene files (.ron, .gltf, .glb) or built-in scene names; each is a case named after
+    /// the file's stem (or the built-in name), its golden `GOLDENS/NAME.png`.
+    #[arg(required = true)]
+    scenes: Vec<String>,
+    /// The folder of golden PNGs, and of `tolerances.ron` (see README.md).
+    #[arg(long)]
+    goldens: PathBuf,
+    /// Render size as WIDTHxHEIGHT.
+    #[arg(long, default_value = "320x180", value_parser = parse_size)]
+    size: UVec2,
+    /// Shading path for every camera (phong, gouraud, flat, auto); the case's name, and so
+    /// its golden, takes it as a suffix: `NAME-MODE`.
+    #[arg(long)]
+    mode: Option<String>,
+    /// Write every case's golden instead of comparing (as `UPDATE_GOLDENS=1` does).
+    #[arg(long)]
+    update: bool,
+    /// Write DIR/index.html (each case's golden, actual, diff and figures, the images
+    /// beside it) and DIR/junit.xml. Failure pictures go here too.
+    #[arg(long)]
+    report: Option<PathBuf>,
+}
+
+/// One case: what was checked and how it went.
+struct Case {
+    name: String,
+    scene: String,
+    golden: PathBuf,
+    seconds: f64,
+    result: Result<(Outcome, RgbaImage), String>,
+}
+
+impl Case {
+    fn failed(&self) -> bool {
+        !matches!(&self.result, Ok((outcome, _)) if outcome.passed())
+    }
+}
+
+pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
+    let shading = args
+        .mode
+        .as_deref()
+        .map(parse_shading)
+        .transpose()
+        .map_err(anyhow::Error::msg)?;
+    // One reference may render beside the GPU (edge limits need its coverage).
+    check_size(args.size, 1, true)?;
+    let names: Vec<String> = args
+        .scenes
+        .iter()
+        .map(|scene| case_name(scene, args.mode.as_deref()))
+        .collect();
+    for (i, name) in names.iter().enumerate() {
+        if names[..i].contains(name) {
+            bail!("two scenes make the case {name:?}: their goldens would be one file");
+        }
+    }
+    let tolerances = Tolerances::load(&args.goldens)?;
+    let update = args.update || engine::snapshot::updating_from_env();
+    let failures = args
+        .report
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("target/snapshot-failures"));
+    let mut renderer = engine::snapshot::default_renderer()?;
+    tracing::info!(adapter = %renderer.gpu.describe(), "snapshots render here");
+
+    let mut cases = Vec::new();
+    for (scene, name) in args.scenes.iter().zip(names) {
+        let golden = args.goldens.join(format!("{name}.png"));
+        let snapshot = Snapshot::new(&golden)
+            .size(args.size.x, args.size.y)
+            .tolerance(tolerances.for_case(&name))
+            .failures(&failures)
+            .update(update);
+        let started = Instant::now();
+        let result = (|| -> Result<(Outcome, RgbaImage)> {
+            let mut world = load_scene(scene)?;
+            if let Some(shading) = shading {
+                apply_shading(&mut world, shading);
+            }
+            engine::scene::validate_scene(&mut world)?;
+            calibrate_if_auto(&mut renderer, &mut world)?;
+            Ok(snapshot.check_world(&mut renderer, &mut world)?)
+        })()
+        .map_err(|e| format!("{e:#}"));
+        let case = Case {
+            name,
+            scene: scene.clone(),
+            golden,
+            seconds: started.elapsed().as_secs_f64(),
+            result,
+        };
+        match &case.result {
+            Ok((outcome, _)) if outcome.passed() => println!("ok     {}: {outcome}", case.name),
+            Ok((outcome, _)) => println!("FAILED {}: {outcome}", case.name),
+            Err(error) => println!("ERROR  {}: {error}", case.name),
+        }
+        cases.push(case);
+    }
+
+    if let Some(dir) = &args.report {
+        write_report(dir, &cases)?;
+        println!(
+            "report: {} and {}",
+            dir.join("index.html").display(),
+            dir.join("junit.xml").display()
+        );
+    }
+    let failed = cases.iter().filter(|c| c.failed()).count();
+    if failed > 0 {
+        bail!("{failed} of {} snapshots failed", cases.len());
+    }
+    Ok(())
+}
+
+/// The case's name: the scene file's stem or the built-in name, with the mode as a suffix.
+fn case_name(scene: &str, mode: Option<&str>) -> String {
+    let stem = Path::new(scene)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| scene.to_string());
+    match mode {
+        Some(mode) => format!("{stem}-{}", mode.to_ascii_lowercase()),
+        None => stem,
+    }
+}
+
+/// Writes the pictures of every case beside `index.html` and `junit.xml` in `dir`.
+fn write_report(dir: &Path, cases: &[Case]) -> Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    for case in cases {
+        if let Ok((outcome, actual)) = &case.result {
+            write_pictures(dir, &case.name, outcome, actual)?;
+        }
+    }
+    let html = dir.join("index.html");
+    std::fs::write(&html, html_report(cases))
+        .with_context(|| format!("cannot write {}", html.display()))?;
+    let junit = dir.join("junit.xml");
+    std::fs::write(&junit, junit_report(cases))
+        .with_context(|| format!("cannot write {}", junit.display()))?;
+    Ok(())
+}
+
+/// `NAME.actual.png`, and where a golden was compared `NAME.golden.png` and `NAME.diff.png`
+/// (a failure wrote them already: the report folder is the failures folder).
+fn write_pictures(dir: &Path, name: &str, outcome: &Outcome, actual: &RgbaImage) -> Result<()> {
+    if matches!(outcome.verdict, Verdict::Failed { .. }) {
+        return Ok(());
+    }
+    let file = |kind: &str| dir.join(format!("{name}.{kind}.png"));
+    let save = |image: &RgbaImage, path: PathBuf| {
+        image
+            .save(&path)
+            .with_context(|| format!("cannot write {}", path.display()))
+    };
+    save(actual, file("actual"))?;
+    if let Some(diff) = &outcome.diff {
+        save(diff, file("diff"))?;
+        std::fs::copy(&outcome.golden, file("golden"))
+            .with_context(|| format!("cannot copy {}", outcome.golden.display()))?;
+    }
+    Ok(())
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+        .replace('\'', "&apos;")
+}
+
+/// A file name as a relative URL: the characters a path may hold that a URL may not, escaped.
+fn url(name: &str) -> String {
+    name.bytes()
+        .map(|b| match b {
+            b'a'..=b'z' | b'A'..=b'Z' | b'0'..=b'9' | b'-' | b'_' | b'.' => (b as char).to_string(),
+            _ => format!("%{b:02X}"),
+        })
+        .collect()
+}
+
+fn html_report(cases: &[Case]) -> String {
+    let failed = cases.iter().filter(|c| c.failed()).count();
+    let mut out = String::new();
+    let _ = write!(
+        out,
+        "<!doctype html>\n<html><head><meta charset=\"utf-8\"><title>Snapshots: {failed} of {} \
+         failed</title>\n<style>body{{font-family:sans-serif;background:#222;color:#ddd}}\
+         section{{margin:1em 0;padding:.5em 1em;border-left:6px solid #4a4}}\
+         section.failed{{border-color:#d33}}figure{{display:inline-block;margin:0 1em 0 0}}\
+         img{{image-rendering:pixelated;max-width:480px}}code{{color:#fc6}}</style></head>\n\
+         <body><h1>Snapshots: {failed} of {} failed</h1>\n",
+        cases.len(),
+        cases.len()
+    );
+    for case in cases {
+        let (class, status) = match &case.result {
+            Ok((outcome, _)) => match outcome.verdict {
+                Verdict::Passed => ("passed", "passed"),
+                Verdict::Updated => ("passed", "golden written"),
+                Verdict::Failed { .. } => ("failed", "FAILED"),
+            },
+            Err(_) => ("failed", "ERROR"),
+        };
+        let _ = write!(
+            out,
+            "<section class=\"{class}\"><h2>{} — {status}</h2>\n<p>scene <code>{}</code>, golden \
+             <code>{}</code>, {:.2} s</p>\n",
+            escape(&case.name),
+            escape(&case.scene),
+            escape(&case.golden.display().to_string()),
+            case.seconds
+        );
+        match &case.result {
+            Err(error) => {
+                let _ = writeln!(out, "<pre>{}</pre>", escape(error));
+            }
+            Ok((outcome, _)) => {
+                if let Some(figures) = &outcome.figures {
+                    let _ = writeln!(out, "<p>{}</p>", escape(&figures.to_string()));
+                }
+                if let Verdict::Failed { breaches, .. } = &outcome.verdict {
+                    out.push_str("<ul>");
+                    for breach in breaches {
+                        let _ = write!(out, "<li>{}</li>", escape(breach));
+                    }
+                    out.push_str("</ul>\n");
+                }
+                let kinds: &[&str] = if outcome.diff.is_some() {
+                    &["golden", "actual", "diff"]
+                } else {
+                    &["actual"]
+                };
+                out.push_str("<div>");
+                for kind in kinds {
+                    let file = url(&format!("{}.{kind}.png", case.name));
+                    let _ = write!(
+                        out,
+                        "<figure><a href=\"{file}\"><img src=\"{file}\" alt=\"{kind}\"></a>\
+                         <figcaption>{kind}</figcaption></figure>"
+                    );
+                }
+                out.push_str("</div>\n");
+            }
+        }
+        out.push_str("</section>\n");
+    }
+    out.push_str("</body></html>\n");
+    out
+}
+
+/// The JUnit XML that GitLab, Jenkins and GitHub's test reporters read: one testcase a case,
+/// a `failure` past the tolerance, an `error` where it could not be checked.
+fn junit_report(cases: &[Case]) -> String {
+    let failures = cases
+        .iter()
+        .filter(|c| matches!(&c.result, Ok((o, _)) if !o.passed()))
+        .count();
+    let errors = cases.iter().filter(|c| c.result.is_err()).count();
+    let seconds: f64 = cases.iter().map(|c| c.seconds).sum();
+    let mut out = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = writeln!(
+        out,
+        "<testsuites tests=\"{n}\" failures=\"{failures}\" errors=\"{errors}\" time=\"{seconds:.3}\">\n\
+         <testsuite name=\"game snapshot\" tests=\"{n}\" failures=\"{failures}\" errors=\"{errors}\" \
+         time=\"{seconds:.3}\">",
+        n = cases.len()
+    );
+    for case in cases {
+        let _ = write!(
+            out,
+            "<testcase classname=\"snapshot\" name=\"{}\" time=\"{:.3}\"",
+            escape(&case.name),
+            case.seconds
+        );
+        match &case.result {
+            Ok((outcome, _)) if outcome.passed() => {
+                let _ = writeln!(
+                    out,
+                    "><system-out>{}</system-out></testcase>",
+                    escape(&outcome.to_string())
+                );
+            }
+            Ok((outcome, _)) => {
+                let message = match &outcome.verdict {
+                    Verdict::Failed { breaches, .. } => breaches.join("; "),
+                    _ => String::new(),
+                };
+                let _ = writeln!(
+                    out,
+                    "><failure message=\"{}\" type=\"snapshot mismatch\">{}</failure></testcase>",
+                    escape(&message),
+                    escape(&outcome.to_string())
+                );
+            }
+            Err(error) => {
+                let _ = writeln!(
+                    out,
+                    "><error message=\"{}\" type=\"snapshot error\"/></testcase>",
+                    escape(error)
+                );
+            }
+        }
+    }
+    out.push_str("</testsuite>\n</testsuites>\n");
+    out
+}
