@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
+fn run() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args_os().skip(1).map(PathBuf::from);
     let scene = args.next().unwrap_or_else(|| {
         PathBuf::from(concat!(
@@ -23,4 +23,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     image.save(&out)?;
     println!("{} rendered to {}", scene.display(), out.display());
     Ok(())
+}
+
+/// Errors as their messages (a `main` returning `Result` would print their Debug form).
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }
