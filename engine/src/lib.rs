@@ -19,6 +19,8 @@
 //! World space is f64 on the CPU. The GPU receives f32 positions relative to the camera
 //! ("camera-relative rendering"), so an object a million units from the origin keeps its
 //! sub-millimetre detail.
+//!
+//! [`reference`]: mod@reference
 
 pub mod assets;
 pub mod colour;

@@ -34,6 +34,8 @@ pub struct ReferenceImage {
     /// Per pixel, bit k: light k's visibility counts in the shadow figures there (its term is
     /// not negligible: N·L at least [`shadow::MIN_COMPARED_N_DOT_L`]). Where it does not, the
     /// visibility still places the exact shadow edge (a terminator band's edge lies in it).
+    ///
+    /// [`shadow::MIN_COMPARED_N_DOT_L`]: crate::reference::shadow::MIN_COMPARED_N_DOT_L
     pub visibility_compared: Vec<u8>,
 }
 

@@ -65,7 +65,7 @@ pub const MAX_SUPERSAMPLING_GRID: u32 = 8;
 /// [`render_reference`] with `grid` × `grid` samples per pixel, box-filtered in linear colour:
 /// the anti-aliased picture MSAA approximates, each triangle shaded once per pixel at its
 /// centre as MSAA shades (see [`raster`]). `grid = 1` is [`render_reference`] itself. What the
-/// edge figures compare with ([`crate::metrics::compare_edges`]).
+/// edge figures compare with ([`crate::metrics::compare_antialiased`]).
 pub fn render_reference_supersampled(
     world: &mut World,
     size: UVec2,

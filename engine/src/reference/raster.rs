@@ -7,7 +7,7 @@
 //! The GPU snaps vertices to 1/256 pixel first; the reference does not, so coverage can
 //! differ at silhouettes, which the metrics count apart.
 //!
-//! Supersampling: with a grid of N×N samples per pixel ([`rasterize`]'s `grid`), coverage,
+//! Supersampling: with a grid of N×N samples per pixel (`rasterize`'s `grid`), coverage,
 //! depth, the alpha test and blending are taken at each sample (jittered stratified
 //! positions, one per cell of the N×N grid, fixed by a hash of pixel and sample), while each
 //! triangle is shaded once per pixel it covers at any sample, at the pixel centre

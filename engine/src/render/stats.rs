@@ -41,6 +41,8 @@ pub struct FrameStats {
     pub clusters_rebuilt: bool,
     /// Whether the frame's Phong fragments read the light clusters
     /// ([`Renderer::cluster_lists`] holds them).
+    ///
+    /// [`Renderer::cluster_lists`]: crate::render::Renderer::cluster_lists
     pub clustered: bool,
 }
 
@@ -57,6 +59,8 @@ pub struct FrameTiming {
     /// The whole frame, from the schedule to the GPU going idle; for a frame left in flight
     /// ([`Renderer::render_submit`]), to the submit (including the wait for the frame before
     /// the last).
+    ///
+    /// [`Renderer::render_submit`]: crate::render::Renderer::render_submit
     pub total: std::time::Duration,
 }
 
@@ -92,6 +96,8 @@ impl FrameStats {
 /// What a frame gives back.
 pub struct FrameResult {
     /// With [`FrameEnd::ReadBack`]: tightly packed rows in the request's format.
+    ///
+    /// [`FrameEnd::ReadBack`]: crate::render::FrameEnd::ReadBack
     pub pixels: Option<Vec<u8>>,
     pub timing: FrameTiming,
 }

@@ -19,12 +19,16 @@ use crate::scene::bounds::WorldBounds;
 /// World matrix of an entity, written by transform propagation. Never set it by hand: set
 /// [`Transform`]. Kept small (no normal matrix): every per-entity stage streams it, and only
 /// the objects drawn need their normal matrix ([`GlobalTransform::normal_matrix`]).
+///
+/// [`Transform`]: crate::scene::Transform
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct GlobalTransform {
     /// world_from_local.
     pub affine: DAffine3,
     /// False when this entity or an ancestor has a non-finite [`Transform`]: such entities are
     /// not drawn (and a warning is logged once) until their transform is finite again.
+    ///
+    /// [`Transform`]: crate::scene::Transform
     pub valid: bool,
 }
 
@@ -114,6 +118,8 @@ pub struct VisibleEntities(pub Vec<Entity>);
 
 /// The lights an object evaluates this frame: indices into [`GatheredLights::lights`], or
 /// `None` for all of them (light culling off).
+///
+/// [`GatheredLights::lights`]: crate::scene::GatheredLights::lights
 #[derive(Component, Clone, Debug, Default, PartialEq, Eq)]
 #[require(LightListRegion)]
 pub struct ObjectLights(pub Option<Vec<u16>>);

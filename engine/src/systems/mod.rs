@@ -117,7 +117,7 @@ pub(crate) fn for_each_item<'s, D: IterQueryData, F: QueryFilter, T>(
 /// The schedule that prepares a World for rendering; run it once per frame.
 ///
 /// The stages run one after another (each needs the previous one's output) on the calling
-/// thread; within a stage, the loops over entities run in parallel on [`compute_pool`].
+/// thread; within a stage, the loops over entities run in parallel on `compute_pool`.
 pub fn pipeline_schedule() -> Schedule {
     let mut schedule = Schedule::new(PipelineSchedule);
     schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());

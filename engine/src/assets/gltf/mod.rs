@@ -3,7 +3,7 @@
 //! Buffers and images are loaded here rather than by the gltf crate's importer, so that every
 //! declared size is checked against the bytes really there before anything is allocated or
 //! read, and every accessor is checked against its buffer view. What the crate would panic on
-//! is checked on the JSON first ([`checks`]); files are read only when they are regular files,
+//! is checked on the JSON first (`checks.rs`); files are read only when they are regular files,
 //! and at most what their kind may hold ([`super::limits`]). Vertex data that is not finite
 //! (a NaN texture coordinate drew a black, transparent triangle on the GPU) is an error naming
 //! the accessor and the vertex.

@@ -1,10 +1,10 @@
 //! Live edits of a loaded scene: each one changes the parsed [`SceneFile`] and the World it
 //! was built from together, so that the World shows it on the next frame and
-//! [`super::write`] saves a file that loads as the edited World.
+//! `write.rs` saves a file that loads as the edited World.
 //!
 //! Every value goes through the check the loader applies to it: the schema's checked numbers
 //! (`Unit::new`, `ConeDegrees::new`, [`AttenuationDef::new`], ...), then the World part is
-//! rebuilt by the loader's own code (`insert_light`, [`TransformDef::to_transform`]) and the
+//! rebuilt by the loader's own code (`insert_light`, `TransformDef::to_transform`) and the
 //! whole-scene checks ([`crate::scene::scene_problems`]) run on it. A value the file would
 //! refuse (a0 = a1 = a2 = 0, a cone past 90°, NaN) is refused here with the same message, and
 //! nothing changes. Rejected: checks of their own in the viewer's panel (they would drift from
@@ -127,7 +127,7 @@ pub fn set_ambient(world: &mut World, scene: &mut SceneFile, c: [f64; 3]) -> Res
     Ok(())
 }
 
-/// The World entity the file's entity `name` became ([`FileEntities`], recorded by the
+/// The World entity the file's entity `name` became (`FileEntities`, recorded by the
 /// loader); in a World built otherwise, the first spawned of that name.
 pub fn entity_named(world: &mut World, name: &str) -> Option<Entity> {
     if let Some(file) = world.get_resource::<super::FileEntities>() {
