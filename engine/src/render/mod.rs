@@ -88,7 +88,18 @@ impl Default for RenderSettings {
     }
 }
 
-/// Renders a World to an image, without a window.
+/// Renders a World to an image, without a window. Open one and keep it: a device and its
+/// pipelines cost seconds on a CPU rasteriser, and one renderer serves many worlds.
+///
+/// ```no_run
+/// use engine::render::Renderer;
+///
+/// let mut renderer = Renderer::new_headless()?; // WGPU_BACKEND=vulkan|gl picks the backend
+/// let mut world = engine::scenes::default_scene();
+/// let image = renderer.render(&mut world, glam::UVec2::new(640, 360))?;
+/// image.save("default.png")?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub struct Renderer {
     pub gpu: GpuContext,
     bindings: bindings::FrameBindings,

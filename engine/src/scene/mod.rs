@@ -227,7 +227,20 @@ impl Default for ClearColour {
     }
 }
 
-/// A World with every resource the pipeline needs, ready for entities.
+/// A World with every resource the pipeline needs, ready for entities. The CPU stages run
+/// on it without a GPU:
+///
+/// ```
+/// use engine::prelude::*;
+///
+/// let mut world = engine::scene::new_world();
+/// let lamp = world
+///     .spawn((PointLight::default(), Transform::from_xyz(1.0, 2.0, 3.0)))
+///     .id();
+/// run_pipeline(&mut world);
+/// let global = world.get::<GlobalTransform>(lamp).expect("propagation writes it");
+/// assert_eq!(DVec3::from(global.affine.translation), DVec3::new(1.0, 2.0, 3.0));
+/// ```
 pub fn new_world() -> World {
     let mut world = World::new();
     world.init_resource::<MeshStore>();
