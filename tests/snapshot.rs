@@ -158,3 +158,35 @@ fn a_missing_golden_and_a_bad_tolerance_file_are_errors() {
     assert!(text(&bad).contains("tolerances.ron:1:"), "{}", text(&bad));
     assert!(!text(&bad).contains("panicked"), "{}", text(&bad));
 }
+
+#[test]
+fn a_demo_is_held_at_each_time_asked() {
+    let dir = scratch::test_dir();
+    let goldens = dir.join("goldens");
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demos/light_kinds.ron");
+    let (demo, goldens_arg) = (demo.to_str().unwrap(), goldens.to_str().unwrap());
+    let base = [
+        "snapshot",
+        "--demo",
+        demo,
+        "--goldens",
+        goldens_arg,
+        "--size",
+        "64x36",
+    ];
+    let updated = game(&[&base[..], &["--at", "0.5,6", "--update"]].concat());
+    assert!(updated.status.success(), "{}", text(&updated));
+    let early = std::fs::read(goldens.join("light_kinds-at-0.5s.png")).unwrap();
+    let late = std::fs::read(goldens.join("light_kinds-at-6s.png")).unwrap();
+    assert_ne!(early, late, "the demo's two moments gave one picture");
+
+    let held = game(&[&base[..], &["--at", "0.5,6"]].concat());
+    assert!(held.status.success(), "{}", text(&held));
+    let outside = game(&[&base[..], &["--at", "999"]].concat());
+    assert!(!outside.status.success());
+    assert!(
+        text(&outside).contains("outside the demo"),
+        "{}",
+        text(&outside)
+    );
+}

@@ -19,8 +19,16 @@ use crate::setup::{apply_shading, calibrate_if_auto, load_scene};
 pub(crate) struct SnapshotArgs {
     /// Scene files (.ron, .gltf, .glb) or built-in scene names; each is a case named after
     /// the file's stem (or the built-in name), its golden `GOLDENS/NAME.png`.
-    #[arg(required = true)]
+    #[arg(required_unless_present = "demo")]
     scenes: Vec<String>,
+    /// A demo timeline (repeatable), rendered at each of `--at`'s times: the case
+    /// `STEM-at-Ts` for each time T.
+    #[arg(long, requires = "at")]
+    demo: Vec<PathBuf>,
+    /// The times, in seconds from the demo's start, at which each `--demo` is rendered
+    /// (comma-separated).
+    #[arg(long, value_delimiter = ',', requires = "demo")]
+    at: Vec<f64>,
     /// The folder of golden PNGs, and of `tolerances.ron` (see README.md).
     #[arg(long)]
     goldens: PathBuf,
@@ -38,6 +46,40 @@ pub(crate) struct SnapshotArgs {
     /// beside it) and DIR/junit.xml. Failure pictures go here too.
     #[arg(long)]
     report: Option<PathBuf>,
+}
+
+/// What a case renders.
+enum Source {
+    Scene(String),
+    Demo(PathBuf, f64),
+}
+
+impl Source {
+    fn describe(&self) -> String {
+        match self {
+            Source::Scene(scene) => scene.clone(),
+            Source::Demo(demo, t) => format!("{} at {t} s", demo.display()),
+        }
+    }
+
+    /// The World to render: the scene, or the demo's scene with its timeline applied at `t`.
+    fn world(&self) -> Result<bevy_ecs::world::World> {
+        match self {
+            Source::Scene(scene) => load_scene(scene),
+            Source::Demo(demo, t) => {
+                let (mut world, timeline) = engine::assets::timeline::load(demo)?;
+                if !(0.0..=timeline.duration).contains(t) {
+                    bail!(
+                        "{}: --at {t} is outside the demo, which lasts {} s",
+                        demo.display(),
+                        timeline.duration
+                    );
+                }
+                timeline.apply(&mut world, *t);
+                Ok(world)
+            }
+        }
+    }
 }
 
 /// One case: what was checked and how it went.
@@ -64,10 +106,13 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
         .map_err(anyhow::Error::msg)?;
     // One reference may render beside the GPU (edge limits need its coverage).
     check_size(args.size, 1, true)?;
-    let names: Vec<String> = args
-        .scenes
+    let mut sources: Vec<Source> = args.scenes.iter().cloned().map(Source::Scene).collect();
+    for demo in &args.demo {
+        sources.extend(args.at.iter().map(|t| Source::Demo(demo.clone(), *t)));
+    }
+    let names: Vec<String> = sources
         .iter()
-        .map(|scene| case_name(scene, args.mode.as_deref()))
+        .map(|source| case_name(source, args.mode.as_deref()))
         .collect();
     for (i, name) in names.iter().enumerate() {
         if names[..i].contains(name) {
@@ -84,7 +129,7 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
     tracing::info!(adapter = %renderer.gpu.describe(), "snapshots render here");
 
     let mut cases = Vec::new();
-    for (scene, name) in args.scenes.iter().zip(names) {
+    for (source, name) in sources.iter().zip(names) {
         let golden = args.goldens.join(format!("{name}.png"));
         let snapshot = Snapshot::new(&golden)
             .size(args.size.x, args.size.y)
@@ -93,7 +138,7 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
             .update(update);
         let started = Instant::now();
         let result = (|| -> Result<(Outcome, RgbaImage)> {
-            let mut world = load_scene(scene)?;
+            let mut world = source.world()?;
             if let Some(shading) = shading {
                 apply_shading(&mut world, shading);
             }
@@ -104,7 +149,7 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
         .map_err(|e| format!("{e:#}"));
         let case = Case {
             name,
-            scene: scene.clone(),
+            scene: source.describe(),
             golden,
             seconds: started.elapsed().as_secs_f64(),
             result,
@@ -132,12 +177,18 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
     Ok(())
 }
 
-/// The case's name: the scene file's stem or the built-in name, with the mode as a suffix.
-fn case_name(scene: &str, mode: Option<&str>) -> String {
-    let stem = Path::new(scene)
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| scene.to_string());
+/// The case's name: the scene file's stem or the built-in name (a demo's stem and its time),
+/// with the mode as a suffix.
+fn case_name(source: &Source, mode: Option<&str>) -> String {
+    let stem = |path: &Path| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| path.display().to_string())
+    };
+    let stem = match source {
+        Source::Scene(scene) => stem(Path::new(scene)),
+        Source::Demo(demo, t) => format!("{}-at-{t}s", stem(demo)),
+    };
     match mode {
         Some(mode) => format!("{stem}-{}", mode.to_ascii_lowercase()),
         None => stem,
