@@ -5,6 +5,33 @@
 //! GPU layouts live apart, in `render::gpu_types`. This is the bottom layer: it imports
 //! nothing from the stages (`systems`, `render`, `reference`) or from `assets`; what the
 //! stages compute each frame is here too: per entity in `computed`, for the frame in `frame`.
+//!
+//! A scene is entities with these components; what is not set has a default:
+//!
+//! ```
+//! use engine::prelude::*;
+//! use engine::scene::{Mesh, Projection, new_world};
+//!
+//! let mut world = new_world();
+//! let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(1.0));
+//! // A drawable: a mesh, a material and a place.
+//! world.spawn((cube, Material::matte(Vec3::new(0.8, 0.3, 0.2)), Transform::IDENTITY));
+//! // A spot light casting shadows, aimed by its transform (it shines down its −Z).
+//! world.spawn((
+//!     SpotLight { shadows: true, ..SpotLight::default() },
+//!     Transform::from_xyz(0.0, 4.0, 2.0).looking_at(DVec3::ZERO, DVec3::Y),
+//! ));
+//! // The camera: a 50° perspective, Gouraud shading for every object without an override.
+//! world.spawn((
+//!     Camera {
+//!         projection: Projection::Perspective { fov_y: 50f64.to_radians(), near: 0.1, far: None },
+//!         shading: Shading::Fixed(ShadingMode::Gouraud),
+//!         ..Camera::default()
+//!     },
+//!     Transform::from_xyz(0.0, 1.5, 5.0).looking_at(DVec3::ZERO, DVec3::Y),
+//! ));
+//! engine::scene::validate_scene(&mut world).expect("every value is one the model can use");
+//! ```
 
 mod bounds;
 mod camera;
