@@ -158,3 +158,19 @@ fn bad_goldens_and_scenes_are_errors_naming_the_file() {
         .unwrap_err();
     assert!(error.to_string().contains("scene.txt"), "{error}");
 }
+
+/// A golden made on lavapipe, of the built-in scene whose silhouettes differ most between
+/// the two backends (docs/SNAPSHOTS.md): on GL this is the cross-backend check the default
+/// tolerance of `tolerances.ron` was chosen for (`Tolerance::LIT` alone fails it there).
+#[test]
+fn a_lavapipe_golden_holds_on_either_backend_across_backends() {
+    let golden = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/goldens/across_backends_shadow_point_walls.png");
+    let mut world = engine::scenes::build("shadow-point-walls").expect("a built-in scene");
+    let outcome = Snapshot::new(golden)
+        .tolerance(Tolerance::ACROSS_BACKENDS)
+        .failures(Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/golden-failures"))
+        .assert_world(&mut support::renderer(), &mut world)
+        .unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("{outcome}");
+}

@@ -119,6 +119,23 @@ impl Tolerance {
         edges: None,
     };
 
+    /// Goldens made on one of this machine's backends and checked on the other (lavapipe and
+    /// GL-llvmpipe, docs/SNAPSHOTS.md): off the silhouettes [`Tolerance::LIT`]'s limits; on
+    /// them, any difference on at most 0.5% of the edge pixels. Measured over every built-in
+    /// scene in each shading path at 320×180, the off-edge pixels differed by 1 level at most
+    /// and none by more; the edges of one scene (`shadow-point-walls`) differed by up to 143
+    /// levels on 0.14% of its edge pixels (where a wall's coverage rounds the other way), every
+    /// other scene's by 1 level at most. The edge mask costs a reference render of the World.
+    pub const ACROSS_BACKENDS: Tolerance = Tolerance {
+        limits: Tolerance::LIT.limits,
+        edges: Some(Limits {
+            max_levels: 255,
+            past_level: 1,
+            max_share_past: 0.005,
+            max_mean_flip: None,
+        }),
+    };
+
     /// Byte for byte, for unlit flat colours and logic tests.
     pub const EXACT: Tolerance = Tolerance {
         limits: Limits {
@@ -652,7 +669,8 @@ fn write_png(image: &RgbaImage, path: &Path) -> Result<(), SnapshotError> {
 
 /// Tolerances per case, read from a RON file beside the goldens (`tolerances.ron`): a map
 /// from a golden's name (its file stem) to a [`Tolerance`], `"*"` for every case the file
-/// does not name. A case neither names gets [`Tolerance::LIT`].
+/// does not name. A case neither names gets [`Tolerance::ACROSS_BACKENDS`], so that goldens
+/// made on one backend hold on the other.
 ///
 /// ```ron
 /// {
@@ -714,7 +732,7 @@ impl Tolerances {
             .get(name)
             .or_else(|| self.cases.get("*"))
             .copied()
-            .unwrap_or_default()
+            .unwrap_or(Tolerance::ACROSS_BACKENDS)
     }
 }
 
@@ -803,7 +821,10 @@ mod tests {
         assert_eq!(file.for_case("studio").limits.max_levels, 0);
         assert_eq!(file.for_case("studio").edges.unwrap().max_levels, 9);
         assert_eq!(file.for_case("other").limits.max_levels, 3);
-        assert_eq!(Tolerances::default().for_case("x"), Tolerance::LIT);
+        assert_eq!(
+            Tolerances::default().for_case("x"),
+            Tolerance::ACROSS_BACKENDS
+        );
         let bad = Tolerances::parse(
             r#"{"a": (limits: (max_levels: 1, past_level: 1, max_share_past: 2.0))}"#,
             Path::new("t.ron"),
