@@ -148,6 +148,20 @@ fn bad_goldens_and_scenes_are_errors_naming_the_file() {
         "{error}"
     );
 
+    // Edge limits need an edge mask of the picture's size.
+    let blank = dir.join("blank.png");
+    image.save(&blank).unwrap();
+    let split = snapshot(&blank).tolerance(Tolerance::ACROSS_BACKENDS);
+    let error = split.check_image(&image, None).unwrap_err();
+    assert!(matches!(error, SnapshotError::Masks { .. }), "{error}");
+    assert!(error.to_string().contains("blank.png"), "{error}");
+    let small_masks = engine::metrics::Masks {
+        interior: vec![false; 10],
+        edge: vec![false; 10],
+    };
+    let error = split.check_image(&image, Some(&small_masks)).unwrap_err();
+    assert!(error.to_string().contains("holds 10 pixels"), "{error}");
+
     let scene = dir.join("no_such_scene.ron");
     let error = snapshot(&dir.join("x.png"))
         .check_scene_file(&mut support::renderer(), &scene)

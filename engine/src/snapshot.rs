@@ -315,13 +315,10 @@ pub enum SnapshotError {
         golden: UVec2,
         actual: UVec2,
     },
-    /// The tolerance splits the edges, but no masks were given to tell them apart.
-    #[error(
-        "golden {}: the tolerance has edge limits, which need the edge mask (check a World, \
-         or pass masks)",
-        path.display()
-    )]
-    NoMasks { path: PathBuf },
+    /// The tolerance splits the edges, but the masks to tell them apart are missing or of
+    /// another size.
+    #[error("golden {}: {reason}", path.display())]
+    Masks { path: PathBuf, reason: String },
     /// The scene file could not be loaded.
     #[error(transparent)]
     Scene(#[from] AssetError),
@@ -436,13 +433,26 @@ impl Snapshot {
                 actual: size(actual),
             });
         }
+        let masks_error = |reason: String| SnapshotError::Masks {
+            path: self.golden.clone(),
+            reason,
+        };
+        let pixels = actual.pixels().len();
         let edge_mask = match (self.tolerance.edges, masks) {
             (None, _) => None,
-            (Some(_), Some(masks)) => Some(masks.edge.as_slice()),
+            (Some(_), Some(masks)) if masks.edge.len() == pixels => Some(masks.edge.as_slice()),
+            (Some(_), Some(masks)) => {
+                return Err(masks_error(format!(
+                    "the edge mask holds {} pixels, the picture {pixels}",
+                    masks.edge.len()
+                )));
+            }
             (Some(_), None) => {
-                return Err(SnapshotError::NoMasks {
-                    path: self.golden.clone(),
-                });
+                return Err(masks_error(
+                    "the tolerance has edge limits, which need the edge mask (check a World, \
+                     or pass masks)"
+                        .into(),
+                ));
             }
         };
         let compared = compare(actual, &golden, &self.tolerance, edge_mask);
@@ -517,16 +527,17 @@ pub fn load_scene_file(path: &Path) -> Result<World, SnapshotError> {
 
 /// A comparison of two pictures of one size, without files.
 #[derive(Clone, Debug)]
-pub struct Compared {
-    pub figures: Measurement,
+struct Compared {
+    figures: Measurement,
     /// Each limit breached, one line each (empty: within the tolerance).
-    pub breaches: Vec<String>,
-    pub diff: RgbaImage,
+    breaches: Vec<String>,
+    diff: RgbaImage,
 }
 
-/// Measures `actual` against `golden` (same size) and holds the figures to `tolerance`.
-/// `edge` marks the silhouette pixels; it is read only when the tolerance has edge limits.
-pub fn compare(
+/// Measures `actual` against `golden` and holds the figures to `tolerance`. `edge` marks the
+/// silhouette pixels; it is read only when the tolerance has edge limits. The caller has
+/// checked that the pictures and the mask are of one size.
+fn compare(
     actual: &RgbaImage,
     golden: &RgbaImage,
     tolerance: &Tolerance,
