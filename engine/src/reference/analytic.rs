@@ -5,7 +5,7 @@
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
 use super::{ReferenceImage, ShadingContext};
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::scene::{ClearColour, Material, RenderTargetSize};
 use crate::systems::run_pipeline;
 

@@ -28,7 +28,7 @@ pub mod shadow;
 use bevy_ecs::prelude::*;
 use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::lighting::{self, ShadingMode};
 use crate::scene::{
     AmbientLight, Camera, CameraView, ClearColour, Cull, DrawList, DrawnItem, GatheredLights,

@@ -13,7 +13,7 @@ use glam::{DVec2, DVec3, DVec4, UVec2};
 
 use super::clip::clip_polygon;
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
 use crate::render::clusters::ClusterLists;
 use crate::render::gpu_types::{light_mask, listed_lights, mask_has};

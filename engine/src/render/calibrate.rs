@@ -6,7 +6,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DVec3, UVec2};
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
 use crate::render::Renderer;
 use crate::scene::{

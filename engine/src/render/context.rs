@@ -3,7 +3,7 @@
 //! A hardware adapter is preferred; without one, Mesa's software rasterisers serve (llvmpipe
 //! through GL/EGL, lavapipe through Vulkan). `WGPU_BACKEND=vulkan|gl` restricts the choice.
 
-use crate::EngineError;
+use crate::error::EngineError;
 
 /// Hardware first, then software; among equals, the order wgpu found them in.
 fn sort_hardware_first(adapters: &mut [wgpu::Adapter]) {

@@ -5,7 +5,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DMat4, UVec2, Vec3};
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
 use crate::render::bindings::FrameBindings;
 use crate::render::gpu_types::{

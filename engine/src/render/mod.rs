@@ -29,7 +29,7 @@ pub mod targets;
 use bevy_ecs::prelude::*;
 use glam::UVec2;
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::scene::{MeshStore, Msaa, RenderTargetSize, TextureStore};
 use crate::systems::{ShadingCosts, run_pipeline};
 

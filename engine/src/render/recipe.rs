@@ -6,7 +6,7 @@
 //! graph for the same reason). A pass that runs only sometimes (shadow maps whose light or
 //! casters moved, an MSAA resolve) is a condition here, next to its line.
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::passes;
 

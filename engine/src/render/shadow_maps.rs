@@ -7,7 +7,7 @@
 use std::collections::HashMap;
 use std::mem::size_of;
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::{FrameData, ShadowMapKey};
 use crate::render::gpu_types::MeshVertex;
 

@@ -14,7 +14,7 @@ use super::{
     Camera, GlobalTransform, LightComponentVisitor, LightSource, Material, Name, Projection,
     Transform, for_each_light_component,
 };
-use crate::EngineError;
+use crate::error::EngineError;
 
 fn label(world: &World, entity: Entity) -> String {
     match world.get::<Name>(entity) {

@@ -3,7 +3,7 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::scene::{Camera, CameraView, FrameChanges, VisibleEntities};
 use crate::systems::{PipelineSchedule, pipeline_schedule};
 

@@ -1,7 +1,7 @@
 //! The depth + opaque pass: clears the targets and draws every visible opaque object with its
 //! shading path (Phong, Gouraud or flat), reverse-Z depth-tested and written.
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::targets::OutputFormat;
 

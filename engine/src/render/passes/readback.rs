@@ -1,7 +1,7 @@
 //! Readback, the headless end of the frame: copies the colour target to the CPU, rows
 //! unpadded.
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::FrameContext;
 
 /// Bytes per row of a texture-to-buffer copy of `width` pixels: wgpu pads rows to 256 bytes.

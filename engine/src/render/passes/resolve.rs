@@ -5,7 +5,7 @@
 //! adapter-specific format features and does not multisample it everywhere; the integer
 //! target renders on every adapter here, and its mean is the exact f32 box filter.
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::targets::OutputFormat;
 

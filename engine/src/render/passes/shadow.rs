@@ -1,7 +1,7 @@
 //! The shadow pass: depth only, one render pass per shadow map that must be drawn this frame
 //! (see [`crate::render::shadow_maps`] for which), each caster from the light's view.
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::shadow_maps::ShadowMaps;
 

@@ -2,7 +2,7 @@
 //! alpha-blended over the colour target, depth-tested against the opaque depth but not
 //! writing it.
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::frame::FrameContext;
 use crate::render::targets::OutputFormat;
 
