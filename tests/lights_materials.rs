@@ -7,6 +7,7 @@ mod support;
 use bevy_ecs::prelude::*;
 use engine::colour::srgb_to_linear;
 use engine::lighting::ShadingMode;
+use engine::limits::MAX_LIGHTS_PER_OBJECT;
 use engine::metrics::{Masks, compare, compare_linear};
 use engine::reference::render_reference;
 use engine::render::shaders::LightKinds;
@@ -16,7 +17,6 @@ use engine::scene::{
     TextureStore, Transform, WarnLight, new_world,
 };
 use engine::scene::{LightCulling, ObjectLights};
-use engine::systems::MAX_LIGHTS_PER_OBJECT;
 use glam::{DQuat, DVec3, UVec2, Vec3, Vec4};
 
 fn world(ambient: f32) -> World {

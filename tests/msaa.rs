@@ -368,7 +368,7 @@ fn huge_multisampled_targets_are_refused_before_allocating() {
         .max_texture_dimension_2d
         .min(16_384);
     // sRGB: 4 bytes of colour and 4 of depth a sample.
-    if (side as u64).pow(2) * samples as u64 * 8 < engine::assets::limits::MAX_FRAME_BYTES {
+    if (side as u64).pow(2) * samples as u64 * 8 < engine::limits::MAX_FRAME_BYTES {
         return; // the adapter's largest target fits the budget
     }
     let mut world = scene("edge-sphere", samples);

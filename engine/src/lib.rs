@@ -11,7 +11,8 @@
 //! - [`render`]: the wgpu side: adapters, extraction of the draw list, the frame's passes
 //!   (shadow maps, opaque, transparent), readback; [`reference`]: the f64 oracle over the same
 //!   draw list, with exact shadow rays;
-//! - [`assets`]: scene files, glTF, demo timelines, and the limits on what a file may ask for;
+//! - [`assets`]: scene files, glTF, demo timelines;
+//! - [`limits`]: every limit on what a scene, a file or a render may ask for, with its reason;
 //! - [`scenes`]: built-in scenes shared by the CLI, the tests and the docs.
 //!
 //! World space is f64 on the CPU. The GPU receives f32 positions relative to the camera
@@ -23,6 +24,7 @@ pub mod colour;
 pub mod error;
 pub mod inspect;
 pub mod lighting;
+pub mod limits;
 pub mod metrics;
 pub mod palette;
 pub mod random;

@@ -14,10 +14,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow, bail};
-use engine::assets::limits::{
-    MAX_DEMO_FRAMES, MAX_IMAGE_FILE_BYTES, check_frame_size, check_regular_file, read_prefix,
-};
-use engine::assets::timeline::MAX_FPS;
+use engine::assets::files::{check_regular_file, read_prefix};
+use engine::limits::{MAX_DEMO_FRAMES, MAX_FPS, MAX_IMAGE_FILE_BYTES, check_frame_size};
 
 use crate::demo::GifWriter;
 

@@ -230,7 +230,7 @@ pub(crate) fn check_output(path: &std::path::Path, extension: &str) -> Result<()
 }
 
 /// Refuses a render size of 0, or one whose frame (and `references` reference images) would
-/// need more memory than [`engine::assets::limits::MAX_FRAME_BYTES`]; the adapter's own limit
+/// need more memory than [`engine::limits::MAX_FRAME_BYTES`]; the adapter's own limit
 /// is checked when the renderer starts.
 pub(crate) fn check_size(size: UVec2, references: u64, gpu: bool) -> Result<()> {
     if size.x == 0 || size.y == 0 {
@@ -240,8 +240,7 @@ pub(crate) fn check_size(size: UVec2, references: u64, gpu: bool) -> Result<()> 
             size.y
         );
     }
-    engine::assets::limits::check_frame_size(size.x, size.y, references, gpu)
-        .map_err(anyhow::Error::msg)
+    engine::limits::check_frame_size(size.x, size.y, references, gpu).map_err(anyhow::Error::msg)
 }
 
 /// `WGPU_BACKEND` must name backends wgpu knows: otherwise wgpu finds none and the message was

@@ -3,9 +3,10 @@
 //! Every failure is an [`AssetError`] naming the file and the place in it (line and column
 //! for scene files, the JSON path for glTF), never a panic.
 
+pub mod files;
 pub mod gltf;
-pub mod limits;
 pub mod scene_file;
+mod textures;
 pub mod timeline;
 
 use std::path::PathBuf;

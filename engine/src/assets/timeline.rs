@@ -14,6 +14,7 @@ use serde::{Deserialize, Deserializer};
 use super::scene_file::{Finite, Positive, Vector};
 use super::{AssetError, did_you_mean};
 use crate::lighting::{LightKind, ShadingMode};
+use crate::limits::MAX_FPS;
 use crate::palette::{Scheme, palette};
 use crate::scene::{
     Camera, LightComponentVisitor, LightSource, Material, Name, Shading, SpotLight, Transform,
@@ -132,9 +133,6 @@ pub struct DemoFile {
 fn thirty() -> Fps {
     Fps(30)
 }
-
-/// The most frames per second a demo may have.
-pub const MAX_FPS: u32 = 240;
 
 /// A frame rate, 1 to [`MAX_FPS`], refused where written (it used to be clamped silently).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -312,7 +310,9 @@ fn apply_value(world: &mut World, e: Entity, property: Property, v: Value) {
             });
         }
         Property::ConeDegrees => {
-            let angle = (s as f32).clamp(0.01, 90.0).to_radians();
+            let angle = (s as f32)
+                .clamp(0.01, crate::limits::MAX_CONE_DEGREES)
+                .to_radians();
             if let Some(mut l) = entity.get_mut::<SpotLight>() {
                 l.cone_half_angle = angle;
             } else if let Some(mut l) = entity.get_mut::<WarnLight>() {
@@ -392,7 +392,7 @@ fn check_property(world: &World, entity: Entity, property: Property) -> Result<(
 /// the engine keeps in f32), a scale within the scene format's range, a colour, intensity or
 /// attenuation ≥ 0. The message quotes the value as written.
 fn check_key(property: Property, v: Value) -> Result<(), String> {
-    use super::scene_file::{MAX_SCALE, MIN_SCALE};
+    use crate::limits::{MAX_SCALE, MIN_SCALE};
     let values = match v {
         Value::Scalar(s) => vec![s],
         Value::Vector((x, y, z)) => vec![x, y, z],
@@ -402,7 +402,7 @@ fn check_key(property: Property, v: Value) -> Result<(), String> {
         Property::Translation | Property::Rotation | Property::Scale
     );
     for x in values {
-        let shown = super::limits::written(x);
+        let shown = crate::scene::written(x);
         if !x.is_finite() {
             return Err(format!("{shown} is not a finite number"));
         }
@@ -429,7 +429,7 @@ fn check_key(property: Property, v: Value) -> Result<(), String> {
 
 /// Loads a demo file: its scene as a World and the timeline bound to it.
 pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
-    let source = super::limits::read_text(path)?;
+    let source = crate::assets::files::read_text(path)?;
     let demo: DemoFile = ron::Options::default().from_str(&source).map_err(|e| {
         let mut message = e.code.to_string();
         if let ron::Error::NoSuchStructField {
@@ -449,7 +449,7 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
         )
     })?;
     let frames = (demo.duration.0 * demo.fps.0 as f64).round();
-    if frames > super::limits::MAX_DEMO_FRAMES as f64 {
+    if frames > crate::limits::MAX_DEMO_FRAMES as f64 {
         let at = source.find("duration").unwrap_or(0);
         let before = &source[..at];
         let line = before.matches('\n').count() + 1;
@@ -459,24 +459,23 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
             format!("{line}:{column}"),
             format!(
                 "duration {} s at {} fps is {} frames; the limit is {}",
-                super::limits::written(demo.duration.0),
+                crate::scene::written(demo.duration.0),
                 demo.fps.0,
-                super::limits::written(frames),
-                super::limits::MAX_DEMO_FRAMES
+                crate::scene::written(frames),
+                crate::limits::MAX_DEMO_FRAMES
             ),
         ));
     }
     let base = path.parent().unwrap_or(Path::new("."));
     let scene_path = base.join(&demo.scene);
-    super::limits::check_regular_file(&scene_path, super::limits::MAX_SCENE_FILE_BYTES).map_err(
-        |e| {
+    crate::assets::files::check_regular_file(&scene_path, crate::limits::MAX_SCENE_FILE_BYTES)
+        .map_err(|e| {
             AssetError::invalid(
                 path,
                 super::scene_file::place_of(&source, "scene", &demo.scene),
                 format!("scene file {e}"),
             )
-        },
-    )?;
+        })?;
     let mut world = super::scene_file::load(&scene_path)?;
     let names: Vec<(String, Entity)> = world
         .query::<(Entity, &Name)>()
@@ -518,7 +517,7 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
                         "the {:?} track of \"{}\" at t = {}: {e}",
                         track.property,
                         track.entity,
-                        super::limits::written(t)
+                        crate::scene::written(t)
                     ),
                 )
             })?;

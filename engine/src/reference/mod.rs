@@ -30,6 +30,7 @@ use glam::{DMat3, DMat4, DVec3, DVec4, UVec2};
 
 use crate::error::EngineError;
 use crate::lighting::{self, ShadingMode};
+use crate::limits::MAX_SUPERSAMPLING_GRID;
 use crate::scene::{
     AmbientLight, Camera, CameraView, ClearColour, Cull, DrawList, DrawnItem, GatheredLights,
     Material, MeshHandle, MeshStore, RenderTargetSize, TextureStore,
@@ -271,9 +272,6 @@ pub fn render_reference_on(
 ) -> Result<ReferenceImage, EngineError> {
     render_reference_with(world, size, threads, 1)
 }
-
-/// The most samples per pixel side of the supersampled reference: 8 × 8 = 64 samples.
-pub const MAX_SUPERSAMPLING_GRID: u32 = 8;
 
 /// [`render_reference`] with `grid` × `grid` samples per pixel, box-filtered in linear colour:
 /// the anti-aliased picture MSAA approximates, each triangle shaded once per pixel at its

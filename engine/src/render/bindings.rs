@@ -5,11 +5,11 @@
 use std::collections::HashMap;
 use std::mem::size_of;
 
+use crate::limits::MAX_LIGHTS;
 use crate::render::frame::FrameData;
 use crate::render::gpu_types::{LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ShadowViewRaw, ViewRaw};
 use crate::render::shadow_maps::ShadowMaps;
 use crate::scene::{AddressMode, Texture, TextureHandle, TextureStore};
-use crate::systems::MAX_LIGHTS;
 
 pub struct FrameBindings {
     pub view_layout: wgpu::BindGroupLayout,

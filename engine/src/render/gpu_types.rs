@@ -7,8 +7,8 @@ use bytemuck::{Pod, Zeroable};
 use glam::{DMat3, DMat4, DVec3};
 
 use crate::lighting;
+use crate::limits::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 use crate::scene::{Material, SpecularModel};
-use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 /// Per-frame camera data (group 0, binding 0).
 #[repr(C)]
@@ -57,7 +57,7 @@ pub struct ShadowViewRaw {
 
 /// The layer of a shadow view that draws nothing.
 pub const NO_SHADOW_LAYER: u32 = u32::MAX;
-pub use crate::scene::MAX_SHADOW_VIEWS;
+pub use crate::limits::MAX_SHADOW_VIEWS;
 
 /// One light (an element of group 0, binding 1), camera-relative.
 #[repr(C)]

@@ -587,7 +587,7 @@ impl Renderer {
                 * size.y as u64
                 * samples as u64
                 * (format.bytes_per_pixel() as u64 + 4);
-            let limit = crate::assets::limits::MAX_FRAME_BYTES;
+            let limit = crate::limits::MAX_FRAME_BYTES;
             if bytes >= limit {
                 return Err(EngineError::Unsupported(format!(
                     "{samples}× MSAA at {}x{} needs {} MiB of multisampled targets; the limit is {} MiB",

@@ -2,8 +2,8 @@
 //! Rust owns injected at the top (so the shaders cannot disagree with the CPU on them).
 
 use crate::lighting;
+use crate::limits::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 use crate::render::targets::OutputFormat;
-use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 
 const TYPES: &str = include_str!("types.wgsl");
 const LIGHTING: &str = include_str!("../lighting/lighting.wgsl");

@@ -15,7 +15,7 @@ use crate::render::gpu_types::MeshVertex;
 pub const SHADOW_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 
 /// Light gathering keeps the frame within it; checked again here, before allocating.
-pub use crate::scene::MAX_SHADOW_ATLAS_BYTES;
+pub use crate::limits::MAX_SHADOW_ATLAS_BYTES;
 
 /// Each view's slot in the pass-view buffer: the smallest uniform offset alignment allowed.
 const VIEW_SLOT: u64 = 256;

@@ -424,10 +424,13 @@ fn aim(global: &GlobalTransform) -> Result<DVec3, String> {
 }
 
 fn check_cone(angle: f32) -> Result<f64, String> {
-    if angle > 0.0 && angle <= std::f32::consts::FRAC_PI_2 {
+    if crate::limits::is_cone_half_angle(angle) {
         Ok((angle as f64).cos())
     } else {
-        Err(format!("cone half-angle {angle} rad must be in (0, π/2]"))
+        Err(format!(
+            "{}° is not a cone half-angle in (0°, 90°]",
+            angle.to_degrees()
+        ))
     }
 }
 

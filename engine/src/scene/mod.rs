@@ -29,14 +29,10 @@ pub use light::{
 pub use mesh::{Aabb, Mesh, MeshHandle, MeshStore};
 pub use msaa::{MSAA_COUNTS, Msaa};
 pub use shadow::{
-    LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,
-    MAX_SHADOW_VIEWS, MIN_SHADOW_MAP_SIZE, NotShadowCaster, NotShadowReceiver, ShadowFilter,
-    ShadowQuality, ShadowSettings, is_shadow_caster,
+    LightShadowQuality, NotShadowCaster, NotShadowReceiver, ShadowFilter, ShadowQuality,
+    ShadowSettings, is_shadow_caster,
 };
-pub use texture::{
-    AddressMode, MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE, Texture, TextureHandle, TextureStore,
-    check_size as check_texture_size,
-};
+pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};
 pub use transform::Transform;
 pub use validate::{
     check_light_power, check_projection, scene_problems, validate_scene, written, written32,

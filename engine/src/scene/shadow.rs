@@ -9,6 +9,8 @@
 
 use bevy_ecs::prelude::*;
 
+use crate::limits::{MAX_CASCADES, MAX_SHADOW_MAP_SIZE, MIN_SHADOW_MAP_SIZE};
+
 /// How the shadow map is filtered at a lookup.
 #[derive(
     Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Deserialize, serde::Serialize,
@@ -58,16 +60,6 @@ impl std::str::FromStr for ShadowFilter {
     }
 }
 
-/// The most shadow maps a frame has (four cascades, or a cone's one, or six cube faces per
-/// light); lights past it cast no shadow, with a warning.
-pub const MAX_SHADOW_VIEWS: usize = 64;
-
-/// The most memory the shadow atlas may take: 32 maps of 2048² (eight lights with three
-/// cascades and a spot), or eight of 4096². Every layer is as large as the largest map, so a
-/// light whose maps would take the atlas past it casts no shadow, with a warning (ten point
-/// lights with 8192² cubes would be 15 GiB).
-pub const MAX_SHADOW_ATLAS_BYTES: u64 = 512 << 20;
-
 /// Whether an object casts shadows: the one rule the shadow maps and the reference's shadow
 /// rays share. Valid and opaque (a transparent object casts none), a valid transform, finite
 /// bounds; [`NotShadowCaster`] is the caller's filter.
@@ -84,12 +76,6 @@ pub fn is_shadow_caster(
         && aabb.max.is_finite()
         && aabb.min.cmple(aabb.max).all()
 }
-
-/// The most cascades a directional light's shadow has.
-pub const MAX_CASCADES: u32 = 4;
-/// The smallest and largest shadow map side, in texels (the adapter may allow less).
-pub const MIN_SHADOW_MAP_SIZE: u32 = 16;
-pub const MAX_SHADOW_MAP_SIZE: u32 = 8192;
 
 /// How a light's shadow map is drawn and read. Every bias is in units that follow the map,
 /// not the scene, so a scene scaled by any factor needs no retuning: depth biases in the

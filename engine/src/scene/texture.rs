@@ -10,30 +10,9 @@ use bevy_ecs::prelude::*;
 use glam::{DVec2, DVec4};
 
 use crate::colour::{linear_to_srgb, srgb_to_linear};
-
-/// The longest side of a texture (what every wgpu adapter can hold).
-pub const MAX_TEXTURE_SIDE: u32 = 16_384;
-/// Texels of one texture decoded from a file (4096×4096, or 16384×1024): 64 MiB as RGBA8,
-/// 85 MiB with its mip chain.
-pub const MAX_TEXTURE_PIXELS: u64 = 1 << 24;
-
-/// The size limits of a texture decoded from a file.
-pub fn check_size(width: u32, height: u32) -> Result<(), String> {
-    if width == 0 || height == 0 || width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
-        return Err(format!(
-            "the image is {width}x{height}; each side must be 1 to {MAX_TEXTURE_SIDE}"
-        ));
-    }
-    let pixels = width as u64 * height as u64;
-    if pixels > MAX_TEXTURE_PIXELS {
-        return Err(format!(
-            "the image is {width}x{height} ({pixels} texels, {} MiB as RGBA8 with mipmaps); \
-             the limit is {MAX_TEXTURE_PIXELS} texels",
-            (pixels * 4 * 4 / 3) >> 20
-        ));
-    }
-    Ok(())
-}
+use crate::limits::{
+    MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE, check_texture_sides, check_texture_size,
+};
 
 /// What lies outside [0, 1] in texture coordinates (the scene file's `address: Repeat | Clamp`).
 #[derive(
@@ -75,11 +54,7 @@ impl Texture {
         address: AddressMode,
     ) -> Result<Self, String> {
         let name = name.into();
-        if width == 0 || height == 0 || width > MAX_TEXTURE_SIDE || height > MAX_TEXTURE_SIDE {
-            return Err(format!(
-                "texture {name}: size {width}x{height} must be 1 to {MAX_TEXTURE_SIDE} on each side"
-            ));
-        }
+        check_texture_sides(width, height).map_err(|e| format!("texture {name}: {e}"))?;
         if texels.len() != (width * height) as usize {
             return Err(format!(
                 "texture {name}: {} texels for {width}x{height}",
@@ -100,7 +75,7 @@ impl Texture {
 
     /// Decodes a PNG or JPEG file (see [`Texture::from_encoded`]).
     /// The file must be a regular file (a FIFO would block the read, `/dev/zero` never end it)
-    /// of at most 64 MiB; the scene loaders check the same through `assets::limits`.
+    /// of at most 64 MiB; the scene loaders check the same through `crate::limits`.
     pub fn load(path: &std::path::Path, address: AddressMode) -> Result<Self, String> {
         use std::io::Read;
         const MAX_FILE_BYTES: u64 = 64 << 20;
@@ -139,7 +114,7 @@ impl Texture {
     ) -> Result<Self, String> {
         let name = name.into();
         let (w, h) = Self::encoded_dimensions(bytes).map_err(|e| format!("texture {name}: {e}"))?;
-        check_size(w, h).map_err(|e| format!("texture {name}: {e}"))?;
+        check_texture_size(w, h).map_err(|e| format!("texture {name}: {e}"))?;
         let mut limits = image::Limits::default();
         limits.max_image_width = Some(MAX_TEXTURE_SIDE);
         limits.max_image_height = Some(MAX_TEXTURE_SIDE);

@@ -23,8 +23,8 @@ pub use bounds::bounds_compute_world;
 pub use cull::{Frustum, cull_frustum};
 pub use draw_list::{back_to_front, draw_list_build};
 pub use lights::{
-    INFLUENCE_THRESHOLD, LightGrid, MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT, gather_lights,
-    influence_radius, light_reaches, lights_assign_to_objects,
+    INFLUENCE_THRESHOLD, LightGrid, gather_lights, influence_radius, light_reaches,
+    lights_assign_to_objects,
 };
 pub use project::project_cameras;
 pub use propagate::propagate_transforms;

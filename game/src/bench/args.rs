@@ -56,11 +56,11 @@ pub enum Only {
 /// The largest N of `spheres:N:K`: 40 000 spheres, 25 times the full matrix's largest.
 const MAX_GRID: usize = 200;
 /// The most point lights of `spheres:N:K`: the engine's lights, less the directional one.
-const MAX_POINT_LIGHTS: usize = engine::systems::MAX_LIGHTS - 1;
+const MAX_POINT_LIGHTS: usize = engine::limits::MAX_LIGHTS - 1;
 /// The most segments of `tessellation:SEGMENTS:…`: 1024 × 512 is 2²⁰ triangles, the limit of
 /// one mesh (docs/LIMITS.md).
 const MAX_SPHERE_SEGMENTS: u32 = 1024;
-const _: () = assert!(MAX_SPHERE_SEGMENTS <= engine::assets::scene_file::MAX_SEGMENTS);
+const _: () = assert!(MAX_SPHERE_SEGMENTS <= engine::limits::MAX_SEGMENTS);
 
 impl Only {
     /// `spheres:N:K`, `tessellation:SEGMENTS:SHININESS` or a built-in scene's name.

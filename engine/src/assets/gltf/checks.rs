@@ -13,7 +13,7 @@
 
 use gltf::json::{self, Root, validation::Checked};
 
-use crate::assets::limits;
+use crate::limits;
 
 /// A failed check: the JSON path and what is wrong there.
 pub type Problem = (String, String);

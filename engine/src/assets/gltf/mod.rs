@@ -35,7 +35,8 @@ use glam::{DQuat, DVec3, Mat4, Vec3};
 mod checks;
 
 use super::AssetError;
-use super::limits::{self, Budget};
+use crate::assets::files;
+use crate::limits::{self, Budget};
 use crate::scene::{
     AddressMode, Attenuation, Camera, DirectionalLight, Material, Mesh, MeshHandle, MeshStore,
     Name, PointLight, Projection, SpecularModel, SpotLight, Texture, TextureHandle, TextureStore,
@@ -131,7 +132,7 @@ fn percent_decode(uri: &str) -> String {
 
 impl Source {
     fn open(file: &Path) -> Result<Self, AssetError> {
-        let bytes = limits::read_file(file, limits::MAX_GLTF_FILE_BYTES)?;
+        let bytes = files::read_file(file, limits::MAX_GLTF_FILE_BYTES)?;
         Self::from_bytes(&bytes, file)
     }
 
@@ -201,7 +202,7 @@ impl Source {
                 }
                 gltf::buffer::Source::Uri(uri) => {
                     let path = base.join(percent_decode(uri));
-                    let size = limits::check_regular_file(&path, u64::MAX)
+                    let size = files::check_regular_file(&path, u64::MAX)
                         .map_err(|e| invalid(file, &place, format!("buffer file {e}")))?;
                     if size < declared as u64 {
                         return Err(invalid(
@@ -214,7 +215,7 @@ impl Source {
                         ));
                     }
                     // Only the declared bytes are read: the rest of the file is not the buffer's.
-                    let data = limits::read_prefix(&path, declared as u64)
+                    let data = files::read_prefix(&path, declared as u64)
                         .map_err(|e| invalid(file, &place, format!("buffer file {e}")))?;
                     if data.starts_with(b"version https://git-lfs") {
                         return Err(invalid(
@@ -737,10 +738,10 @@ impl Importer<'_> {
         // range otherwise, like (1e-30, 1, 1e30), drew nothing on the GPU while the reference
         // showed it.
         let scale = transform.scale.to_array();
-        if let Some(bad) = scale.iter().find(|s| {
-            **s != 0.0
-                && !(super::scene_file::MIN_SCALE..=super::scene_file::MAX_SCALE).contains(&s.abs())
-        }) {
+        if let Some(bad) = scale
+            .iter()
+            .find(|s| **s != 0.0 && !(limits::MIN_SCALE..=limits::MAX_SCALE).contains(&s.abs()))
+        {
             return Err(invalid(
                 &self.source.file,
                 place,
@@ -917,7 +918,7 @@ impl Importer<'_> {
                 inner_cone_angle,
                 outer_cone_angle,
             } => {
-                let outer = outer_cone_angle.clamp(1e-3, std::f32::consts::FRAC_PI_2);
+                let outer = outer_cone_angle.clamp(1e-3, limits::MAX_CONE_DEGREES.to_radians());
                 let (exponent, error) =
                     fit_spot_exponent(inner_cone_angle.min(outer) as f64, outer as f64);
                 self.warn(format!(
@@ -1005,7 +1006,7 @@ impl Importer<'_> {
             alpha_cutoff,
         };
         let mut result = result;
-        crate::assets::scene_file::opaque_texture(world, &mut result, &mut self.opaque_copies);
+        crate::assets::textures::opaque_texture(world, &mut result, &mut self.opaque_copies);
         self.materials[index] = Some(result);
         Ok(result)
     }
@@ -1048,7 +1049,7 @@ impl Importer<'_> {
             gltf::image::Source::Uri { uri, .. } if uri.starts_with("data:") => data_uri(uri, 0),
             gltf::image::Source::Uri { uri, .. } => {
                 let path = base.join(percent_decode(uri));
-                limits::read_capped(&path, limits::MAX_IMAGE_FILE_BYTES)
+                files::read_capped(&path, limits::MAX_IMAGE_FILE_BYTES)
             }
         };
         // A size past the limits is an error (the file asks for too much); an image that

@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 
-use crate::assets::limits::{self, Budget};
+use crate::assets::files;
+use crate::assets::textures::opaque_texture;
 use crate::assets::{AssetError, did_you_mean};
+use crate::limits::{self, Budget};
 use crate::scene::{
     AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightComponentVisitor,
     LightCulling, LightDisabled, LightShadowQuality, LightSource, Material, Mesh, MeshHandle,
@@ -67,7 +69,7 @@ impl Builder<'_> {
     /// A texture file: a regular file of at most [`limits::MAX_IMAGE_FILE_BYTES`], its size
     /// checked from its header (and against the scene's texture budget) before decoding.
     fn texture(&self, path: &Path, address: AddressMode) -> Result<Texture, String> {
-        let bytes = limits::read_capped(path, limits::MAX_IMAGE_FILE_BYTES)?;
+        let bytes = files::read_capped(path, limits::MAX_IMAGE_FILE_BYTES)?;
         let (w, h) =
             Texture::encoded_dimensions(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         self.spend(|b| b.add_texture(w, h))
@@ -162,9 +164,9 @@ impl Builder<'_> {
                 }
                 MeshDef::Gltf { path, mesh } => {
                     let file = self.resolve(path);
-                    limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(
-                        |e| self.error("path", path, format!("mesh \"{name}\": glTF file {e}")),
-                    )?;
+                    files::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
+                        self.error("path", path, format!("mesh \"{name}\": glTF file {e}"))
+                    })?;
                     let mut budget = self.budget.get();
                     let mesh = crate::assets::gltf::load_mesh_limited(
                         &file,
@@ -253,7 +255,7 @@ impl Builder<'_> {
             entities.insert(&def.name, id);
             if let Some(model) = &def.model {
                 let file = self.resolve(&model.path);
-                limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
+                files::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
                     self.error("path", &model.path, format!("model: glTF file {e}"))
                 })?;
                 let material = match &model.material {
@@ -436,38 +438,6 @@ impl Builder<'_> {
         }
         Ok(())
     }
-}
-
-/// An opaque material samples its texture with alpha 1: the alpha a PNG carries is not
-/// opacity for a material that says it is opaque (glTF's OPAQUE mode says the same), and
-/// would otherwise write holes into the output image's alpha. The texture is copied once per
-/// material that needs it, only when it has a texel that is not opaque.
-pub(crate) fn opaque_texture(
-    world: &mut World,
-    material: &mut Material,
-    copies: &mut HashMap<TextureHandle, TextureHandle>,
-) {
-    if material.opacity < 1.0 || material.alpha_cutoff.is_some() {
-        return;
-    }
-    let Some(handle) = material.texture else {
-        return;
-    };
-    if let Some(copy) = copies.get(&handle) {
-        material.texture = Some(*copy);
-        return;
-    }
-    let mut store = world.resource_mut::<TextureStore>();
-    let Some(texture) = store.get(handle) else {
-        return;
-    };
-    if texture.is_opaque() {
-        return;
-    }
-    let opaque = texture.with_opaque_alpha();
-    let copy = store.add(opaque);
-    copies.insert(handle, copy);
-    material.texture = Some(copy);
 }
 
 /// Where the map key `"name":` is written, as "line:column" (the start of the file when not).

@@ -130,7 +130,7 @@ pub fn set_ambient(world: &mut World, scene: &mut SceneFile, c: [f64; 3]) -> Res
 /// The World entity the file's entity `name` became ([`FileEntities`], recorded by the
 /// loader); in a World built otherwise, the first spawned of that name.
 pub fn entity_named(world: &mut World, name: &str) -> Option<Entity> {
-    if let Some(file) = world.get_resource::<super::FileEntities>() {
+    if let Some(file) = world.get_resource::<super::build::FileEntities>() {
         return file.0.get(name).copied();
     }
     let mut query = world.query::<(Entity, &Name)>();

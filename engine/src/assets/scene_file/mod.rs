@@ -25,12 +25,12 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 
-use super::limits::{self, Budget};
 use super::{AssetError, did_you_mean};
+use crate::assets::files;
+use crate::limits::Budget;
 use crate::scene::Name;
 
 use build::Builder;
-pub(crate) use build::opaque_texture;
 
 /// Line and column (1-based) of byte `offset` in `source`.
 fn line_column(source: &str, offset: usize) -> (usize, usize) {
@@ -98,7 +98,7 @@ pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
 /// The files a scene file refers to (textures, glTF meshes and models), resolved against its
 /// folder: what a viewer watches for changes besides the scene file itself.
 pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
-    let source = limits::read_text(path)?;
+    let source = files::read_text(path)?;
     let scene = parse(&source, path)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let mut files: Vec<PathBuf> = scene
@@ -122,9 +122,9 @@ pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
 }
 
 /// Reads a scene file into a new World. The file must be a regular file of at most
-/// [`limits::MAX_SCENE_FILE_BYTES`], UTF-8 (a leading byte-order mark is allowed).
+/// [`crate::limits::MAX_SCENE_FILE_BYTES`], UTF-8 (a leading byte-order mark is allowed).
 pub fn load(path: &Path) -> Result<World, AssetError> {
-    let source = limits::read_text(path)?;
+    let source = files::read_text(path)?;
     load_str(&source, path)
 }
 
@@ -136,7 +136,7 @@ pub fn load_str(source: &str, path: &Path) -> Result<World, AssetError> {
 /// Reads a scene file into a new World and keeps what the file said, for [`edit`] and
 /// [`save`].
 pub fn load_document(path: &Path) -> Result<(World, SceneFile), AssetError> {
-    let source = limits::read_text(path)?;
+    let source = files::read_text(path)?;
     load_document_str(&source, path)
 }
 

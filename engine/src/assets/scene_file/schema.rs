@@ -9,8 +9,9 @@ use glam::{DQuat, DVec3, Vec3};
 use serde::de::Error as _;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use crate::assets::limits::written;
 use crate::lighting::ShadingMode;
+use crate::limits::{self, MAX_SCALE, MAX_SEGMENTS, MIN_FOV_DEGREES, MIN_SCALE};
+use crate::scene::written;
 use crate::scene::{AddressMode, Attenuation, Flaps, SpecularModel, Transform};
 
 macro_rules! checked_number {
@@ -110,8 +111,10 @@ checked_number!(
     Positive32, f32, |v| v.is_finite() && v > 0.0, "must be a finite number > 0"
 );
 checked_number!(
-    /// A cone half-angle in degrees, in (0, 90].
-    ConeDegrees, f32, |v| v > 0.0 && v <= 90.0, "is not a cone half-angle in (0°, 90°]"
+    /// A cone half-angle in degrees, in (0, 90]: the light's own check
+    /// ([`limits::is_cone_half_angle`]) on the radians it will hold.
+    ConeDegrees, f32, |v| limits::is_cone_half_angle((v as f32).to_radians()),
+    "is not a cone half-angle in (0°, 90°]"
 );
 checked_number!(
     /// A vertical field of view in degrees, in [0.01, 180): narrower than a hundredth of a
@@ -119,10 +122,6 @@ checked_number!(
     /// picture.
     FovDegrees, f64, |v| (MIN_FOV_DEGREES..180.0).contains(&v), "is not a field of view in [0.01°, 180°)"
 );
-
-/// The most segments a built-in primitive may have along one direction (sphere sectors and
-/// stacks, plane subdivisions); the vertex and triangle limits per mesh apply as well.
-pub const MAX_SEGMENTS: u32 = 4096;
 
 /// A count of segments of at least `MIN` and at most [`MAX_SEGMENTS`], refused where written
 /// (it used to be clamped silently).
@@ -147,11 +146,6 @@ impl<const MIN: u32> Serialize for Segments<MIN> {
     }
 }
 
-/// The smallest scale factor magnitude an entity may have.
-pub const MIN_SCALE: f64 = 1e-9;
-/// The largest scale factor magnitude an entity may have.
-pub const MAX_SCALE: f64 = 1e9;
-
 checked_number!(
     /// A scale factor: finite, non-zero, its magnitude in [1e-9, 1e9]. A zero or nearly zero
     /// scale makes the normal matrix (the inverse) overflow f32, and an entity scaled by
@@ -160,9 +154,6 @@ checked_number!(
     "is not a scale factor: its magnitude must be in [1e-9, 1e9] (0 is refused; scale a \
      camera or a light by 1)"
 );
-
-/// The narrowest field of view a camera may have, in degrees.
-pub const MIN_FOV_DEGREES: f64 = 0.01;
 
 /// Three finite numbers.
 pub type Vector = (Finite, Finite, Finite);

@@ -7,8 +7,8 @@
 //! material preset became coefficients, a `look_at` became a quaternion, degrees became
 //! radians. Rebuilding a description from the World would have to guess each of these, and
 //! would round-trip only up to rounding (radians → degrees → radians). Keeping the parsed
-//! [`SceneFile`] and editing it beside the World ([`super::edit`]) writes back exactly what
-//! loads as the edited World: the untouched parts are the values that were read, the edited
+//! [`SceneFile`] and editing it beside the World (as the lighting lab's edits do) writes back
+//! exactly what loads as the edited World: the untouched parts are the values that were read, the edited
 //! parts the values the World was built from.
 //!
 //! Numbers are exact: every field writes the f64 whose reading gives the same bits in the

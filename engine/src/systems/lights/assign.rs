@@ -8,14 +8,11 @@ use bevy_ecs::prelude::*;
 
 use super::grid::LightGrid;
 use crate::lighting::{self, LightKind};
+use crate::limits::MAX_LIGHTS_PER_OBJECT;
 use crate::scene::{
     Aabb, FrameChanges, GatheredLights, LightCulling, LightListRegion, ObjectLights,
     ViewVisibility, WorldBounds,
 };
-
-/// The most lights one object evaluates; beyond it the strongest at the object are kept
-/// (and a warning is logged once per object). Directional lights count too.
-pub const MAX_LIGHTS_PER_OBJECT: usize = 32;
 
 /// What assigning lights to objects shares between them in a frame.
 struct Assignment<'a> {

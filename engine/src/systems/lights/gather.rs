@@ -8,10 +8,10 @@ use bevy_ecs::prelude::*;
 use glam::DVec3;
 
 use crate::lighting::{self, LightKind};
+use crate::limits::{MAX_LIGHTS, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_VIEWS};
 use crate::scene::{
     GatheredLights, GlobalTransform, LightComponentVisitor, LightDisabled, LightShadowQuality,
-    LightSource, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_VIEWS, ShadowQuality, ShadowSettings,
-    for_each_light_component,
+    LightSource, ShadowQuality, ShadowSettings, for_each_light_component,
 };
 use crate::systems::shadows::{ShadowShape, shadow_shape};
 
@@ -23,9 +23,6 @@ type Candidate = (
     Result<lighting::f64::Light, String>,
     (bool, Option<ShadowQuality>),
 );
-
-/// The most lights a frame evaluates; the shaders are built with the same number.
-pub const MAX_LIGHTS: usize = 256;
 
 /// Below this, `Ij · f_att(d)` (largest channel) cannot show: times kd + ks ≤ 2 it stays under
 /// 1/2048 linear, half of the smallest 8-bit sRGB step (1/255/12.92 ≈ 3e-4, at black).

@@ -5,6 +5,6 @@ mod assign;
 pub(crate) mod gather;
 mod grid;
 
-pub use assign::{MAX_LIGHTS_PER_OBJECT, lights_assign_to_objects};
-pub use gather::{INFLUENCE_THRESHOLD, MAX_LIGHTS, gather_lights, influence_radius};
+pub use assign::lights_assign_to_objects;
+pub use gather::{INFLUENCE_THRESHOLD, gather_lights, influence_radius};
 pub use grid::{LightGrid, light_reaches};
