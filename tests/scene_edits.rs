@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 use engine::assets::scene_file::edit::{self, Edit, LightParam, MaterialParam, ObjectParam};
-use engine::assets::scene_file::{self, LightDef, SceneFile};
+use engine::assets::scene_file::{self, LightKindDef, SceneFile};
 use engine::lighting::ShadingMode;
 use engine::scene::Name;
 use engine::scene::*;
@@ -141,14 +141,14 @@ fn edits_for(scene: &SceneFile) -> Vec<Edit> {
             name: name.clone(),
             param,
         };
-        match &def.light {
-            Some(LightDef::Directional { .. }) => {
+        match def.light.as_ref().map(|l| &l.kind) {
+            Some(LightKindDef::Directional) => {
                 edits.extend([
                     light(LightParam::Colour([1.0, 0.9, 0.8])),
                     light(LightParam::Shadows(true)),
                 ]);
             }
-            Some(LightDef::Point { .. }) => {
+            Some(LightKindDef::Point { .. }) => {
                 edits.extend([
                     light(LightParam::Intensity(2.5)),
                     light(LightParam::Attenuation(2, 0.01)),
@@ -156,14 +156,14 @@ fn edits_for(scene: &SceneFile) -> Vec<Edit> {
                     light(LightParam::Enabled(false)),
                 ]);
             }
-            Some(LightDef::Spot { .. }) => {
+            Some(LightKindDef::Spot { .. }) => {
                 edits.extend([
                     light(LightParam::ConeDegrees(Some(25.0))),
                     light(LightParam::Exponent(8.0)),
                     light(LightParam::Attenuation(1, 0.3)),
                 ]);
             }
-            Some(LightDef::Warn { .. }) => {
+            Some(LightKindDef::Warn { .. }) => {
                 edits.extend([
                     light(LightParam::Concentration(12.0)),
                     light(LightParam::ConeDegrees(Some(60.0))),

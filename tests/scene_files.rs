@@ -697,10 +697,10 @@ fn the_scenes_msaa_setting_is_read_and_checked() {
             .map(|m| m.samples()),
         Some(4)
     );
-    // Saved, it reads back the same: written as the plain number the loader reads.
+    // Saved, it reads back the same: written as every optional value is, `Some(4)`.
     let document = scene_file::parse("(settings: (msaa: 4), entities: [])", &path).unwrap();
     let written = scene_file::scene_to_ron(&document).expect("writes");
-    assert!(written.contains("msaa: 4"), "{written}");
+    assert!(written.contains("msaa: Some(4)"), "{written}");
     let world = scene_file::load_str(&written, &path).expect("loads what it wrote");
     assert_eq!(
         world
@@ -714,4 +714,36 @@ fn the_scenes_msaa_setting_is_read_and_checked() {
         .expect_err("3 samples")
         .to_string();
     assert!(error.contains("2:14") && error.contains("not 3"), "{error}");
+}
+
+/// One convention for optional values: each may be written `Some(v)` or as the plain `v`, and
+/// both read as the same file (the shipped scenes write `range: Some(10)` and `msaa: 4`).
+#[test]
+fn an_optional_value_reads_the_same_plain_or_in_some() {
+    let path = repo("assets/scenes/optional.ron");
+    let scene = |range: &str, map_size: &str, msaa: &str, mesh: &str| {
+        format!(
+            "(settings: (msaa: {msaa}, shadows: (map_size: {map_size})),
+              meshes: {{ \"m\": Cube(size: 1) }},
+              entities: [
+                (name: \"box\", mesh: {mesh}),
+                (name: \"lamp\", light: Some(Point(range: {range}, shadows: true,
+                    shadow: Some((filter: Some(Pcf5)))))),
+              ])"
+        )
+    };
+    let plain = scene("10", "1024", "4", "\"m\"");
+    let wrapped = scene("Some(10)", "Some(1024)", "Some(4)", "Some(\"m\")");
+    let plain = scene_file::parse(&plain, &path).expect("plain values read");
+    let wrapped = scene_file::parse(&wrapped, &path).expect("values in Some read");
+    assert_eq!(plain, wrapped);
+    assert_eq!(plain.settings.msaa, Some(4));
+    // Leaving one out is `None`, and `None` may be written.
+    let none = scene_file::parse("(settings: (msaa: None), entities: [])", &path).unwrap();
+    assert_eq!(none.settings.msaa, None);
+    // A wrong value inside `Some` is still an error at its place.
+    let error = scene_file::parse("(settings: (msaa: Some(\"4\")), entities: [])", &path)
+        .expect_err("a string")
+        .to_string();
+    assert!(error.contains("optional.ron:1:"), "{error}");
 }

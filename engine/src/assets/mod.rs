@@ -44,6 +44,13 @@ impl AssetError {
     }
 }
 
+/// How the engine reads RON (scene and demo files): an optional value may be written as
+/// `Some(v)` or as the plain `v` (RON's `implicit_some`), one convention for every optional
+/// field. Files written either way before still read as they did.
+pub(crate) fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
+}
+
 /// The edit distance between two short strings, for "did you mean" hints.
 pub(crate) fn edit_distance(a: &str, b: &str) -> usize {
     let b: Vec<char> = b.chars().collect();

@@ -430,7 +430,7 @@ fn check_key(property: Property, v: Value) -> Result<(), String> {
 /// Loads a demo file: its scene as a World and the timeline bound to it.
 pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
     let source = crate::assets::files::read_text(path)?;
-    let demo: DemoFile = ron::Options::default().from_str(&source).map_err(|e| {
+    let demo: DemoFile = super::ron_options().from_str(&source).map_err(|e| {
         let mut message = e.code.to_string();
         if let ron::Error::NoSuchStructField {
             expected, found, ..

@@ -22,7 +22,7 @@ use bevy_ecs::prelude::*;
 use engine::assets::scene_file::edit::{
     self, Edit, LightParam, MaterialParam, ObjectParam, as_phong,
 };
-use engine::assets::scene_file::{FileEntities, LightDef, MaterialDef, SceneFile};
+use engine::assets::scene_file::{FileEntities, LightDef, LightKindDef, PhongDef, SceneFile};
 use engine::lighting::ShadingMode;
 use engine::scene::{Name, SpecularModel};
 use winit::window::Window;
@@ -430,12 +430,7 @@ fn paint(
 }
 
 fn kind(light: &LightDef) -> &'static str {
-    match light {
-        LightDef::Point { .. } => "point",
-        LightDef::Directional { .. } => "directional",
-        LightDef::Spot { .. } => "spot",
-        LightDef::Warn { .. } => "Warn",
-    }
+    light.kind.name()
 }
 
 /// Three drag values; whether one changed.
@@ -478,7 +473,7 @@ fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl F
             String::new()
         }
     ));
-    let MaterialDef::Phong {
+    let PhongDef {
         ka,
         kd,
         ks,
@@ -487,10 +482,7 @@ fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl F
         specular,
         two_sided,
         ..
-    } = as_phong(&scene.materials[key])
-    else {
-        return;
-    };
+    } = as_phong(&scene.materials[key]);
     let material = |param| Edit::Material {
         name: key.to_string(),
         param,
@@ -543,36 +535,13 @@ fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl F
 }
 
 fn light_ui(ui: &mut egui::Ui, light: &LightDef, set: &mut impl FnMut(LightParam)) {
-    let (colour, intensity, shadows, enabled) = match light {
-        LightDef::Point {
-            colour,
-            intensity,
-            shadows,
-            enabled,
-            ..
-        }
-        | LightDef::Directional {
-            colour,
-            intensity,
-            shadows,
-            enabled,
-            ..
-        }
-        | LightDef::Spot {
-            colour,
-            intensity,
-            shadows,
-            enabled,
-            ..
-        }
-        | LightDef::Warn {
-            colour,
-            intensity,
-            shadows,
-            enabled,
-            ..
-        } => (*colour, *intensity, *shadows, *enabled),
-    };
+    let common = &light.common;
+    let (colour, intensity, shadows, enabled) = (
+        common.colour,
+        common.intensity,
+        common.shadows,
+        common.enabled,
+    );
     ui.horizontal(|ui| {
         let mut on = enabled;
         if ui.checkbox(&mut on, "on").changed() {
@@ -599,18 +568,10 @@ fn light_ui(ui: &mut egui::Ui, light: &LightDef, set: &mut impl FnMut(LightParam
             set(LightParam::Intensity(i as f64));
         }
     });
-    let (attenuation, range) = match light {
-        LightDef::Point {
-            attenuation, range, ..
-        }
-        | LightDef::Spot {
-            attenuation, range, ..
-        }
-        | LightDef::Warn {
-            attenuation, range, ..
-        } => (Some(attenuation.0), Some(*range)),
-        LightDef::Directional { .. } => (None, None),
-    };
+    let (attenuation, range) = light
+        .kind
+        .falloff()
+        .map_or((None, None), |f| (Some(f.attenuation.0), Some(f.range)));
     if let Some(a) = attenuation {
         ui.horizontal(|ui| {
             ui.label("f_att 1/(a0 + a1 d + a2 d²)");
@@ -642,8 +603,8 @@ fn light_ui(ui: &mut egui::Ui, light: &LightDef, set: &mut impl FnMut(LightParam
             &mut |r| set(LightParam::Range(r)),
         );
     }
-    match light {
-        LightDef::Spot {
+    match &light.kind {
+        LightKindDef::Spot {
             cone_degrees,
             exponent,
             ..
@@ -667,7 +628,7 @@ fn light_ui(ui: &mut egui::Ui, light: &LightDef, set: &mut impl FnMut(LightParam
                 set(LightParam::Exponent(e as f64));
             }
         }
-        LightDef::Warn {
+        LightKindDef::Warn {
             concentration,
             cone_degrees,
             flaps,

@@ -322,31 +322,20 @@ impl Builder<'_> {
             MaterialDef::Transparent { colour, opacity } => {
                 Material::transparent(coefficients(*colour), opacity.0)
             }
-            MaterialDef::Phong {
-                ka,
-                kd,
-                ks,
-                shininess,
-                opacity,
-                specular,
-                two_sided,
-                texture,
-            } => Material {
-                ka: coefficients(*ka),
-                kd: coefficients(*kd),
-                ks: coefficients(*ks),
-                shininess: shininess.0,
-                opacity: opacity.0,
-                specular: *specular,
-                two_sided: *two_sided,
-                texture: match texture {
+            MaterialDef::Phong(phong) => {
+                let texture = match &phong.texture {
                     Some(t) => Some(*textures.get(t).ok_or_else(|| {
                         self.unknown("texture", "texture", t, self.scene.textures.keys())
                     })?),
                     None => None,
-                },
-                ..Material::BASE
-            },
+                };
+                let mut material = Material {
+                    texture,
+                    ..Material::BASE
+                };
+                phong.set_coefficients(&mut material);
+                material
+            }
         })
     }
 
@@ -515,97 +504,67 @@ pub(crate) fn insert_light(
     light: &LightDef,
     scene_quality: ShadowQuality,
 ) -> Result<(), String> {
-    let (colour, intensity) = match light {
-        LightDef::Point {
-            colour, intensity, ..
-        }
-        | LightDef::Directional {
-            colour, intensity, ..
-        }
-        | LightDef::Spot {
-            colour, intensity, ..
-        }
-        | LightDef::Warn {
-            colour, intensity, ..
-        } => (light_colour(*colour), intensity.0),
-    };
+    let common = &light.common;
+    let (colour, intensity, shadows) = (
+        light_colour(common.colour),
+        common.intensity.0,
+        common.shadows,
+    );
     crate::scene::check_light_power(colour, intensity)?;
-    match light {
-        LightDef::Point {
-            colour,
-            intensity,
-            attenuation,
-            range,
-            shadows,
-            ..
-        } => {
+    match &light.kind {
+        LightKindDef::Point { falloff } => {
             entity.insert(PointLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                attenuation: attenuation.0,
-                range: range.map(|r| r.0),
-                shadows: *shadows,
+                colour,
+                intensity,
+                attenuation: falloff.attenuation.0,
+                range: falloff.range.map(|r| r.0),
+                shadows,
             });
         }
-        LightDef::Directional {
-            colour,
-            intensity,
-            shadows,
-            ..
-        } => {
+        LightKindDef::Directional => {
             entity.insert(DirectionalLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                shadows: *shadows,
+                colour,
+                intensity,
+                shadows,
             });
         }
-        LightDef::Spot {
-            colour,
-            intensity,
-            attenuation,
-            range,
+        LightKindDef::Spot {
+            falloff,
             cone_degrees,
             exponent,
-            shadows,
-            ..
         } => {
             entity.insert(SpotLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                attenuation: attenuation.0,
-                range: range.map(|r| r.0),
+                colour,
+                intensity,
+                attenuation: falloff.attenuation.0,
+                range: falloff.range.map(|r| r.0),
                 cone_half_angle: cone_degrees.0.to_radians(),
                 exponent: exponent.map_or(SpotLight::default().exponent, |e| e.0),
-                shadows: *shadows,
+                shadows,
             });
         }
-        LightDef::Warn {
-            colour,
-            intensity,
-            attenuation,
-            range,
+        LightKindDef::Warn {
+            falloff,
             concentration,
             flaps,
             cone_degrees,
-            shadows,
-            ..
         } => {
             entity.insert(WarnLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                attenuation: attenuation.0,
-                range: range.map(|r| r.0),
+                colour,
+                intensity,
+                attenuation: falloff.attenuation.0,
+                range: falloff.range.map(|r| r.0),
                 concentration: concentration.0,
                 flaps: flaps.to_flaps(),
                 cone_half_angle: cone_degrees.map(|c| c.0.to_radians()),
-                shadows: *shadows,
+                shadows,
             });
         }
     }
-    if let Some(quality) = light.shadow_quality() {
+    if let Some(quality) = &common.shadow {
         entity.insert(LightShadowQuality(quality.over(scene_quality)?));
     }
-    if light.enabled() {
+    if common.enabled {
         entity.remove::<LightDisabled>();
     } else {
         entity.insert(LightDisabled);

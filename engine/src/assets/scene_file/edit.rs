@@ -170,117 +170,67 @@ fn e<T>(r: std::result::Result<T, String>, what: &str) -> Result<T> {
     r.map_err(|m| EditError(format!("{what}: {m}")))
 }
 
-fn kind_name(def: &LightDef) -> &'static str {
-    match def {
-        LightDef::Point { .. } => "point",
-        LightDef::Directional { .. } => "directional",
-        LightDef::Spot { .. } => "spot",
-        LightDef::Warn { .. } => "Warn",
-    }
-}
-
 /// `param` written into a copy of the light's description.
 fn edited_light(def: &LightDef, param: &LightParam) -> Result<LightDef> {
     let mut def = def.clone();
-    let kind = kind_name(&def);
+    let kind = def.kind.name();
     let not_for = |what: &str, kinds: &str| {
         refuse(format!(
             "{what} applies to {kinds} lights; this is a {kind} light"
         ))
     };
-    let (colour, intensity, attenuation, range, shadows, enabled) = match &mut def {
-        LightDef::Point {
-            colour,
-            intensity,
-            attenuation,
-            range,
-            shadows,
-            enabled,
-            ..
-        }
-        | LightDef::Spot {
-            colour,
-            intensity,
-            attenuation,
-            range,
-            shadows,
-            enabled,
-            ..
-        }
-        | LightDef::Warn {
-            colour,
-            intensity,
-            attenuation,
-            range,
-            shadows,
-            enabled,
-            ..
-        } => (
-            colour,
-            intensity,
-            Some(attenuation),
-            Some(range),
-            shadows,
-            enabled,
-        ),
-        LightDef::Directional {
-            colour,
-            intensity,
-            shadows,
-            enabled,
-            ..
-        } => (colour, intensity, None, None, shadows, enabled),
-    };
+    let common = &mut def.common;
     match *param {
-        LightParam::Colour(c) => *colour = light_colour_of(c)?,
-        LightParam::Intensity(v) => *intensity = e(NonNegative::new(v), "intensity")?,
-        LightParam::Shadows(on) => *shadows = on,
-        LightParam::Enabled(on) => *enabled = on,
+        LightParam::Colour(c) => common.colour = light_colour_of(c)?,
+        LightParam::Intensity(v) => common.intensity = e(NonNegative::new(v), "intensity")?,
+        LightParam::Shadows(on) => common.shadows = on,
+        LightParam::Enabled(on) => common.enabled = on,
         LightParam::Attenuation(i, v) => {
-            let Some(attenuation) = attenuation else {
+            let Some(falloff) = def.kind.falloff_mut() else {
                 return not_for("attenuation", "point, spot and Warn");
             };
             if i > 2 {
                 return refuse(format!("attenuation a{i}: there are a0, a1 and a2"));
             }
-            let mut a = [attenuation.0.a0, attenuation.0.a1, attenuation.0.a2].map(f64::from);
+            let a = falloff.attenuation.0;
+            let mut a = [a.a0, a.a1, a.a2].map(f64::from);
             a[i] = v;
-            *attenuation = e(AttenuationDef::new(a[0], a[1], a[2]), "attenuation")?;
+            falloff.attenuation = e(AttenuationDef::new(a[0], a[1], a[2]), "attenuation")?;
         }
         LightParam::Range(r) => {
-            let Some(range) = range else {
+            let Some(falloff) = def.kind.falloff_mut() else {
                 return not_for("range", "point, spot and Warn");
             };
-            *range = r.map(|r| e(Positive32::new(r), "range")).transpose()?;
+            falloff.range = r.map(|r| e(Positive32::new(r), "range")).transpose()?;
         }
-        LightParam::ConeDegrees(c) => match &mut def {
-            LightDef::Spot { cone_degrees, .. } => {
+        LightParam::ConeDegrees(c) => match &mut def.kind {
+            LightKindDef::Spot { cone_degrees, .. } => {
                 let Some(c) = c else {
                     return refuse("a spot light needs a cone (cone_degrees)");
                 };
                 *cone_degrees = e(ConeDegrees::new(c), "cone_degrees")?;
             }
-            LightDef::Warn { cone_degrees, .. } => {
+            LightKindDef::Warn { cone_degrees, .. } => {
                 *cone_degrees = c
                     .map(|c| e(ConeDegrees::new(c), "cone_degrees"))
                     .transpose()?;
             }
             _ => return not_for("cone_degrees", "spot and Warn"),
         },
-        LightParam::Exponent(v) => match &mut def {
-            LightDef::Spot { exponent, .. } => {
+        LightParam::Exponent(v) => match &mut def.kind {
+            LightKindDef::Spot { exponent, .. } => {
                 *exponent = Some(e(NonNegative::new(v), "exponent")?);
             }
             _ => return not_for("exponent", "spot"),
         },
-        LightParam::Concentration(v) => match &mut def {
-            LightDef::Warn { concentration, .. } => {
+        LightParam::Concentration(v) => match &mut def.kind {
+            LightKindDef::Warn { concentration, .. } => {
                 *concentration = e(NonNegative::new(v), "concentration")?;
             }
             _ => return not_for("concentration", "Warn"),
         },
-        LightParam::Flap { axis, max, value } => match &mut def {
-            LightDef::Warn { flaps, .. } => {
+        LightParam::Flap { axis, max, value } => match &mut def.kind {
+            LightKindDef::Warn { flaps, .. } => {
                 let bounds = match axis {
                     0 => &mut flaps.x,
                     1 => &mut flaps.y,
@@ -332,10 +282,10 @@ pub fn set_light_param(
 
 /// The material's values as `Phong(...)` fields: a preset's are those of the material it
 /// builds (so the World does not change when a preset is first edited).
-pub fn as_phong(def: &MaterialDef) -> MaterialDef {
+pub fn as_phong(def: &MaterialDef) -> PhongDef {
     let from = |m: Material| {
         let c = |v: Vec3| (Unit(v.x), Unit(v.y), Unit(v.z));
-        MaterialDef::Phong {
+        PhongDef {
             ka: c(m.ka),
             kd: c(m.kd),
             ks: c(m.ks),
@@ -353,7 +303,7 @@ pub fn as_phong(def: &MaterialDef) -> MaterialDef {
         MaterialDef::Transparent { colour, opacity } => {
             from(Material::transparent(coefficients(*colour), opacity.0))
         }
-        phong @ MaterialDef::Phong { .. } => phong.clone(),
+        MaterialDef::Phong(phong) => phong.clone(),
     }
 }
 
@@ -425,37 +375,30 @@ pub fn set_material_param(
 ) -> Result<()> {
     let key = material_key(scene, name)?;
     let at = |e: String| EditError(format!("material \"{key}\": {e}"));
-    let mut def = as_phong(&scene.materials[&key]);
-    let MaterialDef::Phong {
-        ka,
-        kd,
-        ks,
-        shininess,
-        opacity,
-        specular,
-        two_sided,
-        texture,
-    } = &mut def
-    else {
-        unreachable!("as_phong gives Phong");
-    };
+    let mut phong = as_phong(&scene.materials[&key]);
     match *param {
-        MaterialParam::Ka(c) => *ka = coefficients_of(c).map_err(|e| at(format!("ka: {e}")))?,
-        MaterialParam::Kd(c) => *kd = coefficients_of(c).map_err(|e| at(format!("kd: {e}")))?,
-        MaterialParam::Ks(c) => *ks = coefficients_of(c).map_err(|e| at(format!("ks: {e}")))?,
+        MaterialParam::Ka(c) => {
+            phong.ka = coefficients_of(c).map_err(|e| at(format!("ka: {e}")))?
+        }
+        MaterialParam::Kd(c) => {
+            phong.kd = coefficients_of(c).map_err(|e| at(format!("kd: {e}")))?
+        }
+        MaterialParam::Ks(c) => {
+            phong.ks = coefficients_of(c).map_err(|e| at(format!("ks: {e}")))?
+        }
         MaterialParam::Shininess(v) => {
-            *shininess = NonNegative::new(v).map_err(|e| at(format!("shininess: {e}")))?;
+            phong.shininess = NonNegative::new(v).map_err(|e| at(format!("shininess: {e}")))?;
         }
         MaterialParam::Opacity(v) => {
             let new = Unit::new(v).map_err(|e| at(format!("opacity: {e}")))?;
             // The loader gives an opaque textured material an opaque copy of its texture
             // (`opaque_texture`); crossing 1 would need that copy made or dropped.
-            if texture.is_some() && (new.0 < 1.0) != (opacity.0 < 1.0) {
+            if phong.texture.is_some() && (new.0 < 1.0) != (phong.opacity.0 < 1.0) {
                 return Err(at(
                     "the opacity of a textured material cannot cross 1 here (its texture is sampled differently); edit the file and reload".into(),
                 ));
             }
-            *opacity = new;
+            phong.opacity = new;
         }
         MaterialParam::Specular(model) => {
             if let Some(all) = scene.settings.specular {
@@ -463,24 +406,19 @@ pub fn set_material_param(
                     "settings.specular makes every material {all:?}; clear it in the file to choose per material"
                 )));
             }
-            *specular = model;
+            phong.specular = model;
         }
-        MaterialParam::TwoSided(on) => *two_sided = on,
+        MaterialParam::TwoSided(on) => phong.two_sided = on,
     }
-    let (ka, kd, ks) = (coefficients(*ka), coefficients(*kd), coefficients(*ks));
-    let (shininess, opacity, specular, two_sided) = (shininess.0, opacity.0, *specular, *two_sided);
     for entity in material_users(world, scene, &key) {
         if let Some(mut m) = world.get_mut::<Material>(entity) {
-            m.ka = ka;
-            m.kd = kd;
-            m.ks = ks;
-            m.shininess = shininess;
-            m.opacity = opacity;
-            m.specular = scene.settings.specular.unwrap_or(specular);
-            m.two_sided = two_sided;
+            phong.set_coefficients(&mut m);
+            if let Some(all) = scene.settings.specular {
+                m.specular = all;
+            }
         }
     }
-    scene.materials.insert(key, def);
+    scene.materials.insert(key, MaterialDef::Phong(phong));
     Ok(())
 }
 
@@ -631,26 +569,27 @@ impl Edit {
                     }
                 },
             },
-            "object" => Edit::Object {
-                name,
-                param: match param {
-                    "shading" => ObjectParam::Shading(match word(3, "a shading path")? {
-                        "Phong" | "phong" => Some(ShadingMode::Phong),
-                        "Gouraud" | "gouraud" => Some(ShadingMode::Gouraud),
-                        "Flat" | "flat" => Some(ShadingMode::Flat),
-                        "auto" | "none" | "camera" => None,
-                        w => return Err(format!("{w:?} is not phong, gouraud, flat or auto")),
-                    }),
-                    "translation" => ObjectParam::Translation(three(3)?),
-                    "rotation" => ObjectParam::RotationDegrees(three(3)?),
-                    "scale" => ObjectParam::Scale(three(3)?),
-                    other => {
-                        return Err(format!(
-                            "unknown object parameter {other:?} (shading, translation, rotation, scale)"
-                        ));
-                    }
-                },
-            },
+            "object" => {
+                Edit::Object {
+                    name,
+                    param: match param {
+                        "shading" => ObjectParam::Shading(match word(3, "a shading path")? {
+                            "auto" | "none" | "camera" => None,
+                            w => Some(w.parse::<ShadingMode>().map_err(|_| {
+                                format!("{w:?} is not phong, gouraud, flat or auto")
+                            })?),
+                        }),
+                        "translation" => ObjectParam::Translation(three(3)?),
+                        "rotation" => ObjectParam::RotationDegrees(three(3)?),
+                        "scale" => ObjectParam::Scale(three(3)?),
+                        other => {
+                            return Err(format!(
+                                "unknown object parameter {other:?} (shading, translation, rotation, scale)"
+                            ));
+                        }
+                    },
+                }
+            }
             other => {
                 return Err(format!(
                     "cannot set {other:?}: ambient, light, material or object"

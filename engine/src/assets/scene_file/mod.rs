@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 
-use super::{AssetError, did_you_mean};
+use super::{AssetError, did_you_mean, ron_options};
 use crate::assets::files;
 use crate::limits::Budget;
 use crate::scene::Name;
@@ -72,27 +72,25 @@ pub(crate) fn find_place(source: &str, key: &str, name: &str) -> Option<String> 
 
 /// Parses scene text; `file` names it in messages.
 pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
-    ron::Options::default()
-        .from_str::<SceneFile>(source)
-        .map_err(|e| {
-            let place = format!("{}:{}", e.span.start.line, e.span.start.col);
-            let mut message = e.code.to_string();
-            if let ron::Error::NoSuchStructField {
-                expected, found, ..
-            } = &e.code
-                && let Some(hint) = did_you_mean(found, expected.iter().copied())
-            {
-                message += &format!(" (did you mean `{hint}`?)");
-            }
-            if let ron::Error::NoSuchEnumVariant {
-                expected, found, ..
-            } = &e.code
-                && let Some(hint) = did_you_mean(found, expected.iter().copied())
-            {
-                message += &format!(" (did you mean `{hint}`?)");
-            }
-            AssetError::invalid(file, place, message)
-        })
+    ron_options().from_str::<SceneFile>(source).map_err(|e| {
+        let place = format!("{}:{}", e.span.start.line, e.span.start.col);
+        let mut message = e.code.to_string();
+        if let ron::Error::NoSuchStructField {
+            expected, found, ..
+        } = &e.code
+            && let Some(hint) = did_you_mean(found, expected.iter().copied())
+        {
+            message += &format!(" (did you mean `{hint}`?)");
+        }
+        if let ron::Error::NoSuchEnumVariant {
+            expected, found, ..
+        } = &e.code
+            && let Some(hint) = did_you_mean(found, expected.iter().copied())
+        {
+            message += &format!(" (did you mean `{hint}`?)");
+        }
+        AssetError::invalid(file, place, message)
+    })
 }
 
 /// The files a scene file refers to (textures, glTF meshes and models), resolved against its

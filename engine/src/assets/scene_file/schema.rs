@@ -1,6 +1,19 @@
 //! The scene file's schema: what may be written, with each value checked as it is read (so
 //! RON's position names the place), in the precision it is used in. docs/SCENE_FORMAT.md
 //! documents every field.
+//!
+//! One convention for optional values: every one is an `Option` field with
+//! `#[serde(default, skip_serializing_if = "Option::is_none")]`. The reader takes `Some(v)` or
+//! the plain `v` alike (RON's `implicit_some`, [`crate::assets::ron_options`]), so the files
+//! that wrote `msaa: 4` and those that wrote `range: Some(10)` both read as written; the writer
+//! writes `Some(v)`.
+//!
+//! Where the file's spelling and the structure the code reads differ (a light's fields common
+//! to every kind, a Phong material's fields as one struct), the spelling is a private
+//! `*Syntax` enum that only serde sees, converted once each way (`#[serde(from, into)]`).
+//! Rejected: `#[serde(flatten)]`, which serde does not combine with `deny_unknown_fields` (the
+//! "did you mean" hints), and newtype variants, which RON reads as `Phong((...))` unless
+//! `unwrap_variant_newtypes` is on, which breaks `Matte((r, g, b))`.
 
 use std::collections::BTreeMap;
 
@@ -12,7 +25,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use crate::lighting::ShadingMode;
 use crate::limits::{self, MAX_SCALE, MAX_SEGMENTS, MIN_FOV_DEGREES, MIN_SCALE};
 use crate::scene::written;
-use crate::scene::{AddressMode, Attenuation, Flaps, SpecularModel, Transform};
+use crate::scene::{AddressMode, Attenuation, Flaps, Material, SpecularModel, Transform};
 
 macro_rules! checked_number {
     ($(#[$doc:meta])* $name:ident, $ty:ty, $check:expr, $what:literal) => {
@@ -183,7 +196,7 @@ fn one() -> NonNegative {
 }
 
 /// A whole scene file.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneFile {
     #[serde(default)]
@@ -205,7 +218,7 @@ fn default_ambient() -> LightColour {
 }
 
 /// Render settings.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
     /// The shading path for cameras that do not name one.
@@ -233,12 +246,7 @@ pub struct Settings {
     pub gltf_light_shadows: bool,
     /// MSAA samples per pixel (1, 2, 4 or 8; `msaa: 4`); the renderer's default for its
     /// adapter when absent.
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msaa: Option<u32>,
 }
 
@@ -257,72 +265,24 @@ impl Default for Settings {
     }
 }
 
-/// [`present`]'s writer: the value without `Some` (skipped when `None`).
-fn plain<S: Serializer, T: Serialize>(v: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
-    match v {
-        Some(v) => v.serialize(s),
-        None => s.serialize_none(),
-    }
-}
-
-/// An optional field written as its plain value (`map_size: 1024`, not `Some(1024)`).
-fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
-    T::deserialize(d).map(Some)
-}
-
 /// Shadow map quality, any field left out keeping its default (or, on a light, the scene's
 /// setting). Checked when the scene is built (sizes powers of two, biases ≥ 0, ...).
-#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ShadowQualityDef {
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub map_size: Option<u32>,
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cascades: Option<u32>,
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub cascade_split: Option<Finite>,
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub filter: Option<crate::scene::ShadowFilter>,
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub depth_bias: Option<Finite>,
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub slope_bias: Option<Finite>,
-    #[serde(
-        default,
-        deserialize_with = "present",
-        serialize_with = "plain",
-        skip_serializing_if = "Option::is_none"
-    )]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub normal_bias: Option<Finite>,
 }
 
@@ -360,7 +320,7 @@ fn is_yes(v: &bool) -> bool {
 }
 
 /// A colour texture file (PNG or JPEG, sRGB-encoded), relative to the scene file.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TextureDef {
     pub path: String,
@@ -369,9 +329,48 @@ pub struct TextureDef {
 }
 
 /// A material: one of the presets, or every coefficient.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(from = "MaterialSyntax", into = "MaterialSyntax")]
 pub enum MaterialDef {
+    Matte(Coefficients),
+    Glossy(Coefficients),
+    MirrorLike(Coefficients),
+    Transparent { colour: Coefficients, opacity: Unit },
+    Phong(PhongDef),
+}
+
+/// Every coefficient of a Phong material, as the file gives them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PhongDef {
+    pub ka: Coefficients,
+    pub kd: Coefficients,
+    pub ks: Coefficients,
+    pub shininess: NonNegative,
+    pub opacity: Unit,
+    pub specular: SpecularModel,
+    pub two_sided: bool,
+    pub texture: Option<String>,
+}
+
+impl PhongDef {
+    /// Sets `material`'s coefficients, shininess, opacity, highlight model and sidedness to
+    /// these: what the loader builds and an edit changes (the texture is a name here and a
+    /// handle there, so it is the caller's).
+    pub(crate) fn set_coefficients(&self, material: &mut Material) {
+        material.ka = coefficients(self.ka);
+        material.kd = coefficients(self.kd);
+        material.ks = coefficients(self.ks);
+        material.shininess = self.shininess.0;
+        material.opacity = self.opacity.0;
+        material.specular = self.specular;
+        material.two_sided = self.two_sided;
+    }
+}
+
+/// A material as the file spells it: `Phong(ka: ..., ...)` with the fields in the variant.
+#[derive(Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename = "MaterialDef")]
+enum MaterialSyntax {
     Matte(Coefficients),
     Glossy(Coefficients),
     MirrorLike(Coefficients),
@@ -395,12 +394,76 @@ pub enum MaterialDef {
     },
 }
 
+impl From<MaterialSyntax> for MaterialDef {
+    fn from(m: MaterialSyntax) -> Self {
+        match m {
+            MaterialSyntax::Matte(c) => MaterialDef::Matte(c),
+            MaterialSyntax::Glossy(c) => MaterialDef::Glossy(c),
+            MaterialSyntax::MirrorLike(c) => MaterialDef::MirrorLike(c),
+            MaterialSyntax::Transparent { colour, opacity } => {
+                MaterialDef::Transparent { colour, opacity }
+            }
+            MaterialSyntax::Phong {
+                ka,
+                kd,
+                ks,
+                shininess,
+                opacity,
+                specular,
+                two_sided,
+                texture,
+            } => MaterialDef::Phong(PhongDef {
+                ka,
+                kd,
+                ks,
+                shininess,
+                opacity,
+                specular,
+                two_sided,
+                texture,
+            }),
+        }
+    }
+}
+
+impl From<MaterialDef> for MaterialSyntax {
+    fn from(m: MaterialDef) -> Self {
+        match m {
+            MaterialDef::Matte(c) => MaterialSyntax::Matte(c),
+            MaterialDef::Glossy(c) => MaterialSyntax::Glossy(c),
+            MaterialDef::MirrorLike(c) => MaterialSyntax::MirrorLike(c),
+            MaterialDef::Transparent { colour, opacity } => {
+                MaterialSyntax::Transparent { colour, opacity }
+            }
+            MaterialDef::Phong(PhongDef {
+                ka,
+                kd,
+                ks,
+                shininess,
+                opacity,
+                specular,
+                two_sided,
+                texture,
+            }) => MaterialSyntax::Phong {
+                ka,
+                kd,
+                ks,
+                shininess,
+                opacity,
+                specular,
+                two_sided,
+                texture,
+            },
+        }
+    }
+}
+
 fn opaque() -> Unit {
     Unit(1.0)
 }
 
 /// A mesh: a built-in primitive, or a mesh of a glTF file (the first when `mesh` is absent).
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum MeshDef {
     Plane {
@@ -429,7 +492,7 @@ fn one_segment() -> Segments<1> {
 
 /// Position, rotation (Euler angles in degrees, applied X then Y then Z, or aimed with
 /// `look_at`) and scale, relative to the parent.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct TransformDef {
     #[serde(default = "origin")]
@@ -522,11 +585,94 @@ fn no_attenuation() -> AttenuationDef {
     AttenuationDef(Attenuation::NONE)
 }
 
-/// A light source. Direction (directional, spot, Warn) comes from the entity's rotation: the
-/// light shines down its local −Z, so `look_at` aims it.
-#[derive(Clone, Debug, Deserialize, Serialize)]
-#[serde(deny_unknown_fields)]
-pub enum LightDef {
+/// A light source: what every kind has, and what its kind adds. Direction (directional,
+/// spot, Warn) comes from the entity's rotation: the light shines down its local −Z, so
+/// `look_at` aims it.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(from = "LightSyntax", into = "LightSyntax")]
+pub struct LightDef {
+    pub common: LightCommon,
+    pub kind: LightKindDef,
+}
+
+/// The fields every kind of light has.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LightCommon {
+    pub colour: LightColour,
+    pub intensity: NonNegative,
+    pub shadows: bool,
+    /// Off: in the scene, lighting nothing (the viewer's panel switches it).
+    pub enabled: bool,
+    /// The light's own shadow quality, over the scene's.
+    pub shadow: Option<ShadowQualityDef>,
+}
+
+/// How a positional light (point, spot, Warn) falls off with distance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FalloffDef {
+    pub attenuation: AttenuationDef,
+    /// None: the influence radius culls it.
+    pub range: Option<Positive32>,
+}
+
+/// What each kind of light adds to the common fields.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LightKindDef {
+    Point {
+        falloff: FalloffDef,
+    },
+    Directional,
+    Spot {
+        falloff: FalloffDef,
+        cone_degrees: ConeDegrees,
+        /// None: the spot light's default αc.
+        exponent: Option<NonNegative>,
+    },
+    Warn {
+        falloff: FalloffDef,
+        concentration: NonNegative,
+        flaps: FlapsDef,
+        cone_degrees: Option<ConeDegrees>,
+    },
+}
+
+impl LightKindDef {
+    /// The kind's name in messages.
+    pub fn name(&self) -> &'static str {
+        match self {
+            LightKindDef::Point { .. } => "point",
+            LightKindDef::Directional => "directional",
+            LightKindDef::Spot { .. } => "spot",
+            LightKindDef::Warn { .. } => "Warn",
+        }
+    }
+
+    /// The fall-off of a positional light; None for a directional one.
+    pub fn falloff(&self) -> Option<&FalloffDef> {
+        match self {
+            LightKindDef::Point { falloff }
+            | LightKindDef::Spot { falloff, .. }
+            | LightKindDef::Warn { falloff, .. } => Some(falloff),
+            LightKindDef::Directional => None,
+        }
+    }
+
+    /// [`Self::falloff`], to change.
+    pub fn falloff_mut(&mut self) -> Option<&mut FalloffDef> {
+        match self {
+            LightKindDef::Point { falloff }
+            | LightKindDef::Spot { falloff, .. }
+            | LightKindDef::Warn { falloff, .. } => Some(falloff),
+            LightKindDef::Directional => None,
+        }
+    }
+}
+
+/// A light as the file spells it: every field inside its kind's variant
+/// (`Spot(colour: ..., cone_degrees: 30, shadows: true)`).
+#[derive(Clone, Deserialize, Serialize)]
+#[serde(deny_unknown_fields, rename = "LightDef")]
+enum LightSyntax {
     Point {
         #[serde(default = "white")]
         colour: LightColour,
@@ -601,30 +747,149 @@ pub enum LightDef {
     },
 }
 
-impl LightDef {
-    /// The light's own shadow quality, when it names one.
-    pub(crate) fn shadow_quality(&self) -> Option<&ShadowQualityDef> {
-        match self {
-            LightDef::Point { shadow, .. }
-            | LightDef::Directional { shadow, .. }
-            | LightDef::Spot { shadow, .. }
-            | LightDef::Warn { shadow, .. } => shadow.as_ref(),
+impl From<LightSyntax> for LightDef {
+    fn from(light: LightSyntax) -> Self {
+        let common = |colour, intensity, shadows, enabled, shadow| LightCommon {
+            colour,
+            intensity,
+            shadows,
+            enabled,
+            shadow,
+        };
+        let falloff = |attenuation, range| FalloffDef { attenuation, range };
+        match light {
+            LightSyntax::Point {
+                colour,
+                intensity,
+                attenuation,
+                range,
+                shadows,
+                enabled,
+                shadow,
+            } => LightDef {
+                common: common(colour, intensity, shadows, enabled, shadow),
+                kind: LightKindDef::Point {
+                    falloff: falloff(attenuation, range),
+                },
+            },
+            LightSyntax::Directional {
+                colour,
+                intensity,
+                shadows,
+                enabled,
+                shadow,
+            } => LightDef {
+                common: common(colour, intensity, shadows, enabled, shadow),
+                kind: LightKindDef::Directional,
+            },
+            LightSyntax::Spot {
+                colour,
+                intensity,
+                attenuation,
+                range,
+                cone_degrees,
+                exponent,
+                shadows,
+                enabled,
+                shadow,
+            } => LightDef {
+                common: common(colour, intensity, shadows, enabled, shadow),
+                kind: LightKindDef::Spot {
+                    falloff: falloff(attenuation, range),
+                    cone_degrees,
+                    exponent,
+                },
+            },
+            LightSyntax::Warn {
+                colour,
+                intensity,
+                attenuation,
+                range,
+                concentration,
+                flaps,
+                cone_degrees,
+                shadows,
+                enabled,
+                shadow,
+            } => LightDef {
+                common: common(colour, intensity, shadows, enabled, shadow),
+                kind: LightKindDef::Warn {
+                    falloff: falloff(attenuation, range),
+                    concentration,
+                    flaps,
+                    cone_degrees,
+                },
+            },
         }
     }
+}
 
-    /// Whether the light is switched on.
-    pub fn enabled(&self) -> bool {
-        match self {
-            LightDef::Point { enabled, .. }
-            | LightDef::Directional { enabled, .. }
-            | LightDef::Spot { enabled, .. }
-            | LightDef::Warn { enabled, .. } => *enabled,
+impl From<LightDef> for LightSyntax {
+    fn from(light: LightDef) -> Self {
+        let LightCommon {
+            colour,
+            intensity,
+            shadows,
+            enabled,
+            shadow,
+        } = light.common;
+        match light.kind {
+            LightKindDef::Point {
+                falloff: FalloffDef { attenuation, range },
+            } => LightSyntax::Point {
+                colour,
+                intensity,
+                attenuation,
+                range,
+                shadows,
+                enabled,
+                shadow,
+            },
+            LightKindDef::Directional => LightSyntax::Directional {
+                colour,
+                intensity,
+                shadows,
+                enabled,
+                shadow,
+            },
+            LightKindDef::Spot {
+                falloff: FalloffDef { attenuation, range },
+                cone_degrees,
+                exponent,
+            } => LightSyntax::Spot {
+                colour,
+                intensity,
+                attenuation,
+                range,
+                cone_degrees,
+                exponent,
+                shadows,
+                enabled,
+                shadow,
+            },
+            LightKindDef::Warn {
+                falloff: FalloffDef { attenuation, range },
+                concentration,
+                flaps,
+                cone_degrees,
+            } => LightSyntax::Warn {
+                colour,
+                intensity,
+                attenuation,
+                range,
+                concentration,
+                flaps,
+                cone_degrees,
+                shadows,
+                enabled,
+                shadow,
+            },
         }
     }
 }
 
 /// Bounds on the light-space x, y and z of lit points, each `(min, max)` with either optional.
-#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct FlapsDef {
     #[serde(default)]
@@ -645,7 +910,7 @@ impl FlapsDef {
     }
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub enum ProjectionDef {
     Perspective {
@@ -661,7 +926,7 @@ pub enum ProjectionDef {
     },
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraDef {
     pub projection: ProjectionDef,
@@ -674,7 +939,7 @@ pub struct CameraDef {
 
 /// A glTF model placed under this entity: its node hierarchy, meshes, materials, lights and
 /// cameras, relative to the scene file.
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelDef {
     pub path: String,
@@ -683,7 +948,7 @@ pub struct ModelDef {
     pub material: Option<String>,
 }
 
-#[derive(Clone, Debug, Deserialize, Serialize)]
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct EntityDef {
     pub name: String,
