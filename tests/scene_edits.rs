@@ -1,14 +1,18 @@
-//! The lighting lab's edits and the scene writer: every shipped scene, loaded, edited through
-//! the functions the viewer's panel and scripts call, saved and loaded again, is the edited
-//! World component by component (floats bit for bit); and a value the loader refuses is
-//! refused by the edit, which then changes nothing.
+//! The lighting lab's edits and the scene writer: every shipped scene, and a scene that sets
+//! every field of the format, loaded, edited through the functions the viewer's panel and
+//! scripts call, saved and loaded again, reads as the same document (every schema field) and
+//! is the edited World, every component and resource of it (floats bit for bit); and a value
+//! the loader refuses is refused by the edit, which then changes nothing.
 
 #[path = "support/scratch.rs"]
 mod scratch;
 
+use std::any::TypeId;
 use std::path::{Path, PathBuf};
 
+use bevy_ecs::entity_disabling::DefaultQueryFilters;
 use bevy_ecs::prelude::*;
+use bevy_ecs::resource::IsResource;
 use engine::assets::scene_file::edit::{self, Edit, LightParam, MaterialParam, ObjectParam};
 use engine::assets::scene_file::{self, LightKindDef, SceneFile};
 use engine::lighting::ShadingMode;
@@ -30,59 +34,138 @@ fn shipped_scenes() -> Vec<PathBuf> {
     files
 }
 
-/// Every component and resource a scene file sets, per entity in spawn order, as Debug text
-/// (Rust's float Debug is the shortest text that round-trips, so equal text is equal bits).
+/// Every component and resource a loaded World holds, as Debug text: one line per entity in
+/// spawn order (resources are entities too, each with `IsResource`, and are listed apart,
+/// sorted). Rust's float Debug is the shortest text that round-trips, so equal text is equal
+/// bits. Generic over what the loader sets: every component type on every entity is shown,
+/// and a type `shown` does not know fails the comparison, so no component or resource can be
+/// left out of it unnoticed.
 fn summary(world: &mut World) -> Vec<String> {
-    let mut lines = vec![
-        format!("{:?}", world.resource::<AmbientLight>()),
-        format!("{:?}", world.resource::<ClearColour>()),
-        format!("{:?}", world.resource::<LightCulling>()),
-        format!("{:?}", world.resource::<ShadowSettings>()),
-        format!("meshes {}", world.resource::<MeshStore>().len()),
-        format!("textures {}", world.resource::<TextureStore>().len()),
-        format!("{:?}", {
-            let mut file: Vec<_> = world
-                .resource::<scene_file::FileEntities>()
-                .0
-                .iter()
-                .map(|(n, e)| (n.clone(), *e))
-                .collect();
-            file.sort();
-            file
-        }),
-    ];
     let mut entities: Vec<Entity> = world.iter_entities().map(|e| e.id()).collect();
     entities.sort_by_key(|e| e.index());
+    let mut lines = Vec::new();
+    let mut resources = Vec::new();
     for e in entities {
-        let r = world.entity(e);
-        let mut line = format!("{e}:");
-        macro_rules! part {
-            ($($t:ty),*) => {$(
-                if let Some(c) = r.get::<$t>() {
-                    line += &format!(" {c:?}");
-                }
-            )*};
+        let infos: Vec<(TypeId, String)> = world
+            .inspect_entity(e)
+            .expect("listed")
+            .map(|(_, info)| {
+                (
+                    info.type_id().expect("a Rust type"),
+                    info.name().to_string(),
+                )
+            })
+            .collect();
+        let mut parts: Vec<String> = infos
+            .iter()
+            .map(|(id, name)| {
+                shown(world, e, *id).unwrap_or_else(|| {
+                    panic!(
+                        "entity {e} holds a component the comparison does not show ({name}): \
+                         add its type to `shown`"
+                    )
+                })
+            })
+            .collect();
+        // Archetypes list components in their own order; the values are what counts.
+        parts.sort();
+        if infos
+            .iter()
+            .any(|(id, _)| *id == TypeId::of::<IsResource>())
+        {
+            resources.push(parts.join(" "));
+        } else {
+            lines.push(format!("{e}: {}", parts.join(" ")));
         }
-        part!(
-            Name,
-            Transform,
-            ChildOf,
-            MeshHandle,
-            Material,
-            ShadingOverride,
-            NotShadowCaster,
-            NotShadowReceiver,
-            PointLight,
-            DirectionalLight,
-            SpotLight,
-            WarnLight,
-            LightDisabled,
-            LightShadowQuality,
-            Camera
-        );
-        lines.push(line);
     }
+    resources.sort();
+    lines.extend(resources);
     lines
+}
+
+/// A component's or resource's value as Debug text, for every type a World built by the
+/// loader holds; None for a type it does not know.
+fn shown(world: &World, entity: Entity, id: TypeId) -> Option<String> {
+    let r = world.entity(entity);
+    macro_rules! debug {
+        ($($t:ty),* $(,)?) => {$(
+            if id == TypeId::of::<$t>() {
+                return Some(format!("{:?}", r.get::<$t>()?));
+            }
+        )*};
+    }
+    debug!(
+        // What the scene file sets.
+        Name,
+        Transform,
+        ChildOf,
+        Children,
+        MeshHandle,
+        Material,
+        ShadingOverride,
+        NotShadowCaster,
+        NotShadowReceiver,
+        PointLight,
+        DirectionalLight,
+        SpotLight,
+        WarnLight,
+        LightDisabled,
+        LightShadowQuality,
+        Camera,
+        AmbientLight,
+        ClearColour,
+        LightCulling,
+        ShadowSettings,
+        Msaa,
+        // What every World has (bevy's own) and what the stages compute, as the loader
+        // leaves it (their defaults).
+        DefaultQueryFilters,
+        GlobalTransform,
+        WorldBounds,
+        ViewVisibility,
+        ObjectLights,
+        LightListRegion,
+        CameraView,
+        VisibleEntities,
+        RenderTargetSize,
+        GatheredLights,
+        FrameChanges,
+        DrawList,
+        ShadowList,
+    );
+    // The stores by their contents: each also has an id unique to its World.
+    if id == TypeId::of::<MeshStore>() {
+        let store = r.get::<MeshStore>()?;
+        let meshes: Vec<_> = (0..store.len() as u32)
+            .map(|i| store.get(MeshHandle(i)))
+            .collect();
+        return Some(format!("MeshStore({meshes:?})"));
+    }
+    if id == TypeId::of::<TextureStore>() {
+        let store = r.get::<TextureStore>()?;
+        // A texture's name is the path it was read from (a glTF image's: "PATH image N"),
+        // which a file saved elsewhere spells differently: compared as the file it names.
+        let textures: Vec<String> = (0..store.len() as u32)
+            .filter_map(|i| store.get(TextureHandle(i)))
+            .map(|t| {
+                let (path, image) = t.name.split_once(" image ").unwrap_or((&t.name, ""));
+                let file = std::fs::canonicalize(path).unwrap_or_else(|_| path.into());
+                let debug = format!("{t:?}").replace(&format!("{:?}", t.name), "");
+                format!("{} {image} {debug}", file.display())
+            })
+            .collect();
+        return Some(format!("TextureStore({textures:?})"));
+    }
+    if id == TypeId::of::<scene_file::FileEntities>() {
+        let mut file: Vec<_> = r.get::<scene_file::FileEntities>()?.0.iter().collect();
+        file.sort();
+        return Some(format!("FileEntities({file:?})"));
+    }
+    // The marker of a resource entity: it holds the resource's own id in this World.
+    if id == TypeId::of::<IsResource>() {
+        return Some("IsResource".into());
+    }
+    None
 }
 
 fn assert_same_world(a: &mut World, b: &mut World, what: &str) {
@@ -180,18 +263,88 @@ fn edits_for(scene: &SceneFile) -> Vec<Edit> {
     edits
 }
 
+/// A scene that sets every field of the format to something other than its default (the
+/// writer rightly leaves a default out), so that a writer dropping any one field writes a file
+/// that reads differently.
+const EVERY_FIELD: &str = r#"(
+    settings: (shading: Gouraud, specular: Some(BlinnPhong), clear_colour: (0.1, 0.2, 0.3),
+        light_culling: false, auto_shading: Some(0.01), gltf_light_shadows: true, msaa: 4,
+        shadows: (map_size: 512, cascades: 2, cascade_split: 0.7, filter: Pcf5, depth_bias: 1,
+            slope_bias: 3, normal_bias: 0.5)),
+    ambient: (0.2, 0.1, 0.05),
+    textures: { "checker": (path: "../models/checker.png", address: Clamp) },
+    materials: {
+        "matte": Matte((0.5, 0.4, 0.3)),
+        "glossy": Glossy((0.2, 0.3, 0.4)),
+        "mirror": MirrorLike((0.9, 0.9, 0.8)),
+        "glass": Transparent(colour: (0.7, 0.8, 0.9), opacity: 0.4),
+        "paint": Phong(ka: (0.1, 0.2, 0.3), kd: (0.4, 0.5, 0.6), ks: (0.7, 0.8, 0.9), shininess: 40,
+            opacity: 0.8, specular: BlinnPhong, two_sided: true, texture: Some("checker")),
+    },
+    meshes: {
+        "floor": Plane(size: 12, subdivisions: 4),
+        "box": Cube(size: 1),
+        "ball": Sphere(radius: 0.5, sectors: 16, stacks: 8),
+        "duck": Gltf(path: "../models/hierarchy.glb", mesh: Some("big")),
+    },
+    entities: [
+        (name: "floor", mesh: Some("floor"), material: Some("matte"), shading: Some(Flat),
+            casts_shadows: false, receives_shadows: false),
+        (name: "ball", parent: Some("floor"), mesh: Some("ball"), material: Some("paint"),
+            transform: (translation: (1, 2, 3), rotation: (10, 20, 30), scale: (2, 1, 0.5))),
+        (name: "glass", mesh: Some("box"), material: Some("glass")),
+        (name: "mirror", mesh: Some("box"), material: Some("mirror")),
+        (name: "duck", mesh: Some("duck"), material: Some("glossy")),
+        (name: "lamp", light: Some(Point(colour: (1, 0.9, 0.8), intensity: 2,
+            attenuation: (1, 0.1, 0.01), range: Some(20), shadows: true, enabled: false,
+            shadow: Some((map_size: 256)))), transform: (translation: (0, 4, 0))),
+        (name: "sun", light: Some(Directional(colour: (0.9, 0.9, 1), intensity: 0.5,
+            shadows: true, shadow: Some((cascades: 3, filter: Pcf3)))),
+            transform: (look_at: Some((0, -1, -0.5)))),
+        (name: "spot", light: Some(Spot(colour: (1, 0.5, 0.2), intensity: 3,
+            attenuation: (1, 0, 0.1), range: Some(15), cone_degrees: 30, exponent: Some(4),
+            shadows: true)), transform: (translation: (0, 5, 0), look_at: Some((0, 0, 1)))),
+        (name: "warn", light: Some(Warn(intensity: 4, attenuation: (1, 0.2, 0), range: Some(12),
+            concentration: 8, flaps: (x: (Some(-1), Some(1)), y: (Some(-2), None), z: (None, Some(5))),
+            cone_degrees: Some(40))), transform: (translation: (2, 3, 0), look_at: Some((0, 0, 1)))),
+        (name: "camera", camera: Some((projection: Perspective(fov_y_degrees: 50, near: 0.1,
+            far: Some(100)), shading: Some(Phong))),
+            transform: (translation: (0, 3, 8), look_at: Some((0, 0, 0)))),
+        (name: "top", camera: Some((projection: Orthographic(height: 10, near: 0.1, far: 50),
+            active: false)), transform: (translation: (0, 20, 20), look_at: Some((0, 0, 0)))),
+        (name: "model", model: Some((path: "../models/lights_camera.gltf", material: Some("matte"))),
+            receives_shadows: false),
+    ],
+)"#;
+
+/// The writer writes every field: the saved text reads back as the same document (every field
+/// of the schema compared) and loads as the same World (every component and resource).
+/// Dropping any field from the writer (`#[serde(skip)]` on `Settings::msaa`, say) fails it.
+#[test]
+fn a_scene_with_every_field_set_saves_and_loads_as_itself() {
+    let path = repo("assets/scenes/every_field.ron");
+    let (mut world, scene) = scene_file::load_document_str(EVERY_FIELD, &path).unwrap();
+    let text = scene_file::scene_to_ron(&scene).unwrap();
+    let (mut again, reread) = scene_file::load_document_str(&text, &path)
+        .unwrap_or_else(|e| panic!("the saved text does not load: {e}\n{text}"));
+    assert_eq!(reread, scene, "the saved text reads differently:\n{text}");
+    assert_same_world(&mut world, &mut again, "every field");
+    assert!(world.contains_resource::<Msaa>(), "the fixture sets msaa");
+}
+
 #[test]
 fn every_shipped_scene_saved_unedited_loads_as_the_same_world() {
     for path in shipped_scenes() {
         let (mut world, scene) = scene_file::load_document(&path).unwrap();
         // Saved beside the original so that relative paths (textures, glTF) still resolve.
         let text = scene_file::scene_to_ron(&scene).unwrap();
-        let (mut again, _) = scene_file::load_document_str(&text, &path).unwrap_or_else(|e| {
+        let (mut again, reread) = scene_file::load_document_str(&text, &path).unwrap_or_else(|e| {
             panic!(
                 "{}: the saved text does not load: {e}\n{text}",
                 path.display()
             )
         });
+        assert_eq!(reread, scene, "{}: reads differently", path.display());
         assert_same_world(&mut world, &mut again, &path.display().to_string());
     }
 }
@@ -218,9 +371,15 @@ fn every_shipped_scene_edited_saved_and_loaded_is_the_edited_world() {
         let saved = dir.join(path.file_name().unwrap());
         scene_file::save_as(&scene, &path, &saved).unwrap();
         let text = std::fs::read_to_string(&saved).unwrap();
-        let (mut again, _) = scene_file::load_document(&saved).unwrap_or_else(|e| {
+        let (mut again, reread) = scene_file::load_document(&saved).unwrap_or_else(|e| {
             panic!("{}: saved file does not load: {e}\n{text}", saved.display())
         });
+        assert_eq!(
+            reread,
+            scene_file::rebased(&scene, &path, &saved),
+            "{}: reads differently",
+            saved.display()
+        );
         assert_same_world(&mut world, &mut again, &saved.display().to_string());
     }
 }
