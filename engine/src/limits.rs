@@ -126,8 +126,7 @@ pub const MAX_FPS: u32 = 240;
 /// on llvmpipe fits in, with room for the scene.
 pub const MAX_FRAME_BYTES: u64 = 2 << 30;
 /// Estimated bytes per pixel of a GPU frame: colour and depth targets, the readback buffer,
-/// the RGBA8 image and the PNG encoder's rows (measured: a 16384² render peaked at 16 bytes a
-/// pixel).
+/// the RGBA8 image and the PNG encoder's rows (docs/LIMITS.md has the peaks measured).
 pub const GPU_BYTES_PER_PIXEL: u64 = 16;
 /// Estimated bytes per pixel of the f64 reference: colour and unclamped colour (24 each),
 /// the four lights' shadow visibility (32), depth (8), the object id (4), the sRGB image (4)

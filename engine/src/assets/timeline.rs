@@ -134,7 +134,8 @@ fn thirty() -> Fps {
     Fps(30)
 }
 
-/// A frame rate, 1 to [`MAX_FPS`], refused where written (it used to be clamped silently).
+/// A frame rate, 1 to [`MAX_FPS`], refused where written rather than clamped (a clamped value
+/// would render a demo other than the one written).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Fps(pub u32);
 

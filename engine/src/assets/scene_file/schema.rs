@@ -137,7 +137,7 @@ checked_number!(
 );
 
 /// A count of segments of at least `MIN` and at most [`MAX_SEGMENTS`], refused where written
-/// (it used to be clamped silently).
+/// rather than clamped (a clamped count builds a mesh other than the one written).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Segments<const MIN: u32>(pub u32);
 
