@@ -28,6 +28,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, UVec2};
 
+use crate::error::EngineError;
 use crate::lighting::{self, ShadingMode};
 use crate::scene::{
     CameraView, GatheredLights, GlobalTransform, Material, Mesh, MeshHandle, MeshStore,
@@ -163,7 +164,7 @@ impl<'a> ObjectSituation<'a> {
 
 /// The predicted error of each path (indexed by [`ShadingMode::index`]) for every object the render
 /// camera sees, as the last run of the pipeline schedule left the World.
-pub fn predictions(world: &mut World) -> Result<Vec<(Entity, [f64; 3])>, crate::EngineError> {
+pub fn predictions(world: &mut World) -> Result<Vec<(Entity, [f64; 3])>, EngineError> {
     let view = crate::systems::render_view(world)?;
     let size = world.resource::<RenderTargetSize>().0;
     let mut objects = world.query::<(
