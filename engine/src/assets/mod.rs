@@ -2,6 +2,11 @@
 //!
 //! Every failure is an [`AssetError`] naming the file and the place in it (line and column
 //! for scene files, the JSON path for glTF), never a panic.
+//!
+//! The files, each importing only those below it: `timeline` (demo files) over `scene_file`
+//! (RON scenes) over `gltf` (models), which share `textures` (what an importer does with a
+//! material's texture) and `files` (regular files read within their limits). The limits
+//! themselves are [`crate::limits`].
 
 pub mod files;
 pub mod gltf;

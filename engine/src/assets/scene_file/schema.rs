@@ -976,3 +976,25 @@ pub struct EntityDef {
     #[serde(default = "yes", skip_serializing_if = "is_yes")]
     pub receives_shadows: bool,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_shown_as_written() {
+        assert_eq!(written(1e39), "1e39");
+        assert_eq!(written(1e-300), "1e-300");
+        assert_eq!(written(2.5), "2.5");
+        assert_eq!(written(0.0), "0");
+    }
+
+    #[test]
+    fn a_cone_is_checked_on_the_radians_the_light_holds() {
+        assert!(ConeDegrees::new(90.0).is_ok());
+        let e = ConeDegrees::new(90.5).unwrap_err();
+        assert_eq!(e, "90.5 is not a cone half-angle in (0°, 90°]");
+        assert!(ConeDegrees::new(0.0).is_err());
+        assert!(ConeDegrees::new(-1.0).is_err());
+    }
+}
