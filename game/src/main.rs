@@ -11,6 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use engine::lighting::ShadingMode;
 use engine::render::Renderer;
 use engine::scene::{Camera, Shading};
 use engine::scenes;
@@ -340,10 +341,12 @@ fn render(args: RenderArgs) -> Result<()> {
         }
     }
     if let Some(auto) = stats.auto {
+        let chosen: Vec<String> = ShadingMode::ALL
+            .iter()
+            .map(|m| format!("{} {}", m.name(), auto.objects[m.index()]))
+            .collect();
         tracing::info!(
-            phong = auto.objects[0],
-            gouraud = auto.objects[1],
-            flat = auto.objects[2],
+            objects = %chosen.join(", "),
             max_predicted_error = auto.max_predicted_error,
             "auto shading chose"
         );
