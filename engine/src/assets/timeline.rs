@@ -393,7 +393,6 @@ fn check_property(world: &World, entity: Entity, property: Property) -> Result<(
 /// the engine keeps in f32), a scale within the scene format's range, a colour, intensity or
 /// attenuation ≥ 0. The message quotes the value as written.
 fn check_key(property: Property, v: Value) -> Result<(), String> {
-    use crate::limits::{MAX_SCALE, MIN_SCALE};
     let values = match v {
         Value::Scalar(s) => vec![s],
         Value::Vector((x, y, z)) => vec![x, y, z],
@@ -412,7 +411,7 @@ fn check_key(property: Property, v: Value) -> Result<(), String> {
                 "{shown} is too large: {property:?} is used as a 32-bit float"
             ));
         }
-        if property == Property::Scale && !(MIN_SCALE..=MAX_SCALE).contains(&x.abs()) {
+        if property == Property::Scale && !crate::limits::is_scale_factor(x) {
             return Err(format!(
                 "{shown} is not a scale factor: its magnitude must be in [1e-9, 1e9]"
             ));

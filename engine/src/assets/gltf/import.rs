@@ -132,7 +132,7 @@ impl Importer<'_> {
         let scale = transform.scale.to_array();
         if let Some(bad) = scale
             .iter()
-            .find(|s| **s != 0.0 && !(limits::MIN_SCALE..=limits::MAX_SCALE).contains(&s.abs()))
+            .find(|s| **s != 0.0 && !limits::is_scale_factor(**s))
         {
             return Err(invalid(
                 &self.source.file,

@@ -23,7 +23,7 @@ use serde::de::Error as _;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::lighting::ShadingMode;
-use crate::limits::{self, MAX_SCALE, MAX_SEGMENTS, MIN_FOV_DEGREES, MIN_SCALE};
+use crate::limits::{self, MAX_SEGMENTS, MIN_FOV_DEGREES};
 use crate::scene::written;
 use crate::scene::{AddressMode, Attenuation, Flaps, Material, SpecularModel, Transform};
 
@@ -163,7 +163,7 @@ checked_number!(
     /// A scale factor: finite, non-zero, its magnitude in [1e-9, 1e9]. A zero or nearly zero
     /// scale makes the normal matrix (the inverse) overflow f32, and an entity scaled by
     /// (1e-30, 1, 1e30) drew nothing on the GPU while the reference showed it.
-    ScaleFactor, f64, |v| (MIN_SCALE..=MAX_SCALE).contains(&v.abs()),
+    ScaleFactor, f64, limits::is_scale_factor,
     "is not a scale factor: its magnitude must be in [1e-9, 1e9] (0 is refused; scale a \
      camera or a light by 1)"
 );
