@@ -68,8 +68,9 @@ pub const MIN_SCALE: f64 = 1e-9;
 /// The largest magnitude of a scale factor (the other side of [`MIN_SCALE`]'s reason).
 pub const MAX_SCALE: f64 = 1e9;
 
-/// The one check of a scale factor (scene files, demo keys, glTF nodes): its magnitude in
-/// from [`MIN_SCALE`] to [`MAX_SCALE`]. A glTF node may also be scaled by exactly 0, which hides it.
+/// The one check of a scale factor (scene files, demo keys, glTF nodes): its magnitude from
+/// [`MIN_SCALE`] to [`MAX_SCALE`]. A glTF node may also be scaled by exactly 0, which hides
+/// it.
 pub fn is_scale_factor(v: f64) -> bool {
     (MIN_SCALE..=MAX_SCALE).contains(&v.abs())
 }
