@@ -24,8 +24,7 @@ use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::lighting::ShadingMode;
 use crate::limits::{self, MAX_SEGMENTS, MIN_FOV_DEGREES};
-use crate::scene::written;
-use crate::scene::{AddressMode, Attenuation, Flaps, Material, SpecularModel, Transform};
+use crate::scene::{AddressMode, Attenuation, Flaps, Material, SpecularModel, Transform, written};
 
 macro_rules! checked_number {
     ($(#[$doc:meta])* $name:ident, $ty:ty, $check:expr, $what:literal) => {
