@@ -4,7 +4,7 @@
 
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::reference::image::ReferenceImage;
 use crate::reference::shading::ShadingContext;
 use crate::scene::{ClearColour, Material, RenderTargetSize};

@@ -14,7 +14,7 @@ use glam::{DVec2, DVec3, DVec4, UVec2};
 
 use super::clip::clip_polygon;
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
 use crate::scene::{CameraView, Cull, DrawItem, DrawList, GatheredLights, MeshStore, Pass};
 use crate::systems::clusters::ClusterLists;

@@ -5,7 +5,7 @@
 use bevy_ecs::prelude::*;
 use glam::{DMat4, UVec2, Vec3};
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::render::gpu_types::{
     LightRaw, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, ObjectRaw,
     ShadowViewRaw, ViewRaw,

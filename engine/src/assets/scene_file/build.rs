@@ -7,8 +7,10 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 
-use crate::assets::limits::{self, Budget};
+use crate::assets::files;
+use crate::assets::textures::opaque_texture;
 use crate::assets::{AssetError, did_you_mean};
+use crate::limits::{self, Budget};
 use crate::scene::{
     AddressMode, AmbientLight, Camera, ClearColour, DirectionalLight, LightComponentVisitor,
     LightCulling, LightDisabled, LightShadowQuality, LightSource, Material, Mesh, MeshHandle,
@@ -67,7 +69,7 @@ impl Builder<'_> {
     /// A texture file: a regular file of at most [`limits::MAX_IMAGE_FILE_BYTES`], its size
     /// checked from its header (and against the scene's texture budget) before decoding.
     fn texture(&self, path: &Path, address: AddressMode) -> Result<Texture, String> {
-        let bytes = limits::read_capped(path, limits::MAX_IMAGE_FILE_BYTES)?;
+        let bytes = files::read_capped(path, limits::MAX_IMAGE_FILE_BYTES)?;
         let (w, h) =
             Texture::encoded_dimensions(&bytes).map_err(|e| format!("{}: {e}", path.display()))?;
         self.spend(|b| b.add_texture(w, h))
@@ -162,9 +164,9 @@ impl Builder<'_> {
                 }
                 MeshDef::Gltf { path, mesh } => {
                     let file = self.resolve(path);
-                    limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(
-                        |e| self.error("path", path, format!("mesh \"{name}\": glTF file {e}")),
-                    )?;
+                    files::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
+                        self.error("path", path, format!("mesh \"{name}\": glTF file {e}"))
+                    })?;
                     let mut budget = self.budget.get();
                     let mesh = crate::assets::gltf::load_mesh_limited(
                         &file,
@@ -253,7 +255,7 @@ impl Builder<'_> {
             entities.insert(&def.name, id);
             if let Some(model) = &def.model {
                 let file = self.resolve(&model.path);
-                limits::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
+                files::check_regular_file(&file, limits::MAX_GLTF_FILE_BYTES).map_err(|e| {
                     self.error("path", &model.path, format!("model: glTF file {e}"))
                 })?;
                 let material = match &model.material {
@@ -320,31 +322,20 @@ impl Builder<'_> {
             MaterialDef::Transparent { colour, opacity } => {
                 Material::transparent(coefficients(*colour), opacity.0)
             }
-            MaterialDef::Phong {
-                ka,
-                kd,
-                ks,
-                shininess,
-                opacity,
-                specular,
-                two_sided,
-                texture,
-            } => Material {
-                ka: coefficients(*ka),
-                kd: coefficients(*kd),
-                ks: coefficients(*ks),
-                shininess: shininess.0,
-                opacity: opacity.0,
-                specular: *specular,
-                two_sided: *two_sided,
-                texture: match texture {
+            MaterialDef::Phong(phong) => {
+                let texture = match &phong.texture {
                     Some(t) => Some(*textures.get(t).ok_or_else(|| {
                         self.unknown("texture", "texture", t, self.scene.textures.keys())
                     })?),
                     None => None,
-                },
-                ..Material::BASE
-            },
+                };
+                let mut material = Material {
+                    texture,
+                    ..Material::BASE
+                };
+                phong.set_coefficients(&mut material);
+                material
+            }
         })
     }
 
@@ -438,38 +429,6 @@ impl Builder<'_> {
     }
 }
 
-/// An opaque material samples its texture with alpha 1: the alpha a PNG carries is not
-/// opacity for a material that says it is opaque (glTF's OPAQUE mode says the same), and
-/// would otherwise write holes into the output image's alpha. The texture is copied once per
-/// material that needs it, only when it has a texel that is not opaque.
-pub(crate) fn opaque_texture(
-    world: &mut World,
-    material: &mut Material,
-    copies: &mut HashMap<TextureHandle, TextureHandle>,
-) {
-    if material.opacity < 1.0 || material.alpha_cutoff.is_some() {
-        return;
-    }
-    let Some(handle) = material.texture else {
-        return;
-    };
-    if let Some(copy) = copies.get(&handle) {
-        material.texture = Some(*copy);
-        return;
-    }
-    let mut store = world.resource_mut::<TextureStore>();
-    let Some(texture) = store.get(handle) else {
-        return;
-    };
-    if texture.is_opaque() {
-        return;
-    }
-    let opaque = texture.with_opaque_alpha();
-    let copy = store.add(opaque);
-    copies.insert(handle, copy);
-    material.texture = Some(copy);
-}
-
 /// Where the map key `"name":` is written, as "line:column" (the start of the file when not).
 fn key_place(source: &str, name: &str) -> String {
     let quoted = format!("\"{name}\"");
@@ -545,97 +504,67 @@ pub(crate) fn insert_light(
     light: &LightDef,
     scene_quality: ShadowQuality,
 ) -> Result<(), String> {
-    let (colour, intensity) = match light {
-        LightDef::Point {
-            colour, intensity, ..
-        }
-        | LightDef::Directional {
-            colour, intensity, ..
-        }
-        | LightDef::Spot {
-            colour, intensity, ..
-        }
-        | LightDef::Warn {
-            colour, intensity, ..
-        } => (light_colour(*colour), intensity.0),
-    };
+    let common = &light.common;
+    let (colour, intensity, shadows) = (
+        light_colour(common.colour),
+        common.intensity.0,
+        common.shadows,
+    );
     crate::scene::check_light_power(colour, intensity)?;
-    match light {
-        LightDef::Point {
-            colour,
-            intensity,
-            attenuation,
-            range,
-            shadows,
-            ..
-        } => {
+    match &light.kind {
+        LightKindDef::Point { falloff } => {
             entity.insert(PointLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                attenuation: attenuation.0,
-                range: range.map(|r| r.0),
-                shadows: *shadows,
+                colour,
+                intensity,
+                attenuation: falloff.attenuation.0,
+                range: falloff.range.map(|r| r.0),
+                shadows,
             });
         }
-        LightDef::Directional {
-            colour,
-            intensity,
-            shadows,
-            ..
-        } => {
+        LightKindDef::Directional => {
             entity.insert(DirectionalLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                shadows: *shadows,
+                colour,
+                intensity,
+                shadows,
             });
         }
-        LightDef::Spot {
-            colour,
-            intensity,
-            attenuation,
-            range,
+        LightKindDef::Spot {
+            falloff,
             cone_degrees,
             exponent,
-            shadows,
-            ..
         } => {
             entity.insert(SpotLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                attenuation: attenuation.0,
-                range: range.map(|r| r.0),
+                colour,
+                intensity,
+                attenuation: falloff.attenuation.0,
+                range: falloff.range.map(|r| r.0),
                 cone_half_angle: cone_degrees.0.to_radians(),
                 exponent: exponent.map_or(SpotLight::default().exponent, |e| e.0),
-                shadows: *shadows,
+                shadows,
             });
         }
-        LightDef::Warn {
-            colour,
-            intensity,
-            attenuation,
-            range,
+        LightKindDef::Warn {
+            falloff,
             concentration,
             flaps,
             cone_degrees,
-            shadows,
-            ..
         } => {
             entity.insert(WarnLight {
-                colour: light_colour(*colour),
-                intensity: intensity.0,
-                attenuation: attenuation.0,
-                range: range.map(|r| r.0),
+                colour,
+                intensity,
+                attenuation: falloff.attenuation.0,
+                range: falloff.range.map(|r| r.0),
                 concentration: concentration.0,
                 flaps: flaps.to_flaps(),
                 cone_half_angle: cone_degrees.map(|c| c.0.to_radians()),
-                shadows: *shadows,
+                shadows,
             });
         }
     }
-    if let Some(quality) = light.shadow_quality() {
+    if let Some(quality) = &common.shadow {
         entity.insert(LightShadowQuality(quality.over(scene_quality)?));
     }
-    if light.enabled() {
+    if common.enabled {
         entity.remove::<LightDisabled>();
     } else {
         entity.insert(LightDisabled);

@@ -20,8 +20,9 @@
 use glam::{DMat4, DVec3, UVec2, Vec3};
 
 use crate::lighting;
+use crate::limits::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT};
 use crate::scene::Aabb;
-use crate::systems::{MAX_LIGHTS, MAX_LIGHTS_PER_OBJECT, light_reaches};
+use crate::systems::light_reaches;
 
 /// Side of a screen tile, in pixels: of 32, 64 and 128, 32 saved the most at spheres N = 20,
 /// K = 8 on lavapipe (docs/PERFORMANCE.md, "Light clusters").
