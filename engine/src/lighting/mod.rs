@@ -159,7 +159,7 @@ macro_rules! lighting_model {
         /// One light, ready to evaluate.
         #[derive(Clone, Copy, Debug, PartialEq)]
         pub struct Light {
-            pub kind: super::LightKind,
+            pub kind: crate::lighting::LightKind,
             /// World position (a directional light's lights nothing: it anchors the light's
             /// shadow cascades).
             pub position: $vec3,
@@ -189,7 +189,7 @@ macro_rules! lighting_model {
             /// A white point light at the origin with no fall-off, no range, no cone, no flaps.
             fn default() -> Self {
                 Self {
-                    kind: super::LightKind::Point,
+                    kind: crate::lighting::LightKind::Point,
                     position: $vec3::ZERO,
                     direction: $vec3::NEG_Z,
                     intensity: $vec3::ONE,
@@ -223,7 +223,7 @@ macro_rules! lighting_model {
         /// `v / |v|`, or zero when `v` is too short to have a direction.
         pub fn safe_normalize(v: $vec3) -> $vec3 {
             let len2 = v.dot(v);
-            if len2 > super::NORMALIZE_MIN_LENGTH_SQUARED as $float {
+            if len2 > crate::lighting::NORMALIZE_MIN_LENGTH_SQUARED as $float {
                 v / len2.sqrt()
             } else {
                 $vec3::ZERO
@@ -233,7 +233,7 @@ macro_rules! lighting_model {
         /// `f_att(d) = 1 / (a0 + a1·d + a2·d²)`, the denominator kept away from zero.
         pub fn attenuation(coefficients: $vec3, d: $float) -> $float {
             let denominator = coefficients.x + coefficients.y * d + coefficients.z * d * d;
-            1.0 / denominator.max(super::MIN_ATTENUATION_DENOMINATOR as $float)
+            1.0 / denominator.max(crate::lighting::MIN_ATTENUATION_DENOMINATOR as $float)
         }
 
         /// `(−L·D)^exponent` where −L·D ≥ `cos_cutoff` and the point is in front of the light;
@@ -287,7 +287,7 @@ macro_rules! lighting_model {
         pub fn light_breakdown(light: &Light, surface: &Surface) -> Breakdown {
             let n = safe_normalize(surface.normal);
             let mut out = Breakdown::default();
-            use super::LightKind;
+            use crate::lighting::LightKind;
             let (to_light, f_att, f_dir) = if light.kind == LightKind::Directional {
                 (safe_normalize(-light.direction), 1.0, 1.0)
             } else {

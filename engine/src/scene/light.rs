@@ -9,6 +9,7 @@ use glam::{DVec3, Vec3};
 use crate::lighting::LightKind;
 use crate::lighting::f64::Light;
 use crate::scene::GlobalTransform;
+use crate::scene::values::written32;
 
 /// `f_att(d) = 1 / (a0 + a1·d + a2·d²)`. The classic `1/(d + k)` is `a0 = k, a1 = 1, a2 = 0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -398,7 +399,7 @@ fn check_common(colour: Vec3, intensity: f32) -> Result<(), String> {
         return Err(format!("intensity {intensity} must be finite and ≥ 0"));
     }
     // Ij is what the shaders use: both finite, their product may still overflow f32.
-    super::validate::check_light_power(colour, intensity)
+    check_light_power(colour, intensity)
 }
 
 fn check_range(range: Option<f32>) -> Result<f64, String> {
@@ -439,5 +440,21 @@ fn check_exponent(name: &str, value: f32) -> Result<f64, String> {
         Ok(value as f64)
     } else {
         Err(format!("{name} {value} must be finite and ≥ 0"))
+    }
+}
+
+/// A light's RGB intensity, colour × intensity as the lighting computes it (in f32), must be
+/// finite: past f32's range the product is ∞ and the lit surface goes black.
+pub fn check_light_power(colour: Vec3, intensity: f32) -> Result<(), String> {
+    let power = colour * intensity;
+    if power.is_finite() {
+        Ok(())
+    } else {
+        let c = colour.to_array().map(written32);
+        Err(format!(
+            "colour ({}) × intensity {} overflows a 32-bit float; lower the intensity",
+            c.join(", "),
+            written32(intensity)
+        ))
     }
 }

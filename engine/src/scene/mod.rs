@@ -17,6 +17,7 @@ mod shadow;
 mod texture;
 mod transform;
 mod validate;
+mod values;
 mod view_settings;
 
 pub use bounds::{Aabb, WorldBounds};
@@ -29,6 +30,7 @@ pub use frame::{
     AutoSummary, Cull, DrawItem, DrawList, DrawRecord, GatheredLights, Pass, SHADOW_SLOTS,
     ShadowCaster, ShadowList, ShadowProjection, ShadowView, VISIBILITY_LIGHTS,
 };
+pub use light::check_light_power;
 pub use light::{
     AmbientLight, Attenuation, DirectionalLight, Flaps, LightComponentVisitor, LightCulling,
     LightDisabled, LightSource, PointLight, SpotLight, WarnLight, for_each_light_component,
@@ -41,9 +43,8 @@ pub use shadow::{
 };
 pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};
 pub use transform::Transform;
-pub use validate::{
-    check_light_power, check_projection, scene_problems, validate_scene, written, written32,
-};
+pub use validate::{check_projection, scene_problems, validate_scene};
+pub use values::{written, written32};
 pub use view_settings::ViewSettings;
 
 use bevy_ecs::prelude::*;

@@ -8,55 +8,19 @@
 
 use bevy_ecs::prelude::*;
 
-use glam::{DAffine3, Vec3};
+use glam::DAffine3;
 
 use super::{
     Camera, GlobalTransform, LightComponentVisitor, LightSource, Material, Name, Projection,
     Transform, for_each_light_component,
 };
 use crate::error::EngineError;
+use crate::scene::values::written;
 
 fn label(world: &World, entity: Entity) -> String {
     match world.get::<Name>(entity) {
         Some(name) => format!("entity {entity} ({:?})", name.0),
         None => format!("entity {entity}"),
-    }
-}
-
-/// A number as it was most likely written: `1e39` rather than forty digits, `1e-300` rather
-/// than three hundred zeros (for messages about values past f32's range).
-pub fn written(v: f64) -> String {
-    let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
-/// [`written`] for an f32, in f32's own shortest digits (`3e38`, not `3.0000000054977558e38`).
-pub fn written32(v: f32) -> String {
-    let a = v.abs();
-    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
-}
-
-/// A light's RGB intensity, colour × intensity as the lighting computes it (in f32), must be
-/// finite: past f32's range the product is ∞ and the lit surface goes black.
-pub fn check_light_power(colour: Vec3, intensity: f32) -> Result<(), String> {
-    let power = colour * intensity;
-    if power.is_finite() {
-        Ok(())
-    } else {
-        let c = colour.to_array().map(written32);
-        Err(format!(
-            "colour ({}) × intensity {} overflows a 32-bit float; lower the intensity",
-            c.join(", "),
-            written32(intensity)
-        ))
     }
 }
 
@@ -186,6 +150,8 @@ pub fn scene_problems(world: &mut World) -> Vec<(Entity, String)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::scene::check_light_power;
+    use glam::Vec3;
 
     #[test]
     fn projections_must_be_usable_in_f32() {

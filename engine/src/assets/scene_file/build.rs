@@ -20,7 +20,7 @@ use crate::scene::{
 };
 
 use super::schema::*;
-use super::{line_column, place_of};
+use crate::assets::scene_file::places::{line_column, place_of};
 
 /// Which World entity each of the file's entities became, by its name: what an edit of
 /// "lamp" changes (a glTF model's imported entities may repeat a file entity's name).
