@@ -1,6 +1,7 @@
 //! Batch rendering (docs/BATCH.md): a demo rendered as shards into one folder makes the files
 //! of a whole render; `game gif` assembles them into the GIF `game demo --gif` writes, and
-//! refuses folders it cannot; the deployment files run valid `game` command lines.
+//! refuses folders it cannot; the deployment files run valid `game` command lines; a render
+//! stopped by a signal leaves whole files only and a rerun finishes it.
 
 #[path = "support/png.rs"]
 mod png;
@@ -45,7 +46,8 @@ fn assert_refused(output: &Output, needle: &str) {
     );
 }
 
-/// The files of `dir`, sorted, with their bytes.
+/// The frames in `dir` (its hidden `.render` key left out), with their bytes; no
+/// half-written frame may be there.
 fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
@@ -55,6 +57,10 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
                 e.file_name().into_string().unwrap(),
                 std::fs::read(e.path()).unwrap(),
             )
+        })
+        .filter(|(name, _)| {
+            assert!(!name.ends_with(".partial"), "a half-written {name} is left");
+            !name.starts_with('.')
         })
         .collect();
     files.sort();
@@ -593,4 +599,94 @@ fn the_slurm_array_renders_every_frame_and_its_check_passes() {
     }
     let stdout = run_localised(&localised(&gif, &container, &shared), &[]);
     assert!(stdout.contains("240 frames written"), "{stdout}");
+}
+
+/// A scheduler's SIGTERM in the middle of a batch render: the run stops after the frame in
+/// hand and says how far it got, every file it left is a whole frame (the very bytes of an
+/// uninterrupted render), and the same command run again renders only the rest. Frames of
+/// another render in the folder are refused unless --overwrite.
+#[test]
+fn a_render_stopped_by_a_signal_leaves_whole_frames_and_a_rerun_finishes_it() {
+    let demo = repo(DEMO);
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "demo",
+            demo.to_str().unwrap(),
+            "--headless",
+            "--out",
+            out.to_str().unwrap(),
+            "--frames",
+            "0..180",
+            "--size",
+            "160x90",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let whole = scratch::fresh("whole");
+    assert_ok(&game(&as_strs(&args(&whole)), &[]));
+    let whole_files = files(&whole);
+    assert_eq!(whole_files.len(), 180);
+
+    let stopped = scratch::fresh("stopped");
+    let child = Command::new(env!("CARGO_BIN_EXE_game"))
+        .args(args(&stopped))
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .stderr(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .spawn()
+        .expect("run game");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while files(&stopped).len() < 5 {
+        assert!(std::time::Instant::now() < deadline, "no frames written");
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    // SAFETY: kill(2) on our own child's pid, which has not been waited for yet.
+    assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGTERM) }, 0);
+    let output = child.wait_with_output().expect("wait for game");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        !output.status.success(),
+        "a stopped render exited 0:\n{stderr}"
+    );
+    assert!(stderr.contains("stopped by a signal"), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let left = files(&stopped);
+    assert!(
+        (5..180).contains(&left.len()),
+        "{} frames left: the signal came too late to test anything",
+        left.len()
+    );
+    for (name, bytes) in &left {
+        let same = whole_files
+            .iter()
+            .find(|(n, _)| n == name)
+            .expect("a frame of the demo");
+        assert!(
+            &same.1 == bytes,
+            "{name} differs from the uninterrupted render's"
+        );
+    }
+
+    let rerun = assert_ok(&game(&as_strs(&args(&stopped)), &[]));
+    assert!(
+        rerun.contains(&format!("{} frames already written", left.len())),
+        "the rerun did not skip the frames there:\n{rerun}"
+    );
+    assert!(files(&stopped) == whole_files, "the resumed render differs");
+
+    let mut other = args(&stopped);
+    let last = other.len() - 1;
+    other[last] = "32x18".into();
+    assert_refused(
+        &game(&as_strs(&other), &[]),
+        "holds frames of another render",
+    );
+    other.push("--overwrite".into());
+    assert_ok(&game(&as_strs(&other), &[]));
+    assert_eq!(files(&stopped).len(), 180);
+}
+
+fn as_strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
 }

@@ -57,12 +57,113 @@ impl GifWriter {
 /// Writes `out/frame_NNNNN.png` through a hidden file renamed into place, so that a render
 /// killed mid-write (a preempted batch pod) leaves no truncated frame for `game gif` to find.
 fn save_frame(image: &image::RgbaImage, out: &Path, frame: u32) -> Result<()> {
-    let name = format!("frame_{frame:05}.png");
-    let (partial, path) = (out.join(format!(".{name}.partial")), out.join(&name));
-    image
+    let (partial, path) = (out.join(partial_name(frame)), frame_path(out, frame));
+    let saved = image
         .save_with_format(&partial, image::ImageFormat::Png)
-        .and_then(|()| std::fs::rename(&partial, &path).map_err(image::ImageError::IoError))
-        .with_context(|| format!("cannot write {}", path.display()))
+        .and_then(|()| std::fs::rename(&partial, &path).map_err(image::ImageError::IoError));
+    if saved.is_err() {
+        // A full disk leaves no half-written file behind: only complete frames have names.
+        let _ = std::fs::remove_file(&partial);
+    }
+    saved.with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn frame_path(out: &Path, frame: u32) -> PathBuf {
+    out.join(format!("frame_{frame:05}.png"))
+}
+
+/// A frame being written, named for its process: shards share a folder.
+fn partial_name(frame: u32) -> String {
+    format!(".frame_{frame:05}.png.{}.partial", std::process::id())
+}
+
+/// Whether a partial file was left by a process that is gone (on Linux; elsewhere none is
+/// taken to be, and the file stays).
+fn left_by_a_dead_process(name: &str) -> bool {
+    let pid = name
+        .strip_suffix(".partial")
+        .and_then(|n| n.rsplit('.').next())
+        .and_then(|pid| pid.parse::<u32>().ok());
+    match pid {
+        Some(pid) => {
+            Path::new("/proc/self").exists() && !Path::new("/proc").join(pid.to_string()).exists()
+        }
+        None => false,
+    }
+}
+
+/// Whether `path` is a whole PNG file: its signature first and its IEND chunk last (what a
+/// write cut short by a kill or a full disk lacks).
+fn is_complete_png(path: &Path) -> bool {
+    use std::io::{Read, Seek, SeekFrom};
+    const SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
+    const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60, 0x82];
+    let read = || -> std::io::Result<bool> {
+        let mut file = std::fs::File::open(path)?;
+        if !file.metadata()?.is_file() {
+            return Ok(false);
+        }
+        let (mut head, mut tail) = ([0u8; 8], [0u8; 12]);
+        file.read_exact(&mut head)?;
+        file.seek(SeekFrom::End(-12))?;
+        file.read_exact(&mut tail)?;
+        Ok(head == SIGNATURE && tail == IEND)
+    };
+    read().unwrap_or(false)
+}
+
+/// The name of the file in a frame folder that says which render its frames belong to.
+const RENDER_KEY_FILE: &str = ".render";
+
+/// Prepares `out` for the frames of the render `key` names, and returns the frames already
+/// there whole (which a rerun skips: a preempted job restarted, another shard of the same
+/// render). Frames of another render (another demo, size, mode or MSAA) are an error unless
+/// `overwrite`; half-written frames of a killed run are removed.
+fn resume_frames(
+    out: &Path,
+    key: &str,
+    overwrite: bool,
+) -> Result<std::collections::BTreeSet<u32>> {
+    let key_path = out.join(RENDER_KEY_FILE);
+    let mut present = std::collections::BTreeSet::new();
+    let entries =
+        std::fs::read_dir(out).with_context(|| format!("cannot read {}", out.display()))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.starts_with(".frame_") && name.ends_with(".partial") {
+            if left_by_a_dead_process(&name) {
+                let _ = std::fs::remove_file(entry.path());
+            }
+        } else if let Some(number) = name
+            .strip_prefix("frame_")
+            .and_then(|n| n.strip_suffix(".png"))
+            && let Ok(frame) = number.parse::<u32>()
+            && is_complete_png(&entry.path())
+        {
+            present.insert(frame);
+        }
+    }
+    let written = std::fs::read_to_string(&key_path).ok();
+    match written {
+        Some(written) if written == key && !overwrite => return Ok(present),
+        Some(written) if !overwrite && !present.is_empty() => bail!(
+            "{} holds frames of another render ({}); give --overwrite to render them again, \
+             or another folder",
+            out.display(),
+            written.trim()
+        ),
+        None if !overwrite && !present.is_empty() => bail!(
+            "{} holds frames that no render of this engine claims; give --overwrite to render \
+             them again, or another folder",
+            out.display()
+        ),
+        _ => {}
+    }
+    let partial = out.join(format!("{RENDER_KEY_FILE}.{}.partial", std::process::id()));
+    std::fs::write(&partial, key)
+        .and_then(|()| std::fs::rename(&partial, &key_path))
+        .with_context(|| format!("cannot write {}", key_path.display()))?;
+    Ok(std::collections::BTreeSet::new())
 }
 
 /// Frames rendered but not yet written that the renderer may get ahead by (3.7 MB each at
@@ -150,16 +251,26 @@ pub fn parse_frames(s: &str) -> Result<std::ops::Range<u32>, String> {
 /// timeline animates is set at every frame, so frame k is the same picture whatever was
 /// rendered before it in this process: a shard that starts at k renders what a whole run
 /// renders there (tests/demos.rs holds the files byte-identical).
-pub fn render_headless(
-    demo: &Path,
-    out: Option<&Path>,
-    frames: Option<std::ops::Range<u32>>,
-    shard: Option<Shard>,
-    gif: Option<&Path>,
-    size: UVec2,
-    mode: Option<engine::scene::Shading>,
-    msaa: Option<engine::scene::Msaa>,
-) -> Result<()> {
+///
+/// Frames already in `out` from an earlier run of the same render are skipped (unless
+/// `--overwrite`, or a GIF is written, which needs every frame). SIGINT or SIGTERM stops the
+/// run after the frame in hand: the frames written are whole, and the error says how far it
+/// got (a second SIGINT exits at once).
+pub fn render_headless(args: &DemoArgs) -> Result<()> {
+    let DemoArgs {
+        demo,
+        out,
+        frames,
+        shard,
+        gif,
+        size,
+        mode,
+        msaa,
+        overwrite,
+        ..
+    } = args;
+    let (demo, out, gif) = (demo.as_path(), out.as_deref(), gif.as_deref());
+    let (frames, shard, size, mode, msaa) = (frames.clone(), *shard, *size, *mode, *msaa);
     // Output paths, the size and the shard first: nothing is rendered for an output that
     // would fail.
     crate::args::check_size(size, 0, true)?;
@@ -178,6 +289,7 @@ pub fn render_headless(
         }
         std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     }
+    let stop = stop_on_signals()?;
     let (mut world, timeline) = timeline::load(demo)?;
     let count = timeline.frame_count();
     let frames = frames.unwrap_or(0..count);
@@ -205,6 +317,27 @@ pub fn render_headless(
         }
         None => frames,
     };
+    let key = format!(
+        "demo {} at {}x{}, mode {}, msaa {}\n",
+        std::fs::canonicalize(demo)
+            .unwrap_or(demo.to_path_buf())
+            .display(),
+        size.x,
+        size.y,
+        mode.map_or("as the demo sets".to_string(), |m| format!("{m:?}")),
+        msaa.map_or("as the scene sets".to_string(), |m| m.samples().to_string()),
+    );
+    let done = match out {
+        Some(out) if gif.is_none() => resume_frames(out, &key, *overwrite)?,
+        Some(out) => resume_frames(out, &key, true)?,
+        None => Default::default(),
+    };
+    let skipped = frames.clone().filter(|f| done.contains(f)).count();
+    if skipped > 0 {
+        tracing::info!(
+            "{skipped} frames already written by an earlier run of this render: skipped"
+        );
+    }
     let encoder = gif
         .map(|gif| GifWriter::create(gif, timeline.fps))
         .transpose()?;
@@ -221,7 +354,17 @@ pub fn render_headless(
     );
     bar.set_message(demo.display().to_string());
     let started = std::time::Instant::now();
+    let mut rendered = 0usize;
+    let mut stopped = false;
     for frame in frames.clone() {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            stopped = true;
+            break;
+        }
+        if done.contains(&frame) {
+            bar.inc(1);
+            continue;
+        }
         timeline.apply(&mut world, frame as f64 / timeline.fps as f64);
         if let Some(shading) = mode {
             crate::setup::apply_shading(&mut world, shading);
@@ -229,10 +372,19 @@ pub fn render_headless(
         crate::setup::calibrate_if_auto(&mut renderer, &mut world)?;
         let image = renderer.render(&mut world, size)?;
         writer.send(frame, image)?;
+        rendered += 1;
         bar.inc(1);
     }
     writer.finish()?;
     bar.finish();
+    if stopped {
+        bail!(
+            "stopped by a signal: {} of {} frames are written ({rendered} this run); every \
+             file written is whole, and running the same command again renders the rest",
+            skipped + rendered,
+            frames.len()
+        );
+    }
     let seconds = started.elapsed().as_secs_f64();
     tracing::info!(
         frames = frames.len(),
@@ -281,6 +433,29 @@ pub struct DemoArgs {
     /// over the scene's setting.
     #[arg(long)]
     pub msaa: Option<engine::scene::Msaa>,
+    /// Render every frame again, also those an earlier run of the same render (or of another
+    /// one) left in --out. Without it a rerun skips the frames already there.
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// A flag SIGINT and SIGTERM set (a batch render checks it between frames); a second SIGINT
+/// exits at once.
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let register = || -> std::io::Result<()> {
+        signal_hook::flag::register_conditional_shutdown(
+            SIGINT,
+            130,
+            std::sync::Arc::clone(&stop),
+        )?;
+        signal_hook::flag::register(SIGINT, std::sync::Arc::clone(&stop))?;
+        signal_hook::flag::register(SIGTERM, std::sync::Arc::clone(&stop))?;
+        Ok(())
+    };
+    register().context("cannot listen for SIGINT and SIGTERM")?;
+    Ok(stop)
 }
 
 pub fn run(args: DemoArgs) -> Result<()> {
@@ -288,16 +463,7 @@ pub fn run(args: DemoArgs) -> Result<()> {
         if args.out.is_none() && args.gif.is_none() {
             bail!("--headless needs --out DIR (and/or --gif FILE)");
         }
-        return render_headless(
-            &args.demo,
-            args.out.as_deref(),
-            args.frames,
-            args.shard,
-            args.gif.as_deref(),
-            args.size,
-            args.mode,
-            args.msaa,
-        );
+        return render_headless(&args);
     }
     crate::viewer::run(crate::viewer::ViewerOptions {
         scene: None,
