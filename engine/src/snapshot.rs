@@ -37,8 +37,9 @@ use image::{Rgba, RgbaImage};
 use serde::{Deserialize, Serialize};
 
 use crate::assets::AssetError;
-use crate::assets::limits::{MAX_IMAGE_FILE_BYTES, read_capped};
+use crate::assets::files::read_capped;
 use crate::error::EngineError;
+use crate::limits::MAX_IMAGE_FILE_BYTES;
 use crate::metrics::{Masks, flip_mean};
 use crate::render::{RenderSettings, Renderer};
 use crate::scene::Msaa;
@@ -707,7 +708,7 @@ impl Tolerances {
         if !path.exists() {
             return Ok(Self::default());
         }
-        let text = crate::assets::limits::read_text(&path)?;
+        let text = crate::assets::files::read_text(&path)?;
         Self::parse(&text, &path)
     }
 

@@ -12,6 +12,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, Subcommand};
+use engine::lighting::ShadingMode;
 use engine::render::Renderer;
 use engine::scene::Shading;
 use engine::scenes;
@@ -227,10 +228,12 @@ fn render(args: RenderArgs) -> Result<()> {
         }
     }
     if let Some(auto) = stats.auto {
+        let chosen: Vec<String> = ShadingMode::ALL
+            .iter()
+            .map(|m| format!("{} {}", m.name(), auto.objects[m.index()]))
+            .collect();
         tracing::info!(
-            phong = auto.objects[0],
-            gouraud = auto.objects[1],
-            flat = auto.objects[2],
+            objects = %chosen.join(", "),
             max_predicted_error = auto.max_predicted_error,
             "auto shading chose"
         );

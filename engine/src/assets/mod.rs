@@ -2,10 +2,16 @@
 //!
 //! Every failure is an [`AssetError`] naming the file and the place in it (line and column
 //! for scene files, the JSON path for glTF), never a panic.
+//!
+//! The files, each importing only those below it: `timeline` (demo files) over `scene_file`
+//! (RON scenes) over `gltf` (models), which share `textures` (what an importer does with a
+//! material's texture) and `files` (regular files read within their limits). The limits
+//! themselves are [`crate::limits`].
 
+pub mod files;
 pub mod gltf;
-pub mod limits;
 pub mod scene_file;
+mod textures;
 pub mod timeline;
 
 use std::path::PathBuf;
@@ -41,6 +47,13 @@ impl AssetError {
             message: message.into(),
         }
     }
+}
+
+/// How the engine reads RON (scene and demo files): an optional value may be written as
+/// `Some(v)` or as the plain `v` (RON's `implicit_some`), one convention for every optional
+/// field. Files written either way before still read as they did.
+pub(crate) fn ron_options() -> ron::Options {
+    ron::Options::default().with_default_extension(ron::extensions::Extensions::IMPLICIT_SOME)
 }
 
 /// The edit distance between two short strings, for "did you mean" hints.

@@ -35,8 +35,9 @@ use shading::{
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, UVec2};
 
-use crate::EngineError;
+use crate::error::EngineError;
 use crate::lighting::ShadingMode;
+use crate::limits::MAX_SUPERSAMPLING_GRID;
 use crate::scene::{
     ClearColour, Cull, DrawItem, DrawList, DrawRecord, GatheredLights, MeshStore, RenderTargetSize,
     TextureStore,
@@ -58,9 +59,6 @@ pub fn render_reference_on(
 ) -> Result<ReferenceImage, EngineError> {
     render_reference_with(world, size, threads, 1)
 }
-
-/// The most samples per pixel side of the supersampled reference: 8 × 8 = 64 samples.
-pub const MAX_SUPERSAMPLING_GRID: u32 = 8;
 
 /// [`render_reference`] with `grid` × `grid` samples per pixel, box-filtered in linear colour:
 /// the anti-aliased picture MSAA approximates, each triangle shaded once per pixel at its

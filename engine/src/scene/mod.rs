@@ -44,6 +44,7 @@ mod shadow;
 mod texture;
 mod transform;
 mod validate;
+mod values;
 mod view_settings;
 
 pub use bounds::{Aabb, WorldBounds};
@@ -56,6 +57,7 @@ pub use frame::{
     AutoSummary, Cull, DrawItem, DrawList, DrawRecord, GatheredLights, Pass, SHADOW_SLOTS,
     ShadowCaster, ShadowList, ShadowProjection, ShadowView, VISIBILITY_LIGHTS,
 };
+pub use light::check_light_power;
 pub use light::{
     AmbientLight, Attenuation, DirectionalLight, Flaps, LightComponentVisitor, LightCulling,
     LightDisabled, LightSource, PointLight, SpotLight, WarnLight, for_each_light_component,
@@ -63,18 +65,13 @@ pub use light::{
 pub use mesh::{Mesh, MeshHandle, MeshStore};
 pub use msaa::{MSAA_COUNTS, Msaa};
 pub use shadow::{
-    CASCADE_BLEND, LightShadowQuality, MAX_CASCADES, MAX_SHADOW_ATLAS_BYTES, MAX_SHADOW_MAP_SIZE,
-    MAX_SHADOW_VIEWS, MIN_SHADOW_MAP_SIZE, NotShadowCaster, NotShadowReceiver, ShadowFilter,
+    CASCADE_BLEND, LightShadowQuality, NotShadowCaster, NotShadowReceiver, ShadowFilter,
     ShadowQuality, ShadowSettings, is_shadow_caster,
 };
-pub use texture::{
-    AddressMode, MAX_TEXTURE_PIXELS, MAX_TEXTURE_SIDE, Texture, TextureHandle, TextureStore,
-    check_size as check_texture_size,
-};
+pub use texture::{AddressMode, Texture, TextureHandle, TextureStore};
 pub use transform::Transform;
-pub use validate::{
-    check_light_power, check_projection, scene_problems, validate_scene, written, written32,
-};
+pub use validate::{check_projection, scene_problems, validate_scene};
+pub use values::{written, written32};
 pub use view_settings::ViewSettings;
 
 use bevy_ecs::prelude::*;

@@ -14,6 +14,7 @@
 
 mod build;
 pub mod edit;
+mod places;
 mod schema;
 mod write;
 
@@ -25,80 +26,41 @@ use std::path::{Path, PathBuf};
 
 use bevy_ecs::prelude::*;
 
-use super::limits::{self, Budget};
-use super::{AssetError, did_you_mean};
+use super::{AssetError, did_you_mean, ron_options};
+use crate::assets::files;
+use crate::limits::Budget;
 use crate::scene::Name;
 
 use build::Builder;
-pub(crate) use build::opaque_texture;
-
-/// Line and column (1-based) of byte `offset` in `source`.
-fn line_column(source: &str, offset: usize) -> (usize, usize) {
-    let before = &source[..offset.min(source.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    (line, column)
-}
-
-/// Where `"name"` first appears after `key:` in the source (for reference errors), as
-/// "line:column"; where it first appears at all, or the start of the file, when it cannot be
-/// found there.
-pub(crate) fn place_of(source: &str, key: &str, name: &str) -> String {
-    find_place(source, key, name).unwrap_or_else(|| {
-        let fallback = source.find(&format!("\"{name}\"")).unwrap_or(0);
-        let (l, c) = line_column(source, fallback);
-        format!("{l}:{c}")
-    })
-}
-
-/// Where `"name"` is written after `key:`, as "line:column"; `None` when it is not.
-pub(crate) fn find_place(source: &str, key: &str, name: &str) -> Option<String> {
-    let quoted = format!("\"{name}\"");
-    let mut search = 0;
-    while let Some(found) = source[search..].find(&quoted) {
-        let at = search + found;
-        let before = source[..at].trim_end();
-        let before = before
-            .strip_suffix("Some(")
-            .map_or(before, |b| b.trim_end());
-        if before.ends_with(&format!("{key}:")) {
-            let (l, c) = line_column(source, at);
-            return Some(format!("{l}:{c}"));
-        }
-        search = at + quoted.len();
-    }
-    None
-}
+pub(crate) use places::{find_place, place_of};
 
 /// Parses scene text; `file` names it in messages.
 pub fn parse(source: &str, file: &Path) -> Result<SceneFile, AssetError> {
-    ron::Options::default()
-        .from_str::<SceneFile>(source)
-        .map_err(|e| {
-            let place = format!("{}:{}", e.span.start.line, e.span.start.col);
-            let mut message = e.code.to_string();
-            if let ron::Error::NoSuchStructField {
-                expected, found, ..
-            } = &e.code
-                && let Some(hint) = did_you_mean(found, expected.iter().copied())
-            {
-                message += &format!(" (did you mean `{hint}`?)");
-            }
-            if let ron::Error::NoSuchEnumVariant {
-                expected, found, ..
-            } = &e.code
-                && let Some(hint) = did_you_mean(found, expected.iter().copied())
-            {
-                message += &format!(" (did you mean `{hint}`?)");
-            }
-            AssetError::invalid(file, place, message)
-        })
+    ron_options().from_str::<SceneFile>(source).map_err(|e| {
+        let place = format!("{}:{}", e.span.start.line, e.span.start.col);
+        let mut message = e.code.to_string();
+        if let ron::Error::NoSuchStructField {
+            expected, found, ..
+        } = &e.code
+            && let Some(hint) = did_you_mean(found, expected.iter().copied())
+        {
+            message += &format!(" (did you mean `{hint}`?)");
+        }
+        if let ron::Error::NoSuchEnumVariant {
+            expected, found, ..
+        } = &e.code
+            && let Some(hint) = did_you_mean(found, expected.iter().copied())
+        {
+            message += &format!(" (did you mean `{hint}`?)");
+        }
+        AssetError::invalid(file, place, message)
+    })
 }
 
 /// The files a scene file refers to (textures, glTF meshes and models), resolved against its
 /// folder: what a viewer watches for changes besides the scene file itself.
 pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
-    let source = limits::read_text(path)?;
+    let source = files::read_text(path)?;
     let scene = parse(&source, path)?;
     let base = path.parent().unwrap_or(Path::new("."));
     let mut files: Vec<PathBuf> = scene
@@ -122,9 +84,9 @@ pub fn referenced_files(path: &Path) -> Result<Vec<PathBuf>, AssetError> {
 }
 
 /// Reads a scene file into a new World. The file must be a regular file of at most
-/// [`limits::MAX_SCENE_FILE_BYTES`], UTF-8 (a leading byte-order mark is allowed).
+/// [`crate::limits::MAX_SCENE_FILE_BYTES`], UTF-8 (a leading byte-order mark is allowed).
 pub fn load(path: &Path) -> Result<World, AssetError> {
-    let source = limits::read_text(path)?;
+    let source = files::read_text(path)?;
     load_str(&source, path)
 }
 
@@ -136,7 +98,7 @@ pub fn load_str(source: &str, path: &Path) -> Result<World, AssetError> {
 /// Reads a scene file into a new World and keeps what the file said, for [`edit`] and
 /// [`save`].
 pub fn load_document(path: &Path) -> Result<(World, SceneFile), AssetError> {
-    let source = limits::read_text(path)?;
+    let source = files::read_text(path)?;
     load_document_str(&source, path)
 }
 
