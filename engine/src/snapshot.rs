@@ -343,8 +343,9 @@ pub struct Snapshot {
     /// The size a World or scene file is rendered at (320×180 by default: small goldens).
     pub size: UVec2,
     pub tolerance: Tolerance,
-    /// Where a failure writes its pictures (`target/snapshot-failures` under the working
-    /// folder by default: git-ignored, and what `cargo test` starts in is the package's).
+    /// Where a failure writes its pictures: by default `target/snapshot-failures` under the
+    /// working folder, which `cargo test` sets to the package's (in a workspace member that
+    /// is the member's folder, not the workspace's `target/`: set it where it is ignored).
     pub failures: PathBuf,
     /// Write the golden instead of comparing (default: [`updating_from_env`]).
     pub update: bool,
