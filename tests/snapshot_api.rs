@@ -136,6 +136,17 @@ fn bad_goldens_and_scenes_are_errors_naming_the_file() {
         "{error}"
     );
 
+    // A few dozen bytes that declare a 100 000 × 100 000 image: refused from the header, not
+    // decoded (40 GB).
+    let bomb = dir.join("bomb.png");
+    std::fs::write(&bomb, png_header(100_000, 100_000)).unwrap();
+    let error = check(&bomb);
+    assert!(
+        matches!(error, SnapshotError::SizeMismatch { .. }),
+        "{error}"
+    );
+    assert!(error.to_string().contains("bomb.png"), "{error}");
+
     let fifo = dir.join("fifo.png");
     let made = std::process::Command::new("mkfifo")
         .arg(&fifo)
@@ -187,4 +198,34 @@ fn a_lavapipe_golden_holds_on_either_backend_across_backends() {
         .assert_world(&mut support::renderer(), &mut world)
         .unwrap_or_else(|e| panic!("{e}"));
     eprintln!("{outcome}");
+}
+
+/// A PNG's signature, IHDR chunk (8-bit RGBA) declaring `width` × `height`, an empty IDAT
+/// and IEND: a header a decoder reads, with no pixels behind it.
+fn png_header(width: u32, height: u32) -> Vec<u8> {
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut crc = !0u32;
+        for &b in bytes {
+            crc ^= b as u32;
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 {
+                    (crc >> 1) ^ 0xedb8_8320
+                } else {
+                    crc >> 1
+                };
+            }
+        }
+        !crc
+    }
+    let mut ihdr = b"IHDR".to_vec();
+    ihdr.extend(width.to_be_bytes());
+    ihdr.extend(height.to_be_bytes());
+    ihdr.extend([8, 6, 0, 0, 0]);
+    let mut png = vec![0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
+    for chunk in [ihdr, b"IDAT".to_vec(), b"IEND".to_vec()] {
+        png.extend((chunk.len() as u32 - 4).to_be_bytes());
+        png.extend(&chunk);
+        png.extend(crc32(&chunk).to_be_bytes());
+    }
+    png
 }

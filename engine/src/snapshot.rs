@@ -426,15 +426,8 @@ impl Snapshot {
                 diff: None,
             });
         }
-        let golden = read_golden(&self.golden)?;
         let size = |i: &RgbaImage| UVec2::new(i.width(), i.height());
-        if size(&golden) != size(actual) {
-            return Err(SnapshotError::SizeMismatch {
-                path: self.golden.clone(),
-                golden: size(&golden),
-                actual: size(actual),
-            });
-        }
+        let golden = read_golden(&self.golden, size(actual))?;
         let masks_error = |reason: String| SnapshotError::Masks {
             path: self.golden.clone(),
             reason,
@@ -649,8 +642,10 @@ fn stem(path: &Path) -> String {
         .unwrap_or_else(|| "snapshot".into())
 }
 
-/// Reads a golden: a regular file (a FIFO would block a plain open), a PNG, decoded to RGBA.
-fn read_golden(path: &Path) -> Result<RgbaImage, SnapshotError> {
+/// Reads a golden: a regular file (a FIFO would block a plain open), a PNG of the size
+/// `expected` (checked from its header before it is decoded, so a small file declaring a huge
+/// image is refused, not allocated), decoded to RGBA.
+fn read_golden(path: &Path, expected: UVec2) -> Result<RgbaImage, SnapshotError> {
     let bytes =
         read_capped(path, MAX_IMAGE_FILE_BYTES).map_err(|reason| SnapshotError::MissingGolden {
             path: path.into(),
@@ -664,8 +659,23 @@ fn read_golden(path: &Path) -> Result<RgbaImage, SnapshotError> {
     if format != image::ImageFormat::Png {
         return Err(bad(format!("it holds {format:?}, not PNG")));
     }
-    let decoded = image::load_from_memory_with_format(&bytes, image::ImageFormat::Png)
-        .map_err(|e| bad(e.to_string()))?;
+    let (width, height) =
+        crate::scene::Texture::encoded_dimensions(&bytes).map_err(|e| bad(e.to_string()))?;
+    if UVec2::new(width, height) != expected {
+        return Err(SnapshotError::SizeMismatch {
+            path: path.into(),
+            golden: UVec2::new(width, height),
+            actual: expected,
+        });
+    }
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(width);
+    limits.max_image_height = Some(height);
+    // The decoded image (up to 16 bytes a pixel for 16-bit RGBA) and its RGBA8 copy.
+    limits.max_alloc = Some(width as u64 * height as u64 * 20 + (1 << 20));
+    let mut reader = image::ImageReader::with_format(std::io::Cursor::new(&bytes), format);
+    reader.limits(limits);
+    let decoded = reader.decode().map_err(|e| bad(e.to_string()))?;
     Ok(decoded.to_rgba8())
 }
 
