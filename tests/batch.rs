@@ -637,7 +637,18 @@ fn a_render_stopped_by_a_signal_leaves_whole_frames_and_a_rerun_finishes_it() {
         .spawn()
         .expect("run game");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
-    while files(&stopped).len() < 5 {
+    // Counted by name: while the render runs, a frame being written is there as a partial file.
+    let frames_written = |dir: &Path| {
+        std::fs::read_dir(dir)
+            .unwrap()
+            .filter(|e| {
+                let name = e.as_ref().unwrap().file_name();
+                let name = name.to_string_lossy();
+                name.starts_with("frame_") && name.ends_with(".png")
+            })
+            .count()
+    };
+    while frames_written(&stopped) < 5 {
         assert!(std::time::Instant::now() < deadline, "no frames written");
         std::thread::sleep(std::time::Duration::from_millis(10));
     }
