@@ -4,15 +4,18 @@
 //! GPU and in the f64 reference, while the scene's components and resources stay as the file
 //! loaded them.
 
+#[path = "support/scene_state.rs"]
+mod scene_state;
 #[path = "support/mod.rs"]
 mod support;
+
+use scene_state::scene_state;
 
 use std::path::Path;
 
 use bevy_ecs::prelude::*;
 use engine::assets::scene_file::{self, edit::entity_named};
 use engine::lighting::ShadingMode;
-use engine::scene::Name;
 use engine::scene::*;
 use glam::UVec2;
 
@@ -21,53 +24,6 @@ fn load() -> World {
     scene_file::load_document(&path)
         .unwrap_or_else(|e| panic!("{e}"))
         .0
-}
-
-/// Every component and resource the scene file sets, per entity, as Debug text (Rust's float
-/// Debug round-trips, so equal text is equal bits).
-fn scene_state(world: &mut World) -> Vec<String> {
-    let mut lines = vec![
-        format!("{:?}", world.resource::<AmbientLight>()),
-        format!("{:?}", world.resource::<ClearColour>()),
-        format!("{:?}", world.resource::<LightCulling>()),
-        format!("{:?}", world.resource::<ShadowSettings>()),
-        format!("{:?}", world.get_resource::<Msaa>()),
-    ];
-    let mut entities: Vec<Entity> = world.iter_entities().map(|e| e.id()).collect();
-    entities.sort_by_key(|e| e.index());
-    for e in entities {
-        let r = world.entity(e);
-        let mut line = format!("{e}:");
-        macro_rules! part {
-            ($($t:ty),*) => {$(
-                if let Some(c) = r.get::<$t>() {
-                    line += &format!(" {c:?}");
-                }
-            )*};
-        }
-        part!(
-            Name,
-            Transform,
-            ChildOf,
-            MeshHandle,
-            Material,
-            ShadingOverride,
-            NotShadowCaster,
-            NotShadowReceiver,
-            PointLight,
-            DirectionalLight,
-            SpotLight,
-            WarnLight,
-            LightDisabled,
-            LightShadowQuality,
-            Camera
-        );
-        // Entities with none of these are the ECS's own (resources live on entities).
-        if !line.ends_with(':') {
-            lines.push(line);
-        }
-    }
-    lines
 }
 
 /// The viewer's old way: the same choice written into the scene's components.

@@ -193,13 +193,17 @@ fn lights_on(world: &mut World) -> Vec<Entity> {
 }
 
 #[cfg(test)]
+#[path = "../../../tests/support/scene_state.rs"]
+mod scene_state;
+
+#[cfg(test)]
 mod tests {
     use std::path::Path;
 
-    use bevy_ecs::prelude::ChildOf;
     use engine::assets::scene_file::{self, SceneFile};
     use engine::scene::*;
 
+    use super::scene_state::scene_state;
     use super::*;
     use crate::viewer::keys::BINDINGS;
 
@@ -212,52 +216,6 @@ mod tests {
         );
         assert_ne!(text, engine::scenes::DEFAULT_SCENE_RON);
         scene_file::load_document_str(&text, Path::new("assets/scenes/default.ron")).unwrap()
-    }
-
-    /// Every component and resource a scene file sets, per entity, as Debug text.
-    fn scene_state(world: &mut World) -> Vec<String> {
-        let mut lines = vec![
-            format!("{:?}", world.resource::<AmbientLight>()),
-            format!("{:?}", world.resource::<ClearColour>()),
-            format!("{:?}", world.resource::<LightCulling>()),
-            format!("{:?}", world.resource::<ShadowSettings>()),
-            format!("{:?}", world.get_resource::<Msaa>()),
-        ];
-        let mut entities: Vec<Entity> = world.iter_entities().map(|e| e.id()).collect();
-        entities.sort_by_key(|e| e.index());
-        for e in entities {
-            let r = world.entity(e);
-            let mut line = String::new();
-            macro_rules! part {
-                ($($t:ty),*) => {$(
-                    if let Some(c) = r.get::<$t>() {
-                        line += &format!(" {c:?}");
-                    }
-                )*};
-            }
-            part!(
-                Name,
-                Transform,
-                ChildOf,
-                MeshHandle,
-                Material,
-                ShadingOverride,
-                NotShadowCaster,
-                NotShadowReceiver,
-                PointLight,
-                DirectionalLight,
-                SpotLight,
-                WarnLight,
-                LightDisabled,
-                LightShadowQuality,
-                Camera
-            );
-            // Entities with none of these are the ECS's own.
-            if !line.is_empty() {
-                lines.push(format!("{e}:{line}"));
-            }
-        }
-        lines
     }
 
     /// What saving `document` writes, loaded again.
