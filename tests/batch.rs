@@ -701,3 +701,39 @@ fn a_render_stopped_by_a_signal_leaves_whole_frames_and_a_rerun_finishes_it() {
 fn as_strs(args: &[String]) -> Vec<&str> {
     args.iter().map(String::as_str).collect()
 }
+
+/// Special files where a rerun looks for its earlier frames: a FIFO as the folder's `.render`
+/// is a clear error naming it, and a FIFO named like a frame is not taken for one (nor
+/// opened: that would block); the render writes the frame in its place.
+#[test]
+fn special_files_in_a_frame_folder_neither_hang_nor_pass_for_frames() {
+    let demo = repo(DEMO);
+    let out = scratch::fresh("fifos");
+    let mkfifo = |path: &Path| {
+        let made = Command::new("mkfifo").arg(path).status().expect("mkfifo");
+        assert!(made.success());
+    };
+    let args = [
+        "demo",
+        demo.to_str().unwrap(),
+        "--headless",
+        "--out",
+        out.to_str().unwrap(),
+        "--frames",
+        "0..2",
+        "--size",
+        SIZE,
+    ];
+    mkfifo(&out.join(".render"));
+    assert_refused(&game(&args, &[]), ".render");
+    std::fs::remove_file(out.join(".render")).unwrap();
+    mkfifo(&out.join("frame_00000.png"));
+    assert_ok(&game(&args, &[]));
+    let frames = files(&out);
+    assert_eq!(frames.len(), 2);
+    assert!(
+        frames
+            .iter()
+            .all(|(_, bytes)| bytes.starts_with(b"\x89PNG"))
+    );
+}

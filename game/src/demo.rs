@@ -99,10 +99,11 @@ fn is_complete_png(path: &Path) -> bool {
     const SIGNATURE: [u8; 8] = [0x89, b'P', b'N', b'G', b'\r', b'\n', 0x1a, b'\n'];
     const IEND: [u8; 12] = [0, 0, 0, 0, b'I', b'E', b'N', b'D', 0xae, 0x42, 0x60, 0x82];
     let read = || -> std::io::Result<bool> {
-        let mut file = std::fs::File::open(path)?;
-        if !file.metadata()?.is_file() {
+        // Checked before opening: opening a FIFO named like a frame would block.
+        if !std::fs::metadata(path)?.is_file() {
             return Ok(false);
         }
+        let mut file = std::fs::File::open(path)?;
         let (mut head, mut tail) = ([0u8; 8], [0u8; 12]);
         file.read_exact(&mut head)?;
         file.seek(SeekFrom::End(-12))?;
@@ -143,7 +144,13 @@ fn resume_frames(
             present.insert(frame);
         }
     }
-    let written = std::fs::read_to_string(&key_path).ok();
+    // A regular file of a few lines, read capped (not a FIFO, not /dev/zero).
+    let written = key_path
+        .exists()
+        .then(|| engine::assets::files::read_capped(&key_path, 4096))
+        .transpose()
+        .map_err(anyhow::Error::msg)?
+        .map(|bytes| String::from_utf8_lossy(&bytes).into_owned());
     match written {
         Some(written) if written == key && !overwrite => return Ok(present),
         Some(written) if !overwrite && !present.is_empty() => bail!(
