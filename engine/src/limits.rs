@@ -199,6 +199,20 @@ pub fn texture_bytes(width: u32, height: u32) -> u64 {
     width as u64 * height as u64 * 4 * 4 / 3
 }
 
+/// Keyframes in all the animation channels of one glTF file: each key holds up to 3 × 4
+/// numbers (a cubic rotation), so this is at most 48 MiB of keys, and sampling is a binary
+/// search in each channel, so any count plays; the limit is what a file may make us read.
+pub const MAX_KEYFRAMES_PER_FILE: u64 = 1 << 20;
+
+/// Joints of one skin: posing a vertex reads at most eight of them, but every joint's matrix
+/// is computed each frame the skeleton moves (a few hundred in the largest rigs in use).
+pub const MAX_JOINTS_PER_SKIN: usize = 1024;
+
+/// Morph targets of one mesh primitive, and their vertices together: each target is a copy of
+/// the mesh's positions (and normals), so the product bounds memory (2²² × 24 bytes ≈ 100 MB).
+pub const MAX_MORPH_TARGETS: usize = 256;
+pub const MAX_MORPH_TARGET_VERTICES: u64 = 1 << 22;
+
 /// What a load has spent so far against the per-scene limits (a scene and the models it
 /// places).
 #[derive(Clone, Copy, Debug, Default)]

@@ -129,6 +129,14 @@ struct RenderArgs {
     /// pixel, box-filtered; `--compare` measures the edge pixels against it (4 when absent).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=8))]
     samples: Option<u32>,
+    /// The animation clip to pose every animated model in, by name or number (from 0); each
+    /// model's first clip when absent.
+    #[arg(long)]
+    clip: Option<String>,
+    /// Seconds into the clip of the posed frame (0 when absent; the clip's loop mode folds a
+    /// time past its end).
+    #[arg(long)]
+    time: Option<f64>,
 }
 
 /// `WGPU_BACKEND` must name backends wgpu knows: otherwise wgpu finds none and the message was
@@ -170,6 +178,10 @@ fn render(args: RenderArgs) -> Result<()> {
     check_size(args.size, references, !args.reference)?;
     check_output(&args.out, "png")?;
     let mut world = load_scene(name)?;
+    if args.clip.is_some() || args.time.is_some() {
+        engine::scene::pose_players_at(&mut world, args.clip.as_deref(), args.time.unwrap_or(0.0))
+            .map_err(|e| anyhow::anyhow!("--clip/--time: {e}"))?;
+    }
     if let Some(shading) = args.mode {
         apply_shading(&mut world, shading);
     }
@@ -252,6 +264,51 @@ fn render(args: RenderArgs) -> Result<()> {
     Ok(())
 }
 
+/// What moves in a loaded world: each model's clips (name, duration, channels), its skins
+/// (joints, the most joints moving one vertex) and morphed meshes (targets).
+fn motion_lines(world: &mut bevy_ecs::world::World) -> Vec<String> {
+    use engine::scene::{AnimationClips, Deform};
+    let mut lines = Vec::new();
+    let mut models = world.query::<&AnimationClips>();
+    for clips in models.iter(world) {
+        for (i, clip) in clips.clips.iter().enumerate() {
+            lines.push(format!(
+                "clip {i} \"{}\": {:.3} s, {} channels",
+                clip.name,
+                clip.duration,
+                clip.channels.len()
+            ));
+        }
+    }
+    let mut deformed = world.query::<&Deform>();
+    let mut skins = std::collections::BTreeMap::<usize, (usize, usize)>::new();
+    let mut morphs = std::collections::BTreeMap::<usize, usize>::new();
+    for deform in deformed.iter(world) {
+        if let Some(skin) = &deform.skin {
+            let influences = deform
+                .data
+                .weights
+                .iter()
+                .map(|w| w.iter().filter(|&&w| w > 0.0).count());
+            let entry = skins.entry(skin.joints.len()).or_default();
+            entry.0 += 1;
+            entry.1 = entry.1.max(influences.max().unwrap_or(0));
+        }
+        if !deform.data.morph_positions.is_empty() {
+            *morphs.entry(deform.data.morph_positions.len()).or_default() += 1;
+        }
+    }
+    for (joints, (meshes, influences)) in skins {
+        lines.push(format!(
+            "skinned: {meshes} meshes on {joints} joints, up to {influences} per vertex"
+        ));
+    }
+    for (targets, meshes) in morphs {
+        lines.push(format!("morphed: {meshes} meshes with {targets} targets"));
+    }
+    lines
+}
+
 fn check(files: &[String]) -> Result<()> {
     let mut failed = 0;
     for file in files {
@@ -266,6 +323,9 @@ fn check(files: &[String]) -> Result<()> {
                     .iter(&world)
                     .count();
                 println!("ok    {file}: {entities} entities, {meshes} meshes");
+                for line in motion_lines(&mut world) {
+                    println!("      {line}");
+                }
             }
             Err(error) => {
                 println!("error {error:#}");

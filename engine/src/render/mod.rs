@@ -538,7 +538,8 @@ impl Renderer {
     /// The frame's meshes, shadow maps, buffers and textures onto the GPU.
     fn upload(&mut self, world: &World, frame: &FrameData) -> Result<(), EngineError> {
         let (device, queue) = (&self.gpu.device, &self.gpu.queue);
-        self.meshes.sync(device, world.resource::<MeshStore>());
+        self.meshes
+            .sync(device, queue, world.resource::<MeshStore>());
         self.shadows.prepare(device, queue, frame)?;
         let textures = world.resource::<TextureStore>();
         self.bindings

@@ -261,6 +261,9 @@ pub struct ShadowView {
 pub struct ShadowCaster {
     pub entity: Entity,
     pub mesh: MeshHandle,
+    /// The mesh's [`MeshStore::revision`](crate::scene::MeshStore::revision): a posed
+    /// caster's map is redrawn when its pose changes, though it did not move.
+    pub mesh_revision: u64,
     pub world_from_local: DAffine3,
 }
 

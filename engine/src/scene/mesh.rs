@@ -214,6 +214,9 @@ pub struct MeshHandle(pub u32);
 #[derive(Resource, Debug)]
 pub struct MeshStore {
     meshes: Vec<Mesh>,
+    /// Per mesh, how many times its vertices were rewritten ([`MeshStore::set_vertices`]):
+    /// what a GPU copy or a kept shadow map was made from.
+    revisions: Vec<u64>,
     /// Unique per store, so a renderer shared between worlds never mixes their meshes up.
     id: u64,
 }
@@ -223,6 +226,7 @@ impl Default for MeshStore {
         static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
         Self {
             meshes: Vec::new(),
+            revisions: Vec::new(),
             id: NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
@@ -235,7 +239,45 @@ impl MeshStore {
 
     pub fn add(&mut self, mesh: Mesh) -> MeshHandle {
         self.meshes.push(mesh);
+        self.revisions.push(0);
         MeshHandle(self.meshes.len() as u32 - 1)
+    }
+
+    /// Replaces a mesh's positions and normals (a posed mesh: same vertex count, same
+    /// triangles), recomputing its bounds and counting a revision. `Err` when the handle is
+    /// not in the store or the counts differ, or a position is not finite.
+    pub fn set_vertices(
+        &mut self,
+        handle: MeshHandle,
+        positions: Vec<Vec3>,
+        normals: Vec<Vec3>,
+    ) -> Result<(), String> {
+        let i = handle.0 as usize;
+        let mesh = self
+            .meshes
+            .get_mut(i)
+            .ok_or_else(|| format!("mesh {} is not in the store", handle.0))?;
+        if positions.len() != mesh.positions.len() || normals.len() != mesh.positions.len() {
+            return Err(format!(
+                "a pose of {} positions and {} normals for a mesh of {} vertices",
+                positions.len(),
+                normals.len(),
+                mesh.positions.len()
+            ));
+        }
+        if let Some(p) = positions.iter().find(|p| !p.is_finite()) {
+            return Err(format!("posed position {p} is not finite"));
+        }
+        mesh.bounds = Aabb::from_points(positions.iter().map(|p| p.as_dvec3()));
+        mesh.positions = positions;
+        mesh.normals = normals;
+        self.revisions[i] += 1;
+        Ok(())
+    }
+
+    /// How many times the mesh's vertices were rewritten (0 for a mesh never posed).
+    pub fn revision(&self, handle: MeshHandle) -> u64 {
+        self.revisions.get(handle.0 as usize).copied().unwrap_or(0)
     }
 
     pub fn get(&self, handle: MeshHandle) -> Option<&Mesh> {

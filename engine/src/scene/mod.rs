@@ -33,6 +33,7 @@
 //! engine::scene::validate_scene(&mut world).expect("every value is one the model can use");
 //! ```
 
+mod animation;
 mod bounds;
 mod camera;
 mod computed;
@@ -47,6 +48,11 @@ mod validate;
 mod values;
 mod view_settings;
 
+pub use animation::{
+    AnimationClip, AnimationClips, AnimationPlayer, Blend, Channel, Deform, DeformData,
+    Interpolation, LoopMode, MAX_INFLUENCES, MorphWeights, PoseKey, Property, Sampler, SkinBinding,
+    advance_players, pose_players_at, pose_vertices,
+};
 pub use bounds::{Aabb, WorldBounds};
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};
 pub use computed::{

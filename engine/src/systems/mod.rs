@@ -8,6 +8,7 @@
 //! (projection) are computed *before* frustum culling, because culling tests bounds against
 //! the planes of those very matrices; computing them twice would be the alternative.
 
+mod animate;
 pub mod auto_shading;
 mod bounds;
 mod cull;
@@ -18,6 +19,7 @@ mod propagate;
 pub(crate) mod shadows;
 mod view;
 
+pub use animate::{animate_players, pose_meshes};
 pub use auto_shading::ShadingCosts;
 pub use bounds::bounds_compute_world;
 pub use cull::{Frustum, cull_frustum};
@@ -41,9 +43,13 @@ use bevy_tasks::{ComputeTaskPool, TaskPoolBuilder};
 /// The stages, in the order they run each frame.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PipelineSet {
+    /// Animation players' clips → the local transforms and morph weights they animate.
+    Animate,
     /// Local transforms → world matrices, changed subtrees only; the world bounds of the
     /// drawables that moved with them.
     PropagateTransforms,
+    /// Joints' world transforms and morph weights → each deformed mesh's posed vertices.
+    Pose,
     /// Mesh bounds → world-space bounds, for drawables whose mesh changed.
     WorldBounds,
     /// Camera matrices: view, projection (reverse-Z), view-projection.
@@ -123,7 +129,9 @@ pub fn pipeline_schedule() -> Schedule {
     schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
     schedule.configure_sets(
         (
+            PipelineSet::Animate,
             PipelineSet::PropagateTransforms,
+            PipelineSet::Pose,
             PipelineSet::WorldBounds,
             PipelineSet::Projection,
             PipelineSet::FrustumCull,
@@ -134,7 +142,9 @@ pub fn pipeline_schedule() -> Schedule {
             .chain(),
     );
     schedule.add_systems((
+        animate_players.in_set(PipelineSet::Animate),
         propagate_transforms.in_set(PipelineSet::PropagateTransforms),
+        pose_meshes.in_set(PipelineSet::Pose),
         bounds_compute_world.in_set(PipelineSet::WorldBounds),
         project_cameras.in_set(PipelineSet::Projection),
         cull_frustum.in_set(PipelineSet::FrustumCull),

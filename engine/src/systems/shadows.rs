@@ -33,8 +33,8 @@ use crate::lighting::LightKind;
 use crate::lighting::f64::Light;
 use crate::scene::{
     Aabb, Camera, CameraView, DrawList, FrameChanges, GatheredLights, GlobalTransform, Material,
-    MeshHandle, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection, ShadowQuality,
-    ShadowView, WorldBounds, is_shadow_caster,
+    MeshHandle, MeshStore, NotShadowCaster, ShadowCaster, ShadowList, ShadowProjection,
+    ShadowQuality, ShadowView, WorldBounds, is_shadow_caster,
 };
 use crate::scene::{CASCADE_BLEND, ShadowFilter};
 
@@ -108,6 +108,7 @@ pub fn shadow_views_build(
     casters: Casters,
     bounds: Query<&WorldBounds>,
     mut caster_changes: CasterChanges,
+    store: Res<MeshStore>,
     mut out: ResMut<ShadowList>,
 ) {
     let casters_changed = caster_changes.any();
@@ -129,6 +130,7 @@ pub fn shadow_views_build(
             caster: ShadowCaster {
                 entity,
                 mesh: *mesh,
+                mesh_revision: store.revision(*mesh),
                 world_from_local: global.affine,
             },
             aabb: bounds.aabb(),

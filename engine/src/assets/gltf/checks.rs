@@ -29,6 +29,118 @@ pub fn check_root(root: &Root) -> Result<(), Problem> {
     check_images(root)?;
     check_cameras(root)?;
     check_lights(root)?;
+    check_motion_references(root)?;
+    Ok(())
+}
+
+/// Every index the motion data holds exists: a node's skin, a skin's joints, skeleton and
+/// inverse bind matrices, a morph target's accessors, an animation channel's sampler and
+/// node, a sampler's accessors. The importer reads them without looking again.
+fn check_motion_references(root: &Root) -> Result<(), Problem> {
+    let (accessors, nodes) = (root.accessors.len(), root.nodes.len());
+    let past = |place: String, what: &str, index: usize, count: usize| {
+        Err(problem(
+            place,
+            format!("refers to {what} {index}, but the file has {count}"),
+        ))
+    };
+    for (n, node) in root.nodes.iter().enumerate() {
+        if let Some(skin) = node.skin
+            && skin.value() >= root.skins.len()
+        {
+            return past(
+                format!("nodes[{n}].skin"),
+                "skin",
+                skin.value(),
+                root.skins.len(),
+            );
+        }
+    }
+    for (s, skin) in root.skins.iter().enumerate() {
+        for (k, joint) in skin.joints.iter().enumerate() {
+            if joint.value() >= nodes {
+                return past(
+                    format!("skins[{s}].joints[{k}]"),
+                    "node",
+                    joint.value(),
+                    nodes,
+                );
+            }
+        }
+        if let Some(node) = skin.skeleton
+            && node.value() >= nodes
+        {
+            return past(format!("skins[{s}].skeleton"), "node", node.value(), nodes);
+        }
+        if let Some(a) = skin.inverse_bind_matrices
+            && a.value() >= accessors
+        {
+            let place = format!("skins[{s}].inverseBindMatrices");
+            return past(place, "accessor", a.value(), accessors);
+        }
+    }
+    for (m, mesh) in root.meshes.iter().enumerate() {
+        for (p, primitive) in mesh.primitives.iter().enumerate() {
+            for (t, target) in primitive.targets.iter().flatten().enumerate() {
+                let named = [
+                    ("POSITION", target.positions),
+                    ("NORMAL", target.normals),
+                    ("TANGENT", target.tangents),
+                ];
+                for (name, a) in named {
+                    if let Some(a) = a
+                        && a.value() >= accessors
+                    {
+                        let place = format!("meshes[{m}].primitives[{p}].targets[{t}].{name}");
+                        return past(place, "accessor", a.value(), accessors);
+                    }
+                }
+            }
+        }
+    }
+    for (a, animation) in root.animations.iter().enumerate() {
+        for (c, channel) in animation.channels.iter().enumerate() {
+            let place = format!("animations[{a}].channels[{c}]");
+            if channel.sampler.value() >= animation.samplers.len() {
+                let count = animation.samplers.len();
+                return past(
+                    place + ".sampler",
+                    "sampler",
+                    channel.sampler.value(),
+                    count,
+                );
+            }
+            if channel.target.node.value() >= nodes {
+                let node = channel.target.node.value();
+                return past(place + ".target.node", "node", node, nodes);
+            }
+            if channel.target.path == Checked::Invalid {
+                return Err(problem(
+                    place + ".target.path",
+                    "is not a glTF 2.0 property",
+                ));
+            }
+        }
+        for (k, sampler) in animation.samplers.iter().enumerate() {
+            let place = format!("animations[{a}].samplers[{k}]");
+            for (name, index) in [("input", sampler.input), ("output", sampler.output)] {
+                if index.value() >= accessors {
+                    return past(
+                        format!("{place}.{name}"),
+                        "accessor",
+                        index.value(),
+                        accessors,
+                    );
+                }
+            }
+            if sampler.interpolation == Checked::Invalid {
+                return Err(problem(
+                    place + ".interpolation",
+                    "is not STEP, LINEAR or CUBICSPLINE",
+                ));
+            }
+        }
+    }
     Ok(())
 }
 

@@ -3,18 +3,19 @@
 //! KHR_lights_punctual lights and cameras. What cannot be carried over is reported.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use bevy_ecs::prelude::*;
-use glam::{DQuat, Mat4, Vec3};
+use glam::{DAffine3, DQuat, Mat4, Vec3};
 
 use super::checks;
 use super::source::{Source, as_written, invalid};
 use crate::assets::AssetError;
 use crate::limits::{self, Budget};
 use crate::scene::{
-    AddressMode, Attenuation, Camera, DirectionalLight, Material, MeshHandle, MeshStore, Name,
-    PointLight, Projection, SpecularModel, SpotLight, Texture, TextureHandle, TextureStore,
-    Transform,
+    AddressMode, AnimationClips, AnimationPlayer, Attenuation, Camera, Deform, DeformData,
+    DirectionalLight, Material, MeshHandle, MeshStore, MorphWeights, Name, PointLight, Projection,
+    SkinBinding, SpecularModel, SpotLight, Texture, TextureHandle, TextureStore, Transform,
 };
 
 /// What an import could not carry over.
@@ -22,6 +23,12 @@ use crate::scene::{
 pub struct ImportReport {
     pub entities: usize,
     pub warnings: Vec<String>,
+    /// Per clip: its name, duration in seconds and channel count.
+    pub clips: Vec<(String, f64, usize)>,
+    /// Per skin: its joints and the most joints moving one vertex of the meshes it skins.
+    pub skins: Vec<(usize, usize)>,
+    /// Deformed primitives with morph targets: the target count of each.
+    pub morph_targets: Vec<usize>,
 }
 
 pub(super) struct Importer<'a> {
@@ -34,6 +41,20 @@ pub(super) struct Importer<'a> {
     /// Textures with their alpha made opaque, for OPAQUE materials.
     pub(super) opaque_copies: HashMap<TextureHandle, TextureHandle>,
     pub(super) budget: &'a mut Budget,
+    pub(super) motion: Motion,
+}
+
+/// What the importer gathers for skins and animation while it spawns the nodes.
+#[derive(Default)]
+pub(super) struct Motion {
+    /// Per glTF node, the entity spawned for it first, and how often it was spawned.
+    nodes: Vec<(Option<Entity>, u32)>,
+    /// (mesh, primitive, skin) → the primitive's deform data (`None`: it has none).
+    deform: HashMap<(usize, usize, Option<usize>), Option<Arc<DeformData>>>,
+    /// Skin index → its joints (node indices) and inverse bind matrices.
+    skins: HashMap<usize, (Vec<usize>, Arc<[DAffine3]>)>,
+    /// Deformed entities whose skin is resolved once every node is spawned.
+    pending_skins: Vec<(Entity, usize)>,
 }
 
 impl Importer<'_> {
@@ -72,16 +93,162 @@ impl Importer<'_> {
         let root_json = document.as_json();
         let (entities, _depth) = checks::check_node_graph(root_json, &roots)
             .map_err(|(place, message)| invalid(&self.source.file, place, message))?;
+        let animated = document.animations().next().is_some();
         self.budget
-            .add_entities(entities)
+            .add_entities(entities + u64::from(animated && parent.is_none()))
             .map_err(|e| invalid(&self.source.file, "nodes", e))?;
+        self.motion.nodes = vec![(None, 0); document.nodes().len()];
+        // The clips play on the model's own entity: the one it is placed under, or a root
+        // made for it.
+        let parent = match (parent, animated) {
+            (None, true) => {
+                let stem = self
+                    .source
+                    .file
+                    .file_stem()
+                    .map_or_else(|| "model".to_string(), |s| s.to_string_lossy().into_owned());
+                self.report.entities += 1;
+                Some(world.spawn((Name(stem), Transform::IDENTITY)).id())
+            }
+            _ => parent,
+        };
         // The graph is acyclic and its spawn count within the limit: a plain walk terminates.
         let mut stack: Vec<(gltf::Node, Option<Entity>)> =
             scene.nodes().map(|n| (n, parent)).collect();
         while let Some((node, parent)) = stack.pop() {
             let entity = self.spawn_node(world, &node, parent, material_override)?;
+            let slot = &mut self.motion.nodes[node.index()];
+            slot.0.get_or_insert(entity);
+            slot.1 += 1;
             stack.extend(node.children().map(|c| (c, Some(entity))));
         }
+        self.resolve_skins(world)?;
+        self.report.skins = self.skin_summary();
+        if animated && let Some(owner) = parent {
+            self.insert_clips(world, owner)?;
+        }
+        Ok(())
+    }
+
+    /// The entity spawned for node `n` (the first, where a node is reached by several paths:
+    /// a warning says so), or an error naming `place`.
+    fn node_entity(&mut self, n: usize, place: &str, role: &str) -> Result<Entity, AssetError> {
+        match self.motion.nodes.get(n).copied() {
+            Some((Some(e), count)) => {
+                if count > 1 {
+                    self.warn(format!(
+                        "{place}: nodes[{n}] is spawned {count} times; as {role} it drives the first"
+                    ));
+                }
+                Ok(e)
+            }
+            _ => Err(invalid(
+                &self.source.file,
+                place,
+                format!("{role} nodes[{n}] is not in the scene that was imported"),
+            )),
+        }
+    }
+
+    /// Per skin read, in file order: its joints and the most joints moving one vertex.
+    fn skin_summary(&self) -> Vec<(usize, usize)> {
+        let mut skins: Vec<(usize, usize)> = self
+            .motion
+            .skins
+            .iter()
+            .map(|(&s, (joints, _))| (s, joints.len()))
+            .collect();
+        skins.sort();
+        skins
+            .into_iter()
+            .map(|(s, joints)| {
+                let influences = self
+                    .motion
+                    .deform
+                    .iter()
+                    .filter(|(key, _)| key.2 == Some(s))
+                    .filter_map(|(_, data)| data.as_ref())
+                    .flat_map(|d| {
+                        d.weights
+                            .iter()
+                            .map(|w| w.iter().filter(|&&w| w > 0.0).count())
+                    })
+                    .max()
+                    .unwrap_or(0);
+                (joints, influences)
+            })
+            .collect()
+    }
+
+    /// Gives each skinned entity its joints' entities.
+    fn resolve_skins(&mut self, world: &mut World) -> Result<(), AssetError> {
+        for (entity, skin) in std::mem::take(&mut self.motion.pending_skins) {
+            let (joints, inverse_bind) = self.motion.skins[&skin].clone();
+            let mut entities = Vec::with_capacity(joints.len());
+            for (k, &n) in joints.iter().enumerate() {
+                entities.push(self.node_entity(
+                    n,
+                    &format!("skins[{skin}].joints[{k}]"),
+                    "joint",
+                )?);
+            }
+            if let Some(mut deform) = world.get_mut::<Deform>(entity) {
+                deform.skin = Some(SkinBinding {
+                    joints: entities,
+                    inverse_bind,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// The file's clips on `owner`, with a player on the first clip.
+    fn insert_clips(&mut self, world: &mut World, owner: Entity) -> Result<(), AssetError> {
+        let mut warnings = Vec::new();
+        let clips = self.source.clips(&mut warnings)?;
+        for w in warnings {
+            self.warn(w);
+        }
+        let document = &self.source.document;
+        let mut targets = Vec::with_capacity(self.motion.nodes.len());
+        let mut rest = Vec::with_capacity(self.motion.nodes.len());
+        let mut rest_weights = Vec::with_capacity(self.motion.nodes.len());
+        for node in document.nodes() {
+            let entity = self.motion.nodes[node.index()].0;
+            targets.push(entity.unwrap_or(Entity::PLACEHOLDER));
+            rest.push(local_transform(&node));
+            rest_weights.push(
+                entity
+                    .and_then(|e| world.get::<MorphWeights>(e))
+                    .map(|w| w.0.clone()),
+            );
+        }
+        for clip in &clips {
+            for channel in &clip.channels {
+                let n = channel.target;
+                if self.motion.nodes[n].0.is_none() {
+                    self.warn(format!(
+                        "{}: a channel animates nodes[{n}], which is not in the imported scene",
+                        clip.name
+                    ));
+                } else if self.motion.nodes[n].1 > 1 {
+                    self.node_entity(n, &clip.name, "an animated target")?;
+                }
+            }
+        }
+        self.report.clips = clips
+            .iter()
+            .map(|c| (c.name.clone(), c.duration, c.channels.len()))
+            .collect();
+        world.entity_mut(owner).insert((
+            AnimationClips {
+                clips: clips.into(),
+                targets,
+                rest,
+                rest_weights,
+            },
+            AnimationPlayer::default(),
+        ));
         Ok(())
     }
 
@@ -93,32 +260,7 @@ impl Importer<'_> {
         material_override: Option<Material>,
     ) -> Result<Entity, AssetError> {
         let place = format!("nodes[{}]", node.index());
-        let transform = match node.transform() {
-            gltf::scene::Transform::Decomposed {
-                translation,
-                rotation,
-                scale,
-            } => Transform {
-                translation: Vec3::from_array(translation).as_dvec3(),
-                rotation: DQuat::from_xyzw(
-                    rotation[0] as f64,
-                    rotation[1] as f64,
-                    rotation[2] as f64,
-                    rotation[3] as f64,
-                )
-                .normalize(),
-                scale: Vec3::from_array(scale).as_dvec3(),
-            },
-            gltf::scene::Transform::Matrix { matrix } => {
-                let (scale, rotation, translation) =
-                    Mat4::from_cols_array_2d(&matrix).to_scale_rotation_translation();
-                Transform {
-                    translation: translation.as_dvec3(),
-                    rotation: rotation.as_dquat().normalize(),
-                    scale: scale.as_dvec3(),
-                }
-            }
-        };
+        let transform = local_transform(node);
         if !transform.is_finite() {
             return Err(invalid(
                 &self.source.file,
@@ -191,6 +333,22 @@ impl Importer<'_> {
             });
         }
         if let Some(mesh) = node.mesh() {
+            let targets = mesh
+                .primitives()
+                .map(|p| p.morph_targets().len())
+                .max()
+                .unwrap_or(0);
+            if targets > 0 {
+                let defaults = node.weights().or(mesh.weights()).unwrap_or(&[]);
+                let weights = (0..targets)
+                    .map(|t| defaults.get(t).copied().unwrap_or(0.0))
+                    .collect();
+                world.entity_mut(id).insert(MorphWeights(weights));
+            }
+            let skin = match node.skin() {
+                Some(skin) => Some(self.skin(&skin)?),
+                None => None,
+            };
             for primitive in mesh.primitives() {
                 let place = format!("meshes[{}].primitives[{}]", mesh.index(), primitive.index());
                 if primitive.mode() != gltf::mesh::Mode::Triangles {
@@ -216,21 +374,102 @@ impl Importer<'_> {
                     Some(m) => m,
                     None => self.material(world, &primitive.material())?,
                 };
-                world.spawn((
-                    Name(format!(
-                        "{} primitive {}",
-                        mesh.name().unwrap_or("mesh"),
-                        primitive.index()
-                    )),
-                    Transform::IDENTITY,
-                    handle,
-                    material,
-                    ChildOf(id),
-                ));
+                let deform = self.deform_data(world, &mesh, &primitive, &place, handle, skin)?;
+                let spawned = world
+                    .spawn((
+                        Name(format!(
+                            "{} primitive {}",
+                            mesh.name().unwrap_or("mesh"),
+                            primitive.index()
+                        )),
+                        Transform::IDENTITY,
+                        handle,
+                        material,
+                        ChildOf(id),
+                    ))
+                    .id();
+                if let Some(data) = deform {
+                    // Its own copy of the mesh, which the posing stage rewrites.
+                    let bind = world.resource::<MeshStore>().get(handle).cloned();
+                    let bind = bind.expect("the handle was just added");
+                    self.budget
+                        .add_mesh(bind.positions.len() as u64, bind.triangle_count() as u64)
+                        .map_err(|e| invalid(&self.source.file, &place, e))?;
+                    let posed = world.resource_mut::<MeshStore>().add(bind);
+                    let skinned = !data.joints.is_empty();
+                    let morphed = !data.morph_positions.is_empty();
+                    world.entity_mut(spawned).insert((
+                        posed,
+                        Deform {
+                            bind: handle,
+                            data,
+                            skin: None,
+                            weights_from: morphed.then_some(id),
+                            posed_from: None,
+                        },
+                    ));
+                    if let (true, Some(s)) = (skinned, node.skin()) {
+                        self.motion.pending_skins.push((spawned, s.index()));
+                    }
+                }
                 self.report.entities += 1;
             }
         }
         Ok(id)
+    }
+
+    /// A skin's joints and matrices, read once per skin.
+    fn skin(&mut self, skin: &gltf::Skin) -> Result<usize, AssetError> {
+        if !self.motion.skins.contains_key(&skin.index()) {
+            let (joints, matrices) = self.source.skin(skin)?;
+            self.motion
+                .skins
+                .insert(skin.index(), (joints, matrices.into()));
+        }
+        Ok(skin.index())
+    }
+
+    /// A primitive's skin and morph data, read once per (mesh, primitive, skin).
+    fn deform_data(
+        &mut self,
+        world: &World,
+        mesh: &gltf::Mesh,
+        primitive: &gltf::Primitive,
+        place: &str,
+        handle: MeshHandle,
+        skin: Option<usize>,
+    ) -> Result<Option<Arc<DeformData>>, AssetError> {
+        let key = (mesh.index(), primitive.index(), skin);
+        if let Some(data) = self.motion.deform.get(&key) {
+            return Ok(data.clone());
+        }
+        let vertices = world
+            .resource::<MeshStore>()
+            .get(handle)
+            .map_or(0, |m| m.positions.len());
+        let joint_count = skin.map(|s| self.motion.skins[&s].0.len());
+        let mut warnings = Vec::new();
+        let defaults = mesh.weights().unwrap_or(&[]);
+        let data = self.source.deform_data(
+            mesh.index(),
+            primitive,
+            place,
+            vertices,
+            joint_count,
+            defaults,
+            &mut warnings,
+        )?;
+        for w in warnings {
+            self.warn(w);
+        }
+        if let Some(data) = &data
+            && !data.morph_positions.is_empty()
+        {
+            self.report.morph_targets.push(data.morph_positions.len());
+        }
+        let data = data.map(Arc::new);
+        self.motion.deform.insert(key, data.clone());
+        Ok(data)
     }
 
     fn insert_light(
@@ -457,6 +696,36 @@ impl Importer<'_> {
             Texture::checker(8, 4, [255, 0, 255, 255], [0, 0, 0, 255])
         });
         Ok(world.resource_mut::<TextureStore>().add(texture))
+    }
+}
+
+/// A node's local transform as the file writes it (a matrix decomposed).
+fn local_transform(node: &gltf::Node) -> Transform {
+    match node.transform() {
+        gltf::scene::Transform::Decomposed {
+            translation,
+            rotation,
+            scale,
+        } => Transform {
+            translation: Vec3::from_array(translation).as_dvec3(),
+            rotation: DQuat::from_xyzw(
+                rotation[0] as f64,
+                rotation[1] as f64,
+                rotation[2] as f64,
+                rotation[3] as f64,
+            )
+            .normalize(),
+            scale: Vec3::from_array(scale).as_dvec3(),
+        },
+        gltf::scene::Transform::Matrix { matrix } => {
+            let (scale, rotation, translation) =
+                Mat4::from_cols_array_2d(&matrix).to_scale_rotation_translation();
+            Transform {
+                translation: translation.as_dvec3(),
+                rotation: rotation.as_dquat().normalize(),
+                scale: scale.as_dvec3(),
+            }
+        }
     }
 }
 

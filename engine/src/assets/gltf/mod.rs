@@ -39,6 +39,7 @@ use glam::DVec3;
 mod checks;
 mod import;
 mod meshes;
+mod motion;
 mod source;
 
 pub use import::{ImportReport, fit_spot_exponent};
@@ -133,6 +134,7 @@ pub fn import_limited(
         meshes: HashMap::new(),
         opaque_copies: HashMap::new(),
         budget,
+        motion: Default::default(),
     };
     importer.import(world, parent, material_override)?;
     for warning in &importer.report.warnings {

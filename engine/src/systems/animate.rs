@@ -1,0 +1,176 @@
+//! The two animation stages: sampling the players' clips into transforms and morph weights
+//! (before propagation), and posing deformed meshes from their joints' world transforms and
+//! their weights (after it).
+//!
+//! Sampling runs only for players that changed (a paused or unchanged player touches
+//! nothing, so an unchanged frame stays one). Each animated target starts from its rest
+//! pose and takes the clip's values, so a frame depends on the players' times alone.
+//!
+//! Posing computes each joint's matrix in f64 relative to the mesh entity's own world
+//! transform, `inverse(mesh world) · joint world · inverse bind`: the posed vertices are in
+//! the entity's local space (numbers of the model's size wherever the model stands), and the
+//! entity's world matrix carries them to the camera as it carries every other mesh. A model
+//! 10⁹ units from the origin is posed with the same numbers as at the origin, up to the f64
+//! rounding of the two world transforms (about 10⁻⁷ units there).
+
+use bevy_ecs::prelude::*;
+use glam::DAffine3;
+
+use crate::scene::{
+    AnimationClips, AnimationPlayer, Deform, GlobalTransform, MeshHandle, MeshStore, MorphWeights,
+    PoseKey, Property, Transform, pose_vertices,
+};
+
+/// One target's sampled values (those a clip does not animate stay at rest).
+#[derive(Clone)]
+struct TargetPose {
+    transform: Transform,
+    weights: Option<Vec<f64>>,
+}
+
+/// Samples `clip` of `clips` at a player time into `poses`, which start at rest.
+fn sample_clip(
+    clips: &AnimationClips,
+    clip: usize,
+    time: f64,
+    mode: crate::scene::LoopMode,
+) -> Vec<TargetPose> {
+    let mut poses: Vec<TargetPose> = clips
+        .rest
+        .iter()
+        .zip(&clips.rest_weights)
+        .map(|(t, w)| TargetPose {
+            transform: *t,
+            weights: w.as_ref().map(|w| w.iter().map(|&v| v as f64).collect()),
+        })
+        .collect();
+    let Some(clip) = clips.clips.get(clip) else {
+        return poses;
+    };
+    let t = mode.clip_time(time, clip.duration);
+    for channel in &clip.channels {
+        let Some(pose) = poses.get_mut(channel.target) else {
+            continue;
+        };
+        let v = channel
+            .sampler
+            .sample(t, channel.property == Property::Rotation);
+        match channel.property {
+            Property::Translation => {
+                pose.transform.translation = glam::DVec3::new(v[0], v[1], v[2])
+            }
+            Property::Scale => pose.transform.scale = glam::DVec3::new(v[0], v[1], v[2]),
+            Property::Rotation => {
+                pose.transform.rotation = glam::DQuat::from_xyzw(v[0], v[1], v[2], v[3])
+            }
+            Property::Weights => pose.weights = Some(v),
+        }
+    }
+    poses
+}
+
+/// `a` moved toward `b` by `w`: translations and scales and weights linearly, rotations
+/// along the sphere.
+fn mix(a: &TargetPose, b: &TargetPose, w: f64) -> TargetPose {
+    let (ta, tb) = (a.transform, b.transform);
+    TargetPose {
+        transform: Transform {
+            translation: ta.translation.lerp(tb.translation, w),
+            rotation: ta.rotation.slerp(tb.rotation, w).normalize(),
+            scale: ta.scale.lerp(tb.scale, w),
+        },
+        weights: match (&a.weights, &b.weights) {
+            (Some(x), Some(y)) if x.len() == y.len() => {
+                Some(x.iter().zip(y).map(|(x, y)| x + (y - x) * w).collect())
+            }
+            (x, _) => x.clone(),
+        },
+    }
+}
+
+/// Writes each changed player's pose into its targets' [`Transform`]s and [`MorphWeights`]
+/// (only where the value differs, so change detection sees real changes only).
+pub fn animate_players(
+    players: Query<
+        (&AnimationClips, &AnimationPlayer),
+        Or<(Changed<AnimationPlayer>, Changed<AnimationClips>)>,
+    >,
+    mut transforms: Query<&mut Transform>,
+    mut weights: Query<&mut MorphWeights>,
+) {
+    for (clips, player) in &players {
+        let mut poses = sample_clip(clips, player.clip, player.time, player.mode);
+        if let Some(blend) = player.blend {
+            let other = sample_clip(clips, blend.clip, blend.time, player.mode);
+            let w = blend.weight.clamp(0.0, 1.0);
+            poses = poses
+                .iter()
+                .zip(&other)
+                .map(|(a, b)| mix(a, b, w))
+                .collect();
+        }
+        for (&target, pose) in clips.targets.iter().zip(&poses) {
+            if let Ok(mut t) = transforms.get_mut(target) {
+                t.set_if_neq(pose.transform);
+            }
+            if let (Some(w), Ok(mut morph)) = (&pose.weights, weights.get_mut(target)) {
+                let w: Vec<f32> = w.iter().map(|&v| v as f32).collect();
+                if morph.0 != w {
+                    morph.0 = w;
+                }
+            }
+        }
+    }
+}
+
+/// Poses every [`Deform`] whose inputs changed: its joints' matrices relative to itself and
+/// its morph weights; rewrites its own mesh in the store and marks its [`MeshHandle`]
+/// changed, so bounds, culling, shadows and the GPU copy follow.
+pub fn pose_meshes(
+    mut store: ResMut<MeshStore>,
+    mut deformed: Query<(Entity, &mut Deform, &GlobalTransform, &mut MeshHandle)>,
+    globals: Query<&GlobalTransform>,
+    weights: Query<&MorphWeights>,
+) {
+    for (entity, mut deform, global, mut handle) in &mut deformed {
+        if !global.valid || global.affine.matrix3.determinant() == 0.0 {
+            continue;
+        }
+        let local_from_world = global.affine.inverse();
+        let joint_matrices: Vec<DAffine3> = match &deform.skin {
+            Some(skin) => skin
+                .joints
+                .iter()
+                .zip(skin.inverse_bind.iter())
+                .map(|(&joint, ibm)| {
+                    let joint_world = globals.get(joint).map_or(DAffine3::IDENTITY, |g| g.affine);
+                    local_from_world * joint_world * *ibm
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        let morph = deform
+            .weights_from
+            .and_then(|e| weights.get(e).ok())
+            .map_or_else(|| deform.data.default_weights.clone(), |w| w.0.clone());
+        let key = PoseKey {
+            joint_matrices,
+            weights: morph,
+        };
+        if deform.posed_from.as_ref() == Some(&key) {
+            continue;
+        }
+        let Some(bind) = store.get(deform.bind) else {
+            continue;
+        };
+        let (positions, normals) =
+            pose_vertices(&bind.positions, &bind.normals, &deform.data, &key);
+        match store.set_vertices(*handle, positions, normals) {
+            Ok(()) => {
+                handle.set_changed();
+                deform.posed_from = Some(key);
+            }
+            Err(e) => tracing::warn!(?entity, "the posed mesh was not written: {e}"),
+        }
+    }
+}
