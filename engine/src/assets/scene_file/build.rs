@@ -37,6 +37,53 @@ pub(super) struct Builder<'a> {
 }
 
 impl Builder<'_> {
+    /// The player a model's `animation` asks for: its clips found by name or number on the
+    /// model's entity `owner` (an error names the clip written and lists the clips there are).
+    fn animation_player(
+        &self,
+        world: &World,
+        owner: Entity,
+        def: &AnimationDef,
+    ) -> Result<crate::scene::AnimationPlayer, AssetError> {
+        let Some(clips) = world.get::<crate::scene::AnimationClips>(owner) else {
+            return Err(self.error(
+                "clip",
+                &def.clip,
+                format!("animation: the model has no animation clips, so \"{}\" cannot play", def.clip),
+            ));
+        };
+        let find = |name: &str| {
+            clips.find(name).ok_or_else(|| {
+                let names: Vec<String> = clips.clips.iter().map(|c| format!("\"{}\"", c.name)).collect();
+                self.error(
+                    "clip",
+                    name,
+                    format!(
+                        "animation: the model has no clip \"{name}\"; its clips are {} (or their numbers from 0)",
+                        names.join(", ")
+                    ),
+                )
+            })
+        };
+        let blend = match &def.blend {
+            Some(b) => Some(crate::scene::Blend {
+                clip: find(&b.clip)?,
+                time: b.start.map_or(0.0, |t| t.0),
+                weight: b.weight.0 as f64,
+                fade: b.fade.map(|f| f.0),
+            }),
+            None => None,
+        };
+        Ok(crate::scene::AnimationPlayer {
+            clip: find(&def.clip)?,
+            time: def.start.map_or(0.0, |t| t.0),
+            speed: def.speed.map_or(1.0, |s| s.0),
+            mode: def.mode.map_or(crate::scene::LoopMode::Loop, Into::into),
+            playing: def.playing.unwrap_or(true),
+            blend,
+        })
+    }
+
     fn error(&self, key: &str, name: &str, message: String) -> AssetError {
         AssetError::invalid(self.file, place_of(self.source, key, name), message)
     }
@@ -285,6 +332,10 @@ impl Builder<'_> {
                     scene.settings.gltf_light_shadows,
                     def,
                 );
+                if let Some(animation) = &model.animation {
+                    let player = self.animation_player(&world, id, animation)?;
+                    world.entity_mut(id).insert(player);
+                }
             }
         }
         world.insert_resource(FileEntities(

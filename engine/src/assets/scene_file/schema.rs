@@ -945,6 +945,74 @@ pub struct ModelDef {
     /// Replaces every material of the model with this one from `materials`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub material: Option<String>,
+    /// Which of the model's animation clips plays, and how (a model with clips plays its
+    /// first, looping, when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub animation: Option<AnimationDef>,
+}
+
+/// A model's animation: a clip (by name, or by its number from 0 written as text), its speed,
+/// loop mode and start time, paused or playing, and an optional second clip mixed in.
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct AnimationDef {
+    pub clip: String,
+    /// Clip seconds per second (1 when absent; negative plays backward).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed: Option<Finite>,
+    /// Loop, Once or PingPong (Loop when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mode: Option<LoopModeDef>,
+    /// Seconds into the clip at the start (0 when absent).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Finite>,
+    /// Whether it plays (true when absent); a paused clip holds the pose at `start`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub playing: Option<bool>,
+    /// A second clip mixed in.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub blend: Option<BlendDef>,
+}
+
+/// A second clip: its share of the pose (`weight` in [0, 1]), its own start time, and a fade
+/// (seconds over which its share falls to 0: a cross-fade into the main clip).
+#[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct BlendDef {
+    pub clip: String,
+    pub weight: Unit,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub start: Option<Finite>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fade: Option<Positive>,
+}
+
+/// [`crate::scene::LoopMode`] as the file spells it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+pub enum LoopModeDef {
+    Loop,
+    Once,
+    PingPong,
+}
+
+impl From<LoopModeDef> for crate::scene::LoopMode {
+    fn from(mode: LoopModeDef) -> Self {
+        match mode {
+            LoopModeDef::Loop => Self::Loop,
+            LoopModeDef::Once => Self::Once,
+            LoopModeDef::PingPong => Self::PingPong,
+        }
+    }
+}
+
+impl From<crate::scene::LoopMode> for LoopModeDef {
+    fn from(mode: crate::scene::LoopMode) -> Self {
+        match mode {
+            crate::scene::LoopMode::Loop => Self::Loop,
+            crate::scene::LoopMode::Once => Self::Once,
+            crate::scene::LoopMode::PingPong => Self::PingPong,
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Deserialize, Serialize)]
