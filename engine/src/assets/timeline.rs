@@ -217,6 +217,8 @@ impl Timeline {
 
     /// Sets everything the timeline animates to its value at `t` seconds.
     pub fn apply(&self, world: &mut World, t: f64) {
+        // The demo's time is the animation players' clock: a frame depends on it alone.
+        crate::scene::set_animation_clock(world, t);
         for track in &self.tracks {
             let v = sample(&track.keys, t, |a, b, u| match (a, b) {
                 (Value::Scalar(a), Value::Scalar(b)) => Value::Scalar(a + (b - a) * u),

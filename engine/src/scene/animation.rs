@@ -309,27 +309,53 @@ impl AnimationClips {
 }
 
 /// A second clip mixed into the player's own: the pose is the player's clip's, moved toward
-/// this one's by `weight` (0: the player's clip alone, 1: this one alone).
+/// this one's by its weight (0: the player's clip alone, 1: this one alone).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Blend {
     pub clip: usize,
-    pub time: f64,
+    /// This clip's time when the player's clock reads 0 (it runs at the player's speed).
+    pub start: f64,
     pub weight: f64,
-    /// Seconds over which `weight` falls to 0 (a cross-fade from this clip to the player's),
-    /// or `None` for a fixed mix.
-    pub fade: Option<f64>,
+    /// A fade of the weight to 0 (a cross-fade from this clip to the player's), or `None`
+    /// for a fixed mix.
+    pub fade: Option<Fade>,
+}
+
+/// A weight falling linearly to 0 over `seconds` of the player's clock from `from_clock`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fade {
+    pub seconds: f64,
+    pub from_clock: f64,
+}
+
+impl Blend {
+    /// The blended clip's share at the player's `clock`.
+    pub fn weight_at(&self, clock: f64) -> f64 {
+        let faded = match self.fade {
+            Some(f) => 1.0 - (clock - f.from_clock) / f.seconds.max(1e-9),
+            None => 1.0,
+        };
+        (self.weight * faded.clamp(0.0, 1.0)).clamp(0.0, 1.0)
+    }
 }
 
 /// Which clip of the entity's [`AnimationClips`] plays, where in it, and how.
+///
+/// The pose is a function of the player's `clock` (seconds it has played): the clip's time
+/// is `start + clock · speed`, so a demo that sets the clock from its own time renders the
+/// same frame at the same time however it got there, and a sharded render equals a whole one.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct AnimationPlayer {
     pub clip: usize,
-    /// Seconds into the clip (before the loop mode folds it into the clip's duration).
-    pub time: f64,
-    /// How fast `time` runs in [`AnimationPlayer::advance`] (negative runs it backward).
+    /// The clip's time (seconds, before the loop mode folds it) when the clock reads 0.
+    pub start: f64,
+    /// Clip seconds per clock second (negative runs it backward).
     pub speed: f64,
     pub mode: LoopMode,
+    /// Whether the clock runs ([`AnimationPlayer::advance`], [`set_animation_clock`]).
     pub playing: bool,
+    /// Seconds the player has played.
+    pub clock: f64,
     pub blend: Option<Blend>,
 }
 
@@ -337,30 +363,35 @@ impl Default for AnimationPlayer {
     fn default() -> Self {
         Self {
             clip: 0,
-            time: 0.0,
+            start: 0.0,
             speed: 1.0,
             mode: LoopMode::Loop,
             playing: true,
+            clock: 0.0,
             blend: None,
         }
     }
 }
 
 impl AnimationPlayer {
-    /// Moves the clocks on by `seconds` of wall time while playing: the clip's time (times
-    /// the speed), the blended clip's time, and a cross-fade's progress.
+    /// The clip's time now (before the loop mode folds it).
+    pub fn time(&self) -> f64 {
+        self.start + self.clock * self.speed
+    }
+
+    /// The blended clip's time and share now, while it has one.
+    pub fn blend_now(&self) -> Option<(usize, f64, f64)> {
+        let blend = self.blend?;
+        let weight = blend.weight_at(self.clock);
+        (weight > 0.0).then(|| (blend.clip, blend.start + self.clock * self.speed, weight))
+    }
+
+    /// Moves the clock on by `seconds` while playing; a finished fade is dropped.
     pub fn advance(&mut self, seconds: f64) {
-        if !self.playing || !seconds.is_finite() {
-            return;
-        }
-        self.time += seconds * self.speed;
-        if let Some(blend) = &mut self.blend {
-            blend.time += seconds * self.speed;
-            if let Some(fade) = blend.fade {
-                blend.weight -= seconds.abs() / fade.max(1e-9);
-                if blend.weight <= 0.0 {
-                    self.blend = None;
-                }
+        if self.playing && seconds.is_finite() {
+            self.clock += seconds;
+            if self.blend_now().is_none() && self.blend.is_some_and(|b| b.fade.is_some()) {
+                self.blend = None;
             }
         }
     }
@@ -370,12 +401,26 @@ impl AnimationPlayer {
     pub fn cross_fade_to(&mut self, clip: usize, seconds: f64) {
         self.blend = (seconds > 0.0).then_some(Blend {
             clip: self.clip,
-            time: self.time,
+            start: self.start,
             weight: 1.0,
-            fade: Some(seconds),
+            fade: Some(Fade {
+                seconds,
+                from_clock: self.clock,
+            }),
         });
         self.clip = clip;
-        self.time = 0.0;
+        self.start = -self.clock * self.speed;
+    }
+}
+
+/// Sets the clock of every playing player of `world` to `seconds` (a demo's time): the pose
+/// then depends on that time alone.
+pub fn set_animation_clock(world: &mut World, seconds: f64) {
+    let mut players = world.query::<&mut AnimationPlayer>();
+    for mut player in players.iter_mut(world) {
+        if player.playing && player.clock != seconds {
+            player.clock = seconds;
+        }
     }
 }
 
@@ -402,7 +447,8 @@ pub fn pose_players_at(world: &mut World, clip: Option<&str>, time: f64) -> Resu
         };
         *player = AnimationPlayer {
             clip: index,
-            time,
+            start: time,
+            clock: 0.0,
             playing: false,
             blend: None,
             ..*player
@@ -425,7 +471,7 @@ pub fn pose_players_at(world: &mut World, clip: Option<&str>, time: f64) -> Resu
 pub fn advance_players(world: &mut World, seconds: f64) {
     let mut players = world.query::<&mut AnimationPlayer>();
     for mut player in players.iter_mut(world) {
-        if player.playing {
+        if player.playing && seconds != 0.0 {
             player.advance(seconds);
         }
     }

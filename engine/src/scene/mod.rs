@@ -49,9 +49,9 @@ mod values;
 mod view_settings;
 
 pub use animation::{
-    AnimationClip, AnimationClips, AnimationPlayer, Blend, Channel, Deform, DeformData,
+    AnimationClip, AnimationClips, AnimationPlayer, Blend, Channel, Deform, DeformData, Fade,
     Interpolation, LoopMode, MAX_INFLUENCES, MorphWeights, PoseKey, Property, Sampler, SkinBinding,
-    advance_players, pose_players_at, pose_vertices,
+    advance_players, pose_players_at, pose_vertices, set_animation_clock,
 };
 pub use bounds::{Aabb, WorldBounds};
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};

@@ -99,14 +99,13 @@ pub fn animate_players(
     mut weights: Query<&mut MorphWeights>,
 ) {
     for (clips, player) in &players {
-        let mut poses = sample_clip(clips, player.clip, player.time, player.mode);
-        if let Some(blend) = player.blend {
-            let other = sample_clip(clips, blend.clip, blend.time, player.mode);
-            let w = blend.weight.clamp(0.0, 1.0);
+        let mut poses = sample_clip(clips, player.clip, player.time(), player.mode);
+        if let Some((clip, time, weight)) = player.blend_now() {
+            let other = sample_clip(clips, clip, time, player.mode);
             poses = poses
                 .iter()
                 .zip(&other)
-                .map(|(a, b)| mix(a, b, w))
+                .map(|(a, b)| mix(a, b, weight))
                 .collect();
         }
         for (&target, pose) in clips.targets.iter().zip(&poses) {

@@ -460,10 +460,14 @@ impl App {
         {
             state.measure_headless(&mut self.world)?;
         }
-        if let Some(demo) = self.demo.as_mut()
-            && demo.advance(&mut self.world, &state.walk.input.held, dt)
-        {
-            state.walk.follow(&mut self.world);
+        match self.demo.as_mut() {
+            // A demo's time is the players' clock (Timeline::apply sets it).
+            Some(demo) => {
+                if demo.advance(&mut self.world, &state.walk.input.held, dt) {
+                    state.walk.follow(&mut self.world);
+                }
+            }
+            None => engine::scene::advance_players(&mut self.world, dt),
         }
         let panel_commands = state.draw(
             &mut self.world,

@@ -49,7 +49,10 @@ impl Builder<'_> {
             return Err(self.error(
                 "clip",
                 &def.clip,
-                format!("animation: the model has no animation clips, so \"{}\" cannot play", def.clip),
+                format!(
+                    "animation: the model has no animation clips, so \"{}\" cannot play",
+                    def.clip
+                ),
             ));
         };
         let find = |name: &str| {
@@ -68,15 +71,19 @@ impl Builder<'_> {
         let blend = match &def.blend {
             Some(b) => Some(crate::scene::Blend {
                 clip: find(&b.clip)?,
-                time: b.start.map_or(0.0, |t| t.0),
+                start: b.start.map_or(0.0, |t| t.0),
                 weight: b.weight.0 as f64,
-                fade: b.fade.map(|f| f.0),
+                fade: b.fade.map(|f| crate::scene::Fade {
+                    seconds: f.0,
+                    from_clock: 0.0,
+                }),
             }),
             None => None,
         };
         Ok(crate::scene::AnimationPlayer {
             clip: find(&def.clip)?,
-            time: def.start.map_or(0.0, |t| t.0),
+            start: def.start.map_or(0.0, |t| t.0),
+            clock: 0.0,
             speed: def.speed.map_or(1.0, |s| s.0),
             mode: def.mode.map_or(crate::scene::LoopMode::Loop, Into::into),
             playing: def.playing.unwrap_or(true),
