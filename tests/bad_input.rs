@@ -1718,3 +1718,258 @@ fn class_10_mutations_of_the_shipped_scenes_and_models_never_crash() {
         cases,
     );
 }
+
+/// The shipped animated model's JSON, and its buffer (embedded as a data URI) decoded.
+fn animated_arm() -> (Value, Vec<u8>) {
+    use base64::Engine as _;
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animated_arm.gltf");
+    let json: Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    let uri = json["buffers"][0]["uri"].as_str().unwrap().to_string();
+    let payload = uri.split_once(";base64,").unwrap().1;
+    let bytes = base64::engine::general_purpose::STANDARD
+        .decode(payload)
+        .unwrap();
+    (json, bytes)
+}
+
+/// Writes `json` with `buffer` embedded again as `NAME.gltf` in `dir`.
+fn animated_model(dir: &Path, name: &str, mut json: Value, buffer: &[u8]) -> String {
+    use base64::Engine as _;
+    let encoded = base64::engine::general_purpose::STANDARD.encode(buffer);
+    json["buffers"][0]["uri"] = format!("data:application/octet-stream;base64,{encoded}").into();
+    json["buffers"][0]["byteLength"] = buffer.len().into();
+    write(
+        &dir.join(format!("{name}.gltf")),
+        serde_json::to_vec(&json).unwrap(),
+    )
+}
+
+/// The byte offset of accessor `a`'s first element.
+fn accessor_offset(json: &Value, a: usize) -> usize {
+    let view = json["accessors"][a]["bufferView"].as_u64().unwrap() as usize;
+    json["bufferViews"][view]["byteOffset"]
+        .as_u64()
+        .unwrap_or(0) as usize
+        + json["accessors"][a]["byteOffset"].as_u64().unwrap_or(0) as usize
+}
+
+type MotionCase = (
+    &'static str,
+    Box<dyn Fn(&mut Value, &mut Vec<u8>)>,
+    &'static [&'static str],
+);
+
+#[test]
+fn class_11_broken_animation_skins_and_morph_targets_are_named_errors() {
+    let dir = scratch("class11");
+    let float = |json: &Value, a: usize, i: usize| accessor_offset(json, a) + 4 * i;
+    let set_f32 = move |json: &Value, buffer: &mut Vec<u8>, a: usize, i: usize, v: f32| {
+        let at = float(json, a, i);
+        buffer[at..at + 4].copy_from_slice(&v.to_le_bytes());
+    };
+    // Accessors of assets/models/animated_arm.gltf (assets/models/generate.py writes them in
+    // this order): 4 WEIGHTS_0 (floats), 5 JOINTS_0 (bytes), 8 the inverse bind matrices,
+    // 13 the morph target's POSITION deltas, 15/16 "Bend"'s first sampler (3 times, 3
+    // rotations), 17/18 its cubic rotation (2 times, 6 values).
+    let cases: Vec<MotionCase> = vec![
+        (
+            "times_not_increasing",
+            Box::new(move |j, b| set_f32(j, b, 15, 1, 0.0)),
+            &[
+                "animations[0].channels[0]",
+                "keyframe time 1 (0) is not after time 0",
+                "times must increase",
+            ],
+        ),
+        (
+            "time_nan",
+            Box::new(move |j, b| set_f32(j, b, 15, 2, f32::NAN)),
+            &["animations[0].samplers[0]", "times must be finite"],
+        ),
+        (
+            "output_infinite",
+            Box::new(move |j, b| set_f32(j, b, 16, 5, f32::INFINITY)),
+            &["animations[0].samplers[0]", "outputs must be finite"],
+        ),
+        (
+            "cubic_needs_three_per_key",
+            Box::new(|j, _| j["animations"][0]["samplers"][1]["output"] = 16.into()),
+            &[
+                "animations[0].samplers[1]",
+                "CubicSpline with 4 numbers per value needs 24",
+            ],
+        ),
+        (
+            "linear_count_mismatch",
+            Box::new(|j, _| j["animations"][0]["samplers"][0]["output"] = 18.into()),
+            &["animations[0].samplers[0]", "needs 12"],
+        ),
+        (
+            "target_node_missing",
+            Box::new(|j, _| j["animations"][0]["channels"][0]["target"]["node"] = 42.into()),
+            &["animations[0].channels[0].target.node", "refers to node 42"],
+        ),
+        (
+            "sampler_missing",
+            Box::new(|j, _| j["animations"][1]["channels"][2]["sampler"] = 9.into()),
+            &["animations[1].channels[2].sampler", "refers to sampler 9"],
+        ),
+        (
+            "path_bogus",
+            Box::new(|j, _| j["animations"][0]["channels"][1]["target"]["path"] = "colour".into()),
+            &[
+                "animations[0].channels[1].target.path",
+                "is not a glTF 2.0 property",
+            ],
+        ),
+        (
+            "interpolation_bogus",
+            Box::new(|j, _| j["animations"][0]["samplers"][2]["interpolation"] = "SPLINE".into()),
+            &[
+                "animations[0].samplers[2].interpolation",
+                "is not STEP, LINEAR or CUBICSPLINE",
+            ],
+        ),
+        (
+            "weights_without_morph_targets",
+            Box::new(|j, _| j["animations"][0]["channels"][3]["target"]["node"] = 0.into()),
+            &[
+                "animations[0].channels[3].target",
+                "nodes[0], whose mesh has no morph targets",
+            ],
+        ),
+        (
+            "joint_past_the_skin",
+            Box::new(|j, b| b[accessor_offset(j, 5)] = 7),
+            &[
+                "JOINTS_0 (accessors[5])",
+                "vertex 0 names joint 7, but its skin has 3",
+            ],
+        ),
+        (
+            "joints_as_floats",
+            Box::new(|j, _| j["accessors"][5]["componentType"] = 5126.into()),
+            &["JOINTS_0 (accessors[5])", "expected Vec4 of [U8, U16]"],
+        ),
+        (
+            "inverse_bind_count",
+            Box::new(|j, _| j["skins"][0]["joints"] = json!([1, 2])),
+            &[
+                "skins[0].inverseBindMatrices (accessors[8])",
+                "holds 3 matrices for 2 joints",
+            ],
+        ),
+        (
+            "inverse_bind_singular",
+            Box::new(move |j, b| set_f32(j, b, 8, 0, 0.0)),
+            &[
+                "skins[0].inverseBindMatrices",
+                "matrix 0 is not a finite, invertible affine matrix",
+            ],
+        ),
+        (
+            "skeleton_cycle",
+            Box::new(|j, _| j["nodes"][2]["children"] = json!([3, 1])),
+            &["cycle"],
+        ),
+        (
+            "skin_missing",
+            Box::new(|j, _| j["nodes"][0]["skin"] = 5.into()),
+            &["nodes[0].skin", "refers to skin 5"],
+        ),
+        (
+            "joint_node_missing",
+            Box::new(|j, _| j["skins"][0]["joints"][2] = 99.into()),
+            &["skins[0].joints[2]", "refers to node 99"],
+        ),
+        (
+            "weight_negative",
+            Box::new(move |j, b| set_f32(j, b, 4, 0, -0.5)),
+            &["WEIGHTS_0 (accessors[4])", "vertex 0 has weight -0.5"],
+        ),
+        (
+            "weights_sum_to_zero",
+            Box::new(move |j, b| set_f32(j, b, 4, 0, 0.0)),
+            &["WEIGHTS_0", "vertex 0's weights sum to 0"],
+        ),
+        (
+            "joints_past_the_limit",
+            Box::new(|j, _| j["skins"][0]["joints"] = json!(vec![1; 1025])),
+            &["skins[0].joints", "has 1025 joints; a skin has 1 to 1024"],
+        ),
+        (
+            "keyframes_past_the_limit",
+            Box::new(|j, _| j["accessors"][15]["count"] = 2_000_000.into()),
+            &[
+                "animations",
+                "2000014 keyframes; the limit per file is 1048576",
+            ],
+        ),
+        (
+            "morph_targets_past_the_limit",
+            Box::new(|j, _| {
+                j["meshes"][1]["primitives"][0]["targets"] =
+                    json!(vec![json!({"POSITION": 13}); 257])
+            }),
+            &["meshes[1].primitives[0].targets", "257 morph targets"],
+        ),
+        (
+            "morph_delta_count",
+            Box::new(|j, _| j["meshes"][1]["primitives"][0]["targets"][0]["POSITION"] = 0.into()),
+            &[
+                "targets[0].POSITION (accessors[0])",
+                "holds 112 deltas for 49 vertices",
+            ],
+        ),
+        (
+            "morph_delta_nan",
+            Box::new(move |j, b| set_f32(j, b, 13, 4, f32::NAN)),
+            &["targets[0].POSITION", "delta 1 is not finite"],
+        ),
+    ];
+    let mut count = 0;
+    for (name, mutate, needles) in cases {
+        let (mut json, mut buffer) = animated_arm();
+        mutate(&mut json, &mut buffer);
+        let path = animated_model(&dir, name, json, &buffer);
+        let mut wanted = vec![path.as_str()];
+        wanted.extend_from_slice(needles);
+        game(&["check", &path], &[]).refused(&wanted);
+        count += 1;
+    }
+    // Accepted with a note: weights that do not sum to 1 (normalised, as the spec allows),
+    // and morph targets of attributes the engine does not play.
+    let notes: Vec<MotionCase> = vec![
+        (
+            "weights_not_summing_to_one",
+            Box::new(move |j, b| set_f32(j, b, 4, 0, 0.5)),
+            &["1 vertices' weights did not sum to 1 and were normalised"],
+        ),
+        (
+            "texcoord_target",
+            Box::new(|j, _| {
+                j["meshes"][1]["primitives"][0]["targets"][0]["TEXCOORD_0"] = 10.into()
+            }),
+            &[
+                "meshes[1].primitives[0].targets[0].TEXCOORD_0: morph targets of TEXCOORD_0 are not played",
+            ],
+        ),
+    ];
+    for (name, mutate, needles) in notes {
+        let (mut json, mut buffer) = animated_arm();
+        mutate(&mut json, &mut buffer);
+        let path = animated_model(&dir, name, json, &buffer);
+        let out = game(&["check", &path], &[]);
+        out.sane();
+        assert!(out.ok(), "{name} was refused:\n{}", out.output);
+        for needle in needles {
+            assert!(
+                out.output.contains(needle),
+                "{name}: no {needle:?} in\n{}",
+                out.output
+            );
+        }
+        count += 1;
+    }
+    report("11 (animation, skins, morph targets)", count);
+}
