@@ -467,6 +467,48 @@ pub fn pose_players_at(world: &mut World, clip: Option<&str>, time: f64) -> Resu
     }
 }
 
+/// Applies `edit` to every player of `world`, with the clips it plays from.
+pub fn edit_players(world: &mut World, mut edit: impl FnMut(&mut AnimationPlayer, &AnimationClips)) {
+    let mut players = world.query::<(&AnimationClips, &mut AnimationPlayer)>();
+    for (clips, mut player) in players.iter_mut(world) {
+        let before = *player;
+        let mut edited = before;
+        edit(&mut edited, clips);
+        if edited != before {
+            *player = edited;
+        }
+    }
+}
+
+/// The first player's state in words, as the viewer's overlay shows it: "clip \"Bend\"
+/// 0.53 / 2.00 s, ×1, ping-pong" (and "paused", and how many models play), or `None`
+/// without a player.
+pub fn animation_status(world: &mut World) -> Option<String> {
+    let mut players = world.query::<(&AnimationClips, &AnimationPlayer)>();
+    let count = players.iter(world).count();
+    let (clips, player) = players.iter(world).next()?;
+    let clip = clips.clips.get(player.clip)?;
+    let time = player.mode.clip_time(player.time(), clip.duration);
+    let mut line = format!(
+        "clip \"{}\" {time:.2} / {:.2} s, x{}, {}",
+        clip.name,
+        clip.duration,
+        crate::scene::written(player.speed),
+        player.mode.name()
+    );
+    if let Some((other, _, weight)) = player.blend_now() {
+        let name = clips.clips.get(other).map_or("?", |c| c.name.as_str());
+        line += &format!(", {:.0}% \"{name}\"", weight * 100.0);
+    }
+    if !player.playing {
+        line += ", paused";
+    }
+    if count > 1 {
+        line += &format!(" ({count} models)");
+    }
+    Some(line)
+}
+
 /// Moves every playing player of `world` on by `seconds` (the viewer calls it each frame).
 pub fn advance_players(world: &mut World, seconds: f64) {
     let mut players = world.query::<&mut AnimationPlayer>();

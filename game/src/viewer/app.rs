@@ -398,6 +398,23 @@ impl App {
                     demo.paused = !demo.paused;
                 }
             }
+            Command::ToggleAnimation => {
+                engine::scene::edit_players(&mut self.world, |p, _| p.playing = !p.playing)
+            }
+            Command::StepAnimation(seconds) => {
+                engine::scene::edit_players(&mut self.world, |p, _| p.clock += seconds)
+            }
+            Command::NextClip => engine::scene::edit_players(&mut self.world, |p, clips| {
+                p.cross_fade_to((p.clip + 1) % clips.clips.len().max(1), 0.25)
+            }),
+            Command::AnimationSpeed(factor) => {
+                engine::scene::edit_players(&mut self.world, |p, _| {
+                    // The clip's time goes on from where it is, at the new speed.
+                    let time = p.time();
+                    p.speed *= factor;
+                    p.start = time - p.clock * p.speed;
+                })
+            }
             Command::Quit => self.quit = true,
             Command::Click(x, y) => {
                 let size = state.surface.size();

@@ -266,6 +266,9 @@ impl Inspector {
             ),
             ("F1 help".to_string(), overlay::GREY),
         ];
+        if let Some(status) = engine::scene::animation_status(world) {
+            lines.insert(lines.len() - 1, (status, overlay::GREY));
+        }
         if let Some(error) = report.reload_error {
             lines.push(("reload failed, last good scene kept:".into(), overlay::RED));
             for chunk in error.as_bytes().chunks(70) {

@@ -56,6 +56,14 @@ pub enum Command {
     Reload,
     /// Pauses or resumes a demo.
     TogglePause,
+    /// Plays or pauses every model's animation.
+    ToggleAnimation,
+    /// Moves the animation clocks by this many seconds (a frame, when paused).
+    StepAnimation(f64),
+    /// Cross-fades every model to its next clip.
+    NextClip,
+    /// Multiplies the animations' speed.
+    AnimationSpeed(f64),
     Quit,
     /// Inspects the lighting at a window pixel.
     Click(u32, u32),
@@ -252,6 +260,36 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("Space", KeyCode::Space, Command::TogglePause)],
         does: "a demo: pause and resume (Left / Right scrub it)",
         help: "pause a demo",
+    },
+    Binding {
+        input: "K",
+        keys: &[press("K", KeyCode::KeyK, Command::ToggleAnimation)],
+        does: "animation: play / pause every model's clip (the overlay shows the clip and its time)",
+        help: "animation: play, pause",
+    },
+    Binding {
+        input: ", / .",
+        keys: &[
+            press("Comma", KeyCode::Comma, Command::StepAnimation(-1.0 / 60.0)),
+            press("Period", KeyCode::Period, Command::StepAnimation(1.0 / 60.0)),
+        ],
+        does: "animation: a frame (1/60 s) back / on",
+        help: "animation: step a frame",
+    },
+    Binding {
+        input: "N",
+        keys: &[press("N", KeyCode::KeyN, Command::NextClip)],
+        does: "animation: the next clip, cross-faded over 0.25 s",
+        help: "animation: next clip",
+    },
+    Binding {
+        input: "[ / ]",
+        keys: &[
+            press("BracketLeft", KeyCode::BracketLeft, Command::AnimationSpeed(0.5)),
+            press("BracketRight", KeyCode::BracketRight, Command::AnimationSpeed(2.0)),
+        ],
+        does: "animation: half / twice the speed",
+        help: "animation speed",
     },
     Binding {
         input: "Esc",
