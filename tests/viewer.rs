@@ -395,6 +395,40 @@ fn a_demo_plays_in_the_window_and_space_pauses_it() {
     assert!(moved == 0, "the paused demo moved ({moved} pixels changed)");
 }
 
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn an_animated_model_plays_and_k_pauses_it_and_period_steps_it() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let script = format!(
+        "0 screenshot {}\n30 screenshot {}\n31 key K press\n33 screenshot {}\n50 screenshot {}\n\
+         51 key Period press\n53 screenshot {}\n54 quit\n",
+        p("anim_a.png"),
+        p("anim_b.png"),
+        p("anim_paused_1.png"),
+        p("anim_paused_2.png"),
+        p("anim_stepped.png"),
+    );
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/animated.ron");
+    view(&script, &[scene.to_str().unwrap(), "--size", "640x360"]);
+    // Below the overlay's panel (its frame time and the clip's time change every frame).
+    let changed = |a: &str, b: &str| {
+        let (a, b) = (shot(a), shot(b));
+        a.enumerate_pixels()
+            .filter(|(x, y, p)| *y >= 170 && p.0 != b.get_pixel(*x, *y).0)
+            .count()
+    };
+    let played = changed("anim_a.png", "anim_b.png");
+    assert!(
+        played > 300,
+        "the clip did not play ({played} pixels changed)"
+    );
+    let paused = changed("anim_paused_1.png", "anim_paused_2.png");
+    assert_eq!(paused, 0, "the paused clip moved");
+    let stepped = changed("anim_paused_2.png", "anim_stepped.png");
+    assert!(stepped > 0, "a step did not move the paused clip");
+}
+
 /// X switches MSAA on (the next count the adapter has after 1×): the cube's silhouette and
 /// creases change, its faces and the background do not, and the overlay says it.
 #[test]

@@ -468,7 +468,10 @@ pub fn pose_players_at(world: &mut World, clip: Option<&str>, time: f64) -> Resu
 }
 
 /// Applies `edit` to every player of `world`, with the clips it plays from.
-pub fn edit_players(world: &mut World, mut edit: impl FnMut(&mut AnimationPlayer, &AnimationClips)) {
+pub fn edit_players(
+    world: &mut World,
+    mut edit: impl FnMut(&mut AnimationPlayer, &AnimationClips),
+) {
     let mut players = world.query::<(&AnimationClips, &mut AnimationPlayer)>();
     for (clips, mut player) in players.iter_mut(world) {
         let before = *player;

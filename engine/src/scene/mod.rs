@@ -51,7 +51,8 @@ mod view_settings;
 pub use animation::{
     AnimationClip, AnimationClips, AnimationPlayer, Blend, Channel, Deform, DeformData, Fade,
     Interpolation, LoopMode, MAX_INFLUENCES, MorphWeights, PoseKey, Property, Sampler, SkinBinding,
-    advance_players, animation_status, edit_players, pose_players_at, pose_vertices, set_animation_clock,
+    advance_players, animation_status, edit_players, pose_players_at, pose_vertices,
+    set_animation_clock,
 };
 pub use bounds::{Aabb, WorldBounds};
 pub use camera::{Camera, Projection, RenderTargetSize, Shading};

@@ -271,7 +271,11 @@ pub static BINDINGS: &[Binding] = &[
         input: ", / .",
         keys: &[
             press("Comma", KeyCode::Comma, Command::StepAnimation(-1.0 / 60.0)),
-            press("Period", KeyCode::Period, Command::StepAnimation(1.0 / 60.0)),
+            press(
+                "Period",
+                KeyCode::Period,
+                Command::StepAnimation(1.0 / 60.0),
+            ),
         ],
         does: "animation: a frame (1/60 s) back / on",
         help: "animation: step a frame",
@@ -285,8 +289,16 @@ pub static BINDINGS: &[Binding] = &[
     Binding {
         input: "[ / ]",
         keys: &[
-            press("BracketLeft", KeyCode::BracketLeft, Command::AnimationSpeed(0.5)),
-            press("BracketRight", KeyCode::BracketRight, Command::AnimationSpeed(2.0)),
+            press(
+                "BracketLeft",
+                KeyCode::BracketLeft,
+                Command::AnimationSpeed(0.5),
+            ),
+            press(
+                "BracketRight",
+                KeyCode::BracketRight,
+                Command::AnimationSpeed(2.0),
+            ),
         ],
         does: "animation: half / twice the speed",
         help: "animation speed",
