@@ -9,7 +9,9 @@
 //! by `overlay`), the present pass (`present`), the lighting lab panel (`lab`: egui, drawn
 //! after the present pass; its edits are the engine's `scene_file::edit`), screenshots
 //! (`screenshot`), reloading (`reload`) and the event record (`events`, for tests and
-//! scripts). Keyboard, mouse and script lines (`script`) all become a [`keys::Command`], which
+//! scripts); and the snapshot review (`review`: `game snapshot --review`, a small
+//! application of its own over the same window, present pass, overlay and scripts).
+//! Keyboard, mouse and script lines (`script`) all become a [`keys::Command`], which
 //! `app` applies to the parts. Rejected: one `State` with a field per concern and a `match` on
 //! key codes inside it (24 fields, and the key map written four times).
 
@@ -22,6 +24,7 @@ mod measure;
 mod overlay;
 mod present;
 mod reload;
+pub mod review;
 mod screenshot;
 mod script;
 mod settings;
@@ -95,19 +98,25 @@ struct Prepared {
     loaded: reload::Loaded,
 }
 
-/// A display, the script and the scene.
-fn prepare(options: &ViewerOptions) -> Result<Prepared> {
+/// The event loop of a window on the display; `instead` says what to do without one.
+fn event_loop(instead: &str) -> Result<EventLoop<()>> {
     if cfg!(target_os = "linux")
         && std::env::var_os("DISPLAY").is_none()
         && std::env::var_os("WAYLAND_DISPLAY").is_none()
     {
         bail!(
-            "no display to open a window on (DISPLAY and WAYLAND_DISPLAY are unset); render headless with `game render` instead, or run under Xvfb"
+            "no display to open a window on (DISPLAY and WAYLAND_DISPLAY are unset); {instead}, or run under Xvfb"
         );
     }
-    let event_loop = EventLoop::new()
-        .context("cannot open a window: no display; render headless with `game render` instead")?;
+    let event_loop =
+        EventLoop::new().with_context(|| format!("cannot open a window: no display; {instead}"))?;
     event_loop.set_control_flow(ControlFlow::Poll);
+    Ok(event_loop)
+}
+
+/// A display, the script and the scene.
+fn prepare(options: &ViewerOptions) -> Result<Prepared> {
+    let event_loop = event_loop("render headless with `game render` instead")?;
     let script = match options.measure_frames {
         Some(frames) => Some(Script::parse(
             &measure::script(frames),

@@ -7,8 +7,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use engine::render::Renderer;
 use engine::render::passes::readback::read_texture;
+use engine::render::{GpuContext, Renderer};
 use glam::UVec2;
 
 use super::present::{Compare, Presenter};
@@ -68,7 +68,29 @@ pub fn save(
     size: UVec2,
     panel: Option<(wgpu::TextureFormat, Paint)>,
 ) -> Result<()> {
-    let gpu = &renderer.gpu;
+    let frame_a = renderer.colour_texture().context("nothing rendered yet")?;
+    save_frame(
+        path,
+        &renderer.gpu,
+        presenter,
+        frame_a,
+        compare,
+        size,
+        panel,
+    )
+}
+
+/// [`save`] of `frame_a` as `presenter` shows it: the renderer's frame, or a picture the
+/// snapshot review composed.
+pub fn save_frame(
+    path: &Path,
+    gpu: &GpuContext,
+    presenter: &Presenter,
+    frame_a: &wgpu::Texture,
+    compare: Compare,
+    size: UVec2,
+    panel: Option<(wgpu::TextureFormat, Paint)>,
+) -> Result<()> {
     let format = FORMAT;
     let panel_format = panel.as_ref().map(|(f, _)| *f);
     let view_formats: Vec<wgpu::TextureFormat> =
@@ -88,7 +110,6 @@ pub fn save(
         // The lab panel may draw into a non-sRGB view of it (egui blends in gamma space).
         view_formats: &view_formats,
     });
-    let frame_a = renderer.colour_texture().context("nothing rendered yet")?;
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     let view = target.create_view(&Default::default());
     presenter.draw(

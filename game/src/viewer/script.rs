@@ -29,8 +29,23 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result, bail};
 
 use engine::assets::scene_file::edit::Edit;
+use winit::keyboard::KeyCode;
 
 use super::keys::{self, Command};
+
+/// Where a script's key names come from and what a key going down or up gives: the viewer's
+/// key table ([`VIEWER_KEYS`]) or the snapshot review's (`review::keys`), so that both read
+/// one script format.
+pub struct KeyTable {
+    pub by_name: fn(&str) -> Option<KeyCode>,
+    pub commands: fn(KeyCode, bool) -> Vec<Command>,
+}
+
+/// The viewer's key table ([`keys::BINDINGS`]).
+pub const VIEWER_KEYS: KeyTable = KeyTable {
+    by_name: keys::by_name,
+    commands: |code, pressed| keys::key_commands(code, pressed).collect(),
+};
 
 /// A line's words: separated by spaces, `"…"` quoting a word with spaces.
 fn words(line: &str) -> Result<Vec<String>, String> {
@@ -74,12 +89,22 @@ pub struct Script {
 
 impl Script {
     pub fn load(path: &Path) -> Result<Self> {
+        Self::load_with(path, &VIEWER_KEYS)
+    }
+
+    /// [`Script::load`] with the key names of `table`.
+    pub fn load_with(path: &Path, table: &KeyTable) -> Result<Self> {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("cannot read input script {}", path.display()))?;
-        Self::parse(&text, path)
+        Self::parse_with(&text, path, table)
     }
 
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        Self::parse_with(text, path, &VIEWER_KEYS)
+    }
+
+    /// [`Script::parse`] with the key names of `table`.
+    pub fn parse_with(text: &str, path: &Path, table: &KeyTable) -> Result<Self> {
         let mut commands = Vec::new();
         for (n, line) in text.lines().enumerate() {
             let line = line.split('#').next().unwrap_or("").trim();
@@ -104,7 +129,7 @@ impl Script {
                     let name = words
                         .get(2)
                         .with_context(|| format!("{}: key needs a name", at()))?;
-                    let code = keys::by_name(name)
+                    let code = (table.by_name)(name)
                         .with_context(|| format!("{}: unknown key {name:?}", at()))?;
                     let presses: &[bool] = match words.get(3).copied() {
                         Some("down") => &[true],
@@ -116,7 +141,7 @@ impl Script {
                     };
                     presses
                         .iter()
-                        .flat_map(|&pressed| keys::key_commands(code, pressed))
+                        .flat_map(|&pressed| (table.commands)(code, pressed))
                         .collect()
                 }
                 Some("drag") => vec![Command::Drag(number(2)?, number(3)?)],
@@ -244,7 +269,6 @@ mod tests {
 
     #[test]
     fn a_scripted_key_press_gives_what_the_keyboard_gives() {
-        use winit::keyboard::KeyCode;
         let s = Script::parse("3 key b press\n", Path::new("t.txt")).unwrap();
         let keyboard: Vec<Command> = keys::key_commands(KeyCode::KeyB, true)
             .chain(keys::key_commands(KeyCode::KeyB, false))

@@ -1,14 +1,18 @@
 //! `game snapshot`: each scene rendered and held to its golden, for a CI job over scene
 //! files. The comparison is the engine's snapshot API (`engine::snapshot`), the one the
 //! project's own goldens go through; this adds the scene list, per-case tolerances from the
-//! goldens folder, and a report a person (HTML) and a CI server (JUnit XML) can read.
+//! goldens folder, a report a person (HTML) and a CI server (JUnit XML) can read, and the
+//! review of a run's failures in a window (`review`: `--review DIR`), fed by the manifest a
+//! failing run leaves beside its pictures.
+
+mod review;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use anyhow::{Context, Result, bail};
-use engine::snapshot::{Outcome, Snapshot, Tolerances, Verdict};
+use anyhow::{Context, Result, anyhow, bail};
+use engine::snapshot::{Outcome, Snapshot, SnapshotError, Tolerances, UPDATE_VAR, Verdict};
 use glam::UVec2;
 use image::RgbaImage;
 
@@ -19,7 +23,7 @@ use crate::setup::{apply_shading, calibrate_if_auto, load_scene};
 pub(crate) struct SnapshotArgs {
     /// Scene files (.ron, .gltf, .glb) or built-in scene names; each is a case named after
     /// the file's stem (or the built-in name), its golden `GOLDENS/NAME.png`.
-    #[arg(required_unless_present = "demo")]
+    #[arg(required_unless_present_any = ["demo", "review"])]
     scenes: Vec<String>,
     /// A demo timeline (repeatable), rendered at each of `--at`'s times: the case
     /// `STEM-at-Ts` for each time T.
@@ -30,8 +34,8 @@ pub(crate) struct SnapshotArgs {
     #[arg(long, value_delimiter = ',', requires = "demo")]
     at: Vec<f64>,
     /// The folder of golden PNGs, and of `tolerances.ron` (see README.md).
-    #[arg(long)]
-    goldens: PathBuf,
+    #[arg(long, required_unless_present = "review")]
+    goldens: Option<PathBuf>,
     /// Render size as WIDTHxHEIGHT.
     #[arg(long, default_value = "320x180", value_parser = parse_size)]
     size: UVec2,
@@ -46,6 +50,18 @@ pub(crate) struct SnapshotArgs {
     /// beside it) and DIR/junit.xml. Failure pictures go here too.
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Review the failed cases a run left in DIR (its `--report` folder, else
+    /// `target/snapshot-failures`) in a window: accept (the golden written) or reject each.
+    #[arg(
+        long,
+        value_name = "DIR",
+        conflicts_with_all = ["scenes", "demo", "goldens", "update", "report"]
+    )]
+    review: Option<PathBuf>,
+    /// With `--review`: an input script (the viewer's format, the review's keys) instead of
+    /// the keyboard, for tests.
+    #[arg(long, requires = "review")]
+    script: Option<PathBuf>,
 }
 
 /// What a case renders.
@@ -98,6 +114,13 @@ impl Case {
 }
 
 pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
+    if let Some(dir) = &args.review {
+        return review::review(dir, args.script.as_deref());
+    }
+    let goldens = args
+        .goldens
+        .clone()
+        .context("--goldens DIR is needed to render and compare")?;
     let shading = args
         .mode
         .as_deref()
@@ -119,7 +142,7 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
             bail!("two scenes make the case {name:?}: their goldens would be one file");
         }
     }
-    let tolerances = Tolerances::load(&args.goldens)?;
+    let tolerances = Tolerances::load(&goldens)?;
     let update = args.update || engine::snapshot::updating_from_env();
     let failures = args
         .report
@@ -130,7 +153,7 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
 
     let mut cases = Vec::new();
     for (source, name) in sources.iter().zip(names) {
-        let golden = args.goldens.join(format!("{name}.png"));
+        let golden = goldens.join(format!("{name}.png"));
         let snapshot = Snapshot::new(&golden)
             .size(args.size.x, args.size.y)
             .tolerance(tolerances.for_case(&name))
@@ -144,7 +167,9 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
             }
             engine::scene::validate_scene(&mut world)?;
             calibrate_if_auto(&mut renderer, &mut world)?;
-            Ok(snapshot.check_world(&mut renderer, &mut world)?)
+            snapshot
+                .check_world(&mut renderer, &mut world)
+                .map_err(worded_for_the_cli)
         })()
         .map_err(|e| format!("{e:#}"));
         let case = Case {
@@ -170,11 +195,64 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
             dir.join("junit.xml").display()
         );
     }
+    if !update {
+        let entries = cases
+            .iter()
+            .filter_map(|case| match &case.result {
+                Ok((outcome, _)) => match &outcome.verdict {
+                    Verdict::Failed { breaches, files } => Some(review::Entry::new(
+                        &case.name,
+                        &case.golden,
+                        files,
+                        breaches,
+                    )),
+                    _ => None,
+                },
+                Err(_) => None,
+            })
+            .collect::<Result<Vec<_>>>()?;
+        if let Some(manifest) = review::write_manifest(&failures, &entries)?
+            && !entries.is_empty()
+        {
+            println!(
+                "review the failures: game snapshot --review {} (accept or reject each;                  manifest {}), or rewrite every golden with --update",
+                failures.display(),
+                manifest.display()
+            );
+        }
+    }
     let failed = cases.iter().filter(|c| c.failed()).count();
     if failed > 0 {
         bail!("{failed} of {} snapshots failed", cases.len());
     }
     Ok(())
+}
+
+/// The engine's snapshot error, worded for this command: here a golden is written with
+/// `--update` as well as with `UPDATE_GOLDENS=1`.
+fn worded_for_the_cli(error: SnapshotError) -> anyhow::Error {
+    match error {
+        SnapshotError::MissingGolden { reason, .. } => anyhow!(
+            "golden {reason}; render it with --update (or {UPDATE_VAR}=1), look at it, and \
+             commit it"
+        ),
+        SnapshotError::SizeMismatch {
+            path,
+            golden,
+            actual,
+        } => anyhow!(
+            "golden {} is {}x{}, the picture {}x{}: render at the golden's size (--size {}x{}), \
+             or rewrite it with --update (or {UPDATE_VAR}=1)",
+            path.display(),
+            golden.x,
+            golden.y,
+            actual.x,
+            actual.y,
+            golden.x,
+            golden.y
+        ),
+        other => other.into(),
+    }
 }
 
 /// The case's name: the scene file's stem or the built-in name (a demo's stem and its time),
