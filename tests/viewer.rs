@@ -867,3 +867,207 @@ fn read_xwd(data: &[u8]) -> image::RgbImage {
         }
     })
 }
+
+/// `game snapshot` as a CI job runs it, from this test's folder.
+fn snapshot(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_game"))
+        .arg("snapshot")
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .env_remove("UPDATE_GOLDENS")
+        .output()
+        .expect("run game snapshot")
+}
+
+fn png(path: &Path) -> image::RgbaImage {
+    image::open(path)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+        .to_rgba8()
+}
+
+/// The review under Xvfb, driven by a script: three cases fail (goldens made of one scene,
+/// checked with its material changed); the script looks at the first in each mode, zooms,
+/// accepts it, rejects the second and accepts the third, whose golden was changed after the
+/// run. The accepted golden is then the actual picture's bytes, the rejected and the changed
+/// ones are as they were, the summary says so and the exit status fails; each mode's
+/// screenshot shows its picture, cell for cell, and the flicker alternates.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_scripted_review_accepts_one_case_rejects_another_and_shows_each_mode() {
+    let d = dir();
+    let original = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/spheres.ron"),
+    )
+    .unwrap();
+    let changed = original.replace("Glossy((0.7, 0.3, 0.2))", "Glossy((0.2, 0.3, 0.7))");
+    assert_ne!(
+        changed, original,
+        "spheres.ron has the material this test changes"
+    );
+    let scenes: Vec<PathBuf> = ["a", "b", "c"]
+        .iter()
+        .map(|n| d.join(format!("{n}.ron")))
+        .collect();
+    for scene in &scenes {
+        std::fs::write(scene, &original).unwrap();
+    }
+    let (goldens, report) = (d.join("goldens"), d.join("report"));
+    let mut args: Vec<&str> = scenes.iter().map(|s| s.to_str().unwrap()).collect();
+    args.extend(["--goldens", goldens.to_str().unwrap(), "--size", "96x54"]);
+    let made = snapshot(&[&args[..], &["--update"]].concat());
+    assert!(made.status.success(), "{made:?}");
+    for scene in &scenes {
+        std::fs::write(scene, &changed).unwrap();
+    }
+    let failed = snapshot(&[&args[..], &["--report", report.to_str().unwrap()]].concat());
+    assert!(!failed.status.success(), "{failed:?}");
+    let golden = |n: &str| std::fs::read(goldens.join(format!("{n}.png"))).unwrap();
+    let (b_before, a_golden) = (golden("b"), png(&goldens.join("a.png")));
+    // c's golden changes after the run: accepting it must refuse to write over it.
+    let c_changed = image::RgbaImage::from_pixel(96, 54, image::Rgba([9, 9, 9, 255]));
+    c_changed.save(goldens.join("c.png")).unwrap();
+    let c_before = golden("c");
+
+    let p = |n: &str| d.join(n).display().to_string();
+    // Frames are 1/60 s: the flicker shows the golden for frames 0–29 of each second, the
+    // actual picture for 30–59. The click picks the pixel (20, 30): a 96×54 picture is shown
+    // at 10× (asserted below), so its cell's centre is at (205, 305).
+    let script = format!(
+        "0 screenshot {}\n1 key 1 press\n2 screenshot {}\n3 key 2 press\n4 screenshot {}\n\
+         5 key 4 press\n6 screenshot {}\n36 screenshot {}\n66 screenshot {}\n\
+         67 click 205 305\n68 key Z press\n69 screenshot {}\n70 key A press\n71 key R press\n\
+         72 key A press\n73 quit\n",
+        p("heat.png"),
+        p("golden.png"),
+        p("actual.png"),
+        p("flicker0.png"),
+        p("flicker1.png"),
+        p("flicker2.png"),
+        p("zoom.png"),
+    );
+    let script_path = d.join("review.txt");
+    std::fs::write(&script_path, script).unwrap();
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            env!("CARGO_BIN_EXE_game"),
+        ])
+        .args(["snapshot", "--review"])
+        .arg(&report)
+        .arg("--script")
+        .arg(&script_path)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        !output.status.success(),
+        "a rejected case must fail the review:\n{stdout}{stderr}"
+    );
+    assert!(
+        stdout.contains("accepted 1, rejected 1, left 1 of 3"),
+        "{stdout}{stderr}"
+    );
+    assert!(
+        stderr.contains("c.png: not written: the golden changed since the run"),
+        "{stderr}"
+    );
+
+    // The accepted golden is the actual picture, byte for byte; the others as they were.
+    assert_eq!(
+        golden("a"),
+        std::fs::read(report.join("a.actual.png")).unwrap()
+    );
+    assert_eq!(golden("b"), b_before, "the rejected golden changed");
+    assert_eq!(
+        golden("c"),
+        c_before,
+        "a golden changed since the run was overwritten"
+    );
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(report.join("review.json")).unwrap()).unwrap();
+    let left: Vec<&str> = manifest["cases"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        left,
+        ["b", "c"],
+        "the manifest keeps the cases not accepted"
+    );
+
+    // Each screenshot is the window: the picture at a whole scale at the top left, each of
+    // its pixels a cell whose centre holds the picture's pixel (the picked pixel's outline is
+    // on its cell's rim), the status bar under it.
+    let (actual, diff) = (
+        png(&report.join("a.actual.png")),
+        png(&report.join("a.diff.png")),
+    );
+    let cells = |shot: &image::RgbaImage| {
+        let scale = shot.width() / 96;
+        assert!(
+            scale >= 2 && 54 * scale < shot.height(),
+            "{}x{}",
+            shot.width(),
+            shot.height()
+        );
+        image::RgbaImage::from_fn(96, 54, |x, y| {
+            *shot.get_pixel(x * scale + scale / 2, y * scale + scale / 2)
+        })
+    };
+    let differing = |a: &image::RgbaImage, b: &image::RgbaImage| {
+        a.pixels()
+            .zip(b.pixels())
+            .filter(|(p, q)| p.0[..3] != q.0[..3])
+            .count()
+    };
+    let shown: Vec<(&str, &image::RgbaImage)> = vec![
+        ("heat.png", &diff),
+        ("golden.png", &a_golden),
+        ("actual.png", &actual),
+        ("flicker0.png", &a_golden),
+        ("flicker1.png", &actual),
+        ("flicker2.png", &a_golden),
+    ];
+    for (name, expected) in &shown {
+        let cells = cells(&shot(name));
+        assert_eq!(
+            differing(&cells, expected),
+            0,
+            "{name} does not show its picture"
+        );
+    }
+    assert!(
+        differing(&a_golden, &actual) > 100,
+        "the change shows in few pixels"
+    );
+    assert!(
+        differing(&cells(&shot("heat.png")), &a_golden) > 100,
+        "the heat map is the golden"
+    );
+    assert_ne!(
+        shot("flicker0.png"),
+        shot("flicker1.png"),
+        "the flicker does not alternate"
+    );
+    // Zoomed (on the flicker's golden turn), the middle of the picture's area is the
+    // clicked pixel, at 4× the scale.
+    let zoom = shot("zoom.png");
+    let scale = zoom.width() / 96;
+    assert_eq!(scale, 10, "the script's click assumes 10×");
+    let middle = zoom.get_pixel(zoom.width() / 2, 54 * scale / 2);
+    assert_eq!(middle.0, a_golden.get_pixel(20, 30).0, "zoom centre");
+    let same_as_middle = (0..4 * scale)
+        .filter(|i| zoom.get_pixel(zoom.width() / 2 - 2 * scale + i, 54 * scale / 2) == middle)
+        .count();
+    assert!(
+        same_as_middle >= 3 * scale as usize,
+        "the picked pixel is not 4× the scale wide"
+    );
+}

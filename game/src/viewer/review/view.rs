@@ -64,7 +64,7 @@ pub const FLICKER_S: f64 = 0.5;
 pub const ZOOM: u32 = 4;
 
 /// The status bar under the picture: its lines of text.
-pub const BAR_LINES: u32 = 7;
+pub const BAR_LINES: u32 = 8;
 pub const BAR: u32 = BAR_LINES * LINE_HEIGHT + 8;
 
 /// The window the review asks for holds the largest picture at a whole scale within this.
@@ -243,8 +243,12 @@ impl Review {
                 cut(case.breaches.first().cloned().unwrap_or_default()),
                 GREY,
             ),
-            (cut(readout(case, self.picked[self.current])), YELLOW),
         ];
+        lines.extend(
+            readout(case, self.picked[self.current])
+                .into_iter()
+                .map(|l| (cut(l), YELLOW)),
+        );
         lines.push(match &self.message {
             Some((text, true)) => (cut(text.clone()), RED),
             Some((text, false)) => (cut(text.clone()), GREEN),
@@ -262,26 +266,29 @@ pub fn flicker_shows_actual(time: f64) -> bool {
     (time / FLICKER_S).floor() as u64 % 2 == 1
 }
 
-/// The picked pixel's values in both pictures and their difference (actual − golden), per
-/// channel in 8-bit sRGB levels: the inspector's readout for a review.
-pub fn readout(case: &Case, p: UVec2) -> String {
+/// The picked pixel's values in both pictures, then their difference (actual − golden) and
+/// the heat map's colour there, per channel in 8-bit sRGB levels: the inspector's readout
+/// for a review, two lines.
+pub fn readout(case: &Case, p: UVec2) -> [String; 2] {
     let g = case.golden.get_pixel(p.x, p.y);
     let a = case.actual.get_pixel(p.x, p.y);
+    let h = case.diff.get_pixel(p.x, p.y);
     let d: Vec<String> = (0..3)
         .map(|c| format!("{:+}", a[c] as i32 - g[c] as i32))
         .collect();
-    format!(
-        "({}, {}) golden {} {} {}  actual {} {} {}  diff {}",
-        p.x,
-        p.y,
-        g[0],
-        g[1],
-        g[2],
-        a[0],
-        a[1],
-        a[2],
-        d.join(" ")
-    )
+    [
+        format!(
+            "({}, {}) golden {} {} {}  actual {} {} {}",
+            p.x, p.y, g[0], g[1], g[2], a[0], a[1], a[2]
+        ),
+        format!(
+            "actual - golden {}  heat map {} {} {}",
+            d.join(" "),
+            h[0],
+            h[1],
+            h[2]
+        ),
+    ]
 }
 
 /// A white and a black frame just inside the picked pixel's cell (around it where the cell
@@ -421,7 +428,10 @@ mod tests {
         let case = case();
         assert_eq!(
             readout(&case, UVec2::new(3, 2)),
-            "(3, 2) golden 30 40 50  actual 31 40 50  diff +1 +0 +0"
+            [
+                "(3, 2) golden 30 40 50  actual 31 40 50",
+                "actual - golden +1 +0 +0  heat map 0 0 0"
+            ]
         );
         let review = Review::new(std::slice::from_ref(&case));
         let lines = review.lines(
@@ -434,10 +444,12 @@ mod tests {
             lines[0].0.starts_with("1/1 case  [heat map]  undecided"),
             "{lines:?}"
         );
-        assert!(
-            lines[2]
-                .0
-                .contains("golden 110 80 50  actual 250 0 50  diff +140 -80 +0")
+        assert_eq!(lines[2].0, "(11, 4) golden 110 80 50  actual 250 0 50");
+        assert_eq!(lines[3].0, "actual - golden +140 -80 +0  heat map 255 0 0");
+        assert_eq!(
+            lines.len(),
+            BAR_LINES as usize - 3,
+            "the keys' lines go under them"
         );
     }
 
