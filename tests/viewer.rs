@@ -978,14 +978,14 @@ fn a_scripted_review_accepts_one_case_rejects_another_and_shows_each_mode() {
     );
 
     // The accepted golden is the actual picture, byte for byte; the others as they were.
-    assert_eq!(
-        golden("a"),
-        std::fs::read(report.join("a.actual.png")).unwrap()
+    let accepted = golden("a") == std::fs::read(report.join("a.actual.png")).unwrap();
+    assert!(
+        accepted,
+        "the accepted golden is not the actual picture's bytes"
     );
-    assert_eq!(golden("b"), b_before, "the rejected golden changed");
-    assert_eq!(
-        golden("c"),
-        c_before,
+    assert!(golden("b") == b_before, "the rejected golden changed");
+    assert!(
+        golden("c") == c_before,
         "a golden changed since the run was overwritten"
     );
     let manifest: serde_json::Value =
