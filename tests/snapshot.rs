@@ -49,15 +49,21 @@ fn attribute(junit: &str, element: &str, attribute: &str) -> String {
     value[..value.find('"').unwrap()].to_string()
 }
 
-#[test]
-fn update_then_hold_then_a_changed_scene_fails_with_its_report() {
-    let dir = scratch::test_dir();
+/// `assets/scenes/spheres.ron` copied into `dir` as `balls.ron`: its path and text.
+fn balls(dir: &Path) -> (std::path::PathBuf, String) {
     let scene = dir.join("balls.ron");
     let original = std::fs::read_to_string(
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/spheres.ron"),
     )
     .unwrap();
     std::fs::write(&scene, &original).unwrap();
+    (scene, original)
+}
+
+#[test]
+fn update_then_hold_then_a_changed_scene_fails_with_its_report() {
+    let dir = scratch::test_dir();
+    let (scene, original) = balls(&dir);
     let goldens = dir.join("goldens");
     let report = dir.join("report");
     let (scene, goldens_arg, report_arg) = (
@@ -351,12 +357,7 @@ fn a_review_folder_with_missing_garbage_or_oversized_files_is_an_error_naming_th
 #[test]
 fn a_failing_run_leaves_a_review_manifest_and_a_passing_run_empties_it() {
     let dir = scratch::test_dir();
-    let scene = dir.join("balls.ron");
-    let original = std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/spheres.ron"),
-    )
-    .unwrap();
-    std::fs::write(&scene, &original).unwrap();
+    let (scene, original) = balls(&dir);
     let goldens = dir.join("goldens");
     let report = dir.join("report");
     let base = [

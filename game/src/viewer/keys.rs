@@ -312,11 +312,34 @@ pub fn help_lines() -> Vec<String> {
 /// The README's viewer table, header included.
 #[cfg(test)]
 pub fn readme_table() -> String {
+    markdown_table(BINDINGS.iter().map(|b| (b.input, b.does)))
+}
+
+/// A key table as the README writes it: the header, then an `| input | does |` row each.
+#[cfg(test)]
+pub fn markdown_table<'a>(rows: impl Iterator<Item = (&'a str, &'a str)>) -> String {
     let mut table = String::from("| input | does |\n|---|---|\n");
-    for b in BINDINGS {
-        table += &format!("| {} | {} |\n", b.input, b.does);
+    for (input, does) in rows {
+        table += &format!("| {input} | {does} |\n");
     }
     table
+}
+
+/// The first key table (`| input | does |`) of the README's section under `heading` (a
+/// whole heading line, `## The viewer`).
+#[cfg(test)]
+pub fn readme_table_under(heading: &str) -> String {
+    let readme = include_str!("../../../README.md");
+    let section = readme
+        .split(&format!("\n{heading}\n"))
+        .nth(1)
+        .unwrap_or_else(|| panic!("README.md has a {heading:?} section"));
+    section
+        .lines()
+        .skip_while(|l| !l.starts_with("| input | does |"))
+        .take_while(|l| l.starts_with('|'))
+        .map(|l| format!("{l}\n"))
+        .collect()
 }
 
 #[cfg(test)]
@@ -325,19 +348,8 @@ mod tests {
 
     #[test]
     fn the_readme_viewer_table_is_the_key_table() {
-        let readme = include_str!("../../../README.md");
-        let section = readme
-            .split("\n## The viewer\n")
-            .nth(1)
-            .expect("README.md has a \"## The viewer\" section");
-        let table: String = section
-            .lines()
-            .skip_while(|l| !l.starts_with("| input | does |"))
-            .take_while(|l| l.starts_with('|'))
-            .map(|l| format!("{l}\n"))
-            .collect();
         assert_eq!(
-            table,
+            readme_table_under("## The viewer"),
             readme_table(),
             "README.md's viewer table differs from keys::BINDINGS; the table from BINDINGS is:\n{}",
             readme_table()

@@ -96,7 +96,8 @@ pub struct Presenter {
     frame_bytes: Option<wgpu::Texture>,
 }
 
-fn texture(
+/// A 2D texture of one mip level and one sample.
+pub fn texture(
     device: &wgpu::Device,
     label: &str,
     size: UVec2,

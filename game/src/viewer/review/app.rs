@@ -262,20 +262,13 @@ impl<'a> ReviewApp<'a> {
 /// The texture the window's picture is uploaded into: sRGB bytes, as the PNGs hold them and
 /// as the present pass reads a rendered frame.
 fn picture_texture(device: &wgpu::Device, size: UVec2) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("review picture"),
-        size: wgpu::Extent3d {
-            width: size.x.max(1),
-            height: size.y.max(1),
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: wgpu::TextureFormat::Rgba8UnormSrgb,
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    })
+    crate::viewer::present::texture(
+        device,
+        "review picture",
+        size,
+        wgpu::TextureFormat::Rgba8UnormSrgb,
+        wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+    )
 }
 
 fn upload_picture(queue: &wgpu::Queue, texture: &wgpu::Texture, picture: &image::RgbaImage) {

@@ -189,11 +189,7 @@ pub fn help_lines(columns: usize) -> Vec<String> {
 /// The README's review table, header included.
 #[cfg(test)]
 pub fn readme_table() -> String {
-    let mut table = String::from("| input | does |\n|---|---|\n");
-    for b in BINDINGS {
-        table += &format!("| {} | {} |\n", b.input, b.does);
-    }
-    table
+    crate::viewer::keys::markdown_table(BINDINGS.iter().map(|b| (b.input, b.does)))
 }
 
 #[cfg(test)]
@@ -202,19 +198,8 @@ mod tests {
 
     #[test]
     fn the_readme_review_table_is_the_key_table() {
-        let readme = include_str!("../../../../README.md");
-        let section = readme
-            .split("\n### Reviewing failures\n")
-            .nth(1)
-            .expect("README.md has a \"### Reviewing failures\" section");
-        let table: String = section
-            .lines()
-            .skip_while(|l| !l.starts_with("| input | does |"))
-            .take_while(|l| l.starts_with('|'))
-            .map(|l| format!("{l}\n"))
-            .collect();
         assert_eq!(
-            table,
+            crate::viewer::keys::readme_table_under("### Reviewing failures"),
             readme_table(),
             "README.md's review table differs from review::keys::BINDINGS; it is:\n{}",
             readme_table()
