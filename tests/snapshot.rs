@@ -339,6 +339,15 @@ fn a_review_folder_with_missing_garbage_or_oversized_files_is_an_error_naming_th
         &["a.golden.png is a FIFO (named pipe), not a regular file"],
     );
 
+    // A script is for a review only.
+    let script = game(&["snapshot", "default", "--goldens", "g", "--script", "s.txt"]);
+    assert!(!script.status.success());
+    assert!(
+        text(&script).contains("--script s.txt drives a review"),
+        "{}",
+        text(&script)
+    );
+
     // A manifest that lists nothing (a later run passed) is nothing to review, and no error.
     let dir = review_folder("empty");
     std::fs::write(dir.join("review.json"), "{\"version\": 1, \"cases\": []}").unwrap();

@@ -117,6 +117,13 @@ pub(crate) fn run(args: SnapshotArgs) -> Result<()> {
     if let Some(dir) = &args.review {
         return review::review(dir, args.script.as_deref());
     }
+    // clap's `requires` lets it through beside scenes (which `--review` conflicts with).
+    if let Some(script) = &args.script {
+        bail!(
+            "--script {} drives a review: give it with --review DIR",
+            script.display()
+        );
+    }
     let goldens = args
         .goldens
         .clone()
