@@ -365,3 +365,77 @@ fn clips_that_do_not_exist_are_named_errors() {
     let err = pose_players_at(&mut plain, Some("Bend"), 0.0).unwrap_err();
     assert!(err.contains("no animation clips"), "{err}");
 }
+
+/// The glTF samples other tools wrote (`../shared/gltf-samples`, beside the project and not
+/// in it): each animated one posed at several times of each clip, the GPU against the
+/// reference in every path. Ignored by a plain `cargo test` (the project's tests do not need
+/// the folder); `.ci/run` runs it with `--ignored` where the folder exists.
+///
+/// Tolerance: mean ≤ 0.5 sRGB levels and linear max ≤ 1e-2 over interior pixels; the
+/// untextured samples also max ≤ 2 levels as above. The Fox is textured, and llvmpipe filters
+/// a magnified texture with 8-bit bilinear weights: its dark texels (the legs) turn a linear
+/// error of at most 6.5e-3 into up to 5 sRGB levels at 1280×960, the same in the bind pose as
+/// in any other (GPU and reference draw the same posed vertices), so the levels' max does not
+/// measure the pose there.
+#[test]
+#[ignore = "needs ../shared/gltf-samples; .ci/run runs it where the folder exists"]
+fn the_animated_samples_match_the_reference_at_several_times() {
+    let samples = repo("../shared/gltf-samples");
+    assert!(samples.is_dir(), "no {}", samples.display());
+    let files = [
+        "bevy/Fox.glb",
+        "khronos-animated/SimpleSkin/SimpleSkin.gltf",
+        "khronos-animated/RiggedSimple/RiggedSimple.gltf",
+        "khronos-animated/BoxAnimated/BoxAnimated.gltf",
+        "khronos-animated/AnimatedTriangle/AnimatedTriangle.gltf",
+        "khronos-animated/SimpleMorph/SimpleMorph.gltf",
+    ];
+    for file in files {
+        let path = samples.join(file);
+        let clips: Vec<(String, f64)> = {
+            let mut world = engine::assets::gltf::load_world(&path).expect("the sample loads");
+            let mut q = world.query::<&AnimationClips>();
+            let clips = q.single(&world).expect("one animated model");
+            clips
+                .clips
+                .iter()
+                .map(|c| (c.name.clone(), c.duration))
+                .collect()
+        };
+        for (clip, duration) in clips {
+            for share in [0.2, 0.55, 0.9] {
+                let time = duration * share;
+                for mode in ShadingMode::ALL {
+                    let mut world = engine::assets::gltf::load_world(&path).unwrap();
+                    pose_players_at(&mut world, Some(&clip), time).unwrap();
+                    for mut camera in world.query::<&mut Camera>().iter_mut(&mut world) {
+                        camera.shading = mode.into();
+                    }
+                    let gpu = support::render(&mut world, SIZE.x, SIZE.y);
+                    let reference = render_reference(&mut world, SIZE).unwrap();
+                    let c = compare(&gpu, &reference);
+                    let i = &c.interior;
+                    eprintln!("{file} {clip} @{time:.2} {mode}: {c}");
+                    let textured = file.ends_with("Fox.glb");
+                    // Flat shading makes every face its own surface: a finely cut model
+                    // (RiggedSimple's 188 triangles) has few pixels inside one.
+                    let least = if mode == ShadingMode::Flat { 1 } else { 100 };
+                    assert!(
+                        i.pixels >= least,
+                        "{file} {clip} @{time}: {} interior",
+                        i.pixels
+                    );
+                    assert!(
+                        i.mean_srgb_levels <= 0.5
+                            && i.max_linear <= 1e-2
+                            && (textured || i.max_srgb_levels <= 2.0),
+                        "{file} {clip} @{time} {mode}: mean {} max {} levels, {} linear",
+                        i.mean_srgb_levels,
+                        i.max_srgb_levels,
+                        i.max_linear
+                    );
+                }
+            }
+        }
+    }
+}
