@@ -45,6 +45,8 @@ const MAX_POINT_LIGHTS: usize = engine::limits::MAX_LIGHTS - 1;
 /// one mesh (docs/LIMITS.md).
 const MAX_SPHERE_SEGMENTS: u32 = 1024;
 const _: () = assert!(MAX_SPHERE_SEGMENTS <= engine::limits::MAX_SEGMENTS);
+/// The most instances of `animated:N`.
+const MAX_ANIMATED: usize = 10_000;
 
 impl Only {
     /// `spheres:N:K`, `tessellation:SEGMENTS:SHININESS` or a built-in scene's name.
@@ -81,6 +83,10 @@ impl Only {
             }
         };
         match parts.as_slice() {
+            ["animated", n, model @ ..] if model.len() <= 1 => Ok(Only::Animated {
+                n: within("N", number("N", n)?, 1, MAX_ANIMATED as u64)? as usize,
+                model: model.first().map(|m| PathBuf::from(m.trim())),
+            }),
             ["shadows"] => Ok(Only::Shadows),
             ["msaa"] => Ok(Only::Msaa),
             ["spheres", n, k] => {
@@ -138,6 +144,11 @@ impl Only {
             Only::Shadows => "shadows".into(),
             Only::Msaa => "msaa".into(),
             Only::Demo { path, at } => format!("demo:{}@{at}", path.display()),
+            Only::Animated { n, model: None } => format!("animated:{n}"),
+            Only::Animated {
+                n,
+                model: Some(path),
+            } => format!("animated:{n}:{}", path.display()),
         }
     }
 
@@ -154,6 +165,7 @@ impl Only {
             }
             Only::Msaa => anyhow::bail!("the MSAA rows are several scenes: `bench::run` runs them"),
             Only::Demo { path, at } => workloads::demo_scene(path, *at)?,
+            Only::Animated { n, model } => workloads::animated(*n, model.as_deref())?,
             Only::BuiltIn(name) => Scene {
                 group: "scene",
                 label: name.clone(),

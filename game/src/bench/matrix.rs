@@ -24,6 +24,11 @@ pub enum Only {
     /// A demo's scene as its timeline sets it at `at` seconds (`demo:PATH@SECONDS`): the
     /// frames a headless demo renders, measured cell by cell.
     Demo { path: PathBuf, at: f64 },
+    /// N instances of an animated glTF model (the project's animated_arm.gltf unless a path
+    /// is given), each playing its "Run" clip (else its first) from its own time, in a grid:
+    /// `animated:N[:PATH]`. Each mode's frame with every clock moving on 1/60 s a frame
+    /// ("playing") beside the same instances standing still ("still").
+    Animated { n: usize, model: Option<PathBuf> },
 }
 
 /// The matrix `game bench` runs.
@@ -107,6 +112,8 @@ pub(crate) struct Config {
     pub(crate) shadows: Option<ShadowSettings>,
     /// MSAA rows: the samples per pixel (else the renderer's default).
     pub(crate) msaa: Option<Msaa>,
+    /// Animated rows: every animation clock moves on 1/60 s before each of this cell's frames.
+    pub(crate) animate: bool,
 }
 
 impl Config {
@@ -121,6 +128,7 @@ impl Config {
             // One sample a pixel unless a row says otherwise, on every adapter, so that rows
             // compare across adapters and with earlier reports.
             msaa: Some(Msaa::OFF),
+            animate: false,
         }
     }
 

@@ -61,9 +61,15 @@ impl Bench<'_> {
             FrameRequest::new(size, OutputFormat::Srgb8, FrameEnd::Waited)
                 .showing(config.mode.content())
         };
+        let step = |world: &mut World, config: &Config| {
+            if config.animate {
+                engine::scene::advance_players(world, 1.0 / 60.0);
+            }
+        };
         for config in configs {
             apply(renderer, world, config)?;
             for _ in 0..self.matrix.warmup {
+                step(world, config);
                 renderer.render_request(world, &timed(config))?;
             }
         }
@@ -71,6 +77,7 @@ impl Bench<'_> {
         for _ in 0..self.matrix.frames {
             for (config, samples) in configs.iter().zip(&mut samples) {
                 apply(renderer, world, config)?;
+                step(world, config);
                 let t = renderer.render_request(world, &timed(config))?.timing;
                 samples.gpu.extend(t.gpu);
                 samples.wall.push(t.total);
@@ -176,6 +183,26 @@ impl Bench<'_> {
         for cell in &mut cells {
             cell.floor_ratio = Some(cell.frame().median_ms / floor);
         }
+        self.bar.inc(1);
+        Ok(cells)
+    }
+
+    /// The animated rows of `scene`: each mode with the clocks moving ("playing") and standing
+    /// still ("still", the same poses without the sampling, posing and upload).
+    pub(crate) fn animated(&mut self, mut scene: Scene) -> Result<Vec<Cell>> {
+        self.bar.set_message(scene.label.clone());
+        let mut configs = Vec::new();
+        for &mode in &self.matrix.modes {
+            if mode == BenchMode::Floor {
+                continue;
+            }
+            configs.push(Config {
+                animate: true,
+                ..Config::mode(mode).variant("playing")
+            });
+            configs.push(Config::mode(mode).variant("still"));
+        }
+        let cells = self.time(&mut scene, &configs)?;
         self.bar.inc(1);
         Ok(cells)
     }

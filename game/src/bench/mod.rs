@@ -77,6 +77,10 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
                 cells.extend(bench.msaa_rows(matrix.frames < 10)?);
                 continue;
             }
+            if let Only::Animated { .. } = scene {
+                cells.extend(bench.animated(scene.build()?)?);
+                continue;
+            }
             cells.extend(bench.modes(scene.build()?)?);
         }
         bench.bar.finish_and_clear();

@@ -64,6 +64,63 @@ pub(crate) fn demo_scene(path: &Path, at: f64) -> Result<Scene> {
     })
 }
 
+/// `n` instances of an animated model in a grid (spacing 2 model heights), each playing its
+/// "Run" clip, else its first, from its own time; one directional light; a camera over the
+/// grid. A model is scaled to stand one unit tall (the Fox is 0.01 of its file's units, as in
+/// Bevy's `many_foxes`).
+pub(crate) fn animated(n: usize, model: Option<&Path>) -> Result<Scene> {
+    use engine::scene::{AnimationClips, AnimationPlayer, Camera, Transform, WorldBounds};
+    use glam::DVec3;
+    let default_model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animated_arm.gltf");
+    let path = model.unwrap_or(&default_model);
+    // The model's height, from a world holding it alone.
+    let mut probe = engine::scene::new_world();
+    engine::assets::gltf::import_into(&mut probe, path, None, None)?;
+    engine::systems::run_pipeline(&mut probe);
+    let (lo, hi) = probe
+        .query::<&WorldBounds>()
+        .iter(&probe)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
+            (lo.min(b.aabb().min.y), hi.max(b.aabb().max.y))
+        });
+    let scale = if hi > lo { 1.0 / (hi - lo) } else { 1.0 };
+    let mut world = engine::scene::new_world();
+    let side = (n as f64).sqrt().ceil() as usize;
+    for i in 0..n {
+        let (x, z) = ((i % side) as f64 * 2.0, (i / side) as f64 * 2.0);
+        let root = world
+            .spawn(Transform::from_xyz(x, 0.0, z).with_scale(DVec3::splat(scale)))
+            .id();
+        engine::assets::gltf::import_into(&mut world, path, Some(root), None)?;
+        let clips = world.get::<AnimationClips>(root).map(|c| c.find("Run").unwrap_or(0));
+        anyhow::ensure!(clips.is_some(), "{}: the model has no animation clips", path.display());
+        if let Some(mut player) = world.get_mut::<AnimationPlayer>(root) {
+            player.clip = clips.unwrap_or(0);
+            player.start = 0.137 * i as f64;
+        }
+    }
+    let extent = side as f64 * 2.0;
+    world.spawn((
+        DirectionalLight::default(),
+        Transform::IDENTITY.looking_at(DVec3::new(-0.5, -1.0, -0.7), DVec3::Y),
+    ));
+    world.spawn((
+        Camera::default(),
+        Transform::from_xyz(extent / 2.0, extent * 0.6 + 1.0, extent * 1.3 + 2.0)
+            .looking_at(DVec3::new(extent / 2.0, 0.0, extent / 2.0), DVec3::Y),
+    ));
+    let name = path.file_stem().map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());
+    Ok(Scene {
+        group: "animated",
+        label: format!("{n} × {name}"),
+        n: Some(n),
+        k: None,
+        segments: None,
+        shininess: None,
+        world,
+    })
+}
+
 pub(crate) fn spheres(n: usize, k: usize) -> Scene {
     Scene {
         group: "spheres",
