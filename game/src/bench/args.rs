@@ -25,7 +25,9 @@ pub struct BenchArgs {
     /// Only these scenes, comma-separated: spheres:N:K (N×N spheres, K point lights),
     /// tessellation:SEGMENTS:SHININESS (one sphere), a built-in scene (see `game scenes`), or
     /// shadows (the shadow rows: off, defaults, map sizes, cascades, filters), or msaa (each
-    /// sample count the adapter has, with the edge pixels' error).
+    /// sample count the adapter has, with the edge pixels' error), or animated:N[:MODEL] (N
+    /// instances of an animated glTF model, each playing from its own time, against the same
+    /// instances standing still).
     #[arg(long, value_delimiter = ',', value_parser = Only::parse)]
     pub only: Vec<Only>,
     /// Only these modes, comma-separated: flat, gouraud, phong, auto. The unlit floor is
