@@ -439,3 +439,41 @@ fn the_animated_samples_match_the_reference_at_several_times() {
         }
     }
 }
+
+#[test]
+fn a_demo_plays_stops_scrubs_and_cross_fades_clips_on_its_own_time() {
+    let (mut world, timeline) =
+        engine::assets::timeline::load(&repo("assets/demos/animated.ron")).expect("demo loads");
+    let arm_model = world
+        .resource::<engine::assets::scene_file::FileEntities>()
+        .0["arm"];
+    let player = |world: &mut World, t: f64| {
+        timeline.apply(world, t);
+        *world.get::<AnimationPlayer>(arm_model).unwrap()
+    };
+    // "Bend" from 0 s, playing: its time is the demo's.
+    let p = player(&mut world, 1.25);
+    assert_eq!(
+        (p.clip, p.playing, p.time(), p.blend_now()),
+        (0, true, 1.25, None)
+    );
+    // 3.25 s: "Wave" a quarter second in, "Bend" fading out, half way.
+    let p = player(&mut world, 3.25);
+    assert_eq!((p.clip, p.time()), (1, 0.25));
+    let (from, from_time, weight) = p.blend_now().expect("fading");
+    assert_eq!(from, 0);
+    assert!((from_time - 3.25).abs() < 1e-12 && (weight - 0.5).abs() < 1e-12);
+    // Stopped at 5 s where "Wave" was (2 s in), held after.
+    let p = player(&mut world, 5.3);
+    assert_eq!((p.clip, p.playing, p.time()), (1, false, 2.0));
+    // Scrubbed: "Bend" from 0 to 2 s of its time between 5.5 and 7.5.
+    let p = player(&mut world, 6.5);
+    assert_eq!((p.clip, p.playing, p.time()), (0, false, 1.0));
+    // The same time, reached from anywhere, is the same picture.
+    timeline.apply(&mut world, 6.5);
+    let first = support::render(&mut world, 96, 54);
+    timeline.apply(&mut world, 3.25);
+    let _ = support::render(&mut world, 96, 54);
+    timeline.apply(&mut world, 6.5);
+    assert_eq!(first, support::render(&mut world, 96, 54));
+}

@@ -21,7 +21,7 @@ fn scratch(name: &str) -> PathBuf {
     scratch::fresh(name)
 }
 
-const DEMOS: [&str; 9] = [
+const DEMOS: [&str; 10] = [
     "light_kinds",
     "attenuation",
     "spot_cone",
@@ -31,6 +31,7 @@ const DEMOS: [&str; 9] = [
     "transparency",
     "harmony",
     "shadows",
+    "animated",
 ];
 
 #[test]

@@ -112,6 +112,35 @@ pub struct PaletteDef {
     pub entities: Vec<String>,
 }
 
+/// What a model's animation does from a key of a clip track on: plays a clip (cross-fading
+/// from what played before over `fade` seconds), stops where it is, or scrubs a clip's time
+/// from `from` to `to` seconds by the next key.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+pub enum ClipKey {
+    Play {
+        clip: String,
+        #[serde(default)]
+        fade: Option<Positive>,
+        #[serde(default)]
+        speed: Option<Finite>,
+        #[serde(default)]
+        start: Option<Finite>,
+    },
+    Stop,
+    Scrub {
+        clip: String,
+        from: Finite,
+        to: Finite,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ClipTrackDef {
+    pub entity: String,
+    pub keys: Keys<ClipKey>,
+}
+
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DemoFile {
@@ -128,6 +157,9 @@ pub struct DemoFile {
     pub shading: Option<Keys<ShadingMode>>,
     #[serde(default)]
     pub palette: Option<PaletteDef>,
+    /// A model's clips on the demo's time: the entity whose `model` has the clips.
+    #[serde(default)]
+    pub clips: Vec<ClipTrackDef>,
 }
 
 fn thirty() -> Fps {
@@ -157,6 +189,113 @@ struct Track {
     keys: Vec<(f64, Value)>,
 }
 
+/// A clip key with its clip found: play (clip, fade, speed, start), stop, scrub (clip, from,
+/// to).
+#[derive(Clone, Copy, Debug)]
+enum ClipAction {
+    Play {
+        clip: usize,
+        fade: Option<f64>,
+        speed: f64,
+        start: f64,
+    },
+    Stop,
+    Scrub {
+        clip: usize,
+        from: f64,
+        to: f64,
+    },
+}
+
+struct ClipTrack {
+    entity: Entity,
+    keys: Vec<(f64, ClipAction)>,
+}
+
+impl ClipTrack {
+    /// The clip and its time at demo time `t` under key `k`, and whether it plays on.
+    fn state(
+        &self,
+        k: usize,
+        t: f64,
+        before: &crate::scene::AnimationPlayer,
+    ) -> (usize, f64, bool) {
+        let (t_k, action) = self.keys[k];
+        match action {
+            ClipAction::Play {
+                clip, speed, start, ..
+            } => (clip, start + (t - t_k) * speed, true),
+            ClipAction::Stop => match k.checked_sub(1) {
+                Some(p) => {
+                    let (clip, time, _) = self.state(p, t_k, before);
+                    (clip, time, false)
+                }
+                None => (before.clip, before.time(), false),
+            },
+            ClipAction::Scrub { clip, from, to } => {
+                let u = match self.keys.get(k + 1) {
+                    Some(&(t_next, _)) => ((t - t_k) / (t_next - t_k)).clamp(0.0, 1.0),
+                    None => 0.0,
+                };
+                (clip, from + (to - from) * u, false)
+            }
+        }
+    }
+
+    /// Sets the player to what the track says at demo time `t` (before its first key, the
+    /// player as the scene file set it, `initial`).
+    fn apply(
+        &self,
+        player: &mut crate::scene::AnimationPlayer,
+        initial: &crate::scene::AnimationPlayer,
+        t: f64,
+    ) {
+        let i = self.keys.partition_point(|(k, _)| *k <= t);
+        let Some(k) = i.checked_sub(1) else {
+            *player = *initial;
+            return;
+        };
+        let (clip, time, playing) = self.state(k, t, initial);
+        let speed = match self.keys[k].1 {
+            ClipAction::Play { speed, .. } => speed,
+            _ => player.speed,
+        };
+        let blend = match (self.keys[k].1, k.checked_sub(1)) {
+            (
+                ClipAction::Play {
+                    fade: Some(fade), ..
+                },
+                Some(p),
+            ) if t - self.keys[k].0 < fade => {
+                let (from_clip, from_time, _) = self.state(p, t, initial);
+                Some(crate::scene::Blend {
+                    clip: from_clip,
+                    // The fading clip's time now, running on at the player's speed.
+                    start: from_time - t * speed,
+                    weight: 1.0,
+                    fade: Some(crate::scene::Fade {
+                        seconds: fade,
+                        from_clock: self.keys[k].0,
+                    }),
+                })
+            }
+            _ => None,
+        };
+        let next = crate::scene::AnimationPlayer {
+            clip,
+            start: if playing { time - t * speed } else { time },
+            speed,
+            playing,
+            clock: if playing { t } else { 0.0 },
+            blend,
+            ..*player
+        };
+        if *player != next {
+            *player = next;
+        }
+    }
+}
+
 /// A loaded demo: its timeline bound to the entities of its World.
 pub struct Timeline {
     pub duration: f64,
@@ -165,6 +304,8 @@ pub struct Timeline {
     tracks: Vec<Track>,
     shading: Option<Vec<(f64, ShadingMode)>>,
     palette: Option<BoundPalette>,
+    /// Clip tracks, each with its player as the scene file set it.
+    clips: Vec<(ClipTrack, crate::scene::AnimationPlayer)>,
 }
 
 /// A palette bound to the World: its scheme, its keyed base hue, and the entities it colours.
@@ -219,6 +360,13 @@ impl Timeline {
     pub fn apply(&self, world: &mut World, t: f64) {
         // The demo's time is the animation players' clock: a frame depends on it alone.
         crate::scene::set_animation_clock(world, t);
+        for (track, initial) in &self.clips {
+            if let Some(mut player) = world.get_mut::<crate::scene::AnimationPlayer>(track.entity) {
+                let mut p = *player;
+                track.apply(&mut p, initial, t);
+                player.set_if_neq(p);
+            }
+        }
         for track in &self.tracks {
             let v = sample(&track.keys, t, |a, b, u| match (a, b) {
                 (Value::Scalar(a), Value::Scalar(b)) => Value::Scalar(a + (b - a) * u),
@@ -484,8 +632,16 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
         .iter(&world)
         .map(|(e, n)| (n.0.clone(), e))
         .collect();
-    let by_name: std::collections::HashMap<&str, Entity> =
+    let mut by_name: std::collections::HashMap<&str, Entity> =
         names.iter().map(|(n, e)| (n.as_str(), *e)).collect();
+    // The scene file's own entities first: a glTF model's nodes may repeat their names.
+    let file_entities = world
+        .get_resource::<super::scene_file::FileEntities>()
+        .cloned()
+        .unwrap_or_default();
+    for (name, &entity) in &file_entities.0 {
+        by_name.insert(name.as_str(), entity);
+    }
     let find = |name: &str| -> Result<Entity, AssetError> {
         by_name.get(name).copied().ok_or_else(|| {
             let hint = did_you_mean(name, names.iter().map(|(n, _)| n.as_str()))
@@ -550,7 +706,70 @@ pub fn load(path: &Path) -> Result<(World, Timeline), AssetError> {
         }
         None => None,
     };
+    let mut clips = Vec::new();
+    for track in &demo.clips {
+        let entity = find(&track.entity)?;
+        let place = super::scene_file::place_of(&source, "entity", &track.entity);
+        let (Some(owned), Some(player)) = (
+            world.get::<crate::scene::AnimationClips>(entity),
+            world.get::<crate::scene::AnimationPlayer>(entity),
+        ) else {
+            return Err(AssetError::invalid(
+                path,
+                place,
+                format!(
+                    "a clip track needs a model with animation clips, which \"{}\" does not have",
+                    track.entity
+                ),
+            ));
+        };
+        let find_clip = |name: &str| {
+            owned.find(name).ok_or_else(|| {
+                let names: Vec<String> = owned
+                    .clips
+                    .iter()
+                    .map(|c| format!("\"{}\"", c.name))
+                    .collect();
+                AssetError::invalid(
+                    path,
+                    super::scene_file::place_of(&source, "clip", name),
+                    format!(
+                        "\"{}\" has no clip \"{name}\"; its clips are {}",
+                        track.entity,
+                        names.join(", ")
+                    ),
+                )
+            })
+        };
+        let mut keys = Vec::new();
+        for (t, key) in &track.keys.0 {
+            keys.push((
+                *t,
+                match key {
+                    ClipKey::Play {
+                        clip,
+                        fade,
+                        speed,
+                        start,
+                    } => ClipAction::Play {
+                        clip: find_clip(clip)?,
+                        fade: fade.map(|f| f.0),
+                        speed: speed.map_or(1.0, |s| s.0),
+                        start: start.map_or(0.0, |s| s.0),
+                    },
+                    ClipKey::Stop => ClipAction::Stop,
+                    ClipKey::Scrub { clip, from, to } => ClipAction::Scrub {
+                        clip: find_clip(clip)?,
+                        from: from.0,
+                        to: to.0,
+                    },
+                },
+            ));
+        }
+        clips.push((ClipTrack { entity, keys }, *player));
+    }
     let timeline = Timeline {
+        clips,
         duration: demo.duration.0,
         fps: demo.fps.0,
         camera: demo.camera.map(|keys| {

@@ -71,7 +71,8 @@ pub(crate) fn demo_scene(path: &Path, at: f64) -> Result<Scene> {
 pub(crate) fn animated(n: usize, model: Option<&Path>) -> Result<Scene> {
     use engine::scene::{AnimationClips, AnimationPlayer, Camera, Transform, WorldBounds};
     use glam::DVec3;
-    let default_model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animated_arm.gltf");
+    let default_model =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animated_arm.gltf");
     let path = model.unwrap_or(&default_model);
     // The model's height, from a world holding it alone.
     let mut probe = engine::scene::new_world();
@@ -92,8 +93,14 @@ pub(crate) fn animated(n: usize, model: Option<&Path>) -> Result<Scene> {
             .spawn(Transform::from_xyz(x, 0.0, z).with_scale(DVec3::splat(scale)))
             .id();
         engine::assets::gltf::import_into(&mut world, path, Some(root), None)?;
-        let clips = world.get::<AnimationClips>(root).map(|c| c.find("Run").unwrap_or(0));
-        anyhow::ensure!(clips.is_some(), "{}: the model has no animation clips", path.display());
+        let clips = world
+            .get::<AnimationClips>(root)
+            .map(|c| c.find("Run").unwrap_or(0));
+        anyhow::ensure!(
+            clips.is_some(),
+            "{}: the model has no animation clips",
+            path.display()
+        );
         if let Some(mut player) = world.get_mut::<AnimationPlayer>(root) {
             player.clip = clips.unwrap_or(0);
             player.start = 0.137 * i as f64;
@@ -109,7 +116,9 @@ pub(crate) fn animated(n: usize, model: Option<&Path>) -> Result<Scene> {
         Transform::from_xyz(extent / 2.0, extent * 0.6 + 1.0, extent * 1.3 + 2.0)
             .looking_at(DVec3::new(extent / 2.0, 0.0, extent / 2.0), DVec3::Y),
     ));
-    let name = path.file_stem().map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());
+    let name = path
+        .file_stem()
+        .map_or_else(|| "model".into(), |s| s.to_string_lossy().into_owned());
     Ok(Scene {
         group: "animated",
         label: format!("{n} × {name}"),
