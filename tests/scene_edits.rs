@@ -132,6 +132,11 @@ fn shown(world: &World, entity: Entity, id: TypeId) -> Option<String> {
         FrameChanges,
         DrawList,
         ShadowList,
+        // What a model with motion brings.
+        engine::scene::AnimationClips,
+        engine::scene::AnimationPlayer,
+        engine::scene::Deform,
+        engine::scene::MorphWeights,
     );
     // The stores by their contents: each also has an id unique to its World.
     if id == TypeId::of::<MeshStore>() {
@@ -218,6 +223,19 @@ fn edits_for(scene: &SceneFile) -> Vec<Edit> {
                     name: name.clone(),
                     param: ObjectParam::Shading(Some(ShadingMode::Gouraud)),
                 },
+            ]);
+        }
+        if def.model.as_ref().is_some_and(|m| m.animation.is_some()) {
+            use engine::assets::scene_file::edit::AnimationParam;
+            let animation = |p| Edit::Object {
+                name: name.clone(),
+                param: ObjectParam::Animation(p),
+            };
+            edits.extend([
+                animation(AnimationParam::Clip("Wave".into())),
+                animation(AnimationParam::Time(0.75)),
+                animation(AnimationParam::Speed(0.5)),
+                animation(AnimationParam::Playing(true)),
             ]);
         }
         let light = |param| Edit::Light {
@@ -314,6 +332,9 @@ const EVERY_FIELD: &str = r#"(
             active: false)), transform: (translation: (0, 20, 20), look_at: Some((0, 0, 0)))),
         (name: "model", model: Some((path: "../models/lights_camera.gltf", material: Some("matte"))),
             receives_shadows: false),
+        (name: "arm", model: Some((path: "../models/animated_arm.gltf", animation: Some((
+            clip: "Wave", speed: Some(0.5), mode: Some(Once), start: Some(0.25), playing: Some(false),
+            blend: Some((clip: "Bend", weight: 0.5, start: Some(1), fade: Some(2)))))))),
     ],
 )"#;
 

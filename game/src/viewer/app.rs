@@ -630,6 +630,12 @@ impl State {
         }
         next(&mut split.overlay);
 
+        // What the file's models play, for the panel's animation widgets.
+        let motion = if self.lab.open {
+            super::lab::model_motion(world)
+        } else {
+            Vec::new()
+        };
         let Some(texture) = acquired.or_else(|| self.surface.acquire(&gpu.device)) else {
             return Ok(Vec::new());
         };
@@ -696,6 +702,7 @@ impl State {
             size,
             document,
             self.inspector.readout(),
+            &motion,
         );
         let submitted = gpu.queue.submit([encoder.finish()]);
         next(&mut split.compose);

@@ -83,6 +83,21 @@ pub enum ObjectParam {
     /// Euler angles in degrees, applied X then Y then Z; replaces a `look_at`.
     RotationDegrees([f64; 3]),
     Scale([f64; 3]),
+    /// A model's animation.
+    Animation(AnimationParam),
+}
+
+/// A model's editable animation values (the file's `model.animation` and its player).
+#[derive(Clone, Debug, PartialEq)]
+pub enum AnimationParam {
+    /// The clip it plays (its name, or its number from 0).
+    Clip(String),
+    /// Holds the clip at this time (seconds): a pose, paused.
+    Time(f64),
+    /// Clip seconds per second.
+    Speed(f64),
+    /// Plays (from where the clip is) or pauses.
+    Playing(bool),
 }
 
 /// One edit, as the panel and the script `set` command give it.
@@ -452,6 +467,9 @@ pub fn set_object_param(
             let s = |v| ScaleFactor::new(v).map_err(|e| at(EditError(format!("scale: {e}"))));
             transform.scale = (s(v[0])?, s(v[1])?, s(v[2])?);
         }
+        ObjectParam::Animation(ref animation) => {
+            return set_animation(world, def, entity, animation).map_err(at);
+        }
     }
     let old = *world
         .get::<Transform>(entity)
@@ -462,6 +480,81 @@ pub fn set_object_param(
         return refuse(format!("entity \"{name}\": {problem}"));
     }
     def.transform = transform;
+    Ok(())
+}
+
+/// A model's animation edited in the file (`model.animation`) and its player together.
+fn set_animation(
+    world: &mut World,
+    def: &mut EntityDef,
+    entity: Entity,
+    param: &AnimationParam,
+) -> Result<()> {
+    use crate::scene::{AnimationClips, AnimationPlayer};
+    let Some(model) = def.model.as_mut() else {
+        return refuse("it places no model, so it has no clips");
+    };
+    let (Some(clips), Some(player)) = (
+        world.get::<AnimationClips>(entity),
+        world.get::<AnimationPlayer>(entity),
+    ) else {
+        return refuse("its model has no animation clips");
+    };
+    let mut player = *player;
+    let current = clips
+        .clips
+        .get(player.clip)
+        .map_or(String::new(), |c| c.name.clone());
+    let animation = model.animation.get_or_insert_with(|| AnimationDef {
+        clip: current,
+        speed: None,
+        mode: None,
+        start: None,
+        playing: None,
+        blend: None,
+    });
+    match param {
+        AnimationParam::Clip(name) => {
+            let Some(index) = clips.find(name) else {
+                let names: Vec<String> = clips
+                    .clips
+                    .iter()
+                    .map(|c| format!("\"{}\"", c.name))
+                    .collect();
+                return refuse(format!(
+                    "its model has no clip \"{name}\"; its clips are {}",
+                    names.join(", ")
+                ));
+            };
+            animation.clip = clips.clips[index].name.clone();
+            player.clip = index;
+            player.blend = None;
+        }
+        AnimationParam::Time(t) => {
+            let t = Finite::new(*t).map_err(|e| EditError(format!("clip time: {e}")))?;
+            animation.start = Some(t);
+            animation.playing = Some(false);
+            player.start = t.0;
+            player.clock = 0.0;
+            player.playing = false;
+        }
+        AnimationParam::Speed(speed) => {
+            let speed = Finite::new(*speed).map_err(|e| EditError(format!("clip speed: {e}")))?;
+            animation.speed = Some(speed);
+            let time = player.time();
+            player.speed = speed.0;
+            player.start = time - player.clock * player.speed;
+        }
+        AnimationParam::Playing(on) => {
+            animation.playing = Some(*on);
+            // From where the clip is now, on the player's clock.
+            let time = player.time();
+            player.playing = *on;
+            player.start = time - player.clock * player.speed;
+            animation.start = Some(Finite(player.time()));
+        }
+    }
+    world.entity_mut(entity).insert(player);
     Ok(())
 }
 
@@ -569,27 +662,33 @@ impl Edit {
                     }
                 },
             },
-            "object" => {
-                Edit::Object {
-                    name,
-                    param: match param {
-                        "shading" => ObjectParam::Shading(match word(3, "a shading path")? {
+            "object" => Edit::Object {
+                name,
+                param: match param {
+                    "shading" => {
+                        ObjectParam::Shading(match word(3, "a shading path")? {
                             "auto" | "none" | "camera" => None,
                             w => Some(w.parse::<ShadingMode>().map_err(|_| {
                                 format!("{w:?} is not phong, gouraud, flat or auto")
                             })?),
-                        }),
-                        "translation" => ObjectParam::Translation(three(3)?),
-                        "rotation" => ObjectParam::RotationDegrees(three(3)?),
-                        "scale" => ObjectParam::Scale(three(3)?),
-                        other => {
-                            return Err(format!(
-                                "unknown object parameter {other:?} (shading, translation, rotation, scale)"
-                            ));
-                        }
-                    },
-                }
-            }
+                        })
+                    }
+                    "translation" => ObjectParam::Translation(three(3)?),
+                    "rotation" => ObjectParam::RotationDegrees(three(3)?),
+                    "scale" => ObjectParam::Scale(three(3)?),
+                    "clip" => ObjectParam::Animation(AnimationParam::Clip(
+                        word(3, "a clip's name or number")?.to_string(),
+                    )),
+                    "clip_time" => ObjectParam::Animation(AnimationParam::Time(number(3)?)),
+                    "clip_speed" => ObjectParam::Animation(AnimationParam::Speed(number(3)?)),
+                    "clip_playing" => ObjectParam::Animation(AnimationParam::Playing(boolean(3)?)),
+                    other => {
+                        return Err(format!(
+                            "unknown object parameter {other:?} (shading, translation, rotation, scale, clip, clip_time, clip_speed, clip_playing)"
+                        ));
+                    }
+                },
+            },
             other => {
                 return Err(format!(
                     "cannot set {other:?}: ambient, light, material or object"

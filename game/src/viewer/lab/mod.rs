@@ -19,7 +19,7 @@ use engine::assets::scene_file::SceneFile;
 use winit::window::Window;
 
 use super::keys::Command;
-pub use panel::Panel;
+pub use panel::{Panel, model_motion};
 
 /// What the file said (kept equal to the World by the edits) and where it is.
 pub struct Document {
@@ -109,6 +109,7 @@ impl Lab {
         size: glam::UVec2,
         document: Option<&Document>,
         readout: Option<Vec<(String, [u8; 4])>>,
+        motion: &[panel::ModelMotion],
     ) -> Vec<Command> {
         if !self.open {
             self.painted = None;
@@ -123,8 +124,13 @@ impl Lab {
                 .exact_size(PANEL_WIDTH)
                 .show(ui, |ui| {
                     egui::ScrollArea::vertical().show(ui, |ui| {
-                        self.panel
-                            .contents(ui, document, readout.as_deref(), &mut commands);
+                        self.panel.contents(
+                            ui,
+                            document,
+                            readout.as_deref(),
+                            motion,
+                            &mut commands,
+                        );
                     });
                 });
         });

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use bevy_ecs::prelude::*;
 use engine::assets::scene_file::edit::{
-    self, Edit, LightParam, MaterialParam, ObjectParam, as_phong,
+    self, AnimationParam, Edit, LightParam, MaterialParam, ObjectParam, as_phong,
 };
 use engine::assets::scene_file::{FileEntities, LightDef, LightKindDef, PhongDef, SceneFile};
 use engine::lighting::ShadingMode;
@@ -42,6 +42,53 @@ impl Default for Panel {
     }
 }
 
+/// What a model of the file plays, for the panel's animation widgets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelMotion {
+    /// The file entity the model is placed under.
+    pub name: String,
+    /// Each clip's name and duration.
+    pub clips: Vec<(String, f64)>,
+    pub clip: usize,
+    /// The clip's time now, folded by its loop mode.
+    pub time: f64,
+    pub speed: f64,
+    pub playing: bool,
+}
+
+/// Every file entity's model that has clips.
+pub fn model_motion(world: &mut World) -> Vec<ModelMotion> {
+    use engine::scene::{AnimationClips, AnimationPlayer};
+    let Some(file) = world.get_resource::<FileEntities>().cloned() else {
+        return Vec::new();
+    };
+    let mut out: Vec<ModelMotion> = file
+        .0
+        .iter()
+        .filter_map(|(name, &e)| {
+            let (clips, player) = (
+                world.get::<AnimationClips>(e)?,
+                world.get::<AnimationPlayer>(e)?,
+            );
+            let duration = clips.clips.get(player.clip).map_or(0.0, |c| c.duration);
+            Some(ModelMotion {
+                name: name.clone(),
+                clips: clips
+                    .clips
+                    .iter()
+                    .map(|c| (c.name.clone(), c.duration))
+                    .collect(),
+                clip: player.clip,
+                time: player.mode.clip_time(player.time(), duration),
+                speed: player.speed,
+                playing: player.playing,
+            })
+        })
+        .collect();
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    out
+}
+
 impl Panel {
     /// The selection, from a clicked entity: it or its nearest ancestor that is one of the
     /// file's entities (a model's part selects the model).
@@ -67,6 +114,7 @@ impl Panel {
         ui: &mut egui::Ui,
         document: Option<&Document>,
         readout: Option<&[(String, [u8; 4])]>,
+        motion: &[ModelMotion],
         out: &mut Vec<Command>,
     ) {
         ui.heading("Lighting lab");
@@ -173,6 +221,45 @@ impl Panel {
             let mut s = [t.scale.0.0, t.scale.1.0, t.scale.2.0];
             if vector(ui, "scale", &mut s, 0.01) {
                 set(object(ObjectParam::Scale(s)));
+            }
+            if let Some(m) = motion.iter().find(|m| m.name == name) {
+                let animation = |p| object(ObjectParam::Animation(p));
+                ui.horizontal(|ui| {
+                    ui.label("clip");
+                    let shown = m.clips.get(m.clip).map_or("?", |c| c.0.as_str());
+                    egui::ComboBox::from_id_salt("clip")
+                        .selected_text(shown)
+                        .show_ui(ui, |ui| {
+                            for (i, (clip, duration)) in m.clips.iter().enumerate() {
+                                let label = format!("{clip} ({duration:.2} s)");
+                                if ui.selectable_label(i == m.clip, label).clicked() && i != m.clip
+                                {
+                                    set(animation(AnimationParam::Clip(clip.clone())));
+                                }
+                            }
+                        });
+                    let mut playing = m.playing;
+                    if ui.checkbox(&mut playing, "playing").changed() {
+                        set(animation(AnimationParam::Playing(playing)));
+                    }
+                });
+                let duration = m.clips.get(m.clip).map_or(0.0, |c| c.1);
+                let mut time = m.time;
+                let slider =
+                    egui::Slider::new(&mut time, 0.0..=duration.max(1e-3)).text("time (s)");
+                if ui.add(slider).changed() {
+                    set(animation(AnimationParam::Time(time)));
+                }
+                let mut speed = m.speed;
+                ui.horizontal(|ui| {
+                    ui.label("speed");
+                    if ui
+                        .add(egui::DragValue::new(&mut speed).speed(0.05))
+                        .changed()
+                    {
+                        set(animation(AnimationParam::Speed(speed)));
+                    }
+                });
             }
         }
 
