@@ -730,22 +730,22 @@ mod tests {
 
     #[test]
     fn a_cross_fade_hands_over_and_ends() {
-        let mut player = AnimationPlayer {
-            time: 1.0,
-            ..Default::default()
-        };
+        let mut player = AnimationPlayer::default();
+        player.advance(1.0);
         player.cross_fade_to(2, 0.5);
-        assert_eq!((player.clip, player.time), (2, 0.0));
-        assert_eq!(player.blend.unwrap().clip, 0);
+        assert_eq!((player.clip, player.time()), (2, 0.0));
         player.advance(0.25);
-        assert!((player.blend.unwrap().weight - 0.5).abs() < 1e-12);
-        assert!((player.blend.unwrap().time - 1.25).abs() < 1e-12);
+        let (clip, time, weight) = player.blend_now().unwrap();
+        assert_eq!(clip, 0);
+        assert!((weight - 0.5).abs() < 1e-12, "{weight}");
+        assert!((time - 1.25).abs() < 1e-12, "{time}");
+        assert!((player.time() - 0.25).abs() < 1e-12);
         player.advance(0.3);
         assert_eq!(player.blend, None, "the fade is over");
         player.playing = false;
         player.advance(1.0);
         assert!(
-            (player.time - 0.55).abs() < 1e-12,
+            (player.time() - 0.55).abs() < 1e-12,
             "paused players keep their time"
         );
     }
