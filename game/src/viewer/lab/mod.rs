@@ -19,7 +19,7 @@ use engine::assets::scene_file::SceneFile;
 use winit::window::Window;
 
 use super::keys::Command;
-pub use panel::{Panel, model_motion};
+pub use panel::Panel;
 
 /// What the file said (kept equal to the World by the edits) and where it is.
 pub struct Document {
@@ -109,7 +109,7 @@ impl Lab {
         size: glam::UVec2,
         document: Option<&Document>,
         readout: Option<Vec<(String, [u8; 4])>>,
-        motion: &[panel::ModelMotion],
+        motion: &[ModelMotion],
     ) -> Vec<Command> {
         if !self.open {
             self.painted = None;
@@ -225,4 +225,54 @@ fn paint(
         })
         .forget_lifetime();
     renderer.render(&mut pass, primitives, screen);
+}
+
+/// What a model of the file plays, for the panel's animation widgets.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelMotion {
+    /// The file entity the model is placed under.
+    pub name: String,
+    /// Each clip's name and duration.
+    pub clips: Vec<(String, f64)>,
+    pub clip: usize,
+    /// The clip's time now, folded by its loop mode.
+    pub time: f64,
+    pub speed: f64,
+    pub playing: bool,
+}
+
+/// Every file entity's model that has clips.
+pub fn model_motion(world: &mut bevy_ecs::world::World) -> Vec<ModelMotion> {
+    use engine::scene::{AnimationClips, AnimationPlayer};
+    let Some(file) = world
+        .get_resource::<engine::assets::scene_file::FileEntities>()
+        .cloned()
+    else {
+        return Vec::new();
+    };
+    let mut out: Vec<ModelMotion> = file
+        .0
+        .iter()
+        .filter_map(|(name, &e)| {
+            let (clips, player) = (
+                world.get::<AnimationClips>(e)?,
+                world.get::<AnimationPlayer>(e)?,
+            );
+            let duration = clips.clips.get(player.clip).map_or(0.0, |c| c.duration);
+            Some(ModelMotion {
+                name: name.clone(),
+                clips: clips
+                    .clips
+                    .iter()
+                    .map(|c| (c.name.clone(), c.duration))
+                    .collect(),
+                clip: player.clip,
+                time: player.mode.clip_time(player.time(), duration),
+                speed: player.speed,
+                playing: player.playing,
+            })
+        })
+        .collect();
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    out
 }

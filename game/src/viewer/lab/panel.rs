@@ -17,7 +17,7 @@ use engine::assets::scene_file::{FileEntities, LightDef, LightKindDef, PhongDef,
 use engine::lighting::ShadingMode;
 use engine::scene::{Name, SpecularModel};
 
-use super::Document;
+use super::{Document, ModelMotion};
 use crate::viewer::keys::Command;
 
 /// What the panel remembers between frames.
@@ -40,53 +40,6 @@ impl Default for Panel {
             confirm_overwrite: false,
         }
     }
-}
-
-/// What a model of the file plays, for the panel's animation widgets.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ModelMotion {
-    /// The file entity the model is placed under.
-    pub name: String,
-    /// Each clip's name and duration.
-    pub clips: Vec<(String, f64)>,
-    pub clip: usize,
-    /// The clip's time now, folded by its loop mode.
-    pub time: f64,
-    pub speed: f64,
-    pub playing: bool,
-}
-
-/// Every file entity's model that has clips.
-pub fn model_motion(world: &mut World) -> Vec<ModelMotion> {
-    use engine::scene::{AnimationClips, AnimationPlayer};
-    let Some(file) = world.get_resource::<FileEntities>().cloned() else {
-        return Vec::new();
-    };
-    let mut out: Vec<ModelMotion> = file
-        .0
-        .iter()
-        .filter_map(|(name, &e)| {
-            let (clips, player) = (
-                world.get::<AnimationClips>(e)?,
-                world.get::<AnimationPlayer>(e)?,
-            );
-            let duration = clips.clips.get(player.clip).map_or(0.0, |c| c.duration);
-            Some(ModelMotion {
-                name: name.clone(),
-                clips: clips
-                    .clips
-                    .iter()
-                    .map(|c| (c.name.clone(), c.duration))
-                    .collect(),
-                clip: player.clip,
-                time: player.mode.clip_time(player.time(), duration),
-                speed: player.speed,
-                playing: player.playing,
-            })
-        })
-        .collect();
-    out.sort_by(|a, b| a.name.cmp(&b.name));
-    out
 }
 
 impl Panel {
