@@ -1548,7 +1548,10 @@ fn mutation_tree() -> PathBuf {
     for sub in ["scenes", "demos"] {
         for entry in std::fs::read_dir(repo(&format!("assets/{sub}"))).unwrap() {
             let path = entry.unwrap().path();
-            std::fs::copy(&path, dir.join(sub).join(path.file_name().unwrap())).unwrap();
+            // Files only: assets/demos/with-samples needs the samples beside the project.
+            if path.is_file() {
+                std::fs::copy(&path, dir.join(sub).join(path.file_name().unwrap())).unwrap();
+            }
         }
     }
     dir
