@@ -5,7 +5,9 @@
 //! (sampling, propagation of the joints, posing in f64, the bounds, culling, the draw list)
 //! against the same instances with their clocks left alone (nothing to sample or pose).
 //!
-//! `cargo bench -p engine --bench animation` measures; `-- --test` runs each case once.
+//! With `../shared/gltf-samples` beside the project, 100 Foxes (24 joints, 1 728 vertices
+//! each) too. `cargo bench -p engine --bench animation` measures; `-- --test` runs each case
+//! once.
 
 use bevy_ecs::prelude::*;
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -15,16 +17,14 @@ use engine::scene::{
 use engine::systems::run_pipeline;
 use glam::{DVec3, UVec2};
 
-fn world_of(instances: usize) -> World {
+fn world_of(instances: usize, model: &std::path::Path) -> World {
     let mut world = new_world();
     world.insert_resource(RenderTargetSize(UVec2::new(1280, 720)));
-    let model =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/models/animated_arm.gltf");
     let side = (instances as f64).sqrt().ceil();
     for i in 0..instances {
         let (x, z) = ((i as f64 % side) * 3.0, (i as f64 / side).floor() * 3.0);
         let root = world.spawn(Transform::from_xyz(x, 0.0, z)).id();
-        engine::assets::gltf::import_into(&mut world, &model, Some(root), None)
+        engine::assets::gltf::import_into(&mut world, model, Some(root), None)
             .expect("the model imports");
         // Each at its own place in the clip.
         let mut players = world.query::<&mut AnimationPlayer>();
@@ -48,19 +48,34 @@ fn world_of(instances: usize) -> World {
 }
 
 fn animation(c: &mut Criterion) {
+    let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let arm = here.join("../assets/models/animated_arm.gltf");
+    // The Khronos Fox (24 joints, 1 728 vertices), where the samples are beside the project.
+    let fox = here.join("../../shared/gltf-samples/bevy/Fox.glb");
+    let mut cases = vec![
+        ("arm", 10, arm.clone()),
+        ("arm", 100, arm.clone()),
+        ("arm", 1000, arm),
+    ];
+    if fox.is_file() {
+        cases.push(("fox", 100, fox));
+    }
     let mut group = c.benchmark_group("animated instances");
-    for instances in [10, 100, 1000] {
+    for (name, instances, model) in cases {
         group.throughput(Throughput::Elements(instances as u64));
-        let mut world = world_of(instances);
+        let mut world = world_of(instances, &model);
         let mut clock = 0.0;
-        group.bench_function(BenchmarkId::new("playing", instances), |b| {
-            b.iter(|| {
-                clock += 1.0 / 60.0;
-                engine::scene::set_animation_clock(&mut world, clock);
-                run_pipeline(&mut world);
-            })
-        });
-        group.bench_function(BenchmarkId::new("still", instances), |b| {
+        group.bench_function(
+            BenchmarkId::new(format!("{name} playing"), instances),
+            |b| {
+                b.iter(|| {
+                    clock += 1.0 / 60.0;
+                    engine::scene::set_animation_clock(&mut world, clock);
+                    run_pipeline(&mut world);
+                })
+            },
+        );
+        group.bench_function(BenchmarkId::new(format!("{name} still"), instances), |b| {
             b.iter(|| run_pipeline(&mut world))
         });
     }
