@@ -46,7 +46,7 @@ impl LoopMode {
 
     /// Where a player's `time` lands in a clip of `duration` seconds.
     pub fn clip_time(self, time: f64, duration: f64) -> f64 {
-        if !(duration > 0.0) || !time.is_finite() {
+        if duration.is_nan() || duration <= 0.0 || !time.is_finite() {
             return 0.0;
         }
         match self {
@@ -383,7 +383,7 @@ impl AnimationPlayer {
     pub fn blend_now(&self) -> Option<(usize, f64, f64)> {
         let blend = self.blend?;
         let weight = blend.weight_at(self.clock);
-        (weight > 0.0).then(|| (blend.clip, blend.start + self.clock * self.speed, weight))
+        (weight > 0.0).then_some((blend.clip, blend.start + self.clock * self.speed, weight))
     }
 
     /// Moves the clock on by `seconds` while playing; a finished fade is dropped.

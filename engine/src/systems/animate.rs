@@ -88,13 +88,18 @@ fn mix(a: &TargetPose, b: &TargetPose, w: f64) -> TargetPose {
     }
 }
 
+/// The players whose clock, clip or settings changed (or whose clips did).
+type ChangedPlayers<'w, 's> = Query<
+    'w,
+    's,
+    (&'static AnimationClips, &'static AnimationPlayer),
+    Or<(Changed<AnimationPlayer>, Changed<AnimationClips>)>,
+>;
+
 /// Writes each changed player's pose into its targets' [`Transform`]s and [`MorphWeights`]
 /// (only where the value differs, so change detection sees real changes only).
 pub fn animate_players(
-    players: Query<
-        (&AnimationClips, &AnimationPlayer),
-        Or<(Changed<AnimationPlayer>, Changed<AnimationClips>)>,
-    >,
+    players: ChangedPlayers,
     mut transforms: Query<&mut Transform>,
     mut weights: Query<&mut MorphWeights>,
 ) {

@@ -89,6 +89,8 @@ pub struct CasterChanges<'w, 's> {
     changed: Query<'w, 's, (), CasterLooksChanged>,
     removed_casters: RemovedComponents<'w, 's, NotShadowCaster>,
     removed_meshes: RemovedComponents<'w, 's, MeshHandle>,
+    /// The meshes, whose revisions are part of each caster (a posed caster redraws its map).
+    store: Res<'w, MeshStore>,
 }
 
 impl CasterChanges<'_, '_> {
@@ -108,7 +110,6 @@ pub fn shadow_views_build(
     casters: Casters,
     bounds: Query<&WorldBounds>,
     mut caster_changes: CasterChanges,
-    store: Res<MeshStore>,
     mut out: ResMut<ShadowList>,
 ) {
     let casters_changed = caster_changes.any();
@@ -130,7 +131,7 @@ pub fn shadow_views_build(
             caster: ShadowCaster {
                 entity,
                 mesh: *mesh,
-                mesh_revision: store.revision(*mesh),
+                mesh_revision: caster_changes.store.revision(*mesh),
                 world_from_local: global.affine,
             },
             aabb: bounds.aabb(),

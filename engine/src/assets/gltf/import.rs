@@ -449,14 +449,12 @@ impl Importer<'_> {
             .map_or(0, |m| m.positions.len());
         let joint_count = skin.map(|s| self.motion.skins[&s].0.len());
         let mut warnings = Vec::new();
-        let defaults = mesh.weights().unwrap_or(&[]);
         let data = self.source.deform_data(
-            mesh.index(),
+            mesh,
             primitive,
             place,
             vertices,
             joint_count,
-            defaults,
             &mut warnings,
         )?;
         for w in warnings {

@@ -265,17 +265,17 @@ impl Source {
         Ok((joints, matrices))
     }
 
-    /// The skin and morph data of a primitive of `vertices` vertices: its joints and weights
-    /// (with `joint_count` joints in its node's skin; `None` ignores them), its morph targets.
+    /// The skin and morph data of a primitive of `mesh` with `vertices` vertices: its joints and
+    /// weights (with `joint_count` joints in its node's skin; `None` ignores them), its morph
+    /// targets with the mesh's default weights.
     /// `None` when it has neither.
     pub(super) fn deform_data(
         &self,
-        mesh: usize,
+        mesh: &gltf::Mesh,
         primitive: &gltf::Primitive,
         place: &str,
         vertices: usize,
         joint_count: Option<usize>,
-        default_weights: &[f32],
         warnings: &mut Vec<String>,
     ) -> Result<Option<DeformData>, AssetError> {
         let mut data = DeformData::default();
@@ -339,9 +339,10 @@ impl Source {
                 warnings.push(format!("{target_place}.TANGENT: tangent deltas are not used (the engine has no normal maps)"));
             }
         }
-        for (t, name) in self.unplayed_target_attributes(mesh, primitive.index()) {
+        for (t, name) in self.unplayed_target_attributes(mesh.index(), primitive.index()) {
             warnings.push(format!("{place}.targets[{t}].{name}: morph targets of {name} are not played and were ignored"));
         }
+        let default_weights = mesh.weights().unwrap_or(&[]);
         if !targets.is_empty() {
             data.default_weights = (0..targets.len())
                 .map(|t| default_weights.get(t).copied().unwrap_or(0.0))

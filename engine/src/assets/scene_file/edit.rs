@@ -505,7 +505,7 @@ fn set_animation(
         .clips
         .get(player.clip)
         .map_or(String::new(), |c| c.name.clone());
-    let animation = model.animation.get_or_insert_with(|| AnimationDef {
+    let animation = model.animation.get_or_insert(AnimationDef {
         clip: current,
         speed: None,
         mode: None,
