@@ -73,26 +73,35 @@ fn systems(c: &mut Criterion) {
             b.iter(|| run_pipeline(&mut world));
         });
         let roots = roots_of(&mut world);
-        let mut t = 0.0;
-        group.bench_with_input(BenchmarkId::new("moving", entities), &entities, |b, _| {
-            // Only the systems are timed, not the moving (the game's part of the frame).
-            b.iter_custom(|iterations| {
-                let mut total = std::time::Duration::ZERO;
-                for _ in 0..iterations {
-                    t += 0.1;
-                    bob(&mut world, &roots, t);
-                    let started = std::time::Instant::now();
-                    run_pipeline(&mut world);
-                    total += started.elapsed();
-                }
-                total
+        // 1% moving: every hundredth parent (and its children), at 100 000 entities only.
+        let few: Vec<Entity> = roots.iter().copied().step_by(100).collect();
+        let cases: &[(&str, &[Entity])] = if entities == 100_000 {
+            &[("moving", &roots), ("1% moving", &few)]
+        } else {
+            &[("moving", &roots)]
+        };
+        for &(name, moving) in cases {
+            let mut t = 0.0;
+            group.bench_with_input(BenchmarkId::new(name, entities), &entities, |b, _| {
+                // Only the systems are timed, not the moving (the game's part of the frame).
+                b.iter_custom(|iterations| {
+                    let mut total = std::time::Duration::ZERO;
+                    for _ in 0..iterations {
+                        t += 0.1;
+                        bob(&mut world, moving, t);
+                        let started = std::time::Instant::now();
+                        run_pipeline(&mut world);
+                        total += started.elapsed();
+                    }
+                    total
+                });
             });
-        });
+        }
     }
     group.finish();
 }
 
-/// Each stage apart, all entities moving: the schedule's systems run one by one, each in its
+/// Each stage apart, all entities moving (and at 100 000, 1% and none): the schedule's systems run one by one, each in its
 /// own schedule (as in the pipeline, in order), and only the named stage's time is counted.
 fn stages(c: &mut Criterion) {
     use engine::systems::*;
@@ -121,32 +130,42 @@ fn stages(c: &mut Criterion) {
             ("draw list", alone!(draw_list_build)),
         ];
         let roots = roots_of(&mut world);
-        for measured in 0..stages.len() {
-            let name = stages[measured].0;
-            let mut t = 0.0;
-            group.bench_with_input(BenchmarkId::new(name, entities), &entities, |b, _| {
-                b.iter_custom(|iterations| {
-                    let mut total = std::time::Duration::ZERO;
-                    for _ in 0..iterations {
-                        t += 0.1;
-                        bob(&mut world, &roots, t);
-                        for (k, (_, schedule)) in stages.iter_mut().enumerate() {
-                            let started = std::time::Instant::now();
-                            schedule.run(&mut world);
-                            if k == measured {
-                                total += started.elapsed();
+        // At 100 000 entities, also 1% moving (every hundredth parent) and none.
+        let few: Vec<Entity> = roots.iter().copied().step_by(100).collect();
+        let cases: &[(&str, &[Entity])] = if entities == 100_000 {
+            &[("", &roots), (", 1% moving", &few), (", 0% moving", &[])]
+        } else {
+            &[("", &roots)]
+        };
+        for &(suffix, moving) in cases {
+            for measured in 0..stages.len() {
+                let name = format!("{}{suffix}", stages[measured].0);
+                let mut t = 0.0;
+                group.bench_with_input(BenchmarkId::new(name, entities), &entities, |b, _| {
+                    b.iter_custom(|iterations| {
+                        let mut total = std::time::Duration::ZERO;
+                        for _ in 0..iterations {
+                            t += 0.1;
+                            bob(&mut world, moving, t);
+                            for (k, (_, schedule)) in stages.iter_mut().enumerate() {
+                                let started = std::time::Instant::now();
+                                schedule.run(&mut world);
+                                if k == measured {
+                                    total += started.elapsed();
+                                }
                             }
                         }
-                    }
-                    total
+                        total
+                    });
                 });
-            });
+            }
         }
     }
     group.finish();
 }
 
-/// Every parent bobs up and down (staying in view), so every entity's world matrix changes.
+/// The given parents bob up and down (staying in view), so their children's world matrices
+/// change too.
 fn bob(world: &mut World, roots: &[Entity], t: f64) {
     for &e in roots {
         world.get_mut::<Transform>(e).expect("a root").translation.y = 0.25 * f64::sin(t);
