@@ -11,8 +11,10 @@
 //!
 //! Three speeds: a frame where nothing it reads changed keeps the list; a frame where only
 //! positions, bounds, light lists or the view changed (the same visible objects, looks and
-//! shading, no auto) updates the items where they stand and sorts them again;
-//! anything else builds the list anew. A test holds the second equal to the third.
+//! shading, no auto) updates the items of the objects that changed where they stand and
+//! repairs the order around them (see [`repair_order`]), so that its cost follows what
+//! moved, not the scene; anything else builds the list anew. A test holds the second equal
+//! to the third.
 
 use std::cmp::Ordering;
 use std::collections::{HashMap, HashSet};
@@ -23,8 +25,8 @@ use crate::lighting::ShadingMode;
 use crate::scene::{
     AutoSummary, Camera, CameraView, Cull, DrawItem, DrawList, FrameChanges, GatheredLights,
     GlobalTransform, LightCulling, Material, MeshHandle, MeshStore, NotShadowReceiver,
-    ObjectLights, Pass, RenderTargetSize, SHADOW_SLOTS, Shading, ShadingOverride, ViewSettings,
-    ViewVisibility, VisibleEntities, WorldBounds,
+    ObjectLights, Pass, RenderTargetSize, SHADOW_SLOTS, Shading, ShadingOverride,
+    VISIBILITY_LIGHTS, ViewSettings, ViewVisibility, VisibleEntities, WorldBounds,
 };
 use crate::systems::auto_shading::{self, MeshShape, ObjectSituation, ShadingCosts};
 use crate::systems::render_camera;
@@ -52,13 +54,10 @@ fn sort_opaque(items: &mut Vec<DrawItem>) {
     // The keys are unique (entities are), so the unstable sort is deterministic; on a list
     // already in order (a still camera) it is one pass.
     items.sort_unstable_by(by_state);
-    let mut runs: Vec<(f64, std::ops::Range<usize>)> = Vec::new();
-    for (i, item) in items.iter().enumerate() {
-        match runs.last_mut() {
-            Some((_, run)) if items[run.start].state() == item.state() => run.end = i + 1,
-            _ => runs.push((item.view_depth, i..i + 1)),
-        }
-    }
+    let mut runs: Vec<(f64, std::ops::Range<usize>)> = runs_of(items)
+        .into_iter()
+        .map(|run| (items[run.start].view_depth, run))
+        .collect();
     let nearer =
         |a: &(f64, std::ops::Range<usize>), b: &(f64, std::ops::Range<usize>)| a.0.total_cmp(&b.0);
     if !runs.is_sorted_by(|a, b| nearer(a, b).is_le()) {
@@ -69,6 +68,94 @@ fn sort_opaque(items: &mut Vec<DrawItem>) {
             sorted.extend_from_slice(&items[run.clone()]);
         }
         *items = sorted;
+    }
+}
+
+/// The runs of consecutive opaque items sharing a state (one instanced draw each, at most).
+fn runs_of(items: &[DrawItem]) -> Vec<std::ops::Range<usize>> {
+    let mut runs: Vec<std::ops::Range<usize>> = Vec::new();
+    for (i, item) in items.iter().enumerate() {
+        match runs.last_mut() {
+            Some(run) if items[run.start].state() == item.state() => run.end = i + 1,
+            _ => runs.push(i..i + 1),
+        }
+    }
+    runs
+}
+
+/// Whether the opaque runs are in the order [`sort_opaque`] gives them: nearest first by
+/// their nearest item, runs at equal depths in state order.
+fn runs_in_order(items: &[DrawItem], runs: &[std::ops::Range<usize>]) -> bool {
+    runs.windows(2).all(|pair| {
+        let (a, b) = (&items[pair[0].start], &items[pair[1].start]);
+        match a.view_depth.total_cmp(&b.view_depth) {
+            Ordering::Less => true,
+            Ordering::Equal => a.state() < b.state(),
+            Ordering::Greater => false,
+        }
+    })
+}
+
+/// The order of two opaque items of one run: front to back, then by entity.
+fn opaque_before(a: &DrawItem, b: &DrawItem) -> bool {
+    a.view_depth
+        .total_cmp(&b.view_depth)
+        .then(a.entity.cmp(&b.entity))
+        .is_lt()
+}
+
+/// Puts the `pending` items of `items` (those whose key changed) back in the order `before`,
+/// where every other item is already in that order among the others: an insertion sort that
+/// visits only the pending items and the items they pass. Items go left only: the items
+/// before the one being placed are in order, and a pending item that belongs further right
+/// is passed by the ones that come after it. A stretch of items that did not change, once its
+/// first is in order after the placed ones, is in order up to the next pending item (its items
+/// were in order among themselves), so it is skipped. The cost is the pending items plus the
+/// places moved, in the worst case all of them (then a sort is cheaper: false once more than
+/// `budget` places have been moved, leaving `items` a permutation to be sorted). `moved` gets
+/// the ranges whose items changed places.
+fn repair_order(
+    items: &mut [DrawItem],
+    pending: &mut [bool],
+    before: impl Fn(&DrawItem, &DrawItem) -> bool,
+    budget: &mut usize,
+    moved: &mut Vec<std::ops::Range<usize>>,
+    offset: usize,
+) -> bool {
+    let next_pending = |pending: &[bool], from: usize| {
+        pending[from..].iter().position(|&p| p).map(|k| from + k)
+    };
+    let Some(mut q) = next_pending(pending, 0) else {
+        return true;
+    };
+    loop {
+        pending[q] = false;
+        let mut j = q;
+        while j > 0 && before(&items[q], &items[j - 1]) {
+            j -= 1;
+        }
+        if j < q {
+            if q - j > *budget {
+                pending.fill(false);
+                return false;
+            }
+            *budget -= q - j;
+            items[j..=q].rotate_right(1);
+            moved.push(offset + j..offset + q + 1);
+        }
+        // `items[..=q]` is in order, its last the greatest.
+        let following = q + 1;
+        if following == items.len() {
+            return true;
+        }
+        if !pending[following] && !before(&items[following], &items[q]) {
+            match next_pending(pending, following) {
+                Some(p) => q = p,
+                None => return true,
+            }
+        } else {
+            q = following;
+        }
     }
 }
 
@@ -282,6 +369,26 @@ impl ItemContext<'_> {
     }
 }
 
+/// Drawables whose world matrix, bounds or light list changed this frame.
+type Moved<'w, 's> = Query<
+    'w,
+    's,
+    (
+        Entity,
+        &'static GlobalTransform,
+        &'static WorldBounds,
+        Ref<'static, ObjectLights>,
+    ),
+    (
+        With<MeshHandle>,
+        Or<(
+            Changed<GlobalTransform>,
+            Changed<WorldBounds>,
+            Changed<ObjectLights>,
+        )>,
+    ),
+>;
+
 /// Builds the frame's [`DrawList`] for the render camera. Objects with an invalid material
 /// are left out with a warning (once per entity). Skipped when nothing it reads changed: an
 /// unchanged frame keeps its list.
@@ -289,6 +396,7 @@ impl ItemContext<'_> {
 pub fn draw_list_build(
     cameras: Cameras,
     objects: Objects,
+    moved: Moved,
     gathered: Res<GatheredLights>,
     store: Res<MeshStore>,
     mut inputs: DrawListInputs,
@@ -297,6 +405,7 @@ pub fn draw_list_build(
     mut shapes: Local<HashMap<(u64, MeshHandle), MeshShape>>,
     mut built: Local<bool>,
     mut transparent: Local<Vec<DrawItem>>,
+    mut index: Local<ListIndex>,
 ) {
     let cameras_changed = cameras
         .iter()
@@ -307,17 +416,41 @@ pub fn draw_list_build(
     }
     // The same items as last frame (same camera and shading, same visible objects, same
     // looks, no auto): only what moves changes, and the list is updated where it stands.
-    if *built && !looks_changed && !inputs.culling.is_changed() {
+    // The lights' lists and shadow slots stand too: only the objects that changed are
+    // visited (every one when the view moved: their view depths all changed).
+    if *built && !looks_changed && !inputs.culling.is_changed() && !gathered.is_changed() {
         let render = render_camera(cameras.iter().map(|(e, c, ..)| (e, c.into_inner())));
         if let Some((entity, camera, view, visible)) = render.and_then(|e| cameras.get(e).ok())
             && list.camera == Some(entity)
             && !camera.is_changed()
             && !visible.is_changed()
             && !inputs.view_settings().shading_of(camera.shading).is_auto()
-            && update_in_place(&mut list, &objects, &gathered, &view)
         {
-            list.updated_in_place = true;
-            return;
+            let updated = if view.is_changed() {
+                let all = objects.iter().map(|o| ObjectUpdate {
+                    entity: o.0,
+                    global: o.2,
+                    bounds: o.4,
+                    lights: Some(o.5.0.as_deref()),
+                });
+                update_in_place(&mut list, &mut index, all, &gathered, &view)
+            } else {
+                let changed = moved.iter().map(|(entity, global, bounds, lights)| {
+                    let changed = lights.is_changed();
+                    ObjectUpdate {
+                        entity,
+                        global,
+                        bounds,
+                        lights: changed.then(|| lights.into_inner().0.as_deref()),
+                    }
+                });
+                update_in_place(&mut list, &mut index, changed, &gathered, &view)
+            };
+            if updated {
+                list.culled = objects.iter().len().saturating_sub(list.objects);
+                list.updated_in_place = true;
+                return;
+            }
         }
     }
     *built = true;
@@ -392,6 +525,7 @@ pub fn draw_list_build(
         objects.get(entity).is_ok_and(|o| !o.8)
     });
     list.culled = objects.iter().len().saturating_sub(list.objects);
+    index.rebuild(list);
 }
 
 /// Which lights' shadows each item takes, decided here once for every consumer: whether it
@@ -411,31 +545,47 @@ fn decide_shadows(
         .filter(|&i| casts(i))
         .collect();
     list.shadow_lights = std::array::from_fn(|k| casting.get(k).copied());
-    let every_light: [Option<u16>; SHADOW_SLOTS] = std::array::from_fn(|k| casting.get(k).copied());
     for k in 0..list.items.len() {
         let item = &list.items[k];
         let receives = !casting.is_empty() && receiver(item.entity);
-        let mut slots = [None; SHADOW_SLOTS];
-        if receives {
-            match list.lights_of(item) {
-                None => slots = every_light,
-                Some(lights) => {
-                    let mut taken = lights.iter().copied().filter(|&i| casts(i));
-                    slots = std::array::from_fn(|_| taken.next());
-                }
-            }
-        }
+        let slots = if receives {
+            shadow_slots_of(list.lights_of(item), casts, &list.shadow_lights)
+        } else {
+            [None; SHADOW_SLOTS]
+        };
         let item = &mut list.items[k];
         item.receives_shadows = receives;
         item.shadow_slots = slots;
     }
 }
 
+/// A receiver's shadow slots: the first shadow-casting lights of its list, or of the frame
+/// (`shadow_lights`, in the gathered order) when it takes every light.
+fn shadow_slots_of(
+    listed: Option<&[u16]>,
+    casts: impl Fn(u16) -> bool,
+    shadow_lights: &[Option<u16>; VISIBILITY_LIGHTS],
+) -> [Option<u16>; SHADOW_SLOTS] {
+    match listed {
+        None => std::array::from_fn(|k| shadow_lights[k]),
+        Some(lights) => {
+            let mut taken = lights.iter().copied().filter(|&i| casts(i));
+            std::array::from_fn(|_| taken.next())
+        }
+    }
+}
+
 /// Numbers the objects in draw order; a two-sided transparent object's items share one.
 fn number_objects(list: &mut DrawList) {
-    list.objects = 0;
+    number_objects_from(list, 0);
+}
+
+/// Numbers the objects of the items from `first` on, where the items before are numbered
+/// (the opaque ones by their place: `first` is 0 or the first transparent item).
+fn number_objects_from(list: &mut DrawList, first: usize) {
+    list.objects = first;
     let mut last: Option<Entity> = None;
-    for item in &mut list.items {
+    for item in &mut list.items[first..] {
         if last != Some(item.entity) || item.pass == Pass::Opaque {
             list.objects += 1;
         }
@@ -444,55 +594,219 @@ fn number_objects(list: &mut DrawList) {
     }
 }
 
+/// What the stage keeps from frame to frame to bring its list up to date where it stands,
+/// touching only the items of the objects that changed.
+#[derive(Default)]
+pub struct ListIndex {
+    /// Per entity index, the place of the entity's first item (`u32::MAX`: none).
+    slots: Vec<u32>,
+    /// The opaque runs (items sharing a state), in order: their places do not change while
+    /// the list is updated in place (no item changes its state).
+    runs: Vec<std::ops::Range<usize>>,
+    /// Per item, whether its key changed this frame (all false between frames).
+    pending: Vec<bool>,
+    /// Entries of the list's `light_indices` that no item points to any more.
+    stale_lights: usize,
+}
+
+impl ListIndex {
+    /// Indexes a list just built (or sorted) anew.
+    fn rebuild(&mut self, list: &DrawList) {
+        self.slots.clear();
+        self.place(list, 0..list.items.len());
+        self.runs = runs_of(list.opaque());
+        self.pending.clear();
+        self.pending.resize(list.items.len(), false);
+        self.stale_lights = 0;
+    }
+
+    /// Notes the places of the items in `range`: an entity's first item (the second of a
+    /// two-sided transparent object follows its first).
+    fn place(&mut self, list: &DrawList, range: std::ops::Range<usize>) {
+        for k in range {
+            let entity = list.items[k].entity;
+            if k > 0 && list.items[k - 1].entity == entity {
+                continue;
+            }
+            let i = entity.index_u32() as usize;
+            if i >= self.slots.len() {
+                self.slots.resize(i + 1, u32::MAX);
+            }
+            self.slots[i] = k as u32;
+        }
+    }
+
+    /// The place of `entity`'s first item, if it has one.
+    fn slot_of(&self, list: &DrawList, entity: Entity) -> Option<usize> {
+        let slot = *self.slots.get(entity.index_u32() as usize)? as usize;
+        list.items.get(slot).filter(|i| i.entity == entity).map(|_| slot)
+    }
+}
+
+/// What changed about one object since its items were last written.
+struct ObjectUpdate<'a> {
+    entity: Entity,
+    global: &'a GlobalTransform,
+    bounds: &'a WorldBounds,
+    /// The object's new light list, where it changed.
+    lights: Option<Option<&'a [u16]>>,
+}
+
 /// Brings last frame's items up to date where only positions, bounds, light lists or the
-/// view changed: world matrices, view depths and light lists anew, both passes sorted again
-/// (the opaque one front to back). False when an
-/// item's entity no longer has what it needs (the list must be built anew).
-fn update_in_place(
+/// view changed (the same objects drawn the same way, the same lights): the items of the
+/// objects in `updates` get their world matrix, view depth and light list anew, and the
+/// order is repaired around them ([`repair_order`]); a list whose order needs more than that
+/// is sorted again. The other items keep their place and their data. False when an updated
+/// object has no item it should have (the list must be built anew).
+fn update_in_place<'a>(
     list: &mut DrawList,
-    objects: &Objects,
+    index: &mut ListIndex,
+    updates: impl Iterator<Item = ObjectUpdate<'a>>,
     gathered: &GatheredLights,
     view: &CameraView,
 ) -> bool {
     let list = &mut *list;
-    list.light_indices.clear();
-    list.lights_evaluated = 0;
+    if index.pending.len() != list.items.len() {
+        return false;
+    }
+    let evaluated = |l: Option<&[u16]>| l.map_or(gathered.lights.len(), <[u16]>::len);
+    let casts = |light: u16| {
+        gathered
+            .shadows
+            .get(light as usize)
+            .is_some_and(Option::is_some)
+    };
+    let mut any = false;
+    for update in updates {
+        let Some(slot) = index.slot_of(list, update.entity) else {
+            continue; // not drawn (out of view)
+        };
+        // A two-sided transparent object's two items are neighbours (equal keys but for the
+        // side): both follow the object.
+        let count = 1 + list
+            .items
+            .get(slot + 1)
+            .is_some_and(|i| i.entity == update.entity) as usize;
+        let view_depth = -view
+            .view_from_world
+            .transform_point3(update.bounds.aabb().center())
+            .z;
+        let lights = update.lights.map(|new| {
+            let old = list.items[slot].lights.clone();
+            let old_list = list.lights_of(&list.items[slot]);
+            list.lights_evaluated =
+                (list.lights_evaluated + evaluated(new)).saturating_sub(evaluated(old_list));
+            match (old, new) {
+                (Some(old), Some(new)) if old.len() == new.len() => {
+                    list.light_indices[old.start as usize..old.end as usize]
+                        .copy_from_slice(new);
+                    Some(old)
+                }
+                (old, new) => {
+                    index.stale_lights += old.map_or(0, |o| o.len());
+                    new.map(|l| {
+                        let start = list.light_indices.len() as u32;
+                        list.light_indices.extend_from_slice(l);
+                        start..list.light_indices.len() as u32
+                    })
+                }
+            }
+        });
+        let slots = lights.as_ref().map(|lights| {
+            let listed = lights
+                .as_ref()
+                .map(|r| &list.light_indices[r.start as usize..r.end as usize]);
+            shadow_slots_of(listed, casts, &list.shadow_lights)
+        });
+        for (item, pending) in list.items[slot..slot + count]
+            .iter_mut()
+            .zip(&mut index.pending[slot..slot + count])
+        {
+            item.world_from_local = update.global.affine;
+            item.view_depth = view_depth;
+            if let (Some(lights), Some(slots)) = (&lights, slots) {
+                item.lights = lights.clone();
+                if item.receives_shadows {
+                    item.shadow_slots = slots;
+                }
+            }
+            *pending = true;
+        }
+        any = true;
+    }
+    if index.stale_lights > 4096 && index.stale_lights > list.light_indices.len() / 2 {
+        compact_lights(list);
+        index.stale_lights = 0;
+    }
+    if !any {
+        return true;
+    }
+    // Items move within their run only: the runs keep their places.
+    let mut budget = list.items.len().max(1024);
+    let mut moved = Vec::new();
+    let start = list.transparent_start;
+    let mut repaired = true;
+    for run in &index.runs {
+        repaired &= repair_order(
+            &mut list.items[run.clone()],
+            &mut index.pending[run.clone()],
+            opaque_before,
+            &mut budget,
+            &mut moved,
+            run.start,
+        );
+    }
+    let transparent_moved = moved.len();
+    repaired &= repair_order(
+        &mut list.items[start..],
+        &mut index.pending[start..],
+        |a, b| back_to_front(a, b).is_lt(),
+        &mut budget,
+        &mut moved,
+        start,
+    );
+    if !repaired || !runs_in_order(&list.items, &index.runs) {
+        // Far from sorted, or the runs changed order: sort as a new list is sorted.
+        let mut transparent = list.items.split_off(start);
+        sort_opaque(&mut list.items);
+        transparent.sort_by(back_to_front);
+        list.items.append(&mut transparent);
+        number_objects(list);
+        index.rebuild(list);
+        return true;
+    }
+    // Opaque items are numbered by their place; a two-sided transparent object's two share.
+    for range in &moved[..transparent_moved] {
+        for k in range.clone() {
+            list.items[k].object = k as u32;
+        }
+    }
+    if moved.len() > transparent_moved {
+        number_objects_from(list, start);
+    }
+    for range in moved {
+        index.place(list, range);
+    }
+    true
+}
+
+/// Writes `light_indices` anew with only the lists items point to.
+fn compact_lights(list: &mut DrawList) {
+    let old = std::mem::take(&mut list.light_indices);
     let mut previous: Option<(u32, Option<std::ops::Range<u32>>)> = None;
     for item in &mut list.items {
-        let Ok((_, _, global, _, bounds, object_lights, ..)) = objects.get(item.entity) else {
-            return false;
-        };
-        item.world_from_local = global.affine;
-        item.view_depth = -view
-            .view_from_world
-            .transform_point3(bounds.aabb().center())
-            .z;
-        // The second item of a two-sided transparent object shares the first one's list.
-        item.lights = match &previous {
+        let lights = match &previous {
             Some((object, lights)) if *object == item.object => lights.clone(),
-            _ => {
-                let light_list = object_lights.0.as_deref();
-                list.lights_evaluated += light_list.map_or(gathered.lights.len(), <[u16]>::len);
-                light_list.map(|l| {
-                    let start = list.light_indices.len() as u32;
-                    list.light_indices.extend_from_slice(l);
-                    start..list.light_indices.len() as u32
-                })
-            }
+            _ => item.lights.as_ref().map(|r| {
+                let start = list.light_indices.len() as u32;
+                list.light_indices
+                    .extend_from_slice(&old[r.start as usize..r.end as usize]);
+                start..list.light_indices.len() as u32
+            }),
         };
-        previous = Some((item.object, item.lights.clone()));
+        item.lights = lights.clone();
+        previous = Some((item.object, lights));
     }
-    let start = list.transparent_start;
-    let mut transparent = list.items.split_off(start);
-    sort_opaque(&mut list.items);
-    transparent.sort_by(back_to_front);
-    list.items.append(&mut transparent);
-    number_objects(list);
-    decide_shadows(list, gathered, |entity| {
-        objects.get(entity).is_ok_and(|o| !o.8)
-    });
-    list.culled = objects.iter().len().saturating_sub(list.objects);
-    true
 }
 
 #[cfg(test)]
@@ -588,6 +902,17 @@ mod tests {
     /// the list equals one built anew (in a twin world where a touched material forces that).
     #[test]
     fn a_list_updated_in_place_equals_one_built_anew() {
+        in_place_equals_built_anew(true);
+    }
+
+    /// The same with the camera still: only the moved objects' items are visited, and the
+    /// order is repaired around them (steps, and jumps across the list).
+    #[test]
+    fn a_list_repaired_around_the_moved_items_equals_one_built_anew() {
+        in_place_equals_built_anew(false);
+    }
+
+    fn in_place_equals_built_anew(camera_moves: bool) {
         let twin = |seed: u64| {
             let mut random = crate::random::SplitMix64(seed);
             let mut world = new_world();
@@ -627,7 +952,9 @@ mod tests {
             let moves: Vec<(usize, glam::DVec3)> = (0..40)
                 .map(|_| {
                     let k = (random.next_u64() % objects.len() as u64) as usize;
-                    let d = glam::DVec3::new(random.range(-0.3, 0.3), 0.0, random.range(-0.3, 0.3));
+                    let step = if k % 10 == 0 { 8.0 } else { 0.3 };
+                    let d =
+                        glam::DVec3::new(random.range(-step, step), 0.0, random.range(-step, step));
                     (k, d)
                 })
                 .collect();
@@ -635,7 +962,9 @@ mod tests {
                 for &(k, d) in &moves {
                     world.get_mut::<Transform>(objects[k]).unwrap().translation += d;
                 }
-                world.get_mut::<Transform>(camera).unwrap().translation.x += 0.01;
+                if camera_moves {
+                    world.get_mut::<Transform>(camera).unwrap().translation.x += 0.01;
+                }
             }
             // In the twin, a touched material: its list is built anew.
             b.get_mut::<Material>(objects[frame % objects.len()])
