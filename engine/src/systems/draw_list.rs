@@ -104,6 +104,90 @@ fn opaque_before(a: &DrawItem, b: &DrawItem) -> bool {
         .is_lt()
 }
 
+/// How far a changed item may stand from its place, as far as its neighbours tell, for the
+/// insertion ([`repair_order`]) to be the cheaper repair: past it, [`merge_pending`].
+const NEAR: usize = 16;
+
+/// Puts the `pending` items back in the order `before` (see [`repair_order`]): by insertion
+/// when each changed item's place is near (so that the cost is the changed items and the
+/// places they pass), by a merge when some item is farther than [`NEAR`] places from its
+/// place (moving an item of some 200 bytes across many places costs more than one pass over
+/// all of them: objects of equal view depth, a row of them facing the camera, are thousands
+/// of places wide).
+fn reorder(
+    items: &mut [DrawItem],
+    pending: &mut [bool],
+    before: impl Fn(&DrawItem, &DrawItem) -> bool + Copy,
+    budget: &mut usize,
+    moved: &mut Vec<std::ops::Range<usize>>,
+    offset: usize,
+) -> bool {
+    let far = |q: usize| {
+        let x = &items[q];
+        let left = (1..=NEAR.min(q)).take_while(|&d| before(x, &items[q - d])).count();
+        let right = (1..=NEAR.min(items.len() - 1 - q))
+            .take_while(|&d| before(&items[q + d], x))
+            .count();
+        left == NEAR || right == NEAR
+    };
+    let mut q = 0;
+    while let Some(k) = pending[q..].iter().position(|&p| p) {
+        q += k;
+        if far(q) {
+            merge_pending(items, pending, before, moved, offset);
+            return true;
+        }
+        q += 1;
+    }
+    repair_order(items, pending, before, budget, moved, offset)
+}
+
+/// Puts the `pending` items back in the order `before`, where the others are in that order:
+/// the others closed up, the pending ones sorted apart and merged in from the back. Every
+/// item moves at most twice.
+fn merge_pending(
+    items: &mut [DrawItem],
+    pending: &mut [bool],
+    before: impl Fn(&DrawItem, &DrawItem) -> bool,
+    moved: &mut Vec<std::ops::Range<usize>>,
+    offset: usize,
+) {
+    let mut taken: Vec<DrawItem> = Vec::new();
+    let mut kept = 0;
+    for r in 0..items.len() {
+        if pending[r] {
+            taken.push(items[r].clone());
+        } else {
+            // What `kept` held is taken already, or is a kept item moved down before.
+            items.swap(kept, r);
+            kept += 1;
+        }
+    }
+    pending.fill(false);
+    taken.sort_unstable_by(|a, b| {
+        if before(a, b) {
+            Ordering::Less
+        } else if before(b, a) {
+            Ordering::Greater
+        } else {
+            Ordering::Equal
+        }
+    });
+    let (mut i, mut j) = (kept, taken.len());
+    let mut out = items.len();
+    while j > 0 {
+        out -= 1;
+        if i > 0 && before(&taken[j - 1], &items[i - 1]) {
+            items.swap(out, i - 1);
+            i -= 1;
+        } else {
+            j -= 1;
+            std::mem::swap(&mut items[out], &mut taken[j]);
+        }
+    }
+    moved.push(offset..offset + items.len());
+}
+
 /// Puts the `pending` items of `items` (those whose key changed) back in the order `before`,
 /// where every other item is already in that order among the others: an insertion sort that
 /// visits only the pending items and the items they pass. Items go left only: the items
@@ -637,10 +721,31 @@ impl ListIndex {
     }
 
     /// The place of `entity`'s first item, if it has one.
-    fn slot_of(&self, list: &DrawList, entity: Entity) -> Option<usize> {
-        let slot = *self.slots.get(entity.index_u32() as usize)? as usize;
-        list.items.get(slot).filter(|i| i.entity == entity).map(|_| slot)
+    /// Where `entity`'s first item was placed, if anywhere (the item there may be another
+    /// entity's now: check).
+    fn slot(&self, entity: Entity) -> Option<usize> {
+        let slot = *self.slots.get(entity.index_u32() as usize)?;
+        (slot != u32::MAX).then_some(slot as usize)
     }
+}
+
+/// Asks for the cache lines of `item` before they are needed (a hint: no effect elsewhere).
+#[inline(always)]
+fn prefetch(item: &DrawItem) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let at = (item as *const DrawItem).cast::<i8>();
+        // SAFETY: a prefetch reads nothing and faults on no address; SSE is part of every
+        // x86-64. The item's first bytes (its entity) and its world matrix.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(at);
+            _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(64));
+            _mm_prefetch::<_MM_HINT_T0>(at.wrapping_add(128));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = item;
 }
 
 /// What changed about one object since its items were last written.
@@ -677,10 +782,21 @@ fn update_in_place<'a>(
             .is_some_and(Option::is_some)
     };
     let mut any = false;
-    for update in updates {
-        let Some(slot) = index.slot_of(list, update.entity) else {
+    // The items are read in the order the objects come (table order), not in their own: each
+    // is a cache miss, so the ones a few updates ahead are asked for early.
+    let updates: Vec<(usize, ObjectUpdate)> = updates
+        .filter_map(|u| index.slot(u.entity).map(|slot| (slot, u)))
+        .filter(|&(slot, _)| slot < list.items.len())
+        .collect();
+    const AHEAD: usize = 12;
+    for k in 0..updates.len() {
+        if let Some(&(ahead, _)) = updates.get(k + AHEAD) {
+            prefetch(&list.items[ahead]);
+        }
+        let (slot, ref update) = updates[k];
+        if list.items[slot].entity != update.entity {
             continue; // not drawn (out of view)
-        };
+        }
         // A two-sided transparent object's two items are neighbours (equal keys but for the
         // side): both follow the object.
         let count = 1 + list
@@ -747,7 +863,7 @@ fn update_in_place<'a>(
     let start = list.transparent_start;
     let mut repaired = true;
     for run in &index.runs {
-        repaired &= repair_order(
+        repaired &= reorder(
             &mut list.items[run.clone()],
             &mut index.pending[run.clone()],
             opaque_before,
@@ -757,7 +873,7 @@ fn update_in_place<'a>(
         );
     }
     let transparent_moved = moved.len();
-    repaired &= repair_order(
+    repaired &= reorder(
         &mut list.items[start..],
         &mut index.pending[start..],
         |a, b| back_to_front(a, b).is_lt(),
