@@ -142,4 +142,10 @@ pub struct FrameChanges {
     pub bounds_changed: bool,
     /// Whether culling ran this frame (visibility may have changed).
     pub culled: bool,
+    /// Whether any drawable's mesh handle changed (or came) this frame: the bounds stage's
+    /// scan, which the draw list and the shadow views read instead of scanning again.
+    pub meshes_changed: bool,
+    /// Whether any material changed (or came) this frame: the draw list's scan, which the
+    /// shadow views read.
+    pub materials_changed: bool,
 }

@@ -79,7 +79,7 @@ impl<'a> BoundsWriter<'a> {
 }
 
 /// Recomputes the world bounds of entities whose mesh changed (propagation did those that
-/// moved), and notes in [`FrameChanges`] whether any bounds changed this frame.
+/// moved), and notes in [`FrameChanges`] whether any bounds or meshes changed this frame.
 pub fn bounds_compute_world(
     store: Res<MeshStore>,
     mut changes: ResMut<FrameChanges>,
@@ -91,11 +91,14 @@ pub fn bounds_compute_world(
 ) {
     let writer = BoundsWriter::new(&store);
     // `for_each` scans table by table (much faster than `next` when nothing matches).
+    let mut any = false;
     changed_meshes
         .iter_mut()
         .for_each(|(entity, handle, global, mut bounds)| {
+            any = true;
             writer.write(entity, *handle, global, &mut bounds);
         });
     let wrote = writer.finish(&mut warned);
     changes.bounds_changed |= wrote;
+    changes.meshes_changed = any;
 }

@@ -122,16 +122,22 @@ fn reorder(
     moved: &mut Vec<std::ops::Range<usize>>,
     offset: usize,
 ) -> bool {
+    // Only an item going left moves far in the insertion: one going right is passed by the
+    // items after it, each moving one place. With many changed items the look is not taken
+    // (it would read the list once more): the insertion's budget falls back to a sort.
     let far = |q: usize| {
         let x = &items[q];
-        let left = (1..=NEAR.min(q)).take_while(|&d| before(x, &items[q - d])).count();
-        let right = (1..=NEAR.min(items.len() - 1 - q))
-            .take_while(|&d| before(&items[q + d], x))
+        let left = (1..=NEAR.min(q))
+            .take_while(|&d| before(x, &items[q - d]))
             .count();
-        left == NEAR || right == NEAR
+        left == NEAR
     };
+    let changed = pending.iter().filter(|&&p| p).count();
     let mut q = 0;
-    while let Some(k) = pending[q..].iter().position(|&p| p) {
+    while let Some(k) = (changed <= items.len() / 8)
+        .then(|| pending[q..].iter().position(|&p| p))
+        .flatten()
+    {
         q += k;
         if far(q) {
             merge_pending(items, pending, before, moved, offset);
@@ -206,9 +212,8 @@ fn repair_order(
     moved: &mut Vec<std::ops::Range<usize>>,
     offset: usize,
 ) -> bool {
-    let next_pending = |pending: &[bool], from: usize| {
-        pending[from..].iter().position(|&p| p).map(|k| from + k)
-    };
+    let next_pending =
+        |pending: &[bool], from: usize| pending[from..].iter().position(|&p| p).map(|k| from + k);
     let Some(mut q) = next_pending(pending, 0) else {
         return true;
     };
@@ -258,19 +263,11 @@ type ObjectData = (
 type Objects<'w, 's> = Query<'w, 's, ObjectData>;
 type ObjectItem<'a> = bevy_ecs::query::QueryItem<'a, 'a, ObjectData>;
 
-/// Drawables whose material, shading override or mesh changed (or came) this frame: what
-/// decides an item's path, culling, pass and place in the order.
-type ChangedLooks<'w, 's> = Query<
-    'w,
-    's,
-    (),
-    Or<(
-        Changed<Material>,
-        Changed<ShadingOverride>,
-        Changed<MeshHandle>,
-        Added<NotShadowReceiver>,
-    )>,
->;
+/// Drawables whose shading override changed or that stopped receiving shadows this frame:
+/// with a changed material or mesh, what decides an item's path, culling, pass and place in
+/// the order. (Only entities with those components are scanned: few.)
+type ChangedLooks<'w, 's> =
+    Query<'w, 's, (), Or<(Changed<ShadingOverride>, Added<NotShadowReceiver>)>>;
 
 /// The cameras, with whether each, its view and its visible list changed.
 type Cameras<'w, 's> = Query<
@@ -288,11 +285,14 @@ type Cameras<'w, 's> = Query<
 #[derive(bevy_ecs::system::SystemParam)]
 pub struct DrawListInputs<'w, 's> {
     changed: ChangedLooks<'w, 's>,
+    /// Materials that changed (or came): a scan of every drawable, published in
+    /// [`FrameChanges`] for the shadow views. (Mesh changes come from the bounds stage's.)
+    materials: Query<'w, 's, (), Changed<Material>>,
     removed_materials: RemovedComponents<'w, 's, Material>,
     removed_overrides: RemovedComponents<'w, 's, ShadingOverride>,
     removed_cameras: RemovedComponents<'w, 's, Camera>,
     removed_receivers: RemovedComponents<'w, 's, NotShadowReceiver>,
-    changes: Res<'w, FrameChanges>,
+    changes: ResMut<'w, FrameChanges>,
     culling: Res<'w, LightCulling>,
     size: Res<'w, RenderTargetSize>,
     costs: Option<Res<'w, ShadingCosts>>,
@@ -314,7 +314,13 @@ impl DrawListInputs<'_, '_> {
         let settings = self.view_settings();
         let view_changed = *self.built_with != settings;
         *self.built_with = settings;
-        removed || view_changed || !self.changed.is_empty()
+        let materials = crate::systems::any_match(&self.materials);
+        self.changes.materials_changed = materials;
+        removed
+            || view_changed
+            || materials
+            || self.changes.meshes_changed
+            || crate::systems::any_match(&self.changed)
     }
 
     /// The view's shading and highlight overrides (none when the resource is absent).
@@ -814,8 +820,7 @@ fn update_in_place<'a>(
                 (list.lights_evaluated + evaluated(new)).saturating_sub(evaluated(old_list));
             match (old, new) {
                 (Some(old), Some(new)) if old.len() == new.len() => {
-                    list.light_indices[old.start as usize..old.end as usize]
-                        .copy_from_slice(new);
+                    list.light_indices[old.start as usize..old.end as usize].copy_from_slice(new);
                     Some(old)
                 }
                 (old, new) => {

@@ -114,6 +114,15 @@ pub(crate) fn for_each_item<'s, D: IterQueryData, F: QueryFilter, T>(
     }
 }
 
+/// Whether any entity matches `query`: for change filters, the scan of an unchanged frame.
+/// By `for_each`, which bevy runs table by table over the change ticks; `is_empty` goes item
+/// by item (`next`), several times slower when nothing matches, the usual case.
+pub(crate) fn any_match<F: QueryFilter>(query: &Query<'_, '_, (), F>) -> bool {
+    let mut any = false;
+    query.iter().for_each(|()| any = true);
+    any
+}
+
 /// The schedule that prepares a World for rendering; run it once per frame.
 ///
 /// The stages run one after another (each needs the previous one's output) on the calling

@@ -75,11 +75,9 @@ type Casters<'w, 's> = Query<
     Without<NotShadowCaster>,
 >;
 
-type CasterLooksChanged = Or<(
-    Changed<Material>,
-    Changed<MeshHandle>,
-    Added<NotShadowCaster>,
-)>;
+/// (Changed materials and meshes come from [`FrameChanges`]: the draw list's and the bounds
+/// stage's scans.)
+type CasterLooksChanged = Added<NotShadowCaster>;
 
 /// What can change the shadow list besides the lights and the draw list (which follows the
 /// cameras and what is visible): any caster's place, looks, mesh or opt-out.
@@ -94,7 +92,12 @@ pub struct CasterChanges<'w, 's> {
 impl CasterChanges<'_, '_> {
     fn any(&mut self) -> bool {
         let removed = self.removed_casters.read().count() + self.removed_meshes.read().count();
-        self.changes.bounds_changed || removed > 0 || !self.changed.is_empty()
+        let changes = &self.changes;
+        changes.bounds_changed
+            || changes.materials_changed
+            || changes.meshes_changed
+            || removed > 0
+            || crate::systems::any_match(&self.changed)
     }
 }
 
