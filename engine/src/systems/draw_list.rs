@@ -539,6 +539,7 @@ pub fn draw_list_build(
             if updated {
                 list.culled = objects.iter().len().saturating_sub(list.objects);
                 list.updated_in_place = true;
+                list.revision += 1;
                 return;
             }
         }
@@ -556,6 +557,8 @@ pub fn draw_list_build(
     list.auto = None;
     list.auto_uncalibrated = 0;
     list.updated_in_place = false;
+    list.revision += 1;
+    list.changed_items = None;
     let Some((camera_entity, camera, view, visible)) =
         render_camera(cameras.iter().map(|(e, c, ..)| (e, c.into_inner())))
             .and_then(|e| cameras.get(e).ok())
@@ -787,7 +790,7 @@ fn update_in_place<'a>(
             .get(light as usize)
             .is_some_and(Option::is_some)
     };
-    let mut any = false;
+    let mut changed: Vec<std::ops::Range<usize>> = Vec::new();
     // The items are read in the order the objects come (table order), not in their own: each
     // is a cache miss, so the ones a few updates ahead are asked for early.
     let updates: Vec<(usize, ObjectUpdate)> = updates
@@ -853,13 +856,15 @@ fn update_in_place<'a>(
             }
             *pending = true;
         }
-        any = true;
+        changed.push(slot..slot + count);
     }
     if index.stale_lights > 4096 && index.stale_lights > list.light_indices.len() / 2 {
         compact_lights(list);
         index.stale_lights = 0;
+        changed.push(0..list.items.len()); // every item's light range moved
     }
-    if !any {
+    if changed.is_empty() {
+        list.changed_items = Some(Vec::new());
         return true;
     }
     // Items move within their run only: the runs keep their places.
@@ -894,6 +899,7 @@ fn update_in_place<'a>(
         list.items.append(&mut transparent);
         number_objects(list);
         index.rebuild(list);
+        list.changed_items = None;
         return true;
     }
     // Opaque items are numbered by their place; a two-sided transparent object's two share.
@@ -904,11 +910,28 @@ fn update_in_place<'a>(
     }
     if moved.len() > transparent_moved {
         number_objects_from(list, start);
+        changed.push(start..list.items.len());
     }
     for range in moved {
-        index.place(list, range);
+        index.place(list, range.clone());
+        changed.push(range);
     }
+    list.changed_items = Some(merge_ranges(changed));
     true
+}
+
+/// The places `ranges` cover, as few sorted ranges.
+fn merge_ranges(mut ranges: Vec<std::ops::Range<usize>>) -> Vec<std::ops::Range<u32>> {
+    ranges.sort_unstable_by_key(|r| r.start);
+    let mut merged: Vec<std::ops::Range<u32>> = Vec::new();
+    for r in ranges {
+        let r = r.start as u32..r.end as u32;
+        match merged.last_mut() {
+            Some(last) if r.start <= last.end => last.end = last.end.max(r.end),
+            _ => merged.push(r),
+        }
+    }
+    merged
 }
 
 /// Writes `light_indices` anew with only the lists items point to.
@@ -1069,6 +1092,8 @@ mod tests {
         let (mut b, _, _) = twin(4);
         let mut random = crate::random::SplitMix64(8);
         let mut in_place = 0;
+        let mut previous: Vec<DrawItem> = Vec::new();
+        let mut kept = 0;
         for frame in 0..30 {
             let moves: Vec<(usize, glam::DVec3)> = (0..40)
                 .map(|_| {
@@ -1096,6 +1121,18 @@ mod tests {
             let (la, lb) = (a.resource::<DrawList>(), b.resource::<DrawList>());
             assert!(!lb.updated_in_place);
             in_place += la.updated_in_place as usize;
+            // Outside the changed ranges, the items of the frame before, in their places.
+            if let Some(changed) = &la.changed_items {
+                let changed = |k: usize| changed.iter().any(|r| r.contains(&(k as u32)));
+                assert_eq!(la.items.len(), previous.len(), "frame {frame}");
+                for (k, (now, before)) in la.items.iter().zip(&previous).enumerate() {
+                    if !changed(k) {
+                        assert_eq!(now, before, "frame {frame}, item {k}");
+                        kept += 1;
+                    }
+                }
+            }
+            previous.clone_from(&la.items);
             assert_eq!(la.items.len(), lb.items.len(), "frame {frame}");
             assert_eq!(
                 (
@@ -1130,5 +1167,9 @@ mod tests {
             }
         }
         assert!(in_place > 10, "updated in place only {in_place} times");
+        assert!(
+            camera_moves || kept > 1000,
+            "only {kept} items were left as they were"
+        );
     }
 }
