@@ -439,3 +439,120 @@ fn two_sided_plane_from_below() -> bevy_ecs::world::World {
     ));
     world
 }
+
+/// A grid of `side × side` cubes under one point light, the camera above and behind looking
+/// along −Z (so a move along X leaves every view depth, and the draw order, as it was).
+fn cube_grid(side: usize) -> (bevy_ecs::world::World, Vec<bevy_ecs::entity::Entity>) {
+    let mut world = new_world();
+    let cube = world.resource_mut::<MeshStore>().add(Mesh::cube(0.4));
+    let half = side as f64 / 2.0;
+    let cubes = (0..side * side)
+        .map(|i| {
+            let (x, z) = ((i % side) as f64 - half, (i / side) as f64 - half);
+            let material = Material::matte(Vec3::new(0.2 + 0.6 * (i % 7) as f32 / 7.0, 0.5, 0.4));
+            world
+                .spawn((cube, material, Transform::from_xyz(x, 0.0, z)))
+                .id()
+        })
+        .collect();
+    world.spawn((
+        engine::scene::PointLight::default(),
+        Transform::from_xyz(0.0, 4.0, 0.0),
+    ));
+    world.spawn((
+        Camera::default(),
+        Transform::from_xyz(0.0, side as f64 * 0.7, side as f64 * 1.1)
+            .looking_at(DVec3::ZERO, DVec3::Y),
+    ));
+    (world, cubes)
+}
+
+/// The objects' bytes uploaded follow what moved, not the scene: none on an unchanged frame,
+/// those of the moved objects when 1% move (sideways: the draw order stands), all of them
+/// when everything moves; and the picture drawn from the data kept between frames is the one
+/// a world drawn once, with no data kept, gives.
+#[test]
+fn the_object_bytes_uploaded_follow_what_moved() {
+    use engine::render::gpu_types::ObjectRaw;
+    let size = UVec2::new(96, 54);
+    let (mut world, cubes) = cube_grid(40);
+    let mut renderer = support::renderer();
+    renderer.render(&mut world, size).expect("renders");
+    let first = renderer.stats.uploaded_object_bytes;
+    assert_eq!(first, cubes.len() * std::mem::size_of::<ObjectRaw>());
+    renderer.render(&mut world, size).expect("renders");
+    assert_eq!(renderer.stats.uploaded_object_bytes, 0, "nothing moved");
+    let shift = |world: &mut bevy_ecs::world::World, which: &[bevy_ecs::entity::Entity]| {
+        for &cube in which {
+            world.get_mut::<Transform>(cube).unwrap().translation.x += 0.05;
+        }
+    };
+    let few: Vec<_> = cubes.iter().copied().step_by(100).collect();
+    shift(&mut world, &few);
+    renderer.render(&mut world, size).expect("renders");
+    let one_percent = renderer.stats.uploaded_object_bytes;
+    assert_eq!(one_percent, few.len() * std::mem::size_of::<ObjectRaw>());
+    shift(&mut world, &cubes);
+    renderer.render(&mut world, size).expect("renders");
+    let all = renderer.stats.uploaded_object_bytes;
+    assert_eq!(all, first, "everything moved");
+    assert!(
+        one_percent * 50 < all,
+        "{one_percent} bytes for 1%, {all} for all"
+    );
+    shift(&mut world, &few);
+    let kept = renderer.render(&mut world, size).expect("renders");
+    // The same scene built where it now stands, drawn once.
+    let (mut twin, twin_cubes) = cube_grid(40);
+    for (&a, &b) in cubes.iter().zip(&twin_cubes) {
+        let t = *world.get::<Transform>(a).unwrap();
+        *twin.get_mut::<Transform>(b).unwrap() = t;
+    }
+    let fresh = renderer.render(&mut twin, size).expect("renders");
+    assert!(kept == fresh, "the kept objects drew another picture");
+}
+
+/// Not a test: the figures of docs/PERFORMANCE.md ("Uploads"), 100 000 cubes static, 1%
+/// moving and all moving: bytes uploaded and the CPU time of a frame (systems, extraction,
+/// upload, recording). `cargo test --release --test shading -- --ignored --nocapture uploads`
+#[test]
+#[ignore = "a measurement, run by hand"]
+fn uploads_at_100_000_objects() {
+    let size = UVec2::new(320, 180);
+    let (mut world, cubes) = cube_grid(317);
+    let mut renderer = support::renderer();
+    renderer.render_timed(&mut world, size).expect("renders");
+    let few: Vec<_> = cubes.iter().copied().step_by(100).collect();
+    for (name, moving) in [
+        ("static", &[][..]),
+        ("1% moving", &few[..]),
+        ("all moving", &cubes[..]),
+    ] {
+        let mut rows = Vec::new();
+        for frame in 0..8 {
+            for &cube in moving {
+                world.get_mut::<Transform>(cube).unwrap().translation.y =
+                    0.25 * (frame as f64 * 0.1).sin();
+            }
+            let timing = renderer.render_timed(&mut world, size).expect("renders");
+            rows.push((
+                renderer.stats.uploaded_bytes,
+                renderer.stats.uploaded_object_bytes,
+                timing.systems.as_secs_f64() * 1e3,
+                timing.cpu.as_secs_f64() * 1e3,
+            ));
+        }
+        let mut cpu: Vec<f64> = rows[2..].iter().map(|r| r.3).collect();
+        cpu.sort_by(f64::total_cmp);
+        let mut systems: Vec<f64> = rows[2..].iter().map(|r| r.2).collect();
+        systems.sort_by(f64::total_cmp);
+        let last = rows.last().unwrap();
+        println!(
+            "{name}: {} bytes uploaded ({} of objects), CPU {:.2} ms median (systems {:.2} ms)",
+            last.0,
+            last.1,
+            cpu[cpu.len() / 2],
+            systems[systems.len() / 2]
+        );
+    }
+}

@@ -35,6 +35,8 @@ pub struct FrameBindings {
     uploaded_objects: Vec<ObjectRaw>,
     /// Bytes written by the last [`FrameBindings::upload`] (view, lights and objects).
     pub uploaded_bytes: usize,
+    /// Of those, the objects' data.
+    pub uploaded_object_bytes: usize,
     textures: GpuTextures,
 }
 
@@ -196,6 +198,7 @@ impl FrameBindings {
             uploaded_lights: Vec::new(),
             uploaded_objects: Vec::new(),
             uploaded_bytes: 0,
+            uploaded_object_bytes: 0,
             textures,
         }
     }
@@ -269,13 +272,37 @@ impl FrameBindings {
             }
             self.uploaded_clusters.clone_from(&frame.clusters);
         }
-        for run in changed_runs(&self.uploaded_objects, &frame.objects) {
-            let offset = (run.start * size_of::<ObjectRaw>()) as u64;
-            let bytes = bytemuck::cast_slice(&frame.objects[run]);
+        // Where extraction says which objects may have changed, only those are compared (and
+        // copied): the rest are the GPU's already. Otherwise every one is.
+        self.uploaded_object_bytes = 0;
+        let mut write = |objects: &[ObjectRaw], first: usize| {
+            let offset = (first * size_of::<ObjectRaw>()) as u64;
+            let bytes = bytemuck::cast_slice(objects);
             queue.write_buffer(&self.object_buffer, offset, bytes);
-            self.uploaded_bytes += bytes.len();
+            self.uploaded_object_bytes += bytes.len();
+        };
+        match &frame.changed_objects {
+            Some(ranges) if self.uploaded_objects.len() == frame.objects.len() => {
+                for range in ranges {
+                    let range = range.start as usize..range.end as usize;
+                    let (old, new) = (
+                        &mut self.uploaded_objects[range.clone()],
+                        &frame.objects[range.clone()],
+                    );
+                    for run in changed_runs(old, new) {
+                        write(&new[run.clone()], range.start + run.start);
+                    }
+                    old.copy_from_slice(new);
+                }
+            }
+            _ => {
+                for run in changed_runs(&self.uploaded_objects, &frame.objects) {
+                    write(&frame.objects[run.clone()], run.start);
+                }
+                self.uploaded_objects.clone_from(&frame.objects);
+            }
         }
-        self.uploaded_objects.clone_from(&frame.objects);
+        self.uploaded_bytes += self.uploaded_object_bytes;
         self.textures
             .sync(device, queue, &self.texture_layout, store);
     }

@@ -30,6 +30,10 @@ pub struct FrameData {
     /// Per-object data in draw order (the draw list's object numbers): the opaque objects
     /// first, so that draws sharing a state have consecutive objects.
     pub objects: Vec<ObjectRaw>,
+    /// The ranges of `objects` that may differ from the objects of the frame extracted
+    /// before with the same [`ObjectCache`] (`None`: any of them): the rest are that frame's,
+    /// in the same place, and the GPU's copy of them stands.
+    pub changed_objects: Option<Vec<std::ops::Range<u32>>>,
     /// Linear RGB.
     pub clear: Vec3,
     /// Entities the render camera's frustum culled.
@@ -81,10 +85,39 @@ pub struct ShadowMapDraw {
     pub batches: Vec<(MeshHandle, std::ops::Range<u32>)>,
 }
 
+/// The objects' GPU data of the last frame extracted, kept so that the next frame makes anew
+/// only the objects of the items that changed ([`DrawList::changed_items`]): with the camera
+/// still, a frame's CPU cost and its upload follow what moved, not the scene.
+#[derive(Default)]
+pub struct ObjectCache {
+    /// What `objects` were made from: the list's revision, the camera position they are
+    /// relative to, the frame's light count and whether any light cast shadows.
+    made_from: Option<(u64, glam::DVec3, usize, bool)>,
+    /// Handed to the frame ([`FrameData::objects`]) and back (see [`ObjectCache::keep`]).
+    objects: Vec<ObjectRaw>,
+}
+
+impl ObjectCache {
+    /// Takes the frame's objects back once the frame is drawn (a cache not given them back
+    /// makes every object anew next time).
+    pub fn keep(&mut self, frame: &mut FrameData) {
+        self.objects = std::mem::take(&mut frame.objects);
+    }
+}
+
 /// Reads the frame from the World after the pipeline schedule ran: the render camera and its
 /// draw list, made camera-relative (positions have the camera's position subtracted in f64
 /// before they become f32). An error when the frame asks for auto shading uncalibrated.
 pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
+    extract_frame_with(world, &mut ObjectCache::default())
+}
+
+/// [`extract_frame`], making only the objects that changed since the frame `cache` was
+/// given back from.
+pub fn extract_frame_with(
+    world: &mut World,
+    cache: &mut ObjectCache,
+) -> Result<FrameData, EngineError> {
     let RenderView {
         entity: camera_entity,
         camera,
@@ -126,27 +159,65 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
     };
 
     let any_shadows = shadow_lights[0] != NO_LIGHT;
-    let mut objects = Vec::with_capacity(list.objects);
-    for item in &list.items {
-        if item.object as usize == objects.len() {
-            let mut object = ObjectRaw::new(
-                DMat4::from(item.world_from_local),
-                item.normal_matrix(),
-                view.origin,
-                &item.material,
-                list.lights_of(item),
-                lights.len(),
-            );
-            if any_shadows {
-                if item.receives_shadows {
-                    object.flags[3] = shadow_slots(item);
-                } else {
-                    object.flags[1] |= MATERIAL_NO_SHADOWS;
+    let object_of = |item: &DrawItem| {
+        let mut object = ObjectRaw::new(
+            DMat4::from(item.world_from_local),
+            item.normal_matrix(),
+            view.origin,
+            &item.material,
+            list.lights_of(item),
+            lights.len(),
+        );
+        if any_shadows {
+            if item.receives_shadows {
+                object.flags[3] = shadow_slots(item);
+            } else {
+                object.flags[1] |= MATERIAL_NO_SHADOWS;
+            }
+        }
+        object
+    };
+    // The objects of the cache stand where they were made from the list's revision before
+    // (or this one), relative to the same camera position, with the same lights.
+    let made_from = (list.revision, view.origin, lights.len(), any_shadows);
+    let mut objects = std::mem::take(&mut cache.objects);
+    let standing = cache
+        .made_from
+        .filter(|m| (m.1, m.2, m.3) == (made_from.1, made_from.2, made_from.3))
+        .filter(|_| objects.len() == list.objects)
+        .map(|m| m.0);
+    let changed_items = match (standing, &list.changed_items) {
+        (Some(revision), _) if revision == list.revision => Some(&[][..]),
+        (Some(revision), Some((from, ranges))) if revision == *from => Some(&ranges[..]),
+        _ => None,
+    };
+    cache.made_from = Some(made_from);
+    let changed_objects = match changed_items {
+        Some(ranges) => {
+            let mut changed = Vec::with_capacity(ranges.len());
+            for range in ranges {
+                let items = &list.items[range.start as usize..range.end as usize];
+                let (Some(first), Some(last)) = (items.first(), items.last()) else {
+                    continue;
+                };
+                for item in items {
+                    objects[item.object as usize] = object_of(item);
+                }
+                changed.push(first.object..last.object + 1);
+            }
+            Some(changed)
+        }
+        None => {
+            objects.clear();
+            objects.reserve(list.objects);
+            for item in &list.items {
+                if item.object as usize == objects.len() {
+                    objects.push(object_of(item));
                 }
             }
-            objects.push(object);
+            None
         }
-    }
+    };
     Ok(FrameData {
         size,
         camera: camera_entity,
@@ -154,6 +225,7 @@ pub fn extract_frame(world: &mut World) -> Result<FrameData, EngineError> {
         kinds: LightKinds::of(&gathered.lights, any_shadows),
         lights,
         objects,
+        changed_objects,
         clear,
         culled: list.culled,
         lights_evaluated: list.lights_evaluated,

@@ -119,6 +119,8 @@ pub struct Renderer {
     /// How long that measurement took.
     pub calibration_time: std::time::Duration,
     cluster_cache: clusters::ClusterCache,
+    /// The last frame's objects, so that the next makes only the changed ones anew.
+    object_cache: extract::ObjectCache,
     /// Whether the adapter can view the sRGB target as plain bytes ([`Renderer::colour_gamma_view`]).
     gamma_views: bool,
     /// The last frame was drawn into a texture the caller gave
@@ -152,6 +154,7 @@ impl Renderer {
             shading_costs: None,
             calibration_time: std::time::Duration::ZERO,
             cluster_cache: Default::default(),
+            object_cache: Default::default(),
             gamma_views: gpu
                 .adapter
                 .get_downlevel_capabilities()
@@ -389,7 +392,7 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(request.size));
         run_pipeline(world);
         let systems = started.elapsed();
-        let mut frame = extract::extract_frame(world)?;
+        let mut frame = extract::extract_frame_with(world, &mut self.object_cache)?;
         let world = &*world;
         let list = world.resource::<DrawList>();
         // The visibility output's entry point is in the shadowed variants only.
@@ -404,6 +407,7 @@ impl Renderer {
             self.keep_targets(request.size, request.format, samples);
             self.stats = FrameStats::of(&frame, list, world.resource::<MeshStore>(), samples);
             self.stats.uploaded_bytes = self.bindings.uploaded_bytes;
+            self.stats.uploaded_object_bytes = self.bindings.uploaded_object_bytes;
             self.stats.clusters_rebuilt = clustered && self.cluster_cache.rebuilt;
             self.stats.clustered = clustered;
             if clustered {
@@ -414,6 +418,7 @@ impl Renderer {
             }
         }
         let recorded = uploaded.and_then(|()| self.record_and_submit(&frame, list, request));
+        self.object_cache.keep(&mut frame);
         let finished = started.elapsed();
         if let Some(error) = pollster::block_on(scope.pop()) {
             self.shadows.invalidate();

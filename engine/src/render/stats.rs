@@ -15,6 +15,8 @@ pub struct FrameStats {
     pub objects: usize,
     /// Bytes of view, light and object data uploaded (unchanged data is not).
     pub uploaded_bytes: usize,
+    /// Of those, the objects' data: what grows with the objects that moved or changed.
+    pub uploaded_object_bytes: usize,
     /// Drawable entities the frustum culled.
     pub culled: usize,
     /// Lights in the frame.
@@ -76,6 +78,7 @@ impl FrameStats {
             draws: 0,
             objects: frame.objects.len(),
             uploaded_bytes: 0,
+            uploaded_object_bytes: 0,
             culled: frame.culled,
             lights: frame.lights.len(),
             lights_evaluated: frame.lights_evaluated,

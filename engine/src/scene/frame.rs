@@ -178,12 +178,13 @@ pub struct DrawList {
     /// Whether the last update kept the items and only brought their positions, depths and
     /// light lists up to date (nothing about what is drawn, or how, had changed).
     pub updated_in_place: bool,
-    /// Counts the stage's writes of the list (a frame that keeps it adds nothing).
+    /// A number each write of a list gets, no two alike in the process (a frame that keeps
+    /// the list keeps it): what a copy made from the list can tell it by.
     pub revision: u64,
-    /// The places in `items` whose items may differ from those of the revision before, as
-    /// sorted ranges (`None`: any of them; the list was built anew). The other items are the
-    /// ones of the revision before, in the same place: the GPU's copy of their data stands.
-    pub changed_items: Option<Vec<std::ops::Range<u32>>>,
+    /// The places in `items` whose items may differ from those of the list's revision named
+    /// first, as sorted ranges (`None`: any of them; the list was built anew). The other items
+    /// are the ones of that revision, in the same place: a copy of their data stands.
+    pub changed_items: Option<(u64, Vec<std::ops::Range<u32>>)>,
 }
 
 impl DrawList {

@@ -479,6 +479,12 @@ type Moved<'w, 's> = Query<
     ),
 >;
 
+/// A revision no list had before ([`DrawList::revision`]).
+fn next_revision() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
 /// Builds the frame's [`DrawList`] for the render camera. Objects with an invalid material
 /// are left out with a warning (once per entity). Skipped when nothing it reads changed: an
 /// unchanged frame keeps its list.
@@ -539,7 +545,7 @@ pub fn draw_list_build(
             if updated {
                 list.culled = objects.iter().len().saturating_sub(list.objects);
                 list.updated_in_place = true;
-                list.revision += 1;
+                list.revision = next_revision();
                 return;
             }
         }
@@ -557,7 +563,7 @@ pub fn draw_list_build(
     list.auto = None;
     list.auto_uncalibrated = 0;
     list.updated_in_place = false;
-    list.revision += 1;
+    list.revision = next_revision();
     list.changed_items = None;
     let Some((camera_entity, camera, view, visible)) =
         render_camera(cameras.iter().map(|(e, c, ..)| (e, c.into_inner())))
@@ -864,7 +870,7 @@ fn update_in_place<'a>(
         changed.push(0..list.items.len()); // every item's light range moved
     }
     if changed.is_empty() {
-        list.changed_items = Some(Vec::new());
+        list.changed_items = Some((list.revision, Vec::new()));
         return true;
     }
     // Items move within their run only: the runs keep their places.
@@ -916,7 +922,7 @@ fn update_in_place<'a>(
         index.place(list, range.clone());
         changed.push(range);
     }
-    list.changed_items = Some(merge_ranges(changed));
+    list.changed_items = Some((list.revision, merge_ranges(changed)));
     true
 }
 
@@ -1093,6 +1099,7 @@ mod tests {
         let mut random = crate::random::SplitMix64(8);
         let mut in_place = 0;
         let mut previous: Vec<DrawItem> = Vec::new();
+        let mut previous_revision = 0;
         let mut kept = 0;
         for frame in 0..30 {
             let moves: Vec<(usize, glam::DVec3)> = (0..40)
@@ -1122,7 +1129,8 @@ mod tests {
             assert!(!lb.updated_in_place);
             in_place += la.updated_in_place as usize;
             // Outside the changed ranges, the items of the frame before, in their places.
-            if let Some(changed) = &la.changed_items {
+            if let Some((from, changed)) = &la.changed_items {
+                assert_eq!(*from, previous_revision, "frame {frame}");
                 let changed = |k: usize| changed.iter().any(|r| r.contains(&(k as u32)));
                 assert_eq!(la.items.len(), previous.len(), "frame {frame}");
                 for (k, (now, before)) in la.items.iter().zip(&previous).enumerate() {
@@ -1133,6 +1141,7 @@ mod tests {
                 }
             }
             previous.clone_from(&la.items);
+            previous_revision = la.revision;
             assert_eq!(la.items.len(), lb.items.len(), "frame {frame}");
             assert_eq!(
                 (
