@@ -1105,7 +1105,7 @@ mod tests {
             let moves: Vec<(usize, glam::DVec3)> = (0..40)
                 .map(|_| {
                     let k = (random.next_u64() % objects.len() as u64) as usize;
-                    let step = if k % 10 == 0 { 8.0 } else { 0.3 };
+                    let step = if k.is_multiple_of(10) { 8.0 } else { 0.3 };
                     let d =
                         glam::DVec3::new(random.range(-step, step), 0.0, random.range(-step, step));
                     (k, d)
