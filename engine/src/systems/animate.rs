@@ -136,7 +136,9 @@ pub fn pose_meshes(
     globals: Query<&GlobalTransform>,
     weights: Query<&MorphWeights>,
 ) {
-    for (entity, mut deform, global, mut handle) in &mut deformed {
+    // The poses that changed, found on this thread (a few matrices each)...
+    let mut work: Vec<(Entity, PoseKey)> = Vec::new();
+    for (entity, deform, global, _) in &deformed {
         if !global.valid || global.affine.matrix3.determinant() == 0.0 {
             continue;
         }
@@ -161,14 +163,57 @@ pub fn pose_meshes(
             joint_matrices,
             weights: morph,
         };
-        if deform.posed_from.as_ref() == Some(&key) {
-            continue;
+        if deform.posed_from.as_ref() != Some(&key) {
+            work.push((entity, key));
         }
-        let Some(bind) = store.get(deform.bind) else {
+    }
+    if work.is_empty() {
+        return;
+    }
+    // ...their vertices computed in parallel (the loop that costs: tens of nanoseconds a
+    // vertex), each task a run of whole meshes...
+    let posed: Vec<Option<(Vec<glam::Vec3>, Vec<glam::Vec3>)>> = {
+        let (store, deformed) = (&*store, &deformed);
+        let pose = |(entity, key): &(Entity, PoseKey)| {
+            let (_, deform, _, _) = deformed.get(*entity).ok()?;
+            let bind = store.get(deform.bind)?;
+            Some(pose_vertices(
+                &bind.positions,
+                &bind.normals,
+                &deform.data,
+                key,
+            ))
+        };
+        let vertices: usize = work
+            .iter()
+            .filter_map(|(e, _)| deformed.get(*e).ok())
+            .filter_map(|(_, d, _, _)| store.get(d.bind))
+            .map(|m| m.positions.len())
+            .sum();
+        let pool = super::compute_pool();
+        if vertices < super::PARALLEL_MIN_ITEMS || pool.thread_num() < 2 || work.len() < 2 {
+            work.iter().map(pose).collect()
+        } else {
+            let chunk = work.len().div_ceil(pool.thread_num() * 2).max(1);
+            pool.scope(|scope| {
+                for part in work.chunks(chunk) {
+                    let pose = &pose;
+                    scope.spawn(async move { part.iter().map(pose).collect::<Vec<_>>() });
+                }
+            })
+            .into_iter()
+            .flatten()
+            .collect()
+        }
+    };
+    // ...and written on this thread, in the order found.
+    for ((entity, key), result) in work.into_iter().zip(posed) {
+        let Some((positions, normals)) = result else {
             continue;
         };
-        let (positions, normals) =
-            pose_vertices(&bind.positions, &bind.normals, &deform.data, &key);
+        let Ok((_, mut deform, _, mut handle)) = deformed.get_mut(entity) else {
+            continue;
+        };
         match store.set_vertices(*handle, positions, normals) {
             Ok(()) => {
                 handle.set_changed();
