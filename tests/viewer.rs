@@ -1105,3 +1105,99 @@ fn a_scripted_review_accepts_one_case_rejects_another_and_shows_each_mode() {
         "the picked pixel is not 4× the scale wide"
     );
 }
+
+/// A storm of window sizes, as a person's drags and a window manager give them: 1×1, a side
+/// of 0 (what a minimised window reports on Windows), a width past the GPU's largest texture
+/// (clamped, with a note in the event record), and minimise/restore cycles. The viewer neither
+/// panics nor stops drawing, and afterwards, at the size it started at, its screenshot equals
+/// the one from before the storm below the overlay's panel (whose frame-time line changes).
+///
+/// Under Xvfb there is no window manager, so `Window::set_minimized` changes nothing: the
+/// script's `minimize` also hands the viewer a 0×0 size, the path a minimised window takes
+/// (frames skipped, the surface left configured as it was), and `restore` the window's size
+/// again. X11 cannot make a zero-sized window, so `resize 0 0` goes to the viewer the same way
+/// (see `game/src/viewer/script.rs`).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_storm_of_resizes_and_minimises_leaves_the_picture_as_it_was() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let mut script = format!("5 screenshot {}\n", p("before.png"));
+    let mut frame = 10;
+    let mut line = |text: &str| {
+        script.push_str(&format!("{frame} {text}\n"));
+        frame += 2;
+    };
+    for round in 0..3 {
+        for size in [
+            "1 1",
+            "0 0",
+            "800 600",
+            "20000 40",
+            "1 1",
+            "333 77",
+            "0 240",
+            "64 1",
+        ] {
+            line(&format!("resize {size}"));
+        }
+        line("minimize");
+        line("restore");
+        line("minimize");
+        if round == 1 {
+            line("resize 640 480"); // a size given while minimised
+        }
+        line("restore");
+    }
+    line("resize 480 320");
+    frame += 20;
+    script.push_str(&format!(
+        "{frame} screenshot {}\n{} quit\n",
+        p("after.png"),
+        frame + 1
+    ));
+    let events = view(&script, &["--size", "480x320"]);
+    let resized: Vec<(u64, u64)> = events
+        .of("resized")
+        .iter()
+        .map(|e| (e["width"].as_u64().unwrap(), e["height"].as_u64().unwrap()))
+        .collect();
+    assert!(resized.contains(&(1, 1)), "{events:?}");
+    assert!(resized.contains(&(333, 77)), "{events:?}");
+    assert_eq!(resized.last(), Some(&(480, 320)), "{events:?}");
+    // Past the GPU's largest texture: clamped to it, and the record says what was asked.
+    let clamped: Vec<&serde_json::Value> = events
+        .of("resized")
+        .into_iter()
+        .filter(|e| !e["asked"].is_null())
+        .collect();
+    assert!(!clamped.is_empty(), "no clamped size:\n{events:?}");
+    for e in &clamped {
+        assert_eq!(e["asked"], serde_json::json!([20000, 40]), "{e}");
+        let width = e["width"].as_u64().unwrap();
+        assert!(width < 20000 && width >= 4096 && e["height"] == 40, "{e}");
+    }
+    // Every minimise and every side of 0 hid the surface; the frames went on regardless.
+    assert!(events.of("hidden").len() >= 3 * 4, "{events:?}");
+    let finished = events.one("finished");
+    let (drawn, skipped) = (
+        finished["frames"].as_u64().unwrap(),
+        finished["frames_skipped"].as_u64().unwrap(),
+    );
+    assert!(skipped > 0, "no frame was skipped while hidden: {finished}");
+    assert!(drawn + skipped > frame, "{finished}");
+    assert!(drawn > frame / 2, "the viewer stopped drawing: {finished}");
+    let (before, after) = (shot("before.png"), shot("after.png"));
+    assert_eq!(before.dimensions(), (480, 320));
+    assert_eq!(after.dimensions(), (480, 320));
+    assert!(scene_pixels(&before) > 20_000, "the scene does not show");
+    // The overlay's panel (six lines of 20 pixels from the top) is left out.
+    use image::GenericImageView;
+    let below_panel = |image: &image::RgbaImage| image.view(0, 160, 480, 160).to_image();
+    let differ = below_panel(&before)
+        .pixels()
+        .zip(below_panel(&after).pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert_eq!(differ, 0, "after the storm {differ} pixels differ from before it");
+}

@@ -19,7 +19,7 @@ use engine::render::{FrameContent, FrameEnd, FrameRequest, OutputFormat, Rendere
 use glam::UVec2;
 use winit::application::ApplicationHandler;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
-use winit::event_loop::ActiveEventLoop;
+use winit::event_loop::{ActiveEventLoop, ControlFlow};
 use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::WindowId;
 
@@ -34,11 +34,15 @@ use super::screenshot::{self, Screenshots};
 use super::script::Script;
 use super::settings::{self, Display};
 use super::walk::Walk;
-use super::window::WindowSurface;
+use super::window::{SurfaceSize, WindowSurface};
 
 /// Frames between two looks at the watched files' modification times (twice a second at a
 /// display's usual 60 frames a second).
 const RELOAD_POLL_FRAMES: u64 = 30;
+
+/// The time between two frames while the window is hidden and no script plays: such a frame
+/// draws nothing, and the loop would otherwise spin a core.
+const HIDDEN_FRAME: Duration = Duration::from_millis(50);
 
 pub struct App {
     size: UVec2,
@@ -89,7 +93,11 @@ struct Demo {
 
 /// Frames counted and timed.
 struct Clock {
+    /// Frames drawn and presented.
     frame: u64,
+    /// Frames that ran but drew nothing (hidden window, no texture); a frame's number (the
+    /// script's) counts both.
+    skipped: u64,
     last: Instant,
     /// Wall time between presented frames, per shading mode, for the summary at exit.
     per_mode: BTreeMap<String, (u32, Duration)>,
@@ -137,6 +145,7 @@ impl App {
         if let Some(state) = &self.state {
             self.events.record(Event::Finished {
                 frames: state.clock.frame,
+                frames_skipped: state.clock.skipped,
                 frames_direct: state.frames_direct,
                 overlay_draws: state.inspector.redraws,
                 overlay_uploads: state.presenter.overlay_uploads,
@@ -225,6 +234,7 @@ impl App {
             lab,
             clock: Clock {
                 frame: 0,
+                skipped: 0,
                 last: Instant::now(),
                 per_mode: BTreeMap::new(),
             },
@@ -433,18 +443,29 @@ impl App {
                 state.walk.input.look.1 += dy;
             }
             Command::Wheel(notches) => state.walk.input.wheel += notches,
-        }
-    }
-
-    fn resize(&mut self, width: u32, height: u32) {
-        let Some(state) = self.state.as_mut() else {
-            return;
-        };
-        let device = &state.renderer.gpu.device;
-        if state.surface.resize(device, width, height) {
-            let size = state.surface.size();
-            state.presenter.resize(device, size);
-            state.inspector.resize(size);
+            // X11 cannot make a zero-sized window: a side of 0 goes to the viewer as the size
+            // a minimised window reports (script.rs).
+            Command::Resize(width, height) if width == 0 || height == 0 => {
+                state.resize(&mut self.events, width, height)
+            }
+            Command::Resize(width, height) => {
+                let asked = winit::dpi::PhysicalSize::new(width, height);
+                if let Some(size) = state.surface.window.request_inner_size(asked) {
+                    state.resize(&mut self.events, size.width, size.height);
+                }
+            }
+            // A window manager may ignore the request (Xvfb has none): the viewer takes the
+            // minimised path itself, and the window's own size again on restore.
+            Command::Minimize(minimized) => {
+                state.surface.window.set_minimized(minimized);
+                let size = state.surface.window.inner_size();
+                let (width, height) = if minimized {
+                    (0, 0)
+                } else {
+                    (size.width, size.height)
+                };
+                state.resize(&mut self.events, width, height);
+            }
         }
     }
 
@@ -453,13 +474,10 @@ impl App {
         let Some(state) = self.state.as_mut() else {
             return Ok(());
         };
-        if !state.surface.drawable() {
-            return Ok(());
-        }
-        let (dt, wall) = state
-            .clock
-            .tick(self.script.is_some(), state.display.label(&mut self.world));
-        let frame = state.clock.frame;
+        let drawable = state.surface.drawable();
+        let label = drawable.then(|| state.display.label(&mut self.world));
+        let (dt, wall) = state.clock.tick(self.script.is_some(), label);
+        let frame = state.clock.frame + state.clock.skipped;
         self.events.frame = frame;
         if let Some(script) = &self.script {
             let commands: Vec<Command> = script.at(frame).cloned().collect();
@@ -472,6 +490,12 @@ impl App {
             self.apply(Command::Reload);
         }
         let state = self.state.as_mut().expect("checked above");
+        if !state.surface.drawable() {
+            // Hidden (minimised): the clock, the script and the reload go on; nothing is
+            // drawn and the surface keeps its configuration.
+            state.clock.skipped += 1;
+            return Ok(());
+        }
         if let Some(frames) = self.measure
             && super::measure::headless_before(frames, frame)
         {
@@ -486,12 +510,17 @@ impl App {
             }
             None => engine::scene::advance_players(&mut self.world, dt),
         }
-        let panel_commands = state.draw(
+        let Some(panel_commands) = state.draw(
             &mut self.world,
             self.document.as_ref(),
             (dt, wall),
             self.reload.error.as_deref(),
-        )?;
+        )?
+        else {
+            // No texture to draw into (the surface outdated or lost, now reconfigured).
+            state.clock.skipped += 1;
+            return Ok(());
+        };
         state.take_screenshots(&mut self.events)?;
         for command in panel_commands {
             self.apply(command);
@@ -504,12 +533,14 @@ impl Clock {
     /// Starts a frame and returns the seconds it advances: a fixed 1/60 s when scripted (so
     /// that a script is deterministic), else the wall time since the last frame, at most
     /// 0.1 s; and the wall time since the last frame. Files the wall time under `label` once
-    /// the first frames are past.
-    fn tick(&mut self, scripted: bool, label: String) -> (f64, Duration) {
+    /// the first frames are past (None: a frame that draws nothing, not filed).
+    fn tick(&mut self, scripted: bool, label: Option<String>) -> (f64, Duration) {
         let now = Instant::now();
         let since = now.duration_since(self.last);
         self.last = now;
-        if self.frame > 2 {
+        if self.frame > 2
+            && let Some(label) = label
+        {
             let entry = self.per_mode.entry(label).or_default();
             entry.0 += 1;
             entry.1 += since;
@@ -544,15 +575,16 @@ impl Demo {
 
 impl State {
     /// Moves, renders (twice when comparing), draws the overlay and the lab panel and
-    /// presents; the commands the panel's widgets gave. `dt`: the viewer seconds the frame
-    /// advances; `wall`: the wall time since the last frame.
+    /// presents; the commands the panel's widgets gave, None where there was no texture to
+    /// draw into. `dt`: the viewer seconds the frame advances; `wall`: the wall time since
+    /// the last frame.
     fn draw(
         &mut self,
         world: &mut World,
         document: Option<&Document>,
         (dt, wall): (f64, Duration),
         reload_error: Option<&str>,
-    ) -> Result<Vec<Command>> {
+    ) -> Result<Option<Vec<Command>>> {
         let mut split = Split::default();
         let mut lap = Instant::now();
         // Each lap since the last goes to `part` (added: a frame drawn straight into the
@@ -599,7 +631,7 @@ impl State {
         let mut acquired = None;
         if direct {
             let Some(texture) = self.surface.acquire(device) else {
-                return Ok(Vec::new());
+                return Ok(None);
             };
             next(&mut split.acquire);
             let into = in_flight(FrameEnd::InFlightInto(&texture.texture));
@@ -637,7 +669,7 @@ impl State {
             Vec::new()
         };
         let Some(texture) = acquired.or_else(|| self.surface.acquire(&gpu.device)) else {
-            return Ok(Vec::new());
+            return Ok(None);
         };
         next(&mut split.acquire);
         let view = texture.texture.create_view(&Default::default());
@@ -711,7 +743,26 @@ impl State {
         next(&mut split.present);
         self.measurements.record(&self.display.label(world), split);
         self.clock.frame += 1;
-        Ok(commands)
+        Ok(Some(commands))
+    }
+
+    /// A new window size: the surface, the presenter's targets and the overlay follow it; a
+    /// side of 0 hides the surface (see `window.rs`).
+    fn resize(&mut self, events: &mut Events, width: u32, height: u32) {
+        let device = &self.renderer.gpu.device;
+        match self.surface.resize(device, width, height) {
+            SurfaceSize::Hidden => events.record(Event::Hidden),
+            SurfaceSize::Unchanged => {}
+            SurfaceSize::Configured { size, asked } => {
+                self.presenter.resize(device, size);
+                self.inspector.resize(size);
+                events.record(Event::Resized {
+                    width: size.x,
+                    height: size.y,
+                    asked: asked.map(|a| a.to_array()),
+                });
+            }
+        }
     }
 
     /// A block of headless frames of the same scene and mode (`--measure-frames`), after the
@@ -789,12 +840,12 @@ impl ApplicationHandler for App {
         let commands: Vec<Command> = match event {
             WindowEvent::CloseRequested => vec![Command::Quit],
             WindowEvent::Resized(size) => {
-                self.resize(size.width, size.height);
+                state.resize(&mut self.events, size.width, size.height);
                 Vec::new()
             }
             WindowEvent::ScaleFactorChanged { .. } => {
                 let size = state.surface.window.inner_size();
-                self.resize(size.width, size.height);
+                state.resize(&mut self.events, size.width, size.height);
                 Vec::new()
             }
             WindowEvent::KeyboardInput { event, .. } if !scripted => match event.physical_key {
@@ -841,9 +892,20 @@ impl ApplicationHandler for App {
         }
     }
 
-    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
-        if let Some(state) = &self.state {
-            state.surface.window.request_redraw();
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        let Some(state) = &self.state else {
+            return;
+        };
+        // A hidden window's frames draw nothing: a few a second keep the reload and the
+        // clock going without spinning a core (a script's frames run as fast as they come).
+        if self.script.is_none() && !state.surface.drawable() {
+            let next = state.clock.last + HIDDEN_FRAME;
+            if Instant::now() < next {
+                event_loop.set_control_flow(ControlFlow::WaitUntil(next));
+                return;
+            }
         }
+        event_loop.set_control_flow(ControlFlow::Wait);
+        state.surface.window.request_redraw();
     }
 }

@@ -36,6 +36,16 @@ pub enum Event {
         height: u32,
         direct: bool,
     },
+    /// The surface was configured for a new window size; `asked` is the window's size where
+    /// a side was past the GPU's largest texture and was clamped.
+    Resized {
+        width: u32,
+        height: u32,
+        asked: Option<[u32; 2]>,
+    },
+    /// The window's size had a side of 0 (minimised): frames are skipped (the clock, the
+    /// script and the reload go on) until a size comes back.
+    Hidden,
     /// A key of the key table went down (by the keyboard or a script).
     Key {
         key: &'static str,
@@ -69,7 +79,11 @@ pub enum Event {
     },
     /// The viewer stops: what its frames did.
     Finished {
+        /// Frames drawn and presented.
         frames: u64,
+        /// Frames that ran (clock, script, reload) but drew nothing: the window hidden, or no
+        /// texture to draw into.
+        frames_skipped: u64,
         /// Frames drawn straight into the window's texture.
         frames_direct: u64,
         overlay_draws: u64,

@@ -71,6 +71,11 @@ pub enum Command {
     Drag(f64, f64),
     /// Wheel notches: the movement speed.
     Wheel(f64),
+    /// Asks the window for this inner size in pixels (scripts' `resize W H`); a side of 0 is
+    /// the size a minimised window reports.
+    Resize(u32, u32),
+    /// Minimises the window (true) or restores it (scripts' `minimize`, `restore`).
+    Minimize(bool),
 }
 
 /// A key: its name in scripts, its code, and what a press does beyond being held.

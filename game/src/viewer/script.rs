@@ -16,13 +16,23 @@
 //! 62  set material "ball" shininess 200
 //! 63  screenshot lab.png with-panel        # the panel in the picture too
 //! 64  save out.ron        # the scene with its edits
-//! 65  quit
+//! 65  resize 640 360     # ask the window for this inner size (0 or past the limit: below)
+//! 66  minimize            # and `restore`
+//! 67  quit
 //! ```
 //!
 //! Names with spaces are quoted (`"ball 0 0"`). `set` takes `ambient R G B`,
 //! `light NAME PARAM VALUE…`, `material NAME PARAM VALUE…` or `object NAME PARAM VALUE…`; the
 //! parameters are those of [`Edit::parse`]. A value the scene file would refuse stops the
 //! script with an error naming its line, as a line that does not parse does.
+//!
+//! `resize W H` asks the window for an inner size (`Window::request_inner_size`); the window
+//! system's answer arrives as a resize event, as a drag would give it. A side of 0 cannot be
+//! asked of X11 (a zero-sized window is a protocol error), so `resize 0 0` hands the viewer
+//! the size a minimised window reports on Windows, as that event would. `minimize` and
+//! `restore` call `Window::set_minimized`; a window manager may ignore it (Xvfb has none), so
+//! `minimize` also hands the viewer a 0×0 size and `restore` the window's own size again:
+//! the path a minimised window takes on every platform is exercised either way.
 
 use std::path::{Path, PathBuf};
 
@@ -178,9 +188,22 @@ impl Script {
                     }],
                     _ => bail!("{}: save takes one file name", at()),
                 },
+                Some("resize") => match &words[2..] {
+                    [w, h] => {
+                        let side = |s: &str| {
+                            s.parse::<u32>().with_context(|| {
+                                format!("{}: resize: {s:?} is not a size in pixels", at())
+                            })
+                        };
+                        vec![Command::Resize(side(w)?, side(h)?)]
+                    }
+                    _ => bail!("{}: resize takes a width and a height in pixels", at()),
+                },
+                Some("minimize") => vec![Command::Minimize(true)],
+                Some("restore") => vec![Command::Minimize(false)],
                 Some("quit") => vec![Command::Quit],
                 other => bail!(
-                    "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, quit)",
+                    "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, resize, minimize, restore, quit)",
                     at()
                 ),
             };
@@ -265,6 +288,37 @@ mod tests {
         assert!(e.contains("t.txt:1") && e.contains("quote"), "{e}");
         assert!(err("4 save\n").contains("save takes one file name"));
         assert!(err("4 screenshot a.png with-overlay\n").contains("with-panel"));
+    }
+
+    #[test]
+    fn resize_minimize_and_restore_parse_and_a_bad_size_names_its_line() {
+        let s = Script::parse(
+            "1 resize 640 360\n2 resize 0 0\n3 minimize\n4 restore\n",
+            Path::new("t.txt"),
+        )
+        .unwrap();
+        let commands: Vec<&Command> = s.commands.iter().map(|(_, c)| c).collect();
+        assert_eq!(
+            commands,
+            [
+                &Command::Resize(640, 360),
+                &Command::Resize(0, 0),
+                &Command::Minimize(true),
+                &Command::Minimize(false)
+            ]
+        );
+        let err = |text: &str| {
+            Script::parse(text, Path::new("t.txt"))
+                .unwrap_err()
+                .to_string()
+        };
+        let e = err("0 quit\n4 resize 640\n");
+        assert!(
+            e.contains("t.txt:2") && e.contains("width and a height"),
+            "{e}"
+        );
+        let e = err("4 resize -1 20\n");
+        assert!(e.contains("t.txt:1") && e.contains("\"-1\""), "{e}");
     }
 
     #[test]

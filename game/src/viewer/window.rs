@@ -1,6 +1,13 @@
 //! The window and its surface: opening both on a GPU that can present to it, the surface's
-//! configuration, resizing (a zero-sized, minimised window keeps the old configuration and
-//! draws nothing), and getting a texture to draw into.
+//! configuration, resizing, and getting a texture to draw into.
+//!
+//! A size with a side of 0 (what a minimised window reports on Windows) hides the surface:
+//! its configuration stays as it was (wgpu refuses a zero-sized one) and no frame is drawn
+//! until a size with both sides above 0 comes back. A side past the device's largest 2D
+//! texture (`max_texture_dimension_2d`; wgpu refuses a larger surface) is clamped to it, with
+//! a note in the log and the event record; the window's picture then covers the clamped part.
+//! Rejected: asking the window back to the clamped size, which fights a user's drag and a
+//! window manager's tiling.
 
 use std::sync::Arc;
 
@@ -22,6 +29,20 @@ pub struct WindowSurface {
     /// configured in it, for the renderer to draw the frame straight into the window
     /// ([`WindowSurface::draw_frame_directly`]).
     frame_format: Option<wgpu::TextureFormat>,
+    /// The last size given had a side of 0 (minimised): no frames until another comes.
+    hidden: bool,
+}
+
+/// What a new window size did to the surface.
+#[derive(Debug, PartialEq, Eq)]
+pub enum SurfaceSize {
+    /// A side was 0: the old configuration stays and frames are skipped.
+    Hidden,
+    /// The same size as configured, and frames were being drawn: nothing to do.
+    Unchanged,
+    /// Configured at `size`; `asked` is the window's size where that was clamped to the
+    /// device's largest texture.
+    Configured { size: UVec2, asked: Option<UVec2> },
 }
 
 impl WindowSurface {
@@ -100,6 +121,7 @@ impl WindowSurface {
                 usual: (config.format, config.view_formats.clone()),
                 config,
                 frame_format,
+                hidden: false,
             },
             gpu,
         ))
@@ -163,20 +185,39 @@ impl WindowSurface {
         wanted
     }
 
-    /// Reconfigures for a new size; false (and nothing changed) for a zero-sized window.
-    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> bool {
+    /// Reconfigures for a new window size: a side of 0 hides the surface, a side past the
+    /// device's largest texture is clamped to it (see the module's doc).
+    pub fn resize(&mut self, device: &wgpu::Device, width: u32, height: u32) -> SurfaceSize {
         if width == 0 || height == 0 {
-            return false; // minimised: keep the old configuration and draw nothing
+            self.hidden = true;
+            return SurfaceSize::Hidden;
         }
-        self.config.width = width;
-        self.config.height = height;
+        let largest = device.limits().max_texture_dimension_2d;
+        let asked = UVec2::new(width, height);
+        let size = asked.min(UVec2::splat(largest));
+        let was_hidden = std::mem::replace(&mut self.hidden, false);
+        if size == self.size() && !was_hidden {
+            return SurfaceSize::Unchanged;
+        }
+        let asked = (size != asked).then(|| {
+            tracing::warn!(
+                "the window is {}x{}; its picture is clamped to {}x{} (the GPU's largest texture side is {largest})",
+                asked.x,
+                asked.y,
+                size.x,
+                size.y
+            );
+            asked
+        });
+        self.config.width = size.x;
+        self.config.height = size.y;
         self.surface.configure(device, &self.config);
-        true
+        SurfaceSize::Configured { size, asked }
     }
 
-    /// Whether a frame can be drawn now (not minimised).
+    /// Whether a frame can be drawn now (not minimised, no side of 0).
     pub fn drawable(&self) -> bool {
-        self.config.width > 0 && self.config.height > 0 && self.window.is_minimized() != Some(true)
+        !self.hidden && self.window.is_minimized() != Some(true)
     }
 
     /// The texture to draw this frame into; None (the frame skipped) when the surface was

@@ -22,7 +22,7 @@ use crate::viewer::overlay::{Canvas, GLYPH, SCALE};
 use crate::viewer::present::{Compare, Presenter};
 use crate::viewer::screenshot::{self, Screenshots};
 use crate::viewer::script::Script;
-use crate::viewer::window::WindowSurface;
+use crate::viewer::window::{SurfaceSize, WindowSurface};
 
 /// Writes or puts back a golden: (case, the new decision, the one it replaces).
 pub type Decide<'a> = &'a mut dyn FnMut(usize, Decision, Option<Decision>) -> Result<()>;
@@ -249,8 +249,9 @@ impl<'a> ReviewApp<'a> {
         let Some(state) = self.state.as_mut() else {
             return;
         };
-        if state.surface.resize(&state.gpu.device, width, height) {
-            let size = state.surface.size();
+        if let SurfaceSize::Configured { size, .. } =
+            state.surface.resize(&state.gpu.device, width, height)
+        {
             state.presenter.resize(&state.gpu.device, size);
             state.picture = picture_texture(&state.gpu.device, size);
             state.canvas = Canvas::new(size.x, size.y);
