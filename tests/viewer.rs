@@ -1130,14 +1130,7 @@ fn a_storm_of_resizes_and_minimises_leaves_the_picture_as_it_was() {
     };
     for round in 0..3 {
         for size in [
-            "1 1",
-            "0 0",
-            "800 600",
-            "20000 40",
-            "1 1",
-            "333 77",
-            "0 240",
-            "64 1",
+            "1 1", "0 0", "800 600", "20000 40", "1 1", "333 77", "0 240", "64 1",
         ] {
             line(&format!("resize {size}"));
         }
@@ -1199,5 +1192,8 @@ fn a_storm_of_resizes_and_minimises_leaves_the_picture_as_it_was() {
         .zip(below_panel(&after).pixels())
         .filter(|(a, b)| a != b)
         .count();
-    assert_eq!(differ, 0, "after the storm {differ} pixels differ from before it");
+    assert_eq!(
+        differ, 0,
+        "after the storm {differ} pixels differ from before it"
+    );
 }

@@ -29,16 +29,17 @@ use super::keys::{self, Command};
 use super::lab::{Document, Lab};
 use super::measure::{Measurements, Split};
 use super::present::{ByteCopy, Compare, Presenter};
-use super::reload::{Loaded, Reload};
+use super::reload::{Loaded, Reload, Reloaded};
 use super::screenshot::{self, Screenshots};
 use super::script::Script;
 use super::settings::{self, Display};
 use super::walk::Walk;
 use super::window::{SurfaceSize, WindowSurface};
 
-/// Frames between two looks at the watched files' modification times (twice a second at a
-/// display's usual 60 frames a second).
-const RELOAD_POLL_FRAMES: u64 = 30;
+/// Frames between two looks at the watched files' stamps (four times a second at a display's
+/// usual 60 frames a second); a change is reloaded at the first look that finds it settled
+/// (`Reload::poll`), a quarter to half a second after its last write.
+const RELOAD_POLL_FRAMES: u64 = 15;
 
 /// The time between two frames while the window is hidden and no script plays: such a frame
 /// draws nothing, and the loop would otherwise spin a core.
@@ -379,10 +380,17 @@ impl App {
                 }
             }
             Command::Reload => {
-                let Some(mut loaded) = self.reload.reload() else {
-                    let error = self.reload.error.clone().unwrap_or_default();
-                    self.events.record(Event::ReloadFailed { error });
-                    return;
+                let (mut loaded, bytes) = match self.reload.reload() {
+                    Reloaded::Applied { loaded, bytes } => (loaded, bytes),
+                    Reloaded::Failed { bytes } => {
+                        let error = self.reload.error.clone().unwrap_or_default();
+                        self.events.record(Event::ReloadFailed { error, bytes });
+                        return;
+                    }
+                    Reloaded::WrittenWhileRead => {
+                        self.events.record(Event::ReloadDropped);
+                        return;
+                    }
                 };
                 settings::carry_over(world, &mut loaded.world);
                 *world = loaded.world;
@@ -401,7 +409,7 @@ impl App {
                 }
                 state.inspector.close();
                 // The walk goes on from where it is.
-                self.events.record(Event::Reloaded);
+                self.events.record(Event::Reloaded { bytes });
             }
             Command::TogglePause => {
                 if let Some(demo) = self.demo.as_mut() {
@@ -486,7 +494,7 @@ impl App {
                 self.apply(command);
             }
         }
-        if frame.is_multiple_of(RELOAD_POLL_FRAMES) && self.reload.changed() {
+        if frame.is_multiple_of(RELOAD_POLL_FRAMES) && self.reload.poll() {
             self.apply(Command::Reload);
         }
         let state = self.state.as_mut().expect("checked above");

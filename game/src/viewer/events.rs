@@ -72,11 +72,18 @@ pub enum Event {
     Saved {
         path: PathBuf,
     },
-    Reloaded,
+    /// The scene was loaded again; `bytes`: the length of the scene or demo file parsed
+    /// (None: a built-in scene).
+    Reloaded {
+        bytes: Option<u64>,
+    },
     /// A reload failed; the last good scene stays.
     ReloadFailed {
         error: String,
+        bytes: Option<u64>,
     },
+    /// A file changed while a reload read it: nothing applied, tried again once it settles.
+    ReloadDropped,
     /// The viewer stops: what its frames did.
     Finished {
         /// Frames drawn and presented.
@@ -176,7 +183,7 @@ mod tests {
             setting: Setting::SoloLight,
             value: "only \"spot\"".into(),
         });
-        events.record(Event::Reloaded);
+        events.record(Event::Reloaded { bytes: Some(12) });
         let text = std::fs::read_to_string(&path).unwrap();
         std::fs::remove_file(&path).unwrap();
         let lines: Vec<serde_json::Value> = text
@@ -189,7 +196,7 @@ mod tests {
         );
         assert_eq!(
             lines[1],
-            serde_json::json!({"frame": 3, "event": "reloaded"})
+            serde_json::json!({"frame": 3, "event": "reloaded", "bytes": 12})
         );
         assert_eq!(events.records().len(), 2);
     }

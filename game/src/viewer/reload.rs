@@ -2,10 +2,22 @@
 //! the files it read are watched, and a reload that fails keeps the last good scene and its
 //! error for the overlay.
 //!
-//! Polling modification times (twice a second, by the caller) needs no watcher thread or
-//! crate, and a scene is a handful of files. A save from the lab panel records the new times
-//! ([`Reload::saved`]), so that the viewer's own write is not taken for a change (a reload
-//! would rebuild the World it has just saved).
+//! Polling the files' stamps (length, modification time and, on Unix, inode; a few times a
+//! second, by the caller) needs no watcher thread or crate, and a scene is a handful of files.
+//! A save from the lab panel records the new stamps ([`Reload::saved`]), so that the viewer's
+//! own write is not taken for a change (a reload would rebuild the World it has just saved).
+//!
+//! A file is often written while it is read: an editor saving in pieces, a truncate and
+//! rewrite, a copy in progress. A change is reloaded only once a poll finds every watched
+//! file's stamp as the poll before found it ([`Reload::poll`]: settled for one poll interval),
+//! and a reload whose files' stamps moved while it read them is dropped and tried again after
+//! they settle ([`Reloaded::WrittenWhileRead`]). A file that settles broken is a failed
+//! reload: the last good scene stays and the overlay shows the error. Nothing half-read is
+//! applied: a proper prefix of a RON scene does not parse (its outermost parenthesis is
+//! closed last), a truncated image does not decode, and what parses is applied only from
+//! files that did not change while read. Rejected: a file-system watcher (inotify; a crate
+//! and a thread, and it says that a file changed, not that its writer is done), and reading
+//! the files' contents at every poll to compare them (a scene's textures are up to 64 MiB).
 
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
@@ -23,11 +35,34 @@ pub struct Loaded {
     pub document: Option<(SceneFile, Option<PathBuf>)>,
 }
 
+/// What a poll saw of a file (None: not there, or unreadable).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Stamp {
+    len: u64,
+    modified: Option<SystemTime>,
+    /// A replacement by rename gives another inode, whatever its length and time.
+    inode: u64,
+}
+
+/// What [`Reload::reload`] did.
+pub enum Reloaded {
+    /// Loaded; `bytes`: the length of the scene or demo file it parsed.
+    Applied { loaded: Loaded, bytes: Option<u64> },
+    /// Did not load (the error is logged and kept for the overlay); the last good scene
+    /// stays.
+    Failed { bytes: Option<u64> },
+    /// A file changed while it was read: nothing applied, tried again once it settles.
+    WrittenWhileRead,
+}
+
 pub struct Reload {
     scene: Option<String>,
     demo: Option<PathBuf>,
-    /// The files read, with their modification times then.
-    watched: Vec<(PathBuf, Option<SystemTime>)>,
+    /// The files read, with their stamps then.
+    watched: Vec<(PathBuf, Option<Stamp>)>,
+    /// The stamps the last poll saw where they differed from `watched`: a reload waits until
+    /// a poll sees these again.
+    settling: Option<Vec<Option<Stamp>>>,
     /// Why the last reload failed, until one succeeds.
     pub error: Option<String>,
 }
@@ -39,6 +74,7 @@ impl Reload {
             scene,
             demo,
             watched: Vec::new(),
+            settling: None,
             error: None,
         };
         reload.watch();
@@ -84,32 +120,58 @@ impl Reload {
         let written = std::fs::canonicalize(path).ok();
         for (file, time) in &mut self.watched {
             if std::fs::canonicalize(&*file).ok() == written {
-                *time = modified(file);
+                *time = stamp(file);
             }
         }
+        self.settling = None;
     }
 
-    /// Whether a watched file changed since it was read.
-    pub fn changed(&self) -> bool {
-        self.watched.iter().any(|(f, t)| modified(f) != *t)
+    /// A look at the watched files: true when they changed since they were read and have
+    /// settled (this poll saw what the poll before saw), so that a reload now reads what
+    /// their writer finished.
+    pub fn poll(&mut self) -> bool {
+        let now = self.stamps();
+        if self.watched.iter().map(|(_, s)| *s).eq(now.iter().copied()) {
+            self.settling = None;
+            return false;
+        }
+        if self.settling.as_ref() == Some(&now) {
+            return true;
+        }
+        self.settling = Some(now);
+        false
     }
 
-    /// Loads again; `None` when that failed (the error is logged and kept for the overlay).
-    pub fn reload(&mut self) -> Option<Loaded> {
+    /// Loads again: applied, failed (the error is logged and kept for the overlay), or
+    /// dropped because a file changed while it was read.
+    pub fn reload(&mut self) -> Reloaded {
         self.watch();
-        match self.load() {
+        self.settling = None;
+        let before = self.stamps();
+        let loaded = self.load();
+        if self.stamps() != before {
+            tracing::info!("a scene file changed while it was read: reloading once it settles");
+            return Reloaded::WrittenWhileRead;
+        }
+        let bytes = before.first().copied().flatten().map(|s| s.len);
+        match loaded {
             Ok(loaded) => {
                 self.error = None;
                 tracing::info!("scene reloaded");
-                Some(loaded)
+                Reloaded::Applied { loaded, bytes }
             }
             Err(e) => {
                 let message = format!("{e:#}");
                 tracing::error!("reload failed, keeping the last good scene: {message}");
                 self.error = Some(message);
-                None
+                Reloaded::Failed { bytes }
             }
         }
+    }
+
+    /// The watched files' stamps now, in their order.
+    fn stamps(&self) -> Vec<Option<Stamp>> {
+        self.watched.iter().map(|(f, _)| stamp(f)).collect()
     }
 
     /// The scene or demo file and everything it refers to, with their modification times.
@@ -129,13 +191,81 @@ impl Reload {
         self.watched = files
             .into_iter()
             .map(|f| {
-                let t = modified(&f);
+                let t = stamp(&f);
                 (f, t)
             })
             .collect();
     }
 }
 
-fn modified(path: &Path) -> Option<SystemTime> {
-    std::fs::metadata(path).and_then(|m| m.modified()).ok()
+fn stamp(path: &Path) -> Option<Stamp> {
+    let metadata = std::fs::metadata(path).ok()?;
+    #[cfg(unix)]
+    let inode = std::os::unix::fs::MetadataExt::ino(&metadata);
+    #[cfg(not(unix))]
+    let inode = 0;
+    Some(Stamp {
+        len: metadata.len(),
+        modified: metadata.modified().ok(),
+        inode,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("reload-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn a_change_is_reloaded_only_once_a_poll_finds_it_settled() {
+        let dir = scratch("settled");
+        let path = dir.join("scene.ron");
+        let text = engine::scenes::DEFAULT_SCENE_RON;
+        std::fs::write(&path, text).unwrap();
+        let mut reload = Reload::new(Some(path.display().to_string()), None);
+        assert!(!reload.poll(), "nothing changed");
+        // Written in pieces: each poll sees it move, none reloads.
+        std::fs::write(&path, &text[..100]).unwrap();
+        assert!(!reload.poll());
+        std::fs::write(&path, &text[..1000]).unwrap();
+        assert!(!reload.poll());
+        std::fs::write(&path, text).unwrap();
+        assert!(!reload.poll());
+        // Then left alone for a poll: reloaded, the whole file.
+        assert!(reload.poll());
+        let Reloaded::Applied { bytes, .. } = reload.reload() else {
+            panic!("the whole file loads");
+        };
+        assert_eq!(bytes, Some(text.len() as u64));
+        assert!(!reload.poll(), "what was loaded is not a change");
+        // Replaced by rename with the same length: another inode, a change.
+        let other = dir.join("scene.ron.tmp");
+        std::fs::write(&other, text).unwrap();
+        std::fs::rename(&other, &path).unwrap();
+        assert!(!reload.poll());
+        assert!(reload.poll());
+        assert!(matches!(reload.reload(), Reloaded::Applied { .. }));
+        // A file that settles broken fails once, keeps its error and is not tried again.
+        std::fs::write(&path, &text[..text.len() / 2]).unwrap();
+        assert!(!reload.poll());
+        assert!(reload.poll());
+        assert!(
+            matches!(reload.reload(), Reloaded::Failed { bytes: Some(n) } if n == text.len() as u64 / 2)
+        );
+        assert!(reload.error.as_deref().unwrap().contains("scene.ron:"));
+        assert!(!reload.poll() && !reload.poll());
+        // A save by the viewer is not a change, even in the middle of one settling.
+        std::fs::write(&path, &text[..10]).unwrap();
+        assert!(!reload.poll());
+        std::fs::write(&path, text).unwrap();
+        reload.saved(&path);
+        assert!(!reload.poll() && !reload.poll());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
