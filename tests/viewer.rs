@@ -1197,3 +1197,194 @@ fn a_storm_of_resizes_and_minimises_leaves_the_picture_as_it_was() {
         "after the storm {differ} pixels differ from before it"
     );
 }
+
+/// How many events of `kind` the viewer's record at `path` holds now (it is written as the
+/// viewer runs).
+fn count_events(path: &Path, kind: &str) -> usize {
+    std::fs::read_to_string(path)
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|e| e["event"] == kind)
+        .count()
+}
+
+/// A scene file written while the viewer reads it, as editors and copies write files: in
+/// parts after a truncation, byte by byte, into a temporary file renamed over it, and finally
+/// half of it, left so. The viewer reloads a change only once a poll finds the file settled
+/// (and drops a reload whose file moved while read), so: every reload applied parsed a whole
+/// file (the event record gives the bytes each parsed), no reload failed while a writer was
+/// still writing, the broken file left behind fails once with the error shown, and every
+/// screenshot (one every 5 frames) shows the first scene or the second, nothing else, below
+/// the overlay's panel (which shows the frame time and the error). Each writer waits for the
+/// viewer's next screenshot between its parts, so that every write spans several of the
+/// viewer's polls (every 15 frames) whatever the machine's frame rate: without the wait for a
+/// settled file, a poll finds it half-written and the record shows a failed reload of part of
+/// it.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_scene_file_written_while_the_viewer_reads_it_is_applied_only_whole() {
+    use image::GenericImageView;
+    use std::io::Write;
+    use std::time::{Duration, Instant};
+    let d = dir();
+    let scene = d.join("scene.ron");
+    let a = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"),
+    )
+    .unwrap();
+    // The second scene: the floor red, which shows below the overlay's panel.
+    let b = a.replace(
+        "\"floor\": Matte((0.42, 0.42, 0.4))",
+        "\"floor\": Matte((0.7, 0.2, 0.2))",
+    );
+    assert_ne!(a, b);
+    std::fs::write(&scene, &a).unwrap();
+    for entry in std::fs::read_dir(&d).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "png") {
+            std::fs::remove_file(path).unwrap();
+        }
+    }
+    let last = 420;
+    let mut script = String::new();
+    for frame in (0..last).step_by(5) {
+        let shot = d.join(format!("shot-{frame:05}.png"));
+        script.push_str(&format!("{frame} screenshot {}\n", shot.display()));
+    }
+    script.push_str(&format!("{last} quit\n"));
+    let script_path = d.join("reload_script.txt");
+    std::fs::write(&script_path, &script).unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
+    let child = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .args([env!("CARGO_BIN_EXE_game"), "view"])
+        .arg(&scene)
+        .args(["--size", "480x320", "--script"])
+        .arg(&script_path)
+        .args(events)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let wait_for = |kind: &str, n: usize, phase: &str| {
+        let started = Instant::now();
+        while count_events(&events_path, kind) < n {
+            assert!(
+                started.elapsed() < Duration::from_secs(60),
+                "{phase}: no {kind} event {n} within 60 s:\n{:?}",
+                Events::read(&events_path)
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    wait_for("screenshot_saved", 1, "start");
+    // Writes `text` into `file` (truncated first) in 12 parts, the viewer's next screenshot
+    // (5 frames) between two; a part in one write, or byte by byte.
+    let write_slowly = |file: &Path, text: &str, byte_by_byte: bool| {
+        let mut f = std::fs::File::create(file).unwrap();
+        for part in text.as_bytes().chunks(text.len() / 12 + 1) {
+            let seen = count_events(&events_path, "screenshot_saved");
+            if byte_by_byte {
+                for byte in part.chunks(1) {
+                    f.write_all(byte).unwrap();
+                }
+            } else {
+                f.write_all(part).unwrap();
+            }
+            wait_for("screenshot_saved", seen + 1, "writing");
+        }
+    };
+    // 1. Truncated and rewritten in parts.
+    write_slowly(&scene, &b, false);
+    wait_for("reloaded", 1, "truncated and rewritten in parts");
+    // 2. Byte by byte.
+    write_slowly(&scene, &a, true);
+    wait_for("reloaded", 2, "written byte by byte");
+    // 3. Written slowly beside it, then renamed over it.
+    let temporary = d.join("scene.ron.part");
+    write_slowly(&temporary, &b, false);
+    std::fs::rename(&temporary, &scene).unwrap();
+    wait_for("reloaded", 3, "replaced by rename");
+    // 4. Half of the first scene, left so: the last good scene (the second) stays.
+    let broken = &a[..a.len() / 2];
+    write_slowly(&scene, broken, false);
+    wait_for("reload_failed", 1, "left half-written");
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        output.status.success() && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    let events = Events::read(&events_path);
+    assert!(events.of("error").is_empty(), "{events:?}");
+    let bytes = |kind: &str| -> Vec<u64> {
+        events
+            .of(kind)
+            .iter()
+            .map(|e| e["bytes"].as_u64().unwrap())
+            .collect()
+    };
+    let (a_len, b_len) = (a.len() as u64, b.len() as u64);
+    assert_eq!(bytes("reloaded"), [b_len, a_len, b_len], "{events:?}");
+    assert_eq!(bytes("reload_failed"), [broken.len() as u64], "{events:?}");
+    let failed = events.one("reload_failed");
+    assert!(
+        Events::text(failed, "error").contains("scene.ron:"),
+        "{events:?}"
+    );
+    // Every picture is one of the two scenes below the panel, the one the record says was
+    // applied at its frame (a reload applies before the frame it is filed under is drawn).
+    let below_panel = |image: &image::RgbaImage| image.view(0, 160, 480, 160).to_image();
+    let mut shots: Vec<(u64, image::RgbaImage)> = events
+        .of("screenshot_saved")
+        .iter()
+        .map(|e| {
+            let image = image::open(Events::text(e, "path")).unwrap().to_rgba8();
+            (e["frame"].as_u64().unwrap(), below_panel(&image))
+        })
+        .collect();
+    shots.sort_by_key(|(f, _)| *f);
+    let reload_frames: Vec<u64> = events
+        .of("reloaded")
+        .iter()
+        .map(|e| e["frame"].as_u64().unwrap())
+        .collect();
+    let first = shots[0].1.clone();
+    // The second scene as shown before the broken file's error lengthened the panel.
+    let second = shots
+        .iter()
+        .find(|(f, _)| *f >= reload_frames[0])
+        .expect("a screenshot after the first reload")
+        .1
+        .clone();
+    let differ = |p: &image::RgbaImage, q: &image::RgbaImage, top: u32| {
+        p.view(0, top, 480, 160 - top)
+            .pixels()
+            .zip(q.view(0, top, 480, 160 - top).pixels())
+            .filter(|((_, _, p), (_, _, q))| p != q)
+            .count()
+    };
+    assert!(
+        differ(&first, &second, 0) > 10_000,
+        "the two scenes do not differ below the panel"
+    );
+    // Once the broken file failed, the panel holds the error too: a line for its heading and
+    // one for each 70 characters.
+    let failed_at = failed["frame"].as_u64().unwrap();
+    let error_rows = 20 * (1 + Events::text(failed, "error").len().div_ceil(70)) as u32;
+    assert!(
+        error_rows < 140,
+        "the error panel leaves too little to compare"
+    );
+    for (frame, shot) in &shots {
+        let applied = reload_frames.iter().filter(|f| *f <= frame).count();
+        let expected = if applied % 2 == 0 { &first } else { &second };
+        let top = if *frame >= failed_at { error_rows } else { 0 };
+        let differ = differ(shot, expected, top);
+        assert_eq!(
+            differ, 0,
+            "frame {frame}, after {applied} reloads, differs from that scene in {differ} pixels"
+        );
+    }
+}
