@@ -681,8 +681,8 @@ fn saving_over_the_scene_file_does_not_reload_it() {
         &scene,
     )
     .unwrap();
-    // The viewer looks at the files' times every 30 frames: frames 30 and 60 come after the
-    // save. An outside change to the file is reloaded (the second run shows the check sees it).
+    // The viewer looks at the files' stamps every 15 frames and reloads a change at the look
+    // after the one that saw it: the looks at frames 15 to 60 come after the save. An outside change to the file is reloaded (the second run shows the check sees it).
     let script = format!(
         "0 key P press\n1 set light \"spot\" cone_degrees 30\n2 save {}\n65 quit\n",
         scene.display()

@@ -268,4 +268,51 @@ mod tests {
         assert!(!reload.poll() && !reload.poll());
         std::fs::remove_dir_all(&dir).unwrap();
     }
+
+    #[test]
+    fn a_texture_written_while_read_is_applied_only_whole() {
+        let dir = scratch("texture");
+        let noise = image::RgbaImage::from_fn(64, 64, |x, y| {
+            let v = (x * 7919 + y * 104_729) as u8;
+            image::Rgba([v, v.wrapping_mul(3), v.wrapping_mul(5), 255])
+        });
+        let mut png = Vec::new();
+        noise
+            .write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+            .unwrap();
+        let texture = dir.join("tex.png");
+        std::fs::write(&texture, &png).unwrap();
+        let scene = dir.join("scene.ron");
+        std::fs::write(
+            &scene,
+            r#"(
+    textures: { "t": (path: "tex.png") },
+    materials: { "m": Phong(ka: (1, 1, 1), kd: (0.9, 0.9, 0.9), ks: (0.3, 0.3, 0.3),
+        shininess: 40, texture: Some("t")) },
+    meshes: { "floor": Plane(size: 2, subdivisions: 1) },
+    entities: [ (name: "floor", mesh: Some("floor"), material: Some("m")) ],
+)"#,
+        )
+        .unwrap();
+        let mut reload = Reload::new(Some(scene.display().to_string()), None);
+        assert!(reload.load().is_ok(), "the scene with its texture loads");
+        assert!(!reload.poll());
+        // Written in pieces: not reloaded while it moves.
+        std::fs::write(&texture, &png[..png.len() / 3]).unwrap();
+        assert!(!reload.poll());
+        std::fs::write(&texture, &png[..png.len() / 2]).unwrap();
+        assert!(!reload.poll());
+        // Left half-written: a failed reload naming the texture; nothing applied.
+        assert!(reload.poll());
+        assert!(matches!(reload.reload(), Reloaded::Failed { .. }));
+        let error = reload.error.clone().unwrap();
+        assert!(error.contains("tex.png"), "{error}");
+        // Then whole: applied once settled.
+        std::fs::write(&texture, &png).unwrap();
+        assert!(!reload.poll());
+        assert!(reload.poll());
+        assert!(matches!(reload.reload(), Reloaded::Applied { .. }));
+        assert!(reload.error.is_none());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }
