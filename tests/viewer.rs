@@ -1168,7 +1168,7 @@ fn a_storm_of_resizes_and_minimises_leaves_the_picture_as_it_was() {
     for e in &clamped {
         assert_eq!(e["asked"], serde_json::json!([20000, 40]), "{e}");
         let width = e["width"].as_u64().unwrap();
-        assert!(width < 20000 && width >= 4096 && e["height"] == 40, "{e}");
+        assert!((4096..20000).contains(&width) && e["height"] == 40, "{e}");
     }
     // Every minimise and every side of 0 hid the surface; the frames went on regardless.
     assert!(events.of("hidden").len() >= 3 * 4, "{events:?}");

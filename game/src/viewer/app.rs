@@ -381,7 +381,7 @@ impl App {
             }
             Command::Reload => {
                 let (mut loaded, bytes) = match self.reload.reload() {
-                    Reloaded::Applied { loaded, bytes } => (loaded, bytes),
+                    Reloaded::Applied { loaded, bytes } => (*loaded, bytes),
                     Reloaded::Failed { bytes } => {
                         let error = self.reload.error.clone().unwrap_or_default();
                         self.events.record(Event::ReloadFailed { error, bytes });

@@ -47,7 +47,10 @@ struct Stamp {
 /// What [`Reload::reload`] did.
 pub enum Reloaded {
     /// Loaded; `bytes`: the length of the scene or demo file it parsed.
-    Applied { loaded: Loaded, bytes: Option<u64> },
+    Applied {
+        loaded: Box<Loaded>,
+        bytes: Option<u64>,
+    },
     /// Did not load (the error is logged and kept for the overlay); the last good scene
     /// stays.
     Failed { bytes: Option<u64> },
@@ -158,7 +161,10 @@ impl Reload {
             Ok(loaded) => {
                 self.error = None;
                 tracing::info!("scene reloaded");
-                Reloaded::Applied { loaded, bytes }
+                Reloaded::Applied {
+                    loaded: Box::new(loaded),
+                    bytes,
+                }
             }
             Err(e) => {
                 let message = format!("{e:#}");
