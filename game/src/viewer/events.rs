@@ -36,6 +36,16 @@ pub enum Event {
         height: u32,
         direct: bool,
     },
+    /// The surface was configured for a new window size; `asked` is the window's size where
+    /// a side was past the GPU's largest texture and was clamped.
+    Resized {
+        width: u32,
+        height: u32,
+        asked: Option<[u32; 2]>,
+    },
+    /// The window's size had a side of 0 (minimised): frames are skipped (the clock, the
+    /// script and the reload go on) until a size comes back.
+    Hidden,
     /// A key of the key table went down (by the keyboard or a script).
     Key {
         key: &'static str,
@@ -62,14 +72,25 @@ pub enum Event {
     Saved {
         path: PathBuf,
     },
-    Reloaded,
+    /// The scene was loaded again; `bytes`: the length of the scene or demo file parsed
+    /// (None: a built-in scene).
+    Reloaded {
+        bytes: Option<u64>,
+    },
     /// A reload failed; the last good scene stays.
     ReloadFailed {
         error: String,
+        bytes: Option<u64>,
     },
+    /// A file changed while a reload read it: nothing applied, tried again once it settles.
+    ReloadDropped,
     /// The viewer stops: what its frames did.
     Finished {
+        /// Frames drawn and presented.
         frames: u64,
+        /// Frames that ran (clock, script, reload) but drew nothing: the window hidden, or no
+        /// texture to draw into.
+        frames_skipped: u64,
         /// Frames drawn straight into the window's texture.
         frames_direct: u64,
         overlay_draws: u64,
@@ -162,7 +183,7 @@ mod tests {
             setting: Setting::SoloLight,
             value: "only \"spot\"".into(),
         });
-        events.record(Event::Reloaded);
+        events.record(Event::Reloaded { bytes: Some(12) });
         let text = std::fs::read_to_string(&path).unwrap();
         std::fs::remove_file(&path).unwrap();
         let lines: Vec<serde_json::Value> = text
@@ -175,7 +196,7 @@ mod tests {
         );
         assert_eq!(
             lines[1],
-            serde_json::json!({"frame": 3, "event": "reloaded"})
+            serde_json::json!({"frame": 3, "event": "reloaded", "bytes": 12})
         );
         assert_eq!(events.records().len(), 2);
     }
