@@ -156,6 +156,56 @@ fn headless_frames_are_the_same_files_twice_and_ranges_split_the_work() {
     );
 }
 
+/// The animated demo split into two shards (each a fresh process starting mid-demo, its
+/// clips cross-fading and scrubbing on the demo's own time) writes the same files as one run
+/// over all the frames: a pose is a function of the demo's time, not of the frames before it.
+#[test]
+fn an_animated_demo_sharded_equals_one_run() {
+    let demo = repo("assets/demos/animated.ron");
+    let render = |dir: &PathBuf, frames: &str| {
+        let out = game(&[
+            "demo",
+            demo.to_str().unwrap(),
+            "--headless",
+            "--out",
+            dir.to_str().unwrap(),
+            "--frames",
+            frames,
+            "--size",
+            "64x36",
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    // 88..98 spans the cross-fade into "Wave" at 3 s; 160..170 the scrub after 5.5 s.
+    let (whole, parts) = (scratch("animated_whole"), scratch("animated_parts"));
+    render(&whole, "88..98");
+    render(&whole, "160..170");
+    for range in ["93..98", "88..93", "165..170", "160..165"] {
+        render(&parts, range);
+    }
+    let mut differing = 0;
+    for frame in (88..98).chain(160..170) {
+        let name = format!("frame_{frame:05}.png");
+        let (x, y) = (
+            std::fs::read(whole.join(&name)).unwrap(),
+            std::fs::read(parts.join(&name)).unwrap(),
+        );
+        assert!(
+            x == y,
+            "{name}: a shard starting elsewhere drew it differently"
+        );
+        differing += (x != std::fs::read(whole.join("frame_00088.png")).unwrap()) as usize;
+    }
+    assert!(
+        differing >= 15,
+        "the demo should move: {differing} of 20 frames differ from the first"
+    );
+}
+
 /// Writes a demo beside a copy of the stage scene and returns the load error.
 fn demo_error(name: &str, body: &str) -> String {
     let dir = scratch(name);
