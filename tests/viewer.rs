@@ -1388,3 +1388,78 @@ fn a_scene_file_written_while_the_viewer_reads_it_is_applied_only_whole() {
         );
     }
 }
+
+/// No edit lost (issue 30, item 5): an edit left unsaved reaches the recovery file beside the
+/// scene within seconds, the original untouched; the next viewer of the scene says a newer
+/// recovery file is there, `recover` takes its edits up (the same picture as the edited one),
+/// and a Save over the scene removes the recovery file.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn unsaved_edits_reach_the_recovery_file_and_come_back_with_recover() {
+    let d = dir();
+    let p = |n: &str| d.join(n).display().to_string();
+    let scene = d.join("scene.ron");
+    let original =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"))
+            .unwrap();
+    std::fs::write(&scene, &original).unwrap();
+    let recovery = d.join("scene.ron.recovery");
+    let _ = std::fs::remove_file(&recovery);
+    // Scripted frames are 1/60 s: the edit waits 2 s (120 frames) before it is written.
+    let script = format!(
+        "0 screenshot {}\n2 set light \"spot\" cone_degrees 25\n60 screenshot {}\n150 quit\n",
+        p("unedited.png"),
+        p("edited.png"),
+    );
+    let events = view(&script, &[scene.to_str().unwrap()]);
+    let written = events.one("recovery_written");
+    assert_eq!(
+        Events::text(written, "path"),
+        recovery.display().to_string()
+    );
+    let frame = written["frame"].as_u64().unwrap();
+    assert!((120..=130).contains(&frame), "written at frame {frame}");
+    assert_eq!(
+        std::fs::read(&scene).unwrap(),
+        original,
+        "the scene file was written"
+    );
+    let text = std::fs::read_to_string(&recovery).unwrap();
+    assert!(text.contains("cone_degrees: 25"), "{text}");
+
+    // The next viewer: found, taken up, then saved over the scene.
+    let script = format!(
+        "3 recover\n6 screenshot {}\n8 save {}\n10 quit\n",
+        p("recovered.png"),
+        scene.display(),
+    );
+    let events = view(&script, &[scene.to_str().unwrap()]);
+    assert_eq!(
+        Events::text(events.one("recovery_found"), "path"),
+        recovery.display().to_string()
+    );
+    events.one("recovered");
+    events.one("saved");
+    let (edited, recovered, unedited) = (
+        shot("edited.png"),
+        shot("recovered.png"),
+        shot("unedited.png"),
+    );
+    let (w, h) = edited.dimensions();
+    // Below the overlay's statistics (whose frame time changes every frame).
+    assert_eq!(
+        changed(&edited, &recovered, (0, w), (170, h), 0),
+        0,
+        "the recovered scene differs from the edited one"
+    );
+    assert!(
+        changed(&unedited, &recovered, (0, w), (170, h), 12) > 2000,
+        "the edit did not come back"
+    );
+    assert!(
+        !recovery.exists(),
+        "a Save over the scene leaves the recovery file"
+    );
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    assert!(saved.contains("cone_degrees: 25"), "{saved}");
+}

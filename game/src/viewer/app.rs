@@ -64,6 +64,10 @@ pub struct App {
     measure: Option<u32>,
     /// What happened, for tests and scripts (`--events`).
     events: Events,
+    /// Unsaved edits on their way to the scene's recovery file.
+    recovery: super::recovery::Recovery,
+    /// A newer recovery file found at the start, said in the lab panel once the window opens.
+    recovery_notice: Option<String>,
 }
 
 /// What lives only while there is a window.
@@ -119,6 +123,20 @@ impl App {
             timeline,
             document,
         } = loaded;
+        let mut events = events;
+        let found = document
+            .as_ref()
+            .and_then(|(_, path)| path.as_deref())
+            .and_then(super::recovery::newer_recovery);
+        let recovery_notice = found.map(|path| {
+            let notice = format!(
+                "{} holds unsaved edits newer than the scene: the script command `recover` takes them up, a Save discards them",
+                path.display()
+            );
+            tracing::warn!("{notice}");
+            events.record(Event::RecoveryFound { path });
+            notice
+        });
         Self {
             size,
             vsync,
@@ -137,6 +155,8 @@ impl App {
             started: Instant::now(),
             measure,
             events,
+            recovery: Default::default(),
+            recovery_notice,
         }
     }
 
@@ -321,6 +341,7 @@ impl App {
                 match (result, at) {
                     (Ok(()), at) => {
                         state.lab.panel.message = None;
+                        self.recovery.edited();
                         self.events.record(Event::Edited { at });
                     }
                     (Err(e), None) => {
@@ -358,6 +379,11 @@ impl App {
                     (Ok(()), _) => {
                         // The viewer's own write is not a change to reload.
                         self.reload.saved(&path);
+                        if let Some(scene) = self.document.as_ref().and_then(|d| d.path.as_ref())
+                            && same_file(scene, &path)
+                        {
+                            self.recovery.saved(scene);
+                        }
                         tracing::info!("scene saved to {}", path.display());
                         state.lab.panel.message =
                             Some((format!("saved to {}", path.display()), false));
@@ -376,6 +402,44 @@ impl App {
                                 self.quit = true;
                             }
                         }
+                    }
+                }
+            }
+            Command::Recover => {
+                let Some(scene) = self.document.as_ref().and_then(|d| d.path.clone()) else {
+                    return;
+                };
+                let path = super::recovery::recovery_path(&scene);
+                let loaded =
+                    engine::assets::files::read_capped(&path, engine::limits::MAX_SCENE_FILE_BYTES)
+                        .map_err(|e| format!("{}: {e}", path.display()))
+                        .and_then(|text| {
+                            let text = String::from_utf8(text)
+                                .map_err(|e| format!("{}: not UTF-8 text ({e})", path.display()))?;
+                            // Read as the scene itself: its relative paths are the scene's.
+                            engine::assets::scene_file::load_document_str(&text, &scene)
+                                .map_err(|e| e.to_string())
+                        });
+                match loaded {
+                    Ok((mut loaded, file)) => {
+                        settings::carry_over(world, &mut loaded);
+                        *world = loaded;
+                        self.document = Some(Document {
+                            scene: file,
+                            path: Some(scene),
+                        });
+                        // Unsaved still: it goes on to the recovery file with the next edit.
+                        state.lab.panel.message =
+                            Some((format!("recovered the edits in {}", path.display()), false));
+                        self.events.record(Event::Recovered { path });
+                    }
+                    Err(error) => {
+                        state.lab.panel.message = Some((error.clone(), true));
+                        self.events.record(Event::Refused {
+                            command: "recover",
+                            at: None,
+                            error,
+                        });
                     }
                 }
             }
@@ -494,6 +558,7 @@ impl App {
                 self.apply(command);
             }
         }
+        self.keep_recovery(dt);
         if frame.is_multiple_of(RELOAD_POLL_FRAMES) && self.reload.poll() {
             self.apply(Command::Reload);
         }
@@ -535,6 +600,40 @@ impl App {
         }
         Ok(())
     }
+}
+
+impl App {
+    /// Writes the lab's unsaved edits to the recovery file once they have waited, and says a
+    /// newer recovery file found at the start in the panel.
+    fn keep_recovery(&mut self, dt: f64) {
+        let Some(state) = self.state.as_mut() else {
+            return;
+        };
+        if let Some(notice) = self.recovery_notice.take() {
+            state.lab.panel.message = Some((notice, true));
+        }
+        let Some(document) = &self.document else {
+            return;
+        };
+        let Some(from) = &document.path else {
+            return;
+        };
+        match self.recovery.tick(dt, &document.scene, from) {
+            Some(Ok(path)) => self.events.record(Event::RecoveryWritten { path }),
+            Some(Err(e)) => {
+                tracing::warn!("the recovery file was not written: {e}");
+                state.lab.panel.message = Some((format!("recovery file: {e}"), true));
+            }
+            None => {}
+        }
+    }
+}
+
+/// Whether `a` and `b` name one file (either may not exist yet).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    let canonical =
+        |p: &std::path::Path| std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf());
+    canonical(a) == canonical(b)
 }
 
 impl Clock {

@@ -84,6 +84,18 @@ pub enum Event {
     },
     /// A file changed while a reload read it: nothing applied, tried again once it settles.
     ReloadDropped,
+    /// Unsaved edits written to the scene's recovery file.
+    RecoveryWritten {
+        path: PathBuf,
+    },
+    /// The scene opened with a recovery file newer than it (unsaved edits of an earlier run).
+    RecoveryFound {
+        path: PathBuf,
+    },
+    /// The recovery file's edits were taken up (`recover`).
+    Recovered {
+        path: PathBuf,
+    },
     /// The viewer stops: what its frames did.
     Finished {
         /// Frames drawn and presented.

@@ -54,6 +54,8 @@ pub enum Command {
         at: Option<String>,
     },
     Reload,
+    /// Takes up the scene's recovery file (the unsaved edits of an earlier run).
+    Recover,
     /// Pauses or resumes a demo.
     TogglePause,
     /// Plays or pauses every model's animation.

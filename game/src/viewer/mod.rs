@@ -23,6 +23,7 @@ mod lab;
 mod measure;
 mod overlay;
 mod present;
+mod recovery;
 mod reload;
 pub mod review;
 mod screenshot;

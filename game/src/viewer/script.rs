@@ -201,6 +201,7 @@ impl Script {
                 },
                 Some("minimize") => vec![Command::Minimize(true)],
                 Some("restore") => vec![Command::Minimize(false)],
+                Some("recover") => vec![Command::Recover],
                 Some("quit") => vec![Command::Quit],
                 other => bail!(
                     "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, resize, minimize, restore, quit)",
