@@ -1389,7 +1389,7 @@ fn a_scene_file_written_while_the_viewer_reads_it_is_applied_only_whole() {
     }
 }
 
-/// No edit lost (issue 30, item 5): an edit left unsaved reaches the recovery file beside the
+/// No edit lost: an edit left unsaved reaches the recovery file beside the
 /// scene within seconds, the original untouched; the next viewer of the scene says a newer
 /// recovery file is there, `recover` takes its edits up (the same picture as the edited one),
 /// and a Save over the scene removes the recovery file.

@@ -131,21 +131,7 @@ impl Sampler {
                 times[i - 1]
             ));
         }
-        let per_key = if interpolation == Interpolation::CubicSpline {
-            3
-        } else {
-            1
-        };
-        let expected = times.len() * per_key * width;
-        if width == 0 || values.len() != expected {
-            return Err(format!(
-                "has {} keyframes but {} output numbers; {:?} with {width} numbers per value \
-                 needs {expected}",
-                times.len(),
-                values.len(),
-                interpolation
-            ));
-        }
+        Self::check_counts(interpolation, times.len(), values.len(), width)?;
         if let Some(i) = values.iter().position(|v| !v.is_finite()) {
             return Err(format!(
                 "output number {i} is {}: outputs must be finite",
@@ -158,6 +144,29 @@ impl Sampler {
             values,
             width,
         })
+    }
+
+    /// Whether `numbers` output numbers are what `keys` keyframes of `width` numbers per value
+    /// need (three values a key for a cubic spline): checked before the numbers are read.
+    pub fn check_counts(
+        interpolation: Interpolation,
+        keys: usize,
+        numbers: usize,
+        width: usize,
+    ) -> Result<(), String> {
+        let per_key = if interpolation == Interpolation::CubicSpline {
+            3
+        } else {
+            1
+        };
+        let expected = keys.saturating_mul(per_key).saturating_mul(width);
+        if width == 0 || numbers != expected {
+            return Err(format!(
+                "has {keys} keyframes but {numbers} output numbers; {interpolation:?} with \
+                 {width} numbers per value needs {expected}"
+            ));
+        }
+        Ok(())
     }
 
     pub fn interpolation(&self) -> Interpolation {
@@ -386,6 +395,13 @@ impl AnimationPlayer {
         (weight > 0.0).then_some((blend.clip, blend.start + self.clock * self.speed, weight))
     }
 
+    /// Plays at `speed` from the clip's time now (the time goes on from where it is).
+    pub fn set_speed(&mut self, speed: f64) {
+        let time = self.time();
+        self.speed = speed;
+        self.start = time - self.clock * self.speed;
+    }
+
     /// Moves the clock on by `seconds` while playing; a finished fade is dropped.
     pub fn advance(&mut self, seconds: f64) {
         if self.playing && seconds.is_finite() {
@@ -484,7 +500,7 @@ pub fn edit_players(
 }
 
 /// The first player's state in words, as the viewer's overlay shows it: "clip \"Bend\"
-/// 0.53 / 2.00 s, ×1, ping-pong" (and "paused", and how many models play), or `None`
+/// 0.53 / 2.00 s, x1, ping-pong" (and "paused", and how many models play), or `None`
 /// without a player.
 pub fn animation_status(world: &mut World) -> Option<String> {
     let mut players = world.query::<(&AnimationClips, &AnimationPlayer)>();

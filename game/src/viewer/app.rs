@@ -490,12 +490,7 @@ impl App {
                 p.cross_fade_to((p.clip + 1) % clips.clips.len().max(1), 0.25)
             }),
             Command::AnimationSpeed(factor) => {
-                engine::scene::edit_players(&mut self.world, |p, _| {
-                    // The clip's time goes on from where it is, at the new speed.
-                    let time = p.time();
-                    p.speed *= factor;
-                    p.start = time - p.clock * p.speed;
-                })
+                engine::scene::edit_players(&mut self.world, |p, _| p.set_speed(p.speed * factor))
             }
             Command::Quit => self.quit = true,
             Command::Click(x, y) => {

@@ -170,12 +170,6 @@ impl Source {
                     ],
                 ),
             };
-        let values = self.read_numbers(
-            &sampler.output(),
-            &format!("{sampler_place} output"),
-            dims,
-            types,
-        )?;
         let interpolation = match sampler.interpolation() {
             I::Step => Interpolation::Step,
             I::Linear => Interpolation::Linear,
@@ -202,6 +196,15 @@ impl Source {
                 targets
             }
         };
+        // The output's size checked against the keys before it is read: a file may declare
+        // an output as long as its buffers, far past what its keys need.
+        let output = sampler.output();
+        let numbers = output
+            .count()
+            .saturating_mul(output.dimensions().multiplicity());
+        Sampler::check_counts(interpolation, input.count(), numbers, width)
+            .map_err(|e| invalid(&self.file, &sampler_place, e))?;
+        let values = self.read_numbers(&output, &format!("{sampler_place} output"), dims, types)?;
         let sampler = Sampler::new(interpolation, times, values, width)
             .map_err(|e| invalid(&self.file, &sampler_place, e))?;
         Ok(Channel {
@@ -339,7 +342,12 @@ impl Source {
                 warnings.push(format!("{target_place}.TANGENT: tangent deltas are not used (the engine has no normal maps)"));
             }
         }
-        for (t, name) in self.unplayed_target_attributes(mesh.index(), primitive.index()) {
+        let unplayed = if targets.is_empty() {
+            Vec::new()
+        } else {
+            self.unplayed_target_attributes(mesh.index(), primitive.index())
+        };
+        for (t, name) in unplayed {
             warnings.push(format!("{place}.targets[{t}].{name}: morph targets of {name} are not played and were ignored"));
         }
         let default_weights = mesh.weights().unwrap_or(&[]);
@@ -357,7 +365,7 @@ impl Source {
     /// Morph target attributes other than POSITION, NORMAL and TANGENT (texture coordinates,
     /// colours), which the gltf crate does not read: found in the JSON as written.
     fn unplayed_target_attributes(&self, mesh: usize, primitive: usize) -> Vec<(usize, String)> {
-        let Ok(json) = serde_json::from_slice::<serde_json::Value>(&self.json) else {
+        let Some(json) = self.json_value() else {
             return Vec::new();
         };
         let targets = json["meshes"][mesh]["primitives"][primitive]["targets"]

@@ -18,6 +18,8 @@ pub(super) struct Source {
     pub(super) buffers: Vec<Vec<u8>>,
     /// The JSON as written, for quoting numbers in messages.
     pub(super) json: Vec<u8>,
+    /// `json` parsed, once, when something the gltf crate drops must be read from it.
+    parsed: std::sync::OnceLock<Option<serde_json::Value>>,
 }
 
 pub(super) fn invalid(
@@ -217,8 +219,16 @@ impl Source {
             document: gltf.document,
             buffers,
             json: json_text(bytes),
+            parsed: std::sync::OnceLock::new(),
         })
     }
+    /// The JSON as written, parsed on first use (`None` if it does not parse as JSON alone).
+    pub(super) fn json_value(&self) -> Option<&serde_json::Value> {
+        self.parsed
+            .get_or_init(|| serde_json::from_slice(&self.json).ok())
+            .as_ref()
+    }
+
     /// An image's encoded bytes: from its buffer view, its `data:` URI, or the file its URI
     /// names beside the model (a regular file within the image limit). `Err` says why not.
     pub(super) fn image_bytes(&self, image: &gltf::Image) -> Result<Vec<u8>, String> {

@@ -541,17 +541,15 @@ fn set_animation(
         AnimationParam::Speed(speed) => {
             let speed = Finite::new(*speed).map_err(|e| EditError(format!("clip speed: {e}")))?;
             animation.speed = Some(speed);
-            let time = player.time();
-            player.speed = speed.0;
-            player.start = time - player.clock * player.speed;
+            player.set_speed(speed.0);
         }
         AnimationParam::Playing(on) => {
+            // From where the clip is now: the file and the player both start there.
             animation.playing = Some(*on);
-            // From where the clip is now, on the player's clock.
-            let time = player.time();
+            player.start = player.time();
+            player.clock = 0.0;
             player.playing = *on;
-            player.start = time - player.clock * player.speed;
-            animation.start = Some(Finite(player.time()));
+            animation.start = Some(Finite(player.start));
         }
     }
     world.entity_mut(entity).insert(player);
