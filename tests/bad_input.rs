@@ -1806,7 +1806,11 @@ fn class_11_broken_animation_skins_and_morph_targets_are_named_errors() {
             // An output declared far longer than its keys need is refused before it is read.
             "output_count_huge",
             Box::new(|j, _| j["accessors"][16]["count"] = 200_000_000.into()),
-            &["animations[0].samplers[0]", "800000000 output numbers", "needs 12"],
+            &[
+                "animations[0].samplers[0]",
+                "800000000 output numbers",
+                "needs 12",
+            ],
         ),
         (
             "linear_count_mismatch",
