@@ -1539,6 +1539,64 @@ impl Random {
 }
 
 /// Copies of the scene folders beside a link to the models, so relative paths resolve.
+#[test]
+fn class_9_mirror_and_glass_values_are_refused_where_written() {
+    let dir = scratch("class9_optics");
+    let material = |fields: &str| {
+        format!(
+            "(materials: {{ \"m\": Phong(ka: (0.1, 0.1, 0.1), kd: (0.5, 0.5, 0.5), ks: (0.3, 0.3, 0.3), shininess: 10,\n  {fields}) }},\n entities: [])"
+        )
+    };
+    let mut cases = 0;
+    for (text, needle) in [
+        (material("ior: 0"), ":2:8: 0 must be a finite number > 0"),
+        (
+            material("ior: -1.5"),
+            ":2:11: -1.5 must be a finite number > 0",
+        ),
+        (
+            material("ior: inf"),
+            ":2:10: inf must be a finite number > 0",
+        ),
+        (material("kr: 1.5"), ":2:9: 1.5 must be a number in [0, 1]"),
+        (
+            material("kt: -0.25"),
+            ":2:11: -0.25 must be a number in [0, 1]",
+        ),
+        (material("fresnel: 1"), ":2:"),
+        (
+            "(settings: (optics: (depth: 17)), entities: [])".to_string(),
+            "a depth of 17 bounces is past the limit of 16",
+        ),
+        (
+            "(settings: (optics: (depth: 1, bounces: 2)), entities: [])".to_string(),
+            "bounces",
+        ),
+    ] {
+        let path = write(&dir.join(format!("case_{cases}.ron")), &text);
+        game(&["check", &path], &[]).refused(&[&path, needle]);
+        cases += 1;
+    }
+    // kd + ks + kr above 1 is fine unless the scene asks for energy conservation; then the
+    // material is named at its line.
+    let text = |conserve: bool| {
+        format!(
+            "(settings: (optics: (energy_conservation: {conserve})),\n materials: {{\n  \"shiny\": Phong(ka: (0, 0, 0), kd: (0.5, 0.5, 0.5), ks: (0.3, 0.3, 0.3), shininess: 10, kr: 0.4) }},\n entities: [])"
+        )
+    };
+    let path = write(&dir.join("energy_off.ron"), text(false));
+    assert!(game(&["check", &path], &[]).sane().ok());
+    let path = write(&dir.join("energy_on.ron"), text(true));
+    game(&["check", &path], &[]).refused(&[
+        &format!("{path}:3:"),
+        "material \"shiny\"",
+        "kd + ks + kr + kt = 1.2",
+        "energy conservation",
+    ]);
+    cases += 2;
+    report("9 (mirrors and glass)", cases);
+}
+
 fn mutation_tree() -> PathBuf {
     let dir = scratch("mutations");
     for sub in ["scenes", "demos"] {

@@ -747,3 +747,75 @@ fn an_optional_value_reads_the_same_plain_or_in_some() {
         .to_string();
     assert!(error.contains("optional.ron:1:"), "{error}");
 }
+
+/// KHR_materials_transmission and KHR_materials_ior become kt, the index and Fresnel; a
+/// smooth metal becomes a mirror; each approximation is logged, and an index past the range
+/// glTF allows falls back to 1.5 with a warning.
+#[test]
+fn gltf_transmission_index_and_smooth_metal_map_to_the_mirror_and_glass_terms() {
+    let import = |name: &str, material: serde_json::Value| {
+        let mut json = gltf_json("assets/models/textured_box.gltf");
+        json["materials"][0] = material;
+        json["extensionsUsed"] =
+            serde_json::json!(["KHR_materials_transmission", "KHR_materials_ior"]);
+        let path = scratch(&format!("{name}.gltf"));
+        for file in ["textured_box.bin", "checker.png"] {
+            std::fs::copy(repo(&format!("assets/models/{file}")), scratch(file)).unwrap();
+        }
+        std::fs::write(&path, serde_json::to_string(&json).unwrap()).unwrap();
+        let mut world = engine::scene::new_world();
+        let report = gltf::import_into(&mut world, &path, None, None).expect("imports");
+        let mut materials = world.query::<&engine::scene::Material>();
+        let material = *materials.iter(&world).next().expect("a material");
+        (material, report.warnings)
+    };
+    let (glass, warnings) = import(
+        "glass",
+        serde_json::json!({
+            "pbrMetallicRoughness": { "baseColorFactor": [1, 1, 1, 1], "metallicFactor": 0, "roughnessFactor": 0 },
+            "extensions": {
+                "KHR_materials_transmission": { "transmissionFactor": 0.8 },
+                "KHR_materials_ior": { "ior": 1.33 }
+            }
+        }),
+    );
+    assert_eq!(
+        (glass.kt, glass.ior, glass.fresnel, glass.kr),
+        (0.8, 1.33, true, 0.0)
+    );
+    assert!((glass.kd.x - 0.2).abs() < 1e-6, "{:?}", glass.kd);
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("transmission 0.8 approximated by kt = 0.8")),
+        "{warnings:?}"
+    );
+    let (metal, warnings) = import(
+        "metal",
+        serde_json::json!({
+            "pbrMetallicRoughness": { "baseColorFactor": [0.9, 0.9, 0.9, 1], "metallicFactor": 1, "roughnessFactor": 0.05 }
+        }),
+    );
+    assert!(
+        (metal.kr - 0.75).abs() < 1e-6 && metal.kt == 0.0,
+        "{metal:?}"
+    );
+    assert!(
+        warnings.iter().any(|w| w.contains("smooth metal")),
+        "{warnings:?}"
+    );
+    let (odd, warnings) = import(
+        "odd_ior",
+        serde_json::json!({
+            "extensions": {
+                "KHR_materials_transmission": { "transmissionFactor": 1 },
+                "KHR_materials_ior": { "ior": 0.2 }
+            }
+        }),
+    );
+    assert_eq!((odd.kt, odd.ior), (1.0, 1.5));
+    assert!(
+        warnings.iter().any(|w| w.contains("outside [1, 10]")),
+        "{warnings:?}"
+    );
+}

@@ -279,6 +279,23 @@ impl Budget {
     }
 }
 
+/// The most bounces a scene may ask the reference to follow along reflected and refracted
+/// rays: two facing mirrors of kr 0.9 still show a tenth of the light after 16 (0.9¹⁶ ≈ 0.19),
+/// where the images are a few pixels across in any picture of them.
+pub const MAX_RAY_DEPTH: u32 = 16;
+
+/// The most reflected and refracted rays the reference follows for one pixel's surface. Each
+/// glass surface both reflects and refracts, so the rays could double at every level (2¹⁶ at
+/// the deepest): past this many the remaining branches bring black, so a pixel's work is
+/// bounded whatever the scene. 64 holds the whole tree of the default depth 5 (63 rays) and a
+/// mirror chain of any allowed depth. Branches whose weight has fallen below
+/// [`MIN_RAY_WEIGHT`] are not followed at all, so the budget is rarely what stops a ray.
+pub const MAX_RAYS_PER_PIXEL: u32 = 64;
+
+/// A branch weighing less than this (the product of the weights along it) is not followed:
+/// 2⁻¹⁴ of the light is a fifth of an 8-bit sRGB level at its darkest and less elsewhere.
+pub const MIN_RAY_WEIGHT: f64 = 1.0 / 16_384.0;
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -2,6 +2,7 @@
 
 mod camera;
 pub mod edges;
+pub mod optics;
 pub mod shadow;
 
 pub use camera::camera_looking;
@@ -51,19 +52,23 @@ pub enum LightKind {
     Spot,
 }
 
-/// Every built-in scene's name and what it shows: [`BUILT_IN`], then the shadow scenes, then
-/// the edge scenes.
+/// Every built-in scene's name and what it shows: [`BUILT_IN`], then the shadow scenes, the
+/// edge scenes and the mirror and glass scenes.
 pub fn all_built_in() -> impl Iterator<Item = (&'static str, &'static str)> {
     BUILT_IN
         .iter()
         .chain(shadow::SHADOW_SCENES)
         .chain(edges::EDGE_SCENES)
+        .chain(optics::OPTICS_SCENES)
         .copied()
 }
 
 /// Builds a built-in scene by name.
 pub fn build(name: &str) -> Option<World> {
-    if let Some(world) = shadow::build(name).or_else(|| edges::build(name)) {
+    if let Some(world) = (shadow::build(name))
+        .or_else(|| edges::build(name))
+        .or_else(|| optics::build(name))
+    {
         return Some(world);
     }
     match name {

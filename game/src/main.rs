@@ -232,6 +232,9 @@ fn render(args: RenderArgs) -> Result<()> {
             msaa = stats.samples,
             "against the f64 reference (edges against {grid}×{grid} samples a pixel): {comparison}"
         );
+        for line in engine::metrics::optics_report(&image, &reference) {
+            tracing::info!("{line}");
+        }
         if !reference.visibility.is_empty() {
             let shown = renderer.render_visibility(&mut world, args.size)?;
             for line in engine::metrics::shadow_report(&shown, &reference) {

@@ -96,6 +96,59 @@ fn light_contribution(light: Light, surface: Surface) -> vec3<f32> {
     return terms.diffuse + terms.specular;
 }
 
+// Whitted's two directions and their weights (lighting/mod.rs, `bounce`, line for line).
+struct Bounce {
+    reflected: vec3<f32>,
+    refracted: vec3<f32>,
+    reflect_weight: f32,
+    refract_weight: f32,
+    entering: bool,
+}
+
+// Schlick's Fresnel reflectance from index n1 into n2 at incoming cosine cos_i.
+fn schlick(cos_i: f32, n1: f32, n2: f32) -> f32 {
+    let r0 = ((n1 - n2) / (n1 + n2)) * ((n1 - n2) / (n1 + n2));
+    var cos_used = cos_i;
+    if n1 > n2 {
+        let eta = n1 / n2;
+        let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+        if k < 0.0 {
+            return 1.0;
+        }
+        cos_used = sqrt(k);
+    }
+    let m = clamp(1.0 - cos_used, 0.0, 1.0);
+    return r0 + (1.0 - r0) * m * m * m * m * m;
+}
+
+fn bounce(normal: vec3<f32>, to_viewer: vec3<f32>, kr: f32, kt: f32, ior: f32, fresnel: bool) -> Bounce {
+    var n = safe_normalize(normal);
+    var cos_i = dot(n, to_viewer);
+    let entering = cos_i >= 0.0;
+    var n1 = 1.0;
+    var n2 = ior;
+    if !entering {
+        n1 = ior;
+        n2 = 1.0;
+        n = -n;
+        cos_i = -cos_i;
+    }
+    cos_i = min(cos_i, 1.0);
+    let reflected = 2.0 * cos_i * n - to_viewer;
+    let eta = n1 / n2;
+    let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+    if k < 0.0 {
+        return Bounce(reflected, vec3<f32>(0.0), kr + kt, 0.0, entering);
+    }
+    // The incoming ray travels along -V.
+    let refracted = safe_normalize(-eta * to_viewer + (eta * cos_i - sqrt(k)) * n);
+    var f = 0.0;
+    if fresnel {
+        f = schlick(cos_i, n1, n2);
+    }
+    return Bounce(reflected, refracted, kr + kt * f, kt * (1.0 - f), entering);
+}
+
 // The lit terms with up to two shadow-casting lights (the object's shadow slots) kept apart,
 // for the Gouraud and flat paths to apply their visibility per fragment; every other light's
 // visibility (HAS_SHADOWS) is applied here, at the point lit.

@@ -20,6 +20,19 @@
 //! - the attenuation denominator is at least [`MIN_ATTENUATION_DENOMINATOR`];
 //! - `pow` is only called on a base in (0, 1], since WGSL leaves `pow(0, y)` undefined;
 //! - a spot light lights nothing behind its apex (−L·D ≤ 0) whatever its cone.
+//!
+//! Whitted's global model adds what the surface shows of the objects around it:
+//!
+//! ```text
+//! I = (the local terms above) + w_r · I_r + w_t · I_t
+//! ```
+//!
+//! where I_r is the light arriving along the mirror direction R = 2 (N·V) N − V and I_t the
+//! light arriving along the refracted direction T (Snell's law, the outside's index 1, the
+//! material's `ior` inside; see [`f64::bounce`]). The weights are the material's mirror and
+//! transmission coefficients kr and kt; with Fresnel on, kt is split by Schlick's F into a
+//! reflected kt·F and a transmitted kt·(1 − F), and at total internal reflection (no T) all of
+//! kr + kt goes to the reflection.
 
 /// The smallest attenuation denominator: keeps `f_att` finite at d = 0 when a0 = 0.
 pub const MIN_ATTENUATION_DENOMINATOR: f64 = 1e-6;
@@ -393,6 +406,86 @@ macro_rules! lighting_model {
             (diffuse, specular)
         }
 
+        /// Where a view ray goes on from a surface, and how much each way it brings back.
+        #[derive(Clone, Copy, Debug, Default, PartialEq)]
+        pub struct Bounce {
+            /// R = 2 (N·V) N − V, unit, on the viewer's side (N turned towards V).
+            pub reflected: $vec3,
+            /// T by Snell's law, unit, on the far side; zero at total internal reflection.
+            pub refracted: $vec3,
+            /// w_r: the weight of I_r.
+            pub reflect_weight: $float,
+            /// w_t: the weight of I_t (0 at total internal reflection).
+            pub refract_weight: $float,
+            /// Whether V is on the side the normal faces (the ray enters the material).
+            pub entering: bool,
+        }
+
+        /// Schlick's approximation of the Fresnel reflectance at an interface between
+        /// indices `n1` (the incoming side) and `n2`, for the cosine `cos_i` of the incoming
+        /// angle (in [0, 1]); 1 at total internal reflection. Where n1 > n2 the cosine of the
+        /// transmitted angle is used, as the approximation is only right on the lighter side.
+        pub fn schlick(cos_i: $float, n1: $float, n2: $float) -> $float {
+            let r0 = ((n1 - n2) / (n1 + n2)) * ((n1 - n2) / (n1 + n2));
+            let mut cos_used = cos_i;
+            if n1 > n2 {
+                let eta = n1 / n2;
+                let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+                if k < 0.0 {
+                    return 1.0;
+                }
+                cos_used = k.sqrt();
+            }
+            let m = (1.0 - cos_used).clamp(0.0, 1.0);
+            r0 + (1.0 - r0) * m * m * m * m * m
+        }
+
+        /// Whitted's two directions and their weights at a surface with the mesh's own
+        /// (outward, unflipped) `normal` and unit `to_viewer` V, for mirror coefficient `kr`,
+        /// transmission `kt` and index of refraction `ior` (the outside's is 1). V on the
+        /// side the normal faces enters the material (1 → ior); on the other side it leaves
+        /// it (ior → 1) and N is turned to face V.
+        pub fn bounce(
+            normal: $vec3,
+            to_viewer: $vec3,
+            kr: $float,
+            kt: $float,
+            ior: $float,
+            fresnel: bool,
+        ) -> Bounce {
+            let mut n = safe_normalize(normal);
+            let mut cos_i = n.dot(to_viewer);
+            let entering = cos_i >= 0.0;
+            let (n1, n2) = if entering { (1.0, ior) } else { (ior, 1.0) };
+            if !entering {
+                n = -n;
+                cos_i = -cos_i;
+            }
+            let cos_i = cos_i.min(1.0);
+            let reflected = 2.0 * cos_i * n - to_viewer;
+            let eta = n1 / n2;
+            let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+            if k < 0.0 {
+                return Bounce {
+                    reflected,
+                    refracted: $vec3::ZERO,
+                    reflect_weight: kr + kt,
+                    refract_weight: 0.0,
+                    entering,
+                };
+            }
+            // The incoming ray travels along −V.
+            let refracted = safe_normalize(-eta * to_viewer + (eta * cos_i - k.sqrt()) * n);
+            let f = if fresnel { schlick(cos_i, n1, n2) } else { 0.0 };
+            Bounce {
+                reflected,
+                refracted,
+                reflect_weight: kr + kt * f,
+                refract_weight: kt * (1.0 - f),
+                entering,
+            }
+        }
+
         /// The whole model: ambient plus every light. Not clamped: the output stage clamps.
         pub fn illuminate(ambient: $vec3, lights: &[Light], surface: &Surface) -> $vec3 {
             let (diffuse, specular) = illuminate_split(ambient, lights, surface);
@@ -548,5 +641,92 @@ mod tests {
                 .unwrap_err()
                 .contains("unknown shading mode")
         );
+    }
+
+    #[test]
+    fn mirror_direction_is_the_view_reflected_about_the_normal() {
+        let v = DVec3::new(1.0, 1.0, 0.0).normalize();
+        let b = bounce(DVec3::Y * 3.0, v, 0.7, 0.0, 1.5, false);
+        assert!((b.reflected - DVec3::new(-1.0, 1.0, 0.0).normalize()).length() < 1e-15);
+        assert_eq!((b.reflect_weight, b.refract_weight), (0.7, 0.0));
+        assert!(b.entering);
+    }
+
+    #[test]
+    fn refraction_obeys_snell_both_ways_and_totally_reflects_past_the_critical_angle() {
+        let n = 1.5;
+        for degrees in [0.0f64, 10.0, 30.0, 45.0, 60.0, 80.0, 89.0] {
+            let theta = degrees.to_radians();
+            // V points back along the incoming ray, from above the surface.
+            let v = DVec3::new(-theta.sin(), theta.cos(), 0.0);
+            let b = bounce(DVec3::Y, v, 0.0, 1.0, n, false);
+            let sin_t = b.refracted.x;
+            assert!((theta.sin() - n * sin_t).abs() < 1e-14, "{degrees}°");
+            assert!(b.refracted.y < 0.0 && (b.refracted.length() - 1.0).abs() < 1e-14);
+            assert_eq!((b.reflect_weight, b.refract_weight), (0.0, 1.0));
+        }
+        // Leaving the glass (V on the side the normal points away from).
+        let critical = (1.0 / n).asin();
+        for (theta, total) in [(critical - 1e-9, false), (critical + 1e-9, true)] {
+            let v = DVec3::new(-theta.sin(), -theta.cos(), 0.0);
+            let b = bounce(DVec3::Y, v, 0.0, 1.0, n, false);
+            assert!(!b.entering);
+            assert_eq!(b.refracted == DVec3::ZERO, total, "{theta} vs {critical}");
+            if total {
+                assert_eq!((b.reflect_weight, b.refract_weight), (1.0, 0.0));
+                assert!(
+                    (b.reflected - DVec3::new(theta.sin(), -theta.cos(), 0.0)).length() < 1e-12
+                );
+            } else {
+                // Just under the critical angle the ray leaves almost along the surface.
+                assert!(b.refracted.y > 0.0 && b.refracted.y < 1e-3);
+            }
+        }
+    }
+
+    #[test]
+    fn schlick_gives_r0_head_on_one_at_grazing_and_splits_kt() {
+        let r0 = (0.5f64 / 2.5).powi(2);
+        assert!((schlick(1.0, 1.0, 1.5) - r0).abs() < 1e-15);
+        assert!((schlick(1.0, 1.5, 1.0) - r0).abs() < 1e-15);
+        assert_eq!(schlick(0.0, 1.0, 1.5), 1.0);
+        // Inside, past the critical angle: all reflected.
+        assert_eq!(schlick(0.5, 1.5, 1.0), 1.0);
+        // At 60° from air: r0 + (1 − r0)(1 − cos)⁵.
+        let f = schlick(0.5, 1.0, 1.5);
+        assert!((f - (r0 + (1.0 - r0) / 32.0)).abs() < 1e-15);
+        let v = DVec3::new(-(60f64.to_radians().sin()), 0.5, 0.0);
+        let b = bounce(DVec3::Y, v, 0.1, 0.8, 1.5, true);
+        assert!((b.reflect_weight - (0.1 + 0.8 * f)).abs() < 1e-12);
+        assert!((b.refract_weight - 0.8 * (1.0 - f)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn f32_bounce_agrees_with_f64() {
+        let mut rng = crate::random::SplitMix64(5);
+        for _ in 0..10_000 {
+            let normal = rng.unit_vector();
+            let v = rng.unit_vector();
+            let ior = rng.range(0.5, 3.0);
+            let exact = bounce(normal, v, 0.3, 0.6, ior, true);
+            let single =
+                super::f32::bounce(normal.as_vec3(), v.as_vec3(), 0.3, 0.6, ior as f32, true);
+            assert_eq!(single.entering, exact.entering);
+            // Near total internal reflection one ulp flips the answer; elsewhere f32 is within
+            // a few ulps of the directions (and weights).
+            let k_margin =
+                (exact.refracted == DVec3::ZERO) != (single.refracted == glam::Vec3::ZERO);
+            if k_margin {
+                continue;
+            }
+            assert!((single.reflected.as_dvec3() - exact.reflected).length() < 1e-5);
+            assert!((single.reflect_weight as f64 - exact.reflect_weight).abs() < 1e-5);
+            assert!((single.refract_weight as f64 - exact.refract_weight).abs() < 1e-5);
+            // T's error grows as the ray approaches the critical angle (1/√k).
+            let cos_t = exact.refracted.dot(normal).abs();
+            if cos_t > 1e-2 {
+                assert!((single.refracted.as_dvec3() - exact.refracted).length() < 1e-3);
+            }
+        }
     }
 }

@@ -121,7 +121,7 @@ impl std::fmt::Display for Comparison {
     }
 }
 
-fn stats(test: &[DVec3], reference: &[DVec3], mask: &[bool]) -> ErrorStats {
+pub(crate) fn stats(test: &[DVec3], reference: &[DVec3], mask: &[bool]) -> ErrorStats {
     let mut s = ErrorStats::default();
     let mut squared = 0.0;
     let mut sum_levels = 0.0;

@@ -10,10 +10,13 @@
 //! over the interior; it weighs differences the way a viewer at 67 pixels per degree sees them.
 
 //!
-//! Shadows have their own figures ([`shadow_figures`]): the visibility against the exact one.
+//! Shadows have their own figures ([`shadow_figures`]): the visibility against the exact one;
+//! mirrors and glass theirs ([`optics_figures`]): their pixels apart, against the exact rays.
 
 mod image_error;
+mod optics_figures;
 mod shadow_figures;
 
 pub use image_error::*;
+pub use optics_figures::*;
 pub use shadow_figures::*;

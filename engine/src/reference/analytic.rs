@@ -7,7 +7,8 @@ use glam::{DMat4, DVec3, DVec4, UVec2};
 use crate::error::EngineError;
 use crate::reference::image::ReferenceImage;
 use crate::reference::shading::ShadingContext;
-use crate::scene::{ClearColour, Material, RenderTargetSize};
+use crate::reference::trace::{SceneRays, SurfacePoint};
+use crate::scene::{ClearColour, Material, OpticsSettings, RenderTargetSize, TextureStore};
 use crate::systems::run_pipeline;
 
 /// A surface with a closed-form ray intersection.
@@ -17,8 +18,20 @@ pub enum AnalyticShape {
 }
 
 impl AnalyticShape {
-    /// The nearest hit at t > 0 along `origin + t·direction`, with the unit normal there.
-    fn intersect(&self, origin: DVec3, direction: DVec3) -> Option<(DVec3, DVec3)> {
+    /// The nearest hit at t > 0 along `origin + t·direction` (t in units of the unit
+    /// direction), with the point and the unit outward normal there.
+    pub fn hit(&self, origin: DVec3, direction: DVec3) -> Option<(f64, DVec3, DVec3)> {
+        self.hit_after(origin, direction, 0.0)
+    }
+
+    /// [`AnalyticShape::hit`] at t > `t_min`: a ray leaving the surface skips its own root
+    /// at the origin.
+    pub fn hit_after(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        t_min: f64,
+    ) -> Option<(f64, DVec3, DVec3)> {
         match *self {
             AnalyticShape::Sphere { center, radius } => {
                 let d = direction.normalize();
@@ -30,19 +43,27 @@ impl AnalyticShape {
                     return None;
                 }
                 let root = discriminant.sqrt();
-                // The stable form of the smaller root.
-                let t = if b > 0.0 { c / (-b - root) } else { -b - root };
-                let t = if t > 0.0 { t } else { -b + root };
-                (t > 0.0).then(|| {
+                // The roots, nearer first, each in a form without cancellation: moving away
+                // from the centre (b > 0) the far root is c / (−b − root).
+                let (near, far) = if b > 0.0 {
+                    (-b - root, c / (-b - root))
+                } else {
+                    (-b - root, -b + root)
+                };
+                let t = if near > t_min { near } else { far };
+                (t > t_min).then(|| {
                     let p = origin + d * t;
-                    (p, (p - center) / radius)
+                    (t, p, (p - center) / radius)
                 })
             }
         }
     }
 }
 
-/// Renders `shape` with `material` through the World's camera and lights, exactly.
+/// Renders `shape` with `material` through the World's camera and lights, exactly. Where the
+/// material shows its surroundings (kr, kt), its rays meet the World's drawable meshes and
+/// the shape itself (a ray inside a glass sphere leaves through its far side): leave a mesh
+/// of the shape out of the World, or the rays meet that too.
 pub fn render_analytic(
     world: &mut bevy_ecs::world::World,
     size: UVec2,
@@ -52,8 +73,15 @@ pub fn render_analytic(
     world.insert_resource(RenderTargetSize(size));
     run_pipeline(world);
     let crate::systems::RenderView { camera, view, .. } = crate::systems::render_view(world)?;
-    let context = ShadingContext::for_camera(world, &camera, &view);
+    let mut context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
+    if material.shows_surroundings() {
+        let depth = world.resource::<OpticsSettings>().depth;
+        let mut rays = SceneRays::of(world).unwrap_or_else(|| SceneRays::empty(clear, depth));
+        rays.add_shape(shape, *material);
+        context.surroundings = Some(rays);
+    }
+    context.shadows = crate::reference::shadow::ShadowRays::of(world);
     let world_from_clip: DMat4 = view.clip_from_world.inverse();
     let unproject = |x: f64, y: f64, depth: f64| {
         let p = world_from_clip * DVec4::new(x, y, depth, 1.0);
@@ -66,9 +94,20 @@ pub fn render_analytic(
             let ndc_y = 1.0 - (y as f64 + 0.5) / size.y as f64 * 2.0;
             let near = unproject(ndc_x, ndc_y, 1.0);
             let farther = unproject(ndc_x, ndc_y, 0.5);
-            if let Some((p, normal)) = shape.intersect(near, farther - near) {
+            if let Some((_, p, normal)) = shape.hit(near, farther - near) {
                 let i = image.index(x, y);
-                let lit = context.shade(p, normal, material);
+                let mut lit = context.shade(p, normal, material);
+                if let Some(rays) = &context.surroundings {
+                    let to_viewer = context.to_viewer(p);
+                    let textures = world.resource::<TextureStore>();
+                    let point = SurfacePoint {
+                        position: p,
+                        normal,
+                        surface: rays.last_shape(),
+                    };
+                    let [r, t] = rays.surroundings(&context, textures, &point, to_viewer, material);
+                    lit += r + t;
+                }
                 image.unclamped[i] = lit;
                 image.colour[i] = lit.clamp(DVec3::ZERO, DVec3::ONE);
                 image.object[i] = 0;

@@ -1,10 +1,12 @@
-//! Exact shadow rays for the f64 reference: any-hit queries against every shadow-casting
-//! triangle of the scene, through a bounding volume hierarchy.
+//! Exact rays for the f64 reference, through a bounding volume hierarchy: any-hit queries
+//! for shadows (against every shadow-casting triangle) and closest-hit queries for the
+//! reflected and refracted rays (against every drawn triangle).
 //!
 //! The hierarchy is built top-down with a binned surface area heuristic (16 bins per axis over
 //! the triangle centroids, Wald 2007) into one flat array of nodes whose children sit side by
-//! side. A query walks it with a fixed stack, nearer child first, and stops at the first hit:
-//! a shadow ray needs to know whether something is in the way, not what.
+//! side. A query walks it with a fixed stack, nearer child first. An any-hit query stops at
+//! the first hit: a shadow ray needs to know whether something is in the way, not what. A
+//! closest-hit query shortens the ray at each hit and skips the boxes that lie past it.
 //!
 //! The ray–triangle test is the watertight one of Woop, Benthin and Wald ("Watertight
 //! Ray/Triangle Intersection", JCGT 2(1), 2013). Every vertex is moved into a space where the
@@ -43,10 +45,13 @@ const STACK_SIZE: usize = SAH_DEPTH + 64;
 /// rounding, and with it the triangle at that corner.
 const SLAB_SLACK: f64 = 4.0 * f64::EPSILON;
 
-/// Triangles in world space (f64), with a bounding volume hierarchy for any-hit queries.
+/// Triangles in world space (f64), with a bounding volume hierarchy for any-hit and
+/// closest-hit queries.
 pub struct TriangleBvh {
     /// In the order the leaves reference them: each leaf owns a contiguous run.
     triangles: Vec<[DVec3; 3]>,
+    /// Per stored triangle, its index in the list [`TriangleBvh::new`] was given.
+    original: Vec<u32>,
     /// Node 0 is the root; empty when there are no triangles.
     nodes: Vec<Node>,
 }
@@ -108,9 +113,10 @@ impl TriangleBvh {
     /// (no area in f64) or overflows. A zero-area triangle could only be met edge-on, which
     /// the test never counts anyway.
     pub fn new(triangles: Vec<[DVec3; 3]>) -> Self {
-        let kept: Vec<[DVec3; 3]> = triangles
+        let (given, kept): (Vec<u32>, Vec<[DVec3; 3]>) = triangles
             .into_iter()
-            .filter(|[a, b, c]| {
+            .enumerate()
+            .filter(|(_, [a, b, c])| {
                 let normal = (*b - *a).cross(*c - *a);
                 a.is_finite()
                     && b.is_finite()
@@ -118,10 +124,12 @@ impl TriangleBvh {
                     && normal.is_finite()
                     && normal != DVec3::ZERO
             })
-            .collect();
+            .map(|(i, t)| (i as u32, t))
+            .unzip();
         if kept.is_empty() {
             return Self {
                 triangles: kept,
+                original: Vec::new(),
                 nodes: Vec::new(),
             };
         }
@@ -151,6 +159,7 @@ impl TriangleBvh {
         let Builder { order, nodes, .. } = builder;
         Self {
             triangles: order.iter().map(|&i| kept[i as usize]).collect(),
+            original: order.iter().map(|&i| given[i as usize]).collect(),
             nodes,
         }
     }
@@ -174,6 +183,58 @@ impl TriangleBvh {
     /// rounding of the surface it lies on. A non-finite origin or direction, a zero direction,
     /// a NaN bound or an empty interval meets nothing.
     pub fn occluded(&self, origin: DVec3, direction: DVec3, t_min: f64, t_max: f64) -> bool {
+        let Some(mut ray) = self.ray(origin, direction, t_min, t_max) else {
+            return false;
+        };
+        let mut found = false;
+        self.walk(&mut ray, |ray, first, count| {
+            found = self.triangles[first..first + count]
+                .iter()
+                .any(|t| ray.hit_triangle(t).is_some());
+            found
+        });
+        found
+    }
+
+    /// The nearest triangle that the open segment origin + t·direction, t in (t_min, t_max),
+    /// meets and that `accept` takes (given the triangle's index in the list
+    /// [`TriangleBvh::new`] was given, and t): a reflected or refracted ray passes through
+    /// what a renderer would not draw (a culled back face). Same rules as
+    /// [`TriangleBvh::occluded`] otherwise; where a ray meets an edge exactly, either
+    /// neighbour may be the one returned.
+    pub fn closest_hit(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        t_min: f64,
+        t_max: f64,
+        mut accept: impl FnMut(u32, f64) -> bool,
+    ) -> Option<RayHit> {
+        let mut ray = self.ray(origin, direction, t_min, t_max)?;
+        let mut best: Option<RayHit> = None;
+        self.walk(&mut ray, |ray, first, count| {
+            for k in first..first + count {
+                let Some((t, barycentric)) = ray.hit_triangle(&self.triangles[k]) else {
+                    continue;
+                };
+                let triangle = self.original[k];
+                if accept(triangle, t) {
+                    // Later boxes and triangles are only taken nearer than this.
+                    ray.t_max = t;
+                    best = Some(RayHit {
+                        triangle,
+                        t,
+                        barycentric,
+                    });
+                }
+            }
+            false
+        });
+        best
+    }
+
+    /// The query's precomputed ray, or None where it can meet nothing.
+    fn ray(&self, origin: DVec3, direction: DVec3, t_min: f64, t_max: f64) -> Option<Ray> {
         // Written so that NaN bounds fail it too.
         let valid_interval = t_min < t_max;
         if self.nodes.is_empty()
@@ -182,21 +243,25 @@ impl TriangleBvh {
             || !direction.is_finite()
             || direction == DVec3::ZERO
         {
-            return false;
+            return None;
         }
-        let ray = Ray::new(origin, direction, t_min, t_max);
+        Some(Ray::new(origin, direction, t_min, t_max))
+    }
+
+    /// Visits the leaves whose boxes the ray enters within (t_min, t_max), nearer child
+    /// first, calling `leaf(ray, first, count)` on each until it returns true. The leaf may
+    /// shorten `ray.t_max`; boxes are tested against the bound when they are reached.
+    fn walk(&self, ray: &mut Ray, mut leaf: impl FnMut(&mut Ray, usize, usize) -> bool) {
         if ray.box_entry(&self.nodes[0].bounds).is_none() {
-            return false;
+            return;
         }
         let mut stack = [0u32; STACK_SIZE];
         let mut stacked = 0;
         let mut node = &self.nodes[0];
         loop {
             if node.count > 0 {
-                let first = node.first as usize;
-                let leaf = &self.triangles[first..first + node.count as usize];
-                if leaf.iter().any(|t| ray.hits_triangle(t)) {
-                    return true;
+                if leaf(ray, node.first as usize, node.count as usize) {
+                    return;
                 }
             } else {
                 let left = node.first as usize;
@@ -224,13 +289,29 @@ impl TriangleBvh {
                     (None, None) => {}
                 }
             }
-            if stacked == 0 {
-                return false;
+            // A stacked box may lie past a hit found since it was stacked.
+            loop {
+                if stacked == 0 {
+                    return;
+                }
+                stacked -= 1;
+                node = &self.nodes[stack[stacked] as usize];
+                if ray.box_entry(&node.bounds).is_some() {
+                    break;
+                }
             }
-            stacked -= 1;
-            node = &self.nodes[stack[stacked] as usize];
         }
     }
+}
+
+/// A closest-hit answer: which triangle, where along the ray, and the barycentric weights of
+/// its three corners there (summing to 1).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RayHit {
+    /// The index in the list [`TriangleBvh::new`] was given.
+    pub triangle: u32,
+    pub t: f64,
+    pub barycentric: [f64; 3],
 }
 
 /// What a query precomputes once for every box and triangle it tests.
@@ -301,7 +382,8 @@ impl Ray {
     /// Woop, Benthin and Wald's watertight test, both faces, t in the open (t_min, t_max).
     /// The paper swaps kx and ky where the direction's kz component is negative, to keep the
     /// winding for back-face culling; with both faces counted the signs need only agree.
-    fn hits_triangle(&self, triangle: &[DVec3; 3]) -> bool {
+    /// Returns t and the barycentric weights of the corners where it hits.
+    fn hit_triangle(&self, triangle: &[DVec3; 3]) -> Option<(f64, [f64; 3])> {
         let sheared = |v: DVec3| {
             let p = (v - self.origin).to_array();
             (
@@ -320,14 +402,15 @@ impl Ray {
         let v = ax * cy - ay * cx;
         let w = bx * ay - by * ax;
         if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
-            return false;
+            return None;
         }
         let determinant = u + v + w;
         if determinant == 0.0 {
-            return false;
+            return None;
         }
         let t = (u * az + v * bz + w * cz) / determinant;
-        self.t_min < t && t < self.t_max
+        (self.t_min < t && t < self.t_max)
+            .then(|| (t, [u / determinant, v / determinant, w / determinant]))
     }
 }
 
@@ -510,7 +593,15 @@ mod tests {
             return false;
         }
         let ray = Ray::new(o, d, t_min, t_max);
-        triangles.iter().any(|t| ray.hits_triangle(t))
+        triangles.iter().any(|t| ray.hit_triangle(t).is_some())
+    }
+
+    /// The nearest hit's t by testing every triangle, with its index.
+    fn brute_nearest(triangles: &[[DVec3; 3]], o: DVec3, d: DVec3) -> Option<(f64, usize)> {
+        let ray = Ray::new(o, d, 0.0, f64::INFINITY);
+        (triangles.iter().enumerate())
+            .filter_map(|(i, t)| ray.hit_triangle(t).map(|(t, _)| (t, i)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
     }
 
     fn depth(bvh: &TriangleBvh, node: usize) -> usize {
@@ -830,6 +921,62 @@ mod tests {
         assert!(
             hits > rays / 10 && hits < rays * 9 / 10,
             "{hits} hits of {rays}"
+        );
+    }
+
+    #[test]
+    fn closest_hit_is_the_nearest_of_every_triangle_and_skips_what_it_is_told_to() {
+        let mut random = SplitMix64(77);
+        // A few degenerate triangles first, dropped by the build: indices must still be the
+        // caller's.
+        let mut triangles = vec![[DVec3::ONE; 3], [DVec3::NAN, DVec3::ZERO, DVec3::X]];
+        triangles.extend((0..3_000).map(|_| {
+            let centre = DVec3::new(
+                random.range(-10.0, 10.0),
+                random.range(-10.0, 10.0),
+                random.range(-10.0, 10.0),
+            );
+            [0, 1, 2].map(|_| centre + random.unit_vector() * random.range(0.1, 2.0))
+        }));
+        let bvh = TriangleBvh::new(triangles.clone());
+        let mut hits = 0;
+        for _ in 0..5_000 {
+            let o = DVec3::new(
+                random.range(-12.0, 12.0),
+                random.range(-12.0, 12.0),
+                random.range(-12.0, 12.0),
+            );
+            let d = random.unit_vector();
+            let expected = brute_nearest(&triangles, o, d);
+            let got = bvh.closest_hit(o, d, 0.0, f64::INFINITY, |_, _| true);
+            assert_eq!(
+                got.map(|h| h.t),
+                expected.map(|e| e.0),
+                "from {o} along {d}"
+            );
+            if let Some(hit) = got {
+                hits += 1;
+                // The barycentric point of the triangle returned lies on the ray.
+                let corners = triangles[hit.triangle as usize];
+                let on_triangle = (0..3)
+                    .map(|k| corners[k] * hit.barycentric[k])
+                    .sum::<DVec3>();
+                let on_ray = o + d * hit.t;
+                assert!(
+                    (on_triangle - on_ray).length() < 1e-9,
+                    "{on_triangle} vs {on_ray}"
+                );
+                // Skipping the nearest finds the next one, never a nearer one.
+                let next = bvh.closest_hit(o, d, 0.0, f64::INFINITY, |t, _| t != hit.triangle);
+                if let Some(next) = next {
+                    assert!(next.t >= hit.t && next.triangle != hit.triangle);
+                }
+            }
+        }
+        assert!(hits > 500 && hits < 4_500, "{hits} hits of 5000");
+        assert!(
+            bvh.closest_hit(DVec3::ZERO, DVec3::X, 0.0, f64::INFINITY, |_, _| false)
+                .is_none()
         );
     }
 

@@ -37,6 +37,44 @@ pub struct ReferenceImage {
     ///
     /// [`shadow::MIN_COMPARED_N_DOT_L`]: crate::reference::shadow::MIN_COMPARED_N_DOT_L
     pub visibility_compared: Vec<u8>,
+    /// Per pixel, what its nearest surface shows of the objects around it (Whitted's two
+    /// terms, exactly) and whether it is a mirror or glass; empty when no material in the
+    /// scene shows its surroundings.
+    pub optics: Vec<PixelOptics>,
+}
+
+/// A pixel's reflected and refracted terms.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PixelOptics {
+    /// w_r·I_r, linear, unclamped.
+    pub reflected: DVec3,
+    /// w_t·I_t, linear, unclamped.
+    pub refracted: DVec3,
+    pub kind: OpticalKind,
+}
+
+/// What a pixel's surface is, for the figures that count mirrors and glass apart.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OpticalKind {
+    /// kr = kt = 0 (or nothing drawn).
+    #[default]
+    Plain,
+    /// kr > 0, kt = 0.
+    Mirror,
+    /// kt > 0.
+    Glass,
+}
+
+impl OpticalKind {
+    pub fn of(material: &crate::scene::Material) -> Self {
+        if material.kt > 0.0 {
+            OpticalKind::Glass
+        } else if material.kr > 0.0 {
+            OpticalKind::Mirror
+        } else {
+            OpticalKind::Plain
+        }
+    }
 }
 
 /// The object id of an uncovered pixel.
@@ -61,6 +99,7 @@ impl ReferenceImage {
             drawn: Vec::new(),
             visibility: vec![[f64::NAN; 4]; n],
             visibility_compared: vec![0; n],
+            optics: vec![PixelOptics::default(); n],
         }
     }
 

@@ -13,7 +13,8 @@
 //!    ([`raster`]), with perspective-correct interpolation;
 //! 5. flat, Gouraud or Phong shading through [`crate::lighting::f64`], the same model the WGSL
 //!    mirrors, with the same light lists, face culling, two-sided lighting, trilinear texture
-//!    sampling and back-to-front blending of transparent objects as the GPU.
+//!    sampling and back-to-front blending of transparent objects as the GPU;
+//! 6. what mirrors and glass show of the scene (kr·I_r + kt·I_t), by exact rays ([`trace`]).
 //!
 //! Rows are split into bands rendered on separate threads; every pixel sees the triangles in
 //! the same order whatever the band, so the result is the same for any number of threads.
@@ -26,8 +27,9 @@ pub mod overdraw;
 pub mod raster;
 pub(crate) mod shading;
 pub mod shadow;
+pub mod trace;
 
-pub use image::{NO_OBJECT, ReferenceImage};
+pub use image::{NO_OBJECT, OpticalKind, PixelOptics, ReferenceImage};
 use shading::{
     ClippedTriangle, DrawLights, DrawShading, FlatTerms, RefVertex, ShadingContext, TriangleShading,
 };
@@ -97,6 +99,7 @@ fn render_reference_with(
     let RenderView { camera, view, .. } = render_view(world)?;
     let mut context = ShadingContext::for_camera(world, &camera, &view);
     context.shadows = shadow::ShadowRays::of(world);
+    context.surroundings = trace::SceneRays::of(world);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     // The frame's draw list, in its order: the GPU draws the same items the same way.
     let list = world.resource::<DrawList>();
@@ -140,6 +143,9 @@ fn render_reference_with(
     if context.shadows.is_none() {
         image.visibility = Vec::new();
         image.visibility_compared = Vec::new();
+    }
+    if context.surroundings.is_none() {
+        image.optics = Vec::new();
     }
     Ok(image)
 }
@@ -242,6 +248,8 @@ fn setup_triangles<'a>(
                     object: surface,
                     draw: index,
                     geometric_normal,
+                    entity: item.entity,
+                    mesh_triangle: t as u32,
                 });
             }
         }

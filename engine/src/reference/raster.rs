@@ -23,11 +23,12 @@
 use glam::{DVec2, DVec3, UVec2};
 
 use crate::colour::{linear_to_srgb, srgb_to_linear};
-use crate::reference::image::{NO_OBJECT, ReferenceImage};
+use crate::reference::image::{NO_OBJECT, OpticalKind, PixelOptics, ReferenceImage};
 use crate::reference::shading::{
     ClippedTriangle, DrawShading, RefVertex, ShadingContext, TriangleShading,
 };
 use crate::reference::shadow;
+use crate::reference::trace::SurfacePoint;
 use crate::scene::TextureStore;
 
 /// A vertex in screen space: pixel position, depth, 1/w, and the attributes divided by w.
@@ -120,8 +121,9 @@ pub(crate) fn rasterize(
         .zip(image.object.chunks_mut(band_len))
         .zip(image.visibility.chunks_mut(band_len))
         .zip(image.visibility_compared.chunks_mut(band_len))
+        .zip(image.optics.chunks_mut(band_len))
         .enumerate()
-        .map(|(i, (((((c, u), d), o), v), vc))| (i * rows_per_band, c, u, d, o, v, vc))
+        .map(|(i, ((((((c, u), d), o), v), vc), op))| (i * rows_per_band, c, u, d, o, v, vc, op))
         .collect();
     // Threads take the bands in turn; each band's image does not depend on which.
     let bands = std::sync::Mutex::new(bands);
@@ -131,8 +133,16 @@ pub(crate) fn rasterize(
             scope.spawn(move || {
                 loop {
                     let next = bands.lock().unwrap_or_else(|p| p.into_inner()).pop();
-                    let Some((first_row, colour, unclamped, depth, object, visibility, compared)) =
-                        next
+                    let Some((
+                        first_row,
+                        colour,
+                        unclamped,
+                        depth,
+                        object,
+                        visibility,
+                        compared,
+                        optics,
+                    )) = next
                     else {
                         break;
                     };
@@ -150,6 +160,7 @@ pub(crate) fn rasterize(
                         object,
                         visibility,
                         visibility_compared: compared,
+                        optics,
                         blended,
                     };
                     for (triangle, vertices) in triangles.iter().zip(screen) {
@@ -179,6 +190,7 @@ struct Band<'a> {
     object: &'a mut [u32],
     visibility: &'a mut [[f64; 4]],
     visibility_compared: &'a mut [u8],
+    optics: &'a mut [PixelOptics],
     /// The frame has transparent objects: the target holds 8-bit sRGB between draws.
     blended: bool,
 }
@@ -403,7 +415,30 @@ impl Band<'_> {
                     passing.clear();
                 }
                 let centre_drawn = centre.is_some() && !cut_out(alpha);
-                let lit = diffuse * texel + specular;
+                // Whitted's terms from the unturned normal (the face's on the flat path), not
+                // textured: what a mirror shows is not its own colour.
+                let surroundings = match &context.surroundings {
+                    Some(rays)
+                        if material.shows_surroundings()
+                            && (centre.is_some() || !passing.is_empty()) =>
+                    {
+                        let outward = mix(w, vx.map(|v| v.normal));
+                        let n = match triangle.shading {
+                            TriangleShading::Flat(_) if n_g.dot(outward) < 0.0 => -n_g,
+                            TriangleShading::Flat(_) => n_g,
+                            _ => outward,
+                        };
+                        let point = SurfacePoint {
+                            position: world,
+                            normal: n,
+                            surface: rays.triangle_of(triangle.entity, triangle.mesh_triangle),
+                        };
+                        let v = context.to_viewer(world);
+                        rays.surroundings(context, textures, &point, v, material)
+                    }
+                    _ => [DVec3::ZERO; 2],
+                };
+                let lit = diffuse * texel + specular + surroundings[0] + surroundings[1];
                 let shown = lit.clamp(DVec3::ZERO, DVec3::ONE);
                 for &(k, sample_depth, _, _) in &passing {
                     if transparent {
@@ -446,6 +481,13 @@ impl Band<'_> {
                             material,
                         );
                     }
+                }
+                if let Some(pixel) = self.optics.get_mut(i) {
+                    *pixel = PixelOptics {
+                        reflected: surroundings[0],
+                        refracted: surroundings[1],
+                        kind: OpticalKind::of(material),
+                    };
                 }
                 self.object[i] = if transparent {
                     seen_through(self.object[i], triangle.object)

@@ -7,6 +7,7 @@ use glam::{DVec3, DVec4};
 use crate::lighting;
 use crate::reference::clip;
 use crate::reference::shadow;
+use crate::reference::trace;
 use crate::scene::{AmbientLight, Camera, CameraView, GatheredLights, Material};
 
 /// An object's lights as its shading reads them: the lights, their indices among the
@@ -31,6 +32,8 @@ pub(crate) struct ShadingContext {
     pub lights: Vec<lighting::f64::Light>,
     /// The casters, when some light casts shadows.
     pub shadows: Option<shadow::ShadowRays>,
+    /// Every drawable surface, when some material shows its surroundings (kr, kt).
+    pub surroundings: Option<trace::SceneRays>,
 }
 
 impl ShadingContext {
@@ -44,6 +47,7 @@ impl ShadingContext {
             ambient: world.resource::<AmbientLight>().0.as_dvec3(),
             lights: world.resource::<GatheredLights>().lights.clone(),
             shadows: None,
+            surroundings: None,
         }
     }
 
@@ -224,6 +228,10 @@ pub(crate) struct ClippedTriangle {
     pub draw: usize,
     /// The triangle's own unit normal (either side): where shadow rays step off.
     pub geometric_normal: DVec3,
+    /// The object and the triangle's index in its mesh: the surface a reflected or
+    /// refracted ray leaves.
+    pub entity: Entity,
+    pub mesh_triangle: u32,
 }
 
 /// Per draw, what the rasteriser needs to shade Phong fragments.

@@ -41,6 +41,7 @@ mod frame;
 mod light;
 mod mesh;
 mod msaa;
+mod optics;
 mod shadow;
 mod texture;
 mod transform;
@@ -71,6 +72,7 @@ pub use light::{
 };
 pub use mesh::{Mesh, MeshHandle, MeshStore};
 pub use msaa::{MSAA_COUNTS, Msaa};
+pub use optics::OpticsSettings;
 pub use shadow::{
     CASCADE_BLEND, LightShadowQuality, NotShadowCaster, NotShadowReceiver, ShadowFilter,
     ShadowQuality, ShadowSettings, is_shadow_caster,
@@ -110,6 +112,19 @@ pub struct Material {
     pub texture: Option<TextureHandle>,
     /// Alpha testing (glTF's MASK): fragments whose alpha is below this are not drawn.
     pub alpha_cutoff: Option<f32>,
+    /// Mirror coefficient kr in [0, 1]: the weight of the light arriving along the reflected
+    /// view ray (Whitted's kr·I_r). 0 shows nothing of the surroundings.
+    pub kr: f32,
+    /// Transmission coefficient kt in [0, 1]: the weight of the light arriving along the
+    /// refracted view ray (kt·I_t). Independent of `opacity`, which blends the surface over
+    /// what lies straight behind it.
+    pub kt: f32,
+    /// Index of refraction of the material (the outside's is 1): bends the refracted ray and
+    /// gives Schlick's F. Finite and positive.
+    pub ior: f32,
+    /// Splits kt by Schlick's Fresnel term from the indices (reflected kt·F, transmitted
+    /// kt·(1 − F)) instead of constant weights.
+    pub fresnel: bool,
 }
 
 /// Which highlight term a material uses (the scene file's `specular: Phong | BlinnPhong`).
@@ -143,6 +158,10 @@ impl Material {
         two_sided: false,
         texture: None,
         alpha_cutoff: None,
+        kr: 0.0,
+        kt: 0.0,
+        ior: 1.5,
+        fresnel: false,
     };
 
     /// A rough surface (chalk, unglazed clay): all diffuse, a faint broad sheen.
@@ -190,6 +209,54 @@ impl Material {
         }
     }
 
+    /// A mirror reflecting `kr` of what it faces: dark itself, with a sharp highlight.
+    pub fn mirror(kr: f32) -> Self {
+        Self {
+            ka: Vec3::splat(0.02),
+            kd: Vec3::splat(0.02),
+            ks: Vec3::splat(0.3),
+            shininess: 500.0,
+            kr,
+            ..Self::BASE
+        }
+    }
+
+    /// Clear glass of index `ior`: almost all transmission, split by Fresnel, with a sharp
+    /// highlight and no diffuse colour of its own.
+    pub fn glass(ior: f32) -> Self {
+        Self {
+            ka: Vec3::ZERO,
+            kd: Vec3::ZERO,
+            ks: Vec3::splat(0.5),
+            shininess: 400.0,
+            kt: 0.95,
+            ior,
+            fresnel: true,
+            ..Self::BASE
+        }
+    }
+
+    /// Whether it shows the objects around it (kr or kt above 0).
+    pub fn shows_surroundings(&self) -> bool {
+        self.kr > 0.0 || self.kt > 0.0
+    }
+
+    /// Whitted's directions and weights at this material (see [`crate::lighting::f64::bounce`]).
+    pub fn bounce(
+        &self,
+        normal: glam::DVec3,
+        to_viewer: glam::DVec3,
+    ) -> crate::lighting::f64::Bounce {
+        crate::lighting::f64::bounce(
+            normal,
+            to_viewer,
+            self.kr as f64,
+            self.kt as f64,
+            self.ior as f64,
+            self.fresnel,
+        )
+    }
+
     /// Whether it is drawn in the transparent pass.
     pub fn is_transparent(&self) -> bool {
         self.opacity < 1.0
@@ -235,6 +302,33 @@ impl Material {
                 "material opacity = {} must be in [0, 1]",
                 self.opacity
             ));
+        }
+        for (name, k) in [("kr", self.kr), ("kt", self.kt)] {
+            if !(0.0..=1.0).contains(&k) {
+                return Err(format!("material {name} = {k} must be in [0, 1]"));
+            }
+        }
+        if !self.ior.is_finite() || self.ior <= 0.0 {
+            return Err(format!(
+                "material ior = {} must be finite and > 0",
+                self.ior
+            ));
+        }
+        Ok(())
+    }
+
+    /// Energy conservation, where a scene asks for it: per channel, what the surface returns
+    /// of the light on it (kd + ks + kr + kt) must not exceed 1. The message names the
+    /// channel and the sum.
+    pub fn check_energy(&self) -> Result<(), String> {
+        let sum = self.kd + self.ks + Vec3::splat(self.kr + self.kt);
+        for (channel, value) in ["red", "green", "blue"].into_iter().zip(sum.to_array()) {
+            if value > 1.0 + 1e-6 {
+                return Err(format!(
+                    "kd + ks + kr + kt = {value} in the {channel} channel exceeds 1, \
+                     and the scene asks for energy conservation"
+                ));
+            }
         }
         Ok(())
     }
@@ -284,6 +378,7 @@ pub fn new_world() -> World {
     world.init_resource::<FrameChanges>();
     world.init_resource::<DrawList>();
     world.init_resource::<ShadowSettings>();
+    world.init_resource::<OpticsSettings>();
     world.init_resource::<ShadowList>();
     world
 }

@@ -11,8 +11,8 @@ use bevy_ecs::prelude::*;
 use glam::DAffine3;
 
 use super::{
-    Camera, GlobalTransform, LightComponentVisitor, LightSource, Material, Name, Projection,
-    Transform, for_each_light_component,
+    Camera, GlobalTransform, LightComponentVisitor, LightSource, Material, Name, OpticsSettings,
+    Projection, Transform, for_each_light_component,
 };
 use crate::error::EngineError;
 use crate::scene::values::written;
@@ -106,9 +106,16 @@ pub fn scene_problems(world: &mut World) -> Vec<(Entity, String)> {
             problems.push((e, format!("transform is not finite: {t:?}")));
         }
     }
+    let energy_conservation = world
+        .get_resource::<OpticsSettings>()
+        .is_some_and(|o| o.energy_conservation);
     let mut materials = world.query::<(Entity, &Material)>();
     for (e, m) in materials.iter(world) {
-        if let Err(reason) = m.validate() {
+        let checked = m.validate().and_then(|()| match energy_conservation {
+            true => m.check_energy(),
+            false => Ok(()),
+        });
+        if let Err(reason) = checked {
             problems.push((e, reason));
         }
     }

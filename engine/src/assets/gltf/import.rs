@@ -633,11 +633,66 @@ impl Importer<'_> {
             two_sided: material.double_sided(),
             texture,
             alpha_cutoff,
+            ..Material::BASE
         };
         let mut result = result;
+        self.optics(material, &name, metallic, roughness, &mut result);
         crate::assets::textures::opaque_texture(world, &mut result, &mut self.opaque_copies);
         self.materials[index] = Some(result);
         Ok(result)
+    }
+
+    /// The mirror and glass terms nearest to the material's: KHR_materials_transmission's
+    /// factor as kt (the diffuse it replaces taken out of kd), split by Schlick's Fresnel
+    /// from KHR_materials_ior's index (1.5 when absent, as glTF's default), and a smooth metal
+    /// (metallic above 0.5, roughness below 0.2) as a mirror whose kr falls from its
+    /// metalness at roughness 0 to 0 at roughness 0.2. Each approximation is logged.
+    fn optics(
+        &mut self,
+        material: &gltf::Material,
+        name: &str,
+        metallic: f32,
+        roughness: f32,
+        result: &mut Material,
+    ) {
+        let ior = match material.ior() {
+            Some(ior) if ior.is_finite() && (1.0..=10.0).contains(&ior) => ior,
+            Some(ior) => {
+                self.warn(format!(
+                    "{name}: index of refraction {ior} is outside [1, 10]; 1.5 used"
+                ));
+                1.5
+            }
+            None => 1.5,
+        };
+        if let Some(transmission) = material.transmission() {
+            let factor = transmission.transmission_factor();
+            let factor = if factor.is_finite() {
+                factor.clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            if factor > 0.0 {
+                result.kt = factor * (1.0 - metallic);
+                result.kd *= 1.0 - factor;
+                result.ior = ior;
+                result.fresnel = true;
+                self.warn(format!(
+                    "{name}: transmission {factor} approximated by kt = {} with Schlick's Fresnel at index {ior} (no volume, no roughness)",
+                    result.kt
+                ));
+            }
+            if transmission.transmission_texture().is_some() {
+                self.warn(format!("{name}: transmission textures are not supported"));
+            }
+        }
+        if metallic > 0.5 && roughness < 0.2 {
+            result.kr = (metallic * (1.0 - roughness / 0.2)).clamp(0.0, 1.0);
+            self.warn(format!(
+                "{name}: a smooth metal (metallic {metallic}, roughness {roughness}) approximated by a mirror of kr = {}",
+                result.kr
+            ));
+        }
     }
 
     /// Loads a texture's image; a missing or broken one becomes a magenta checker (visible,

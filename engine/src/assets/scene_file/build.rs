@@ -161,6 +161,8 @@ impl Builder<'_> {
             let msaa = crate::scene::Msaa::new(samples).map_err(|e| settings_error("msaa:", e))?;
             world.insert_resource(msaa);
         }
+        let optics = scene.settings.optics.settings();
+        world.insert_resource(optics);
         // Auto shading, where the settings ask for it, is every camera's setting.
         let auto = scene
             .settings
@@ -185,6 +187,15 @@ impl Builder<'_> {
         let mut opaque_copies = HashMap::new();
         for (name, def) in &scene.materials {
             let mut material = self.material(def, &textures)?;
+            if optics.energy_conservation {
+                material.check_energy().map_err(|e| {
+                    AssetError::invalid(
+                        self.file,
+                        key_place(self.source, name),
+                        format!("material \"{name}\": {e}"),
+                    )
+                })?;
+            }
             opaque_texture(&mut world, &mut material, &mut opaque_copies);
             materials.insert(name.clone(), material);
         }

@@ -72,6 +72,13 @@ pub enum MaterialParam {
     Opacity(f64),
     Specular(SpecularModel),
     TwoSided(bool),
+    /// The mirror coefficient kr.
+    Kr(f64),
+    /// The transmission coefficient kt.
+    Kt(f64),
+    /// The index of refraction.
+    Ior(f64),
+    Fresnel(bool),
 }
 
 /// An object's editable values.
@@ -309,6 +316,7 @@ pub fn as_phong(def: &MaterialDef) -> PhongDef {
             specular: m.specular,
             two_sided: m.two_sided,
             texture: None,
+            optics: OpticsDef::of(&m),
         }
     };
     match def {
@@ -424,6 +432,24 @@ pub fn set_material_param(
             phong.specular = model;
         }
         MaterialParam::TwoSided(on) => phong.two_sided = on,
+        MaterialParam::Kr(v) => {
+            phong.optics.kr = Unit::new(v).map_err(|e| at(format!("kr: {e}")))?
+        }
+        MaterialParam::Kt(v) => {
+            phong.optics.kt = Unit::new(v).map_err(|e| at(format!("kt: {e}")))?
+        }
+        MaterialParam::Ior(v) => {
+            phong.optics.ior = Positive32::new(v).map_err(|e| at(format!("ior: {e}")))?
+        }
+        MaterialParam::Fresnel(on) => phong.optics.fresnel = on,
+    }
+    if world
+        .get_resource::<crate::scene::OpticsSettings>()
+        .is_some_and(|o| o.energy_conservation)
+    {
+        let mut m = Material::BASE;
+        phong.set_coefficients(&mut m);
+        m.check_energy().map_err(at)?;
     }
     for entity in material_users(world, scene, &key) {
         if let Some(mut m) = world.get_mut::<Material>(entity) {
@@ -653,9 +679,13 @@ impl Edit {
                         w => return Err(format!("{w:?} is not Phong or BlinnPhong")),
                     }),
                     "two_sided" => MaterialParam::TwoSided(boolean(3)?),
+                    "kr" => MaterialParam::Kr(number(3)?),
+                    "kt" => MaterialParam::Kt(number(3)?),
+                    "ior" => MaterialParam::Ior(number(3)?),
+                    "fresnel" => MaterialParam::Fresnel(boolean(3)?),
                     other => {
                         return Err(format!(
-                            "unknown material parameter {other:?} (ka, kd, ks, shininess, opacity, specular, two_sided)"
+                            "unknown material parameter {other:?} (ka, kd, ks, shininess, opacity, specular, two_sided, kr, kt, ior, fresnel)"
                         ));
                     }
                 },

@@ -247,6 +247,59 @@ pub struct Settings {
     /// adapter when absent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub msaa: Option<u32>,
+    /// How far mirror and glass rays are followed, and whether materials must conserve
+    /// energy.
+    #[serde(default, skip_serializing_if = "OpticsSettingsDef::is_default")]
+    pub optics: OpticsSettingsDef,
+}
+
+/// The scene's `optics: (depth: 5, energy_conservation: false)`, either field optional.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct OpticsSettingsDef {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub depth: Option<RayDepth>,
+    #[serde(default, skip_serializing_if = "is_no")]
+    pub energy_conservation: bool,
+}
+
+impl OpticsSettingsDef {
+    fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// The resource these settings give.
+    pub fn settings(&self) -> crate::scene::OpticsSettings {
+        let base = crate::scene::OpticsSettings::default();
+        crate::scene::OpticsSettings {
+            depth: self.depth.map_or(base.depth, |d| d.0),
+            energy_conservation: self.energy_conservation,
+        }
+    }
+}
+
+/// A recursion depth for reflected and refracted rays, at most [`limits::MAX_RAY_DEPTH`],
+/// refused where written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RayDepth(pub u32);
+
+impl<'de> Deserialize<'de> for RayDepth {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = u64::deserialize(d)?;
+        if v > limits::MAX_RAY_DEPTH as u64 {
+            return Err(D::Error::custom(format!(
+                "a depth of {v} bounces is past the limit of {}",
+                limits::MAX_RAY_DEPTH
+            )));
+        }
+        Ok(Self(v as u32))
+    }
+}
+
+impl Serialize for RayDepth {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u32(self.0)
+    }
 }
 
 impl Default for Settings {
@@ -260,6 +313,7 @@ impl Default for Settings {
             shadows: ShadowQualityDef::default(),
             gltf_light_shadows: false,
             msaa: None,
+            optics: OpticsSettingsDef::default(),
         }
     }
 }
@@ -349,6 +403,41 @@ pub struct PhongDef {
     pub specular: SpecularModel,
     pub two_sided: bool,
     pub texture: Option<String>,
+    /// The mirror and transmission coefficients, the index of refraction and the Fresnel
+    /// switch (Whitted's kr·I_r + kt·I_t).
+    pub optics: OpticsDef,
+}
+
+/// A material's mirror and glass terms as the file gives them; all absent is kr = kt = 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OpticsDef {
+    pub kr: Unit,
+    pub kt: Unit,
+    pub ior: Positive32,
+    pub fresnel: bool,
+}
+
+impl Default for OpticsDef {
+    fn default() -> Self {
+        Self {
+            kr: Unit(Material::BASE.kr),
+            kt: Unit(Material::BASE.kt),
+            ior: Positive32(Material::BASE.ior),
+            fresnel: Material::BASE.fresnel,
+        }
+    }
+}
+
+impl OpticsDef {
+    /// The file's terms of `material`.
+    pub(crate) fn of(material: &Material) -> Self {
+        Self {
+            kr: Unit(material.kr),
+            kt: Unit(material.kt),
+            ior: Positive32(material.ior),
+            fresnel: material.fresnel,
+        }
+    }
 }
 
 impl PhongDef {
@@ -363,6 +452,10 @@ impl PhongDef {
         material.opacity = self.opacity.0;
         material.specular = self.specular;
         material.two_sided = self.two_sided;
+        material.kr = self.optics.kr.0;
+        material.kt = self.optics.kt.0;
+        material.ior = self.optics.ior.0;
+        material.fresnel = self.optics.fresnel;
     }
 }
 
@@ -390,7 +483,35 @@ enum MaterialSyntax {
         two_sided: bool,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         texture: Option<String>,
+        #[serde(default = "zero", skip_serializing_if = "is_zero")]
+        kr: Unit,
+        #[serde(default = "zero", skip_serializing_if = "is_zero")]
+        kt: Unit,
+        #[serde(default = "base_ior", skip_serializing_if = "is_base_ior")]
+        ior: Positive32,
+        #[serde(default, skip_serializing_if = "is_no")]
+        fresnel: bool,
     },
+}
+
+fn zero() -> Unit {
+    Unit(0.0)
+}
+
+fn is_zero(v: &Unit) -> bool {
+    v.0 == 0.0
+}
+
+fn base_ior() -> Positive32 {
+    Positive32(Material::BASE.ior)
+}
+
+fn is_base_ior(v: &Positive32) -> bool {
+    v.0 == Material::BASE.ior
+}
+
+fn is_no(v: &bool) -> bool {
+    !*v
 }
 
 impl From<MaterialSyntax> for MaterialDef {
@@ -411,6 +532,10 @@ impl From<MaterialSyntax> for MaterialDef {
                 specular,
                 two_sided,
                 texture,
+                kr,
+                kt,
+                ior,
+                fresnel,
             } => MaterialDef::Phong(PhongDef {
                 ka,
                 kd,
@@ -420,6 +545,12 @@ impl From<MaterialSyntax> for MaterialDef {
                 specular,
                 two_sided,
                 texture,
+                optics: OpticsDef {
+                    kr,
+                    kt,
+                    ior,
+                    fresnel,
+                },
             }),
         }
     }
@@ -443,6 +574,13 @@ impl From<MaterialDef> for MaterialSyntax {
                 specular,
                 two_sided,
                 texture,
+                optics:
+                    OpticsDef {
+                        kr,
+                        kt,
+                        ior,
+                        fresnel,
+                    },
             }) => MaterialSyntax::Phong {
                 ka,
                 kd,
@@ -452,6 +590,10 @@ impl From<MaterialDef> for MaterialSyntax {
                 specular,
                 two_sided,
                 texture,
+                kr,
+                kt,
+                ior,
+                fresnel,
             },
         }
     }

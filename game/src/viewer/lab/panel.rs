@@ -326,6 +326,7 @@ fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl F
         opacity,
         specular,
         two_sided,
+        optics,
         ..
     } = as_phong(&scene.materials[key]);
     let material = |param| Edit::Material {
@@ -374,6 +375,33 @@ fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl F
         let mut two = two_sided;
         if ui.checkbox(&mut two, "two-sided").changed() {
             set(material(MaterialParam::TwoSided(two)));
+        }
+        ui.end_row();
+        for (label, value, make) in [
+            (
+                "mirror kr",
+                optics.kr.0,
+                MaterialParam::Kr as fn(f64) -> MaterialParam,
+            ),
+            ("transmission kt", optics.kt.0, MaterialParam::Kt),
+        ] {
+            ui.label(label);
+            let mut v = value;
+            if ui.add(egui::Slider::new(&mut v, 0.0..=1.0)).changed() {
+                set(material(make(v as f64)));
+            }
+            ui.end_row();
+        }
+        ui.label("index of refraction");
+        let mut ior = optics.ior.0;
+        if ui.add(egui::Slider::new(&mut ior, 1.0..=3.0)).changed() {
+            set(material(MaterialParam::Ior(ior as f64)));
+        }
+        ui.end_row();
+        ui.label("");
+        let mut fresnel = optics.fresnel;
+        if ui.checkbox(&mut fresnel, "Fresnel (Schlick)").changed() {
+            set(material(MaterialParam::Fresnel(fresnel)));
         }
         ui.end_row();
     });

@@ -1,0 +1,266 @@
+//! Mirrors and glass (Whitted's kr·I_r + kt·I_t) in the f64 reference, against hand-computed
+//! answers: a ray through a glass slab comes out parallel and shifted by d·sin(θ − θt)/cos θt;
+//! a glass sphere bends a ray by 2(θ − θt); two facing mirrors show as many images as the
+//! scene's depth; the critical angle; and materials with kr = kt = 0 render as before.
+//!
+//! Tolerances: the paths are f64 arithmetic over a handful of surfaces; 1e-9 on positions
+//! and directions leaves ~10⁶ times the rounding of coordinates of size 10 and is far below
+//! anything a wrong formula gives (the shifts measured are of order 0.1).
+
+mod support;
+
+use bevy_ecs::prelude::*;
+use engine::reference::analytic::AnalyticShape;
+use engine::reference::trace::probe_rays;
+use engine::reference::{OpticalKind, render_reference};
+use engine::scene::{
+    AmbientLight, ClearColour, Material, Mesh, MeshStore, OpticsSettings, Transform, new_world,
+};
+use engine::scenes::camera_looking;
+use glam::{DQuat, DVec3, UVec2, Vec3};
+
+/// A material that shows only what it transmits: no local terms, no Fresnel.
+fn clear_glass(ior: f32) -> Material {
+    Material {
+        ka: Vec3::ZERO,
+        kd: Vec3::ZERO,
+        ks: Vec3::ZERO,
+        kt: 1.0,
+        ior,
+        ..Material::BASE
+    }
+}
+
+/// A perfect mirror of coefficient `kr` with no colour of its own.
+fn bare_mirror(kr: f32) -> Material {
+    Material {
+        ka: Vec3::ZERO,
+        kd: Vec3::ZERO,
+        ks: Vec3::ZERO,
+        kr,
+        two_sided: true,
+        ..Material::BASE
+    }
+}
+
+/// An empty stage: a camera far off (it only scales the rays' step off each surface), a
+/// clear colour of 1 in green.
+fn stage() -> World {
+    let mut world = new_world();
+    world.insert_resource(AmbientLight(Vec3::ZERO));
+    world.insert_resource(ClearColour(Vec3::new(0.0, 1.0, 0.0)));
+    world.spawn(camera_looking(
+        DVec3::new(0.0, 0.0, 50.0),
+        DVec3::ZERO,
+        40.0,
+    ));
+    world
+}
+
+fn spawn(world: &mut World, mesh: Mesh, material: Material, transform: Transform) {
+    let handle = world.resource_mut::<MeshStore>().add(mesh);
+    world.spawn((handle, material, transform));
+}
+
+#[test]
+fn a_ray_through_a_glass_slab_leaves_parallel_shifted_by_the_known_amount() {
+    let (n, thickness) = (1.5f64, 1.0f64);
+    let mut world = stage();
+    // A 20 × 1 × 20 slab, its top at y = 0.5.
+    spawn(
+        &mut world,
+        Mesh::cube(1.0),
+        clear_glass(n as f32),
+        Transform::IDENTITY.with_scale(DVec3::new(20.0, thickness, 20.0)),
+    );
+    for degrees in [5.0f64, 30.0, 60.0, 85.0] {
+        let theta = degrees.to_radians();
+        let direction = DVec3::new(theta.sin(), -theta.cos(), 0.0);
+        let origin = DVec3::new(0.0, 0.5, 0.0) - direction * 3.0;
+        let probe = &probe_rays(&mut world, &[(origin, direction)], &[]).expect("probes")[0];
+        assert_eq!(
+            probe.path.len(),
+            2,
+            "{degrees}°: in and out, {:?}",
+            probe.path
+        );
+        let out = probe.escapes.expect("the ray leaves below the slab");
+        assert!(
+            (out - direction).length() < 1e-9,
+            "{degrees}°: {out} vs {direction}"
+        );
+        // The shift: the distance between the exit ray and the straight line.
+        let theta_t = (theta.sin() / n).asin();
+        let expected = thickness * (theta - theta_t).sin() / theta_t.cos();
+        let exit = probe.path[1].point;
+        assert!(
+            (exit.y + 0.5).abs() < 1e-9,
+            "exits through the bottom: {exit}"
+        );
+        let off_line = (exit - origin) - direction * (exit - origin).dot(direction);
+        assert!(
+            (off_line.length() - expected).abs() < 1e-9,
+            "{degrees}°: shifted {} instead of {expected}",
+            off_line.length()
+        );
+        // What it brings back is what lies past the slab: the clear colour, all of it.
+        assert!(
+            (probe.radiance - DVec3::Y).length() < 1e-12,
+            "{}",
+            probe.radiance
+        );
+    }
+}
+
+#[test]
+fn inside_glass_past_the_critical_angle_the_light_is_totally_reflected() {
+    let n = 1.5f64;
+    let critical = (1.0 / n).asin();
+    let mut world = stage();
+    spawn(
+        &mut world,
+        Mesh::cube(1.0),
+        clear_glass(n as f32),
+        Transform::IDENTITY.with_scale(DVec3::new(20.0, 1.0, 20.0)),
+    );
+    for (theta, total) in [(critical - 1e-6, false), (critical + 1e-6, true)] {
+        // From inside the slab's middle, up to its top face at θ from the normal.
+        let direction = DVec3::new(theta.sin(), theta.cos(), 0.0);
+        let probe = &probe_rays(&mut world, &[(DVec3::ZERO, direction)], &[]).expect("probes")[0];
+        let first = probe.path[0];
+        assert!((first.point.y - 0.5).abs() < 1e-9);
+        assert_eq!(first.reflected, total, "θ − θc = {:e}", theta - critical);
+        if total {
+            assert_eq!(first.weights, [1.0, 0.0]);
+            assert!((first.direction - DVec3::new(theta.sin(), -theta.cos(), 0.0)).length() < 1e-9);
+        } else {
+            // Just under it the ray leaves grazing the surface.
+            assert!(first.direction.y > 0.0 && first.direction.y < 0.01);
+        }
+    }
+}
+
+#[test]
+fn a_glass_sphere_bends_a_ray_twice_by_the_known_angle() {
+    let (n, radius) = (1.5f64, 1.0f64);
+    let mut world = stage();
+    let sphere = AnalyticShape::Sphere {
+        center: DVec3::ZERO,
+        radius,
+    };
+    for b in [0.1f64, 0.5, 0.9] {
+        // A ray along −z at height b: incidence θ with sin θ = b / R.
+        let origin = DVec3::new(0.0, b, 5.0);
+        let probe = &probe_rays(
+            &mut world,
+            &[(origin, DVec3::NEG_Z)],
+            &[(sphere, clear_glass(n as f32))],
+        )
+        .expect("probes")[0];
+        assert_eq!(probe.path.len(), 2, "b = {b}: {:?}", probe.path);
+        for step in &probe.path {
+            assert!((step.point.length() - radius).abs() < 1e-9);
+            assert!(!step.reflected);
+        }
+        let theta = (b / radius).asin();
+        let theta_t = (theta.sin() / n).asin();
+        let deviation = 2.0 * (theta - theta_t);
+        let out = probe.escapes.expect("leaves the sphere");
+        // Bent towards the axis (downwards, for a ray above it).
+        let expected = DVec3::new(0.0, -deviation.sin(), -deviation.cos());
+        assert!(
+            (out - expected).length() < 1e-9,
+            "b = {b}: {out} vs {expected}"
+        );
+    }
+}
+
+#[test]
+fn two_facing_mirrors_show_as_many_images_as_the_depth() {
+    let kr = 0.5f32;
+    let mut world = stage();
+    // Mirrors at x = ±1, 2 × 2 (z in [−1, 1]); a plane faces +Y, turned to face ∓X.
+    for side in [-1.0, 1.0] {
+        spawn(
+            &mut world,
+            Mesh::plane(2.0, 1),
+            bare_mirror(kr),
+            Transform::from_xyz(side, 0.0, 0.0)
+                .with_rotation(DQuat::from_rotation_z(side * std::f64::consts::FRAC_PI_2)),
+        );
+    }
+    // Along +x, drifting 0.1 in z per unit of x: mirrors met at z = 0.1, 0.3, 0.5, 0.7, 0.9,
+    // then the ray passes the mirrors' edge and meets the clear colour.
+    let ray = (DVec3::ZERO, DVec3::new(1.0, 0.0, 0.1));
+    for depth in [3u32, 4, 5, 6, 16] {
+        world.insert_resource(OpticsSettings {
+            depth,
+            ..Default::default()
+        });
+        let probe = &probe_rays(&mut world, &[ray], &[]).expect("probes")[0];
+        let expected = if depth >= 5 { (kr as f64).powi(5) } else { 0.0 };
+        assert!(
+            (probe.radiance.y - expected).abs() < 1e-12 && probe.radiance.x == 0.0,
+            "depth {depth}: {} instead of {expected} in green",
+            probe.radiance
+        );
+        assert_eq!(probe.path.len(), 5.min(depth as usize + 1), "depth {depth}");
+        let last = probe.path.last().expect("a mirror is met");
+        let expected_z = 0.1 + 0.2 * (probe.path.len() - 1) as f64;
+        assert!((last.point.z - expected_z).abs() < 1e-9, "{}", last.point);
+    }
+}
+
+#[test]
+fn materials_without_mirror_or_glass_terms_render_as_before_whatever_their_index() {
+    // The default scene with every material's index and Fresnel switch changed but kr = kt =
+    // 0: the reference and the GPU give the same bytes as the scene itself.
+    let size = UVec2::new(160, 120);
+    let mut plain = engine::scenes::build("default").expect("built-in");
+    let mut changed = engine::scenes::build("default").expect("built-in");
+    for mut m in changed.query::<&mut Material>().iter_mut(&mut changed) {
+        m.ior = 2.4;
+        m.fresnel = true;
+    }
+    let a = render_reference(&mut plain, size).expect("renders");
+    let b = render_reference(&mut changed, size).expect("renders");
+    assert!(a.optics.is_empty() && b.optics.is_empty());
+    assert_eq!(a.to_srgb8(), b.to_srgb8());
+    assert_eq!(a.unclamped, b.unclamped);
+    let gpu_a = support::render(&mut plain, size.x, size.y);
+    let gpu_b = support::render(&mut changed, size.x, size.y);
+    assert_eq!(gpu_a, gpu_b);
+}
+
+#[test]
+fn the_reference_shows_mirror_pixels_and_depth_zero_leaves_only_the_local_terms() {
+    let size = UVec2::new(96, 72);
+    let mut world = engine::scenes::build("mirror-plane").expect("built-in");
+    let image = render_reference(&mut world, size).expect("renders");
+    let mirror: Vec<usize> = (0..image.optics.len())
+        .filter(|&i| image.optics[i].kind == OpticalKind::Mirror)
+        .collect();
+    assert!(
+        mirror.len() > image.optics.len() / 5,
+        "{} mirror pixels",
+        mirror.len()
+    );
+    // The floor shows the red sphere: some mirror pixels reflect far more red than green.
+    let red = mirror
+        .iter()
+        .filter(|&&i| image.optics[i].reflected.x > 2.0 * image.optics[i].reflected.y + 0.05)
+        .count();
+    assert!(red > 30, "{red} mirror pixels show the red sphere");
+    // At depth 0 the mirror shows nothing: its colour is its local terms alone, as with kr = 0.
+    world.insert_resource(OpticsSettings {
+        depth: 0,
+        ..Default::default()
+    });
+    let flat = render_reference(&mut world, size).expect("renders");
+    for mut m in world.query::<&mut Material>().iter_mut(&mut world) {
+        m.kr = 0.0;
+    }
+    let without = render_reference(&mut world, size).expect("renders");
+    assert_eq!(flat.unclamped, without.unclamped);
+    assert_ne!(image.unclamped, without.unclamped);
+}
