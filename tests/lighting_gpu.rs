@@ -268,9 +268,15 @@ fn adversarial_cases() -> Vec<ProbeCase> {
 }
 
 fn run_on_gpu(cases: &[ProbeCase]) -> Vec<[f32; 4]> {
+    run_probe(include_str!("lighting_probe.wgsl"), "probe", cases, 1)
+}
+
+/// Runs `entry` of the lighting library with `probe` appended over `cases`, reading back
+/// `outputs` vec4s per case.
+fn run_probe<T: Pod>(probe: &str, entry: &str, cases: &[T], outputs: usize) -> Vec<[f32; 4]> {
     let renderer = support::renderer();
     let (device, queue) = (&renderer.gpu.device, &renderer.gpu.queue);
-    let source = engine::render::shaders::lighting_library() + include_str!("lighting_probe.wgsl");
+    let source = engine::render::shaders::lighting_library() + probe;
     let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("lighting probe"),
         source: wgpu::ShaderSource::Wgsl(source.into()),
@@ -279,7 +285,7 @@ fn run_on_gpu(cases: &[ProbeCase]) -> Vec<[f32; 4]> {
         label: Some("lighting probe"),
         layout: None,
         module: &module,
-        entry_point: Some("probe"),
+        entry_point: Some(entry),
         compilation_options: Default::default(),
         cache: None,
     });
@@ -288,7 +294,7 @@ fn run_on_gpu(cases: &[ProbeCase]) -> Vec<[f32; 4]> {
         contents: bytemuck::cast_slice(cases),
         usage: wgpu::BufferUsages::STORAGE,
     });
-    let size = (cases.len() * 16) as u64;
+    let size = (cases.len() * 16 * outputs) as u64;
     let output = device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("results"),
         size,
@@ -421,5 +427,105 @@ fn wgsl_lighting_matches_the_rust_f64_model_on_random_and_adversarial_inputs() {
     assert!(
         ill_conditioned < 100,
         "{ill_conditioned} ill-conditioned cases"
+    );
+}
+
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable)]
+struct BounceCase {
+    normal: [f32; 3],
+    kr: f32,
+    to_viewer: [f32; 3],
+    kt: f32,
+    ior: f32,
+    fresnel: u32,
+    pad: [f32; 2],
+}
+
+/// The WGSL `bounce` (mirror and refracted directions, their weights) against the f64 one on
+/// the same f32 inputs. Bound: the directions are a few operations deep (a dot, a sqrt, a
+/// normalisation), so within 1e-5 of the f64 ones, except T near the critical angle, where
+/// dT/dk grows as 1/√k: there T is checked only where cos θt > 0.01 (error below 1e-3), and a
+/// case whose f32 and f64 answers disagree on total internal reflection must lie within
+/// 1e-4 of it (|k| < 1e-4, one rounding either side); the weights likewise (see below).
+#[test]
+fn wgsl_bounce_matches_the_rust_f64_one() {
+    let mut rng = SplitMix64(77);
+    let mut cases = Vec::new();
+    for i in 0..20_000 {
+        let normal = rng.unit_vector() * rng.range(0.5, 2.0);
+        let mut to_viewer = rng.unit_vector();
+        // A share of grazing views, where the model's branches switch.
+        if i % 5 == 0 {
+            let n = normal.normalize();
+            to_viewer = (to_viewer - n * to_viewer.dot(n) * rng.range(0.98, 1.0)).normalize();
+        }
+        let f = |v: DVec3| v.as_vec3().to_array();
+        cases.push(BounceCase {
+            normal: f(normal),
+            kr: rng.range(0.0, 1.0) as f32,
+            to_viewer: f(to_viewer),
+            kt: rng.range(0.0, 1.0) as f32,
+            ior: rng.range(0.3, 3.0) as f32,
+            fresnel: (rng.next_u64() % 2) as u32,
+            pad: [0.0; 2],
+        });
+    }
+    let out = run_probe(include_str!("bounce_probe.wgsl"), "bounce_probe", &cases, 2);
+    let (mut total_reflections, mut near_critical) = (0, 0);
+    for (i, c) in cases.iter().enumerate() {
+        let d = |a: [f32; 3]| Vec3::from_array(a).as_dvec3();
+        let (n, v) = (d(c.normal), d(c.to_viewer));
+        let exact =
+            lighting::f64::bounce(n, v, c.kr as f64, c.kt as f64, c.ior as f64, c.fresnel != 0);
+        let [r, t] = [out[2 * i], out[2 * i + 1]];
+        let gpu_r = Vec3::new(r[0], r[1], r[2]).as_dvec3();
+        let gpu_t = Vec3::new(t[0], t[1], t[2]).as_dvec3();
+        assert!(gpu_r.is_finite() && gpu_t.is_finite() && r[3].is_finite() && t[3].is_finite());
+        let cos_i = n.normalize().dot(v).abs();
+        let eta = if n.dot(v) >= 0.0 {
+            1.0 / c.ior as f64
+        } else {
+            c.ior as f64
+        };
+        let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+        if (gpu_t == DVec3::ZERO) != (exact.refracted == DVec3::ZERO) {
+            assert!(k.abs() < 1e-4, "case {i}: TIR disagrees at k = {k}: {c:?}");
+            near_critical += 1;
+            continue;
+        }
+        total_reflections += usize::from(exact.refracted == DVec3::ZERO);
+        assert!(
+            (gpu_r - exact.reflected).length() < 1e-5,
+            "case {i}: R {gpu_r} vs {}",
+            exact.reflected
+        );
+        // Schlick's F leaving the glass uses cos θt = √k, whose slope grows as 1/√k: an f32
+        // rounding of k (~1e-7) moves F by up to 2.5e-7/√k.
+        let weight_bound = 1e-5 + if k > 0.0 { 3e-7 / k.sqrt() } else { 0.0 };
+        assert!(
+            (r[3] as f64 - exact.reflect_weight).abs() < weight_bound,
+            "case {i}: w_r"
+        );
+        assert!(
+            (t[3] as f64 - exact.refract_weight).abs() < weight_bound,
+            "case {i}: w_t"
+        );
+        if exact.refracted.dot(n.normalize()).abs() > 0.01 {
+            assert!(
+                (gpu_t - exact.refracted).length() < 1e-3,
+                "case {i}: T {gpu_t} vs {}",
+                exact.refracted
+            );
+        }
+    }
+    // Both branches are exercised.
+    assert!(
+        total_reflections > 1_000,
+        "{total_reflections} total internal reflections"
+    );
+    assert!(
+        near_critical < 20,
+        "{near_critical} cases at the critical angle"
     );
 }

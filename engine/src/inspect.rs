@@ -3,13 +3,15 @@
 //! A ray through the pixel centre is cast in f64 against the triangles of every item of the
 //! frame's draw list; at the nearest hit the normal is interpolated as Phong shading does, and each
 //! of the object's lights is broken down factor by factor with the engine's lighting model,
-//! with its exact shadow (a ray to the light, as the reference traces it) where it casts one.
+//! with its exact shadow (a ray to the light, as the reference traces it) where it casts one,
+//! and, at a mirror or glass, the reflected and refracted terms with the rays' paths.
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4, UVec2};
 
 use crate::colour::luminance;
 use crate::lighting::f64::{Breakdown, Light, light_breakdown, safe_normalize};
+use crate::reference::trace::{SurroundingsAt, surroundings_at};
 use crate::scene::{AmbientLight, DrawItem, DrawList, GatheredLights, Material, MeshStore, Name};
 use crate::systems::{RenderView, render_view};
 
@@ -43,7 +45,10 @@ pub struct Inspection {
     /// ka·Ia.
     pub ambient: DVec3,
     pub lights: Vec<LightTerm>,
-    /// The sum, before clamping (and before any texture).
+    /// What a mirror or glass shows there (kr·I_r, kt·I_t, the rays' paths), traced
+    /// exactly; None for a material without kr or kt.
+    pub surroundings: Option<SurroundingsAt>,
+    /// The sum, before clamping (and before any texture), the two terms included.
     pub total: DVec3,
 }
 
@@ -90,13 +95,13 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
     // What the frame draws: the draw list's items (a two-sided transparent object's two
     // items hit alike; the first wins).
     let (store, list) = (world.resource::<MeshStore>(), world.resource::<DrawList>());
-    let mut best: Option<(f64, &DrawItem, DVec3, DVec3, DVec3)> = None;
+    let mut best: Option<(f64, &DrawItem, u32, DVec3, DVec3, DVec3)> = None;
     for item in &list.items {
         let Some(mesh) = store.get(item.mesh) else {
             continue;
         };
         let m = DMat4::from(item.world_from_local);
-        for tri in mesh.indices.chunks_exact(3) {
+        for (index, tri) in mesh.indices.chunks_exact(3).enumerate() {
             let [a, b, c] =
                 [0, 1, 2].map(|k| m.transform_point3(mesh.positions[tri[k] as usize].as_dvec3()));
             if let Some((t, u, v)) = intersect(origin, dir, a, b, c)
@@ -107,6 +112,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
                 best = Some((
                     t,
                     item,
+                    index as u32,
                     origin + dir * t,
                     item.normal_matrix() * local_normal,
                     (b - a).cross(c - a).normalize_or_zero(),
@@ -114,7 +120,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
             }
         }
     }
-    let (_, item, position, normal, geometric_normal) = best?;
+    let (_, item, triangle, position, normal, geometric_normal) = best?;
     let (entity, material, receives) = (item.entity, item.material, item.receives_shadows);
     let ids: Vec<usize> = match list.lights_of(item) {
         Some(ids) => ids.iter().map(|&i| i as usize).collect(),
@@ -122,6 +128,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
     };
     let item_lights = list.lights_of(item).map(<[u16]>::to_vec);
     let mut normal = safe_normalize(normal);
+    let outward = normal;
     let to_viewer = if projection.is_orthographic() {
         -dir
     } else {
@@ -152,7 +159,18 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
         .collect();
     let term =
         |t: &LightTerm| (t.breakdown.diffuse + t.breakdown.specular) * t.shadow.unwrap_or(1.0);
-    let total = ambient + terms.iter().map(term).sum::<DVec3>();
+    let surroundings = surroundings_at(
+        world,
+        (entity, triangle),
+        position,
+        outward,
+        to_viewer,
+        &material,
+    );
+    let seen = surroundings
+        .as_ref()
+        .map_or(DVec3::ZERO, |s| s.terms[0] + s.terms[1]);
+    let total = ambient + terms.iter().map(term).sum::<DVec3>() + seen;
     let whole = luminance(total).max(1e-12);
     for t in &mut terms {
         t.share = luminance(term(t)) / whole;
@@ -166,6 +184,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
         material,
         ambient,
         lights: terms,
+        surroundings,
         total,
     })
 }
@@ -194,5 +213,29 @@ mod tests {
             inspect_pixel(&mut world, size, 0, 0).is_none(),
             "the corner shows no object"
         );
+    }
+
+    #[test]
+    fn at_a_mirror_the_inspector_gives_the_reference_colour_and_the_rays() {
+        let mut world = crate::scenes::build("mirror-plane").expect("built-in");
+        let size = UVec2::new(80, 60);
+        let reference = crate::reference::render_reference(&mut world, size).unwrap();
+        // A floor pixel below the sphere, where its image lies.
+        let (x, y) = (33, 44);
+        let i = inspect_pixel(&mut world, size, x, y).expect("the floor");
+        let at = reference.index(x, y);
+        let s = i.surroundings.as_ref().expect("a mirror");
+        // The same ray from a point found two ways (a ray cast here, interpolation there).
+        assert!(
+            (s.terms[0] - reference.optics[at].reflected)
+                .abs()
+                .max_element()
+                < 1e-9
+        );
+        assert!((i.total - reference.unclamped[at]).abs().max_element() < 1e-9);
+        // The mirror ray goes up and meets the red sphere, which shows nothing further.
+        let (path, escapes) = &s.paths[0];
+        assert!(path.is_empty() && escapes.is_none(), "{path:?} {escapes:?}");
+        assert!(s.bounce.reflected.y > 0.0 && s.terms[0].x > 2.0 * s.terms[0].y);
     }
 }

@@ -471,7 +471,8 @@ pub fn probe_rays(
             let tracer = Tracer::new(&scene, &context, textures);
             let radiance =
                 tracer.radiance(origin, SurfaceId::Nothing, direction, scene.depth + 1, 1.0);
-            let (path, escapes) = scene.path(origin, direction);
+            let (path, escapes) =
+                scene.path(origin, SurfaceId::Nothing, direction, scene.depth + 1);
             RayProbe {
                 radiance,
                 path,
@@ -482,11 +483,18 @@ pub fn probe_rays(
 }
 
 impl SceneRays {
-    /// The stronger branch of a ray, surface after surface, to the scene's depth.
-    fn path(&self, origin: DVec3, direction: DVec3) -> (Vec<PathStep>, Option<DVec3>) {
+    /// The stronger branch of a ray from `origin` on `leaving`, surface after surface, over
+    /// at most `surfaces` surfaces.
+    fn path(
+        &self,
+        origin: DVec3,
+        leaving: SurfaceId,
+        direction: DVec3,
+        surfaces: u32,
+    ) -> (Vec<PathStep>, Option<DVec3>) {
         let mut path = Vec::new();
-        let (mut from, mut leaving, mut direction) = (origin, SurfaceId::Nothing, direction);
-        for _ in 0..=self.depth {
+        let (mut from, mut leaving, mut direction) = (origin, leaving, direction);
+        for _ in 0..surfaces {
             let Some(hit) = self.nearest(from, direction, leaving) else {
                 return (path, Some(direction));
             };
@@ -506,4 +514,61 @@ impl SceneRays {
         }
         (path, None)
     }
+}
+
+/// What a mirror or glass surface shows at one point, term by term: the inspector's readout.
+#[derive(Clone, Debug)]
+pub struct SurroundingsAt {
+    /// The two directions and their weights.
+    pub bounce: lighting::f64::Bounce,
+    /// w_r·I_r and w_t·I_t.
+    pub terms: [DVec3; 2],
+    /// Where the reflected and the refracted ray go on (their stronger branches), and the
+    /// direction each leaves the scene in, if it does.
+    pub paths: [(Vec<PathStep>, Option<DVec3>); 2],
+}
+
+/// [`SurroundingsAt`] at `position` on triangle `triangle` (its index in the mesh's index
+/// list) of `entity`, whose mesh normal there is `normal` (not turned to the viewer), seen
+/// along `to_viewer`; None where the material shows nothing of its surroundings. Runs after
+/// the pipeline schedule (a camera is needed).
+pub fn surroundings_at(
+    world: &mut World,
+    (entity, triangle): (Entity, u32),
+    position: DVec3,
+    normal: DVec3,
+    to_viewer: DVec3,
+    material: &Material,
+) -> Option<SurroundingsAt> {
+    if !material.shows_surroundings() {
+        return None;
+    }
+    let crate::systems::RenderView { camera, view, .. } =
+        crate::systems::render_view(world).ok()?;
+    let mut context = ShadingContext::for_camera(world, &camera, &view);
+    context.shadows = crate::reference::shadow::ShadowRays::of(world);
+    let scene = SceneRays::build(world);
+    let point = SurfacePoint {
+        position,
+        normal,
+        surface: scene.triangle_of(entity, triangle),
+    };
+    let textures = world.resource::<TextureStore>();
+    let terms = scene.surroundings(&context, textures, &point, to_viewer, material);
+    let bounce = material.bounce(normal, to_viewer);
+    let path = |weight: f64, direction: DVec3| {
+        if weight > 0.0 && direction != DVec3::ZERO {
+            scene.path(position, point.surface, direction, scene.depth)
+        } else {
+            (Vec::new(), None)
+        }
+    };
+    Some(SurroundingsAt {
+        bounce,
+        terms,
+        paths: [
+            path(bounce.reflect_weight, bounce.reflected),
+            path(bounce.refract_weight, bounce.refracted),
+        ],
+    })
 }

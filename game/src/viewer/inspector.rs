@@ -327,6 +327,33 @@ impl Inspector {
             arrow(t.breakdown.to_light, overlay::YELLOW);
             arrow(t.breakdown.reflected, overlay::MAGENTA);
         }
+        // A mirror's or glass's rays: the mirror ray white, the refracted red, each on to
+        // the surfaces its stronger branch meets and out along where it leaves.
+        if let Some(s) = &i.surroundings {
+            let directions = [s.bounce.reflected, s.bounce.refracted];
+            for (((path, escapes), first), colour) in s
+                .paths
+                .iter()
+                .zip(directions)
+                .zip([overlay::WHITE, overlay::RED])
+            {
+                if first == DVec3::ZERO {
+                    continue;
+                }
+                let mut from = i.position;
+                let mut direction = first;
+                for step in path {
+                    if let (Some(a), Some(b)) = (project(from), project(step.point)) {
+                        self.canvas.line(a, b, colour);
+                    }
+                    (from, direction) = (step.point, step.direction);
+                }
+                let out = escapes.unwrap_or(direction);
+                if let (Some(a), Some(b)) = (project(from), project(from + out * scale * 2.0)) {
+                    self.canvas.line(a, b, colour);
+                }
+            }
+        }
     }
 }
 
@@ -381,6 +408,28 @@ fn readout_lines(i: &Inspection) -> Vec<(String, [u8; 4])> {
                     overlay::YELLOW,
                 ));
             }
+        }
+        if let Some(s) = &i.surroundings {
+            lines.push((
+                format!(
+                    "kr {}  kt {}  ior {}{}",
+                    m.kr,
+                    m.kt,
+                    m.ior,
+                    if m.fresnel { "  Fresnel" } else { "" }
+                ),
+                overlay::GREY,
+            ));
+            lines.push((
+                format!(
+                    "w_r {:.3} w_r.I_r {}  w_t {:.3} w_t.I_t {}",
+                    s.bounce.reflect_weight,
+                    v3(s.terms[0]),
+                    s.bounce.refract_weight,
+                    v3(s.terms[1])
+                ),
+                overlay::WHITE,
+            ));
         }
         lines.push((format!("I = {}", v3(i.total)), overlay::WHITE));
         lines
