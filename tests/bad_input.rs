@@ -1552,16 +1552,16 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
         (material("ior: 0"), ":2:8: 0 must be a finite number > 0"),
         (
             material("ior: -1.5"),
-            ":2:11: -1.5 must be a finite number > 0",
+            ":2:8: -1.5 must be a finite number > 0",
         ),
         (
             material("ior: inf"),
-            ":2:10: inf must be a finite number > 0",
+            ":2:8: inf must be a finite number > 0",
         ),
-        (material("kr: 1.5"), ":2:9: 1.5 must be a number in [0, 1]"),
+        (material("kr: 1.5"), ":2:7: 1.5 must be a number in [0, 1]"),
         (
             material("kt: -0.25"),
-            ":2:11: -0.25 must be a number in [0, 1]",
+            ":2:7: -0.25 must be a number in [0, 1]",
         ),
         (material("fresnel: 1"), ":2:"),
         (
