@@ -1538,7 +1538,6 @@ impl Random {
     }
 }
 
-/// Copies of the scene folders beside a link to the models, so relative paths resolve.
 #[test]
 fn class_9_mirror_and_glass_values_are_refused_where_written() {
     let dir = scratch("class9_optics");
@@ -1563,7 +1562,7 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
             material("kt: -0.25"),
             ":2:7: -0.25 must be a number in [0, 1]",
         ),
-        (material("fresnel: 1"), ":2:"),
+        (material("fresnel: 1"), ":2:12:"),
         (
             "(settings: (optics: (depth: 17)), entities: [])".to_string(),
             "a depth of 17 bounces is past the limit of 16",
@@ -1597,6 +1596,7 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
     report("9 (mirrors and glass)", cases);
 }
 
+/// Copies of the scene folders beside a link to the models, so relative paths resolve.
 fn mutation_tree() -> PathBuf {
     let dir = scratch("mutations");
     for sub in ["scenes", "demos"] {

@@ -264,3 +264,34 @@ fn the_reference_shows_mirror_pixels_and_depth_zero_leaves_only_the_local_terms(
     assert_eq!(flat.unclamped, without.unclamped);
     assert_ne!(image.unclamped, without.unclamped);
 }
+
+#[test]
+fn a_half_mirror_half_glass_slab_returns_the_light_the_depth_allows() {
+    // kr = kt = 0.5 and index 1: at each face half the light turns back and half goes on,
+    // nothing bends. Seen head-on against a background of 1 in green, with depth 5: half
+    // comes back off the top; of the half inside, each face lets half out, so the rays still
+    // inside when the depth runs out are what is missing:
+    // 0.5 + 0.5·(0.5 + 0.25 + 0.125 + 0.0625) = 0.96875.
+    let mut world = stage();
+    spawn(
+        &mut world,
+        Mesh::cube(1.0),
+        Material {
+            kr: 0.5,
+            kt: 0.5,
+            ..clear_glass(1.0)
+        },
+        Transform::IDENTITY.with_scale(DVec3::new(20.0, 1.0, 20.0)),
+    );
+    let probe = &probe_rays(
+        &mut world,
+        &[(DVec3::new(0.1, 3.0, 0.2), DVec3::NEG_Y)],
+        &[],
+    )
+    .expect("probes")[0];
+    assert!(
+        (probe.radiance - DVec3::new(0.0, 0.96875, 0.0)).length() < 1e-12,
+        "{}",
+        probe.radiance
+    );
+}

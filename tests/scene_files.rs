@@ -807,6 +807,7 @@ fn gltf_transmission_index_and_smooth_metal_map_to_the_mirror_and_glass_terms() 
     let (odd, warnings) = import(
         "odd_ior",
         serde_json::json!({
+            "pbrMetallicRoughness": { "metallicFactor": 0 },
             "extensions": {
                 "KHR_materials_transmission": { "transmissionFactor": 1 },
                 "KHR_materials_ior": { "ior": 0.2 }

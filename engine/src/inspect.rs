@@ -163,7 +163,7 @@ pub fn inspect_pixel(world: &mut World, size: UVec2, x: u32, y: u32) -> Option<I
         world,
         (entity, triangle),
         position,
-        outward,
+        (outward, geometric_normal),
         to_viewer,
         &material,
     );

@@ -8,7 +8,7 @@ use crate::error::EngineError;
 use crate::reference::image::ReferenceImage;
 use crate::reference::shading::ShadingContext;
 use crate::reference::trace::{SceneRays, SurfacePoint};
-use crate::scene::{ClearColour, Material, OpticsSettings, RenderTargetSize, TextureStore};
+use crate::scene::{ClearColour, Material, RenderTargetSize, TextureStore};
 use crate::systems::run_pipeline;
 
 /// A surface with a closed-form ray intersection.
@@ -43,8 +43,9 @@ impl AnalyticShape {
                     return None;
                 }
                 let root = discriminant.sqrt();
-                // The roots, nearer first, each in a form without cancellation: moving away
-                // from the centre (b > 0) the far root is c / (−b − root).
+                // The roots, nearer first: moving away from the centre (b > 0) the far root in
+                // the form without cancellation, c / (−b − root); the near one as the
+                // renderer always took it (its rounding, ε·|b|, is far below a ray's start).
                 let (near, far) = if b > 0.0 {
                     (-b - root, c / (-b - root))
                 } else {
@@ -76,8 +77,7 @@ pub fn render_analytic(
     let mut context = ShadingContext::for_camera(world, &camera, &view);
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     if material.shows_surroundings() {
-        let depth = world.resource::<OpticsSettings>().depth;
-        let mut rays = SceneRays::of(world).unwrap_or_else(|| SceneRays::empty(clear, depth));
+        let mut rays = SceneRays::build(world);
         rays.add_shape(shape, *material);
         context.surroundings = Some(rays);
     }
@@ -103,6 +103,7 @@ pub fn render_analytic(
                     let point = SurfacePoint {
                         position: p,
                         normal,
+                        geometric: normal,
                         surface: rays.last_shape(),
                     };
                     let [r, t] = rays.surroundings(&context, textures, &point, to_viewer, material);

@@ -431,6 +431,7 @@ impl Band<'_> {
                         let point = SurfacePoint {
                             position: world,
                             normal: n,
+                            geometric: n_g,
                             surface: rays.triangle_of(triangle.entity, triangle.mesh_triangle),
                         };
                         let v = context.to_viewer(world);

@@ -144,20 +144,6 @@ impl SceneRays {
         }
     }
 
-    /// The rays of an empty scene with clear colour `clear`, following `depth` bounces: for
-    /// the analytic reference and for tests, which add spheres.
-    pub fn empty(clear: DVec3, depth: u32) -> Self {
-        Self {
-            bvh: TriangleBvh::new(Vec::new()),
-            triangles: Vec::new(),
-            objects: Vec::new(),
-            spheres: Vec::new(),
-            first_triangle: HashMap::new(),
-            depth,
-            clear,
-        }
-    }
-
     /// Adds an analytic sphere (or another shape) with its material.
     pub fn add_shape(&mut self, shape: AnalyticShape, material: Material) {
         self.spheres.push((shape, material));
@@ -218,7 +204,33 @@ pub(crate) struct SurfacePoint {
     /// The mesh's interpolated (or the face's, or the exact) normal, not turned to the
     /// viewer: which side it points to says whether a ray enters or leaves.
     pub normal: DVec3,
+    /// The surface's own unit normal (a triangle's winding, either way round; a sphere's
+    /// exact normal).
+    pub geometric: DVec3,
     pub surface: SurfaceId,
+}
+
+impl SurfacePoint {
+    /// The normal a bounce seen along `to_viewer` uses: the mesh's, unless it and the
+    /// surface's own put the viewer on different sides (near a smooth mesh's silhouette,
+    /// where the interpolated normal turns away from a face the camera sees), where the
+    /// surface's own, turned to agree with the mesh's, decides: a mirror there does not
+    /// reflect into itself, and glass is entered where it is seen from outside.
+    pub fn bounce_normal(&self, to_viewer: DVec3) -> DVec3 {
+        if self.geometric == DVec3::ZERO {
+            return self.normal;
+        }
+        let outward = if self.geometric.dot(self.normal) < 0.0 {
+            -self.geometric
+        } else {
+            self.geometric
+        };
+        if (self.normal.dot(to_viewer) >= 0.0) == (outward.dot(to_viewer) >= 0.0) {
+            self.normal
+        } else {
+            outward
+        }
+    }
 }
 
 /// One pixel's tracing: the rays, the lights and the textures, and the rays left to follow
@@ -257,10 +269,15 @@ impl<'a> Tracer<'a> {
         remaining: u32,
         carried: f64,
     ) -> [DVec3; 2] {
-        let bounce = material.bounce(point.normal, to_viewer);
+        let bounce = material.bounce(point.bounce_normal(to_viewer), to_viewer);
         let follow = |weight: f64, direction: DVec3| {
             let carried = carried * weight;
-            if carried < MIN_RAY_WEIGHT || direction == DVec3::ZERO || !self.spend() {
+            // A ray at the depth brings black without being traced: it costs no budget.
+            if remaining == 0
+                || carried < MIN_RAY_WEIGHT
+                || direction == DVec3::ZERO
+                || !self.spend()
+            {
                 return DVec3::ZERO;
             }
             weight * self.radiance(point.position, point.surface, direction, remaining, carried)
@@ -375,6 +392,7 @@ impl SceneRays {
             let point = SurfacePoint {
                 position: origin + direction * hit.t,
                 normal,
+                geometric: t.geometric,
                 surface: SurfaceId::Triangle(hit.triangle),
             };
             (
@@ -397,6 +415,7 @@ impl SceneRays {
                 let point = SurfacePoint {
                     position,
                     normal,
+                    geometric: normal,
                     surface: SurfaceId::Shape(index),
                 };
                 best = Some((
@@ -501,7 +520,7 @@ impl SceneRays {
             if !hit.material.shows_surroundings() {
                 return (path, None);
             }
-            let b = hit.material.bounce(hit.point.normal, -direction);
+            let b = (hit.material).bounce(hit.point.bounce_normal(-direction), -direction);
             let refracts = b.refracted != DVec3::ZERO && b.refract_weight >= b.reflect_weight;
             direction = if refracts { b.refracted } else { b.reflected };
             path.push(PathStep {
@@ -529,14 +548,14 @@ pub struct SurroundingsAt {
 }
 
 /// [`SurroundingsAt`] at `position` on triangle `triangle` (its index in the mesh's index
-/// list) of `entity`, whose mesh normal there is `normal` (not turned to the viewer), seen
-/// along `to_viewer`; None where the material shows nothing of its surroundings. Runs after
-/// the pipeline schedule (a camera is needed).
+/// list) of `entity`, whose mesh normal there is `normal` (not turned to the viewer) and
+/// whose own normal is `geometric_normal`, seen along `to_viewer`; None where the material
+/// shows nothing of its surroundings. Runs after the pipeline schedule (a camera is needed).
 pub fn surroundings_at(
     world: &mut World,
     (entity, triangle): (Entity, u32),
     position: DVec3,
-    normal: DVec3,
+    (normal, geometric_normal): (DVec3, DVec3),
     to_viewer: DVec3,
     material: &Material,
 ) -> Option<SurroundingsAt> {
@@ -551,11 +570,12 @@ pub fn surroundings_at(
     let point = SurfacePoint {
         position,
         normal,
+        geometric: geometric_normal,
         surface: scene.triangle_of(entity, triangle),
     };
     let textures = world.resource::<TextureStore>();
     let terms = scene.surroundings(&context, textures, &point, to_viewer, material);
-    let bounce = material.bounce(normal, to_viewer);
+    let bounce = material.bounce(point.bounce_normal(to_viewer), to_viewer);
     let path = |weight: f64, direction: DVec3| {
         if weight > 0.0 && direction != DVec3::ZERO {
             scene.path(position, point.surface, direction, scene.depth)

@@ -18,6 +18,9 @@ use crate::error::EngineError;
 use crate::scene::values::written;
 
 fn label(world: &World, entity: Entity) -> String {
+    if entity == Entity::PLACEHOLDER {
+        return "the scene's settings".to_string();
+    }
     match world.get::<Name>(entity) {
         Some(name) => format!("entity {entity} ({:?})", name.0),
         None => format!("entity {entity}"),
@@ -106,9 +109,13 @@ pub fn scene_problems(world: &mut World) -> Vec<(Entity, String)> {
             problems.push((e, format!("transform is not finite: {t:?}")));
         }
     }
-    let energy_conservation = world
-        .get_resource::<OpticsSettings>()
-        .is_some_and(|o| o.energy_conservation);
+    // A resource's problem belongs to no entity: Entity::PLACEHOLDER, labelled as the
+    // scene's settings.
+    let optics = world.get_resource::<OpticsSettings>().copied();
+    if let Some(Err(reason)) = optics.map(|o| o.validate()) {
+        problems.push((Entity::PLACEHOLDER, reason));
+    }
+    let energy_conservation = optics.is_some_and(|o| o.energy_conservation);
     let mut materials = world.query::<(Entity, &Material)>();
     for (e, m) in materials.iter(world) {
         let checked = m.validate().and_then(|()| match energy_conservation {
@@ -204,5 +211,35 @@ mod tests {
                 .any(|(e, p)| *e == camera && p.contains("singular")),
             "{problems:?}"
         );
+    }
+
+    #[test]
+    fn an_optics_depth_past_its_limit_and_a_material_past_energy_conservation_are_problems() {
+        let mut world = crate::scene::new_world();
+        world.insert_resource(OpticsSettings {
+            depth: crate::limits::MAX_RAY_DEPTH + 1,
+            energy_conservation: true,
+        });
+        let shiny = world
+            .spawn(Material {
+                kr: 0.5,
+                ..Material::glossy(glam::Vec3::ONE)
+            })
+            .id();
+        let e = validate_scene(&mut world).unwrap_err().to_string();
+        assert!(
+            e.contains("the scene's settings: optics depth = 17 is past the limit of 16"),
+            "{e}"
+        );
+        let problems = scene_problems(&mut world);
+        assert!(
+            problems
+                .iter()
+                .any(|(e, p)| *e == shiny && p.contains("exceeds 1")),
+            "{problems:?}"
+        );
+        world.resource_mut::<OpticsSettings>().depth = 16;
+        world.resource_mut::<OpticsSettings>().energy_conservation = false;
+        assert!(validate_scene(&mut world).is_ok());
     }
 }

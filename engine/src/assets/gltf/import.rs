@@ -643,7 +643,7 @@ impl Importer<'_> {
     }
 
     /// The mirror and glass terms nearest to the material's: KHR_materials_transmission's
-    /// factor as kt (the diffuse it replaces taken out of kd), split by Schlick's Fresnel
+    /// factor as kt (the diffuse it replaces taken out of kd and ka), split by Schlick's Fresnel
     /// from KHR_materials_ior's index (1.5 when absent, as glTF's default), and a smooth metal
     /// (metallic above 0.5, roughness below 0.2) as a mirror whose kr falls from its
     /// metalness at roughness 0 to 0 at roughness 0.2. Each approximation is logged.
@@ -675,6 +675,7 @@ impl Importer<'_> {
             if factor > 0.0 {
                 result.kt = factor * (1.0 - metallic);
                 result.kd *= 1.0 - factor;
+                result.ka *= 1.0 - factor;
                 result.ior = ior;
                 result.fresnel = true;
                 self.warn(format!(

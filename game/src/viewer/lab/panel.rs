@@ -394,7 +394,9 @@ fn material_ui(ui: &mut egui::Ui, scene: &SceneFile, key: &str, set: &mut impl F
         }
         ui.label("index of refraction");
         let mut ior = optics.ior.0;
-        if ui.add(egui::Slider::new(&mut ior, 1.0..=3.0)).changed() {
+        // Not clamped: a file's index outside the slider's range is kept until dragged.
+        let slider = egui::Slider::new(&mut ior, 1.0..=3.0).clamping(egui::SliderClamping::Never);
+        if ui.add(slider).changed() {
             set(material(MaterialParam::Ior(ior as f64)));
         }
         ui.end_row();
