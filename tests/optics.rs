@@ -295,3 +295,22 @@ fn a_half_mirror_half_glass_slab_returns_the_light_the_depth_allows() {
         probe.radiance
     );
 }
+
+/// The exact pictures of the five built-in mirror and glass scenes, held to goldens made by
+/// the reference itself (`tests/goldens/reference_SCENE.png`): the tracer's regression test.
+/// The reference is f64 and deterministic; [`support::LIT`]'s two levels leave room for a
+/// libm that rounds `powf` otherwise, and a wrong direction, weight or depth moves thousands
+/// of pixels by tens of levels. The GPU's goldens come with its reflection passes.
+#[test]
+fn the_mirror_and_glass_scenes_match_their_reference_goldens() {
+    for (name, _) in engine::scenes::optics::OPTICS_SCENES {
+        let mut world = engine::scenes::build(name).expect("built-in");
+        let image = render_reference(&mut world, UVec2::new(160, 120)).expect("renders");
+        assert!(!image.optics.is_empty(), "{name} shows its surroundings");
+        support::assert_golden(
+            &format!("reference_{name}"),
+            &image.to_srgb8(),
+            support::LIT,
+        );
+    }
+}

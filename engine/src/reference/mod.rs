@@ -27,6 +27,7 @@ pub mod overdraw;
 pub mod raster;
 pub(crate) mod shading;
 pub mod shadow;
+mod shape;
 pub mod trace;
 
 pub use image::{NO_OBJECT, OpticalKind, PixelOptics, ReferenceImage};

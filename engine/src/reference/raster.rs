@@ -435,7 +435,7 @@ impl Band<'_> {
                             surface: rays.triangle_of(triangle.entity, triangle.mesh_triangle),
                         };
                         let v = context.to_viewer(world);
-                        rays.surroundings(context, textures, &point, v, material)
+                        rays.surroundings(&context.lighting(), textures, &point, v, material)
                     }
                     _ => [DVec3::ZERO; 2],
                 };

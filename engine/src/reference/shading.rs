@@ -127,6 +127,17 @@ impl ShadingContext {
         parts
     }
 
+    /// What a traced ray's hits are shaded with: this frame's eye, ambient light, lights and
+    /// shadows.
+    pub(crate) fn lighting(&self) -> trace::SceneLighting<'_> {
+        trace::SceneLighting {
+            eye: self.eye,
+            ambient: self.ambient,
+            lights: &self.lights,
+            shadows: self.shadows.as_ref(),
+        }
+    }
+
     pub fn to_viewer(&self, p: DVec3) -> DVec3 {
         match self.orthographic_forward {
             Some(forward) => -forward,

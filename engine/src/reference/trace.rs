@@ -30,12 +30,12 @@ use glam::{DVec2, DVec3, DVec4};
 
 use crate::lighting;
 use crate::limits::{MAX_RAYS_PER_PIXEL, MIN_RAY_WEIGHT};
-use crate::reference::analytic::AnalyticShape;
 use crate::reference::bvh::TriangleBvh;
-use crate::reference::shading::ShadingContext;
+use crate::reference::shadow::ShadowRays;
+use crate::reference::shape::AnalyticShape;
 use crate::scene::{
-    ClearColour, GlobalTransform, Material, MeshHandle, MeshStore, NotShadowReceiver,
-    OpticsSettings, TextureStore, WorldBounds,
+    AmbientLight, ClearColour, GatheredLights, GlobalTransform, Material, MeshHandle, MeshStore,
+    NotShadowReceiver, OpticsSettings, TextureStore, WorldBounds,
 };
 
 /// What tracing reflected and refracted rays needs: every drawable triangle with what shading
@@ -174,7 +174,7 @@ impl SceneRays {
     /// `to_viewer` V. Zero for both where the material shows nothing of its surroundings.
     pub(crate) fn surroundings(
         &self,
-        context: &ShadingContext,
+        context: &SceneLighting<'_>,
         textures: &TextureStore,
         point: &SurfacePoint,
         to_viewer: DVec3,
@@ -186,6 +186,37 @@ impl SceneRays {
         let tracer = Tracer::new(self, context, textures);
         tracer.bounced(point, to_viewer, material, self.depth, 1.0)
     }
+}
+
+/// What shading a traced hit needs of the frame: the eye (it scales the shadow rays' step),
+/// the ambient light, every gathered light and the exact shadows.
+pub(crate) struct SceneLighting<'a> {
+    pub eye: DVec3,
+    pub ambient: DVec3,
+    pub lights: &'a [lighting::f64::Light],
+    pub shadows: Option<&'a ShadowRays>,
+}
+
+impl<'a> SceneLighting<'a> {
+    fn new(
+        world: &World,
+        eye: DVec3,
+        lights: &'a [lighting::f64::Light],
+        shadows: Option<&'a ShadowRays>,
+    ) -> Self {
+        Self {
+            eye,
+            ambient: world.resource::<AmbientLight>().0.as_dvec3(),
+            lights,
+            shadows,
+        }
+    }
+}
+
+/// The frame's gathered lights and exact shadows, after the pipeline schedule ran.
+fn lights_of(world: &mut World) -> (Vec<lighting::f64::Light>, Option<ShadowRays>) {
+    let lights = world.resource::<GatheredLights>().lights.clone();
+    (lights, ShadowRays::of(world))
 }
 
 /// Which surface a ray met, or leaves: a traced triangle, an analytic shape.
@@ -237,13 +268,17 @@ impl SurfacePoint {
 /// ([`MAX_RAYS_PER_PIXEL`]).
 struct Tracer<'a> {
     rays: &'a SceneRays,
-    context: &'a ShadingContext,
+    context: &'a SceneLighting<'a>,
     textures: &'a TextureStore,
     budget: Cell<u32>,
 }
 
 impl<'a> Tracer<'a> {
-    fn new(rays: &'a SceneRays, context: &'a ShadingContext, textures: &'a TextureStore) -> Self {
+    fn new(
+        rays: &'a SceneRays,
+        context: &'a SceneLighting<'a>,
+        textures: &'a TextureStore,
+    ) -> Self {
         Self {
             rays,
             context,
@@ -330,9 +365,9 @@ impl<'a> Tracer<'a> {
             let surface = m.surface_at(p, lit_normal, v);
             let (diffuse, specular) = lighting::f64::illuminate_split_visible(
                 context.ambient,
-                &context.lights,
+                context.lights,
                 &surface,
-                |k| match (&context.shadows, hit.receives_shadows) {
+                |k| match (context.shadows, hit.receives_shadows) {
                     (Some(rays), true) if rays.casts(k) => {
                         rays.visibility(&context.lights[k], p, hit.geometric, context.eye)
                     }
@@ -475,13 +510,13 @@ pub fn probe_rays(
     shapes: &[(AnalyticShape, Material)],
 ) -> Result<Vec<RayProbe>, crate::error::EngineError> {
     crate::systems::run_pipeline(world);
-    let crate::systems::RenderView { camera, view, .. } = crate::systems::render_view(world)?;
-    let mut context = ShadingContext::for_camera(world, &camera, &view);
-    context.shadows = crate::reference::shadow::ShadowRays::of(world);
+    let crate::systems::RenderView { view, .. } = crate::systems::render_view(world)?;
+    let (lights, shadows) = lights_of(world);
     let mut scene = SceneRays::build(world);
     for (shape, material) in shapes {
         scene.add_shape(*shape, *material);
     }
+    let context = SceneLighting::new(world, view.origin, &lights, shadows.as_ref());
     let textures = world.resource::<TextureStore>();
     Ok(rays
         .iter()
@@ -562,11 +597,10 @@ pub fn surroundings_at(
     if !material.shows_surroundings() {
         return None;
     }
-    let crate::systems::RenderView { camera, view, .. } =
-        crate::systems::render_view(world).ok()?;
-    let mut context = ShadingContext::for_camera(world, &camera, &view);
-    context.shadows = crate::reference::shadow::ShadowRays::of(world);
+    let crate::systems::RenderView { view, .. } = crate::systems::render_view(world).ok()?;
+    let (lights, shadows) = lights_of(world);
     let scene = SceneRays::build(world);
+    let context = SceneLighting::new(world, view.origin, &lights, shadows.as_ref());
     let point = SurfacePoint {
         position,
         normal,
