@@ -1562,7 +1562,7 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
             material("kt: -0.25"),
             ":2:7: -0.25 must be a number in [0, 1]",
         ),
-        (material("fresnel: 1"), ":2:12:"),
+        (material("fresnel: 1"), ":2:11: Expected boolean"),
         (
             "(settings: (optics: (depth: 17)), entities: [])".to_string(),
             "a depth of 17 bounces is past the limit of 16",

@@ -117,6 +117,7 @@ fn shown(world: &World, entity: Entity, id: TypeId) -> Option<String> {
         LightCulling,
         ShadowSettings,
         Msaa,
+        OpticsSettings,
         // What every World has (bevy's own) and what the stages compute, as the loader
         // leaves it (their defaults).
         DefaultQueryFilters,
@@ -288,7 +289,8 @@ const EVERY_FIELD: &str = r#"(
     settings: (shading: Gouraud, specular: Some(BlinnPhong), clear_colour: (0.1, 0.2, 0.3),
         light_culling: false, auto_shading: Some(0.01), gltf_light_shadows: true, msaa: 4,
         shadows: (map_size: 512, cascades: 2, cascade_split: 0.7, filter: Pcf5, depth_bias: 1,
-            slope_bias: 3, normal_bias: 0.5)),
+            slope_bias: 3, normal_bias: 0.5),
+        optics: (depth: 7)),
     ambient: (0.2, 0.1, 0.05),
     textures: { "checker": (path: "../models/checker.png", address: Clamp) },
     materials: {
@@ -298,6 +300,8 @@ const EVERY_FIELD: &str = r#"(
         "glass": Transparent(colour: (0.7, 0.8, 0.9), opacity: 0.4),
         "paint": Phong(ka: (0.1, 0.2, 0.3), kd: (0.4, 0.5, 0.6), ks: (0.7, 0.8, 0.9), shininess: 40,
             opacity: 0.8, specular: BlinnPhong, two_sided: true, texture: Some("checker")),
+        "chrome": Phong(ka: (0, 0, 0), kd: (0.05, 0.05, 0.05), ks: (0.2, 0.2, 0.2), shininess: 300,
+            kr: 0.6, kt: 0.1, ior: 1.33, fresnel: true),
     },
     meshes: {
         "floor": Plane(size: 12, subdivisions: 4),
@@ -351,6 +355,14 @@ fn a_scene_with_every_field_set_saves_and_loads_as_itself() {
     assert_eq!(reread, scene, "the saved text reads differently:\n{text}");
     assert_same_world(&mut world, &mut again, "every field");
     assert!(world.contains_resource::<Msaa>(), "the fixture sets msaa");
+    assert_eq!(
+        world.resource::<OpticsSettings>().depth,
+        7,
+        "the fixture sets optics"
+    );
+    assert!(
+        text.contains("kr: 0.6") && text.contains("ior: 1.33") && text.contains("fresnel: true")
+    );
 }
 
 #[test]

@@ -29,7 +29,7 @@
 //!
 //! where I_r is the light arriving along the mirror direction R = 2 (N·V) N − V and I_t the
 //! light arriving along the refracted direction T (Snell's law, the outside's index 1, the
-//! material's `ior` inside; see [`f64::bounce`]). The weights are the material's mirror and
+//! material's `ior` inside; see [`self::f64::bounce`]). The weights are the material's mirror and
 //! transmission coefficients kr and kt; with Fresnel on, kt is split by Schlick's F into a
 //! reflected kt·F and a transmitted kt·(1 − F), and at total internal reflection (no T) all of
 //! kr + kt goes to the reflection.

@@ -169,7 +169,7 @@ pub static BINDINGS: &[Binding] = &[
     Binding {
         input: "click",
         keys: &[],
-        does: "the lighting inspector: ka·Ia and, per light, f_att, f_dir, kd(N·L), ks(R·V)^n and its share, with N, V, L and R drawn at the point",
+        does: "the lighting inspector: ka·Ia and, per light, f_att, f_dir, kd(N·L), ks(R·V)^n and its share, with N, V, L and R drawn at the point; at a mirror or glass, w_r·I_r and w_t·I_t traced exactly, with the reflected (white) and refracted (red) rays drawn on through the surfaces they meet",
         help: "inspect a pixel",
     },
     Binding {
