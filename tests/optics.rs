@@ -314,3 +314,48 @@ fn the_mirror_and_glass_scenes_match_their_reference_goldens() {
         );
     }
 }
+
+/// The planar mirror on the GPU against the exact rays (`mirror-plane`, a floor mirror of kr
+/// 0.8 under a sphere and a cube), without and with MSAA 4: the reflection pass is exact up
+/// to rasterisation and its 8-bit picture, so its interior pixels are held to the direct
+/// lighting's figures: mean at most 1 level, p99 at most 2, at most 0.5% of them past 2
+/// (measured on lavapipe and GL: mean 0.35, p99 1.1, 0.01% past 2, the largest where a
+/// reflected silhouette falls on a pixel centre differently). Showing no reflection (what the
+/// GPU did before) measured mean 116 and p99 157.
+#[test]
+fn a_planar_mirror_on_the_gpu_shows_what_the_exact_rays_show() {
+    let size = UVec2::new(240, 180);
+    let mut world = engine::scenes::build("mirror-plane").expect("built-in");
+    let reference = render_reference(&mut world, size).expect("renders");
+    for msaa in [1, 4] {
+        let image = {
+            let mut renderer = support::renderer();
+            renderer.settings.msaa_override = Some(engine::scene::Msaa::new(msaa).expect("1 or 4"));
+            renderer.render(&mut world, size).expect("renders")
+        };
+        let figures = engine::metrics::optics_figures(&image, &reference);
+        let mirror = figures
+            .iter()
+            .find(|f| f.kind == OpticalKind::Mirror)
+            .expect("mirror pixels")
+            .stats;
+        eprintln!(
+            "MSAA {msaa}: {} mirror px, mean {:.3}, p99 {:.2}, max {:.1} levels, {:.3}% past 2",
+            mirror.pixels,
+            mirror.mean_srgb_levels,
+            mirror.p99_srgb_levels,
+            mirror.max_srgb_levels,
+            mirror.fraction_over_2_levels * 100.0
+        );
+        assert!(mirror.pixels > 10_000, "{}", mirror.pixels);
+        assert!(mirror.mean_srgb_levels <= 1.0, "MSAA {msaa}: {mirror:?}");
+        assert!(mirror.p99_srgb_levels <= 2.0, "MSAA {msaa}: {mirror:?}");
+        assert!(
+            mirror.fraction_over_2_levels <= 0.005,
+            "MSAA {msaa}: {mirror:?}"
+        );
+        if msaa == 1 {
+            support::assert_golden("mirror_plane", &image, support::LIT);
+        }
+    }
+}

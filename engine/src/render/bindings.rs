@@ -7,6 +7,7 @@ use std::mem::size_of;
 
 use crate::limits::MAX_LIGHTS;
 use crate::render::extract::FrameData;
+use crate::render::formats::OutputFormat;
 use crate::render::gpu_types::{LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ShadowViewRaw, ViewRaw};
 use crate::render::shadow_maps::ShadowMaps;
 use crate::scene::{AddressMode, Texture, TextureHandle, TextureStore};
@@ -38,6 +39,70 @@ pub struct FrameBindings {
     /// Of those, the objects' data.
     pub uploaded_object_bytes: usize,
     textures: GpuTextures,
+    /// A black texel: the reflection picture the view group binds where there is none.
+    black: wgpu::TextureView,
+    /// The planar reflection's targets and buffers, once a frame had a mirror.
+    reflection: Option<ReflectionTargets>,
+    /// The reflection pass's groups 0 and 1, for the frame being drawn (None without a
+    /// mirror).
+    pub reflection_groups: Option<(wgpu::BindGroup, wgpu::BindGroup)>,
+}
+
+/// What the planar reflection pass draws into and reads: its picture (what the mirror
+/// samples) and depth at the frame's size, its view, and a light-cluster list that sends
+/// every fragment to its object's own lights (the frame's clusters are cut from the camera,
+/// not from the reflected one).
+pub struct ReflectionTargets {
+    size: glam::UVec2,
+    pub colour_view: wgpu::TextureView,
+    pub depth_view: wgpu::TextureView,
+    view_buffer: wgpu::Buffer,
+    no_clusters: wgpu::Buffer,
+}
+
+impl ReflectionTargets {
+    fn new(device: &wgpu::Device, queue: &wgpu::Queue, size: glam::UVec2) -> Self {
+        let extent = wgpu::Extent3d {
+            width: size.x.max(1),
+            height: size.y.max(1),
+            depth_or_array_layers: 1,
+        };
+        let texture = |label, format, usage| {
+            device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: extent,
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        let colour_view = texture(
+            "reflection picture",
+            OutputFormat::Srgb8.texture_format(),
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+        );
+        let depth_view = texture(
+            "reflection depth",
+            crate::render::formats::DEPTH_FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        );
+        let no_clusters = cluster_storage(device, 2);
+        // Cluster 0 starts at 0 and holds "more lights than any object lists": a fragment
+        // then takes its object's list (lighting.wgsl, illuminate_clustered).
+        queue.write_buffer(&no_clusters, 0, bytemuck::cast_slice(&[0u32, u32::MAX]));
+        Self {
+            size,
+            colour_view,
+            depth_view,
+            view_buffer: uniform_buffer(device, "reflection view", size_of::<ViewRaw>() as u64),
+            no_clusters,
+        }
+    }
 }
 
 fn uniform_entry(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
@@ -62,12 +127,14 @@ fn uniform_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer
     })
 }
 
-/// Group 0: the view, the lights, the shadow views, the shadow atlas and its sampler.
+/// Group 0: the view, the lights, the shadow views, the shadow atlas and its sampler, and the
+/// planar reflection's picture.
 fn view_bind_group(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     buffers: [&wgpu::Buffer; 3],
     shadows: &ShadowMaps,
+    reflection: &wgpu::TextureView,
 ) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("view bind group"),
@@ -92,6 +159,10 @@ fn view_bind_group(
             wgpu::BindGroupEntry {
                 binding: 4,
                 resource: wgpu::BindingResource::Sampler(&shadows.sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: 5,
+                resource: wgpu::BindingResource::TextureView(reflection),
             },
         ],
     })
@@ -121,6 +192,16 @@ impl FrameBindings {
                     binding: 4,
                     visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 5,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2,
+                        multisampled: false,
+                    },
                     count: None,
                 },
             ],
@@ -166,11 +247,13 @@ impl FrameBindings {
         let view_buffer = uniform_buffer(device, "view", size_of::<ViewRaw>() as u64);
         let light_buffer = uniform_buffer(device, "lights", lights_size as u64);
         let shadow_view_buffer = uniform_buffer(device, "shadow views", shadow_views_size as u64);
+        let black = black_texel(device, queue);
         let view_bind_group = view_bind_group(
             device,
             &view_layout,
             [&view_buffer, &light_buffer, &shadow_view_buffer],
             shadows,
+            &black,
         );
         let capacity = 64;
         let cluster_capacity = 1024;
@@ -200,7 +283,17 @@ impl FrameBindings {
             uploaded_bytes: 0,
             uploaded_object_bytes: 0,
             textures,
+            black,
+            reflection: None,
+            reflection_groups: None,
         }
+    }
+
+    /// The planar reflection's targets, when the frame has a mirror.
+    pub fn reflection(&self) -> Option<&ReflectionTargets> {
+        self.reflection_groups
+            .as_ref()
+            .and(self.reflection.as_ref())
     }
 
     /// Writes this frame's view, lights and objects where they differ from what the GPU holds,
@@ -214,7 +307,20 @@ impl FrameBindings {
         shadows: &ShadowMaps,
     ) {
         self.uploaded_bytes = 0;
-        if self.bound_atlas != shadows.generation {
+        // The reflection's picture at the frame's size, made when a mirror first needs it.
+        let resized = frame.mirror.is_some()
+            && self
+                .reflection
+                .as_ref()
+                .is_none_or(|r| r.size != frame.size);
+        if resized {
+            self.reflection = Some(ReflectionTargets::new(device, queue, frame.size));
+        }
+        if self.bound_atlas != shadows.generation || resized {
+            let picture = self
+                .reflection
+                .as_ref()
+                .map_or(&self.black, |r| &r.colour_view);
             self.view_bind_group = view_bind_group(
                 device,
                 &self.view_layout,
@@ -224,6 +330,7 @@ impl FrameBindings {
                     &self.shadow_view_buffer,
                 ],
                 shadows,
+                picture,
             );
             self.bound_atlas = shadows.generation;
         }
@@ -305,6 +412,41 @@ impl FrameBindings {
         self.uploaded_bytes += self.uploaded_object_bytes;
         self.textures
             .sync(device, queue, &self.texture_layout, store);
+        // The reflection pass's groups: the same lights, shadows and objects, its own view,
+        // no clusters, and the black texel for a picture (it must not read what it draws).
+        self.reflection_groups = match (&frame.mirror, &self.reflection) {
+            (Some(mirror), Some(targets)) => {
+                queue.write_buffer(&targets.view_buffer, 0, bytemuck::bytes_of(&mirror.view));
+                self.uploaded_bytes += size_of::<ViewRaw>();
+                let view = view_bind_group(
+                    device,
+                    &self.view_layout,
+                    [
+                        &targets.view_buffer,
+                        &self.light_buffer,
+                        &self.shadow_view_buffer,
+                    ],
+                    shadows,
+                    &self.black,
+                );
+                let objects = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("reflection object bind group"),
+                    layout: &self.object_layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: self.object_buffer.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: targets.no_clusters.as_entire_binding(),
+                        },
+                    ],
+                });
+                Some((view, objects))
+            }
+            _ => None,
+        };
     }
 
     /// The bind group of a material's texture (white when it has none, or it is missing).
@@ -330,6 +472,39 @@ fn changed_runs<T: PartialEq>(old: &[T], new: &[T]) -> Vec<std::ops::Range<usize
         }
     }
     runs
+}
+
+/// A 1×1 black texture's view.
+fn black_texel(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("black texel"),
+        size: wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: OutputFormat::Srgb8.texture_format(),
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    queue.write_texture(
+        texture.as_image_copy(),
+        &[0, 0, 0, 255],
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(4),
+            rows_per_image: None,
+        },
+        wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+    );
+    texture.create_view(&Default::default())
 }
 
 /// The light clusters' storage, `capacity` u32s.

@@ -7,9 +7,10 @@ use glam::{DMat4, UVec2, Vec3};
 
 use crate::error::EngineError;
 use crate::render::gpu_types::{
-    LightRaw, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, ObjectRaw,
-    ShadowViewRaw, ViewRaw,
+    LightRaw, MATERIAL_MIRROR, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER,
+    ObjectRaw, ShadowViewRaw, ViewRaw,
 };
+use crate::render::mirror::PlanarMirror;
 use crate::render::shaders::LightKinds;
 use crate::scene::{
     AmbientLight, AutoSummary, ClearColour, DrawItem, DrawList, GatheredLights, MeshHandle,
@@ -55,6 +56,9 @@ pub struct FrameData {
     pub cluster_view: crate::systems::clusters::ClusterView,
     /// The light clusters in their GPU form (empty: clusters off this frame).
     pub clusters: Vec<u32>,
+    /// The planar mirror whose reflection the frame draws first, if it has one
+    /// ([`crate::render::mirror`]).
+    pub mirror: Option<PlanarMirror>,
 }
 
 /// What makes a shadow map's content: when it equals the last one drawn into its layer, the
@@ -92,7 +96,7 @@ pub struct ShadowMapDraw {
 pub struct ObjectCache {
     /// What `objects` were made from: the list's revision, the camera position they are
     /// relative to, the frame's light count and whether any light cast shadows.
-    made_from: Option<(u64, glam::DVec3, usize, bool)>,
+    made_from: Option<(u64, glam::DVec3, usize, bool, Option<Entity>)>,
     /// Handed to the frame ([`FrameData::objects`]) and back (see [`ObjectCache::keep`]).
     objects: Vec<ObjectRaw>,
 }
@@ -156,7 +160,20 @@ pub fn extract_frame_with(
         shadow_lights,
         cluster_dims: [0; 4],
         cluster_depth: [0.0; 4],
+        eye: [0.0; 4],
     };
+    let store = world.resource::<crate::scene::MeshStore>();
+    let mirror =
+        crate::render::mirror::find(list, store, view.origin).and_then(|(entity, kr, plane)| {
+            let view = crate::render::mirror::reflected_view(
+                &view_raw,
+                clip_from_relative,
+                forward,
+                plane,
+            )?;
+            Some(PlanarMirror { entity, kr, view })
+        });
+    let mirror_entity = mirror.map(|m| m.entity);
 
     let any_shadows = shadow_lights[0] != NO_LIGHT;
     let object_of = |item: &DrawItem| {
@@ -175,15 +192,25 @@ pub fn extract_frame_with(
                 object.flags[1] |= MATERIAL_NO_SHADOWS;
             }
         }
+        if Some(item.entity) == mirror_entity {
+            object.flags[1] |= MATERIAL_MIRROR;
+            object.ka[3] = item.material.kr;
+        }
         object
     };
     // The objects of the cache stand where they were made from the list's revision before
     // (or this one), relative to the same camera position, with the same lights.
-    let made_from = (list.revision, view.origin, lights.len(), any_shadows);
+    let made_from = (
+        list.revision,
+        view.origin,
+        lights.len(),
+        any_shadows,
+        mirror_entity,
+    );
     let mut objects = std::mem::take(&mut cache.objects);
     let standing = cache
         .made_from
-        .filter(|m| (m.1, m.2, m.3) == (made_from.1, made_from.2, made_from.3))
+        .filter(|m| (m.1, m.2, m.3, m.4) == (made_from.1, made_from.2, made_from.3, made_from.4))
         .filter(|_| objects.len() == list.objects)
         .map(|m| m.0);
     let changed_items = match (standing, &list.changed_items) {
@@ -236,6 +263,7 @@ pub fn extract_frame_with(
         atlas_size: shadows.atlas_size,
         cluster_view,
         clusters: Vec::new(),
+        mirror,
     })
 }
 

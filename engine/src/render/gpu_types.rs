@@ -36,6 +36,9 @@ pub struct ViewRaw {
     pub cluster_dims: [u32; 4],
     /// The clusters' depth slicing: the first slice's end, 1 / ln(slice ratio).
     pub cluster_depth: [f32; 4],
+    /// Where the viewer is, camera-relative (w unused): the origin for the camera itself,
+    /// the camera reflected in the mirror's plane for a planar reflection's view.
+    pub eye: [f32; 4],
 }
 
 /// An unused entry of [`ViewRaw::shadow_lights`] or of an object's shadow slots.
@@ -165,6 +168,9 @@ pub const MATERIAL_TWO_SIDED: u32 = 2;
 pub const MATERIAL_ALPHA_MASK: u32 = 4;
 /// Object flag: no shadow falls on it.
 pub const MATERIAL_NO_SHADOWS: u32 = 8;
+/// Object flag: the frame's planar mirror: kr (in `ka.w`) times the reflection pass's picture
+/// at the mirrored pixel is added to its colour.
+pub const MATERIAL_MIRROR: u32 = 16;
 /// Both shadow slots empty.
 pub const NO_SHADOW_SLOTS: u32 = NO_LIGHT | (NO_LIGHT << 16);
 

@@ -19,6 +19,7 @@ pub mod extract;
 pub mod formats;
 pub mod gpu_types;
 pub mod mesh_cache;
+pub mod mirror;
 pub mod passes;
 pub mod pipelines;
 pub mod recipe;

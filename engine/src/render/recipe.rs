@@ -24,6 +24,8 @@ pub enum FrameOutput {
 pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<usize, EngineError> {
     // The shadow maps whose light, casters or (cascades) camera moved; none on a still frame.
     let shadow_maps = passes::shadow::draw(frame)?;
+    // The planar mirror's reflection, which the opaque pass samples; none without one.
+    passes::reflection::draw(frame)?;
     // The transparent items, back to front, blended over the opaque picture (not in the
     // visibility output, which shows the opaque surfaces' shadows).
     let transparent =

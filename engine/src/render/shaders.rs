@@ -55,8 +55,9 @@ impl LightKinds {
 /// The constants every shader sees, for one light-kind variant.
 pub fn constants(kinds: LightKinds) -> String {
     use crate::render::gpu_types::{
-        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_NO_SHADOWS,
-        MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER, NO_SHADOW_SLOTS,
+        ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_MIRROR,
+        MATERIAL_NO_SHADOWS, MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER,
+        NO_SHADOW_SLOTS,
     };
     use crate::scene::{CASCADE_BLEND, ShadowFilter, VISIBILITY_LIGHTS};
     use crate::systems::clusters::LIGHT_MASK_VECTORS;
@@ -72,6 +73,7 @@ pub fn constants(kinds: LightKinds) -> String {
          const MATERIAL_TWO_SIDED: u32 = {MATERIAL_TWO_SIDED}u;\n\
          const MATERIAL_ALPHA_MASK: u32 = {MATERIAL_ALPHA_MASK}u;\n\
          const MATERIAL_NO_SHADOWS: u32 = {MATERIAL_NO_SHADOWS}u;\n\
+         const MATERIAL_MIRROR: u32 = {MATERIAL_MIRROR}u;\n\
          const MAX_SHADOW_VIEWS: u32 = {MAX_SHADOW_VIEWS}u;\n\
          const NO_SHADOW_LAYER: u32 = {NO_SHADOW_LAYER}u;\n\
          const NO_LIGHT: u32 = {NO_LIGHT}u;\n\

@@ -15,6 +15,8 @@ struct View {
     // the first slice's end and 1 / ln(slice ratio).
     cluster_dims: vec4<u32>,
     cluster_depth: vec4<f32>,
+    // The viewer, camera-relative: the origin, or the camera reflected in a mirror's plane.
+    eye: vec4<f32>,
 }
 
 struct Light {
@@ -75,6 +77,8 @@ struct Object {
 // Every shadow map of the frame, one per layer, reverse-Z (1 nearest the light).
 @group(0) @binding(3) var shadow_atlas: texture_depth_2d_array;
 @group(0) @binding(4) var shadow_sampler: sampler_comparison;
+// The planar reflection pass's picture (a black texel where the frame has none).
+@group(0) @binding(5) var reflection_picture: texture_2d<f32>;
 // Every drawn object of the frame, in draw order: an instanced draw covers a run of them.
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
 // The light clusters: per cluster (first, count) into this same array, then the light

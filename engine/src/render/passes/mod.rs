@@ -4,6 +4,7 @@
 
 pub mod opaque;
 pub mod readback;
+pub mod reflection;
 pub mod resolve;
 pub mod shadow;
 pub mod transparent;
@@ -154,10 +155,12 @@ pub(crate) fn run_scene_pass(
         material_variants: *material_variants,
         content: *content,
     };
+    let groups = [&bindings.view_bind_group, &bindings.object_bind_group];
     *draw_calls += record_draws(
         &mut pass,
         pipelines,
         &inputs,
+        groups,
         draws(list),
         transparent,
         drawn,
@@ -181,7 +184,8 @@ pub(crate) struct DrawInputs<'a> {
     pub content: FrameContent,
 }
 
-/// Records `items` into `pass` with the frame's bindings, merged into instanced draw calls
+/// Records `items` into `pass` with the frame's bindings (`groups`: 0 and 1, the view's and
+/// the objects'), merged into instanced draw calls
 /// unless `instancing` is off, switching pipelines as needed, and each item into `drawn` as
 /// its call is recorded. Returns the draw calls made; an item whose mesh is not on the GPU
 /// is an error (the mesh cache is synced with the store before the passes).
@@ -189,13 +193,14 @@ pub(crate) fn record_draws(
     pass: &mut wgpu::RenderPass<'_>,
     pipelines: &mut ShadingPipelines,
     inputs: &DrawInputs<'_>,
+    groups: [&wgpu::BindGroup; 2],
     items: &[DrawItem],
     transparent: bool,
     drawn: &mut Vec<DrawRecord>,
 ) -> Result<usize, EngineError> {
     let bindings = inputs.bindings;
-    pass.set_bind_group(0, &bindings.view_bind_group, &[]);
-    pass.set_bind_group(1, &bindings.object_bind_group, &[]);
+    pass.set_bind_group(0, groups[0], &[]);
+    pass.set_bind_group(1, groups[1], &[]);
     let mut current: Option<PipelineKey> = None;
     let mut calls = 0;
     for batch in draw_calls(items, inputs.instancing) {

@@ -16,7 +16,7 @@ struct FlatVertex {
 }
 
 fn to_viewer(world_position: vec3<f32>) -> vec3<f32> {
-    return select(safe_normalize(-world_position), -view.forward, view.orthographic != 0u);
+    return select(safe_normalize(view.eye.xyz - world_position), -view.forward, view.orthographic != 0u);
 }
 
 fn has_flag(flag: u32) -> bool {
@@ -62,13 +62,21 @@ fn clip_of(world_position: vec3<f32>) -> vec4<f32> {
 }
 
 // FragmentOutput and encode_output come from the output variant (see render/shaders.rs).
-fn output(terms: LightTerms, uv: vec2<f32>) -> FragmentOutput {
+fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>) -> FragmentOutput {
     // Untextured materials' pipelines leave it out (their bound texture is white).
     var texel = vec4<f32>(1.0);
     if TEXTURED {
         texel = textureSample(material_texture, material_sampler, uv);
     }
-    let colour = terms.diffuse * texel.rgb + terms.specular;
+    var colour = terms.diffuse * texel.rgb + terms.specular;
+    if has_flag(MATERIAL_MIRROR) {
+        // kr·I_r from the reflection pass, drawn mirrored left to right (so that its winding
+        // and culling are the scene's own): this pixel's image lies at x' = width − 1 − x.
+        let size = vec2<i32>(textureDimensions(reflection_picture));
+        let at = vec2<i32>(pixel);
+        let mirrored = clamp(vec2<i32>(size.x - 1 - at.x, at.y), vec2<i32>(0), size - vec2<i32>(1));
+        colour += objects[object_index].ka.w * textureLoad(reflection_picture, mirrored, 0).rgb;
+    }
     var alpha = objects[object_index].kd_opacity.w * texel.a;
     if !ALPHA_CUTOUT {
         // A pipeline for materials without an alpha test: it never discards, so the depth
@@ -127,9 +135,9 @@ fn fs_phong(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0
     let surface = surface_at(in.world_position, normal);
     if HAS_CLUSTERS {
         let cluster = cluster_of(in.clip.xy, in.world_position);
-        return output(illuminate_clustered(surface, cluster), in.uv);
+        return output(illuminate_clustered(surface, cluster), in.uv, in.clip.xy);
     }
-    return output(illuminate_split(surface), in.uv);
+    return output(illuminate_split(surface), in.uv, in.clip.xy);
 }
 
 // The terms for the side seen: pipelines that draw no back faces never read the back's, so
@@ -174,7 +182,7 @@ fn vs_gouraud(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> Gou
 @fragment
 fn fs_gouraud(in: GouraudVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv);
+    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv, in.clip.xy);
 }
 
 // Flat: one colour per face, lit at its centroid with its geometric normal.
@@ -210,7 +218,7 @@ fn vs_flat(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatVa
 @fragment
 fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv);
+    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv, in.clip.xy);
 }
 
 // Unlit: the same geometry with a constant colour and no lighting, so that the benchmark can

@@ -118,7 +118,7 @@ fn shade_slots(v: ShadowedVarying, front: bool) -> FragmentOutput {
         diffuse += s * select(v.slot1_back_diffuse, v.slot1_front_diffuse, front);
         specular += s * select(v.slot1_back_specular, v.slot1_front_specular, front);
     }
-    return output(LightTerms(diffuse, specular), v.uv);
+    return output(LightTerms(diffuse, specular), v.uv, v.clip.xy);
 }
 
 @fragment
