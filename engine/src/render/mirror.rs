@@ -153,7 +153,12 @@ mod tests {
 
     /// A camera at the origin looking down −z (a plain perspective), a floor mirror 1 below.
     fn setup() -> (ViewRaw, DMat4, Plane) {
-        let projection = DMat4::perspective_infinite_reverse_rh(1.0, 1.5, 0.1);
+        let projection = crate::scene::Projection::Perspective {
+            fov_y: 1.0,
+            near: 0.1,
+            far: None,
+        }
+        .clip_from_view(1.5);
         let main = ViewRaw {
             clip_from_camera_relative: projection.as_mat4().to_cols_array_2d(),
             ambient: [0.0; 4],
@@ -195,9 +200,13 @@ mod tests {
         assert!(drawn.z > 0.0 && drawn.z < 1.0, "{drawn}");
         let below = clip * DVec3::new(0.3, -1.5, -3.0).extend(1.0);
         assert!(below.z > below.w, "below the mirror is clipped: {below}");
-        // Farther from the eye's image is less deep (reverse Z).
-        let farther = clip * DVec3::new(0.3, -0.4, -30.0).extend(1.0);
-        assert!(farther.z / farther.w < drawn.z, "{farther}");
+        // Along one pixel's ray, what lies farther (its image twice as far) is less deep
+        // (reverse Z): the point whose image is 2·image.
+        let farther =
+            clip * DVec3::new(2.0 * image.x, -2.0 - 2.0 * image.y, 2.0 * image.z).extend(1.0);
+        let farther = farther.truncate() / farther.w;
+        assert!((farther.x - drawn.x).abs() < 1e-6 && (farther.y - drawn.y).abs() < 1e-6);
+        assert!(farther.z < drawn.z, "{farther} vs {drawn}");
         assert_eq!(view.eye, [0.0, -2.0, 0.0, 0.0]);
     }
 }

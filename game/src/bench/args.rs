@@ -91,6 +91,7 @@ impl Only {
             }),
             ["shadows"] => Ok(Only::Shadows),
             ["msaa"] => Ok(Only::Msaa),
+            ["mirrors"] => Ok(Only::Mirrors),
             ["spheres", n, k] => {
                 let n = within("N", number("N", n)?, 1, MAX_GRID as u64)? as usize;
                 let k = within("K", number("K", k)?, 0, MAX_POINT_LIGHTS as u64)? as usize;
@@ -145,6 +146,7 @@ impl Only {
             Only::BuiltIn(name) => name.clone(),
             Only::Shadows => "shadows".into(),
             Only::Msaa => "msaa".into(),
+            Only::Mirrors => "mirrors".into(),
             Only::Demo { path, at } => format!("demo:{}@{at}", path.display()),
             Only::Animated { n, model: None } => format!("animated:{n}"),
             Only::Animated {
@@ -166,6 +168,9 @@ impl Only {
                 anyhow::bail!("the shadow rows are two scenes: `bench::run` runs them")
             }
             Only::Msaa => anyhow::bail!("the MSAA rows are several scenes: `bench::run` runs them"),
+            Only::Mirrors => {
+                anyhow::bail!("the mirror rows are two scenes: `bench::run` runs them")
+            }
             Only::Demo { path, at } => workloads::demo_scene(path, *at)?,
             Only::Animated { n, model } => workloads::animated(*n, model.as_deref())?,
             Only::BuiltIn(name) => Scene {

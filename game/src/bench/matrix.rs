@@ -21,6 +21,9 @@ pub enum Only {
     Shadows,
     /// The MSAA rows: spheres N=20 and N=40 K=8 and the tessellation sweep at each sample count.
     Msaa,
+    /// The planar mirror rows: `mirror-plane` with its reflection pass and with the mirror
+    /// off, per path.
+    Mirrors,
     /// A demo's scene as its timeline sets it at `at` seconds (`demo:PATH@SECONDS`): the
     /// frames a headless demo renders, measured cell by cell.
     Demo { path: PathBuf, at: f64 },

@@ -289,6 +289,66 @@ impl Bench<'_> {
         Ok(cells)
     }
 
+    /// The planar mirror's rows: `mirror-plane` in each shading path with its reflection
+    /// pass, and with the mirror off (kr = 0: no pass), timed in one run; each row's error is
+    /// its mirror pixels' against the exact rays (the reference of the scene with the mirror).
+    pub(crate) fn mirrors(&mut self) -> Result<Vec<Cell>> {
+        let size = self.matrix.size;
+        let scene = |variant: &str| Scene {
+            group: "mirrors",
+            label: format!("mirror-plane, {variant}"),
+            n: None,
+            k: None,
+            segments: None,
+            shininess: None,
+            world: engine::scenes::build("mirror-plane").expect("a built-in scene"),
+        };
+        let mut with = scene("planar reflection");
+        self.bar.set_message(with.label.clone());
+        let mut without = scene("mirror off (kr = 0)");
+        for mut m in without
+            .world
+            .query::<&mut engine::scene::Material>()
+            .iter_mut(&mut without.world)
+        {
+            m.kr = 0.0;
+        }
+        BenchMode::Phong.apply(self.renderer, &mut with.world)?;
+        let reference = engine::reference::render_reference(&mut with.world, size)
+            .context("mirror-plane: the reference")?;
+        let masks = Masks::from_reference(&reference);
+        let mirror_pixels: Vec<bool> = (reference.optics.iter().zip(&masks.interior))
+            .map(|(o, &interior)| interior && o.kind == engine::reference::OpticalKind::Mirror)
+            .collect();
+        let masks = Masks {
+            interior: mirror_pixels,
+            edge: masks.edge,
+        };
+        let paths = [BenchMode::Phong, BenchMode::Gouraud, BenchMode::Flat];
+        let mut cells = Vec::new();
+        for (scene, variant) in [
+            (&mut with, "planar reflection"),
+            (&mut without, "mirror off"),
+        ] {
+            let configs: Vec<Config> = paths
+                .iter()
+                .map(|&m| Config::mode(m).variant(variant))
+                .collect();
+            let mut timed = self.time(scene, &configs)?;
+            for cell in &mut timed {
+                let saved = self.renderer.settings;
+                cell.mode.apply(self.renderer, &mut scene.world)?;
+                let linear = self.renderer.render_linear(&mut scene.world, size);
+                self.renderer.settings = saved;
+                let c = compare_linear(&linear?, &reference, &masks);
+                cell.error = Some(ErrorFigures::of(&c));
+            }
+            cells.extend(timed);
+        }
+        self.bar.inc(1);
+        Ok(cells)
+    }
+
     /// Every MSAA row: the spheres at N = 20 and N = 40 (sub-pixel triangles), K = 8, and
     /// the tessellation sweep at n = 64.
     pub(crate) fn msaa_rows(&mut self, quick: bool) -> Result<Vec<Cell>> {

@@ -77,6 +77,10 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
                 cells.extend(bench.msaa_rows(matrix.frames < 10)?);
                 continue;
             }
+            if *scene == Only::Mirrors {
+                cells.extend(bench.mirrors()?);
+                continue;
+            }
             if let Only::Animated { .. } = scene {
                 cells.extend(bench.animated(scene.build()?)?);
                 continue;
@@ -117,6 +121,8 @@ pub fn run(matrix: &Matrix, command: &str, out: &Path) -> Result<Report> {
     cells.extend(bench.shadows(point_light_shadows(), false)?);
     // MSAA: each sample count on the spheres and the tessellation sweep.
     cells.extend(bench.msaa_rows(matrix.frames < 10)?);
+    // A planar mirror: the frame with its reflection pass against the frame without.
+    cells.extend(bench.mirrors()?);
     // Light culling: 256 small point lights over 256 spheres.
     let mut scene = Scene {
         group: "lights",

@@ -248,6 +248,38 @@ pub fn markdown(report: &Report) -> String {
             );
         }
     }
+    if has("mirrors") {
+        let _ = writeln!(
+            md,
+            "\n## A planar mirror (mirror-plane)\n\n\
+             The frame with the mirror's reflection pass against the same frame with the \
+             mirror off (kr = 0), per path, in one run; the error is the mirror pixels' \
+             against the exact rays.\n\n\
+             | path | variant | median ms | × mirror off | mirror px | rmse linear | max lv |\n\
+             |---|---|---|---|---|---|---|"
+        );
+        let mirrors: Vec<&Cell> = report
+            .cells
+            .iter()
+            .filter(|c| c.group == "mirrors")
+            .collect();
+        for c in &mirrors {
+            let off = mirrors
+                .iter()
+                .find(|o| o.mode == c.mode && o.variant == "mirror off")
+                .map_or(f64::NAN, |o| c.frame().median_ms / o.frame().median_ms);
+            let (pixels, rmse, max) = c.error.map_or((0, f64::NAN, f64::NAN), |e| {
+                (e.interior_pixels, e.interior_rmse, e.interior_max_levels)
+            });
+            let _ = writeln!(
+                md,
+                "| {:?} | {} | {:.2} | {off:.2} | {pixels} | {rmse:.2e} | {max:.0} |",
+                c.mode,
+                c.variant,
+                c.frame().median_ms,
+            );
+        }
+    }
     if has("lights") {
         let _ = writeln!(
             md,
