@@ -26,7 +26,7 @@ const ENGINE_LAYERS: &[&[&str]] = &[
         "render::gpu_types",
         "render::shaders",
     ],
-    &["render::extract", "render::stats"],
+    &["render::extract", "render::mirror", "render::stats"],
     &[
         "render::context",
         "render::targets",

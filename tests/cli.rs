@@ -89,6 +89,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
         "## Instanced drawing",
         "## Shadows",
         "## MSAA",
+        "## A planar mirror",
     ] {
         assert!(markdown.contains(heading), "report.md lacks {heading:?}");
     }
@@ -100,10 +101,23 @@ fn bench_quick_writes_tables_figures_and_plots() {
     // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each and Phong twice more (light
     // clusters off and on); 2 instancing, 2 light cells; 2 shadow scenes of 3 rows (off,
     // defaults, nothing moved); one MSAA scene, a row per sample count the adapter has (1
-    // and 4 at least).
+    // and 4 at least); the mirror's 3 paths with and without its reflection.
     let msaa: Vec<&serde_json::Value> = cells.iter().filter(|c| c["group"] == "msaa").collect();
     assert!(msaa.len() >= 2, "MSAA rows: {}", msaa.len());
-    assert_eq!(cells.len(), 6 * 7 + 2 + 2 + 2 * 3 + msaa.len());
+    assert_eq!(cells.len(), 6 * 7 + 2 + 2 + 2 * 3 + msaa.len() + 2 * 3);
+    // The reflection's rows: the mirror pixels' error far below the mirror-off rows'.
+    let mirror_max = |variant: &str| {
+        (cells.iter())
+            .filter(|c| c["group"] == "mirrors" && c["variant"] == variant)
+            .map(|c| c["error"]["interior_rmse"].as_f64().unwrap())
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        mirror_max("planar reflection") * 10.0 < mirror_max("mirror off"),
+        "{} vs {}",
+        mirror_max("planar reflection"),
+        mirror_max("mirror off")
+    );
     let edge = |c: &serde_json::Value| c["msaa"]["edge_mean_levels"].as_f64().unwrap();
     assert_eq!(msaa[0]["msaa"]["samples"], 1);
     for c in &msaa[1..] {
@@ -136,6 +150,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
             && c["group"] != "lights"
             && c["group"] != "shadows"
             && c["group"] != "msaa"
+            && c["group"] != "mirrors"
     }) {
         let error = &cell["error"];
         assert!(
@@ -147,12 +162,14 @@ fn bench_quick_writes_tables_figures_and_plots() {
             "no floor ratio: {cell}"
         );
     }
-    // Phong is the reference's own model: its error is f32 rounding, far below one level.
+    // Phong is the reference's own model: its error is f32 rounding, far below one level
+    // (the mirror's rows measure the reflection's rasterisation, asserted above).
     for cell in cells.iter().filter(|c| {
         c["mode"] == "phong"
             && c["error"].is_object()
             && c["group"] != "shadows"
             && c["group"] != "msaa"
+            && c["group"] != "mirrors"
     }) {
         let max = cell["error"]["interior_max"].as_f64().unwrap();
         assert!(max < 1e-3, "Phong strays {max} from the reference: {cell}");
