@@ -121,7 +121,8 @@ pub fn reflected_view(
             (p.truncate() / p.w).normalize_or_zero().dot(forward)
         })
         .fold(1.0f64, f64::min);
-    if !(widest_cos > 0.0) {
+    // A frustum as wide as a half-space, or a NaN from a broken matrix: no view.
+    if widest_cos.is_nan() || widest_cos <= 0.0 {
         return None;
     }
     let lambda = widest_cos * (1.0 - 1e-6);
