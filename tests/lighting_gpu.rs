@@ -500,16 +500,27 @@ fn wgsl_bounce_matches_the_rust_f64_one() {
             "case {i}: R {gpu_r} vs {}",
             exact.reflected
         );
-        // Schlick's F leaving the glass uses cos θt = √k, whose slope grows as 1/√k: an f32
-        // rounding of k (~1e-7) moves F by up to 2.5e-7/√k.
-        let weight_bound = 1e-5 + if k > 0.0 { 3e-7 / k.sqrt() } else { 0.0 };
+        // Schlick's F leaving the glass uses cos θt = √k, whose slope is 2.5/√k: f32 rounds
+        // k = 1 − η²(1 − cos²) to about 1e-6·η² (a few roundings of terms of size η²), which
+        // moves kt·F by kt·2.5e-6·η²/√k (GL-llvmpipe's rounding measured 2.1e-5 at η 2.7,
+        // k 2.9e-3, where this allows 1.6e-4).
+        let weight_bound = 1e-5
+            + if k > 0.0 {
+                c.kt as f64 * 2.5e-6 * eta.max(1.0).powi(2) / k.sqrt()
+            } else {
+                0.0
+            };
         assert!(
             (r[3] as f64 - exact.reflect_weight).abs() < weight_bound,
-            "case {i}: w_r"
+            "case {i}: w_r {} vs {} at k = {k:e}: {c:?}",
+            r[3],
+            exact.reflect_weight
         );
         assert!(
             (t[3] as f64 - exact.refract_weight).abs() < weight_bound,
-            "case {i}: w_t"
+            "case {i}: w_t {} vs {} at k = {k:e}: {c:?}",
+            t[3],
+            exact.refract_weight
         );
         if exact.refracted.dot(n.normalize()).abs() > 0.01 {
             assert!(
