@@ -253,9 +253,10 @@ pub fn markdown(report: &Report) -> String {
             md,
             "\n## A planar mirror (mirror-plane)\n\n\
              The frame with the mirror's reflection pass against the same frame with the \
-             mirror off (kr = 0), per path, in one run; the error is the mirror pixels' \
-             against the exact rays.\n\n\
-             | path | variant | median ms | × mirror off | mirror px | rmse linear | max lv |\n\
+             mirror off (kr = 0), per path, in one run, in wall time (the reflection pass \
+             has no timestamps of its own); the error is the mirror pixels' against the \
+             exact rays.\n\n\
+             | path | variant | wall median ms | × mirror off | mirror px | rmse linear | max lv |\n\
              |---|---|---|---|---|---|---|"
         );
         let mirrors: Vec<&Cell> = report
@@ -267,16 +268,14 @@ pub fn markdown(report: &Report) -> String {
             let off = mirrors
                 .iter()
                 .find(|o| o.mode == c.mode && o.variant == "mirror off")
-                .map_or(f64::NAN, |o| c.frame().median_ms / o.frame().median_ms);
+                .map_or(f64::NAN, |o| c.wall.median_ms / o.wall.median_ms);
             let (pixels, rmse, max) = c.error.map_or((0, f64::NAN, f64::NAN), |e| {
                 (e.interior_pixels, e.interior_rmse, e.interior_max_levels)
             });
             let _ = writeln!(
                 md,
                 "| {:?} | {} | {:.2} | {off:.2} | {pixels} | {rmse:.2e} | {max:.0} |",
-                c.mode,
-                c.variant,
-                c.frame().median_ms,
+                c.mode, c.variant, c.wall.median_ms,
             );
         }
     }
