@@ -12,8 +12,8 @@
 //!
 //! Limits, stated: one mirror a frame (the first opaque item with kr > 0, kt = 0 and a flat
 //! mesh, under a perspective camera), one bounce (a mirror seen in it shows its own terms),
-//! and the frame's draw list only: an object the camera does not see is not in the mirror
-//! either.
+//! opaque objects only, and the frame's draw list only: an object the camera does not see is
+//! not in the mirror either.
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
