@@ -21,7 +21,7 @@ fn scratch(name: &str) -> PathBuf {
     scratch::fresh(name)
 }
 
-const DEMOS: [&str; 10] = [
+const DEMOS: [&str; 11] = [
     "light_kinds",
     "attenuation",
     "spot_cone",
@@ -32,6 +32,7 @@ const DEMOS: [&str; 10] = [
     "harmony",
     "shadows",
     "animated",
+    "mirror_floor",
 ];
 
 #[test]
