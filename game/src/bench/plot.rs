@@ -30,9 +30,19 @@ pub fn write_all(report: &Report, out: &Path) -> Result<()> {
         ),
     ] {
         let path = out.join(format!("speed_vs_error_{group}.svg"));
-        speed_against_error(report, group, title, &path)
+        speed_against_error(report, group, title, false, &path)
             .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
     }
+    // The mirror rows in wall time: the reflection pass has no timestamps of its own.
+    let path = out.join("speed_vs_error_mirrors.svg");
+    speed_against_error(
+        report,
+        "mirrors",
+        "A planar mirror, with its reflection pass and without (mirror pixels)",
+        true,
+        &path,
+    )
+    .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
     let path = out.join("speed_vs_error_shadows.svg");
     shadows_against_error(report, &path)
         .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
@@ -184,14 +194,17 @@ fn shadows_against_error(report: &Report, path: &Path) -> Result<(), Box<dyn std
 }
 
 /// (interior max error, median frame ms) per mode for the cells of `group`.
-fn points(report: &Report, group: &str, mode: BenchMode) -> Vec<(f64, f64)> {
+/// (error, time) per cell of `group` in `mode`; the time the wall's where `wall`, else the
+/// frame's (GPU where timed).
+fn points(report: &Report, group: &str, mode: BenchMode, wall: bool) -> Vec<(f64, f64)> {
     report
         .cells
         .iter()
         .filter(|c| c.group == group && c.mode == mode)
         .filter_map(|c| {
             let error = c.error?.interior_max.max(ERROR_FLOOR);
-            Some((error, c.frame().median_ms.max(1e-3)))
+            let time = if wall { c.wall } else { c.frame() };
+            Some((error, time.median_ms.max(1e-3)))
         })
         .collect()
 }
@@ -200,6 +213,7 @@ fn speed_against_error(
     report: &Report,
     group: &str,
     title: &str,
+    wall: bool,
     path: &Path,
 ) -> Result<(), Box<dyn std::error::Error>> {
     let modes = [
@@ -210,7 +224,7 @@ fn speed_against_error(
     ];
     let all: Vec<(f64, f64)> = modes
         .iter()
-        .flat_map(|&m| points(report, group, m))
+        .flat_map(|&m| points(report, group, m, wall))
         .collect();
     if all.is_empty() {
         return Ok(());
@@ -239,7 +253,7 @@ fn speed_against_error(
     chart
         .configure_mesh()
         .x_desc("interior max error against the f64 Phong reference (linear, 0–1)")
-        .y_desc(if report.cells.iter().any(|c| c.gpu.is_some()) {
+        .y_desc(if !wall && report.cells.iter().any(|c| c.gpu.is_some()) {
             "median GPU frame time (ms)"
         } else {
             "median frame time (ms)"
@@ -269,7 +283,7 @@ fn speed_against_error(
         let c = colour(mode);
         chart
             .draw_series(
-                points(report, group, mode)
+                points(report, group, mode, wall)
                     .into_iter()
                     .map(move |p| Circle::new(p, 4, c.filled())),
             )?
