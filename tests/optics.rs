@@ -359,3 +359,35 @@ fn a_planar_mirror_on_the_gpu_shows_what_the_exact_rays_show() {
         }
     }
 }
+
+/// The planar mirror with every light casting shadows (the sun's cascades, the lamp's cube
+/// map): what the mirror shows is shadowed where the exact rays are (the reflection pass
+/// looks each point up in the maps at its own position, in the camera's cascades; the unit
+/// test in render/mirror.rs holds the view's forward to the camera's). Held looser than
+/// unshadowed: the maps' shadow edges differ from the rays' by a pixel or so on either side,
+/// in the mirror as on the floor (docs/ACCURACY.md, "Shadows"); measured mean 0.35, 0.14%
+/// past 2 levels.
+#[test]
+fn a_planar_mirror_shows_shadows_where_the_exact_rays_do() {
+    let size = UVec2::new(240, 180);
+    let mut world = engine::scenes::build("mirror-plane").expect("built-in");
+    world.resource_mut::<engine::scene::ShadowSettings>().force = Some(true);
+    let reference = render_reference(&mut world, size).expect("renders");
+    let image = support::render(&mut world, size.x, size.y);
+    let figures = engine::metrics::optics_figures(&image, &reference);
+    let mirror = figures
+        .iter()
+        .find(|f| f.kind == OpticalKind::Mirror)
+        .expect("mirror pixels")
+        .stats;
+    eprintln!(
+        "shadowed: {} mirror px, mean {:.3}, p99 {:.2}, max {:.1} levels, {:.3}% past 2",
+        mirror.pixels,
+        mirror.mean_srgb_levels,
+        mirror.p99_srgb_levels,
+        mirror.max_srgb_levels,
+        mirror.fraction_over_2_levels * 100.0
+    );
+    assert!(mirror.mean_srgb_levels <= 2.0, "{mirror:?}");
+    assert!(mirror.fraction_over_2_levels <= 0.02, "{mirror:?}");
+}

@@ -43,6 +43,8 @@ pub struct FrameBindings {
     black: wgpu::TextureView,
     /// The planar reflection's targets and buffers, once a frame had a mirror.
     reflection: Option<ReflectionTargets>,
+    /// Object buffers made so far (the reflection's object group holds the latest).
+    object_buffers: u64,
     /// The reflection pass's groups 0 and 1, for the frame being drawn (None without a
     /// mirror).
     pub reflection_groups: Option<(wgpu::BindGroup, wgpu::BindGroup)>,
@@ -58,6 +60,11 @@ pub struct ReflectionTargets {
     pub depth_view: wgpu::TextureView,
     view_buffer: wgpu::Buffer,
     no_clusters: wgpu::Buffer,
+    /// What `view_buffer` holds.
+    uploaded_view: Option<ViewRaw>,
+    /// The atlas generation, object buffer and size the reflection's bind groups were made
+    /// for.
+    groups_made_from: Option<(u64, u64, glam::UVec2)>,
 }
 
 impl ReflectionTargets {
@@ -91,16 +98,22 @@ impl ReflectionTargets {
             crate::render::formats::DEPTH_FORMAT,
             wgpu::TextureUsages::RENDER_ATTACHMENT,
         );
-        let no_clusters = cluster_storage(device, 2);
         // Cluster 0 starts at 0 and holds "more lights than any object lists": a fragment
-        // then takes its object's list (lighting.wgsl, illuminate_clustered).
-        queue.write_buffer(&no_clusters, 0, bytemuck::cast_slice(&[0u32, u32::MAX]));
+        // then takes its object's list (lighting.wgsl, illuminate_clustered). The entries
+        // past it are zeros, as many as any list, since the shader reads them (and discards
+        // what it read) before it chooses.
+        let mut list = vec![0u32; 2 + MAX_LIGHTS];
+        list[1] = u32::MAX;
+        let no_clusters = cluster_storage(device, list.len());
+        queue.write_buffer(&no_clusters, 0, bytemuck::cast_slice(&list));
         Self {
             size,
             colour_view,
             depth_view,
             view_buffer: uniform_buffer(device, "reflection view", size_of::<ViewRaw>() as u64),
             no_clusters,
+            uploaded_view: None,
+            groups_made_from: None,
         }
     }
 }
@@ -285,6 +298,7 @@ impl FrameBindings {
             textures,
             black,
             reflection: None,
+            object_buffers: 0,
             reflection_groups: None,
         }
     }
@@ -369,6 +383,7 @@ impl FrameBindings {
             (self.object_buffer, self.object_bind_group) =
                 object_storage(device, &self.object_layout, capacity, &self.cluster_buffer);
             self.object_capacity = capacity;
+            self.object_buffers += 1;
             self.uploaded_objects.clear();
         }
         if self.uploaded_clusters != frame.clusters {
@@ -414,10 +429,24 @@ impl FrameBindings {
             .sync(device, queue, &self.texture_layout, store);
         // The reflection pass's groups: the same lights, shadows and objects, its own view,
         // no clusters, and the black texel for a picture (it must not read what it draws).
-        self.reflection_groups = match (&frame.mirror, &self.reflection) {
-            (Some(mirror), Some(targets)) => {
-                queue.write_buffer(&targets.view_buffer, 0, bytemuck::bytes_of(&mirror.view));
-                self.uploaded_bytes += size_of::<ViewRaw>();
+        let Some((mirror, targets)) = frame.mirror.as_ref().zip(self.reflection.as_mut()) else {
+            self.reflection_groups = None;
+            return;
+        };
+        if targets.uploaded_view != Some(mirror.view) {
+            queue.write_buffer(&targets.view_buffer, 0, bytemuck::bytes_of(&mirror.view));
+            targets.uploaded_view = Some(mirror.view);
+            self.uploaded_bytes += size_of::<ViewRaw>();
+        }
+        // Made again only when what they hold was: the atlas, the object buffer, the targets.
+        let made_from = (shadows.generation, self.object_buffers, targets.size);
+        if self.reflection_groups.is_some() && targets.groups_made_from == Some(made_from) {
+            return;
+        }
+        targets.groups_made_from = Some(made_from);
+        let targets = &*targets;
+        self.reflection_groups = {
+            {
                 let view = view_bind_group(
                     device,
                     &self.view_layout,
@@ -445,7 +474,6 @@ impl FrameBindings {
                 });
                 Some((view, objects))
             }
-            _ => None,
         };
     }
 

@@ -61,6 +61,9 @@ pub fn find(list: &DrawList, store: &MeshStore, origin: DVec3) -> Option<(Entity
                 .normals
                 .iter()
                 .all(|m| ((normal_matrix * m.as_dvec3()).normalize_or_zero() - n).length() < FLAT);
+            if !flat_normals {
+                return None;
+            }
             let points: Vec<DVec3> = (mesh.positions.iter())
                 .map(|p| matrix.transform_point3(p.as_dvec3()) - origin)
                 .collect();
@@ -70,7 +73,7 @@ pub fn find(list: &DrawList, store: &MeshStore, origin: DVec3) -> Option<(Entity
                 .map(|p| (*p - p0).length())
                 .fold(0.0, f64::max);
             let flat_points = points.iter().all(|p| n.dot(*p - p0).abs() <= FLAT * size);
-            if !flat_normals || !flat_points || size == 0.0 {
+            if !flat_points || size == 0.0 {
                 return None;
             }
             // n·p + d = 0 on the plane; the camera (the origin) on its positive side.
@@ -138,7 +141,10 @@ pub fn reflected_view(
     let eye = -2.0 * d * n;
     Some(ViewRaw {
         clip_from_camera_relative: clip.as_mat4().to_cols_array_2d(),
-        forward: linear(forward).as_vec3().to_array(),
+        // The camera's own forward: the shadow lookups pick a directional light's cascade by
+        // depth along it (the cascades are cut along the camera's view), at the point's own
+        // (unreflected) position.
+        forward: main.forward,
         // One cluster, which sends every fragment to its object's own lights (the frame's
         // clusters are cut from the camera's view, not this one).
         cluster_dims: [1, 1, 1, 1],
@@ -209,5 +215,8 @@ mod tests {
         assert!((farther.x - drawn.x).abs() < 1e-6 && (farther.y - drawn.y).abs() < 1e-6);
         assert!(farther.z < drawn.z, "{farther} vs {drawn}");
         assert_eq!(view.eye, [0.0, -2.0, 0.0, 0.0]);
+        // The shadow lookups pick a cascade by depth along the camera's forward, at the
+        // point's own position: the reflected view keeps the camera's.
+        assert_eq!(view.forward, main.forward);
     }
 }

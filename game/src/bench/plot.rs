@@ -204,7 +204,9 @@ fn points(report: &Report, group: &str, mode: BenchMode, wall: bool) -> Vec<(f64
         .filter_map(|c| {
             let error = c.error?.interior_max.max(ERROR_FLOOR);
             let time = if wall { c.wall } else { c.frame() };
-            Some((error, time.median_ms.max(1e-3)))
+            // A NaN would be drawn as the best point there is.
+            (error.is_finite() && time.median_ms.is_finite())
+                .then_some((error, time.median_ms.max(1e-3)))
         })
         .collect()
 }
@@ -252,7 +254,11 @@ fn speed_against_error(
         .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())?;
     chart
         .configure_mesh()
-        .x_desc("interior max error against the f64 Phong reference (linear, 0–1)")
+        .x_desc(if wall {
+            "the mirror pixels' max error against the exact rays (linear, 0–1)"
+        } else {
+            "interior max error against the f64 Phong reference (linear, 0–1)"
+        })
         .y_desc(if !wall && report.cells.iter().any(|c| c.gpu.is_some()) {
             "median GPU frame time (ms)"
         } else {
@@ -270,16 +276,21 @@ fn speed_against_error(
         .light_line_style(RGBColor(238, 238, 238))
         .draw()?;
     let budget = report.auto_budget;
-    chart
-        .draw_series(LineSeries::new(
-            [(budget, y0), (budget, y1)],
-            RGBColor(200, 30, 30).stroke_width(2),
-        ))?
-        .label(format!("auto's budget, {:.0}/255", budget * 255.0))
-        .legend(|(x, y)| {
-            PathElement::new([(x, y), (x + 16, y)], RGBColor(200, 30, 30).stroke_width(2))
-        });
+    if !wall {
+        chart
+            .draw_series(LineSeries::new(
+                [(budget, y0), (budget, y1)],
+                RGBColor(200, 30, 30).stroke_width(2),
+            ))?
+            .label(format!("auto's budget, {:.0}/255", budget * 255.0))
+            .legend(|(x, y)| {
+                PathElement::new([(x, y), (x + 16, y)], RGBColor(200, 30, 30).stroke_width(2))
+            });
+    }
     for mode in modes {
+        if wall && points(report, group, mode, wall).is_empty() {
+            continue;
+        }
         let c = colour(mode);
         chart
             .draw_series(

@@ -253,7 +253,7 @@ pub fn markdown(report: &Report) -> String {
             md,
             "\n## A planar mirror (mirror-plane)\n\n\
              The frame with the mirror's reflection pass against the same frame with the \
-             mirror off (kr = 0), per path, in one run, in wall time (the reflection pass \
+             mirror off (kr = 0), per path, one after the other, in wall time (the reflection pass \
              has no timestamps of its own); the error is the mirror pixels' against the \
              exact rays.\n\n\
              | path | variant | wall median ms | × mirror off | mirror px | rmse linear | max lv |\n\
