@@ -502,8 +502,8 @@ fn wgsl_bounce_matches_the_rust_f64_one() {
         );
         // Schlick's F leaving the glass uses cos θt = √k, whose slope is 2.5/√k: f32 rounds
         // k = 1 − η²(1 − cos²) to about 1e-6·η² (a few roundings of terms of size η²), which
-        // moves kt·F by kt·2.5e-6·η²/√k (GL-llvmpipe's rounding measured 2.1e-5 at η 2.7,
-        // k 2.9e-3, where this allows 1.6e-4).
+        // moves kt·F by kt·2.5e-6·η²/√k (GL-llvmpipe's largest, in docs/ACCURACY.md, sits
+        // well inside it).
         let weight_bound = 1e-5
             + if k > 0.0 {
                 c.kt as f64 * 2.5e-6 * eta.max(1.0).powi(2) / k.sqrt()

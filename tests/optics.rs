@@ -315,13 +315,35 @@ fn the_mirror_and_glass_scenes_match_their_reference_goldens() {
     }
 }
 
+/// The GPU picture's error on the reference's interior mirror pixels, printed under `label`.
+fn mirror_error(
+    image: &image::RgbaImage,
+    reference: &engine::reference::ReferenceImage,
+    label: &str,
+) -> engine::metrics::ErrorStats {
+    let figures = engine::metrics::optics_figures(image, reference);
+    let mirror = figures
+        .iter()
+        .find(|f| f.kind == OpticalKind::Mirror)
+        .expect("mirror pixels")
+        .stats;
+    eprintln!(
+        "{label}: {} mirror px, mean {:.3}, p99 {:.2}, max {:.1} levels, {:.3}% past 2",
+        mirror.pixels,
+        mirror.mean_srgb_levels,
+        mirror.p99_srgb_levels,
+        mirror.max_srgb_levels,
+        mirror.fraction_over_2_levels * 100.0
+    );
+    mirror
+}
+
 /// The planar mirror on the GPU against the exact rays (`mirror-plane`, a floor mirror of kr
 /// 0.8 under a sphere and a cube), without and with MSAA 4: the reflection pass is exact up
 /// to rasterisation and its 8-bit picture, so its interior pixels are held to the direct
-/// lighting's figures: mean at most 1 level, p99 at most 2, at most 0.5% of them past 2
-/// (measured on lavapipe and GL: mean 0.35, p99 1.1, 0.01% past 2, the largest where a
-/// reflected silhouette falls on a pixel centre differently). Showing no reflection (what the
-/// GPU did before) measured mean 116 and p99 157.
+/// lighting's figures: mean at most 1 level, p99 at most 2, at most 0.5% of them past 2. The
+/// figures measured, and those of no reflection at all, are in docs/ACCURACY.md ("Planar
+/// mirrors on the GPU").
 #[test]
 fn a_planar_mirror_on_the_gpu_shows_what_the_exact_rays_show() {
     let size = UVec2::new(240, 180);
@@ -333,20 +355,7 @@ fn a_planar_mirror_on_the_gpu_shows_what_the_exact_rays_show() {
             renderer.settings.msaa_override = Some(engine::scene::Msaa::new(msaa).expect("1 or 4"));
             renderer.render(&mut world, size).expect("renders")
         };
-        let figures = engine::metrics::optics_figures(&image, &reference);
-        let mirror = figures
-            .iter()
-            .find(|f| f.kind == OpticalKind::Mirror)
-            .expect("mirror pixels")
-            .stats;
-        eprintln!(
-            "MSAA {msaa}: {} mirror px, mean {:.3}, p99 {:.2}, max {:.1} levels, {:.3}% past 2",
-            mirror.pixels,
-            mirror.mean_srgb_levels,
-            mirror.p99_srgb_levels,
-            mirror.max_srgb_levels,
-            mirror.fraction_over_2_levels * 100.0
-        );
+        let mirror = mirror_error(&image, &reference, &format!("MSAA {msaa}"));
         assert!(mirror.pixels > 10_000, "{}", mirror.pixels);
         assert!(mirror.mean_srgb_levels <= 1.0, "MSAA {msaa}: {mirror:?}");
         assert!(mirror.p99_srgb_levels <= 2.0, "MSAA {msaa}: {mirror:?}");
@@ -365,8 +374,8 @@ fn a_planar_mirror_on_the_gpu_shows_what_the_exact_rays_show() {
 /// looks each point up in the maps at its own position, in the camera's cascades; the unit
 /// test in render/mirror.rs holds the view's forward to the camera's). Held looser than
 /// unshadowed: the maps' shadow edges differ from the rays' by a pixel or so on either side,
-/// in the mirror as on the floor (docs/ACCURACY.md, "Shadows"); measured mean 0.35, 0.14%
-/// past 2 levels.
+/// in the mirror as on the floor (docs/ACCURACY.md, "Shadows" and "Planar mirrors on the
+/// GPU", with the figures measured).
 #[test]
 fn a_planar_mirror_shows_shadows_where_the_exact_rays_do() {
     let size = UVec2::new(240, 180);
@@ -374,20 +383,7 @@ fn a_planar_mirror_shows_shadows_where_the_exact_rays_do() {
     world.resource_mut::<engine::scene::ShadowSettings>().force = Some(true);
     let reference = render_reference(&mut world, size).expect("renders");
     let image = support::render(&mut world, size.x, size.y);
-    let figures = engine::metrics::optics_figures(&image, &reference);
-    let mirror = figures
-        .iter()
-        .find(|f| f.kind == OpticalKind::Mirror)
-        .expect("mirror pixels")
-        .stats;
-    eprintln!(
-        "shadowed: {} mirror px, mean {:.3}, p99 {:.2}, max {:.1} levels, {:.3}% past 2",
-        mirror.pixels,
-        mirror.mean_srgb_levels,
-        mirror.p99_srgb_levels,
-        mirror.max_srgb_levels,
-        mirror.fraction_over_2_levels * 100.0
-    );
+    let mirror = mirror_error(&image, &reference, "shadowed");
     assert!(mirror.mean_srgb_levels <= 2.0, "{mirror:?}");
     assert!(mirror.fraction_over_2_levels <= 0.02, "{mirror:?}");
 }

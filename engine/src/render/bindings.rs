@@ -10,6 +10,7 @@ use crate::render::extract::FrameData;
 use crate::render::formats::OutputFormat;
 use crate::render::gpu_types::{LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ShadowViewRaw, ViewRaw};
 use crate::render::shadow_maps::ShadowMaps;
+use crate::render::targets::Targets;
 use crate::scene::{AddressMode, Texture, TextureHandle, TextureStore};
 
 pub struct FrameBindings {
@@ -56,8 +57,8 @@ pub struct FrameBindings {
 /// not from the reflected one).
 pub struct ReflectionTargets {
     size: glam::UVec2,
-    pub colour_view: wgpu::TextureView,
-    pub depth_view: wgpu::TextureView,
+    /// Single-sampled 8-bit sRGB colour and depth: the frame's own kind of targets.
+    pub targets: Targets,
     view_buffer: wgpu::Buffer,
     no_clusters: wgpu::Buffer,
     /// What `view_buffer` holds.
@@ -69,34 +70,12 @@ pub struct ReflectionTargets {
 
 impl ReflectionTargets {
     fn new(device: &wgpu::Device, queue: &wgpu::Queue, size: glam::UVec2) -> Self {
-        let extent = wgpu::Extent3d {
-            width: size.x.max(1),
-            height: size.y.max(1),
-            depth_or_array_layers: 1,
-        };
-        let texture = |label, format, usage| {
-            device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: extent,
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
-        };
-        let colour_view = texture(
-            "reflection picture",
-            OutputFormat::Srgb8.texture_format(),
-            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-        );
-        let depth_view = texture(
-            "reflection depth",
-            crate::render::formats::DEPTH_FORMAT,
-            wgpu::TextureUsages::RENDER_ATTACHMENT,
+        let targets = Targets::new(
+            device,
+            size.max(glam::UVec2::ONE),
+            OutputFormat::Srgb8,
+            1,
+            false,
         );
         // Cluster 0 starts at 0 and holds "more lights than any object lists": a fragment
         // then takes its object's list (lighting.wgsl, illuminate_clustered). The entries
@@ -108,8 +87,7 @@ impl ReflectionTargets {
         queue.write_buffer(&no_clusters, 0, bytemuck::cast_slice(&list));
         Self {
             size,
-            colour_view,
-            depth_view,
+            targets,
             view_buffer: uniform_buffer(device, "reflection view", size_of::<ViewRaw>() as u64),
             no_clusters,
             uploaded_view: None,
@@ -126,6 +104,20 @@ fn uniform_entry(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
             ty: wgpu::BufferBindingType::Uniform,
             has_dynamic_offset: false,
             min_binding_size: wgpu::BufferSize::new(size as u64),
+        },
+        count: None,
+    }
+}
+
+/// A filterable 2D colour texture read by fragments: a material's, the reflection's picture.
+fn colour_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::FRAGMENT,
+        ty: wgpu::BindingType::Texture {
+            sample_type: wgpu::TextureSampleType::Float { filterable: true },
+            view_dimension: wgpu::TextureViewDimension::D2,
+            multisampled: false,
         },
         count: None,
     }
@@ -207,16 +199,7 @@ impl FrameBindings {
                     ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
                     count: None,
                 },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 5,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
+                colour_texture_entry(5),
             ],
         });
         let storage_entry = |binding: u32, min_size: usize| wgpu::BindGroupLayoutEntry {
@@ -239,16 +222,7 @@ impl FrameBindings {
         let texture_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("texture layout"),
             entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
+                colour_texture_entry(0),
                 wgpu::BindGroupLayoutEntry {
                     binding: 1,
                     visibility: wgpu::ShaderStages::FRAGMENT,
@@ -334,7 +308,7 @@ impl FrameBindings {
             let picture = self
                 .reflection
                 .as_ref()
-                .map_or(&self.black, |r| &r.colour_view);
+                .map_or(&self.black, |r| &r.targets.colour_view);
             self.view_bind_group = view_bind_group(
                 device,
                 &self.view_layout,
@@ -504,35 +478,9 @@ fn changed_runs<T: PartialEq>(old: &[T], new: &[T]) -> Vec<std::ops::Range<usize
 
 /// A 1×1 black texture's view.
 fn black_texel(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView {
-    let texture = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("black texel"),
-        size: wgpu::Extent3d {
-            width: 1,
-            height: 1,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: OutputFormat::Srgb8.texture_format(),
-        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    });
-    queue.write_texture(
-        texture.as_image_copy(),
-        &[0, 0, 0, 255],
-        wgpu::TexelCopyBufferLayout {
-            offset: 0,
-            bytes_per_row: Some(4),
-            rows_per_image: None,
-        },
-        wgpu::Extent3d {
-            width: 1,
-            height: 1,
-            depth_or_array_layers: 1,
-        },
-    );
-    texture.create_view(&Default::default())
+    let black = Texture::from_rgba8("black", 1, 1, vec![[0, 0, 0, 255]], AddressMode::Clamp)
+        .expect("1×1 is valid");
+    upload_texture_view(device, queue, &black)
 }
 
 /// The light clusters' storage, `capacity` u32s.
@@ -644,6 +592,29 @@ fn upload_texture(
     texture: &Texture,
     sampler: &wgpu::Sampler,
 ) -> wgpu::BindGroup {
+    let view = upload_texture_view(device, queue, texture);
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
+        label: Some("texture bind group"),
+        layout,
+        entries: &[
+            wgpu::BindGroupEntry {
+                binding: 0,
+                resource: wgpu::BindingResource::TextureView(&view),
+            },
+            wgpu::BindGroupEntry {
+                binding: 1,
+                resource: wgpu::BindingResource::Sampler(sampler),
+            },
+        ],
+    })
+}
+
+/// Uploads a texture with its whole mip chain; its view.
+fn upload_texture_view(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &Texture,
+) -> wgpu::TextureView {
     let levels = texture.mip_levels();
     let gpu = device.create_texture(&wgpu::TextureDescriptor {
         label: Some(&texture.name),
@@ -680,21 +651,7 @@ fn upload_texture(
             },
         );
     }
-    let view = gpu.create_view(&Default::default());
-    device.create_bind_group(&wgpu::BindGroupDescriptor {
-        label: Some("texture bind group"),
-        layout,
-        entries: &[
-            wgpu::BindGroupEntry {
-                binding: 0,
-                resource: wgpu::BindingResource::TextureView(&view),
-            },
-            wgpu::BindGroupEntry {
-                binding: 1,
-                resource: wgpu::BindingResource::Sampler(sampler),
-            },
-        ],
-    })
+    gpu.create_view(&Default::default())
 }
 
 #[cfg(test)]

@@ -97,6 +97,11 @@ pub struct ObjectCache {
     /// What `objects` were made from: the list's revision, the camera position they are
     /// relative to, the frame's light count and whether any light cast shadows.
     made_from: Option<(u64, glam::DVec3, usize, bool, Option<Entity>)>,
+    /// The planar mirror's place in the list ([`crate::render::mirror::find`]) and what it
+    /// was found in: the list's revision, the mesh store, and the found mirror's mesh
+    /// revision (a mesh edited in place can stop being flat). The walk over the list is made
+    /// again only when one of them changed.
+    mirror: Option<((u64, u64, u64), Option<usize>)>,
     /// Handed to the frame ([`FrameData::objects`]) and back (see [`ObjectCache::keep`]).
     objects: Vec<ObjectRaw>,
 }
@@ -163,8 +168,21 @@ pub fn extract_frame_with(
         eye: [0.0; 4],
     };
     let store = world.resource::<crate::scene::MeshStore>();
-    let mirror =
-        crate::render::mirror::find(list, store, view.origin).and_then(|(entity, kr, plane)| {
+    let mesh_revision =
+        |found: Option<usize>| found.map_or(0, |i| store.revision(list.items[i].mesh));
+    let found = match cache.mirror {
+        Some(((revision, store_id, mesh), found))
+            if (revision, store_id) == (list.revision, store.id())
+                && mesh == mesh_revision(found) =>
+        {
+            found
+        }
+        _ => crate::render::mirror::find(list, store),
+    };
+    cache.mirror = Some(((list.revision, store.id(), mesh_revision(found)), found));
+    let mirror = found
+        .and_then(|i| crate::render::mirror::plane_of(&list.items[i], store, view.origin))
+        .and_then(|(entity, kr, plane)| {
             let view = crate::render::mirror::reflected_view(
                 &view_raw,
                 clip_from_relative,

@@ -11,7 +11,7 @@
 //! that picture at the mirrored pixel: exact up to rasterisation and the picture's 8 bits.
 //!
 //! Limits, stated: one mirror a frame (the first opaque item with kr > 0, kt = 0 and a flat
-//! mesh, under a perspective camera), one bounce (a mirror seen in it shows its own terms),
+//! mesh, under a perspective camera, when it faces the camera or is two-sided), one bounce (a mirror seen in it shows its own terms),
 //! opaque objects only, and the frame's draw list only: an object the camera does not see is
 //! not in the mirror either.
 
@@ -19,7 +19,7 @@ use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
 
 use crate::render::gpu_types::ViewRaw;
-use crate::scene::{DrawList, MeshStore, Pass};
+use crate::scene::{DrawItem, DrawList, Mesh, MeshStore, Pass};
 
 /// Flatness a mirror's mesh must hold: its vertex normals within this of one another, its
 /// vertices this far from their plane relative to the mesh's size.
@@ -42,48 +42,54 @@ pub struct Plane {
     pub d: f64,
 }
 
-/// The first opaque item of `list` that is a planar mirror (kr > 0, kt = 0, a flat mesh)
-/// facing the camera at `origin`, with its plane.
-pub fn find(list: &DrawList, store: &MeshStore, origin: DVec3) -> Option<(Entity, f32, Plane)> {
-    list.items
-        .iter()
-        .filter(|item| item.pass == Pass::Opaque)
-        .filter(|item| item.material.kr > 0.0 && item.material.kt == 0.0)
-        .find_map(|item| {
-            let mesh = store.get(item.mesh)?;
-            let matrix = DMat4::from(item.world_from_local);
-            let normal_matrix = item.normal_matrix();
-            let n = (normal_matrix * mesh.normals.first()?.as_dvec3()).normalize_or_zero();
-            if n == DVec3::ZERO {
-                return None;
-            }
-            let flat_normals = mesh
-                .normals
-                .iter()
-                .all(|m| ((normal_matrix * m.as_dvec3()).normalize_or_zero() - n).length() < FLAT);
-            if !flat_normals {
-                return None;
-            }
-            let points: Vec<DVec3> = (mesh.positions.iter())
-                .map(|p| matrix.transform_point3(p.as_dvec3()) - origin)
-                .collect();
-            let p0 = *points.first()?;
-            let size = points
-                .iter()
-                .map(|p| (*p - p0).length())
-                .fold(0.0, f64::max);
-            let flat_points = points.iter().all(|p| n.dot(*p - p0).abs() <= FLAT * size);
-            if !flat_points || size == 0.0 {
-                return None;
-            }
-            // n·p + d = 0 on the plane; the camera (the origin) on its positive side.
-            let (normal, d) = match -n.dot(p0) {
-                d if d > 0.0 => (n, d),
-                d if d < 0.0 && item.material.two_sided => (-n, -d),
-                _ => return None,
-            };
-            Some((item.entity, item.material.kr, Plane { normal, d }))
-        })
+/// The place in `list.items` of the first opaque item that is a planar mirror (kr > 0,
+/// kt = 0, a flat mesh): a walk over the whole list, so the caller keeps the answer for the
+/// list's revision.
+pub fn find(list: &DrawList, store: &MeshStore) -> Option<usize> {
+    list.items.iter().position(|item| {
+        item.pass == Pass::Opaque
+            && item.material.kr > 0.0
+            && item.material.kt == 0.0
+            && store.get(item.mesh).is_some_and(|mesh| is_flat(item, mesh))
+    })
+}
+
+/// Whether `mesh` as `item` places it lies in one plane with one normal.
+fn is_flat(item: &DrawItem, mesh: &Mesh) -> bool {
+    let (matrix, normal_matrix) = (DMat4::from(item.world_from_local), item.normal_matrix());
+    let Some(first) = mesh.normals.first() else {
+        return false;
+    };
+    let n = (normal_matrix * first.as_dvec3()).normalize_or_zero();
+    let flat_normals = (mesh.normals.iter())
+        .all(|m| ((normal_matrix * m.as_dvec3()).normalize_or_zero() - n).length() < FLAT);
+    // Two walks over the positions rather than a copy of them.
+    let points = || (mesh.positions.iter()).map(|p| matrix.transform_point3(p.as_dvec3()));
+    let Some(p0) = points().next() else {
+        return false;
+    };
+    let size = points().map(|p| (p - p0).length()).fold(0.0, f64::max);
+    n != DVec3::ZERO
+        && flat_normals
+        && size > 0.0
+        && points().all(|p| n.dot(p - p0).abs() <= FLAT * size)
+}
+
+/// The plane of the flat mirror `item` relative to the camera at `origin`, if it faces the
+/// camera (or is two-sided): its entity, kr and plane.
+pub fn plane_of(item: &DrawItem, store: &MeshStore, origin: DVec3) -> Option<(Entity, f32, Plane)> {
+    let mesh = store.get(item.mesh)?;
+    let n = (item.normal_matrix() * mesh.normals.first()?.as_dvec3()).normalize_or_zero();
+    let p0 = DMat4::from(item.world_from_local)
+        .transform_point3(mesh.positions.first()?.as_dvec3())
+        - origin;
+    // n·p + d = 0 on the plane; the camera (the origin) on its positive side.
+    let (normal, d) = match -n.dot(p0) {
+        d if d > 0.0 => (n, d),
+        d if d < 0.0 && item.material.two_sided => (-n, -d),
+        _ => return None,
+    };
+    Some((item.entity, item.material.kr, Plane { normal, d }))
 }
 
 /// The reflection pass's view: `main`'s, with `clip_from_relative` (the camera's, f64)

@@ -29,7 +29,7 @@ pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
         .begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("reflection"),
             color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &targets.colour_view,
+                view: &targets.targets.colour_view,
                 depth_slice: None,
                 resolve_target: None,
                 ops: wgpu::Operations {
@@ -43,7 +43,7 @@ pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
                 },
             })],
             depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &targets.depth_view,
+                view: &targets.targets.depth_view,
                 depth_ops: Some(wgpu::Operations {
                     load: wgpu::LoadOp::Clear(0.0),
                     store: wgpu::StoreOp::Discard,
