@@ -26,7 +26,12 @@ const ENGINE_LAYERS: &[&[&str]] = &[
         "render::gpu_types",
         "render::shaders",
     ],
-    &["render::extract", "render::mirror", "render::stats"],
+    &[
+        "render::extract",
+        "render::mirror",
+        "render::probes",
+        "render::stats",
+    ],
     &[
         "render::context",
         "render::targets",

@@ -319,3 +319,13 @@ mod tests {
         assert!(!is_cone_half_angle(f32::NAN));
     }
 }
+
+/// The most environment probes a frame draws (curved mirrors and glass that see the scene
+/// through a cube map of it, `render/probes.rs`): the nearest this many such objects get
+/// one, the rest show their local terms only. Each costs six passes over the scene when
+/// what it sees changes, and its faces are bound in every frame's view group.
+pub const MAX_PROBES: usize = 4;
+
+/// The largest side of a probe's cube face a scene may ask for (`settings.optics.probe_size`):
+/// six faces of 1024² RGBA8 are 24 MiB per probe, 96 MiB for [`MAX_PROBES`].
+pub const MAX_PROBE_SIZE: u32 = 1024;

@@ -6,9 +6,12 @@ use std::collections::HashMap;
 use std::mem::size_of;
 
 use crate::limits::MAX_LIGHTS;
+use crate::limits::MAX_PROBES;
 use crate::render::extract::FrameData;
 use crate::render::formats::OutputFormat;
-use crate::render::gpu_types::{LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ShadowViewRaw, ViewRaw};
+use crate::render::gpu_types::{
+    LightRaw, MAX_SHADOW_VIEWS, ObjectRaw, ProbeRaw, ShadowViewRaw, ViewRaw,
+};
 use crate::render::shadow_maps::ShadowMaps;
 use crate::render::targets::Targets;
 use crate::scene::{AddressMode, Texture, TextureHandle, TextureStore};
@@ -49,6 +52,93 @@ pub struct FrameBindings {
     /// The reflection pass's groups 0 and 1, for the frame being drawn (None without a
     /// mirror).
     pub reflection_groups: Option<(wgpu::BindGroup, wgpu::BindGroup)>,
+    /// What every view group binds of the environment probes: their faces (a black layer
+    /// before any), the sampler and the probes' data.
+    probe_black: wgpu::TextureView,
+    probe_sampler: wgpu::Sampler,
+    probe_buffer: wgpu::Buffer,
+    uploaded_probes: Vec<ProbeRaw>,
+    /// The probes' cube maps and what drawing them reads, once a frame had probes.
+    pub probes: Option<ProbeTargets>,
+    /// Cube-map textures made so far: the view groups bind the latest.
+    probe_generation: u64,
+    /// The probe pass's groups 0 (one per face) and 1, on a frame that draws the probes.
+    pub probe_groups: Option<(Vec<wgpu::BindGroup>, wgpu::BindGroup)>,
+}
+
+/// The environment probes' cube maps ([`crate::render::probes`]): six layers of `size`²
+/// 8-bit sRGB per probe, a depth target of one face, each face's view, and the objects the
+/// faces draw with a light-cluster list that sends every fragment to its object's lights.
+pub struct ProbeTargets {
+    pub size: u32,
+    /// Probes the texture has room for.
+    pub capacity: usize,
+    faces: wgpu::TextureView,
+    /// Each layer's view, to draw into.
+    pub layer_views: Vec<wgpu::TextureView>,
+    pub depth_view: wgpu::TextureView,
+    face_buffers: Vec<wgpu::Buffer>,
+    object_buffer: wgpu::Buffer,
+    object_capacity: usize,
+    no_clusters: wgpu::Buffer,
+}
+
+impl ProbeTargets {
+    fn new(device: &wgpu::Device, queue: &wgpu::Queue, size: u32, capacity: usize) -> Self {
+        let layers = 6 * capacity as u32;
+        let texture = device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("probe faces"),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: layers,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: OutputFormat::Srgb8.texture_format(),
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        });
+        let layer_views = (0..layers)
+            .map(|layer| {
+                texture.create_view(&wgpu::TextureViewDescriptor {
+                    label: Some("probe face"),
+                    dimension: Some(wgpu::TextureViewDimension::D2),
+                    base_array_layer: layer,
+                    array_layer_count: Some(1),
+                    ..Default::default()
+                })
+            })
+            .collect();
+        let faces = texture.create_view(&wgpu::TextureViewDescriptor {
+            label: Some("probe faces"),
+            dimension: Some(wgpu::TextureViewDimension::D2Array),
+            ..Default::default()
+        });
+        let depth = Targets::new(
+            device,
+            glam::UVec2::splat(size),
+            OutputFormat::Srgb8,
+            1,
+            false,
+        );
+        let face_buffers = (0..layers)
+            .map(|_| uniform_buffer(device, "probe face view", size_of::<ViewRaw>() as u64))
+            .collect();
+        let object_capacity = 64;
+        Self {
+            size,
+            capacity,
+            faces,
+            layer_views,
+            depth_view: depth.depth_view,
+            face_buffers,
+            object_buffer: object_buffer(device, object_capacity),
+            object_capacity,
+            no_clusters: no_cluster_list(device, queue),
+        }
+    }
 }
 
 /// What the planar reflection pass draws into and reads: its picture (what the mirror
@@ -65,7 +155,7 @@ pub struct ReflectionTargets {
     uploaded_view: Option<ViewRaw>,
     /// The atlas generation, object buffer and size the reflection's bind groups were made
     /// for.
-    groups_made_from: Option<(u64, u64, glam::UVec2)>,
+    groups_made_from: Option<(u64, u64, glam::UVec2, u64)>,
 }
 
 impl ReflectionTargets {
@@ -77,23 +167,28 @@ impl ReflectionTargets {
             1,
             false,
         );
-        // Cluster 0 starts at 0 and holds "more lights than any object lists": a fragment
-        // then takes its object's list (lighting.wgsl, illuminate_clustered). The entries
-        // past it are zeros, as many as any list, since the shader reads them (and discards
-        // what it read) before it chooses.
-        let mut list = vec![0u32; 2 + MAX_LIGHTS];
-        list[1] = u32::MAX;
-        let no_clusters = cluster_storage(device, list.len());
-        queue.write_buffer(&no_clusters, 0, bytemuck::cast_slice(&list));
         Self {
             size,
             targets,
             view_buffer: uniform_buffer(device, "reflection view", size_of::<ViewRaw>() as u64),
-            no_clusters,
+            no_clusters: no_cluster_list(device, queue),
             uploaded_view: None,
             groups_made_from: None,
         }
     }
+}
+
+/// A light-cluster list of one cluster that starts at 0 and holds "more lights than any
+/// object lists": a fragment then takes its object's list (lighting.wgsl,
+/// illuminate_clustered). The entries past it are zeros, as many as any list, since the
+/// shader reads them (and discards what it read) before it chooses. For views the frame's
+/// clusters were not cut from.
+fn no_cluster_list(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::Buffer {
+    let mut list = vec![0u32; 2 + MAX_LIGHTS];
+    list[1] = u32::MAX;
+    let no_clusters = cluster_storage(device, list.len());
+    queue.write_buffer(&no_clusters, 0, bytemuck::cast_slice(&list));
+    no_clusters
 }
 
 fn uniform_entry(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
@@ -132,14 +227,23 @@ fn uniform_buffer(device: &wgpu::Device, label: &str, size: u64) -> wgpu::Buffer
     })
 }
 
-/// Group 0: the view, the lights, the shadow views, the shadow atlas and its sampler, and the
-/// planar reflection's picture.
+/// What a view group binds of the environment probes: their faces, sampler and data.
+#[derive(Clone, Copy)]
+struct ProbeBinding<'a> {
+    faces: &'a wgpu::TextureView,
+    sampler: &'a wgpu::Sampler,
+    data: &'a wgpu::Buffer,
+}
+
+/// Group 0: the view, the lights, the shadow views, the shadow atlas and its sampler, the
+/// planar reflection's picture and the environment probes.
 fn view_bind_group(
     device: &wgpu::Device,
     layout: &wgpu::BindGroupLayout,
     buffers: [&wgpu::Buffer; 3],
     shadows: &ShadowMaps,
     reflection: &wgpu::TextureView,
+    probes: ProbeBinding<'_>,
 ) -> wgpu::BindGroup {
     device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("view bind group"),
@@ -168,6 +272,18 @@ fn view_bind_group(
             wgpu::BindGroupEntry {
                 binding: 5,
                 resource: wgpu::BindingResource::TextureView(reflection),
+            },
+            wgpu::BindGroupEntry {
+                binding: 6,
+                resource: wgpu::BindingResource::TextureView(probes.faces),
+            },
+            wgpu::BindGroupEntry {
+                binding: 7,
+                resource: wgpu::BindingResource::Sampler(probes.sampler),
+            },
+            wgpu::BindGroupEntry {
+                binding: 8,
+                resource: probes.data.as_entire_binding(),
             },
         ],
     })
@@ -200,6 +316,23 @@ impl FrameBindings {
                     count: None,
                 },
                 colour_texture_entry(5),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 6,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Texture {
+                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                        view_dimension: wgpu::TextureViewDimension::D2Array,
+                        multisampled: false,
+                    },
+                    count: None,
+                },
+                wgpu::BindGroupLayoutEntry {
+                    binding: 7,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+                uniform_entry(8, MAX_PROBES * size_of::<ProbeRaw>()),
             ],
         });
         let storage_entry = |binding: u32, min_size: usize| wgpu::BindGroupLayoutEntry {
@@ -235,12 +368,29 @@ impl FrameBindings {
         let light_buffer = uniform_buffer(device, "lights", lights_size as u64);
         let shadow_view_buffer = uniform_buffer(device, "shadow views", shadow_views_size as u64);
         let black = black_texel(device, queue);
+        let probe_black = black_layer(device, queue);
+        let probe_sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("probe sampler"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        let probe_buffer = uniform_buffer(
+            device,
+            "probes",
+            (MAX_PROBES * size_of::<ProbeRaw>()) as u64,
+        );
         let view_bind_group = view_bind_group(
             device,
             &view_layout,
             [&view_buffer, &light_buffer, &shadow_view_buffer],
             shadows,
             &black,
+            ProbeBinding {
+                faces: &probe_black,
+                sampler: &probe_sampler,
+                data: &probe_buffer,
+            },
         );
         let capacity = 64;
         let cluster_capacity = 1024;
@@ -274,7 +424,97 @@ impl FrameBindings {
             reflection: None,
             object_buffers: 0,
             reflection_groups: None,
+            probe_black,
+            probe_sampler,
+            probe_buffer,
+            uploaded_probes: Vec::new(),
+            probes: None,
+            probe_generation: 0,
+            probe_groups: None,
         }
+    }
+
+    /// What the frame's view groups bind of the probes: their cube maps, when made.
+    fn probe_binding(&self) -> ProbeBinding<'_> {
+        ProbeBinding {
+            faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces),
+            sampler: &self.probe_sampler,
+            data: &self.probe_buffer,
+        }
+    }
+
+    /// The probes' data and, on a frame that draws them, their face views, their objects
+    /// and the probe pass's groups (with the black layer for probes: a face must not read
+    /// what it draws). Returns whether the cube-map texture was made anew.
+    fn upload_probes(
+        &mut self,
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        frame: &FrameData,
+        shadows: &ShadowMaps,
+    ) -> bool {
+        self.probe_groups = None;
+        let probes = &frame.probes;
+        let count = probes.raws.len();
+        let remade = count > 0
+            && self
+                .probes
+                .as_ref()
+                .is_none_or(|p| p.size != probes.size || p.capacity < count);
+        if remade {
+            self.probes = Some(ProbeTargets::new(device, queue, probes.size, count));
+            self.probe_generation += 1;
+        }
+        if self.uploaded_probes != probes.raws {
+            if count > 0 {
+                let bytes = bytemuck::cast_slice(&probes.raws);
+                queue.write_buffer(&self.probe_buffer, 0, bytes);
+                self.uploaded_bytes += bytes.len();
+            }
+            self.uploaded_probes.clone_from(&probes.raws);
+        }
+        let (Some(redraw), Some(targets)) = (&probes.redraw, self.probes.as_mut()) else {
+            return remade;
+        };
+        for (buffer, face) in targets.face_buffers.iter().zip(&redraw.faces) {
+            queue.write_buffer(buffer, 0, bytemuck::bytes_of(face));
+            self.uploaded_bytes += size_of::<ViewRaw>();
+        }
+        if redraw.objects.len() > targets.object_capacity {
+            targets.object_capacity = redraw.objects.len().next_power_of_two();
+            targets.object_buffer = object_buffer(device, targets.object_capacity);
+        }
+        if !redraw.objects.is_empty() {
+            let bytes = bytemuck::cast_slice(&redraw.objects);
+            queue.write_buffer(&targets.object_buffer, 0, bytes);
+            self.uploaded_bytes += bytes.len();
+        }
+        let targets = &*targets;
+        let black_probes = ProbeBinding {
+            faces: &self.probe_black,
+            sampler: &self.probe_sampler,
+            data: &self.probe_buffer,
+        };
+        let faces = (targets.face_buffers.iter().take(redraw.faces.len()))
+            .map(|buffer| {
+                view_bind_group(
+                    device,
+                    &self.view_layout,
+                    [buffer, &self.light_buffer, &self.shadow_view_buffer],
+                    shadows,
+                    &self.black,
+                    black_probes,
+                )
+            })
+            .collect();
+        let objects = object_group(
+            device,
+            &self.object_layout,
+            &targets.object_buffer,
+            &targets.no_clusters,
+        );
+        self.probe_groups = Some((faces, objects));
+        remade
     }
 
     /// The planar reflection's targets, when the frame has a mirror.
@@ -304,7 +544,8 @@ impl FrameBindings {
         if resized {
             self.reflection = Some(ReflectionTargets::new(device, queue, frame.size));
         }
-        if self.bound_atlas != shadows.generation || resized {
+        let probes_remade = self.upload_probes(device, queue, frame, shadows);
+        if self.bound_atlas != shadows.generation || resized || probes_remade {
             let picture = self
                 .reflection
                 .as_ref()
@@ -319,6 +560,7 @@ impl FrameBindings {
                 ],
                 shadows,
                 picture,
+                self.probe_binding(),
             );
             self.bound_atlas = shadows.generation;
         }
@@ -413,42 +655,42 @@ impl FrameBindings {
             self.uploaded_bytes += size_of::<ViewRaw>();
         }
         // Made again only when what they hold was: the atlas, the object buffer, the targets.
-        let made_from = (shadows.generation, self.object_buffers, targets.size);
+        let made_from = (
+            shadows.generation,
+            self.object_buffers,
+            targets.size,
+            self.probe_generation,
+        );
         if self.reflection_groups.is_some() && targets.groups_made_from == Some(made_from) {
             return;
         }
         targets.groups_made_from = Some(made_from);
         let targets = &*targets;
-        self.reflection_groups = {
-            {
-                let view = view_bind_group(
-                    device,
-                    &self.view_layout,
-                    [
-                        &targets.view_buffer,
-                        &self.light_buffer,
-                        &self.shadow_view_buffer,
-                    ],
-                    shadows,
-                    &self.black,
-                );
-                let objects = device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("reflection object bind group"),
-                    layout: &self.object_layout,
-                    entries: &[
-                        wgpu::BindGroupEntry {
-                            binding: 0,
-                            resource: self.object_buffer.as_entire_binding(),
-                        },
-                        wgpu::BindGroupEntry {
-                            binding: 1,
-                            resource: targets.no_clusters.as_entire_binding(),
-                        },
-                    ],
-                });
-                Some((view, objects))
-            }
-        };
+        // The probes are drawn before the reflection: a curved mirror seen in the planar one
+        // shows its surroundings too.
+        let view = view_bind_group(
+            device,
+            &self.view_layout,
+            [
+                &targets.view_buffer,
+                &self.light_buffer,
+                &self.shadow_view_buffer,
+            ],
+            shadows,
+            &self.black,
+            ProbeBinding {
+                faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces),
+                sampler: &self.probe_sampler,
+                data: &self.probe_buffer,
+            },
+        );
+        let objects = object_group(
+            device,
+            &self.object_layout,
+            &self.object_buffer,
+            &targets.no_clusters,
+        );
+        self.reflection_groups = Some((view, objects));
     }
 
     /// The bind group of a material's texture (white when it has none, or it is missing).
@@ -483,6 +725,49 @@ fn black_texel(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView 
     upload_texture_view(device, queue, &black)
 }
 
+/// A black 1×1 texture of one layer, viewed as an array: the probes' faces the view groups
+/// bind where the frame has none.
+fn black_layer(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView {
+    let texture = device.create_texture(&wgpu::TextureDescriptor {
+        label: Some("no probe faces"),
+        size: wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format: wgpu::TextureFormat::Rgba8UnormSrgb,
+        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+        view_formats: &[],
+    });
+    queue.write_texture(
+        wgpu::TexelCopyTextureInfo {
+            texture: &texture,
+            mip_level: 0,
+            origin: wgpu::Origin3d::ZERO,
+            aspect: wgpu::TextureAspect::All,
+        },
+        &[0, 0, 0, 255],
+        wgpu::TexelCopyBufferLayout {
+            offset: 0,
+            bytes_per_row: Some(4),
+            rows_per_image: Some(1),
+        },
+        wgpu::Extent3d {
+            width: 1,
+            height: 1,
+            depth_or_array_layers: 1,
+        },
+    );
+    texture.create_view(&wgpu::TextureViewDescriptor {
+        label: Some("no probe faces"),
+        dimension: Some(wgpu::TextureViewDimension::D2Array),
+        ..Default::default()
+    })
+}
+
 /// The light clusters' storage, `capacity` u32s.
 fn cluster_storage(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
     device.create_buffer(&wgpu::BufferDescriptor {
@@ -493,32 +778,47 @@ fn cluster_storage(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
     })
 }
 
-fn object_storage(
-    device: &wgpu::Device,
-    layout: &wgpu::BindGroupLayout,
-    capacity: usize,
-    clusters: &wgpu::Buffer,
-) -> (wgpu::Buffer, wgpu::BindGroup) {
-    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+/// Room for `capacity` objects' data.
+fn object_buffer(device: &wgpu::Device, capacity: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
         label: Some("objects"),
         size: (size_of::<ObjectRaw>() * capacity) as u64,
         usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
         mapped_at_creation: false,
-    });
-    let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+    })
+}
+
+/// Group 1: the objects' data and the light clusters.
+fn object_group(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    objects: &wgpu::Buffer,
+    clusters: &wgpu::Buffer,
+) -> wgpu::BindGroup {
+    device.create_bind_group(&wgpu::BindGroupDescriptor {
         label: Some("object bind group"),
         layout,
         entries: &[
             wgpu::BindGroupEntry {
                 binding: 0,
-                resource: buffer.as_entire_binding(),
+                resource: objects.as_entire_binding(),
             },
             wgpu::BindGroupEntry {
                 binding: 1,
                 resource: clusters.as_entire_binding(),
             },
         ],
-    });
+    })
+}
+
+fn object_storage(
+    device: &wgpu::Device,
+    layout: &wgpu::BindGroupLayout,
+    capacity: usize,
+    clusters: &wgpu::Buffer,
+) -> (wgpu::Buffer, wgpu::BindGroup) {
+    let buffer = object_buffer(device, capacity);
+    let bind_group = object_group(device, layout, &buffer, clusters);
     (buffer, bind_group)
 }
 

@@ -6,15 +6,16 @@ use bevy_ecs::prelude::*;
 use glam::{DMat4, UVec2, Vec3};
 
 use crate::error::EngineError;
+use crate::limits::MAX_PROBES;
 use crate::render::gpu_types::{
-    LightRaw, MATERIAL_MIRROR, MATERIAL_NO_SHADOWS, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER,
-    ObjectRaw, ShadowViewRaw, ViewRaw,
+    LightRaw, MATERIAL_MIRROR, MATERIAL_NO_SHADOWS, MATERIAL_PROBE, MAX_SHADOW_VIEWS, NO_LIGHT,
+    NO_SHADOW_LAYER, ObjectRaw, PROBE_INDEX_SHIFT, ProbeRaw, ShadowViewRaw, ViewRaw,
 };
 use crate::render::mirror::PlanarMirror;
 use crate::render::shaders::LightKinds;
 use crate::scene::{
-    AmbientLight, AutoSummary, ClearColour, DrawItem, DrawList, GatheredLights, MeshHandle,
-    RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection,
+    AmbientLight, AutoSummary, ClearColour, DrawItem, DrawList, EnvironmentProbes, GatheredLights,
+    MeshHandle, OpticsSettings, RenderTargetSize, ShadowCaster, ShadowList, ShadowProjection,
 };
 use crate::systems::{RenderView, render_view};
 
@@ -59,6 +60,40 @@ pub struct FrameData {
     /// The planar mirror whose reflection the frame draws first, if it has one
     /// ([`crate::render::mirror`]).
     pub mirror: Option<PlanarMirror>,
+    /// The environment probes the curved mirrors and glass read ([`crate::render::probes`]).
+    pub probes: ProbeFrame,
+}
+
+/// The frame's environment probes.
+#[derive(Clone, Debug, Default)]
+pub struct ProbeFrame {
+    /// Per probe, what the shading reads (empty: the frame has none).
+    pub raws: Vec<ProbeRaw>,
+    /// The side of each face in texels.
+    pub size: u32,
+    /// What to draw, when the cube maps must be drawn (again) this frame.
+    pub redraw: Option<ProbeRedraw>,
+}
+
+/// What makes the probes' cube maps: when it equals the last one drawn, they are kept.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProbeKey {
+    /// [`EnvironmentProbes::revision`]: changes with anything a probe shows.
+    pub revision: u64,
+    pub mesh_store: u64,
+    pub size: u32,
+}
+
+/// The probes' cube maps to draw this frame.
+#[derive(Clone, Debug)]
+pub struct ProbeRedraw {
+    pub key: ProbeKey,
+    /// Each probe's object, left out of its own cube.
+    pub entities: Vec<Entity>,
+    /// The surroundings' objects ([`EnvironmentProbes::surroundings`]), camera-relative.
+    pub objects: Vec<ObjectRaw>,
+    /// Six face views per probe, in layer order.
+    pub faces: Vec<ViewRaw>,
 }
 
 /// What makes a shadow map's content: when it equals the last one drawn into its layer, the
@@ -96,7 +131,14 @@ pub struct ShadowMapDraw {
 pub struct ObjectCache {
     /// What `objects` were made from: the list's revision, the camera position they are
     /// relative to, the frame's light count and whether any light cast shadows.
-    made_from: Option<(u64, glam::DVec3, usize, bool, Option<Entity>)>,
+    made_from: Option<(
+        u64,
+        glam::DVec3,
+        usize,
+        bool,
+        Option<Entity>,
+        [Option<Entity>; MAX_PROBES],
+    )>,
     /// The planar mirror's place in the list ([`crate::render::mirror::find`]) and what it
     /// was found in: the list's revision, the mesh store, and the found mirror's mesh
     /// revision (a mesh edited in place can stop being flat). The walk over the list is made
@@ -104,6 +146,8 @@ pub struct ObjectCache {
     mirror: Option<((u64, u64, u64), Option<usize>)>,
     /// Handed to the frame ([`FrameData::objects`]) and back (see [`ObjectCache::keep`]).
     objects: Vec<ObjectRaw>,
+    /// What the probes' cube maps on the GPU were drawn from.
+    pub probes_drawn: Option<ProbeKey>,
 }
 
 impl ObjectCache {
@@ -194,7 +238,7 @@ pub fn extract_frame_with(
     let mirror_entity = mirror.map(|m| m.entity);
 
     let any_shadows = shadow_lights[0] != NO_LIGHT;
-    let object_of = |item: &DrawItem| {
+    let raw_of = |list: &DrawList, item: &DrawItem| {
         let mut object = ObjectRaw::new(
             DMat4::from(item.world_from_local),
             item.normal_matrix(),
@@ -210,12 +254,80 @@ pub fn extract_frame_with(
                 object.flags[1] |= MATERIAL_NO_SHADOWS;
             }
         }
+        object
+    };
+    let environment = world.resource::<EnvironmentProbes>();
+    let probed: [Option<Entity>; MAX_PROBES] =
+        std::array::from_fn(|k| environment.probes.get(k).map(|p| p.entity));
+    let object_of = |item: &DrawItem| {
+        let mut object = raw_of(list, item);
         if Some(item.entity) == mirror_entity {
             object.flags[1] |= MATERIAL_MIRROR;
             object.ka[3] = item.material.kr;
         }
+        if let Some(k) = probed.iter().position(|&e| e == Some(item.entity)) {
+            object.flags[1] |= MATERIAL_PROBE | ((k as u32) << PROBE_INDEX_SHIFT);
+        }
         object
     };
+    let optics = world
+        .get_resource::<OpticsSettings>()
+        .copied()
+        .unwrap_or_default();
+    let mut probes = ProbeFrame {
+        size: optics.probe_size,
+        ..ProbeFrame::default()
+    };
+    for probe in &environment.probes {
+        let Some(item) = list.item(probe.entity) else {
+            continue;
+        };
+        let raw = crate::render::probes::probe_raw(
+            probe.centre,
+            view.origin,
+            optics.room,
+            &item.material,
+            optics.probe_size,
+        );
+        probes.raws.push(raw);
+    }
+    let key = ProbeKey {
+        revision: environment.revision,
+        mesh_store: store.id(),
+        size: optics.probe_size,
+    };
+    if probes.raws.len() == environment.probes.len()
+        && !probes.raws.is_empty()
+        && cache.probes_drawn != Some(key)
+    {
+        let surroundings = &environment.surroundings;
+        let mut objects = Vec::with_capacity(surroundings.objects);
+        for item in &surroundings.items {
+            if item.object as usize == objects.len() {
+                objects.push(raw_of(surroundings, item));
+            }
+        }
+        let faces = (environment.probes.iter())
+            .flat_map(|p| {
+                crate::render::probes::face_views(
+                    &view_raw,
+                    p.centre - view.origin,
+                    p.near,
+                    optics.probe_size,
+                )
+            })
+            .collect();
+        probes.redraw = Some(ProbeRedraw {
+            key,
+            entities: environment.probes.iter().map(|p| p.entity).collect(),
+            objects,
+            faces,
+        });
+        cache.probes_drawn = Some(key);
+    } else if probes.raws.len() != environment.probes.len() {
+        // A probe whose object is not drawn: none are shown (their layers would not match).
+        probes.raws.clear();
+    }
     // The objects of the cache stand where they were made from the list's revision before
     // (or this one), relative to the same camera position, with the same lights.
     let made_from = (
@@ -224,11 +336,21 @@ pub fn extract_frame_with(
         lights.len(),
         any_shadows,
         mirror_entity,
+        probed,
     );
     let mut objects = std::mem::take(&mut cache.objects);
     let standing = cache
         .made_from
-        .filter(|m| (m.1, m.2, m.3, m.4) == (made_from.1, made_from.2, made_from.3, made_from.4))
+        .filter(|m| {
+            (m.1, m.2, m.3, m.4, m.5)
+                == (
+                    made_from.1,
+                    made_from.2,
+                    made_from.3,
+                    made_from.4,
+                    made_from.5,
+                )
+        })
         .filter(|_| objects.len() == list.objects)
         .map(|m| m.0);
     let changed_items = match (standing, &list.changed_items) {
@@ -263,11 +385,13 @@ pub fn extract_frame_with(
             None
         }
     };
+    let mut kinds = LightKinds::of(&gathered.lights, any_shadows);
+    kinds.probes = !probes.raws.is_empty();
     Ok(FrameData {
         size,
         camera: camera_entity,
         view: view_raw,
-        kinds: LightKinds::of(&gathered.lights, any_shadows),
+        kinds,
         lights,
         objects,
         changed_objects,
@@ -282,6 +406,7 @@ pub fn extract_frame_with(
         cluster_view,
         clusters: Vec::new(),
         mirror,
+        probes,
     })
 }
 

@@ -171,6 +171,11 @@ pub const MATERIAL_NO_SHADOWS: u32 = 8;
 /// Object flag: the frame's planar mirror: kr (in `ka.w`) times the reflection pass's picture
 /// at the mirrored pixel is added to its colour.
 pub const MATERIAL_MIRROR: u32 = 16;
+/// Object flag: a curved mirror or glass with an environment probe: its reflected and
+/// refracted terms are read from probe number `(flags.y >> PROBE_INDEX_SHIFT) & 0xf`.
+pub const MATERIAL_PROBE: u32 = 32;
+/// Where an object's probe number sits in its material flags (see [`MATERIAL_PROBE`]).
+pub const PROBE_INDEX_SHIFT: u32 = 8;
 /// Both shadow slots empty.
 pub const NO_SHADOW_SLOTS: u32 = NO_LIGHT | (NO_LIGHT << 16);
 
@@ -244,10 +249,55 @@ pub struct FlatVertex {
     pub uv: [f32; 2],
 }
 
+/// One environment probe as the shading reads it: where it stands, the room it is corrected
+/// against, and its object's optics (one object per probe).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct ProbeRaw {
+    /// xyz: the cube's centre, camera-relative; w: 1 when the room's box is given.
+    pub centre: [f32; 4],
+    /// The room's box, camera-relative (xyz); room_min.w: the tangent of the half-angle each
+    /// face is drawn over (a little past 1: a texel of guard band around the face, so that
+    /// the bilinear filter at a face's edge reads the scene, not a clamped border).
+    pub room_min: [f32; 4],
+    pub room_max: [f32; 4],
+    /// kr, kt, the index of refraction, and 1 for Fresnel (Schlick) weights.
+    pub optics: [f32; 4],
+}
+
+/// The six faces of a probe's cube, in its texture array's layer order (+X, −X, +Y, −Y, +Z,
+/// −Z, the major axis of the direction looked along): each face's forward, right and up, a
+/// right-handed camera (right = forward × up). The probe pass draws face k looking along
+/// `forward` with `up` at the top of the picture, and the shading reads direction d on face
+/// k at (d·right, d·up) / (d·forward): the same table on both sides, injected into WGSL.
+pub const PROBE_FACES: [[[f32; 3]; 3]; 6] = [
+    [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]],
+    [[-1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]],
+    [[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, -1.0]],
+    [[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0]],
+    [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+    [[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]],
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::mem::{offset_of, size_of};
+
+    #[test]
+    fn each_probe_face_is_a_right_handed_camera_on_its_axis() {
+        for (k, [forward, right, up]) in PROBE_FACES.iter().enumerate() {
+            let (f, r, u) = (
+                glam::Vec3::from(*forward),
+                glam::Vec3::from(*right),
+                glam::Vec3::from(*up),
+            );
+            assert_eq!(f.cross(u), r, "face {k}: right = forward × up");
+            // Layer k looks along +axis k/2 for even k, −axis for odd.
+            let axis = glam::Vec3::AXES[k / 2] * if k % 2 == 0 { 1.0 } else { -1.0 };
+            assert_eq!(f, axis, "face {k}");
+        }
+    }
 
     /// (WGSL struct name, Rust size, [(field, Rust offset)]).
     type Layout = (&'static str, usize, Vec<(&'static str, usize)>);
@@ -318,6 +368,16 @@ mod tests {
                     ("flags", offset_of!(ObjectRaw, flags)),
                     ("lights", offset_of!(ObjectRaw, lights)),
                     ("light_mask", offset_of!(ObjectRaw, light_mask)),
+                ],
+            ),
+            (
+                "Probe",
+                size_of::<ProbeRaw>(),
+                vec![
+                    ("centre", offset_of!(ProbeRaw, centre)),
+                    ("room_min", offset_of!(ProbeRaw, room_min)),
+                    ("room_max", offset_of!(ProbeRaw, room_max)),
+                    ("optics", offset_of!(ProbeRaw, optics)),
                 ],
             ),
         ]

@@ -19,11 +19,7 @@ use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, DVec4};
 
 use crate::render::gpu_types::ViewRaw;
-use crate::scene::{DrawItem, DrawList, Mesh, MeshStore, Pass};
-
-/// Flatness a mirror's mesh must hold: its vertex normals within this of one another, its
-/// vertices this far from their plane relative to the mesh's size.
-const FLAT: f64 = 1e-5;
+use crate::scene::{DrawItem, DrawList, MeshStore};
 
 /// The frame's planar mirror: which object, and the view its reflection is drawn with.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,37 +38,9 @@ pub struct Plane {
     pub d: f64,
 }
 
-/// The place in `list.items` of the first opaque item that is a planar mirror (kr > 0,
-/// kt = 0, a flat mesh): a walk over the whole list, so the caller keeps the answer for the
-/// list's revision.
+/// The place in `list.items` of the frame's planar mirror ([`DrawList::planar_mirror`]).
 pub fn find(list: &DrawList, store: &MeshStore) -> Option<usize> {
-    list.items.iter().position(|item| {
-        item.pass == Pass::Opaque
-            && item.material.kr > 0.0
-            && item.material.kt == 0.0
-            && store.get(item.mesh).is_some_and(|mesh| is_flat(item, mesh))
-    })
-}
-
-/// Whether `mesh` as `item` places it lies in one plane with one normal.
-fn is_flat(item: &DrawItem, mesh: &Mesh) -> bool {
-    let (matrix, normal_matrix) = (DMat4::from(item.world_from_local), item.normal_matrix());
-    let Some(first) = mesh.normals.first() else {
-        return false;
-    };
-    let n = (normal_matrix * first.as_dvec3()).normalize_or_zero();
-    let flat_normals = (mesh.normals.iter())
-        .all(|m| ((normal_matrix * m.as_dvec3()).normalize_or_zero() - n).length() < FLAT);
-    // Two walks over the positions rather than a copy of them.
-    let points = || (mesh.positions.iter()).map(|p| matrix.transform_point3(p.as_dvec3()));
-    let Some(p0) = points().next() else {
-        return false;
-    };
-    let size = points().map(|p| (p - p0).length()).fold(0.0, f64::max);
-    n != DVec3::ZERO
-        && flat_normals
-        && size > 0.0
-        && points().all(|p| n.dot(p - p0).abs() <= FLAT * size)
+    list.planar_mirror(store)
 }
 
 /// The plane of the flat mirror `item` relative to the camera at `origin`, if it faces the

@@ -22,6 +22,7 @@ pub mod mesh_cache;
 pub mod mirror;
 pub mod passes;
 pub mod pipelines;
+pub mod probes;
 pub mod recipe;
 pub mod request;
 pub mod shaders;
@@ -418,14 +419,27 @@ impl Renderer {
                 ) = self.cluster_cache.lists.mean_and_max();
             }
         }
-        let recorded = uploaded.and_then(|()| self.record_and_submit(&frame, list, request));
+        let surroundings = &world
+            .resource::<crate::scene::EnvironmentProbes>()
+            .surroundings;
+        let recorded =
+            uploaded.and_then(|()| self.record_and_submit(&frame, list, surroundings, request));
+        // Probes extracted to be drawn but not drawn (a frame that is not the lit picture, or
+        // one that failed) are drawn on the next frame that is.
+        if frame.probes.redraw.is_some() && self.stats.probe_faces_drawn == 0 {
+            self.object_cache.probes_drawn = None;
+        }
         self.object_cache.keep(&mut frame);
         let finished = started.elapsed();
         if let Some(error) = pollster::block_on(scope.pop()) {
             self.shadows.invalidate();
+            self.object_cache.probes_drawn = None;
             return Err(EngineError::Gpu(error.to_string()));
         }
-        let (pixels, timed_passes, cpu) = recorded.inspect_err(|_| self.shadows.invalidate())?;
+        let (pixels, timed_passes, cpu) = recorded.inspect_err(|_| {
+            self.shadows.invalidate();
+            self.object_cache.probes_drawn = None;
+        })?;
         let timing = FrameTiming {
             gpu: self.read_timestamps(request.end, timed_passes)?,
             systems,
@@ -583,6 +597,7 @@ impl Renderer {
         &mut self,
         frame: &FrameData,
         list: &DrawList,
+        surroundings: &DrawList,
         request: &FrameRequest<'_>,
     ) -> Result<(Option<Vec<u8>>, u32, std::time::Instant), EngineError> {
         let device = &self.gpu.device;
@@ -602,6 +617,7 @@ impl Renderer {
             }),
             frame,
             list,
+            surroundings,
             meshes: &self.meshes,
             targets: into.as_ref().unwrap_or(kept),
             bindings: &self.bindings,
@@ -615,6 +631,7 @@ impl Renderer {
             timed_passes: 0,
             pixels: None,
             shadows: &self.shadows,
+            probe_faces_drawn: 0,
         };
         let output = match request.end.reads_back() {
             true => recipe::FrameOutput::Cpu,
@@ -627,9 +644,11 @@ impl Renderer {
             draw_calls,
             drawn,
             timed_passes,
+            probe_faces_drawn,
             ..
         } = context;
         self.stats.draws = draw_calls;
+        self.stats.probe_faces_drawn = probe_faces_drawn;
         self.drawn = drawn;
         self.stats.shadow_maps_drawn = result?;
         if let Some(t) = self

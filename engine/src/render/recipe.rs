@@ -24,6 +24,9 @@ pub enum FrameOutput {
 pub fn record_frame(frame: &mut FrameContext, output: FrameOutput) -> Result<usize, EngineError> {
     // The shadow maps whose light, casters or (cascades) camera moved; none on a still frame.
     let shadow_maps = passes::shadow::draw(frame)?;
+    // The environment probes' cube faces, which the passes after read; only when what they
+    // show changed.
+    frame.probe_faces_drawn = passes::probes::draw(frame)?;
     // The planar mirror's reflection, which the opaque pass samples; none without one.
     passes::reflection::draw(frame)?;
     // The transparent items, back to front, blended over the opaque picture (not in the

@@ -25,6 +25,9 @@ pub struct LightKinds {
     pub shadows: bool,
     /// Phong fragments evaluate their light cluster's lights (render/clusters.rs).
     pub clusters: bool,
+    /// The frame has environment probes: the fragments carry position and normal in every
+    /// path, for the probed objects' reflected and refracted terms (render/probes.rs).
+    pub probes: bool,
 }
 
 impl LightKinds {
@@ -33,6 +36,7 @@ impl LightKinds {
         warn: true,
         shadows: true,
         clusters: true,
+        probes: true,
     };
 
     /// The kinds present among `lights`, and whether any of them casts shadows.
@@ -54,11 +58,16 @@ impl LightKinds {
 
 /// The constants every shader sees, for one light-kind variant.
 pub fn constants(kinds: LightKinds) -> String {
+    use crate::limits::MAX_PROBES;
     use crate::render::gpu_types::{
         ALL_LIGHTS, LIGHT_INDEX_VECTORS, MATERIAL_ALPHA_MASK, MATERIAL_BLINN, MATERIAL_MIRROR,
-        MATERIAL_NO_SHADOWS, MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT, NO_SHADOW_LAYER,
-        NO_SHADOW_SLOTS,
+        MATERIAL_NO_SHADOWS, MATERIAL_PROBE, MATERIAL_TWO_SIDED, MAX_SHADOW_VIEWS, NO_LIGHT,
+        NO_SHADOW_LAYER, NO_SHADOW_SLOTS, PROBE_FACES, PROBE_INDEX_SHIFT,
     };
+    let vec3 = |v: [f32; 3]| format!("vec3<f32>({:?}, {:?}, {:?})", v[0], v[1], v[2]);
+    let faces = PROBE_FACES
+        .map(|[f, r, u]| format!("mat3x3<f32>({}, {}, {})", vec3(f), vec3(r), vec3(u)))
+        .join(", ");
     use crate::scene::{CASCADE_BLEND, ShadowFilter, VISIBILITY_LIGHTS};
     use crate::systems::clusters::LIGHT_MASK_VECTORS;
     format!(
@@ -74,6 +83,10 @@ pub fn constants(kinds: LightKinds) -> String {
          const MATERIAL_ALPHA_MASK: u32 = {MATERIAL_ALPHA_MASK}u;\n\
          const MATERIAL_NO_SHADOWS: u32 = {MATERIAL_NO_SHADOWS}u;\n\
          const MATERIAL_MIRROR: u32 = {MATERIAL_MIRROR}u;\n\
+         const MATERIAL_PROBE: u32 = {MATERIAL_PROBE}u;\n\
+         const PROBE_INDEX_SHIFT: u32 = {PROBE_INDEX_SHIFT}u;\n\
+         const MAX_PROBES: u32 = {MAX_PROBES}u;\n\
+         const PROBE_FACES = array<mat3x3<f32>, 6>({faces});\n\
          const MAX_SHADOW_VIEWS: u32 = {MAX_SHADOW_VIEWS}u;\n\
          const NO_SHADOW_LAYER: u32 = {NO_SHADOW_LAYER}u;\n\
          const NO_LIGHT: u32 = {NO_LIGHT}u;\n\
@@ -89,6 +102,7 @@ pub fn constants(kinds: LightKinds) -> String {
          const HAS_WARN: bool = {};\n\
          const HAS_SHADOWS: bool = {};\n\
          const HAS_CLUSTERS: bool = {};\n\
+         const HAS_PROBES: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
         4 * LIGHT_INDEX_VECTORS,
@@ -105,6 +119,7 @@ pub fn constants(kinds: LightKinds) -> String {
         kinds.warn,
         kinds.shadows,
         kinds.clusters,
+        kinds.probes,
         lighting::MIN_ATTENUATION_DENOMINATOR,
         lighting::NORMALIZE_MIN_LENGTH_SQUARED,
     )
@@ -194,11 +209,14 @@ pub fn all_sources() -> Vec<(String, String)> {
             for warn in [false, true] {
                 for shadows in [false, true] {
                     for clusters in [false, true] {
+                        // Probes with and without each of the others, without doubling
+                        // the variants validated.
                         let kinds = LightKinds {
                             spot,
                             warn,
                             shadows,
                             clusters,
+                            probes: clusters != warn,
                         };
                         for bits in 0..16u32 {
                             let variant = MaterialVariant {

@@ -32,6 +32,10 @@ pub struct FrameStats {
     pub shadow_maps: usize,
     /// Of those, the ones drawn this frame (the rest were kept from earlier frames).
     pub shadow_maps_drawn: usize,
+    /// Environment probes the frame's curved mirrors and glass read.
+    pub probes: usize,
+    /// Probe cube faces drawn this frame (0 when the probes were kept from earlier frames).
+    pub probe_faces_drawn: usize,
     /// MSAA samples per pixel the frame was drawn with (1: none).
     pub samples: u32,
     /// Light clusters, when the frame used them: how many lights a cluster lists, mean and
@@ -87,6 +91,8 @@ impl FrameStats {
             auto: frame.auto,
             shadow_maps: frame.shadow_maps.len(),
             shadow_maps_drawn: 0,
+            probes: frame.probes.raws.len(),
+            probe_faces_drawn: 0,
             samples,
             cluster_lights_mean: 0.0,
             cluster_lights_max: 0,

@@ -19,6 +19,18 @@ struct View {
     eye: vec4<f32>,
 }
 
+// One environment probe (see render/gpu_types.rs, ProbeRaw).
+struct Probe {
+    centre: vec4<f32>,
+    room_min: vec4<f32>,
+    room_max: vec4<f32>,
+    optics: vec4<f32>,
+}
+
+struct Probes {
+    items: array<Probe, MAX_PROBES>,
+}
+
 struct Light {
     position: vec3<f32>,
     kind: u32,
@@ -79,6 +91,11 @@ struct Object {
 @group(0) @binding(4) var shadow_sampler: sampler_comparison;
 // The planar reflection pass's picture (a black texel where the frame has none).
 @group(0) @binding(5) var reflection_picture: texture_2d<f32>;
+// The environment probes' cube faces, six layers a probe (PROBE_FACES order), and what the
+// probed objects read of them (black layers and zeros where the frame has none).
+@group(0) @binding(6) var probe_faces: texture_2d_array<f32>;
+@group(0) @binding(7) var probe_sampler: sampler;
+@group(0) @binding(8) var<uniform> probes: Probes;
 // Every drawn object of the frame, in draw order: an instanced draw covers a run of them.
 @group(1) @binding(0) var<storage, read> objects: array<Object>;
 // The light clusters: per cluster (first, count) into this same array, then the light

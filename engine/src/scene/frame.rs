@@ -6,6 +6,7 @@
 //! | light gathering | [`GatheredLights`] |
 //! | the draw list | [`DrawList`] |
 //! | shadow views | [`ShadowList`] |
+//! | environment probes | [`EnvironmentProbes`] |
 
 use bevy_ecs::prelude::*;
 use glam::{DAffine3, DMat3, DMat4, DVec3};
@@ -15,7 +16,7 @@ use crate::lighting::ShadingMode;
 use crate::lighting::f64::Light;
 use crate::scene::Material;
 use crate::scene::computed::GlobalTransform;
-use crate::scene::mesh::MeshHandle;
+use crate::scene::mesh::{Mesh, MeshHandle, MeshStore};
 use crate::scene::shadow::{ShadowFilter, ShadowQuality};
 use crate::scene::texture::TextureHandle;
 
@@ -215,6 +216,78 @@ impl DrawList {
     pub fn item(&self, entity: Entity) -> Option<&DrawItem> {
         self.items.iter().find(|item| item.entity == entity)
     }
+
+    /// The place in `items` of the first opaque item that is a planar mirror (kr > 0,
+    /// kt = 0, a flat mesh): the one the GPU reflects the scene in (`render/mirror.rs`).
+    /// A walk over the whole list, so callers keep the answer for the list's revision.
+    pub fn planar_mirror(&self, store: &MeshStore) -> Option<usize> {
+        self.items.iter().position(|item| {
+            item.pass == Pass::Opaque
+                && item.material.kr > 0.0
+                && item.material.kt == 0.0
+                && store
+                    .get(item.mesh)
+                    .is_some_and(|mesh| item.lies_flat(mesh))
+        })
+    }
+}
+
+/// Flatness a planar mirror's mesh must hold: its vertex normals within this of one another,
+/// its vertices this far from their plane relative to the mesh's size.
+const FLAT: f64 = 1e-5;
+
+impl DrawItem {
+    /// Whether `mesh` as this item places it lies in one plane with one normal.
+    pub fn lies_flat(&self, mesh: &Mesh) -> bool {
+        let (matrix, normal_matrix) = (DMat4::from(self.world_from_local), self.normal_matrix());
+        let Some(first) = mesh.normals.first() else {
+            return false;
+        };
+        let n = (normal_matrix * first.as_dvec3()).normalize_or_zero();
+        let flat_normals = (mesh.normals.iter())
+            .all(|m| ((normal_matrix * m.as_dvec3()).normalize_or_zero() - n).length() < FLAT);
+        // Two walks over the positions rather than a copy of them.
+        let points = || (mesh.positions.iter()).map(|p| matrix.transform_point3(p.as_dvec3()));
+        let Some(p0) = points().next() else {
+            return false;
+        };
+        let size = points().map(|p| (p - p0).length()).fold(0.0, f64::max);
+        n != DVec3::ZERO
+            && flat_normals
+            && size > 0.0
+            && points().all(|p| n.dot(p - p0).abs() <= FLAT * size)
+    }
+}
+
+/// A curved mirror or glass object the GPU shows its surroundings in through a cube map
+/// drawn from its centre (`render/probes.rs`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnvironmentProbe {
+    pub entity: Entity,
+    /// Where the cube is drawn from: the centre of the object's world bounds.
+    pub centre: DVec3,
+    /// How far the probe's near plane stands from the centre: a thousandth of the bounds'
+    /// half-diagonal (nothing but the object itself lies that close, and it is left out).
+    pub near: f64,
+}
+
+/// The frame's environment probes and what they draw, written after the draw list.
+///
+/// A probe sees all around it, so it draws every opaque drawable, the ones the camera culled
+/// too (each with every light, as the camera's own list does with light culling off). Kept
+/// from frame to frame while nothing a probe shows changed: a camera that only moves keeps
+/// them, and so does the GPU's copy of the cube maps.
+#[derive(Resource, Clone, Debug, Default)]
+pub struct EnvironmentProbes {
+    /// The nearest [`crate::limits::MAX_PROBES`] curved mirrors and glass objects of the
+    /// draw list (the planar mirror aside), nearest first.
+    pub probes: Vec<EnvironmentProbe>,
+    /// What every probe draws, as a draw list of opaque items (a probe leaves its own object
+    /// out): their object numbers, shadow slots and order are the draw list's kind.
+    pub surroundings: DrawList,
+    /// A number that changes whenever what a probe shows may have changed (unique in the
+    /// process, like [`DrawList::revision`]): the GPU draws the probes again then only.
+    pub revision: u64,
 }
 
 /// What a shadow view's projection looks like (the lookup picks its view by it).

@@ -62,8 +62,9 @@ pub use computed::{
     VisibleEntities,
 };
 pub use frame::{
-    AutoSummary, Cull, DrawItem, DrawList, DrawRecord, GatheredLights, Pass, SHADOW_SLOTS,
-    ShadowCaster, ShadowList, ShadowProjection, ShadowView, VISIBILITY_LIGHTS,
+    AutoSummary, Cull, DrawItem, DrawList, DrawRecord, EnvironmentProbe, EnvironmentProbes,
+    GatheredLights, Pass, SHADOW_SLOTS, ShadowCaster, ShadowList, ShadowProjection, ShadowView,
+    VISIBILITY_LIGHTS,
 };
 pub use light::check_light_power;
 pub use light::{
@@ -72,7 +73,7 @@ pub use light::{
 };
 pub use mesh::{Mesh, MeshHandle, MeshStore};
 pub use msaa::{MSAA_COUNTS, Msaa};
-pub use optics::OpticsSettings;
+pub use optics::{OpticsSettings, RoomBox};
 pub use shadow::{
     CASCADE_BLEND, LightShadowQuality, NotShadowCaster, NotShadowReceiver, ShadowFilter,
     ShadowQuality, ShadowSettings, is_shadow_caster,
@@ -380,5 +381,6 @@ pub fn new_world() -> World {
     world.init_resource::<ShadowSettings>();
     world.init_resource::<OpticsSettings>();
     world.init_resource::<ShadowList>();
+    world.init_resource::<EnvironmentProbes>();
     world
 }

@@ -2,11 +2,14 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::limits::MAX_RAY_DEPTH;
+use glam::DVec3;
 
-/// How far reflected and refracted rays are followed, and whether materials must conserve
-/// energy. A resource; the scene file's `optics`.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+use crate::limits::{MAX_PROBE_SIZE, MAX_RAY_DEPTH};
+
+/// How far reflected and refracted rays are followed, whether materials must conserve
+/// energy, and how the GPU's environment probes are drawn. A resource; the scene file's
+/// `optics`.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct OpticsSettings {
     /// Surfaces a view ray may meet after the first: at depth 0 a mirror shows black (only its
     /// local terms); two facing mirrors show `depth` images of each other. At most
@@ -15,6 +18,20 @@ pub struct OpticsSettings {
     /// When set, a material whose kd + ks + kr + kt exceeds 1 in a channel is an error
     /// ([`crate::scene::Material::check_energy`]).
     pub energy_conservation: bool,
+    /// The side in texels of each face of a curved mirror's or glass's environment probe
+    /// (the GPU's cube map of the scene around it), at most [`MAX_PROBE_SIZE`].
+    pub probe_size: u32,
+    /// The box of the room the probes stand in, when the scene gives one: the probes are then
+    /// sampled parallax-corrected (the reflected ray is followed to the box's wall and the
+    /// probe read towards that point), which is exact for what lies on the box's walls.
+    pub room: Option<RoomBox>,
+}
+
+/// An axis-aligned box in world space: the walls of a room.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RoomBox {
+    pub min: DVec3,
+    pub max: DVec3,
 }
 
 impl Default for OpticsSettings {
@@ -24,17 +41,36 @@ impl Default for OpticsSettings {
         Self {
             depth: 5,
             energy_conservation: false,
+            probe_size: 128,
+            room: None,
         }
     }
 }
 
 impl OpticsSettings {
-    /// Checks the depth against its limit; the message names the field.
+    /// Checks the depth and the probe size against their limits and the room for a box;
+    /// the message names the field.
     pub fn validate(&self) -> Result<(), String> {
         if self.depth > MAX_RAY_DEPTH {
             return Err(format!(
                 "optics depth = {} is past the limit of {MAX_RAY_DEPTH} bounces",
                 self.depth
+            ));
+        }
+        if !(8..=MAX_PROBE_SIZE).contains(&self.probe_size) {
+            return Err(format!(
+                "optics probe_size = {} is outside 8 ..= {MAX_PROBE_SIZE} texels",
+                self.probe_size
+            ));
+        }
+        if let Some(room) = self.room
+            && !(room.min.is_finite() && room.max.is_finite() && room.min.cmplt(room.max).all())
+        {
+            return Err(format!(
+                "optics room = ({:?}, {:?}) is not a box: its corners must be finite and min \
+                 below max on every axis",
+                room.min.to_array(),
+                room.max.to_array()
             ));
         }
         Ok(())

@@ -7,7 +7,7 @@ use glam::{DQuat, DVec3, Vec3};
 
 use crate::scene::{
     AmbientLight, Attenuation, ClearColour, DirectionalLight, Material, Mesh, MeshStore,
-    PointLight, Transform, new_world,
+    OpticsSettings, PointLight, RoomBox, Transform, new_world,
 };
 use crate::scenes::camera::camera_looking;
 
@@ -30,6 +30,10 @@ pub const OPTICS_SCENES: &[(&str, &str)] = &[
         "a glass sphere of index 1.5 before a checker wall: two refractions, the image turned over",
     ),
     (
+        "chrome-room",
+        "a chrome sphere in a closed room of coloured walls, the room's box given: the probe parallax-corrected against it",
+    ),
+    (
         "glass-slab",
         "a thick glass slab over a checker floor, seen at grazing angles: the shift and total internal reflection",
     ),
@@ -43,6 +47,7 @@ pub fn build(name: &str) -> Option<World> {
         "chrome-sphere" => chrome_sphere(),
         "glass-sphere" => glass_sphere(),
         "glass-slab" => glass_slab(),
+        "chrome-room" => chrome_room(),
         _ => return None,
     };
     Some(world)
@@ -273,6 +278,99 @@ fn glass_slab() -> World {
         DVec3::new(0.3, 1.8, 3.4),
         DVec3::new(0.0, 0.3, 0.0),
         50.0,
+    ));
+    world
+}
+
+/// A chrome sphere (kr 0.9, radius 0.8) off the centre of a closed 6 × 3 × 6 room: a checker
+/// floor, walls of four colours and a white ceiling, lit by a lamp under the ceiling; the
+/// camera inside, so the wall behind it (which it culls) shows only in the sphere. The
+/// scene's optics give the room's box: everything the sphere sees lies on the box, so a
+/// parallax-corrected probe is exact up to its texels, and one read as if at infinity is off
+/// by the distance between each point and the sphere's centre.
+fn chrome_room() -> World {
+    use std::f64::consts::FRAC_PI_2;
+    let mut world = new_world();
+    world.insert_resource(AmbientLight(Vec3::splat(0.15)));
+    world.insert_resource(ClearColour(Vec3::new(0.3, 0.4, 0.55)));
+    world.spawn((
+        PointLight {
+            intensity: 1.0,
+            attenuation: Attenuation {
+                a0: 1.0,
+                a1: 0.05,
+                a2: 0.03,
+            },
+            ..Default::default()
+        },
+        Transform::from_xyz(0.5, 2.7, 0.8),
+    ));
+    world.insert_resource(OpticsSettings {
+        room: Some(RoomBox {
+            min: DVec3::new(-3.0, 0.0, -3.0),
+            max: DVec3::new(3.0, 3.0, 3.0),
+        }),
+        ..OpticsSettings::default()
+    });
+    checker(&mut world, 6.0, 6, Transform::IDENTITY);
+    let walls = [
+        // (centre, rotation turning the plane's +Y inwards, colour)
+        (
+            DVec3::new(0.0, 1.5, -3.0),
+            DQuat::from_rotation_x(FRAC_PI_2),
+            Vec3::new(0.75, 0.3, 0.25),
+        ),
+        (
+            DVec3::new(0.0, 1.5, 3.0),
+            DQuat::from_rotation_x(-FRAC_PI_2),
+            Vec3::new(0.8, 0.7, 0.25),
+        ),
+        (
+            DVec3::new(-3.0, 1.5, 0.0),
+            DQuat::from_rotation_z(-FRAC_PI_2),
+            Vec3::new(0.3, 0.65, 0.3),
+        ),
+        (
+            DVec3::new(3.0, 1.5, 0.0),
+            DQuat::from_rotation_z(FRAC_PI_2),
+            Vec3::new(0.3, 0.4, 0.8),
+        ),
+        (
+            DVec3::new(0.0, 3.0, 0.0),
+            DQuat::from_rotation_x(std::f64::consts::PI),
+            Vec3::splat(0.85),
+        ),
+    ];
+    for (centre, rotation, colour) in walls {
+        // 6 × 3 for the side walls: a 6 × 6 plane scaled in its local z (which the
+        // rotation about x or z turns upright).
+        let tall = (centre.y - 1.5).abs() < 1e-9;
+        let scale = if tall && rotation.to_axis_angle().0.x.abs() > 0.5 {
+            DVec3::new(1.0, 1.0, 0.5)
+        } else if tall {
+            DVec3::new(0.5, 1.0, 1.0)
+        } else {
+            DVec3::ONE
+        };
+        spawn_mesh(
+            &mut world,
+            Mesh::plane(6.0, 4),
+            Material::matte(colour),
+            Transform::from_translation(centre)
+                .with_rotation(rotation)
+                .with_scale(scale),
+        );
+    }
+    spawn_mesh(
+        &mut world,
+        Mesh::uv_sphere(0.8, 64, 32),
+        Material::mirror(0.9),
+        Transform::from_xyz(0.4, 0.8, -0.4),
+    );
+    world.spawn(camera_looking(
+        DVec3::new(-0.6, 1.7, 2.4),
+        DVec3::new(0.4, 0.8, -0.4),
+        55.0,
     ));
     world
 }

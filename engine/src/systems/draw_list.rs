@@ -45,7 +45,7 @@ pub fn back_to_front(a: &DrawItem, b: &DrawItem) -> Ordering {
 /// Front to back, a fragment behind one already drawn fails the early depth test and is
 /// never shaded (the pipelines without a discard let that test run first); a depth pre-pass
 /// would shade as little but draw the whole geometry again (docs/PERFORMANCE.md, "Overdraw").
-fn sort_opaque(items: &mut Vec<DrawItem>) {
+pub(crate) fn sort_opaque(items: &mut Vec<DrawItem>) {
     let by_state = |a: &DrawItem, b: &DrawItem| {
         (a.state().cmp(&b.state()))
             .then(a.view_depth.total_cmp(&b.view_depth))
@@ -480,7 +480,7 @@ type Moved<'w, 's> = Query<
 >;
 
 /// A revision no list had before ([`DrawList::revision`]).
-fn next_revision() -> u64 {
+pub(crate) fn next_revision() -> u64 {
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
     NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
 }
@@ -629,7 +629,7 @@ pub fn draw_list_build(
 
 /// Which lights' shadows each item takes, decided here once for every consumer: whether it
 /// receives shadows, its shadow slots, and the frame's visibility lights.
-fn decide_shadows(
+pub(crate) fn decide_shadows(
     list: &mut DrawList,
     gathered: &GatheredLights,
     receiver: impl Fn(Entity) -> bool,
@@ -675,7 +675,7 @@ fn shadow_slots_of(
 }
 
 /// Numbers the objects in draw order; a two-sided transparent object's items share one.
-fn number_objects(list: &mut DrawList) {
+pub(crate) fn number_objects(list: &mut DrawList) {
     number_objects_from(list, 0);
 }
 

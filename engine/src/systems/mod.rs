@@ -14,6 +14,7 @@ mod bounds;
 mod cull;
 mod draw_list;
 mod lights;
+mod probes;
 mod project;
 mod propagate;
 pub(crate) mod shadows;
@@ -29,6 +30,7 @@ pub use lights::{
     INFLUENCE_THRESHOLD, LightGrid, gather_lights, influence_radius, light_reaches,
     lights_assign_to_objects,
 };
+pub use probes::probes_build;
 pub use project::project_cameras;
 pub use propagate::propagate_transforms;
 pub use shadows::{CUBE_FACES, MAX_CONE_MAP_HALF_ANGLE, shadow_views_build};
@@ -63,6 +65,8 @@ pub enum PipelineSet {
     DrawList,
     /// The shadow maps of the lights that cast shadows, and what each one draws.
     ShadowViews,
+    /// The curved mirrors' and glass objects' environment probes, and what they draw.
+    Probes,
 }
 
 /// The label of the schedule that [`pipeline_schedule`] builds.
@@ -147,6 +151,7 @@ pub fn pipeline_schedule() -> Schedule {
             PipelineSet::GatherLights,
             PipelineSet::DrawList,
             PipelineSet::ShadowViews,
+            PipelineSet::Probes,
         )
             .chain(),
     );
@@ -162,6 +167,7 @@ pub fn pipeline_schedule() -> Schedule {
             .in_set(PipelineSet::GatherLights),
         draw_list_build.in_set(PipelineSet::DrawList),
         shadow_views_build.in_set(PipelineSet::ShadowViews),
+        probes_build.in_set(PipelineSet::Probes),
     ));
     schedule
 }

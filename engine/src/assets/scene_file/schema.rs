@@ -253,7 +253,8 @@ pub struct Settings {
     pub optics: OpticsSettingsDef,
 }
 
-/// The scene's `optics: (depth: 5, energy_conservation: false)`, either field optional.
+/// The scene's `optics: (depth: 5, energy_conservation: false, probe_size: 128,
+/// room: Some(((-4, 0, -4), (4, 3, 4))))`, every field optional.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OpticsSettingsDef {
@@ -261,6 +262,12 @@ pub struct OpticsSettingsDef {
     pub depth: Option<RayDepth>,
     #[serde(default, skip_serializing_if = "is_no")]
     pub energy_conservation: bool,
+    /// The side of each environment probe face, in texels.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_size: Option<ProbeSize>,
+    /// The room's box (min corner, max corner) the probes are parallax-corrected against.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub room: Option<(Vector, Vector)>,
 }
 
 impl OpticsSettingsDef {
@@ -274,7 +281,35 @@ impl OpticsSettingsDef {
         crate::scene::OpticsSettings {
             depth: self.depth.map_or(base.depth, |d| d.0),
             energy_conservation: self.energy_conservation,
+            probe_size: self.probe_size.map_or(base.probe_size, |s| s.0),
+            room: self.room.map(|(min, max)| crate::scene::RoomBox {
+                min: vector(min),
+                max: vector(max),
+            }),
         }
+    }
+}
+
+/// A probe face's side in texels, 8 ..= [`limits::MAX_PROBE_SIZE`], refused where written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProbeSize(pub u32);
+
+impl<'de> Deserialize<'de> for ProbeSize {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = u64::deserialize(d)?;
+        if !(8..=limits::MAX_PROBE_SIZE as u64).contains(&v) {
+            return Err(D::Error::custom(format!(
+                "a probe size of {v} texels is outside 8 ..= {}",
+                limits::MAX_PROBE_SIZE
+            )));
+        }
+        Ok(Self(v as u32))
+    }
+}
+
+impl Serialize for ProbeSize {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u32(self.0)
     }
 }
 

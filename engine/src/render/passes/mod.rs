@@ -3,6 +3,7 @@
 //! borrows: the frame's data and the GPU resources.
 
 pub mod opaque;
+pub mod probes;
 pub mod readback;
 pub mod reflection;
 pub mod resolve;
@@ -31,6 +32,8 @@ pub struct FrameContext<'a> {
     pub frame: &'a FrameData,
     /// The frame's draw list: the items the scene passes draw, in its order.
     pub list: &'a DrawList,
+    /// What the environment probes draw ([`crate::scene::EnvironmentProbes::surroundings`]).
+    pub surroundings: &'a DrawList,
     pub meshes: &'a GpuMeshes,
     pub targets: &'a Targets,
     pub bindings: &'a FrameBindings,
@@ -54,6 +57,8 @@ pub struct FrameContext<'a> {
     pub pixels: Option<Vec<u8>>,
     /// The shadow maps, with which layers to draw this frame.
     pub shadows: &'a ShadowMaps,
+    /// Environment probe faces drawn this frame (0 on a frame that keeps them).
+    pub probe_faces_drawn: usize,
 }
 
 /// Begins a pass over the frame's colour and depth targets with the given load operations

@@ -61,8 +61,65 @@ fn clip_of(world_position: vec3<f32>) -> vec4<f32> {
     return view.clip_from_camera_relative * vec4<f32>(world_position, 1.0);
 }
 
+// The direction from probe `probe`'s centre towards what the ray from `position` along
+// `direction` meets: the direction itself (what a probe at infinity would show) or, with a
+// room's box, the point where the ray leaves the box (parallax-corrected).
+fn probe_direction(probe: Probe, position: vec3<f32>, direction: vec3<f32>) -> vec3<f32> {
+    if probe.centre.w == 0.0 {
+        return direction;
+    }
+    // Along each axis the wall ahead; a direction along a wall's plane never reaches it.
+    let tiny = vec3<f32>(1e-12);
+    let d = select(direction, tiny, abs(direction) < tiny);
+    let ahead = max((probe.room_min.xyz - position) / d, (probe.room_max.xyz - position) / d);
+    let t = min(min(ahead.x, ahead.y), ahead.z);
+    if !(t > 0.0) {
+        return direction;
+    }
+    return position + t * direction - probe.centre.xyz;
+}
+
+// What the probe's cube shows along `direction` (from its centre): the face of the major
+// axis, read at (d·right, d·up) / (d·forward) over the face's half-width.
+fn probe_sample(index: u32, direction: vec3<f32>) -> vec3<f32> {
+    let a = abs(direction);
+    var face = 0u;
+    if a.y >= a.x && a.y >= a.z {
+        face = 2u;
+    } else if a.z >= a.x && a.z >= a.y {
+        face = 4u;
+    }
+    let axis = direction[face / 2u];
+    if axis < 0.0 {
+        face += 1u;
+    }
+    let basis = PROBE_FACES[face];
+    let half_width = probes.items[index].room_min.w;
+    let along = max(dot(direction, basis[0]), 1e-20);
+    let xy = vec2<f32>(dot(direction, basis[1]), dot(direction, basis[2])) / (along * half_width);
+    let uv = vec2<f32>(0.5 + 0.5 * xy.x, 0.5 - 0.5 * xy.y);
+    return textureSampleLevel(probe_faces, probe_sampler, uv, i32(index * 6u + face), 0.0).rgb;
+}
+
+// kr·I_r + kt·I_t from the object's probe, at a surface point with the normal of the side
+// seen: Whitted's bounce at the point, each ray read from the probe.
+fn probed_terms(position: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
+    let index = min((objects[object_index].flags.y >> PROBE_INDEX_SHIFT) & 0xfu, MAX_PROBES - 1u);
+    let probe = probes.items[index];
+    let b = bounce(normal, to_viewer(position), probe.optics.x, probe.optics.y, probe.optics.z, probe.optics.w > 0.5);
+    var colour = vec3<f32>(0.0);
+    if b.reflect_weight > 0.0 {
+        colour += b.reflect_weight * probe_sample(index, probe_direction(probe, position, b.reflected));
+    }
+    if b.refract_weight > 0.0 {
+        colour += b.refract_weight * probe_sample(index, probe_direction(probe, position, b.refracted));
+    }
+    return colour;
+}
+
 // FragmentOutput and encode_output come from the output variant (see render/shaders.rs).
-fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>) -> FragmentOutput {
+// `position` and `normal` (the side seen) are read for probed objects only.
+fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>, position: vec3<f32>, normal: vec3<f32>) -> FragmentOutput {
     // Untextured materials' pipelines leave it out (their bound texture is white).
     var texel = vec4<f32>(1.0);
     if TEXTURED {
@@ -76,6 +133,9 @@ fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>) -> FragmentOutput 
         let at = vec2<i32>(pixel);
         let mirrored = clamp(vec2<i32>(size.x - 1 - at.x, at.y), vec2<i32>(0), size - vec2<i32>(1));
         colour += objects[object_index].ka.w * textureLoad(reflection_picture, mirrored, 0).rgb;
+    }
+    if HAS_PROBES && has_flag(MATERIAL_PROBE) {
+        colour += probed_terms(position, normal);
     }
     var alpha = objects[object_index].kd_opacity.w * texel.a;
     if !ALPHA_CUTOUT {
@@ -135,9 +195,9 @@ fn fs_phong(in: PhongVarying, @builtin(front_facing) front: bool) -> @location(0
     let surface = surface_at(in.world_position, normal);
     if HAS_CLUSTERS {
         let cluster = cluster_of(in.clip.xy, in.world_position);
-        return output(illuminate_clustered(surface, cluster), in.uv, in.clip.xy);
+        return output(illuminate_clustered(surface, cluster), in.uv, in.clip.xy, in.world_position, normal);
     }
-    return output(illuminate_split(surface), in.uv, in.clip.xy);
+    return output(illuminate_split(surface), in.uv, in.clip.xy, in.world_position, normal);
 }
 
 // The terms for the side seen: pipelines that draw no back faces never read the back's, so
@@ -159,6 +219,9 @@ struct GouraudVarying {
     @location(3) back_specular: vec3<f32>,
     @location(4) uv: vec2<f32>,
     @location(5) @interpolate(flat) object: u32,
+    // For probed objects (HAS_PROBES variants read them).
+    @location(6) world_position: vec3<f32>,
+    @location(7) world_normal: vec3<f32>,
 }
 
 @vertex
@@ -176,13 +239,16 @@ fn vs_gouraud(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> Gou
     out.back_diffuse = lit.back.diffuse;
     out.back_specular = lit.back.specular;
     out.uv = vertex.uv;
+    out.world_position = world;
+    out.world_normal = normal;
     return out;
 }
 
 @fragment
 fn fs_gouraud(in: GouraudVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv, in.clip.xy);
+    let normal = select(-in.world_normal, in.world_normal, front);
+    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv, in.clip.xy, in.world_position, normal);
 }
 
 // Flat: one colour per face, lit at its centroid with its geometric normal.
@@ -195,6 +261,9 @@ struct FlatVarying {
     @location(3) @interpolate(flat) back_specular: vec3<f32>,
     @location(4) uv: vec2<f32>,
     @location(5) @interpolate(flat) object: u32,
+    // For probed objects (HAS_PROBES variants read them): the face's normal, constant.
+    @location(6) world_position: vec3<f32>,
+    @location(7) @interpolate(flat) face_normal: vec3<f32>,
 }
 
 @vertex
@@ -212,13 +281,16 @@ fn vs_flat(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatVa
     out.back_diffuse = lit.back.diffuse;
     out.back_specular = lit.back.specular;
     out.uv = vertex.uv;
+    out.world_position = world;
+    out.face_normal = normal;
     return out;
 }
 
 @fragment
 fn fs_flat(in: FlatVarying, @builtin(front_facing) front: bool) -> @location(0) FragmentOutput {
     object_index = in.object;
-    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv, in.clip.xy);
+    let normal = select(-in.face_normal, in.face_normal, front);
+    return output(front_or_back(front, in.front_diffuse, in.front_specular, in.back_diffuse, in.back_specular), in.uv, in.clip.xy, in.world_position, normal);
 }
 
 // Unlit: the same geometry with a constant colour and no lighting, so that the benchmark can

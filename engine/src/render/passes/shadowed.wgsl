@@ -21,6 +21,8 @@ struct ShadowedVarying {
     @location(12) slot1_front_specular: vec3<f32>,
     @location(13) slot1_back_diffuse: vec3<f32>,
     @location(14) slot1_back_specular: vec3<f32>,
+    // For probed objects (HAS_PROBES variants read it).
+    @location(15) world_normal: vec3<f32>,
 }
 
 // The flat path's copy: the lit terms constant over the face.
@@ -41,6 +43,7 @@ struct FlatShadowedVarying {
     @location(12) @interpolate(flat) slot1_front_specular: vec3<f32>,
     @location(13) @interpolate(flat) slot1_back_diffuse: vec3<f32>,
     @location(14) @interpolate(flat) slot1_back_specular: vec3<f32>,
+    @location(15) @interpolate(flat) face_normal: vec3<f32>,
 }
 
 // Both sides' parts at a point: the back side only for two-sided materials.
@@ -59,7 +62,7 @@ fn parts_both_sides(world_position: vec3<f32>, world_normal: vec3<f32>) -> Sided
     return SidedParts(front, back);
 }
 
-fn shadowed_varying(clip: vec4<f32>, world: vec3<f32>, lit: SidedParts, uv: vec2<f32>, instance: u32) -> ShadowedVarying {
+fn shadowed_varying(clip: vec4<f32>, world: vec3<f32>, normal: vec3<f32>, lit: SidedParts, uv: vec2<f32>, instance: u32) -> ShadowedVarying {
     return ShadowedVarying(
         clip,
         lit.front.base.diffuse, lit.front.base.specular,
@@ -69,6 +72,7 @@ fn shadowed_varying(clip: vec4<f32>, world: vec3<f32>, lit: SidedParts, uv: vec2
         lit.back.slot0.diffuse, lit.back.slot0.specular,
         lit.front.slot1.diffuse, lit.front.slot1.specular,
         lit.back.slot1.diffuse, lit.back.slot1.specular,
+        normal,
     );
 }
 
@@ -76,23 +80,26 @@ fn shadowed_varying(clip: vec4<f32>, world: vec3<f32>, lit: SidedParts, uv: vec2
 fn vs_gouraud_shadowed(vertex: MeshVertex, @builtin(instance_index) instance: u32) -> ShadowedVarying {
     object_index = instance;
     let world = world_position_of(vertex.position);
-    let lit = parts_both_sides(world, objects[object_index].normal_from_local * vertex.normal);
+    let normal = objects[object_index].normal_from_local * vertex.normal;
+    let lit = parts_both_sides(world, normal);
     let clip = clip_of(world);
-    return shadowed_varying(clip, world, lit, vertex.uv, instance);
+    return shadowed_varying(clip, world, normal, lit, vertex.uv, instance);
 }
 
 @vertex
 fn vs_flat_shadowed(vertex: FlatVertex, @builtin(instance_index) instance: u32) -> FlatShadowedVarying {
     object_index = instance;
     let world = world_position_of(vertex.position);
-    let lit = parts_both_sides(world_position_of(vertex.centroid), objects[object_index].normal_from_local * vertex.face_normal);
+    let normal = objects[object_index].normal_from_local * vertex.face_normal;
+    let lit = parts_both_sides(world_position_of(vertex.centroid), normal);
     let clip = clip_of(world);
-    let v = shadowed_varying(clip, world, lit, vertex.uv, instance);
+    let v = shadowed_varying(clip, world, normal, lit, vertex.uv, instance);
     return FlatShadowedVarying(
         v.clip, v.front_diffuse, v.front_specular, v.back_diffuse, v.back_specular,
         v.uv, v.object, v.world_position,
         v.slot0_front_diffuse, v.slot0_front_specular, v.slot0_back_diffuse, v.slot0_back_specular,
         v.slot1_front_diffuse, v.slot1_front_specular, v.slot1_back_diffuse, v.slot1_back_specular,
+        v.world_normal,
     );
 }
 
@@ -118,7 +125,8 @@ fn shade_slots(v: ShadowedVarying, front: bool) -> FragmentOutput {
         diffuse += s * select(v.slot1_back_diffuse, v.slot1_front_diffuse, front);
         specular += s * select(v.slot1_back_specular, v.slot1_front_specular, front);
     }
-    return output(LightTerms(diffuse, specular), v.uv, v.clip.xy);
+    let seen = select(-v.world_normal, v.world_normal, front);
+    return output(LightTerms(diffuse, specular), v.uv, v.clip.xy, v.world_position, seen);
 }
 
 @fragment
@@ -135,6 +143,7 @@ fn fs_flat_shadowed(in: FlatShadowedVarying, @builtin(front_facing) front: bool)
         in.uv, in.object, in.world_position,
         in.slot0_front_diffuse, in.slot0_front_specular, in.slot0_back_diffuse, in.slot0_back_specular,
         in.slot1_front_diffuse, in.slot1_front_specular, in.slot1_back_diffuse, in.slot1_back_specular,
+        in.face_normal,
     );
     return shade_slots(v, front || !BACK_FACES);
 }

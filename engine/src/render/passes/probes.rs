@@ -1,0 +1,89 @@
+//! The environment probe pass: each probe's six cube faces, drawn from its centre with the
+//! scene's opaque objects but its own ([`crate::render::probes`]), before the passes that
+//! read them; only on a frame whose probes changed. Single-sampled, 8-bit sRGB.
+
+use crate::error::EngineError;
+use crate::render::formats::OutputFormat;
+use crate::render::passes::{DrawInputs, FrameContext, record_draws};
+use crate::scene::DrawItem;
+
+/// Records the faces when the frame draws its probes and shows the lit picture; returns how
+/// many faces it recorded (0 otherwise).
+pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
+    let (Some(redraw), Some(targets), Some((face_groups, object_group))) = (
+        frame.frame.probes.redraw.as_ref(),
+        frame.bindings.probes.as_ref(),
+        frame.bindings.probe_groups.as_ref(),
+    ) else {
+        return Ok(0);
+    };
+    if !frame.content.is_lit() || frame.content.needs_shadow_variants() {
+        return Ok(0);
+    }
+    let clear = frame.frame.clear.as_dvec3();
+    let inputs = DrawInputs {
+        device: frame.device,
+        frame: frame.frame,
+        meshes: frame.meshes,
+        bindings: frame.bindings,
+        format: OutputFormat::Srgb8,
+        samples: 1,
+        instancing: frame.instancing,
+        material_variants: frame.material_variants,
+        content: frame.content,
+    };
+    let mut faces = 0;
+    for (probe, entity) in redraw.entities.iter().enumerate() {
+        // A probe does not see its own object (it stands inside it).
+        let items: Vec<DrawItem> = (frame.surroundings.opaque().iter())
+            .filter(|item| item.entity != *entity)
+            .cloned()
+            .collect();
+        for face in 0..6 {
+            let layer = 6 * probe + face;
+            let mut pass = frame
+                .encoder
+                .begin_render_pass(&wgpu::RenderPassDescriptor {
+                    label: Some("probe face"),
+                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                        view: &targets.layer_views[layer],
+                        depth_slice: None,
+                        resolve_target: None,
+                        ops: wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(wgpu::Color {
+                                r: clear.x,
+                                g: clear.y,
+                                b: clear.z,
+                                a: 1.0,
+                            }),
+                            store: wgpu::StoreOp::Store,
+                        },
+                    })],
+                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+                        view: &targets.depth_view,
+                        depth_ops: Some(wgpu::Operations {
+                            load: wgpu::LoadOp::Clear(0.0),
+                            store: wgpu::StoreOp::Discard,
+                        }),
+                        stencil_ops: None,
+                    }),
+                    timestamp_writes: None,
+                    occlusion_query_set: None,
+                    multiview_mask: None,
+                });
+            // Not the frame's drawn list: that records what the picture's passes draw.
+            let mut drawn = Vec::new();
+            frame.draw_calls += record_draws(
+                &mut pass,
+                frame.pipelines,
+                &inputs,
+                [&face_groups[layer], object_group],
+                &items,
+                false,
+                &mut drawn,
+            )?;
+            faces += 1;
+        }
+    }
+    Ok(faces)
+}
