@@ -387,3 +387,146 @@ fn a_planar_mirror_shows_shadows_where_the_exact_rays_do() {
     assert!(mirror.mean_srgb_levels <= 2.0, "{mirror:?}");
     assert!(mirror.fraction_over_2_levels <= 0.02, "{mirror:?}");
 }
+
+/// Every object of `world` shaded by `mode` (the camera's setting).
+fn shade_all(world: &mut World, mode: engine::lighting::ShadingMode) {
+    let mut cameras = world.query::<&mut engine::scene::Camera>();
+    for mut camera in cameras.iter_mut(world) {
+        camera.shading = engine::scene::Shading::Fixed(mode);
+    }
+}
+
+/// A curved mirror's environment probe on the GPU against the exact rays, in each shading
+/// path (`chrome-room`: a chrome sphere in a closed room whose box the scene gives; the wall
+/// behind the camera is culled from the camera's list and shows only in the sphere).
+///
+/// Parallax-corrected, everything the sphere sees lies on the box, so the probe is exact but
+/// for its texels: 128² a face, about 0.7° each, against pixels of about 0.2° — the checker's
+/// edges are blurred over a few pixels in the sphere, which its p99 shows, and Gouraud and
+/// flat bounce the ray off their interpolated or face normals. Held to: mean at most 3 levels
+/// for Phong and Gouraud (measured 1.6 and ...), at most 10% of the pixels past 2. Read as if
+/// at infinity (no room) the same probe is off by the parallax between each point and the
+/// sphere's centre: its mean error must be more than twice the corrected one's.
+#[test]
+fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
+    use engine::lighting::ShadingMode;
+    let size = UVec2::new(240, 180);
+    let mut world = engine::scenes::build("chrome-room").expect("built-in");
+    let reference = render_reference(&mut world, size).expect("renders");
+    let mut corrected = Vec::new();
+    for mode in [ShadingMode::Phong, ShadingMode::Gouraud, ShadingMode::Flat] {
+        shade_all(&mut world, mode);
+        let image = support::render(&mut world, size.x, size.y);
+        let mirror = mirror_error(&image, &reference, &format!("{mode:?}, room"));
+        corrected.push(mirror);
+        if mode == ShadingMode::Phong {
+            support::assert_golden("chrome_room", &image, support::LIT);
+        }
+    }
+    let (phong, gouraud, flat) = (corrected[0], corrected[1], corrected[2]);
+    assert!(phong.pixels > 5_000, "{phong:?}");
+    for (path, m) in [("Phong", phong), ("Gouraud", gouraud)] {
+        assert!(m.mean_srgb_levels <= 3.0, "{path}: {m:?}");
+        assert!(m.fraction_over_2_levels <= 0.10, "{path}: {m:?}");
+    }
+    assert!(flat.mean_srgb_levels <= 30.0, "flat: {flat:?}");
+    shade_all(&mut world, ShadingMode::Phong);
+    world.resource_mut::<OpticsSettings>().room = None;
+    let image = support::render(&mut world, size.x, size.y);
+    let infinite = mirror_error(&image, &reference, "Phong, no room");
+    assert!(
+        infinite.mean_srgb_levels > 2.0 * phong.mean_srgb_levels,
+        "{infinite:?} against {phong:?}"
+    );
+}
+
+/// The probes of `chrome-sphere` (objects close around it: the parallax case) and
+/// `glass-sphere` (one refraction where the exact ray takes two: the thin-surface case)
+/// against the exact rays, with what breaks each stated in docs/ACCURACY.md: held only to
+/// being far better than showing nothing (the local terms alone, what the GPU drew before),
+/// which a probe that read the wrong face or direction is not.
+#[test]
+fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
+    let size = UVec2::new(240, 180);
+    for (name, kind) in [
+        ("chrome-sphere", OpticalKind::Mirror),
+        ("glass-sphere", OpticalKind::Glass),
+    ] {
+        let mut world = engine::scenes::build(name).expect("built-in");
+        let reference = render_reference(&mut world, size).expect("renders");
+        let image = support::render(&mut world, size.x, size.y);
+        world.resource_mut::<OpticsSettings>().depth = 0;
+        let local_only = render_reference(&mut world, size)
+            .expect("renders")
+            .to_srgb8();
+        let error = |image: &image::RgbaImage| {
+            let figures = engine::metrics::optics_figures(image, &reference);
+            figures
+                .iter()
+                .find(|f| f.kind == kind)
+                .expect("pixels")
+                .stats
+        };
+        let (probe, none) = (error(&image), error(&local_only));
+        eprintln!(
+            "{name}: probe mean {:.2} p99 {:.1}; no probe mean {:.2} p99 {:.1}",
+            probe.mean_srgb_levels,
+            probe.p99_srgb_levels,
+            none.mean_srgb_levels,
+            none.p99_srgb_levels
+        );
+        assert!(
+            probe.mean_srgb_levels < 0.35 * none.mean_srgb_levels,
+            "{name}: {probe:?} against {none:?}"
+        );
+    }
+}
+
+/// The probes are drawn once and kept while nothing they show changes: a camera that moves
+/// keeps them (and the picture is the one a new renderer draws from there), an object that
+/// moves has them drawn again.
+#[test]
+fn probes_are_kept_while_the_scene_stands_and_drawn_again_when_it_moves() {
+    let size = UVec2::new(160, 120);
+    let mut world = engine::scenes::build("chrome-sphere").expect("built-in");
+    let mut renderer = support::renderer();
+    let mut faces = |world: &mut World| {
+        renderer.render(world, size).expect("renders");
+        (renderer.stats.probes, renderer.stats.probe_faces_drawn)
+    };
+    assert_eq!(
+        faces(&mut world),
+        (1, 6),
+        "first frame: one probe, six faces"
+    );
+    assert_eq!(faces(&mut world), (1, 0), "a still frame keeps them");
+    let mut cameras = world.query_filtered::<&mut Transform, With<engine::scene::Camera>>();
+    for mut t in cameras.iter_mut(&mut world) {
+        t.translation.x += 0.4;
+    }
+    assert_eq!(faces(&mut world), (1, 0), "a moving camera keeps them");
+    drop(renderer);
+    let kept = support::render(&mut world, size.x, size.y);
+    let fresh = support::fresh_renderer()
+        .render(&mut world, size)
+        .expect("renders");
+    let (differing, most) = support::differing_pixels(&kept, &fresh);
+    assert!(
+        most <= 1,
+        "kept probe against a fresh one: {differing} px, {most} levels"
+    );
+    let mut renderer = support::renderer();
+    let mut props =
+        world.query_filtered::<(&mut Transform, &Material), Without<engine::scene::Camera>>();
+    for (mut t, m) in props.iter_mut(&mut world) {
+        if m.kr == 0.0 && t.translation.y > 0.3 && t.translation.x < -1.0 {
+            t.translation.z += 0.3;
+        }
+    }
+    renderer.render(&mut world, size).expect("renders");
+    assert_eq!(
+        (renderer.stats.probes, renderer.stats.probe_faces_drawn),
+        (1, 6),
+        "an object that moved: drawn again"
+    );
+}

@@ -385,13 +385,11 @@ pub fn extract_frame_with(
             None
         }
     };
-    let mut kinds = LightKinds::of(&gathered.lights, any_shadows);
-    kinds.probes = !probes.raws.is_empty();
     Ok(FrameData {
         size,
         camera: camera_entity,
         view: view_raw,
-        kinds,
+        kinds: LightKinds::of(&gathered.lights, any_shadows),
         lights,
         objects,
         changed_objects,

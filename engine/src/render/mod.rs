@@ -76,6 +76,9 @@ pub struct RenderSettings {
     /// the discard, the texture sample, the back faces' colours); off, every draw uses the
     /// variant with everything in. The picture is the same either way (a test holds it).
     pub material_variants: bool,
+    /// Draw the environment probes' cube maps on every frame, not only when what they show
+    /// changed (off by default): what a probe costs when it is never kept, for the benchmark.
+    pub probes_every_frame: bool,
 }
 
 impl Default for RenderSettings {
@@ -86,6 +89,7 @@ impl Default for RenderSettings {
             msaa_override: None,
             clusters: clusters::ClusterMode::default(),
             material_variants: true,
+            probes_every_frame: false,
         }
     }
 }
@@ -394,6 +398,9 @@ impl Renderer {
         world.insert_resource(RenderTargetSize(request.size));
         run_pipeline(world);
         let systems = started.elapsed();
+        if self.settings.probes_every_frame {
+            self.object_cache.probes_drawn = None;
+        }
         let mut frame = extract::extract_frame_with(world, &mut self.object_cache)?;
         let world = &*world;
         let list = world.resource::<DrawList>();

@@ -27,6 +27,8 @@ pub struct PipelineKey {
     pub textured: bool,
     /// Back faces are drawn (a two-sided material, or a transparent object's back-face pass).
     pub back_faces: bool,
+    /// A mirror or glass material: its fragments read a reflection ([`MaterialVariant::probed`]).
+    pub probed: bool,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
     /// What the frame shows; for all but the lit picture `mode` is ignored (and for the
@@ -48,6 +50,7 @@ impl PipelineKey {
             alpha_to_coverage: self.alpha_to_coverage(),
             textured: self.textured,
             back_faces: self.back_faces,
+            probed: self.probed,
         }
     }
 

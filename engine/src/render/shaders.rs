@@ -25,9 +25,6 @@ pub struct LightKinds {
     pub shadows: bool,
     /// Phong fragments evaluate their light cluster's lights (render/clusters.rs).
     pub clusters: bool,
-    /// The frame has environment probes: the fragments carry position and normal in every
-    /// path, for the probed objects' reflected and refracted terms (render/probes.rs).
-    pub probes: bool,
 }
 
 impl LightKinds {
@@ -36,7 +33,6 @@ impl LightKinds {
         warn: true,
         shadows: true,
         clusters: true,
-        probes: true,
     };
 
     /// The kinds present among `lights`, and whether any of them casts shadows.
@@ -102,7 +98,6 @@ pub fn constants(kinds: LightKinds) -> String {
          const HAS_WARN: bool = {};\n\
          const HAS_SHADOWS: bool = {};\n\
          const HAS_CLUSTERS: bool = {};\n\
-         const HAS_PROBES: bool = {};\n\
          const MIN_ATTENUATION_DENOMINATOR: f32 = {:e};\n\
          const NORMALIZE_MIN_LENGTH_SQUARED: f32 = {:e};\n",
         4 * LIGHT_INDEX_VECTORS,
@@ -119,7 +114,6 @@ pub fn constants(kinds: LightKinds) -> String {
         kinds.warn,
         kinds.shadows,
         kinds.clusters,
-        kinds.probes,
         lighting::MIN_ATTENUATION_DENOMINATOR,
         lighting::NORMALIZE_MIN_LENGTH_SQUARED,
     )
@@ -152,6 +146,11 @@ pub struct MaterialVariant {
     /// Back faces are drawn (two-sided materials, a transparent object's back-face pass):
     /// they need their own lighting.
     pub back_faces: bool,
+    /// A mirror or glass material (kr or kt above 0): the fragments read the planar mirror's
+    /// picture or their environment probe, and carry position and normal in every path for
+    /// it. Left out of every other draw: llvmpipe runs a branch's code for every fragment of
+    /// a draw that has it, taken or not.
+    pub probed: bool,
 }
 
 impl MaterialVariant {
@@ -161,6 +160,7 @@ impl MaterialVariant {
         alpha_to_coverage: false,
         textured: true,
         back_faces: true,
+        probed: true,
     };
 }
 
@@ -183,8 +183,13 @@ fn output_variant(format: OutputFormat, variant: MaterialVariant) -> String {
         "const ALPHA_CUTOUT: bool = {};\n\
          const ALPHA_TO_COVERAGE: bool = {};\n\
          const TEXTURED: bool = {};\n\
-         const BACK_FACES: bool = {};\n{encode}",
-        variant.cutout, variant.alpha_to_coverage, variant.textured, variant.back_faces
+         const BACK_FACES: bool = {};\n\
+         const PROBED: bool = {};\n{encode}",
+        variant.cutout,
+        variant.alpha_to_coverage,
+        variant.textured,
+        variant.back_faces,
+        variant.probed
     )
 }
 
@@ -209,14 +214,11 @@ pub fn all_sources() -> Vec<(String, String)> {
             for warn in [false, true] {
                 for shadows in [false, true] {
                     for clusters in [false, true] {
-                        // Probes with and without each of the others, without doubling
-                        // the variants validated.
                         let kinds = LightKinds {
                             spot,
                             warn,
                             shadows,
                             clusters,
-                            probes: clusters != warn,
                         };
                         for bits in 0..16u32 {
                             let variant = MaterialVariant {
@@ -224,6 +226,9 @@ pub fn all_sources() -> Vec<(String, String)> {
                                 alpha_to_coverage: bits & 3 == 3,
                                 textured: bits & 4 != 0,
                                 back_faces: bits & 8 != 0,
+                                // With and without each of the others, without doubling
+                                // the variants validated.
+                                probed: (bits & 4 != 0) != spot,
                             };
                             // Alpha-to-coverage comes only with a cut-out.
                             if bits & 3 == 2 {

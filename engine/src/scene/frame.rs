@@ -274,7 +274,8 @@ pub struct EnvironmentProbe {
 /// The frame's environment probes and what they draw, written after the draw list.
 ///
 /// A probe sees all around it, so it draws every opaque drawable, the ones the camera culled
-/// too (each with every light, as the camera's own list does with light culling off). Kept
+/// too (each with every light, as the camera's own list does with light culling off, and per
+/// fragment whatever the camera's path, an object's own override aside). Kept
 /// from frame to frame while nothing a probe shows changed: a camera that only moves keeps
 /// them, and so does the GPU's copy of the cube maps.
 #[derive(Resource, Clone, Debug, Default)]

@@ -4,17 +4,18 @@
 //!
 //! A probe is drawn from the centre of its object's bounds and sees all around it, so its
 //! surroundings are every opaque drawable, the ones the camera culled too, each lit by every
-//! light. They are built again only when something a probe may show changed (an object moved,
+//! light and shaded per fragment (an object's own shading override aside). They are built again only when something a probe may show changed (an object moved,
 //! a material, mesh or light changed, the probes themselves changed); a camera that only
 //! moves or turns keeps them, and the GPU keeps the cube maps drawn for their revision.
 
 use bevy_ecs::prelude::*;
 
+use crate::lighting::ShadingMode;
 use crate::limits::MAX_PROBES;
 use crate::scene::{
-    Camera, Cull, DrawItem, DrawList, EnvironmentProbe, EnvironmentProbes, FrameChanges,
-    GatheredLights, GlobalTransform, Material, MeshHandle, MeshStore, NotShadowReceiver,
-    OpticsSettings, Pass, SHADOW_SLOTS, Shading, ShadingOverride, ViewSettings, WorldBounds,
+    Cull, DrawItem, DrawList, EnvironmentProbe, EnvironmentProbes, FrameChanges, GatheredLights,
+    GlobalTransform, Material, MeshHandle, MeshStore, NotShadowReceiver, OpticsSettings, Pass,
+    SHADOW_SLOTS, ShadingOverride, ViewSettings, WorldBounds,
 };
 use crate::systems::draw_list::{decide_shadows, next_revision, number_objects, sort_opaque};
 
@@ -40,7 +41,6 @@ type Drawables<'w, 's> = Query<
 pub fn probes_build(
     list: Res<DrawList>,
     drawables: Drawables,
-    cameras: Query<&Camera>,
     store: Res<MeshStore>,
     gathered: Res<GatheredLights>,
     changes: Res<FrameChanges>,
@@ -77,20 +77,15 @@ pub fn probes_build(
         return;
     }
     let settings = view_settings.as_deref().copied().unwrap_or_default();
-    let camera_shading = list
-        .camera
-        .and_then(|c| cameras.get(c).ok())
-        .map_or(Shading::default(), |c| settings.shading_of(c.shading));
     let first_centre = probes.probes[0].centre;
     for (entity, mesh, global, material, bounds, shading, _) in &drawables {
         if material.validate().is_err() || material.is_transparent() || store.get(*mesh).is_none() {
             continue;
         }
-        // Auto shading is chosen for the camera's pixels: a probe draws per fragment.
-        let mode = match shading.map_or(camera_shading, |s| Shading::Fixed(s.0)) {
-            Shading::Fixed(mode) => mode,
-            Shading::Auto { .. } => crate::lighting::ShadingMode::Phong,
-        };
+        // Per fragment, whatever the camera's path (an object's own override aside): the
+        // probe is the scene around the object, not the camera's picture of it, and a
+        // camera switching paths keeps it.
+        let mode = shading.map_or(ShadingMode::Phong, |s| s.0);
         surroundings.items.push(DrawItem {
             entity,
             mesh: *mesh,

@@ -117,6 +117,8 @@ pub(crate) struct Config {
     pub(crate) msaa: Option<Msaa>,
     /// Animated rows: every animation clock moves on 1/60 s before each of this cell's frames.
     pub(crate) animate: bool,
+    /// Probe rows: the environment probes drawn on every frame, not kept.
+    pub(crate) probes_every_frame: bool,
 }
 
 impl Config {
@@ -132,6 +134,7 @@ impl Config {
             // compare across adapters and with earlier reports.
             msaa: Some(Msaa::OFF),
             animate: false,
+            probes_every_frame: false,
         }
     }
 

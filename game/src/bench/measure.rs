@@ -44,6 +44,7 @@ impl Bench<'_> {
                 instancing: config.instancing,
                 msaa_override: config.msaa,
                 clusters: config.clusters,
+                probes_every_frame: config.probes_every_frame,
                 ..saved
             };
             config.mode.apply(renderer, world)?;
@@ -335,6 +336,86 @@ impl Bench<'_> {
                 .map(|&m| Config::mode(m).variant(variant))
                 .collect();
             let mut timed = self.time(scene, &configs)?;
+            for cell in &mut timed {
+                let saved = self.renderer.settings;
+                cell.mode.apply(self.renderer, &mut scene.world)?;
+                let linear = self.renderer.render_linear(&mut scene.world, size);
+                self.renderer.settings = saved;
+                let c = compare_linear(&linear?, &reference, &masks);
+                cell.error = Some(ErrorFigures::of(&c));
+            }
+            cells.extend(timed);
+        }
+        self.bar.inc(1);
+        cells.extend(self.probes()?);
+        Ok(cells)
+    }
+
+    /// The environment probe's rows: `chrome-room`'s chrome sphere read from its probe,
+    /// parallax-corrected against the room's box, in each path at the default 128² a face;
+    /// Phong at 64² and 256², without the room's box, and with the probe drawn on every frame
+    /// (the others keep it: nothing in the scene moves); and the sphere's mirror off (kr = 0:
+    /// no probe) in each path. Each variant is a world of its own, timed apart (switching
+    /// the optics between frames would have every frame draw the probe again); each row's
+    /// error is its mirror pixels' against the exact rays.
+    fn probes(&mut self) -> Result<Vec<Cell>> {
+        let size = self.matrix.size;
+        let paths = [BenchMode::Phong, BenchMode::Gouraud, BenchMode::Flat];
+        let variants: [(&str, &[BenchMode]); 6] = [
+            ("probe 128, room", &paths),
+            ("probe 64, room", &paths[..1]),
+            ("probe 256, room", &paths[..1]),
+            ("probe 128, no room", &paths[..1]),
+            ("probe 128, drawn every frame", &paths[..1]),
+            ("mirror off", &paths),
+        ];
+        let mut reference_world = engine::scenes::build("chrome-room").expect("a built-in scene");
+        BenchMode::Phong.apply(self.renderer, &mut reference_world)?;
+        let reference = engine::reference::render_reference(&mut reference_world, size)
+            .context("chrome-room: the reference")?;
+        let masks = Masks::from_reference(&reference);
+        let masks = Masks {
+            interior: (reference.optics.iter().zip(&masks.interior))
+                .map(|(o, &interior)| interior && o.kind == engine::reference::OpticalKind::Mirror)
+                .collect(),
+            edge: masks.edge,
+        };
+        let mut cells = Vec::new();
+        for (variant, modes) in variants {
+            let mut scene = Scene {
+                group: "probes",
+                label: format!("chrome-room, {variant}"),
+                n: None,
+                k: None,
+                segments: None,
+                shininess: None,
+                world: engine::scenes::build("chrome-room").expect("a built-in scene"),
+            };
+            self.bar.set_message(scene.label.clone());
+            let world = &mut scene.world;
+            let mut optics = *world.resource::<engine::scene::OpticsSettings>();
+            match variant {
+                "probe 64, room" => optics.probe_size = 64,
+                "probe 256, room" => optics.probe_size = 256,
+                "probe 128, no room" => optics.room = None,
+                "mirror off" => {
+                    for mut m in world
+                        .query::<&mut engine::scene::Material>()
+                        .iter_mut(world)
+                    {
+                        m.kr = 0.0;
+                    }
+                }
+                _ => {}
+            }
+            world.insert_resource(optics);
+            let configs: Vec<Config> = (modes.iter())
+                .map(|&m| Config {
+                    probes_every_frame: variant.ends_with("every frame"),
+                    ..Config::mode(m).variant(variant)
+                })
+                .collect();
+            let mut timed = self.time(&mut scene, &configs)?;
             for cell in &mut timed {
                 let saved = self.renderer.settings;
                 cell.mode.apply(self.renderer, &mut scene.world)?;

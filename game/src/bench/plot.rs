@@ -43,6 +43,15 @@ pub fn write_all(report: &Report, out: &Path) -> Result<()> {
         &path,
     )
     .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    let path = out.join("speed_vs_error_probes.svg");
+    speed_against_error(
+        report,
+        "probes",
+        "A curved mirror's environment probe: sizes, parallax correction, kept or redrawn (mirror pixels)",
+        true,
+        &path,
+    )
+    .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
     let path = out.join("speed_vs_error_shadows.svg");
     shadows_against_error(report, &path)
         .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;

@@ -279,6 +279,39 @@ pub fn markdown(report: &Report) -> String {
             );
         }
     }
+    if has("probes") {
+        let _ = writeln!(
+            md,
+            "\n## A curved mirror's environment probe (chrome-room)\n\n\
+             The chrome sphere read from its probe, against the same frame with its mirror off \
+             (kr = 0: no probe), per path, in wall time; the probe is drawn once and kept \
+             unless the row says every frame. The error is the mirror pixels' against the \
+             exact rays.\n\n\
+             | path | variant | wall median ms | × mirror off | mirror px | mean lv | p99 lv | max lv |\n\
+             |---|---|---|---|---|---|---|---|"
+        );
+        let probes: Vec<&Cell> = (report.cells.iter())
+            .filter(|c| c.group == "probes")
+            .collect();
+        for c in &probes {
+            let off = (probes.iter())
+                .find(|o| o.mode == c.mode && o.variant == "mirror off")
+                .map_or(f64::NAN, |o| c.wall.median_ms / o.wall.median_ms);
+            let (pixels, mean, p99, max) = c.error.map_or((0, f64::NAN, f64::NAN, f64::NAN), |e| {
+                (
+                    e.interior_pixels,
+                    e.interior_mean_levels,
+                    e.interior_p99_levels,
+                    e.interior_max_levels,
+                )
+            });
+            let _ = writeln!(
+                md,
+                "| {:?} | {} | {:.2} | {off:.2} | {pixels} | {mean:.2} | {p99:.1} | {max:.0} |",
+                c.mode, c.variant, c.wall.median_ms,
+            );
+        }
+    }
     if has("lights") {
         let _ = writeln!(
             md,

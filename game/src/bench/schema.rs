@@ -113,6 +113,11 @@ pub struct ErrorFigures {
     /// Mean FLIP (perceptual, 0 = identical) over interior pixels.
     pub flip: f64,
     pub interior_pixels: usize,
+    /// The mean and 99th percentile of the interior difference in 8-bit sRGB levels.
+    #[serde(default)]
+    pub interior_mean_levels: f64,
+    #[serde(default)]
+    pub interior_p99_levels: f64,
 }
 
 impl ErrorFigures {
@@ -124,6 +129,8 @@ impl ErrorFigures {
             peak_ratio: c.peak_ratio,
             flip: c.flip_interior,
             interior_pixels: c.interior.pixels,
+            interior_mean_levels: c.interior.mean_srgb_levels,
+            interior_p99_levels: c.interior.p99_srgb_levels,
         }
     }
 }

@@ -126,7 +126,7 @@ fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>, position: vec3<f32
         texel = textureSample(material_texture, material_sampler, uv);
     }
     var colour = terms.diffuse * texel.rgb + terms.specular;
-    if has_flag(MATERIAL_MIRROR) {
+    if PROBED && has_flag(MATERIAL_MIRROR) {
         // kr·I_r from the reflection pass, drawn mirrored left to right (so that its winding
         // and culling are the scene's own): this pixel's image lies at x' = width − 1 − x.
         let size = vec2<i32>(textureDimensions(reflection_picture));
@@ -134,7 +134,7 @@ fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>, position: vec3<f32
         let mirrored = clamp(vec2<i32>(size.x - 1 - at.x, at.y), vec2<i32>(0), size - vec2<i32>(1));
         colour += objects[object_index].ka.w * textureLoad(reflection_picture, mirrored, 0).rgb;
     }
-    if HAS_PROBES && has_flag(MATERIAL_PROBE) {
+    if PROBED && has_flag(MATERIAL_PROBE) {
         colour += probed_terms(position, normal);
     }
     var alpha = objects[object_index].kd_opacity.w * texel.a;
@@ -219,7 +219,7 @@ struct GouraudVarying {
     @location(3) back_specular: vec3<f32>,
     @location(4) uv: vec2<f32>,
     @location(5) @interpolate(flat) object: u32,
-    // For probed objects (HAS_PROBES variants read them).
+    // For probed objects (the PROBED variants read them).
     @location(6) world_position: vec3<f32>,
     @location(7) world_normal: vec3<f32>,
 }
@@ -261,7 +261,7 @@ struct FlatVarying {
     @location(3) @interpolate(flat) back_specular: vec3<f32>,
     @location(4) uv: vec2<f32>,
     @location(5) @interpolate(flat) object: u32,
-    // For probed objects (HAS_PROBES variants read them): the face's normal, constant.
+    // For probed objects (the PROBED variants read them): the face's normal, constant.
     @location(6) world_position: vec3<f32>,
     @location(7) @interpolate(flat) face_normal: vec3<f32>,
 }

@@ -21,7 +21,7 @@ struct ShadowedVarying {
     @location(12) slot1_front_specular: vec3<f32>,
     @location(13) slot1_back_diffuse: vec3<f32>,
     @location(14) slot1_back_specular: vec3<f32>,
-    // For probed objects (HAS_PROBES variants read it).
+    // For probed objects (the PROBED variants read it).
     @location(15) world_normal: vec3<f32>,
 }
 
