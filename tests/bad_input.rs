@@ -1571,6 +1571,23 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
             "(settings: (optics: (depth: 1, bounces: 2)), entities: [])".to_string(),
             "bounces",
         ),
+        (
+            "(settings: (optics: (probe_size: 4)), entities: [])".to_string(),
+            "a probe size of 4 texels is outside 8 ..= 1024",
+        ),
+        (
+            "(settings: (optics: (probe_size: 4294967297)), entities: [])".to_string(),
+            "a probe size of 4294967297 texels is outside 8 ..= 1024",
+        ),
+        (
+            "(settings: (optics: (room: Some(((1, 0, 1), (-1, 3, 2))))), entities: [])".to_string(),
+            "optics room = ([1.0, 0.0, 1.0], [-1.0, 3.0, 2.0]) is not a box",
+        ),
+        (
+            "(settings: (optics: (room: Some(((inf, 0, 1), (1, 3, 2))))), entities: [])"
+                .to_string(),
+            ":1:35: inf is not a finite number",
+        ),
     ] {
         let path = write(&dir.join(format!("case_{cases}.ron")), &text);
         game(&["check", &path], &[]).refused(&[&path, needle]);

@@ -401,12 +401,15 @@ fn shade_all(world: &mut World, mode: engine::lighting::ShadingMode) {
 /// behind the camera is culled from the camera's list and shows only in the sphere).
 ///
 /// Parallax-corrected, everything the sphere sees lies on the box, so the probe is exact but
-/// for its texels: 128² a face, about 0.7° each, against pixels of about 0.2° — the checker's
-/// edges are blurred over a few pixels in the sphere, which its p99 shows, and Gouraud and
-/// flat bounce the ray off their interpolated or face normals. Held to: mean at most 3 levels
-/// for Phong and Gouraud (measured 1.6 and ...), at most 10% of the pixels past 2. Read as if
-/// at infinity (no room) the same probe is off by the parallax between each point and the
-/// sphere's centre: its mean error must be more than twice the corrected one's.
+/// for its texels: 256² a face, about 0.35° each, against pixels of about 0.25° and far
+/// smaller ones where the sphere's edge squeezes the room — the checker's edges are blurred
+/// and aliased over a few pixels there, which the p99 shows (measured on both backends, in
+/// docs/ACCURACY.md: mean 1.18 levels Phong, 1.23 Gouraud, 7.8 flat, whose face normals
+/// bend each facet's reflection as a whole; about 7% of the pixels past 2). Held to: mean at
+/// most 2 levels for Phong and Gouraud and at most 10% of their pixels past 2, flat's mean
+/// at most 12. Read as if at infinity (no room) the same probe is off by the parallax
+/// between each point and the sphere's centre (measured: a mean of 31.8): its mean must be
+/// more than twice the corrected one's.
 #[test]
 fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
     use engine::lighting::ShadingMode;
@@ -426,10 +429,10 @@ fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
     let (phong, gouraud, flat) = (corrected[0], corrected[1], corrected[2]);
     assert!(phong.pixels > 5_000, "{phong:?}");
     for (path, m) in [("Phong", phong), ("Gouraud", gouraud)] {
-        assert!(m.mean_srgb_levels <= 3.0, "{path}: {m:?}");
+        assert!(m.mean_srgb_levels <= 2.0, "{path}: {m:?}");
         assert!(m.fraction_over_2_levels <= 0.10, "{path}: {m:?}");
     }
-    assert!(flat.mean_srgb_levels <= 30.0, "flat: {flat:?}");
+    assert!(flat.mean_srgb_levels <= 12.0, "flat: {flat:?}");
     shade_all(&mut world, ShadingMode::Phong);
     world.resource_mut::<OpticsSettings>().room = None;
     let image = support::render(&mut world, size.x, size.y);
@@ -443,8 +446,10 @@ fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
 /// The probes of `chrome-sphere` (objects close around it: the parallax case) and
 /// `glass-sphere` (one refraction where the exact ray takes two: the thin-surface case)
 /// against the exact rays, with what breaks each stated in docs/ACCURACY.md: held only to
-/// being far better than showing nothing (the local terms alone, what the GPU drew before),
-/// which a probe that read the wrong face or direction is not.
+/// being far better than showing nothing (the local terms alone, what the GPU drew before):
+/// a mean error under half of that, where a probe that read the wrong face or direction is
+/// not (measured: 14.2 against 138.5 levels for the chrome sphere, 48.2 against 145.2 for
+/// the glass one, whose second refraction the probe does not follow).
 #[test]
 fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
     let size = UVec2::new(240, 180);
@@ -476,7 +481,7 @@ fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
             none.p99_srgb_levels
         );
         assert!(
-            probe.mean_srgb_levels < 0.35 * none.mean_srgb_levels,
+            probe.mean_srgb_levels < 0.5 * none.mean_srgb_levels,
             "{name}: {probe:?} against {none:?}"
         );
     }

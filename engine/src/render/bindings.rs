@@ -91,7 +91,8 @@ impl ProbeTargets {
             size: wgpu::Extent3d {
                 width: size,
                 height: size,
-                depth_or_array_layers: layers,
+                // Not six a probe: GL would make it a cube (see `atlas_layers`).
+                depth_or_array_layers: crate::render::shadow_maps::atlas_layers(layers as usize),
             },
             mip_level_count: 1,
             sample_count: 1,
@@ -725,15 +726,16 @@ fn black_texel(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView 
     upload_texture_view(device, queue, &black)
 }
 
-/// A black 1×1 texture of one layer, viewed as an array: the probes' faces the view groups
-/// bind where the frame has none.
+/// A black 1×1 texture array (of two layers: GL would make one layer a plain 2D texture,
+/// see `atlas_layers`): the probes' faces the view groups bind where the frame has none.
 fn black_layer(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView {
+    let layers = crate::render::shadow_maps::atlas_layers(0);
     let texture = device.create_texture(&wgpu::TextureDescriptor {
         label: Some("no probe faces"),
         size: wgpu::Extent3d {
             width: 1,
             height: 1,
-            depth_or_array_layers: 1,
+            depth_or_array_layers: layers,
         },
         mip_level_count: 1,
         sample_count: 1,
@@ -749,7 +751,7 @@ fn black_layer(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView 
             origin: wgpu::Origin3d::ZERO,
             aspect: wgpu::TextureAspect::All,
         },
-        &[0, 0, 0, 255],
+        &[0, 0, 0, 255].repeat(layers as usize),
         wgpu::TexelCopyBufferLayout {
             offset: 0,
             bytes_per_row: Some(4),
@@ -758,7 +760,7 @@ fn black_layer(device: &wgpu::Device, queue: &wgpu::Queue) -> wgpu::TextureView 
         wgpu::Extent3d {
             width: 1,
             height: 1,
-            depth_or_array_layers: 1,
+            depth_or_array_layers: layers,
         },
     );
     texture.create_view(&wgpu::TextureViewDescriptor {

@@ -45,11 +45,12 @@ pub struct ShadowMaps {
     pipelines: HashMap<(i32, u32), wgpu::RenderPipeline>,
 }
 
-/// The atlas's layer count for `maps` maps. wgpu's GL backend must fix a texture's kind when
-/// it creates it, and guesses it from the layers: one layer is a plain 2D texture, a multiple
-/// of six a cube (array). The lookups sample a 2D array, so the atlas never has one layer nor
-/// a multiple of six (a spare layer is cheaper than a second code path).
-fn atlas_layers(maps: usize) -> u32 {
+/// The layer count of a texture array for `maps` layers in use (the shadow atlas, the probes'
+/// faces). wgpu's GL backend must fix a texture's kind when it creates it, and guesses it
+/// from the layers: one layer is a plain 2D texture, a multiple of six (square) a cube
+/// (array). The shaders sample 2D arrays, so such a texture never has one layer nor a
+/// multiple of six (a spare layer is cheaper than a second code path).
+pub(crate) fn atlas_layers(maps: usize) -> u32 {
     let layers = maps.max(2) as u32;
     if layers.is_multiple_of(6) {
         layers + 1

@@ -36,12 +36,15 @@ pub struct RoomBox {
 
 impl Default for OpticsSettings {
     /// Depth 5: a mirror seen in a mirror seen in a glass sphere (which takes two refractions
-    /// by itself) is still drawn; what lies deeper weighs kr⁵ or less.
+    /// by itself) is still drawn; what lies deeper weighs kr⁵ or less. Probe faces of 256²:
+    /// on `chrome-room` the parallax-corrected probe's mirror pixels are off by a mean of
+    /// 1.1 levels at 256², 1.5 at 128² and 2.9 at 64² (`game bench --only mirrors`), and a
+    /// probe is drawn again only when the scene changes.
     fn default() -> Self {
         Self {
             depth: 5,
             energy_conservation: false,
-            probe_size: 128,
+            probe_size: 256,
             room: None,
         }
     }

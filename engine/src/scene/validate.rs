@@ -219,6 +219,7 @@ mod tests {
         world.insert_resource(OpticsSettings {
             depth: crate::limits::MAX_RAY_DEPTH + 1,
             energy_conservation: true,
+            ..OpticsSettings::default()
         });
         let shiny = world
             .spawn(Material {
@@ -241,5 +242,21 @@ mod tests {
         world.resource_mut::<OpticsSettings>().depth = 16;
         world.resource_mut::<OpticsSettings>().energy_conservation = false;
         assert!(validate_scene(&mut world).is_ok());
+        // A probe size past its limit, and a room that is not a box, name their fields.
+        world.resource_mut::<OpticsSettings>().probe_size = 4096;
+        let e = validate_scene(&mut world).unwrap_err().to_string();
+        assert!(e.contains("optics probe_size = 4096 is outside"), "{e}");
+        world.resource_mut::<OpticsSettings>().probe_size = 128;
+        world.resource_mut::<OpticsSettings>().room = Some(crate::scene::RoomBox {
+            min: glam::DVec3::new(0.0, f64::NAN, 0.0),
+            max: glam::DVec3::ONE,
+        });
+        let e = validate_scene(&mut world).unwrap_err().to_string();
+        assert!(e.contains("optics room = "), "{e}");
+        world.resource_mut::<OpticsSettings>().room = Some(crate::scene::RoomBox {
+            min: glam::DVec3::ONE,
+            max: glam::DVec3::ZERO,
+        });
+        assert!(validate_scene(&mut world).is_err());
     }
 }

@@ -352,8 +352,8 @@ impl Bench<'_> {
     }
 
     /// The environment probe's rows: `chrome-room`'s chrome sphere read from its probe,
-    /// parallax-corrected against the room's box, in each path at the default 128² a face;
-    /// Phong at 64² and 256², without the room's box, and with the probe drawn on every frame
+    /// parallax-corrected against the room's box, in each path at the default 256² a face;
+    /// Phong at 64² and 128², without the room's box, and with the probe drawn on every frame
     /// (the others keep it: nothing in the scene moves); and the sphere's mirror off (kr = 0:
     /// no probe) in each path. Each variant is a world of its own, timed apart (switching
     /// the optics between frames would have every frame draw the probe again); each row's
@@ -362,11 +362,11 @@ impl Bench<'_> {
         let size = self.matrix.size;
         let paths = [BenchMode::Phong, BenchMode::Gouraud, BenchMode::Flat];
         let variants: [(&str, &[BenchMode]); 6] = [
-            ("probe 128, room", &paths),
+            ("probe 256, room", &paths),
             ("probe 64, room", &paths[..1]),
-            ("probe 256, room", &paths[..1]),
-            ("probe 128, no room", &paths[..1]),
-            ("probe 128, drawn every frame", &paths[..1]),
+            ("probe 128, room", &paths[..1]),
+            ("probe 256, no room", &paths[..1]),
+            ("probe 256, drawn every frame", &paths[..1]),
             ("mirror off", &paths),
         ];
         let mut reference_world = engine::scenes::build("chrome-room").expect("a built-in scene");
@@ -396,8 +396,8 @@ impl Bench<'_> {
             let mut optics = *world.resource::<engine::scene::OpticsSettings>();
             match variant {
                 "probe 64, room" => optics.probe_size = 64,
-                "probe 256, room" => optics.probe_size = 256,
-                "probe 128, no room" => optics.room = None,
+                "probe 128, room" => optics.probe_size = 128,
+                "probe 256, no room" => optics.room = None,
                 "mirror off" => {
                     for mut m in world
                         .query::<&mut engine::scene::Material>()
