@@ -90,6 +90,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
         "## Shadows",
         "## MSAA",
         "## A planar mirror",
+        "## A curved mirror's environment probe",
     ] {
         assert!(markdown.contains(heading), "report.md lacks {heading:?}");
     }
@@ -101,10 +102,28 @@ fn bench_quick_writes_tables_figures_and_plots() {
     // Quick: 2 spheres scenes and 4 sweep scenes, 5 modes each and Phong twice more (light
     // clusters off and on); 2 instancing, 2 light cells; 2 shadow scenes of 3 rows (off,
     // defaults, nothing moved); one MSAA scene, a row per sample count the adapter has (1
-    // and 4 at least); the mirror's 3 paths with and without its reflection.
+    // and 4 at least); the mirror's 3 paths with and without its reflection; the probe's 3
+    // paths, 4 Phong variants and 3 paths with the mirror off.
     let msaa: Vec<&serde_json::Value> = cells.iter().filter(|c| c["group"] == "msaa").collect();
     assert!(msaa.len() >= 2, "MSAA rows: {}", msaa.len());
-    assert_eq!(cells.len(), 6 * 7 + 2 + 2 + 2 * 3 + msaa.len() + 2 * 3);
+    assert_eq!(
+        cells.len(),
+        6 * 7 + 2 + 2 + 2 * 3 + msaa.len() + 2 * 3 + 3 + 4 + 3
+    );
+    // The probe's rows: corrected against the room, its mirror pixels far closer to the
+    // exact rays than with the mirror off or read as if at infinity.
+    let probe_mean = |variant: &str| {
+        (cells.iter())
+            .filter(|c| c["group"] == "probes" && c["variant"] == variant)
+            .map(|c| c["error"]["interior_mean_levels"].as_f64().unwrap())
+            .fold(0.0, f64::max)
+    };
+    let corrected = probe_mean("probe 256, room");
+    assert!(corrected * 10.0 < probe_mean("mirror off"), "{corrected}");
+    assert!(
+        corrected * 2.0 < probe_mean("probe 256, no room"),
+        "{corrected}"
+    );
     // The reflection's rows: the mirror pixels' error far below the mirror-off rows'.
     let mirror_max = |variant: &str| {
         (cells.iter())
@@ -151,6 +170,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
             && c["group"] != "shadows"
             && c["group"] != "msaa"
             && c["group"] != "mirrors"
+            && c["group"] != "probes"
     }) {
         let error = &cell["error"];
         assert!(
@@ -170,6 +190,7 @@ fn bench_quick_writes_tables_figures_and_plots() {
             && c["group"] != "shadows"
             && c["group"] != "msaa"
             && c["group"] != "mirrors"
+            && c["group"] != "probes"
     }) {
         let max = cell["error"]["interior_max"].as_f64().unwrap();
         assert!(max < 1e-3, "Phong strays {max} from the reference: {cell}");
