@@ -443,23 +443,29 @@ fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
     );
 }
 
-/// The probes of `chrome-sphere` (objects close around it: the parallax case) and
-/// `glass-sphere` (one refraction where the exact ray takes two: the thin-surface case)
-/// against the exact rays, with what breaks each stated in docs/ACCURACY.md: held only to
-/// being far better than showing nothing (the local terms alone, what the GPU drew before):
-/// a mean error under half of that, where a probe that read the wrong face or direction is
-/// not (measured: 14.2 against 138.5 levels for the chrome sphere, 48.2 against 145.2 for
-/// the glass one, whose second refraction the probe does not follow).
+/// The probes of `chrome-sphere` (objects close around it, no room: the parallax case) and
+/// `glass-sphere` (refracted twice, through the sphere, and read parallax-corrected against
+/// the box of its wall and floor) against the exact rays, with what breaks each stated in
+/// docs/ACCURACY.md. Held to being far better than showing nothing (the local terms alone,
+/// what the GPU drew before): a mean error under half of that for the chrome sphere
+/// (measured: 14.2 against 138.5 levels), under a tenth for the glass one (8.5 against
+/// 145.2: what is left is the checker's edges at the probe's texels and the light reflected
+/// inside the glass, which the probe does not follow). Without the room the glass one is
+/// off by the parallax of its 1 m radius against a wall 4 m away, up to two squares: a mean
+/// past twice the corrected one's (measured: 49.2).
 #[test]
 fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
     let size = UVec2::new(240, 180);
-    for (name, kind) in [
-        ("chrome-sphere", OpticalKind::Mirror),
-        ("glass-sphere", OpticalKind::Glass),
+    for (name, kind, bound) in [
+        ("chrome-sphere", OpticalKind::Mirror, 0.5),
+        ("glass-sphere", OpticalKind::Glass, 0.1),
     ] {
         let mut world = engine::scenes::build(name).expect("built-in");
         let reference = render_reference(&mut world, size).expect("renders");
         let image = support::render(&mut world, size.x, size.y);
+        let room = world.resource::<OpticsSettings>().room;
+        world.resource_mut::<OpticsSettings>().room = None;
+        let no_room = support::render(&mut world, size.x, size.y);
         world.resource_mut::<OpticsSettings>().depth = 0;
         let local_only = render_reference(&mut world, size)
             .expect("renders")
@@ -474,16 +480,24 @@ fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
         };
         let (probe, none) = (error(&image), error(&local_only));
         eprintln!(
-            "{name}: probe mean {:.2} p99 {:.1}; no probe mean {:.2} p99 {:.1}",
+            "{name}: probe mean {:.2} p99 {:.1}; no room mean {:.2}; no probe mean {:.2} p99 {:.1}",
             probe.mean_srgb_levels,
             probe.p99_srgb_levels,
+            error(&no_room).mean_srgb_levels,
             none.mean_srgb_levels,
             none.p99_srgb_levels
         );
         assert!(
-            probe.mean_srgb_levels < 0.5 * none.mean_srgb_levels,
+            probe.mean_srgb_levels < bound * none.mean_srgb_levels,
             "{name}: {probe:?} against {none:?}"
         );
+        if room.is_some() {
+            let parallax = error(&no_room);
+            assert!(
+                parallax.mean_srgb_levels > 2.0 * probe.mean_srgb_levels,
+                "{name}: {parallax:?} against {probe:?}"
+            );
+        }
     }
 }
 

@@ -283,7 +283,7 @@ pub fn extract_frame_with(
             continue;
         };
         let raw = crate::render::probes::probe_raw(
-            probe.centre,
+            probe,
             view.origin,
             optics.room,
             &item.material,

@@ -260,6 +260,8 @@ pub struct ProbeRaw {
     /// face is drawn over (a little past 1: a texel of guard band around the face, so that
     /// the bilinear filter at a face's edge reads the scene, not a clamped border).
     pub room_min: [f32; 4],
+    /// room_max.w: the object's radius when it is a sphere about the centre (0: a thin
+    /// surface), for the refracted ray's way out of it.
     pub room_max: [f32; 4],
     /// kr, kt, the index of refraction, and 1 for Fresnel (Schlick) weights.
     pub optics: [f32; 4],

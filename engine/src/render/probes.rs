@@ -11,15 +11,19 @@
 //! first: the ray is followed from the point to the box's wall and the cube read towards
 //! that point, exact for what lies on the walls.
 //!
-//! Stated limits: one bounce (a mirror seen in a probe shows its local terms), one refraction
-//! (a glass solid is treated as a thin surface: the ray's way out of it is not followed),
+//! A glass sphere's second refraction is followed through the sphere itself (the ray leaves
+//! it at the far side, bent again, and the probe is read from there); any other glass solid
+//! is taken as a thin surface (the ray's way out of it is not followed).
+//!
+//! Stated limits: one bounce (a mirror seen in a probe shows its local terms), no internal
+//! reflection inside glass,
 //! opaque objects only, the nearest [`crate::limits::MAX_PROBES`] such objects, and the
 //! probe is drawn again only when something in the scene changed (a moving camera keeps it).
 
 use glam::{DMat4, DVec3, DVec4, Vec3};
 
 use crate::render::gpu_types::{PROBE_FACES, ProbeRaw, ViewRaw};
-use crate::scene::{Material, RoomBox};
+use crate::scene::{EnvironmentProbe, Material, RoomBox};
 
 /// Texels of guard band on each side of a face: the face is drawn over a little more than
 /// 90°, so that the bilinear filter at its edge reads the scene beyond it, not a clamped edge.
@@ -71,12 +75,13 @@ pub fn face_views(main: &ViewRaw, centre: DVec3, near: f64, size: u32) -> [ViewR
 /// The probe as the shading reads it: its centre and room relative to the camera at
 /// `origin`, and its object's optics.
 pub fn probe_raw(
-    centre: DVec3,
+    probe: &EnvironmentProbe,
     origin: DVec3,
     room: Option<RoomBox>,
     material: &Material,
     size: u32,
 ) -> ProbeRaw {
+    let centre = probe.centre;
     let relative = |p: DVec3| (p - origin).as_vec3();
     let c = relative(centre);
     let (min, max) = room.map_or((Vec3::ZERO, Vec3::ZERO), |r| {
@@ -85,7 +90,12 @@ pub fn probe_raw(
     ProbeRaw {
         centre: [c.x, c.y, c.z, room.is_some() as u32 as f32],
         room_min: [min.x, min.y, min.z, half_width(size) as f32],
-        room_max: [max.x, max.y, max.z, 0.0],
+        room_max: [
+            max.x,
+            max.y,
+            max.z,
+            probe.sphere_radius.unwrap_or(0.0) as f32,
+        ],
         optics: [
             material.kr,
             material.kt,

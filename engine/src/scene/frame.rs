@@ -269,6 +269,10 @@ pub struct EnvironmentProbe {
     /// How far the probe's near plane stands from the centre: a thousandth of the bounds'
     /// half-diagonal (nothing but the object itself lies that close, and it is left out).
     pub near: f64,
+    /// The object's radius when it is a sphere about the centre (every vertex within a
+    /// thousandth of one distance from it): a refracted ray's way out of it is then followed
+    /// (the second refraction); otherwise the surface is taken as thin.
+    pub sphere_radius: Option<f64>,
 }
 
 /// The frame's environment probes and what they draw, written after the draw list.

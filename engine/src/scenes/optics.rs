@@ -224,7 +224,8 @@ fn chrome_sphere() -> World {
 
 /// A glass sphere (index 1.5, Fresnel) of radius 1, 4 m before a 16 × 16 checker wall of
 /// 0.5 m squares (past the sphere's focal length, 1.5 m from its centre), with a red sphere
-/// beside it: through the glass the checker shows small and upside down, bent twice.
+/// beside it: through the glass the checker shows small and upside down, bent twice. The
+/// scene's optics give the box the wall and the floor bound, for the GPU's probe.
 fn glass_sphere() -> World {
     let mut world = stage();
     checker(
@@ -252,6 +253,13 @@ fn glass_sphere() -> World {
         Material::glossy(Vec3::new(0.8, 0.2, 0.15)),
         Transform::from_xyz(1.6, 0.5, 0.6),
     );
+    world.insert_resource(OpticsSettings {
+        room: Some(RoomBox {
+            min: DVec3::new(-4.0, -0.5, -4.0),
+            max: DVec3::new(4.0, 7.0, 8.0),
+        }),
+        ..OpticsSettings::default()
+    });
     world.spawn(camera_looking(
         DVec3::new(0.0, 1.6, 4.5),
         DVec3::new(0.0, 1.4, 0.0),

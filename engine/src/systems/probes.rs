@@ -114,6 +114,18 @@ pub fn probes_build(
     });
 }
 
+/// The radius of `mesh` as `item` places it, when every vertex lies within a thousandth of
+/// one distance from `centre`.
+fn sphere_radius(item: &DrawItem, mesh: &crate::scene::Mesh, centre: glam::DVec3) -> Option<f64> {
+    let matrix = glam::DMat4::from(item.world_from_local);
+    let (mut near, mut far) = (f64::MAX, 0.0f64);
+    for p in &mesh.positions {
+        let r = (matrix.transform_point3(p.as_dvec3()) - centre).length();
+        (near, far) = (near.min(r), far.max(r));
+    }
+    (far > 0.0 && far - near <= 1e-3 * far).then_some(far)
+}
+
 /// The draw list's curved mirrors and glass objects (kr or kt above 0, not the planar
 /// mirror), nearest first, at most [`MAX_PROBES`].
 fn choose(list: &DrawList, store: &MeshStore, drawables: &Drawables) -> Vec<EnvironmentProbe> {
@@ -131,12 +143,16 @@ fn choose(list: &DrawList, store: &MeshStore, drawables: &Drawables) -> Vec<Envi
         };
         let aabb = bounds.aabb();
         let half_diagonal = 0.5 * (aabb.max - aabb.min).length();
+        let centre = aabb.center();
         candidates.push((
             item.view_depth,
             EnvironmentProbe {
                 entity: item.entity,
-                centre: aabb.center(),
+                centre,
                 near: (1e-3 * half_diagonal).max(1e-6),
+                sphere_radius: store
+                    .get(item.mesh)
+                    .and_then(|m| sphere_radius(item, m, centre)),
             },
         ));
     }

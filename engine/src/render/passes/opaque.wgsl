@@ -102,7 +102,8 @@ fn probe_sample(index: u32, direction: vec3<f32>) -> vec3<f32> {
 }
 
 // kr·I_r + kt·I_t from the object's probe, at a surface point with the normal of the side
-// seen: Whitted's bounce at the point, each ray read from the probe.
+// seen: Whitted's bounce at the point, each ray read from the probe (the refracted one where
+// it leaves the object, for a sphere).
 fn probed_terms(position: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
     let index = min((objects[object_index].flags.y >> PROBE_INDEX_SHIFT) & 0xfu, MAX_PROBES - 1u);
     let probe = probes.items[index];
@@ -112,7 +113,24 @@ fn probed_terms(position: vec3<f32>, normal: vec3<f32>) -> vec3<f32> {
         colour += b.reflect_weight * probe_sample(index, probe_direction(probe, position, b.reflected));
     }
     if b.refract_weight > 0.0 {
-        colour += b.refract_weight * probe_sample(index, probe_direction(probe, position, b.refracted));
+        var origin = position;
+        var direction = b.refracted;
+        var weight = b.refract_weight;
+        if probe.room_max.w > 0.0 && b.entering {
+            // Through a glass sphere: out at the far side (t = −2 (p − c)·T from a point on
+            // it), bent again from the glass into the air and weighed as the material's
+            // bounce there weighs it (what reflects back inside is not followed).
+            let t = -2.0 * dot(position - probe.centre.xyz, direction);
+            if t > 0.0 {
+                origin = position + t * direction;
+                let out = bounce(origin - probe.centre.xyz, -direction, probe.optics.x, probe.optics.y, probe.optics.z, probe.optics.w > 0.5);
+                direction = out.refracted;
+                weight *= out.refract_weight;
+            }
+        }
+        if weight > 0.0 {
+            colour += weight * probe_sample(index, probe_direction(probe, origin, direction));
+        }
     }
     return colour;
 }
