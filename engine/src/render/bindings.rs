@@ -62,20 +62,32 @@ pub struct FrameBindings {
     pub probes: Option<ProbeTargets>,
     /// Cube-map textures made so far: the view groups bind the latest.
     probe_generation: u64,
-    /// The probe pass's groups 0 (one per face) and 1, on a frame that draws the probes.
-    pub probe_groups: Option<(Vec<wgpu::BindGroup>, wgpu::BindGroup)>,
+    /// The probe pass's groups on a frame that draws the probes: group 0 per face for the
+    /// first drawing (the black layer for the probes) and the second (the first drawing for
+    /// them), and group 1.
+    pub probe_groups: Option<ProbeGroups>,
+}
+
+/// What the probe pass binds (see [`FrameBindings::probe_groups`]).
+pub struct ProbeGroups {
+    /// Group 0, per pass and face.
+    pub faces: [Vec<wgpu::BindGroup>; 2],
+    pub objects: wgpu::BindGroup,
 }
 
 /// The environment probes' cube maps ([`crate::render::probes`]): six layers of `size`²
-/// 8-bit sRGB per probe, a depth target of one face, each face's view, and the objects the
-/// faces draw with a light-cluster list that sends every fragment to its object's lights.
+/// 8-bit sRGB per probe, twice (where probes see one another they are drawn twice, the
+/// second drawing reading the first; the frame reads the second texture), a depth target of
+/// one face, each face's view, and the objects the faces draw with a light-cluster list that
+/// sends every fragment to its object's lights.
 pub struct ProbeTargets {
     pub size: u32,
-    /// Probes the texture has room for.
+    /// Probes the textures have room for.
     pub capacity: usize,
-    faces: wgpu::TextureView,
-    /// Each layer's view, to draw into.
-    pub layer_views: Vec<wgpu::TextureView>,
+    /// The first drawing's faces and the last one's (what the frame reads).
+    faces: [wgpu::TextureView; 2],
+    /// Each texture's layers' views, to draw into.
+    pub layer_views: [Vec<wgpu::TextureView>; 2],
     pub depth_view: wgpu::TextureView,
     face_buffers: Vec<wgpu::Buffer>,
     object_buffer: wgpu::Buffer,
@@ -86,36 +98,46 @@ pub struct ProbeTargets {
 impl ProbeTargets {
     fn new(device: &wgpu::Device, queue: &wgpu::Queue, size: u32, capacity: usize) -> Self {
         let layers = 6 * capacity as u32;
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("probe faces"),
-            size: wgpu::Extent3d {
-                width: size,
-                height: size,
-                // Not six a probe: GL would make it a cube (see `atlas_layers`).
-                depth_or_array_layers: crate::render::shadow_maps::atlas_layers(layers as usize),
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: OutputFormat::Srgb8.texture_format(),
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
-            view_formats: &[],
-        });
-        let layer_views = (0..layers)
-            .map(|layer| {
-                texture.create_view(&wgpu::TextureViewDescriptor {
-                    label: Some("probe face"),
-                    dimension: Some(wgpu::TextureViewDimension::D2),
-                    base_array_layer: layer,
-                    array_layer_count: Some(1),
-                    ..Default::default()
-                })
+        let texture = || {
+            device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("probe faces"),
+                size: wgpu::Extent3d {
+                    width: size,
+                    height: size,
+                    // Not six a probe: GL would make it a cube (see `atlas_layers`).
+                    depth_or_array_layers: crate::render::shadow_maps::atlas_layers(
+                        layers as usize,
+                    ),
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: OutputFormat::Srgb8.texture_format(),
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                    | wgpu::TextureUsages::TEXTURE_BINDING,
+                view_formats: &[],
             })
-            .collect();
-        let faces = texture.create_view(&wgpu::TextureViewDescriptor {
-            label: Some("probe faces"),
-            dimension: Some(wgpu::TextureViewDimension::D2Array),
-            ..Default::default()
+        };
+        let textures = [texture(), texture()];
+        let layer_views = textures.each_ref().map(|texture| {
+            (0..layers)
+                .map(|layer| {
+                    texture.create_view(&wgpu::TextureViewDescriptor {
+                        label: Some("probe face"),
+                        dimension: Some(wgpu::TextureViewDimension::D2),
+                        base_array_layer: layer,
+                        array_layer_count: Some(1),
+                        ..Default::default()
+                    })
+                })
+                .collect()
+        });
+        let faces = textures.each_ref().map(|texture| {
+            texture.create_view(&wgpu::TextureViewDescriptor {
+                label: Some("probe faces"),
+                dimension: Some(wgpu::TextureViewDimension::D2Array),
+                ..Default::default()
+            })
         });
         let depth = Targets::new(
             device,
@@ -438,7 +460,7 @@ impl FrameBindings {
     /// What the frame's view groups bind of the probes: their cube maps, when made.
     fn probe_binding(&self) -> ProbeBinding<'_> {
         ProbeBinding {
-            faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces),
+            faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces[1]),
             sampler: &self.probe_sampler,
             data: &self.probe_buffer,
         }
@@ -491,30 +513,32 @@ impl FrameBindings {
             self.uploaded_bytes += bytes.len();
         }
         let targets = &*targets;
-        let black_probes = ProbeBinding {
-            faces: &self.probe_black,
-            sampler: &self.probe_sampler,
-            data: &self.probe_buffer,
-        };
-        let faces = (targets.face_buffers.iter().take(redraw.faces.len()))
-            .map(|buffer| {
-                view_bind_group(
-                    device,
-                    &self.view_layout,
-                    [buffer, &self.light_buffer, &self.shadow_view_buffer],
-                    shadows,
-                    &self.black,
-                    black_probes,
-                )
-            })
-            .collect();
+        let (black, first) = (&self.probe_black, &targets.faces[0]);
+        let faces = [black, first].map(|probes| {
+            (targets.face_buffers.iter().take(redraw.faces.len()))
+                .map(|buffer| {
+                    view_bind_group(
+                        device,
+                        &self.view_layout,
+                        [buffer, &self.light_buffer, &self.shadow_view_buffer],
+                        shadows,
+                        &self.black,
+                        ProbeBinding {
+                            faces: probes,
+                            sampler: &self.probe_sampler,
+                            data: &self.probe_buffer,
+                        },
+                    )
+                })
+                .collect()
+        });
         let objects = object_group(
             device,
             &self.object_layout,
             &targets.object_buffer,
             &targets.no_clusters,
         );
-        self.probe_groups = Some((faces, objects));
+        self.probe_groups = Some(ProbeGroups { faces, objects });
         remade
     }
 
@@ -680,7 +704,7 @@ impl FrameBindings {
             shadows,
             &self.black,
             ProbeBinding {
-                faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces),
+                faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces[1]),
                 sampler: &self.probe_sampler,
                 data: &self.probe_buffer,
             },

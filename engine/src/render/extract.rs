@@ -94,6 +94,10 @@ pub struct ProbeRedraw {
     pub objects: Vec<ObjectRaw>,
     /// Six face views per probe, in layer order.
     pub faces: Vec<ViewRaw>,
+    /// How many times the cube maps are drawn: twice where probes see one another (a
+    /// mirror or glass seen in a probe then shows what its own probe's first drawing holds:
+    /// two bounces), else once (what a probed object seen in a probe shows is black).
+    pub passes: usize,
 }
 
 /// What makes a shadow map's content: when it equals the last one drawn into its layer, the
@@ -259,14 +263,18 @@ pub fn extract_frame_with(
     let environment = world.resource::<EnvironmentProbes>();
     let probed: [Option<Entity>; MAX_PROBES] =
         std::array::from_fn(|k| environment.probes.get(k).map(|p| p.entity));
+    let probe_flags = |object: &mut ObjectRaw, entity: Entity| {
+        if let Some(k) = probed.iter().position(|&e| e == Some(entity)) {
+            object.flags[1] |= MATERIAL_PROBE | ((k as u32) << PROBE_INDEX_SHIFT);
+        }
+    };
     let object_of = |item: &DrawItem| {
         let mut object = raw_of(list, item);
         if Some(item.entity) == mirror_entity {
             object.flags[1] |= MATERIAL_MIRROR;
             object.ka[3] = item.material.kr;
-        }
-        if let Some(k) = probed.iter().position(|&e| e == Some(item.entity)) {
-            object.flags[1] |= MATERIAL_PROBE | ((k as u32) << PROBE_INDEX_SHIFT);
+        } else {
+            probe_flags(&mut object, item.entity);
         }
         object
     };
@@ -304,7 +312,9 @@ pub fn extract_frame_with(
         let mut objects = Vec::with_capacity(surroundings.objects);
         for item in &surroundings.items {
             if item.object as usize == objects.len() {
-                objects.push(raw_of(surroundings, item));
+                let mut object = raw_of(surroundings, item);
+                probe_flags(&mut object, item.entity);
+                objects.push(object);
             }
         }
         let faces = (environment.probes.iter())
@@ -322,6 +332,8 @@ pub fn extract_frame_with(
             entities: environment.probes.iter().map(|p| p.entity).collect(),
             objects,
             faces,
+            // Each probe sees the others: drawn twice, the second time reading the first.
+            passes: if environment.probes.len() > 1 { 2 } else { 1 },
         });
         cache.probes_drawn = Some(key);
     } else if probes.raws.len() != environment.probes.len() {

@@ -126,14 +126,14 @@ fn sphere_radius(item: &DrawItem, mesh: &crate::scene::Mesh, centre: glam::DVec3
     (far > 0.0 && far - near <= 1e-3 * far).then_some(far)
 }
 
-/// The draw list's curved mirrors and glass objects (kr or kt above 0, not the planar
-/// mirror), nearest first, at most [`MAX_PROBES`].
+/// The draw list's mirrors and glass objects (kr or kt above 0), nearest first, at most
+/// [`MAX_PROBES`]. The planar mirror is one too where there are others: the camera sees it
+/// through its reflection pass, the other probes through its probe.
 fn choose(list: &DrawList, store: &MeshStore, drawables: &Drawables) -> Vec<EnvironmentProbe> {
     let planar = list.planar_mirror(store).map(|i| list.items[i].entity);
     let mut candidates: Vec<(f64, EnvironmentProbe)> = Vec::new();
     for item in &list.items {
         if !item.material.shows_surroundings()
-            || Some(item.entity) == planar
             || candidates.iter().any(|(_, p)| p.entity == item.entity)
         {
             continue;
@@ -155,6 +155,9 @@ fn choose(list: &DrawList, store: &MeshStore, drawables: &Drawables) -> Vec<Envi
                     .and_then(|m| sphere_radius(item, m, centre)),
             },
         ));
+    }
+    if candidates.iter().all(|(_, p)| Some(p.entity) == planar) {
+        return Vec::new();
     }
     candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.entity.cmp(&b.1.entity)));
     candidates.truncate(MAX_PROBES);

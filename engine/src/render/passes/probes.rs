@@ -2,7 +2,10 @@
 //! scene's opaque objects but its own ([`crate::render::probes`]), before the passes that
 //! read them; only on a frame whose probes changed. Single-sampled, 8-bit sRGB.
 
+use bevy_ecs::entity::Entity;
+
 use crate::error::EngineError;
+use crate::render::bindings::{ProbeGroups, ProbeTargets};
 use crate::render::formats::OutputFormat;
 use crate::render::passes::{DrawInputs, FrameContext, record_draws};
 use crate::scene::DrawItem;
@@ -10,7 +13,7 @@ use crate::scene::DrawItem;
 /// Records the faces when the frame draws its probes and shows the lit picture; returns how
 /// many faces it recorded (0 otherwise).
 pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
-    let (Some(redraw), Some(targets), Some((face_groups, object_group))) = (
+    let (Some(redraw), Some(targets), Some(groups)) = (
         frame.frame.probes.redraw.as_ref(),
         frame.bindings.probes.as_ref(),
         frame.bindings.probe_groups.as_ref(),
@@ -33,10 +36,35 @@ pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
         content: frame.content,
     };
     let mut faces = 0;
-    for (probe, entity) in redraw.entities.iter().enumerate() {
+    // The last drawing goes into the texture the frame reads; a first one (where probes see
+    // one another) into the other, which the last reads.
+    for pass in 0..redraw.passes {
+        let (texture, read) = (1 - (redraw.passes - 1 - pass).min(1), pass.min(1));
+        for (probe, entity) in redraw.entities.iter().enumerate() {
+            faces += draw_probe(frame, &inputs, groups, targets, texture, read, probe, *entity, clear)?;
+        }
+    }
+    Ok(faces)
+}
+
+/// Draws probe `probe`'s six faces into `texture` (0 or 1) with the groups that read the
+/// probes from `read` (0: none, 1: the first drawing); returns the faces drawn.
+#[allow(clippy::too_many_arguments, reason = "one pass's inputs")]
+fn draw_probe(
+    frame: &mut FrameContext,
+    inputs: &DrawInputs,
+    groups: &ProbeGroups,
+    targets: &ProbeTargets,
+    texture: usize,
+    read: usize,
+    probe: usize,
+    entity: Entity,
+    clear: glam::DVec3,
+) -> Result<usize, EngineError> {
+    {
         // A probe does not see its own object (it stands inside it).
         let items: Vec<DrawItem> = (frame.surroundings.opaque().iter())
-            .filter(|item| item.entity != *entity)
+            .filter(|item| item.entity != entity)
             .cloned()
             .collect();
         for face in 0..6 {
@@ -46,7 +74,7 @@ pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
                 .begin_render_pass(&wgpu::RenderPassDescriptor {
                     label: Some("probe face"),
                     color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &targets.layer_views[layer],
+                        view: &targets.layer_views[texture][layer],
                         depth_slice: None,
                         resolve_target: None,
                         ops: wgpu::Operations {
@@ -76,14 +104,13 @@ pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
             frame.draw_calls += record_draws(
                 &mut pass,
                 frame.pipelines,
-                &inputs,
-                [&face_groups[layer], object_group],
+                inputs,
+                [&groups.faces[read][layer], &groups.objects],
                 &items,
                 false,
                 &mut drawn,
             )?;
-            faces += 1;
         }
     }
-    Ok(faces)
+    Ok(6)
 }
