@@ -1576,6 +1576,10 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
             "a probe size of 4 texels is outside 8 ..= 1024",
         ),
         (
+            "(settings: (optics: (probe_bounces: 0)), entities: [])".to_string(),
+            "0 probe bounces is outside 1 ..= 4",
+        ),
+        (
             "(settings: (optics: (probe_size: 4294967297)), entities: [])".to_string(),
             "a probe size of 4294967297 texels is outside 8 ..= 1024",
         ),

@@ -549,3 +549,59 @@ fn probes_are_kept_while_the_scene_stands_and_drawn_again_when_it_moves() {
         "an object that moved: drawn again"
     );
 }
+
+/// Probes that see one another (the mirror floor demo's stage: a glass sphere and a chrome
+/// sphere over a floor mirror): the floor gets a probe of its own for the others to read
+/// (the camera still sees it through its reflection pass), and the probes are drawn twice,
+/// the second drawing reading the first, so that the glass shows the floor's reflection of
+/// the sky rather than the floor's own dark terms. Against the exact rays (measured, 320×240,
+/// both backends: mirror pixels mean ~0.8 levels, glass ~4.5) held to mean ≤ 2 (mirror) and
+/// ≤ 8 (glass); with the second drawing left out, the glass's mean error is more than twice
+/// as large (what a mirror seen in a probe shows is then black).
+#[test]
+fn probes_that_see_one_another_are_drawn_twice_and_show_each_other() {
+    let size = UVec2::new(320, 240);
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../assets/demos/mirror_floor.scene.ron");
+    let mut world = engine::assets::scene_file::load(&path).expect("the demo's scene loads");
+    let reference = render_reference(&mut world, size).expect("renders");
+    let mut renderer = support::renderer();
+    let image = renderer.render(&mut world, size).expect("renders");
+    assert_eq!(
+        renderer.stats.probes, 3,
+        "the glass, the chrome and the floor"
+    );
+    assert_eq!(renderer.stats.probe_faces_drawn, 2 * 3 * 6, "two drawings");
+    drop(renderer);
+    let figures = engine::metrics::optics_figures(&image, &reference);
+    let of = |kind| {
+        figures
+            .iter()
+            .find(|f| f.kind == kind)
+            .expect("pixels")
+            .stats
+    };
+    let (mirror, glass) = (of(OpticalKind::Mirror), of(OpticalKind::Glass));
+    eprintln!(
+        "mirror mean {:.2} p99 {:.1}; glass mean {:.2} p99 {:.1}",
+        mirror.mean_srgb_levels,
+        mirror.p99_srgb_levels,
+        glass.mean_srgb_levels,
+        glass.p99_srgb_levels
+    );
+    assert!(mirror.mean_srgb_levels <= 2.0, "{mirror:?}");
+    assert!(glass.mean_srgb_levels <= 8.0, "{glass:?}");
+    // One drawing only: the floor in the glass's probe shows its own terms.
+    world.resource_mut::<OpticsSettings>().probe_bounces = 1;
+    let image = support::render(&mut world, size.x, size.y);
+    let figures = engine::metrics::optics_figures(&image, &reference);
+    let glass_once = figures
+        .iter()
+        .find(|f| f.kind == OpticalKind::Glass)
+        .expect("pixels")
+        .stats;
+    assert!(
+        glass_once.mean_srgb_levels > 2.0 * glass.mean_srgb_levels,
+        "{glass_once:?} against {glass:?}"
+    );
+}

@@ -291,7 +291,7 @@ const EVERY_FIELD: &str = r#"(
         light_culling: false, auto_shading: Some(0.01), gltf_light_shadows: true, msaa: 4,
         shadows: (map_size: 512, cascades: 2, cascade_split: 0.7, filter: Pcf5, depth_bias: 1,
             slope_bias: 3, normal_bias: 0.5),
-        optics: (depth: 7, probe_size: 64, room: Some(((-4, 0, -4), (4, 3, 4))))),
+        optics: (depth: 7, probe_size: 64, probe_bounces: 3, room: Some(((-4, 0, -4), (4, 3, 4))))),
     ambient: (0.2, 0.1, 0.05),
     textures: { "checker": (path: "../models/checker.png", address: Clamp) },
     materials: {
@@ -363,6 +363,10 @@ fn a_scene_with_every_field_set_saves_and_loads_as_itself() {
     );
     let optics = *world.resource::<OpticsSettings>();
     assert_eq!(optics.probe_size, 64, "the fixture sets the probe size");
+    assert_eq!(
+        optics.probe_bounces, 3,
+        "the fixture sets the probe bounces"
+    );
     assert_eq!(
         optics.room.map(|r| (r.min.to_array(), r.max.to_array())),
         Some(([-4.0, 0.0, -4.0], [4.0, 3.0, 4.0])),

@@ -329,3 +329,8 @@ pub const MAX_PROBES: usize = 4;
 /// The largest side of a probe's cube face a scene may ask for (`settings.optics.probe_size`):
 /// six faces of 1024² RGBA8 are 24 MiB per probe, 96 MiB for [`MAX_PROBES`].
 pub const MAX_PROBE_SIZE: u32 = 1024;
+
+/// The most times a frame's probes may be drawn, each drawing reading the last
+/// (`settings.optics.probe_bounces`): a mirror seen in a mirror seen in a probe, four deep,
+/// weighs kr⁴ of what it shows, and each drawing costs six passes a probe.
+pub const MAX_PROBE_BOUNCES: u32 = 4;

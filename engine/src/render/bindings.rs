@@ -62,22 +62,21 @@ pub struct FrameBindings {
     pub probes: Option<ProbeTargets>,
     /// Cube-map textures made so far: the view groups bind the latest.
     probe_generation: u64,
-    /// The probe pass's groups on a frame that draws the probes: group 0 per face for the
-    /// first drawing (the black layer for the probes) and the second (the first drawing for
-    /// them), and group 1.
+    /// The probe pass's groups on a frame that draws the probes: group 0 per face reading
+    /// the black layer, the first texture or the second for the probes, and group 1.
     pub probe_groups: Option<ProbeGroups>,
 }
 
 /// What the probe pass binds (see [`FrameBindings::probe_groups`]).
 pub struct ProbeGroups {
-    /// Group 0, per pass and face.
-    pub faces: [Vec<wgpu::BindGroup>; 2],
+    /// Group 0 per face, reading the probes from: nothing (black), texture 0, texture 1.
+    pub faces: [Vec<wgpu::BindGroup>; 3],
     pub objects: wgpu::BindGroup,
 }
 
 /// The environment probes' cube maps ([`crate::render::probes`]): six layers of `size`²
-/// 8-bit sRGB per probe, twice (where probes see one another they are drawn twice, the
-/// second drawing reading the first; the frame reads the second texture), a depth target of
+/// 8-bit sRGB per probe, twice (where probes see one another they are drawn again, each
+/// drawing reading the last; the frame reads the second texture), a depth target of
 /// one face, each face's view, and the objects the faces draw with a light-cluster list that
 /// sends every fragment to its object's lights.
 pub struct ProbeTargets {
@@ -460,7 +459,10 @@ impl FrameBindings {
     /// What the frame's view groups bind of the probes: their cube maps, when made.
     fn probe_binding(&self) -> ProbeBinding<'_> {
         ProbeBinding {
-            faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces[1]),
+            faces: self
+                .probes
+                .as_ref()
+                .map_or(&self.probe_black, |p| &p.faces[1]),
             sampler: &self.probe_sampler,
             data: &self.probe_buffer,
         }
@@ -513,8 +515,8 @@ impl FrameBindings {
             self.uploaded_bytes += bytes.len();
         }
         let targets = &*targets;
-        let (black, first) = (&self.probe_black, &targets.faces[0]);
-        let faces = [black, first].map(|probes| {
+        let read = [&self.probe_black, &targets.faces[0], &targets.faces[1]];
+        let faces = read.map(|probes| {
             (targets.face_buffers.iter().take(redraw.faces.len()))
                 .map(|buffer| {
                     view_bind_group(
@@ -704,7 +706,10 @@ impl FrameBindings {
             shadows,
             &self.black,
             ProbeBinding {
-                faces: self.probes.as_ref().map_or(&self.probe_black, |p| &p.faces[1]),
+                faces: self
+                    .probes
+                    .as_ref()
+                    .map_or(&self.probe_black, |p| &p.faces[1]),
                 sampler: &self.probe_sampler,
                 data: &self.probe_buffer,
             },

@@ -82,6 +82,7 @@ pub struct ProbeKey {
     pub revision: u64,
     pub mesh_store: u64,
     pub size: u32,
+    pub bounces: u32,
 }
 
 /// The probes' cube maps to draw this frame.
@@ -94,9 +95,10 @@ pub struct ProbeRedraw {
     pub objects: Vec<ObjectRaw>,
     /// Six face views per probe, in layer order.
     pub faces: Vec<ViewRaw>,
-    /// How many times the cube maps are drawn: twice where probes see one another (a
-    /// mirror or glass seen in a probe then shows what its own probe's first drawing holds:
-    /// two bounces), else once (what a probed object seen in a probe shows is black).
+    /// How many times the cube maps are drawn, each drawing reading the last: the scene's
+    /// `probe_bounces` where probes see one another (at 2, a mirror or glass seen in a probe
+    /// shows what its own probe's first drawing holds), else once (what a probed object
+    /// seen in a probe's first drawing shows is black).
     pub passes: usize,
 }
 
@@ -303,6 +305,7 @@ pub fn extract_frame_with(
         revision: environment.revision,
         mesh_store: store.id(),
         size: optics.probe_size,
+        bounces: optics.probe_bounces,
     };
     if probes.raws.len() == environment.probes.len()
         && !probes.raws.is_empty()
@@ -332,8 +335,12 @@ pub fn extract_frame_with(
             entities: environment.probes.iter().map(|p| p.entity).collect(),
             objects,
             faces,
-            // Each probe sees the others: drawn twice, the second time reading the first.
-            passes: if environment.probes.len() > 1 { 2 } else { 1 },
+            // Probes that see others: drawn again, each time reading the last drawing.
+            passes: if environment.probes.len() > 1 {
+                optics.probe_bounces as usize
+            } else {
+                1
+            },
         });
         cache.probes_drawn = Some(key);
     } else if probes.raws.len() != environment.probes.len() {

@@ -4,7 +4,7 @@ use bevy_ecs::prelude::*;
 
 use glam::DVec3;
 
-use crate::limits::{MAX_PROBE_SIZE, MAX_RAY_DEPTH};
+use crate::limits::{MAX_PROBE_BOUNCES, MAX_PROBE_SIZE, MAX_RAY_DEPTH};
 
 /// How far reflected and refracted rays are followed, whether materials must conserve
 /// energy, and how the GPU's environment probes are drawn. A resource; the scene file's
@@ -21,6 +21,10 @@ pub struct OpticsSettings {
     /// The side in texels of each face of a curved mirror's or glass's environment probe
     /// (the GPU's cube map of the scene around it), at most [`MAX_PROBE_SIZE`].
     pub probe_size: u32,
+    /// How many times probes that see one another are drawn, each drawing reading the one
+    /// before: 1, a mirror or glass seen in a probe shows black; 2 (the default), what its
+    /// own probe's first drawing shows; at most [`MAX_PROBE_BOUNCES`].
+    pub probe_bounces: u32,
     /// The box of the room the probes stand in, when the scene gives one: the probes are then
     /// sampled parallax-corrected (the reflected ray is followed to the box's wall and the
     /// probe read towards that point), which is exact for what lies on the box's walls.
@@ -45,13 +49,14 @@ impl Default for OpticsSettings {
             depth: 5,
             energy_conservation: false,
             probe_size: 256,
+            probe_bounces: 2,
             room: None,
         }
     }
 }
 
 impl OpticsSettings {
-    /// Checks the depth and the probe size against their limits and the room for a box;
+    /// Checks the depth, the probe size and bounces against their limits and the room for a box;
     /// the message names the field.
     pub fn validate(&self) -> Result<(), String> {
         if self.depth > MAX_RAY_DEPTH {
@@ -64,6 +69,12 @@ impl OpticsSettings {
             return Err(format!(
                 "optics probe_size = {} is outside 8 ..= {MAX_PROBE_SIZE} texels",
                 self.probe_size
+            ));
+        }
+        if !(1..=MAX_PROBE_BOUNCES).contains(&self.probe_bounces) {
+            return Err(format!(
+                "optics probe_bounces = {} is outside 1 ..= {MAX_PROBE_BOUNCES}",
+                self.probe_bounces
             ));
         }
         if let Some(room) = self.room

@@ -253,8 +253,8 @@ pub struct Settings {
     pub optics: OpticsSettingsDef,
 }
 
-/// The scene's `optics: (depth: 5, energy_conservation: false, probe_size: 128,
-/// room: Some(((-4, 0, -4), (4, 3, 4))))`, every field optional.
+/// The scene's `optics: (depth: 5, energy_conservation: false, probe_size: 256,
+/// probe_bounces: 2, room: Some(((-4, 0, -4), (4, 3, 4))))`, every field optional.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct OpticsSettingsDef {
@@ -265,6 +265,9 @@ pub struct OpticsSettingsDef {
     /// The side of each environment probe face, in texels.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub probe_size: Option<ProbeSize>,
+    /// How many times probes that see one another are drawn, 1 ..= 4.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub probe_bounces: Option<ProbeBounces>,
     /// The room's box (min corner, max corner) the probes are parallax-corrected against.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub room: Option<(Vector, Vector)>,
@@ -282,11 +285,36 @@ impl OpticsSettingsDef {
             depth: self.depth.map_or(base.depth, |d| d.0),
             energy_conservation: self.energy_conservation,
             probe_size: self.probe_size.map_or(base.probe_size, |s| s.0),
+            probe_bounces: self.probe_bounces.map_or(base.probe_bounces, |b| b.0),
             room: self.room.map(|(min, max)| crate::scene::RoomBox {
                 min: vector(min),
                 max: vector(max),
             }),
         }
+    }
+}
+
+/// How many times probes are drawn, 1 ..= [`limits::MAX_PROBE_BOUNCES`], refused where
+/// written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ProbeBounces(pub u32);
+
+impl<'de> Deserialize<'de> for ProbeBounces {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = u64::deserialize(d)?;
+        if !(1..=limits::MAX_PROBE_BOUNCES as u64).contains(&v) {
+            return Err(D::Error::custom(format!(
+                "{v} probe bounces is outside 1 ..= {}",
+                limits::MAX_PROBE_BOUNCES
+            )));
+        }
+        Ok(Self(v as u32))
+    }
+}
+
+impl Serialize for ProbeBounces {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u32(self.0)
     }
 }
 

@@ -36,19 +36,27 @@ pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
         content: frame.content,
     };
     let mut faces = 0;
-    // The last drawing goes into the texture the frame reads; a first one (where probes see
-    // one another) into the other, which the last reads.
+    // The drawings alternate between the two textures, the last into the one the frame
+    // reads (1); each reads the one before (the first: nothing).
+    let texture_of = |pass: usize| 1 - (redraw.passes - 1 - pass) % 2;
     for pass in 0..redraw.passes {
-        let (texture, read) = (1 - (redraw.passes - 1 - pass).min(1), pass.min(1));
+        let texture = texture_of(pass);
+        let read = if pass == 0 {
+            0
+        } else {
+            1 + texture_of(pass - 1)
+        };
         for (probe, entity) in redraw.entities.iter().enumerate() {
-            faces += draw_probe(frame, &inputs, groups, targets, texture, read, probe, *entity, clear)?;
+            faces += draw_probe(
+                frame, &inputs, groups, targets, texture, read, probe, *entity, clear,
+            )?;
         }
     }
     Ok(faces)
 }
 
 /// Draws probe `probe`'s six faces into `texture` (0 or 1) with the groups that read the
-/// probes from `read` (0: none, 1: the first drawing); returns the faces drawn.
+/// probes from `read` (0: nothing, 1: texture 0, 2: texture 1); returns the faces drawn.
 #[allow(clippy::too_many_arguments, reason = "one pass's inputs")]
 fn draw_probe(
     frame: &mut FrameContext,
