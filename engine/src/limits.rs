@@ -327,7 +327,8 @@ mod tests {
 pub const MAX_PROBES: usize = 4;
 
 /// The largest side of a probe's cube face a scene may ask for (`settings.optics.probe_size`):
-/// six faces of 1024² RGBA8 are 24 MiB per probe, 96 MiB for [`MAX_PROBES`].
+/// six faces of 1024² RGBA8 are 24 MiB per probe, twice (the drawings alternate between two
+/// textures), 192 MiB for [`MAX_PROBES`].
 pub const MAX_PROBE_SIZE: u32 = 1024;
 
 /// The most times a frame's probes may be drawn, each drawing reading the last
