@@ -69,6 +69,8 @@ pub struct FrameData {
 pub struct ProbeFrame {
     /// Per probe, what the shading reads (empty: the frame has none).
     pub raws: Vec<ProbeRaw>,
+    /// Each probe's object, in the same order.
+    pub entities: Vec<Entity>,
     /// The side of each face in texels.
     pub size: u32,
     /// What to draw, when the cube maps must be drawn (again) this frame.
@@ -300,6 +302,7 @@ pub fn extract_frame_with(
             optics.probe_size,
         );
         probes.raws.push(raw);
+        probes.entities.push(probe.entity);
     }
     let key = ProbeKey {
         revision: environment.revision,
@@ -346,6 +349,7 @@ pub fn extract_frame_with(
     } else if probes.raws.len() != environment.probes.len() {
         // A probe whose object is not drawn: none are shown (their layers would not match).
         probes.raws.clear();
+        probes.entities.clear();
     }
     // The objects of the cache stand where they were made from the list's revision before
     // (or this one), relative to the same camera position, with the same lights.

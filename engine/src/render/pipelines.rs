@@ -27,7 +27,10 @@ pub struct PipelineKey {
     pub textured: bool,
     /// Back faces are drawn (a two-sided material, or a transparent object's back-face pass).
     pub back_faces: bool,
-    /// A mirror or glass material: its fragments read a reflection ([`MaterialVariant::probed`]).
+    /// The frame's planar mirror is among the draw's objects
+    /// ([`MaterialVariant::planar_mirror`]).
+    pub planar_mirror: bool,
+    /// An object with an environment probe is among them ([`MaterialVariant::probed`]).
     pub probed: bool,
     /// Alpha-blended, depth-tested without depth writes.
     pub transparent: bool,
@@ -50,6 +53,7 @@ impl PipelineKey {
             alpha_to_coverage: self.alpha_to_coverage(),
             textured: self.textured,
             back_faces: self.back_faces,
+            planar_mirror: self.planar_mirror,
             probed: self.probed,
         }
     }

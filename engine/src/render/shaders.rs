@@ -146,10 +146,12 @@ pub struct MaterialVariant {
     /// Back faces are drawn (two-sided materials, a transparent object's back-face pass):
     /// they need their own lighting.
     pub back_faces: bool,
-    /// A mirror or glass material (kr or kt above 0): the fragments read the planar mirror's
-    /// picture or their environment probe, and carry position and normal in every path for
-    /// it. Left out of every other draw: llvmpipe runs a branch's code for every fragment of
-    /// a draw that has it, taken or not.
+    /// The draw holds the frame's planar mirror: its fragments add the reflection pass's
+    /// picture. Left out of every other draw, as `probed`.
+    pub planar_mirror: bool,
+    /// The draw holds an object with an environment probe: its fragments read the probe,
+    /// and carry position and normal in every path for it. Left out of every other draw:
+    /// llvmpipe runs a branch's code for every fragment of a draw that has it, taken or not.
     pub probed: bool,
 }
 
@@ -160,6 +162,7 @@ impl MaterialVariant {
         alpha_to_coverage: false,
         textured: true,
         back_faces: true,
+        planar_mirror: true,
         probed: true,
     };
 }
@@ -184,11 +187,13 @@ fn output_variant(format: OutputFormat, variant: MaterialVariant) -> String {
          const ALPHA_TO_COVERAGE: bool = {};\n\
          const TEXTURED: bool = {};\n\
          const BACK_FACES: bool = {};\n\
+         const PLANAR_MIRROR: bool = {};\n\
          const PROBED: bool = {};\n{encode}",
         variant.cutout,
         variant.alpha_to_coverage,
         variant.textured,
         variant.back_faces,
+        variant.planar_mirror,
         variant.probed
     )
 }
@@ -228,6 +233,7 @@ pub fn all_sources() -> Vec<(String, String)> {
                                 back_faces: bits & 8 != 0,
                                 // With and without each of the others, without doubling
                                 // the variants validated.
+                                planar_mirror: (bits & 4 != 0) != warn,
                                 probed: (bits & 4 != 0) != spot,
                             };
                             // Alpha-to-coverage comes only with a cut-out.

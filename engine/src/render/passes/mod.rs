@@ -231,7 +231,16 @@ pub(crate) fn record_draws(
             cutout: batch.cutout || !inputs.material_variants,
             textured: batch.texture.is_some() || !inputs.material_variants,
             back_faces: batch.cull != Cull::Back || !inputs.material_variants,
-            probed: batch.probed || !inputs.material_variants,
+            planar_mirror: inputs.frame.mirror.is_some_and(|m| {
+                items[batch.items.clone()]
+                    .iter()
+                    .any(|i| i.entity == m.entity)
+            }) || !inputs.material_variants,
+            probed: (!inputs.frame.probes.entities.is_empty()
+                && items[batch.items.clone()]
+                    .iter()
+                    .any(|i| inputs.frame.probes.entities.contains(&i.entity)))
+                || !inputs.material_variants,
             transparent,
             content: inputs.content,
             samples: inputs.samples,
@@ -265,8 +274,7 @@ pub(crate) fn record_draws(
 }
 
 /// One draw call: consecutive draw-list items with the same mesh, shading mode, texture,
-/// cut-out, face culling and mirror or glass terms, whose objects are consecutive, drawn as
-/// one instanced call.
+/// cut-out and face culling, whose objects are consecutive, drawn as one instanced call.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DrawCall {
     pub mesh: MeshHandle,
@@ -274,8 +282,6 @@ pub struct DrawCall {
     pub texture: Option<TextureHandle>,
     pub cutout: bool,
     pub cull: Cull,
-    /// A mirror or glass material (kr or kt above 0): its pipeline reads reflections.
-    pub probed: bool,
     /// The items it draws: a range of the slice it was cut from.
     pub items: std::ops::Range<usize>,
     /// Their objects: instance indices into [`FrameData::objects`].
@@ -290,17 +296,10 @@ pub fn draw_calls(items: &[DrawItem], instancing: bool) -> Vec<DrawCall> {
     for (k, item) in items.iter().enumerate() {
         let texture = item.material.texture;
         let cutout = item.material.alpha_cutoff.is_some();
-        let probed = item.material.shows_surroundings();
         if let Some(last) = out.last_mut()
             && instancing
-            && (
-                last.mode,
-                last.cull,
-                last.texture,
-                last.cutout,
-                last.mesh,
-                last.probed,
-            ) == (item.mode, item.cull, texture, cutout, item.mesh, probed)
+            && (last.mode, last.cull, last.texture, last.cutout, last.mesh)
+                == (item.mode, item.cull, texture, cutout, item.mesh)
             && last.instances.end == item.object
         {
             last.instances.end += 1;
@@ -313,7 +312,6 @@ pub fn draw_calls(items: &[DrawItem], instancing: bool) -> Vec<DrawCall> {
             texture,
             cutout,
             cull: item.cull,
-            probed,
             items: k..k + 1,
             instances: item.object..item.object + 1,
         });

@@ -144,7 +144,7 @@ fn output(terms: LightTerms, uv: vec2<f32>, pixel: vec2<f32>, position: vec3<f32
         texel = textureSample(material_texture, material_sampler, uv);
     }
     var colour = terms.diffuse * texel.rgb + terms.specular;
-    if PROBED && has_flag(MATERIAL_MIRROR) {
+    if PLANAR_MIRROR && has_flag(MATERIAL_MIRROR) {
         // kr·I_r from the reflection pass, drawn mirrored left to right (so that its winding
         // and culling are the scene's own): this pixel's image lies at x' = width − 1 − x.
         let size = vec2<i32>(textureDimensions(reflection_picture));
