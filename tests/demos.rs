@@ -276,3 +276,81 @@ fn a_frame_that_cannot_be_written_stops_the_run_and_names_the_file() {
         assert!(out.join(format!("frame_{frame:05}.png")).is_file());
     }
 }
+
+/// A disk that fills mid-render, simulated with a file size limit (`prlimit --fsize`, which
+/// a batch scheduler's quota also sets): the frame that does not fit stops the run with an
+/// error naming it, exit non-zero, and the frames before it are whole PNGs, byte for byte the
+/// unlimited render's. A real full disk gives ENOSPC at the same write (or at its `fsync`);
+/// the limit is the one way to make a write fail part way without mounting a filesystem.
+#[test]
+fn a_disk_that_fills_mid_render_names_the_frame_and_leaves_whole_frames() {
+    let render = |out: &Path, limit: Option<u64>| {
+        let mut command = match limit {
+            Some(bytes) => {
+                let mut c = Command::new("prlimit");
+                c.arg(format!("--fsize={bytes}"))
+                    .arg(env!("CARGO_BIN_EXE_game"));
+                c
+            }
+            None => Command::new(env!("CARGO_BIN_EXE_game")),
+        };
+        command
+            .arg("demo")
+            .arg(repo("assets/demos/light_kinds.ron"))
+            .args([
+                "--headless",
+                "--size",
+                "64x36",
+                "--frames",
+                "0..12",
+                "--out",
+            ])
+            .arg(out)
+            .output()
+            .expect("prlimit runs (util-linux)")
+    };
+    let whole = scratch("whole");
+    let output = render(&whole, None);
+    assert!(output.status.success(), "{output:?}");
+    let frame = |dir: &Path, n: usize| dir.join(format!("frame_{n:05}.png"));
+    let sizes: Vec<u64> = (0..12)
+        .map(|n| std::fs::metadata(frame(&whole, n)).unwrap().len())
+        .collect();
+    // The limit: the largest of the first frames, so that they fit and the first frame
+    // larger than all of them (here the frames grow as the lights come up) does not.
+    let full_at = (2..12)
+        .find(|&k| sizes[k] > *sizes[..k].iter().max().unwrap())
+        .unwrap_or_else(|| panic!("no frame outgrows those before it: {sizes:?}"));
+    let limit = *sizes[..full_at].iter().max().unwrap();
+
+    let out = scratch("filled");
+    let output = render(&out, Some(limit));
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "the run went on:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let named = frame(&out, full_at).display().to_string();
+    assert!(
+        stderr.contains(&format!("stopped at frame {full_at}"))
+            && stderr.contains(&named)
+            && stderr.contains("file size limit"),
+        "the error does not name frame {full_at} and its reason:\n{stderr}"
+    );
+    for n in 0..full_at {
+        assert_eq!(
+            std::fs::read(frame(&out, n)).unwrap(),
+            std::fs::read(frame(&whole, n)).unwrap(),
+            "frame {n} is not the unlimited render's"
+        );
+        image::open(frame(&out, n)).unwrap_or_else(|e| panic!("frame {n} does not decode: {e}"));
+    }
+    let left: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n != ".render")
+        .collect();
+    assert_eq!(
+        left.len(),
+        full_at,
+        "a partial or later frame was left: {left:?}"
+    );
+}

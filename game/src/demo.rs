@@ -54,18 +54,32 @@ impl GifWriter {
     }
 }
 
-/// Writes `out/frame_NNNNN.png` through a hidden file renamed into place, so that a render
-/// killed mid-write (a preempted batch pod) leaves no truncated frame for `game gif` to find.
+/// Writes `out/frame_NNNNN.png` through a hidden file flushed to the disk and renamed into
+/// place, so that a render killed mid-write (a preempted batch pod) or a disk that fills leaves
+/// no truncated frame for `game gif` to find. The flush is what finds a full disk where the
+/// file system allocates late (ext4, XFS: `write` succeeds, `fsync` fails with ENOSPC).
 fn save_frame(image: &image::RgbaImage, out: &Path, frame: u32) -> Result<()> {
     let (partial, path) = (out.join(partial_name(frame)), frame_path(out, frame));
-    let saved = image
-        .save_with_format(&partial, image::ImageFormat::Png)
-        .and_then(|()| std::fs::rename(&partial, &path).map_err(image::ImageError::IoError));
-    if saved.is_err() {
-        // A full disk leaves no half-written file behind: only complete frames have names.
+    let written = (|| -> std::result::Result<(), image::ImageError> {
+        let file = std::fs::File::create(&partial)?;
+        let mut buffered = std::io::BufWriter::new(file);
+        image.write_to(&mut buffered, image::ImageFormat::Png)?;
+        let file = buffered
+            .into_inner()
+            .map_err(|e| image::ImageError::IoError(e.into_error()))?;
+        file.sync_all()?;
+        std::fs::rename(&partial, &path)?;
+        Ok(())
+    })();
+    written.map_err(|e| {
+        // Only complete frames have names: the half-written file goes.
         let _ = std::fs::remove_file(&partial);
-    }
-    saved.with_context(|| format!("cannot write {}", path.display()))
+        let reason = match &e {
+            image::ImageError::IoError(io) => engine::assets::files::write_error_reason(io),
+            other => other.to_string(),
+        };
+        anyhow::anyhow!("cannot write {}: {reason}", path.display())
+    })
 }
 
 fn frame_path(out: &Path, frame: u32) -> PathBuf {
@@ -192,9 +206,17 @@ impl FrameWriter {
         let thread = std::thread::Builder::new()
             .name("frame writer".into())
             .spawn(move || -> Result<()> {
+                let mut written = 0u32;
                 for (frame, image) in receiver {
                     if let Some(out) = &out {
-                        save_frame(&image, out, frame)?;
+                        save_frame(&image, out, frame).with_context(|| {
+                            format!(
+                                "the render stopped at frame {frame}: the {written} frames \
+                                 written before it in this run are whole; with space freed, \
+                                 the same command renders the rest"
+                            )
+                        })?;
+                        written += 1;
                     }
                     if let Some(gif) = &mut gif {
                         gif.push(image)?;

@@ -342,6 +342,18 @@ fn check(files: &[String]) -> Result<()> {
     Ok(())
 }
 
+/// A write past the file size limit (`ulimit -f`, `prlimit --fsize`: a quota a batch
+/// scheduler may set) sends SIGXFSZ, whose default kills the process with no word said.
+/// Handled (by a flag nobody reads), the write fails with EFBIG instead, and the error names
+/// the file like any other failed write (a frame, a Save). Rejected: `SIG_IGN` through libc,
+/// a dependency for one call that signal-hook already makes.
+fn write_errors_past_the_size_limit() -> anyhow::Result<()> {
+    let noted = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    signal_hook::flag::register(signal_hook::consts::SIGXFSZ, noted)
+        .map(|_| ())
+        .map_err(|e| anyhow::anyhow!("cannot handle SIGXFSZ: {e}"))
+}
+
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -352,6 +364,10 @@ fn main() -> std::process::ExitCode {
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .init();
     let cli = Cli::parse();
+    if let Err(error) = write_errors_past_the_size_limit() {
+        eprintln!("error: {error:#}");
+        return std::process::ExitCode::FAILURE;
+    }
     if let Err(error) = check_backend_env() {
         eprintln!("error: {error:#}");
         return std::process::ExitCode::FAILURE;

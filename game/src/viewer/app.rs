@@ -130,7 +130,7 @@ impl App {
             .and_then(super::recovery::newer_recovery);
         let recovery_notice = found.map(|path| {
             let notice = format!(
-                "{} holds unsaved edits newer than the scene: the script command `recover` takes them up, a Save discards them",
+                "{} holds unsaved edits newer than the scene: F9 (`recover`) takes them up, F10 (`discard-recovery`) deletes them",
                 path.display()
             );
             tracing::warn!("{notice}");
@@ -371,11 +371,19 @@ impl App {
                             .clone()
                             .unwrap_or_else(|| "assets/scenes/default.ron".into());
                         engine::assets::scene_file::save_as(&document.scene, &from, &path)
-                            .map_err(|e| e.to_string())
+                            .map_err(|e| SaveError::Write(e.to_string()))
                     }
-                    None => Err("this scene has no scene file to save".to_string()),
+                    None => Err(SaveError::NoFile),
                 };
                 match (result, at) {
+                    (Err(SaveError::Write(error)), _) => {
+                        // The disk or the folder, not the script: the file stays as it was,
+                        // the edits stay here (and on their way to the recovery file), and
+                        // the user is told; a script goes on, as a person would.
+                        tracing::error!("the scene was not saved: {error}");
+                        state.lab.panel.message = Some((format!("not saved: {error}"), true));
+                        self.events.record(Event::SaveFailed { path, error });
+                    }
                     (Ok(()), _) => {
                         // The viewer's own write is not a change to reload.
                         self.reload.saved(&path);
@@ -389,7 +397,8 @@ impl App {
                             Some((format!("saved to {}", path.display()), false));
                         self.events.record(Event::Saved { path });
                     }
-                    (Err(e), at) => {
+                    (Err(SaveError::NoFile), at) => {
+                        let e = "this scene has no scene file to save".to_string();
                         self.events.record(Event::Refused {
                             command: "save",
                             at: at.clone(),
@@ -437,6 +446,29 @@ impl App {
                         state.lab.panel.message = Some((error.clone(), true));
                         self.events.record(Event::Refused {
                             command: "recover",
+                            at: None,
+                            error,
+                        });
+                    }
+                }
+            }
+            Command::DiscardRecovery => {
+                let Some(scene) = self.document.as_ref().and_then(|d| d.path.clone()) else {
+                    return;
+                };
+                let path = super::recovery::recovery_path(&scene);
+                match std::fs::remove_file(&path) {
+                    Ok(()) => {
+                        tracing::info!("{} deleted: its edits are discarded", path.display());
+                        state.lab.panel.message =
+                            Some((format!("discarded the edits in {}", path.display()), false));
+                        self.events.record(Event::RecoveryDiscarded { path });
+                    }
+                    Err(e) => {
+                        let error = format!("{}: {e}", path.display());
+                        state.lab.panel.message = Some((error.clone(), true));
+                        self.events.record(Event::Refused {
+                            command: "discard-recovery",
                             at: None,
                             error,
                         });
@@ -622,6 +654,13 @@ impl App {
             None => {}
         }
     }
+}
+
+/// Why a Save did not happen: nothing to save (a script's mistake, which stops it), or the
+/// write failed (the disk or the folder: said, and the viewer goes on with the edits).
+enum SaveError {
+    NoFile,
+    Write(String),
 }
 
 /// Whether `a` and `b` name one file (either may not exist yet).

@@ -72,6 +72,12 @@ pub enum Event {
     Saved {
         path: PathBuf,
     },
+    /// A Save failed (a read-only folder, a full disk, a file size limit): the file is as
+    /// it was and the edits are still in the viewer.
+    SaveFailed {
+        path: PathBuf,
+        error: String,
+    },
     /// The scene was loaded again; `bytes`: the length of the scene or demo file parsed
     /// (None: a built-in scene).
     Reloaded {
@@ -94,6 +100,10 @@ pub enum Event {
     },
     /// The recovery file's edits were taken up (`recover`).
     Recovered {
+        path: PathBuf,
+    },
+    /// The recovery file was deleted (`discard-recovery`, F10).
+    RecoveryDiscarded {
         path: PathBuf,
     },
     /// The viewer stops: what its frames did.

@@ -56,6 +56,8 @@ pub enum Command {
     Reload,
     /// Takes up the scene's recovery file (the unsaved edits of an earlier run).
     Recover,
+    /// Deletes the scene's recovery file: its edits are not wanted.
+    DiscardRecovery,
     /// Pauses or resumes a demo.
     TogglePause,
     /// Plays or pauses every model's animation.
@@ -255,6 +257,15 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("P", KeyCode::KeyP, Command::TogglePanel)],
         does: "the lighting lab panel: edit Ia, the selected object's material, shading and transform, every light's values, and save the scene ([below](#the-lighting-lab))",
         help: "lighting lab panel",
+    },
+    Binding {
+        input: "F9 / F10",
+        keys: &[
+            press("F9", KeyCode::F9, Command::Recover),
+            press("F10", KeyCode::F10, Command::DiscardRecovery),
+        ],
+        does: "a newer recovery file (`SCENE.recovery`, the unsaved edits of an earlier run, offered when the scene opens): take its edits up / delete it",
+        help: "take up / discard unsaved edits",
     },
     Binding {
         input: "F1",

@@ -18,7 +18,8 @@
 //! 64  save out.ron        # the scene with its edits
 //! 65  resize 640 360     # ask the window for this inner size (0 or past the limit: below)
 //! 66  minimize            # and `restore`
-//! 67  quit
+//! 67  recover             # take up the scene's recovery file (F9); `discard-recovery` (F10)
+//! 68  quit
 //! ```
 //!
 //! Names with spaces are quoted (`"ball 0 0"`). `set` takes `ambient R G B`,
@@ -202,6 +203,7 @@ impl Script {
                 Some("minimize") => vec![Command::Minimize(true)],
                 Some("restore") => vec![Command::Minimize(false)],
                 Some("recover") => vec![Command::Recover],
+                Some("discard-recovery") => vec![Command::DiscardRecovery],
                 Some("quit") => vec![Command::Quit],
                 other => bail!(
                     "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, resize, minimize, restore, quit)",

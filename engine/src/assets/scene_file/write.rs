@@ -37,19 +37,29 @@ pub fn scene_to_ron(scene: &SceneFile) -> Result<String, AssetError> {
     ))
 }
 
-/// Writes the scene to `path` (through a file beside it, renamed into place, so that a failed
-/// write leaves the old file whole).
+/// Writes the scene to `path` (through a file beside it, flushed to the disk and renamed into
+/// place, so that a failed write leaves the old file whole). A write that fails part way (a
+/// full disk, a file size limit) removes the partial file beside it. The flush is what finds a
+/// full disk on file systems that allocate late (ext4, XFS): there `write` succeeds and only
+/// `fsync` reports ENOSPC.
 pub fn save(scene: &SceneFile, path: &Path) -> Result<(), AssetError> {
     let text = scene_to_ron(scene)?;
     let io = |e: std::io::Error| AssetError::Write {
         file: path.to_path_buf(),
-        reason: e.to_string(),
+        reason: crate::assets::files::write_error_reason(&e),
     };
     let mut temporary = path.as_os_str().to_owned();
     temporary.push(".saving");
     let temporary = std::path::PathBuf::from(temporary);
-    std::fs::write(&temporary, text).map_err(io)?;
-    std::fs::rename(&temporary, path).map_err(io)
+    let written = std::fs::File::create(&temporary).and_then(|mut file| {
+        std::io::Write::write_all(&mut file, text.as_bytes())?;
+        file.sync_all()
+    });
+    let renamed = written.and_then(|()| std::fs::rename(&temporary, path));
+    if renamed.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    renamed.map_err(io)
 }
 
 /// Saves a scene read from `from` to `to`: its relative paths (textures, glTF meshes, models)
