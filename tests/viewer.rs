@@ -77,18 +77,18 @@ fn events_arg(name: &str) -> ([String; 2], PathBuf) {
 
 /// Runs `game view ARGS` under Xvfb with `script`; what it recorded.
 fn view(script: &str, args: &[&str]) -> Events {
+    view_under(&[], script, args).0
+}
+
+/// [`view`] with the viewer started by `wrapper` (`prlimit …`, `setpriv …`); also its log.
+fn view_under(wrapper: &[&str], script: &str, args: &[&str]) -> (Events, String) {
     let script_path = dir().join("script.txt");
     std::fs::write(&script_path, script).unwrap();
     let (events, events_path) = events_arg("events.jsonl");
     let output = Command::new("xvfb-run")
-        .args([
-            "-a",
-            "-s",
-            "-screen 0 1280x720x24",
-            env!("CARGO_BIN_EXE_game"),
-            "view",
-            "--script",
-        ])
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .args(wrapper)
+        .args([env!("CARGO_BIN_EXE_game"), "view", "--script"])
         .arg(&script_path)
         .args(events)
         .args(args)
@@ -100,7 +100,7 @@ fn view(script: &str, args: &[&str]) -> Events {
     assert!(!stderr.contains("panicked"), "{stderr}");
     let events = Events::read(&events_path);
     assert!(events.of("error").is_empty(), "{events:?}");
-    events
+    (events, stderr)
 }
 
 fn shot(name: &str) -> image::RgbaImage {
@@ -1462,4 +1462,206 @@ fn unsaved_edits_reach_the_recovery_file_and_come_back_with_recover() {
     );
     let saved = std::fs::read_to_string(&scene).unwrap();
     assert!(saved.contains("cone_degrees: 25"), "{saved}");
+}
+
+/// The default scene copied into the calling test's folder `sub`, and its bytes.
+fn default_scene_in(sub: &str) -> (PathBuf, Vec<u8>) {
+    let folder = dir().join(sub);
+    if folder.exists() {
+        make_writable(&folder);
+        std::fs::remove_dir_all(&folder).unwrap();
+    }
+    std::fs::create_dir_all(&folder).unwrap();
+    let original =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"))
+            .unwrap();
+    let scene = folder.join("scene.ron");
+    std::fs::write(&scene, &original).unwrap();
+    (scene, original)
+}
+
+fn make_writable(folder: &Path) {
+    use std::os::unix::fs::PermissionsExt;
+    let _ = std::fs::set_permissions(folder, std::fs::Permissions::from_mode(0o755));
+}
+
+/// A recovery file beside `scene` with the spot's cone at 25° (the scene has 22°), ten
+/// seconds newer than the scene.
+fn newer_recovery_file(scene: &Path, original: &[u8]) -> PathBuf {
+    let text = String::from_utf8(original.to_vec()).unwrap();
+    assert!(
+        text.contains("cone_degrees: 22"),
+        "the default scene changed"
+    );
+    let recovery = PathBuf::from(format!("{}.recovery", scene.display()));
+    std::fs::write(
+        &recovery,
+        text.replace("cone_degrees: 22", "cone_degrees: 25"),
+    )
+    .unwrap();
+    let later =
+        std::fs::metadata(scene).unwrap().modified().unwrap() + std::time::Duration::from_secs(10);
+    std::fs::File::options()
+        .write(true)
+        .open(&recovery)
+        .unwrap()
+        .set_modified(later)
+        .unwrap();
+    recovery
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_newer_recovery_file_is_offered_f10_deletes_it_and_f9_takes_it_up() {
+    let (scene, original) = default_scene_in("offered");
+    let arg = scene.to_str().unwrap();
+    let p = |n: &str| dir().join(n).display().to_string();
+
+    // Offered, then discarded with F10: the file goes, the scene is as it was.
+    let recovery = newer_recovery_file(&scene, &original);
+    let script = format!(
+        "4 screenshot {}\n5 key F10 press\n8 quit\n",
+        p("before.png")
+    );
+    let events = view(&script, &[arg]);
+    assert_eq!(
+        Events::text(events.one("recovery_found"), "path"),
+        recovery.display().to_string()
+    );
+    events.one("recovery_discarded");
+    assert!(events.of("recovered").is_empty(), "{events:?}");
+    assert!(!recovery.exists(), "F10 left the recovery file");
+    assert_eq!(std::fs::read(&scene).unwrap(), original);
+    // Nothing is offered the next time.
+    let events = view("3 quit\n", &[arg]);
+    assert!(events.of("recovery_found").is_empty(), "{events:?}");
+
+    // Offered again, taken up with F9: the picture changes, the file is untouched until a
+    // Save over it, which writes the edit and removes the recovery file.
+    let recovery = newer_recovery_file(&scene, &original);
+    let script = format!(
+        "3 key F9 press\n6 screenshot {}\n8 save {arg}\n10 quit\n",
+        p("taken.png")
+    );
+    let events = view(&script, &[arg]);
+    events.one("recovery_found");
+    events.one("recovered");
+    events.one("saved");
+    let (before, taken) = (shot("before.png"), shot("taken.png"));
+    let (w, h) = before.dimensions();
+    assert!(
+        changed(&before, &taken, (0, w), (170, h), 12) > 2000,
+        "F9 did not bring the wider cone"
+    );
+    assert!(
+        !recovery.exists(),
+        "a Save over the scene left the recovery file"
+    );
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    assert!(saved.contains("cone_degrees: 25"), "{saved}");
+}
+
+/// Checks after a Save into `folder` that failed: its one file byte for byte as it was and
+/// nothing else beside it (no partial `.saving` file), the reason in the record and the log.
+fn assert_save_failed_cleanly(
+    events: &Events,
+    log: &str,
+    scene: &Path,
+    original: &[u8],
+    reason: &str,
+) {
+    let failed = events.one("save_failed");
+    assert_eq!(Events::text(failed, "path"), scene.display().to_string());
+    let error = Events::text(failed, "error");
+    assert!(
+        error.contains(reason),
+        "the reason is not {reason:?}: {error}"
+    );
+    assert!(
+        log.contains("the scene was not saved") && log.contains(reason),
+        "the log does not say why:\n{log}"
+    );
+    assert_eq!(std::fs::read(scene).unwrap(), original, "the file changed");
+    let beside: Vec<_> = std::fs::read_dir(scene.parent().unwrap())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(beside, [scene.file_name().unwrap()], "left beside it");
+    assert!(events.of("saved").len() <= 1, "{events:?}");
+}
+
+/// A Save into a read-only folder fails, the file stays as it was, the reason is shown, and
+/// the edit is still there: a Save elsewhere afterwards writes it. As root (CI) the folder's
+/// mode alone does not stop a write, so the viewer runs without CAP_DAC_OVERRIDE (setpriv
+/// drops it from the bounding set before exec), as any other user would.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_save_into_a_read_only_folder_fails_and_keeps_the_file_and_the_edit() {
+    use std::os::unix::fs::PermissionsExt;
+    let (scene, original) = default_scene_in("read-only");
+    let folder = scene.parent().unwrap().to_path_buf();
+    std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let elsewhere = dir().join("elsewhere.ron");
+    let _ = std::fs::remove_file(&elsewhere);
+    let root = Command::new("id").arg("-u").output().unwrap().stdout == b"0\n";
+    let wrapper: &[&str] = if root {
+        &[
+            "setpriv",
+            "--bounding-set=-dac_override,-dac_read_search",
+            "--",
+        ]
+    } else {
+        &[]
+    };
+    let script = format!(
+        "2 set light \"spot\" cone_degrees 25\n3 save {}\n5 save {}\n7 quit\n",
+        scene.display(),
+        elsewhere.display()
+    );
+    let (events, log) = view_under(wrapper, &script, &[scene.to_str().unwrap()]);
+    make_writable(&folder);
+    assert_save_failed_cleanly(&events, &log, &scene, &original, "Permission denied");
+    assert_eq!(
+        Events::text(events.one("saved"), "path"),
+        elsewhere.display().to_string()
+    );
+    let saved = std::fs::read_to_string(&elsewhere).unwrap();
+    assert!(
+        saved.contains("cone_degrees: 25"),
+        "the edit was lost: {saved}"
+    );
+}
+
+/// A Save that meets a full disk, simulated by a file size limit on the viewer (`prlimit
+/// --fsize`, below the saved scene's length and above the event record's): the write fails
+/// part way, the partial file is removed, the original stays byte for byte, and the reason is
+/// shown. The same limit stops every later write, so the edit's survival is shown by the
+/// read-only test above, which fails the same Save at its first step.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_save_past_the_file_size_limit_fails_and_keeps_the_file() {
+    let (scene, original) = default_scene_in("full");
+    // The saved text (a header comment, pretty RON) is longer than this; the record of this
+    // short script (under 1 KiB) is shorter.
+    let limit: u64 = 2048;
+    let (_, document) = engine::assets::scene_file::load_document(&scene).unwrap();
+    let text = engine::assets::scene_file::scene_to_ron(&document).unwrap();
+    assert!(
+        text.len() as u64 > limit,
+        "the saved scene fits: {}",
+        text.len()
+    );
+    let script = format!(
+        "2 set light \"spot\" cone_degrees 25\n3 save {}\n5 quit\n",
+        scene.display()
+    );
+    let fsize = format!("--fsize={limit}");
+    let (events, log) = view_under(&["prlimit", &fsize], &script, &[scene.to_str().unwrap()]);
+    assert_save_failed_cleanly(&events, &log, &scene, &original, "file size limit");
+    let record = std::fs::metadata(dir().join("events.jsonl")).unwrap().len();
+    assert!(record < limit, "the record ({record} bytes) met the limit");
+    assert!(
+        events.of("finished").len() == 1,
+        "the viewer stopped: {events:?}"
+    );
 }

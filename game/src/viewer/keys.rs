@@ -259,15 +259,6 @@ pub static BINDINGS: &[Binding] = &[
         help: "lighting lab panel",
     },
     Binding {
-        input: "F9 / F10",
-        keys: &[
-            press("F9", KeyCode::F9, Command::Recover),
-            press("F10", KeyCode::F10, Command::DiscardRecovery),
-        ],
-        does: "a newer recovery file (`SCENE.recovery`, the unsaved edits of an earlier run, offered when the scene opens): take its edits up / delete it",
-        help: "take up / discard unsaved edits",
-    },
-    Binding {
         input: "F1",
         keys: &[press("F1", KeyCode::F1, Command::ToggleHelp)],
         does: "help",
@@ -326,6 +317,15 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("Escape", KeyCode::Escape, Command::Quit)],
         does: "quit",
         help: "quit",
+    },
+    Binding {
+        input: "F9 / F10",
+        keys: &[
+            press("F9", KeyCode::F9, Command::Recover),
+            press("F10", KeyCode::F10, Command::DiscardRecovery),
+        ],
+        does: "a newer recovery file (`SCENE.recovery`, the unsaved edits of an earlier run, offered when the scene opens): take its edits up / delete it",
+        help: "recovery: yes, no",
     },
 ];
 
