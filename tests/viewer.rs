@@ -1665,3 +1665,84 @@ fn a_save_past_the_file_size_limit_fails_and_keeps_the_file() {
         "the viewer stopped: {events:?}"
     );
 }
+
+/// The default scene with `lights` more point lights without a range (each lights every
+/// pixel): per-pixel lighting costs about 16 ns a pixel a light on llvmpipe, so 100 of them
+/// make a Phong frame about 25 times the default scene's lighting work.
+fn heavy_scene(lights: usize) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"),
+    )
+    .unwrap();
+    let extra: String = (0..lights)
+        .map(|i| {
+            format!(
+                "        (name: \"load {i}\", light: Some(Point(colour: (0.02, 0.02, 0.02), \
+                 intensity: 1, attenuation: (1, 0, 0))), transform: (translation: ({}, 2.5, {}))),\n",
+                (i % 10) as f64 - 4.5,
+                (i / 10) as f64 - 4.5
+            )
+        })
+        .collect();
+    let anchor = "        (name: \"camera\"";
+    assert!(text.contains(anchor), "the default scene changed");
+    let path = dir().join("heavy.ron");
+    std::fs::write(&path, text.replace(anchor, &(extra + anchor))).unwrap();
+    path
+}
+
+/// Load held: in a scene whose frames take far longer than usual (100 lights: on llvmpipe at
+/// 640×360 a few hundred milliseconds a Phong frame, against tens for the default scene),
+/// every key is handled in the frame it comes in, the overlay shows each change, and the
+/// picture of each input is on screen within two frames, with never more than one frame
+/// submitted and unfinished behind the GPU when the next is submitted: the bound one frame in
+/// flight gives (the frame the input went into, and the one recorded while the GPU drew it).
+/// Measured by wgpu's own word that a frame's work is done (`viewer/latency.rs`), not by the
+/// renderer's bookkeeping. llvmpipe's window present waits for the frame it shows, so there
+/// the figures are 1 frame and 0 behind (docs/RELIABILITY.md).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn under_load_each_input_shows_within_two_frames_and_one_frame_at_most_waits_behind_the_gpu() {
+    let scene = heavy_scene(100);
+    // Flat, then Phong, every third frame: each changes the overlay's mode line.
+    let mut script = String::new();
+    let presses = 8;
+    for i in 0..presses {
+        let key = if i % 2 == 0 { 3 } else { 1 };
+        script += &format!("{} key {key} press\n", 2 + 3 * i);
+    }
+    script += &format!("{} quit\n", 2 + 3 * presses + 2);
+    let events = view(&script, &[scene.to_str().unwrap(), "--size", "640x360"]);
+    let keys = events.of("key");
+    assert_eq!(keys.len(), presses, "{events:?}");
+    let shown = events.of("input_shown");
+    assert_eq!(
+        shown
+            .iter()
+            .map(|e| e["input_frame"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        keys.iter()
+            .map(|e| e["frame"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        "every key, once, in the frame it was pressed: {events:?}"
+    );
+    for e in &shown {
+        let frames = e["frames"].as_u64().unwrap();
+        assert!(
+            (1..=2).contains(&frames),
+            "an input took {frames} frames: {e}"
+        );
+    }
+    let finished = events.one("finished");
+    assert!(
+        finished["max_frames_behind"].as_u64().unwrap() <= 1,
+        "more than one frame behind the GPU: {finished}"
+    );
+    assert_eq!(finished["frames_skipped"], 0, "{finished}");
+    // Each switch changed the mode line, so each redrew the overlay (beside the first frame).
+    assert!(
+        finished["overlay_draws"].as_u64().unwrap() > presses as u64,
+        "the overlay did not follow the keys: {finished}"
+    );
+    assert_eq!(events.values_of("shading").len(), presses, "{events:?}");
+}

@@ -86,6 +86,8 @@ struct State {
     frames_direct: u64,
     /// What the window's frames show: the picture, or the shadow debug view (D).
     content: FrameContent,
+    /// Input-to-screen latency and the frames behind the GPU, in frames.
+    latency: super::latency::Latency,
 }
 
 /// A demo's timeline and where it is.
@@ -170,7 +172,19 @@ impl App {
                 frames_direct: state.frames_direct,
                 overlay_draws: state.inspector.redraws,
                 overlay_uploads: state.presenter.overlay_uploads,
+                frames_behind: state.latency.frames_behind,
+                max_frames_behind: state.latency.max_behind,
+                max_input_latency: state.latency.max_latency(),
             });
+            let latency = &state.latency;
+            tracing::info!(
+                "input to screen: {} inputs, at most {} frames; {} of {} frames found the frame before them still on the GPU, at most {} behind",
+                latency.shown.len(),
+                latency.max_latency().unwrap_or(0),
+                latency.frames_behind,
+                latency.frames,
+                latency.max_behind
+            );
             let size = state.surface.size();
             for (mode, (frames, total)) in &state.clock.per_mode {
                 let ms = total.as_secs_f64() * 1e3 / *frames as f64;
@@ -262,6 +276,7 @@ impl App {
             screenshots: Screenshots::default(),
             measurements: Measurements::default(),
             frames_direct: 0,
+            latency: Default::default(),
         });
         tracing::info!(
             "viewer open in {:.0} ms",
@@ -278,6 +293,8 @@ impl App {
         let world = &mut self.world;
         match command {
             Command::Key(code, true) => {
+                // Applied before the draw of the frame about to start (or under way).
+                state.latency.input(state.clock.frame + state.clock.skipped);
                 state.walk.input.held.insert(code);
                 if let Some(key) = keys::name_of(code) {
                     self.events.record(Event::Key { key });
@@ -610,13 +627,26 @@ impl App {
             }
             None => engine::scene::advance_players(&mut self.world, dt),
         }
-        let Some(panel_commands) = state.draw(
+        // The frame-rate line refreshes in the viewer's time: a script's fixed steps, else
+        // the wall time (not the walk's, capped at 0.1 s, which would refresh it only every
+        // third frame of a frame that takes a second).
+        let overlay_dt = match self.script {
+            Some(_) => dt,
+            None => wall.as_secs_f64(),
+        };
+        let drawn = state.draw(
             &mut self.world,
             self.document.as_ref(),
-            (dt, wall),
+            (dt, wall, overlay_dt, frame),
             self.reload.error.as_deref(),
-        )?
-        else {
+        );
+        for (input_frame, frames) in state.latency.take_fresh() {
+            self.events.record(Event::InputShown {
+                input_frame,
+                frames,
+            });
+        }
+        let Some(panel_commands) = drawn? else {
             // No texture to draw into (the surface outdated or lost, now reconfigured).
             state.clock.skipped += 1;
             return Ok(());
@@ -718,12 +748,13 @@ impl State {
     /// Moves, renders (twice when comparing), draws the overlay and the lab panel and
     /// presents; the commands the panel's widgets gave, None where there was no texture to
     /// draw into. `dt`: the viewer seconds the frame advances; `wall`: the wall time since
-    /// the last frame.
+    /// the last frame; `overlay_dt`: the seconds the overlay's frame-rate line moves on;
+    /// `frame`: the frame's number (the script's).
     fn draw(
         &mut self,
         world: &mut World,
         document: Option<&Document>,
-        (dt, wall): (f64, Duration),
+        (dt, wall, overlay_dt, frame): (f64, Duration, f64, u64),
         reload_error: Option<&str>,
     ) -> Result<Option<Vec<Command>>> {
         let mut split = Split::default();
@@ -783,6 +814,8 @@ impl State {
             self.renderer
                 .render_request(world, &in_flight(FrameEnd::InFlight))?;
         }
+        // The renderer polled the device before it submitted: what is done is known.
+        self.latency.rendering(frame);
         shade(world, own_shading);
         next(&mut split.render);
         let report = FrameReport {
@@ -795,7 +828,7 @@ impl State {
         // run under it).
         let redrawn = self
             .inspector
-            .draw(world, &self.display, &report, self.lab.open, dt);
+            .draw(world, &self.display, &report, self.lab.open, overlay_dt);
         let gpu = &self.renderer.gpu;
         if redrawn {
             self.presenter
@@ -880,6 +913,7 @@ impl State {
         let submitted = gpu.queue.submit([encoder.finish()]);
         next(&mut split.compose);
         self.surface.present(&gpu.queue, texture);
+        self.latency.submitted(&gpu.queue, frame);
         self.renderer.extend_frame(submitted);
         next(&mut split.present);
         self.measurements.record(&self.display.label(world), split);

@@ -106,6 +106,12 @@ pub enum Event {
     RecoveryDiscarded {
         path: PathBuf,
     },
+    /// The picture of the inputs (keys going down) of frame `input_frame` was on screen
+    /// (its frame's work done) when frame `input_frame + frames` started its render.
+    InputShown {
+        input_frame: u64,
+        frames: u64,
+    },
     /// The viewer stops: what its frames did.
     Finished {
         /// Frames drawn and presented.
@@ -117,6 +123,12 @@ pub enum Event {
         frames_direct: u64,
         overlay_draws: u64,
         overlay_uploads: u64,
+        /// Frames whose render found the frame before it still on the GPU.
+        frames_behind: u64,
+        /// The most frames found submitted and unfinished when a frame was submitted.
+        max_frames_behind: u64,
+        /// The largest input-to-screen latency seen, in frames.
+        max_input_latency: Option<u64>,
     },
     /// The error that ended the viewer.
     Error {

@@ -20,6 +20,7 @@ mod events;
 mod inspector;
 mod keys;
 mod lab;
+mod latency;
 mod measure;
 mod overlay;
 mod present;
