@@ -4,8 +4,9 @@
 //!
 //! The overlay is drawn again (and uploaded) only when what it shows changed: the lines, the
 //! help, the inspection. The frame-rate line would change every frame, so its figures are
-//! refreshed [`RATE_REFRESH_S`] apart in the viewer's time (a script's fixed 1/60 s steps make
-//! that every 15 frames, the same in every run).
+//! refreshed [`RATE_REFRESH_S`] apart: in wall time without a script (so a frame that takes a
+//! second still refreshes it), in a script's fixed 1/60 s steps with one (every 15 frames, the
+//! same in every run).
 
 use std::time::Duration;
 
@@ -23,7 +24,7 @@ use super::settings::{self, Display};
 /// Frames the FPS figure averages over.
 const FPS_WINDOW: usize = 60;
 
-/// Seconds of viewer time between two refreshes of the frame-rate line.
+/// Seconds between two refreshes of the frame-rate line (see the module's doc).
 pub const RATE_REFRESH_S: f64 = 0.25;
 
 pub struct Inspector {
