@@ -1746,3 +1746,133 @@ fn under_load_each_input_shows_within_two_frames_and_one_frame_at_most_waits_beh
     );
     assert_eq!(events.values_of("shading").len(), presses, "{events:?}");
 }
+
+/// The soak's script: `frames` frames of a 50-frame cycle that opens the lab panel, inspects
+/// two pixels, steps the comparison view through split and heat map back to off and closes
+/// the panel, so that every sample (every 250 frames, a multiple of the cycle) finds the
+/// same things shown.
+fn soak_script(frames: u64) -> String {
+    let mut script = String::new();
+    for c in (0..frames).step_by(50) {
+        for (at, line) in [
+            (0, "key P press"),
+            (10, "click 100 110"),
+            (20, "key C press"),
+            (25, "key C press"),
+            (30, "key C press"),
+            (35, "key P press"),
+            (40, "click 200 120"),
+        ] {
+            script += &format!("{} {line}\n", c + at);
+        }
+    }
+    script + &format!("{frames} quit\n")
+}
+
+/// Hours without growth, the viewer's half, short form: `light_kinds` played for 1 500 frames
+/// with the panel, the inspector and the comparison toggled every 50; from the sample at frame
+/// 500 (warm-up: shader variants, the panel's font atlas, the comparison's target, the
+/// inspector's readbacks made once) to the last, the device's buffers and textures are as many
+/// as they were and their bytes the same (every cache is bounded: docs/RELIABILITY.md), and
+/// the resident set grows by at most 8 MiB (allocator slack: freed blocks are reused but not
+/// always returned; a leak of one 320×180 frame's pixels a cycle would be 6.6 MiB over
+/// these 1 000 frames, one of the window's 1280×720 frames, 3.5 MiB, twice). `SOAK_FRAMES=30000`
+/// is the long form (docs/RELIABILITY.md has its figures).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_demo_played_for_long_with_the_panels_toggled_keeps_memory_flat() {
+    let frames: u64 = std::env::var("SOAK_FRAMES")
+        .ok()
+        .map(|f| f.parse().expect("SOAK_FRAMES is a number of frames"))
+        .unwrap_or(1500);
+    let script_path = dir().join("soak.txt");
+    std::fs::write(&script_path, soak_script(frames)).unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demos/light_kinds.ron");
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            env!("CARGO_BIN_EXE_game"),
+            "demo",
+        ])
+        .arg(&demo)
+        .arg("--script")
+        .arg(&script_path)
+        .args(events)
+        .args(["--size", "320x180"])
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "the viewer failed:\n{stderr}");
+    let events = Events::read(&events_path);
+    assert_eq!(
+        events.values_of("compare").len() as u64,
+        3 * frames / 50,
+        "{stderr}"
+    );
+    let samples: Vec<&serde_json::Value> = events
+        .of("memory")
+        .into_iter()
+        .filter(|e| {
+            e["frame"].as_u64().unwrap() % 250 == 0 && e["frame"].as_u64().unwrap() < frames
+        })
+        .collect();
+    let figures: Vec<String> = samples
+        .iter()
+        .map(|e| {
+            format!(
+                "frame {}: resident {:.1} MiB, GPU {} buffers {} textures {} bind groups, {:.2} MiB; allocator {} of {} bytes",
+                e["frame"],
+                e["resident_bytes"].as_f64().unwrap() / 1048576.0,
+                e["gpu_buffers"],
+                e["gpu_textures"],
+                e["gpu_bind_groups"],
+                (e["gpu_buffer_bytes"].as_f64().unwrap() + e["gpu_texture_bytes"].as_f64().unwrap())
+                    / 1048576.0,
+                e["allocator_allocated_bytes"],
+                e["allocator_reserved_bytes"],
+            )
+        })
+        .collect();
+    // Read by the long form's reader (docs/RELIABILITY.md); a passing test prints it with
+    // --nocapture.
+    println!("{}", figures.join("\n"));
+    let warm = samples
+        .iter()
+        .find(|e| e["frame"].as_u64().unwrap() >= 500)
+        .expect("a sample after the warm-up");
+    let after: Vec<_> = samples
+        .iter()
+        .filter(|e| e["frame"].as_u64().unwrap() > warm["frame"].as_u64().unwrap())
+        .collect();
+    assert!(after.len() >= 2, "too few samples after the warm-up");
+    for last in &after {
+        for field in [
+            "gpu_buffers",
+            "gpu_textures",
+            "gpu_bind_groups",
+            "gpu_buffer_bytes",
+            "gpu_texture_bytes",
+            "allocator_allocated_bytes",
+            "allocator_reserved_bytes",
+        ] {
+            // Null where the backend has no allocator report (GL): None <= None.
+            assert!(
+                last[field].as_i64() <= warm[field].as_i64(),
+                "{field} grew after the warm-up:\n{}",
+                figures.join("\n")
+            );
+        }
+        let growth =
+            last["resident_bytes"].as_i64().unwrap() - warm["resident_bytes"].as_i64().unwrap();
+        assert!(
+            growth <= 8 << 20,
+            "the resident set grew by {:.1} MiB after the warm-up:\n{}",
+            growth as f64 / 1048576.0,
+            figures.join("\n")
+        );
+    }
+}

@@ -29,6 +29,7 @@ pub mod error;
 pub mod inspect;
 pub mod lighting;
 pub mod limits;
+pub mod memory;
 pub mod metrics;
 pub mod palette;
 pub mod random;

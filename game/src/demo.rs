@@ -462,6 +462,9 @@ pub struct DemoArgs {
     /// over the scene's setting.
     #[arg(long)]
     pub msaa: Option<engine::scene::Msaa>,
+    /// The viewer's event record, as JSON lines (see `game view --events`).
+    #[arg(long, conflicts_with = "headless")]
+    pub events: Option<PathBuf>,
     /// Render every frame again, also those an earlier run of the same render (or of another
     /// one) left in --out. Without it a rerun skips the frames already there.
     #[arg(long)]
@@ -501,6 +504,6 @@ pub fn run(args: DemoArgs) -> Result<()> {
         script: args.script,
         size: args.size,
         measure_frames: None,
-        events: None,
+        events: args.events,
     })
 }

@@ -166,6 +166,8 @@ impl App {
     /// the viewer (its own, else `loop_error`), if one did.
     pub fn finish(mut self, loop_error: Option<anyhow::Error>) -> Result<()> {
         if let Some(state) = &self.state {
+            let figures = engine::memory::MemoryFigures::settled(&state.renderer.gpu.device);
+            self.events.record(Event::Memory { figures });
             self.events.record(Event::Finished {
                 frames: state.clock.frame,
                 frames_skipped: state.clock.skipped,
@@ -645,6 +647,10 @@ impl App {
                 input_frame,
                 frames,
             });
+        }
+        if frame.is_multiple_of(super::events::MEMORY_SAMPLE_FRAMES) {
+            let figures = engine::memory::MemoryFigures::settled(&state.renderer.gpu.device);
+            self.events.record(Event::Memory { figures });
         }
         let Some(panel_commands) = drawn? else {
             // No texture to draw into (the surface outdated or lost, now reconfigured).

@@ -10,6 +10,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::Serialize;
 
+/// Frames between two [`Event::Memory`] samples: a few a minute at a display's 60 frames a
+/// second, reading one small file and the device's counters.
+pub const MEMORY_SAMPLE_FRAMES: u64 = 250;
+
 /// A setting a key changes: the view's (the engine's `ViewSettings`) or the window's own.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -111,6 +115,12 @@ pub enum Event {
     InputShown {
         input_frame: u64,
         frames: u64,
+    },
+    /// What the process and the GPU device hold (every [`MEMORY_SAMPLE_FRAMES`] frames, and
+    /// at the end): the soak's figures.
+    Memory {
+        #[serde(flatten)]
+        figures: engine::memory::MemoryFigures,
     },
     /// The viewer stops: what its frames did.
     Finished {
