@@ -13,9 +13,10 @@
 pub struct MemoryFigures {
     /// The process's resident set (`VmRSS`, Linux; None elsewhere).
     pub resident_bytes: Option<u64>,
-    /// Buffers, textures and bind groups alive on the device, as its backend counts them (a
-    /// window's textures are the window system's and not counted: Vulkan counts their
-    /// release but not their creation, so the textures figure may read below zero there).
+    /// Buffers, textures and bind groups alive on the device, as its backend counts them.
+    /// wgpu-hal 30's Vulkan backend counts a texture's release but, of creations, only those
+    /// of textures made outside it (a window's), so there the textures figure reads 0 or
+    /// below and only the texture bytes say anything; GL counts textures right and no bytes.
     pub gpu_buffers: i64,
     pub gpu_textures: i64,
     pub gpu_bind_groups: i64,

@@ -163,7 +163,7 @@ struct Record<'a> {
     event: &'a Event,
 }
 
-/// The record, kept in memory and, when asked, written to a file as it grows.
+/// The record, written to a file as it grows when asked (and kept in memory in unit tests).
 pub struct Events {
     /// The frame events are filed under (the viewer's frame count).
     pub frame: u64,
@@ -201,7 +201,11 @@ impl Events {
                 self.file = None;
             }
         }
-        self.records.push((self.frame, event));
+        // Kept for the unit tests only: a viewer open for hours would otherwise hold every
+        // event it ever had.
+        if cfg!(test) {
+            self.records.push((self.frame, event));
+        }
     }
 
     /// The events so far, with their frames.

@@ -19,6 +19,11 @@ use engine::lighting::ShadingMode;
 /// Frames of each mode left out of its figures: the first compiles the mode's pipelines.
 pub const WARMUP: u32 = 5;
 
+/// Frame periods kept a mode: a `--measure-frames` run measures hundreds; a viewer left open
+/// for hours (every window frame is filed here) keeps its first ones rather than a list that
+/// grows by 16 bytes a frame (3.5 MB an hour at 60 frames a second).
+const KEPT_PERIODS: usize = 10_000;
+
 /// Headless frames, then window frames, in each alternating block.
 pub const BLOCK: u32 = 10;
 
@@ -123,7 +128,9 @@ impl Measurements {
         };
         if totals.seen > WARMUP {
             totals.frames += 1;
-            totals.periods.push(period);
+            if totals.periods.len() < KEPT_PERIODS {
+                totals.periods.push(period);
+            }
             for (sum, part) in totals.parts.iter_mut().zip(split.parts()) {
                 *sum += part;
             }
@@ -144,7 +151,7 @@ impl Measurements {
                 let mut periods = t.periods.clone();
                 periods.sort();
                 let median = periods[periods.len() / 2].as_secs_f64() * 1e3;
-                let mean = ms(periods.iter().sum(), t.frames);
+                let mean = ms(periods.iter().sum(), periods.len() as u32);
                 let mut headless = t.headless.clone();
                 headless.sort();
                 let headless_median = headless
