@@ -354,3 +354,37 @@ fn a_disk_that_fills_mid_render_names_the_frame_and_leaves_whole_frames() {
         "a partial or later frame was left: {left:?}"
     );
 }
+
+/// A headless render whose GPU device is lost (destroyed before frame 3 by the hidden
+/// `--lose-device-at`, as a driver reset would lose it) exits non-zero saying so and how far
+/// it got, without a panic; the frames before it are whole, and the same command run again
+/// renders the rest.
+#[test]
+fn a_lost_device_stops_a_headless_render_with_a_clear_message() {
+    let out = scratch("lost");
+    let render = |extra: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_game"))
+            .arg("demo")
+            .arg(repo("assets/demos/light_kinds.ron"))
+            .args(["--headless", "--size", "64x36", "--frames", "0..8", "--out"])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let output = render(&["--lose-device-at", "3"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "the run went on:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        stderr.contains("the GPU device was lost at frame 3") && stderr.contains("3 of 8 frames"),
+        "{stderr}"
+    );
+    for frame in 0..3 {
+        image::open(out.join(format!("frame_{frame:05}.png"))).unwrap();
+    }
+    assert!(!out.join("frame_00003.png").exists());
+    let output = render(&[]);
+    assert!(output.status.success(), "{output:?}");
+    assert!(out.join("frame_00007.png").is_file());
+}

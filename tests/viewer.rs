@@ -1876,3 +1876,55 @@ fn a_demo_played_for_long_with_the_panels_toggled_keeps_memory_flat() {
         );
     }
 }
+
+/// A lost GPU device (`lose-device` destroys it, as a driver reset would lose it): the viewer
+/// notices (wgpu's device-lost callback), writes the unsaved edit to the recovery file at once,
+/// opens a new adapter, device, renderer and surface on the same window and carries on: the
+/// picture after it is the one before, pixel for pixel below the overlay's panel, with the same
+/// camera (dragged away from the scene's), the same view setting (Gouraud) and the same lab
+/// edit (the ambient light), which a Save then writes.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_lost_device_is_replaced_and_the_scene_camera_and_edits_carry_on() {
+    let (scene, _) = default_scene_in("lost");
+    let p = |n: &str| dir().join(n).display().to_string();
+    let script = format!(
+        "1 drag 60 -20\n2 key 2 press\n2 set ambient 0.3 0.3 0.35\n\
+         4 screenshot {}\n5 lose-device\n12 screenshot {}\n13 save {}\n14 quit\n",
+        p("before.png"),
+        p("after.png"),
+        scene.display()
+    );
+    let events = view(&script, &[scene.to_str().unwrap()]);
+    let lost = events.one("device_lost");
+    assert_eq!(lost["frame"], 5, "{events:?}");
+    let written = events.one("recovery_written");
+    assert_eq!(
+        written["frame"], 5,
+        "the edit was not kept at once: {events:?}"
+    );
+    events.one("device_recreated");
+    events.one("saved");
+    let (before, after) = (shot("before.png"), shot("after.png"));
+    let (w, h) = before.dimensions();
+    assert_eq!(
+        changed(&before, &after, (0, w), (170, h), 0),
+        0,
+        "the picture changed across the new device"
+    );
+    let unedited = {
+        let (scene, _) = default_scene_in("unedited");
+        let script = format!(
+            "1 drag 60 -20\n2 key 2 press\n4 screenshot {}\n5 quit\n",
+            p("unedited.png")
+        );
+        view(&script, &[scene.to_str().unwrap()]);
+        shot("unedited.png")
+    };
+    assert!(
+        changed(&unedited, &after, (0, w), (170, h), 12) > 2000,
+        "the edit did not survive the new device"
+    );
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    assert!(saved.contains("ambient: (0.3, 0.3, 0.35)"), "{saved}");
+}

@@ -373,6 +373,7 @@ pub fn render_headless(args: &DemoArgs) -> Result<()> {
     let mut writer = FrameWriter::start(out.map(Path::to_owned), encoder)?;
     let mut renderer = Renderer::new_headless()?;
     renderer.settings.msaa_override = msaa;
+    let lost = crate::setup::LostFlag::watch(&renderer.gpu.device);
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -398,8 +399,26 @@ pub fn render_headless(args: &DemoArgs) -> Result<()> {
         if let Some(shading) = mode {
             crate::setup::apply_shading(&mut world, shading);
         }
-        crate::setup::calibrate_if_auto(&mut renderer, &mut world)?;
-        let image = renderer.render(&mut world, size)?;
+        if args.lose_device_at == Some(frame) {
+            renderer.gpu.device.destroy();
+        }
+        let image = crate::setup::calibrate_if_auto(&mut renderer, &mut world)
+            .and_then(|()| Ok(renderer.render(&mut world, size)?));
+        let image = match (image, lost.lost()) {
+            (Ok(image), _) => image,
+            // A lost device is no fault of the demo's: said as such, with how far it got.
+            (Err(e), Some(why)) => {
+                tracing::debug!("the frame on the lost device: {e:#}");
+                writer.finish()?;
+                bail!(
+                    "the GPU device was lost at frame {frame} ({why}): {} of {} frames are \
+                     written, each whole; running the same command again renders the rest",
+                    skipped + rendered,
+                    frames.len()
+                );
+            }
+            (Err(e), None) => return Err(e),
+        };
         writer.send(frame, image)?;
         rendered += 1;
         bar.inc(1);
@@ -462,6 +481,10 @@ pub struct DemoArgs {
     /// over the scene's setting.
     #[arg(long)]
     pub msaa: Option<engine::scene::Msaa>,
+    /// Destroys the GPU device before this frame (tests: a headless render that loses its
+    /// device says so and exits non-zero).
+    #[arg(long, hide = true)]
+    pub lose_device_at: Option<u32>,
     /// The viewer's event record, as JSON lines (see `game view --events`).
     #[arg(long, conflicts_with = "headless")]
     pub events: Option<PathBuf>,

@@ -63,3 +63,36 @@ pub(crate) fn load_scene(name: &str) -> Result<bevy_ecs::world::World> {
         }),
     }
 }
+
+/// A lost GPU device (a driver reset, a GPU switched, a TDR; in tests the viewer's script
+/// command `lose-device` or `game demo --lose-device-at`, which destroy it): wgpu's
+/// device-lost callback sets this flag, which the viewer looks at before each frame and after
+/// a frame that failed (it then opens a new device and carries on), and a headless render
+/// after a frame that failed (it then says the device was lost). Rejected: telling a lost
+/// device by a failed frame alone, which cannot tell it from a bad scene (the renderer returns
+/// both as errors).
+#[derive(Clone, Default)]
+pub struct LostFlag(std::sync::Arc<std::sync::Mutex<Option<String>>>);
+
+impl LostFlag {
+    /// Watches `device`: its loss sets the flag.
+    pub fn watch(device: &wgpu::Device) -> Self {
+        let flag = Self::default();
+        let set = flag.clone();
+        device.set_device_lost_callback(move |reason, message| {
+            let why = match message.trim() {
+                "" => format!("{reason:?}"),
+                message => format!("{reason:?}: {message}"),
+            };
+            if let Ok(mut lost) = set.0.lock() {
+                lost.get_or_insert(why);
+            }
+        });
+        flag
+    }
+
+    /// Why the device was lost, if it was.
+    pub fn lost(&self) -> Option<String> {
+        self.0.lock().ok().and_then(|l| l.clone())
+    }
+}

@@ -122,6 +122,14 @@ pub enum Event {
         #[serde(flatten)]
         figures: engine::memory::MemoryFigures,
     },
+    /// The GPU device was lost (wgpu's device-lost callback): `reason` as wgpu gave it.
+    DeviceLost {
+        reason: String,
+    },
+    /// A new adapter, device, renderer and surface took over after a lost device.
+    DeviceRecreated {
+        adapter: String,
+    },
     /// The viewer stops: what its frames did.
     Finished {
         /// Frames drawn and presented.

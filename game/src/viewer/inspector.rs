@@ -78,6 +78,11 @@ impl Inspector {
         self.shown = None;
     }
 
+    /// The overlay is drawn again at the next frame (a new device's overlay texture is blank).
+    pub fn invalidate(&mut self) {
+        self.shown = None;
+    }
+
     /// The entity at the inspected pixel, if one is inspected.
     pub fn inspected_entity(&self) -> Option<Entity> {
         self.inspection.as_ref().map(|(_, _, i)| i.entity)

@@ -58,6 +58,8 @@ pub enum Command {
     Recover,
     /// Deletes the scene's recovery file: its edits are not wanted.
     DiscardRecovery,
+    /// Destroys the GPU device, as a driver reset would lose it (scripts' `lose-device`).
+    LoseDevice,
     /// Pauses or resumes a demo.
     TogglePause,
     /// Plays or pauses every model's animation.

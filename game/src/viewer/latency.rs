@@ -77,6 +77,12 @@ impl Latency {
         });
     }
 
+    /// The device was lost: the frames submitted to it will never be done, so they count as
+    /// done (their inputs as shown when the next frame renders).
+    pub fn restart(&mut self) {
+        self.done.fetch_max(self.submitted, Ordering::AcqRel);
+    }
+
     /// The largest latency seen, in frames (None: no input shown).
     pub fn max_latency(&self) -> Option<u64> {
         self.shown.iter().map(|&(_, l)| l).max()

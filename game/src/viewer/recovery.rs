@@ -66,6 +66,15 @@ impl Recovery {
         )
     }
 
+    /// Writes the waiting edits now, whatever they waited (the device was lost: the viewer may
+    /// not come back); None when nothing waits.
+    pub fn write_now(&mut self, scene: &SceneFile, from: &Path) -> Option<Result<PathBuf, String>> {
+        if let Some(waited) = self.waiting.as_mut() {
+            *waited = RECOVERY_DELAY_S;
+        }
+        self.tick(0.0, scene, from)
+    }
+
     /// The scene was saved over `scene`: nothing waits, and its recovery file goes.
     pub fn saved(&mut self, scene: &Path) {
         self.waiting = None;

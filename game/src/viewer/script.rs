@@ -19,7 +19,8 @@
 //! 65  resize 640 360     # ask the window for this inner size (0 or past the limit: below)
 //! 66  minimize            # and `restore`
 //! 67  recover             # take up the scene's recovery file (F9); `discard-recovery` (F10)
-//! 68  quit
+//! 68  lose-device         # destroy the GPU device: the viewer opens a new one and goes on
+//! 69  quit
 //! ```
 //!
 //! Names with spaces are quoted (`"ball 0 0"`). `set` takes `ambient R G B`,
@@ -204,6 +205,7 @@ impl Script {
                 Some("restore") => vec![Command::Minimize(false)],
                 Some("recover") => vec![Command::Recover],
                 Some("discard-recovery") => vec![Command::DiscardRecovery],
+                Some("lose-device") => vec![Command::LoseDevice],
                 Some("quit") => vec![Command::Quit],
                 other => bail!(
                     "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, resize, minimize, restore, quit)",

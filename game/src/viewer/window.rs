@@ -61,6 +61,16 @@ impl WindowSurface {
                 .create_window(attributes)
                 .context("cannot create the window")?,
         );
+        Self::on_window(event_loop, window, vsync)
+    }
+
+    /// A surface on `window` and a GPU context that can present to it: a new instance,
+    /// adapter and device (what a lost device needs; see `device_loss`).
+    pub fn on_window(
+        event_loop: &ActiveEventLoop,
+        window: Arc<Window>,
+        vsync: bool,
+    ) -> Result<(Self, GpuContext)> {
         let display = Box::new(event_loop.owned_display_handle());
         let instance = wgpu::Instance::new(
             wgpu::InstanceDescriptor::new_with_display_handle_from_env(display),
