@@ -1188,7 +1188,14 @@ impl ApplicationHandler for App {
                 MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
             })],
             WindowEvent::RedrawRequested => {
-                let lost = |app: &Self| app.state.as_ref().and_then(|s| s.lost.lost());
+                // The poll runs wgpu's callbacks, the device-lost one among them, also on a
+                // frame that got no texture and so rendered nothing (GL after a loss).
+                let lost = |app: &Self| {
+                    app.state.as_ref().and_then(|s| {
+                        let _ = s.renderer.gpu.device.poll(wgpu::PollType::Poll);
+                        s.lost.lost()
+                    })
+                };
                 if let Some(why) = lost(self) {
                     self.replace_device(event_loop, why);
                 } else if let Err(e) = self.redraw() {
