@@ -6,7 +6,7 @@
 //! `a_demo_played_for_long_with_the_panels_toggled_keeps_memory_flat`.
 //!
 //! Short form (this test, in CI): frames 0..24 of `light_kinds` at 160×90, 20 passes. Long
-//! form: `SOAK_LONG=1 cargo test --release -p game --test soak -- --nocapture` renders every
+//! form: `SOAK_LONG=1 cargo test -p game --test soak -- --nocapture` renders every
 //! frame (240) at 640×360, 20 passes (docs/RELIABILITY.md has its figures).
 
 use std::path::Path;
