@@ -24,6 +24,7 @@ use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::WindowId;
 
 use super::events::{Event, Events, Setting};
+use super::gpu_parts::GpuParts;
 use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::lab::{Document, Lab};
@@ -35,10 +36,6 @@ use super::script::Script;
 use super::settings::{self, Display};
 use super::walk::Walk;
 use super::window::{SurfaceSize, WindowSurface};
-
-mod device_loss;
-
-use device_loss::GpuParts;
 
 /// Frames between two looks at the watched files' stamps (four times a second at a display's
 /// usual 60 frames a second); a change is reloaded at the first look that finds it settled
@@ -686,6 +683,102 @@ impl App {
                 state.lab.panel.message = Some((format!("recovery file: {e}"), true));
             }
             None => {}
+        }
+    }
+}
+
+impl App {
+    /// The device was lost: the unsaved edits go to the recovery file at once, every GPU
+    /// object is dropped, and a new instance, adapter, device, renderer, surface, present pass
+    /// and lab panel take over on the same window. The World (scene, lab edits, view
+    /// settings), the walk (camera), the panel's state and the clock stay. Where no device
+    /// comes back the viewer ends with an error that says where the edits are.
+    fn replace_device(&mut self, event_loop: &ActiveEventLoop, why: String) {
+        tracing::error!("the GPU device was lost ({why}): opening a new one");
+        self.events.record(Event::DeviceLost { reason: why });
+        let kept = self.write_recovery_now();
+        let Some(old) = self.state.take() else {
+            return;
+        };
+        let State {
+            surface,
+            renderer,
+            presenter,
+            mut lab,
+            walk,
+            display,
+            mut inspector,
+            clock,
+            screenshots,
+            measurements,
+            frames_direct,
+            content,
+            mut latency,
+            lost: _,
+        } = old;
+        let settings = renderer.settings;
+        let (open, panel) = (lab.open, std::mem::take(&mut lab.panel));
+        let window = surface.window.clone();
+        // The old device's objects go before a new surface is made on the same window.
+        drop((lab, presenter, renderer, surface));
+        let opened = WindowSurface::on_window(event_loop, window, self.vsync);
+        let (surface, gpu) = match opened {
+            Ok(opened) => opened,
+            Err(e) => {
+                let edits = match kept {
+                    Some(path) => format!("; the unsaved edits are in {}", path.display()),
+                    None => String::new(),
+                };
+                self.error = Some(e.context(format!(
+                    "the GPU device was lost and no new one could be opened{edits}"
+                )));
+                self.quit = true;
+                event_loop.exit();
+                return;
+            }
+        };
+        let adapter = gpu.describe();
+        let mut parts = GpuParts::new(surface, gpu);
+        parts.renderer.settings = settings;
+        parts.lab.open = open;
+        parts.lab.panel = panel;
+        inspector.resize(parts.surface.size());
+        inspector.invalidate();
+        latency.restart();
+        tracing::info!("a new GPU device took over: {adapter}");
+        self.events.record(Event::DeviceRecreated { adapter });
+        self.state = Some(State {
+            surface: parts.surface,
+            renderer: parts.renderer,
+            presenter: parts.presenter,
+            lab: parts.lab,
+            lost: parts.lost,
+            walk,
+            display,
+            inspector,
+            clock,
+            screenshots,
+            measurements,
+            frames_direct,
+            content,
+            latency,
+        });
+    }
+
+    /// Writes the waiting edits to the recovery file now; where they are, if any.
+    fn write_recovery_now(&mut self) -> Option<std::path::PathBuf> {
+        let document = self.document.as_ref()?;
+        let from = document.path.as_ref()?;
+        match self.recovery.write_now(&document.scene, from)? {
+            Ok(path) => {
+                self.events
+                    .record(Event::RecoveryWritten { path: path.clone() });
+                Some(path)
+            }
+            Err(e) => {
+                tracing::error!("the recovery file was not written: {e}");
+                None
+            }
         }
     }
 }

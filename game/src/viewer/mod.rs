@@ -17,6 +17,7 @@
 
 mod app;
 mod events;
+mod gpu_parts;
 mod inspector;
 mod keys;
 mod lab;
