@@ -77,18 +77,18 @@ fn events_arg(name: &str) -> ([String; 2], PathBuf) {
 
 /// Runs `game view ARGS` under Xvfb with `script`; what it recorded.
 fn view(script: &str, args: &[&str]) -> Events {
+    view_under(&[], script, args).0
+}
+
+/// [`view`] with the viewer started by `wrapper` (`prlimit …`, `setpriv …`); also its log.
+fn view_under(wrapper: &[&str], script: &str, args: &[&str]) -> (Events, String) {
     let script_path = dir().join("script.txt");
     std::fs::write(&script_path, script).unwrap();
     let (events, events_path) = events_arg("events.jsonl");
     let output = Command::new("xvfb-run")
-        .args([
-            "-a",
-            "-s",
-            "-screen 0 1280x720x24",
-            env!("CARGO_BIN_EXE_game"),
-            "view",
-            "--script",
-        ])
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .args(wrapper)
+        .args([env!("CARGO_BIN_EXE_game"), "view", "--script"])
         .arg(&script_path)
         .args(events)
         .args(args)
@@ -100,7 +100,7 @@ fn view(script: &str, args: &[&str]) -> Events {
     assert!(!stderr.contains("panicked"), "{stderr}");
     let events = Events::read(&events_path);
     assert!(events.of("error").is_empty(), "{events:?}");
-    events
+    (events, stderr)
 }
 
 fn shot(name: &str) -> image::RgbaImage {
@@ -1462,4 +1462,469 @@ fn unsaved_edits_reach_the_recovery_file_and_come_back_with_recover() {
     );
     let saved = std::fs::read_to_string(&scene).unwrap();
     assert!(saved.contains("cone_degrees: 25"), "{saved}");
+}
+
+/// The default scene copied into the calling test's folder `sub`, and its bytes.
+fn default_scene_in(sub: &str) -> (PathBuf, Vec<u8>) {
+    let folder = dir().join(sub);
+    if folder.exists() {
+        make_writable(&folder);
+        std::fs::remove_dir_all(&folder).unwrap();
+    }
+    std::fs::create_dir_all(&folder).unwrap();
+    let original =
+        std::fs::read(Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"))
+            .unwrap();
+    let scene = folder.join("scene.ron");
+    std::fs::write(&scene, &original).unwrap();
+    (scene, original)
+}
+
+fn make_writable(folder: &Path) {
+    use std::os::unix::fs::PermissionsExt;
+    let _ = std::fs::set_permissions(folder, std::fs::Permissions::from_mode(0o755));
+}
+
+/// A recovery file beside `scene` with the spot's cone at 25° (the scene has 22°), ten
+/// seconds newer than the scene.
+fn newer_recovery_file(scene: &Path, original: &[u8]) -> PathBuf {
+    let text = String::from_utf8(original.to_vec()).unwrap();
+    assert!(
+        text.contains("cone_degrees: 22"),
+        "the default scene changed"
+    );
+    let recovery = PathBuf::from(format!("{}.recovery", scene.display()));
+    std::fs::write(
+        &recovery,
+        text.replace("cone_degrees: 22", "cone_degrees: 25"),
+    )
+    .unwrap();
+    let later =
+        std::fs::metadata(scene).unwrap().modified().unwrap() + std::time::Duration::from_secs(10);
+    std::fs::File::options()
+        .write(true)
+        .open(&recovery)
+        .unwrap()
+        .set_modified(later)
+        .unwrap();
+    recovery
+}
+
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_newer_recovery_file_is_offered_f10_deletes_it_and_f9_takes_it_up() {
+    let (scene, original) = default_scene_in("offered");
+    let arg = scene.to_str().unwrap();
+    let p = |n: &str| dir().join(n).display().to_string();
+
+    // Offered, then discarded with F10: the file goes, the scene is as it was.
+    let recovery = newer_recovery_file(&scene, &original);
+    let script = format!(
+        "4 screenshot {}\n5 key F10 press\n8 quit\n",
+        p("before.png")
+    );
+    let events = view(&script, &[arg]);
+    assert_eq!(
+        Events::text(events.one("recovery_found"), "path"),
+        recovery.display().to_string()
+    );
+    events.one("recovery_discarded");
+    assert!(events.of("recovered").is_empty(), "{events:?}");
+    assert!(!recovery.exists(), "F10 left the recovery file");
+    assert_eq!(std::fs::read(&scene).unwrap(), original);
+    // Nothing is offered the next time.
+    let events = view("3 quit\n", &[arg]);
+    assert!(events.of("recovery_found").is_empty(), "{events:?}");
+
+    // Offered again, taken up with F9: the picture changes, the file is untouched until a
+    // Save over it, which writes the edit and removes the recovery file.
+    let recovery = newer_recovery_file(&scene, &original);
+    let script = format!(
+        "3 key F9 press\n6 screenshot {}\n8 save {arg}\n10 quit\n",
+        p("taken.png")
+    );
+    let events = view(&script, &[arg]);
+    events.one("recovery_found");
+    events.one("recovered");
+    events.one("saved");
+    let (before, taken) = (shot("before.png"), shot("taken.png"));
+    let (w, h) = before.dimensions();
+    assert!(
+        changed(&before, &taken, (0, w), (170, h), 12) > 2000,
+        "F9 did not bring the wider cone"
+    );
+    assert!(
+        !recovery.exists(),
+        "a Save over the scene left the recovery file"
+    );
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    assert!(saved.contains("cone_degrees: 25"), "{saved}");
+}
+
+/// Checks after a Save into `folder` that failed: its one file byte for byte as it was and
+/// nothing else beside it (no partial `.saving` file), the reason in the record and the log.
+fn assert_save_failed_cleanly(
+    events: &Events,
+    log: &str,
+    scene: &Path,
+    original: &[u8],
+    reason: &str,
+) {
+    let failed = events.one("save_failed");
+    assert_eq!(Events::text(failed, "path"), scene.display().to_string());
+    let error = Events::text(failed, "error");
+    assert!(
+        error.contains(reason),
+        "the reason is not {reason:?}: {error}"
+    );
+    assert!(
+        log.contains("the scene was not saved") && log.contains(reason),
+        "the log does not say why:\n{log}"
+    );
+    assert_eq!(std::fs::read(scene).unwrap(), original, "the file changed");
+    let beside: Vec<_> = std::fs::read_dir(scene.parent().unwrap())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(beside, [scene.file_name().unwrap()], "left beside it");
+    assert!(events.of("saved").len() <= 1, "{events:?}");
+}
+
+/// A Save into a read-only folder fails, the file stays as it was, the reason is shown, and
+/// the edit is still there: a Save elsewhere afterwards writes it. As root (CI) the folder's
+/// mode alone does not stop a write, so the viewer runs without CAP_DAC_OVERRIDE (setpriv
+/// drops it from the bounding set before exec), as any other user would.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_save_into_a_read_only_folder_fails_and_keeps_the_file_and_the_edit() {
+    use std::os::unix::fs::PermissionsExt;
+    let (scene, original) = default_scene_in("read-only");
+    let folder = scene.parent().unwrap().to_path_buf();
+    std::fs::set_permissions(&folder, std::fs::Permissions::from_mode(0o555)).unwrap();
+    let elsewhere = dir().join("elsewhere.ron");
+    let _ = std::fs::remove_file(&elsewhere);
+    let root = Command::new("id").arg("-u").output().unwrap().stdout == b"0\n";
+    let wrapper: &[&str] = if root {
+        &[
+            "setpriv",
+            "--bounding-set=-dac_override,-dac_read_search",
+            "--",
+        ]
+    } else {
+        &[]
+    };
+    let script = format!(
+        "2 set light \"spot\" cone_degrees 25\n3 save {}\n5 save {}\n7 quit\n",
+        scene.display(),
+        elsewhere.display()
+    );
+    let (events, log) = view_under(wrapper, &script, &[scene.to_str().unwrap()]);
+    make_writable(&folder);
+    assert_save_failed_cleanly(&events, &log, &scene, &original, "Permission denied");
+    assert_eq!(
+        Events::text(events.one("saved"), "path"),
+        elsewhere.display().to_string()
+    );
+    let saved = std::fs::read_to_string(&elsewhere).unwrap();
+    assert!(
+        saved.contains("cone_degrees: 25"),
+        "the edit was lost: {saved}"
+    );
+}
+
+/// A Save that meets a full disk, simulated by a file size limit on the viewer (`prlimit
+/// --fsize`, below the saved scene's length and above the event record's): the write fails
+/// part way, the partial file is removed, the original stays byte for byte, and the reason is
+/// shown. The same limit stops every later write, so the edit's survival is shown by the
+/// read-only test above, which fails the same Save at its first step.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_save_past_the_file_size_limit_fails_and_keeps_the_file() {
+    let (scene, original) = default_scene_in("full");
+    // The saved text (a header comment, pretty RON) is longer than this; the record of this
+    // short script (under 1 KiB) is shorter.
+    let limit: u64 = 2048;
+    let (_, document) = engine::assets::scene_file::load_document(&scene).unwrap();
+    let text = engine::assets::scene_file::scene_to_ron(&document).unwrap();
+    assert!(
+        text.len() as u64 > limit,
+        "the saved scene fits: {}",
+        text.len()
+    );
+    let script = format!(
+        "2 set light \"spot\" cone_degrees 25\n3 save {}\n5 quit\n",
+        scene.display()
+    );
+    let fsize = format!("--fsize={limit}");
+    let (events, log) = view_under(&["prlimit", &fsize], &script, &[scene.to_str().unwrap()]);
+    assert_save_failed_cleanly(&events, &log, &scene, &original, "file size limit");
+    let record = std::fs::metadata(dir().join("events.jsonl")).unwrap().len();
+    assert!(record < limit, "the record ({record} bytes) met the limit");
+    assert!(
+        events.of("finished").len() == 1,
+        "the viewer stopped: {events:?}"
+    );
+}
+
+/// The default scene with `lights` more point lights without a range (each lights every
+/// pixel): per-pixel lighting costs about 16 ns a pixel a light on llvmpipe, so 100 of them
+/// make a Phong frame about 25 times the default scene's lighting work.
+fn heavy_scene(lights: usize) -> PathBuf {
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/scenes/default.ron"),
+    )
+    .unwrap();
+    let extra: String = (0..lights)
+        .map(|i| {
+            format!(
+                "        (name: \"load {i}\", light: Some(Point(colour: (0.02, 0.02, 0.02), \
+                 intensity: 1, attenuation: (1, 0, 0))), transform: (translation: ({}, 2.5, {}))),\n",
+                (i % 10) as f64 - 4.5,
+                (i / 10) as f64 - 4.5
+            )
+        })
+        .collect();
+    let anchor = "        (name: \"camera\"";
+    assert!(text.contains(anchor), "the default scene changed");
+    let path = dir().join("heavy.ron");
+    std::fs::write(&path, text.replace(anchor, &(extra + anchor))).unwrap();
+    path
+}
+
+/// Load held: in a scene whose frames take far longer than usual (100 lights: on llvmpipe at
+/// 640×360 a few hundred milliseconds a Phong frame, against tens for the default scene),
+/// every key is handled in the frame it comes in, the overlay shows each change, and the
+/// picture of each input is on screen within two frames, with never more than one frame
+/// submitted and unfinished behind the GPU when the next is submitted: the bound one frame in
+/// flight gives (the frame the input went into, and the one recorded while the GPU drew it).
+/// Measured by wgpu's own word that a frame's work is done (`viewer/latency.rs`), not by the
+/// renderer's bookkeeping. llvmpipe's window present waits for the frame it shows, so there
+/// the figures are 1 frame and 0 behind (docs/RELIABILITY.md).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn under_load_each_input_shows_within_two_frames_and_one_frame_at_most_waits_behind_the_gpu() {
+    let scene = heavy_scene(100);
+    // Flat, then Phong, every third frame: each changes the overlay's mode line.
+    let mut script = String::new();
+    let presses = 8;
+    for i in 0..presses {
+        let key = if i % 2 == 0 { 3 } else { 1 };
+        script += &format!("{} key {key} press\n", 2 + 3 * i);
+    }
+    script += &format!("{} quit\n", 2 + 3 * presses + 2);
+    let events = view(&script, &[scene.to_str().unwrap(), "--size", "640x360"]);
+    let keys = events.of("key");
+    assert_eq!(keys.len(), presses, "{events:?}");
+    let shown = events.of("input_shown");
+    assert_eq!(
+        shown
+            .iter()
+            .map(|e| e["input_frame"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        keys.iter()
+            .map(|e| e["frame"].as_u64().unwrap())
+            .collect::<Vec<_>>(),
+        "every key, once, in the frame it was pressed: {events:?}"
+    );
+    for e in &shown {
+        let frames = e["frames"].as_u64().unwrap();
+        assert!(
+            (1..=2).contains(&frames),
+            "an input took {frames} frames: {e}"
+        );
+    }
+    let finished = events.one("finished");
+    assert!(
+        finished["max_frames_behind"].as_u64().unwrap() <= 1,
+        "more than one frame behind the GPU: {finished}"
+    );
+    assert_eq!(finished["frames_skipped"], 0, "{finished}");
+    // Each switch changed the mode line, so each redrew the overlay (beside the first frame).
+    assert!(
+        finished["overlay_draws"].as_u64().unwrap() > presses as u64,
+        "the overlay did not follow the keys: {finished}"
+    );
+    assert_eq!(events.values_of("shading").len(), presses, "{events:?}");
+}
+
+/// The soak's script: `frames` frames of a 50-frame cycle that opens the lab panel, inspects
+/// two pixels, steps the comparison view through split and heat map back to off and closes
+/// the panel, so that every sample (every 250 frames, a multiple of the cycle) finds the
+/// same things shown.
+fn soak_script(frames: u64) -> String {
+    let mut script = String::new();
+    for c in (0..frames).step_by(50) {
+        for (at, line) in [
+            (0, "key P press"),
+            (10, "click 100 110"),
+            (20, "key C press"),
+            (25, "key C press"),
+            (30, "key C press"),
+            (35, "key P press"),
+            (40, "click 200 120"),
+        ] {
+            script += &format!("{} {line}\n", c + at);
+        }
+    }
+    script + &format!("{frames} quit\n")
+}
+
+/// Hours without growth, the viewer's half, short form: `light_kinds` played for 1 500 frames
+/// with the panel, the inspector and the comparison toggled every 50; from the sample at frame
+/// 500 (warm-up: shader variants, the panel's font atlas, the comparison's target, the
+/// inspector's readbacks made once) to the last, the device's buffers and textures are as many
+/// as they were and their bytes the same (every cache is bounded: docs/RELIABILITY.md), and
+/// the resident set grows by at most 8 MiB (allocator slack: freed blocks are reused but not
+/// always returned; a leak of one 320×180 frame's pixels a cycle would be 6.6 MiB over
+/// these 1 000 frames, one of the window's 1280×720 frames, 3.5 MiB, twice). `SOAK_FRAMES=30000`
+/// is the long form (docs/RELIABILITY.md has its figures).
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_demo_played_for_long_with_the_panels_toggled_keeps_memory_flat() {
+    let frames: u64 = std::env::var("SOAK_FRAMES")
+        .ok()
+        .map(|f| f.parse().expect("SOAK_FRAMES is a number of frames"))
+        .unwrap_or(1500);
+    let script_path = dir().join("soak.txt");
+    std::fs::write(&script_path, soak_script(frames)).unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
+    let demo = Path::new(env!("CARGO_MANIFEST_DIR")).join("../assets/demos/light_kinds.ron");
+    let output = Command::new("xvfb-run")
+        .args([
+            "-a",
+            "-s",
+            "-screen 0 1280x720x24",
+            env!("CARGO_BIN_EXE_game"),
+            "demo",
+        ])
+        .arg(&demo)
+        .arg("--script")
+        .arg(&script_path)
+        .args(events)
+        .args(["--size", "320x180"])
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "the viewer failed:\n{stderr}");
+    let events = Events::read(&events_path);
+    assert_eq!(
+        events.values_of("compare").len() as u64,
+        3 * frames / 50,
+        "{stderr}"
+    );
+    let samples: Vec<&serde_json::Value> = events
+        .of("memory")
+        .into_iter()
+        .filter(|e| {
+            e["frame"].as_u64().unwrap() % 250 == 0 && e["frame"].as_u64().unwrap() < frames
+        })
+        .collect();
+    let figures: Vec<String> = samples
+        .iter()
+        .map(|e| {
+            format!(
+                "frame {}: resident {:.1} MiB, GPU {} buffers {} textures {} bind groups, {:.2} MiB; allocator {} of {} bytes",
+                e["frame"],
+                e["resident_bytes"].as_f64().unwrap() / 1048576.0,
+                e["gpu_buffers"],
+                e["gpu_textures"],
+                e["gpu_bind_groups"],
+                (e["gpu_buffer_bytes"].as_f64().unwrap() + e["gpu_texture_bytes"].as_f64().unwrap())
+                    / 1048576.0,
+                e["allocator_allocated_bytes"],
+                e["allocator_reserved_bytes"],
+            )
+        })
+        .collect();
+    // Read by the long form's reader (docs/RELIABILITY.md); a passing test prints it with
+    // --nocapture.
+    println!("{}", figures.join("\n"));
+    let warm = samples
+        .iter()
+        .find(|e| e["frame"].as_u64().unwrap() >= 500)
+        .expect("a sample after the warm-up");
+    let after: Vec<_> = samples
+        .iter()
+        .filter(|e| e["frame"].as_u64().unwrap() > warm["frame"].as_u64().unwrap())
+        .collect();
+    assert!(after.len() >= 2, "too few samples after the warm-up");
+    for last in &after {
+        for field in [
+            "gpu_buffers",
+            "gpu_textures",
+            "gpu_bind_groups",
+            "gpu_buffer_bytes",
+            "gpu_texture_bytes",
+            "allocator_allocated_bytes",
+            "allocator_reserved_bytes",
+        ] {
+            // Null where the backend has no allocator report (GL): None <= None.
+            assert!(
+                last[field].as_i64() <= warm[field].as_i64(),
+                "{field} grew after the warm-up:\n{}",
+                figures.join("\n")
+            );
+        }
+        let growth =
+            last["resident_bytes"].as_i64().unwrap() - warm["resident_bytes"].as_i64().unwrap();
+        assert!(
+            growth <= 8 << 20,
+            "the resident set grew by {:.1} MiB after the warm-up:\n{}",
+            growth as f64 / 1048576.0,
+            figures.join("\n")
+        );
+    }
+}
+
+/// A lost GPU device (`lose-device` destroys it, as a driver reset would lose it): the viewer
+/// notices (wgpu's device-lost callback), writes the unsaved edit to the recovery file at once,
+/// opens a new adapter, device, renderer and surface on the same window and carries on: the
+/// picture after it is the one before, pixel for pixel below the overlay's panel, with the same
+/// camera (dragged away from the scene's), the same view setting (Gouraud) and the same lab
+/// edit (the ambient light), which a Save then writes.
+#[test]
+#[ignore = "opens a window: needs xvfb-run (Debian xvfb); CI runs it with --ignored"]
+fn a_lost_device_is_replaced_and_the_scene_camera_and_edits_carry_on() {
+    let (scene, _) = default_scene_in("lost");
+    let p = |n: &str| dir().join(n).display().to_string();
+    let script = format!(
+        "1 drag 60 -20\n2 key 2 press\n2 set ambient 0.3 0.3 0.35\n\
+         4 screenshot {}\n5 lose-device\n12 screenshot {}\n13 save {}\n14 quit\n",
+        p("before.png"),
+        p("after.png"),
+        scene.display()
+    );
+    let events = view(&script, &[scene.to_str().unwrap()]);
+    let lost = events.one("device_lost");
+    assert_eq!(lost["frame"], 5, "{events:?}");
+    let written = events.one("recovery_written");
+    assert_eq!(
+        written["frame"], 5,
+        "the edit was not kept at once: {events:?}"
+    );
+    events.one("device_recreated");
+    events.one("saved");
+    let (before, after) = (shot("before.png"), shot("after.png"));
+    let (w, h) = before.dimensions();
+    assert_eq!(
+        changed(&before, &after, (0, w), (170, h), 0),
+        0,
+        "the picture changed across the new device"
+    );
+    let unedited = {
+        let (scene, _) = default_scene_in("unedited");
+        let script = format!(
+            "1 drag 60 -20\n2 key 2 press\n4 screenshot {}\n5 quit\n",
+            p("unedited.png")
+        );
+        view(&script, &[scene.to_str().unwrap()]);
+        shot("unedited.png")
+    };
+    assert!(
+        changed(&unedited, &after, (0, w), (170, h), 12) > 2000,
+        "the edit did not survive the new device"
+    );
+    let saved = std::fs::read_to_string(&scene).unwrap();
+    assert!(saved.contains("ambient: (0.3, 0.3, 0.35)"), "{saved}");
 }

@@ -54,18 +54,32 @@ impl GifWriter {
     }
 }
 
-/// Writes `out/frame_NNNNN.png` through a hidden file renamed into place, so that a render
-/// killed mid-write (a preempted batch pod) leaves no truncated frame for `game gif` to find.
+/// Writes `out/frame_NNNNN.png` through a hidden file flushed to the disk and renamed into
+/// place, so that a render killed mid-write (a preempted batch pod) or a disk that fills leaves
+/// no truncated frame for `game gif` to find. The flush is what finds a full disk where the
+/// file system allocates late (ext4, XFS: `write` succeeds, `fsync` fails with ENOSPC).
 fn save_frame(image: &image::RgbaImage, out: &Path, frame: u32) -> Result<()> {
     let (partial, path) = (out.join(partial_name(frame)), frame_path(out, frame));
-    let saved = image
-        .save_with_format(&partial, image::ImageFormat::Png)
-        .and_then(|()| std::fs::rename(&partial, &path).map_err(image::ImageError::IoError));
-    if saved.is_err() {
-        // A full disk leaves no half-written file behind: only complete frames have names.
+    let written = (|| -> std::result::Result<(), image::ImageError> {
+        let file = std::fs::File::create(&partial)?;
+        let mut buffered = std::io::BufWriter::new(file);
+        image.write_to(&mut buffered, image::ImageFormat::Png)?;
+        let file = buffered
+            .into_inner()
+            .map_err(|e| image::ImageError::IoError(e.into_error()))?;
+        file.sync_all()?;
+        std::fs::rename(&partial, &path)?;
+        Ok(())
+    })();
+    written.map_err(|e| {
+        // Only complete frames have names: the half-written file goes.
         let _ = std::fs::remove_file(&partial);
-    }
-    saved.with_context(|| format!("cannot write {}", path.display()))
+        let reason = match &e {
+            image::ImageError::IoError(io) => engine::assets::files::write_error_reason(io),
+            other => other.to_string(),
+        };
+        anyhow::anyhow!("cannot write {}: {reason}", path.display())
+    })
 }
 
 fn frame_path(out: &Path, frame: u32) -> PathBuf {
@@ -192,9 +206,17 @@ impl FrameWriter {
         let thread = std::thread::Builder::new()
             .name("frame writer".into())
             .spawn(move || -> Result<()> {
+                let mut written = 0u32;
                 for (frame, image) in receiver {
                     if let Some(out) = &out {
-                        save_frame(&image, out, frame)?;
+                        save_frame(&image, out, frame).with_context(|| {
+                            format!(
+                                "the render stopped at frame {frame}: the {written} frames \
+                                 written before it in this run are whole; with space freed, \
+                                 the same command renders the rest"
+                            )
+                        })?;
+                        written += 1;
                     }
                     if let Some(gif) = &mut gif {
                         gif.push(image)?;
@@ -351,6 +373,7 @@ pub fn render_headless(args: &DemoArgs) -> Result<()> {
     let mut writer = FrameWriter::start(out.map(Path::to_owned), encoder)?;
     let mut renderer = Renderer::new_headless()?;
     renderer.settings.msaa_override = msaa;
+    let lost = crate::setup::LostFlag::watch(&renderer.gpu.device);
     let bar = indicatif::ProgressBar::new(frames.len() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -376,8 +399,26 @@ pub fn render_headless(args: &DemoArgs) -> Result<()> {
         if let Some(shading) = mode {
             crate::setup::apply_shading(&mut world, shading);
         }
-        crate::setup::calibrate_if_auto(&mut renderer, &mut world)?;
-        let image = renderer.render(&mut world, size)?;
+        if args.lose_device_at == Some(frame) {
+            renderer.gpu.device.destroy();
+        }
+        let image = crate::setup::calibrate_if_auto(&mut renderer, &mut world)
+            .and_then(|()| Ok(renderer.render(&mut world, size)?));
+        let image = match (image, lost.lost()) {
+            (Ok(image), _) => image,
+            // A lost device is no fault of the demo's: said as such, with how far it got.
+            (Err(e), Some(why)) => {
+                tracing::debug!("the frame on the lost device: {e:#}");
+                writer.finish()?;
+                bail!(
+                    "the GPU device was lost at frame {frame} ({why}): {} of {} frames are \
+                     written, each whole; running the same command again renders the rest",
+                    skipped + rendered,
+                    frames.len()
+                );
+            }
+            (Err(e), None) => return Err(e),
+        };
         writer.send(frame, image)?;
         rendered += 1;
         bar.inc(1);
@@ -440,6 +481,13 @@ pub struct DemoArgs {
     /// over the scene's setting.
     #[arg(long)]
     pub msaa: Option<engine::scene::Msaa>,
+    /// Destroys the GPU device before this frame (tests: a headless render that loses its
+    /// device says so and exits non-zero).
+    #[arg(long, hide = true)]
+    pub lose_device_at: Option<u32>,
+    /// The viewer's event record, as JSON lines (see `game view --events`).
+    #[arg(long, conflicts_with = "headless")]
+    pub events: Option<PathBuf>,
     /// Render every frame again, also those an earlier run of the same render (or of another
     /// one) left in --out. Without it a rerun skips the frames already there.
     #[arg(long)]
@@ -479,6 +527,6 @@ pub fn run(args: DemoArgs) -> Result<()> {
         script: args.script,
         size: args.size,
         measure_frames: None,
-        events: None,
+        events: args.events,
     })
 }

@@ -24,6 +24,7 @@ use winit::keyboard::{KeyCode, PhysicalKey};
 use winit::window::WindowId;
 
 use super::events::{Event, Events, Setting};
+use super::gpu_parts::GpuParts;
 use super::inspector::{FrameReport, Inspector};
 use super::keys::{self, Command};
 use super::lab::{Document, Lab};
@@ -86,6 +87,10 @@ struct State {
     frames_direct: u64,
     /// What the window's frames show: the picture, or the shadow debug view (D).
     content: FrameContent,
+    /// Input-to-screen latency and the frames behind the GPU, in frames.
+    latency: super::latency::Latency,
+    /// Raised when the device is lost.
+    lost: crate::setup::LostFlag,
 }
 
 /// A demo's timeline and where it is.
@@ -130,7 +135,7 @@ impl App {
             .and_then(super::recovery::newer_recovery);
         let recovery_notice = found.map(|path| {
             let notice = format!(
-                "{} holds unsaved edits newer than the scene: the script command `recover` takes them up, a Save discards them",
+                "{} holds unsaved edits newer than the scene: F9 (`recover`) takes them up, F10 (`discard-recovery`) deletes them",
                 path.display()
             );
             tracing::warn!("{notice}");
@@ -164,13 +169,27 @@ impl App {
     /// the viewer (its own, else `loop_error`), if one did.
     pub fn finish(mut self, loop_error: Option<anyhow::Error>) -> Result<()> {
         if let Some(state) = &self.state {
+            let figures = engine::memory::MemoryFigures::settled(&state.renderer.gpu.device);
+            self.events.record(Event::Memory { figures });
             self.events.record(Event::Finished {
                 frames: state.clock.frame,
                 frames_skipped: state.clock.skipped,
                 frames_direct: state.frames_direct,
                 overlay_draws: state.inspector.redraws,
                 overlay_uploads: state.presenter.overlay_uploads,
+                frames_behind: state.latency.frames_behind,
+                max_frames_behind: state.latency.max_behind,
+                max_input_latency: state.latency.max_latency(),
             });
+            let latency = &state.latency;
+            tracing::info!(
+                "input to screen: {} inputs, at most {} frames; {} of {} frames found the frame before them still on the GPU, at most {} behind",
+                latency.shown.len(),
+                latency.max_latency().unwrap_or(0),
+                latency.frames_behind,
+                latency.frames,
+                latency.max_behind
+            );
             let size = state.surface.size();
             for (mode, (frames, total)) in &state.clock.per_mode {
                 let ms = total.as_secs_f64() * 1e3 / *frames as f64;
@@ -219,24 +238,14 @@ impl App {
 
     fn start(&mut self, event_loop: &ActiveEventLoop) -> Result<()> {
         let (surface, gpu) = WindowSurface::open(event_loop, self.size, self.vsync)?;
+        let GpuParts {
+            surface,
+            renderer,
+            presenter,
+            lab,
+            lost,
+        } = GpuParts::new(surface, gpu);
         let size = surface.size();
-        // Where the window's texture is plain or has a plain view, the frame's bytes are
-        // copied into it as they are.
-        let copy_formats: Vec<wgpu::TextureFormat> = surface.plain_format().into_iter().collect();
-        let presenter = Presenter::new(
-            &gpu.device,
-            &[surface.format(), screenshot::FORMAT],
-            &copy_formats,
-            &surface.frame_format().into_iter().collect::<Vec<_>>(),
-            size,
-        );
-        let shot_format = super::window::panel_view_format(&gpu.adapter, screenshot::FORMAT);
-        let lab = Lab::new(
-            &surface.window,
-            &gpu.device,
-            surface.panel_format(),
-            shot_format,
-        );
         let walk = Walk::start(&mut self.world);
         self.world.init_resource::<engine::scene::ViewSettings>();
         self.events.record(Event::Opened {
@@ -246,7 +255,8 @@ impl App {
         });
         self.state = Some(State {
             surface,
-            renderer: Renderer::with_context(gpu),
+            renderer,
+            lost,
             content: FrameContent::Lit,
             presenter,
             walk,
@@ -262,6 +272,7 @@ impl App {
             screenshots: Screenshots::default(),
             measurements: Measurements::default(),
             frames_direct: 0,
+            latency: Default::default(),
         });
         tracing::info!(
             "viewer open in {:.0} ms",
@@ -278,6 +289,8 @@ impl App {
         let world = &mut self.world;
         match command {
             Command::Key(code, true) => {
+                // Applied before the draw of the frame about to start (or under way).
+                state.latency.input(state.clock.frame + state.clock.skipped);
                 state.walk.input.held.insert(code);
                 if let Some(key) = keys::name_of(code) {
                     self.events.record(Event::Key { key });
@@ -371,11 +384,19 @@ impl App {
                             .clone()
                             .unwrap_or_else(|| "assets/scenes/default.ron".into());
                         engine::assets::scene_file::save_as(&document.scene, &from, &path)
-                            .map_err(|e| e.to_string())
+                            .map_err(|e| SaveError::Write(e.to_string()))
                     }
-                    None => Err("this scene has no scene file to save".to_string()),
+                    None => Err(SaveError::NoFile),
                 };
                 match (result, at) {
+                    (Err(SaveError::Write(error)), _) => {
+                        // The disk or the folder, not the script: the file stays as it was,
+                        // the edits stay here (and on their way to the recovery file), and
+                        // the user is told; a script goes on, as a person would.
+                        tracing::error!("the scene was not saved: {error}");
+                        state.lab.panel.message = Some((format!("not saved: {error}"), true));
+                        self.events.record(Event::SaveFailed { path, error });
+                    }
                     (Ok(()), _) => {
                         // The viewer's own write is not a change to reload.
                         self.reload.saved(&path);
@@ -389,7 +410,8 @@ impl App {
                             Some((format!("saved to {}", path.display()), false));
                         self.events.record(Event::Saved { path });
                     }
-                    (Err(e), at) => {
+                    (Err(SaveError::NoFile), at) => {
+                        let e = "this scene has no scene file to save".to_string();
                         self.events.record(Event::Refused {
                             command: "save",
                             at: at.clone(),
@@ -437,6 +459,29 @@ impl App {
                         state.lab.panel.message = Some((error.clone(), true));
                         self.events.record(Event::Refused {
                             command: "recover",
+                            at: None,
+                            error,
+                        });
+                    }
+                }
+            }
+            Command::DiscardRecovery => {
+                let Some(scene) = self.document.as_ref().and_then(|d| d.path.clone()) else {
+                    return;
+                };
+                let path = super::recovery::recovery_path(&scene);
+                match std::fs::remove_file(&path) {
+                    Ok(()) => {
+                        tracing::info!("{} deleted: its edits are discarded", path.display());
+                        state.lab.panel.message =
+                            Some((format!("discarded the edits in {}", path.display()), false));
+                        self.events.record(Event::RecoveryDiscarded { path });
+                    }
+                    Err(e) => {
+                        let error = format!("{}: {e}", path.display());
+                        state.lab.panel.message = Some((error.clone(), true));
+                        self.events.record(Event::Refused {
+                            command: "discard-recovery",
                             at: None,
                             error,
                         });
@@ -493,6 +538,7 @@ impl App {
                 engine::scene::edit_players(&mut self.world, |p, _| p.set_speed(p.speed * factor))
             }
             Command::Quit => self.quit = true,
+            Command::LoseDevice => state.renderer.gpu.device.destroy(),
             Command::Click(x, y) => {
                 let size = state.surface.size();
                 state
@@ -578,13 +624,30 @@ impl App {
             }
             None => engine::scene::advance_players(&mut self.world, dt),
         }
-        let Some(panel_commands) = state.draw(
+        // The frame-rate line refreshes in the viewer's time: a script's fixed steps, else
+        // the wall time (not the walk's, capped at 0.1 s, which would refresh it only every
+        // third frame of a frame that takes a second).
+        let overlay_dt = match self.script {
+            Some(_) => dt,
+            None => wall.as_secs_f64(),
+        };
+        let drawn = state.draw(
             &mut self.world,
             self.document.as_ref(),
-            (dt, wall),
+            (dt, wall, overlay_dt, frame),
             self.reload.error.as_deref(),
-        )?
-        else {
+        );
+        for (input_frame, frames) in state.latency.take_fresh() {
+            self.events.record(Event::InputShown {
+                input_frame,
+                frames,
+            });
+        }
+        if frame.is_multiple_of(super::events::MEMORY_SAMPLE_FRAMES) {
+            let figures = engine::memory::MemoryFigures::settled(&state.renderer.gpu.device);
+            self.events.record(Event::Memory { figures });
+        }
+        let Some(panel_commands) = drawn? else {
             // No texture to draw into (the surface outdated or lost, now reconfigured).
             state.clock.skipped += 1;
             return Ok(());
@@ -622,6 +685,109 @@ impl App {
             None => {}
         }
     }
+}
+
+impl App {
+    /// The device was lost: the unsaved edits go to the recovery file at once, every GPU
+    /// object is dropped, and a new instance, adapter, device, renderer, surface, present pass
+    /// and lab panel take over on the same window. The World (scene, lab edits, view
+    /// settings), the walk (camera), the panel's state and the clock stay. Where no device
+    /// comes back the viewer ends with an error that says where the edits are.
+    fn replace_device(&mut self, event_loop: &ActiveEventLoop, why: String) {
+        tracing::error!("the GPU device was lost ({why}): opening a new one");
+        self.events.record(Event::DeviceLost { reason: why });
+        let kept = self.write_recovery_now();
+        let Some(old) = self.state.take() else {
+            return;
+        };
+        let State {
+            surface,
+            renderer,
+            presenter,
+            mut lab,
+            walk,
+            display,
+            mut inspector,
+            clock,
+            screenshots,
+            measurements,
+            frames_direct,
+            content,
+            mut latency,
+            lost: _,
+        } = old;
+        let settings = renderer.settings;
+        let (open, panel) = (lab.open, std::mem::take(&mut lab.panel));
+        let window = surface.window.clone();
+        // The old device's objects go before a new surface is made on the same window.
+        drop((lab, presenter, renderer, surface));
+        let opened = WindowSurface::on_window(event_loop, window, self.vsync);
+        let (surface, gpu) = match opened {
+            Ok(opened) => opened,
+            Err(e) => {
+                let edits = match kept {
+                    Some(path) => format!("; the unsaved edits are in {}", path.display()),
+                    None => String::new(),
+                };
+                self.error = Some(e.context(format!(
+                    "the GPU device was lost and no new one could be opened{edits}"
+                )));
+                self.quit = true;
+                event_loop.exit();
+                return;
+            }
+        };
+        let adapter = gpu.describe();
+        let mut parts = GpuParts::new(surface, gpu);
+        parts.renderer.settings = settings;
+        parts.lab.open = open;
+        parts.lab.panel = panel;
+        inspector.resize(parts.surface.size());
+        inspector.invalidate();
+        latency.restart();
+        tracing::info!("a new GPU device took over: {adapter}");
+        self.events.record(Event::DeviceRecreated { adapter });
+        self.state = Some(State {
+            surface: parts.surface,
+            renderer: parts.renderer,
+            presenter: parts.presenter,
+            lab: parts.lab,
+            lost: parts.lost,
+            walk,
+            display,
+            inspector,
+            clock,
+            screenshots,
+            measurements,
+            frames_direct,
+            content,
+            latency,
+        });
+    }
+
+    /// Writes the waiting edits to the recovery file now; where they are, if any.
+    fn write_recovery_now(&mut self) -> Option<std::path::PathBuf> {
+        let document = self.document.as_ref()?;
+        let from = document.path.as_ref()?;
+        match self.recovery.write_now(&document.scene, from)? {
+            Ok(path) => {
+                self.events
+                    .record(Event::RecoveryWritten { path: path.clone() });
+                Some(path)
+            }
+            Err(e) => {
+                tracing::error!("the recovery file was not written: {e}");
+                None
+            }
+        }
+    }
+}
+
+/// Why a Save did not happen: nothing to save (a script's mistake, which stops it), or the
+/// write failed (the disk or the folder: said, and the viewer goes on with the edits).
+enum SaveError {
+    NoFile,
+    Write(String),
 }
 
 /// Whether `a` and `b` name one file (either may not exist yet).
@@ -679,12 +845,13 @@ impl State {
     /// Moves, renders (twice when comparing), draws the overlay and the lab panel and
     /// presents; the commands the panel's widgets gave, None where there was no texture to
     /// draw into. `dt`: the viewer seconds the frame advances; `wall`: the wall time since
-    /// the last frame.
+    /// the last frame; `overlay_dt`: the seconds the overlay's frame-rate line moves on;
+    /// `frame`: the frame's number (the script's).
     fn draw(
         &mut self,
         world: &mut World,
         document: Option<&Document>,
-        (dt, wall): (f64, Duration),
+        (dt, wall, overlay_dt, frame): (f64, Duration, f64, u64),
         reload_error: Option<&str>,
     ) -> Result<Option<Vec<Command>>> {
         let mut split = Split::default();
@@ -744,6 +911,8 @@ impl State {
             self.renderer
                 .render_request(world, &in_flight(FrameEnd::InFlight))?;
         }
+        // The renderer polled the device before it submitted: what is done is known.
+        self.latency.rendering(frame);
         shade(world, own_shading);
         next(&mut split.render);
         let report = FrameReport {
@@ -756,7 +925,7 @@ impl State {
         // run under it).
         let redrawn = self
             .inspector
-            .draw(world, &self.display, &report, self.lab.open, dt);
+            .draw(world, &self.display, &report, self.lab.open, overlay_dt);
         let gpu = &self.renderer.gpu;
         if redrawn {
             self.presenter
@@ -841,6 +1010,7 @@ impl State {
         let submitted = gpu.queue.submit([encoder.finish()]);
         next(&mut split.compose);
         self.surface.present(&gpu.queue, texture);
+        self.latency.submitted(&gpu.queue, frame);
         self.renderer.extend_frame(submitted);
         next(&mut split.present);
         self.measurements.record(&self.display.label(world), split);
@@ -978,9 +1148,25 @@ impl ApplicationHandler for App {
                 MouseScrollDelta::PixelDelta(p) => p.y / 40.0,
             })],
             WindowEvent::RedrawRequested => {
-                if let Err(e) = self.redraw() {
-                    self.error = Some(e);
-                    self.quit = true;
+                // The poll runs wgpu's callbacks, the device-lost one among them, also on a
+                // frame that got no texture and so rendered nothing (GL after a loss).
+                let lost = |app: &Self| {
+                    app.state.as_ref().and_then(|s| {
+                        let _ = s.renderer.gpu.device.poll(wgpu::PollType::Poll);
+                        s.lost.lost()
+                    })
+                };
+                if let Some(why) = lost(self) {
+                    self.replace_device(event_loop, why);
+                } else if let Err(e) = self.redraw() {
+                    // A frame that failed on a lost device is the loss, not the scene's fault.
+                    match lost(self) {
+                        Some(why) => self.replace_device(event_loop, why),
+                        None => {
+                            self.error = Some(e);
+                            self.quit = true;
+                        }
+                    }
                 }
                 Vec::new()
             }

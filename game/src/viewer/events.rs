@@ -10,6 +10,10 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::Serialize;
 
+/// Frames between two [`Event::Memory`] samples: a few a minute at a display's 60 frames a
+/// second, reading one small file and the device's counters.
+pub const MEMORY_SAMPLE_FRAMES: u64 = 250;
+
 /// A setting a key changes: the view's (the engine's `ViewSettings`) or the window's own.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -72,6 +76,12 @@ pub enum Event {
     Saved {
         path: PathBuf,
     },
+    /// A Save failed (a read-only folder, a full disk, a file size limit): the file is as
+    /// it was and the edits are still in the viewer.
+    SaveFailed {
+        path: PathBuf,
+        error: String,
+    },
     /// The scene was loaded again; `bytes`: the length of the scene or demo file parsed
     /// (None: a built-in scene).
     Reloaded {
@@ -96,6 +106,30 @@ pub enum Event {
     Recovered {
         path: PathBuf,
     },
+    /// The recovery file was deleted (`discard-recovery`, F10).
+    RecoveryDiscarded {
+        path: PathBuf,
+    },
+    /// The picture of the inputs (keys going down) of frame `input_frame` was on screen
+    /// (its frame's work done) when frame `input_frame + frames` started its render.
+    InputShown {
+        input_frame: u64,
+        frames: u64,
+    },
+    /// What the process and the GPU device hold (every [`MEMORY_SAMPLE_FRAMES`] frames, and
+    /// at the end): the soak's figures.
+    Memory {
+        #[serde(flatten)]
+        figures: engine::memory::MemoryFigures,
+    },
+    /// The GPU device was lost (wgpu's device-lost callback): `reason` as wgpu gave it.
+    DeviceLost {
+        reason: String,
+    },
+    /// A new adapter, device, renderer and surface took over after a lost device.
+    DeviceRecreated {
+        adapter: String,
+    },
     /// The viewer stops: what its frames did.
     Finished {
         /// Frames drawn and presented.
@@ -107,6 +141,12 @@ pub enum Event {
         frames_direct: u64,
         overlay_draws: u64,
         overlay_uploads: u64,
+        /// Frames whose render found the frame before it still on the GPU.
+        frames_behind: u64,
+        /// The most frames found submitted and unfinished when a frame was submitted.
+        max_frames_behind: u64,
+        /// The largest input-to-screen latency seen, in frames.
+        max_input_latency: Option<u64>,
     },
     /// The error that ended the viewer.
     Error {
@@ -131,7 +171,7 @@ struct Record<'a> {
     event: &'a Event,
 }
 
-/// The record, kept in memory and, when asked, written to a file as it grows.
+/// The record, written to a file as it grows when asked (and kept in memory in unit tests).
 pub struct Events {
     /// The frame events are filed under (the viewer's frame count).
     pub frame: u64,
@@ -169,7 +209,11 @@ impl Events {
                 self.file = None;
             }
         }
-        self.records.push((self.frame, event));
+        // Kept for the unit tests only: a viewer open for hours would otherwise hold every
+        // event it ever had.
+        if cfg!(test) {
+            self.records.push((self.frame, event));
+        }
     }
 
     /// The events so far, with their frames.

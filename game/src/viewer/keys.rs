@@ -56,6 +56,10 @@ pub enum Command {
     Reload,
     /// Takes up the scene's recovery file (the unsaved edits of an earlier run).
     Recover,
+    /// Deletes the scene's recovery file: its edits are not wanted.
+    DiscardRecovery,
+    /// Destroys the GPU device, as a driver reset would lose it (scripts' `lose-device`).
+    LoseDevice,
     /// Pauses or resumes a demo.
     TogglePause,
     /// Plays or pauses every model's animation.
@@ -315,6 +319,15 @@ pub static BINDINGS: &[Binding] = &[
         keys: &[press("Escape", KeyCode::Escape, Command::Quit)],
         does: "quit",
         help: "quit",
+    },
+    Binding {
+        input: "F9 / F10",
+        keys: &[
+            press("F9", KeyCode::F9, Command::Recover),
+            press("F10", KeyCode::F10, Command::DiscardRecovery),
+        ],
+        does: "a newer recovery file (`SCENE.recovery`, the unsaved edits of an earlier run, offered when the scene opens): take its edits up / delete it",
+        help: "recovery: yes, no",
     },
 ];
 

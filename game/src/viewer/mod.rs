@@ -17,9 +17,11 @@
 
 mod app;
 mod events;
+mod gpu_parts;
 mod inspector;
 mod keys;
 mod lab;
+mod latency;
 mod measure;
 mod overlay;
 mod present;
