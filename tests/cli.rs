@@ -113,12 +113,15 @@ fn bench_quick_writes_tables_figures_and_plots() {
     // The probe's rows: corrected against the room, its mirror pixels far closer to the
     // exact rays than with the mirror off or read as if at infinity.
     let probe_mean = |variant: &str| {
-        (cells.iter())
+        let rows: Vec<f64> = (cells.iter())
             .filter(|c| c["group"] == "probes" && c["variant"] == variant)
             .map(|c| c["error"]["interior_mean_levels"].as_f64().unwrap())
-            .fold(0.0, f64::max)
+            .collect();
+        assert!(!rows.is_empty(), "no probe row {variant:?}");
+        rows.into_iter().fold(0.0, f64::max)
     };
     let corrected = probe_mean("probe 256, room");
+    assert!(corrected > 0.0, "the probe's rows measure no error");
     assert!(corrected * 10.0 < probe_mean("mirror off"), "{corrected}");
     assert!(
         corrected * 2.0 < probe_mean("probe 256, no room"),

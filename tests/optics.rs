@@ -403,8 +403,8 @@ fn shade_all(world: &mut World, mode: engine::lighting::ShadingMode) {
 /// Parallax-corrected, everything the sphere sees lies on the box, so the probe is exact but
 /// for its texels: 256² a face, about 0.35° each, against pixels of about 0.25° and far
 /// smaller ones where the sphere's edge squeezes the room — the checker's edges are blurred
-/// and aliased over a few pixels there, which the p99 shows (measured on both backends, in
-/// docs/ACCURACY.md: mean 1.18 levels Phong, 1.23 Gouraud, 7.8 flat, whose face normals
+/// and aliased over a few pixels there, which the p99 shows (measured here on both backends:
+/// mean 1.18 levels Phong, 1.23 Gouraud, 7.8 flat, whose face normals
 /// bend each facet's reflection as a whole; about 7% of the pixels past 2). Held to: mean at
 /// most 2 levels for Phong and Gouraud and at most 10% of their pixels past 2, flat's mean
 /// at most 12. Read as if at infinity (no room) the same probe is off by the parallax
@@ -502,12 +502,14 @@ fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
 }
 
 /// The probes are drawn once and kept while nothing they show changes: a camera that moves
-/// keeps them (and the picture is the one a new renderer draws from there), an object that
-/// moves has them drawn again.
+/// keeps them (and the picture is the one a new renderer draws from there); an object that
+/// moves, one that goes, the ambient light and a light that changes each have them drawn
+/// again.
 #[test]
 fn probes_are_kept_while_the_scene_stands_and_drawn_again_when_it_moves() {
     let size = UVec2::new(160, 120);
     let mut world = engine::scenes::build("chrome-sphere").expect("built-in");
+    // Held through the test: another test's frame in between would have them drawn again.
     let mut renderer = support::renderer();
     let mut faces = |world: &mut World| {
         renderer.render(world, size).expect("renders");
@@ -524,8 +526,8 @@ fn probes_are_kept_while_the_scene_stands_and_drawn_again_when_it_moves() {
         t.translation.x += 0.4;
     }
     assert_eq!(faces(&mut world), (1, 0), "a moving camera keeps them");
-    drop(renderer);
-    let kept = support::render(&mut world, size.x, size.y);
+    let kept = renderer.render(&mut world, size).expect("renders");
+    assert_eq!(renderer.stats.probe_faces_drawn, 0);
     let fresh = support::fresh_renderer()
         .render(&mut world, size)
         .expect("renders");
@@ -534,20 +536,46 @@ fn probes_are_kept_while_the_scene_stands_and_drawn_again_when_it_moves() {
         most <= 1,
         "kept probe against a fresh one: {differing} px, {most} levels"
     );
-    let mut renderer = support::renderer();
-    let mut props =
-        world.query_filtered::<(&mut Transform, &Material), Without<engine::scene::Camera>>();
-    for (mut t, m) in props.iter_mut(&mut world) {
-        if m.kr == 0.0 && t.translation.y > 0.3 && t.translation.x < -1.0 {
-            t.translation.z += 0.3;
-        }
-    }
-    renderer.render(&mut world, size).expect("renders");
+    let mut faces = |world: &mut World| {
+        renderer.render(world, size).expect("renders");
+        (renderer.stats.probes, renderer.stats.probe_faces_drawn)
+    };
+    // The red sphere (the only glossy material) moves, then goes.
+    let red = world
+        .query::<(Entity, &Material)>()
+        .iter(&world)
+        .find(|(_, m)| m.kr == 0.0 && m.shininess > 10.0 && m.kd.x > 0.5)
+        .map(|(e, _)| e)
+        .expect("the red sphere");
+    world
+        .get_mut::<Transform>(red)
+        .expect("placed")
+        .translation
+        .z += 0.3;
     assert_eq!(
-        (renderer.stats.probes, renderer.stats.probe_faces_drawn),
+        faces(&mut world),
         (1, 6),
         "an object that moved: drawn again"
     );
+    world.despawn(red);
+    assert_eq!(
+        faces(&mut world),
+        (1, 6),
+        "an object that went: drawn again"
+    );
+    assert_eq!(faces(&mut world), (1, 0));
+    world.insert_resource(AmbientLight(Vec3::splat(0.3)));
+    assert_eq!(
+        faces(&mut world),
+        (1, 6),
+        "the ambient light changed: drawn again"
+    );
+    let mut lights = world.query::<&mut engine::scene::PointLight>();
+    for mut light in lights.iter_mut(&mut world) {
+        light.intensity *= 0.5;
+    }
+    assert_eq!(faces(&mut world), (1, 6), "a light changed: drawn again");
+    assert_eq!(faces(&mut world), (1, 0));
 }
 
 /// Probes that see one another (the mirror floor demo's stage: a glass sphere and a chrome
@@ -591,6 +619,25 @@ fn probes_that_see_one_another_are_drawn_twice_and_show_each_other() {
     );
     assert!(mirror.mean_srgb_levels <= 2.0, "{mirror:?}");
     assert!(glass.mean_srgb_levels <= 8.0, "{glass:?}");
+    // The camera circling the three probes keeps them: listed by entity, not by depth.
+    let mut renderer = support::renderer();
+    renderer.render(&mut world, size).expect("renders");
+    let pivot = world
+        .query::<(Entity, &engine::scene::Name)>()
+        .iter(&world)
+        .find(|(_, n)| n.0 == "pivot")
+        .map(|(e, _)| e)
+        .expect("the camera's pivot");
+    for step in 1..=6 {
+        world.get_mut::<Transform>(pivot).expect("placed").rotation =
+            DQuat::from_rotation_y(step as f64 * 1.0);
+        renderer.render(&mut world, size).expect("renders");
+        assert_eq!(
+            renderer.stats.probe_faces_drawn, 0,
+            "step {step}: a circling camera keeps the probes"
+        );
+    }
+    drop(renderer);
     // One drawing only: the floor in the glass's probe shows its own terms.
     world.resource_mut::<OpticsSettings>().probe_bounces = 1;
     let image = support::render(&mut world, size.x, size.y);

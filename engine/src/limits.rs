@@ -296,6 +296,22 @@ pub const MAX_RAYS_PER_PIXEL: u32 = 64;
 /// 2⁻¹⁴ of the light is a fifth of an 8-bit sRGB level at its darkest and less elsewhere.
 pub const MIN_RAY_WEIGHT: f64 = 1.0 / 16_384.0;
 
+/// The most environment probes a frame draws (curved mirrors and glass that see the scene
+/// through a cube map of it, `render/probes.rs`): the nearest this many such objects get
+/// one, the rest show their local terms only. Each costs six passes over the scene when
+/// what it sees changes, and its faces are bound in every frame's view group.
+pub const MAX_PROBES: usize = 4;
+
+/// The largest side of a probe's cube face a scene may ask for (`settings.optics.probe_size`):
+/// six faces of 1024² RGBA8 are 24 MiB per probe, twice (the drawings alternate between two
+/// textures), 192 MiB for [`MAX_PROBES`].
+pub const MAX_PROBE_SIZE: u32 = 1024;
+
+/// The most times a frame's probes may be drawn, each drawing reading the last
+/// (`settings.optics.probe_bounces`): a mirror seen in a mirror seen in a probe, four deep,
+/// weighs kr⁴ of what it shows, and each drawing costs six passes a probe.
+pub const MAX_PROBE_BOUNCES: u32 = 4;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -319,19 +335,3 @@ mod tests {
         assert!(!is_cone_half_angle(f32::NAN));
     }
 }
-
-/// The most environment probes a frame draws (curved mirrors and glass that see the scene
-/// through a cube map of it, `render/probes.rs`): the nearest this many such objects get
-/// one, the rest show their local terms only. Each costs six passes over the scene when
-/// what it sees changes, and its faces are bound in every frame's view group.
-pub const MAX_PROBES: usize = 4;
-
-/// The largest side of a probe's cube face a scene may ask for (`settings.optics.probe_size`):
-/// six faces of 1024² RGBA8 are 24 MiB per probe, twice (the drawings alternate between two
-/// textures), 192 MiB for [`MAX_PROBES`].
-pub const MAX_PROBE_SIZE: u32 = 1024;
-
-/// The most times a frame's probes may be drawn, each drawing reading the last
-/// (`settings.optics.probe_bounces`): a mirror seen in a mirror seen in a probe, four deep,
-/// weighs kr⁴ of what it shows, and each drawing costs six passes a probe.
-pub const MAX_PROBE_BOUNCES: u32 = 4;

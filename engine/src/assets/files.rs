@@ -120,6 +120,25 @@ pub fn text_of(bytes: Vec<u8>, path: &Path) -> Result<String, AssetError> {
     })
 }
 
+/// Why a write failed, worded for the person who must free the space or fix the folder: the
+/// system's message, with what it means where the cause is the disk or the folder rather than
+/// the data (a full disk, a quota, a file size limit such as `ulimit -f`, a read-only folder).
+pub fn write_error_reason(error: &std::io::Error) -> String {
+    use std::io::ErrorKind;
+    let hint = match error.kind() {
+        ErrorKind::StorageFull => Some("the disk is full"),
+        ErrorKind::QuotaExceeded => Some("the disk quota is used up"),
+        ErrorKind::FileTooLarge => Some("past the file size limit (ulimit -f)"),
+        ErrorKind::ReadOnlyFilesystem => Some("the file system is read-only"),
+        ErrorKind::PermissionDenied => Some("the folder or the file is not writable"),
+        _ => None,
+    };
+    match hint {
+        Some(hint) => format!("{error}: {hint}"),
+        None => error.to_string(),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,24 +162,5 @@ mod tests {
             text_of(b"\xEF\xBB\xBF(a)".to_vec(), Path::new("x")).unwrap(),
             "(a)"
         );
-    }
-}
-
-/// Why a write failed, worded for the person who must free the space or fix the folder: the
-/// system's message, with what it means where the cause is the disk or the folder rather than
-/// the data (a full disk, a quota, a file size limit such as `ulimit -f`, a read-only folder).
-pub fn write_error_reason(error: &std::io::Error) -> String {
-    use std::io::ErrorKind;
-    let hint = match error.kind() {
-        ErrorKind::StorageFull => Some("the disk is full"),
-        ErrorKind::QuotaExceeded => Some("the disk quota is used up"),
-        ErrorKind::FileTooLarge => Some("past the file size limit (ulimit -f)"),
-        ErrorKind::ReadOnlyFilesystem => Some("the file system is read-only"),
-        ErrorKind::PermissionDenied => Some("the folder or the file is not writable"),
-        _ => None,
-    };
-    match hint {
-        Some(hint) => format!("{error}: {hint}"),
-        None => error.to_string(),
     }
 }

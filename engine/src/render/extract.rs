@@ -78,13 +78,18 @@ pub struct ProbeFrame {
 }
 
 /// What makes the probes' cube maps: when it equals the last one drawn, they are kept.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ProbeKey {
     /// [`EnvironmentProbes::revision`]: changes with anything a probe shows.
     pub revision: u64,
     pub mesh_store: u64,
     pub size: u32,
     pub bounces: u32,
+    /// The ambient light and the clear colour the faces are drawn with.
+    pub ambient: [f32; 3],
+    pub clear: [f32; 3],
+    /// The sun's cascades the faces look their shadows up in (origin, matrix).
+    pub cascades: Vec<(glam::DVec3, DMat4)>,
 }
 
 /// The probes' cube maps to draw this frame.
@@ -132,6 +137,18 @@ pub struct ShadowMapDraw {
     pub batches: Vec<(MeshHandle, std::ops::Range<u32>)>,
 }
 
+/// What a frame's objects were made from (see [`ObjectCache`]): the list's revision, the
+/// camera position, the light count, whether any light cast shadows, the planar mirror and
+/// the probes' objects.
+type MadeFrom = (
+    u64,
+    glam::DVec3,
+    usize,
+    bool,
+    Option<Entity>,
+    [Option<Entity>; MAX_PROBES],
+);
+
 /// The objects' GPU data of the last frame extracted, kept so that the next frame makes anew
 /// only the objects of the items that changed ([`DrawList::changed_items`]): with the camera
 /// still, a frame's CPU cost and its upload follow what moved, not the scene.
@@ -139,14 +156,7 @@ pub struct ShadowMapDraw {
 pub struct ObjectCache {
     /// What `objects` were made from: the list's revision, the camera position they are
     /// relative to, the frame's light count and whether any light cast shadows.
-    made_from: Option<(
-        u64,
-        glam::DVec3,
-        usize,
-        bool,
-        Option<Entity>,
-        [Option<Entity>; MAX_PROBES],
-    )>,
+    made_from: Option<MadeFrom>,
     /// The planar mirror's place in the list ([`crate::render::mirror::find`]) and what it
     /// was found in: the list's revision, the mesh store, and the found mirror's mesh
     /// revision (a mesh edited in place can stop being flat). The walk over the list is made
@@ -282,38 +292,46 @@ pub fn extract_frame_with(
         }
         object
     };
+    // Clamped to their limits: a World built in code is not validated as a file is.
     let optics = world
         .get_resource::<OpticsSettings>()
         .copied()
         .unwrap_or_default();
+    let probe_size = optics.probe_size.clamp(8, crate::limits::MAX_PROBE_SIZE);
+    let bounces = (optics.probe_bounces).clamp(1, crate::limits::MAX_PROBE_BOUNCES);
     let mut probes = ProbeFrame {
-        size: optics.probe_size,
+        size: probe_size,
         ..ProbeFrame::default()
     };
     for probe in &environment.probes {
-        let Some(item) = list.item(probe.entity) else {
-            continue;
-        };
         let raw = crate::render::probes::probe_raw(
             probe,
             view.origin,
             optics.room,
-            &item.material,
-            optics.probe_size,
+            &probe.material,
+            probe_size,
         );
         probes.raws.push(raw);
         probes.entities.push(probe.entity);
     }
+    // Where the sun casts shadows, its cascades follow the camera: a probe drawn with them
+    // is drawn again when they move (what it shows of the shadows is the camera's cascades').
+    let cascades = shadow_list
+        .views
+        .iter()
+        .filter(|v| v.projection == ShadowProjection::Cascade)
+        .map(|v| (v.origin, v.clip_from_origin))
+        .collect();
     let key = ProbeKey {
         revision: environment.revision,
         mesh_store: store.id(),
-        size: optics.probe_size,
-        bounces: optics.probe_bounces,
+        size: probe_size,
+        bounces,
+        ambient: ambient.to_array(),
+        clear: clear.to_array(),
+        cascades,
     };
-    if probes.raws.len() == environment.probes.len()
-        && !probes.raws.is_empty()
-        && cache.probes_drawn != Some(key)
-    {
+    if !probes.raws.is_empty() && cache.probes_drawn.as_ref() != Some(&key) {
         let surroundings = &environment.surroundings;
         let mut objects = Vec::with_capacity(surroundings.objects);
         for item in &surroundings.items {
@@ -329,27 +347,24 @@ pub fn extract_frame_with(
                     &view_raw,
                     p.centre - view.origin,
                     p.near,
-                    optics.probe_size,
+                    probe_size,
                 )
             })
             .collect();
         probes.redraw = Some(ProbeRedraw {
-            key,
             entities: environment.probes.iter().map(|p| p.entity).collect(),
             objects,
             faces,
-            // Probes that see others: drawn again, each time reading the last drawing.
-            passes: if environment.probes.len() > 1 {
-                optics.probe_bounces as usize
+            // Probes that see others (opaque ones: the probes draw opaque objects only):
+            // drawn again, each time reading the last drawing.
+            passes: if environment.probes.len() > 1 && environment.probes.iter().any(|p| p.opaque) {
+                bounces as usize
             } else {
                 1
             },
+            key: key.clone(),
         });
         cache.probes_drawn = Some(key);
-    } else if probes.raws.len() != environment.probes.len() {
-        // A probe whose object is not drawn: none are shown (their layers would not match).
-        probes.raws.clear();
-        probes.entities.clear();
     }
     // The objects of the cache stand where they were made from the list's revision before
     // (or this one), relative to the same camera position, with the same lights.

@@ -15,10 +15,14 @@
 //! it at the far side, bent again, and the probe is read from there); any other glass solid
 //! is taken as a thin surface (the ray's way out of it is not followed).
 //!
-//! Stated limits: one bounce (a mirror seen in a probe shows its local terms), no internal
-//! reflection inside glass,
+//! Probes that see one another are drawn `settings.optics.probe_bounces` times, each
+//! drawing reading the last: a mirror seen in a probe shows what its own probe's drawing
+//! before held (black in the first drawing).
+//!
+//! Stated limits: no internal reflection inside glass,
 //! opaque objects only, the nearest [`crate::limits::MAX_PROBES`] such objects, and the
-//! probe is drawn again only when something in the scene changed (a moving camera keeps it).
+//! probe is drawn again only when something in the scene changed (a moving camera keeps it,
+//! except where the sun casts shadows: its cascades follow the camera).
 
 use glam::{DMat4, DVec3, DVec4, Vec3};
 

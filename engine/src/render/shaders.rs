@@ -149,8 +149,9 @@ pub struct MaterialVariant {
     /// The draw holds the frame's planar mirror: its fragments add the reflection pass's
     /// picture. Left out of every other draw, as `probed`.
     pub planar_mirror: bool,
-    /// The draw holds an object with an environment probe: its fragments read the probe,
-    /// and carry position and normal in every path for it. Left out of every other draw:
+    /// The draw holds an object with an environment probe: its fragments read the probe and,
+    /// in every path, the position and normal the vertex stage hands on (other variants'
+    /// fragments do not read them, so the driver drops them). Left out of every other draw:
     /// llvmpipe runs a branch's code for every fragment of a draw that has it, taken or not.
     pub probed: bool,
 }

@@ -246,21 +246,21 @@ impl DrawItem {
         let n = (normal_matrix * first.as_dvec3()).normalize_or_zero();
         let flat_normals = (mesh.normals.iter())
             .all(|m| ((normal_matrix * m.as_dvec3()).normalize_or_zero() - n).length() < FLAT);
+        if n == DVec3::ZERO || !flat_normals {
+            return false;
+        }
         // Two walks over the positions rather than a copy of them.
         let points = || (mesh.positions.iter()).map(|p| matrix.transform_point3(p.as_dvec3()));
         let Some(p0) = points().next() else {
             return false;
         };
         let size = points().map(|p| (p - p0).length()).fold(0.0, f64::max);
-        n != DVec3::ZERO
-            && flat_normals
-            && size > 0.0
-            && points().all(|p| n.dot(p - p0).abs() <= FLAT * size)
+        size > 0.0 && points().all(|p| n.dot(p - p0).abs() <= FLAT * size)
     }
 }
 
-/// A curved mirror or glass object the GPU shows its surroundings in through a cube map
-/// drawn from its centre (`render/probes.rs`).
+/// A mirror or glass object the GPU shows its surroundings in through a cube map drawn from
+/// its centre (`render/probes.rs`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EnvironmentProbe {
     pub entity: Entity,
@@ -273,6 +273,10 @@ pub struct EnvironmentProbe {
     /// thousandth of one distance from it): a refracted ray's way out of it is then followed
     /// (the second refraction); otherwise the surface is taken as thin.
     pub sphere_radius: Option<f64>,
+    /// The object's material as drawn (what the shading reads of its optics).
+    pub material: Material,
+    /// Drawn in the opaque pass: other probes see it (they draw opaque objects only).
+    pub opaque: bool,
 }
 
 /// The frame's environment probes and what they draw, written after the draw list.
@@ -281,11 +285,12 @@ pub struct EnvironmentProbe {
 /// too (each with every light, as the camera's own list does with light culling off, and per
 /// fragment whatever the camera's path, an object's own override aside). Kept
 /// from frame to frame while nothing a probe shows changed: a camera that only moves keeps
-/// them, and so does the GPU's copy of the cube maps.
+/// them, and so does the GPU's copy of the cube maps (but for the sun's shadow cascades,
+/// which follow the camera: `render::extract::ProbeKey`).
 #[derive(Resource, Clone, Debug, Default)]
 pub struct EnvironmentProbes {
-    /// The nearest [`crate::limits::MAX_PROBES`] curved mirrors and glass objects of the
-    /// draw list (the planar mirror aside), nearest first.
+    /// The nearest [`crate::limits::MAX_PROBES`] mirrors and glass objects of the draw list
+    /// (the planar mirror only where a slot is left and another probe reads it), by entity.
     pub probes: Vec<EnvironmentProbe>,
     /// What every probe draws, as a draw list of opaque items (a probe leaves its own object
     /// out): their object numbers, shadow slots and order are the draw list's kind.

@@ -8,14 +8,17 @@
 //! a material, mesh or light changed, the probes themselves changed); a camera that only
 //! moves or turns keeps them, and the GPU keeps the cube maps drawn for their revision.
 
+use std::collections::HashSet;
+
 use bevy_ecs::prelude::*;
 
 use crate::lighting::ShadingMode;
 use crate::limits::MAX_PROBES;
 use crate::scene::{
-    Cull, DrawItem, DrawList, EnvironmentProbe, EnvironmentProbes, FrameChanges, GatheredLights,
-    GlobalTransform, Material, MeshHandle, MeshStore, NotShadowReceiver, OpticsSettings, Pass,
-    SHADOW_SLOTS, ShadingOverride, ViewSettings, WorldBounds,
+    AmbientLight, ClearColour, Cull, DrawItem, DrawList, EnvironmentProbe, EnvironmentProbes,
+    FrameChanges, GatheredLights, GlobalTransform, Material, MeshHandle, MeshStore,
+    NotShadowReceiver, OpticsSettings, Pass, SHADOW_SLOTS, ShadingOverride, TextureStore,
+    ViewSettings, WorldBounds,
 };
 use crate::systems::draw_list::{decide_shadows, next_revision, number_objects, sort_opaque};
 
@@ -34,6 +37,45 @@ type Drawables<'w, 's> = Query<
     ),
 >;
 
+/// Drawables whose shading override changed or that stopped receiving shadows.
+type ChangedLooks<'w, 's> =
+    Query<'w, 's, (), Or<(Changed<ShadingOverride>, Added<NotShadowReceiver>)>>;
+
+/// What else a probe's picture depends on: drawables that went or changed how they are
+/// drawn, and the scene's ambient light and clear colour.
+#[derive(bevy_ecs::system::SystemParam)]
+pub struct ProbeInputs<'w, 's> {
+    looks: ChangedLooks<'w, 's>,
+    removed_meshes: RemovedComponents<'w, 's, MeshHandle>,
+    removed_materials: RemovedComponents<'w, 's, Material>,
+    removed_overrides: RemovedComponents<'w, 's, ShadingOverride>,
+    removed_receivers: RemovedComponents<'w, 's, NotShadowReceiver>,
+    ambient: Option<Res<'w, AmbientLight>>,
+    clear: Option<Res<'w, ClearColour>>,
+    textures: Option<Res<'w, TextureStore>>,
+    optics: Option<Res<'w, OpticsSettings>>,
+    view_settings: Option<Res<'w, ViewSettings>>,
+}
+
+impl ProbeInputs<'_, '_> {
+    /// Whether any of them changed this frame (reads this frame's removals once).
+    fn changed(&mut self) -> bool {
+        let removed = self.removed_meshes.read().count()
+            + self.removed_materials.read().count()
+            + self.removed_overrides.read().count()
+            + self.removed_receivers.read().count()
+            > 0;
+        let changed = |r: Option<bool>| r.unwrap_or(false);
+        removed
+            || crate::systems::any_match(&self.looks)
+            || changed(self.ambient.as_ref().map(|r| r.is_changed()))
+            || changed(self.clear.as_ref().map(|r| r.is_changed()))
+            || changed(self.textures.as_ref().map(|r| r.is_changed()))
+            || changed(self.optics.as_ref().map(|r| r.is_changed()))
+            || changed(self.view_settings.as_ref().map(|r| r.is_changed()))
+    }
+}
+
 /// Chooses the frame's probes from the draw list and builds what they draw, when anything
 /// they show may have changed; otherwise leaves [`EnvironmentProbes`] (and its revision) as
 /// it was.
@@ -44,24 +86,23 @@ pub fn probes_build(
     store: Res<MeshStore>,
     gathered: Res<GatheredLights>,
     changes: Res<FrameChanges>,
-    optics: Option<Res<OpticsSettings>>,
-    view_settings: Option<Res<ViewSettings>>,
+    mut inputs: ProbeInputs,
     mut probes: ResMut<EnvironmentProbes>,
     mut read_list: Local<u64>,
 ) {
-    let scene_changed = changes.bounds_changed
+    let scene_changed = inputs.changed()
+        || changes.bounds_changed
         || changes.materials_changed
         || changes.meshes_changed
         || gathered.is_changed()
-        || store.is_changed()
-        || optics.as_ref().is_some_and(|o| o.is_changed())
-        || view_settings.as_ref().is_some_and(|v| v.is_changed());
+        || store.is_changed();
     if *read_list == list.revision && !scene_changed {
         return;
     }
     *read_list = list.revision;
     let chosen = choose(&list, &store, &drawables);
-    if chosen == probes.probes && !(scene_changed && !chosen.is_empty()) {
+    // The same probes, and nothing they show changed (or there are none to show it).
+    if chosen == probes.probes && (chosen.is_empty() || !scene_changed) {
         return;
     }
     let probes = &mut *probes;
@@ -76,7 +117,7 @@ pub fn probes_build(
         surroundings.transparent_start = 0;
         return;
     }
-    let settings = view_settings.as_deref().copied().unwrap_or_default();
+    let settings = inputs.view_settings.as_deref().copied().unwrap_or_default();
     let first_centre = probes.probes[0].centre;
     for (entity, mesh, global, material, bounds, shading, _) in &drawables {
         if material.validate().is_err() || material.is_transparent() || store.get(*mesh).is_none() {
@@ -126,40 +167,47 @@ fn sphere_radius(item: &DrawItem, mesh: &crate::scene::Mesh, centre: glam::DVec3
     (far > 0.0 && far - near <= 1e-3 * far).then_some(far)
 }
 
-/// The draw list's mirrors and glass objects (kr or kt above 0), nearest first, at most
-/// [`MAX_PROBES`]. The planar mirror is one too where there are others: the camera sees it
-/// through its reflection pass, the other probes through its probe.
+/// The draw list's mirrors and glass objects (kr or kt above 0): the nearest
+/// [`MAX_PROBES`] of them, the planar mirror last (the camera sees it through its reflection
+/// pass, the other probes through its probe, so it takes a slot only where one is left), and
+/// none where the planar mirror is the only one. Listed by entity, so that a camera whose
+/// move reorders them by depth keeps them.
 fn choose(list: &DrawList, store: &MeshStore, drawables: &Drawables) -> Vec<EnvironmentProbe> {
     let planar = list.planar_mirror(store).map(|i| list.items[i].entity);
-    let mut candidates: Vec<(f64, EnvironmentProbe)> = Vec::new();
-    for item in &list.items {
-        if !item.material.shows_surroundings()
-            || candidates.iter().any(|(_, p)| p.entity == item.entity)
-        {
-            continue;
-        }
-        let Ok((.., bounds, _, _)) = drawables.get(item.entity) else {
-            continue;
-        };
-        let aabb = bounds.aabb();
-        let half_diagonal = 0.5 * (aabb.max - aabb.min).length();
-        let centre = aabb.center();
-        candidates.push((
-            item.view_depth,
-            EnvironmentProbe {
+    let mut seen = HashSet::new();
+    let mut candidates: Vec<(bool, f64, &DrawItem)> = (list.items.iter())
+        .filter(|item| item.material.shows_surroundings() && seen.insert(item.entity))
+        .map(|item| (Some(item.entity) == planar, item.view_depth, item))
+        .collect();
+    if candidates.iter().all(|(is_planar, ..)| *is_planar) {
+        return Vec::new();
+    }
+    let nearer = |a: &(bool, f64, &DrawItem), b: &(bool, f64, &DrawItem)| {
+        (a.0.cmp(&b.0))
+            .then(a.1.total_cmp(&b.1))
+            .then(a.2.entity.cmp(&b.2.entity))
+    };
+    if candidates.len() > MAX_PROBES {
+        candidates.select_nth_unstable_by(MAX_PROBES - 1, nearer);
+        candidates.truncate(MAX_PROBES);
+    }
+    let mut chosen: Vec<EnvironmentProbe> = (candidates.into_iter())
+        .filter_map(|(_, _, item)| {
+            let (.., bounds, _, _) = drawables.get(item.entity).ok()?;
+            let aabb = bounds.aabb();
+            let centre = aabb.center();
+            Some(EnvironmentProbe {
                 entity: item.entity,
                 centre,
-                near: (1e-3 * half_diagonal).max(1e-6),
+                near: (1e-3 * 0.5 * (aabb.max - aabb.min).length()).max(1e-6),
                 sphere_radius: store
                     .get(item.mesh)
                     .and_then(|m| sphere_radius(item, m, centre)),
-            },
-        ));
-    }
-    if candidates.iter().all(|(_, p)| Some(p.entity) == planar) {
-        return Vec::new();
-    }
-    candidates.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.entity.cmp(&b.1.entity)));
-    candidates.truncate(MAX_PROBES);
-    candidates.into_iter().map(|(_, p)| p).collect()
+                material: item.material,
+                opaque: item.pass == Pass::Opaque,
+            })
+        })
+        .collect();
+    chosen.sort_by_key(|p| p.entity);
+    chosen
 }
