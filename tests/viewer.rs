@@ -1928,3 +1928,39 @@ fn a_lost_device_is_replaced_and_the_scene_camera_and_edits_carry_on() {
     let saved = std::fs::read_to_string(&scene).unwrap();
     assert!(saved.contains("ambient: (0.3, 0.3, 0.35)"), "{saved}");
 }
+
+/// Where no adapter comes back after a loss (the script's `lose-device no-adapter`), the
+/// viewer ends with an error that says so and where the unsaved edits are, having written
+/// them to the recovery file first; it does not panic or hang.
+#[test]
+#[ignore = "opens a window: run with --ignored under Xvfb"]
+fn a_lost_device_with_no_adapter_to_replace_it_ends_saying_where_the_edits_are() {
+    let (scene, _) = default_scene_in("lost_for_good");
+    let script = "2 set ambient 0.3 0.3 0.35\n4 lose-device no-adapter\n30 quit\n";
+    let script_path = dir().join("script.txt");
+    std::fs::write(&script_path, script).unwrap();
+    let (events, events_path) = events_arg("events.jsonl");
+    let output = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x720x24"])
+        .args([env!("CARGO_BIN_EXE_game"), "view", "--script"])
+        .arg(&script_path)
+        .args(events)
+        .arg(&scene)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .expect("xvfb-run runs (install Debian's xvfb)");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "the viewer went on:\n{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let recovery = scene.with_extension("ron.recovery");
+    assert!(
+        stderr.contains("the GPU device was lost and no new one could be opened")
+            && stderr.contains(&recovery.display().to_string()),
+        "{stderr}"
+    );
+    let events = Events::read(&events_path);
+    events.one("device_lost");
+    assert!(events.of("device_recreated").is_empty(), "{events:?}");
+    let kept = std::fs::read_to_string(&recovery).expect("the recovery file was written");
+    assert!(kept.contains("ambient: (0.3, 0.3, 0.35)"), "{kept}");
+}

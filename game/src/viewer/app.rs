@@ -69,6 +69,9 @@ pub struct App {
     recovery: super::recovery::Recovery,
     /// A newer recovery file found at the start, said in the lab panel once the window opens.
     recovery_notice: Option<String>,
+    /// A script's `lose-device no-adapter`: the next device lost finds no adapter to replace
+    /// it (what a machine whose GPU went away for good does), so that path can be tested.
+    no_adapter_after_loss: bool,
 }
 
 /// What lives only while there is a window.
@@ -162,6 +165,7 @@ impl App {
             events,
             recovery: Default::default(),
             recovery_notice,
+            no_adapter_after_loss: false,
         }
     }
 
@@ -538,7 +542,10 @@ impl App {
                 engine::scene::edit_players(&mut self.world, |p, _| p.set_speed(p.speed * factor))
             }
             Command::Quit => self.quit = true,
-            Command::LoseDevice => state.renderer.gpu.device.destroy(),
+            Command::LoseDevice { no_adapter } => {
+                self.no_adapter_after_loss |= no_adapter;
+                state.renderer.gpu.device.destroy()
+            }
             Command::Click(x, y) => {
                 let size = state.surface.size();
                 state
@@ -721,7 +728,13 @@ impl App {
         let window = surface.window.clone();
         // The old device's objects go before a new surface is made on the same window.
         drop((lab, presenter, renderer, surface));
-        let opened = WindowSurface::on_window(event_loop, window, self.vsync);
+        let opened = if self.no_adapter_after_loss {
+            Err(anyhow::anyhow!(
+                "no GPU adapter came back (the script's `lose-device no-adapter`)"
+            ))
+        } else {
+            WindowSurface::on_window(event_loop, window, self.vsync)
+        };
         let (surface, gpu) = match opened {
             Ok(opened) => opened,
             Err(e) => {

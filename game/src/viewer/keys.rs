@@ -58,8 +58,11 @@ pub enum Command {
     Recover,
     /// Deletes the scene's recovery file: its edits are not wanted.
     DiscardRecovery,
-    /// Destroys the GPU device, as a driver reset would lose it (scripts' `lose-device`).
-    LoseDevice,
+    /// Destroys the GPU device, as a driver reset would lose it (scripts' `lose-device`);
+    /// with `no_adapter`, no adapter is found to replace it (`lose-device no-adapter`).
+    LoseDevice {
+        no_adapter: bool,
+    },
     /// Pauses or resumes a demo.
     TogglePause,
     /// Plays or pauses every model's animation.

@@ -20,6 +20,7 @@
 //! 66  minimize            # and `restore`
 //! 67  recover             # take up the scene's recovery file (F9); `discard-recovery` (F10)
 //! 68  lose-device         # destroy the GPU device: the viewer opens a new one and goes on
+//! 68  lose-device no-adapter   # … and finds none: it writes the recovery file and exits
 //! 69  quit
 //! ```
 //!
@@ -205,7 +206,11 @@ impl Script {
                 Some("restore") => vec![Command::Minimize(false)],
                 Some("recover") => vec![Command::Recover],
                 Some("discard-recovery") => vec![Command::DiscardRecovery],
-                Some("lose-device") => vec![Command::LoseDevice],
+                Some("lose-device") => match &words[2..] {
+                    [] => vec![Command::LoseDevice { no_adapter: false }],
+                    ["no-adapter"] => vec![Command::LoseDevice { no_adapter: true }],
+                    _ => bail!("{}: lose-device takes nothing or no-adapter", at()),
+                },
                 Some("quit") => vec![Command::Quit],
                 other => bail!(
                     "{}: unknown command {other:?} (key, drag, click, screenshot, set, save, resize, minimize, restore, quit)",
