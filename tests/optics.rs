@@ -652,3 +652,49 @@ fn probes_that_see_one_another_are_drawn_twice_and_show_each_other() {
         "{glass_once:?} against {glass:?}"
     );
 }
+
+/// The pixels that show the wrong object, by each approximation's own lookup emulated in f64
+/// (`engine::reference::PixelOptics::seen`): none for the planar reflection of what the
+/// camera's list holds (`mirror-plane`); few for a probe corrected against the room it
+/// stands in (`chrome-room`), where everything it sees lies on the box, and many more for the
+/// same probe read as if at infinity; and for the glass sphere corrected against its wall and
+/// floor, few. Measured figures (160×120) in docs/ACCURACY.md; held to: 0 planar, corrected
+/// at most 5%, at infinity more than three times the corrected count.
+#[test]
+fn the_wrong_object_counts_the_pixels_where_an_approximation_looks_elsewhere() {
+    let size = UVec2::new(160, 120);
+    let wrong = |world: &mut World, kind: OpticalKind| {
+        let reference = render_reference(world, size).expect("renders");
+        let picture = reference.to_srgb8();
+        let figures = engine::metrics::optics_figures(&picture, &reference);
+        let f = figures.iter().find(|f| f.kind == kind).expect("pixels");
+        (f.wrong_object, f.stats.pixels)
+    };
+    let mut plane = engine::scenes::build("mirror-plane").expect("built-in");
+    let (planar, pixels) = wrong(&mut plane, OpticalKind::Mirror);
+    eprintln!("mirror-plane: {planar} of {pixels}");
+    assert!(pixels > 1000);
+    assert_eq!(
+        planar, 0,
+        "the planar reflection reads the exact ray's object"
+    );
+    let mut room = engine::scenes::build("chrome-room").expect("built-in");
+    let (corrected, pixels) = wrong(&mut room, OpticalKind::Mirror);
+    room.resource_mut::<OpticsSettings>().room = None;
+    let (infinite, _) = wrong(&mut room, OpticalKind::Mirror);
+    eprintln!("chrome-room: {corrected} corrected, {infinite} at infinity, of {pixels}");
+    assert!(corrected * 20 <= pixels, "{corrected} of {pixels}");
+    assert!(
+        infinite > 3 * corrected.max(1),
+        "{infinite} against {corrected}"
+    );
+    for (name, kind) in [
+        ("chrome-sphere", OpticalKind::Mirror),
+        ("glass-sphere", OpticalKind::Glass),
+        ("glass-slab", OpticalKind::Glass),
+    ] {
+        let mut world = engine::scenes::build(name).expect("built-in");
+        let (n, pixels) = wrong(&mut world, kind);
+        eprintln!("{name}: {n} of {pixels}");
+    }
+}

@@ -51,6 +51,9 @@ pub struct PixelOptics {
     /// w_t·I_t, linear, unclamped.
     pub refracted: DVec3,
     pub kind: OpticalKind,
+    /// What the pixel shows along its stronger branch: by the exact rays, and by the GPU's
+    /// approximation there ([`crate::reference::approximations`]).
+    pub seen: [crate::reference::trace::Seen; 2],
 }
 
 /// What a pixel's surface is, for the figures that count mirrors and glass apart.

@@ -20,6 +20,7 @@
 //! the same order whatever the band, so the result is the same for any number of threads.
 
 pub mod analytic;
+pub(crate) mod approximations;
 pub mod bvh;
 pub mod clip;
 mod image;
@@ -34,6 +35,7 @@ pub use image::{NO_OBJECT, OpticalKind, PixelOptics, ReferenceImage};
 use shading::{
     ClippedTriangle, DrawLights, DrawShading, FlatTerms, RefVertex, ShadingContext, TriangleShading,
 };
+pub use trace::Seen;
 
 use bevy_ecs::prelude::*;
 use glam::{DMat4, DVec3, UVec2};
@@ -101,6 +103,9 @@ fn render_reference_with(
     let mut context = ShadingContext::for_camera(world, &camera, &view);
     context.shadows = shadow::ShadowRays::of(world);
     context.surroundings = trace::SceneRays::of(world);
+    if context.surroundings.is_some() {
+        context.gpu_optics = Some(approximations::GpuOptics::of(world));
+    }
     let clear = world.resource::<ClearColour>().0.as_dvec3();
     // The frame's draw list, in its order: the GPU draws the same items the same way.
     let list = world.resource::<DrawList>();

@@ -417,7 +417,7 @@ impl Band<'_> {
                 let centre_drawn = centre.is_some() && !cut_out(alpha);
                 // Whitted's terms from the unturned normal (the face's on the flat path), not
                 // textured: what a mirror shows is not its own colour.
-                let surroundings = match &context.surroundings {
+                let (surroundings, seen) = match &context.surroundings {
                     Some(rays)
                         if material.shows_surroundings()
                             && (centre.is_some() || !passing.is_empty()) =>
@@ -435,9 +435,15 @@ impl Band<'_> {
                             surface: rays.triangle_of(triangle.entity, triangle.mesh_triangle),
                         };
                         let v = context.to_viewer(world);
-                        rays.surroundings(&context.lighting(), textures, &point, v, material)
+                        let seen = (context.gpu_optics.as_ref())
+                            .filter(|_| centre.is_some())
+                            .map(|g| g.seen(rays, &point, v, material, triangle.entity))
+                            .unwrap_or_default();
+                        let terms =
+                            rays.surroundings(&context.lighting(), textures, &point, v, material);
+                        (terms, seen)
                     }
-                    _ => [DVec3::ZERO; 2],
+                    _ => ([DVec3::ZERO; 2], Default::default()),
                 };
                 let lit = diffuse * texel + specular + surroundings[0] + surroundings[1];
                 let shown = lit.clamp(DVec3::ZERO, DVec3::ONE);
@@ -488,6 +494,7 @@ impl Band<'_> {
                         reflected: surroundings[0],
                         refracted: surroundings[1],
                         kind: OpticalKind::of(material),
+                        seen,
                     };
                 }
                 self.object[i] = if transparent {

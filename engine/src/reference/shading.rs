@@ -34,6 +34,8 @@ pub(crate) struct ShadingContext {
     pub shadows: Option<shadow::ShadowRays>,
     /// Every drawable surface, when some material shows its surroundings (kr, kt).
     pub surroundings: Option<trace::SceneRays>,
+    /// What the GPU's approximations of those terms read, with them.
+    pub gpu_optics: Option<crate::reference::approximations::GpuOptics>,
 }
 
 impl ShadingContext {
@@ -48,6 +50,7 @@ impl ShadingContext {
             lights: world.resource::<GatheredLights>().lights.clone(),
             shadows: None,
             surroundings: None,
+            gpu_optics: None,
         }
     }
 

@@ -61,6 +61,7 @@ struct TracedTriangle {
 }
 
 struct TracedObject {
+    entity: Entity,
     material: Material,
     receives_shadows: bool,
 }
@@ -103,6 +104,7 @@ impl SceneRays {
             let object = objects.len() as u32;
             first_triangle.insert(entity, triangles.len() as u32);
             objects.push(TracedObject {
+                entity,
                 material: *material,
                 receives_shadows: !not_receiver,
             });
@@ -404,6 +406,17 @@ impl SceneRays {
     /// stepped off it: the surface it leaves is skipped by name, and others only count past
     /// [`ray_start`] (a neighbour sharing the edge the point lies on).
     fn nearest(&self, origin: DVec3, direction: DVec3, leaving: SurfaceId) -> Option<Hit> {
+        self.nearest_except(origin, direction, leaving, None)
+    }
+
+    /// [`SceneRays::nearest`] passing through every surface of `skip`.
+    fn nearest_except(
+        &self,
+        origin: DVec3,
+        direction: DVec3,
+        leaving: SurfaceId,
+        skip: Option<Entity>,
+    ) -> Option<Hit> {
         let drawn = |material: &Material, geometric: DVec3| {
             material.two_sided || material.kt > 0.0 || geometric.dot(direction) <= 0.0
         };
@@ -412,8 +425,10 @@ impl SceneRays {
             .bvh
             .closest_hit(origin, direction, t_min, f64::INFINITY, |i, _| {
                 let t = &self.triangles[i as usize];
+                let object = &self.objects[t.object as usize];
                 leaving != SurfaceId::Triangle(i)
-                    && drawn(&self.objects[t.object as usize].material, t.geometric)
+                    && Some(object.entity) != skip
+                    && drawn(&object.material, t.geometric)
             });
         let mut best = triangle.map(|hit| {
             let t = &self.triangles[hit.triangle as usize];
@@ -467,6 +482,69 @@ impl SceneRays {
         }
         best.map(|(_, hit)| hit)
     }
+}
+
+impl SceneRays {
+    /// What surface `surface` belongs to.
+    fn seen_of(&self, surface: SurfaceId) -> Seen {
+        match surface {
+            SurfaceId::Triangle(i) => {
+                let object = self.triangles[i as usize].object as usize;
+                Seen::Object(self.objects[object].entity)
+            }
+            SurfaceId::Shape(i) => Seen::Shape(i),
+            SurfaceId::Nothing => Seen::Background,
+        }
+    }
+
+    /// The object a ray leaving `surface` of `entity` at `origin` along `direction` shows:
+    /// the first surface it meets of another object (or the background), following the
+    /// stronger branch through `entity`'s own surfaces (a glass solid's far side).
+    pub(crate) fn seen_leaving(
+        &self,
+        origin: DVec3,
+        surface: SurfaceId,
+        direction: DVec3,
+        entity: Entity,
+    ) -> Seen {
+        let (mut from, mut leaving, mut direction) = (origin, surface, direction);
+        for _ in 0..=self.depth.max(1) {
+            let Some(hit) = self.nearest(from, direction, leaving) else {
+                return Seen::Background;
+            };
+            let seen = self.seen_of(hit.point.surface);
+            if seen != Seen::Object(entity) {
+                return seen;
+            }
+            let b = (hit.material).bounce(hit.point.bounce_normal(-direction), -direction);
+            let refracts = b.refracted != DVec3::ZERO && b.refract_weight >= b.reflect_weight;
+            direction = if refracts { b.refracted } else { b.reflected };
+            (from, leaving) = (hit.point.position, hit.point.surface);
+        }
+        Seen::Object(entity)
+    }
+
+    /// The object a ray from `origin` along `direction` meets first, passing through
+    /// `skip`'s surfaces (a probe's own object, which its cube leaves out).
+    pub(crate) fn seen_from(&self, origin: DVec3, direction: DVec3, skip: Entity) -> Seen {
+        self.nearest_except(origin, direction, SurfaceId::Nothing, Some(skip))
+            .map_or(Seen::Background, |hit| self.seen_of(hit.point.surface))
+    }
+}
+
+/// What a mirror or glass pixel shows along its stronger branch: the object there, by the
+/// exact rays or by a GPU approximation ([`crate::reference::approximations`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Seen {
+    /// Not a mirror or glass pixel, or the approximation shows nothing there (an object
+    /// past the probes' number: its own terms only).
+    #[default]
+    Nothing,
+    /// The clear colour: the ray meets nothing.
+    Background,
+    Object(Entity),
+    /// An analytic shape a test added (its index).
+    Shape(usize),
 }
 
 /// The least distance at which a ray leaving a surface at `p` may meet another: above the
