@@ -658,8 +658,9 @@ fn probes_that_see_one_another_are_drawn_twice_and_show_each_other() {
 /// camera's list holds (`mirror-plane`); few for a probe corrected against the room it
 /// stands in (`chrome-room`), where everything it sees lies on the box, and many more for the
 /// same probe read as if at infinity; and for the glass sphere corrected against its wall and
-/// floor, few. Measured figures (160×120) in docs/ACCURACY.md; held to: 0 planar, corrected
-/// at most 5%, at infinity more than three times the corrected count.
+/// floor, few. Measured here (160×120): 0 of 9 786 planar, 0 of 2 710 corrected, 894 at
+/// infinity (at 320×240 in docs/ACCURACY.md); held to: 0 planar, corrected at most 5%, at
+/// infinity more than three times the corrected count.
 #[test]
 fn the_wrong_object_counts_the_pixels_where_an_approximation_looks_elsewhere() {
     let size = UVec2::new(160, 120);

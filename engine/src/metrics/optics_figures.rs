@@ -33,7 +33,7 @@ pub fn optics_figures(test: &image::RgbaImage, reference: &ReferenceImage) -> Ve
                 .collect();
             let stats = stats(&test, &reference.colour, &mask);
             let wrong_object = (reference.optics.iter().zip(&mask))
-                .filter(|(o, &m)| m && o.seen[0] != o.seen[1])
+                .filter(|&(o, &m)| m && o.seen[0] != o.seen[1])
                 .count();
             (stats.pixels > 0).then_some(OpticsFigures {
                 kind,

@@ -155,13 +155,20 @@ pub fn probes_build(
     });
 }
 
-/// The radius of `mesh` as `item` places it, when every vertex lies within a thousandth of
-/// one distance from `centre`.
+/// The radius of `mesh` as `item` places it, when it is a sphere about `centre`: every
+/// vertex within a thousandth of one distance from it, and its normal pointing away from it
+/// (a box's corners are all as far from its centre too; its normals are not).
 fn sphere_radius(item: &DrawItem, mesh: &crate::scene::Mesh, centre: glam::DVec3) -> Option<f64> {
     let matrix = glam::DMat4::from(item.world_from_local);
+    let normal_matrix = item.normal_matrix();
     let (mut near, mut far) = (f64::MAX, 0.0f64);
-    for p in &mesh.positions {
-        let r = (matrix.transform_point3(p.as_dvec3()) - centre).length();
+    for (p, n) in mesh.positions.iter().zip(&mesh.normals) {
+        let out = matrix.transform_point3(p.as_dvec3()) - centre;
+        let r = out.length();
+        let n = (normal_matrix * n.as_dvec3()).normalize_or_zero();
+        if r == 0.0 || (out / r - n).length() > 1e-3 {
+            return None;
+        }
         (near, far) = (near.min(r), far.max(r));
     }
     (far > 0.0 && far - near <= 1e-3 * far).then_some(far)
@@ -210,4 +217,43 @@ fn choose(list: &DrawList, store: &MeshStore, drawables: &Drawables) -> Vec<Envi
         .collect();
     chosen.sort_by_key(|p| p.entity);
     chosen
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Mesh, Transform};
+
+    fn item(transform: Transform) -> DrawItem {
+        DrawItem {
+            entity: Entity::PLACEHOLDER,
+            mesh: MeshHandle(0),
+            mode: ShadingMode::Phong,
+            world_from_local: transform.to_affine(),
+            material: Material::glass(1.5),
+            lights: None,
+            view_depth: 0.0,
+            cull: Cull::Back,
+            pass: Pass::Opaque,
+            object: 0,
+            predicted_error: None,
+            receives_shadows: false,
+            shadow_slots: [None; SHADOW_SLOTS],
+        }
+    }
+
+    #[test]
+    fn a_sphere_is_a_sphere_and_a_box_is_not_though_its_corners_are_equally_far() {
+        let at = Transform::from_xyz(1.0, 2.0, 3.0);
+        let centre = glam::DVec3::new(1.0, 2.0, 3.0);
+        let r = sphere_radius(&item(at), &Mesh::uv_sphere(0.7, 32, 16), centre);
+        assert!(r.is_some_and(|r| (r - 0.7).abs() < 1e-6), "{r:?}");
+        assert_eq!(sphere_radius(&item(at), &Mesh::cube(1.0), centre), None);
+        // Scaled unevenly, a sphere is an ellipsoid.
+        let squashed = at.with_scale(glam::DVec3::new(1.0, 0.5, 1.0));
+        assert_eq!(
+            sphere_radius(&item(squashed), &Mesh::uv_sphere(0.7, 32, 16), centre),
+            None
+        );
+    }
 }
