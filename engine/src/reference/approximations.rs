@@ -107,7 +107,8 @@ fn probe_direction(centre: DVec3, room: Option<RoomBox>, origin: DVec3, directio
     );
     let ahead = ((room.min - origin) / d).max((room.max - origin) / d);
     let t = ahead.min_element();
-    if !(t > 0.0) {
+    // Outside the box (or a NaN from a broken one): no correction, as the shading does.
+    if t.is_nan() || t <= 0.0 {
         return direction;
     }
     origin + t * direction - centre
