@@ -20,7 +20,7 @@
 //! the same order whatever the band, so the result is the same for any number of threads.
 
 pub mod analytic;
-pub(crate) mod approximations;
+pub mod approximations;
 pub mod bvh;
 pub mod clip;
 mod image;
