@@ -1588,6 +1588,11 @@ fn class_9_mirror_and_glass_values_are_refused_where_written() {
             "optics room = ([1.0, 0.0, 1.0], [-1.0, 3.0, 2.0]) is not a box",
         ),
         (
+            "(settings: (optics: (room: Some(((-1e300, 0, 1), (1, 3, 2))))), entities: [])"
+                .to_string(),
+            "is not a box: its corners must be finite (as f32",
+        ),
+        (
             "(settings: (optics: (room: Some(((inf, 0, 1), (1, 3, 2))))), entities: [])"
                 .to_string(),
             ":1:35: inf is not a finite number",

@@ -403,13 +403,12 @@ fn shade_all(world: &mut World, mode: engine::lighting::ShadingMode) {
 /// Parallax-corrected, everything the sphere sees lies on the box, so the probe is exact but
 /// for its texels: 256² a face, about 0.35° each, against pixels of about 0.25° and far
 /// smaller ones where the sphere's edge squeezes the room — the checker's edges are blurred
-/// and aliased over a few pixels there, which the p99 shows (measured here on both backends:
-/// mean 1.18 levels Phong, 1.23 Gouraud, 7.8 flat, whose face normals
-/// bend each facet's reflection as a whole; about 7% of the pixels past 2). Held to: mean at
-/// most 2 levels for Phong and Gouraud and at most 10% of their pixels past 2, flat's mean
-/// at most 12. Read as if at infinity (no room) the same probe is off by the parallax
-/// between each point and the sphere's centre (measured: a mean of 31.8): its mean must be
-/// more than twice the corrected one's.
+/// and aliased over a few pixels there, which the p99 shows, and flat's face normals bend
+/// each facet's reflection as a whole (the figures, on both backends, in docs/ACCURACY.md,
+/// "Curved mirrors and glass on the GPU"). Held to: mean at most 2 levels for Phong and
+/// Gouraud and at most 10% of their pixels past 2, flat's mean at most 12. Read as if at
+/// infinity (no room) the same probe is off by the parallax between each point and the
+/// sphere's centre: its mean must be more than twice the corrected one's.
 #[test]
 fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
     use engine::lighting::ShadingMode;
@@ -447,12 +446,11 @@ fn a_curved_mirror_shows_its_room_through_a_parallax_corrected_probe() {
 /// `glass-sphere` (refracted twice, through the sphere, and read parallax-corrected against
 /// the box of its wall and floor) against the exact rays, with what breaks each stated in
 /// docs/ACCURACY.md. Held to being far better than showing nothing (the local terms alone,
-/// what the GPU drew before): a mean error under half of that for the chrome sphere
-/// (measured: 14.2 against 138.5 levels), under a tenth for the glass one (8.5 against
-/// 145.2: what is left is the checker's edges at the probe's texels and the light reflected
-/// inside the glass, which the probe does not follow). Without the room the glass one is
-/// off by the parallax of its 1 m radius against a wall 4 m away, up to two squares: a mean
-/// past twice the corrected one's (measured: 49.2).
+/// what the GPU drew before): a mean error under half of that for the chrome sphere, under
+/// a tenth for the glass one (what is left is the checker's edges at the probe's texels and
+/// the light reflected inside the glass, which the probe does not follow). Without the room
+/// the glass one is off by the parallax of its 1 m radius against a wall 4 m away, up to two
+/// squares: a mean past twice the corrected one's. The figures are in docs/ACCURACY.md.
 #[test]
 fn probes_are_far_closer_to_the_exact_rays_than_no_probe() {
     let size = UVec2::new(240, 180);
@@ -582,9 +580,9 @@ fn probes_are_kept_while_the_scene_stands_and_drawn_again_when_it_moves() {
 /// sphere over a floor mirror): the floor gets a probe of its own for the others to read
 /// (the camera still sees it through its reflection pass), and the probes are drawn twice,
 /// the second drawing reading the first, so that the glass shows the floor's reflection of
-/// the sky rather than the floor's own dark terms. Against the exact rays (measured, 320×240,
-/// both backends: mirror pixels mean ~0.8 levels, glass ~4.5) held to mean ≤ 2 (mirror) and
-/// ≤ 8 (glass); with the second drawing left out, the glass's mean error is more than twice
+/// the sky rather than the floor's own dark terms. Against the exact rays (the figures in
+/// docs/ACCURACY.md) held to mean ≤ 2 (mirror) and ≤ 8 (glass); with the second drawing
+/// left out, the glass's mean error is more than twice
 /// as large (what a mirror seen in a probe shows is then black).
 #[test]
 fn probes_that_see_one_another_are_drawn_twice_and_show_each_other() {
@@ -658,9 +656,8 @@ fn probes_that_see_one_another_are_drawn_twice_and_show_each_other() {
 /// camera's list holds (`mirror-plane`); few for a probe corrected against the room it
 /// stands in (`chrome-room`), where everything it sees lies on the box, and many more for the
 /// same probe read as if at infinity; and for the glass sphere corrected against its wall and
-/// floor, few. Measured here (160×120): 0 of 9 786 planar, 0 of 2 710 corrected, 894 at
-/// infinity (at 320×240 in docs/ACCURACY.md); held to: 0 planar, corrected at most 5%, at
-/// infinity more than three times the corrected count.
+/// floor, few (the figures in docs/ACCURACY.md). Held to: 0 planar, corrected at most 5%,
+/// at infinity more than three times the corrected count.
 #[test]
 fn the_wrong_object_counts_the_pixels_where_an_approximation_looks_elsewhere() {
     let size = UVec2::new(160, 120);

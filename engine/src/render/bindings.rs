@@ -228,12 +228,20 @@ fn uniform_entry(binding: u32, size: usize) -> wgpu::BindGroupLayoutEntry {
 
 /// A filterable 2D colour texture read by fragments: a material's, the reflection's picture.
 fn colour_texture_entry(binding: u32) -> wgpu::BindGroupLayoutEntry {
+    colour_texture_entry_of(binding, wgpu::TextureViewDimension::D2)
+}
+
+/// [`colour_texture_entry`] of another view dimension (the probes' faces: an array).
+fn colour_texture_entry_of(
+    binding: u32,
+    view_dimension: wgpu::TextureViewDimension,
+) -> wgpu::BindGroupLayoutEntry {
     wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::FRAGMENT,
         ty: wgpu::BindingType::Texture {
             sample_type: wgpu::TextureSampleType::Float { filterable: true },
-            view_dimension: wgpu::TextureViewDimension::D2,
+            view_dimension,
             multisampled: false,
         },
         count: None,
@@ -338,16 +346,7 @@ impl FrameBindings {
                     count: None,
                 },
                 colour_texture_entry(5),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 6,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                        view_dimension: wgpu::TextureViewDimension::D2Array,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
+                colour_texture_entry_of(6, wgpu::TextureViewDimension::D2Array),
                 wgpu::BindGroupLayoutEntry {
                     binding: 7,
                     visibility: wgpu::ShaderStages::FRAGMENT,

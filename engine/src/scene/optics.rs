@@ -40,10 +40,9 @@ pub struct RoomBox {
 
 impl Default for OpticsSettings {
     /// Depth 5: a mirror seen in a mirror seen in a glass sphere (which takes two refractions
-    /// by itself) is still drawn; what lies deeper weighs kr⁵ or less. Probe faces of 256²:
-    /// on `chrome-room` the parallax-corrected probe's mirror pixels are off by a mean of
-    /// 1.1 levels at 256², 1.5 at 128² and 2.9 at 64² (`game bench --only mirrors`), and a
-    /// probe is drawn again only when the scene changes.
+    /// by itself) is still drawn; what lies deeper weighs kr⁵ or less. Probe faces of 256²,
+    /// where the error against the exact rays stops falling for what the faces cost
+    /// (docs/PERFORMANCE.md, "A curved mirror's environment probe"); two drawings.
     fn default() -> Self {
         Self {
             depth: 5,
@@ -78,11 +77,13 @@ impl OpticsSettings {
             ));
         }
         if let Some(room) = self.room
-            && !(room.min.is_finite() && room.max.is_finite() && room.min.cmplt(room.max).all())
+            && !(room.min.as_vec3().is_finite()
+                && room.max.as_vec3().is_finite()
+                && room.min.cmplt(room.max).all())
         {
             return Err(format!(
-                "optics room = ({:?}, {:?}) is not a box: its corners must be finite and min \
-                 below max on every axis",
+                "optics room = ({:?}, {:?}) is not a box: its corners must be finite (as f32, \
+                 what the GPU reads) and min below max on every axis",
                 room.min.to_array(),
                 room.max.to_array()
             ));

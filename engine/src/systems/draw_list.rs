@@ -266,7 +266,7 @@ type ObjectItem<'a> = bevy_ecs::query::QueryItem<'a, 'a, ObjectData>;
 /// Drawables whose shading override changed or that stopped receiving shadows this frame:
 /// with a changed material or mesh, what decides an item's path, culling, pass and place in
 /// the order. (Only entities with those components are scanned: few.)
-type ChangedLooks<'w, 's> =
+pub(crate) type ChangedLooks<'w, 's> =
     Query<'w, 's, (), Or<(Changed<ShadingOverride>, Added<NotShadowReceiver>)>>;
 
 /// The cameras, with whether each, its view and its visible list changed.

@@ -20,7 +20,9 @@ use crate::scene::{
     NotShadowReceiver, OpticsSettings, Pass, SHADOW_SLOTS, ShadingOverride, TextureStore,
     ViewSettings, WorldBounds,
 };
-use crate::systems::draw_list::{decide_shadows, next_revision, number_objects, sort_opaque};
+use crate::systems::draw_list::{
+    ChangedLooks, decide_shadows, next_revision, number_objects, sort_opaque,
+};
 
 /// What a probe reads of each drawable.
 type Drawables<'w, 's> = Query<
@@ -36,10 +38,6 @@ type Drawables<'w, 's> = Query<
         Has<NotShadowReceiver>,
     ),
 >;
-
-/// Drawables whose shading override changed or that stopped receiving shadows.
-type ChangedLooks<'w, 's> =
-    Query<'w, 's, (), Or<(Changed<ShadingOverride>, Added<NotShadowReceiver>)>>;
 
 /// What else a probe's picture depends on: drawables that went or changed how they are
 /// drawn, and the scene's ambient light and clear colour.

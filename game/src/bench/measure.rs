@@ -317,14 +317,7 @@ impl Bench<'_> {
         BenchMode::Phong.apply(self.renderer, &mut with.world)?;
         let reference = engine::reference::render_reference(&mut with.world, size)
             .context("mirror-plane: the reference")?;
-        let masks = Masks::from_reference(&reference);
-        let mirror_pixels: Vec<bool> = (reference.optics.iter().zip(&masks.interior))
-            .map(|(o, &interior)| interior && o.kind == engine::reference::OpticalKind::Mirror)
-            .collect();
-        let masks = Masks {
-            interior: mirror_pixels,
-            edge: masks.edge,
-        };
+        let masks = mirror_masks(&reference);
         let paths = [BenchMode::Phong, BenchMode::Gouraud, BenchMode::Flat];
         let mut cells = Vec::new();
         for (scene, variant) in [
@@ -335,16 +328,8 @@ impl Bench<'_> {
                 .iter()
                 .map(|&m| Config::mode(m).variant(variant))
                 .collect();
-            let mut timed = self.time(scene, &configs)?;
-            for cell in &mut timed {
-                let saved = self.renderer.settings;
-                cell.mode.apply(self.renderer, &mut scene.world)?;
-                let linear = self.renderer.render_linear(&mut scene.world, size);
-                self.renderer.settings = saved;
-                let c = compare_linear(&linear?, &reference, &masks);
-                cell.error = Some(ErrorFigures::of(&c));
-            }
-            cells.extend(timed);
+            let timed = self.time(scene, &configs)?;
+            cells.extend(self.with_mirror_error(scene, timed, &reference, &masks)?);
         }
         self.bar.inc(1);
         cells.extend(self.probes()?);
@@ -373,13 +358,7 @@ impl Bench<'_> {
         BenchMode::Phong.apply(self.renderer, &mut reference_world)?;
         let reference = engine::reference::render_reference(&mut reference_world, size)
             .context("chrome-room: the reference")?;
-        let masks = Masks::from_reference(&reference);
-        let masks = Masks {
-            interior: (reference.optics.iter().zip(&masks.interior))
-                .map(|(o, &interior)| interior && o.kind == engine::reference::OpticalKind::Mirror)
-                .collect(),
-            edge: masks.edge,
-        };
+        let masks = mirror_masks(&reference);
         let mut cells = Vec::new();
         for (variant, modes) in variants {
             let mut scene = Scene {
@@ -415,18 +394,31 @@ impl Bench<'_> {
                     ..Config::mode(m).variant(variant)
                 })
                 .collect();
-            let mut timed = self.time(&mut scene, &configs)?;
-            for cell in &mut timed {
-                let saved = self.renderer.settings;
-                cell.mode.apply(self.renderer, &mut scene.world)?;
-                let linear = self.renderer.render_linear(&mut scene.world, size);
-                self.renderer.settings = saved;
-                let c = compare_linear(&linear?, &reference, &masks);
-                cell.error = Some(ErrorFigures::of(&c));
-            }
-            cells.extend(timed);
+            let timed = self.time(&mut scene, &configs)?;
+            cells.extend(self.with_mirror_error(&mut scene, timed, &reference, &masks)?);
         }
         self.bar.inc(1);
+        Ok(cells)
+    }
+
+    /// `cells` with their error: each cell's frame in its path, its mirror pixels (`masks`)
+    /// against the exact rays.
+    fn with_mirror_error(
+        &mut self,
+        scene: &mut Scene,
+        mut cells: Vec<Cell>,
+        reference: &engine::reference::ReferenceImage,
+        masks: &Masks,
+    ) -> Result<Vec<Cell>> {
+        let size = self.matrix.size;
+        for cell in &mut cells {
+            let saved = self.renderer.settings;
+            cell.mode.apply(self.renderer, &mut scene.world)?;
+            let linear = self.renderer.render_linear(&mut scene.world, size);
+            self.renderer.settings = saved;
+            let c = compare_linear(&linear?, reference, masks);
+            cell.error = Some(ErrorFigures::of(&c));
+        }
         Ok(cells)
     }
 
@@ -442,5 +434,17 @@ impl Bench<'_> {
             cells.extend(self.msaa(tessellation(segments, 64.0))?);
         }
         Ok(cells)
+    }
+}
+
+/// The reference's interior mirror pixels, its edges as they are: the mirror and probe rows'
+/// masks.
+fn mirror_masks(reference: &engine::reference::ReferenceImage) -> Masks {
+    let masks = Masks::from_reference(reference);
+    Masks {
+        interior: (reference.optics.iter().zip(&masks.interior))
+            .map(|(o, &interior)| interior && o.kind == engine::reference::OpticalKind::Mirror)
+            .collect(),
+        edge: masks.edge,
     }
 }

@@ -112,6 +112,60 @@ fn begin_scene_pass<'e>(
     })
 }
 
+/// Begins a pass that draws a picture the frame's passes read (the planar reflection, a probe
+/// face): single-sampled, cleared to `clear` and to the farthest depth, depth discarded after.
+pub(crate) fn begin_picture_pass<'e>(
+    encoder: &'e mut wgpu::CommandEncoder,
+    label: &str,
+    colour: &wgpu::TextureView,
+    depth: &wgpu::TextureView,
+    clear: glam::DVec3,
+) -> wgpu::RenderPass<'e> {
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: Some(label),
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: colour,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color {
+                    r: clear.x,
+                    g: clear.y,
+                    b: clear.z,
+                    a: 1.0,
+                }),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
+            view: depth,
+            depth_ops: Some(wgpu::Operations {
+                load: wgpu::LoadOp::Clear(0.0),
+                store: wgpu::StoreOp::Discard,
+            }),
+            stencil_ops: None,
+        }),
+        timestamp_writes: None,
+        occlusion_query_set: None,
+        multiview_mask: None,
+    })
+}
+
+/// What drawing into such a picture reads: the frame's inputs, into 8-bit sRGB, one sample.
+pub(crate) fn picture_inputs<'a>(frame: &FrameContext<'a>) -> DrawInputs<'a> {
+    DrawInputs {
+        device: frame.device,
+        frame: frame.frame,
+        meshes: frame.meshes,
+        bindings: frame.bindings,
+        format: OutputFormat::Srgb8,
+        samples: 1,
+        instancing: frame.instancing,
+        material_variants: frame.material_variants,
+        content: frame.content,
+    }
+}
+
 /// Begins a scene pass over the frame's targets with the given load operations, and records
 /// `draws` into it (blended when `transparent`; resolving MSAA at its end when `resolve`).
 /// Counts the pass, for its timestamps, and its draw calls in `frame`.

@@ -6,8 +6,9 @@ use bevy_ecs::entity::Entity;
 
 use crate::error::EngineError;
 use crate::render::bindings::{ProbeGroups, ProbeTargets};
-use crate::render::formats::OutputFormat;
-use crate::render::passes::{DrawInputs, FrameContext, record_draws};
+use crate::render::passes::{
+    DrawInputs, FrameContext, begin_picture_pass, picture_inputs, record_draws,
+};
 use crate::scene::DrawItem;
 
 /// Records the faces when the frame draws its probes and shows the lit picture; returns how
@@ -24,17 +25,7 @@ pub fn draw(frame: &mut FrameContext) -> Result<usize, EngineError> {
         return Ok(0);
     }
     let clear = frame.frame.clear.as_dvec3();
-    let inputs = DrawInputs {
-        device: frame.device,
-        frame: frame.frame,
-        meshes: frame.meshes,
-        bindings: frame.bindings,
-        format: OutputFormat::Srgb8,
-        samples: 1,
-        instancing: frame.instancing,
-        material_variants: frame.material_variants,
-        content: frame.content,
-    };
+    let inputs = picture_inputs(frame);
     let mut faces = 0;
     // The drawings alternate between the two textures, the last into the one the frame
     // reads (1); each reads the one before (the first: nothing).
@@ -77,36 +68,13 @@ fn draw_probe(
             .collect();
         for face in 0..6 {
             let layer = 6 * probe + face;
-            let mut pass = frame
-                .encoder
-                .begin_render_pass(&wgpu::RenderPassDescriptor {
-                    label: Some("probe face"),
-                    color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                        view: &targets.layer_views[texture][layer],
-                        depth_slice: None,
-                        resolve_target: None,
-                        ops: wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(wgpu::Color {
-                                r: clear.x,
-                                g: clear.y,
-                                b: clear.z,
-                                a: 1.0,
-                            }),
-                            store: wgpu::StoreOp::Store,
-                        },
-                    })],
-                    depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                        view: &targets.depth_view,
-                        depth_ops: Some(wgpu::Operations {
-                            load: wgpu::LoadOp::Clear(0.0),
-                            store: wgpu::StoreOp::Discard,
-                        }),
-                        stencil_ops: None,
-                    }),
-                    timestamp_writes: None,
-                    occlusion_query_set: None,
-                    multiview_mask: None,
-                });
+            let mut pass = begin_picture_pass(
+                &mut frame.encoder,
+                "probe face",
+                &targets.layer_views[texture][layer],
+                &targets.depth_view,
+                clear,
+            );
             // Not the frame's drawn list: that records what the picture's passes draw.
             let mut drawn = Vec::new();
             frame.draw_calls += record_draws(

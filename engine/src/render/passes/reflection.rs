@@ -3,8 +3,7 @@
 //! opaque pass that samples it. Single-sampled, 8-bit sRGB, whatever the frame's target.
 
 use crate::error::EngineError;
-use crate::render::formats::OutputFormat;
-use crate::render::passes::{DrawInputs, FrameContext, record_draws};
+use crate::render::passes::{FrameContext, begin_picture_pass, picture_inputs, record_draws};
 use crate::scene::DrawItem;
 
 /// Records the pass when the frame has a mirror and shows the lit picture; nothing otherwise.
@@ -24,47 +23,14 @@ pub fn draw(frame: &mut FrameContext) -> Result<(), EngineError> {
         .cloned()
         .collect();
     let clear = frame.frame.clear.as_dvec3();
-    let mut pass = frame
-        .encoder
-        .begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("reflection"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: &targets.targets.colour_view,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(wgpu::Color {
-                        r: clear.x,
-                        g: clear.y,
-                        b: clear.z,
-                        a: 1.0,
-                    }),
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: Some(wgpu::RenderPassDepthStencilAttachment {
-                view: &targets.targets.depth_view,
-                depth_ops: Some(wgpu::Operations {
-                    load: wgpu::LoadOp::Clear(0.0),
-                    store: wgpu::StoreOp::Discard,
-                }),
-                stencil_ops: None,
-            }),
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-    let inputs = DrawInputs {
-        device: frame.device,
-        frame: frame.frame,
-        meshes: frame.meshes,
-        bindings: frame.bindings,
-        format: OutputFormat::Srgb8,
-        samples: 1,
-        instancing: frame.instancing,
-        material_variants: frame.material_variants,
-        content: frame.content,
-    };
+    let inputs = picture_inputs(frame);
+    let mut pass = begin_picture_pass(
+        &mut frame.encoder,
+        "reflection",
+        &targets.targets.colour_view,
+        &targets.targets.depth_view,
+        clear,
+    );
     // Not the frame's drawn list: that records what the picture's passes draw.
     let mut drawn = Vec::new();
     frame.draw_calls += record_draws(
